@@ -1,0 +1,121 @@
+"""Ziegler-Nichols tuning per joint by the ultimate-gain experiment in simulation.
+
+For each joint in turn, with the other joints held by the default PID, the joint runs under
+P-only control from a small initial displacement, and the proportional gain is raised
+(bisection on a log scale) until the oscillation stops decaying: that gain is K_u, the period of
+the oscillation there is T_u. Gravity is switched off for the experiment: it is a static load the
+integrator removes, and with it a weak P loop sags instead of oscillating. The classic table then
+gives Kp = 0.6 K_u, Ki = 1.2 K_u / T_u, Kd = 0.075 K_u T_u.
+
+On a rigid joint sampled at 240 Hz the ultimate gain is set by the sampling, not by the plant
+(the P loop of an undamped inertia only loses stability when Kp dt^2 / J reaches 4), so the table
+lands close to the discrete stability limit. The tuned gains are therefore checked in a closed-loop
+tracking run and all three halved until that run is stable; the back-off is reported.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from . import bullet
+from .bullet import pb
+from .controller import Controller, gain_units
+from .robots import Robot
+from .simulation import random_reference, rollout
+
+#: Duration of one P-only probe (control periods) and the search range of the normalised gain.
+PROBE_STEPS = 180
+GAIN_RANGE = (1e-2, 1e6)
+BISECTIONS = 12
+
+
+@dataclass
+class ZNResult:
+    """Gains (3, n) in physical units, K_u (n,), T_u (n,) in s, and the back-off factor applied."""
+
+    gains: np.ndarray
+    ku: np.ndarray
+    tu: np.ndarray
+    backoff: float
+    stable: bool
+
+    def controller(self, robot: Robot) -> Controller:
+        return Controller(self.gains, robot.effort)
+
+
+def _probe(robot: Robot, cid: int, k: int, kp: float) -> tuple[bool, float]:
+    """P-only run of joint k with gain kp (physical). Returns (sustained-or-growing, period in s)."""
+    body = robot.load(cid)
+    joints = robot.joint_indices
+    hold = Controller.pid(robot)
+    hold.kbar[0, :, k] = (kp, 0.0, 0.0)
+    hold.effort[0, k] = np.inf       # the linear loop: saturation would cap any growth
+    q0 = robot.nominal.copy()
+    lo, hi = robot.joints[k].span()
+    step = 0.002 * (hi - lo)
+    q0[k] = np.clip(q0[k] + step, lo, hi)
+    for j, q in zip(joints, q0):
+        pb.resetJointState(body, j, q, 0.0, physicsClientId=cid)
+    err = np.empty(PROBE_STEPS)
+    diverged = False
+    for t in range(PROBE_STEPS):
+        st = pb.getJointStates(body, joints, physicsClientId=cid)
+        q = np.array([s[0] for s in st])
+        qd = np.array([s[1] for s in st])
+        e = robot.nominal - q
+        err[t] = e[k]
+        if not np.isfinite(e[k]) or abs(e[k]) > 10 * step:
+            diverged = True
+            break
+        tau = hold.step(e, -qd)
+        pb.setJointMotorControlArray(body, joints, pb.TORQUE_CONTROL, forces=tau.tolist(), physicsClientId=cid)
+        pb.stepSimulation(physicsClientId=cid)
+    pb.removeBody(body, physicsClientId=cid)
+    if diverged:
+        return True, 2 * bullet.DT
+    third = PROBE_STEPS // 3
+    x = err - err[third:].mean()
+    early, late = np.abs(x[:third]).max(), np.abs(x[-third:]).max()
+    crossings = np.flatnonzero(np.diff(np.signbit(x[third:])))
+    period = 2 * np.mean(np.diff(crossings)) * bullet.DT if crossings.size > 2 else np.inf
+    return bool(late >= 1.02 * early), float(period)
+
+
+def ultimate_gain(robot: Robot, k: int, cid: int) -> tuple[float, float]:
+    """(K_u, T_u) of joint k: the smallest proportional gain at which the P loop stops decaying."""
+    unit = gain_units(robot)[0, k]
+    lo, hi = np.log(GAIN_RANGE[0]), np.log(GAIN_RANGE[1])
+    growing, period = _probe(robot, cid, k, unit * np.exp(hi))
+    if not growing:
+        return unit * np.exp(hi), period
+    for _ in range(BISECTIONS):
+        mid = 0.5 * (lo + hi)
+        g, p = _probe(robot, cid, k, unit * np.exp(mid))
+        if g:
+            hi, period = mid, p
+        else:
+            lo = mid
+    ku = unit * np.exp(hi)
+    # The period at the boundary itself: probe just below it, where the oscillation is clean.
+    _, p = _probe(robot, cid, k, unit * np.exp(lo))
+    return float(ku), float(p if np.isfinite(p) else period)
+
+
+def ziegler_nichols(robot: Robot, seed: int = 0, check_steps: int = 960) -> ZNResult:
+    """Classic Z-N gains for every joint of `robot`, backed off until a tracking run is stable."""
+    n = robot.n_dof
+    ku, tu = np.empty(n), np.empty(n)
+    with bullet.client() as cid:
+        pb.setGravity(0, 0, 0, physicsClientId=cid)
+        for k in range(n):
+            ku[k], tu[k] = ultimate_gain(robot, k, cid)
+    gains = np.stack([0.6 * ku, 1.2 * ku / tu, 0.075 * ku * tu])
+    ref = random_reference(robot, np.random.default_rng(seed))
+    backoff = 1.0
+    with bullet.client() as cid:
+        for _ in range(30):
+            if rollout(robot, Controller(gains * backoff, robot.effort), ref, check_steps, cid=cid).stable:
+                return ZNResult(gains * backoff, ku, tu, backoff, True)
+            backoff *= 0.5
+    return ZNResult(gains * backoff, ku, tu, backoff, False)

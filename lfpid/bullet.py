@@ -1,0 +1,63 @@
+"""PyBullet plumbing: one DIRECT client per caller, always passed explicitly, closed after use."""
+from __future__ import annotations
+
+import contextlib
+import ctypes
+import os
+import sys
+from collections.abc import Iterator
+
+
+@contextlib.contextmanager
+def quiet() -> Iterator[None]:
+    """Silence PyBullet's C-level prints (banner, URDF importer warnings) on stdout and stderr,
+    so that `--json` output stays JSON and an error stays one line."""
+    sys.stdout.flush()
+    sys.stderr.flush()
+    saved = [os.dup(1), os.dup(2)]
+    devnull = os.open(os.devnull, os.O_WRONLY)
+    os.dup2(devnull, 1)
+    os.dup2(devnull, 2)
+    try:
+        yield
+    finally:
+        _libc.fflush(None)
+        os.dup2(saved[0], 1)
+        os.dup2(saved[1], 2)
+        for fd in (*saved, devnull):
+            os.close(fd)
+
+
+_libc = ctypes.CDLL(None)
+with quiet():
+    import pybullet as pb
+import pybullet_data  # noqa: E402
+
+#: Control period of every closed loop in this project (s): PyBullet's default step, 240 Hz.
+DT = 1.0 / 240.0
+GRAVITY = -9.81
+
+
+@contextlib.contextmanager
+def client() -> Iterator[int]:
+    """A fresh PyBullet DIRECT client with gravity and the 240 Hz step."""
+    cid = pb.connect(pb.DIRECT)
+    try:
+        pb.setAdditionalSearchPath(pybullet_data.getDataPath(), physicsClientId=cid)
+        pb.setGravity(0, 0, GRAVITY, physicsClientId=cid)
+        pb.setPhysicsEngineParameter(fixedTimeStep=DT, physicsClientId=cid)
+        yield cid
+    finally:
+        pb.disconnect(cid)
+
+
+def load(cid: int, urdf: str, fixed_base: bool = True) -> int:
+    """Load `urdf` as its own body, with the inertia tensors written in the file (not PyBullet's guess)."""
+    with quiet():
+        return pb.loadURDF(urdf, useFixedBase=fixed_base, flags=pb.URDF_USE_INERTIA_FROM_FILE,
+                           physicsClientId=cid)
+
+
+def release_motors(cid: int, body: int, joints: list[int]) -> None:
+    """Switch off PyBullet's default velocity motors so that TORQUE_CONTROL applies pure torques."""
+    pb.setJointMotorControlArray(body, joints, pb.VELOCITY_CONTROL, forces=[0.0] * len(joints), physicsClientId=cid)

@@ -1,0 +1,112 @@
+"""The `lfpid` command: info, evaluate, bench. Bad input: one line on stderr, exit code 2."""
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+
+import numpy as np
+
+from .errors import LfpidError
+
+CONTROLLERS = ("pid", "zn", "fuzzy", "lfpid")
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message: str):  # one clear line instead of usage + message
+        print(f"lfpid: error: {message}", file=sys.stderr)
+        sys.exit(2)
+
+
+def _parser() -> argparse.ArgumentParser:
+    p = _Parser(prog="lfpid", description="LF-PID gains and evaluation for any robot URDF.")
+    sub = p.add_subparsers(dest="cmd", required=True, parser_class=_Parser)
+    i = sub.add_parser("info", help="joints, limits, efforts and the 10-D physical features of a robot")
+    i.add_argument("robot", help="franka | kuka | laikago | path to a URDF")
+    i.add_argument("--json", action="store_true")
+    e = sub.add_parser("evaluate", help="track random sinusoids (Sec 3.4) and report MAE/RMSE/Max/Std")
+    e.add_argument("robot")
+    e.add_argument("--controller", choices=CONTROLLERS, default=None,
+                   help="default: lfpid when --params is given, else pid")
+    e.add_argument("--params", help="params file written by a later stage (or lfpid tune)")
+    e.add_argument("--steps", type=int, default=2400, help="control periods at 240 Hz (default 2400 = 10 s)")
+    e.add_argument("--seed", type=int, default=0, help="seed of the reference trajectory")
+    e.add_argument("--actuation", choices=("torque", "position"), default="torque")
+    e.add_argument("--json", action="store_true")
+    b = sub.add_parser("bench", help="closed-loop throughput of PID vs LF-PID, controller latency")
+    b.add_argument("--robot", default="franka")
+    b.add_argument("--steps", type=int, default=2400)
+    b.add_argument("--rounds", type=int, default=5)
+    b.add_argument("--json", action="store_true")
+    return p
+
+
+def _print(obj: dict, as_json: bool) -> None:
+    if as_json:
+        from .artifacts import _clean
+        print(json.dumps(_clean(obj), indent=1))
+        return
+    for k, v in obj.items():
+        if isinstance(v, (list, dict)):
+            continue
+        print(f"{k:>24}: {v:.4g}" if isinstance(v, float) else f"{k:>24}: {v}")
+
+
+def cmd_info(args) -> dict:
+    from .robots import load_robot
+    return load_robot(args.robot).info()
+
+
+def cmd_evaluate(args) -> dict:
+    from .baselines import ziegler_nichols
+    from .controller import Controller, manual_fuzzy_theta
+    from .params import load_params
+    from .robots import load_robot
+    from .simulation import random_reference, rollout
+    if args.steps < 1:
+        raise LfpidError("--steps must be at least 1")
+    kind = args.controller or ("lfpid" if args.params else "pid")
+    if kind == "lfpid" and not args.params:
+        raise LfpidError("--controller lfpid needs --params FILE")
+    if args.params and kind != "lfpid":
+        raise LfpidError(f"--params applies to the lfpid controller, not {kind}")
+    robot = load_robot(args.robot)
+    if kind == "pid":
+        ctl = Controller.pid(robot)
+    elif kind == "zn":
+        ctl = ziegler_nichols(robot, seed=args.seed).controller(robot)
+    elif kind == "fuzzy":
+        ctl = Controller.lfpid(robot, manual_fuzzy_theta(robot.n_dof))
+    else:
+        ctl = Controller.lfpid(robot, load_params(args.params, robot))
+    ref = random_reference(robot, np.random.default_rng(args.seed))
+    trace = rollout(robot, ctl, ref, args.steps, actuation=args.actuation)
+    m = trace.metrics()
+    out = {"robot": robot.name, "controller": kind, "steps": args.steps, "seed": args.seed,
+           **m.as_dict()}
+    for pj, j in zip(out["per_joint"], robot.joints):
+        pj["joint"] = j.name
+    return out
+
+
+def cmd_bench(args) -> dict:
+    from .bench import bench
+    return bench(robot=args.robot, steps=args.steps, rounds=args.rounds)
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = _parser().parse_args(argv)
+    try:
+        out = {"info": cmd_info, "evaluate": cmd_evaluate, "bench": cmd_bench}[args.cmd](args)
+    except LfpidError as exc:
+        print(f"lfpid: error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("lfpid: interrupted", file=sys.stderr)
+        return 130
+    _print(out, args.json)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

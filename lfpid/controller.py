@@ -1,0 +1,289 @@
+"""The learnable fuzzy gain-scheduled PID (LF-PID) of Sec 3.1, plain PID, and the manual fuzzy-PID table.
+
+Per joint i the torque is the PID law of Eq. 1 with gains scheduled by a Takagi-Sugeno system:
+
+    K_*,i(t) = Kbar_*,i * (1 + beta * tanh(dK_*,i(x_i)))            * in {p, i, d}
+    dK_*,i(x) = sum_r w_r(x) (a_*,i,r . x + b_*,i,r) / (sum_r w_r(x) + eps)
+    x_i = [s_e,i e_i / e_ref,  s_de,i de_i / de_ref,  s_I,i int(e_i) / I_ref]
+
+with w_r the product of three shared Gaussian memberships (3 per input, R = 27 rules).
+Kbar = softplus(theta_K) times the joint's gain unit (below), so gains are positive and,
+because |tanh| < 1 and beta < 1, bounded: Kbar (1 - beta) < K < Kbar (1 + beta).
+With all consequents zero, dK = 0 exactly and the controller *is* the PID with gains Kbar.
+
+Gain units. A 0.01 kg m^2 wrist and a 4 kg m^2 shoulder cannot share gain bounds, so every
+gain in theta is dimensionless and multiplied by a per-joint unit built from the joint's
+effective inertia J (diagonal of M(q_nom)), its damping b and friction f:
+
+    J_eff = J + b / omega_c + f / (omega_c^2 e_ref)
+    Kp = kp * J_eff omega_c^2,   Ki = ki * J_eff omega_c^3,   Kd = kd * J_eff omega_c
+
+omega_c is a closed-loop bandwidth well inside the 240 Hz discrete stability limit, so kp = 1,
+kd = 2 is a critically damped loop on every joint of every robot.
+
+The parameter vector theta (dimension 330 n) is laid out as in the paper:
+[Kbar (3n: p_1..p_n, i_1..i_n, d_1..d_n), s (3n: e_1, de_1, I_1, e_2, ...), c (12nR: (3, n, R, 4))]
+where c[g, i, r] = (a_1, a_2, a_3, b) for gain g, joint i, rule r.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+from numba import njit
+
+from .bullet import DT
+from .errors import LfpidError
+
+#: Membership functions per input and rules (Sec 3.1: M_e = M_de = M_I = 3, R = 27).
+N_MF = 3
+N_RULES = N_MF ** 3
+#: Closed-loop reference bandwidth of the gain units (rad/s); omega_c * DT = 0.17.
+OMEGA_C = 40.0
+#: Maximal relative gain correction: K in (1 - BETA, 1 + BETA) * Kbar.
+BETA = 0.5
+#: Bounds on the fuzzy input scales (the RL update clips to the same range, Sec 3.2.2).
+S_MIN, S_MAX = 0.1, 10.0
+#: Error that maps to fuzzy input 1 at scale 1: rad for revolute, m for prismatic joints.
+E_REF_REVOLUTE, E_REF_PRISMATIC = 0.05, 0.002
+#: Velocity and integral references relative to e_ref: de_ref = 10 e_ref /s, I_ref = 0.2 e_ref s.
+DE_REF_PER_E, I_REF_PER_E = 10.0, 0.2
+#: Cut-off of the first-order low-pass on the derivative term (Hz); see `Controller`.
+DERIVATIVE_CUTOFF_HZ = 60.0
+EPS = 1e-9
+#: Normalised gains of the default ("hand-set") PID: critically damped PD plus a slow integrator.
+DEFAULT_GAINS = (1.0, 0.05, 2.0)
+
+
+@dataclass(frozen=True)
+class Partition:
+    """Shared Gaussian membership partitions, one row per input (e, de, I), one column per MF (N, Z, P)."""
+
+    centres: np.ndarray = field(default_factory=lambda: np.array([[-1.0, 0.0, 1.0]] * 3))
+    widths: np.ndarray = field(default_factory=lambda: np.array([[0.5, 0.5, 0.5]] * 3))
+
+    def membership(self, x: np.ndarray, dim: int) -> np.ndarray:
+        """mu_m(x) for input `dim`, shape x.shape + (3,)."""
+        z = (np.asarray(x)[..., None] - self.centres[dim]) / self.widths[dim]
+        return np.exp(-0.5 * z * z)
+
+
+PARTITION = Partition()
+
+
+def param_dim(n: int) -> int:
+    """D = 6n(1 + 2R) = 330n for R = 27."""
+    return 6 * n * (1 + 2 * N_RULES)
+
+
+@dataclass
+class Theta:
+    """Named views of theta: raw base gains (3, n), scales (n, 3), consequents (3, n, R, 4)."""
+
+    kbar: np.ndarray
+    s: np.ndarray
+    c: np.ndarray
+
+    @property
+    def n(self) -> int:
+        return self.kbar.shape[1]
+
+    def pack(self) -> np.ndarray:
+        return np.concatenate([self.kbar.ravel(), self.s.ravel(), self.c.ravel()])
+
+    @classmethod
+    def unpack(cls, theta: np.ndarray, n: int) -> Theta:
+        theta = np.asarray(theta, dtype=float)
+        if theta.shape != (param_dim(n),):
+            raise LfpidError(f"parameter vector has {theta.size} values, a {n}-DOF robot needs {param_dim(n)}")
+        a, b = 3 * n, 6 * n
+        return cls(theta[:a].reshape(3, n).copy(), theta[a:b].reshape(n, 3).copy(),
+                   theta[b:].reshape(3, n, N_RULES, 4).copy())
+
+    @classmethod
+    def default(cls, n: int, gains: tuple[float, float, float] = DEFAULT_GAINS) -> Theta:
+        """The hand-set PID: `gains` (normalised kp, ki, kd) on every joint, unit scales, zero consequents."""
+        kbar = np.repeat(inv_softplus(np.asarray(gains, float))[:, None], n, axis=1)
+        return cls(kbar, np.ones((n, 3)), np.zeros((3, n, N_RULES, 4)))
+
+
+def softplus(x: np.ndarray) -> np.ndarray:
+    return np.logaddexp(0.0, x)
+
+
+def inv_softplus(y: np.ndarray) -> np.ndarray:
+    y = np.asarray(y, dtype=float)
+    return y + np.log(-np.expm1(-y))
+
+
+def gain_units(robot) -> np.ndarray:
+    """Per-joint gain units (3, n): [J_eff w^2, J_eff w^3, J_eff w] in N m/rad, N m/(rad s), N m s/rad."""
+    e_ref = error_ref(robot)
+    j_eff = robot.inertia + robot.damping / OMEGA_C + robot.friction / (OMEGA_C ** 2 * e_ref)
+    return np.stack([j_eff * OMEGA_C ** 2, j_eff * OMEGA_C ** 3, j_eff * OMEGA_C])
+
+
+def error_ref(robot) -> np.ndarray:
+    """Per-joint error reference e_ref (n,): rad for revolute, m for prismatic joints."""
+    return np.where(robot.revolute, E_REF_REVOLUTE, E_REF_PRISMATIC)
+
+
+def input_refs(robot) -> np.ndarray:
+    """(n, 3) references [e_ref, de_ref, I_ref] that map an error state to fuzzy input 1 at unit scale."""
+    e = error_ref(robot)
+    return np.stack([e, DE_REF_PER_E * e, I_REF_PER_E * e], axis=1)
+
+
+@njit(cache=True)
+def _step(e, de, integ, dfilt, kbar, s, cons, centres, inv_w, effort, beta, dt, alpha, fuzzy, tau, gains):
+    """One control period for B robots x n joints, in place (see `Controller.step`)."""
+    nb, n = e.shape
+    mu = np.empty((3, 3))
+    x = np.empty(3)
+    for b in range(nb):
+        for i in range(n):
+            d = dfilt[b, i] + alpha * (de[b, i] - dfilt[b, i])
+            dfilt[b, i] = d
+            kp, ki, kd = kbar[b, 0, i], kbar[b, 1, i], kbar[b, 2, i]
+            if fuzzy:
+                x[0] = s[b, i, 0] * e[b, i]
+                x[1] = s[b, i, 1] * d
+                x[2] = s[b, i, 2] * integ[b, i]
+                for k in range(3):
+                    for m in range(3):
+                        z = (x[k] - centres[k, m]) * inv_w[k, m]
+                        mu[k, m] = math.exp(-0.5 * z * z)
+                wsum = 0.0
+                acc0 = 0.0
+                acc1 = 0.0
+                acc2 = 0.0
+                r = 0
+                for m0 in range(3):
+                    for m1 in range(3):
+                        w01 = mu[0, m0] * mu[1, m1]
+                        for m2 in range(3):
+                            w = w01 * mu[2, m2]
+                            wsum += w
+                            c0 = cons[b, 0, i, r]
+                            c1 = cons[b, 1, i, r]
+                            c2 = cons[b, 2, i, r]
+                            acc0 += w * (c0[0] * x[0] + c0[1] * x[1] + c0[2] * x[2] + c0[3])
+                            acc1 += w * (c1[0] * x[0] + c1[1] * x[1] + c1[2] * x[2] + c1[3])
+                            acc2 += w * (c2[0] * x[0] + c2[1] * x[1] + c2[2] * x[2] + c2[3])
+                            r += 1
+                inv = 1.0 / (wsum + 1e-9)
+                kp = kp * (1.0 + beta * math.tanh(acc0 * inv))
+                ki = ki * (1.0 + beta * math.tanh(acc1 * inv))
+                kd = kd * (1.0 + beta * math.tanh(acc2 * inv))
+            u = kp * e[b, i] + ki * integ[b, i] + kd * d
+            lim = effort[b, i]
+            sat = min(max(u, -lim), lim)
+            tau[b, i] = sat
+            gains[b, 0, i] = kp
+            gains[b, 1, i] = ki
+            gains[b, 2, i] = kd
+            # Anti-windup by conditional integration: stop integrating while the actuator saturates
+            # in the direction the error would push it, and keep |Ki * I| within the effort limit.
+            if not (sat != u and e[b, i] * u > 0.0):
+                integ[b, i] += e[b, i] * dt
+            if ki > 0.0:
+                cap = lim / ki
+                integ[b, i] = min(max(integ[b, i], -cap), cap)
+
+
+class Controller:
+    """PID or LF-PID for a batch of B robots with n joints each, vectorised and compiled.
+
+    Gains are physical (N m/rad ...). The derivative acts on de = qd_ref - qd (measured velocity,
+    so no derivative kick on reference steps) through a first-order low-pass at
+    `DERIVATIVE_CUTOFF_HZ`; the integrator uses conditional integration (anti-windup) and is
+    bounded so that Ki*I never exceeds the effort limit; the torque is saturated at the effort limit.
+    """
+
+    def __init__(self, kbar: np.ndarray, effort: np.ndarray, scales: np.ndarray | None = None,
+                 consequents: np.ndarray | None = None, partition: Partition = PARTITION,
+                 beta: float = BETA, derivative_cutoff_hz: float | None = DERIVATIVE_CUTOFF_HZ):
+        kbar = np.asarray(kbar, float)
+        self.single = kbar.ndim == 2
+        self.kbar = np.ascontiguousarray(kbar[None] if self.single else kbar)
+        nb, _, n = self.kbar.shape
+        self.effort = np.array(np.broadcast_to(effort, (nb, n)), dtype=float)
+        self.fuzzy = consequents is not None
+        shp_s, shp_c = (nb, n, 3), (nb, 3, n, N_RULES, 4)
+        self.scales = np.array(np.broadcast_to(scales if scales is not None else 1.0, shp_s), float)
+        self.cons = np.array(np.broadcast_to(consequents if self.fuzzy else 0.0, shp_c), float)
+        self.centres = np.ascontiguousarray(partition.centres, float)
+        self.inv_w = np.ascontiguousarray(1.0 / partition.widths, float)
+        self.beta = float(beta)
+        self.alpha = 1.0 if not derivative_cutoff_hz else DT / (DT + 1.0 / (2 * math.pi * derivative_cutoff_hz))
+        self.gains = np.zeros((nb, 3, n))
+        self.tau = np.zeros((nb, n))
+        self.reset()
+
+    @property
+    def n(self) -> int:
+        return self.kbar.shape[2]
+
+    def reset(self) -> None:
+        """Zero the integrator and derivative-filter states."""
+        nb, _, n = self.kbar.shape
+        self.integ = np.zeros((nb, n))
+        self.dfilt = np.zeros((nb, n))
+
+    def step(self, e: np.ndarray, de: np.ndarray) -> np.ndarray:
+        """Torques (n,) or (B, n) for errors e = q_ref - q and de = qd_ref - qd; advances the state by DT."""
+        e2 = np.ascontiguousarray(e, float).reshape(self.integ.shape)
+        de2 = np.ascontiguousarray(de, float).reshape(self.integ.shape)
+        _step(e2, de2, self.integ, self.dfilt, self.kbar, self.scales, self.cons, self.centres, self.inv_w,
+              self.effort, self.beta, DT, self.alpha, self.fuzzy, self.tau, self.gains)
+        return self.tau[0] if self.single else self.tau
+
+    def current_gains(self) -> np.ndarray:
+        """Gains (3, n) or (B, 3, n) used at the last step: rows Kp, Ki, Kd."""
+        return self.gains[0] if self.single else self.gains
+
+    # ---- constructors -----------------------------------------------------------------------
+    @classmethod
+    def pid(cls, robot, gains=DEFAULT_GAINS, **kw) -> Controller:
+        """Plain PID with normalised gains (3,) or (3, n), scaled by the robot's gain units."""
+        g = np.broadcast_to(np.asarray(gains, float).reshape(3, -1), (3, robot.n_dof))
+        return cls(g * gain_units(robot), robot.effort, **kw)
+
+    @classmethod
+    def lfpid(cls, robot, theta: np.ndarray | Theta, **kw) -> Controller:
+        """LF-PID for `robot` from theta (330n,) or its named views."""
+        th = theta if isinstance(theta, Theta) else Theta.unpack(theta, robot.n_dof)
+        if th.n != robot.n_dof:
+            raise LfpidError(f"parameters are for a {th.n}-DOF robot, {robot.name} has {robot.n_dof}")
+        check_finite(th.pack())
+        kbar = softplus(th.kbar) * gain_units(robot)
+        scales = np.clip(th.s, S_MIN, S_MAX) / input_refs(robot)
+        return cls(kbar, robot.effort, scales=scales, consequents=th.c, **kw)
+
+
+def check_finite(theta: np.ndarray) -> None:
+    if not np.all(np.isfinite(theta)):
+        raise LfpidError(f"parameter vector holds {int(np.sum(~np.isfinite(theta)))} NaN or infinite values")
+
+
+def manual_fuzzy_theta(n: int, gains: tuple[float, float, float] = DEFAULT_GAINS) -> Theta:
+    """The textbook fuzzy-PID rule table as zero-order TS consequents ("manual fuzzy-PID" baseline).
+
+    Classical self-tuning fuzzy-PID rules over (|e|, |de|, |I|) with labels N, Z, P:
+    large |e| -> raise Kp, lower Ki (avoid wind-up), lower Kd (fast response);
+    small |e| -> lower Kp, raise Ki (remove offset), raise Kd (damp the approach);
+    large |de| -> raise Kd; large |I| -> lower Ki. Values are in units of the tanh argument.
+    """
+    th = Theta.default(n, gains)
+    r = 0
+    for m0 in range(3):
+        for m1 in range(3):
+            for m2 in range(3):
+                big_e, big_de, big_i = m0 != 1, m1 != 1, m2 != 1
+                dkp = 0.8 if big_e else -0.4
+                dki = (-0.8 if big_e else 0.5) - (0.4 if big_i else 0.0)
+                dkd = (-0.4 if big_e else 0.4) + (0.6 if big_de else 0.0)
+                th.c[:, :, r, 3] = np.array([dkp, dki, dkd])[:, None]
+                r += 1
+    return th

@@ -1,0 +1,81 @@
+"""Tracking metrics of Sec 3.4, with revolute joints in degrees and prismatic joints in millimetres.
+
+For an error trace e (T, n):
+- MAE  = (1/n) sum_i (1/T) sum_t |e_i(t)|       mean over joints of the per-joint time-mean |e|
+- RMSE = sqrt((1/T) sum_t ||e(t)||_2^2)          over the joint-space L2 norm
+- Max  = max_t ||e(t)||_2
+- Std  = standard deviation over t of ||e(t)||_2
+The degree figures use the revolute joints only; prismatic joints (Franka's fingers) get the same
+four figures in mm, never mixed into a degree average.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass
+
+import numpy as np
+
+MM_PER_M = 1000.0
+
+
+@dataclass(frozen=True)
+class Metrics:
+    """MAE/RMSE/Max/Std in degrees over revolute joints, the same in mm over prismatic joints."""
+
+    mae_deg: float
+    rmse_deg: float
+    max_deg: float
+    std_deg: float
+    mae_mm: float | None
+    rmse_mm: float | None
+    max_mm: float | None
+    std_mm: float | None
+    per_joint: list[dict]
+    stable: bool
+    steps: int
+
+    def as_dict(self) -> dict:
+        """JSON-ready: non-finite figures (unstable runs) become None."""
+        def clean(v):
+            if isinstance(v, float) and not math.isfinite(v):
+                return None
+            if isinstance(v, dict):
+                return {k: clean(x) for k, x in v.items()}
+            if isinstance(v, list):
+                return [clean(x) for x in v]
+            return v
+        return clean(asdict(self))
+
+
+def _four(e: np.ndarray) -> tuple[float, float, float, float]:
+    if e.shape[1] == 0 or e.shape[0] == 0:
+        return (math.nan,) * 4
+    norm = np.linalg.norm(e, axis=1)
+    return (float(np.mean(np.abs(e), axis=0).mean()), float(np.sqrt(np.mean(norm ** 2))),
+            float(norm.max()), float(norm.std()))
+
+
+def tracking_metrics(error: np.ndarray, revolute: np.ndarray, stable: bool = True,
+                     joint_names: list[str] | None = None) -> Metrics:
+    """Metrics of an error trace (T, n) in rad / m. An unstable run reports NaN, never a huge number."""
+    error = np.asarray(error, float)
+    revolute = np.asarray(revolute, bool)
+    steps = error.shape[0]
+    if not stable:
+        error = error[:0]
+    deg = np.degrees(error[:, revolute])
+    mm = MM_PER_M * error[:, ~revolute]
+    d = _four(deg)
+    m = _four(mm) if (~revolute).any() else (None,) * 4
+    per_joint = []
+    for i, rev in enumerate(revolute):
+        x = np.degrees(error[:, i]) if rev else MM_PER_M * error[:, i]
+        a = np.abs(x)
+        per_joint.append({
+            "joint": joint_names[i] if joint_names else i, "unit": "deg" if rev else "mm",
+            "mae": float(a.mean()) if a.size else math.nan,
+            "rmse": float(np.sqrt(np.mean(x ** 2))) if a.size else math.nan,
+            "max": float(a.max()) if a.size else math.nan,
+            "std": float(x.std()) if a.size else math.nan,
+        })
+    return Metrics(*d, *m, per_joint=per_joint, stable=stable, steps=steps)

@@ -1,0 +1,57 @@
+"""Params files: the JSON a stage writes for one robot, holding the named views of theta.
+
+    {"format": "lfpid-params/1", "robot": "franka", "n_dof": 9, "joints": [...],
+     "kbar": (3, n) raw base gains (softplus^-1 of the normalised gains),
+     "s": (n, 3) fuzzy input scales, "c": (3, n, R, 4) TS consequents, "source": "..."}
+"""
+from __future__ import annotations
+
+import json
+import os
+
+import numpy as np
+
+from .artifacts import write_json
+from .controller import N_RULES, Theta, check_finite
+from .errors import LfpidError
+from .robots import Robot
+
+FORMAT = "lfpid-params/1"
+
+
+def save_params(path: str | os.PathLike, robot: Robot, theta: Theta, source: str = "", **extra) -> None:
+    """Write theta for `robot` to `path` atomically."""
+    write_json(path, {"format": FORMAT, "robot": robot.name, "urdf": robot.urdf, "n_dof": robot.n_dof,
+                      "joints": [j.name for j in robot.joints], "kbar": theta.kbar, "s": theta.s,
+                      "c": theta.c, "source": source, **extra})
+
+
+def load_params(path: str | os.PathLike, robot: Robot | None = None) -> Theta:
+    """Read and validate a params file; with `robot`, also check that it fits that robot's DOF count."""
+    try:
+        with open(path) as fh:
+            doc = json.load(fh)
+    except FileNotFoundError:
+        raise LfpidError(f"params file {path} does not exist") from None
+    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
+        raise LfpidError(f"params file {path} is not valid JSON: {exc}") from None
+    if not isinstance(doc, dict) or doc.get("format") != FORMAT:
+        raise LfpidError(f"params file {path} is not an {FORMAT} file")
+    try:
+        n = int(doc["n_dof"])
+        arrays = [np.asarray(doc[k], dtype=float) for k in ("kbar", "s", "c")]
+    except (KeyError, TypeError, ValueError) as exc:
+        raise LfpidError(f"params file {path} is malformed: {exc}") from None
+    if robot is not None and n != robot.n_dof:
+        raise LfpidError(f"params file {path} is for a {n}-DOF robot ({doc.get('robot')}), "
+                         f"{robot.name} has {robot.n_dof} movable joints")
+    shapes = [(3, n), (n, 3), (3, n, N_RULES, 4)]
+    for key, arr, shape in zip(("kbar", "s", "c"), arrays, shapes):
+        if arr.shape != shape:
+            raise LfpidError(f"params file {path}: '{key}' has shape {arr.shape}, expected {shape}")
+    theta = Theta(*arrays)
+    try:
+        check_finite(theta.pack())
+    except LfpidError as exc:
+        raise LfpidError(f"params file {path}: {exc}") from None
+    return theta

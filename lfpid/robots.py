@@ -1,0 +1,280 @@
+"""Robot platforms: joint discovery, limits, effort limits and the paper's 10-D physical features.
+
+A `Robot` is everything later stages need to know about one URDF, read from the model itself
+by PyBullet: the movable joints (revolute and prismatic), their limits and effort limits, the
+effective joint inertia at a nominal pose (used to normalise the controller gains, see
+`lfpid.controller`), and the feature vector f of Sec 3.2.1.
+"""
+from __future__ import annotations
+
+import math
+import os
+import xml.etree.ElementTree as ET
+from dataclasses import dataclass, field
+
+import numpy as np
+import pybullet_data
+
+from . import bullet
+from .bullet import pb
+from .errors import LfpidError
+
+#: The paper's three base platforms, by name, as paths inside pybullet_data.
+BASE_ROBOTS: dict[str, str] = {
+    "franka": "franka_panda/panda.urdf",
+    "kuka": "kuka_iiwa/model.urdf",
+    "laikago": "laikago/laikago_toes_zup.urdf",
+}
+
+#: Names of the 10 components of the feature vector f = [n_dof, m_total, I, L, r_com, mu].
+FEATURE_NAMES: tuple[str, ...] = (
+    "n_dof",        # number of movable (revolute + prismatic) joints
+    "m_total",      # kg, total mass of all links including the base
+    "I_xx",         # kg m^2, sum over links of the principal inertia about the link's local x axis
+    "I_yy",         # kg m^2, same about y
+    "I_zz",         # kg m^2, same about z
+    "L_chain",      # m, sum of the joint-origin offsets along the kinematic tree (total link length)
+    "L_reach",      # m, largest distance of a link frame from the base at the nominal pose
+    "r_com",        # m, distance of the whole robot's centre of mass from the base at the nominal pose
+    "mu_friction",  # N m (or N), mean joint friction from the URDF <dynamics friction>
+    "mu_damping",   # N m s/rad (or N s/m), mean joint damping from the URDF <dynamics damping>
+)
+
+_MOVABLE = {pb.JOINT_REVOLUTE: "revolute", pb.JOINT_PRISMATIC: "prismatic"}
+#: Half-range (rad) used for joints the URDF leaves unlimited (lower > upper, or continuous).
+UNLIMITED_HALF_RANGE = math.pi
+
+
+@dataclass(frozen=True)
+class Joint:
+    """One movable joint. Angles in rad, prismatic positions in m, efforts in N m or N."""
+
+    index: int            #: PyBullet joint index
+    name: str
+    type: str             #: "revolute" or "prismatic"
+    lower: float          #: -inf when the URDF gives no limit
+    upper: float          #: +inf when the URDF gives no limit
+    effort: float         #: torque/force limit used for saturation
+    effort_from_urdf: bool  #: False when the URDF gave 0 or none and the fallback was used
+    damping: float        #: joint damping as simulated (see `Robot` on the stability cap)
+    damping_urdf: float   #: joint damping as written in the URDF
+    friction: float       #: joint friction as written in the URDF
+    link: str             #: child link name
+
+    @property
+    def limited(self) -> bool:
+        return math.isfinite(self.lower) and math.isfinite(self.upper)
+
+    @property
+    def revolute(self) -> bool:
+        return self.type == "revolute"
+
+    def span(self) -> tuple[float, float]:
+        """The range references may use: the URDF limits, or +-pi for an unlimited joint."""
+        if self.limited:
+            return self.lower, self.upper
+        return -UNLIMITED_HALF_RANGE, UNLIMITED_HALF_RANGE
+
+
+@dataclass(frozen=True)
+class Robot:
+    """A robot model as read from its URDF (fixed base)."""
+
+    name: str
+    urdf: str
+    joints: tuple[Joint, ...]
+    nominal: np.ndarray = field(repr=False)     #: (n,) nominal pose q_nom
+    inertia: np.ndarray = field(repr=False)     #: (n,) effective inertia diag M(q_nom), kg m^2 or kg
+    features: dict[str, float] = field(repr=False)
+    ee_link: int = -1                            #: hand/flange link index (payload goes here)
+
+    @property
+    def n_dof(self) -> int:
+        return len(self.joints)
+
+    @property
+    def param_dim(self) -> int:
+        from .controller import param_dim
+        return param_dim(self.n_dof)
+
+    @property
+    def joint_indices(self) -> list[int]:
+        return [j.index for j in self.joints]
+
+    @property
+    def effort(self) -> np.ndarray:
+        return np.array([j.effort for j in self.joints])
+
+    @property
+    def damping(self) -> np.ndarray:
+        return np.array([j.damping for j in self.joints])
+
+    @property
+    def friction(self) -> np.ndarray:
+        return np.array([j.friction for j in self.joints])
+
+    @property
+    def revolute(self) -> np.ndarray:
+        return np.array([j.revolute for j in self.joints])
+
+    def feature_vector(self) -> np.ndarray:
+        """f in the order of `FEATURE_NAMES`, shape (10,)."""
+        return np.array([self.features[k] for k in FEATURE_NAMES])
+
+    def load(self, cid: int) -> int:
+        """Load this robot as its own body into client `cid`, ready for torque control."""
+        body = bullet.load(cid, self.urdf, fixed_base=True)
+        for j in self.joints:
+            if j.damping != j.damping_urdf:
+                pb.changeDynamics(body, j.index, jointDamping=j.damping, physicsClientId=cid)
+        bullet.release_motors(cid, body, self.joint_indices)
+        return body
+
+    def info(self) -> dict:
+        """The JSON-ready description printed by `lfpid info`."""
+        return {
+            "name": self.name,
+            "urdf": self.urdf,
+            "n_dof": self.n_dof,
+            "joints": [
+                {"name": j.name, "type": j.type,
+                 "lower": j.lower if j.limited else None, "upper": j.upper if j.limited else None,
+                 "effort": j.effort, "effort_from_urdf": j.effort_from_urdf,
+                 "damping": j.damping_urdf, "friction": j.friction}
+                for j in self.joints
+            ],
+            "features": dict(self.features),
+            "param_dim": self.param_dim,
+        }
+
+
+def resolve_urdf(spec: str) -> tuple[str, str]:
+    """(name, absolute URDF path) for a base-robot name, a path, or a path inside pybullet_data."""
+    if spec in BASE_ROBOTS:
+        return spec, os.path.join(pybullet_data.getDataPath(), BASE_ROBOTS[spec])
+    for candidate in (spec, os.path.join(pybullet_data.getDataPath(), spec)):
+        if os.path.isfile(candidate):
+            return os.path.splitext(os.path.basename(candidate))[0], os.path.abspath(candidate)
+    raise LfpidError(f"unknown robot '{spec}': give one of {', '.join(BASE_ROBOTS)} or a URDF file path")
+
+
+def _check_urdf(path: str) -> None:
+    try:
+        root = ET.parse(path).getroot()
+    except (ET.ParseError, UnicodeDecodeError, OSError) as exc:
+        raise LfpidError(f"{path} is not a URDF file: {exc}") from None
+    if root.tag != "robot":
+        raise LfpidError(f"{path} is not a URDF file: root element is <{root.tag}>, expected <robot>")
+
+
+def _nominal(lo: float, hi: float) -> float:
+    """Zero if it lies well inside the limits, else the point 10 % of the range inside the nearest limit."""
+    if not (math.isfinite(lo) and math.isfinite(hi)):
+        return 0.0
+    margin = 0.1 * (hi - lo)
+    return float(np.clip(0.0, lo + margin, hi - margin))
+
+
+def effort_fallback(cid: int, body: int, joints: list[int], spans: list[tuple[float, float]],
+                    rng: np.random.Generator, samples: int = 32) -> np.ndarray:
+    """Twice the largest static gravity torque over random poses, at least 1 N m: a limit that can hold the robot."""
+    worst = np.zeros(len(joints))
+    zeros = [0.0] * len(joints)
+    for _ in range(samples):
+        q = [float(rng.uniform(lo, hi)) for lo, hi in spans]
+        tau = pb.calculateInverseDynamics(body, q, zeros, zeros, physicsClientId=cid)
+        worst = np.maximum(worst, np.abs(tau))
+    return np.maximum(1.0, 2.0 * worst)
+
+
+def _ee_link(cid: int, body: int, names: list[str]) -> int:
+    """The hand/flange: a link named hand/flange/ee if any, else the deepest link that is no finger."""
+    for key in ("hand", "flange", "ee", "end_effector", "tool"):
+        for i, nm in enumerate(names):
+            if key in nm.lower() and "finger" not in nm.lower():
+                return i
+    depth = []
+    for i in range(len(names)):
+        d, parent = 0, pb.getJointInfo(body, i, physicsClientId=cid)[16]
+        while parent >= 0:
+            d, parent = d + 1, pb.getJointInfo(body, parent, physicsClientId=cid)[16]
+        depth.append(-1 if "finger" in names[i].lower() else d)
+    return int(np.argmax(depth)) if names else -1
+
+
+def load_robot(spec: str, seed: int = 0) -> Robot:
+    """Read a robot from a base-robot name or URDF path. Raises `LfpidError` on bad input."""
+    name, path = resolve_urdf(spec)
+    _check_urdf(path)
+    rng = np.random.default_rng(seed)
+    with bullet.client() as cid:
+        try:
+            body = bullet.load(cid, path, fixed_base=True)
+        except pb.error:
+            raise LfpidError(f"{path}: PyBullet cannot load this URDF") from None
+        infos = [pb.getJointInfo(body, j, physicsClientId=cid) for j in range(pb.getNumJoints(body, physicsClientId=cid))]
+        movable = [i for i in infos if i[2] in _MOVABLE]
+        if not movable:
+            raise LfpidError(f"{path}: the URDF has no movable (revolute or prismatic) joints")
+        idx = [i[0] for i in movable]
+        spans, raw = [], []
+        for i in movable:
+            lo, hi = float(i[8]), float(i[9])
+            if not lo < hi:          # URDFs without limits report lower >= upper
+                lo, hi = -math.inf, math.inf
+            raw.append((lo, hi))
+            spans.append((lo, hi) if math.isfinite(lo) else (-UNLIMITED_HALF_RANGE, UNLIMITED_HALF_RANGE))
+        nominal = np.array([_nominal(lo, hi) for lo, hi in raw])
+        inertia = np.diag(np.array(pb.calculateMassMatrix(body, nominal.tolist(), physicsClientId=cid))).copy()
+        fallback = effort_fallback(cid, body, idx, spans, rng)
+        joints = []
+        for k, i in enumerate(movable):
+            effort = float(i[10])
+            damping = float(i[6])
+            # PyBullet applies joint damping explicitly: above J/dt it flips the velocity's sign each step
+            # and the joint diverges whatever the controller does. Cap it at the stability limit.
+            cap = 0.9 * inertia[k] / bullet.DT
+            joints.append(Joint(
+                index=i[0], name=i[1].decode(), type=_MOVABLE[i[2]], lower=raw[k][0], upper=raw[k][1],
+                effort=effort if effort > 0 else float(fallback[k]), effort_from_urdf=effort > 0,
+                damping=min(damping, cap), damping_urdf=damping, friction=float(i[7]), link=i[12].decode()))
+        link_names = [i[12].decode() for i in infos]
+        ee = _ee_link(cid, body, link_names)
+        features = _features(cid, path, body, idx, nominal, joints, infos)
+    return Robot(name=name, urdf=path, joints=tuple(joints), nominal=nominal, inertia=inertia,
+                 features=features, ee_link=ee)
+
+
+def _features(cid: int, path: str, body: int, idx: list[int], nominal: np.ndarray,
+              joints: list[Joint], infos: list) -> dict[str, float]:
+    """The 10-D feature vector of Sec 3.2.1 (see `FEATURE_NAMES` for each component's definition)."""
+    # With a fixed base PyBullet reports the base mass as 0: read it from a free-floating copy.
+    free = bullet.load(cid, path, fixed_base=False)
+    links = range(-1, pb.getNumJoints(free, physicsClientId=cid))
+    dyn = [pb.getDynamicsInfo(free, li, physicsClientId=cid) for li in links]
+    masses = np.array([d[0] for d in dyn])
+    inertias = np.array([d[2] for d in dyn])
+    pb.removeBody(free, physicsClientId=cid)
+    for j, q in zip(idx, nominal):
+        pb.resetJointState(body, j, float(q), physicsClientId=cid)
+    base_pos = np.array(pb.getBasePositionAndOrientation(body, physicsClientId=cid)[0])
+    frames, coms = [], [base_pos]
+    for li in range(len(infos)):
+        st = pb.getLinkState(body, li, computeForwardKinematics=True, physicsClientId=cid)
+        coms.append(np.array(st[0]))
+        frames.append(np.array(st[4]))
+    com = (masses[:, None] * np.array(coms)).sum(0) / max(masses.sum(), 1e-12)
+    chain = sum(float(np.linalg.norm(i[14])) for i in infos)
+    reach = max((float(np.linalg.norm(f - base_pos)) for f in frames), default=0.0)
+    return {
+        "n_dof": float(len(joints)),
+        "m_total": float(masses.sum()),
+        "I_xx": float(inertias[:, 0].sum()),
+        "I_yy": float(inertias[:, 1].sum()),
+        "I_zz": float(inertias[:, 2].sum()),
+        "L_chain": chain,
+        "L_reach": reach,
+        "r_com": float(np.linalg.norm(com - base_pos)),
+        "mu_friction": float(np.mean([j.friction for j in joints])),
+        "mu_damping": float(np.mean([j.damping_urdf for j in joints])),
+    }

@@ -1,0 +1,156 @@
+"""The one closed-loop rollout engine: PyBullet DIRECT at 240 Hz, torque control, seeded references.
+
+Every stage (labelling, meta evaluation, PPO, the robustness sweep) simulates through `rollout`.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Protocol
+
+import numpy as np
+
+from . import bullet
+from .bullet import pb
+from .controller import OMEGA_C, Controller, gain_units
+from .metrics import Metrics, tracking_metrics
+from .robots import Robot
+
+#: Reference ranges of Sec 3.4: amplitude (rad), frequency (Hz).
+AMPLITUDE = (0.2, 0.8)
+FREQUENCY = (0.1, 0.5)
+#: Share of a joint's range a reference may use (keeps clear of the limit stops).
+RANGE_USE = 0.9
+#: A rollout is declared unstable once an error exceeds this (rad, or m for prismatic joints) or
+#: a state is not finite. PyBullet clamps joint speeds at 100 rad/s, so blow-ups stay finite.
+DIVERGED_RAD, DIVERGED_M = math.pi, 0.5
+
+
+@dataclass(frozen=True)
+class Reference:
+    """q_ref,i(t) = A_i sin(2 pi f_i t + phi_i) + q0_i, all arrays of shape (n,)."""
+
+    amplitude: np.ndarray
+    frequency: np.ndarray
+    phase: np.ndarray
+    offset: np.ndarray
+
+    def at(self, t: float | np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(q_ref, qd_ref) at time(s) t (s); shapes (n,) or (T, n)."""
+        t = np.asarray(t, float)[..., None]
+        w = 2 * np.pi * self.frequency
+        arg = w * t + self.phase
+        return self.amplitude * np.sin(arg) + self.offset, self.amplitude * w * np.cos(arg)
+
+
+def random_reference(robot: Robot, rng: np.random.Generator,
+                     amplitude: tuple[float, float] = AMPLITUDE,
+                     frequency: tuple[float, float] = FREQUENCY) -> Reference:
+    """Random sinusoids of Sec 3.4, scaled and offset so that they stay inside every joint's limits.
+
+    Amplitudes are drawn in rad; a joint whose usable half-range is smaller (e.g. Franka's 4 cm
+    fingers, in m) gets its amplitude scaled into the range: A_i <- A_i / 0.8 * half-range.
+    """
+    n = robot.n_dof
+    a = rng.uniform(*amplitude, size=n)
+    f = rng.uniform(*frequency, size=n)
+    phi = rng.uniform(0, 2 * np.pi, size=n)
+    lo, hi = np.array([j.span() for j in robot.joints]).T
+    half = RANGE_USE * (hi - lo) / 2
+    a = np.where(a > half, a / amplitude[1] * half, a)
+    offset = np.clip(robot.nominal, lo + (hi - lo) * (1 - RANGE_USE) / 2 + a, hi - (hi - lo) * (1 - RANGE_USE) / 2 - a)
+    return Reference(a, f, phi, offset)
+
+
+class Disturbance(Protocol):
+    """Hook for the disturbance scenarios: prepared once per episode, applied before every step."""
+
+    def setup(self, cid: int, body: int, robot: Robot) -> None: ...
+
+    def apply(self, cid: int, body: int, step: int) -> None: ...
+
+
+@dataclass
+class Trace:
+    """What a rollout measured. Arrays (T, n) in rad or m; `steps` < requested when it diverged."""
+
+    q_ref: np.ndarray
+    q: np.ndarray
+    tau: np.ndarray
+    gains: np.ndarray | None
+    stable: bool
+    steps: int
+    revolute: np.ndarray = field(repr=False)
+
+    @property
+    def error(self) -> np.ndarray:
+        return self.q_ref - self.q
+
+    @property
+    def t(self) -> np.ndarray:
+        return np.arange(self.steps) * bullet.DT
+
+    def metrics(self) -> Metrics:
+        return tracking_metrics(self.error, self.revolute, stable=self.stable)
+
+
+def rollout(robot: Robot, controller: Controller, reference: Reference, steps: int,
+            actuation: str = "torque", disturbance: Disturbance | None = None,
+            record_gains: bool = False, cid: int | None = None) -> Trace:
+    """Run the closed loop for `steps` control periods from the reference's initial state.
+
+    actuation: "torque" applies Eq. 1 as joint torque (TORQUE_CONTROL), saturated at the effort
+    limit. "position" hands PyBullet's POSITION_CONTROL the scheduled gains, normalised by the
+    gain units (positionGain = Kp dt^2 / J_eff, velocityGain = Kd dt / J_eff), with the integral
+    term folded into the target; the alternative the paper's appendix describes.
+    """
+    if actuation not in ("torque", "position"):
+        raise ValueError(f"actuation must be 'torque' or 'position', not {actuation!r}")
+    if cid is None:
+        with bullet.client() as own:
+            return rollout(robot, controller, reference, steps, actuation, disturbance, record_gains, own)
+    body = robot.load(cid)
+    joints = robot.joint_indices
+    n = robot.n_dof
+    q_ref, qd_ref = reference.at(np.arange(steps) * bullet.DT)
+    for k, j in enumerate(joints):
+        pb.resetJointState(body, j, q_ref[0, k], qd_ref[0, k], physicsClientId=cid)
+    if disturbance is not None:
+        disturbance.setup(cid, body, robot)
+    controller.reset()
+    limit = np.where(robot.revolute, DIVERGED_RAD, DIVERGED_M)
+    q_log = np.empty((steps, n))
+    tau_log = np.empty((steps, n))
+    gain_log = np.empty((steps, 3, n)) if record_gains else None
+    j_eff = gain_units(robot)[2] / OMEGA_C if actuation == "position" else None
+    effort = robot.effort.tolist()
+    stable, done = True, steps
+    for t in range(steps):
+        states = pb.getJointStates(body, joints, physicsClientId=cid)
+        q = np.fromiter((s[0] for s in states), float, n)
+        qd = np.fromiter((s[1] for s in states), float, n)
+        e = q_ref[t] - q
+        q_log[t] = q
+        if not (np.all(np.isfinite(q)) and np.all(np.abs(e) < limit)):
+            stable, done = False, t
+            break
+        tau = controller.step(e, qd_ref[t] - qd)
+        tau_log[t] = tau
+        if gain_log is not None:
+            gain_log[t] = controller.current_gains()
+        if actuation == "torque":
+            pb.setJointMotorControlArray(body, joints, pb.TORQUE_CONTROL, forces=tau.tolist(), physicsClientId=cid)
+        else:
+            g = controller.current_gains()
+            target = q_ref[t] + g[1] * controller.integ.reshape(-1) / np.maximum(g[0], 1e-9)
+            pb.setJointMotorControlArray(
+                body, joints, pb.POSITION_CONTROL, targetPositions=target.tolist(),
+                targetVelocities=qd_ref[t].tolist(), forces=effort,
+                positionGains=np.clip(g[0] * bullet.DT ** 2 / j_eff, 0, 1).tolist(),
+                velocityGains=np.clip(g[2] * bullet.DT / j_eff, 0, 1).tolist(), physicsClientId=cid)
+        if disturbance is not None:
+            disturbance.apply(cid, body, t)
+        pb.stepSimulation(physicsClientId=cid)
+    pb.removeBody(body, physicsClientId=cid)
+    return Trace(q_ref[:done], q_log[:done], tau_log[:done], None if gain_log is None else gain_log[:done],
+                 stable, done, robot.revolute)
