@@ -1,0 +1,43 @@
+# The README's two commands: `make book` (the book at PROFILE, default `default`) and `make test`.
+# Both create .venv from environment.lock first when it is missing or out of date.
+PROFILE ?= default
+SEED ?= 0
+PYTHON ?= python3.11
+VENV := .venv
+PY := $(VENV)/bin/python
+STAMP := $(VENV)/.installed
+
+.PHONY: setup book notebooks html test unit lock clean
+
+setup: $(STAMP)
+
+$(STAMP): environment.lock pyproject.toml
+	test -x $(PY) || $(PYTHON) -m venv $(VENV)
+	$(PY) -m pip install --quiet --require-hashes --no-deps -r environment.lock
+	$(PY) -m pip install --quiet --no-deps --no-build-isolation -e .
+	$(PY) -m ipykernel install --sys-prefix --name lfpid --display-name "lfpid (.venv)" >/dev/null
+	touch $@
+
+notebooks: setup
+	$(PY) -m lfpid.book --profile $(PROFILE) --seed $(SEED)
+
+html: setup
+	$(VENV)/bin/jupyter-book build . --toc book/_toc.yml -W -n --keep-going
+
+book: notebooks
+	$(MAKE) html
+
+unit: setup
+	$(PY) -m pytest tests
+
+test: unit
+	$(MAKE) book PROFILE=smoke SEED=0
+
+# Regenerate environment.lock from requirements.in (fully pinned, hashed). torch is the CPU
+# build that lies in /opt/wheels on these machines (pip's find-links), hence its +cpu pin.
+lock:
+	$(PY) -m piptools compile --generate-hashes --allow-unsafe --strip-extras --no-emit-index-url \
+	  --no-emit-find-links -o environment.lock requirements.in
+
+clean:
+	rm -rf _build .build book/executed

@@ -1,0 +1,21 @@
+# jupyter-book (v1) configuration. The notebooks are executed by papermill beforehand
+# (python -m lfpid.book), so the book itself never executes anything.
+title: "LF-PID: a reproduction"
+author: lfpid developers
+copyright: "2026"
+only_build_toc_files: true
+exclude_patterns: [.venv, .build, artifacts, _build, notebooks, tests, "**.ipynb_checkpoints"]
+execute:
+  execute_notebooks: "off"
+sphinx:
+  config:
+    numfig: true
+    html_show_copyright: false
+    nb_output_stderr: remove
+    suppress_warnings: ["mystnb.unknown_mime_type"]
+parse:
+  myst_enable_extensions: [amsmath, dollarmath, colon_fence, deflist]
+html:
+  use_repository_button: false
+  use_issues_button: false
+  use_edit_page_button: false

@@ -1,0 +1,68 @@
+"""Figures of the book. Each function returns a matplotlib Figure and draws only what it is given."""
+from __future__ import annotations
+
+import matplotlib.pyplot as plt
+import numpy as np
+
+from .controller import PARTITION, Controller, Partition, Theta
+
+INPUT_LABELS = (r"$s_e e / e_{ref}$", r"$s_{\dot e} \dot e / \dot e_{ref}$", r"$s_I \int e / I_{ref}$")
+MF_LABELS = ("N", "Z", "P")
+
+
+def memberships(partition: Partition = PARTITION, span: float = 2.0) -> plt.Figure:
+    """The shared Gaussian partitions of the three fuzzy inputs."""
+    x = np.linspace(-span, span, 401)
+    fig, axes = plt.subplots(1, 3, figsize=(10, 2.6), sharey=True)
+    for d, ax in enumerate(axes):
+        mu = partition.membership(x, d)
+        for m in range(mu.shape[1]):
+            ax.plot(x, mu[:, m], label=MF_LABELS[m])
+        ax.set_xlabel(INPUT_LABELS[d])
+    axes[0].set_ylabel("membership")
+    axes[0].legend(frameon=False)
+    fig.tight_layout()
+    return fig
+
+
+def gain_surface(robot, theta: Theta, joint: int, span: float = 2.0, points: int = 61) -> plt.Figure:
+    """K(e, de) / Kbar - 1 for Kp, Ki, Kd of one joint, integral state zero, on the normalised inputs."""
+    ctl = Controller.lfpid(robot, theta)
+    g = np.linspace(-span, span, points)
+    e_n, de_n = np.meshgrid(g, g)
+    refs = 1.0 / ctl.scales[0, joint]          # physical error that maps to normalised input 1
+    batch = e_n.size
+    n = robot.n_dof
+    grid = Controller(np.repeat(ctl.kbar, batch, 0), np.full((batch, n), np.inf),
+                      scales=np.repeat(ctl.scales, batch, 0), consequents=np.repeat(ctl.cons, batch, 0),
+                      derivative_cutoff_hz=None)
+    e = np.zeros((batch, n))
+    de = np.zeros((batch, n))
+    e[:, joint], de[:, joint] = e_n.ravel() * refs[0], de_n.ravel() * refs[1]
+    grid.step(e, de)
+    rel = grid.current_gains()[:, :, joint] / ctl.kbar[0, :, joint] - 1.0
+    fig, axes = plt.subplots(1, 3, figsize=(11, 3.2), sharey=True)
+    for k, (ax, name) in enumerate(zip(axes, ("K_p", "K_i", "K_d"))):
+        im = ax.contourf(e_n, de_n, rel[:, k].reshape(e_n.shape), levels=21, cmap="RdBu_r", vmin=-0.5, vmax=0.5)
+        ax.set_title(rf"${name}/\bar {name[0]}_{{{name[2]}}} - 1$")
+        ax.set_xlabel(INPUT_LABELS[0])
+    axes[0].set_ylabel(INPUT_LABELS[1])
+    fig.colorbar(im, ax=axes, shrink=0.9)
+    return fig
+
+
+def tracking_errors(traces: dict[str, dict], unit: str = "deg") -> plt.Figure:
+    """Per robot (rows), the revolute-joint error norm ||e(t)|| over time for each controller."""
+    robots = list(traces)
+    fig, axes = plt.subplots(len(robots), 1, figsize=(9, 2.3 * len(robots)), squeeze=False)
+    for ax, name in zip(axes[:, 0], robots):
+        for label, tr in traces[name].items():
+            e = np.degrees(tr.error[:, tr.revolute])
+            ax.plot(tr.t, np.linalg.norm(e, axis=1), label=label, lw=1)
+        ax.set_ylabel(rf"$\|e\|$ ({unit})")
+        ax.set_title(name, loc="left", fontsize=10)
+        ax.set_yscale("log")
+    axes[-1, 0].set_xlabel("time (s)")
+    axes[0, 0].legend(frameon=False, ncol=3)
+    fig.tight_layout()
+    return fig

@@ -1,0 +1,194 @@
+# ---
+# jupyter:
+#   jupytext:
+#     text_representation:
+#       extension: .py
+#       format_name: percent
+#   kernelspec:
+#     display_name: lfpid (.venv)
+#     language: python
+#     name: lfpid
+# ---
+
+# %% [markdown]
+# # Platforms and the LF-PID controller
+#
+# This chapter introduces the three base robots of the paper (Sec 4.1) as this code reads them
+# from their URDFs, the fuzzy machinery of the LF-PID (Sec 3.1), and a first closed-loop
+# comparison: a plain PID, Ziegler-Nichols and a hand-set LF-PID tracking the random sinusoids of
+# Sec 3.4 on each platform, in torque control at 240 Hz.
+
+# %% tags=["parameters"]
+profile = "default"
+seed = 0
+artifacts = "artifacts"
+
+# %%
+import numpy as np
+import pandas as pd
+
+from lfpid import plots
+from lfpid.baselines import ziegler_nichols
+from lfpid.book import Chapter
+from lfpid.controller import Controller, manual_fuzzy_theta, gain_units
+from lfpid.robots import FEATURE_NAMES, load_robot
+from lfpid.simulation import random_reference, rollout
+
+ch = Chapter("01_platforms", profile, seed, artifacts)
+ch.banner()
+
+# %% [markdown]
+# ## The three platforms
+#
+# Franka Panda (9 DOF, of which 2 prismatic fingers), KUKA LBR iiwa (7 DOF) and Laikago
+# (12 DOF, base fixed), each loaded by PyBullet from the URDF that `pybullet_data` ships. The
+# joint table lists what the controller needs per joint: type, limits (Laikago's URDF gives none),
+# effort limit, and the effective inertia $M_{ii}(q_{nom})$ that sets the joint's gain unit.
+
+# %%
+robots = {name: load_robot(name) for name in ch.sizes["robots"]}
+rows = []
+for name, r in robots.items():
+    units = gain_units(r)
+    for j, J, kp in zip(r.joints, r.inertia, units[0]):
+        rows.append({"robot": name, "joint": j.name, "type": j.type,
+                     "lower": j.lower, "upper": j.upper, "effort": j.effort,
+                     "damping (URDF)": j.damping_urdf, "damping (sim)": j.damping,
+                     "M_ii(q_nom)": J, "Kp unit": kp})
+joints = pd.DataFrame(rows)
+joints.to_csv(ch.dir / "joints.csv", index=False)
+joints.style.format(precision=4).hide(axis="index")
+
+# %% [markdown]
+# Two facts of the simulator show in this table. Laikago's URDF has no joint limits
+# (PyBullet reports lower > upper), so its references use $\pm\pi$. KUKA's URDF gives every joint
+# a damping of 0.5 N m s/rad; PyBullet applies joint damping explicitly, and on the last link
+# ($M_{77}$ = {glue:text}`kuka-m77:.4f` kg m$^2$) that flips the sign of the velocity every step, so
+# the joint diverges under any controller. The loader caps the simulated damping at the stability
+# limit $0.9\,M_{ii}/\Delta t$ and records both values.
+#
+# The 10-D physical feature vector $\mathbf f = [n_{dof}, m_{total}, \mathbf I, \mathbf L,
+# \mathbf r_{com}, \boldsymbol\mu]$ of Sec 3.2.1, computed from each model:
+
+# %%
+ch.glue("kuka-m77", float(robots["kuka"].inertia[-1]) if "kuka" in robots else float("nan"))
+features = pd.DataFrame({name: r.features for name, r in robots.items()}).loc[list(FEATURE_NAMES)]
+features.to_csv(ch.dir / "features.csv")
+features.style.format(precision=4)
+
+# %% [markdown]
+# The components: number of movable joints; total mass of all links including the base (kg);
+# the sums over links of the principal inertias about each link's local axes (kg m$^2$); the total
+# length of the kinematic tree (sum of joint-origin offsets) and the largest distance of a link
+# frame from the base at the nominal pose (m); the distance of the robot's centre of mass from the
+# base (m); mean joint friction and damping from the URDF. Franka weighs
+# {glue:text}`franka-mass:.1f` kg here (paper: 18 kg), Laikago {glue:text}`laikago-mass:.1f` kg
+# (paper: 25 kg).
+
+# %%
+ch.glue("franka-mass", robots["franka"].features["m_total"] if "franka" in robots else float("nan"))
+ch.glue("laikago-mass", robots["laikago"].features["m_total"] if "laikago" in robots else float("nan"))
+
+# %% [markdown]
+# ## The fuzzy partitions and the gain-scheduling surface
+#
+# Every joint of every robot shares the same three Gaussian memberships per input
+# ({numref}`fig-partitions`); what differs per joint are the input scales $s$, which map the
+# joint's error state onto these partitions, and the Takagi-Sugeno consequents.
+
+# %%
+ch.glue("fig-partitions", plots.memberships())
+
+# %% [markdown]
+# ```{glue:figure} fig-partitions
+# :name: fig-partitions
+#
+# Shared Gaussian partitions (N, Z, P) of the three normalised fuzzy inputs: error, error rate,
+# integral of error. Their product gives the $R = 27$ rule activations.
+# ```
+#
+# With the textbook rule table of the manual fuzzy-PID baseline as consequents (large error:
+# raise $K_p$, lower $K_i$ and $K_d$; small error: the opposite; fast error: raise $K_d$), the
+# gains of Franka's shoulder joint are scheduled over the error plane as in
+# {numref}`fig-surface`. Every correction stays inside $\pm\beta = \pm 50\,\%$ of the base gain.
+
+# %%
+franka = robots.get("franka", next(iter(robots.values())))
+hand_set = manual_fuzzy_theta(franka.n_dof)
+ch.glue("fig-surface", plots.gain_surface(franka, hand_set, joint=1))
+
+# %% [markdown]
+# ```{glue:figure} fig-surface
+# :name: fig-surface
+#
+# Gain-scheduling surface of the hand-set LF-PID on Franka's joint 2: relative correction
+# $K/\bar K - 1$ of each gain over normalised error and error rate (integral state zero).
+# ```
+#
+# ## PID, Ziegler-Nichols and a hand-set LF-PID on each platform
+#
+# Three controllers track the same random sinusoids ($A \in [0.2, 0.8]$ rad scaled into the
+# joint limits, $f \in [0.1, 0.5]$ Hz) on each robot: the plain PID with the default normalised
+# gains ($k_p = 1$, $k_i = 0.05$, $k_d = 2$: a critically damped loop at
+# $\omega_c = 40$ rad/s on every joint), Ziegler-Nichols tuned per joint by the ultimate-gain
+# experiment, and the hand-set LF-PID (the same base gains, scheduled by the rule table above).
+# Errors of revolute joints are in degrees; Franka's fingers are reported separately in mm.
+
+# %%
+controllers = {
+    "PID": lambda r: Controller.pid(r),
+    "Z-N": lambda r: ziegler_nichols(r, seed=seed).controller(r),
+    "LF-PID (hand-set)": lambda r: Controller.lfpid(r, manual_fuzzy_theta(r.n_dof)),
+}
+rng = np.random.default_rng(seed)
+references = {name: [random_reference(r, rng) for _ in range(ch.sizes["references"])] for name, r in robots.items()}
+results, traces = [], {}
+for name, r in robots.items():
+    traces[name] = {}
+    for label, make in controllers.items():
+        ctl = make(r)
+        for k, ref in enumerate(references[name]):
+            tr = rollout(r, ctl, ref, ch.sizes["steps"])
+            m = tr.metrics()
+            results.append({"robot": name, "controller": label, "reference": k, "stable": m.stable,
+                            "MAE (deg)": m.mae_deg, "RMSE (deg)": m.rmse_deg, "Max (deg)": m.max_deg,
+                            "Std (deg)": m.std_deg, "MAE fingers (mm)": m.mae_mm})
+            if k == 0:
+                traces[name][label] = tr
+results = pd.DataFrame(results)
+results.to_csv(ch.dir / "tracking.csv", index=False)
+table = results.groupby(["robot", "controller"], sort=False).mean(numeric_only=True).drop(columns="reference")
+table.style.format(precision=3, na_rep="-")
+
+# %% [markdown]
+# Mean over the references of each figure of Sec 3.4. {numref}`fig-tracking` shows the error norm
+# over time for the first reference.
+
+# %%
+ch.glue("fig-tracking", plots.tracking_errors(traces))
+summary = {f"{rb}/{c}": float(v) for (rb, c), v in table["MAE (deg)"].items()}
+for (rb, c), v in table["MAE (deg)"].items():
+    ch.glue(f"mae-{rb}-{c.split()[0].lower()}", float(v))
+_ = ch.summary({"mae_deg": summary, "stable": bool(results["stable"].all()),
+            "steps": ch.sizes["steps"], "references": ch.sizes["references"]})
+
+# %% [markdown]
+# ```{glue:figure} fig-tracking
+# :name: fig-tracking
+#
+# Revolute-joint tracking error norm $\|e(t)\|$ (degrees, log scale) of PID, Z-N and the hand-set
+# LF-PID on each platform, first reference trajectory.
+# ```
+#
+# On Franka the plain PID reaches an MAE of {glue:text}`mae-franka-pid:.3f`°, Z-N
+# {glue:text}`mae-franka-z-n:.3f`° and the hand-set LF-PID {glue:text}`mae-franka-lf-pid:.3f`°;
+# on Laikago {glue:text}`mae-laikago-pid:.3f`°, {glue:text}`mae-laikago-z-n:.3f`° and
+# {glue:text}`mae-laikago-lf-pid:.3f`°. A hand-set rule table is no tuning: these are starting
+# points, and what the labelling stage's optimiser makes of the same structure is the subject of
+# the next chapters.
+#
+# **Ziegler-Nichols on a sampled rigid joint.** The ultimate-gain experiment raises a P-only gain
+# until the oscillation stops decaying. On a rigid joint simulated at 240 Hz that happens near the
+# discrete stability limit (period $T_u \approx 2\Delta t$), so the classic table prescribes gains
+# set by the sampling rate rather than by the plant, and the tuned loop is checked and backed off
+# until stable. Its errors are an honest result of the heuristic, not a tuned baseline.
