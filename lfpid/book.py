@@ -67,7 +67,10 @@ def run_book(profile: str, seed: int, root: Path = ROOT, artifacts: Path | None 
         keys.pop(stage, None)
         write_json(keys_file, keys)
         converted, partial = build / f"{stage}.ipynb", build / f"{stage}.executed.ipynb"
-        jupytext.write(jupytext.read(src), converted)
+        nb = jupytext.read(src)
+        nb.metadata["kernelspec"] = {"name": kernel, "language": "python", "display_name": f"{kernel} (.venv)"}
+        nb.metadata["language_info"] = {"name": "python"}
+        jupytext.write(nb, converted)
         try:
             papermill.execute_notebook(
                 str(converted), str(partial), kernel_name=kernel, cwd=str(root), progress_bar=False,

@@ -15,11 +15,13 @@ Gain units. A 0.01 kg m^2 wrist and a 4 kg m^2 shoulder cannot share gain bounds
 gain in theta is dimensionless and multiplied by a per-joint unit built from the joint's
 effective inertia J (diagonal of M(q_nom)), its damping b and friction f:
 
-    J_eff = J + b / omega_c + f / (omega_c^2 e_ref)
-    Kp = kp * J_eff omega_c^2,   Ki = ki * J_eff omega_c^3,   Kd = kd * J_eff omega_c
+    Kp = kp * (J omega_c^2 + b omega_c + f / e_ref)     stiffness that moves J, b and f at omega_c
+    Ki = ki * (J omega_c^2 + b omega_c + f / e_ref) * omega_c
+    Kd = kd * J omega_c                                 the plant's own damping b adds to Kd
 
-omega_c is a closed-loop bandwidth well inside the 240 Hz discrete stability limit, so kp = 1,
-kd = 2 is a critically damped loop on every joint of every robot.
+omega_c is a closed-loop bandwidth well inside the 240 Hz discrete stability limit: kp = 1,
+kd = 2 is a critically damped loop on every joint of every robot, and (Kd + b) dt / J stays
+below 2 (the explicit-damping stability bound) even on a light wrist with heavy joint damping.
 
 The parameter vector theta (dimension 330 n) is laid out as in the paper:
 [Kbar (3n: p_1..p_n, i_1..i_n, d_1..d_n), s (3n: e_1, de_1, I_1, e_2, ...), c (12nR: (3, n, R, 4))]
@@ -118,10 +120,9 @@ def inv_softplus(y: np.ndarray) -> np.ndarray:
 
 
 def gain_units(robot) -> np.ndarray:
-    """Per-joint gain units (3, n): [J_eff w^2, J_eff w^3, J_eff w] in N m/rad, N m/(rad s), N m s/rad."""
-    e_ref = error_ref(robot)
-    j_eff = robot.inertia + robot.damping / OMEGA_C + robot.friction / (OMEGA_C ** 2 * e_ref)
-    return np.stack([j_eff * OMEGA_C ** 2, j_eff * OMEGA_C ** 3, j_eff * OMEGA_C])
+    """Per-joint gain units (3, n) for Kp, Ki, Kd in N m/rad, N m/(rad s), N m s/rad (N/m ... if prismatic)."""
+    stiffness = robot.inertia * OMEGA_C ** 2 + robot.damping * OMEGA_C + robot.friction / error_ref(robot)
+    return np.stack([stiffness, stiffness * OMEGA_C, robot.inertia * OMEGA_C])
 
 
 def error_ref(robot) -> np.ndarray:

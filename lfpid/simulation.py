@@ -12,7 +12,7 @@ import numpy as np
 
 from . import bullet
 from .bullet import pb
-from .controller import OMEGA_C, Controller, gain_units
+from .controller import Controller
 from .metrics import Metrics, tracking_metrics
 from .robots import Robot
 
@@ -21,9 +21,11 @@ AMPLITUDE = (0.2, 0.8)
 FREQUENCY = (0.1, 0.5)
 #: Share of a joint's range a reference may use (keeps clear of the limit stops).
 RANGE_USE = 0.9
-#: A rollout is declared unstable once an error exceeds this (rad, or m for prismatic joints) or
-#: a state is not finite. PyBullet clamps joint speeds at 100 rad/s, so blow-ups stay finite.
+#: A rollout is declared unstable once an error exceeds DIVERGED_* (rad, or m for prismatic
+#: joints), a speed exceeds DIVERGED_SPEED_* (rad/s, m/s), or a state is not finite. PyBullet clamps
+#: joint speeds at 100 rad/s, so a discrete-time blow-up shows as bounded chatter at that clamp.
 DIVERGED_RAD, DIVERGED_M = math.pi, 0.5
+DIVERGED_SPEED_RAD, DIVERGED_SPEED_M = 50.0, 5.0
 
 
 @dataclass(frozen=True)
@@ -101,7 +103,7 @@ def rollout(robot: Robot, controller: Controller, reference: Reference, steps: i
 
     actuation: "torque" applies Eq. 1 as joint torque (TORQUE_CONTROL), saturated at the effort
     limit. "position" hands PyBullet's POSITION_CONTROL the scheduled gains, normalised by the
-    gain units (positionGain = Kp dt^2 / J_eff, velocityGain = Kd dt / J_eff), with the integral
+    joint inertia (positionGain = Kp dt^2 / J, velocityGain = Kd dt / J), with the integral
     term folded into the target; the alternative the paper's appendix describes.
     """
     if actuation not in ("torque", "position"):
@@ -119,10 +121,10 @@ def rollout(robot: Robot, controller: Controller, reference: Reference, steps: i
         disturbance.setup(cid, body, robot)
     controller.reset()
     limit = np.where(robot.revolute, DIVERGED_RAD, DIVERGED_M)
+    speed_limit = np.where(robot.revolute, DIVERGED_SPEED_RAD, DIVERGED_SPEED_M)
     q_log = np.empty((steps, n))
     tau_log = np.empty((steps, n))
     gain_log = np.empty((steps, 3, n)) if record_gains else None
-    j_eff = gain_units(robot)[2] / OMEGA_C if actuation == "position" else None
     effort = robot.effort.tolist()
     stable, done = True, steps
     for t in range(steps):
@@ -131,7 +133,7 @@ def rollout(robot: Robot, controller: Controller, reference: Reference, steps: i
         qd = np.fromiter((s[1] for s in states), float, n)
         e = q_ref[t] - q
         q_log[t] = q
-        if not (np.all(np.isfinite(q)) and np.all(np.abs(e) < limit)):
+        if not (np.all(np.abs(e) < limit) and np.all(np.abs(qd) < speed_limit)):  # NaN fails too
             stable, done = False, t
             break
         tau = controller.step(e, qd_ref[t] - qd)
@@ -146,8 +148,8 @@ def rollout(robot: Robot, controller: Controller, reference: Reference, steps: i
             pb.setJointMotorControlArray(
                 body, joints, pb.POSITION_CONTROL, targetPositions=target.tolist(),
                 targetVelocities=qd_ref[t].tolist(), forces=effort,
-                positionGains=np.clip(g[0] * bullet.DT ** 2 / j_eff, 0, 1).tolist(),
-                velocityGains=np.clip(g[2] * bullet.DT / j_eff, 0, 1).tolist(), physicsClientId=cid)
+                positionGains=np.clip(g[0] * bullet.DT ** 2 / robot.inertia, 0, 1).tolist(),
+                velocityGains=np.clip(g[2] * bullet.DT / robot.inertia, 0, 1).tolist(), physicsClientId=cid)
         if disturbance is not None:
             disturbance.apply(cid, body, t)
         pb.stepSimulation(physicsClientId=cid)

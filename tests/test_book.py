@@ -1,0 +1,37 @@
+import pytest
+
+from lfpid.book import run_book
+
+NOTEBOOK = '''# %% tags=["parameters"]
+profile = "smoke"
+seed = 0
+artifacts = "artifacts"
+
+# %%
+print("seed is", seed)
+{extra}
+'''
+
+
+def _root(tmp_path, extra=""):
+    (tmp_path / "notebooks").mkdir(exist_ok=True)
+    (tmp_path / "notebooks" / "01_demo.py").write_text(NOTEBOOK.format(extra=extra))
+    return tmp_path
+
+
+def test_runs_once_then_skips_until_something_changes(tmp_path):
+    root = _root(tmp_path)
+    assert run_book("smoke", 3, root=root) == ["01_demo"]
+    assert (root / "book" / "executed" / "01_demo.ipynb").exists()
+    assert "seed is 3" in (root / "book" / "executed" / "01_demo.ipynb").read_text()
+    assert run_book("smoke", 3, root=root) == []                 # nothing changed
+    assert run_book("smoke", 4, root=root) == ["01_demo"]        # another seed
+    _root(tmp_path, extra="x = 1")
+    assert run_book("smoke", 4, root=root) == ["01_demo"]        # the notebook changed
+
+
+def test_a_failing_notebook_fails_the_build(tmp_path):
+    root = _root(tmp_path, extra="raise RuntimeError('boom')")
+    with pytest.raises(SystemExit, match="01_demo failed.*boom"):
+        run_book("smoke", 0, root=root)
+    assert not (root / "book" / "executed" / "01_demo.ipynb").exists()

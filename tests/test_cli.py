@@ -1,0 +1,92 @@
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from lfpid.controller import Theta
+from lfpid.params import load_params, save_params
+
+
+def lfpid(*args):
+    p = subprocess.run([sys.executable, "-m", "lfpid.cli", *args], capture_output=True, text=True, timeout=300)
+    return p.returncode, p.stdout, p.stderr
+
+
+def assert_clean_error(code, out, err, match):
+    assert code == 2, (code, out, err)
+    lines = [line for line in err.splitlines() if line.strip()]
+    assert len(lines) == 1 and "Traceback" not in err and match in lines[0], err
+
+
+def test_info_json():
+    code, out, _ = lfpid("info", "franka", "--json")
+    d = json.loads(out)
+    assert code == 0 and d["param_dim"] == 2970 and d["n_dof"] == 9 and len(d["features"]) == 10
+    assert {"name", "type", "lower", "upper", "effort"} <= set(d["joints"][0])
+    assert d["joints"][7]["type"] == "prismatic"
+
+
+def test_evaluate_json_with_params_file(tmp_path, robots):
+    r = robots["kuka"]
+    path = tmp_path / "kuka.json"
+    save_params(path, r, Theta.default(r.n_dof), source="test")
+    code, out, err = lfpid("evaluate", "kuka", "--params", str(path), "--steps", "240", "--json")
+    assert code == 0, err
+    d = json.loads(out)
+    assert d["controller"] == "lfpid" and d["stable"] is True and len(d["per_joint"]) == 7
+    assert all(isinstance(d[k], float) for k in ("mae_deg", "rmse_deg", "max_deg", "std_deg"))
+    # zero consequents: the plain PID with the same base gains (the params file stores them through
+    # softplus^-1, so the gains agree to rounding; the exact reduction is tested in test_controller)
+    code, out_pid, _ = lfpid("evaluate", "kuka", "--controller", "pid", "--steps", "240", "--json")
+    assert json.loads(out_pid)["mae_deg"] == pytest.approx(d["mae_deg"], rel=1e-9)
+
+
+def test_params_file_round_trip(tmp_path, robots):
+    r = robots["franka"]
+    th = Theta.unpack(np.random.default_rng(0).normal(size=r.param_dim), r.n_dof)
+    save_params(tmp_path / "p.json", r, th)
+    np.testing.assert_array_equal(load_params(tmp_path / "p.json", r).pack(), th.pack())
+
+
+@pytest.fixture
+def franka_params(tmp_path, robots):
+    path = tmp_path / "franka.json"
+    save_params(path, robots["franka"], Theta.default(9))
+    return path
+
+
+def test_params_for_another_dof_count_refused(franka_params):
+    assert_clean_error(*lfpid("evaluate", "kuka", "--params", str(franka_params)), "9-DOF")
+
+
+def test_nan_in_params_refused(tmp_path, franka_params):
+    doc = json.loads(franka_params.read_text())
+    doc["kbar"][0][0] = float("nan")
+    bad = tmp_path / "nan.json"
+    bad.write_text(json.dumps(doc))          # json writes the NaN token
+    assert_clean_error(*lfpid("evaluate", "franka", "--params", str(bad)), "NaN")
+
+
+@pytest.mark.parametrize("content,match", [
+    (None, "unknown robot"),
+    ("not a urdf at all", "not a URDF"),
+    ('<robot name="x"><link name="a"/></robot>', "no movable"),
+])
+def test_bad_robot_inputs(tmp_path, content, match):
+    target = "no-such-robot"
+    if content is not None:
+        target = str(tmp_path / "bad.urdf")
+        (tmp_path / "bad.urdf").write_text(content)
+    for verb in ("info", "evaluate"):
+        assert_clean_error(*lfpid(verb, target), match)
+
+
+def test_bad_params_file_and_usage(tmp_path):
+    junk = tmp_path / "junk.json"
+    junk.write_text("{not json")
+    assert_clean_error(*lfpid("evaluate", "kuka", "--params", str(junk)), "not valid JSON")
+    assert_clean_error(*lfpid("evaluate", "kuka", "--params", str(tmp_path / "missing.json")), "does not exist")
+    assert_clean_error(*lfpid("evaluate", "kuka", "--controller", "lfpid"), "needs --params")
+    assert_clean_error(*lfpid("evaluate", "kuka", "--controller", "bogus"), "invalid choice")

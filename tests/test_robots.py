@@ -1,0 +1,73 @@
+import math
+import re
+
+import numpy as np
+import pytest
+
+from lfpid.errors import LfpidError
+from lfpid.robots import FEATURE_NAMES, load_robot, resolve_urdf
+
+
+def test_base_platforms(robots):
+    f, k, lk = robots["franka"], robots["kuka"], robots["laikago"]
+    assert (f.n_dof, k.n_dof, lk.n_dof) == (9, 7, 12)
+    assert [j.type for j in f.joints].count("prismatic") == 2
+    assert "hand" in _link_name(f, f.ee_link)
+
+
+def _link_name(robot, index):
+    from lfpid import bullet
+    with bullet.client() as cid:
+        body = bullet.load(cid, robot.urdf)
+        return bullet.pb.getJointInfo(body, index, physicsClientId=cid)[12].decode()
+
+
+def test_features_have_ten_named_finite_components(robots):
+    for r in robots.values():
+        f = r.feature_vector()
+        assert f.shape == (10,) and np.all(np.isfinite(f)) and list(r.features) == list(FEATURE_NAMES)
+        assert r.features["n_dof"] == r.n_dof and r.features["m_total"] > 0
+    # the base link counts: PyBullet reports 0 kg for a fixed base
+    assert robots["franka"].features["m_total"] == pytest.approx(17.96, abs=0.01)
+
+
+def test_unlimited_joints_are_handled(robots):
+    lk = robots["laikago"]
+    assert not any(j.limited for j in lk.joints)
+    assert all(j.span() == (-math.pi, math.pi) for j in lk.joints)
+    assert np.all(lk.nominal == 0)
+
+
+def test_zero_effort_urdf_gets_a_physical_fallback(tmp_path):
+    _, src = resolve_urdf("kuka")
+    text = re.sub(r'effort="[0-9.]+"', 'effort="0"', open(src).read())
+    urdf = tmp_path / "kuka_zero_effort.urdf"
+    urdf.write_text(text.replace('filename="meshes', f'filename="{src.rsplit("/", 1)[0]}/meshes'))
+    r = load_robot(str(urdf))
+    assert r.n_dof == 7 and not any(j.effort_from_urdf for j in r.joints)
+    assert all(j.effort >= 1.0 and math.isfinite(j.effort) for j in r.joints)
+    # the fallback must be able to hold the arm against gravity: the shoulder needs tens of N m
+    assert r.joints[1].effort > 20
+
+
+def test_damping_above_the_explicit_stability_limit_is_capped(robots):
+    last = robots["kuka"].joints[-1]
+    assert last.damping_urdf == 0.5 and last.damping < last.damping_urdf
+
+
+def test_path_inside_pybullet_data_resolves():
+    assert load_robot("kuka_iiwa/model.urdf").n_dof == 7
+
+
+@pytest.mark.parametrize("content,match", [
+    (None, "unknown robot"),
+    ("this is not xml", "not a URDF"),
+    ("<sdf><model/></sdf>", "not a URDF"),
+    ('<robot name="x"><link name="a"/></robot>', "no movable"),
+])
+def test_bad_robots_are_refused(tmp_path, content, match):
+    path = tmp_path / "r.urdf"
+    if content is not None:
+        path.write_text(content)
+    with pytest.raises(LfpidError, match=match):
+        load_robot(str(path) if content is not None else "no-such-robot")
