@@ -4,7 +4,7 @@ title: "LF-PID: a reproduction"
 author: lfpid developers
 copyright: "2026"
 only_build_toc_files: true
-exclude_patterns: [.venv, .build, artifacts, _build, notebooks, tests, "**.ipynb_checkpoints"]
+exclude_patterns: [".*", ".*/**", .venv, .build, artifacts, _build, notebooks, tests, "**.ipynb_checkpoints"]
 execute:
   execute_notebooks: "off"
 sphinx:

@@ -71,7 +71,7 @@ joints.style.format(precision=4).hide(axis="index")
 # \mathbf r_{com}, \boldsymbol\mu]$ of Sec 3.2.1, computed from each model:
 
 # %%
-ch.glue("kuka-m77", float(robots["kuka"].inertia[-1]) if "kuka" in robots else float("nan"))
+ch.glue("kuka-m77", float(robots["kuka"].inertia[-1]))
 features = pd.DataFrame({name: r.features for name, r in robots.items()}).loc[list(FEATURE_NAMES)]
 features.to_csv(ch.dir / "features.csv")
 features.style.format(precision=4)
@@ -85,9 +85,9 @@ features.style.format(precision=4)
 # {glue:text}`franka-mass:.1f` kg here (paper: 18 kg), Laikago {glue:text}`laikago-mass:.1f` kg
 # (paper: 25 kg).
 
-# %%
-ch.glue("franka-mass", robots["franka"].features["m_total"] if "franka" in robots else float("nan"))
-ch.glue("laikago-mass", robots["laikago"].features["m_total"] if "laikago" in robots else float("nan"))
+# %% tags=["remove-input"]
+ch.glue("franka-mass", robots["franka"].features["m_total"])
+ch.glue("laikago-mass", robots["laikago"].features["m_total"])
 
 # %% [markdown]
 # ## The fuzzy partitions and the gain-scheduling surface
@@ -113,7 +113,7 @@ ch.glue("fig-partitions", plots.memberships())
 # {numref}`fig-surface`. Every correction stays inside $\pm\beta = \pm 50\,\%$ of the base gain.
 
 # %%
-franka = robots.get("franka", next(iter(robots.values())))
+franka = robots["franka"]
 hand_set = manual_fuzzy_theta(franka.n_dof)
 ch.glue("fig-surface", plots.gain_surface(franka, hand_set, joint=1))
 
@@ -133,6 +133,15 @@ ch.glue("fig-surface", plots.gain_surface(franka, hand_set, joint=1))
 # $\omega_c = 40$ rad/s on every joint), Ziegler-Nichols tuned per joint by the ultimate-gain
 # experiment, and the hand-set LF-PID (the same base gains, scheduled by the rule table above).
 # Errors of revolute joints are in degrees; Franka's fingers are reported separately in mm.
+#
+# All three share the PID implementation of `lfpid.controller`, with two additions the paper
+# leaves open. *Anti-windup by conditional integration*: while the torque saturates at the effort
+# limit in the direction the error pushes, the integrator holds, and $|K_i \int e|$ never exceeds
+# the effort limit; otherwise a saturated joint (Franka's 12 N m wrists) winds up and overshoots
+# once it leaves saturation. *Derivative on measurement with a low-pass*: $\dot e = \dot q_{ref} -
+# \dot q$ uses the simulator's joint velocity, so a reference jump gives no derivative kick, and a
+# first-order filter at 60 Hz keeps the derivative path from amplifying the step-to-step chatter a
+# 240 Hz loop can excite, at a phase lag of about 6 degrees at $\omega_c$ (6.4 Hz).
 
 # %%
 controllers = {
