@@ -8,9 +8,10 @@ integrator removes, and with it a weak P loop sags instead of oscillating. The c
 gives Kp = 0.6 K_u, Ki = 1.2 K_u / T_u, Kd = 0.075 K_u T_u.
 
 On a rigid joint sampled at 240 Hz the ultimate gain is set by the sampling, not by the plant
-(the P loop of an undamped inertia only loses stability when Kp dt^2 / J reaches 4), so the table
-lands close to the discrete stability limit. The tuned gains are therefore checked in a closed-loop
-tracking run and all three halved until that run is stable; the back-off is reported.
+(the P loop of an undamped inertia only loses stability when Kp dt^2 / J reaches 4), so T_u comes
+out near two control periods and the table lands close to the discrete stability limit. The tuned
+gains are therefore checked in closed-loop tracking runs, falling back to the standard more
+conservative rules (`RULES`) and finally to less integral action; what was used is reported.
 """
 from __future__ import annotations
 
@@ -32,11 +33,12 @@ BISECTIONS = 12
 
 @dataclass
 class ZNResult:
-    """Gains (3, n) in physical units, K_u (n,), T_u (n,) in s, and the back-off factor applied."""
+    """Gains (3, n) in physical units, K_u (n,), T_u (n,) in s, the rule used and the Ki back-off."""
 
     gains: np.ndarray
     ku: np.ndarray
     tu: np.ndarray
+    rule: str
     backoff: float
     stable: bool
 
@@ -102,20 +104,49 @@ def ultimate_gain(robot: Robot, k: int, cid: int) -> tuple[float, float]:
     return float(ku), float(p if np.isfinite(p) else period)
 
 
-def ziegler_nichols(robot: Robot, seed: int = 0, check_steps: int = 960) -> ZNResult:
-    """Classic Z-N gains for every joint of `robot`, backed off until a tracking run is stable."""
+#: Tuning rules tried in order, as (Kp / K_u, Ti / T_u, Td / T_u): classic Z-N first, then the
+#: standard more conservative variants.
+RULES: dict[str, tuple[float, float, float]] = {
+    "classic": (0.6, 0.5, 0.125),
+    "some-overshoot": (0.33, 0.5, 0.33),
+    "no-overshoot": (0.2, 0.5, 0.33),
+    "tyreus-luyben": (1 / 2.2, 2.2, 1 / 6.3),
+}
+
+
+def ziegler_nichols(robot: Robot, seed: int = 0, check_steps: int = 2400, checks: int = 3) -> ZNResult:
+    """Z-N gains for every joint of `robot` from K_u and T_u, checked on `checks` tracking runs of
+    `check_steps` on references drawn from `seed`.
+
+    The first rule of `RULES` whose gains keep every check run stable is taken. If none does, the
+    last rule's loop is slowed down: its bandwidth is scaled by c = 1/2, 1/4, ... as
+    (Kp, Ki, Kd) -> (c^2 Kp, c^3 Ki, c Kd), until the runs are stable (`backoff` = c). Scaling all
+    three gains alike would not do: on an inertia the loop needs Kp Kd > J Ki, which a uniformly
+    smaller set violates sooner; the bandwidth scaling keeps the loop's shape and relaxes that bound.
+    """
     n = robot.n_dof
     ku, tu = np.empty(n), np.empty(n)
     with bullet.client() as cid:
         pb.setGravity(0, 0, 0, physicsClientId=cid)
         for k in range(n):
             ku[k], tu[k] = ultimate_gain(robot, k, cid)
-    gains = np.stack([0.6 * ku, 1.2 * ku / tu, 0.075 * ku * tu])
-    ref = random_reference(robot, np.random.default_rng(seed))
-    backoff = 1.0
+    rng = np.random.default_rng(seed)
+    refs = [random_reference(robot, rng) for _ in range(checks)]
+
+    def stable(gains: np.ndarray) -> bool:
+        ctl = Controller(gains, robot.effort)
+        return all(rollout(robot, ctl, ref, check_steps, cid=cid).stable for ref in refs)
+
     with bullet.client() as cid:
-        for _ in range(30):
-            if rollout(robot, Controller(gains * backoff, robot.effort), ref, check_steps, cid=cid).stable:
-                return ZNResult(gains * backoff, ku, tu, backoff, True)
+        for rule, (a, ti, td) in RULES.items():
+            kp = a * ku
+            gains = np.stack([kp, kp / (ti * tu), kp * td * tu])
+            if stable(gains):
+                return ZNResult(gains, ku, tu, rule, 1.0, True)
+        backoff = 1.0
+        for _ in range(12):
             backoff *= 0.5
-    return ZNResult(gains * backoff, ku, tu, backoff, False)
+            trial = gains * np.array([backoff ** 2, backoff ** 3, backoff])[:, None]
+            if stable(trial):
+                return ZNResult(trial, ku, tu, rule, backoff, True)
+    return ZNResult(trial, ku, tu, rule, backoff, False)

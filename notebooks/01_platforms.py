@@ -144,9 +144,10 @@ ch.glue("fig-surface", plots.gain_surface(franka, hand_set, joint=1))
 # 240 Hz loop can excite, at a phase lag of about 6 degrees at $\omega_c$ (6.4 Hz).
 
 # %%
+zn = {name: ziegler_nichols(r, seed=seed) for name, r in robots.items()}
 controllers = {
     "PID": lambda r: Controller.pid(r),
-    "Z-N": lambda r: ziegler_nichols(r, seed=seed).controller(r),
+    "Z-N": lambda r: zn[r.name].controller(r),
     "LF-PID (hand-set)": lambda r: Controller.lfpid(r, manual_fuzzy_theta(r.n_dof)),
 }
 rng = np.random.default_rng(seed)
@@ -166,12 +167,21 @@ for name, r in robots.items():
                 traces[name][label] = tr
 results = pd.DataFrame(results)
 results.to_csv(ch.dir / "tracking.csv", index=False)
-table = results.groupby(["robot", "controller"], sort=False).mean(numeric_only=True).drop(columns="reference")
+groups = results.groupby(["robot", "controller"], sort=False)
+table = groups.mean(numeric_only=True).drop(columns=["reference", "stable"])
+table.insert(0, "stable runs", groups["stable"].sum().astype(int).astype(str) + "/" + groups.size().astype(str))
 table.style.format(precision=3, na_rep="-")
 
 # %% [markdown]
-# Mean over the references of each figure of Sec 3.4. {numref}`fig-tracking` shows the error norm
-# over time for the first reference.
+# Each figure of Sec 3.4 is the mean over the stable runs; "stable runs" counts the references on
+# which the loop did not diverge (an error beyond $\pi$ or a joint speed beyond 50 rad/s).
+# {numref}`fig-tracking` shows the error norm over time for the first reference. How the
+# Ziegler-Nichols gains came about, per robot:
+
+# %%
+pd.DataFrame({name: {"rule": z.rule, "bandwidth back-off": z.backoff, "stable on its checks": z.stable,
+                     "K_u / unit (median)": float(np.median(z.ku / gain_units(robots[name])[0])),
+                     "T_u / dt (median)": float(np.median(z.tu * 240))} for name, z in zn.items()}).T
 
 # %%
 ch.glue("fig-tracking", plots.tracking_errors(traces))
@@ -199,5 +209,7 @@ _ = ch.summary({"mae_deg": summary, "stable": bool(results["stable"].all()),
 # **Ziegler-Nichols on a sampled rigid joint.** The ultimate-gain experiment raises a P-only gain
 # until the oscillation stops decaying. On a rigid joint simulated at 240 Hz that happens near the
 # discrete stability limit (period $T_u \approx 2\Delta t$), so the classic table prescribes gains
-# set by the sampling rate rather than by the plant, and the tuned loop is checked and backed off
-# until stable. Its errors are an honest result of the heuristic, not a tuned baseline.
+# set by the sampling rate rather than by the plant. The tuned loop is checked on three references;
+# where the classic rule diverges, the standard conservative variants are tried and finally the
+# loop's bandwidth is backed off (table above). Even so, a check on three references does not
+# guarantee stability on others: the heuristic's errors and divergences are a result, not a bug.
