@@ -43,8 +43,8 @@ def _parser() -> argparse.ArgumentParser:
 
 def _print(obj: dict, as_json: bool) -> None:
     if as_json:
-        from .artifacts import _clean
-        print(json.dumps(_clean(obj), indent=1))
+        from .artifacts import jsonable
+        print(json.dumps(jsonable(obj), indent=1))
         return
     for k, v in obj.items():
         if isinstance(v, (list, dict)):

@@ -15,6 +15,8 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
+from .artifacts import jsonable
+
 MM_PER_M = 1000.0
 
 
@@ -36,15 +38,7 @@ class Metrics:
 
     def as_dict(self) -> dict:
         """JSON-ready: non-finite figures (unstable runs) become None."""
-        def clean(v):
-            if isinstance(v, float) and not math.isfinite(v):
-                return None
-            if isinstance(v, dict):
-                return {k: clean(x) for k, x in v.items()}
-            if isinstance(v, list):
-                return [clean(x) for x in v]
-            return v
-        return clean(asdict(self))
+        return jsonable(asdict(self))
 
 
 def _four(e: np.ndarray) -> tuple[float, float, float, float]:
