@@ -23,7 +23,7 @@ from . import bullet
 from .bullet import pb
 from .controller import Controller, gain_units
 from .robots import Robot
-from .simulation import random_reference, rollout
+from .simulation import Plant, random_reference, rollout
 
 #: Duration of one P-only probe (control periods) and the search range of the normalised gain.
 PROBE_STEPS = 180
@@ -46,9 +46,9 @@ class ZNResult:
         return Controller(self.gains, robot.effort)
 
 
-def _probe(robot: Robot, cid: int, k: int, kp: float) -> tuple[bool, float]:
+def _probe(plant: Plant, k: int, kp: float) -> tuple[bool, float]:
     """P-only run of joint k with gain kp (physical). Returns (sustained-or-growing, period in s)."""
-    body = robot.load(cid)
+    robot, cid, body = plant.robot, plant.cid, plant.body
     joints = robot.joint_indices
     hold = Controller.pid(robot)
     hold.kbar[0, :, k] = (kp, 0.0, 0.0)
@@ -57,8 +57,7 @@ def _probe(robot: Robot, cid: int, k: int, kp: float) -> tuple[bool, float]:
     lo, hi = robot.joints[k].span()
     step = 0.002 * (hi - lo)
     q0[k] = np.clip(q0[k] + step, lo, hi)
-    for j, q in zip(joints, q0):
-        pb.resetJointState(body, j, q, 0.0, physicsClientId=cid)
+    plant.reset(q0, np.zeros_like(q0))
     err = np.empty(PROBE_STEPS)
     diverged = False
     for t in range(PROBE_STEPS):
@@ -73,7 +72,6 @@ def _probe(robot: Robot, cid: int, k: int, kp: float) -> tuple[bool, float]:
         tau = hold.step(e, -qd)
         pb.setJointMotorControlArray(body, joints, pb.TORQUE_CONTROL, forces=tau.tolist(), physicsClientId=cid)
         pb.stepSimulation(physicsClientId=cid)
-    pb.removeBody(body, physicsClientId=cid)
     if diverged:
         return True, 2 * bullet.DT
     third = PROBE_STEPS // 3
@@ -84,23 +82,23 @@ def _probe(robot: Robot, cid: int, k: int, kp: float) -> tuple[bool, float]:
     return bool(late >= 1.02 * early), float(period)
 
 
-def ultimate_gain(robot: Robot, k: int, cid: int) -> tuple[float, float]:
+def ultimate_gain(plant: Plant, k: int) -> tuple[float, float]:
     """(K_u, T_u) of joint k: the smallest proportional gain at which the P loop stops decaying."""
-    unit = gain_units(robot)[0, k]
+    unit = gain_units(plant.robot)[0, k]
     lo, hi = np.log(GAIN_RANGE[0]), np.log(GAIN_RANGE[1])
-    growing, period = _probe(robot, cid, k, unit * np.exp(hi))
+    growing, period = _probe(plant, k, unit * np.exp(hi))
     if not growing:
         return unit * np.exp(hi), period
     for _ in range(BISECTIONS):
         mid = 0.5 * (lo + hi)
-        g, p = _probe(robot, cid, k, unit * np.exp(mid))
+        g, p = _probe(plant, k, unit * np.exp(mid))
         if g:
             hi, period = mid, p
         else:
             lo = mid
     ku = unit * np.exp(hi)
     # The period at the boundary itself: probe just below it, where the oscillation is clean.
-    _, p = _probe(robot, cid, k, unit * np.exp(lo))
+    _, p = _probe(plant, k, unit * np.exp(lo))
     return float(ku), float(p if np.isfinite(p) else period)
 
 
@@ -128,16 +126,18 @@ def ziegler_nichols(robot: Robot, seed: int = 0, check_steps: int = 2400, checks
     ku, tu = np.empty(n), np.empty(n)
     with bullet.client() as cid:
         pb.setGravity(0, 0, 0, physicsClientId=cid)
+        plant = Plant(robot, cid)
         for k in range(n):
-            ku[k], tu[k] = ultimate_gain(robot, k, cid)
+            ku[k], tu[k] = ultimate_gain(plant, k)
     rng = np.random.default_rng(seed)
     refs = [random_reference(robot, rng) for _ in range(checks)]
 
     def stable(gains: np.ndarray) -> bool:
         ctl = Controller(gains, robot.effort)
-        return all(rollout(robot, ctl, ref, check_steps, cid=cid).stable for ref in refs)
+        return all(rollout(robot, ctl, ref, check_steps, plant=plant).stable for ref in refs)
 
     with bullet.client() as cid:
+        plant = Plant(robot, cid)
         for rule, (a, ti, td) in RULES.items():
             kp = a * ku
             gains = np.stack([kp, kp / (ti * tu), kp * td * tu])

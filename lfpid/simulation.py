@@ -72,6 +72,22 @@ class Disturbance(Protocol):
     def apply(self, cid: int, body: int, step: int) -> None: ...
 
 
+class Plant:
+    """A robot loaded once into a client. Loading a URDF costs 25-150 ms, more than a 2000-step
+    rollout, so rollouts reset the joint states of a kept body instead of reloading it."""
+
+    def __init__(self, robot: Robot, cid: int):
+        self.robot, self.cid = robot, cid
+        self.body = robot.load(cid)
+
+    def reset(self, q: np.ndarray, qd: np.ndarray) -> None:
+        for k, j in enumerate(self.robot.joint_indices):
+            pb.resetJointState(self.body, j, float(q[k]), float(qd[k]), physicsClientId=self.cid)
+
+    def close(self) -> None:
+        pb.removeBody(self.body, physicsClientId=self.cid)
+
+
 @dataclass
 class Trace:
     """What a rollout measured. Arrays (T, n) in rad or m; `steps` < requested when it diverged."""
@@ -98,25 +114,33 @@ class Trace:
 
 def rollout(robot: Robot, controller: Controller, reference: Reference, steps: int,
             actuation: str = "torque", disturbance: Disturbance | None = None,
-            record_gains: bool = False, cid: int | None = None) -> Trace:
+            record_gains: bool = False, cid: int | None = None, plant: Plant | None = None) -> Trace:
     """Run the closed loop for `steps` control periods from the reference's initial state.
 
     actuation: "torque" applies Eq. 1 as joint torque (TORQUE_CONTROL), saturated at the effort
     limit. "position" hands PyBullet's POSITION_CONTROL the scheduled gains, normalised by the
     joint inertia (positionGain = Kp dt^2 / J, velocityGain = Kd dt / J), with the integral
     term folded into the target; the alternative the paper's appendix describes.
+
+    Give `plant` to reuse a loaded body, or `cid` to load one into that client for this run only;
+    with neither, the run gets a client of its own.
     """
     if actuation not in ("torque", "position"):
         raise ValueError(f"actuation must be 'torque' or 'position', not {actuation!r}")
-    if cid is None:
-        with bullet.client() as own:
-            return rollout(robot, controller, reference, steps, actuation, disturbance, record_gains, own)
-    body = robot.load(cid)
+    if plant is None:
+        if cid is None:
+            with bullet.client() as own:
+                return rollout(robot, controller, reference, steps, actuation, disturbance, record_gains, own)
+        plant = Plant(robot, cid)
+        try:
+            return rollout(robot, controller, reference, steps, actuation, disturbance, record_gains, plant=plant)
+        finally:
+            plant.close()
+    cid, body = plant.cid, plant.body
     joints = robot.joint_indices
     n = robot.n_dof
     q_ref, qd_ref = reference.at(np.arange(steps) * bullet.DT)
-    for k, j in enumerate(joints):
-        pb.resetJointState(body, j, q_ref[0, k], qd_ref[0, k], physicsClientId=cid)
+    plant.reset(q_ref[0], qd_ref[0])
     if disturbance is not None:
         disturbance.setup(cid, body, robot)
     controller.reset()
@@ -153,6 +177,5 @@ def rollout(robot: Robot, controller: Controller, reference: Reference, steps: i
         if disturbance is not None:
             disturbance.apply(cid, body, t)
         pb.stepSimulation(physicsClientId=cid)
-    pb.removeBody(body, physicsClientId=cid)
     return Trace(q_ref[:done], q_log[:done], tau_log[:done], None if gain_log is None else gain_log[:done],
                  stable, done, robot.revolute)

@@ -45,3 +45,16 @@ def test_position_actuation_runs(robots):
     assert tr.stable and np.isfinite(tr.metrics().mae_deg)
     with pytest.raises(ValueError):
         rollout(r, Controller.pid(r), random_reference(r, np.random.default_rng(0)), 10, actuation="velocity")
+
+
+def test_reused_plant_gives_the_same_trace_as_a_fresh_load(robots):
+    from lfpid import bullet
+    from lfpid.simulation import Plant
+    r = robots["franka"]
+    ref = random_reference(r, np.random.default_rng(2))
+    fresh = rollout(r, Controller.pid(r), ref, 300)
+    with bullet.client() as cid:
+        plant = Plant(r, cid)
+        rollout(r, Controller.pid(r, (3.0, 0.1, 1.0)), random_reference(r, np.random.default_rng(9)), 300, plant=plant)
+        reused = rollout(r, Controller.pid(r), ref, 300, plant=plant)
+    np.testing.assert_array_equal(fresh.q, reused.q)
