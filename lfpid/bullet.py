@@ -58,6 +58,14 @@ def load(cid: int, urdf: str, fixed_base: bool = True) -> int:
                            physicsClientId=cid)
 
 
-def release_motors(cid: int, body: int, joints: list[int]) -> None:
-    """Switch off PyBullet's default velocity motors so that TORQUE_CONTROL applies pure torques."""
-    pb.setJointMotorControlArray(body, joints, pb.VELOCITY_CONTROL, forces=[0.0] * len(joints), physicsClientId=cid)
+def release_motors(cid: int, body: int, joints: list[int], friction: list[float] | None = None) -> None:
+    """Replace PyBullet's default velocity motors (which would hold every joint) by joint friction.
+
+    PyBullet ignores a URDF's <dynamics friction> in multibodies (measured: a spinning joint decays
+    the same with friction 0 and 0.5 N m). Coulomb friction is emulated the standard way, by a
+    velocity motor with target 0 whose force is capped at the friction torque; with friction 0 the
+    motor is off and TORQUE_CONTROL applies pure torques.
+    """
+    forces = [0.0] * len(joints) if friction is None else [float(f) for f in friction]
+    pb.setJointMotorControlArray(body, joints, pb.VELOCITY_CONTROL, targetVelocities=[0.0] * len(joints),
+                                 forces=forces, physicsClientId=cid)

@@ -58,7 +58,7 @@ class Joint:
     effort_from_urdf: bool  #: False when the URDF gave 0 or none and the fallback was used
     damping: float        #: joint damping as simulated (see `Robot` on the stability cap)
     damping_urdf: float   #: joint damping as written in the URDF
-    friction: float       #: joint friction as written in the URDF
+    friction: float       #: joint (Coulomb) friction from the URDF, applied as in `bullet.release_motors`
     link: str             #: child link name
 
     @property
@@ -127,7 +127,7 @@ class Robot:
         for j in self.joints:
             if j.damping != j.damping_urdf:
                 pb.changeDynamics(body, j.index, jointDamping=j.damping, physicsClientId=cid)
-        bullet.release_motors(cid, body, self.joint_indices)
+        bullet.release_motors(cid, body, self.joint_indices, friction=self.friction.tolist())
         return body
 
     def info(self) -> dict:

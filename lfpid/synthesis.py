@@ -1,0 +1,236 @@
+"""Physics-constrained robot synthesis (Algorithm 1) and the validity checks of Sec 3.3.1 / App B.
+
+Each variant is written as its own URDF, so that PyBullet's simulation *and* its dynamics queries
+(`calculateMassMatrix`, `calculateInverseDynamics`, which ignore `changeDynamics`, bullet3 #4809)
+see the variant. Per variant, with factors drawn once for the whole robot:
+
+- link masses x alpha_mass ~ U(0.9, 1.1)
+- link inertia tensors x alpha_inertia ~ U(0.85, 1.15) (a positive scale keeps a tensor positive
+  definite and within the triangle inequality; both are checked anyway)
+- link lengths x alpha_length ~ U(0.95, 1.05): every joint origin and every link's centre of mass
+  offset is scaled (meshes are not: nothing touches anything)
+- joint friction mu ~ U(0.05, 0.15) and damping beta ~ U(0.05, 0.2), written into each movable
+  joint's <dynamics>.
+"""
+from __future__ import annotations
+
+import math
+import os
+import xml.etree.ElementTree as ET
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+import numpy as np
+
+from . import bullet
+from .artifacts import read_json, write_json
+from .bullet import pb
+from .errors import LfpidError
+from .robots import Robot, load_robot
+from .simulation import random_reference
+
+#: Perturbation ranges of Algorithm 1.
+RANGES = {"mass": (0.9, 1.1), "length": (0.95, 1.05), "inertia": (0.85, 1.15),
+          "friction": (0.05, 0.15), "damping": (0.05, 0.2)}
+#: Check settings of App B.1-B.2.
+PD_CONFIGS, PD_EPS = 100, 1e-6
+DRIFT_STEPS, DRIFT_LIMIT = 1000, 0.01
+INERTIA_KEYS = ("ixx", "ixy", "ixz", "iyy", "iyz", "izz")
+
+
+@dataclass(frozen=True)
+class Factors:
+    """The perturbation of one variant: three scale factors and two absolute joint values."""
+
+    mass: float = 1.0
+    length: float = 1.0
+    inertia: float = 1.0
+    friction: float | None = None   #: N m; None keeps the URDF's values
+    damping: float | None = None    #: N m s/rad; None keeps the URDF's values
+
+    @classmethod
+    def draw(cls, rng: np.random.Generator) -> Factors:
+        return cls(**{k: float(rng.uniform(*RANGES[k])) for k in ("mass", "length", "inertia", "friction", "damping")})
+
+
+def _scale_xyz(el: ET.Element | None, f: float) -> None:
+    if el is not None and "xyz" in el.attrib:
+        el.set("xyz", " ".join(repr(float(v) * f) for v in el.get("xyz").split()))
+
+
+def inertia_is_physical(tensor: np.ndarray) -> bool:
+    """Positive definite with principal moments satisfying the triangle inequality."""
+    w = np.linalg.eigvalsh(tensor)
+    return bool(w.min() > 0 and w[0] + w[1] >= w[2] * (1 - 1e-9))
+
+
+def write_variant(base_urdf: str, factors: Factors, out: str | os.PathLike) -> dict:
+    """Write the perturbed URDF of `base_urdf` to `out`; return what was applied and checked per link."""
+    try:
+        tree = ET.parse(base_urdf)
+    except (ET.ParseError, OSError) as exc:
+        raise LfpidError(f"{base_urdf} is not a URDF file: {exc}") from None
+    root = tree.getroot()
+    base_dir = os.path.dirname(os.path.abspath(base_urdf))
+    valid = []
+    for link in root.iter("link"):
+        inertial = link.find("inertial")
+        if inertial is None:
+            continue
+        mass = inertial.find("mass")
+        if mass is not None:
+            mass.set("value", repr(float(mass.get("value")) * factors.mass))
+        _scale_xyz(inertial.find("origin"), factors.length)
+        inertia = inertial.find("inertia")
+        if inertia is not None:
+            vals = {k: float(inertia.get(k, 0.0)) * factors.inertia for k in INERTIA_KEYS}
+            for k, v in vals.items():
+                inertia.set(k, repr(v))
+            t = np.array([[vals["ixx"], vals["ixy"], vals["ixz"]], [vals["ixy"], vals["iyy"], vals["iyz"]],
+                          [vals["ixz"], vals["iyz"], vals["izz"]]])
+            valid.append(inertia_is_physical(t))
+    for joint in root.iter("joint"):
+        _scale_xyz(joint.find("origin"), factors.length)
+        if joint.get("type") in ("revolute", "prismatic", "continuous") and (
+                factors.friction is not None or factors.damping is not None):
+            dyn = joint.find("dynamics")
+            if dyn is None:
+                dyn = ET.SubElement(joint, "dynamics")
+            if factors.friction is not None:
+                dyn.set("friction", repr(factors.friction))
+            if factors.damping is not None:
+                dyn.set("damping", repr(factors.damping))
+    for mesh in root.iter("mesh"):   # meshes resolve from the base robot's folder
+        name = mesh.get("filename", "")
+        rel = name[len("package://"):] if name.startswith("package://") else name
+        if not os.path.isabs(rel):
+            mesh.set("filename", os.path.join(base_dir, rel))
+    out = Path(out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    tmp = out.with_suffix(".tmp")
+    tree.write(tmp, xml_declaration=True, encoding="utf-8")
+    os.replace(tmp, out)
+    return {"inertia_physical": bool(all(valid))}
+
+
+def mass_matrix_check(robot: Robot, rng: np.random.Generator, cid: int, body: int,
+                      configs: int = PD_CONFIGS) -> dict:
+    """min over `configs` random poses within limits of lambda_min(M(q)) (App B.1)."""
+    spans = [j.span() for j in robot.joints]
+    worst = math.inf
+    for _ in range(configs):
+        q = [float(rng.uniform(lo, hi)) for lo, hi in spans]
+        m = np.array(pb.calculateMassMatrix(body, q, physicsClientId=cid))
+        worst = min(worst, float(np.linalg.eigvalsh(m).min()))
+    return {"passed": bool(worst > PD_EPS), "value": worst}
+
+
+def joint_limit_check(robot: Robot, rng: np.random.Generator, samples: int = 20) -> dict:
+    """Limits are ordered (or absent) and random references stay inside them with margin (m or rad)."""
+    lo, hi = np.array([j.span() for j in robot.joints]).T
+    t = np.linspace(0, 20, 2000)
+    margin = math.inf
+    for _ in range(samples):
+        q, _ = random_reference(robot, rng).at(t)
+        margin = min(margin, float(np.min(np.minimum(q - lo, hi - q))))
+    ordered = all(j.lower < j.upper for j in robot.joints if j.limited)
+    return {"passed": bool(ordered and margin >= 0), "value": margin}
+
+
+def energy_drift_check(robot: Robot, cid: int, body: int, steps: int = DRIFT_STEPS) -> dict:
+    """Relative energy drift over `steps` at rest under gravity compensation, zero input (App B.2).
+
+    E = 1/2 qd^T M(q) qd + sum_k m_k g z_k, drift = |E(T) - E(0)| / max(|E(0)|, 1e-3). The
+    compensation torque comes from `calculateInverseDynamics` of this very body, so a variant whose
+    dynamics queries did not see its own masses would drift.
+    """
+    joints = robot.joint_indices
+    n = robot.n_dof
+    masses = [pb.getDynamicsInfo(body, li, physicsClientId=cid)[0] for li in range(pb.getNumJoints(body, physicsClientId=cid))]
+    zeros = [0.0] * n
+    for j, q in zip(joints, robot.nominal):
+        pb.resetJointState(body, j, float(q), 0.0, physicsClientId=cid)
+
+    def energy() -> float:
+        st = pb.getJointStates(body, joints, physicsClientId=cid)
+        q, qd = [s[0] for s in st], np.array([s[1] for s in st])
+        m = np.array(pb.calculateMassMatrix(body, q, physicsClientId=cid))
+        links = pb.getLinkStates(body, list(range(len(masses))), physicsClientId=cid)
+        pe = sum(mk * -bullet.GRAVITY * ls[0][2] for mk, ls in zip(masses, links))
+        return 0.5 * float(qd @ m @ qd) + pe
+
+    e0 = energy()
+    for _ in range(steps):
+        q = [s[0] for s in pb.getJointStates(body, joints, physicsClientId=cid)]
+        tau = pb.calculateInverseDynamics(body, q, zeros, zeros, physicsClientId=cid)
+        pb.setJointMotorControlArray(body, joints, pb.TORQUE_CONTROL, forces=list(tau), physicsClientId=cid)
+        pb.stepSimulation(physicsClientId=cid)
+    drift = abs(energy() - e0) / max(abs(e0), 1e-3)
+    return {"passed": bool(drift < DRIFT_LIMIT), "value": float(drift)}
+
+
+def natural_frequency_ratio(variant: Robot, base: Robot) -> float:
+    """Mean over joints of sqrt(M_ii,base / M_ii,variant) at q_nom: each joint's natural frequency
+    under the same stiffness, relative to the base robot."""
+    return float(np.mean(np.sqrt(base.inertia / variant.inertia)))
+
+
+def check_variant(robot: Robot, seed: int) -> dict:
+    """The three pre-labelling checks of Sec 3.3.1, each with its value."""
+    rng = np.random.default_rng(seed)
+    with bullet.client() as cid:
+        body = robot.load(cid)
+        pd = mass_matrix_check(robot, rng, cid, body)
+        drift = energy_drift_check(robot, cid, body)
+    return {"mass_matrix_pd": pd, "joint_limits": joint_limit_check(robot, rng), "energy_drift": drift}
+
+
+def synthesize(spec: str, count: int, seed: int, out: str | os.PathLike, include_base: bool = True) -> list[dict]:
+    """Write `count` variants of robot `spec` (plus the base robot itself) into `out`, with
+    `out/variants.json`. Variant m draws from the stream (seed, m): the same seed gives the same
+    variants whatever `count` is."""
+    if count < 0:
+        raise LfpidError("--count must be non-negative")
+    base = load_robot(spec)
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    entries = []
+    todo = ([("base", Factors())] if include_base else []) + [
+        (f"v{m:03d}", Factors.draw(np.random.default_rng([seed, m]))) for m in range(count)]
+    for tag, factors in todo:
+        vid = f"{base.name}-{tag}"
+        urdf = out / f"{vid}.urdf"
+        applied = write_variant(base.urdf, factors, urdf)
+        variant = load_robot(str(urdf))
+        checks = check_variant(variant, seed)
+        checks["inertia_physical"] = {"passed": applied["inertia_physical"], "value": None}
+        f = asdict(factors)
+        f["friction"] = f["friction"] if f["friction"] is not None else float(variant.friction.mean())
+        f["damping"] = f["damping"] if f["damping"] is not None else float(variant.damping.mean())
+        entries.append({
+            "id": vid, "base": base.name, "urdf": urdf.name, "factors": f, "checks": checks,
+            "features": variant.features, "n_dof": variant.n_dof,
+            "m_total_ratio": variant.features["m_total"] / base.features["m_total"],
+            "natural_frequency_ratio": natural_frequency_ratio(variant, base),
+        })
+    write_json(out / "variants.json", entries)
+    return entries
+
+
+def read_variants(folder: str | os.PathLike) -> list[dict]:
+    """The entries of `folder/variants.json`, each with `urdf` made absolute and checked to exist."""
+    folder = Path(folder)
+    path = folder / "variants.json"
+    try:
+        entries = read_json(path)
+    except FileNotFoundError:
+        raise LfpidError(f"{folder} holds no variants.json (write it with lfpid synthesize)") from None
+    except ValueError as exc:
+        raise LfpidError(f"{path} is corrupt: {exc}") from None
+    if not isinstance(entries, list) or not all(isinstance(e, dict) and {"id", "urdf"} <= set(e) for e in entries):
+        raise LfpidError(f"{path} is corrupt: expected a list of variants with 'id' and 'urdf'")
+    for e in entries:
+        e["urdf"] = str(folder / e["urdf"])
+        if not os.path.isfile(e["urdf"]):
+            raise LfpidError(f"variant {e['id']}: URDF file {e['urdf']} is missing")
+    return entries
