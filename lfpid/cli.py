@@ -1,4 +1,4 @@
-"""The `lfpid` command: info, evaluate, bench. Bad input: one line on stderr, exit code 2."""
+"""The `lfpid` command: info, evaluate, synthesize, label, bench. Bad input: one line on stderr, exit code 2."""
 from __future__ import annotations
 
 import argparse
@@ -33,6 +33,20 @@ def _parser() -> argparse.ArgumentParser:
     e.add_argument("--seed", type=int, default=0, help="seed of the reference trajectory")
     e.add_argument("--actuation", choices=("torque", "position"), default="torque")
     e.add_argument("--json", action="store_true")
+    s = sub.add_parser("synthesize", help="write perturbed variants of a robot (Algorithm 1) with validity checks")
+    s.add_argument("robot")
+    s.add_argument("--count", type=int, required=True, help="variants to draw (the base robot is added)")
+    s.add_argument("--seed", type=int, default=0)
+    s.add_argument("--out", required=True, help="folder for the variant URDFs and variants.json")
+    s.add_argument("--json", action="store_true")
+    lb = sub.add_parser("label", help="label every variant of a folder by DE + Nelder-Mead (Algorithm 2)")
+    lb.add_argument("dir", help="a folder written by lfpid synthesize")
+    lb.add_argument("--budget", choices=("smoke", "default", "paper"), default="default",
+                    help="the labelling budget of that profile (params/<budget>.yaml)")
+    lb.add_argument("--seed", type=int, default=0)
+    lb.add_argument("--workers", type=int, default=1, help="local worker processes (joblib)")
+    lb.add_argument("--scheduler", help="address of a Dask scheduler to label on instead")
+    lb.add_argument("--json", action="store_true")
     b = sub.add_parser("bench", help="closed-loop throughput of PID vs LF-PID, controller latency")
     b.add_argument("--robot", default="franka")
     b.add_argument("--steps", type=int, default=2400)
@@ -89,6 +103,25 @@ def cmd_evaluate(args) -> dict:
     return out
 
 
+def cmd_synthesize(args) -> dict:
+    from .synthesis import synthesize
+    entries = synthesize(args.robot, args.count, args.seed, args.out)
+    checks = ("mass_matrix_pd", "joint_limits", "energy_drift")
+    return {"out": args.out, "variants": len(entries),
+            "passed_all_checks": sum(all(e["checks"][c]["passed"] for c in checks) for e in entries)}
+
+
+def cmd_label(args) -> dict:
+    from .labelling import Budget, label_dataset
+    if args.workers < 1:
+        raise LfpidError("--workers must be at least 1")
+    labels = label_dataset(args.dir, Budget.from_profile(args.budget), seed=args.seed, workers=args.workers,
+                           scheduler=args.scheduler, progress=not args.json)
+    rmse = [v["rmse_deg"] for v in labels.values()]
+    return {"dir": args.dir, "labelled": len(labels), "rmse_deg_mean": float(np.mean(rmse)) if rmse else None,
+            "seconds_mean": float(np.mean([v["seconds"] for v in labels.values()])) if rmse else None}
+
+
 def cmd_bench(args) -> dict:
     from .bench import bench
     return bench(robot=args.robot, steps=args.steps, rounds=args.rounds)
@@ -97,7 +130,8 @@ def cmd_bench(args) -> dict:
 def main(argv: list[str] | None = None) -> int:
     args = _parser().parse_args(argv)
     try:
-        out = {"info": cmd_info, "evaluate": cmd_evaluate, "bench": cmd_bench}[args.cmd](args)
+        out = {"info": cmd_info, "evaluate": cmd_evaluate, "synthesize": cmd_synthesize, "label": cmd_label,
+               "bench": cmd_bench}[args.cmd](args)
     except LfpidError as exc:
         print(f"lfpid: error: {exc}", file=sys.stderr)
         return 2

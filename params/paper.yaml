@@ -4,3 +4,14 @@ platforms:
   robots: [franka, kuka, laikago]
   steps: 10000          # the paper's 10,000-step evaluation episodes
   references: 10        # "10 randomized trajectories" (Sec 4.5)
+synthesis:
+  robots: [franka, kuka, laikago]
+  count: 100            # Table A.3: 100 per robot + 3 base robots = 303
+labelling:
+  budget: {population: 8, generations: 15, polish_evals: 20, steps: 2000}   # Table A.3 / Alg. 2
+  workers: 8
+  checks: 10
+  perturbations: 50
+filtering:
+  threshold_deg: 30.0
+  min_per_robot: 30

@@ -4,3 +4,14 @@ platforms:
   robots: [franka, kuka, laikago]
   steps: 480            # control periods per tracking run (2 s at 240 Hz)
   references: 1         # random reference trajectories per robot and controller
+synthesis:
+  robots: [franka, kuka, laikago]
+  count: 2              # variants per base robot (plus the base robot itself)
+labelling:
+  budget: {population: 6, generations: 2, polish_evals: 8, steps: 480}
+  workers: 2
+  checks: 1             # variants per robot compared against Z-N / PID and perturbed
+  perturbations: 4      # random full-theta perturbations per checked variant
+filtering:
+  threshold_deg: 30.0   # controllability threshold (Sec 3.3.1)
+  min_per_robot: 1      # the paper's minimum-per-robot rule (30 of 100), scaled to the count

@@ -1,0 +1,63 @@
+import numpy as np
+import pytest
+
+import lfpid.labelling as labelling
+from lfpid.controller import Theta
+from lfpid.labelling import Budget, default_z, label_dataset, read_labels, theta_from_z
+from lfpid.params import load_params
+from lfpid.synthesis import synthesize
+
+TINY = Budget(population=5, generations=1, polish_evals=3, steps=120)
+
+
+def test_default_z_is_the_default_pid():
+    np.testing.assert_allclose(theta_from_z(default_z(), 4).pack(), Theta.default(4).pack(), atol=1e-12)
+
+
+def test_theta_from_z_has_the_full_dimension():
+    z = np.random.default_rng(0).uniform(-1, 1, len(labelling.BOUNDS))
+    assert theta_from_z(z, 7).pack().shape == (2310,)
+
+
+@pytest.fixture(scope="module")
+def dataset(tmp_path_factory):
+    folder = tmp_path_factory.mktemp("kuka")
+    synthesize("kuka", 1, 3, folder)
+    return folder
+
+
+def test_labels_written_resumed_and_valid(dataset, monkeypatch):
+    labels = label_dataset(dataset, TINY, seed=0, workers=1, progress=False)
+    assert set(labels) == {"kuka-base", "kuka-v000"}
+    records = read_labels(dataset)
+    for vid, rec in records.items():
+        assert rec["evals"] == TINY.evals + 1 and rec["stable"]
+        # never worse than the default PID, which is DE's first member
+        assert rec["rmse_deg"] <= rec["history"][0] + 1e-12
+        theta = load_params(dataset / rec["params"])
+        assert theta.pack().shape == (2310,)
+
+    def boom(*a, **k):
+        raise AssertionError("a finished variant was labelled again")
+    monkeypatch.setattr(labelling, "label_variant", boom)
+    assert label_dataset(dataset, TINY, seed=0, workers=1, progress=False) == labels
+
+
+def test_a_label_is_reused_only_for_the_same_variant_budget_and_seed(dataset):
+    label_dataset(dataset, TINY, seed=0, workers=1, progress=False)
+    urdf = str(dataset / "kuka-v000.urdf")
+    assert labelling._finished(dataset, "kuka-v000", labelling.label_key(urdf, TINY, 0)) is not None
+    assert labelling._finished(dataset, "kuka-v000", labelling.label_key(urdf, Budget(5, 1, 3, 60), 0)) is None
+    assert labelling._finished(dataset, "kuka-v000", labelling.label_key(urdf, TINY, 1)) is None
+
+
+def test_dask_path_gives_the_same_labels(dataset, tmp_path):
+    from distributed import LocalCluster
+    synthesize("kuka", 1, 3, tmp_path)
+    with LocalCluster(n_workers=1, threads_per_worker=1, processes=True, dashboard_address=None) as cluster:
+        dask_labels = label_dataset(tmp_path, TINY, seed=0, scheduler=cluster.scheduler_address, progress=False)
+    local = read_labels(dataset)
+    remote = read_labels(tmp_path)
+    for vid in dask_labels:
+        assert remote[vid]["rmse_deg"] == local[vid]["rmse_deg"]
+        assert remote[vid]["z"] == local[vid]["z"]
