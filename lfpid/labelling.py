@@ -185,8 +185,9 @@ def _finished(folder: Path, vid: str, key: str) -> dict | None:
 
 
 def label_dataset(folder: str | os.PathLike, budget: Budget, seed: int = 0, workers: int = 1,
-                  scheduler: str | None = None, progress: bool = True) -> dict:
-    """Label every variant of `folder` (written by `lfpid synthesize`); returns `labels.json`'s content.
+                  scheduler: str | None = None, progress: bool = True, out: str | os.PathLike | None = None) -> dict:
+    """Label every variant of `folder` (written by `lfpid synthesize`) into `out` (default: `folder`):
+    `out/labels.json`, `out/labels/<id>.json` and `out/params/<id>.json`. Returns labels.json's content.
 
     Variants run in parallel through joblib on `workers` local processes, or on the Dask cluster
     at `scheduler`. Each label is written atomically as it arrives; a variant whose label exists
@@ -195,8 +196,8 @@ def label_dataset(folder: str | os.PathLike, budget: Budget, seed: int = 0, work
     from joblib import Parallel, delayed, parallel_config
     from tqdm.auto import tqdm
 
-    folder = Path(folder)
     entries = read_variants(folder)
+    folder = Path(out or folder)
     code = _code_digest()
     keys = {e["id"]: label_key(e["urdf"], budget, seed, code) for e in entries}
     done = {e["id"]: r for e in entries if (r := _finished(folder, e["id"], keys[e["id"]]))}

@@ -66,3 +66,72 @@ def tracking_errors(traces: dict[str, dict], unit: str = "deg") -> plt.Figure:
     axes[0, 0].legend(frameon=False, ncol=3)
     fig.tight_layout()
     return fig
+
+
+FACTOR_LABELS = {"mass": r"$\alpha_{mass}$", "length": r"$\alpha_{length}$", "inertia": r"$\alpha_{inertia}$",
+                 "friction": r"$\mu_{friction}$ (N m)", "damping": r"$\beta_{damping}$ (N m s/rad)"}
+
+
+def factor_histograms(groups: dict[str, list[dict]], bins: int = 12) -> plt.Figure:
+    """Histograms of the five perturbation factors, one series per group (e.g. pre / post filter)."""
+    fig, axes = plt.subplots(1, len(FACTOR_LABELS), figsize=(13, 2.6))
+    for ax, (key, label) in zip(axes, FACTOR_LABELS.items()):
+        for name, recs in groups.items():
+            vals = [r["factors"][key] for r in recs]
+            ax.hist(vals, bins=bins, alpha=0.55, label=f"{name} (n={len(vals)})")
+        ax.set_xlabel(label)
+    axes[0].set_ylabel("variants")
+    axes[0].legend(frameon=False, fontsize=8)
+    fig.tight_layout()
+    return fig
+
+
+def per_robot_histogram(values: dict[str, list[float]], xlabel: str, bins: int = 15, log: bool = False) -> plt.Figure:
+    """One histogram per robot of a per-variant quantity."""
+    fig, ax = plt.subplots(figsize=(7, 3))
+    allv = np.concatenate([np.asarray(v, float) for v in values.values()])
+    edges = (np.geomspace(allv.min(), allv.max(), bins + 1) if log and allv.min() > 0
+             else np.linspace(allv.min(), allv.max(), bins + 1))
+    for name, v in values.items():
+        ax.hist(v, bins=edges, alpha=0.6, label=name)
+    if log:
+        ax.set_xscale("log")
+    ax.set_xlabel(xlabel)
+    ax.set_ylabel("variants")
+    ax.legend(frameon=False)
+    fig.tight_layout()
+    return fig
+
+
+def convergence(histories: dict[str, list[list[float]]]) -> plt.Figure:
+    """Best-so-far objective against evaluations: median and 10-90 % band over variants, per robot."""
+    fig, ax = plt.subplots(figsize=(7, 3.2))
+    for name, hs in histories.items():
+        m = min(len(h) for h in hs)
+        a = np.array([h[:m] for h in hs])
+        x = np.arange(1, m + 1)
+        med = np.median(a, 0)
+        ax.plot(x, med, label=name)
+        ax.fill_between(x, np.quantile(a, 0.1, 0), np.quantile(a, 0.9, 0), alpha=0.2)
+    ax.set_yscale("log")
+    ax.set_xlabel("objective evaluations")
+    ax.set_ylabel("best RMSE so far (deg)")
+    ax.legend(frameon=False)
+    fig.tight_layout()
+    return fig
+
+
+def pca_projection(z: np.ndarray, robots: list[str], kept: np.ndarray) -> plt.Figure:
+    """Variants on the first two principal components, by robot; rejected ones crossed."""
+    fig, ax = plt.subplots(figsize=(6, 4))
+    robots = np.asarray(robots)
+    for name in dict.fromkeys(robots):
+        sel = robots == name
+        ax.scatter(z[sel & kept, 0], z[sel & kept, 1], s=18, label=name)
+        if np.any(sel & ~kept):
+            ax.scatter(z[sel & ~kept, 0], z[sel & ~kept, 1], s=30, marker="x", color="k")
+    ax.set_xlabel("PC 1")
+    ax.set_ylabel("PC 2")
+    ax.legend(frameon=False)
+    fig.tight_layout()
+    return fig

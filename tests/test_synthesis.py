@@ -49,8 +49,8 @@ def test_same_seed_same_variants_whatever_the_count(tmp_path):
 
 
 def test_energy_drift_sees_the_variant_but_not_change_dynamics(robots):
-    # the check is meaningful: a mass changed with changeDynamics is invisible to the dynamics
-    # queries that compute the gravity compensation (bullet3 #4809), and the robot drifts
+    # the check is meaningful: once the dynamics queries have been used, a mass changed with
+    # changeDynamics no longer reaches them (bullet3 #4809), and the gravity-compensated robot drifts
     r = robots["franka"]
     with bullet.client() as cid:
         body = r.load(cid)
