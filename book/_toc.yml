@@ -3,3 +3,5 @@ root: book/intro
 chapters:
   - file: book/executed/01_platforms
   - file: book/executed/02_synthesis
+  - file: book/executed/03_labelling
+  - file: book/executed/04_filtering_stats

@@ -46,3 +46,31 @@ def bench(robot: str = "franka", steps: int = 2400, rounds: int = 5, seed: int =
         "pid_loop_steps_per_s": pid, "lfpid_loop_steps_per_s": lf, "ratio": lf / pid,
         "pid_eval_us": _eval_us(make["pid"](), r.n_dof), "lfpid_eval_us": _eval_us(make["lfpid"](), r.n_dof),
     }
+
+
+def labelling_speedup(robot: str = "kuka", variants: int = 4, seed: int = 0, budget=None) -> dict:
+    """Label the same `variants` variants with 1 and with 2 workers (joblib), timing both.
+
+    Returns simulated steps per second per worker (1-worker run), the 2-worker speedup, and the
+    seconds per variant at this budget.
+    """
+    import tempfile
+
+    from .labelling import Budget, label_dataset
+    from .synthesis import synthesize
+    budget = budget or Budget(population=6, generations=3, polish_evals=6, steps=1000)
+    with tempfile.TemporaryDirectory() as tmp:
+        synthesize(robot, variants, seed, tmp, include_base=False)
+        times = {}
+        for workers in (1, 2):
+            out = f"{tmp}/w{workers}"
+            label_dataset(tmp, budget, seed=seed, workers=workers, progress=False, out=out)   # warm-up pool
+            for path in __import__("pathlib").Path(out, "labels").glob("*.json"):
+                path.unlink()
+            t = time.perf_counter()
+            labels = label_dataset(tmp, budget, seed=seed, workers=workers, progress=False, out=out)
+            times[workers] = time.perf_counter() - t
+        steps = sum(v["sim_steps"] for v in labels.values())
+    return {"labelling_robot": robot, "labelling_variants": variants,
+            "labelling_steps_per_s_per_worker": steps / times[1], "labelling_speedup_2_workers": times[1] / times[2],
+            "labelling_seconds_per_variant": times[1] / variants}

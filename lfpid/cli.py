@@ -51,6 +51,8 @@ def _parser() -> argparse.ArgumentParser:
     b.add_argument("--robot", default="franka")
     b.add_argument("--steps", type=int, default=2400)
     b.add_argument("--rounds", type=int, default=5)
+    b.add_argument("--labelling", action="store_true",
+                   help="also label 4 KUKA variants with 1 and with 2 workers: throughput and speedup")
     b.add_argument("--json", action="store_true")
     return p
 
@@ -123,8 +125,11 @@ def cmd_label(args) -> dict:
 
 
 def cmd_bench(args) -> dict:
-    from .bench import bench
-    return bench(robot=args.robot, steps=args.steps, rounds=args.rounds)
+    from .bench import bench, labelling_speedup
+    out = bench(robot=args.robot, steps=args.steps, rounds=args.rounds)
+    if args.labelling:
+        out.update(labelling_speedup())
+    return out
 
 
 def main(argv: list[str] | None = None) -> int:

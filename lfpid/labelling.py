@@ -34,7 +34,7 @@ from . import bullet
 from .artifacts import read_json, write_json
 from .controller import DEFAULT_GAINS, Controller, Theta, manual_fuzzy_theta
 from .errors import LfpidError
-from .params import save_params
+from .params import write_params
 from .profiles import load_profile
 from .robots import load_robot
 from .simulation import Plant, random_reference, rollout
@@ -144,7 +144,8 @@ def label_variant(variant_id: str, urdf: str, budget: Budget, seed: int) -> dict
         final = obj.score(theta)
     return {"id": variant_id, "z": res.x.tolist(), "theta": theta.pack().tolist(), "rmse_deg": final,
             "stable": final < PENALTY, "evals": obj.evals, "sim_steps": obj.sim_steps,
-            "seconds": time.perf_counter() - t0, "history": obj.history, "n_dof": robot.n_dof}
+            "seconds": time.perf_counter() - t0, "history": obj.history, "n_dof": robot.n_dof,
+            "robot": robot.name, "urdf": robot.urdf, "joints": [j.name for j in robot.joints]}
 
 
 def _code_digest() -> str:
@@ -163,14 +164,15 @@ def label_key(urdf: str, budget: Budget, seed: int, code: str | None = None) -> 
     return h.hexdigest()
 
 
-def _store(folder: Path, entry: dict, result: dict, key: str) -> None:
+def _store(folder: Path, result: dict, key: str) -> None:
     """Write one finished label (params file, then the label record that marks it done)."""
-    robot = load_robot(entry["urdf"])
-    params = Path("params") / f"{entry['id']}.json"
-    save_params(folder / params, robot, Theta.unpack(np.array(result["theta"]), robot.n_dof),
-                source=f"lfpid label ({entry['id']})", rmse_deg=result["rmse_deg"])
-    record = {k: v for k, v in result.items() if k != "theta"}
-    write_json(folder / "labels" / f"{entry['id']}.json", {**record, "params": str(params), "key": key})
+    vid = result["id"]
+    params = Path("params") / f"{vid}.json"
+    write_params(folder / params, result["robot"], result["urdf"], result["joints"],
+                 Theta.unpack(np.array(result["theta"]), result["n_dof"]), source=f"lfpid label ({vid})",
+                 rmse_deg=result["rmse_deg"])
+    record = {k: v for k, v in result.items() if k not in ("theta", "joints")}
+    write_json(folder / "labels" / f"{vid}.json", {**record, "params": str(params), "key": key})
 
 
 def _finished(folder: Path, vid: str, key: str) -> dict | None:
@@ -202,7 +204,6 @@ def label_dataset(folder: str | os.PathLike, budget: Budget, seed: int = 0, work
     keys = {e["id"]: label_key(e["urdf"], budget, seed, code) for e in entries}
     done = {e["id"]: r for e in entries if (r := _finished(folder, e["id"], keys[e["id"]]))}
     todo = [e for e in entries if e["id"] not in done]
-    by_id = {e["id"]: e for e in entries}
     jobs = (delayed(label_variant)(e["id"], e["urdf"], budget, seed) for e in todo)
     bar = tqdm(total=len(entries), initial=len(done), desc=f"labelling {folder.name}", disable=not progress)
     if todo:
@@ -213,7 +214,7 @@ def label_dataset(folder: str | os.PathLike, budget: Budget, seed: int = 0, work
         try:
             with parallel_config(backend="dask" if scheduler else "loky", n_jobs=-1 if scheduler else workers):
                 for result in Parallel(return_as="generator_unordered")(jobs):
-                    _store(folder, by_id[result["id"]], result, keys[result["id"]])
+                    _store(folder, result, keys[result["id"]])
                     done[result["id"]] = _finished(folder, result["id"], keys[result["id"]])
                     bar.update()
         finally:
@@ -234,3 +235,33 @@ def read_labels(folder: str | os.PathLike) -> dict:
     except FileNotFoundError:
         raise LfpidError(f"{folder} holds no labels.json (write it with lfpid label)") from None
     return {vid: read_json(folder / "labels" / f"{vid}.json") for vid in index}
+
+
+def audit_label(variant_id: str, urdf: str, theta: list[float], seed: int, steps: int,
+                perturbations: int, scale: float = 0.1) -> dict:
+    """Is a label a genuine optimum? On the variant's labelling reference, compare it with the
+    default PID and Ziegler-Nichols, and with `perturbations` random perturbations of the *full*
+    theta (raw gains + N(0, scale), scales x exp(N(0, scale)), consequents + N(0, scale))."""
+    from .baselines import ziegler_nichols
+    robot = load_robot(urdf)
+    ref = labelling_reference(robot, seed, variant_id)
+    label = Theta.unpack(np.asarray(theta), robot.n_dof)
+    rng = np.random.default_rng([seed, zlib.crc32(variant_id.encode()), 2])
+    with bullet.client() as cid:
+        obj = Objective(robot, ref, steps, Plant(robot, cid))
+        own = obj.score(label)
+        pid = obj.score(theta_from_z(default_z(), robot.n_dof))
+        zn = ziegler_nichols(robot, seed=seed)
+        tr = rollout(robot, zn.controller(robot), ref, steps, plant=obj.plant)
+        zn_rmse = tr.metrics().rmse_deg if tr.stable else math.inf
+        perturbed = []
+        for _ in range(perturbations):
+            p = Theta(label.kbar + rng.normal(0, scale, label.kbar.shape),
+                      label.s * np.exp(rng.normal(0, scale, label.s.shape)),
+                      label.c + rng.normal(0, scale, label.c.shape))
+            perturbed.append(obj.score(p))
+    perturbed = np.array(perturbed)
+    return {"id": variant_id, "label": own, "pid": pid, "zn": zn_rmse, "zn_rule": zn.rule,
+            "perturbed_min": float(perturbed.min()) if perturbed.size else math.nan,
+            "perturbed_median": float(np.median(perturbed)) if perturbed.size else math.nan,
+            "improving_share": float(np.mean(perturbed < own)) if perturbed.size else math.nan}

@@ -21,9 +21,16 @@ FORMAT = "lfpid-params/1"
 
 def save_params(path: str | os.PathLike, robot: Robot, theta: Theta, source: str = "", **extra) -> None:
     """Write theta for `robot` to `path` atomically."""
-    write_json(path, {"format": FORMAT, "robot": robot.name, "urdf": robot.urdf, "n_dof": robot.n_dof,
-                      "joints": [j.name for j in robot.joints], "kbar": theta.kbar, "s": theta.s,
-                      "c": theta.c, "source": source, **extra})
+    write_params(path, robot.name, robot.urdf, [j.name for j in robot.joints], theta, source, **extra)
+
+
+def write_params(path: str | os.PathLike, robot: str, urdf: str, joints: list[str], theta: Theta,
+                 source: str = "", **extra) -> None:
+    """`save_params` from the robot's name, URDF and joint names, without loading the robot."""
+    if len(joints) != theta.n:
+        raise LfpidError(f"{len(joints)} joint names for a {theta.n}-DOF parameter vector")
+    write_json(path, {"format": FORMAT, "robot": robot, "urdf": urdf, "n_dof": theta.n, "joints": list(joints),
+                      "kbar": theta.kbar, "s": theta.s, "c": theta.c, "source": source, **extra})
 
 
 def load_params(path: str | os.PathLike, robot: Robot | None = None) -> Theta:

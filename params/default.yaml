@@ -12,6 +12,6 @@ labelling:
   workers: 2
   checks: 3
   perturbations: 20
-filtering:
+filtering_stats:
   threshold_deg: 30.0
   min_per_robot: 6

@@ -12,6 +12,6 @@ labelling:
   workers: 8
   checks: 10
   perturbations: 50
-filtering:
+filtering_stats:
   threshold_deg: 30.0
   min_per_robot: 30

@@ -12,6 +12,6 @@ labelling:
   workers: 2
   checks: 1             # variants per robot compared against Z-N / PID and perturbed
   perturbations: 4      # random full-theta perturbations per checked variant
-filtering:
+filtering_stats:
   threshold_deg: 30.0   # controllability threshold (Sec 3.3.1)
   min_per_robot: 1      # the paper's minimum-per-robot rule (30 of 100), scaled to the count

@@ -1,0 +1,203 @@
+# ---
+# jupyter:
+#   jupytext:
+#     text_representation:
+#       extension: .py
+#       format_name: percent
+#   kernelspec:
+#     display_name: lfpid (.venv)
+#     language: python
+#     name: lfpid
+# ---
+
+# %% [markdown]
+# # Hybrid DE + Nelder-Mead labelling
+#
+# This chapter gives every variant of {doc}`02_synthesis` its label: the LF-PID parameters found by
+# differential evolution followed by a Nelder-Mead polish (Algorithm 2, Sec 3.3.2). The objective is
+# the joint-space RMSE over $T$ steps at 240 Hz on one seeded reference per variant. The chapter
+# then checks that the labels are genuine optima and measures what labelling costs. It regenerates
+# claims C11 and C13.
+
+# %% tags=["parameters"]
+profile = "default"
+seed = 0
+artifacts = "artifacts"
+
+# %%
+import time
+from dataclasses import asdict
+
+import numpy as np
+import pandas as pd
+from joblib import Parallel, delayed
+
+from lfpid import plots
+from lfpid.bench import labelling_speedup
+from lfpid.book import Chapter
+from lfpid.claims import paper
+from lfpid.labelling import SUBSPACE, Budget, audit_label, label_dataset, read_labels
+from lfpid.params import load_params
+from lfpid.synthesis import read_variants
+
+ch = Chapter("03_labelling", profile, seed, artifacts)
+ch.banner()
+budget = Budget(**ch.sizes["budget"])
+workers = ch.sizes["workers"]
+
+# %% [markdown]
+# ## What is searched
+#
+# The paper's budget (population 8, 15 generations, 20 polish iterations) spread over the full
+# $330n$-dimensional $\theta$ samples about 150 points of a 3000-dimensional box; no optimiser
+# finds an optimum that way. DE and the polish search instead a 9-D subspace that *generates* the
+# full $\theta$. It holds the shared normalised base gains (each joint's gain unit lets one value
+# fit every joint), the shared fuzzy input scales, and the amplitude of the textbook rule table as
+# the TS consequents of each gain. The stored label is always the full $330n$-vector. The first DE
+# member is the default PID of {doc}`01_platforms`, so no label is worse than it. The bounds:
+
+# %%
+pd.DataFrame(SUBSPACE, columns=["z", "lower", "upper"]).set_index("z").T
+
+# %% [markdown]
+# The budget of this profile, per variant:
+
+# %%
+pd.DataFrame([{**asdict(budget), "evaluations": budget.evals, "workers": workers}])
+
+# %% [markdown]
+# ## Labelling every variant
+#
+# Variants are labelled in parallel through joblib (or a Dask cluster, with `lfpid label
+# --scheduler`). Each label is written atomically as it arrives, and an interrupted run resumes
+# without redoing finished variants. A label is reused only if the variant, the budget, the seed
+# and the code that computes it are all unchanged.
+
+# %%
+robots = [p.name for p in sorted(ch.upstream("02_synthesis").iterdir()) if (p / "variants.json").exists()]
+t0 = time.perf_counter()
+for name in robots:
+    label_dataset(ch.upstream("02_synthesis") / name, budget, seed=seed, workers=workers, out=ch.dir / name)
+wall = time.perf_counter() - t0
+labels = {name: read_labels(ch.dir / name) for name in robots}
+rows = [dict(robot=name, **{k: r[k] for k in ("id", "rmse_deg", "evals", "sim_steps", "seconds", "stable")})
+        for name in robots for r in labels[name].values()]
+table = pd.DataFrame(rows)
+table.to_csv(ch.dir / "labels.csv", index=False)
+per_robot = table.groupby("robot").agg(variants=("id", "size"), rmse_mean=("rmse_deg", "mean"),
+                                       rmse_min=("rmse_deg", "min"), rmse_max=("rmse_deg", "max"),
+                                       evals=("evals", "mean"), seconds=("seconds", "mean"))
+per_robot.style.format(precision=3)
+
+# %% [markdown]
+# Label errors (RMSE in degrees over the revolute joints) per robot. The paper's labels average
+# 13.9 ± 8.4° (range 5-29°). Here the mean is {glue:text}`rmse-mean:.3f`° (range
+# {glue:text}`rmse-min:.3f`-{glue:text}`rmse-max:.3f`°), {glue:text}`rmse-ratio:.0f` times
+# smaller. The paper's figure does not reproduce: once the gains are normalised per joint, the same
+# controller structure tracks these sinusoids far more closely than the paper's labels do.
+# {numref}`fig-label-errors` shows the distribution, {numref}`fig-convergence` how the search
+# converges.
+
+# %%
+ch.glue("rmse-mean", float(table["rmse_deg"].mean()))
+ch.glue("rmse-min", float(table["rmse_deg"].min()))
+ch.glue("rmse-max", float(table["rmse_deg"].max()))
+ch.glue("rmse-ratio", paper("C11")["mean"] / float(table["rmse_deg"].mean()))
+ch.glue("fig-label-errors", plots.per_robot_histogram(
+    {n: table.loc[table.robot == n, "rmse_deg"].tolist() for n in robots}, "label RMSE (deg)", log=True))
+ch.glue("fig-convergence", plots.convergence({n: [r["history"] for r in labels[n].values()] for n in robots}))
+
+# %% [markdown]
+# ```{glue:figure} fig-label-errors
+# :name: fig-label-errors
+#
+# Label error (RMSE over the labelling reference, degrees, log scale) of every variant, per robot.
+# ```
+#
+# ```{glue:figure} fig-convergence
+# :name: fig-convergence
+#
+# Best objective so far against objective evaluations: median over the variants of each robot,
+# with the 10-90 % band. The first evaluation is the default PID.
+# ```
+#
+# ## Are the labels genuine optima?
+#
+# For the first {glue:text}`n-audited:d` variants of each robot, on the variant's own labelling
+# reference: the label against the default PID and against Ziegler-Nichols tuned on that variant,
+# and against {glue:text}`n-perturb:d` random perturbations of the *full* 330n-vector. Raw gains get
+# $+\mathcal N(0, 0.1)$, scales $\times e^{\mathcal N(0, 0.1)}$, consequents $+\mathcal N(0, 0.1)$.
+
+# %%
+variants = {n: read_variants(ch.upstream("02_synthesis") / n) for n in robots}
+audit_jobs = []
+for n in robots:
+    for v in variants[n][: ch.sizes["checks"]]:
+        rec = labels[n][v["id"]]
+        theta = load_params(ch.dir / n / rec["params"]).pack()
+        audit_jobs.append(delayed(audit_label)(v["id"], v["urdf"], theta.tolist(), seed, budget.steps,
+                                               ch.sizes["perturbations"]))
+audit = pd.DataFrame(Parallel(n_jobs=workers)(audit_jobs))
+audit["beats PID"] = audit["label"] < audit["pid"]
+audit["beats Z-N"] = audit["label"] < audit["zn"]
+audit.to_csv(ch.dir / "audit.csv", index=False)
+ch.glue("n-audited", ch.sizes["checks"])
+ch.glue("n-perturb", ch.sizes["perturbations"])
+audit.style.format(precision=4, subset=["label", "pid", "zn", "perturbed_min", "perturbed_median", "improving_share"])
+
+# %% [markdown]
+# RMSE in degrees. The label beats the default PID on {glue:text}`beats-pid:d` and Z-N on
+# {glue:text}`beats-zn:d` of the {glue:text}`n-audit-total:d` audited variants.
+# {glue:text}`improving-share:.1%` of the random full-theta perturbations improve on their label,
+# the best of them by {glue:text}`best-gain:.1%`. Where perturbations do improve, the label is the
+# optimum of the 9-D subspace, not of all 330n dimensions: the subspace is a choice this book
+# makes and says so.
+
+# %%
+best_gain = float(np.max(1 - audit["perturbed_min"] / audit["label"]))
+ch.glue("beats-pid", int(audit["beats PID"].sum()))
+ch.glue("beats-zn", int(audit["beats Z-N"].sum()))
+ch.glue("n-audit-total", len(audit))
+ch.glue("improving-share", float(audit["improving_share"].mean()))
+ch.glue("best-gain", max(best_gain, 0.0))
+
+# %% [markdown]
+# ## What labelling costs
+#
+# Per variant, the simulated steps and seconds each worker measured, and the same scaled to the
+# paper's budget of 128 evaluations (Table C.1: 30-60 s per variant). The 2-worker speedup is
+# measured side by side: the same four KUKA variants labelled with one worker, then with two.
+
+# %%
+speed = labelling_speedup(seed=seed)
+cost = pd.DataFrame({
+    "seconds per variant": table.groupby("robot")["seconds"].mean(),
+    "simulated steps per variant": table.groupby("robot")["sim_steps"].mean(),
+    "steps/s per worker": table.groupby("robot").apply(lambda g: g.sim_steps.sum() / g.seconds.sum(), include_groups=False),
+    "seconds at 128 evaluations": table.groupby("robot").apply(lambda g: (g.seconds / g.evals).mean() * 128, include_groups=False),
+})
+ch.glue("speedup", speed["labelling_speedup_2_workers"])
+ch.glue("wall-minutes", wall / 60)
+cost.style.format(precision=2)
+
+# %% [markdown]
+# Two workers label {glue:text}`speedup:.2f`x faster than one (goal: 1.8x). Run alone, a worker
+# simulates at full speed; with both cores busy each variant takes longer, because the two
+# PyBullet processes share the machine's caches. Scheduling costs a few percent. This chapter's
+# labelling took {glue:text}`wall-minutes:.1f` min of wall time (0 when everything was resumed).
+
+# %%
+_ = ch.summary({
+    "labelled": len(table), "labelled_per_robot": table.groupby("robot").size().to_dict(),
+    "rmse_deg": {"mean": float(table.rmse_deg.mean()), "std": float(table.rmse_deg.std()),
+                 "min": float(table.rmse_deg.min()), "max": float(table.rmse_deg.max())},
+    "seconds_per_variant": float(table.seconds.mean()), "evals_per_variant": float(table.evals.mean()),
+    "sim_steps_per_variant": float(table.sim_steps.mean()),
+    "seconds_at_128_evals": float((table.seconds / table.evals).mean() * 128),
+    "steps_per_s_per_worker": float(table.sim_steps.sum() / table.seconds.sum()),
+    "speedup_2_workers": speed["labelling_speedup_2_workers"],
+    "audit": {"beats_pid": int(audit["beats PID"].sum()), "beats_zn": int(audit["beats Z-N"].sum()),
+              "audited": len(audit), "improving_share": float(audit["improving_share"].mean()),
+              "best_perturbation_gain": best_gain},
+    "budget": asdict(budget), "wall_seconds": wall,
+})

@@ -1,0 +1,177 @@
+# ---
+# jupyter:
+#   jupytext:
+#     text_representation:
+#       extension: .py
+#       format_name: percent
+#   kernelspec:
+#     display_name: lfpid (.venv)
+#     language: python
+#     name: lfpid
+# ---
+
+# %% [markdown]
+# # Filtering and dataset statistics
+#
+# This chapter applies the controllability filter of Sec 3.3.1 to the labelled variants of
+# {doc}`03_labelling`. A variant is kept if its label's error is below 30°, under the paper's
+# minimum-per-robot rule. The chapter then asks whether filtering biased the dataset (KS tests,
+# App B.3) or shrank its diversity (PCA, App B.4), and sets every dataset claim of the paper
+# (C01-C14) beside what this code measured.
+
+# %% tags=["parameters"]
+profile = "default"
+seed = 0
+artifacts = "artifacts"
+
+# %%
+import numpy as np
+import pandas as pd
+
+from lfpid import plots
+from lfpid.artifacts import read_json
+from lfpid.book import Chapter
+from lfpid.claims import paper_claims
+from lfpid.labelling import read_labels
+from lfpid.robots import FEATURE_NAMES
+from lfpid.statistics import controllability_filter, error_distribution, ks_tests, pca_retention
+from lfpid.synthesis import read_variants
+
+ch = Chapter("04_filtering_stats", profile, seed, artifacts)
+ch.banner()
+syn_dir, lab_dir = ch.upstream("02_synthesis"), ch.upstream("03_labelling")
+robots = [p.name for p in sorted(syn_dir.iterdir()) if (p / "variants.json").exists()]
+records = []
+for name in robots:
+    labels = read_labels(lab_dir / name)
+    records += [dict(v, rmse_deg=labels[v["id"]]["rmse_deg"]) for v in read_variants(syn_dir / name)]
+
+# %% [markdown]
+# ## The controllability filter
+
+# %%
+threshold, minimum = ch.sizes["threshold_deg"], ch.sizes["min_per_robot"]
+filtered = controllability_filter(records, threshold, minimum)
+kept = [r for r in filtered if r["kept"]]
+counts = pd.DataFrame([{
+    "robot": name, "generated": sum(r["base"] == name for r in filtered),
+    "below threshold": sum(r["base"] == name and r["kept"] and not r["kept_by_minimum"] for r in filtered),
+    "kept by the minimum rule": sum(r["base"] == name and r["kept_by_minimum"] for r in filtered),
+    "kept": sum(r["base"] == name and r["kept"] for r in filtered)} for name in robots]).set_index("robot")
+counts.loc["total"] = counts.sum()
+counts
+
+# %% [markdown]
+# With a threshold of {glue:text}`threshold:.0f`° and at least {glue:text}`minimum:d` variants per
+# robot, {glue:text}`n-kept:d` of {glue:text}`n-generated:d` robots are kept and
+# {glue:text}`n-rejected:d` ({glue:text}`rejected-share:.1%`) rejected. The paper rejects 71 of 303
+# (23.4 %). No label here comes anywhere near 30°, so the filter, the paper's main quality-control
+# step, has nothing to remove, and {glue:text}`n-by-minimum:d` variants owe their place to the
+# minimum rule.
+
+# %%
+n_rejected = len(filtered) - len(kept)
+ch.glue("threshold", threshold)
+ch.glue("minimum", minimum)
+ch.glue("n-kept", len(kept))
+ch.glue("n-generated", len(filtered))
+ch.glue("n-rejected", n_rejected)
+ch.glue("rejected-share", n_rejected / len(filtered))
+ch.glue("n-by-minimum", int(sum(r["kept_by_minimum"] for r in filtered)))
+
+# %% [markdown]
+# ## Did filtering bias the dataset?
+#
+# Factor distributions before and after the filter ({numref}`fig-filter-factors`), and the
+# two-sample KS test of each (`scipy.stats.ks_2samp`). When the filter removes nothing, the two
+# samples are identical, so $D = 0$ and $p = 1$: no bias, trivially.
+
+# %%
+ks = ks_tests(filtered, kept)
+
+
+def mean_std(recs, f):
+    x = np.array([r["factors"][f] for r in recs])
+    return [float(x.mean()), float(x.std(ddof=1))]
+
+
+moments = {f: {"pre": mean_std(filtered, f), "post": mean_std(kept, f)} for f in ("mass", "inertia", "friction")}
+ch.glue("fig-filter-factors", plots.factor_histograms({"pre-filter": filtered, "post-filter": kept}))
+pd.DataFrame({f: {"pre mean": m["pre"][0], "pre std": m["pre"][1], "post mean": m["post"][0],
+                  "post std": m["post"][1], "KS D": ks[f]["D"], "KS p": ks[f]["p"]} for f, m in moments.items()}).T
+
+# %% [markdown]
+# ```{glue:figure} fig-filter-factors
+# :name: fig-filter-factors
+#
+# Perturbation factors of all generated robots (pre-filter) and of the kept ones (post-filter).
+# ```
+#
+# ## Did filtering shrink the feature space?
+#
+# App B.4: standardise the 10-D features with the pre-filter mean and standard deviation, fit a PCA
+# on the pre-filter set, project both sets onto its first 8 components, and compare their
+# variance. The first 8 components explain {glue:text}`pca-explained:.1%` of the pre-filter
+# variance, and the post-filter set retains {glue:text}`pca-retention:.1%` of it (paper: 94.2 %).
+# {numref}`fig-pca` shows the projection. The three base robots form three clusters, because
+# $n_{dof}$ and the morphology separate them far more than any perturbation does.
+
+# %%
+features_pre = np.array([[r["features"][k] for k in FEATURE_NAMES] for r in filtered])
+features_post = np.array([[r["features"][k] for k in FEATURE_NAMES] for r in kept])
+pca = pca_retention(features_pre, features_post, k=8)
+ch.glue("pca-explained", pca["explained_pre"])
+ch.glue("pca-retention", pca["retention"])
+proj = ((features_pre - pca["mean"]) / pca["std"]) @ pca["components"]
+ch.glue("fig-pca", plots.pca_projection(proj, [r["base"] for r in filtered], np.array([r["kept"] for r in filtered])))
+
+# %% [markdown]
+# ```{glue:figure} fig-pca
+# :name: fig-pca
+#
+# Every generated robot on the first two principal components of the standardised features;
+# rejected robots (if any) are crossed.
+# ```
+#
+# ## Error distribution of the kept labels
+
+# %%
+errors = error_distribution([r["rmse_deg"] for r in kept])
+pd.DataFrame([errors], index=["label RMSE (deg)"])
+
+# %% [markdown]
+# ## The dataset claims, paper and measured
+#
+# Every dataset claim of the paper beside this profile's measurement, all read from the artifacts
+# of chapters 2-4. Verdicts are left to the claims ledger at the end of the book.
+
+# %%
+syn, lab = read_json(syn_dir / "summary.json"), read_json(lab_dir / "summary.json")
+per_robot = counts["generated"].drop("total").to_dict()
+measured = {
+    "C01": syn["generated"],
+    "C02": len(kept),
+    "C03": {"count": n_rejected, "percent": round(100 * n_rejected / len(filtered), 1)},
+    "C04": per_robot,
+    "C05": {"pre": [round(x, 3) for x in moments["mass"]["pre"]], "post": [round(x, 3) for x in moments["mass"]["post"]]},
+    "C06": {"pre": [round(x, 3) for x in moments["inertia"]["pre"]], "post": [round(x, 3) for x in moments["inertia"]["post"]]},
+    "C07": {k: round(v, 3) for k, v in ks["mass"].items()},
+    "C08": {k: round(v, 3) for k, v in ks["inertia"].items()},
+    "C09": {k: round(v, 3) for k, v in ks["friction"].items()},
+    "C10": {"percent": round(100 * pca["retention"], 1)},
+    "C11": {k: round(v, 3) for k, v in errors.items()},
+    "C12": {"range": [round(x, 3) for x in syn["natural_frequency_ratio"]]},
+    "C13": {"seconds": round(lab["seconds_per_variant"], 1), "evals": round(lab["evals_per_variant"]),
+            "sim_steps": round(lab["sim_steps_per_variant"]), "seconds_at_128_evals": round(lab["seconds_at_128_evals"], 1)},
+    "C14": syn["passed_all_checks"] == syn["generated"],
+}
+claims = paper_claims()
+ledger = pd.DataFrame([{"id": cid, "what": claims[cid]["what"], "paper": str(claims[cid]["paper"]),
+                        "measured": str(value)} for cid, value in measured.items()]).set_index("id")
+ledger.to_csv(ch.dir / "dataset_claims.csv")
+_ = ch.summary({"measured": measured, "kept": len(kept), "generated": len(filtered), "rejected": n_rejected,
+                "kept_by_minimum": int(sum(r["kept_by_minimum"] for r in filtered)),
+                "kept_per_robot": counts["kept"].drop("total").to_dict(), "ks": ks,
+                "pca_explained_pre": pca["explained_pre"], "pca_retention": pca["retention"],
+                "errors": errors, "kept_ids": [r["id"] for r in kept]})
+ledger.style.set_properties(**{"text-align": "left"})
