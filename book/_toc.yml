@@ -5,3 +5,4 @@ chapters:
   - file: book/executed/02_synthesis
   - file: book/executed/03_labelling
   - file: book/executed/04_filtering_stats
+  - file: book/deviations

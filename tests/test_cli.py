@@ -90,3 +90,26 @@ def test_bad_params_file_and_usage(tmp_path):
     assert_clean_error(*lfpid("evaluate", "kuka", "--params", str(tmp_path / "missing.json")), "does not exist")
     assert_clean_error(*lfpid("evaluate", "kuka", "--controller", "lfpid"), "needs --params")
     assert_clean_error(*lfpid("evaluate", "kuka", "--controller", "bogus"), "invalid choice")
+
+
+def test_synthesize_then_label_then_evaluate(tmp_path):
+    out = tmp_path / "kuka"
+    code, stdout, err = lfpid("synthesize", "kuka", "--count", "1", "--seed", "2", "--out", str(out), "--json")
+    assert code == 0, err
+    assert json.loads(stdout)["variants"] == 2
+    entries = json.loads((out / "variants.json").read_text())
+    assert {"id", "urdf", "factors", "checks"} <= set(entries[1])
+    assert set(entries[1]["factors"]) == {"mass", "length", "inertia", "friction", "damping"}
+    assert set(entries[1]["checks"]["energy_drift"]) == {"passed", "value"}
+    code, stdout, err = lfpid("label", str(out), "--budget", "smoke", "--workers", "1", "--json")
+    assert code == 0, err
+    labels = json.loads((out / "labels.json").read_text())
+    assert set(labels["kuka-v000"]) >= {"params", "rmse_deg", "evals", "seconds"}
+    code, stdout, err = lfpid("evaluate", str(out / "kuka-v000.urdf"), "--params",
+                              str(out / labels["kuka-v000"]["params"]), "--steps", "240", "--json")
+    assert code == 0 and json.loads(stdout)["stable"], err
+
+
+def test_label_refuses_a_folder_without_variants(tmp_path):
+    assert_clean_error(*lfpid("label", str(tmp_path)), "no variants.json")
+    assert_clean_error(*lfpid("synthesize", "no-such-robot", "--count", "1", "--out", str(tmp_path)), "unknown robot")
