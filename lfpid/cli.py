@@ -49,8 +49,8 @@ def _parser() -> argparse.ArgumentParser:
     lb.add_argument("--json", action="store_true")
     b = sub.add_parser("bench", help="closed-loop throughput of PID vs LF-PID, controller latency")
     b.add_argument("--robot", default="franka")
-    b.add_argument("--steps", type=int, default=2400)
-    b.add_argument("--rounds", type=int, default=5)
+    b.add_argument("--steps", type=int, default=1200, help="control periods per timed run")
+    b.add_argument("--rounds", type=int, default=21, help="PID/LF-PID pairs")
     b.add_argument("--labelling", action="store_true",
                    help="also label 4 KUKA variants with 1 and with 2 workers: throughput and speedup")
     b.add_argument("--json", action="store_true")

@@ -136,17 +136,25 @@ def input_refs(robot) -> np.ndarray:
     return np.stack([e, DE_REF_PER_E * e, I_REF_PER_E * e], axis=1)
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath={"reassoc", "contract"})
 def _step(e, de, integ, dfilt, kbar, s, cons, centres, inv_w, effort, beta, dt, alpha, fuzzy, tau, gains):
-    """One control period for B robots x n joints, in place (see `Controller.step`)."""
+    """One control period for B robots x n joints, in place (see `Controller.step`).
+
+    `cons` is laid out (B, n, R, 12) with [a_1, a_2, a_3, b] of Kp, Ki, Kd in a row, so the rule
+    sum accumulates sum_r w_r c_r (12 values) and applies the affine map to x once:
+    sum_r w_r (a_r . x + b_r) = (sum_r w_r a_r) . x + sum_r w_r b_r.
+    """
     nb, n = e.shape
+    nr = cons.shape[2]
     mu = np.empty((3, 3))
     x = np.empty(3)
+    acc = np.empty(12)
+    k_out = np.empty(3)
     for b in range(nb):
         for i in range(n):
             d = dfilt[b, i] + alpha * (de[b, i] - dfilt[b, i])
             dfilt[b, i] = d
-            kp, ki, kd = kbar[b, 0, i], kbar[b, 1, i], kbar[b, 2, i]
+            k_out[0], k_out[1], k_out[2] = kbar[b, 0, i], kbar[b, 1, i], kbar[b, 2, i]
             if fuzzy:
                 x[0] = s[b, i, 0] * e[b, i]
                 x[1] = s[b, i, 1] * d
@@ -155,10 +163,9 @@ def _step(e, de, integ, dfilt, kbar, s, cons, centres, inv_w, effort, beta, dt, 
                     for m in range(3):
                         z = (x[k] - centres[k, m]) * inv_w[k, m]
                         mu[k, m] = math.exp(-0.5 * z * z)
+                acc[:] = 0.0
                 wsum = 0.0
-                acc0 = 0.0
-                acc1 = 0.0
-                acc2 = 0.0
+                table = cons[b, i]
                 r = 0
                 for m0 in range(3):
                     for m1 in range(3):
@@ -166,17 +173,14 @@ def _step(e, de, integ, dfilt, kbar, s, cons, centres, inv_w, effort, beta, dt, 
                         for m2 in range(3):
                             w = w01 * mu[2, m2]
                             wsum += w
-                            c0 = cons[b, 0, i, r]
-                            c1 = cons[b, 1, i, r]
-                            c2 = cons[b, 2, i, r]
-                            acc0 += w * (c0[0] * x[0] + c0[1] * x[1] + c0[2] * x[2] + c0[3])
-                            acc1 += w * (c1[0] * x[0] + c1[1] * x[1] + c1[2] * x[2] + c1[3])
-                            acc2 += w * (c2[0] * x[0] + c2[1] * x[1] + c2[2] * x[2] + c2[3])
+                            for k in range(12):
+                                acc[k] += w * table[r, k]
                             r += 1
                 inv = 1.0 / (wsum + 1e-9)
-                kp = kp * (1.0 + beta * math.tanh(acc0 * inv))
-                ki = ki * (1.0 + beta * math.tanh(acc1 * inv))
-                kd = kd * (1.0 + beta * math.tanh(acc2 * inv))
+                for g in range(3):
+                    dk = (acc[4 * g] * x[0] + acc[4 * g + 1] * x[1] + acc[4 * g + 2] * x[2] + acc[4 * g + 3]) * inv
+                    k_out[g] = k_out[g] * (1.0 + beta * math.tanh(dk))
+            kp, ki, kd = k_out[0], k_out[1], k_out[2]
             u = kp * e[b, i] + ki * integ[b, i] + kd * d
             lim = effort[b, i]
             sat = min(max(u, -lim), lim)
@@ -214,6 +218,8 @@ class Controller:
         shp_s, shp_c = (nb, n, 3), (nb, 3, n, N_RULES, 4)
         self.scales = np.array(np.broadcast_to(scales if scales is not None else 1.0, shp_s), float)
         self.cons = np.array(np.broadcast_to(consequents if self.fuzzy else 0.0, shp_c), float)
+        # kernel layout (B, n, R, 12): the 12 coefficients of a rule contiguous
+        self._table = np.ascontiguousarray(self.cons.transpose(0, 2, 3, 1, 4).reshape(nb, n, N_RULES, 12))
         self.centres = np.ascontiguousarray(partition.centres, float)
         self.inv_w = np.ascontiguousarray(1.0 / partition.widths, float)
         self.beta = float(beta)
@@ -236,7 +242,11 @@ class Controller:
         """Torques (n,) or (B, n) for errors e = q_ref - q and de = qd_ref - qd; advances the state by DT."""
         e2 = np.ascontiguousarray(e, float).reshape(self.integ.shape)
         de2 = np.ascontiguousarray(de, float).reshape(self.integ.shape)
-        _step(e2, de2, self.integ, self.dfilt, self.kbar, self.scales, self.cons, self.centres, self.inv_w,
+        return self.step_into(e2, de2)
+
+    def step_into(self, e: np.ndarray, de: np.ndarray) -> np.ndarray:
+        """`step` for C-contiguous float arrays already shaped (B, n): the rollout's fast path."""
+        _step(e, de, self.integ, self.dfilt, self.kbar, self.scales, self._table, self.centres, self.inv_w,
               self.effort, self.beta, DT, self.alpha, self.fuzzy, self.tau, self.gains)
         return self.tau[0] if self.single else self.tau
 

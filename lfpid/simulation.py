@@ -9,6 +9,7 @@ from dataclasses import dataclass, field
 from typing import Protocol
 
 import numpy as np
+from numba import njit
 
 from . import bullet
 from .bullet import pb
@@ -112,6 +113,22 @@ class Trace:
         return tracking_metrics(self.error, self.revolute, stable=self.stable)
 
 
+@njit(cache=True)
+def _errors(q, qd, q_ref, qd_ref, limit, speed_limit, e, de, q_row) -> bool:
+    """e = q_ref - q, de = qd_ref - qd into (1, n) buffers, q into its log row; False once diverged.
+
+    One compiled call instead of a dozen small numpy operations per control period (profiled: they
+    cost as much as the controller)."""
+    ok = True
+    for i in range(len(q)):
+        q_row[i] = q[i]
+        e[0, i] = q_ref[i] - q[i]
+        de[0, i] = qd_ref[i] - qd[i]
+        if not (abs(e[0, i]) < limit[i] and abs(qd[i]) < speed_limit[i]):   # NaN fails too
+            ok = False
+    return ok
+
+
 def rollout(robot: Robot, controller: Controller, reference: Reference, steps: int,
             actuation: str = "torque", disturbance: Disturbance | None = None,
             record_gains: bool = False, cid: int | None = None, plant: Plant | None = None) -> Trace:
@@ -150,17 +167,14 @@ def rollout(robot: Robot, controller: Controller, reference: Reference, steps: i
     tau_log = np.empty((steps, n))
     gain_log = np.empty((steps, 3, n)) if record_gains else None
     effort = robot.effort.tolist()
+    e, de = np.empty((1, n)), np.empty((1, n))
     stable, done = True, steps
     for t in range(steps):
-        states = pb.getJointStates(body, joints, physicsClientId=cid)
-        q = np.fromiter((s[0] for s in states), float, n)
-        qd = np.fromiter((s[1] for s in states), float, n)
-        e = q_ref[t] - q
-        q_log[t] = q
-        if not (np.all(np.abs(e) < limit) and np.all(np.abs(qd) < speed_limit)):  # NaN fails too
+        q, qd, *_ = zip(*pb.getJointStates(body, joints, physicsClientId=cid))
+        if not _errors(q, qd, q_ref[t], qd_ref[t], limit, speed_limit, e, de, q_log[t]):
             stable, done = False, t
             break
-        tau = controller.step(e, qd_ref[t] - qd)
+        tau = controller.step_into(e, de)
         tau_log[t] = tau
         if gain_log is not None:
             gain_log[t] = controller.current_gains()
