@@ -1,4 +1,4 @@
-"""The `lfpid` command: info, evaluate, synthesize, label, bench. Bad input: one line on stderr, exit code 2."""
+"""The `lfpid` command: info, evaluate, synthesize, label, meta-train, tune, bench. Bad input: one line on stderr, exit code 2."""
 from __future__ import annotations
 
 import argparse
@@ -47,6 +47,19 @@ def _parser() -> argparse.ArgumentParser:
     lb.add_argument("--workers", type=int, default=1, help="local worker processes (joblib)")
     lb.add_argument("--scheduler", help="address of a Dask scheduler to label on instead")
     lb.add_argument("--json", action="store_true")
+    mt = sub.add_parser("meta-train", help="train the meta-network on labelled datasets (App A.1)")
+    mt.add_argument("datasets", nargs="+", help="folders written by lfpid label")
+    mt.add_argument("--out", required=True, help="model file to write")
+    mt.add_argument("--seed", type=int, default=0)
+    mt.add_argument("--head", choices=("joint", "dof"), default="joint",
+                    help="joint: works for any DOF count (default); dof: the paper's per-DOF heads")
+    mt.add_argument("--epochs", type=int, default=500)
+    mt.add_argument("--json", action="store_true")
+    tu = sub.add_parser("tune", help="zero-shot LF-PID parameters for a robot from a trained model")
+    tu.add_argument("robot")
+    tu.add_argument("--model", required=True)
+    tu.add_argument("--out", required=True, help="params file to write (lfpid evaluate --params accepts it)")
+    tu.add_argument("--json", action="store_true")
     b = sub.add_parser("bench", help="closed-loop throughput of PID vs LF-PID, controller latency")
     b.add_argument("--robot", default="franka")
     b.add_argument("--steps", type=int, default=1200, help="control periods per timed run")
@@ -124,6 +137,30 @@ def cmd_label(args) -> dict:
             "seconds_mean": float(np.mean([v["seconds"] for v in labels.values()])) if rmse else None}
 
 
+def cmd_meta_train(args) -> dict:
+    from .meta import TrainConfig, load_dataset, train
+    if args.epochs < 1:
+        raise LfpidError("--epochs must be at least 1")
+    samples = load_dataset(args.datasets)
+    model = train(samples, TrainConfig(head=args.head, seed=args.seed, epochs=args.epochs))
+    model.save(args.out)
+    h = model.history
+    return {"model": args.out, "samples": len(samples), "head": args.head, "epochs": h["epochs"],
+            "best_epoch": h["best_epoch"], "train_nmae": h["train_nmae"], "val_nmae": h["val_nmae"],
+            "seconds": h["seconds"], "trainable_parameters": model.trainable_parameters}
+
+
+def cmd_tune(args) -> dict:
+    from .meta import MetaModel
+    from .params import save_params
+    from .robots import load_robot
+    model = MetaModel.load(args.model)      # a bad model file fails before the robot is loaded
+    robot = load_robot(args.robot)
+    theta = model.predict(robot)
+    save_params(args.out, robot, theta, source=f"lfpid tune --model {args.model} (zero-shot)")
+    return {"robot": robot.name, "n_dof": robot.n_dof, "params": args.out, "param_dim": robot.param_dim}
+
+
 def cmd_bench(args) -> dict:
     from .bench import bench, labelling_speedup
     out = bench(robot=args.robot, steps=args.steps, rounds=args.rounds)
@@ -136,7 +173,7 @@ def main(argv: list[str] | None = None) -> int:
     args = _parser().parse_args(argv)
     try:
         out = {"info": cmd_info, "evaluate": cmd_evaluate, "synthesize": cmd_synthesize, "label": cmd_label,
-               "bench": cmd_bench}[args.cmd](args)
+               "meta-train": cmd_meta_train, "tune": cmd_tune, "bench": cmd_bench}[args.cmd](args)
     except LfpidError as exc:
         print(f"lfpid: error: {exc}", file=sys.stderr)
         return 2

@@ -1,0 +1,370 @@
+"""Meta-learning (Sec 3.2.1, App A.1): robot features -> LF-PID parameters, for any robot.
+
+The network follows Sec 3.2.1: the 10-D normalised features pass through two 256-unit layers
+(LayerNorm, ReLU) and a 128-unit layer (ReLU); a sigmoid head gives theta in [0, 1]^D, which is
+denormalised element-wise to the 330n-vector. Two heads:
+
+- "dof" (the paper's): one linear layer per DOF count seen in training, 128 -> 330n. It cannot
+  tune a robot whose DOF count no training robot had.
+- "joint" (this book's default): one decoder shared by all joints, 128 + per-joint descriptors
+  -> the 330 values of that joint (3 base gains, 3 scales, 12R consequents). It works for any n.
+
+Targets are normalised per joint-block column (the 330 values of a joint), with bounds taken from
+the training labels, so both heads learn in the same [0, 1] space and NMAE (mean absolute error
+there, in %) compares them.
+"""
+from __future__ import annotations
+
+import copy
+import math
+import os
+import time
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+import numpy as np
+import torch
+from torch import nn
+
+from .controller import N_RULES, Theta, param_dim
+from .errors import LfpidError
+from .robots import FEATURE_NAMES, Robot, load_robot
+
+FORMAT = "lfpid-meta/1"
+PER_JOINT = param_dim(1)    # 330 values per joint
+#: Per-joint descriptors of the "joint" head (robot-independent units).
+JOINT_DESCRIPTORS = ("revolute", "log10_inertia", "log10_effort", "damping", "friction", "chain_position",
+                     "log10_range")
+
+
+def joint_descriptors(robot: Robot) -> np.ndarray:
+    """(n, 7) per-joint descriptors in the order of `JOINT_DESCRIPTORS`."""
+    n = robot.n_dof
+    spans = np.array([j.span() for j in robot.joints])
+    return np.stack([robot.revolute.astype(float), np.log10(robot.inertia), np.log10(robot.effort),
+                     robot.damping, robot.friction, np.arange(n) / max(n - 1, 1),
+                     np.log10(spans[:, 1] - spans[:, 0])], axis=1)
+
+
+def to_blocks(theta: np.ndarray, n: int) -> np.ndarray:
+    """theta (330n,) -> per-joint blocks (n, 330): [kbar_p, kbar_i, kbar_d, s_e, s_de, s_I, c (3 x R x 4)]."""
+    th = Theta.unpack(theta, n)
+    return np.concatenate([th.kbar.T, th.s, th.c.transpose(1, 0, 2, 3).reshape(n, -1)], axis=1)
+
+
+def from_blocks(blocks: np.ndarray) -> Theta:
+    """Inverse of `to_blocks`."""
+    n = blocks.shape[0]
+    return Theta(blocks[:, :3].T.copy(), blocks[:, 3:6].copy(),
+                 blocks[:, 6:].reshape(n, 3, N_RULES, 4).transpose(1, 0, 2, 3).copy())
+
+
+@dataclass
+class Sample:
+    """One labelled robot: features (10,), joint descriptors (n, 7), target blocks (n, 330), label error (deg)."""
+
+    id: str
+    base: str
+    features: np.ndarray
+    joints: np.ndarray
+    blocks: np.ndarray
+    error: float
+
+    @property
+    def n(self) -> int:
+        return self.blocks.shape[0]
+
+
+def load_dataset(folders: list[str | os.PathLike], variant_folders: list[str | os.PathLike] | None = None,
+                 ids: set[str] | None = None) -> list[Sample]:
+    """The labelled variants of `folders` (each written by `lfpid label`), optionally only `ids`.
+
+    `variant_folders` names where each folder's variants.json lies when the labels were written
+    elsewhere (`label_dataset(..., out=...)`, as the book does); by default, the folder itself.
+    """
+    from .labelling import read_labels
+    from .params import load_params
+    from .synthesis import read_variants
+    samples = []
+    for folder, vfolder in zip(folders, variant_folders or folders):
+        folder = Path(folder)
+        labels = read_labels(folder)
+        for v in read_variants(vfolder):
+            if ids is not None and v["id"] not in ids:
+                continue
+            if v["id"] not in labels:
+                raise LfpidError(f"{folder}: variant {v['id']} has no label")
+            robot = load_robot(v["urdf"])
+            theta = load_params(folder / labels[v["id"]]["params"], robot)
+            samples.append(Sample(v["id"], v.get("base", robot.name), robot.feature_vector(),
+                                  joint_descriptors(robot), to_blocks(theta.pack(), robot.n_dof),
+                                  float(labels[v["id"]]["rmse_deg"])))
+    if not samples:
+        raise LfpidError("no labelled variants found in " + ", ".join(map(str, folders)))
+    return samples
+
+
+class MetaNet(nn.Module):
+    """Encoder of Sec 3.2.1 with a per-DOF ("dof") or a per-joint ("joint") sigmoid head."""
+
+    def __init__(self, head: str = "joint", dofs: tuple[int, ...] = (), n_desc: int = len(JOINT_DESCRIPTORS)):
+        super().__init__()
+        if head not in ("joint", "dof"):
+            raise ValueError(f"head must be 'joint' or 'dof', not {head!r}")
+        self.head = head
+        self.encoder = nn.Sequential(
+            nn.Linear(len(FEATURE_NAMES), 256), nn.LayerNorm(256), nn.ReLU(),
+            nn.Linear(256, 256), nn.LayerNorm(256), nn.ReLU(),
+            nn.Linear(256, 128), nn.ReLU())
+        if head == "dof":
+            self.heads = nn.ModuleDict({str(n): nn.Linear(128, PER_JOINT * n) for n in dofs})
+        else:
+            self.decoder = nn.Sequential(nn.Linear(128 + n_desc, 128), nn.ReLU(), nn.Linear(128, PER_JOINT))
+
+    def forward(self, features: torch.Tensor, joints: torch.Tensor) -> torch.Tensor:
+        """features (B, 10), joints (B, n, 7) normalised -> blocks (B, n, 330) in [0, 1]."""
+        h = self.encoder(features)
+        b, n, _ = joints.shape
+        if self.head == "dof":
+            if str(n) not in self.heads:
+                raise LfpidError(f"this model's per-DOF head has no output for {n} joints "
+                                 f"(trained on {', '.join(sorted(self.heads))}); use a per-joint model")
+            return torch.sigmoid(self.heads[str(n)](h)).view(b, n, PER_JOINT)
+        z = torch.cat([h[:, None, :].expand(b, n, h.shape[1]), joints], dim=2)
+        return torch.sigmoid(self.decoder(z))
+
+
+def weighted_mse(pred: torch.Tensor, target: torch.Tensor, weights: torch.Tensor) -> torch.Tensor:
+    """L_meta = (1/N) sum_v w_v ||theta*_v - theta_v||^2, per-element mean so that n does not weigh in."""
+    per_sample = ((pred - target) ** 2).flatten(1).mean(1)
+    return (weights * per_sample).mean()
+
+
+@dataclass
+class TrainConfig:
+    """App A.1: Adam lr 1e-3, weight decay 1e-5, batch 32, <= 500 epochs, patience 50, 20 % validation."""
+
+    head: str = "joint"
+    lr: float = 1e-3
+    weight_decay: float = 1e-5
+    batch: int = 32
+    epochs: int = 500
+    patience: int = 50
+    val_fraction: float = 0.2
+    split_seed: int = 42
+    seed: int = 0
+
+
+@dataclass
+class Normaliser:
+    """Feature/descriptor z-scores and per-column target bounds, fitted on the training samples."""
+
+    f_mean: np.ndarray
+    f_std: np.ndarray
+    d_mean: np.ndarray
+    d_std: np.ndarray
+    lo: np.ndarray
+    hi: np.ndarray
+
+    @classmethod
+    def fit(cls, samples: list[Sample], margin: float = 0.1) -> Normaliser:
+        f = np.stack([s.features for s in samples])
+        d = np.concatenate([s.joints for s in samples])
+        t = np.concatenate([s.blocks for s in samples])
+        lo, hi = t.min(0), t.max(0)
+        width = np.maximum(hi - lo, 1e-3)
+        return cls(f.mean(0), np.where(f.std(0) > 0, f.std(0), 1.0), d.mean(0), np.where(d.std(0) > 0, d.std(0), 1.0),
+                   lo - margin * width, hi + margin * width)
+
+    def inputs(self, s: Sample) -> tuple[np.ndarray, np.ndarray]:
+        return (s.features - self.f_mean) / self.f_std, (s.joints - self.d_mean) / self.d_std
+
+    def encode(self, blocks: np.ndarray) -> np.ndarray:
+        return (blocks - self.lo) / (self.hi - self.lo)
+
+    def decode(self, unit: np.ndarray) -> np.ndarray:
+        return self.lo + unit * (self.hi - self.lo)
+
+
+@dataclass
+class MetaModel:
+    """A trained network with its normaliser: predicts theta for any robot (`predict`)."""
+
+    net: MetaNet
+    norm: Normaliser
+    config: TrainConfig
+    history: dict = field(default_factory=dict)
+    _np: dict | None = field(default=None, repr=False)
+
+    def predict_blocks(self, features: np.ndarray, joints: np.ndarray) -> np.ndarray:
+        """Denormalised blocks (n, 330) for one robot, by the numpy forward pass (`_forward`)."""
+        f = ((features - self.norm.f_mean) / self.norm.f_std).astype(np.float32)
+        d = ((joints - self.norm.d_mean) / self.norm.d_std).astype(np.float32)
+        return self.norm.decode(self._forward(f, d).astype(np.float64))
+
+    def _weights(self) -> dict:
+        """float32 numpy copies of the weights, linear maps stored (in, out) and contiguous."""
+        if self._np is None:
+            self._np = {k: (v.detach().numpy().T if v.ndim == 2 else v.detach().numpy()).copy()
+                        for k, v in self.net.state_dict().items()}
+        return self._np
+
+    def _forward(self, f: np.ndarray, d: np.ndarray) -> np.ndarray:
+        """The network for one robot in numpy: a dozen small array operations instead of torch's
+        per-operator dispatch, which alone costs more than the 0.1 ms latency budget."""
+        w = self._weights()
+
+        def linear(x, k):
+            return x @ w[f"{k}.weight"] + w[f"{k}.bias"]
+
+        def layer_norm(x, k):           # x is one feature vector here
+            xc = x - x.sum() / x.size
+            return xc * (w[f"{k}.weight"] / np.sqrt(xc @ xc / x.size + 1e-5)) + w[f"{k}.bias"]
+
+        h = np.maximum(layer_norm(linear(f, "encoder.0"), "encoder.1"), 0)
+        h = np.maximum(layer_norm(linear(h, "encoder.3"), "encoder.4"), 0)
+        h = np.maximum(linear(h, "encoder.6"), 0)
+        n = d.shape[0]
+        if self.net.head == "dof":
+            if f"heads.{n}.weight" not in w:
+                self.net(torch.zeros(1, len(f)), torch.zeros(1, n, d.shape[1]))   # raises the clear error
+            z = linear(h, f"heads.{n}").reshape(n, PER_JOINT)
+        else:
+            z = np.concatenate([np.broadcast_to(h, (n, h.size)), d], axis=1)
+            z = linear(np.maximum(linear(z, "decoder.0"), 0), "decoder.2")
+        return 1.0 / (1.0 + np.exp(-z))
+
+    def predict(self, robot: Robot) -> Theta:
+        """Zero-shot LF-PID parameters for `robot`."""
+        return from_blocks(self.predict_blocks(robot.feature_vector(), joint_descriptors(robot)))
+
+    def nmae(self, samples: list[Sample]) -> float:
+        """Mean absolute error in the normalised [0, 1] target space, percent."""
+        errs = [np.abs(self.norm.encode(self.predict_blocks(s.features, s.joints)) - self.norm.encode(s.blocks)).mean()
+                for s in samples]
+        return 100.0 * float(np.mean(errs))
+
+    @property
+    def trainable_parameters(self) -> int:
+        return sum(p.numel() for p in self.net.parameters() if p.requires_grad)
+
+    def save(self, path: str | os.PathLike) -> None:
+        """Write the model atomically (torch.save of tensors and plain values only)."""
+        path = Path(path)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        doc = {"format": FORMAT, "config": asdict(self.config), "state_dict": self.net.state_dict(),
+               "dofs": sorted(int(k) for k in self.net.heads) if self.net.head == "dof" else [],
+               "norm": {k: torch.as_tensor(v) for k, v in asdict(self.norm).items()},
+               "history": self.history}
+        tmp = path.with_suffix(path.suffix + ".tmp")
+        torch.save(doc, tmp)
+        os.replace(tmp, path)
+
+    @classmethod
+    def load(cls, path: str | os.PathLike) -> MetaModel:
+        """Read a model file; a missing, corrupt or incompatible file raises `LfpidError`."""
+        try:
+            doc = torch.load(path, map_location="cpu", weights_only=True)
+        except FileNotFoundError:
+            raise LfpidError(f"model file {path} does not exist") from None
+        except Exception as exc:   # torch raises many types for a file that is not a model
+            raise LfpidError(f"model file {path} is not a readable lfpid model: {type(exc).__name__}") from None
+        if not isinstance(doc, dict) or doc.get("format") != FORMAT:
+            raise LfpidError(f"model file {path} is not an {FORMAT} model")
+        try:
+            config = TrainConfig(**doc["config"])
+            net = MetaNet(config.head, tuple(doc["dofs"]))
+            net.load_state_dict(doc["state_dict"])
+            norm = Normaliser(**{k: v.numpy().astype(float) for k, v in doc["norm"].items()})
+        except (KeyError, TypeError, RuntimeError, ValueError) as exc:
+            raise LfpidError(f"model file {path} is incompatible with this lfpid: {exc}") from None
+        net.eval()
+        return cls(net, norm, config, doc.get("history", {}))
+
+
+def split(samples: list[Sample], fraction: float, seed: int) -> tuple[list[Sample], list[Sample]]:
+    """A random train/validation split (the paper's: 20 %, seed 42)."""
+    rng = np.random.default_rng(seed)
+    order = rng.permutation(len(samples))
+    n_val = int(round(fraction * len(samples))) if len(samples) > 1 else 0
+    val = set(order[:n_val].tolist())
+    return [s for i, s in enumerate(samples) if i not in val], [s for i, s in enumerate(samples) if i in val]
+
+
+def _tensors(samples: list[Sample], norm: Normaliser) -> dict[int, tuple[torch.Tensor, ...]]:
+    """Samples grouped by DOF count: (features, joints, targets, weights) tensors per n."""
+    inv = np.array([1.0 / max(s.error, 1e-6) for s in samples])
+    w = inv / inv.mean()                                       # w_v proportional to 1 / error, mean 1
+    groups: dict[int, list[int]] = {}
+    for i, s in enumerate(samples):
+        groups.setdefault(s.n, []).append(i)
+    out = {}
+    for n, idx in groups.items():
+        f, d = zip(*(norm.inputs(samples[i]) for i in idx))
+        out[n] = (torch.tensor(np.stack(f), dtype=torch.float32), torch.tensor(np.stack(d), dtype=torch.float32),
+                  torch.tensor(np.stack([norm.encode(samples[i].blocks) for i in idx]), dtype=torch.float32),
+                  torch.tensor(w[idx], dtype=torch.float32))
+    return out
+
+
+def _loss(net: MetaNet, groups: dict, weighted: bool = True) -> float:
+    with torch.no_grad():
+        total = sum(float(weighted_mse(net(f, d), t, w if weighted else torch.ones_like(w))) * len(w)
+                    for f, d, t, w in groups.values())
+    return total / sum(len(g[3]) for g in groups.values())
+
+
+def train(samples: list[Sample], config: TrainConfig = TrainConfig(), val: list[Sample] | None = None,
+          progress: bool = False) -> MetaModel:
+    """Train on `samples`; validate on `val` (default: the random split of `config`).
+
+    Early stopping: training stops `patience` epochs after the best validation loss, and the
+    weights of that best epoch (a deep copy) are restored. Seeded: same data and config, same model.
+    """
+    if val is None:
+        samples, val = split(samples, config.val_fraction, config.split_seed)
+    if not samples:
+        raise LfpidError("no training samples left after the validation split")
+    norm = Normaliser.fit(samples)
+    dofs = tuple(sorted({s.n for s in samples}))
+    with torch.random.fork_rng(devices=[]):
+        torch.manual_seed(config.seed)                          # weight init, without leaking global state
+        net = MetaNet(config.head, dofs)
+    gen = torch.Generator().manual_seed(config.seed)
+    opt = torch.optim.Adam(net.parameters(), lr=config.lr, weight_decay=config.weight_decay)
+    train_groups, val_groups = _tensors(samples, norm), _tensors(val, norm) if val else {}
+    best, best_state, best_epoch, wait = math.inf, copy.deepcopy(net.state_dict()), -1, 0
+    hist = {"train_loss": [], "val_loss": [], "epochs": 0, "best_epoch": 0, "seconds": 0.0}
+    t0 = time.perf_counter()
+    for epoch in range(config.epochs):
+        net.train()
+        batches = []
+        for n, (f, d, t, w) in train_groups.items():
+            perm = torch.randperm(len(w), generator=gen)
+            batches += [(n, perm[i:i + config.batch]) for i in range(0, len(w), config.batch)]
+        for k in torch.randperm(len(batches), generator=gen).tolist():
+            n, idx = batches[k]
+            f, d, t, w = (x[idx] for x in train_groups[n])
+            opt.zero_grad()
+            loss = weighted_mse(net(f, d), t, w)
+            loss.backward()
+            opt.step()
+        net.eval()
+        hist["train_loss"].append(_loss(net, train_groups))
+        score = _loss(net, val_groups) if val_groups else hist["train_loss"][-1]
+        hist["val_loss"].append(score)
+        if score < best:
+            best, best_state, best_epoch, wait = score, copy.deepcopy(net.state_dict()), epoch, 0
+        else:
+            wait += 1
+            if wait >= config.patience:
+                break
+    net.load_state_dict(best_state)
+    net.eval()
+    hist.update(epochs=epoch + 1, best_epoch=best_epoch, seconds=time.perf_counter() - t0)
+    model = MetaModel(net, norm, config, hist)
+    model.history["train_nmae"] = model.nmae(samples)
+    model.history["val_nmae"] = model.nmae(val) if val else float("nan")
+    model.history["train_ids"] = [s.id for s in samples]
+    model.history["val_ids"] = [s.id for s in val]
+    return model

@@ -1,0 +1,113 @@
+import numpy as np
+import pytest
+import torch
+
+from lfpid.controller import Theta, manual_fuzzy_theta
+from lfpid.errors import LfpidError
+from lfpid.meta import (MetaModel, MetaNet, Sample, TrainConfig, from_blocks, joint_descriptors, to_blocks, train,
+                        weighted_mse)
+
+
+def test_blocks_round_trip():
+    th = Theta.unpack(np.random.default_rng(0).normal(size=330 * 4), 4)
+    blocks = to_blocks(th.pack(), 4)
+    assert blocks.shape == (4, 330)
+    np.testing.assert_array_equal(from_blocks(blocks).pack(), th.pack())
+
+
+def test_weighted_loss_with_equal_weights_is_plain_mse():
+    g = torch.Generator().manual_seed(0)
+    pred, target = torch.rand(5, 3, 330, generator=g), torch.rand(5, 3, 330, generator=g)
+    assert torch.allclose(weighted_mse(pred, target, torch.ones(5)), torch.nn.functional.mse_loss(pred, target))
+    assert not torch.allclose(weighted_mse(pred, target, torch.tensor([5.0, 0, 0, 0, 0])),
+                              torch.nn.functional.mse_loss(pred, target))
+
+
+def _samples(robots):
+    """Synthetic labelled robots: the label's gains depend on the robot's mass, so there is something to learn."""
+    rng = np.random.default_rng(1)
+    out = []
+    for name in ("franka", "kuka"):
+        r = robots[name]
+        for k in range(6):
+            f = r.feature_vector() * rng.uniform(0.9, 1.1, 10)
+            th = manual_fuzzy_theta(r.n_dof, (1.0 + f[1] / 20, 0.05, 2.0))
+            out.append(Sample(f"{name}-{k}", name, f, joint_descriptors(r), to_blocks(th.pack(), r.n_dof),
+                              float(rng.uniform(0.05, 0.2))))
+    return out
+
+
+@pytest.fixture(scope="module")
+def trained(robots):
+    return train(_samples(robots), TrainConfig(epochs=40, patience=10, seed=3))
+
+
+def test_output_dimension_follows_the_dof_count_including_an_unseen_one(trained, robots):
+    for name in ("franka", "kuka", "laikago"):          # laikago's 12 DOF were never trained on
+        th = trained.predict(robots[name])
+        assert th.pack().shape == (robots[name].param_dim,) and np.all(np.isfinite(th.pack()))
+
+
+def test_per_dof_head_refuses_an_unseen_dof_count(robots):
+    model = train(_samples(robots), TrainConfig(head="dof", epochs=5, patience=5))
+    assert model.predict(robots["kuka"]).pack().shape == (2310,)
+    with pytest.raises(LfpidError, match="no output for 12 joints"):
+        model.predict(robots["laikago"])
+
+
+def test_best_state_is_restored_not_the_last(robots):
+    model = train(_samples(robots), TrainConfig(epochs=60, patience=1000, lr=3e-2, seed=0))
+    h = model.history
+    assert h["epochs"] == 60
+    best = int(np.argmin(h["val_loss"]))
+    assert h["best_epoch"] == best
+    if best != 59:                                      # the restored weights give the best loss
+        from lfpid.meta import _loss, _tensors, split
+        _, val = split(_samples(robots), 0.2, 42)
+        restored = _loss(model.net, _tensors(val, model.norm))
+        assert restored == pytest.approx(h["val_loss"][best], rel=1e-5)
+        assert restored < h["val_loss"][-1]
+
+
+def test_same_seed_same_model(robots):
+    a = train(_samples(robots), TrainConfig(epochs=5, seed=7))
+    b = train(_samples(robots), TrainConfig(epochs=5, seed=7))
+    c = train(_samples(robots), TrainConfig(epochs=5, seed=8))
+    for (ka, va), (_, vb) in zip(a.net.state_dict().items(), b.net.state_dict().items()):
+        assert torch.equal(va, vb), ka
+    assert not all(torch.equal(x, y) for x, y in zip(a.net.state_dict().values(), c.net.state_dict().values()))
+
+
+def test_save_load_and_bad_model_files(trained, robots, tmp_path):
+    path = tmp_path / "m.pt"
+    trained.save(path)
+    np.testing.assert_array_equal(MetaModel.load(path).predict(robots["kuka"]).pack(),
+                                  trained.predict(robots["kuka"]).pack())
+    (tmp_path / "junk.pt").write_bytes(b"not a model")
+    with pytest.raises(LfpidError, match="not a readable"):
+        MetaModel.load(tmp_path / "junk.pt")
+    with pytest.raises(LfpidError, match="does not exist"):
+        MetaModel.load(tmp_path / "missing.pt")
+    torch.save({"format": "something-else"}, tmp_path / "other.pt")
+    with pytest.raises(LfpidError, match="not an lfpid-meta"):
+        MetaModel.load(tmp_path / "other.pt")
+    doc = torch.load(path, weights_only=True)
+    doc["state_dict"] = {k: v[:1] for k, v in doc["state_dict"].items()}
+    torch.save(doc, tmp_path / "broken.pt")
+    with pytest.raises(LfpidError, match="incompatible"):
+        MetaModel.load(tmp_path / "broken.pt")
+
+
+def test_meta_net_rejects_unknown_head():
+    with pytest.raises(ValueError):
+        MetaNet("wide")
+
+
+def test_numpy_inference_matches_the_network(trained, robots):
+    from lfpid.meta import joint_descriptors
+    r = robots["franka"]
+    f = (r.feature_vector() - trained.norm.f_mean) / trained.norm.f_std
+    d = (joint_descriptors(r) - trained.norm.d_mean) / trained.norm.d_std
+    with torch.no_grad():
+        ref = trained.net(torch.tensor(f[None], dtype=torch.float32), torch.tensor(d[None], dtype=torch.float32))[0]
+    np.testing.assert_allclose(trained._forward(f, d), ref.numpy(), atol=1e-5)
