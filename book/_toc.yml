@@ -5,4 +5,5 @@ chapters:
   - file: book/executed/02_synthesis
   - file: book/executed/03_labelling
   - file: book/executed/04_filtering_stats
+  - file: book/executed/05_meta_training
   - file: book/deviations

@@ -135,3 +135,34 @@ def pca_projection(z: np.ndarray, robots: list[str], kept: np.ndarray) -> plt.Fi
     ax.legend(frameon=False)
     fig.tight_layout()
     return fig
+
+
+def training_curves(histories: dict[str, dict]) -> plt.Figure:
+    """Train and validation loss per epoch for each model; the restored best epoch marked."""
+    fig, ax = plt.subplots(figsize=(7, 3.2))
+    for k, (name, h) in enumerate(histories.items()):
+        c = f"C{k}"
+        ax.plot(h["train_loss"], color=c, lw=1, label=f"{name}: train")
+        ax.plot(h["val_loss"], color=c, lw=1, ls="--", label=f"{name}: validation")
+        ax.axvline(h["best_epoch"], color=c, lw=0.8, ls=":")
+    ax.set_yscale("log")
+    ax.set_xlabel("epoch")
+    ax.set_ylabel("weighted MSE (normalised)")
+    ax.legend(frameon=False, fontsize=8)
+    fig.tight_layout()
+    return fig
+
+
+def prediction_vs_label(pred: np.ndarray, label: np.ndarray, groups: list[str]) -> plt.Figure:
+    """Normalised predicted against labelled parameters (one point per value), by group."""
+    fig, ax = plt.subplots(figsize=(4.2, 4))
+    groups = np.asarray(groups)
+    for name in dict.fromkeys(groups):
+        sel = groups == name
+        ax.scatter(label[sel], pred[sel], s=3, alpha=0.4, label=name)
+    ax.plot([0, 1], [0, 1], color="k", lw=0.8)
+    ax.set_xlabel("label (normalised)")
+    ax.set_ylabel("prediction (normalised)")
+    ax.legend(frameon=False, markerscale=4)
+    fig.tight_layout()
+    return fig

@@ -15,3 +15,8 @@ labelling:
 filtering_stats:
   threshold_deg: 30.0
   min_per_robot: 6
+meta_training:
+  epochs: 500
+  patience: 50
+  steps: 2400
+  references: 3

@@ -15,3 +15,8 @@ labelling:
 filtering_stats:
   threshold_deg: 30.0
   min_per_robot: 30
+meta_training:
+  epochs: 500
+  patience: 50
+  steps: 10000          # the paper's 10,000-step episodes
+  references: 10

@@ -15,3 +15,8 @@ labelling:
 filtering_stats:
   threshold_deg: 30.0   # controllability threshold (Sec 3.3.1)
   min_per_robot: 1      # the paper's minimum-per-robot rule (30 of 100), scaled to the count
+meta_training:
+  epochs: 60            # App A.1: up to 500 with early stopping after 50
+  patience: 20
+  steps: 480            # control periods per evaluation run
+  references: 1         # test references per platform and controller

@@ -113,3 +113,28 @@ def test_synthesize_then_label_then_evaluate(tmp_path):
 def test_label_refuses_a_folder_without_variants(tmp_path):
     assert_clean_error(*lfpid("label", str(tmp_path)), "no variants.json")
     assert_clean_error(*lfpid("synthesize", "no-such-robot", "--count", "1", "--out", str(tmp_path)), "unknown robot")
+
+
+def test_meta_train_and_tune_any_robot(tmp_path):
+    out = tmp_path / "kuka"
+    assert lfpid("synthesize", "kuka", "--count", "2", "--seed", "4", "--out", str(out))[0] == 0
+    assert lfpid("label", str(out), "--budget", "smoke")[0] == 0
+    model = tmp_path / "meta.pt"
+    code, stdout, err = lfpid("meta-train", str(out), "--out", str(model), "--epochs", "5", "--json")
+    assert code == 0, err
+    assert json.loads(stdout)["samples"] == 3
+    params = tmp_path / "laikago.json"
+    code, stdout, err = lfpid("tune", "laikago", "--model", str(model), "--out", str(params), "--json")
+    assert code == 0, err                                     # 12 DOF, never seen in training
+    assert json.loads(stdout)["param_dim"] == 3960
+    code, stdout, err = lfpid("evaluate", "laikago", "--params", str(params), "--steps", "120", "--json")
+    assert code == 0, err
+
+
+def test_tune_refuses_bad_model_files(tmp_path):
+    bad = tmp_path / "bad.pt"
+    bad.write_text("garbage")
+    assert_clean_error(*lfpid("tune", "kuka", "--model", str(bad), "--out", str(tmp_path / "p.json")), "not a readable")
+    assert_clean_error(*lfpid("tune", "kuka", "--model", str(tmp_path / "none.pt"), "--out", str(tmp_path / "p.json")),
+                       "does not exist")
+    assert_clean_error(*lfpid("meta-train", str(tmp_path), "--out", str(tmp_path / "m.pt")), "no labels.json")

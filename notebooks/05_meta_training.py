@@ -1,0 +1,212 @@
+# ---
+# jupyter:
+#   jupytext:
+#     text_representation:
+#       extension: .py
+#       format_name: percent
+#   kernelspec:
+#     display_name: lfpid (.venv)
+#     language: python
+#     name: lfpid
+# ---
+
+# %% [markdown]
+# # Meta-learning: from robot features to LF-PID parameters
+#
+# This chapter trains the meta-network of Sec 3.2.1 on the filtered dataset of
+# {doc}`04_filtering_stats`, as App A.1 prescribes, and asks what it is worth. It compares the
+# per-joint head, which can tune any DOF count, with the paper's per-DOF head. It tests
+# cross-platform transfer honestly by leaving a whole platform out. It sets zero-shot Meta-LF-PID
+# beside Z-N, the manual fuzzy-PID and DE run on the platform itself.
+
+# %% tags=["parameters"]
+profile = "default"
+seed = 0
+artifacts = "artifacts"
+
+# %%
+import time
+from dataclasses import replace
+
+import numpy as np
+import pandas as pd
+
+from lfpid import plots
+from lfpid.artifacts import read_json
+from lfpid.baselines import ziegler_nichols
+from lfpid.book import Chapter
+from lfpid.controller import Controller, manual_fuzzy_theta
+from lfpid.labelling import read_labels
+from lfpid.meta import TrainConfig, joint_descriptors, load_dataset, train
+from lfpid.params import load_params
+from lfpid.robots import load_robot
+from lfpid.simulation import random_reference, rollout
+
+ch = Chapter("05_meta_training", profile, seed, artifacts)
+ch.banner()
+syn, lab = ch.upstream("02_synthesis"), ch.upstream("03_labelling")
+robots = [p.name for p in sorted(syn.iterdir()) if (p / "variants.json").exists()]
+kept = set(read_json(ch.upstream("04_filtering_stats") / "summary.json")["kept_ids"])
+samples = load_dataset([lab / r for r in robots], [syn / r for r in robots], ids=kept)
+config = TrainConfig(epochs=ch.sizes["epochs"], patience=ch.sizes["patience"], seed=seed)
+pd.DataFrame([{"samples": len(samples), **{f"{r} samples": sum(s.base == r for s in samples) for r in robots},
+               "epochs (max)": config.epochs, "patience": config.patience, "validation": config.val_fraction,
+               "split seed": config.split_seed}])
+
+# %% [markdown]
+# ## Training both heads on the paper's random split
+#
+# Adam (learning rate $10^{-3}$, weight decay $10^{-5}$), batch 32, weighted MSE with
+# $w_v \propto 1/\text{label error}$, early stopping 50 epochs after the best validation loss on
+# a 20 % random split (seed 42), with the best epoch's weights restored
+# ({numref}`fig-meta-curves`). Batches never mix DOF counts, because the per-DOF head has one
+# output layer per count.
+
+# %%
+models = {head: train(samples, replace(config, head=head)) for head in ("joint", "dof")}
+ch.glue("fig-meta-curves", plots.training_curves({h: m.history for h, m in models.items()}))
+by_id = {s.id: s for s in samples}
+rows = []
+for head, m in models.items():
+    for part in ("train", "val"):
+        ids = m.history[f"{part}_ids"]
+        for r in robots:
+            sel = [by_id[i] for i in ids if by_id[i].base == r]
+            rows.append({"head": head, "split": part, "robot": r, "samples": len(sel),
+                         "NMAE (%)": m.nmae(sel) if sel else np.nan})
+nmae = pd.DataFrame(rows).pivot_table(index=["head", "robot"], columns="split", values="NMAE (%)")
+nmae.style.format(precision=2, na_rep="-")
+
+# %% [markdown]
+# ```{glue:figure} fig-meta-curves
+# :name: fig-meta-curves
+#
+# Training (solid) and validation (dashed) loss of the per-joint and the per-DOF head; the dotted
+# line marks the epoch whose weights were restored.
+# ```
+#
+# NMAE is the mean absolute error in the normalised $[0, 1]$ target space, in percent, per robot
+# type (Table E.1; the paper gives 2.9-3.6 %). Sizes, training time and inference latency per robot
+# (paper: 104,789 parameters, 5-8 min, 0.8 ms):
+
+# %%
+def latency_us(model, robot, repeats=500):
+    f, d = robot.feature_vector(), joint_descriptors(robot)
+    model.predict_blocks(f, d)
+    t = time.perf_counter()
+    for _ in range(repeats):
+        model.predict_blocks(f, d)
+    return (time.perf_counter() - t) / repeats * 1e6
+
+
+bases = {r: load_robot(r) for r in robots}
+cost = pd.DataFrame({head: {"trainable parameters": m.trainable_parameters, "epochs run": m.history["epochs"],
+                            "best epoch": m.history["best_epoch"], "training seconds": m.history["seconds"],
+                            **{f"latency {r} (us)": latency_us(m, bases[r]) for r in robots}}
+                     for head, m in models.items()})
+cost.style.format(precision=1)
+
+# %% [markdown]
+# {numref}`fig-meta-scatter` sets the per-joint head's predictions for the validation robots
+# against their labels.
+
+# %%
+joint = models["joint"]
+val = [by_id[i] for i in joint.history["val_ids"]]
+pred = np.concatenate([joint.norm.encode(joint.predict_blocks(s.features, s.joints)).ravel() for s in val]) if val else np.zeros(1)
+true = np.concatenate([joint.norm.encode(s.blocks).ravel() for s in val]) if val else np.zeros(1)
+groups = np.concatenate([[s.base] * s.blocks.size for s in val]) if val else np.array(["-"])
+pick = np.random.default_rng(seed).choice(pred.size, size=min(4000, pred.size), replace=False)
+ch.glue("fig-meta-scatter", plots.prediction_vs_label(pred[pick], true[pick], list(groups[pick])))
+
+# %% [markdown]
+# ```{glue:figure} fig-meta-scatter
+# :name: fig-meta-scatter
+#
+# Predicted against labelled parameters of the validation robots, normalised, a random subset of
+# the values.
+# ```
+#
+# ## Leave one platform out
+#
+# The random split puts variants of every base robot on both sides, so the validation robots are
+# near-copies of training robots. The paper's cross-platform claim needs more: train without *any*
+# variant of one platform, then tune that platform zero-shot.
+
+# %%
+lopo = {}
+for r in robots:
+    train_set = [s for s in samples if s.base != r]
+    lopo[r] = train(train_set, replace(config, head="joint"))
+lopo_table = pd.DataFrame({r: {"NMAE on the left-out platform (%)": lopo[r].nmae([s for s in samples if s.base == r]),
+                               "NMAE with it in training (%)": models["joint"].nmae([s for s in samples if s.base == r])}
+                           for r in robots}).T
+lopo_table.style.format(precision=2)
+
+# %% [markdown]
+# ## Zero-shot Meta-LF-PID against the baselines
+#
+# On each base platform, the same held-out test references (drawn from a stream no labelling or
+# training run used) for every controller. Z-N is tuned on the platform. The manual fuzzy-PID is
+# the textbook table. DE is the platform's own label: DE + Nelder-Mead on the platform itself at
+# this profile's budget. Meta-LF-PID is the per-joint model's zero-shot prediction, from the
+# random-split model (the platform's variants were in training) and from the leave-one-out model
+# (they were not). MAE in degrees over revolute joints, mean over references.
+
+# %%
+test_rng = {r: np.random.default_rng([seed, 7919, k]) for k, r in enumerate(robots)}
+refs = {r: [random_reference(bases[r], test_rng[r]) for _ in range(ch.sizes["references"])] for r in robots}
+base_labels = {r: read_labels(lab / r)[f"{r}-base"] for r in robots}
+
+
+def controllers(r):
+    robot = bases[r]
+    return {
+        "Z-N": ziegler_nichols(robot, seed=seed).controller(robot),
+        "manual fuzzy-PID": Controller.lfpid(robot, manual_fuzzy_theta(robot.n_dof)),
+        "DE on the platform": Controller.lfpid(robot, load_params(lab / r / base_labels[r]["params"], robot)),
+        "Meta-LF-PID (random split)": Controller.lfpid(robot, models["joint"].predict(robot)),
+        "Meta-LF-PID (platform left out)": Controller.lfpid(robot, lopo[r].predict(robot)),
+    }
+
+
+rows = []
+for r in robots:
+    for name, ctl in controllers(r).items():
+        for k, ref in enumerate(refs[r]):
+            m = rollout(bases[r], ctl, ref, ch.sizes["steps"]).metrics()
+            rows.append({"robot": r, "controller": name, "reference": k, "stable": m.stable, "MAE (deg)": m.mae_deg,
+                         "RMSE (deg)": m.rmse_deg, "Max (deg)": m.max_deg})
+baselines = pd.DataFrame(rows)
+baselines.to_csv(ch.dir / "baselines.csv", index=False)
+g = baselines.groupby(["robot", "controller"], sort=False)
+table = g.mean(numeric_only=True).drop(columns=["reference", "stable"])
+table.insert(0, "stable runs", g["stable"].sum().astype(int).astype(str) + "/" + g.size().astype(str))
+table.style.format(precision=3, na_rep="-")
+
+# %%
+mae = table["MAE (deg)"]
+for r in robots:
+    ch.glue(f"mae-{r}-lopo", float(mae[(r, "Meta-LF-PID (platform left out)")]))
+    ch.glue(f"mae-{r}-de", float(mae[(r, "DE on the platform")]))
+    ch.glue(f"nmae-{r}-lopo", float(lopo_table.loc[r, "NMAE on the left-out platform (%)"]))
+_ = ch.summary({
+    "samples": len(samples),
+    "nmae": {f"{h}/{rb}/{sp}": float(v) for (h, rb), row in nmae.iterrows() for sp, v in row.items()},
+    "trainable_parameters": {h: m.trainable_parameters for h, m in models.items()},
+    "training_seconds": {h: m.history["seconds"] for h, m in models.items()},
+    "latency_us": {h: {r: float(cost.loc[f"latency {r} (us)", h]) for r in robots} for h in models},
+    "lopo_nmae": lopo_table["NMAE on the left-out platform (%)"].to_dict(),
+    "baseline_mae_deg": {f"{rb}/{c}": float(v) for (rb, c), v in mae.items()},
+})
+
+# %% [markdown]
+# Left out of training, Franka is tuned zero-shot to an MAE of {glue:text}`mae-franka-lopo:.3f`°
+# (DE on Franka itself: {glue:text}`mae-franka-de:.3f`°), KUKA to {glue:text}`mae-kuka-lopo:.3f`°
+# (DE: {glue:text}`mae-kuka-de:.3f`°) and Laikago to {glue:text}`mae-laikago-lopo:.3f`°
+# (DE: {glue:text}`mae-laikago-de:.3f`°). The parameter error on a left-out platform (NMAE
+# {glue:text}`nmae-franka-lopo:.1f`, {glue:text}`nmae-kuka-lopo:.1f` and
+# {glue:text}`nmae-laikago-lopo:.1f` %) is what the paper's random split hides.
+#
+# Not yet in this chapter: the augmentation and parameter-subset ablations of Table 5 / App E.3
+# and the budget table of App C.
