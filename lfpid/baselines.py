@@ -41,13 +41,15 @@ class ZNResult:
     rule: str
     backoff: float
     stable: bool
+    sim_steps: int = 0      #: control periods simulated by the experiment and the checks
 
     def controller(self, robot: Robot) -> Controller:
         return Controller(self.gains, robot.effort)
 
 
-def _probe(plant: Plant, k: int, kp: float) -> tuple[bool, float]:
-    """P-only run of joint k with gain kp (physical). Returns (sustained-or-growing, period in s)."""
+def _probe(plant: Plant, k: int, kp: float, counter: list[int]) -> tuple[bool, float]:
+    """P-only run of joint k with gain kp (physical). Returns (sustained-or-growing, period in s);
+    adds the steps it simulated to counter[0]."""
     robot, cid, body = plant.robot, plant.cid, plant.body
     joints = robot.joint_indices
     hold = Controller.pid(robot)
@@ -61,6 +63,7 @@ def _probe(plant: Plant, k: int, kp: float) -> tuple[bool, float]:
     err = np.empty(PROBE_STEPS)
     diverged = False
     for t in range(PROBE_STEPS):
+        counter[0] += 1
         st = pb.getJointStates(body, joints, physicsClientId=cid)
         q = np.array([s[0] for s in st])
         qd = np.array([s[1] for s in st])
@@ -82,23 +85,24 @@ def _probe(plant: Plant, k: int, kp: float) -> tuple[bool, float]:
     return bool(late >= 1.02 * early), float(period)
 
 
-def ultimate_gain(plant: Plant, k: int) -> tuple[float, float]:
+def ultimate_gain(plant: Plant, k: int, counter: list[int] | None = None) -> tuple[float, float]:
     """(K_u, T_u) of joint k: the smallest proportional gain at which the P loop stops decaying."""
+    counter = counter if counter is not None else [0]
     unit = gain_units(plant.robot)[0, k]
     lo, hi = np.log(GAIN_RANGE[0]), np.log(GAIN_RANGE[1])
-    growing, period = _probe(plant, k, unit * np.exp(hi))
+    growing, period = _probe(plant, k, unit * np.exp(hi), counter)
     if not growing:
         return unit * np.exp(hi), period
     for _ in range(BISECTIONS):
         mid = 0.5 * (lo + hi)
-        g, p = _probe(plant, k, unit * np.exp(mid))
+        g, p = _probe(plant, k, unit * np.exp(mid), counter)
         if g:
             hi, period = mid, p
         else:
             lo = mid
     ku = unit * np.exp(hi)
     # The period at the boundary itself: probe just below it, where the oscillation is clean.
-    _, p = _probe(plant, k, unit * np.exp(lo))
+    _, p = _probe(plant, k, unit * np.exp(lo), counter)
     return float(ku), float(p if np.isfinite(p) else period)
 
 
@@ -127,14 +131,20 @@ def ziegler_nichols(robot: Robot, seed: int = 0, check_steps: int = 2400, checks
     with bullet.client() as cid:
         pb.setGravity(0, 0, 0, physicsClientId=cid)
         plant = Plant(robot, cid)
+        counter = [0]
         for k in range(n):
-            ku[k], tu[k] = ultimate_gain(plant, k)
+            ku[k], tu[k] = ultimate_gain(plant, k, counter)
     rng = np.random.default_rng(seed)
     refs = [random_reference(robot, rng) for _ in range(checks)]
 
     def stable(gains: np.ndarray) -> bool:
         ctl = Controller(gains, robot.effort)
-        return all(rollout(robot, ctl, ref, check_steps, plant=plant).stable for ref in refs)
+        for ref in refs:
+            tr = rollout(robot, ctl, ref, check_steps, plant=plant)
+            counter[0] += tr.steps
+            if not tr.stable:
+                return False
+        return True
 
     with bullet.client() as cid:
         plant = Plant(robot, cid)
@@ -142,11 +152,11 @@ def ziegler_nichols(robot: Robot, seed: int = 0, check_steps: int = 2400, checks
             kp = a * ku
             gains = np.stack([kp, kp / (ti * tu), kp * td * tu])
             if stable(gains):
-                return ZNResult(gains, ku, tu, rule, 1.0, True)
+                return ZNResult(gains, ku, tu, rule, 1.0, True, counter[0])
         backoff = 1.0
         for _ in range(12):
             backoff *= 0.5
             trial = gains * np.array([backoff ** 2, backoff ** 3, backoff])[:, None]
             if stable(trial):
-                return ZNResult(trial, ku, tu, rule, backoff, True)
-    return ZNResult(trial, ku, tu, rule, backoff, False)
+                return ZNResult(trial, ku, tu, rule, backoff, True, counter[0])
+    return ZNResult(trial, ku, tu, rule, backoff, False, counter[0])

@@ -107,11 +107,14 @@ def load_dataset(folders: list[str | os.PathLike], variant_folders: list[str | o
 class MetaNet(nn.Module):
     """Encoder of Sec 3.2.1 with a per-DOF ("dof") or a per-joint ("joint") sigmoid head."""
 
-    def __init__(self, head: str = "joint", dofs: tuple[int, ...] = (), n_desc: int = len(JOINT_DESCRIPTORS)):
+    def __init__(self, head: str = "joint", dofs: tuple[int, ...] = (), n_desc: int = len(JOINT_DESCRIPTORS),
+                 rank: int | None = None):
         super().__init__()
         if head not in ("joint", "dof"):
             raise ValueError(f"head must be 'joint' or 'dof', not {head!r}")
-        self.head = head
+        if rank is not None and head != "joint":
+            raise ValueError("low-rank consequents need the per-joint head")
+        self.head, self.rank = head, rank
         self.encoder = nn.Sequential(
             nn.Linear(len(FEATURE_NAMES), 256), nn.LayerNorm(256), nn.ReLU(),
             nn.Linear(256, 256), nn.LayerNorm(256), nn.ReLU(),
@@ -119,7 +122,10 @@ class MetaNet(nn.Module):
         if head == "dof":
             self.heads = nn.ModuleDict({str(n): nn.Linear(128, PER_JOINT * n) for n in dofs})
         else:
-            self.decoder = nn.Sequential(nn.Linear(128 + n_desc, 128), nn.ReLU(), nn.Linear(128, PER_JOINT))
+            out = PER_JOINT if rank is None else 6 + rank
+            self.decoder = nn.Sequential(nn.Linear(128 + n_desc, 128), nn.ReLU(), nn.Linear(128, out))
+            if rank is not None:   # consequents = v U + u0: r coefficients per joint, a basis shared by all
+                self.basis = nn.Linear(rank, PER_JOINT - 6)
 
     def forward(self, features: torch.Tensor, joints: torch.Tensor) -> torch.Tensor:
         """features (B, 10), joints (B, n, 7) normalised -> blocks (B, n, 330) in [0, 1]."""
@@ -130,13 +136,17 @@ class MetaNet(nn.Module):
                 raise LfpidError(f"this model's per-DOF head has no output for {n} joints "
                                  f"(trained on {', '.join(sorted(self.heads))}); use a per-joint model")
             return torch.sigmoid(self.heads[str(n)](h)).view(b, n, PER_JOINT)
-        z = torch.cat([h[:, None, :].expand(b, n, h.shape[1]), joints], dim=2)
-        return torch.sigmoid(self.decoder(z))
+        z = self.decoder(torch.cat([h[:, None, :].expand(b, n, h.shape[1]), joints], dim=2))
+        if self.rank is not None:
+            z = torch.cat([z[..., :6], self.basis(z[..., 6:])], dim=2)
+        return torch.sigmoid(z)
 
 
-def weighted_mse(pred: torch.Tensor, target: torch.Tensor, weights: torch.Tensor) -> torch.Tensor:
-    """L_meta = (1/N) sum_v w_v ||theta*_v - theta_v||^2, per-element mean so that n does not weigh in."""
-    per_sample = ((pred - target) ** 2).flatten(1).mean(1)
+def weighted_mse(pred: torch.Tensor, target: torch.Tensor, weights: torch.Tensor,
+                 columns: slice = slice(None)) -> torch.Tensor:
+    """L_meta = (1/N) sum_v w_v ||theta*_v - theta_v||^2, per-element mean so that n does not weigh in;
+    `columns` restricts it to some of each joint's 330 values (the [Kbar, s]-only ablation)."""
+    per_sample = ((pred[..., columns] - target[..., columns]) ** 2).flatten(1).mean(1)
     return (weights * per_sample).mean()
 
 
@@ -153,6 +163,14 @@ class TrainConfig:
     val_fraction: float = 0.2
     split_seed: int = 42
     seed: int = 0
+    #: Ablations (App E.3): "gains_scales" learns [Kbar, s] only, the consequents are the training
+    #: mean; `rank` predicts each joint's consequents as r coefficients on a learned basis.
+    targets: str = "all"
+    rank: int | None = None
+
+    @property
+    def columns(self) -> slice:
+        return slice(0, 6) if self.targets == "gains_scales" else slice(None)
 
 
 @dataclass
@@ -165,6 +183,7 @@ class Normaliser:
     d_std: np.ndarray
     lo: np.ndarray
     hi: np.ndarray
+    mean: np.ndarray     #: per-column mean of the training targets (normalised)
 
     @classmethod
     def fit(cls, samples: list[Sample], margin: float = 0.1) -> Normaliser:
@@ -173,8 +192,9 @@ class Normaliser:
         t = np.concatenate([s.blocks for s in samples])
         lo, hi = t.min(0), t.max(0)
         width = np.maximum(hi - lo, 1e-3)
+        lo, hi = lo - margin * width, hi + margin * width
         return cls(f.mean(0), np.where(f.std(0) > 0, f.std(0), 1.0), d.mean(0), np.where(d.std(0) > 0, d.std(0), 1.0),
-                   lo - margin * width, hi + margin * width)
+                   lo, hi, ((t - lo) / (hi - lo)).mean(0))
 
     def inputs(self, s: Sample) -> tuple[np.ndarray, np.ndarray]:
         return (s.features - self.f_mean) / self.f_std, (s.joints - self.d_mean) / self.d_std
@@ -200,7 +220,10 @@ class MetaModel:
         """Denormalised blocks (n, 330) for one robot, by the numpy forward pass (`_forward`)."""
         f = ((features - self.norm.f_mean) / self.norm.f_std).astype(np.float32)
         d = ((joints - self.norm.d_mean) / self.norm.d_std).astype(np.float32)
-        return self.norm.decode(self._forward(f, d).astype(np.float64))
+        unit = self._forward(f, d).astype(np.float64)
+        if self.config.targets == "gains_scales":
+            unit[:, 6:] = self.norm.mean[6:]
+        return self.norm.decode(unit)
 
     def _weights(self) -> dict:
         """float32 numpy copies of the weights, linear maps stored (in, out) and contiguous."""
@@ -232,15 +255,19 @@ class MetaModel:
         else:
             z = np.concatenate([np.broadcast_to(h, (n, h.size)), d], axis=1)
             z = linear(np.maximum(linear(z, "decoder.0"), 0), "decoder.2")
+            if self.net.rank is not None:
+                z = np.concatenate([z[:, :6], linear(z[:, 6:], "basis")], axis=1)
         return 1.0 / (1.0 + np.exp(-z))
 
     def predict(self, robot: Robot) -> Theta:
         """Zero-shot LF-PID parameters for `robot`."""
         return from_blocks(self.predict_blocks(robot.feature_vector(), joint_descriptors(robot)))
 
-    def nmae(self, samples: list[Sample]) -> float:
-        """Mean absolute error in the normalised [0, 1] target space, percent."""
-        errs = [np.abs(self.norm.encode(self.predict_blocks(s.features, s.joints)) - self.norm.encode(s.blocks)).mean()
+    def nmae(self, samples: list[Sample], norm: Normaliser | None = None) -> float:
+        """Mean absolute error in the normalised [0, 1] target space, percent. Give `norm` (another
+        model's) to compare models trained on different data on one scale."""
+        norm = norm or self.norm
+        errs = [np.abs(norm.encode(self.predict_blocks(s.features, s.joints)) - norm.encode(s.blocks)).mean()
                 for s in samples]
         return 100.0 * float(np.mean(errs))
 
@@ -273,7 +300,7 @@ class MetaModel:
             raise LfpidError(f"model file {path} is not an {FORMAT} model")
         try:
             config = TrainConfig(**doc["config"])
-            net = MetaNet(config.head, tuple(doc["dofs"]))
+            net = MetaNet(config.head, tuple(doc["dofs"]), rank=config.rank)
             net.load_state_dict(doc["state_dict"])
             norm = Normaliser(**{k: v.numpy().astype(float) for k, v in doc["norm"].items()})
         except (KeyError, TypeError, RuntimeError, ValueError) as exc:
@@ -307,10 +334,9 @@ def _tensors(samples: list[Sample], norm: Normaliser) -> dict[int, tuple[torch.T
     return out
 
 
-def _loss(net: MetaNet, groups: dict, weighted: bool = True) -> float:
+def _loss(net: MetaNet, groups: dict, columns: slice = slice(None)) -> float:
     with torch.no_grad():
-        total = sum(float(weighted_mse(net(f, d), t, w if weighted else torch.ones_like(w))) * len(w)
-                    for f, d, t, w in groups.values())
+        total = sum(float(weighted_mse(net(f, d), t, w, columns)) * len(w) for f, d, t, w in groups.values())
     return total / sum(len(g[3]) for g in groups.values())
 
 
@@ -329,7 +355,7 @@ def train(samples: list[Sample], config: TrainConfig = TrainConfig(), val: list[
     dofs = tuple(sorted({s.n for s in samples}))
     with torch.random.fork_rng(devices=[]):
         torch.manual_seed(config.seed)                          # weight init, without leaking global state
-        net = MetaNet(config.head, dofs)
+        net = MetaNet(config.head, dofs, rank=config.rank)
     gen = torch.Generator().manual_seed(config.seed)
     opt = torch.optim.Adam(net.parameters(), lr=config.lr, weight_decay=config.weight_decay)
     train_groups, val_groups = _tensors(samples, norm), _tensors(val, norm) if val else {}
@@ -346,12 +372,12 @@ def train(samples: list[Sample], config: TrainConfig = TrainConfig(), val: list[
             n, idx = batches[k]
             f, d, t, w = (x[idx] for x in train_groups[n])
             opt.zero_grad()
-            loss = weighted_mse(net(f, d), t, w)
+            loss = weighted_mse(net(f, d), t, w, config.columns)
             loss.backward()
             opt.step()
         net.eval()
-        hist["train_loss"].append(_loss(net, train_groups))
-        score = _loss(net, val_groups) if val_groups else hist["train_loss"][-1]
+        hist["train_loss"].append(_loss(net, train_groups, config.columns))
+        score = _loss(net, val_groups, config.columns) if val_groups else hist["train_loss"][-1]
         hist["val_loss"].append(score)
         if score < best:
             best, best_state, best_epoch, wait = score, copy.deepcopy(net.state_dict()), epoch, 0

@@ -39,6 +39,7 @@ from lfpid.controller import Controller, manual_fuzzy_theta
 from lfpid.labelling import read_labels
 from lfpid.meta import TrainConfig, joint_descriptors, load_dataset, train
 from lfpid.params import load_params
+from lfpid.profiles import load_profile
 from lfpid.robots import load_robot
 from lfpid.simulation import random_reference, rollout
 
@@ -138,7 +139,8 @@ lopo = {}
 for r in robots:
     train_set = [s for s in samples if s.base != r]
     lopo[r] = train(train_set, replace(config, head="joint"))
-lopo_table = pd.DataFrame({r: {"NMAE on the left-out platform (%)": lopo[r].nmae([s for s in samples if s.base == r]),
+yardstick = models["joint"].norm      # one normalisation for every model, so that their NMAE compare
+lopo_table = pd.DataFrame({r: {"NMAE on the left-out platform (%)": lopo[r].nmae([s for s in samples if s.base == r], yardstick),
                                "NMAE with it in training (%)": models["joint"].nmae([s for s in samples if s.base == r])}
                            for r in robots}).T
 lopo_table.style.format(precision=2)
@@ -161,8 +163,9 @@ base_labels = {r: read_labels(lab / r)[f"{r}-base"] for r in robots}
 
 def controllers(r):
     robot = bases[r]
+    zn[r] = ziegler_nichols(robot, seed=seed)
     return {
-        "Z-N": ziegler_nichols(robot, seed=seed).controller(robot),
+        "Z-N": zn[r].controller(robot),
         "manual fuzzy-PID": Controller.lfpid(robot, manual_fuzzy_theta(robot.n_dof)),
         "DE on the platform": Controller.lfpid(robot, load_params(lab / r / base_labels[r]["params"], robot)),
         "Meta-LF-PID (random split)": Controller.lfpid(robot, models["joint"].predict(robot)),
@@ -170,7 +173,7 @@ def controllers(r):
     }
 
 
-rows = []
+rows, zn = [], {}
 for r in robots:
     for name, ctl in controllers(r).items():
         for k, ref in enumerate(refs[r]):
@@ -182,10 +185,101 @@ baselines.to_csv(ch.dir / "baselines.csv", index=False)
 g = baselines.groupby(["robot", "controller"], sort=False)
 table = g.mean(numeric_only=True).drop(columns=["reference", "stable"])
 table.insert(0, "stable runs", g["stable"].sum().astype(int).astype(str) + "/" + g.size().astype(str))
+mae = table["MAE (deg)"]
 table.style.format(precision=3, na_rep="-")
 
+# %% [markdown]
+# ## Ablations
+#
+# Table 5 and App E.3 on the same validation robots as the per-joint model above: training on the
+# base robots alone (no augmentation); learning only $[\bar K, s]$ (consequents set to the
+# training mean); and low-rank consequents (each joint's $12R$ consequents as 4 coefficients on a
+# basis learned across all joints). Every NMAE here, and in the leave-one-out table, is measured
+# in the normalisation of the augmented per-joint model, so that models trained on different data
+# compare on one scale.
+
 # %%
-mae = table["MAE (deg)"]
+val_ids = set(models["joint"].history["val_ids"])
+val_set = [s for s in samples if s.id in val_ids]
+train_set = [s for s in samples if s.id not in val_ids]
+ablations = {
+    "augmented (all variants)": models["joint"],
+    "base robots only": train([s for s in train_set if s.id.endswith("-base")] or train_set[:1],
+                              replace(config, head="joint"), val=val_set),
+    "[Kbar, s] only": train(train_set, replace(config, head="joint", targets="gains_scales"), val=val_set),
+    "low-rank consequents (rank 4)": train(train_set, replace(config, head="joint", rank=4), val=val_set),
+}
+ablation_table = pd.DataFrame({name: {"training samples": len(m.history["train_ids"]),
+                                      "validation NMAE (%)": m.nmae(val_set, yardstick) if val_set else np.nan,
+                                      "trainable parameters": m.trainable_parameters}
+                               for name, m in ablations.items()}).T
+ablation_table.style.format(precision=2)
+
+# %% [markdown]
+# ## What each method costs
+#
+# The budget table of App C, measured here: simulated control periods, objective evaluations,
+# cores and wall time. Meta-LF-PID pays offline once (labelling the dataset, then training) and
+# then one inference per new platform. DE and Z-N pay on every platform. CPU-seconds are summed
+# over the workers; the wall time of a parallel stage is its CPU time over its workers.
+
+# %%
+all_labels = [rec for r in robots for rec in read_labels(lab / r).values()]
+workers = load_profile(profile)["labelling"]["workers"]
+budget_rows = [
+    {"method": "Meta-LF-PID: label the dataset (offline, once)", "simulated steps": sum(x["sim_steps"] for x in all_labels),
+     "evaluations": sum(x["evals"] for x in all_labels), "cores": workers,
+     "wall seconds": sum(x["seconds"] for x in all_labels) / workers},
+    {"method": "Meta-LF-PID: train the network (offline, once)", "simulated steps": 0,
+     "evaluations": 0, "cores": 1, "wall seconds": models["joint"].history["seconds"]},
+    {"method": "Meta-LF-PID: tune a new platform", "simulated steps": 0, "evaluations": 1, "cores": 1,
+     "wall seconds": float(np.mean([cost.loc[f"latency {r} (us)", "joint"] for r in robots])) * 1e-6},
+]
+for r in robots:
+    budget_rows.append({"method": f"DE on the platform ({r})", "simulated steps": base_labels[r]["sim_steps"],
+                        "evaluations": base_labels[r]["evals"], "cores": 1, "wall seconds": base_labels[r]["seconds"]})
+    budget_rows.append({"method": f"Z-N ({r})", "simulated steps": zn[r].sim_steps, "evaluations": np.nan,
+                        "cores": 1, "wall seconds": np.nan})
+budget_rows.append({"method": "manual fuzzy-PID", "simulated steps": 0, "evaluations": 0, "cores": 0, "wall seconds": 0.0})
+budget = pd.DataFrame(budget_rows).set_index("method")
+budget.to_csv(ch.dir / "budget.csv")
+budget.style.format({"simulated steps": "{:,.0f}", "evaluations": "{:,.0f}", "wall seconds": "{:.4g}"}, na_rep="-")
+
+# %% [markdown]
+# ## The meta-learning claims, paper and measured
+
+# %%
+from lfpid.claims import paper_claims
+
+claims = paper_claims()
+stats = lambda robot, part: float(nmae.loc[("joint", robot), part]) if robot in robots else None
+measured = {
+    "C15": {"augmented": float(ablation_table.loc["augmented (all variants)", "validation NMAE (%)"]),
+            "base_only": float(ablation_table.loc["base robots only", "validation NMAE (%)"])},
+    "C16": {r: [stats(r, "train"), stats(r, "val")] for r in robots},
+    "C17": {"K_s_only": float(ablation_table.loc["[Kbar, s] only", "validation NMAE (%)"]),
+            "low_rank": float(ablation_table.loc["low-rank consequents (rank 4)", "validation NMAE (%)"])},
+    "C18": {h: m.trainable_parameters for h, m in models.items()},
+    "C19": {"ms": float(np.max([cost.loc[f"latency {r} (us)", "joint"] for r in robots])) / 1000},
+    "C20": {"minutes": models["joint"].history["seconds"] / 60},
+    "C21": {r: float(mae[(r, "Meta-LF-PID (platform left out)")]) for r in ("franka", "laikago") if r in robots},
+    "C40": {r: float(mae[(r, "Meta-LF-PID (random split)")]) for r in ("franka", "laikago") if r in robots},
+}
+meta_claims = pd.DataFrame([{"id": cid, "what": claims[cid]["what"], "paper": str(claims[cid]["paper"]),
+                             "measured": str({k: (round(v, 4) if isinstance(v, float) else v) for k, v in val.items()})}
+                            for cid, val in measured.items()]).set_index("id")
+meta_claims.to_csv(ch.dir / "meta_claims.csv")
+meta_claims.style.set_properties(**{"text-align": "left"})
+
+# %%
+meta_rows = baselines[baselines.controller.str.startswith("Meta")]
+ch.glue("meta-diverged", int((~meta_rows.stable).sum()))
+ch.glue("meta-runs", len(meta_rows))
+ch.glue("best-epoch", models["joint"].history["best_epoch"] + 1)
+ch.glue("epochs-run", models["joint"].history["epochs"])
+ch.glue("train-loss-ratio", models["joint"].history["train_loss"][-1] / models["joint"].history["train_loss"][0])
+ch.glue("franka-lopo-vs-de", float(mae[("franka", "Meta-LF-PID (platform left out)")] / mae[("franka", "DE on the platform")])
+        if "franka" in robots else float("nan"))
 for r in robots:
     ch.glue(f"mae-{r}-lopo", float(mae[(r, "Meta-LF-PID (platform left out)")]))
     ch.glue(f"mae-{r}-de", float(mae[(r, "DE on the platform")]))
@@ -198,6 +292,9 @@ _ = ch.summary({
     "latency_us": {h: {r: float(cost.loc[f"latency {r} (us)", h]) for r in robots} for h in models},
     "lopo_nmae": lopo_table["NMAE on the left-out platform (%)"].to_dict(),
     "baseline_mae_deg": {f"{rb}/{c}": float(v) for (rb, c), v in mae.items()},
+    "ablation_val_nmae": ablation_table["validation NMAE (%)"].to_dict(),
+    "budget": budget.reset_index().to_dict(orient="records"),
+    "measured": measured,
 })
 
 # %% [markdown]
@@ -208,5 +305,15 @@ _ = ch.summary({
 # {glue:text}`nmae-franka-lopo:.1f`, {glue:text}`nmae-kuka-lopo:.1f` and
 # {glue:text}`nmae-laikago-lopo:.1f` %) is what the paper's random split hides.
 #
-# Not yet in this chapter: the augmentation and parameter-subset ablations of Table 5 / App E.3
-# and the budget table of App C.
+# {glue:text}`meta-diverged:d` of the {glue:text}`meta-runs:d` zero-shot runs diverged. Averaging
+# the parameters of stable controllers does not make a stable controller, and a light, heavily
+# damped joint such as KUKA's wrist leaves little margin. The training curves say why the
+# predictions are imprecise. The validation loss is lowest at epoch {glue:text}`best-epoch:d`. By
+# epoch {glue:text}`epochs-run:d` the training loss has fallen to
+# {glue:text}`train-loss-ratio:.1e` of its start while the validation loss rises. The labels of
+# near-identical variants differ more than their features explain: DE at this budget lands on
+# different points of flat optima, and the network can only learn their mean.
+#
+# The paper reports a zero-shot MAE of 7.51° on Franka and 5.91° on Laikago (C21). Here, with
+# Franka left out of training, its zero-shot MAE is {glue:text}`franka-lopo-vs-de:.1f` times
+# DE's on the platform itself. Zero-shot prediction is cheaper than DE, not as good as it.

@@ -111,3 +111,21 @@ def test_numpy_inference_matches_the_network(trained, robots):
     with torch.no_grad():
         ref = trained.net(torch.tensor(f[None], dtype=torch.float32), torch.tensor(d[None], dtype=torch.float32))[0]
     np.testing.assert_allclose(trained._forward(f, d), ref.numpy(), atol=1e-5)
+
+
+def test_ablation_variants_train_and_predict(robots):
+    samples = _samples(robots)
+    ks = train(samples, TrainConfig(epochs=5, targets="gains_scales"))
+    blocks = ks.predict_blocks(samples[0].features, samples[0].joints)
+    np.testing.assert_allclose(ks.norm.encode(blocks)[:, 6:], np.broadcast_to(ks.norm.mean[6:], (9, 324)))
+    low = train(samples, TrainConfig(epochs=5, rank=3))
+    assert low.predict(robots["laikago"]).pack().shape == (3960,)
+    f = ((samples[0].features - low.norm.f_mean) / low.norm.f_std).astype(np.float32)
+    d = ((samples[0].joints - low.norm.d_mean) / low.norm.d_std).astype(np.float32)
+    with torch.no_grad():
+        ref = low.net(torch.tensor(f[None]), torch.tensor(d[None]))[0].numpy()
+    np.testing.assert_allclose(low._forward(f, d), ref, atol=1e-5)
+    full = train(samples, TrainConfig(epochs=5))
+    assert low.trainable_parameters < full.trainable_parameters
+    with pytest.raises(ValueError):
+        MetaNet("dof", (9,), rank=2)
