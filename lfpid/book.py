@@ -103,6 +103,11 @@ class Chapter:
         """The folder of an earlier stage's artifacts (same profile and seed)."""
         return stage_dir(self.artifacts, self.profile, self.seed, stage)
 
+    def synthesised_robots(self) -> list[str]:
+        """The base robots whose variants chapter 02 wrote, in name order."""
+        syn = self.upstream("02_synthesis")
+        return [p.name for p in sorted(syn.iterdir()) if (p / "variants.json").exists()]
+
     def banner(self):
         """The line every chapter shows: which profile and seed built it."""
         from IPython.display import Markdown

@@ -74,7 +74,7 @@ pd.DataFrame([{**asdict(budget), "evaluations": budget.evals, "workers": workers
 # and the code that computes it are all unchanged.
 
 # %%
-robots = [p.name for p in sorted(ch.upstream("02_synthesis").iterdir()) if (p / "variants.json").exists()]
+robots = ch.synthesised_robots()
 t0 = time.perf_counter()
 for name in robots:
     label_dataset(ch.upstream("02_synthesis") / name, budget, seed=seed, workers=workers, out=ch.dir / name)
@@ -181,9 +181,11 @@ ch.glue("wall-minutes", wall / 60)
 cost.style.format(precision=2)
 
 # %% [markdown]
-# Two workers label {glue:text}`speedup:.2f`x faster than one (goal: 1.8x). Run alone, a worker
-# simulates at full speed; with both cores busy each variant takes longer, because the two
-# PyBullet processes share the machine's caches. Scheduling costs a few percent. This chapter's
+# Two workers label {glue:text}`speedup:.2f`x faster than one (goal: 1.8x). Scheduling costs a few
+# percent. The rest of the gap is that a variant takes longer while both cores run PyBullet than
+# while one does (about a quarter longer, measured per variant while developing this chapter). A
+# CPU-bound pure-Python loop reaches 1.8x on the same machine, which points at shared caches or
+# memory bandwidth rather than at the parallel layer. This chapter's
 # labelling took {glue:text}`wall-minutes:.1f` min of wall time (0 when everything was resumed).
 
 # %%

@@ -40,7 +40,7 @@ from lfpid.synthesis import read_variants
 ch = Chapter("04_filtering_stats", profile, seed, artifacts)
 ch.banner()
 syn_dir, lab_dir = ch.upstream("02_synthesis"), ch.upstream("03_labelling")
-robots = [p.name for p in sorted(syn_dir.iterdir()) if (p / "variants.json").exists()]
+robots = ch.synthesised_robots()
 records = []
 for name in robots:
     labels = read_labels(lab_dir / name)

@@ -46,7 +46,7 @@ from lfpid.simulation import random_reference, rollout
 ch = Chapter("05_meta_training", profile, seed, artifacts)
 ch.banner()
 syn, lab = ch.upstream("02_synthesis"), ch.upstream("03_labelling")
-robots = [p.name for p in sorted(syn.iterdir()) if (p / "variants.json").exists()]
+robots = ch.synthesised_robots()
 kept = set(read_json(ch.upstream("04_filtering_stats") / "summary.json")["kept_ids"])
 samples = load_dataset([lab / r for r in robots], [syn / r for r in robots], ids=kept)
 config = TrainConfig(epochs=ch.sizes["epochs"], patience=ch.sizes["patience"], seed=seed)
