@@ -24,7 +24,6 @@ seed = 0
 artifacts = "artifacts"
 
 # %%
-import numpy as np
 import pandas as pd
 
 from lfpid import bullet, plots
