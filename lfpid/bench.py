@@ -56,8 +56,8 @@ def bench(robot: str = "franka", steps: int = 1200, rounds: int = 21, seed: int 
 def labelling_speedup(robot: str = "kuka", variants: int = 4, seed: int = 0, budget=None) -> dict:
     """Label the same `variants` variants with 1 and with 2 workers (joblib), timing both.
 
-    Returns simulated steps per second per worker (1-worker run), the 2-worker speedup, and the
-    seconds per variant at this budget.
+    Returns simulated steps per second per worker (1-worker run), the 2-worker speedup, the
+    seconds per variant at this budget, and how much longer each variant takes when two run at once.
     """
     import tempfile
 
@@ -66,7 +66,7 @@ def labelling_speedup(robot: str = "kuka", variants: int = 4, seed: int = 0, bud
     budget = budget or Budget(population=6, generations=3, polish_evals=6, steps=1000)
     with tempfile.TemporaryDirectory() as tmp:
         synthesize(robot, variants, seed, tmp, include_base=False)
-        times = {}
+        times, cpu = {}, {}
         for workers in (1, 2):
             out = f"{tmp}/w{workers}"
             label_dataset(tmp, budget, seed=seed, workers=workers, progress=False, out=out)   # warm-up pool
@@ -75,7 +75,9 @@ def labelling_speedup(robot: str = "kuka", variants: int = 4, seed: int = 0, bud
             t = time.perf_counter()
             labels = label_dataset(tmp, budget, seed=seed, workers=workers, progress=False, out=out)
             times[workers] = time.perf_counter() - t
+            cpu[workers] = sum(v["seconds"] for v in labels.values())   # as each worker measured it
         steps = sum(v["sim_steps"] for v in labels.values())
     return {"labelling_robot": robot, "labelling_variants": variants,
             "labelling_steps_per_s_per_worker": steps / times[1], "labelling_speedup_2_workers": times[1] / times[2],
-            "labelling_seconds_per_variant": times[1] / variants}
+            "labelling_seconds_per_variant": times[1] / variants,
+            "labelling_per_variant_slowdown_2_workers": cpu[2] / cpu[1]}

@@ -30,7 +30,7 @@ import pandas as pd
 from lfpid import plots
 from lfpid.baselines import ziegler_nichols
 from lfpid.book import Chapter
-from lfpid.controller import Controller, manual_fuzzy_theta, gain_units
+from lfpid.controller import DERIVATIVE_CUTOFF_HZ, OMEGA_C, Controller, gain_units, manual_fuzzy_theta
 from lfpid.robots import FEATURE_NAMES, load_robot
 from lfpid.simulation import random_reference, rollout
 
@@ -141,9 +141,10 @@ ch.glue("fig-surface", plots.gain_surface(franka, hand_set, joint=1))
 # once it leaves saturation. *Derivative on measurement with a low-pass*: $\dot e = \dot q_{ref} -
 # \dot q$ uses the simulator's joint velocity, so a reference jump gives no derivative kick, and a
 # first-order filter at 60 Hz keeps the derivative path from amplifying the step-to-step chatter a
-# 240 Hz loop can excite, at a phase lag of about 6 degrees at $\omega_c$ (6.4 Hz).
+# 240 Hz loop can excite, at a phase lag of {glue:text}`filter-lag:.1f`° at $\omega_c$.
 
 # %%
+ch.glue("filter-lag", float(np.degrees(np.arctan(OMEGA_C / (2 * np.pi * DERIVATIVE_CUTOFF_HZ)))))
 zn = {name: ziegler_nichols(r, seed=seed) for name, r in robots.items()}
 controllers = {
     "PID": lambda r: Controller.pid(r),

@@ -177,15 +177,15 @@ cost = pd.DataFrame({
     "seconds at 128 evaluations": table.groupby("robot").apply(lambda g: (g.seconds / g.evals).mean() * 128, include_groups=False),
 })
 ch.glue("speedup", speed["labelling_speedup_2_workers"])
+ch.glue("slowdown", speed["labelling_per_variant_slowdown_2_workers"])
 ch.glue("wall-minutes", wall / 60)
 cost.style.format(precision=2)
 
 # %% [markdown]
-# Two workers label {glue:text}`speedup:.2f`x faster than one (goal: 1.8x). Scheduling costs a few
-# percent. The rest of the gap is that a variant takes longer while both cores run PyBullet than
-# while one does (about a quarter longer, measured per variant while developing this chapter). A
-# CPU-bound pure-Python loop reaches 1.8x on the same machine, which points at shared caches or
-# memory bandwidth rather than at the parallel layer. This chapter's
+# Two workers label {glue:text}`speedup:.2f`x faster than one (goal: 1.8x). Most of the gap is not
+# the parallel layer: each variant itself takes {glue:text}`slowdown:.2f`x as long, by its own
+# worker's clock, with both cores running PyBullet as with one; most likely the two processes
+# compete for the machine's shared caches and memory bandwidth. This chapter's
 # labelling took {glue:text}`wall-minutes:.1f` min of wall time (0 when everything was resumed).
 
 # %%
@@ -198,6 +198,7 @@ _ = ch.summary({
     "seconds_at_128_evals": float((table.seconds / table.evals).mean() * 128),
     "steps_per_s_per_worker": float(table.sim_steps.sum() / table.seconds.sum()),
     "speedup_2_workers": speed["labelling_speedup_2_workers"],
+    "per_variant_slowdown_2_workers": speed["labelling_per_variant_slowdown_2_workers"],
     "audit": {"beats_pid": int(audit["beats PID"].sum()), "beats_zn": int(audit["beats Z-N"].sum()),
               "audited": len(audit), "improving_share": float(audit["improving_share"].mean()),
               "best_perturbation_gain": best_gain},
