@@ -6,4 +6,5 @@ chapters:
   - file: book/executed/03_labelling
   - file: book/executed/04_filtering_stats
   - file: book/executed/05_meta_training
+  - file: book/executed/06_ppo_adaptation
   - file: book/deviations

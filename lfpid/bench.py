@@ -81,3 +81,29 @@ def labelling_speedup(robot: str = "kuka", variants: int = 4, seed: int = 0, bud
             "labelling_steps_per_s_per_worker": steps / times[1], "labelling_speedup_2_workers": times[1] / times[2],
             "labelling_seconds_per_variant": times[1] / variants,
             "labelling_per_variant_slowdown_2_workers": cpu[2] / cpu[1]}
+
+
+def meta_cost(datasets: list[str], variants: list[str] | None = None, robots: tuple[str, ...] = ("franka", "kuka", "laikago"), seed: int = 0) -> dict:
+    """Train the per-joint meta-network on `datasets` (as `lfpid meta-train`, 500 epochs at most with
+    early stopping) and time it, then the inference latency per robot (`MetaModel.latency_us`).
+    `variants` names each dataset's variants folder when the labels were written elsewhere."""
+    from .meta import TrainConfig, load_dataset, train
+    samples = load_dataset(datasets, variants)
+    t = time.perf_counter()
+    model = train(samples, TrainConfig(seed=seed))
+    seconds = time.perf_counter() - t
+    return {"meta_samples": len(samples), "meta_epochs": model.history["epochs"], "meta_train_seconds": seconds,
+            **{f"meta_latency_us_{r}": model.latency_us(load_robot(r)) for r in robots}}
+
+
+def ppo_fps(robot: str = "franka", rollouts: int = 2, seed: int = 0) -> dict:
+    """PPO with the paper's configuration (8 environments x 2048 steps, batch 256, 10 epochs,
+    [256, 256] networks) on `robot` for `rollouts` updates, without validation episodes: environment
+    steps per second, and the wall time split between collecting rollouts and updating."""
+    from .adaptation import PPOConfig, initial_theta, train_ppo
+    r = load_robot(robot)
+    config = PPOConfig(validation_episodes=0, seed=seed)
+    config = PPOConfig(**{**config.__dict__, "total_steps": rollouts * config.rollout_steps})
+    rec = train_ppo(r, initial_theta(r), "scales", config).record
+    return {"ppo_robot": r.name, "ppo_steps": rec["timesteps"], "ppo_fps": rec["fps"],
+            "ppo_collect_seconds": rec["collect_seconds"], "ppo_update_seconds": rec["update_seconds"]}

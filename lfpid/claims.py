@@ -19,3 +19,14 @@ def paper_claims() -> dict[str, dict]:
 def paper(cid: str):
     """The paper's value of claim `cid`."""
     return paper_claims()[cid]["paper"]
+
+
+def rounded(value, digits: int = 3):
+    """`value` (nested dicts / lists of numbers) with floats rounded, for the claims tables."""
+    if isinstance(value, float):
+        return round(value, digits)
+    if isinstance(value, dict):
+        return {k: rounded(v, digits) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [rounded(v, digits) for v in value]
+    return value

@@ -59,6 +59,11 @@ def _parser() -> argparse.ArgumentParser:
     tu.add_argument("robot")
     tu.add_argument("--model", required=True)
     tu.add_argument("--out", required=True, help="params file to write (lfpid evaluate --params accepts it)")
+    tu.add_argument("--adapt-steps", type=int, default=0, metavar="N",
+                    help="then adapt the scales by PPO (paper configuration) for N environment steps, "
+                         "rounded up to whole updates of 8 x --n-steps")
+    tu.add_argument("--n-steps", type=int, default=2048, help="PPO steps per environment per update (paper: 2048)")
+    tu.add_argument("--seed", type=int, default=0, help="PPO seed")
     tu.add_argument("--json", action="store_true")
     b = sub.add_parser("bench", help="closed-loop throughput of PID vs LF-PID, controller latency")
     b.add_argument("--robot", default="franka")
@@ -66,6 +71,12 @@ def _parser() -> argparse.ArgumentParser:
     b.add_argument("--rounds", type=int, default=21, help="PID/LF-PID pairs")
     b.add_argument("--labelling", action="store_true",
                    help="also label 4 KUKA variants with 1 and with 2 workers: throughput and speedup")
+    b.add_argument("--ppo", action="store_true",
+                   help="also run PPO with the paper's configuration on Franka for 2 updates: ppo_fps")
+    b.add_argument("--meta", nargs="+", metavar="DATASET_DIR",
+                   help="also train the meta-network on these labelled datasets: training time, latency")
+    b.add_argument("--variants", nargs="+", metavar="VARIANTS_DIR",
+                   help="where the --meta datasets' variants.json lie, one per dataset (default: the same)")
     b.add_argument("--json", action="store_true")
     return p
 
@@ -154,18 +165,44 @@ def cmd_tune(args) -> dict:
     from .meta import MetaModel
     from .params import save_params
     from .robots import load_robot
+    if args.adapt_steps < 0 or args.n_steps < 1:
+        raise LfpidError("--adapt-steps must be at least 0 and --n-steps at least 1")
     model = MetaModel.load(args.model)      # a bad model file fails before the robot is loaded
     robot = load_robot(args.robot)
     theta = model.predict(robot)
-    save_params(args.out, robot, theta, source=f"lfpid tune --model {args.model} (zero-shot)")
-    return {"robot": robot.name, "n_dof": robot.n_dof, "params": args.out, "param_dim": robot.param_dim}
+    out = {"robot": robot.name, "n_dof": robot.n_dof, "params": args.out, "param_dim": robot.param_dim}
+    if args.adapt_steps == 0:
+        save_params(args.out, robot, theta, source=f"lfpid tune --model {args.model} (zero-shot)")
+        return out
+    from pathlib import Path
+
+    from .adaptation import AdaptEnv, PPOConfig, run_episode, train_ppo
+    config = PPOConfig(total_steps=args.adapt_steps, n_steps=args.n_steps, seed=args.seed)
+    run_dir = Path(args.out).with_suffix(".ppo")
+    adapted = train_ppo(robot, theta, "scales", config, out=run_dir, progress=not args.json)
+    # a params file is static: it holds the scales the policy reaches on a validation episode
+    env = AdaptEnv(robot, params=theta, episode_steps=config.episode_steps)
+    try:
+        zero_shot, final = run_episode(env, config.validation_seeds[0]), run_episode(env, config.validation_seeds[0], adapted.policy)
+    finally:
+        env.close()
+    save_params(args.out, robot, final.theta, policy=str(run_dir / "best_model.zip"),
+                source=f"lfpid tune --model {args.model} --adapt-steps {args.adapt_steps} (PPO on the scales)")
+    return {**out, "ppo_steps": adapted.record["timesteps"], "policy": str(run_dir / "best_model.zip"),
+            "validation_mae_deg_zero_shot": zero_shot.metrics.mae_deg, "validation_mae_deg_adapted": final.metrics.mae_deg}
 
 
 def cmd_bench(args) -> dict:
-    from .bench import bench, labelling_speedup
+    from .bench import bench, labelling_speedup, meta_cost, ppo_fps
+    if args.variants and len(args.variants) != len(args.meta or ()):
+        raise LfpidError("--variants needs one folder per --meta dataset")
     out = bench(robot=args.robot, steps=args.steps, rounds=args.rounds)
     if args.labelling:
         out.update(labelling_speedup())
+    if args.ppo:
+        out.update(ppo_fps())
+    if args.meta:
+        out.update(meta_cost(args.meta, args.variants))
     return out
 
 

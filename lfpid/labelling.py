@@ -15,6 +15,13 @@ shared normalised base gains (every joint's gain unit makes one value fit all jo
 (`manual_fuzzy_theta`) as the TS consequent biases of each gain. `theta_from_z` maps z to the
 full 330n theta that is stored, evaluated and learned. The first DE member is the default PID, so
 a label is never worse than it.
+
+Tie-breaking. With small rule amplitudes the fuzzy scales hardly change the loop, so the tracking
+RMSE alone is flat along them and DE lands anywhere on that plateau: labels of near-identical
+variants then scatter over the whole box and a network fitted to them averages incompatible
+optima. The search therefore minimises RMSE * (1 + TIE_BREAK * R(z)), R = sum (log10 s)^2 +
+sum (a / 2)^2 (each term in [0, 1]), which prefers unit scales and no table where they do not pay
+for themselves; at most 6 % is traded for it. The stored label error is the plain RMSE.
 """
 from __future__ import annotations
 
@@ -42,11 +49,13 @@ from .synthesis import read_variants
 
 #: The 9-D search space: (name, lower, upper).
 SUBSPACE: tuple[tuple[str, float, float], ...] = (
-    ("log10_kp", -1.0, 1.5), ("log10_ki", -3.0, 0.5), ("log10_kd", -0.5, 1.0),
+    ("log10_kp", -1.0, 1.5), ("log10_ki", -3.0, 1.0), ("log10_kd", -0.5, 1.0),
     ("log10_s_e", -1.0, 1.0), ("log10_s_de", -1.0, 1.0), ("log10_s_I", -1.0, 1.0),
     ("a_p", -2.0, 2.0), ("a_i", -2.0, 2.0), ("a_d", -2.0, 2.0),
 )
 BOUNDS = [(lo, hi) for _, lo, hi in SUBSPACE]
+#: Weight of the tie-breaking regulariser R(z) (see the module docstring).
+TIE_BREAK = 0.01
 #: Objective of a run that diverged at step k of T: PENALTY * (2 - k / T), deg.
 PENALTY = 1000.0
 #: DE settings of Algorithm 2.
@@ -88,6 +97,12 @@ def theta_from_z(z: np.ndarray, n: int) -> Theta:
     return th
 
 
+def tie_break(z: np.ndarray) -> float:
+    """R(z) = sum (log10 s)^2 + sum (a / 2)^2: zero at unit scales without a rule table, at most 6."""
+    z = np.asarray(z, float)
+    return float(np.sum(z[3:6] ** 2) + np.sum((z[6:9] / 2.0) ** 2))
+
+
 def labelling_reference(robot, seed: int, variant_id: str):
     """The seeded reference a variant is labelled on (independent of the order of labelling)."""
     return random_reference(robot, np.random.default_rng([seed, zlib.crc32(variant_id.encode())]))
@@ -101,7 +116,7 @@ class Objective:
         self.evals = 0
         self.sim_steps = 0
         self.best = math.inf
-        self.history: list[float] = []      # best-so-far after each evaluation
+        self.history: list[float] = []      # best-so-far tracking RMSE after each evaluation
 
     def score(self, theta: Theta) -> float:
         tr = rollout(self.robot, Controller.lfpid(self.robot, theta), self.reference, self.steps, plant=self.plant)
@@ -117,7 +132,8 @@ class Objective:
         return value
 
     def __call__(self, z: np.ndarray) -> float:
-        return self.score(theta_from_z(z, self.robot.n_dof))
+        """The search objective: the score with the tie-breaking factor."""
+        return self.score(theta_from_z(z, self.robot.n_dof)) * (1.0 + TIE_BREAK * tie_break(z))
 
 
 def label_variant(variant_id: str, urdf: str, budget: Budget, seed: int) -> dict:

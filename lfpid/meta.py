@@ -253,8 +253,10 @@ class MetaModel:
                 self.net(torch.zeros(1, len(f)), torch.zeros(1, n, d.shape[1]))   # raises the clear error
             z = linear(h, f"heads.{n}").reshape(n, PER_JOINT)
         else:
-            z = np.concatenate([np.broadcast_to(h, (n, h.size)), d], axis=1)
-            z = linear(np.maximum(linear(z, "decoder.0"), 0), "decoder.2")
+            # decoder.0 on [h, d_j]: the robot's half is the same for every joint, so apply it once
+            wd = w["decoder.0.weight"]
+            z = np.maximum(h @ wd[:h.size] + w["decoder.0.bias"] + d @ wd[h.size:], 0)
+            z = linear(z, "decoder.2")
             if self.net.rank is not None:
                 z = np.concatenate([z[:, :6], linear(z[:, 6:], "basis")], axis=1)
         return 1.0 / (1.0 + np.exp(-z))
@@ -270,6 +272,20 @@ class MetaModel:
         errs = [np.abs(norm.encode(self.predict_blocks(s.features, s.joints)) - norm.encode(s.blocks)).mean()
                 for s in samples]
         return 100.0 * float(np.mean(errs))
+
+    def latency_us(self, robot: Robot, calls: int = 200, blocks: int = 7) -> float:
+        """Inference latency for `robot` in microseconds per prediction (features to blocks): the
+        fastest of `blocks` timed blocks of `calls`, as `timeit` advises, because slower blocks on a
+        shared machine measure the other processes, not this code."""
+        f, d = robot.feature_vector(), joint_descriptors(robot)
+        self.predict_blocks(f, d)
+        best = math.inf
+        for _ in range(blocks):
+            t = time.perf_counter()
+            for _ in range(calls):
+                self.predict_blocks(f, d)
+            best = min(best, (time.perf_counter() - t) / calls)
+        return best * 1e6
 
     @property
     def trainable_parameters(self) -> int:

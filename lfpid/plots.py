@@ -166,3 +166,76 @@ def prediction_vs_label(pred: np.ndarray, label: np.ndarray, groups: list[str]) 
     ax.legend(frameon=False, markerscale=4)
     fig.tight_layout()
     return fig
+
+
+#: The eight panels of the PPO dashboard (Fig 5): (title, progress.csv column).
+DASHBOARD = (("(a) episode reward", "rollout/ep_rew_mean"), ("(b) value loss", "train/value_loss"),
+             ("(c) policy loss", "train/policy_gradient_loss"), ("(d) entropy", "train/entropy_loss"),
+             ("(e) explained variance", "train/explained_variance"), ("(f) clip fraction", "train/clip_fraction"),
+             ("(g) learning rate", "train/learning_rate"), ("(h) gradient norm (before clipping)", "train/grad_norm"))
+
+
+def ppo_dashboard(logs: dict[str, "pd.DataFrame"]) -> plt.Figure:
+    """Fig 5's eight panels from SB3 progress logs (one DataFrame per run), against timesteps.
+    SB3 logs the entropy *loss*, minus the policy's entropy; panel (d) shows the entropy itself."""
+    fig, axes = plt.subplots(2, 4, figsize=(13, 5.4))
+    for ax, (title, col) in zip(axes.ravel(), DASHBOARD):
+        for name, df in logs.items():
+            d = df[["time/total_timesteps", col]].dropna()
+            y = -d[col] if col == "train/entropy_loss" else d[col]
+            ax.plot(d["time/total_timesteps"], y, marker=".", lw=1, label=name)
+        if col == "train/value_loss":
+            ax.set_yscale("log")
+        ax.set_title(title, fontsize=9)
+        ax.set_xlabel("timesteps", fontsize=8)
+        ax.tick_params(labelsize=7)
+    axes[0, 0].legend(frameon=False, fontsize=8)
+    fig.tight_layout()
+    return fig
+
+
+def adaptation_panels(before: np.ndarray, after: np.ndarray, joints: list[str], dt: float,
+                      labels: tuple[str, str] = ("Meta-LF-PID", "Meta-LF-PID+RL")) -> plt.Figure:
+    """The four-panel tracking figure: (a) error norm over one episode, (b) error histograms,
+    (c) per-joint MAE bars with the improvement (right axis), (d) error CDF.
+    `before`, `after`: errors (episodes, T, n) in degrees on the same test references."""
+    fig, axes = plt.subplots(2, 2, figsize=(11, 7))
+    t = np.arange(before.shape[1]) * dt
+    for k, (e, lab) in enumerate(zip((before, after), labels)):
+        norm = np.linalg.norm(e, axis=2)
+        axes[0, 0].plot(t, norm[0], lw=0.8, label=lab, color=f"C{k}")
+        axes[0, 1].hist(np.abs(e).ravel(), bins=60, alpha=0.5, density=True, label=lab, color=f"C{k}")
+        x = np.sort(np.abs(e).ravel())
+        axes[1, 1].plot(x, np.linspace(0, 1, x.size), label=lab, color=f"C{k}")
+    axes[0, 0].set(xlabel="time (s)", ylabel=r"$\|e(t)\|$ (deg)", title="(a) error, first test episode")
+    axes[0, 1].set(xlabel="|e| (deg)", ylabel="density", title="(b) error distribution", yscale="log")
+    mb, ma = np.abs(before).mean(axis=(0, 1)), np.abs(after).mean(axis=(0, 1))
+    x = np.arange(len(joints))
+    ax = axes[1, 0]
+    ax.bar(x - 0.2, mb, 0.4, label=labels[0])
+    ax.bar(x + 0.2, ma, 0.4, label=labels[1])
+    ax.set(xticks=x, ylabel="MAE (deg)", title="(c) per-joint MAE and improvement")
+    ax.set_xticklabels(joints, rotation=60, fontsize=7)
+    ax2 = ax.twinx()
+    ax2.plot(x, 100 * (mb - ma) / mb, color="k", marker="o", lw=1)
+    ax2.axhline(0, color="k", lw=0.5, ls=":")
+    ax2.set_ylabel("improvement (%)")
+    axes[1, 1].set(xlabel="|e| (deg)", ylabel="share of samples", title="(d) error CDF", xscale="log")
+    for a in (axes[0, 0], axes[0, 1], axes[1, 1]):
+        a.legend(frameon=False, fontsize=8)
+    ax.legend(frameon=False, fontsize=8, loc="upper left")
+    fig.tight_layout()
+    return fig
+
+
+def ceiling(baseline: dict[str, np.ndarray], gain: dict[str, np.ndarray]) -> plt.Figure:
+    """The optimisation-ceiling view: per-joint baseline MAE (deg) against the RL improvement (%)."""
+    fig, ax = plt.subplots(figsize=(5.5, 3.8))
+    for name in baseline:
+        ax.scatter(baseline[name], gain[name], s=22, label=name)
+    ax.axhline(0, color="k", lw=0.5, ls=":")
+    ax.set_xlabel("Meta-LF-PID per-joint MAE (deg)")
+    ax.set_ylabel("RL improvement (%)")
+    ax.legend(frameon=False)
+    fig.tight_layout()
+    return fig

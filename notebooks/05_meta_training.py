@@ -25,7 +25,6 @@ seed = 0
 artifacts = "artifacts"
 
 # %%
-import time
 from dataclasses import replace
 
 import numpy as np
@@ -37,7 +36,7 @@ from lfpid.baselines import ziegler_nichols
 from lfpid.book import Chapter
 from lfpid.controller import Controller, manual_fuzzy_theta
 from lfpid.labelling import read_labels
-from lfpid.meta import TrainConfig, joint_descriptors, load_dataset, train
+from lfpid.meta import TrainConfig, load_dataset, train
 from lfpid.params import load_params
 from lfpid.profiles import load_profile
 from lfpid.robots import load_robot
@@ -65,6 +64,7 @@ pd.DataFrame([{"samples": len(samples), **{f"{r} samples": sum(s.base == r for s
 
 # %%
 models = {head: train(samples, replace(config, head=head)) for head in ("joint", "dof")}
+models["joint"].save(ch.dir / "meta.pt")        # the Meta-LF-PID initialisation of chapter 06
 ch.glue("fig-meta-curves", plots.training_curves({h: m.history for h, m in models.items()}))
 by_id = {s.id: s for s in samples}
 rows = []
@@ -91,19 +91,10 @@ nmae.style.format(precision=2, na_rep="-")
 # (paper: 104,789 parameters, 5-8 min, 0.8 ms):
 
 # %%
-def latency_us(model, robot, repeats=500):
-    f, d = robot.feature_vector(), joint_descriptors(robot)
-    model.predict_blocks(f, d)
-    t = time.perf_counter()
-    for _ in range(repeats):
-        model.predict_blocks(f, d)
-    return (time.perf_counter() - t) / repeats * 1e6
-
-
 bases = {r: load_robot(r) for r in robots}
 cost = pd.DataFrame({head: {"trainable parameters": m.trainable_parameters, "epochs run": m.history["epochs"],
                             "best epoch": m.history["best_epoch"], "training seconds": m.history["seconds"],
-                            **{f"latency {r} (us)": latency_us(m, bases[r]) for r in robots}}
+                            **{f"latency {r} (us)": m.latency_us(bases[r]) for r in robots}}
                      for head, m in models.items()})
 cost.style.format(precision=1)
 

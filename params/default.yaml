@@ -20,3 +20,14 @@ meta_training:
   patience: 50
   steps: 2400
   references: 3
+ppo_adaptation:
+  robots: [franka, laikago]
+  total_steps: 163840   # 10 PPO updates of 8 x 2048 steps (paper: 1M)
+  n_steps: 2048
+  episode_steps: 2000
+  validation_episodes: 2
+  test_episodes: 5
+  ablation_seeds: [42, 101, 202, 303, 404]
+  ablation_steps: 65536
+  scratch_steps: 163840
+  workers: 2

@@ -20,3 +20,14 @@ meta_training:
   patience: 50
   steps: 10000          # the paper's 10,000-step episodes
   references: 10
+ppo_adaptation:
+  robots: [franka, laikago]
+  total_steps: 1000000  # Sec 3.2.2 / Table A.2
+  n_steps: 2048
+  episode_steps: 2000   # Table A.4
+  validation_episodes: 5
+  test_episodes: 20
+  ablation_seeds: [42, 101, 202, 303, 404]   # Table D.1
+  ablation_steps: 1000000
+  scratch_steps: 1000000
+  workers: 8

@@ -20,3 +20,14 @@ meta_training:
   patience: 20
   steps: 480            # control periods per evaluation run
   references: 1         # test references per platform and controller
+ppo_adaptation:
+  robots: [franka, laikago]
+  total_steps: 2048     # PPO environment steps per run (paper: 1M); 8 envs x n_steps per update
+  n_steps: 128          # steps per environment per update (paper: 2048)
+  episode_steps: 240    # control periods per episode (paper: 2000)
+  validation_episodes: 1
+  test_episodes: 2
+  ablation_seeds: [42, 101]
+  ablation_steps: 1024
+  scratch_steps: 2048
+  workers: 2

@@ -129,6 +129,14 @@ def test_meta_train_and_tune_any_robot(tmp_path):
     assert json.loads(stdout)["param_dim"] == 3960
     code, stdout, err = lfpid("evaluate", "laikago", "--params", str(params), "--steps", "120", "--json")
     assert code == 0, err
+    adapted = tmp_path / "kuka-adapted.json"
+    code, stdout, err = lfpid("tune", "kuka", "--model", str(model), "--out", str(adapted), "--adapt-steps", "64",
+                              "--n-steps", "8", "--json")
+    assert code == 0, err
+    rec = json.loads(stdout)
+    assert rec["ppo_steps"] == 64 and (tmp_path / "kuka-adapted.ppo" / "best_model.zip").is_file()
+    code, stdout, err = lfpid("evaluate", "kuka", "--params", str(adapted), "--steps", "120", "--json")
+    assert code == 0 and json.loads(stdout)["stable"], err
 
 
 def test_tune_refuses_bad_model_files(tmp_path):
@@ -138,3 +146,6 @@ def test_tune_refuses_bad_model_files(tmp_path):
     assert_clean_error(*lfpid("tune", "kuka", "--model", str(tmp_path / "none.pt"), "--out", str(tmp_path / "p.json")),
                        "does not exist")
     assert_clean_error(*lfpid("meta-train", str(tmp_path), "--out", str(tmp_path / "m.pt")), "no labels.json")
+    assert_clean_error(*lfpid("bench", "--meta", "a", "b", "--variants", "c"), "one folder per --meta dataset")
+    assert_clean_error(*lfpid("tune", "kuka", "--model", str(bad), "--out", str(tmp_path / "p.json"),
+                              "--adapt-steps", "-5"), "--adapt-steps must be at least 0")

@@ -3,7 +3,7 @@ import pytest
 
 import lfpid.labelling as labelling
 from lfpid.controller import Theta
-from lfpid.labelling import Budget, default_z, label_dataset, read_labels, theta_from_z
+from lfpid.labelling import Budget, default_z, label_dataset, read_labels, theta_from_z, tie_break
 from lfpid.params import load_params
 from lfpid.synthesis import synthesize
 
@@ -17,6 +17,17 @@ def test_default_z_is_the_default_pid():
 def test_theta_from_z_has_the_full_dimension():
     z = np.random.default_rng(0).uniform(-1, 1, len(labelling.BOUNDS))
     assert theta_from_z(z, 7).pack().shape == (2310,)
+
+
+def test_tie_break_is_zero_at_the_default_and_bounded_on_the_box():
+    assert tie_break(default_z()) == 0.0
+    lo, hi = np.array(labelling.BOUNDS).T
+    corner = np.where(np.arange(len(lo)) % 2 == 0, lo, hi)
+    assert 0.0 < tie_break(corner) <= 6.0
+    # the gains are free: only scales and amplitudes are pulled towards the plain PID
+    z = default_z()
+    z[:3] += 0.7
+    assert tie_break(z) == 0.0
 
 
 @pytest.fixture(scope="module")

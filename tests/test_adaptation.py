@@ -1,0 +1,149 @@
+import math
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from gymnasium.utils.env_checker import check_env
+
+import lfpid  # noqa: F401  (registers lfpid/Adapt-v0)
+from lfpid.adaptation import (ACTION_LIMIT, BIAS_LIMIT, CONSEQUENT_RULES, REWARD_RANGE, AdaptEnv, PPOConfig,
+                              action_dim, reward, run_episode, train_ppo)
+from lfpid.controller import S_MAX, S_MIN, Controller, Theta, input_refs
+from lfpid.errors import LfpidError
+from lfpid.simulation import rollout
+
+
+@pytest.fixture(scope="module")
+def franka_env(robots):
+    env = AdaptEnv(robots["franka"], episode_steps=40)
+    yield env
+    env.close()
+
+
+@pytest.mark.parametrize("subset, dim", [("scales", 27), ("consequents", 81), ("both", 108)])
+def test_check_env_and_action_dimension_on_franka(robots, subset, dim):
+    env = gym.make("lfpid/Adapt-v0", robot=robots["franka"], subset=subset, episode_steps=30)
+    try:
+        check_env(env.unwrapped, skip_render_check=True)
+        assert env.action_space.shape == (dim,)
+        assert np.all(env.action_space.high == ACTION_LIMIT) and np.all(env.action_space.low == -ACTION_LIMIT)
+        assert env.observation_space.shape == (5 * 9 + dim,)
+    finally:
+        env.close()
+
+
+def test_action_dimension_is_3n_for_any_robot(robots):
+    for name in ("kuka", "laikago"):
+        n = robots[name].n_dof
+        assert action_dim(n, "scales") == 3 * n
+        assert action_dim(n, "consequents") == 9 * n and action_dim(n, "both") == 12 * n
+    with pytest.raises(LfpidError, match="subset must be one of"):
+        action_dim(7, "gains")
+
+
+def test_scales_update_multiplicatively_and_clip(franka_env):
+    env = franka_env
+    env.reset(seed=0)
+    env.scales[:] = 1.0
+    env.scales[0] = [9.0, 0.11, 2.0]
+    a = np.zeros(27)
+    a[:3] = [0.2, -0.2, 0.1]
+    a[3] = -0.2
+    env.step(a)
+    np.testing.assert_allclose(env.scales[0], [S_MAX, S_MIN, 2.2])           # 10.8 -> 10, 0.088 -> 0.1
+    np.testing.assert_allclose(env.scales[1], [0.8, 1.0, 1.0])
+    np.testing.assert_allclose(env.ctl.scales[0], env.scales / input_refs(env.robot))   # the controller uses them
+    np.testing.assert_allclose(env.theta.s, env.scales)
+
+
+def test_consequent_biases_update_additively_and_clip(robots):
+    env = AdaptEnv(robots["kuka"], subset="consequents", episode_steps=10)
+    try:
+        env.reset(seed=1)
+        before = env.biases.copy()
+        env.biases[0, 0, 0] = BIAS_LIMIT - 0.1
+        a = np.full(env.action_space.shape, 0.2)
+        env.step(a)
+        assert env.biases[0, 0, 0] == BIAS_LIMIT
+        np.testing.assert_allclose(env.biases.ravel()[1:], before.ravel()[1:] + 0.2)
+        th = env.theta
+        for k, r in enumerate(CONSEQUENT_RULES):
+            np.testing.assert_allclose(th.c[:, :, r, 3], env.biases[:, :, k])
+            np.testing.assert_allclose(env.ctl._table[0][:, r, 3::4].T, env.biases[:, :, k])
+        np.testing.assert_allclose(th.s, env.theta0.s)                         # scales untouched
+    finally:
+        env.close()
+
+
+def test_reward_formula_on_a_hand_computed_state():
+    e, qd, a = np.array([0.3, 0.4]), np.array([1.0, 2.0, 2.0])[:2], np.array([0.1, -0.2, 0.2])
+    expected = -10 * 0.5 / math.sqrt(2) - 0.1 * math.sqrt(5) / math.sqrt(2) - 0.1 * 0.3
+    assert reward(e, qd, a) == pytest.approx(expected, rel=1e-12)
+    assert reward(np.full(4, 50.0), np.zeros(4), np.zeros(3)) == REWARD_RANGE[0]
+
+
+def test_zero_actions_reproduce_the_rollout_exactly(franka_env):
+    env = franka_env
+    ep = run_episode(env, seed=4)
+    trace = rollout(env.robot, Controller.lfpid(env.robot, env.theta0), env.reference, env.episode_steps)
+    np.testing.assert_array_equal(ep.errors, trace.error)
+    assert ep.metrics.mae_deg == trace.metrics().mae_deg
+
+
+def test_same_seed_same_first_rollout_and_other_seeds_differ(robots):
+    def first(seed):
+        env = AdaptEnv(robots["laikago"], episode_steps=25)
+        rng = np.random.default_rng(7)
+        obs = [env.reset(seed=seed)[0]]
+        rewards = []
+        for _ in range(25):
+            o, r, *_ = env.step(rng.uniform(-0.2, 0.2, env.action_space.shape))
+            obs.append(o)
+            rewards.append(r)
+        env.close()
+        return np.array(obs), np.array(rewards)
+
+    (o1, r1), (o2, r2), (o3, _) = first(11), first(11), first(12)
+    np.testing.assert_array_equal(o1, o2)
+    np.testing.assert_array_equal(r1, r2)
+    assert not np.allclose(o1[0], o3[0])
+
+
+def test_a_diverged_episode_runs_to_the_end_at_the_reward_floor(robots):
+    r = robots["kuka"]
+    env = AdaptEnv(r, params=Theta.default(r.n_dof, gains=(300.0, 0.05, 0.01)), episode_steps=300)
+    try:
+        env.reset(seed=0)
+        rewards, info = [], {}
+        for _ in range(300):
+            _, rew, terminated, truncated, info = env.step(np.zeros(21))
+            assert not terminated
+            rewards.append(rew)
+        assert truncated and info["diverged"]
+        k = env.diverged_at
+        assert 0 < k < 300 and all(x == REWARD_RANGE[0] for x in rewards[k - 1:])
+        assert not info["metrics"].stable and math.isnan(info["metrics"].mae_deg)
+    finally:
+        env.close()
+
+
+def test_ppo_is_seeded_logs_the_dashboard_and_resumes(tmp_path, robots):
+    r = robots["kuka"]
+    theta = lfpid.adaptation.initial_theta(r)
+    cfg = PPOConfig(total_steps=256, n_envs=2, n_steps=64, batch_size=64, n_epochs=2, episode_steps=64,
+                    validation_episodes=1, net_arch=(32, 32), seed=3)
+    a = train_ppo(r, theta, "scales", cfg, out=tmp_path / "a")
+    b = train_ppo(r, theta, "scales", cfg, out=tmp_path / "b")
+    assert a.record["validation"] == b.record["validation"] and a.record["timesteps"] == 256
+    # validation before each of the 2 rollouts and at the end; the best of them is restored
+    assert len(a.record["validation"]) == 3
+    assert a.record["best"]["mae_deg"] == min(v["mae_deg"] for v in a.record["validation"])
+    env = AdaptEnv(r, params=theta, episode_steps=64)
+    restored = run_episode(env, cfg.validation_seeds[0], a.policy).metrics.mae_deg
+    env.close()
+    assert restored == a.record["best"]["mae_deg"]
+    header = (tmp_path / "a" / "progress.csv").read_text().splitlines()[0].split(",")
+    assert {"train/grad_norm", "train/value_loss", "train/clip_fraction", "rollout/ep_rew_mean"} <= set(header)
+    assert any(p.name.startswith("events.out.tfevents") for p in (tmp_path / "a").iterdir())
+    again = train_ppo(r, theta, "scales", cfg, out=tmp_path / "a")            # finished: loaded, not re-run
+    assert again.record == a.record
