@@ -37,6 +37,7 @@ from .bullet import pb
 from .controller import S_MAX, S_MIN, Controller, Theta, input_refs, manual_fuzzy_theta
 from .errors import LfpidError
 from .metrics import Metrics, tracking_metrics
+from .parallel import torch_threads
 from .robots import Robot, load_robot
 from .simulation import (DIVERGED_M, DIVERGED_RAD, DIVERGED_SPEED_M, DIVERGED_SPEED_RAD, Disturbance, Plant,
                          _errors, random_reference)
@@ -226,20 +227,6 @@ class Episode:
     @property
     def diverged(self) -> bool:
         return not self.metrics.stable
-
-
-@contextlib.contextmanager
-def torch_threads(n: int = 1):
-    """torch on `n` intra-op threads inside the block, restored after. The networks are small, and
-    on a busy 2-core machine two threads spinning against the simulation made a PPO update 60x and
-    a policy step 50x slower."""
-    import torch
-    saved = torch.get_num_threads()
-    torch.set_num_threads(n)
-    try:
-        yield
-    finally:
-        torch.set_num_threads(saved)
 
 
 def run_episode(env: AdaptEnv, seed: int, policy=None) -> Episode:

@@ -59,6 +59,8 @@ def _parser() -> argparse.ArgumentParser:
     tu.add_argument("robot")
     tu.add_argument("--model", required=True)
     tu.add_argument("--out", required=True, help="params file to write (lfpid evaluate --params accepts it)")
+    tu.add_argument("--unchecked", action="store_true",
+                    help="write the raw prediction, without the stability check and back-off")
     tu.add_argument("--adapt-steps", type=int, default=0, metavar="N",
                     help="then adapt the scales by PPO (paper configuration) for N environment steps, "
                          "rounded up to whole updates of 8 x --n-steps")
@@ -162,15 +164,18 @@ def cmd_meta_train(args) -> dict:
 
 
 def cmd_tune(args) -> dict:
-    from .meta import MetaModel
+    from .meta import MetaModel, checked_prediction
     from .params import save_params
     from .robots import load_robot
     if args.adapt_steps < 0 or args.n_steps < 1:
         raise LfpidError("--adapt-steps must be at least 0 and --n-steps at least 1")
     model = MetaModel.load(args.model)      # a bad model file fails before the robot is loaded
     robot = load_robot(args.robot)
-    theta = model.predict(robot)
-    out = {"robot": robot.name, "n_dof": robot.n_dof, "params": args.out, "param_dim": robot.param_dim}
+    theta, backoff = model.predict(robot), 1.0
+    if not args.unchecked:
+        theta, backoff = checked_prediction(robot, theta)
+    out = {"robot": robot.name, "n_dof": robot.n_dof, "params": args.out, "param_dim": robot.param_dim,
+           "backoff": backoff}
     if args.adapt_steps == 0:
         save_params(args.out, robot, theta, source=f"lfpid tune --model {args.model} (zero-shot)")
         return out

@@ -26,7 +26,7 @@ import numpy as np
 import torch
 from torch import nn
 
-from .controller import N_RULES, Theta, param_dim
+from .controller import N_RULES, Theta, inv_softplus, param_dim, softplus
 from .errors import LfpidError
 from .robots import FEATURE_NAMES, Robot, load_robot
 
@@ -362,7 +362,14 @@ def train(samples: list[Sample], config: TrainConfig = TrainConfig(), val: list[
 
     Early stopping: training stops `patience` epochs after the best validation loss, and the
     weights of that best epoch (a deep copy) are restored. Seeded: same data and config, same model.
+    torch runs on one thread (`torch_threads`): the batches are tiny.
     """
+    from .parallel import torch_threads
+    with torch_threads(1):
+        return _train(samples, config, val)
+
+
+def _train(samples: list[Sample], config: TrainConfig, val: list[Sample] | None) -> MetaModel:
     if val is None:
         samples, val = split(samples, config.val_fraction, config.split_seed)
     if not samples:
@@ -410,3 +417,34 @@ def train(samples: list[Sample], config: TrainConfig = TrainConfig(), val: list[
     model.history["train_ids"] = [s.id for s in samples]
     model.history["val_ids"] = [s.id for s in val]
     return model
+
+
+#: The stability check of a zero-shot prediction (`checked_prediction`): reference seed, runs,
+#: control periods per run, bandwidth factor per back-off and the most back-offs tried.
+CHECK_SEED, CHECK_RUNS, CHECK_STEPS, BACKOFF, MAX_BACKOFFS = 4242, 2, 2000, 0.7, 8
+
+
+def checked_prediction(robot: Robot, theta: Theta, seed: int = CHECK_SEED, runs: int = CHECK_RUNS,
+                       steps: int = CHECK_STEPS) -> tuple[Theta, float]:
+    """A zero-shot prediction made safe to deploy, and the bandwidth factor c it needed (1: none).
+
+    The labels sit next to the stability boundary (the best tracking gains are the largest stable
+    ones), so a regression of them can land beyond it. `theta` is run on `runs` references drawn
+    from `seed` (never a test seed). While a run diverges, the loop is slowed down as in the Z-N
+    fallback: the normalised base gains go (kp, ki, kd) -> (c^2 kp, c^3 ki, c kd) with
+    c = 0.7, 0.49, ... This is not part of the paper's method; the book reports both.
+    """
+    from . import bullet
+    from .controller import Controller
+    from .simulation import Plant, random_reference, rollout
+    rng = np.random.default_rng(seed)
+    refs = [random_reference(robot, rng) for _ in range(runs)]
+    gains = softplus(theta.kbar)
+    with bullet.client() as cid:
+        plant = Plant(robot, cid)
+        for k in range(MAX_BACKOFFS + 1):
+            c = BACKOFF ** k
+            trial = Theta(inv_softplus(gains * np.array([c ** 2, c ** 3, c])[:, None]), theta.s, theta.c)
+            if all(rollout(robot, Controller.lfpid(robot, trial), ref, steps, plant=plant).stable for ref in refs):
+                return trial, c
+    raise LfpidError(f"the prediction for {robot.name} stays unstable after {MAX_BACKOFFS} back-offs")

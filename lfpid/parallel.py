@@ -1,7 +1,22 @@
-"""The parallel layer of the long stages: joblib processes locally, a Dask cluster when given."""
+"""The parallel layer: joblib processes locally or a Dask cluster for the long stages, and torch's threads."""
 from __future__ import annotations
 
+import contextlib
 from collections.abc import Callable, Iterable, Iterator
+
+
+@contextlib.contextmanager
+def torch_threads(n: int = 1):
+    """torch on `n` intra-op threads inside the block, restored after. The networks of this
+    project are small, and on a busy 2-core machine two threads spinning against the simulation
+    made a PPO update 60x and a policy step 50x slower."""
+    import torch
+    saved = torch.get_num_threads()
+    torch.set_num_threads(n)
+    try:
+        yield
+    finally:
+        torch.set_num_threads(saved)
 
 
 def run_parallel(func: Callable, tasks: Iterable[dict], workers: int = 1, scheduler: str | None = None,

@@ -36,7 +36,7 @@ from lfpid.baselines import ziegler_nichols
 from lfpid.book import Chapter
 from lfpid.controller import Controller, manual_fuzzy_theta
 from lfpid.labelling import read_labels
-from lfpid.meta import TrainConfig, load_dataset, train
+from lfpid.meta import TrainConfig, checked_prediction, load_dataset, train
 from lfpid.params import load_params
 from lfpid.profiles import load_profile
 from lfpid.robots import load_robot
@@ -144,7 +144,10 @@ lopo_table.style.format(precision=2)
 # the textbook table. DE is the platform's own label: DE + Nelder-Mead on the platform itself at
 # this profile's budget. Meta-LF-PID is the per-joint model's zero-shot prediction, from the
 # random-split model (the platform's variants were in training) and from the leave-one-out model
-# (they were not). MAE in degrees over revolute joints, mean over references.
+# (they were not), each as predicted and after the stability check that `lfpid tune` applies
+# (`checked_prediction`: two runs on references of their own; while one diverges, the loop's
+# bandwidth is scaled down by 0.7 at a time). MAE in degrees over revolute joints, mean over
+# references.
 
 # %%
 test_rng = {r: np.random.default_rng([seed, 7919, k]) for k, r in enumerate(robots)}
@@ -160,8 +163,14 @@ def controllers(r):
         "manual fuzzy-PID": Controller.lfpid(robot, manual_fuzzy_theta(robot.n_dof)),
         "DE on the platform": Controller.lfpid(robot, load_params(lab / r / base_labels[r]["params"], robot)),
         "Meta-LF-PID (random split)": Controller.lfpid(robot, models["joint"].predict(robot)),
+        "Meta-LF-PID (random split, checked)": Controller.lfpid(robot, checked[(r, "random split")][0]),
         "Meta-LF-PID (platform left out)": Controller.lfpid(robot, lopo[r].predict(robot)),
+        "Meta-LF-PID (platform left out, checked)": Controller.lfpid(robot, checked[(r, "platform left out")][0]),
     }
+
+
+checked = {(r, split): checked_prediction(bases[r], m.predict(bases[r]))
+           for r in robots for split, m in (("random split", models["joint"]), ("platform left out", lopo[r]))}
 
 
 rows, zn = [], {}
@@ -178,6 +187,12 @@ table = g.mean(numeric_only=True).drop(columns=["reference", "stable"])
 table.insert(0, "stable runs", g["stable"].sum().astype(int).astype(str) + "/" + g.size().astype(str))
 mae = table["MAE (deg)"]
 table.style.format(precision=3, na_rep="-")
+
+# %% [markdown]
+# The bandwidth factor each prediction needed to pass the check (1: used as predicted):
+
+# %%
+pd.DataFrame({split: {r: checked[(r, split)][1] for r in robots} for split in ("random split", "platform left out")})
 
 # %% [markdown]
 # ## Ablations
@@ -264,8 +279,15 @@ meta_claims.style.set_properties(**{"text-align": "left"})
 
 # %%
 meta_rows = baselines[baselines.controller.str.startswith("Meta")]
-ch.glue("meta-diverged", int((~meta_rows.stable).sum()))
-ch.glue("meta-runs", len(meta_rows))
+raw_rows = meta_rows[~meta_rows.controller.str.contains("checked")]
+checked_rows = meta_rows[meta_rows.controller.str.contains("checked")]
+ch.glue("meta-diverged", int((~raw_rows.stable).sum()))
+ch.glue("meta-runs", len(raw_rows))
+ch.glue("meta-diverged-robots", ", ".join(sorted(set(raw_rows.robot[~raw_rows.stable]))) or "none")
+ch.glue("checked-diverged", int((~checked_rows.stable).sum()))
+ch.glue("checked-runs", len(checked_rows))
+ch.glue("backoffs", sum(c < 1 for _, c in checked.values()))
+ch.glue("predictions", len(checked))
 ch.glue("best-epoch", models["joint"].history["best_epoch"] + 1)
 ch.glue("epochs-run", models["joint"].history["epochs"])
 ch.glue("train-loss-ratio", models["joint"].history["train_loss"][-1] / models["joint"].history["train_loss"][0])
@@ -296,10 +318,16 @@ _ = ch.summary({
 # {glue:text}`nmae-franka-lopo:.1f`, {glue:text}`nmae-kuka-lopo:.1f` and
 # {glue:text}`nmae-laikago-lopo:.1f` %) is what the paper's random split hides.
 #
-# {glue:text}`meta-diverged:d` of the {glue:text}`meta-runs:d` zero-shot runs diverged. Averaging
-# the parameters of stable controllers does not make a stable controller, and a light, heavily
-# damped joint such as KUKA's wrist leaves little margin. The training curves say why the
-# predictions are imprecise. The validation loss is lowest at epoch {glue:text}`best-epoch:d`. By
+# {glue:text}`meta-diverged:d` of the {glue:text}`meta-runs:d` raw zero-shot runs diverged
+# (platforms: {glue:text}`meta-diverged-robots`). The labels sit next to the stability boundary:
+# DE pushes the gains up to the largest that stay stable, because they track best. A regression
+# of such labels lands on either side of the boundary, and a light, heavily damped joint such as
+# KUKA's wrist leaves little margin. The stability check backed off
+# {glue:text}`backoffs:d` of the {glue:text}`predictions:d` predictions, and
+# {glue:text}`checked-diverged:d` of the {glue:text}`checked-runs:d` checked runs diverged. The
+# check is an addition to the paper's method. It costs a few seconds of simulation per robot.
+#
+# The training curves say why the predictions are imprecise. The validation loss is lowest at epoch {glue:text}`best-epoch:d`. By
 # epoch {glue:text}`epochs-run:d` the training loss has fallen to
 # {glue:text}`train-loss-ratio:.1e` of its start while the validation loss rises. The labels of
 # near-identical variants differ more than their features explain: DE at this budget lands on

@@ -14,7 +14,9 @@
 # # RL adaptation: PPO on the scales of the meta-initialised LF-PID
 #
 # This chapter runs Stage 2 of the method (Sec 3.2.2). PPO adapts the fuzzy input scales of the
-# zero-shot Meta-LF-PID of {doc}`05_meta_training` online, on Franka and Laikago. It shows the
+# zero-shot Meta-LF-PID of {doc}`05_meta_training` online, on Franka and Laikago. The zero-shot
+# parameters are the random-split model's prediction after its stability check (a back-off of 1
+# means the prediction was used unchanged). It shows the
 # training dashboard of Fig 5, compares Meta-LF-PID with Meta-LF-PID+RL on held-out test
 # references (Tables 2-4), repeats the adaptation-subset ablation of Table D.1 over five seeds, and
 # trains PPO without the meta initialisation (Sec 5.4.3).
@@ -32,11 +34,12 @@ import pandas as pd
 
 from lfpid import plots
 from lfpid.adaptation import (SUBSETS, AdaptEnv, PPOConfig, action_dim, evaluate, held_out_seeds,
-                              initial_theta, per_joint_mae, summary_row, torch_threads, train_ppo,
+                              initial_theta, per_joint_mae, summary_row, train_ppo,
                               train_runs, training_divergence)
 from lfpid.bullet import DT
 from lfpid.book import Chapter
-from lfpid.meta import MetaModel
+from lfpid.meta import MetaModel, checked_prediction
+from lfpid.parallel import torch_threads
 from lfpid.robots import load_robot
 
 ch = Chapter("06_ppo_adaptation", profile, seed, artifacts)
@@ -44,11 +47,13 @@ ch.banner()
 meta = MetaModel.load(ch.upstream("05_meta_training") / "meta.pt")
 platforms = [r for r in ch.sizes["robots"] if r in ch.synthesised_robots()]
 bases = {r: load_robot(r) for r in platforms}
-init = {r: meta.predict(bases[r]) for r in platforms}
+checked = {r: checked_prediction(bases[r], meta.predict(bases[r])) for r in platforms}
+init = {r: th for r, (th, _) in checked.items()}
 config = PPOConfig(total_steps=ch.sizes["total_steps"], n_steps=ch.sizes["n_steps"],
                    episode_steps=ch.sizes["episode_steps"], validation_episodes=ch.sizes["validation_episodes"],
                    seed=42 + seed)
-pd.DataFrame({r: {"DOF": b.n_dof, "observation (5n + d)": 5 * b.n_dof + action_dim(b.n_dof, "scales"),
+pd.DataFrame({r: {"DOF": b.n_dof, "stability back-off of the prediction": checked[r][1],
+                  "observation (5n + d)": 5 * b.n_dof + action_dim(b.n_dof, "scales"),
                   **{f"action dim, {s}": action_dim(b.n_dof, s) for s in SUBSETS}} for r, b in bases.items()}).T
 
 # %% [markdown]
