@@ -7,7 +7,7 @@ VENV := .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
 
-.PHONY: setup book notebooks html test unit lock clean
+.PHONY: setup book notebooks html test unit reader lock clean
 
 setup: $(STAMP)
 
@@ -32,6 +32,11 @@ unit: setup
 
 test: unit
 	$(MAKE) book PROFILE=smoke SEED=0
+	$(MAKE) reader
+
+# The built book read in headless Chromium: pages, figures, error outputs, internal links.
+reader: setup
+	$(PY) -m pytest reader
 
 # Regenerate environment.lock from requirements.in (fully pinned, hashed). torch is the CPU
 # build that lies in /opt/wheels on these machines (pip's find-links), hence its +cpu pin.

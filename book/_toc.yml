@@ -7,4 +7,8 @@ chapters:
   - file: book/executed/04_filtering_stats
   - file: book/executed/05_meta_training
   - file: book/executed/06_ppo_adaptation
+  - file: book/executed/07_robustness
+  - file: book/executed/08_ablations
+  - file: book/executed/09_claims
   - file: book/deviations
+  - file: book/scale

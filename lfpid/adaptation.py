@@ -39,8 +39,9 @@ from .errors import LfpidError
 from .metrics import Metrics, tracking_metrics
 from .parallel import torch_threads
 from .robots import Robot, load_robot
-from .simulation import (DIVERGED_M, DIVERGED_RAD, DIVERGED_SPEED_M, DIVERGED_SPEED_RAD, Disturbance, Plant,
-                         _errors, random_reference)
+from .scenarios import Scenario
+from .simulation import (DIVERGED_M, DIVERGED_RAD, DIVERGED_SPEED_M, DIVERGED_SPEED_RAD, Plant, _errors,
+                         random_reference)
 
 ENV_ID = "lfpid/Adapt-v0"
 SUBSETS = ("scales", "consequents", "both")
@@ -95,17 +96,19 @@ class AdaptEnv(gym.Env):
 
     robot: name or URDF (or a loaded Robot); params / model: the initial theta (`initial_theta`);
     subset: "scales" | "consequents" | "both"; episode_steps: control periods per episode;
-    disturbance: an optional `lfpid.simulation.Disturbance`, set up at every reset.
+    scenario: an optional `lfpid.scenarios.Scenario`, whose disturbance is drawn afresh at every
+    reset from the episode's seed (after the reference) and undone at the next reset.
     """
 
     metadata = {"render_modes": []}
 
     def __init__(self, robot: str | Robot = "franka", params: Theta | str | None = None, model=None,
-                 subset: str = "scales", episode_steps: int = EPISODE_STEPS, disturbance: Disturbance | None = None):
+                 subset: str = "scales", episode_steps: int = EPISODE_STEPS, scenario: Scenario | None = None):
         super().__init__()
         self.robot = robot if isinstance(robot, Robot) else load_robot(robot)
         n = self.robot.n_dof
-        self.subset, self.episode_steps, self.disturbance = subset, int(episode_steps), disturbance
+        self.subset, self.episode_steps, self.scenario = subset, int(episode_steps), scenario
+        self.disturbance = None
         if self.episode_steps < 1:
             raise LfpidError("episode_steps must be at least 1")
         self.theta0 = initial_theta(self.robot, params, model)
@@ -171,7 +174,11 @@ class AdaptEnv(gym.Env):
         self.q_ref, self.qd_ref = self.reference.at(np.arange(self.episode_steps + 1) * bullet.DT)
         self.plant.reset(self.q_ref[0], self.qd_ref[0])
         if self.disturbance is not None:
-            self.disturbance.setup(self.cid, self.plant.body, self.robot)
+            self.disturbance.restore(self.cid, self.plant.body)
+        if self.scenario is not None:
+            self.disturbance = self.scenario.draw(self.robot, self.np_random, self.episode_steps)
+            if self.disturbance is not None:
+                self.disturbance.setup(self.cid, self.plant.body, self.robot)
         self.ctl = Controller.lfpid(self.robot, self.theta0)
         self.scales = np.clip(self.theta0.s, S_MIN, S_MAX).copy()
         self.biases = self.theta0.c[:, :, CONSEQUENT_RULES, 3].copy()      # (3, n, 3)
@@ -536,9 +543,10 @@ def training_divergence(out: str | os.PathLike, tail: float = 0.1, per_step_floo
 
 
 def evaluate(robot: str | Robot, theta: Theta, seeds: list[int], episode_steps: int, subset: str = "scales",
-             policy=None, disturbance: Disturbance | None = None) -> list[Episode]:
-    """Episodes on the reference of each seed: fixed theta (policy None) or adapted online by `policy`."""
-    env = AdaptEnv(robot, params=theta, subset=subset, episode_steps=episode_steps, disturbance=disturbance)
+             policy=None, scenario: Scenario | None = None) -> list[Episode]:
+    """Episodes on the reference (and disturbance) of each seed: fixed theta (policy None) or
+    adapted online by `policy`."""
+    env = AdaptEnv(robot, params=theta, subset=subset, episode_steps=episode_steps, scenario=scenario)
     try:
         return [run_episode(env, s, policy) for s in seeds]
     finally:

@@ -7,7 +7,7 @@ parameters `profile`, `seed` and `artifacts`. Its cache key hashes the notebook,
 file, the seed, the lfpid sources, the lock file and the key of the chapter before it (a stage
 reads the artifacts of earlier stages), so a chapter re-runs exactly when something it depends on
 changed. A failed notebook stops the build with a non-zero exit; the failed copy is kept in
-.build/ for inspection. Inside a notebook, `Chapter` gives the stage folder, the profile sizes,
+.build/ for inspection. Each chapter's wall time goes to artifacts/<profile>/seed-<seed>/timings.json. Inside a notebook, `Chapter` gives the stage folder, the profile sizes,
 the banner and glue.
 """
 from __future__ import annotations
@@ -16,6 +16,7 @@ import argparse
 import hashlib
 import os
 import sys
+import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -55,6 +56,9 @@ def run_book(profile: str, seed: int, root: Path = ROOT, artifacts: Path | None 
     keys_file = executed / ".keys.json"
     keys = read_json(keys_file) if keys_file.exists() else {}
     key = _digest(profile_path(profile).read_bytes(), str(seed).encode(), _package_bytes(root))
+    # wall seconds of each chapter's last execution, for the budget of the claims chapter
+    timings_file = artifacts / profile / f"seed-{seed}" / "timings.json"
+    timings = read_json(timings_file) if timings_file.exists() else {}
     ran = []
     for src in chapters(root):
         stage = src.stem
@@ -71,6 +75,7 @@ def run_book(profile: str, seed: int, root: Path = ROOT, artifacts: Path | None 
         nb.metadata["kernelspec"] = {"name": kernel, "language": "python", "display_name": f"{kernel} (.venv)"}
         nb.metadata["language_info"] = {"name": "python"}
         jupytext.write(nb, converted)
+        t0 = time.perf_counter()
         try:
             papermill.execute_notebook(
                 str(converted), str(partial), kernel_name=kernel, cwd=str(root), progress_bar=False,
@@ -78,6 +83,8 @@ def run_book(profile: str, seed: int, root: Path = ROOT, artifacts: Path | None 
         except papermill.PapermillExecutionError as exc:
             raise SystemExit(f"[book] {stage} failed ({exc.ename}: {exc.evalue}); see {partial}") from None
         os.replace(partial, out)
+        timings[stage] = time.perf_counter() - t0
+        write_json(timings_file, timings)
         keys[stage] = key
         write_json(keys_file, keys)
         ran.append(stage)
@@ -99,6 +106,11 @@ class Chapter:
         self.sizes = load_profile(self.profile).get(self.stage.split("_", 1)[1], {})
         self.dir = stage_dir(self.artifacts, self.profile, self.seed, self.stage)
 
+    @property
+    def scheduler(self) -> str | None:
+        """The Dask scheduler the long stages run on, from LFPID_SCHEDULER (unset: local processes)."""
+        return os.environ.get("LFPID_SCHEDULER") or None
+
     def upstream(self, stage: str) -> Path:
         """The folder of an earlier stage's artifacts (same profile and seed)."""
         return stage_dir(self.artifacts, self.profile, self.seed, stage)
@@ -108,13 +120,14 @@ class Chapter:
         syn = self.upstream("02_synthesis")
         return [p.name for p in sorted(syn.iterdir()) if (p / "variants.json").exists()]
 
-    def banner(self):
-        """The line every chapter shows: which profile and seed built it."""
-        from IPython.display import Markdown
+    def banner(self) -> None:
+        """Show the line every chapter opens with: which profile and seed built it (displayed, so
+        that it shows wherever the call stands in its cell)."""
+        from IPython.display import Markdown, display
         import lfpid
-        return Markdown(f"> **Built with profile `{self.profile}`, seed `{self.seed}`** "
+        display(Markdown(f"> **Built with profile `{self.profile}`, seed `{self.seed}`** "
                         f"(lfpid {lfpid.__version__}); sizes: `{self.sizes}`. "
-                        f"Re-run: `make book PROFILE={self.profile} SEED={self.seed}`.")
+                        f"Re-run: `make book PROFILE={self.profile} SEED={self.seed}`."))
 
     def summary(self, figures: dict) -> Path:
         """Write this stage's key figures to summary.json (atomically)."""

@@ -239,3 +239,38 @@ def ceiling(baseline: dict[str, np.ndarray], gain: dict[str, np.ndarray]) -> plt
     ax.legend(frameon=False)
     fig.tight_layout()
     return fig
+
+
+def robustness_panels(rep: "pd.DataFrame", per_seed: "pd.DataFrame", rep_seed: int) -> plt.Figure:
+    """Fig 4: (a) MAE by scenario, Meta vs Meta+RL, representative seed; (b) improvement by scenario
+    there; (c) distribution over seeds of the average improvement, representative seed marked;
+    (d) per-scenario improvement over all seeds. `rep`: rows scenarios, columns "Meta-LF-PID",
+    "Meta-LF-PID+RL", "improvement (%)"; `per_seed`: rows seeds, columns scenarios, improvement (%)."""
+    fig, axes = plt.subplots(2, 2, figsize=(11, 7))
+    x = np.arange(len(rep))
+    ax = axes[0, 0]
+    ax.bar(x - 0.2, rep["Meta-LF-PID"], 0.4, label="Meta-LF-PID")
+    ax.bar(x + 0.2, rep["Meta-LF-PID+RL"], 0.4, label="Meta-LF-PID+RL")
+    ax.set(xticks=x, ylabel="MAE (deg)", title=f"(a) MAE by scenario, seed {rep_seed}")
+    ax.set_xticklabels(rep.index, rotation=20, fontsize=8)
+    ax.legend(frameon=False, fontsize=8)
+    ax = axes[0, 1]
+    ax.bar(x, rep["improvement (%)"], color=["C2" if v > 0 else "C3" for v in rep["improvement (%)"]])
+    ax.axhline(0, color="k", lw=0.5)
+    ax.set(xticks=x, ylabel="improvement (%)", title=f"(b) RL improvement, seed {rep_seed}")
+    ax.set_xticklabels(rep.index, rotation=20, fontsize=8)
+    ax = axes[1, 0]
+    avg = per_seed.mean(axis=1)
+    ax.hist(avg, bins=min(20, max(5, len(avg) // 2)), color="C0", alpha=0.7)
+    ax.axvline(avg.loc[rep_seed], color="k", ls="--", label=f"representative seed {rep_seed}")
+    ax.axvline(0, color="k", lw=0.5)
+    ax.set(xlabel="average improvement over scenarios (%)", ylabel="seeds", title="(c) all seeds")
+    ax.legend(frameon=False, fontsize=8)
+    ax = axes[1, 1]
+    ax.boxplot([per_seed[c].dropna() for c in per_seed.columns], showfliers=True)
+    ax.axhline(0, color="k", lw=0.5)
+    ax.set_xticks(np.arange(1, per_seed.shape[1] + 1))
+    ax.set_xticklabels(per_seed.columns, rotation=20, fontsize=8)
+    ax.set(ylabel="improvement (%)", title="(d) per scenario, all seeds")
+    fig.tight_layout()
+    return fig

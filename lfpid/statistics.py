@@ -1,8 +1,9 @@
-"""Filtering statistics (Sec 3.3.1, App B.3-B.4): the controllability filter, KS tests, PCA retention."""
+"""Statistics: the controllability filter, KS tests and PCA retention of the dataset (Sec 3.3.1,
+App B.3-B.4), and the across-seed statistics of the robustness sweep (Sec 4.4.2, 6.2.3)."""
 from __future__ import annotations
 
 import numpy as np
-from scipy.stats import ks_2samp
+from scipy.stats import ks_2samp, wilcoxon
 
 #: Factors compared pre vs post filter by the KS test (App B.3).
 KS_FACTORS = ("mass", "inertia", "friction")
@@ -61,3 +62,41 @@ def error_distribution(errors) -> dict:
         return {"mean": float("nan"), "std": float("nan"), "min": float("nan"), "max": float("nan")}
     return {"mean": float(e.mean()), "std": float(e.std(ddof=1)) if e.size > 1 else 0.0,
             "min": float(e.min()), "max": float(e.max())}
+
+
+def bootstrap_ci(values, rng: np.random.Generator, resamples: int = 2000, level: float = 0.95) -> tuple[float, float]:
+    """Percentile bootstrap interval of the mean of `values` (one per seed)."""
+    v = np.asarray(values, float)
+    v = v[np.isfinite(v)]
+    if v.size < 2:
+        return (float("nan"), float("nan"))
+    means = v[rng.integers(0, v.size, (resamples, v.size))].mean(axis=1)
+    a = (1 - level) / 2
+    return float(np.quantile(means, a)), float(np.quantile(means, 1 - a))
+
+
+def paired_comparison(before, after) -> dict:
+    """Per-seed paired comparison of two controllers' errors (lower is better): the share of seeds
+    where `after` is lower, the mean relative improvement (%) and the Wilcoxon signed-rank p-value."""
+    b, a = np.asarray(before, float), np.asarray(after, float)
+    ok = np.isfinite(b) & np.isfinite(a)
+    b, a = b[ok], a[ok]
+    if b.size == 0:
+        return {"seeds": 0, "share_helps": float("nan"), "improvement_pct": float("nan"), "p_value": float("nan")}
+    diff = b - a
+    p = float(wilcoxon(b, a).pvalue) if b.size >= 2 and np.any(diff != 0) else float("nan")
+    return {"seeds": int(b.size), "share_helps": float(np.mean(diff > 0)),
+            "improvement_pct": float(np.mean(100 * diff / b)), "p_value": p}
+
+
+def coefficient_of_variation(x) -> float:
+    """Standard deviation over mean of the per-joint errors `x` (the ceiling analysis of Sec 6.2.3)."""
+    x = np.asarray(x, float)
+    return float(x.std() / x.mean())
+
+
+def median_seed(scores: dict[int, float]) -> int:
+    """The representative seed, fixed in advance: the seed whose score is the median (the lower
+    middle one for an even count), never the one that looks best."""
+    order = sorted((v, k) for k, v in scores.items() if np.isfinite(v))
+    return order[(len(order) - 1) // 2][1]

@@ -77,7 +77,8 @@ pd.DataFrame([{**asdict(budget), "evaluations": budget.evals, "workers": workers
 robots = ch.synthesised_robots()
 t0 = time.perf_counter()
 for name in robots:
-    label_dataset(ch.upstream("02_synthesis") / name, budget, seed=seed, workers=workers, out=ch.dir / name)
+    label_dataset(ch.upstream("02_synthesis") / name, budget, seed=seed, workers=workers, scheduler=ch.scheduler,
+                  out=ch.dir / name)
 wall = time.perf_counter() - t0
 labels = {name: read_labels(ch.dir / name) for name in robots}
 rows = [dict(robot=name, **{k: r[k] for k in ("id", "rmse_deg", "evals", "sim_steps", "seconds", "stable")})

@@ -100,7 +100,8 @@ if "franka" in platforms:
                 "config": PPOConfig(**{**config.__dict__, "total_steps": ch.sizes["ablation_steps"], "seed": s}),
                 "out": out / f"ablation-{sub}-{s}"}
 t0 = time.perf_counter()
-records = dict(zip(jobs, train_runs(list(jobs.values()), workers=ch.sizes["workers"], progress=False)))
+records = dict(zip(jobs, train_runs(list(jobs.values()), workers=ch.sizes["workers"], scheduler=ch.scheduler,
+                                    progress=False)))
 train_wall = time.perf_counter() - t0
 adapted = {r: train_ppo(**jobs[("main", r)]) for r in platforms}      # loads the finished runs
 pd.DataFrame({r: {"timesteps": rec["timesteps"], "minutes": rec["seconds"] / 60, "env steps/s": rec["fps"],
@@ -322,7 +323,7 @@ measured = {
     "C29": ({f"{sub}_{int(d)}": [float(row["test MAE (deg)"]), float(row["improvement (%)"]), int(row["diverged runs"])]
              for (sub, d), row in ablation_table.iterrows()} if len(ablation) else {}),
     "C30": ({"scratch_test_mae": float(scratch_table.loc[1, "MAE"]), "meta_rl_test_mae": float(scratch_table.loc[3, "MAE"]),
-             "reaches_meta_rl": bool(scratch_table.loc[1, "MAE"] <= scratch_table.loc[3, "MAE"])}
+             "converges": bool(scratch_table.loc[1, "MAE"] <= scratch_table.loc[3, "MAE"])}
             if len(scratch_table) else {}),
     "C31": {"ms": [policy_ms, None]},
 }
@@ -340,6 +341,13 @@ ch.glue("rl-fps", measured["C28"]["fps"])
 ch.glue("rl-steps", config.total_steps)
 ch.glue("rl-policy-ms", policy_ms)
 ch.glue("rl-qd-share", float(terms["0.1 ||qd|| / sqrt(n)"].sum() / terms.iloc[:, 2:].to_numpy().sum()))
+ch.glue("rl-qd-franka", float(terms.set_index(["platform", "controller"]).loc[(r0, "Meta-LF-PID"), "0.1 ||qd|| / sqrt(n)"]))
+ch.glue("rl-criterion-runs", int(ablation["diverged (paper's criterion)"].sum()) if len(ablation) else 0)
+ch.glue("rl-ablation-runs", len(ablation))
+ch.glue("rl-unstable", int(sum(training_divergence(job["out"])["unstable_episodes"] for job in jobs.values())))
+ch.glue("rl-scratch-mae", float(scratch_table.loc[1, "MAE"]) if len(scratch_table) else float("nan"))
+main_runs = [rec for (kind, *_), rec in records.items() if kind == "main"]
+ch.glue("rl-collect-share", float(np.mean([r["collect_seconds"] / (r["collect_seconds"] + r["update_seconds"]) for r in main_runs])))
 _ = ch.summary({
     "tables": {r: tables[r].to_dict() for r in platforms},
     "per_joint": per_joint.to_dict(orient="records"),
@@ -354,16 +362,27 @@ _ = ch.summary({
 # %% [markdown]
 # ## Findings
 #
-# With {glue:text}`rl-steps:d` PPO steps per platform, RL changes the test MAE on Franka from
-# {glue:text}`rl-mae-franka-meta:.3f`° to {glue:text}`rl-mae-franka-rl:.3f`° ({glue:text}`rl-imp-franka:.1f` %)
-# and on Laikago from {glue:text}`rl-mae-laikago-meta:.3f`° to {glue:text}`rl-mae-laikago-rl:.3f`°
-# ({glue:text}`rl-imp-laikago:.1f` %). The paper reports 16.6 % and 2.1 % after 1M steps.
+# With {glue:text}`rl-steps:d` PPO steps per platform (the paper: 1M), RL changes the test MAE on
+# Franka from {glue:text}`rl-mae-franka-meta:.3f`° to {glue:text}`rl-mae-franka-rl:.3f`°
+# ({glue:text}`rl-imp-franka:.1f` %) and on Laikago from {glue:text}`rl-mae-laikago-meta:.4f`° to
+# {glue:text}`rl-mae-laikago-rl:.4f`° ({glue:text}`rl-imp-laikago:.1f` %). The paper reports
+# 16.6 % and 2.1 % after 1M steps, from a zero-shot MAE of 7.51° and 5.91°.
 #
-# The reward explains part of it. Of the three penalties, the joint-speed term carries
-# {glue:text}`rl-qd-share:.0%` of the total. The controller cannot change it much, because the
-# reference sets the speed. The tracking error, which the scales can change, is a small part of
-# the signal PPO receives.
+# The reward explains much of it. Of the three penalties, the joint-speed term carries
+# {glue:text}`rl-qd-share:.0%` of the total. The reference sets the speed, so the controller can
+# barely change that term. The tracking error, which the scales can change, is a small part of the
+# signal PPO receives. For the same reason the paper's divergence criterion says little here:
+# a mean reward below -0.1 per step (-200 per 2000-step episode) is reached by the speed penalty
+# alone, {glue:text}`rl-qd-franka:.3f` per step on Franka. {glue:text}`rl-criterion-runs:d` of the
+# {glue:text}`rl-ablation-runs:d` ablation runs meet it, while {glue:text}`rl-unstable:d` training
+# episodes of all the runs went unstable.
 #
-# PPO here runs at {glue:text}`rl-fps:.0f` environment steps per second on this 2-core machine
-# (the paper: about 1,300 on 8 cores). The policy costs {glue:text}`rl-policy-ms:.2f` ms per control
-# step, which is more than the 4.2 ms period of a 240 Hz loop allows only if it exceeds it.
+# Started from the manual fuzzy-PID instead of the meta prediction, PPO ends at
+# {glue:text}`rl-scratch-mae:.3f`° on Franka's test references. The zero-shot Meta-LF-PID alone is at
+# {glue:text}`rl-mae-franka-meta:.3f`°.
+#
+# PPO runs at {glue:text}`rl-fps:.0f` environment steps per second per run here, two runs at a time
+# on 2 cores (the paper: about 1,300 on 8 cores). Collecting rollouts takes
+# {glue:text}`rl-collect-share:.0%` of a run's time and updating the networks the rest. The policy
+# costs {glue:text}`rl-policy-ms:.2f` ms per control step (Table C.1: 4 ms), within the 4.2 ms
+# control period of a 240 Hz loop.

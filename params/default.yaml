@@ -31,3 +31,11 @@ ppo_adaptation:
   ablation_steps: 65536
   scratch_steps: 163840
   workers: 2
+robustness:
+  robots: [franka, laikago]
+  seeds: 20
+  episodes: 2
+  steps: 2400
+  ceiling_variants: 4
+  ceiling_seeds: 2
+  workers: 2

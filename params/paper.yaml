@@ -31,3 +31,11 @@ ppo_adaptation:
   ablation_steps: 1000000
   scratch_steps: 1000000
   workers: 8
+robustness:
+  robots: [franka, laikago]
+  seeds: 100            # Sec 4.4.2: seeds 0-99
+  episodes: 20
+  steps: 10000
+  ceiling_variants: 20
+  ceiling_seeds: 5
+  workers: 8

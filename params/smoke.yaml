@@ -31,3 +31,11 @@ ppo_adaptation:
   ablation_steps: 1024
   scratch_steps: 2048
   workers: 2
+robustness:
+  robots: [franka, laikago]
+  seeds: 3              # evaluation seeds (paper: 100)
+  episodes: 1           # episodes per seed and scenario (paper: 20)
+  steps: 240            # control periods per episode (paper: 10,000)
+  ceiling_variants: 1   # variants per platform in the optimisation-ceiling analysis
+  ceiling_seeds: 1
+  workers: 2

@@ -34,3 +34,27 @@ def test_pca_retention_is_one_for_the_same_set_and_drops_for_a_corner():
 def test_error_distribution():
     d = error_distribution([1.0, 2.0, 3.0])
     assert d == {"mean": 2.0, "std": 1.0, "min": 1.0, "max": 3.0}
+
+
+def test_bootstrap_interval_brackets_the_mean_and_is_seeded():
+    from lfpid.statistics import bootstrap_ci
+    v = np.random.default_rng(0).normal(5.0, 1.0, 40)
+    lo, hi = bootstrap_ci(v, np.random.default_rng(1))
+    assert lo < v.mean() < hi and hi - lo < 1.0
+    assert bootstrap_ci(v, np.random.default_rng(1)) == (lo, hi)
+    assert np.isnan(bootstrap_ci([1.0], np.random.default_rng(1))[0])
+
+
+def test_paired_comparison_counts_the_seeds_where_after_is_lower():
+    from lfpid.statistics import paired_comparison
+    before = np.array([1.0, 2.0, 3.0, 4.0, 5.0, 6.0])
+    after = before * np.array([0.9, 0.9, 0.9, 0.9, 1.1, np.nan])
+    out = paired_comparison(before, after)
+    assert out["seeds"] == 5 and out["share_helps"] == 0.8
+    assert out["improvement_pct"] == pytest.approx((4 * 10 - 10) / 5)
+
+
+def test_median_seed_is_the_median_not_the_best():
+    from lfpid.statistics import median_seed
+    assert median_seed({0: 5.0, 1: 1.0, 2: 3.0, 3: 9.0, 4: 4.0}) == 4
+    assert median_seed({7: 2.0, 8: 1.0, 9: float("nan")}) == 8

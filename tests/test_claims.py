@@ -1,0 +1,49 @@
+from pathlib import Path
+
+import pytest
+import yaml
+
+import lfpid.claims as claims
+from lfpid.claims import RULES, VERDICTS, judge, ledger, paper_claims, rounded
+from lfpid.errors import LfpidError
+
+SHARED = Path(__file__).resolve().parents[2] / "shared" / "claims.yaml"
+
+
+@pytest.mark.skipif(not SHARED.exists(), reason="the shared claims file is not beside the repository")
+def test_the_project_holds_every_claim_of_the_shared_file_as_printed():
+    doc = yaml.safe_load(SHARED.read_text())
+    shared = {cid: c for section in doc.values() if isinstance(section, dict) for cid, c in section.items()}
+    assert paper_claims() == shared
+
+
+def test_every_claim_has_a_rule_and_the_ledger_covers_every_id():
+    assert set(RULES) == set(paper_claims())
+    rows = ledger({})
+    assert [r["id"] for r in rows] == list(paper_claims())
+    assert {r["verdict"] for r in rows} <= set(VERDICTS)
+    assert {"id", "what", "paper", "measured", "verdict", "where"} <= set(rows[0])
+
+
+def test_a_claim_without_a_rule_fails_the_ledger(monkeypatch):
+    monkeypatch.setattr(claims, "RULES", {k: v for k, v in RULES.items() if k != "C07"})
+    with pytest.raises(LfpidError, match="C07"):
+        ledger({})
+
+
+def test_verdicts_follow_the_stated_tolerances():
+    assert judge("C21", {"franka": 7.51}, {"franka": 7.0})[0] == "reproduced"          # within 25 %
+    assert judge("C21", {"franka": 7.51}, {"franka": 0.2})[0] == "not reproduced"
+    assert judge("C27", {"percent": 7.8}, {"percent": 6.0})[0] == "reproduced"         # 2 points absolute
+    assert judge("C10", {"percent": 94.2}, {"percent": 100.0})[0] == "not reproduced"  # 2 points, no relative
+    assert judge("C19", {"ms": 0.8}, {"ms": 0.06})[0] == "reproduced"                  # a cost: at most
+    assert judge("C19", {"ms": 0.8}, {"ms": 1.2})[0] == "not reproduced"
+    assert judge("C40", {"range": [6.8, 8.2]}, {"franka": 7.0})[0] == "reproduced"
+    assert judge("C14", True, False)[0] == "not reproduced"
+    assert judge("C35", True, {"every_scenario": True})[0] == "reproduced"
+    assert judge("C21", {"franka": 7.51}, None)[0] == "not measurable here"
+    assert judge("C04", {}, {"franka": 3})[0] == "inconsistent in the paper"
+
+
+def test_rounded_rounds_nested_floats_only():
+    assert rounded({"a": [1.23456, 2], "b": {"c": 0.5555}}, 2) == {"a": [1.23, 2], "b": {"c": 0.56}}
