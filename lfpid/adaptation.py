@@ -340,9 +340,13 @@ def make_vec_env(robot: Robot, theta: Theta, subset: str, config: PPOConfig, mon
 def _callbacks(val_env: AdaptEnv, config: PPOConfig, out: Path | None, progress: bool):
     from stable_baselines3.common.callbacks import BaseCallback
 
+    # a checkpoint every `every` updates, at most 10 per run
+    every = max(1, -(-config.total_steps // config.rollout_steps) // 10)
+
     class Validation(BaseCallback):
         """Before every rollout and at the end: the deterministic policy on the validation seeds.
-        The best by validation MAE is kept (saved to best_model.zip and as a state copy)."""
+        The best by validation MAE is kept (saved to best_model.zip and as a state copy); every
+        `every` updates the current policy is saved to checkpoints/."""
 
         def __init__(self):
             super().__init__()
@@ -368,6 +372,8 @@ def _callbacks(val_env: AdaptEnv, config: PPOConfig, out: Path | None, progress:
 
         def _on_rollout_start(self) -> None:
             self._validate()
+            if out is not None and self.num_timesteps > 0 and (self.num_timesteps // config.rollout_steps) % every == 0:
+                self.model.save(out / "checkpoints" / f"step-{self.num_timesteps}.zip")
 
         def _on_training_end(self) -> None:
             self._validate()
@@ -433,8 +439,8 @@ def train_ppo(robot: str | Robot, theta: Theta, subset: str = "scales", config: 
               out: str | os.PathLike | None = None, progress: bool = False, threads: int = 1) -> Adaptation:
     """PPO on `lfpid/Adapt-v0` from `theta`, seeded by config.seed; model selection on the
     validation seeds only. With `out`, writes progress.csv and TensorBoard events (the dashboard's
-    source), monitor.csv (every training episode), best_model.zip (the selected policy) and
-    result.json, and a finished run with the same key is loaded instead of re-run.
+    source), monitor.csv (every training episode), checkpoints/ (at most 10 per run),
+    best_model.zip (the selected policy) and result.json, and a finished run with the same key is loaded instead of re-run.
 
     torch runs on `threads` threads for the run (`torch_threads`).
     """

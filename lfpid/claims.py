@@ -81,8 +81,8 @@ RULES: dict[str, dict] = {
     "C35": {"kind": "boolean", "key": "every_scenario"},
     "C36": {"kind": "boolean", "key": "holds"},
     "C37": {"kind": "boolean", "key": "holds"},
-    "C38": {"kind": "at_most", "key": "meta_rl_minutes"},
-    "C39": {"kind": "at_most", "key": "hours"},
+    "C38": {"kind": "at_most", "key": "meta_rl_minutes", "measured_key": "meta_rl_minutes_at_1M_steps"},
+    "C39": {"kind": "at_most", "key": "hours", "measured_key": "paper_profile_projected_hours_8_cores"},
     "C40": {"kind": "range", "key": "range", "measured_key": "franka"},
 }
 

@@ -211,32 +211,19 @@ def label_dataset(folder: str | os.PathLike, budget: Budget, seed: int = 0, work
     at `scheduler`. Each label is written atomically as it arrives; a variant whose label exists
     with the same key (variant, budget, seed, code) is not redone, so an interrupted run resumes.
     """
-    from joblib import Parallel, delayed, parallel_config
-    from tqdm.auto import tqdm
+    from .parallel import run_parallel
 
     entries = read_variants(folder)
     folder = Path(out or folder)
     code = _code_digest()
     keys = {e["id"]: label_key(e["urdf"], budget, seed, code) for e in entries}
     done = {e["id"]: r for e in entries if (r := _finished(folder, e["id"], keys[e["id"]]))}
-    todo = [e for e in entries if e["id"] not in done]
-    jobs = (delayed(label_variant)(e["id"], e["urdf"], budget, seed) for e in todo)
-    bar = tqdm(total=len(entries), initial=len(done), desc=f"labelling {folder.name}", disable=not progress)
-    if todo:
-        client = None
-        if scheduler:
-            from distributed import Client
-            client = Client(scheduler)
-        try:
-            with parallel_config(backend="dask" if scheduler else "loky", n_jobs=-1 if scheduler else workers):
-                for result in Parallel(return_as="generator_unordered")(jobs):
-                    _store(folder, result, keys[result["id"]])
-                    done[result["id"]] = _finished(folder, result["id"], keys[result["id"]])
-                    bar.update()
-        finally:
-            if client is not None:
-                client.close()
-    bar.close()
+    tasks = [{"variant_id": e["id"], "urdf": e["urdf"], "budget": budget, "seed": seed}
+             for e in entries if e["id"] not in done]
+    for result in run_parallel(label_variant, tasks, workers, scheduler, progress, desc=f"labelling {folder.name}",
+                               initial=len(done)):
+        _store(folder, result, keys[result["id"]])
+        done[result["id"]] = _finished(folder, result["id"], keys[result["id"]])
     labels = {e["id"]: {k: done[e["id"]][k] for k in ("params", "rmse_deg", "evals", "sim_steps", "seconds", "stable")}
               for e in entries}
     write_json(folder / "labels.json", labels)

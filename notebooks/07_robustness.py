@@ -283,6 +283,12 @@ ch.glue("rob-rep-seed", int(rep_seed[r_fr]))
 ch.glue("rob-avg-imp", float(avg_imp.mean()))
 ch.glue("rob-avg-imp-std", float(avg_imp.std()))
 ch.glue("rob-share-helps", float(paired["share_helps"].astype(float).mean()))
+franka_meta = tables[(r_fr, "all seeds")].drop(index="average")["Meta-LF-PID"]
+ch.glue("rob-min-mae", float(franka_meta.min()))
+ch.glue("rob-max-mae", float(franka_meta.max()))
+ch.glue("ceiling-low", rule["low_cv_points"])
+ch.glue("ceiling-high", rule["high_cv_points"])
+ch.glue("ceiling-high-large", rule["high_cv_large_share"] if rule["high_cv_large_share"] is not None else float("nan"))
 _ = ch.summary({
     "table6": {f"{r}/{k}": t.to_dict() for (r, k), t in tables.items()},
     "paired": {f"{r}/{sc}": row.to_dict() for (r, sc), row in paired.iterrows()},
@@ -300,4 +306,10 @@ _ = ch.summary({
 # on average over the scenarios (standard deviation across seeds {glue:text}`rob-avg-imp-std:.2f` %;
 # the paper: 4.81 +- 1.64 % over 100 seeds). Averaged over platforms and scenarios, RL lowers the
 # MAE on {glue:text}`rob-share-helps:.0%` of the seeds. The representative seed by the median rule
-# is {glue:text}`rob-rep-seed:d`.
+# is {glue:text}`rob-rep-seed:d`. The paper's Table 6 errors grow from 7.5° without disturbance to
+# 88° in the mixed scenario. Here Meta-LF-PID's MAE on Franka, averaged over the seeds, ranges
+# from {glue:text}`rob-min-mae:.3f`° to {glue:text}`rob-max-mae:.3f`° across the five scenarios.
+#
+# The ceiling rule cannot be judged whole here: {glue:text}`ceiling-low:d` of the
+# {glue:text}`ceiling-n:d` points have CV < 0.2 and {glue:text}`ceiling-high:d` have CV > 0.4. Of
+# the latter, {glue:text}`ceiling-high-large:.0%` gain more than the median point does.

@@ -57,9 +57,12 @@ measured = {cid: (value, st) for st in stages for cid, value in summaries[st].ge
 # %% [markdown]
 # ## What it costs (C38, C39)
 #
-# The wall time of each chapter at this profile, as the book pipeline measured it, and the paper
-# profile projected onto this 2-core machine from the throughputs measured here. The projection
-# covers the stages that dominate the cost: labelling, PPO and the robustness sweep.
+# The wall time of each chapter's last execution at this profile, as the book pipeline measured
+# it (a stage whose units were finished earlier, such as labels or PPO runs, reads them from disk
+# and takes less), and the paper profile projected onto this 2-core machine from the throughputs
+# measured here. The projection covers the stages that dominate the cost: labelling, PPO and the
+# robustness sweep. C38 is judged at the paper's 1M PPO steps, C39 by the projection scaled to the
+# paper's 8-core workstation, since every long stage splits into independent units.
 
 # %%
 timings = read_json(root / "timings.json") if (root / "timings.json").exists() else {}
@@ -96,8 +99,11 @@ projection.style.format({"projected hours (2 cores)": "{:.1f}"})
 ppo_minutes = np.mean([v["seconds"] for k, v in rl["runs"].items() if k.startswith("main/")]) / 60
 measured["C38"] = ({"meta_rl_minutes": float(ppo_minutes), "meta_rl_minutes_at_1M_steps": float(1e6 / fps / 60),
                     "de_minutes": float(lab["seconds_per_variant"] / 60)}, ch.stage)
+projected = float(projection.loc["total", "projected hours (2 cores)"])
 measured["C39"] = ({"hours": float(budget[col].iloc[-1] / 60) if timings else None,
-                    "paper_profile_projected_hours": float(projection.loc["total", "projected hours (2 cores)"])}, ch.stage)
+                    "paper_profile_projected_hours_2_cores": projected,
+                    # the paper's workstation has 8 cores; every long stage splits into independent units
+                    "paper_profile_projected_hours_8_cores": projected * cores / 8}, ch.stage)
 
 # %% [markdown]
 # ## The ledger
@@ -119,17 +125,14 @@ table.style.set_properties(**{"text-align": "left"})
 counts = table["verdict"].value_counts().reindex(list(VERDICTS), fill_value=0)
 for v, n in counts.items():
     ch.glue(f"n-{v.replace(' ', '-')}", int(n))
+    ch.glue(f"ids-{v.replace(' ', '-')}", ", ".join(table.index[table.verdict == v]) or "none")
 ch.glue("n-claims", len(table))
 _ = ch.summary({"verdicts": counts.to_dict(), "claims": len(table)})
 counts.to_frame("claims")
 
 # %% [markdown]
-# Of the {glue:text}`n-claims:d` claims, {glue:text}`n-reproduced:d` are reproduced,
-# {glue:text}`n-not-reproduced:d` are not, {glue:text}`n-not-measurable-here:d` cannot be measured
-# here, and {glue:text}`n-inconsistent-in-the-paper:d` are inconsistent in the paper itself.
-#
-# The pattern is the one the earlier chapters found. The paper's dataset and tracking errors
-# (13.9° labels, 7.51° zero-shot MAE) are one to two orders of magnitude above what a
-# physically normalised LF-PID reaches in the same simulator, so every claim built on them, and on
-# the gains RL finds on top of them, does not reproduce. The costs the paper reports (latency,
-# training time, PPO throughput) are met or beaten on a 2-core machine.
+# Of the {glue:text}`n-claims:d` claims, {glue:text}`n-reproduced:d` are reproduced
+# ({glue:text}`ids-reproduced`), {glue:text}`n-not-reproduced:d` are not
+# ({glue:text}`ids-not-reproduced`), {glue:text}`n-not-measurable-here:d` cannot be measured here
+# ({glue:text}`ids-not-measurable-here`), and {glue:text}`n-inconsistent-in-the-paper:d` are
+# inconsistent in the paper itself ({glue:text}`ids-inconsistent-in-the-paper`).

@@ -145,5 +145,6 @@ def test_ppo_is_seeded_logs_the_dashboard_and_resumes(tmp_path, robots):
     header = (tmp_path / "a" / "progress.csv").read_text().splitlines()[0].split(",")
     assert {"train/grad_norm", "train/value_loss", "train/clip_fraction", "rollout/ep_rew_mean"} <= set(header)
     assert any(p.name.startswith("events.out.tfevents") for p in (tmp_path / "a").iterdir())
+    assert [p.name for p in (tmp_path / "a" / "checkpoints").iterdir()] == ["step-128.zip"]
     again = train_ppo(r, theta, "scales", cfg, out=tmp_path / "a")            # finished: loaded, not re-run
     assert again.record == a.record
