@@ -60,7 +60,7 @@ pd.DataFrame([
     {"scenario": "param_uncertainty", "what": f"each link's mass and inertia x U(1 +- {MASS_INERTIA_SPREAD}), each joint's "
                                               f"friction x U(1 +- {FRICTION_SPREAD}), simulated robot only"},
     {"scenario": "mixed", "what": "payload and parameter uncertainty"},
-]).set_index("scenario")
+]).set_index("scenario").style.set_properties(**{"text-align": "left"})
 
 # %% [markdown]
 # Every disturbance is drawn afresh for each episode from that episode's seed, so nothing
