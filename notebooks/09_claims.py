@@ -43,7 +43,7 @@ import pandas as pd
 
 from lfpid.artifacts import read_json, write_json
 from lfpid.book import Chapter
-from lfpid.claims import VERDICTS, ledger, paper_claims, rounded
+from lfpid.claims import VERDICTS, ledger, paper_claims, paper_projection, rounded
 from lfpid.errors import LfpidError
 from lfpid.profiles import load_profile
 
@@ -66,40 +66,27 @@ measured = {cid: (value, st) for st in stages for cid, value in summaries[st].ge
 
 # %%
 timings = read_json(root / "timings.json") if (root / "timings.json").exists() else {}
-lab, rl, rob = summaries["03_labelling"], summaries["06_ppo_adaptation"], summaries["07_robustness"]
-paper_sizes = load_profile("paper")
-cores = 2
-pl = paper_sizes["labelling"]["budget"]
-paper_evals = pl["population"] * (pl["generations"] + 1) + pl["polish_evals"]
-paper_variants = len(paper_sizes["synthesis"]["robots"]) * (paper_sizes["synthesis"]["count"] + 1)
-label_hours = paper_variants * paper_evals * pl["steps"] / lab["steps_per_s_per_worker"] / cores / 3600
-pa = paper_sizes["ppo_adaptation"]
-fps = np.mean([v["fps"] for k, v in rl["runs"].items() if k.startswith("main/")])
-ppo_steps = (len(pa["robots"]) * pa["total_steps"] + pa["scratch_steps"] + 3 * len(pa["ablation_seeds"]) * pa["ablation_steps"])
-ppo_hours = ppo_steps / (fps * cores) / 3600            # runs go two at a time, each at the measured rate
-sweep_hours = rob["sweep"]["paper_projected_hours_2_cores"]
 col = f"{profile} measured (min)"
 done = [st for st in sorted(timings) if st != ch.stage]
 budget = pd.DataFrame({"stage": pd.Series(done, dtype=str), col: pd.Series([timings[st] / 60 for st in done], dtype=float)})
 budget.loc[len(budget)] = {"stage": "total", col: budget[col].sum()}
-projection = pd.DataFrame([
-    {"stage": "labelling", "paper profile": f"{paper_variants} variants x {paper_evals} evaluations x {pl['steps']} steps",
-     "measured throughput": f"{lab['steps_per_s_per_worker']:.0f} steps/s per worker", "projected hours (2 cores)": label_hours},
-    {"stage": "PPO", "paper profile": f"{ppo_steps:,} environment steps",
-     "measured throughput": f"{fps:.0f} steps/s per run", "projected hours (2 cores)": ppo_hours},
-    {"stage": "robustness sweep", "paper profile": "100 seeds x 5 scenarios x 20 episodes x 10,000 steps x 4 controllers",
-     "measured throughput": f"{rob['sweep']['steps_per_second_per_core']:.0f} steps/s per core",
-     "projected hours (2 cores)": sweep_hours},
-]).set_index("stage")
-projection.loc["total"] = ["", "", projection["projected hours (2 cores)"].sum()]
+lab, rl = summaries["03_labelling"], summaries["06_ppo_adaptation"]
+cores = 2
+projection = pd.DataFrame(paper_projection(lab, rl, summaries["07_robustness"], load_profile("paper"), cores))
+projected = float(projection["hours"].sum())
 display(budget.set_index("stage").style.format(precision=1))
-projection.style.format({"projected hours (2 cores)": "{:.1f}"})
+projection.style.format({"hours": "{:.1f}"}).hide(axis="index")
+
+# %% [markdown]
+# Projected in all: {glue:text}`projected-hours:.1f` hours on this 2-core machine.
 
 # %%
-ppo_minutes = np.mean([v["seconds"] for k, v in rl["runs"].items() if k.startswith("main/")]) / 60
-measured["C38"] = ({"meta_rl_minutes": float(ppo_minutes), "meta_rl_minutes_at_1M_steps": float(1e6 / fps / 60),
+ch.glue("projected-hours", projected)
+main = [v for k, v in rl["runs"].items() if k.startswith("main/")]
+fps = np.mean([v["fps"] for v in main])
+measured["C38"] = ({"meta_rl_minutes": float(np.mean([v["seconds"] for v in main]) / 60),
+                    "meta_rl_minutes_at_1M_steps": float(1e6 / fps / 60),
                     "de_minutes": float(lab["seconds_per_variant"] / 60)}, ch.stage)
-projected = float(projection.loc["total", "projected hours (2 cores)"])
 measured["C39"] = ({"hours": float(budget[col].iloc[-1] / 60) if timings else None,
                     "paper_profile_projected_hours_2_cores": projected,
                     # the paper's workstation has 8 cores; every long stage splits into independent units
