@@ -180,8 +180,12 @@ def episode_seed(seed: int, episode: int) -> int:
 def sweep_cell(robot: str, controllers: list[ControllerSpec], scenario: str, seed: int, episodes: int,
                steps: int) -> dict:
     """Every controller on the `episodes` episodes of (`scenario`, `seed`): per episode the Sec 3.4
-    metrics and the per-joint MAE. Returns a JSON-ready record."""
+    metrics and the per-joint MAE, and the cell's own wall `seconds` on its core (so that a resumed
+    sweep still knows its throughput). Returns a JSON-ready record."""
+    import time
+
     from stable_baselines3 import PPO
+    t0 = time.perf_counter()
 
     from .adaptation import AdaptEnv, run_episode
     from .controller import Theta
@@ -199,6 +203,7 @@ def sweep_cell(robot: str, controllers: list[ControllerSpec], scenario: str, see
         out["episodes"][spec.name] = [{"seed": e.seed, **{k: getattr(e.metrics, k) for k in
                                        ("mae_deg", "rmse_deg", "max_deg", "std_deg", "stable")},
                                        "per_joint_mae": [pj["mae"] for pj in e.metrics.per_joint]} for e in eps]
+    out["seconds"] = time.perf_counter() - t0
     return out
 
 

@@ -235,17 +235,19 @@ bands
 
 # %%
 steps_total = len(episodes) * sz["steps"]
-throughput = steps_total / sweep_wall / sz["workers"] if sweep_wall > 1 else float("nan")
+cell_seconds = sum(rec["seconds"] for rec in records)     # each cell runs on one core
+throughput = steps_total / cell_seconds
 paper = load_profile("paper")["robustness"]
 paper_steps = len(platforms) * len(SCENARIOS) * paper["seeds"] * paper["episodes"] * paper["steps"] * 4
-cost = pd.DataFrame([{"simulated steps": steps_total, "wall (s)": sweep_wall,
+cost = pd.DataFrame([{"simulated steps": steps_total, "core-seconds": cell_seconds, "wall (s), this execution": sweep_wall,
                       "steps / s / core": throughput, "paper profile steps": paper_steps,
                       "paper profile, projected hours on 2 cores": paper_steps / (throughput * 2) / 3600}])
 cost.style.format(precision=1)
 
 # %% [markdown]
-# The wall time counts only cells that ran in this execution; cells finished earlier are read
-# from disk, so a resumed run reports a lower figure.
+# The throughput comes from the time each cell took on its core, as the cell recorded it, so a
+# resumed sweep reports the same figure. The wall time counts only the cells that ran in this
+# execution; cells finished earlier are read from disk.
 #
 # ## The paper's claims beside these measurements
 
@@ -295,6 +297,7 @@ _ = ch.summary({
     "representative_seed": rep_seed,
     "ceiling": ceiling.drop(columns="band").to_dict(orient="records"),
     "sweep": {"cells": len(cells), "episodes": len(episodes), "steps": steps_total, "wall_seconds": sweep_wall,
+              "core_seconds": cell_seconds,
               "steps_per_second_per_core": throughput, "paper_projected_hours_2_cores": float(cost.iloc[0, -1])},
     "measured": json.loads(json.dumps(measured, default=float)),
 })
