@@ -98,6 +98,7 @@ class AdaptEnv(gym.Env):
     subset: "scales" | "consequents" | "both"; episode_steps: control periods per episode;
     scenario: an optional `lfpid.scenarios.Scenario`, whose disturbance is drawn afresh at every
     reset from the episode's seed (after the reference) and undone at the next reset.
+    `theta0` is the theta every episode starts from; replacing it takes effect at the next reset.
     """
 
     metadata = {"render_modes": []}
@@ -135,9 +136,11 @@ class AdaptEnv(gym.Env):
         return th
 
     def _subset_values(self) -> np.ndarray:
-        parts = {"scales": [self.scales.ravel()], "consequents": [self.biases.ravel()],
-                 "both": [self.scales.ravel(), self.biases.ravel()]}[self.subset]
-        return np.concatenate(parts)
+        if self.subset == "scales":
+            return self.scales.ravel()
+        if self.subset == "consequents":
+            return self.biases.ravel()
+        return np.concatenate([self.scales.ravel(), self.biases.ravel()])
 
     def _apply(self, a: np.ndarray) -> None:
         k = 0
@@ -460,7 +463,7 @@ def _train_ppo(robot, theta, subset, config, out, progress, key, PPO) -> Adaptat
 
     from stable_baselines3.common.logger import configure
     if out is not None:
-        out.mkdir(parents=True, exist_ok=True)
+        (out / "checkpoints").mkdir(parents=True, exist_ok=True)
     venv = make_vec_env(robot, theta, subset, config, monitor=str(out / "monitor.csv") if out else None)
     val_env = AdaptEnv(robot, params=theta, subset=subset, episode_steps=config.episode_steps)
     arch = list(config.net_arch)

@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import time
+from dataclasses import replace
 
 import numpy as np
 
@@ -103,7 +104,7 @@ def ppo_fps(robot: str = "franka", rollouts: int = 2, seed: int = 0) -> dict:
     from .adaptation import PPOConfig, initial_theta, train_ppo
     r = load_robot(robot)
     config = PPOConfig(validation_episodes=0, seed=seed)
-    config = PPOConfig(**{**config.__dict__, "total_steps": rollouts * config.rollout_steps})
+    config = replace(config, total_steps=rollouts * config.rollout_steps)
     rec = train_ppo(r, initial_theta(r), "scales", config).record
     return {"ppo_robot": r.name, "ppo_steps": rec["timesteps"], "ppo_fps": rec["fps"],
             "ppo_collect_seconds": rec["collect_seconds"], "ppo_update_seconds": rec["update_seconds"]}

@@ -193,16 +193,19 @@ def sweep_cell(robot: str, controllers: list[ControllerSpec], scenario: str, see
     r = load_robot(robot)
     out = {"robot": r.name, "urdf": r.urdf, "scenario": scenario, "seed": seed, "episodes": {}}
     seeds = [episode_seed(seed, e) for e in range(episodes)]
-    for spec in controllers:
-        env = AdaptEnv(r, params=Theta.unpack(spec.theta, r.n_dof), episode_steps=steps, scenario=Scenario(scenario))
-        policy = PPO.load(spec.policy, device="cpu") if spec.policy else None
-        try:
-            eps = [run_episode(env, s, policy) for s in seeds]
-        finally:
-            env.close()
-        out["episodes"][spec.name] = [{"seed": e.seed, **{k: getattr(e.metrics, k) for k in
-                                       ("mae_deg", "rmse_deg", "max_deg", "std_deg", "stable")},
-                                       "per_joint_mae": [pj["mae"] for pj in e.metrics.per_joint]} for e in eps]
+    # one environment (one URDF load) for every controller: each episode starts from theta0
+    env = AdaptEnv(r, params=Theta.unpack(controllers[0].theta, r.n_dof), episode_steps=steps,
+                   scenario=Scenario(scenario))
+    try:
+        for spec in controllers:
+            env.theta0 = Theta.unpack(spec.theta, r.n_dof)
+            policy = PPO.load(spec.policy, device="cpu") if spec.policy else None
+            out["episodes"][spec.name] = [{"seed": e.seed, **{k: getattr(e.metrics, k) for k in
+                                           ("mae_deg", "rmse_deg", "max_deg", "std_deg", "stable")},
+                                           "per_joint_mae": [pj["mae"] for pj in e.metrics.per_joint]}
+                                          for e in (run_episode(env, s, policy) for s in seeds)]
+    finally:
+        env.close()
     out["seconds"] = time.perf_counter() - t0
     return out
 

@@ -28,6 +28,7 @@ artifacts = "artifacts"
 
 # %%
 import time
+from dataclasses import asdict, replace
 
 import numpy as np
 import pandas as pd
@@ -38,8 +39,10 @@ from lfpid.adaptation import (SUBSETS, AdaptEnv, PPOConfig, action_dim, evaluate
                               train_runs, training_divergence)
 from lfpid.bullet import DT
 from lfpid.book import Chapter
+from lfpid.claims import paper_claims, rounded
 from lfpid.meta import MetaModel, checked_prediction
 from lfpid.parallel import torch_threads
+from lfpid.params import save_params
 from lfpid.robots import load_robot
 
 ch = Chapter("06_ppo_adaptation", profile, seed, artifacts)
@@ -49,6 +52,8 @@ platforms = [r for r in ch.sizes["robots"] if r in ch.synthesised_robots()]
 bases = {r: load_robot(r) for r in platforms}
 checked = {r: checked_prediction(bases[r], meta.predict(bases[r])) for r in platforms}
 init = {r: th for r, (th, _) in checked.items()}
+for r in platforms:                    # the initial theta, for chapter 07
+    save_params(ch.dir / "params" / f"{r}-meta.json", bases[r], init[r], source="checked zero-shot prediction")
 config = PPOConfig(total_steps=ch.sizes["total_steps"], n_steps=ch.sizes["n_steps"],
                    episode_steps=ch.sizes["episode_steps"], validation_episodes=ch.sizes["validation_episodes"],
                    seed=42 + seed)
@@ -71,7 +76,7 @@ pd.DataFrame({r: {"DOF": b.n_dof, "stability back-off of the prediction": checke
 # `n_steps` come from the profile:
 
 # %%
-pd.DataFrame([{k: v for k, v in config.__dict__.items()}]).T.rename(columns={0: "value"})
+pd.DataFrame([asdict(config)]).T.rename(columns={0: "value"})
 
 # %% [markdown]
 # Model selection uses validation references only. Before every update and at the end, the
@@ -91,13 +96,13 @@ jobs = {("main", r): {"robot": r, "theta": init[r], "subset": "scales", "config"
         for r in platforms}
 if "franka" in platforms:
     jobs[("scratch", "franka")] = {"robot": "franka", "theta": initial_theta(bases["franka"]), "subset": "scales",
-                                   "config": PPOConfig(**{**config.__dict__, "total_steps": ch.sizes["scratch_steps"]}),
+                                   "config": replace(config, total_steps=ch.sizes["scratch_steps"]),
                                    "out": out / "scratch-franka"}
     for sub in SUBSETS:
         for s in ch.sizes["ablation_seeds"]:
             jobs[("ablation", sub, s)] = {
                 "robot": "franka", "theta": init["franka"], "subset": sub,
-                "config": PPOConfig(**{**config.__dict__, "total_steps": ch.sizes["ablation_steps"], "seed": s}),
+                "config": replace(config, total_steps=ch.sizes["ablation_steps"], seed=s),
                 "out": out / f"ablation-{sub}-{s}"}
 t0 = time.perf_counter()
 records = dict(zip(jobs, train_runs(list(jobs.values()), workers=ch.sizes["workers"], scheduler=ch.scheduler,
@@ -289,8 +294,6 @@ pd.DataFrame([{"policy inference per step (ms)": policy_ms}])
 # ## The paper's claims beside these measurements
 
 # %%
-from lfpid.claims import paper_claims, rounded
-
 claims = paper_claims()
 imp = {r: float(tables[r].loc["improvement (%)", "MAE"]) for r in platforms}
 dof = {r: bases[r].n_dof for r in platforms}
@@ -338,6 +341,13 @@ for r in platforms:
     ch.glue(f"rl-mae-{r}-rl", float(tables[r].loc["Meta-LF-PID+RL", "MAE"]))
     ch.glue(f"rl-imp-{r}", imp[r])
 ch.glue("rl-fps", measured["C28"]["fps"])
+for r in ("franka", "laikago"):
+    ch.glue(f"paper-imp-{r}", claims["C22" if r == "franka" else "C23"]["paper"]["MAE"][2])
+    ch.glue(f"paper-mae-{r}", claims["C21"]["paper"][r])
+ch.glue("paper-steps", claims["C28"]["paper"]["steps"])
+ch.glue("paper-fps", claims["C28"]["paper"]["fps"])
+ch.glue("paper-policy-ms", claims["C31"]["paper"]["ms"][0])
+ch.glue("control-period-ms", DT * 1e3)
 ch.glue("rl-steps", config.total_steps)
 ch.glue("rl-policy-ms", policy_ms)
 ch.glue("rl-qd-share", float(terms["0.1 ||qd|| / sqrt(n)"].sum() / terms.iloc[:, 2:].to_numpy().sum()))
@@ -362,11 +372,12 @@ _ = ch.summary({
 # %% [markdown]
 # ## Findings
 #
-# With {glue:text}`rl-steps:d` PPO steps per platform (the paper: 1M), RL changes the test MAE on
+# With {glue:text}`rl-steps:d` PPO steps per platform (the paper: {glue:text}`paper-steps:,d`), RL changes the test MAE on
 # Franka from {glue:text}`rl-mae-franka-meta:.3f`° to {glue:text}`rl-mae-franka-rl:.3f`°
 # ({glue:text}`rl-imp-franka:.1f` %) and on Laikago from {glue:text}`rl-mae-laikago-meta:.4f`° to
 # {glue:text}`rl-mae-laikago-rl:.4f`° ({glue:text}`rl-imp-laikago:.1f` %). The paper reports
-# 16.6 % and 2.1 % after 1M steps, from a zero-shot MAE of 7.51° and 5.91°.
+# {glue:text}`paper-imp-franka:.1f` % and {glue:text}`paper-imp-laikago:.1f` %, from a zero-shot MAE
+# of {glue:text}`paper-mae-franka:.2f`° and {glue:text}`paper-mae-laikago:.2f`°.
 #
 # The reward explains much of it. Of the three penalties, the joint-speed term carries
 # {glue:text}`rl-qd-share:.0%` of the total. The reference sets the speed, so the controller can
@@ -382,7 +393,7 @@ _ = ch.summary({
 # {glue:text}`rl-mae-franka-meta:.3f`°.
 #
 # PPO runs at {glue:text}`rl-fps:.0f` environment steps per second per run here, two runs at a time
-# on 2 cores (the paper: about 1,300 on 8 cores). Collecting rollouts takes
+# on 2 cores (the paper: about {glue:text}`paper-fps:,d` on 8 cores). Collecting rollouts takes
 # {glue:text}`rl-collect-share:.0%` of a run's time and updating the networks the rest. The policy
-# costs {glue:text}`rl-policy-ms:.2f` ms per control step (Table C.1: 4 ms), within the 4.2 ms
-# control period of a 240 Hz loop.
+# costs {glue:text}`rl-policy-ms:.2f` ms per control step (Table C.1: {glue:text}`paper-policy-ms:d` ms),
+# within the {glue:text}`control-period-ms:.2f` ms control period of the 240 Hz loop.

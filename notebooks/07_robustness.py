@@ -38,6 +38,7 @@ from lfpid.book import Chapter
 from lfpid.claims import paper_claims, rounded
 from lfpid.controller import manual_fuzzy_theta
 from lfpid.meta import MetaModel, checked_prediction
+from lfpid.params import load_params
 from lfpid.profiles import load_profile
 from lfpid.robots import load_robot
 from lfpid.scenarios import (FORCE_EVERY, FORCE_RANGE, FRICTION_SPREAD, MASS_INERTIA_SPREAD, PAYLOAD_RANGE,
@@ -66,10 +67,10 @@ pd.DataFrame([
 # Every disturbance is drawn afresh for each episode from that episode's seed, so nothing
 # accumulates across episodes. The controllers keep their nominal parameters. Each seed's episodes
 # have their own references, the same in every scenario, and every controller meets the same
-# references and disturbances.
-# Meta-LF-PID is the checked zero-shot prediction of {doc}`05_meta_training`. Meta-LF-PID+RL adds
-# the policy selected in {doc}`06_ppo_adaptation`, which adapts the scales online. Z-N and the
-# manual fuzzy-PID are the baselines.
+# references and disturbances. Meta-LF-PID is the checked zero-shot prediction of
+# {doc}`05_meta_training` that {doc}`06_ppo_adaptation` started PPO from. Meta-LF-PID+RL adds the
+# policy selected there, which adapts the scales online. Z-N and the manual fuzzy-PID are the
+# baselines.
 #
 # Laikago's base is fixed, so a payload on its trunk loads no joint (and PyBullet would free a
 # fixed base that is given mass, so it is not applied). On Laikago the payload scenario therefore
@@ -77,7 +78,7 @@ pd.DataFrame([
 
 # %%
 def specs(robot, rl_policy):
-    theta = checked_prediction(robot, meta.predict(robot))[0].pack()
+    theta = load_params(ch.upstream("06_ppo_adaptation") / "params" / f"{robot.name}-meta.json", robot).pack()
     return [ControllerSpec("Meta-LF-PID", theta),
             ControllerSpec("Meta-LF-PID+RL", theta, policy=str(rl_policy)),
             ControllerSpec("Z-N", pid_theta(robot, ziegler_nichols(robot, seed=seed).gains).pack()),
@@ -181,26 +182,31 @@ ch.glue("fig-robustness", plots.robustness_panels(rep_tab, imp[r0], rep_seed[r0]
 
 # %%
 syn = ch.upstream("02_synthesis")
-ceiling_robots = {}
+ceiling_robots = {}                                     # robot spec -> (Robot, its platform)
 for r in platforms:
+    ceiling_robots[r] = (bases[r], r)
     for v in read_variants(syn / r)[1:1 + sz["ceiling_variants"]]:
-        ceiling_robots[v["urdf"]] = r
-ceiling_specs = {urdf: [ControllerSpec("Meta-LF-PID", th := checked_prediction(rb := load_robot(urdf), meta.predict(rb))[0].pack()),
-                        ControllerSpec("Meta-LF-PID+RL", th, policy=str(runs / base / "best_model.zip"))]
-                 for urdf, base in ceiling_robots.items()}
-ceiling_specs.update({r: controllers[r][:2] for r in platforms})
+        ceiling_robots[v["urdf"]] = (load_robot(v["urdf"]), r)
+
+
+def meta_specs(robot, platform):
+    theta = checked_prediction(robot, meta.predict(robot))[0].pack()
+    return [ControllerSpec("Meta-LF-PID", theta),
+            ControllerSpec("Meta-LF-PID+RL", theta, policy=str(runs / platform / "best_model.zip"))]
+
+
+ceiling_specs = {u: controllers[u][:2] if u in platforms else meta_specs(rb, p) for u, (rb, p) in ceiling_robots.items()}
 ceiling_cells = [{"robot": u, "scenario": "none", "seed": s} for u in ceiling_specs for s in range(sz["ceiling_seeds"])]
 ceiling_records = sweep(ceiling_cells, ceiling_specs, ch.dir / "ceiling", sz["episodes"], sz["steps"],
                         workers=sz["workers"], scheduler=ch.scheduler, progress=False)
 points = []
-for u in ceiling_specs:
-    mine = [rec for rec in ceiling_records if rec["robot"] == (u if u in platforms else load_robot(u).name)]
-    rb = bases[u] if u in platforms else load_robot(u)
+for u, (rb, platform) in ceiling_robots.items():
+    mine = [rec for rec in ceiling_records if rec["robot"] == rb.name]
     rev = rb.revolute
     pj = {c: np.mean([ep["per_joint_mae"] for rec in mine for ep in rec["episodes"][c] if ep["stable"]], axis=0)
           for c in ("Meta-LF-PID", "Meta-LF-PID+RL")}
     b, a = pj["Meta-LF-PID"][rev], pj["Meta-LF-PID+RL"][rev]
-    points.append({"robot": rb.name, "platform": ceiling_robots.get(u, u), "CV of per-joint MAE": coefficient_of_variation(b),
+    points.append({"robot": rb.name, "platform": platform, "CV of per-joint MAE": coefficient_of_variation(b),
                    "mean per-joint MAE (deg)": float(b.mean()), "RL improvement (%)": float(100 * (b.mean() - a.mean()) / b.mean())})
 ceiling = pd.DataFrame(points)
 median_gain = ceiling["RL improvement (%)"].median()
@@ -283,6 +289,10 @@ ch.glue("ceiling-n", len(ceiling))
 ch.glue("rob-seeds", sz["seeds"])
 ch.glue("rob-rep-seed", int(rep_seed[r_fr]))
 ch.glue("rob-avg-imp", float(avg_imp.mean()))
+ch.glue("paper-avg-imp", claims["C33"]["paper"]["percent"][0])
+ch.glue("paper-avg-imp-std", claims["C33"]["paper"]["percent"][1])
+ch.glue("paper-mae-none", claims["C32"]["paper"]["none"][0])
+ch.glue("paper-mae-mixed", claims["C32"]["paper"]["mixed"][0])
 ch.glue("rob-avg-imp-std", float(avg_imp.std()))
 ch.glue("rob-share-helps", float(paired["share_helps"].astype(float).mean()))
 franka_meta = tables[(r_fr, "all seeds")].drop(index="average")["Meta-LF-PID"]
@@ -307,10 +317,11 @@ _ = ch.summary({
 #
 # Over {glue:text}`rob-seeds:d` seeds, RL changes Franka's MAE by {glue:text}`rob-avg-imp:.2f` %
 # on average over the scenarios (standard deviation across seeds {glue:text}`rob-avg-imp-std:.2f` %;
-# the paper: 4.81 +- 1.64 % over 100 seeds). Averaged over platforms and scenarios, RL lowers the
+# the paper: {glue:text}`paper-avg-imp:.2f` +- {glue:text}`paper-avg-imp-std:.2f` % over 100 seeds). Averaged over platforms and scenarios, RL lowers the
 # MAE on {glue:text}`rob-share-helps:.0%` of the seeds. The representative seed by the median rule
-# is {glue:text}`rob-rep-seed:d`. The paper's Table 6 errors grow from 7.5° without disturbance to
-# 88° in the mixed scenario. Here Meta-LF-PID's MAE on Franka, averaged over the seeds, ranges
+# is {glue:text}`rob-rep-seed:d`. The paper's Table 6 errors grow from
+# {glue:text}`paper-mae-none:.1f`° without disturbance to {glue:text}`paper-mae-mixed:.1f`° in the
+# mixed scenario. Here Meta-LF-PID's MAE on Franka, averaged over the seeds, ranges
 # from {glue:text}`rob-min-mae:.3f`° to {glue:text}`rob-max-mae:.3f`° across the five scenarios.
 #
 # The ceiling rule cannot be judged whole here: {glue:text}`ceiling-low:d` of the

@@ -66,10 +66,13 @@ components.style.format({"measured": "{:.3f}"})
 # ## What the meta-network predicts (App E.3)
 
 # %%
+ch.glue("paper-ks", paper("C17")["K_s_only"])
+ch.glue("paper-lowrank", paper("C17")["low_rank"])
 pd.DataFrame({"validation NMAE (%)": nmae}).style.format(precision=2)
 
 # %% [markdown]
-# The paper reports 8.7 % for $[\bar K, s]$ only and 3.5 % for low-rank consequents. The
+# The paper reports {glue:text}`paper-ks:.1f` % for $[\bar K, s]$ only and
+# {glue:text}`paper-lowrank:.1f` % for low-rank consequents. The
 # NMAE compares different targets here: the $[\bar K, s]$-only model is scored on all 330 values
 # per joint, with the consequents it does not learn set to the training mean.
 #

@@ -109,3 +109,14 @@ def test_env_draws_a_disturbance_per_episode_from_its_seed(robots):
         np.testing.assert_array_equal(masses(env.cid, env.plant.body), loaded)
     finally:
         env.close()
+
+
+def test_controllers_of_one_cell_do_not_affect_each_other(robots):
+    from lfpid.scenarios import ControllerSpec, pid_theta, sweep_cell
+    r = robots["franka"]
+    fuzzy = ControllerSpec("fuzzy", manual_fuzzy_theta(r.n_dof).pack())
+    pid = ControllerSpec("pid", pid_theta(r, Controller.pid(r).kbar[0]).pack())
+    both = sweep_cell("franka", [fuzzy, pid], "mixed", 1, 2, 120)
+    alone = sweep_cell("franka", [pid], "mixed", 1, 2, 120)
+    assert both["episodes"]["pid"] == alone["episodes"]["pid"]
+    assert both["episodes"]["pid"] != both["episodes"]["fuzzy"]
