@@ -19,9 +19,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from . import bullet
+from . import bullet, seeds
 from .bullet import pb
-from .controller import Controller, gain_units
+from .controller import Controller, bandwidth_scaled, gain_units
 from .robots import Robot
 from .simulation import Plant, random_reference, rollout
 
@@ -121,10 +121,9 @@ def ziegler_nichols(robot: Robot, seed: int = 0, check_steps: int = 2400, checks
     `check_steps` on references drawn from `seed`.
 
     The first rule of `RULES` whose gains keep every check run stable is taken. If none does, the
-    last rule's loop is slowed down: its bandwidth is scaled by c = 1/2, 1/4, ... as
-    (Kp, Ki, Kd) -> (c^2 Kp, c^3 Ki, c Kd), until the runs are stable (`backoff` = c). Scaling all
-    three gains alike would not do: on an inertia the loop needs Kp Kd > J Ki, which a uniformly
-    smaller set violates sooner; the bandwidth scaling keeps the loop's shape and relaxes that bound.
+    last rule's loop is slowed down: its bandwidth is scaled by c = 1/2, 1/4, ...
+    (`controller.bandwidth_scaled`) until the runs are stable (`backoff` = c). The check references
+    come from their own stream (`seeds.zn_check`), so no evaluation reuses them.
     """
     n = robot.n_dof
     ku, tu = np.empty(n), np.empty(n)
@@ -134,7 +133,7 @@ def ziegler_nichols(robot: Robot, seed: int = 0, check_steps: int = 2400, checks
         counter = [0]
         for k in range(n):
             ku[k], tu[k] = ultimate_gain(plant, k, counter)
-    rng = np.random.default_rng(seed)
+    rng = seeds.zn_check(seed)
     refs = [random_reference(robot, rng) for _ in range(checks)]
 
     def stable(gains: np.ndarray) -> bool:
@@ -156,7 +155,7 @@ def ziegler_nichols(robot: Robot, seed: int = 0, check_steps: int = 2400, checks
         backoff = 1.0
         for _ in range(12):
             backoff *= 0.5
-            trial = gains * np.array([backoff ** 2, backoff ** 3, backoff])[:, None]
+            trial = bandwidth_scaled(gains, backoff)
             if stable(trial):
                 return ZNResult(trial, ku, tu, rule, backoff, True, counter[0])
     return ZNResult(trial, ku, tu, rule, backoff, False, counter[0])

@@ -3,10 +3,11 @@ from __future__ import annotations
 
 import time
 from dataclasses import replace
+from pathlib import Path
 
 import numpy as np
 
-from . import bullet
+from . import bullet, seeds
 from .controller import Controller, manual_fuzzy_theta
 from .robots import load_robot
 from .simulation import Plant, random_reference, rollout
@@ -32,7 +33,7 @@ def bench(robot: str = "franka", steps: int = 1200, rounds: int = 21, seed: int 
     fuzzy inference is really evaluated at every step.
     """
     r = load_robot(robot)
-    ref = random_reference(r, np.random.default_rng(seed))
+    ref = random_reference(r, seeds.evaluation(seed))
     make = {"pid": lambda: Controller.pid(r), "lfpid": lambda: Controller.lfpid(r, manual_fuzzy_theta(r.n_dof))}
     rates: dict[str, list[float]] = {k: [] for k in make}
     with bullet.client() as cid:
@@ -62,7 +63,8 @@ def labelling_speedup(robot: str = "kuka", variants: int = 4, seed: int = 0, bud
     """
     import tempfile
 
-    from .labelling import Budget, label_dataset
+    from .config import Budget
+    from .labelling import label_dataset
     from .synthesis import synthesize
     budget = budget or Budget(population=6, generations=3, polish_evals=6, steps=1000)
     with tempfile.TemporaryDirectory() as tmp:
@@ -71,7 +73,7 @@ def labelling_speedup(robot: str = "kuka", variants: int = 4, seed: int = 0, bud
         for workers in (1, 2):
             out = f"{tmp}/w{workers}"
             label_dataset(tmp, budget, seed=seed, workers=workers, progress=False, out=out)   # warm-up pool
-            for path in __import__("pathlib").Path(out, "labels").glob("*.json"):
+            for path in Path(out, "labels").glob("*.json"):
                 path.unlink()
             t = time.perf_counter()
             labels = label_dataset(tmp, budget, seed=seed, workers=workers, progress=False, out=out)
@@ -88,7 +90,8 @@ def meta_cost(datasets: list[str], variants: list[str] | None = None, robots: tu
     """Train the per-joint meta-network on `datasets` (as `lfpid meta-train`, 500 epochs at most with
     early stopping) and time it, then the inference latency per robot (`MetaModel.latency_us`).
     `variants` names each dataset's variants folder when the labels were written elsewhere."""
-    from .meta import TrainConfig, load_dataset, train
+    from .dataset import load_dataset
+    from .meta import TrainConfig, train
     samples = load_dataset(datasets, variants)
     t = time.perf_counter()
     model = train(samples, TrainConfig(seed=seed))
@@ -101,7 +104,8 @@ def ppo_fps(robot: str = "franka", rollouts: int = 2, seed: int = 0) -> dict:
     """PPO with the paper's configuration (8 environments x 2048 steps, batch 256, 10 epochs,
     [256, 256] networks) on `robot` for `rollouts` updates, without validation episodes: environment
     steps per second, and the wall time split between collecting rollouts and updating."""
-    from .adaptation import PPOConfig, initial_theta, train_ppo
+    from .adapt_env import initial_theta
+    from .ppo import PPOConfig, train_ppo
     r = load_robot(robot)
     config = PPOConfig(validation_episodes=0, seed=seed)
     config = replace(config, total_steps=rollouts * config.rollout_steps)

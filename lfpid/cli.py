@@ -100,6 +100,7 @@ def cmd_info(args) -> dict:
 
 
 def cmd_evaluate(args) -> dict:
+    from . import seeds
     from .baselines import ziegler_nichols
     from .controller import Controller, manual_fuzzy_theta
     from .params import load_params
@@ -121,7 +122,7 @@ def cmd_evaluate(args) -> dict:
         ctl = Controller.lfpid(robot, manual_fuzzy_theta(robot.n_dof))
     else:
         ctl = Controller.lfpid(robot, load_params(args.params, robot))
-    ref = random_reference(robot, np.random.default_rng(args.seed))
+    ref = random_reference(robot, seeds.evaluation(args.seed))
     trace = rollout(robot, ctl, ref, args.steps, actuation=args.actuation)
     m = trace.metrics()
     out = {"robot": robot.name, "controller": kind, "steps": args.steps, "seed": args.seed,
@@ -140,10 +141,11 @@ def cmd_synthesize(args) -> dict:
 
 
 def cmd_label(args) -> dict:
-    from .labelling import Budget, label_dataset
+    from .config import load_profile
+    from .labelling import label_dataset
     if args.workers < 1:
         raise LfpidError("--workers must be at least 1")
-    labels = label_dataset(args.dir, Budget.from_profile(args.budget), seed=args.seed, workers=args.workers,
+    labels = label_dataset(args.dir, load_profile(args.budget).labelling.budget, seed=args.seed, workers=args.workers,
                            scheduler=args.scheduler, progress=not args.json)
     rmse = [v["rmse_deg"] for v in labels.values()]
     return {"dir": args.dir, "labelled": len(labels), "rmse_deg_mean": float(np.mean(rmse)) if rmse else None,
@@ -151,7 +153,8 @@ def cmd_label(args) -> dict:
 
 
 def cmd_meta_train(args) -> dict:
-    from .meta import TrainConfig, load_dataset, train
+    from .dataset import load_dataset
+    from .meta import TrainConfig, train
     if args.epochs < 1:
         raise LfpidError("--epochs must be at least 1")
     samples = load_dataset(args.datasets)
@@ -164,8 +167,9 @@ def cmd_meta_train(args) -> dict:
 
 
 def cmd_tune(args) -> dict:
-    from .meta import MetaModel, checked_prediction
+    from .meta import MetaModel
     from .params import save_params
+    from .stability import checked_prediction
     from .robots import load_robot
     if args.adapt_steps < 0 or args.n_steps < 1:
         raise LfpidError("--adapt-steps must be at least 0 and --n-steps at least 1")
@@ -181,7 +185,9 @@ def cmd_tune(args) -> dict:
         return out
     from pathlib import Path
 
-    from .adaptation import AdaptEnv, PPOConfig, run_episode, train_ppo
+    from .adapt_env import AdaptEnv
+    from .evaluation import run_episode
+    from .ppo import PPOConfig, train_ppo
     config = PPOConfig(total_steps=args.adapt_steps, n_steps=args.n_steps, seed=args.seed)
     run_dir = Path(args.out).with_suffix(".ppo")
     adapted = train_ppo(robot, theta, "scales", config, out=run_dir, progress=not args.json)

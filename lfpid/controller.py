@@ -53,7 +53,6 @@ E_REF_REVOLUTE, E_REF_PRISMATIC = 0.05, 0.002
 DE_REF_PER_E, I_REF_PER_E = 10.0, 0.2
 #: Cut-off of the first-order low-pass on the derivative term (Hz); see `Controller`.
 DERIVATIVE_CUTOFF_HZ = 60.0
-EPS = 1e-9
 #: Normalised gains of the default ("hand-set") PID: critically damped PD plus a slow integrator.
 DEFAULT_GAINS = (1.0, 0.05, 2.0)
 
@@ -81,18 +80,28 @@ def param_dim(n: int) -> int:
 
 @dataclass
 class Theta:
-    """Named views of theta: raw base gains (3, n), scales (n, 3), consequents (3, n, R, 4)."""
+    """Named views of theta: raw base gains (3, n), scales (n, 3), consequents (3, n, R, 4).
 
-    kbar: np.ndarray
+    `k_raw` is theta_K of the paper: the base gains before the softplus and the gain units,
+    dimensionless. The physical base gains Kbar (N m/rad ...) are `Controller.kbar`.
+    """
+
+    k_raw: np.ndarray
     s: np.ndarray
     c: np.ndarray
 
     @property
     def n(self) -> int:
-        return self.kbar.shape[1]
+        return self.k_raw.shape[1]
+
+    @property
+    def gains(self) -> np.ndarray:
+        """The normalised base gains softplus(k_raw), (3, n): rows kp, ki, kd."""
+        return softplus(self.k_raw)
 
     def pack(self) -> np.ndarray:
-        return np.concatenate([self.kbar.ravel(), self.s.ravel(), self.c.ravel()])
+        """The flat theta (330n,) in the paper's layout (module docstring)."""
+        return np.concatenate([self.k_raw.ravel(), self.s.ravel(), self.c.ravel()])
 
     @classmethod
     def unpack(cls, theta: np.ndarray, n: int) -> Theta:
@@ -106,8 +115,31 @@ class Theta:
     @classmethod
     def default(cls, n: int, gains: tuple[float, float, float] = DEFAULT_GAINS) -> Theta:
         """The hand-set PID: `gains` (normalised kp, ki, kd) on every joint, unit scales, zero consequents."""
-        kbar = np.repeat(inv_softplus(np.asarray(gains, float))[:, None], n, axis=1)
-        return cls(kbar, np.ones((n, 3)), np.zeros((3, n, N_RULES, 4)))
+        k_raw = np.repeat(inv_softplus(np.asarray(gains, float))[:, None], n, axis=1)
+        return cls(k_raw, np.ones((n, 3)), np.zeros((3, n, N_RULES, 4)))
+
+    @classmethod
+    def of_pid(cls, robot, gains: np.ndarray) -> Theta:
+        """The LF-PID theta that *is* the PID with physical `gains` (3, n): unit scales, zero
+        consequents (the exact reduction of the module docstring)."""
+        th = cls.default(robot.n_dof)
+        th.k_raw = inv_softplus(np.asarray(gains, float) / gain_units(robot))
+        return th
+
+    def with_bandwidth(self, c: float) -> Theta:
+        """The same controller with its loop slowed down by c (0 < c <= 1), see `bandwidth_scaled`."""
+        return Theta(inv_softplus(bandwidth_scaled(self.gains, c)), self.s, self.c)
+
+
+def bandwidth_scaled(gains: np.ndarray, c: float) -> np.ndarray:
+    """PID gains (3, ...) of the same loop at c times its bandwidth: (Kp, Ki, Kd) -> (c^2 Kp, c^3 Ki, c Kd).
+
+    The back-off of Z-N's fallback and of the stability check. Scaling all three gains alike
+    would not do: on an inertia the loop needs Kp Kd > J Ki, which a uniformly smaller set
+    violates sooner; the bandwidth scaling keeps the loop's shape and relaxes that bound.
+    """
+    g = np.asarray(gains, float)
+    return g * np.array([c ** 2, c ** 3, c]).reshape((3,) + (1,) * (g.ndim - 1))
 
 
 def softplus(x: np.ndarray) -> np.ndarray:
@@ -268,7 +300,7 @@ class Controller:
         if th.n != robot.n_dof:
             raise LfpidError(f"parameters are for a {th.n}-DOF robot, {robot.name} has {robot.n_dof}")
         check_finite(th.pack())
-        kbar = softplus(th.kbar) * gain_units(robot)
+        kbar = softplus(th.k_raw) * gain_units(robot)
         scales = np.clip(th.s, S_MIN, S_MAX) / input_refs(robot)
         return cls(kbar, robot.effort, scales=scales, consequents=th.c, **kw)
 

@@ -25,24 +25,23 @@ for themselves; at most 6 % is traded for it. The stored label error is the plai
 """
 from __future__ import annotations
 
-import hashlib
 import math
 import os
 import time
-import zlib
-from dataclasses import asdict, dataclass
+from dataclasses import asdict
 from pathlib import Path
 
 import numpy as np
 from scipy.optimize import differential_evolution, minimize
 from scipy.stats import qmc
 
-from . import bullet
+from . import bullet, seeds
 from .artifacts import read_json, write_json
+from .cache import code_key, content_key, load_fresh, store
+from .config import Budget
 from .controller import DEFAULT_GAINS, Controller, Theta, manual_fuzzy_theta
 from .errors import LfpidError
 from .params import write_params
-from .profiles import load_profile
 from .robots import load_robot
 from .simulation import Plant, random_reference, rollout
 from .synthesis import read_variants
@@ -60,27 +59,6 @@ TIE_BREAK = 0.01
 PENALTY = 1000.0
 #: DE settings of Algorithm 2.
 MUTATION, RECOMBINATION = 0.5, 0.7
-#: Modules whose code decides a label; their source is part of every label's cache key.
-_LABEL_CODE = ("bullet", "controller", "labelling", "metrics", "robots", "simulation")
-
-
-@dataclass(frozen=True)
-class Budget:
-    """Labelling budget: DE population and generations, Nelder-Mead evaluations, steps T."""
-
-    population: int
-    generations: int
-    polish_evals: int
-    steps: int
-
-    @classmethod
-    def from_profile(cls, profile: str) -> Budget:
-        return cls(**load_profile(profile)["labelling"]["budget"])
-
-    @property
-    def evals(self) -> int:
-        """Objective evaluations at most: the initial population, each generation, the polish."""
-        return self.population * (self.generations + 1) + self.polish_evals
 
 
 def default_z() -> np.ndarray:
@@ -104,8 +82,8 @@ def tie_break(z: np.ndarray) -> float:
 
 
 def labelling_reference(robot, seed: int, variant_id: str):
-    """The seeded reference a variant is labelled on (independent of the order of labelling)."""
-    return random_reference(robot, np.random.default_rng([seed, zlib.crc32(variant_id.encode())]))
+    """The seeded reference a variant is labelled on (`seeds.label_reference`)."""
+    return random_reference(robot, seeds.label_reference(seed, variant_id))
 
 
 class Objective:
@@ -141,7 +119,7 @@ def label_variant(variant_id: str, urdf: str, budget: Budget, seed: int) -> dict
     t0 = time.perf_counter()
     robot = load_robot(urdf)
     ref = labelling_reference(robot, seed, variant_id)
-    rng = np.random.default_rng([seed, zlib.crc32(variant_id.encode()), 1])
+    rng = seeds.label_search(seed, variant_id)
     lo, hi = np.array(BOUNDS).T
     init = qmc.scale(qmc.LatinHypercube(d=len(BOUNDS), rng=rng).random(budget.population), lo, hi)
     init[0] = default_z()
@@ -164,23 +142,12 @@ def label_variant(variant_id: str, urdf: str, budget: Budget, seed: int) -> dict
             "robot": robot.name, "urdf": robot.urdf, "joints": [j.name for j in robot.joints]}
 
 
-def _code_digest() -> str:
-    here = Path(__file__).resolve().parent
-    h = hashlib.sha256()
-    for m in _LABEL_CODE:
-        h.update((here / f"{m}.py").read_bytes())
-    return h.hexdigest()
-
-
 def label_key(urdf: str, budget: Budget, seed: int, code: str | None = None) -> str:
-    """Content hash of everything a label depends on: the variant, the budget, the seed, the code."""
-    h = hashlib.sha256(Path(urdf).read_bytes())
-    h.update(repr((asdict(budget), seed)).encode())
-    h.update((code or _code_digest()).encode())
-    return h.hexdigest()
+    """Content key of a label: the variant's URDF, the budget, the seed and the code (`lfpid.cache`)."""
+    return content_key(Path(urdf).read_bytes(), (asdict(budget), seed), code or code_key("labelling"))
 
 
-def _store(folder: Path, result: dict, key: str) -> None:
+def _store(folder: Path, result: dict, key: str) -> dict:
     """Write one finished label (params file, then the label record that marks it done)."""
     vid = result["id"]
     params = Path("params") / f"{vid}.json"
@@ -188,18 +155,12 @@ def _store(folder: Path, result: dict, key: str) -> None:
                  Theta.unpack(np.array(result["theta"]), result["n_dof"]), source=f"lfpid label ({vid})",
                  rmse_deg=result["rmse_deg"])
     record = {k: v for k, v in result.items() if k not in ("theta", "joints")}
-    write_json(folder / "labels" / f"{vid}.json", {**record, "params": str(params), "key": key})
+    return store(folder / "labels" / f"{vid}.json", {**record, "params": str(params)}, key)
 
 
 def _finished(folder: Path, vid: str, key: str) -> dict | None:
-    path = folder / "labels" / f"{vid}.json"
-    try:
-        rec = read_json(path)
-    except (FileNotFoundError, ValueError):
-        return None
-    if rec.get("key") != key or not (folder / rec.get("params", "")).is_file():
-        return None
-    return rec
+    rec = load_fresh(folder / "labels" / f"{vid}.json", key)
+    return rec if rec is not None and (folder / rec.get("params", "")).is_file() else None
 
 
 def label_dataset(folder: str | os.PathLike, budget: Budget, seed: int = 0, workers: int = 1,
@@ -215,15 +176,14 @@ def label_dataset(folder: str | os.PathLike, budget: Budget, seed: int = 0, work
 
     entries = read_variants(folder)
     folder = Path(out or folder)
-    code = _code_digest()
+    code = code_key("labelling")
     keys = {e["id"]: label_key(e["urdf"], budget, seed, code) for e in entries}
     done = {e["id"]: r for e in entries if (r := _finished(folder, e["id"], keys[e["id"]]))}
     tasks = [{"variant_id": e["id"], "urdf": e["urdf"], "budget": budget, "seed": seed}
              for e in entries if e["id"] not in done]
     for result in run_parallel(label_variant, tasks, workers, scheduler, progress, desc=f"labelling {folder.name}",
                                initial=len(done)):
-        _store(folder, result, keys[result["id"]])
-        done[result["id"]] = _finished(folder, result["id"], keys[result["id"]])
+        done[result["id"]] = _store(folder, result, keys[result["id"]])
     labels = {e["id"]: {k: done[e["id"]][k] for k in ("params", "rmse_deg", "evals", "sim_steps", "seconds", "stable")}
               for e in entries}
     write_json(folder / "labels.json", labels)
@@ -249,7 +209,7 @@ def audit_label(variant_id: str, urdf: str, theta: list[float], seed: int, steps
     robot = load_robot(urdf)
     ref = labelling_reference(robot, seed, variant_id)
     label = Theta.unpack(np.asarray(theta), robot.n_dof)
-    rng = np.random.default_rng([seed, zlib.crc32(variant_id.encode()), 2])
+    rng = seeds.label_audit(seed, variant_id)
     with bullet.client() as cid:
         obj = Objective(robot, ref, steps, Plant(robot, cid))
         own = obj.score(label)
@@ -259,7 +219,7 @@ def audit_label(variant_id: str, urdf: str, theta: list[float], seed: int, steps
         zn_rmse = tr.metrics().rmse_deg if tr.stable else math.inf
         perturbed = []
         for _ in range(perturbations):
-            p = Theta(label.kbar + rng.normal(0, scale, label.kbar.shape),
+            p = Theta(label.k_raw + rng.normal(0, scale, label.k_raw.shape),
                       label.s * np.exp(rng.normal(0, scale, label.s.shape)),
                       label.c + rng.normal(0, scale, label.c.shape))
             perturbed.append(obj.score(p))

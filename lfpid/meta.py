@@ -11,7 +11,7 @@ denormalised element-wise to the 330n-vector. Two heads:
 
 Targets are normalised per joint-block column (the 330 values of a joint), with bounds taken from
 the training labels, so both heads learn in the same [0, 1] space and NMAE (mean absolute error
-there, in %) compares them.
+there, in %) compares them. The dataset (features, descriptors, blocks) is `lfpid.dataset`.
 """
 from __future__ import annotations
 
@@ -26,82 +26,14 @@ import numpy as np
 import torch
 from torch import nn
 
-from .controller import N_RULES, Theta, inv_softplus, param_dim, softplus
+from . import seeds
+from .controller import Theta
+from .dataset import JOINT_DESCRIPTORS, PER_JOINT, Sample, from_blocks, joint_descriptors
 from .errors import LfpidError
-from .robots import FEATURE_NAMES, Robot, load_robot
+from .parallel import torch_threads
+from .robots import FEATURE_NAMES, Robot
 
 FORMAT = "lfpid-meta/1"
-PER_JOINT = param_dim(1)    # 330 values per joint
-#: Per-joint descriptors of the "joint" head (robot-independent units).
-JOINT_DESCRIPTORS = ("revolute", "log10_inertia", "log10_effort", "damping", "friction", "chain_position",
-                     "log10_range")
-
-
-def joint_descriptors(robot: Robot) -> np.ndarray:
-    """(n, 7) per-joint descriptors in the order of `JOINT_DESCRIPTORS`."""
-    n = robot.n_dof
-    spans = np.array([j.span() for j in robot.joints])
-    return np.stack([robot.revolute.astype(float), np.log10(robot.inertia), np.log10(robot.effort),
-                     robot.damping, robot.friction, np.arange(n) / max(n - 1, 1),
-                     np.log10(spans[:, 1] - spans[:, 0])], axis=1)
-
-
-def to_blocks(theta: np.ndarray, n: int) -> np.ndarray:
-    """theta (330n,) -> per-joint blocks (n, 330): [kbar_p, kbar_i, kbar_d, s_e, s_de, s_I, c (3 x R x 4)]."""
-    th = Theta.unpack(theta, n)
-    return np.concatenate([th.kbar.T, th.s, th.c.transpose(1, 0, 2, 3).reshape(n, -1)], axis=1)
-
-
-def from_blocks(blocks: np.ndarray) -> Theta:
-    """Inverse of `to_blocks`."""
-    n = blocks.shape[0]
-    return Theta(blocks[:, :3].T.copy(), blocks[:, 3:6].copy(),
-                 blocks[:, 6:].reshape(n, 3, N_RULES, 4).transpose(1, 0, 2, 3).copy())
-
-
-@dataclass
-class Sample:
-    """One labelled robot: features (10,), joint descriptors (n, 7), target blocks (n, 330), label error (deg)."""
-
-    id: str
-    base: str
-    features: np.ndarray
-    joints: np.ndarray
-    blocks: np.ndarray
-    error: float
-
-    @property
-    def n(self) -> int:
-        return self.blocks.shape[0]
-
-
-def load_dataset(folders: list[str | os.PathLike], variant_folders: list[str | os.PathLike] | None = None,
-                 ids: set[str] | None = None) -> list[Sample]:
-    """The labelled variants of `folders` (each written by `lfpid label`), optionally only `ids`.
-
-    `variant_folders` names where each folder's variants.json lies when the labels were written
-    elsewhere (`label_dataset(..., out=...)`, as the book does); by default, the folder itself.
-    """
-    from .labelling import read_labels
-    from .params import load_params
-    from .synthesis import read_variants
-    samples = []
-    for folder, vfolder in zip(folders, variant_folders or folders):
-        folder = Path(folder)
-        labels = read_labels(folder)
-        for v in read_variants(vfolder):
-            if ids is not None and v["id"] not in ids:
-                continue
-            if v["id"] not in labels:
-                raise LfpidError(f"{folder}: variant {v['id']} has no label")
-            robot = load_robot(v["urdf"])
-            theta = load_params(folder / labels[v["id"]]["params"], robot)
-            samples.append(Sample(v["id"], v.get("base", robot.name), robot.feature_vector(),
-                                  joint_descriptors(robot), to_blocks(theta.pack(), robot.n_dof),
-                                  float(labels[v["id"]]["rmse_deg"])))
-    if not samples:
-        raise LfpidError("no labelled variants found in " + ", ".join(map(str, folders)))
-    return samples
 
 
 class MetaNet(nn.Module):
@@ -150,7 +82,7 @@ def weighted_mse(pred: torch.Tensor, target: torch.Tensor, weights: torch.Tensor
     return (weights * per_sample).mean()
 
 
-@dataclass
+@dataclass(frozen=True)
 class TrainConfig:
     """App A.1: Adam lr 1e-3, weight decay 1e-5, batch 32, <= 500 epochs, patience 50, 20 % validation."""
 
@@ -327,8 +259,7 @@ class MetaModel:
 
 def split(samples: list[Sample], fraction: float, seed: int) -> tuple[list[Sample], list[Sample]]:
     """A random train/validation split (the paper's: 20 %, seed 42)."""
-    rng = np.random.default_rng(seed)
-    order = rng.permutation(len(samples))
+    order = seeds.meta_split(seed).permutation(len(samples))
     n_val = int(round(fraction * len(samples))) if len(samples) > 1 else 0
     val = set(order[:n_val].tolist())
     return [s for i, s in enumerate(samples) if i not in val], [s for i, s in enumerate(samples) if i in val]
@@ -364,7 +295,6 @@ def train(samples: list[Sample], config: TrainConfig = TrainConfig(), val: list[
     weights of that best epoch (a deep copy) are restored. Seeded: same data and config, same model.
     torch runs on one thread (`torch_threads`): the batches are tiny.
     """
-    from .parallel import torch_threads
     with torch_threads(1):
         return _train(samples, config, val)
 
@@ -417,34 +347,3 @@ def _train(samples: list[Sample], config: TrainConfig, val: list[Sample] | None)
     model.history["train_ids"] = [s.id for s in samples]
     model.history["val_ids"] = [s.id for s in val]
     return model
-
-
-#: The stability check of a zero-shot prediction (`checked_prediction`): reference seed, runs,
-#: control periods per run, bandwidth factor per back-off and the most back-offs tried.
-CHECK_SEED, CHECK_RUNS, CHECK_STEPS, BACKOFF, MAX_BACKOFFS = 4242, 2, 2000, 0.7, 8
-
-
-def checked_prediction(robot: Robot, theta: Theta, seed: int = CHECK_SEED, runs: int = CHECK_RUNS,
-                       steps: int = CHECK_STEPS) -> tuple[Theta, float]:
-    """A zero-shot prediction made safe to deploy, and the bandwidth factor c it needed (1: none).
-
-    The labels sit next to the stability boundary (the best tracking gains are the largest stable
-    ones), so a regression of them can land beyond it. `theta` is run on `runs` references drawn
-    from `seed` (never a test seed). While a run diverges, the loop is slowed down as in the Z-N
-    fallback: the normalised base gains go (kp, ki, kd) -> (c^2 kp, c^3 ki, c kd) with
-    c = 0.7, 0.49, ... This is not part of the paper's method; the book reports both.
-    """
-    from . import bullet
-    from .controller import Controller
-    from .simulation import Plant, random_reference, rollout
-    rng = np.random.default_rng(seed)
-    refs = [random_reference(robot, rng) for _ in range(runs)]
-    gains = softplus(theta.kbar)
-    with bullet.client() as cid:
-        plant = Plant(robot, cid)
-        for k in range(MAX_BACKOFFS + 1):
-            c = BACKOFF ** k
-            trial = Theta(inv_softplus(gains * np.array([c ** 2, c ** 3, c])[:, None]), theta.s, theta.c)
-            if all(rollout(robot, Controller.lfpid(robot, trial), ref, steps, plant=plant).stable for ref in refs):
-                return trial, c
-    raise LfpidError(f"the prediction for {robot.name} stays unstable after {MAX_BACKOFFS} back-offs")

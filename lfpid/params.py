@@ -1,7 +1,7 @@
 """Params files: the JSON a stage writes for one robot, holding the named views of theta.
 
-    {"format": "lfpid-params/1", "robot": "franka", "n_dof": 9, "joints": [...],
-     "kbar": (3, n) raw base gains (softplus^-1 of the normalised gains),
+    {"format": "lfpid-params/2", "robot": "franka", "n_dof": 9, "joints": [...],
+     "k_raw": (3, n) raw base gains theta_K (softplus^-1 of the normalised gains),
      "s": (n, 3) fuzzy input scales, "c": (3, n, R, 4) TS consequents, "source": "..."}
 """
 from __future__ import annotations
@@ -16,7 +16,9 @@ from .controller import N_RULES, Theta, check_finite
 from .errors import LfpidError
 from .robots import Robot
 
-FORMAT = "lfpid-params/1"
+FORMAT = "lfpid-params/2"
+#: Earlier formats still read: lfpid-params/1 named k_raw "kbar".
+RAW_GAINS_KEY = {FORMAT: "k_raw", "lfpid-params/1": "kbar"}
 
 
 def save_params(path: str | os.PathLike, robot: Robot, theta: Theta, source: str = "", **extra) -> None:
@@ -30,7 +32,7 @@ def write_params(path: str | os.PathLike, robot: str, urdf: str, joints: list[st
     if len(joints) != theta.n:
         raise LfpidError(f"{len(joints)} joint names for a {theta.n}-DOF parameter vector")
     write_json(path, {"format": FORMAT, "robot": robot, "urdf": urdf, "n_dof": theta.n, "joints": list(joints),
-                      "kbar": theta.kbar, "s": theta.s, "c": theta.c, "source": source, **extra})
+                      "k_raw": theta.k_raw, "s": theta.s, "c": theta.c, "source": source, **extra})
 
 
 def load_params(path: str | os.PathLike, robot: Robot | None = None) -> Theta:
@@ -42,18 +44,19 @@ def load_params(path: str | os.PathLike, robot: Robot | None = None) -> Theta:
         raise LfpidError(f"params file {path} does not exist") from None
     except (json.JSONDecodeError, UnicodeDecodeError) as exc:
         raise LfpidError(f"params file {path} is not valid JSON: {exc}") from None
-    if not isinstance(doc, dict) or doc.get("format") != FORMAT:
+    if not isinstance(doc, dict) or doc.get("format") not in RAW_GAINS_KEY:
         raise LfpidError(f"params file {path} is not an {FORMAT} file")
+    keys = (RAW_GAINS_KEY[doc["format"]], "s", "c")
     try:
         n = int(doc["n_dof"])
-        arrays = [np.asarray(doc[k], dtype=float) for k in ("kbar", "s", "c")]
+        arrays = [np.asarray(doc[k], dtype=float) for k in keys]
     except (KeyError, TypeError, ValueError) as exc:
         raise LfpidError(f"params file {path} is malformed: {exc}") from None
     if robot is not None and n != robot.n_dof:
         raise LfpidError(f"params file {path} is for a {n}-DOF robot ({doc.get('robot')}), "
                          f"{robot.name} has {robot.n_dof} movable joints")
     shapes = [(3, n), (n, 3), (3, n, N_RULES, 4)]
-    for key, arr, shape in zip(("kbar", "s", "c"), arrays, shapes):
+    for key, arr, shape in zip(keys, arrays, shapes):
         if arr.shape != shape:
             raise LfpidError(f"params file {path}: '{key}' has shape {arr.shape}, expected {shape}")
     theta = Theta(*arrays)

@@ -15,7 +15,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import pybullet_data
 
-from . import bullet
+from . import bullet, seeds
 from .bullet import pb
 from .errors import LfpidError
 
@@ -86,7 +86,8 @@ class Robot:
     nominal: np.ndarray = field(repr=False)     #: (n,) nominal pose q_nom
     inertia: np.ndarray = field(repr=False)     #: (n,) effective inertia diag M(q_nom), kg m^2 or kg
     features: dict[str, float] = field(repr=False)
-    ee_link: int = -1                            #: hand/flange link index (payload goes here)
+    ee_link: int = -1                            #: hand/flange link index (pushes act here), see `end_effector`
+    payload_link: int = -1                       #: link a payload goes on (-1: the base)
 
     @property
     def n_dof(self) -> int:
@@ -187,26 +188,56 @@ def effort_fallback(cid: int, body: int, joints: list[int], spans: list[tuple[fl
     return np.maximum(1.0, 2.0 * worst)
 
 
-def _ee_link(cid: int, body: int, names: list[str]) -> int:
-    """The hand/flange: a link named hand/flange/ee if any, else the deepest link that is no finger."""
-    for key in ("hand", "flange", "ee", "end_effector", "tool"):
+#: Link-name keys of a hand or flange (a finger never is one).
+HAND_NAMES = ("hand", "flange", "ee", "end_effector", "tool")
+
+
+def end_effector(names: list[str], parents: list[int]) -> tuple[int, int]:
+    """(ee_link, payload_link) from the links' names and parent indices (-1: the base).
+
+    The end effector is the first link named like a hand or flange (`HAND_NAMES`, no finger),
+    else the deepest link that is no finger: external pushes act there. A payload goes on the
+    end effector of an arm, i.e. when it is named or the links form one chain; a branched robot
+    without a hand (a quadruped) carries it on its trunk, the base (-1).
+    """
+    if not names:
+        return -1, -1
+    for key in HAND_NAMES:
         for i, nm in enumerate(names):
             if key in nm.lower() and "finger" not in nm.lower():
-                return i
+                return i, i
     depth = []
     for i in range(len(names)):
-        d, parent = 0, pb.getJointInfo(body, i, physicsClientId=cid)[16]
+        d, parent = 0, parents[i]
         while parent >= 0:
-            d, parent = d + 1, pb.getJointInfo(body, parent, physicsClientId=cid)[16]
+            d, parent = d + 1, parents[parent]
         depth.append(-1 if "finger" in names[i].lower() else d)
-    return int(np.argmax(depth)) if names else -1
+    ee = int(np.argmax(depth))
+    chain = all(parents.count(k) <= 1 for k in range(-1, len(names)))
+    return ee, ee if chain else -1
 
 
-def load_robot(spec: str, seed: int = 0) -> Robot:
-    """Read a robot from a base-robot name or URDF path. Raises `LfpidError` on bad input."""
+def load_robot(spec: str) -> Robot:
+    """Read a robot from a base-robot name or URDF path.
+
+    Parameters
+    ----------
+    spec
+        "franka", "kuka", "laikago", a URDF path, or a path inside pybullet_data.
+
+    Returns
+    -------
+    Robot
+        Its movable joints, limits, efforts, nominal pose, effective inertias and features.
+
+    Raises
+    ------
+    LfpidError
+        An unknown name, a file that is no URDF, or a URDF without movable joints.
+    """
     name, path = resolve_urdf(spec)
     _check_urdf(path)
-    rng = np.random.default_rng(seed)
+    rng = seeds.effort_fallback()
     with bullet.client() as cid:
         try:
             body = bullet.load(cid, path, fixed_base=True)
@@ -238,11 +269,10 @@ def load_robot(spec: str, seed: int = 0) -> Robot:
                 index=i[0], name=i[1].decode(), type=_MOVABLE[i[2]], lower=raw[k][0], upper=raw[k][1],
                 effort=effort if effort > 0 else float(fallback[k]), effort_from_urdf=effort > 0,
                 damping=min(damping, cap), damping_urdf=damping, friction=float(i[7]), link=i[12].decode()))
-        link_names = [i[12].decode() for i in infos]
-        ee = _ee_link(cid, body, link_names)
+        ee, payload = end_effector([i[12].decode() for i in infos], [i[16] for i in infos])
         features = _features(cid, path, body, idx, nominal, joints, infos)
     return Robot(name=name, urdf=path, joints=tuple(joints), nominal=nominal, inertia=inertia,
-                 features=features, ee_link=ee)
+                 features=features, ee_link=ee, payload_link=payload)
 
 
 def _features(cid: int, path: str, body: int, idx: list[int], nominal: np.ndarray,

@@ -1,6 +1,8 @@
-"""The one closed-loop rollout engine: PyBullet DIRECT at 240 Hz, torque control, seeded references.
+"""The closed loop: PyBullet DIRECT at 240 Hz, torque control, references inside the joint limits.
 
-Every stage (labelling, meta evaluation, PPO, the robustness sweep) simulates through `rollout`.
+`ClosedLoop` steps a loaded `Plant` one control period at a time; `rollout` runs it over a whole
+reference and the RL environment one step per action, so every stage (labelling, meta
+evaluation, PPO, the robustness sweep) simulates through the same loop.
 """
 from __future__ import annotations
 
@@ -27,6 +29,7 @@ RANGE_USE = 0.9
 #: joint speeds at 100 rad/s, so a discrete-time blow-up shows as bounded chatter at that clamp.
 DIVERGED_RAD, DIVERGED_M = math.pi, 0.5
 DIVERGED_SPEED_RAD, DIVERGED_SPEED_M = 50.0, 5.0
+ACTUATIONS = ("torque", "position")
 
 
 @dataclass(frozen=True)
@@ -129,20 +132,102 @@ def _errors(q, qd, q_ref, qd_ref, limit, speed_limit, e, de, q_row) -> bool:
     return ok
 
 
-def rollout(robot: Robot, controller: Controller, reference: Reference, steps: int,
-            actuation: str = "torque", disturbance: Disturbance | None = None,
-            record_gains: bool = False, cid: int | None = None, plant: Plant | None = None) -> Trace:
-    """Run the closed loop for `steps` control periods from the reference's initial state.
+class ClosedLoop:
+    """The closed loop on a loaded plant, one control period at a time.
+
+    `rollout` and the RL environment (`lfpid.adapt_env`) both drive the plant through it, so the
+    loop is written once: `start` puts the plant on the reference's initial state, `sense(t)`
+    reads the joint states and forms the errors against the reference at step t, and `act(ctl, t)`
+    applies the controller's torque (or position command), the disturbance, and one 240 Hz step.
 
     actuation: "torque" applies Eq. 1 as joint torque (TORQUE_CONTROL), saturated at the effort
     limit. "position" hands PyBullet's POSITION_CONTROL the scheduled gains, normalised by the
     joint inertia (positionGain = Kp dt^2 / J, velocityGain = Kd dt / J), with the integral
     term folded into the target; the alternative the paper's appendix describes.
-
-    Give `plant` to reuse a loaded body, or `cid` to load one into that client for this run only;
-    with neither, the run gets a client of its own.
     """
-    if actuation not in ("torque", "position"):
+
+    def __init__(self, plant: Plant, actuation: str = "torque"):
+        if actuation not in ACTUATIONS:
+            raise ValueError(f"actuation must be 'torque' or 'position', not {actuation!r}")
+        self.plant, self.actuation = plant, actuation
+        robot = plant.robot
+        n = robot.n_dof
+        self._joints = robot.joint_indices
+        self.limit = np.where(robot.revolute, DIVERGED_RAD, DIVERGED_M)
+        self.speed_limit = np.where(robot.revolute, DIVERGED_SPEED_RAD, DIVERGED_SPEED_M)
+        self.e, self.de = np.empty((1, n)), np.empty((1, n))       #: errors at the last `sense`, rad or m
+        self._q_row = np.empty(n)
+        self._effort = robot.effort.tolist()
+        self.q: tuple = ()                                          #: joint positions at the last `sense`
+        self.qd: tuple = ()                                         #: joint speeds at the last `sense`
+        self.disturbance: Disturbance | None = None
+
+    def start(self, q_ref: np.ndarray, qd_ref: np.ndarray, disturbance: Disturbance | None = None) -> None:
+        """Follow the reference samples q_ref, qd_ref (T, n) from their first state, with `disturbance`
+        set up on the body (the caller undoes it)."""
+        self.q_ref, self.qd_ref = q_ref, qd_ref
+        self.plant.reset(q_ref[0], qd_ref[0])
+        self.disturbance = disturbance
+        if disturbance is not None:
+            disturbance.setup(self.plant.cid, self.plant.body, self.plant.robot)
+
+    def sense(self, t: int, q_row: np.ndarray | None = None) -> bool:
+        """Read the joint states and the errors against step t of the reference (q into `q_row` if
+        given). False once the run has diverged (see DIVERGED_*)."""
+        st = pb.getJointStates(self.plant.body, self._joints, physicsClientId=self.plant.cid)
+        self.q, self.qd, *_ = zip(*st)
+        return _errors(self.q, self.qd, self.q_ref[t], self.qd_ref[t], self.limit, self.speed_limit,
+                       self.e, self.de, self._q_row if q_row is None else q_row)
+
+    def act(self, controller: Controller, t: int) -> np.ndarray:
+        """One control period: the controller's torque on the last sensed errors, applied, then the
+        disturbance of step t and one simulation step. Returns the torques (n,)."""
+        cid, body = self.plant.cid, self.plant.body
+        tau = controller.step_into(self.e, self.de)
+        if self.actuation == "torque":
+            pb.setJointMotorControlArray(body, self._joints, pb.TORQUE_CONTROL, forces=tau.tolist(), physicsClientId=cid)
+        else:
+            g = controller.current_gains()
+            inertia = self.plant.robot.inertia
+            target = self.q_ref[t] + g[1] * controller.integ.reshape(-1) / np.maximum(g[0], 1e-9)
+            pb.setJointMotorControlArray(
+                body, self._joints, pb.POSITION_CONTROL, targetPositions=target.tolist(),
+                targetVelocities=self.qd_ref[t].tolist(), forces=self._effort,
+                positionGains=np.clip(g[0] * bullet.DT ** 2 / inertia, 0, 1).tolist(),
+                velocityGains=np.clip(g[2] * bullet.DT / inertia, 0, 1).tolist(), physicsClientId=cid)
+        if self.disturbance is not None:
+            self.disturbance.apply(cid, body, t)
+        pb.stepSimulation(physicsClientId=cid)
+        return tau
+
+
+def rollout(robot: Robot, controller: Controller, reference: Reference, steps: int,
+            actuation: str = "torque", disturbance: Disturbance | None = None,
+            record_gains: bool = False, cid: int | None = None, plant: Plant | None = None) -> Trace:
+    """Run the closed loop for `steps` control periods from the reference's initial state.
+
+    Parameters
+    ----------
+    robot, controller, reference
+        The plant's model, the controller (reset here) and the reference to track.
+    steps
+        Control periods at 240 Hz.
+    actuation
+        "torque" (default) or "position", see `ClosedLoop`.
+    disturbance
+        Set up before the first step and applied before every step; the caller undoes it.
+    record_gains
+        Keep the scheduled gains (steps, 3, n) in the trace.
+    cid, plant
+        Give `plant` to reuse a loaded body, or `cid` to load one into that client for this run
+        only; with neither, the run gets a client of its own.
+
+    Returns
+    -------
+    Trace
+        q_ref, q, tau as (T, n) arrays; T < `steps` when the run diverged.
+    """
+    if actuation not in ACTUATIONS:
         raise ValueError(f"actuation must be 'torque' or 'position', not {actuation!r}")
     if plant is None:
         if cid is None:
@@ -153,43 +238,21 @@ def rollout(robot: Robot, controller: Controller, reference: Reference, steps: i
             return rollout(robot, controller, reference, steps, actuation, disturbance, record_gains, plant=plant)
         finally:
             plant.close()
-    cid, body = plant.cid, plant.body
-    joints = robot.joint_indices
     n = robot.n_dof
+    loop = ClosedLoop(plant, actuation)
     q_ref, qd_ref = reference.at(np.arange(steps) * bullet.DT)
-    plant.reset(q_ref[0], qd_ref[0])
-    if disturbance is not None:
-        disturbance.setup(cid, body, robot)
+    loop.start(q_ref, qd_ref, disturbance)
     controller.reset()
-    limit = np.where(robot.revolute, DIVERGED_RAD, DIVERGED_M)
-    speed_limit = np.where(robot.revolute, DIVERGED_SPEED_RAD, DIVERGED_SPEED_M)
     q_log = np.empty((steps, n))
     tau_log = np.empty((steps, n))
     gain_log = np.empty((steps, 3, n)) if record_gains else None
-    effort = robot.effort.tolist()
-    e, de = np.empty((1, n)), np.empty((1, n))
     stable, done = True, steps
     for t in range(steps):
-        q, qd, *_ = zip(*pb.getJointStates(body, joints, physicsClientId=cid))
-        if not _errors(q, qd, q_ref[t], qd_ref[t], limit, speed_limit, e, de, q_log[t]):
+        if not loop.sense(t, q_log[t]):
             stable, done = False, t
             break
-        tau = controller.step_into(e, de)
-        tau_log[t] = tau
+        tau_log[t] = loop.act(controller, t)
         if gain_log is not None:
             gain_log[t] = controller.current_gains()
-        if actuation == "torque":
-            pb.setJointMotorControlArray(body, joints, pb.TORQUE_CONTROL, forces=tau.tolist(), physicsClientId=cid)
-        else:
-            g = controller.current_gains()
-            target = q_ref[t] + g[1] * controller.integ.reshape(-1) / np.maximum(g[0], 1e-9)
-            pb.setJointMotorControlArray(
-                body, joints, pb.POSITION_CONTROL, targetPositions=target.tolist(),
-                targetVelocities=qd_ref[t].tolist(), forces=effort,
-                positionGains=np.clip(g[0] * bullet.DT ** 2 / robot.inertia, 0, 1).tolist(),
-                velocityGains=np.clip(g[2] * bullet.DT / robot.inertia, 0, 1).tolist(), physicsClientId=cid)
-        if disturbance is not None:
-            disturbance.apply(cid, body, t)
-        pb.stepSimulation(physicsClientId=cid)
     return Trace(q_ref[:done], q_log[:done], tau_log[:done], None if gain_log is None else gain_log[:done],
                  stable, done, robot.revolute)

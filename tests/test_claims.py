@@ -51,16 +51,16 @@ def test_rounded_rounds_nested_floats_only():
 
 def test_paper_projection_scales_each_stage_by_its_size_and_the_cores():
     from lfpid.claims import paper_projection
-    from lfpid.profiles import load_profile
+    from lfpid.config import load_profile
     paper = load_profile("paper")
     lab = {"steps_per_s_per_worker": 10_000.0}
     ppo = {"runs": {"main/franka": {"fps": 2000.0}, "main/laikago": {"fps": 2000.0}, "ablation/x": {"fps": 1.0}}}
     rob = {"sweep": {"steps_per_second_per_core": 5000.0, "paper_projected_hours_2_cores": 20.0}}
     two = {r["stage"]: r["hours"] for r in paper_projection(lab, ppo, rob, paper, cores=2)}
     eight = {r["stage"]: r["hours"] for r in paper_projection(lab, ppo, rob, paper, cores=8)}
-    b = paper["labelling"]["budget"]
-    evals = b["population"] * (b["generations"] + 1) + b["polish_evals"]
-    assert two["labelling"] == pytest.approx(303 * evals * b["steps"] / 10_000 / 2 / 3600)
+    b = paper.labelling.budget
+    evals = b.population * (b.generations + 1) + b.polish_evals
+    assert two["labelling"] == pytest.approx(303 * evals * b.steps / 10_000 / 2 / 3600)
     assert two["PPO"] == pytest.approx(18e6 / (2000 * 2) / 3600)          # 2 platforms + scratch + 15 ablations
     assert two["robustness sweep"] == 20.0
     assert all(eight[k] == pytest.approx(two[k] / 4) for k in two)

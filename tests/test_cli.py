@@ -63,7 +63,7 @@ def test_params_for_another_dof_count_refused(franka_params):
 
 def test_nan_in_params_refused(tmp_path, franka_params):
     doc = json.loads(franka_params.read_text())
-    doc["kbar"][0][0] = float("nan")
+    doc["k_raw"][0][0] = float("nan")
     bad = tmp_path / "nan.json"
     bad.write_text(json.dumps(doc))          # json writes the NaN token
     assert_clean_error(*lfpid("evaluate", "franka", "--params", str(bad)), "NaN")

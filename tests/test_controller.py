@@ -16,10 +16,10 @@ def test_param_dim_is_330n_and_views_round_trip(n):
     assert param_dim(n) == 330 * n == 6 * n * (1 + 2 * N_RULES)
     theta = np.random.default_rng(n).normal(size=param_dim(n))
     views = Theta.unpack(theta, n)
-    assert views.kbar.shape == (3, n) and views.s.shape == (n, 3) and views.c.shape == (3, n, N_RULES, 4)
+    assert views.k_raw.shape == (3, n) and views.s.shape == (n, 3) and views.c.shape == (3, n, N_RULES, 4)
     np.testing.assert_array_equal(views.pack(), theta)
     # the paper's ordering: Kbar = [Kp_1..Kp_n, Ki_1..Ki_n, Kd_1..Kd_n], then s per joint (e, de, I)
-    assert views.kbar[1, 0] == theta[n] and views.s[0, 1] == theta[3 * n + 1]
+    assert views.k_raw[1, 0] == theta[n] and views.s[0, 1] == theta[3 * n + 1]
 
 
 def test_unpack_refuses_wrong_size():
@@ -40,10 +40,10 @@ def test_zero_consequents_is_exactly_pid(robots):
     r = robots["franka"]
     rng = np.random.default_rng(1)
     th = Theta.default(r.n_dof, (1.3, 0.2, 1.7))
-    th.kbar += rng.normal(0, 0.3, th.kbar.shape)
+    th.k_raw += rng.normal(0, 0.3, th.k_raw.shape)
     th.s = rng.uniform(0.1, 10, th.s.shape)          # scales must not matter when c = 0
     lf = Controller.lfpid(r, th)
-    pid = Controller(softplus(th.kbar) * gain_units(r), r.effort)
+    pid = Controller(softplus(th.k_raw) * gain_units(r), r.effort)
     assert lf.fuzzy and not pid.fuzzy
     for e, de in _random_states(rng, 200, r.n_dof):
         np.testing.assert_array_equal(lf.step(e, de), pid.step(e, de))

@@ -3,7 +3,8 @@ import pytest
 
 import lfpid.labelling as labelling
 from lfpid.controller import Theta
-from lfpid.labelling import Budget, default_z, label_dataset, read_labels, theta_from_z, tie_break
+from lfpid.config import Budget
+from lfpid.labelling import default_z, label_dataset, read_labels, theta_from_z, tie_break
 from lfpid.params import load_params
 from lfpid.synthesis import synthesize
 

@@ -4,8 +4,9 @@ import torch
 
 from lfpid.controller import Controller, Theta, manual_fuzzy_theta, softplus
 from lfpid.errors import LfpidError
-from lfpid.meta import (BACKOFF, MetaModel, MetaNet, Sample, TrainConfig, checked_prediction, from_blocks,
-                        joint_descriptors, to_blocks, train, weighted_mse)
+from lfpid.dataset import Sample, from_blocks, joint_descriptors, to_blocks
+from lfpid.meta import MetaModel, MetaNet, TrainConfig, train, weighted_mse
+from lfpid.stability import BACKOFF, checked_prediction
 from lfpid.simulation import random_reference, rollout
 
 
@@ -105,7 +106,6 @@ def test_meta_net_rejects_unknown_head():
 
 
 def test_numpy_inference_matches_the_network(trained, robots):
-    from lfpid.meta import joint_descriptors
     r = robots["franka"]
     f = (r.feature_vector() - trained.norm.f_mean) / trained.norm.f_std
     d = (joint_descriptors(r) - trained.norm.d_mean) / trained.norm.d_std
@@ -143,7 +143,7 @@ def test_checked_prediction_keeps_a_stable_theta_and_backs_off_an_unstable_one(r
     assert not rollout(r, Controller.lfpid(r, wild), ref, 400).stable
     safe, c = checked_prediction(r, wild, runs=1, steps=400)
     assert c < 1.0 and np.isclose(np.log(c) / np.log(BACKOFF), round(np.log(c) / np.log(BACKOFF)))
-    np.testing.assert_allclose(softplus(safe.kbar), softplus(wild.kbar) * np.array([c ** 2, c ** 3, c])[:, None])
+    np.testing.assert_allclose(softplus(safe.k_raw), softplus(wild.k_raw) * np.array([c ** 2, c ** 3, c])[:, None])
     assert rollout(r, Controller.lfpid(r, safe), ref, 400).stable
     np.testing.assert_array_equal(safe.c, wild.c)
     np.testing.assert_array_equal(safe.s, wild.s)

@@ -2,11 +2,11 @@ import numpy as np
 import pytest
 
 from lfpid import bullet
-from lfpid.adaptation import AdaptEnv
+from lfpid.adapt_env import AdaptEnv
 from lfpid.bullet import pb
 from lfpid.controller import Controller, manual_fuzzy_theta
 from lfpid.errors import LfpidError
-from lfpid.scenarios import FORCE_EVERY, SCENARIOS, Scenario, payload_link
+from lfpid.scenarios import FORCE_EVERY, SCENARIOS, Scenario
 from lfpid.simulation import Plant, random_reference, rollout
 
 
@@ -31,7 +31,7 @@ def test_payload_lands_on_the_hand_and_is_undone(robots):
     r = robots["franka"]
     with bullet.client() as cid:
         body = Plant(r, cid).body
-        hand = payload_link(cid, body, r)
+        hand = r.payload_link
         assert pb.getJointInfo(body, hand, physicsClientId=cid)[12].decode() == "panda_hand"
         before = masses(cid, body)
         d = Scenario("payload").draw(r, np.random.default_rng(1))
@@ -49,7 +49,7 @@ def test_the_quadruped_payload_goes_on_the_fixed_trunk_and_leaves_the_body_alone
     ctl = Controller.lfpid(r, manual_fuzzy_theta(r.n_dof))
     with bullet.client() as cid:
         plant = Plant(r, cid)
-        assert payload_link(cid, plant.body, r) == -1
+        assert r.payload_link == -1
         calm = rollout(r, ctl, ref, 200, plant=plant)
         d = Scenario("payload").draw(r, np.random.default_rng(0))
         loaded = rollout(r, ctl, ref, 200, plant=plant, disturbance=d)
@@ -112,10 +112,11 @@ def test_env_draws_a_disturbance_per_episode_from_its_seed(robots):
 
 
 def test_controllers_of_one_cell_do_not_affect_each_other(robots):
-    from lfpid.scenarios import ControllerSpec, pid_theta, sweep_cell
+    from lfpid.controller import Theta
+    from lfpid.robustness import ControllerSpec, sweep_cell
     r = robots["franka"]
     fuzzy = ControllerSpec("fuzzy", manual_fuzzy_theta(r.n_dof).pack())
-    pid = ControllerSpec("pid", pid_theta(r, Controller.pid(r).kbar[0]).pack())
+    pid = ControllerSpec("pid", Theta.of_pid(r, Controller.pid(r).kbar[0]).pack())
     both = sweep_cell("franka", [fuzzy, pid], "mixed", 1, 2, 120)
     alone = sweep_cell("franka", [pid], "mixed", 1, 2, 120)
     assert both["episodes"]["pid"] == alone["episodes"]["pid"]

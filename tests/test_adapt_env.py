@@ -6,8 +6,10 @@ import pytest
 from gymnasium.utils.env_checker import check_env
 
 import lfpid  # noqa: F401  (registers lfpid/Adapt-v0)
-from lfpid.adaptation import (ACTION_LIMIT, BIAS_LIMIT, CONSEQUENT_RULES, REWARD_RANGE, AdaptEnv, PPOConfig,
-                              action_dim, reward, run_episode, train_ppo)
+from lfpid.adapt_env import (ACTION_LIMIT, BIAS_LIMIT, CONSEQUENT_RULES, REWARD_RANGE, AdaptEnv, action_dim,
+                             initial_theta, reward)
+from lfpid.evaluation import run_episode
+from lfpid.ppo import PPOConfig, train_ppo
 from lfpid.controller import S_MAX, S_MIN, Controller, Theta, input_refs
 from lfpid.errors import LfpidError
 from lfpid.simulation import rollout
@@ -129,7 +131,7 @@ def test_a_diverged_episode_runs_to_the_end_at_the_reward_floor(robots):
 
 def test_ppo_is_seeded_logs_the_dashboard_and_resumes(tmp_path, robots):
     r = robots["kuka"]
-    theta = lfpid.adaptation.initial_theta(r)
+    theta = initial_theta(r)
     cfg = PPOConfig(total_steps=256, n_envs=2, n_steps=64, batch_size=64, n_epochs=2, episode_steps=64,
                     validation_episodes=1, net_arch=(32, 32), seed=3)
     a = train_ppo(r, theta, "scales", cfg, out=tmp_path / "a")
@@ -145,6 +147,7 @@ def test_ppo_is_seeded_logs_the_dashboard_and_resumes(tmp_path, robots):
     header = (tmp_path / "a" / "progress.csv").read_text().splitlines()[0].split(",")
     assert {"train/grad_norm", "train/value_loss", "train/clip_fraction", "rollout/ep_rew_mean"} <= set(header)
     assert any(p.name.startswith("events.out.tfevents") for p in (tmp_path / "a").iterdir())
-    assert [p.name for p in (tmp_path / "a" / "checkpoints").iterdir()] == ["step-128.zip"]
+    assert sorted(p.name for p in (tmp_path / "a" / "checkpoints").iterdir()) == [
+        "rl_model_128_steps.zip", "rl_model_256_steps.zip"]                   # SB3's CheckpointCallback
     again = train_ppo(r, theta, "scales", cfg, out=tmp_path / "a")            # finished: loaded, not re-run
     assert again.record == a.record

@@ -1,0 +1,233 @@
+"""The RL environment of Sec 3.2.2, `lfpid/Adapt-v0`: PPO adapts a meta-initialised LF-PID online.
+
+One environment step is one 240 Hz control period of the LF-PID:
+
+    s_t = [q_t, qd_t, e_t, theta_t, q_ref,t, qd_ref,t]        (5n + d,) float32
+    a_t in [-0.2, 0.2]^d                                         relative adjustments of theta_t
+    r_t = -10 ||e_t+1|| / sqrt(n) - 0.1 ||qd_t+1|| / sqrt(n) - 0.1 ||a_t||,  clipped to [-100, 10]
+
+with theta_t the adapted subset (`SUBSETS`):
+- "scales" (d = 3n, the paper's choice): s <- clip(s (1 + a), 0.1, 10), ordered
+  [s_e,1, s_de,1, s_I,1, s_e,2, ...];
+- "consequents" (d = 9n, App D: 81 on Franka): the biases b of Kp, Ki, Kd in rules 1, 5 and 27 of
+  every joint, updated additively, b <- clip(b + a, -3, 3), because a multiplicative update cannot
+  move a bias that starts at zero (3 is where tanh saturates);
+- "both" (d = 12n): the scales, then the biases.
+Errors are in rad (m for prismatic joints), speeds in rad/s (m/s). theta returns to its initial
+value at every reset; each episode draws its reference from the episode's seed.
+
+Every penalty is non-negative, so the reward never exceeds 0 and only the lower clip binds.
+
+A diverged run is not cut short. Every reward is negative, so ending the episode early would
+reward the agent for diverging; instead the simulation stops and every remaining step of the
+episode earns the floor, -100, as the clipped formula would give a run that stays diverged.
+"""
+from __future__ import annotations
+
+import contextlib
+import math
+import os
+
+import gymnasium as gym
+import numpy as np
+
+from . import bullet
+from .controller import S_MAX, S_MIN, Controller, Theta, input_refs, manual_fuzzy_theta
+from .errors import LfpidError
+from .metrics import Metrics, tracking_metrics
+from .robots import Robot, load_robot
+from .scenarios import Scenario
+from .simulation import ClosedLoop, Plant, random_reference
+
+SUBSETS = ("scales", "consequents", "both")
+#: Bound of every action component (Sec 3.2.2).
+ACTION_LIMIT = 0.2
+#: Reward weights alpha_1..3 and clip range (Sec 3.2.2).
+ALPHA = (10.0, 0.1, 0.1)
+REWARD_RANGE = (-100.0, 10.0)
+#: App D's consequent subset: rules 1, 5 and 27 (0-based 0, 4, 26) of each gain and joint.
+CONSEQUENT_RULES = (0, 4, 26)
+#: Bound of an adapted consequent bias (tanh argument units).
+BIAS_LIMIT = 3.0
+#: Episode length of App A.4 (control periods).
+EPISODE_STEPS = 2000
+
+
+def action_dim(n: int, subset: str) -> int:
+    """d = 3n (scales), 9n (consequents) or 12n (both) for an n-DOF robot."""
+    if subset not in SUBSETS:
+        raise LfpidError(f"subset must be one of {', '.join(SUBSETS)}, not {subset!r}")
+    return {"scales": 3 * n, "consequents": 9 * n, "both": 12 * n}[subset]
+
+
+def reward_terms(e: np.ndarray, qd: np.ndarray, a: np.ndarray) -> tuple[float, float, float]:
+    """The three penalties of the reward, before clipping: alpha_1 ||e|| / sqrt(n),
+    alpha_2 ||qd|| / sqrt(n), alpha_3 ||a|| (math.sqrt of dot products: np.linalg.norm costs 6 us)."""
+    root_n = math.sqrt(len(e))
+    return (ALPHA[0] * math.sqrt(e @ e) / root_n, ALPHA[1] * math.sqrt(qd @ qd) / root_n, ALPHA[2] * math.sqrt(a @ a))
+
+
+def reward(e: np.ndarray, qd: np.ndarray, a: np.ndarray) -> float:
+    """r = -alpha_1 ||e|| / sqrt(n) - alpha_2 ||qd|| / sqrt(n) - alpha_3 ||a||, at least REWARD_RANGE[0].
+
+    Parameters
+    ----------
+    e, qd
+        Errors (n,) in rad or m and joint speeds (n,) in rad/s or m/s after the action.
+    a
+        The action (d,).
+    """
+    return max(-sum(reward_terms(e, qd, a)), REWARD_RANGE[0])
+
+
+def initial_theta(robot: Robot, params: Theta | str | os.PathLike | None = None, model=None) -> Theta:
+    """The theta an episode starts from: `params` (Theta or params file), else the prediction of
+    `model` (a MetaModel or its file), else the documented default, the manual fuzzy-PID table
+    (unit scales; with zero consequents the scales would have nothing to act on)."""
+    from .params import load_params
+    if params is not None:
+        return params if isinstance(params, Theta) else load_params(params, robot)
+    if model is not None:
+        from .meta import MetaModel
+        return (model if isinstance(model, MetaModel) else MetaModel.load(model)).predict(robot)
+    return manual_fuzzy_theta(robot.n_dof)
+
+
+class AdaptEnv(gym.Env):
+    """`lfpid/Adapt-v0`: PPO adapts a subset of an LF-PID's parameters online (module docstring).
+
+    Parameters
+    ----------
+    robot
+        Name or URDF, or a loaded `Robot`.
+    params, model
+        The initial theta (`initial_theta`).
+    subset
+        "scales" | "consequents" | "both".
+    episode_steps
+        Control periods per episode.
+    scenario
+        An optional `lfpid.scenarios.Scenario`, whose disturbance is drawn afresh at every reset
+        from the episode's seed (after the reference) and undone at the next reset.
+
+    `theta0` is the theta every episode starts from; replacing it takes effect at the next reset.
+    """
+
+    metadata = {"render_modes": []}
+
+    def __init__(self, robot: str | Robot = "franka", params: Theta | str | None = None, model=None,
+                 subset: str = "scales", episode_steps: int = EPISODE_STEPS, scenario: Scenario | None = None):
+        super().__init__()
+        self.robot = robot if isinstance(robot, Robot) else load_robot(robot)
+        n = self.robot.n_dof
+        self.subset, self.episode_steps, self.scenario = subset, int(episode_steps), scenario
+        self.disturbance = None
+        if self.episode_steps < 1:
+            raise LfpidError("episode_steps must be at least 1")
+        self.theta0 = initial_theta(self.robot, params, model)
+        d = action_dim(n, subset)
+        self.action_space = gym.spaces.Box(-ACTION_LIMIT, ACTION_LIMIT, (d,), np.float32)
+        self.observation_space = gym.spaces.Box(-np.inf, np.inf, (5 * n + d,), np.float32)
+        self._stack = contextlib.ExitStack()
+        self.cid = self._stack.enter_context(bullet.client())
+        self.plant = Plant(self.robot, self.cid)
+        self.loop = ClosedLoop(self.plant)
+        self._refs = input_refs(self.robot)
+        self.errors = np.empty((self.episode_steps, n))     # e_t before each step's control action
+        self.t = 0
+
+    # ---- the adapted subset -------------------------------------------------------------------
+    @property
+    def theta(self) -> Theta:
+        """The current full theta (scales and biases as adapted so far)."""
+        th = Theta(self.theta0.k_raw.copy(), self.scales.copy(), self.theta0.c.copy())
+        for k, r in enumerate(CONSEQUENT_RULES):
+            th.c[:, :, r, 3] = self.biases[:, :, k]
+        return th
+
+    def _subset_values(self) -> np.ndarray:
+        if self.subset == "scales":
+            return self.scales.ravel()
+        if self.subset == "consequents":
+            return self.biases.ravel()
+        return np.concatenate([self.scales.ravel(), self.biases.ravel()])
+
+    def _apply(self, a: np.ndarray) -> None:
+        k = 0
+        if self.subset in ("scales", "both"):
+            m = self.scales.size
+            self.scales = np.clip(self.scales * (1.0 + a[:m].reshape(self.scales.shape)), S_MIN, S_MAX)
+            self.ctl.scales[0] = self.scales / self._refs
+            k = m
+        if self.subset in ("consequents", "both"):
+            self.biases = np.clip(self.biases + a[k:].reshape(self.biases.shape), -BIAS_LIMIT, BIAS_LIMIT)
+            # the kernel's table (1, n, R, 12): the bias of gain g is coefficient 4 g + 3
+            for gi in range(3):
+                self.ctl._table[0][:, CONSEQUENT_RULES, 4 * gi + 3] = self.biases[gi]
+
+    # ---- gymnasium API ------------------------------------------------------------------------
+    @property
+    def e(self) -> np.ndarray:
+        """The errors e_t (n,) at the current step, rad or m."""
+        return self.loop.e[0]
+
+    @property
+    def qd(self) -> np.ndarray:
+        """The joint speeds (n,) at the current step, rad/s or m/s."""
+        return self._qd
+
+    def _observe(self) -> np.ndarray:
+        return np.concatenate([self._q, self._qd, self.loop.e[0], self._subset_values(),
+                               self.q_ref[self.t], self.qd_ref[self.t]]).astype(np.float32)
+
+    def _sense(self) -> bool:
+        """Read the joint states at step t into the errors (and the log); False once diverged."""
+        ok = self.loop.sense(self.t)
+        self._q, self._qd = np.asarray(self.loop.q), np.asarray(self.loop.qd)
+        if self.t < self.episode_steps:
+            self.errors[self.t] = self.loop.e[0]
+        return ok
+
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        super().reset(seed=seed)
+        self.reference = random_reference(self.robot, self.np_random)
+        # one step beyond the episode: the state after the last action is scored against it
+        self.q_ref, self.qd_ref = self.reference.at(np.arange(self.episode_steps + 1) * bullet.DT)
+        if self.disturbance is not None:
+            self.disturbance.restore(self.cid, self.plant.body)
+        self.disturbance = None if self.scenario is None else self.scenario.draw(self.robot, self.np_random,
+                                                                                  self.episode_steps)
+        self.loop.start(self.q_ref, self.qd_ref, self.disturbance)
+        self.ctl = Controller.lfpid(self.robot, self.theta0)
+        self.scales = np.clip(self.theta0.s, S_MIN, S_MAX).copy()
+        self.biases = self.theta0.c[:, :, CONSEQUENT_RULES, 3].copy()      # (3, n, 3)
+        self.t, self.diverged_at = 0, None
+        self._sense()
+        return self._observe(), {}
+
+    def step(self, action):
+        a = np.clip(np.asarray(action, float).reshape(-1), -ACTION_LIMIT, ACTION_LIMIT)
+        self._apply(a)
+        if self.diverged_at is None:
+            self.loop.act(self.ctl, self.t)
+            self.t += 1
+            if self._sense():
+                r = reward(self.loop.e[0], self._qd, a)
+            else:
+                self.diverged_at, r = self.t, REWARD_RANGE[0]
+        else:                                           # absorbing failed state: the floor until the end
+            self.t += 1
+            r = REWARD_RANGE[0]
+        truncated = self.t >= self.episode_steps
+        info = {"diverged": self.diverged_at is not None}
+        if truncated:
+            info["metrics"] = self.metrics()
+        return self._observe(), r, False, truncated, info
+
+    def metrics(self) -> Metrics:
+        """Tracking metrics (Sec 3.4) of the episode so far, over the errors e_0 .. e_t-1."""
+        steps = self.t if self.diverged_at is None else self.diverged_at
+        return tracking_metrics(self.errors[:steps], self.robot.revolute, stable=self.diverged_at is None)
+
+    def close(self) -> None:
+        self._stack.close()

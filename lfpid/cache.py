@@ -1,0 +1,112 @@
+"""The reproducibility layer: content keys of cached results and their atomic store / fresh load.
+
+A cached result (a label, a PPO run, a sweep cell, a book chapter) is reused only when its key
+matches. A key hashes what the result depends on: its inputs (`content_key`) and the source of
+every lfpid module the computation can reach (`code_key`). The module set is derived from the
+import graph of the package, function-local imports included, so a change to any module a
+stage imports, directly or not, invalidates that stage's results and nothing else's.
+"""
+from __future__ import annotations
+
+import ast
+import hashlib
+import os
+from functools import lru_cache
+from pathlib import Path
+from typing import Any
+
+from .artifacts import read_json, write_json
+
+PACKAGE_DIR = Path(__file__).resolve().parent
+#: Data files a module reads, hashed with its source.
+MODULE_DATA: dict[str, tuple[str, ...]] = {"claims": ("paper_claims.yaml",)}
+
+
+def imported_modules(source: str, name: str = "") -> set[str]:
+    """The lfpid modules a Python source (a module of the package, or a notebook) imports,
+    anywhere in it, other than `name` itself."""
+    out: set[str] = set()
+    for node in ast.walk(ast.parse(source)):
+        if isinstance(node, ast.ImportFrom):
+            if node.level == 1:                                   # from .x import y / from . import x
+                base = node.module
+            elif node.level == 0 and node.module and node.module.split(".")[0] == "lfpid":
+                base = node.module.partition(".")[2] or None      # from lfpid.x import y / from lfpid import x
+            else:
+                continue
+            if base:
+                out.add(base.split(".")[0])
+            else:
+                out.update(a.name for a in node.names)
+        elif isinstance(node, ast.Import):
+            for a in node.names:
+                parts = a.name.split(".")
+                if parts[0] == "lfpid" and len(parts) > 1:
+                    out.add(parts[1])
+    return {m for m in out if (PACKAGE_DIR / f"{m}.py").is_file() and m != name}
+
+
+@lru_cache(maxsize=None)
+def import_graph() -> dict[str, frozenset[str]]:
+    """Module -> the lfpid modules it imports, for every module of the package."""
+    return {p.stem: frozenset(imported_modules(p.read_text(), p.stem)) for p in sorted(PACKAGE_DIR.glob("*.py"))}
+
+
+def closure(*modules: str) -> list[str]:
+    """`modules` and every lfpid module they import, directly or not, sorted."""
+    graph = import_graph()
+    seen: set[str] = set()
+    todo = list(modules)
+    while todo:
+        m = todo.pop()
+        if m in seen:
+            continue
+        if m not in graph:
+            raise KeyError(f"lfpid has no module {m!r}")
+        seen.add(m)
+        todo.extend(graph[m])
+    return sorted(seen)
+
+
+def code_key(*modules: str) -> str:
+    """Hash of the source (and data files) of `modules` and everything they import."""
+    h = hashlib.sha256()
+    for m in closure(*modules):
+        h.update(m.encode() + b"\0" + (PACKAGE_DIR / f"{m}.py").read_bytes())
+        for data in MODULE_DATA.get(m, ()):
+            h.update((PACKAGE_DIR / data).read_bytes())
+    return h.hexdigest()
+
+
+def content_key(*parts: Any) -> str:
+    """Hash of `parts`: bytes as they are, anything else by its repr (dicts of plain values,
+    tuples, numbers: reprs that are stable across runs)."""
+    h = hashlib.sha256()
+    for p in parts:
+        b = p if isinstance(p, bytes) else repr(p).encode()
+        h.update(hashlib.sha256(b).digest())
+    return h.hexdigest()
+
+
+def file_bytes(path: str | os.PathLike) -> bytes:
+    """A file's bytes for a key (a URDF, a policy), or its name when it is no file."""
+    return Path(path).read_bytes() if os.path.isfile(path) else str(path).encode()
+
+
+def load_fresh(path: str | os.PathLike, key: str, *needs: str | os.PathLike) -> dict | None:
+    """The record at `path` if it was stored with `key` and every file in `needs` exists, else None
+    (missing, corrupt, stale or incomplete: then the result is recomputed)."""
+    try:
+        rec = read_json(path)
+    except (FileNotFoundError, ValueError):
+        return None
+    if not isinstance(rec, dict) or rec.get("key") != key or not all(Path(p).is_file() for p in needs):
+        return None
+    return rec
+
+
+def store(path: str | os.PathLike, record: dict, key: str) -> dict:
+    """Write `record` with its `key` atomically; returns the record as stored."""
+    rec = {**record, "key": key}
+    write_json(path, rec)
+    return rec

@@ -1,0 +1,73 @@
+"""What a chapter notebook needs: its stage folder, its sizes, the banner, glue and the claims table."""
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from .artifacts import stage_dir, write_json
+from .config import Profile, load_profile
+
+
+@dataclass
+class Chapter:
+    """One chapter's stage: `sizes` are its profile's sizes (a frozen dataclass of `lfpid.config`,
+    None for a stage without any), `dir` its artifact folder."""
+
+    stage: str
+    profile: str
+    seed: int
+    artifacts: str
+    config: Profile = field(init=False)
+    dir: Path = field(init=False)
+
+    def __post_init__(self):
+        self.config = load_profile(self.profile)
+        self.dir = stage_dir(self.artifacts, self.profile, self.seed, self.stage)
+
+    @property
+    def sizes(self):
+        return self.config.stage(self.stage)
+
+    @property
+    def scheduler(self) -> str | None:
+        """The Dask scheduler the long stages run on, from LFPID_SCHEDULER (unset: local processes)."""
+        return os.environ.get("LFPID_SCHEDULER") or None
+
+    def upstream(self, stage: str) -> Path:
+        """The folder of an earlier stage's artifacts (same profile and seed)."""
+        return stage_dir(self.artifacts, self.profile, self.seed, stage)
+
+    def synthesised_robots(self) -> list[str]:
+        """The base robots whose variants chapter 02 wrote, in name order."""
+        syn = self.upstream("02_synthesis")
+        return [p.name for p in sorted(syn.iterdir()) if (p / "variants.json").exists()]
+
+    def banner(self) -> None:
+        """Show the line every chapter opens with: which profile and seed built it (displayed, so
+        that it shows wherever the call stands in its cell)."""
+        from IPython.display import Markdown, display
+
+        import lfpid
+        display(Markdown(f"> **Built with profile `{self.profile}`, seed `{self.seed}`** "
+                         f"(lfpid {lfpid.__version__}); sizes: `{self.sizes}`. "
+                         f"Re-run: `make book PROFILE={self.profile} SEED={self.seed}`."))
+
+    def summary(self, figures: dict) -> Path:
+        """Write this stage's key figures to summary.json (atomically)."""
+        return write_json(self.dir / "summary.json", {"stage": self.stage, "profile": self.profile,
+                                                        "seed": self.seed, **figures})
+
+    @staticmethod
+    def glue(name: str, value) -> None:
+        """Glue a number (use {glue:text}`name:.2f` in prose) or a figure; not displayed in place."""
+        from myst_nb import glue
+        glue(name, value, display=False)
+        if hasattr(value, "savefig"):
+            import matplotlib.pyplot as plt
+            plt.close(value)
+
+    def glue_all(self, values: dict) -> None:
+        """Glue every name -> value of `values`."""
+        for name, value in values.items():
+            self.glue(name, value)

@@ -1,0 +1,89 @@
+"""The meta-learning dataset (Sec 3.2.1): labelled robots as features, joint descriptors and targets.
+
+A labelled variant becomes a `Sample`: its 10-D features f, the per-joint descriptors the
+per-joint head reads, and its label theta as per-joint blocks (n, 330): each joint's 3 raw base
+gains, 3 scales and 3 x R x 4 consequents, the layout both heads predict.
+"""
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from .controller import N_RULES, Theta, param_dim
+from .errors import LfpidError
+from .robots import Robot, load_robot
+
+PER_JOINT = param_dim(1)    # 330 values per joint
+#: Per-joint descriptors of the "joint" head (robot-independent units).
+JOINT_DESCRIPTORS = ("revolute", "log10_inertia", "log10_effort", "damping", "friction", "chain_position",
+                     "log10_range")
+
+
+def joint_descriptors(robot: Robot) -> np.ndarray:
+    """(n, 7) per-joint descriptors in the order of `JOINT_DESCRIPTORS`."""
+    n = robot.n_dof
+    spans = np.array([j.span() for j in robot.joints])
+    return np.stack([robot.revolute.astype(float), np.log10(robot.inertia), np.log10(robot.effort),
+                     robot.damping, robot.friction, np.arange(n) / max(n - 1, 1),
+                     np.log10(spans[:, 1] - spans[:, 0])], axis=1)
+
+
+def to_blocks(theta: np.ndarray, n: int) -> np.ndarray:
+    """theta (330n,) -> per-joint blocks (n, 330): [kbar_p, kbar_i, kbar_d, s_e, s_de, s_I, c (3 x R x 4)]."""
+    th = Theta.unpack(theta, n)
+    return np.concatenate([th.k_raw.T, th.s, th.c.transpose(1, 0, 2, 3).reshape(n, -1)], axis=1)
+
+
+def from_blocks(blocks: np.ndarray) -> Theta:
+    """Inverse of `to_blocks`."""
+    n = blocks.shape[0]
+    return Theta(blocks[:, :3].T.copy(), blocks[:, 3:6].copy(),
+                 blocks[:, 6:].reshape(n, 3, N_RULES, 4).transpose(1, 0, 2, 3).copy())
+
+
+@dataclass
+class Sample:
+    """One labelled robot: features (10,), joint descriptors (n, 7), target blocks (n, 330), label error (deg)."""
+
+    id: str
+    base: str
+    features: np.ndarray
+    joints: np.ndarray
+    blocks: np.ndarray
+    error: float
+
+    @property
+    def n(self) -> int:
+        return self.blocks.shape[0]
+
+
+def load_dataset(folders: list[str | os.PathLike], variant_folders: list[str | os.PathLike] | None = None,
+                 ids: set[str] | None = None) -> list[Sample]:
+    """The labelled variants of `folders` (each written by `lfpid label`), optionally only `ids`.
+
+    `variant_folders` names where each folder's variants.json lies when the labels were written
+    elsewhere (`label_dataset(..., out=...)`, as the book does); by default, the folder itself.
+    """
+    from .labelling import read_labels
+    from .params import load_params
+    from .synthesis import read_variants
+    samples = []
+    for folder, vfolder in zip(folders, variant_folders or folders):
+        folder = Path(folder)
+        labels = read_labels(folder)
+        for v in read_variants(vfolder):
+            if ids is not None and v["id"] not in ids:
+                continue
+            if v["id"] not in labels:
+                raise LfpidError(f"{folder}: variant {v['id']} has no label")
+            robot = load_robot(v["urdf"])
+            theta = load_params(folder / labels[v["id"]]["params"], robot)
+            samples.append(Sample(v["id"], v.get("base", robot.name), robot.feature_vector(),
+                                  joint_descriptors(robot), to_blocks(theta.pack(), robot.n_dof),
+                                  float(labels[v["id"]]["rmse_deg"])))
+    if not samples:
+        raise LfpidError("no labelled variants found in " + ", ".join(map(str, folders)))
+    return samples

@@ -1,0 +1,118 @@
+"""Evaluation episodes of an LF-PID, fixed or adapted online by a policy, and their summaries.
+
+An episode runs on `lfpid/Adapt-v0` (`lfpid.adapt_env`), so a fixed theta and an adapted one meet
+the same reference, disturbance and closed loop. The summaries are the figures of Tables 2-4
+(Sec 3.4 metrics, in degrees over the revolute joints) with the diverged episodes counted.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .adapt_env import ACTION_LIMIT, AdaptEnv, reward_terms
+from .controller import Theta
+from .metrics import Metrics
+from .parallel import torch_threads
+from .robots import Robot
+from .scenarios import Scenario
+
+FIGURES = ("MAE", "RMSE", "Max", "Std")
+
+
+@dataclass
+class Episode:
+    """One evaluated episode: tracking metrics, return, the error trace (T, n) and the final theta."""
+
+    seed: int
+    metrics: Metrics
+    ret: float
+    errors: np.ndarray = field(repr=False)
+    theta: Theta = field(repr=False)
+    terms: tuple[float, float, float] = (math.nan,) * 3     #: mean reward penalties while stable
+
+
+def run_episode(env: AdaptEnv, seed: int, policy=None) -> Episode:
+    """One episode on the reference drawn from `seed`.
+
+    Parameters
+    ----------
+    env
+        The environment (its `theta0` is where the episode starts).
+    seed
+        The episode's seed: its reference, then its disturbance.
+    policy
+        An SB3 model acting deterministically; None keeps theta fixed (zero actions): the
+        Meta-LF-PID without RL.
+    """
+    with torch_threads(1):
+        obs, _ = env.reset(seed=seed)
+        zero = np.zeros(env.action_space.shape, np.float32)
+        ret, truncated, terms = 0.0, False, np.zeros(3)
+        while not truncated:
+            a = zero if policy is None else policy.predict(obs, deterministic=True)[0]
+            obs, r, _, truncated, _ = env.step(a)
+            ret += r
+            if env.diverged_at is None:
+                terms += reward_terms(env.e, env.qd, np.clip(np.asarray(a, float), -ACTION_LIMIT, ACTION_LIMIT))
+    m = env.metrics()
+    steps = m.steps if m.stable else env.diverged_at
+    return Episode(seed, m, ret, env.errors[:steps].copy(), env.theta, tuple(terms / max(steps, 1)))
+
+
+def evaluate(robot: str | Robot, theta: Theta, seeds: list[int], episode_steps: int, subset: str = "scales",
+             policy=None, scenario: Scenario | None = None) -> list[Episode]:
+    """Episodes on the reference (and disturbance) of each seed: fixed theta (policy None) or
+    adapted online by `policy`."""
+    env = AdaptEnv(robot, params=theta, subset=subset, episode_steps=episode_steps, scenario=scenario)
+    try:
+        return [run_episode(env, s, policy) for s in seeds]
+    finally:
+        env.close()
+
+
+def summary_row(episodes: list[Episode]) -> dict:
+    """Tables 2-3's figures over episodes: MAE, RMSE, Max, Std (deg, revolute joints), each the mean
+    over the stable episodes, and how many of them diverged."""
+    ok = [e.metrics for e in episodes if e.metrics.stable]
+    row = {k: float(np.mean([getattr(m, f"{k.lower()}_deg") for m in ok])) if ok else math.nan for k in FIGURES}
+    return {**row, "diverged": len(episodes) - len(ok)}
+
+
+def improvement(before: float, after: float) -> float:
+    """Relative improvement in percent of `before` (positive: `after` is lower)."""
+    return 100.0 * (before - after) / before
+
+
+def comparison(before: list[Episode], after: list[Episode]) -> dict[str, dict]:
+    """Table 2/3 of one platform: {"Meta-LF-PID": row, "Meta-LF-PID+RL": row, "improvement (%)": row}."""
+    b, a = summary_row(before), summary_row(after)
+    return {"Meta-LF-PID": b, "Meta-LF-PID+RL": a,
+            "improvement (%)": {**{k: improvement(b[k], a[k]) for k in FIGURES}, "diverged": math.nan}}
+
+
+def per_joint_mae(episodes: list[Episode]) -> np.ndarray:
+    """Per-joint MAE (n,) over the stable episodes, in each joint's unit (deg, or mm if prismatic)."""
+    ok = [e.metrics for e in episodes if e.metrics.stable]
+    if not ok:
+        return np.full(len(episodes[0].metrics.per_joint), math.nan)
+    return np.mean([[pj["mae"] for pj in m.per_joint] for m in ok], axis=0)
+
+
+def per_joint_rows(robot: Robot, before: list[Episode], after: list[Episode]) -> list[dict]:
+    """Table 4 for one platform: per joint, its unit and the MAE before and after RL."""
+    mb, ma = per_joint_mae(before), per_joint_mae(after)
+    return [{"platform": robot.name, "joint": j + 1, "name": joint.name, "unit": "deg" if joint.revolute else "mm",
+             "Meta-LF-PID": mb[j], "Meta-LF-PID+RL": ma[j], "improvement (%)": improvement(mb[j], ma[j])}
+            for j, joint in enumerate(robot.joints)]
+
+
+def mean_terms(episodes: list[Episode]) -> np.ndarray:
+    """The mean of each reward penalty per step over `episodes` (3,)."""
+    return np.mean([e.terms for e in episodes], axis=0)
+
+
+def revolute_errors_deg(episodes: list[Episode], robot: Robot) -> np.ndarray:
+    """The revolute joints' error traces of the stable episodes, degrees (episodes, T, n_revolute)."""
+    return np.degrees(np.stack([e.errors[:, robot.revolute] for e in episodes if e.metrics.stable]))

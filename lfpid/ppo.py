@@ -1,0 +1,297 @@
+"""PPO on `lfpid/Adapt-v0` (Sec 3.2.2, App A.2): configuration, training, model selection, Table D.1.
+
+Training is stable-baselines3's PPO with the paper's hyperparameters, plus the gradient norm
+before clipping in its log (`GradNormPPO`, for Fig 5's panel h). Model selection runs the
+deterministic policy on validation references only (`seeds.validation_seeds`), before every
+update and at the end, and keeps a deep copy of the best policy's state. Checkpoints, the
+progress bar and the monitor log are SB3's own. A finished run is stored with its key
+(`lfpid.cache`) and loaded instead of re-run.
+"""
+from __future__ import annotations
+
+import copy
+import math
+import os
+import time
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+import numpy as np
+
+from . import seeds
+from .adapt_env import EPISODE_STEPS, AdaptEnv, action_dim
+from .artifacts import jsonable
+from .cache import code_key, content_key, file_bytes, load_fresh, store
+from .controller import Theta
+from .errors import LfpidError
+from .evaluation import run_episode
+from .parallel import run_parallel, torch_threads
+from .robots import Robot, load_robot
+
+#: Most checkpoints written per run.
+CHECKPOINTS = 10
+
+
+@dataclass(frozen=True)
+class PPOConfig:
+    """PPO as App A.2 (Table A.2): the defaults are the paper's configuration."""
+
+    total_steps: int = 1_000_000
+    n_envs: int = 8
+    n_steps: int = 2048
+    batch_size: int = 256
+    n_epochs: int = 10
+    learning_rate: float = 1e-4
+    gamma: float = 0.99
+    gae_lambda: float = 0.95
+    ent_coef: float = 0.02
+    clip_range: float = 0.2
+    vf_coef: float = 0.5
+    max_grad_norm: float = 0.5
+    net_arch: tuple[int, ...] = (256, 256)
+    episode_steps: int = EPISODE_STEPS
+    validation_episodes: int = 2        #: 0: no model selection, the final policy is kept
+    seed: int = 0
+
+    @property
+    def rollout_steps(self) -> int:
+        """Environment steps per PPO update: n_envs x n_steps."""
+        return self.n_envs * self.n_steps
+
+    @property
+    def validation_seeds(self) -> list[int]:
+        return seeds.validation_seeds(self.validation_episodes)
+
+
+def _ppo_class():
+    from stable_baselines3 import PPO
+
+    class GradNormPPO(PPO):
+        """SB3's PPO that also logs `train/grad_norm`, the gradient norm before clipping, per update
+        (post-accumulate-grad hooks sum the squares during backward, before SB3 clips)."""
+
+        def train(self) -> None:
+            import torch
+            params = [p for p in self.policy.parameters() if p.requires_grad]
+            acc, norms = [0.0], []
+
+            def on_grad(p):
+                acc[0] += float(torch.sum(p.grad.detach() ** 2))
+
+            def on_step(*_):
+                norms.append(math.sqrt(acc[0]))
+                acc[0] = 0.0
+
+            hooks = [p.register_post_accumulate_grad_hook(on_grad) for p in params]
+            hooks.append(self.policy.optimizer.register_step_pre_hook(on_step))
+            try:
+                super().train()
+            finally:
+                for h in hooks:
+                    h.remove()
+            if norms:
+                self.logger.record("train/grad_norm", float(np.mean(norms)))
+
+    return GradNormPPO
+
+
+def make_vec_env(robot: Robot, theta: Theta, subset: str, config: PPOConfig, monitor: str | None = None):
+    """config.n_envs environments in one process (DummyVecEnv: on 2 cores, subprocesses cost more
+    in pickling than they gain), seeded from config.seed, with episode statistics (VecMonitor)."""
+    from stable_baselines3.common.vec_env import DummyVecEnv, VecMonitor
+    venv = DummyVecEnv([lambda: AdaptEnv(robot, params=theta, subset=subset, episode_steps=config.episode_steps)
+                        for _ in range(config.n_envs)])
+    venv.seed(config.seed)          # environment i: seed + i (`seeds.training_seeds`)
+    return VecMonitor(venv, filename=monitor, info_keywords=("diverged",))
+
+
+def _callbacks(val_env: AdaptEnv, config: PPOConfig, out: Path | None) -> list:
+    from stable_baselines3.common.callbacks import BaseCallback, CheckpointCallback
+
+    class Validation(BaseCallback):
+        """Before every rollout and at the end: the deterministic policy on the validation seeds.
+        The best by validation MAE is kept (saved to best_model.zip and as a deep state copy)."""
+
+        def __init__(self):
+            super().__init__()
+            self.history: list[dict] = []
+            self.best: dict | None = None
+            self.best_state = None
+
+        def _validate(self) -> None:
+            if not config.validation_seeds:           # no model selection: the final policy is kept
+                return
+            eps = [run_episode(val_env, s, self.model) for s in config.validation_seeds]
+            mae = float(np.mean([e.metrics.mae_deg if e.metrics.stable else math.inf for e in eps]))
+            row = {"timesteps": int(self.num_timesteps), "mae_deg": mae, "return": float(np.mean([e.ret for e in eps]))}
+            self.history.append(row)
+            self.logger.record("validation/mae_deg", mae)
+            self.logger.record("validation/return", row["return"])
+            if self.best is None or mae < self.best["mae_deg"]:
+                self.best = row
+                self.best_state = copy.deepcopy(self.model.policy.state_dict())
+                if out is not None:
+                    self.model.save(out / "best_model.zip")
+
+        def _on_rollout_start(self) -> None:
+            self._validate()
+
+        def _on_training_end(self) -> None:
+            self._validate()
+
+        def _on_step(self) -> bool:
+            return True
+
+    class Timing(BaseCallback):
+        """Wall time spent collecting rollouts vs updating the networks."""
+
+        def __init__(self):
+            super().__init__()
+            self.collect, self.update, self._mark = 0.0, 0.0, None
+
+        def _on_rollout_start(self) -> None:
+            now = time.perf_counter()
+            if self._mark is not None:
+                self.update += now - self._mark
+            self._mark = now
+
+        def _on_rollout_end(self) -> None:
+            now = time.perf_counter()
+            self.collect += now - self._mark
+            self._mark = now
+
+        def _on_training_end(self) -> None:
+            if self._mark is not None:
+                self.update += time.perf_counter() - self._mark
+
+        def _on_step(self) -> bool:
+            return True
+
+    callbacks = [Validation(), Timing()]
+    if out is not None:
+        updates = -(-config.total_steps // config.rollout_steps)
+        every = max(1, updates // CHECKPOINTS) * config.n_steps       # vector steps between checkpoints
+        callbacks.append(CheckpointCallback(every, str(out / "checkpoints")))
+    return callbacks
+
+
+@dataclass
+class Adaptation:
+    """A finished PPO run: the selected policy (best on validation), its record, and the folder."""
+
+    policy: object
+    record: dict
+    out: Path | None
+
+
+def run_key(robot: Robot, theta: Theta, subset: str, config: PPOConfig) -> str:
+    """Content key of a PPO run: the robot's URDF, theta, subset, config and the code (`lfpid.cache`)."""
+    return content_key(file_bytes(robot.urdf), np.ascontiguousarray(theta.pack()).tobytes(), subset,
+                       asdict(config), code_key("ppo"))
+
+
+def train_ppo(robot: str | Robot, theta: Theta, subset: str = "scales", config: PPOConfig = PPOConfig(),
+              out: str | os.PathLike | None = None, progress: bool = False, threads: int = 1) -> Adaptation:
+    """PPO on `lfpid/Adapt-v0` from `theta`, seeded by config.seed.
+
+    Parameters
+    ----------
+    robot, theta, subset
+        The platform, the initial LF-PID parameters and the adapted subset (`adapt_env.SUBSETS`).
+    config
+        The PPO configuration (the paper's by default).
+    out
+        A folder for progress.csv and TensorBoard events (the dashboard's source), monitor.csv
+        (every training episode), checkpoints/ (at most `CHECKPOINTS`), best_model.zip (the
+        selected policy) and result.json. A finished run there with the same key is loaded.
+    progress
+        Show SB3's progress bar.
+    threads
+        torch's threads for the run (`parallel.torch_threads`).
+
+    Returns
+    -------
+    Adaptation
+        The selected policy and the run's record (timesteps, fps, validation history, best).
+    """
+    robot = robot if isinstance(robot, Robot) else load_robot(robot)
+    action_dim(robot.n_dof, subset)
+    out = Path(out) if out is not None else None
+    key = run_key(robot, theta, subset, config)
+    PPO = _ppo_class()
+    if out is not None and (done := load_fresh(out / "result.json", key, out / "best_model.zip")) is not None:
+        return Adaptation(PPO.load(out / "best_model.zip", device="cpu"), done, out)
+    with torch_threads(threads):
+        return _train_ppo(robot, theta, subset, config, out, progress, key, PPO)
+
+
+def _train_ppo(robot, theta, subset, config, out, progress, key, PPO) -> Adaptation:
+    from stable_baselines3.common.logger import configure
+    if out is not None:
+        out.mkdir(parents=True, exist_ok=True)
+    venv = make_vec_env(robot, theta, subset, config, monitor=str(out / "monitor.csv") if out else None)
+    val_env = AdaptEnv(robot, params=theta, subset=subset, episode_steps=config.episode_steps)
+    arch = list(config.net_arch)
+    model = PPO("MlpPolicy", venv, learning_rate=config.learning_rate, n_steps=config.n_steps,
+                batch_size=config.batch_size, n_epochs=config.n_epochs, gamma=config.gamma,
+                gae_lambda=config.gae_lambda, clip_range=config.clip_range, ent_coef=config.ent_coef,
+                vf_coef=config.vf_coef, max_grad_norm=config.max_grad_norm, seed=config.seed, device="cpu",
+                policy_kwargs={"net_arch": {"pi": arch, "vf": arch}})
+    model.set_logger(configure(str(out) if out else None, ["csv", "tensorboard"] if out else []))
+    callbacks = _callbacks(val_env, config, out)
+    validation, timing = callbacks[:2]
+    t0 = time.perf_counter()
+    try:
+        model.learn(config.total_steps, callback=callbacks, progress_bar=progress)
+    finally:
+        venv.close()
+        val_env.close()
+    seconds = time.perf_counter() - t0
+    if validation.best_state is not None:
+        model.policy.load_state_dict(validation.best_state)
+    record = jsonable({"robot": robot.name, "subset": subset, "config": asdict(config),
+                       "timesteps": int(model.num_timesteps), "seconds": seconds, "fps": model.num_timesteps / seconds,
+                       "collect_seconds": timing.collect, "update_seconds": timing.update,
+                       "validation": validation.history, "best": validation.best})
+    if out is not None:
+        model.save(out / "best_model.zip")
+        record = store(out / "result.json", record, key)      # written last: marks the run finished
+    else:
+        record = {**record, "key": key}
+    return Adaptation(model, record, out)
+
+
+def train_runs(jobs: list[dict], workers: int = 1, scheduler: str | None = None, progress: bool = True) -> list[dict]:
+    """Several `train_ppo` runs (keyword dicts, each with its own `out`) through the parallel layer,
+    one torch thread each; returns their records in job order. Finished runs are not redone."""
+    for job in jobs:
+        if "out" not in job:
+            raise LfpidError("every PPO job needs its own out folder")
+    index = {str(Path(j["out"])): k for k, j in enumerate(jobs)}
+    records: list[dict | None] = [None] * len(jobs)
+    for rec, out in run_parallel(_train_with_out, [{"job": j} for j in jobs], workers, scheduler, progress,
+                                 desc="PPO runs"):
+        records[index[out]] = rec
+    return records
+
+
+def _train_with_out(job: dict) -> tuple[dict, str]:
+    return train_ppo(**job).record, str(Path(job["out"]))
+
+
+def training_divergence(out: str | os.PathLike, tail: float = 0.1, per_step_floor: float = -0.1,
+                        share: float = 0.2) -> dict:
+    """The divergence criterion of Table D.1 on a run's training episodes (SB3's monitor log).
+
+    The paper: "episode reward < -200 for > 20 % of the final 100k steps" of 1M, with 2000-step
+    episodes. Scaled to any budget and episode length: over the episodes that end in the final
+    `tail` of training, the share whose mean reward per step is below -0.1 (= -200 / 2000); the run
+    diverged if that share exceeds `share`. Also counts episodes that went unstable.
+    """
+    from stable_baselines3.common.monitor import load_results
+    df = load_results(str(out))
+    end = df["l"].cumsum()        # steps of all finished episodes, in the order they ended
+    last = df[end > (1.0 - tail) * end.iloc[-1]] if len(df) else df
+    low = float((last["r"] / last["l"] < per_step_floor).mean()) if len(last) else math.nan
+    return {"episodes": len(df), "tail_episodes": len(last), "low_reward_share": low,
+            "diverged": bool(low > share), "unstable_episodes": int(df["diverged"].astype(bool).sum())}

@@ -1,0 +1,116 @@
+"""The robustness sweep of Sec 4.4.2: every controller, scenario and evaluation seed, resumable.
+
+A sweep is a list of cells {robot, scenario, seed}. A cell runs every controller of its robot on
+the cell's episodes (`seeds.sweep_episode_seed`: the same references and disturbances for every
+controller and, references, for every scenario) in one environment. Cells run through the
+parallel layer; each finished cell is stored atomically with its key (controllers, sizes, code)
+and is not redone.
+"""
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from . import seeds
+from .adapt_env import AdaptEnv
+from .artifacts import jsonable
+from .cache import code_key, content_key, load_fresh, store
+from .controller import Theta
+from .evaluation import run_episode
+from .parallel import run_parallel
+from .robots import load_robot
+from .scenarios import Scenario
+
+#: The figures kept per episode.
+EPISODE_FIGURES = ("mae_deg", "rmse_deg", "max_deg", "std_deg", "stable")
+
+
+@dataclass(frozen=True)
+class ControllerSpec:
+    """A controller of the sweep: an LF-PID theta (plain PID gains enter as the exact reduction,
+    `Theta.of_pid`), adapted online by the SB3 policy at `policy` (a .zip) if given."""
+
+    name: str
+    theta: np.ndarray                     #: packed theta (330n,)
+    policy: str | None = None
+
+
+def sweep_cell(robot: str, controllers: list[ControllerSpec], scenario: str, seed: int, episodes: int,
+               steps: int) -> dict:
+    """Every controller on the `episodes` episodes of (`scenario`, `seed`): per episode the Sec 3.4
+    metrics and the per-joint MAE, and the cell's own wall `seconds` on its core (so that a resumed
+    sweep still knows its throughput). Returns a JSON-ready record."""
+    from stable_baselines3 import PPO
+    t0 = time.perf_counter()
+    r = load_robot(robot)
+    out = {"robot": r.name, "urdf": r.urdf, "scenario": scenario, "seed": seed, "episodes": {}}
+    episode_seeds = [seeds.sweep_episode_seed(seed, e) for e in range(episodes)]
+    # one environment (one URDF load) for every controller: each episode starts from theta0
+    env = AdaptEnv(r, params=Theta.unpack(controllers[0].theta, r.n_dof), episode_steps=steps,
+                   scenario=Scenario(scenario))
+    try:
+        for spec in controllers:
+            env.theta0 = Theta.unpack(spec.theta, r.n_dof)
+            policy = PPO.load(spec.policy, device="cpu") if spec.policy else None
+            out["episodes"][spec.name] = [{"seed": e.seed, **{k: getattr(e.metrics, k) for k in EPISODE_FIGURES},
+                                           "per_joint_mae": [pj["mae"] for pj in e.metrics.per_joint]}
+                                          for e in (run_episode(env, s, policy) for s in episode_seeds)]
+    finally:
+        env.close()
+    out["seconds"] = time.perf_counter() - t0
+    return jsonable(out)
+
+
+def cell_key(cell: dict, controllers: list[ControllerSpec], episodes: int, steps: int) -> str:
+    """Content key of one cell: robot, scenario, seed, sizes, every controller (theta and policy
+    file) and the code (`lfpid.cache`)."""
+    parts = [(cell["robot"], cell["scenario"], cell["seed"], episodes, steps)]
+    for spec in controllers:
+        parts += [spec.name, np.ascontiguousarray(spec.theta).tobytes(),
+                  Path(spec.policy).read_bytes() if spec.policy else b""]
+    return content_key(*parts, code_key("robustness"))
+
+
+def cell_path(out: str | Path, cell: dict) -> Path:
+    return Path(out) / "cells" / f"{Path(cell['robot']).stem}-{cell['scenario']}-{cell['seed']}.json"
+
+
+def sweep(cells: list[dict], controllers: dict[str, list[ControllerSpec]], out, episodes: int, steps: int,
+          workers: int = 1, scheduler: str | None = None, progress: bool = True) -> list[dict]:
+    """Run `sweep_cell` for every cell {robot, scenario, seed} (controllers by robot) through the
+    parallel layer.
+
+    Parameters
+    ----------
+    cells
+        {robot, scenario, seed} dicts; robot is a name or URDF, a key of `controllers`.
+    controllers
+        The controllers of each robot.
+    out
+        Folder of the stored cells (out/cells/).
+    episodes, steps
+        Episodes per cell and control periods per episode.
+    workers, scheduler
+        Local processes, or a Dask scheduler address.
+
+    Returns
+    -------
+    list of dict
+        Every cell's record, in the order of `cells`, with its `key`.
+    """
+    keys = [cell_key(c, controllers[c["robot"]], episodes, steps) for c in cells]
+    done = {i: rec for i, c in enumerate(cells) if (rec := load_fresh(cell_path(out, c), keys[i])) is not None}
+    tasks = [{"index": i, "robot": cells[i]["robot"], "controllers": controllers[cells[i]["robot"]],
+              "scenario": cells[i]["scenario"], "seed": cells[i]["seed"], "episodes": episodes, "steps": steps}
+             for i in range(len(cells)) if i not in done]
+    for i, rec in run_parallel(_indexed_cell, tasks, workers, scheduler, progress, desc="sweep",
+                               total=len(cells), initial=len(done)):
+        done[i] = store(cell_path(out, cells[i]), rec, keys[i])
+    return [done[i] for i in range(len(cells))]
+
+
+def _indexed_cell(index: int, **task) -> tuple[int, dict]:
+    return index, sweep_cell(**task)
