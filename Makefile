@@ -7,7 +7,7 @@ VENV := .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
 
-.PHONY: setup book notebooks html test unit reader lock clean
+.PHONY: setup book notebooks html test lint unit reader lock clean
 
 setup: $(STAMP)
 
@@ -27,10 +27,14 @@ html: setup
 book: notebooks
 	$(MAKE) html
 
+# ruff with stable-baselines3's rule set and a complexity cap (pyproject.toml)
+lint: setup
+	$(VENV)/bin/ruff check lfpid tests notebooks reader
+
 unit: setup
 	$(PY) -m pytest tests
 
-test: unit
+test: lint unit
 	$(MAKE) book PROFILE=smoke SEED=0
 	$(MAKE) reader
 

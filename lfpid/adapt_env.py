@@ -27,6 +27,7 @@ from __future__ import annotations
 import contextlib
 import math
 import os
+from typing import ClassVar
 
 import gymnasium as gym
 import numpy as np
@@ -113,7 +114,7 @@ class AdaptEnv(gym.Env):
     `theta0` is the theta every episode starts from; replacing it takes effect at the next reset.
     """
 
-    metadata = {"render_modes": []}
+    metadata: ClassVar[dict] = {"render_modes": []}
 
     def __init__(self, robot: str | Robot = "franka", params: Theta | str | None = None, model=None,
                  subset: str = "scales", episode_steps: int = EPISODE_STEPS, scenario: Scenario | None = None):

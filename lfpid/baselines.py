@@ -124,6 +124,21 @@ def ziegler_nichols(robot: Robot, seed: int = 0, check_steps: int = 2400, checks
     last rule's loop is slowed down: its bandwidth is scaled by c = 1/2, 1/4, ...
     (`controller.bandwidth_scaled`) until the runs are stable (`backoff` = c). The check references
     come from their own stream (`seeds.zn_check`), so no evaluation reuses them.
+
+    Parameters
+    ----------
+    robot
+        The robot to tune.
+    seed
+        The pipeline seed of the check references.
+    check_steps, checks
+        Control periods per check run and the number of check runs.
+
+    Returns
+    -------
+    ZNResult
+        Physical gains (3, n), K_u (n,), T_u (n,) in s, the rule used, the back-off, whether the
+        checks passed, and the control periods simulated.
     """
     n = robot.n_dof
     ku, tu = np.empty(n), np.empty(n)

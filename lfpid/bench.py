@@ -86,7 +86,8 @@ def labelling_speedup(robot: str = "kuka", variants: int = 4, seed: int = 0, bud
             "labelling_per_variant_slowdown_2_workers": cpu[2] / cpu[1]}
 
 
-def meta_cost(datasets: list[str], variants: list[str] | None = None, robots: tuple[str, ...] = ("franka", "kuka", "laikago"), seed: int = 0) -> dict:
+def meta_cost(datasets: list[str], variants: list[str] | None = None,
+              robots: tuple[str, ...] = ("franka", "kuka", "laikago"), seed: int = 0) -> dict:
     """Train the per-joint meta-network on `datasets` (as `lfpid meta-train`, 500 epochs at most with
     early stopping) and time it, then the inference latency per robot (`MetaModel.latency_us`).
     `variants` names each dataset's variants folder when the labels were written elsewhere."""

@@ -11,7 +11,7 @@ from __future__ import annotations
 import ast
 import hashlib
 import os
-from functools import lru_cache
+from functools import cache
 from pathlib import Path
 from typing import Any
 
@@ -46,7 +46,7 @@ def imported_modules(source: str, name: str = "") -> set[str]:
     return {m for m in out if (PACKAGE_DIR / f"{m}.py").is_file() and m != name}
 
 
-@lru_cache(maxsize=None)
+@cache
 def import_graph() -> dict[str, frozenset[str]]:
     """Module -> the lfpid modules it imports, for every module of the package."""
     return {p.stem: frozenset(imported_modules(p.read_text(), p.stem)) for p in sorted(PACKAGE_DIR.glob("*.py"))}

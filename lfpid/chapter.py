@@ -61,7 +61,10 @@ class Chapter:
     @staticmethod
     def glue(name: str, value) -> None:
         """Glue a number (use {glue:text}`name:.2f` in prose) or a figure; not displayed in place."""
+        import numpy as np
         from myst_nb import glue
+        if isinstance(value, np.generic):       # numpy 2 scalars repr as np.float64(...), which glue cannot format
+            value = value.item()
         glue(name, value, display=False)
         if hasattr(value, "savefig"):
             import matplotlib.pyplot as plt

@@ -6,8 +6,6 @@ from pathlib import Path
 
 import yaml
 
-from .config import Profile
-
 CLAIMS_FILE = Path(__file__).with_name("paper_claims.yaml")
 
 
@@ -32,6 +30,21 @@ def rounded(value, digits: int = 3):
     if isinstance(value, (list, tuple)):
         return [rounded(v, digits) for v in value]
     return value
+
+
+def claims_table(measured: dict, ledger_rows: list[dict] | None = None):
+    """The claims table a chapter shows: per claim id, what the paper claims, its value, and the
+    measured value (floats rounded); with `ledger_rows` (from `ledger`), also the verdict, its
+    note and the chapter. A pandas DataFrame indexed by id."""
+    import pandas as pd
+    claims = paper_claims()
+    if ledger_rows is None:
+        rows = [{"id": cid, "what": claims[cid]["what"], "paper": str(claims[cid]["paper"]),
+                 "measured": str(rounded(value))} for cid, value in measured.items()]
+    else:
+        rows = [{"id": r["id"], "what": r["what"], "paper": str(r["paper"]), "measured": str(rounded(r["measured"])),
+                 "verdict": r["verdict"], "note": r["note"], "chapter": r["where"]["book"]} for r in ledger_rows]
+    return pd.DataFrame(rows).set_index("id")
 
 
 # ---- the claims ledger ------------------------------------------------------------------------
@@ -167,31 +180,3 @@ def ledger(measured: dict[str, tuple[object, str]]) -> list[dict]:
         rows.append({"id": cid, "what": c["what"], "paper": c["paper"], "measured": value, "verdict": verdict,
                      "note": note, "where": {"paper": c["where"], "book": chapter}})
     return rows
-
-
-# ---- the cost of the paper profile ------------------------------------------------------------
-def paper_projection(labelling: dict, ppo: dict, robustness: dict, paper_sizes: Profile, cores: int = 2) -> list[dict]:
-    """Hours the paper profile would take on `cores` cores, per long stage, from the throughputs
-    measured at another profile: the summaries of chapters 03 (labelling: steps/s per worker),
-    06 (PPO: environment steps/s of each platform run) and 07 (the sweep's own projection).
-    Each stage splits into independent units (labels, PPO runs, sweep cells), assumed to keep
-    every core busy. Returns rows {stage, size, throughput, hours}."""
-    pl = paper_sizes.labelling.budget
-    evals = pl.evals
-    variants = len(paper_sizes.synthesis.robots) * (paper_sizes.synthesis.count + 1)
-    rate = labelling["steps_per_s_per_worker"]
-    pa = paper_sizes.ppo_adaptation
-    fps = sum(v["fps"] for k, v in ppo["runs"].items() if k.startswith("main/")) / len(pa.robots)
-    ppo_steps = len(pa.robots) * pa.total_steps + pa.scratch_steps + 3 * len(pa.ablation_seeds) * pa.ablation_steps
-    rob = paper_sizes.robustness
-    sweep = robustness["sweep"]
-    return [
-        {"stage": "labelling", "size": f"{variants} variants x {evals} evaluations x {pl.steps} steps",
-         "throughput": f"{rate:.0f} steps/s per worker", "hours": variants * evals * pl.steps / rate / cores / 3600},
-        {"stage": "PPO", "size": f"{ppo_steps:,} environment steps", "throughput": f"{fps:.0f} steps/s per run",
-         "hours": ppo_steps / (fps * cores) / 3600},
-        {"stage": "robustness sweep", "size": f"{rob.seeds} seeds x 5 scenarios x {rob.episodes} episodes x "
-                                              f"{rob.steps:,} steps x 4 controllers",
-         "throughput": f"{sweep['steps_per_second_per_core']:.0f} steps/s per core",
-         "hours": sweep["paper_projected_hours_2_cores"] * 2 / cores},
-    ]

@@ -1,4 +1,6 @@
-"""The `lfpid` command: info, evaluate, synthesize, label, meta-train, tune, bench. Bad input: one line on stderr, exit code 2."""
+"""The `lfpid` command: info, evaluate, synthesize, label, meta-train, tune, bench.
+
+Bad input: one line on stderr, exit code 2."""
 from __future__ import annotations
 
 import argparse
@@ -194,7 +196,8 @@ def cmd_tune(args) -> dict:
     # a params file is static: it holds the scales the policy reaches on a validation episode
     env = AdaptEnv(robot, params=theta, episode_steps=config.episode_steps)
     try:
-        zero_shot, final = run_episode(env, config.validation_seeds[0]), run_episode(env, config.validation_seeds[0], adapted.policy)
+        val_seed = config.validation_seeds[0]
+        zero_shot, final = run_episode(env, val_seed), run_episode(env, val_seed, adapted.policy)
     finally:
         env.close()
     save_params(args.out, robot, final.theta, policy=str(run_dir / "best_model.zip"),

@@ -177,7 +177,6 @@ def _step(e, de, integ, dfilt, kbar, s, cons, centres, inv_w, effort, beta, dt, 
     sum_r w_r (a_r . x + b_r) = (sum_r w_r a_r) . x + sum_r w_r b_r.
     """
     nb, n = e.shape
-    nr = cons.shape[2]
     mu = np.empty((3, 3))
     x = np.empty(3)
     acc = np.empty(12)

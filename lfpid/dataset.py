@@ -66,6 +66,16 @@ def load_dataset(folders: list[str | os.PathLike], variant_folders: list[str | o
 
     `variant_folders` names where each folder's variants.json lies when the labels were written
     elsewhere (`label_dataset(..., out=...)`, as the book does); by default, the folder itself.
+
+    Returns
+    -------
+    list of Sample
+        Features (10,), joint descriptors (n, 7), target blocks (n, 330) and the label error (deg).
+
+    Raises
+    ------
+    LfpidError
+        A variant without a label, or no labelled variant at all.
     """
     from .labelling import read_labels
     from .params import load_params

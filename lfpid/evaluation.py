@@ -64,7 +64,25 @@ def run_episode(env: AdaptEnv, seed: int, policy=None) -> Episode:
 def evaluate(robot: str | Robot, theta: Theta, seeds: list[int], episode_steps: int, subset: str = "scales",
              policy=None, scenario: Scenario | None = None) -> list[Episode]:
     """Episodes on the reference (and disturbance) of each seed: fixed theta (policy None) or
-    adapted online by `policy`."""
+    adapted online by `policy`.
+
+    Parameters
+    ----------
+    robot, theta
+        The platform and the LF-PID parameters every episode starts from.
+    seeds
+        One episode per seed (its reference, then its disturbance).
+    episode_steps
+        Control periods per episode.
+    subset, policy
+        The adapted subset and the SB3 policy adapting it (None: theta stays fixed).
+    scenario
+        A disturbance scenario drawn per episode, or None.
+
+    Returns
+    -------
+    list of Episode
+    """
     env = AdaptEnv(robot, params=theta, subset=subset, episode_steps=episode_steps, scenario=scenario)
     try:
         return [run_episode(env, s, policy) for s in seeds]

@@ -115,7 +115,11 @@ class Objective:
 
 
 def label_variant(variant_id: str, urdf: str, budget: Budget, seed: int) -> dict:
-    """Label one variant: seeded DE over the subspace, then Nelder-Mead as DE's polish."""
+    """Label one variant: seeded DE over the subspace, then Nelder-Mead as DE's polish.
+
+    Returns a record: id, z (9,), theta (330n,), rmse_deg (the stored label's RMSE, deg), stable,
+    evals, sim_steps, seconds, history (best-so-far objective per evaluation), and the robot's
+    n_dof, name, URDF and joint names."""
     t0 = time.perf_counter()
     robot = load_robot(urdf)
     ref = labelling_reference(robot, seed, variant_id)
@@ -170,7 +174,28 @@ def label_dataset(folder: str | os.PathLike, budget: Budget, seed: int = 0, work
 
     Variants run in parallel through joblib on `workers` local processes, or on the Dask cluster
     at `scheduler`. Each label is written atomically as it arrives; a variant whose label exists
-    with the same key (variant, budget, seed, code) is not redone, so an interrupted run resumes.
+    with the same key (variant, budget, seed, code: `label_key`) is not redone, so an interrupted
+    run resumes.
+
+    Parameters
+    ----------
+    folder
+        A folder written by `synthesis.synthesize` (its variants.json).
+    budget
+        DE population and generations, Nelder-Mead evaluations, control periods per run.
+    seed
+        The pipeline seed (references and search streams of `lfpid.seeds`).
+    workers, scheduler
+        Local processes, or a Dask scheduler address.
+    progress
+        Show a progress bar.
+    out
+        Where the labels go (default: `folder`).
+
+    Returns
+    -------
+    dict
+        Per variant id: params (relative path), rmse_deg, evals, sim_steps, seconds, stable.
     """
     from .parallel import run_parallel
 
@@ -198,6 +223,28 @@ def read_labels(folder: str | os.PathLike) -> dict:
     except FileNotFoundError:
         raise LfpidError(f"{folder} holds no labels.json (write it with lfpid label)") from None
     return {vid: read_json(folder / "labels" / f"{vid}.json") for vid in index}
+
+
+def label_cost(records: list[dict], evals: int) -> dict:
+    """What labelling `records` (label records: seconds, evals, sim_steps, as each worker timed
+    them) cost: seconds, evaluations and simulated steps per variant, simulated steps per second
+    per worker, and the seconds per variant scaled to `evals` evaluations (the paper's budget)."""
+    seconds = np.array([r["seconds"] for r in records], float)
+    n_evals = np.array([r["evals"] for r in records], float)
+    steps = np.array([r["sim_steps"] for r in records], float)
+    return {"seconds_per_variant": float(seconds.mean()), "evals_per_variant": float(n_evals.mean()),
+            "sim_steps_per_variant": float(steps.mean()), "steps_per_s_per_worker": float(steps.sum() / seconds.sum()),
+            f"seconds_at_{evals}_evals": float((seconds / n_evals).mean() * evals)}
+
+
+def labelled_variants(variant_folders: list[str | os.PathLike], label_folders: list[str | os.PathLike]) -> list[dict]:
+    """Every variant entry of `variant_folders` (variants.json) with its label error `rmse_deg`
+    from the matching folder of `label_folders`."""
+    out = []
+    for vfolder, lfolder in zip(variant_folders, label_folders):
+        labels = read_labels(lfolder)
+        out += [dict(v, rmse_deg=labels[v["id"]]["rmse_deg"]) for v in read_variants(vfolder)]
+    return out
 
 
 def audit_label(variant_id: str, urdf: str, theta: list[float], seed: int, steps: int,
@@ -228,3 +275,20 @@ def audit_label(variant_id: str, urdf: str, theta: list[float], seed: int, steps
             "perturbed_min": float(perturbed.min()) if perturbed.size else math.nan,
             "perturbed_median": float(np.median(perturbed)) if perturbed.size else math.nan,
             "improving_share": float(np.mean(perturbed < own)) if perturbed.size else math.nan}
+
+
+def audit_dataset(variant_folders: list[str | os.PathLike], label_folders: list[str | os.PathLike], per_robot: int,
+                  seed: int, steps: int, perturbations: int, workers: int = 1, scheduler: str | None = None) -> list[dict]:
+    """`audit_label` for the first `per_robot` variants of each folder, through the parallel layer;
+    the records in folder and variant order."""
+    from .parallel import run_parallel
+    from .params import load_params
+    tasks = []
+    for vfolder, lfolder in zip(variant_folders, label_folders):
+        labels = read_labels(lfolder)
+        for v in read_variants(vfolder)[:per_robot]:
+            theta = load_params(Path(lfolder) / labels[v["id"]]["params"]).pack()
+            tasks.append({"variant_id": v["id"], "urdf": v["urdf"], "theta": theta.tolist(), "seed": seed,
+                          "steps": steps, "perturbations": perturbations})
+    done = {r["id"]: r for r in run_parallel(audit_label, tasks, workers, scheduler, progress=False)}
+    return [done[t["variant_id"]] for t in tasks]

@@ -19,7 +19,7 @@ import copy
 import math
 import os
 import time
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
@@ -260,7 +260,7 @@ class MetaModel:
 def split(samples: list[Sample], fraction: float, seed: int) -> tuple[list[Sample], list[Sample]]:
     """A random train/validation split (the paper's: 20 %, seed 42)."""
     order = seeds.meta_split(seed).permutation(len(samples))
-    n_val = int(round(fraction * len(samples))) if len(samples) > 1 else 0
+    n_val = round(fraction * len(samples)) if len(samples) > 1 else 0
     val = set(order[:n_val].tolist())
     return [s for i, s in enumerate(samples) if i not in val], [s for i, s in enumerate(samples) if i in val]
 
@@ -294,6 +294,21 @@ def train(samples: list[Sample], config: TrainConfig = TrainConfig(), val: list[
     Early stopping: training stops `patience` epochs after the best validation loss, and the
     weights of that best epoch (a deep copy) are restored. Seeded: same data and config, same model.
     torch runs on one thread (`torch_threads`): the batches are tiny.
+
+    Parameters
+    ----------
+    samples
+        The labelled robots (`dataset.load_dataset`).
+    config
+        Head, optimiser, epochs, patience, split and seeds (App A.1's defaults).
+    val
+        Validation samples; None splits `samples` by `config`.
+
+    Returns
+    -------
+    MetaModel
+        The network with its normaliser; `history` holds the loss curves, the best epoch, the
+        train / validation NMAE and ids, and the training seconds.
     """
     with torch_threads(1):
         return _train(samples, config, val)
@@ -318,9 +333,9 @@ def _train(samples: list[Sample], config: TrainConfig, val: list[Sample] | None)
     for epoch in range(config.epochs):
         net.train()
         batches = []
-        for n, (f, d, t, w) in train_groups.items():
-            perm = torch.randperm(len(w), generator=gen)
-            batches += [(n, perm[i:i + config.batch]) for i in range(0, len(w), config.batch)]
+        for n, group in train_groups.items():
+            perm = torch.randperm(len(group[3]), generator=gen)
+            batches += [(n, perm[i:i + config.batch]) for i in range(0, len(perm), config.batch)]
         for k in torch.randperm(len(batches), generator=gen).tolist():
             n, idx = batches[k]
             f, d, t, w = (x[idx] for x in train_groups[n])
@@ -347,3 +362,39 @@ def _train(samples: list[Sample], config: TrainConfig, val: list[Sample] | None)
     model.history["train_ids"] = [s.id for s in samples]
     model.history["val_ids"] = [s.id for s in val]
     return model
+
+
+def nmae_by_robot(model: MetaModel, samples: list[Sample]) -> dict[tuple[str, str], float]:
+    """The model's NMAE (%) per base robot on its training and validation samples (Table E.1):
+    (robot, "train" | "val") -> NMAE, NaN where a split holds no sample of that robot."""
+    by_id = {s.id: s for s in samples}
+    out = {}
+    for part in ("train", "val"):
+        mine = [by_id[i] for i in model.history[f"{part}_ids"]]
+        for r in sorted({s.base for s in samples}):
+            sel = [s for s in mine if s.base == r]
+            out[(r, part)] = model.nmae(sel) if sel else math.nan
+    return out
+
+
+def leave_one_platform_out(samples: list[Sample], config: TrainConfig) -> dict[str, MetaModel]:
+    """Per base robot, a model trained without any of its variants (its own random split of the rest)."""
+    return {r: train([s for s in samples if s.base != r], config) for r in sorted({s.base for s in samples})}
+
+
+#: The ablations of Table 5 and App E.3 (`ablations`).
+ABLATIONS = ("augmented (all variants)", "base robots only", "[Kbar, s] only", "low-rank consequents (rank 4)")
+
+
+def ablations(samples: list[Sample], full: MetaModel, config: TrainConfig) -> dict[str, MetaModel]:
+    """Table 5 and App E.3 on the validation robots of `full` (the augmented per-joint model):
+    trained on the base robots alone (no augmentation), on [Kbar, s] only (consequents at the
+    training mean), and with rank-4 consequents; all validated on the same robots."""
+    val_ids = set(full.history["val_ids"])
+    val = [s for s in samples if s.id in val_ids]
+    rest = [s for s in samples if s.id not in val_ids]
+    base = [s for s in rest if s.id.endswith("-base")] or rest[:1]
+    return {ABLATIONS[0]: full,
+            ABLATIONS[1]: train(base, replace(config, head="joint"), val=val),
+            ABLATIONS[2]: train(rest, replace(config, head="joint", targets="gains_scales"), val=val),
+            ABLATIONS[3]: train(rest, replace(config, head="joint", rank=4), val=val)}

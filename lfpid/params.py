@@ -36,7 +36,18 @@ def write_params(path: str | os.PathLike, robot: str, urdf: str, joints: list[st
 
 
 def load_params(path: str | os.PathLike, robot: Robot | None = None) -> Theta:
-    """Read and validate a params file; with `robot`, also check that it fits that robot's DOF count."""
+    """Read and validate a params file; with `robot`, also check that it fits that robot's DOF count.
+
+    Returns
+    -------
+    Theta
+        The raw gains (3, n), scales (n, 3) and consequents (3, n, R, 4).
+
+    Raises
+    ------
+    LfpidError
+        A missing, malformed or non-finite file, or one for another DOF count.
+    """
     try:
         with open(path) as fh:
             doc = json.load(fh)

@@ -1,10 +1,15 @@
 """Figures of the book. Each function returns a matplotlib Figure and draws only what it is given."""
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import matplotlib.pyplot as plt
 import numpy as np
 
 from .controller import PARTITION, Controller, Partition, Theta
+
+if TYPE_CHECKING:
+    import pandas as pd
 
 INPUT_LABELS = (r"$s_e e / e_{ref}$", r"$s_{\dot e} \dot e / \dot e_{ref}$", r"$s_I \int e / I_{ref}$")
 MF_LABELS = ("N", "Z", "P")
@@ -175,7 +180,7 @@ DASHBOARD = (("(a) episode reward", "rollout/ep_rew_mean"), ("(b) value loss", "
              ("(g) learning rate", "train/learning_rate"), ("(h) gradient norm (before clipping)", "train/grad_norm"))
 
 
-def ppo_dashboard(logs: dict[str, "pd.DataFrame"]) -> plt.Figure:
+def ppo_dashboard(logs: dict[str, pd.DataFrame]) -> plt.Figure:
     """Fig 5's eight panels from SB3 progress logs (one DataFrame per run), against timesteps.
     SB3 logs the entropy *loss*, minus the policy's entropy; panel (d) shows the entropy itself."""
     fig, axes = plt.subplots(2, 4, figsize=(13, 5.4))
@@ -241,7 +246,7 @@ def ceiling(baseline: dict[str, np.ndarray], gain: dict[str, np.ndarray]) -> plt
     return fig
 
 
-def robustness_panels(rep: "pd.DataFrame", per_seed: "pd.DataFrame", rep_seed: int) -> plt.Figure:
+def robustness_panels(rep: pd.DataFrame, per_seed: pd.DataFrame, rep_seed: int) -> plt.Figure:
     """Fig 4: (a) MAE by scenario, Meta vs Meta+RL, representative seed; (b) improvement by scenario
     there; (c) distribution over seeds of the average improvement, representative seed marked;
     (d) per-scenario improvement over all seeds. `rep`: rows scenarios, columns "Meta-LF-PID",

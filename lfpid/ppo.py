@@ -17,6 +17,12 @@ from dataclasses import asdict, dataclass
 from pathlib import Path
 
 import numpy as np
+import torch
+from stable_baselines3 import PPO
+from stable_baselines3.common.callbacks import BaseCallback, CheckpointCallback
+from stable_baselines3.common.logger import configure
+from stable_baselines3.common.monitor import load_results
+from stable_baselines3.common.vec_env import DummyVecEnv, VecMonitor
 
 from . import seeds
 from .adapt_env import EPISODE_STEPS, AdaptEnv, action_dim
@@ -63,116 +69,108 @@ class PPOConfig:
         return seeds.validation_seeds(self.validation_episodes)
 
 
-def _ppo_class():
-    from stable_baselines3 import PPO
+class GradNormPPO(PPO):
+    """SB3's PPO that also logs `train/grad_norm`, the gradient norm before clipping, per update
+    (post-accumulate-grad hooks sum the squares during backward, before SB3 clips)."""
 
-    class GradNormPPO(PPO):
-        """SB3's PPO that also logs `train/grad_norm`, the gradient norm before clipping, per update
-        (post-accumulate-grad hooks sum the squares during backward, before SB3 clips)."""
+    def train(self) -> None:
+        params = [p for p in self.policy.parameters() if p.requires_grad]
+        acc, norms = [0.0], []
 
-        def train(self) -> None:
-            import torch
-            params = [p for p in self.policy.parameters() if p.requires_grad]
-            acc, norms = [0.0], []
+        def on_grad(p):
+            acc[0] += float(torch.sum(p.grad.detach() ** 2))
 
-            def on_grad(p):
-                acc[0] += float(torch.sum(p.grad.detach() ** 2))
+        def on_step(*_):
+            norms.append(math.sqrt(acc[0]))
+            acc[0] = 0.0
 
-            def on_step(*_):
-                norms.append(math.sqrt(acc[0]))
-                acc[0] = 0.0
-
-            hooks = [p.register_post_accumulate_grad_hook(on_grad) for p in params]
-            hooks.append(self.policy.optimizer.register_step_pre_hook(on_step))
-            try:
-                super().train()
-            finally:
-                for h in hooks:
-                    h.remove()
-            if norms:
-                self.logger.record("train/grad_norm", float(np.mean(norms)))
-
-    return GradNormPPO
+        hooks = [p.register_post_accumulate_grad_hook(on_grad) for p in params]
+        hooks.append(self.policy.optimizer.register_step_pre_hook(on_step))
+        try:
+            super().train()
+        finally:
+            for h in hooks:
+                h.remove()
+        if norms:
+            self.logger.record("train/grad_norm", float(np.mean(norms)))
 
 
 def make_vec_env(robot: Robot, theta: Theta, subset: str, config: PPOConfig, monitor: str | None = None):
     """config.n_envs environments in one process (DummyVecEnv: on 2 cores, subprocesses cost more
     in pickling than they gain), seeded from config.seed, with episode statistics (VecMonitor)."""
-    from stable_baselines3.common.vec_env import DummyVecEnv, VecMonitor
     venv = DummyVecEnv([lambda: AdaptEnv(robot, params=theta, subset=subset, episode_steps=config.episode_steps)
                         for _ in range(config.n_envs)])
     venv.seed(config.seed)          # environment i: seed + i (`seeds.training_seeds`)
     return VecMonitor(venv, filename=monitor, info_keywords=("diverged",))
 
 
-def _callbacks(val_env: AdaptEnv, config: PPOConfig, out: Path | None) -> list:
-    from stable_baselines3.common.callbacks import BaseCallback, CheckpointCallback
+class Validation(BaseCallback):
+    """Before every rollout and at the end: the deterministic policy on the validation seeds of
+    `config`. The best by validation MAE is kept (saved to out/best_model.zip and as a deep copy
+    of its state); without validation seeds the final policy is kept."""
 
-    class Validation(BaseCallback):
-        """Before every rollout and at the end: the deterministic policy on the validation seeds.
-        The best by validation MAE is kept (saved to best_model.zip and as a deep state copy)."""
+    def __init__(self, val_env: AdaptEnv, config: PPOConfig, out: Path | None):
+        super().__init__()
+        self.val_env, self.seeds, self.out = val_env, config.validation_seeds, out
+        self.history: list[dict] = []
+        self.best: dict | None = None
+        self.best_state = None
 
-        def __init__(self):
-            super().__init__()
-            self.history: list[dict] = []
-            self.best: dict | None = None
-            self.best_state = None
+    def _validate(self) -> None:
+        if not self.seeds:
+            return
+        eps = [run_episode(self.val_env, s, self.model) for s in self.seeds]
+        mae = float(np.mean([e.metrics.mae_deg if e.metrics.stable else math.inf for e in eps]))
+        row = {"timesteps": int(self.num_timesteps), "mae_deg": mae, "return": float(np.mean([e.ret for e in eps]))}
+        self.history.append(row)
+        self.logger.record("validation/mae_deg", mae)
+        self.logger.record("validation/return", row["return"])
+        if self.best is None or mae < self.best["mae_deg"]:
+            self.best = row
+            self.best_state = copy.deepcopy(self.model.policy.state_dict())
+            if self.out is not None:
+                self.model.save(self.out / "best_model.zip")
 
-        def _validate(self) -> None:
-            if not config.validation_seeds:           # no model selection: the final policy is kept
-                return
-            eps = [run_episode(val_env, s, self.model) for s in config.validation_seeds]
-            mae = float(np.mean([e.metrics.mae_deg if e.metrics.stable else math.inf for e in eps]))
-            row = {"timesteps": int(self.num_timesteps), "mae_deg": mae, "return": float(np.mean([e.ret for e in eps]))}
-            self.history.append(row)
-            self.logger.record("validation/mae_deg", mae)
-            self.logger.record("validation/return", row["return"])
-            if self.best is None or mae < self.best["mae_deg"]:
-                self.best = row
-                self.best_state = copy.deepcopy(self.model.policy.state_dict())
-                if out is not None:
-                    self.model.save(out / "best_model.zip")
+    def _on_rollout_start(self) -> None:
+        self._validate()
 
-        def _on_rollout_start(self) -> None:
-            self._validate()
+    def _on_training_end(self) -> None:
+        self._validate()
 
-        def _on_training_end(self) -> None:
-            self._validate()
+    def _on_step(self) -> bool:
+        return True
 
-        def _on_step(self) -> bool:
-            return True
 
-    class Timing(BaseCallback):
-        """Wall time spent collecting rollouts vs updating the networks."""
+class Timing(BaseCallback):
+    """Wall time spent collecting rollouts vs updating the networks."""
 
-        def __init__(self):
-            super().__init__()
-            self.collect, self.update, self._mark = 0.0, 0.0, None
+    def __init__(self):
+        super().__init__()
+        self.collect, self.update, self._mark = 0.0, 0.0, None
 
-        def _on_rollout_start(self) -> None:
-            now = time.perf_counter()
-            if self._mark is not None:
-                self.update += now - self._mark
-            self._mark = now
+    def _on_rollout_start(self) -> None:
+        now = time.perf_counter()
+        if self._mark is not None:
+            self.update += now - self._mark
+        self._mark = now
 
-        def _on_rollout_end(self) -> None:
-            now = time.perf_counter()
-            self.collect += now - self._mark
-            self._mark = now
+    def _on_rollout_end(self) -> None:
+        now = time.perf_counter()
+        self.collect += now - self._mark
+        self._mark = now
 
-        def _on_training_end(self) -> None:
-            if self._mark is not None:
-                self.update += time.perf_counter() - self._mark
+    def _on_training_end(self) -> None:
+        if self._mark is not None:
+            self.update += time.perf_counter() - self._mark
 
-        def _on_step(self) -> bool:
-            return True
+    def _on_step(self) -> bool:
+        return True
 
-    callbacks = [Validation(), Timing()]
-    if out is not None:
-        updates = -(-config.total_steps // config.rollout_steps)
-        every = max(1, updates // CHECKPOINTS) * config.n_steps       # vector steps between checkpoints
-        callbacks.append(CheckpointCallback(every, str(out / "checkpoints")))
-    return callbacks
+
+def checkpoints(config: PPOConfig, out: Path) -> CheckpointCallback:
+    """SB3's checkpoints, at most `CHECKPOINTS` per run, every whole number of updates."""
+    updates = -(-config.total_steps // config.rollout_steps)
+    return CheckpointCallback(max(1, updates // CHECKPOINTS) * config.n_steps, str(out / "checkpoints"))
 
 
 @dataclass
@@ -218,28 +216,26 @@ def train_ppo(robot: str | Robot, theta: Theta, subset: str = "scales", config: 
     action_dim(robot.n_dof, subset)
     out = Path(out) if out is not None else None
     key = run_key(robot, theta, subset, config)
-    PPO = _ppo_class()
     if out is not None and (done := load_fresh(out / "result.json", key, out / "best_model.zip")) is not None:
-        return Adaptation(PPO.load(out / "best_model.zip", device="cpu"), done, out)
+        return Adaptation(GradNormPPO.load(out / "best_model.zip", device="cpu"), done, out)
     with torch_threads(threads):
-        return _train_ppo(robot, theta, subset, config, out, progress, key, PPO)
+        return _train_ppo(robot, theta, subset, config, out, progress, key)
 
 
-def _train_ppo(robot, theta, subset, config, out, progress, key, PPO) -> Adaptation:
-    from stable_baselines3.common.logger import configure
+def _train_ppo(robot, theta, subset, config, out, progress, key) -> Adaptation:
     if out is not None:
         out.mkdir(parents=True, exist_ok=True)
     venv = make_vec_env(robot, theta, subset, config, monitor=str(out / "monitor.csv") if out else None)
     val_env = AdaptEnv(robot, params=theta, subset=subset, episode_steps=config.episode_steps)
     arch = list(config.net_arch)
-    model = PPO("MlpPolicy", venv, learning_rate=config.learning_rate, n_steps=config.n_steps,
+    model = GradNormPPO("MlpPolicy", venv, learning_rate=config.learning_rate, n_steps=config.n_steps,
                 batch_size=config.batch_size, n_epochs=config.n_epochs, gamma=config.gamma,
                 gae_lambda=config.gae_lambda, clip_range=config.clip_range, ent_coef=config.ent_coef,
                 vf_coef=config.vf_coef, max_grad_norm=config.max_grad_norm, seed=config.seed, device="cpu",
                 policy_kwargs={"net_arch": {"pi": arch, "vf": arch}})
     model.set_logger(configure(str(out) if out else None, ["csv", "tensorboard"] if out else []))
-    callbacks = _callbacks(val_env, config, out)
-    validation, timing = callbacks[:2]
+    validation, timing = Validation(val_env, config, out), Timing()
+    callbacks = [validation, timing] + ([checkpoints(config, out)] if out is not None else [])
     t0 = time.perf_counter()
     try:
         model.learn(config.total_steps, callback=callbacks, progress_bar=progress)
@@ -288,10 +284,42 @@ def training_divergence(out: str | os.PathLike, tail: float = 0.1, per_step_floo
     `tail` of training, the share whose mean reward per step is below -0.1 (= -200 / 2000); the run
     diverged if that share exceeds `share`. Also counts episodes that went unstable.
     """
-    from stable_baselines3.common.monitor import load_results
     df = load_results(str(out))
+    if df.empty:                  # no training episode finished (SB3 then drops the info columns)
+        return {"episodes": 0, "tail_episodes": 0, "low_reward_share": math.nan, "diverged": False,
+                "unstable_episodes": 0}
     end = df["l"].cumsum()        # steps of all finished episodes, in the order they ended
     last = df[end > (1.0 - tail) * end.iloc[-1]] if len(df) else df
     low = float((last["r"] / last["l"] < per_step_floor).mean()) if len(last) else math.nan
     return {"episodes": len(df), "tail_episodes": len(last), "low_reward_share": low,
             "diverged": bool(low > share), "unstable_episodes": int(df["diverged"].astype(bool).sum())}
+
+
+def subset_ablation(rows: list[dict]):
+    """Table D.1 from one row per run (subset, dim, seed, "test MAE (deg)", "improvement (%)" and
+    `training_divergence`'s figures): per subset, the mean test MAE and improvement, the
+    improvement's standard deviation over seeds, the runs the criterion calls diverged, the runs,
+    and the unstable training episodes. A pandas DataFrame, one row per subset in run order."""
+    import pandas as pd
+    return pd.DataFrame(rows).groupby(["subset", "dim"], sort=False).agg(
+        **{"test MAE (deg)": ("test MAE (deg)", "mean"), "improvement (%)": ("improvement (%)", "mean"),
+           "std of improvement": ("improvement (%)", "std"), "diverged runs": ("diverged", "sum"),
+           "runs": ("seed", "count"), "unstable training episodes": ("unstable_episodes", "sum")}).reset_index()
+
+
+def policy_latency_ms(policy, robot: Robot, theta: Theta, seed: int, episode_steps: int, calls: int = 200,
+                      blocks: int = 5) -> float:
+    """The policy's deterministic inference time per control step (ms), on an observation of the
+    episode of `seed`: the fastest of `blocks` timed blocks of `calls`, as `timeit` advises."""
+    env = AdaptEnv(robot, params=theta, episode_steps=episode_steps)
+    obs, _ = env.reset(seed=seed)
+    env.close()
+    best = math.inf
+    with torch_threads(1):
+        policy.predict(obs, deterministic=True)
+        for _ in range(blocks):
+            t = time.perf_counter()
+            for _ in range(calls):
+                policy.predict(obs, deterministic=True)
+            best = min(best, (time.perf_counter() - t) / calls)
+    return best * 1e3

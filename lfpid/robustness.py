@@ -114,3 +114,78 @@ def sweep(cells: list[dict], controllers: dict[str, list[ControllerSpec]], out, 
 
 def _indexed_cell(index: int, **task) -> tuple[int, dict]:
     return index, sweep_cell(**task)
+
+
+# ---- the sweep's tables -----------------------------------------------------------------------
+def episode_frame(records: list[dict]):
+    """One row per (cell, controller, episode): robot, scenario, seed, controller and the
+    `EPISODE_FIGURES`. A pandas DataFrame."""
+    import pandas as pd
+    return pd.DataFrame([{"robot": rec["robot"], "scenario": rec["scenario"], "seed": rec["seed"], "controller": name,
+                          **{k: ep[k] for k in EPISODE_FIGURES}}
+                         for rec in records for name, eps in rec["episodes"].items() for ep in eps])
+
+
+def per_seed_mae(episodes):
+    """Each seed's mean MAE (deg) over its stable episodes: rows (robot, scenario, controller),
+    columns seeds."""
+    stable = episodes[episodes.stable]
+    return stable.groupby(["robot", "scenario", "controller", "seed"])["mae_deg"].mean().unstack("seed")
+
+
+def across_seeds(episodes, per_seed, rng: np.random.Generator, order: list[tuple]):
+    """Per (robot, scenario, controller) in `order`: the mean over seeds of the per-seed MAE, its
+    standard deviation across seeds, a 95 % bootstrap interval of the mean, and the unstable
+    episodes."""
+    import pandas as pd
+
+    from .statistics import bootstrap_ci
+    ci = [bootstrap_ci(v, rng) for v in per_seed.to_numpy()]
+    out = pd.DataFrame({"mean MAE (deg)": per_seed.mean(axis=1), "std across seeds": per_seed.std(axis=1),
+                        "CI 2.5 %": [c[0] for c in ci], "CI 97.5 %": [c[1] for c in ci]})
+    out["unstable episodes"] = (~episodes.set_index(["robot", "scenario", "controller"]).stable).groupby(level=[0, 1, 2]).sum()
+    return out.reindex(pd.MultiIndex.from_tuples(order))
+
+
+def paired_by_scenario(per_seed, platforms: list[str], scenarios: tuple[str, ...], before: str = "Meta-LF-PID",
+                       after: str = "Meta-LF-PID+RL"):
+    """`statistics.paired_comparison` of `after` against `before` per (robot, scenario), paired by seed."""
+    import pandas as pd
+
+    from .statistics import paired_comparison
+    out = pd.DataFrame({(r, sc): paired_comparison(per_seed.loc[(r, sc, before)], per_seed.loc[(r, sc, after)])
+                        for r in platforms for sc in scenarios}).T
+    out.index.names = ["robot", "scenario"]
+    return out
+
+
+def improvement_by_seed(per_seed, robot: str, scenarios: tuple[str, ...], before: str = "Meta-LF-PID",
+                        after: str = "Meta-LF-PID+RL"):
+    """RL's relative improvement (%) per seed (rows) and scenario (columns) on `robot`."""
+    import pandas as pd
+    return pd.DataFrame({sc: 100 * (per_seed.loc[(robot, sc, before)] - per_seed.loc[(robot, sc, after)])
+                         / per_seed.loc[(robot, sc, before)] for sc in scenarios})
+
+
+def table6(per_seed, robot: str, seeds_: list[int], scenarios: tuple[str, ...]):
+    """Table 6 of `robot` over `seeds_`: per scenario and on average, the mean MAE of Meta-LF-PID
+    and Meta-LF-PID+RL and the improvement (%) of the averaged MAEs."""
+    import pandas as pd
+    t = pd.DataFrame({c: per_seed.xs((robot, c), level=("robot", "controller"))[seeds_].mean(axis=1)
+                      for c in ("Meta-LF-PID", "Meta-LF-PID+RL")}).reindex(list(scenarios))
+    t.loc["average"] = t.mean()
+    t["improvement (%)"] = 100 * (t["Meta-LF-PID"] - t["Meta-LF-PID+RL"]) / t["Meta-LF-PID"]
+    return t
+
+
+def ceiling_point(records: list[dict], robot) -> dict:
+    """One point of the ceiling analysis: the CV of `robot`'s per-joint Meta-LF-PID MAE over its
+    revolute joints (stable episodes of `records` of that robot), its mean per-joint MAE (deg) and
+    RL's improvement of that mean (%)."""
+    from .statistics import coefficient_of_variation
+    mine = [rec for rec in records if rec["robot"] == robot.name]
+    pj = {c: np.mean([ep["per_joint_mae"] for rec in mine for ep in rec["episodes"][c] if ep["stable"]], axis=0)
+          for c in ("Meta-LF-PID", "Meta-LF-PID+RL")}
+    b, a = pj["Meta-LF-PID"][robot.revolute], pj["Meta-LF-PID+RL"][robot.revolute]
+    return {"CV of per-joint MAE": coefficient_of_variation(b), "mean per-joint MAE (deg)": float(b.mean()),
+            "RL improvement (%)": float(100 * (b.mean() - a.mean()) / b.mean())}

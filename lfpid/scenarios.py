@@ -103,6 +103,19 @@ class EpisodeDisturbance:
         self._saved, self._joints, self._friction = {}, [], []
 
 
+def describe() -> dict[str, str]:
+    """What each scenario of `SCENARIOS` does, in words built from the module's constants."""
+    return {
+        "none": "nominal robot",
+        "random_force": f"every {FORCE_EVERY} steps a {FORCE_RANGE[0]:.0f}-{FORCE_RANGE[1]:.0f} N push for one control "
+                        "period, random direction, at the end-effector link's centre of mass",
+        "payload": f"{PAYLOAD_RANGE[0]}-{PAYLOAD_RANGE[1]} kg point mass on the hand (quadruped: the trunk)",
+        "param_uncertainty": f"each link's mass and inertia x U(1 +- {MASS_INERTIA_SPREAD}), each joint's friction "
+                             f"x U(1 +- {FRICTION_SPREAD}), simulated robot only",
+        "mixed": "payload and parameter uncertainty",
+    }
+
+
 @dataclass(frozen=True)
 class Scenario:
     """A named scenario of `SCENARIOS`; `draw` makes one episode's disturbance from `rng`."""

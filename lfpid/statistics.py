@@ -3,7 +3,7 @@ App B.3-B.4), and the across-seed statistics of the robustness sweep (Sec 4.4.2,
 from __future__ import annotations
 
 import numpy as np
-from scipy.stats import ks_2samp, wilcoxon
+from scipy.stats import bootstrap, ks_2samp, spearmanr, wilcoxon
 
 #: Factors compared pre vs post filter by the KS test (App B.3).
 KS_FACTORS = ("mass", "inertia", "friction")
@@ -24,6 +24,19 @@ def controllability_filter(records: list[dict], threshold_deg: float, min_per_ro
                 break
             r["kept"] = r["kept_by_minimum"] = True
             missing -= 1
+    return out
+
+
+def filter_counts(filtered: list[dict]) -> dict[str, dict[str, int]]:
+    """Per base robot (in order of appearance): generated, kept below the threshold, kept by the
+    minimum rule, and kept, from `controllability_filter`'s records."""
+    out: dict[str, dict[str, int]] = {}
+    for r in filtered:
+        c = out.setdefault(r["base"], {"generated": 0, "below threshold": 0, "kept by the minimum rule": 0, "kept": 0})
+        c["generated"] += 1
+        c["below threshold"] += r["kept"] and not r["kept_by_minimum"]
+        c["kept by the minimum rule"] += r["kept_by_minimum"]
+        c["kept"] += r["kept"]
     return out
 
 
@@ -64,15 +77,24 @@ def error_distribution(errors) -> dict:
             "min": float(e.min()), "max": float(e.max())}
 
 
+def factor_moments(records: list[dict], factors: tuple[str, ...] = KS_FACTORS) -> dict[str, list[float]]:
+    """[mean, std (ddof 1)] of each perturbation factor over `records` (Sec 3.3.1's pre/post figures)."""
+    out = {}
+    for f in factors:
+        x = np.array([r["factors"][f] for r in records], float)
+        out[f] = [float(x.mean()), float(x.std(ddof=1))]
+    return out
+
+
 def bootstrap_ci(values, rng: np.random.Generator, resamples: int = 2000, level: float = 0.95) -> tuple[float, float]:
-    """Percentile bootstrap interval of the mean of `values` (one per seed)."""
+    """Percentile bootstrap interval of the mean of `values` (one per seed), by `scipy.stats.bootstrap`.
+    Non-finite values are dropped (the caller counts them); fewer than 2 values give NaNs."""
     v = np.asarray(values, float)
     v = v[np.isfinite(v)]
-    if v.size < 2:
-        return (float("nan"), float("nan"))
-    means = v[rng.integers(0, v.size, (resamples, v.size))].mean(axis=1)
-    a = (1 - level) / 2
-    return float(np.quantile(means, a)), float(np.quantile(means, 1 - a))
+    if v.size < 2 or np.all(v == v[0]):
+        return (float("nan"), float("nan")) if v.size < 2 else (float(v[0]), float(v[0]))
+    res = bootstrap((v,), np.mean, n_resamples=resamples, confidence_level=level, method="percentile", rng=rng)
+    return float(res.confidence_interval.low), float(res.confidence_interval.high)
 
 
 def paired_comparison(before, after) -> dict:
@@ -100,3 +122,25 @@ def median_seed(scores: dict[int, float]) -> int:
     middle one for an even count), never the one that looks best."""
     order = sorted((v, k) for k, v in scores.items() if np.isfinite(v))
     return order[(len(order) - 1) // 2][1]
+
+
+#: The ceiling rule's CV bands (Sec 6.2.3): heterogeneous above 0.4, uniform below 0.2.
+CV_HIGH, CV_LOW = 0.4, 0.2
+
+
+def ceiling_rule(cv, gain) -> dict:
+    """The optimisation-ceiling rule of Sec 6.2.3 judged by rank on points (CV of the per-joint
+    baseline errors, RL improvement %): the share of high-CV points (> `CV_HIGH`) that gain more
+    than the median point, the share of low-CV points (< `CV_LOW`) that gain at most the median,
+    and Spearman's rank correlation. `holds` when both shares are at least one half; None when a
+    band is empty, since the rule cannot be judged whole."""
+    cv, gain = np.asarray(cv, float), np.asarray(gain, float)
+    median = float(np.median(gain))
+    high, low = gain[cv > CV_HIGH], gain[cv < CV_LOW]
+    rho = spearmanr(cv, gain)
+    rule = {"high_cv_points": int(high.size), "high_cv_large_share": float(np.mean(high > median)) if high.size else None,
+            "low_cv_points": int(low.size), "low_cv_minimal_share": float(np.mean(low <= median)) if low.size else None,
+            "spearman_rho": float(rho.statistic), "spearman_p": float(rho.pvalue)}
+    rule["holds"] = (bool(rule["high_cv_large_share"] >= 0.5 and rule["low_cv_minimal_share"] >= 0.5)
+                     if high.size and low.size else None)
+    return rule

@@ -22,7 +22,7 @@ from pathlib import Path
 
 import numpy as np
 
-from . import bullet
+from . import bullet, seeds
 from .artifacts import read_json, write_json
 from .bullet import pb
 from .errors import LfpidError
@@ -175,9 +175,32 @@ def natural_frequency_ratio(variant: Robot, base: Robot) -> float:
     return float(np.mean(np.sqrt(base.inertia / variant.inertia)))
 
 
+def natural_frequency_bound(ranges: dict = RANGES) -> tuple[float, float]:
+    """The range the natural-frequency ratio can take under the perturbation `ranges`: an effective
+    inertia is a sum of m L^2 terms and link inertias, so it scales by at most
+    max(alpha_mass alpha_length^2, alpha_inertia) and at least the min of the same, and the ratio
+    is the inverse square root of that scale."""
+    heaviest = max(ranges["mass"][1] * ranges["length"][1] ** 2, ranges["inertia"][1])
+    lightest = min(ranges["mass"][0] * ranges["length"][0] ** 2, ranges["inertia"][0])
+    return heaviest ** -0.5, lightest ** -0.5
+
+
+def stale_dynamics_drift(robot: Robot, mass_factor: float = 1.1) -> tuple[float, float]:
+    """Why each variant is its own body (bullet3 issue 4809): the energy drift of `robot` at rest
+    under gravity compensation, before and after scaling every link mass by `mass_factor` with
+    `changeDynamics` once the dynamics queries have seen the model."""
+    with bullet.client() as cid:
+        body = robot.load(cid)
+        before = energy_drift_check(robot, cid, body)["value"]        # the queries' copy is taken here
+        for link in range(pb.getNumJoints(body, physicsClientId=cid)):
+            m = pb.getDynamicsInfo(body, link, physicsClientId=cid)[0]
+            pb.changeDynamics(body, link, mass=mass_factor * m, physicsClientId=cid)
+        return before, energy_drift_check(robot, cid, body)["value"]
+
+
 def check_variant(robot: Robot, seed: int) -> dict:
     """The three pre-labelling checks of Sec 3.3.1, each with its value."""
-    rng = np.random.default_rng(seed)
+    rng = seeds.validity(seed)
     with bullet.client() as cid:
         body = robot.load(cid)
         pd = mass_matrix_check(robot, rng, cid, body)
@@ -187,8 +210,28 @@ def check_variant(robot: Robot, seed: int) -> dict:
 
 def synthesize(spec: str, count: int, seed: int, out: str | os.PathLike, include_base: bool = True) -> list[dict]:
     """Write `count` variants of robot `spec` (plus the base robot itself) into `out`, with
-    `out/variants.json`. Variant m draws from the stream (seed, m): the same seed gives the same
-    variants whatever `count` is."""
+    `out/variants.json`. Variant m draws from `seeds.variant(seed, m)`: the same seed gives the
+    same variants whatever `count` is.
+
+    Parameters
+    ----------
+    spec
+        A base-robot name or URDF path.
+    count
+        Variants to draw (non-negative).
+    seed
+        The pipeline seed.
+    out
+        The folder for the variant URDFs and variants.json.
+    include_base
+        Also write the base robot itself, as "<name>-base".
+
+    Returns
+    -------
+    list of dict
+        One entry per robot written: id, base, urdf (relative), factors, checks, features, n_dof and
+        the mass and natural-frequency ratios to the base robot.
+    """
     if count < 0:
         raise LfpidError("--count must be non-negative")
     base = load_robot(spec)
@@ -196,7 +239,7 @@ def synthesize(spec: str, count: int, seed: int, out: str | os.PathLike, include
     out.mkdir(parents=True, exist_ok=True)
     entries = []
     todo = ([("base", Factors())] if include_base else []) + [
-        (f"v{m:03d}", Factors.draw(np.random.default_rng([seed, m]))) for m in range(count)]
+        (f"v{m:03d}", Factors.draw(seeds.variant(seed, m))) for m in range(count)]
     for tag, factors in todo:
         vid = f"{base.name}-{tag}"
         urdf = out / f"{vid}.urdf"

@@ -27,12 +27,14 @@ artifacts = "artifacts"
 import numpy as np
 import pandas as pd
 
-from lfpid import plots
+from lfpid import plots, seeds
 from lfpid.baselines import ziegler_nichols
-from lfpid.book import Chapter
+from lfpid.bullet import DT
+from lfpid.chapter import Chapter
 from lfpid.controller import DERIVATIVE_CUTOFF_HZ, OMEGA_C, Controller, gain_units, manual_fuzzy_theta
 from lfpid.robots import FEATURE_NAMES, load_robot
-from lfpid.simulation import random_reference, rollout
+from lfpid.simulation import random_reference
+from lfpid.tracking import tracking_runs, tracking_table
 
 ch = Chapter("01_platforms", profile, seed, artifacts)
 ch.banner()
@@ -46,7 +48,7 @@ ch.banner()
 # effort limit, and the effective inertia $M_{ii}(q_{nom})$ that sets the joint's gain unit.
 
 # %%
-robots = {name: load_robot(name) for name in ch.sizes["robots"]}
+robots = {name: load_robot(name) for name in ch.sizes.robots}
 rows = []
 for name, r in robots.items():
     units = gain_units(r)
@@ -63,7 +65,7 @@ joints.style.format(precision=4).hide(axis="index")
 # Two facts of the simulator show in this table. Laikago's URDF has no joint limits
 # (PyBullet reports lower > upper), so its references use $\pm\pi$. KUKA's URDF gives every joint
 # a damping of 0.5 N m s/rad; PyBullet applies joint damping explicitly, and on the last link
-# ($M_{77}$ = {glue:text}`kuka-m77:.4f` kg m$^2$) that flips the sign of the velocity every step, so
+# ($M_{77}$ = {glue:text}`last-inertia-kuka:.4f` kg m$^2$) that flips the sign of the velocity every step, so
 # the joint diverges under any controller. The loader caps the simulated damping at the stability
 # limit $0.9\,M_{ii}/\Delta t$ and records both values.
 #
@@ -71,7 +73,8 @@ joints.style.format(precision=4).hide(axis="index")
 # \mathbf r_{com}, \boldsymbol\mu]$ of Sec 3.2.1, computed from each model:
 
 # %%
-ch.glue("kuka-m77", float(robots["kuka"].inertia[-1]))
+for name, r in robots.items():
+    ch.glue_all({f"last-inertia-{name}": float(r.inertia[-1]), f"mass-{name}": r.features["m_total"]})
 features = pd.DataFrame({name: r.features for name, r in robots.items()}).loc[list(FEATURE_NAMES)]
 features.to_csv(ch.dir / "features.csv")
 features.style.format(precision=4)
@@ -82,12 +85,8 @@ features.style.format(precision=4)
 # length of the kinematic tree (sum of joint-origin offsets) and the largest distance of a link
 # frame from the base at the nominal pose (m); the distance of the robot's centre of mass from the
 # base (m); mean joint friction and damping from the URDF. Franka weighs
-# {glue:text}`franka-mass:.1f` kg here (paper: 18 kg), Laikago {glue:text}`laikago-mass:.1f` kg
+# {glue:text}`mass-franka:.1f` kg here (paper: 18 kg), Laikago {glue:text}`mass-laikago:.1f` kg
 # (paper: 25 kg).
-
-# %% tags=["remove-input"]
-ch.glue("franka-mass", robots["franka"].features["m_total"])
-ch.glue("laikago-mass", robots["laikago"].features["m_total"])
 
 # %% [markdown]
 # ## The fuzzy partitions and the gain-scheduling surface
@@ -109,13 +108,12 @@ ch.glue("fig-partitions", plots.memberships())
 #
 # With the textbook rule table of the manual fuzzy-PID baseline as consequents (large error:
 # raise $K_p$, lower $K_i$ and $K_d$; small error: the opposite; fast error: raise $K_d$), the
-# gains of Franka's shoulder joint are scheduled over the error plane as in
-# {numref}`fig-surface`. Every correction stays inside $\pm\beta = \pm 50\,\%$ of the base gain.
+# gains of the first platform's second joint (Franka's shoulder) are scheduled over the error plane
+# as in {numref}`fig-surface`. Every correction stays inside $\pm\beta = \pm 50\,\%$ of the base gain.
 
 # %%
-franka = robots["franka"]
-hand_set = manual_fuzzy_theta(franka.n_dof)
-ch.glue("fig-surface", plots.gain_surface(franka, hand_set, joint=1))
+first = next(iter(robots.values()))
+ch.glue("fig-surface", plots.gain_surface(first, manual_fuzzy_theta(first.n_dof), joint=1))
 
 # %% [markdown]
 # ```{glue:figure} fig-surface
@@ -146,31 +144,16 @@ ch.glue("fig-surface", plots.gain_surface(franka, hand_set, joint=1))
 # %%
 ch.glue("filter-lag", float(np.degrees(np.arctan(OMEGA_C / (2 * np.pi * DERIVATIVE_CUTOFF_HZ)))))
 zn = {name: ziegler_nichols(r, seed=seed) for name, r in robots.items()}
-controllers = {
-    "PID": lambda r: Controller.pid(r),
-    "Z-N": lambda r: zn[r.name].controller(r),
-    "LF-PID (hand-set)": lambda r: Controller.lfpid(r, manual_fuzzy_theta(r.n_dof)),
-}
-rng = np.random.default_rng(seed)
-references = {name: [random_reference(r, rng) for _ in range(ch.sizes["references"])] for name, r in robots.items()}
+rng = seeds.evaluation(seed)
 results, traces = [], {}
 for name, r in robots.items():
-    traces[name] = {}
-    for label, make in controllers.items():
-        ctl = make(r)
-        for k, ref in enumerate(references[name]):
-            tr = rollout(r, ctl, ref, ch.sizes["steps"])
-            m = tr.metrics()
-            results.append({"robot": name, "controller": label, "reference": k, "stable": m.stable,
-                            "MAE (deg)": m.mae_deg, "RMSE (deg)": m.rmse_deg, "Max (deg)": m.max_deg,
-                            "Std (deg)": m.std_deg, "MAE fingers (mm)": m.mae_mm})
-            if k == 0:
-                traces[name][label] = tr
-results = pd.DataFrame(results)
-results.to_csv(ch.dir / "tracking.csv", index=False)
-groups = results.groupby(["robot", "controller"], sort=False)
-table = groups.mean(numeric_only=True).drop(columns=["reference", "stable"])
-table.insert(0, "stable runs", groups["stable"].sum().astype(int).astype(str) + "/" + groups.size().astype(str))
+    controllers = {"PID": Controller.pid(r), "Z-N": zn[name].controller(r),
+                   "LF-PID (hand-set)": Controller.lfpid(r, manual_fuzzy_theta(r.n_dof))}
+    rows, traces[name] = tracking_runs(r, controllers, [random_reference(r, rng) for _ in range(ch.sizes.references)],
+                                       ch.sizes.steps)
+    results += rows
+pd.DataFrame(results).to_csv(ch.dir / "tracking.csv", index=False)
+table = tracking_table(results)
 table.style.format(precision=3, na_rep="-")
 
 # %% [markdown]
@@ -182,15 +165,15 @@ table.style.format(precision=3, na_rep="-")
 # %%
 pd.DataFrame({name: {"rule": z.rule, "bandwidth back-off": z.backoff, "stable on its checks": z.stable,
                      "K_u / unit (median)": float(np.median(z.ku / gain_units(robots[name])[0])),
-                     "T_u / dt (median)": float(np.median(z.tu * 240))} for name, z in zn.items()}).T
+                     "T_u / dt (median)": float(np.median(z.tu / DT))} for name, z in zn.items()}).T
 
 # %%
 ch.glue("fig-tracking", plots.tracking_errors(traces))
 summary = {f"{rb}/{c}": float(v) for (rb, c), v in table["MAE (deg)"].items()}
 for (rb, c), v in table["MAE (deg)"].items():
     ch.glue(f"mae-{rb}-{c.split()[0].lower()}", float(v))
-_ = ch.summary({"mae_deg": summary, "stable": bool(results["stable"].all()),
-            "steps": ch.sizes["steps"], "references": ch.sizes["references"]})
+_ = ch.summary({"mae_deg": summary, "stable": all(row["stable"] for row in results),
+            "steps": ch.sizes.steps, "references": ch.sizes.references})
 
 # %% [markdown]
 # ```{glue:figure} fig-tracking

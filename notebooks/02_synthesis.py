@@ -26,10 +26,10 @@ artifacts = "artifacts"
 # %%
 import pandas as pd
 
-from lfpid import bullet, plots
-from lfpid.book import Chapter
+from lfpid import plots
+from lfpid.chapter import Chapter
 from lfpid.robots import load_robot
-from lfpid.synthesis import RANGES, energy_drift_check, synthesize
+from lfpid.synthesis import RANGES, natural_frequency_bound, stale_dynamics_drift, synthesize
 
 ch = Chapter("02_synthesis", profile, seed, artifacts)
 ch.banner()
@@ -51,7 +51,7 @@ pd.DataFrame(RANGES, index=["low", "high"]).T
 # paper's 300 + 3.
 
 # %%
-variants = {name: synthesize(name, ch.sizes["count"], seed, ch.dir / name) for name in ch.sizes["robots"]}
+variants = {name: synthesize(name, ch.sizes.count, seed, ch.dir / name) for name in ch.sizes.robots}
 records = [dict(v, robot=name) for name, vs in variants.items() for v in vs]
 checks = ("mass_matrix_pd", "joint_limits", "energy_drift", "inertia_physical")
 summary = pd.DataFrame({
@@ -88,17 +88,9 @@ values.drop(columns="id").groupby("robot").agg(["min", "max"]).style.format("{:.
 # the worst rewritten variant.
 
 # %%
-franka = load_robot("franka")
-with bullet.client() as cid:
-    body = franka.load(cid)
-    drift_before = energy_drift_check(franka, cid, body)["value"]   # the queries' copy is taken here
-    for link in range(bullet.pb.getNumJoints(body, physicsClientId=cid)):
-        m = bullet.pb.getDynamicsInfo(body, link, physicsClientId=cid)[0]
-        bullet.pb.changeDynamics(body, link, mass=1.1 * m, physicsClientId=cid)
-    drift_cd = energy_drift_check(franka, cid, body)["value"]
-ch.glue("drift-change-dynamics", drift_cd)
-ch.glue("drift-before", drift_before)
-ch.glue("drift-urdf-max", float(values["energy drift"].max()))
+drift_before, drift_cd = stale_dynamics_drift(load_robot("franka"))
+ch.glue_all({"drift-change-dynamics": drift_cd, "drift-before": drift_before,
+             "drift-urdf-max": float(values["energy drift"].max())})
 
 # %% [markdown]
 # ## The spread of the variants
@@ -118,12 +110,9 @@ ch.glue("fig-synthesis-factors", plots.factor_histograms({n: [v for v in vs if v
                                                          for n, vs in variants.items()}))
 nf = {n: [v["natural_frequency_ratio"] for v in vs] for n, vs in variants.items()}
 ch.glue("fig-natural-frequency", plots.per_robot_histogram(nf, "natural-frequency ratio to the base robot"))
-ch.glue("nf-min", float(values["natural-frequency ratio"].min()))
-ch.glue("nf-max", float(values["natural-frequency ratio"].max()))
-heaviest = max(RANGES["mass"][1] * RANGES["length"][1] ** 2, RANGES["inertia"][1])
-lightest = min(RANGES["mass"][0] * RANGES["length"][0] ** 2, RANGES["inertia"][0])
-ch.glue("nf-bound-lo", heaviest ** -0.5)
-ch.glue("nf-bound-hi", lightest ** -0.5)
+bound = natural_frequency_bound()
+ch.glue_all({"nf-min": float(values["natural-frequency ratio"].min()), "nf-bound-lo": bound[0],
+             "nf-max": float(values["natural-frequency ratio"].max()), "nf-bound-hi": bound[1]})
 
 # %% [markdown]
 # ```{glue:figure} fig-synthesis-factors
@@ -146,18 +135,15 @@ ch.glue("nf-bound-hi", lightest ** -0.5)
 
 # %%
 passed_all = int(sum(all(r["checks"][c]["passed"] for c in checks) for r in records))
-n_base = len(variants)
-ch.glue("n-generated", len(records))
-ch.glue("n-variants", len(records) - n_base)
-ch.glue("n-base", n_base)
-ch.glue("n-all-checks", passed_all)
+ch.glue_all({"n-generated": len(records), "n-variants": len(records) - len(variants), "n-base": len(variants),
+             "n-all-checks": passed_all})
 _ = ch.summary({
     "generated": len(records), "generated_per_robot": {n: len(vs) for n, vs in variants.items()},
     "passed_all_checks": passed_all,
     "passed": {c: int(summary.loc["total", c]) for c in checks},
     "natural_frequency_ratio": [float(values["natural-frequency ratio"].min()),
                                 float(values["natural-frequency ratio"].max())],
-    "natural_frequency_bound": [heaviest ** -0.5, lightest ** -0.5],
+    "natural_frequency_bound": list(bound),
     "energy_drift_max": float(values["energy drift"].max()),
     "energy_drift_change_dynamics": drift_cd,
     "min_eig_mass_matrix": float(values["min eig M(q)"].min()),

@@ -30,20 +30,17 @@ from dataclasses import asdict
 
 import numpy as np
 import pandas as pd
-from joblib import Parallel, delayed
 
 from lfpid import plots
 from lfpid.bench import labelling_speedup
-from lfpid.book import Chapter
+from lfpid.chapter import Chapter
 from lfpid.claims import paper
-from lfpid.labelling import SUBSPACE, Budget, audit_label, label_dataset, read_labels
-from lfpid.params import load_params
-from lfpid.synthesis import read_variants
+from lfpid.labelling import SUBSPACE, audit_dataset, label_cost, label_dataset, read_labels
 
 ch = Chapter("03_labelling", profile, seed, artifacts)
 ch.banner()
-budget = Budget(**ch.sizes["budget"])
-workers = ch.sizes["workers"]
+budget = ch.sizes.budget
+workers = ch.sizes.workers
 
 # %% [markdown]
 # ## What is searched
@@ -130,20 +127,13 @@ ch.glue("fig-convergence", plots.convergence({n: [r["history"] for r in labels[n
 # $+\mathcal N(0, 0.1)$, scales $\times e^{\mathcal N(0, 0.1)}$, consequents $+\mathcal N(0, 0.1)$.
 
 # %%
-variants = {n: read_variants(ch.upstream("02_synthesis") / n) for n in robots}
-audit_jobs = []
-for n in robots:
-    for v in variants[n][: ch.sizes["checks"]]:
-        rec = labels[n][v["id"]]
-        theta = load_params(ch.dir / n / rec["params"]).pack()
-        audit_jobs.append(delayed(audit_label)(v["id"], v["urdf"], theta.tolist(), seed, budget.steps,
-                                               ch.sizes["perturbations"]))
-audit = pd.DataFrame(Parallel(n_jobs=workers)(audit_jobs))
+audit = pd.DataFrame(audit_dataset([ch.upstream("02_synthesis") / n for n in robots], [ch.dir / n for n in robots],
+                                   ch.sizes.checks, seed, budget.steps, ch.sizes.perturbations, workers))
 audit["beats PID"] = audit["label"] < audit["pid"]
 audit["beats Z-N"] = audit["label"] < audit["zn"]
 audit.to_csv(ch.dir / "audit.csv", index=False)
-ch.glue("n-audited", ch.sizes["checks"])
-ch.glue("n-perturb", ch.sizes["perturbations"])
+ch.glue("n-audited", ch.sizes.checks)
+ch.glue("n-perturb", ch.sizes.perturbations)
 audit.style.format(precision=4, subset=["label", "pid", "zn", "perturbed_min", "perturbed_median", "improving_share"])
 
 # %% [markdown]
@@ -166,21 +156,16 @@ ch.glue("best-gain", max(best_gain, 0.0))
 # ## What labelling costs
 #
 # Per variant, the simulated steps and seconds each worker measured, and the same scaled to the
-# paper's budget of 128 evaluations (Table C.1: 30-60 s per variant). The 2-worker speedup is
-# measured side by side: the same four KUKA variants labelled with one worker, then with two.
+# paper's budget of {glue:text}`paper-evals:d` evaluations (Table C.1: 30-60 s per variant). The
+# 2-worker speedup is measured side by side: the same four KUKA variants labelled with one worker, then with two.
 
 # %%
 speed = labelling_speedup(seed=seed)
-cost = pd.DataFrame({
-    "seconds per variant": table.groupby("robot")["seconds"].mean(),
-    "simulated steps per variant": table.groupby("robot")["sim_steps"].mean(),
-    "steps/s per worker": table.groupby("robot").apply(lambda g: g.sim_steps.sum() / g.seconds.sum(), include_groups=False),
-    "seconds at 128 evaluations": table.groupby("robot").apply(lambda g: (g.seconds / g.evals).mean() * 128, include_groups=False),
-})
-ch.glue("speedup", speed["labelling_speedup_2_workers"])
-ch.glue("slowdown", speed["labelling_per_variant_slowdown_2_workers"])
-ch.glue("wall-minutes", wall / 60)
-cost.style.format(precision=2)
+paper_evals = paper("C13")["evals"]
+cost = {name: label_cost(list(labels[name].values()), paper_evals) for name in robots}
+ch.glue_all({"paper-evals": paper_evals, "speedup": speed["labelling_speedup_2_workers"],
+             "slowdown": speed["labelling_per_variant_slowdown_2_workers"], "wall-minutes": wall / 60})
+pd.DataFrame(cost).T.style.format(precision=2)
 
 # %% [markdown]
 # Two workers label {glue:text}`speedup:.2f`x faster than one (goal: 1.8x). Most of the gap is not
@@ -194,10 +179,7 @@ _ = ch.summary({
     "labelled": len(table), "labelled_per_robot": table.groupby("robot").size().to_dict(),
     "rmse_deg": {"mean": float(table.rmse_deg.mean()), "std": float(table.rmse_deg.std()),
                  "min": float(table.rmse_deg.min()), "max": float(table.rmse_deg.max())},
-    "seconds_per_variant": float(table.seconds.mean()), "evals_per_variant": float(table.evals.mean()),
-    "sim_steps_per_variant": float(table.sim_steps.mean()),
-    "seconds_at_128_evals": float((table.seconds / table.evals).mean() * 128),
-    "steps_per_s_per_worker": float(table.sim_steps.sum() / table.seconds.sum()),
+    **label_cost([r for name in robots for r in labels[name].values()], paper_evals),
     "speedup_2_workers": speed["labelling_speedup_2_workers"],
     "per_variant_slowdown_2_workers": speed["labelling_per_variant_slowdown_2_workers"],
     "audit": {"beats_pid": int(audit["beats PID"].sum()), "beats_zn": int(audit["beats Z-N"].sum()),

@@ -30,34 +30,28 @@ import pandas as pd
 
 from lfpid import plots
 from lfpid.artifacts import read_json
-from lfpid.book import Chapter
-from lfpid.claims import paper_claims
-from lfpid.labelling import read_labels
+from lfpid.chapter import Chapter
+from lfpid.claims import claims_table
+from lfpid.labelling import labelled_variants
+from lfpid.measures import dataset_claims
 from lfpid.robots import FEATURE_NAMES
-from lfpid.statistics import controllability_filter, error_distribution, ks_tests, pca_retention
-from lfpid.synthesis import read_variants
+from lfpid.statistics import (controllability_filter, error_distribution, factor_moments, filter_counts, ks_tests,
+                              pca_retention)
 
 ch = Chapter("04_filtering_stats", profile, seed, artifacts)
 ch.banner()
 syn_dir, lab_dir = ch.upstream("02_synthesis"), ch.upstream("03_labelling")
 robots = ch.synthesised_robots()
-records = []
-for name in robots:
-    labels = read_labels(lab_dir / name)
-    records += [dict(v, rmse_deg=labels[v["id"]]["rmse_deg"]) for v in read_variants(syn_dir / name)]
+records = labelled_variants([syn_dir / r for r in robots], [lab_dir / r for r in robots])
 
 # %% [markdown]
 # ## The controllability filter
 
 # %%
-threshold, minimum = ch.sizes["threshold_deg"], ch.sizes["min_per_robot"]
+threshold, minimum = ch.sizes.threshold_deg, ch.sizes.min_per_robot
 filtered = controllability_filter(records, threshold, minimum)
 kept = [r for r in filtered if r["kept"]]
-counts = pd.DataFrame([{
-    "robot": name, "generated": sum(r["base"] == name for r in filtered),
-    "below threshold": sum(r["base"] == name and r["kept"] and not r["kept_by_minimum"] for r in filtered),
-    "kept by the minimum rule": sum(r["base"] == name and r["kept_by_minimum"] for r in filtered),
-    "kept": sum(r["base"] == name and r["kept"] for r in filtered)} for name in robots]).set_index("robot")
+counts = pd.DataFrame(filter_counts(filtered)).T
 counts.loc["total"] = counts.sum()
 counts
 
@@ -71,13 +65,9 @@ counts
 
 # %%
 n_rejected = len(filtered) - len(kept)
-ch.glue("threshold", threshold)
-ch.glue("minimum", minimum)
-ch.glue("n-kept", len(kept))
-ch.glue("n-generated", len(filtered))
-ch.glue("n-rejected", n_rejected)
-ch.glue("rejected-share", n_rejected / len(filtered))
-ch.glue("n-by-minimum", int(sum(r["kept_by_minimum"] for r in filtered)))
+ch.glue_all({"threshold": threshold, "minimum": minimum, "n-kept": len(kept), "n-generated": len(filtered),
+             "n-rejected": n_rejected, "rejected-share": n_rejected / len(filtered),
+             "n-by-minimum": int(sum(r["kept_by_minimum"] for r in filtered))})
 
 # %% [markdown]
 # ## Did filtering bias the dataset?
@@ -88,17 +78,10 @@ ch.glue("n-by-minimum", int(sum(r["kept_by_minimum"] for r in filtered)))
 
 # %%
 ks = ks_tests(filtered, kept)
-
-
-def mean_std(recs, f):
-    x = np.array([r["factors"][f] for r in recs])
-    return [float(x.mean()), float(x.std(ddof=1))]
-
-
-moments = {f: {"pre": mean_std(filtered, f), "post": mean_std(kept, f)} for f in ("mass", "inertia", "friction")}
+pre, post = factor_moments(filtered), factor_moments(kept)
 ch.glue("fig-filter-factors", plots.factor_histograms({"pre-filter": filtered, "post-filter": kept}))
-pd.DataFrame({f: {"pre mean": m["pre"][0], "pre std": m["pre"][1], "post mean": m["post"][0],
-                  "post std": m["post"][1], "KS D": ks[f]["D"], "KS p": ks[f]["p"]} for f, m in moments.items()}).T
+pd.DataFrame({f: {"pre mean": pre[f][0], "pre std": pre[f][1], "post mean": post[f][0], "post std": post[f][1],
+                  "KS D": ks[f]["D"], "KS p": ks[f]["p"]} for f in pre}).T
 
 # %% [markdown]
 # ```{glue:figure} fig-filter-factors
@@ -120,8 +103,7 @@ pd.DataFrame({f: {"pre mean": m["pre"][0], "pre std": m["pre"][1], "post mean": 
 features_pre = np.array([[r["features"][k] for k in FEATURE_NAMES] for r in filtered])
 features_post = np.array([[r["features"][k] for k in FEATURE_NAMES] for r in kept])
 pca = pca_retention(features_pre, features_post, k=8)
-ch.glue("pca-explained", pca["explained_pre"])
-ch.glue("pca-retention", pca["retention"])
+ch.glue_all({"pca-explained": pca["explained_pre"], "pca-retention": pca["retention"]})
 proj = ((features_pre - pca["mean"]) / pca["std"]) @ pca["components"]
 ch.glue("fig-pca", plots.pca_projection(proj, [r["base"] for r in filtered], np.array([r["kept"] for r in filtered])))
 
@@ -146,28 +128,9 @@ pd.DataFrame([errors], index=["label RMSE (deg)"])
 # of chapters 2-4. Verdicts are left to the claims ledger at the end of the book.
 
 # %%
-syn, lab = read_json(syn_dir / "summary.json"), read_json(lab_dir / "summary.json")
-per_robot = counts["generated"].drop("total").to_dict()
-measured = {
-    "C01": syn["generated"],
-    "C02": len(kept),
-    "C03": {"count": n_rejected, "percent": round(100 * n_rejected / len(filtered), 1)},
-    "C04": per_robot,
-    "C05": {"pre": [round(x, 3) for x in moments["mass"]["pre"]], "post": [round(x, 3) for x in moments["mass"]["post"]]},
-    "C06": {"pre": [round(x, 3) for x in moments["inertia"]["pre"]], "post": [round(x, 3) for x in moments["inertia"]["post"]]},
-    "C07": {k: round(v, 3) for k, v in ks["mass"].items()},
-    "C08": {k: round(v, 3) for k, v in ks["inertia"].items()},
-    "C09": {k: round(v, 3) for k, v in ks["friction"].items()},
-    "C10": {"percent": round(100 * pca["retention"], 1)},
-    "C11": {k: round(v, 3) for k, v in errors.items()},
-    "C12": {"range": [round(x, 3) for x in syn["natural_frequency_ratio"]]},
-    "C13": {"seconds": round(lab["seconds_per_variant"], 1), "evals": round(lab["evals_per_variant"]),
-            "sim_steps": round(lab["sim_steps_per_variant"]), "seconds_at_128_evals": round(lab["seconds_at_128_evals"], 1)},
-    "C14": syn["passed_all_checks"] == syn["generated"],
-}
-claims = paper_claims()
-ledger = pd.DataFrame([{"id": cid, "what": claims[cid]["what"], "paper": str(claims[cid]["paper"]),
-                        "measured": str(value)} for cid, value in measured.items()]).set_index("id")
+measured = dataset_claims(filtered, kept, ks, pca, errors, read_json(syn_dir / "summary.json"),
+                          read_json(lab_dir / "summary.json"))
+ledger = claims_table(measured)
 ledger.to_csv(ch.dir / "dataset_claims.csv")
 _ = ch.summary({"measured": measured, "kept": len(kept), "generated": len(filtered), "rejected": n_rejected,
                 "kept_by_minimum": int(sum(r["kept_by_minimum"] for r in filtered)),

@@ -30,17 +30,22 @@ from dataclasses import replace
 import numpy as np
 import pandas as pd
 
-from lfpid import plots
+from lfpid import plots, seeds
 from lfpid.artifacts import read_json
 from lfpid.baselines import ziegler_nichols
-from lfpid.book import Chapter
+from lfpid.chapter import Chapter
+from lfpid.claims import claims_table
 from lfpid.controller import Controller, manual_fuzzy_theta
+from lfpid.costs import method_costs
+from lfpid.dataset import load_dataset
 from lfpid.labelling import read_labels
-from lfpid.meta import TrainConfig, checked_prediction, load_dataset, train
+from lfpid.measures import meta_claims
+from lfpid.meta import TrainConfig, ablations, leave_one_platform_out, nmae_by_robot, train
 from lfpid.params import load_params
-from lfpid.profiles import load_profile
 from lfpid.robots import load_robot
-from lfpid.simulation import random_reference, rollout
+from lfpid.simulation import random_reference
+from lfpid.stability import checked_prediction
+from lfpid.tracking import tracking_runs, tracking_table
 
 ch = Chapter("05_meta_training", profile, seed, artifacts)
 ch.banner()
@@ -48,7 +53,7 @@ syn, lab = ch.upstream("02_synthesis"), ch.upstream("03_labelling")
 robots = ch.synthesised_robots()
 kept = set(read_json(ch.upstream("04_filtering_stats") / "summary.json")["kept_ids"])
 samples = load_dataset([lab / r for r in robots], [syn / r for r in robots], ids=kept)
-config = TrainConfig(epochs=ch.sizes["epochs"], patience=ch.sizes["patience"], seed=seed)
+config = TrainConfig(epochs=ch.sizes.epochs, patience=ch.sizes.patience, seed=seed)
 pd.DataFrame([{"samples": len(samples), **{f"{r} samples": sum(s.base == r for s in samples) for r in robots},
                "epochs (max)": config.epochs, "patience": config.patience, "validation": config.val_fraction,
                "split seed": config.split_seed}])
@@ -66,17 +71,9 @@ pd.DataFrame([{"samples": len(samples), **{f"{r} samples": sum(s.base == r for s
 models = {head: train(samples, replace(config, head=head)) for head in ("joint", "dof")}
 models["joint"].save(ch.dir / "meta.pt")        # the Meta-LF-PID initialisation of chapter 06
 ch.glue("fig-meta-curves", plots.training_curves({h: m.history for h, m in models.items()}))
-by_id = {s.id: s for s in samples}
-rows = []
-for head, m in models.items():
-    for part in ("train", "val"):
-        ids = m.history[f"{part}_ids"]
-        for r in robots:
-            sel = [by_id[i] for i in ids if by_id[i].base == r]
-            rows.append({"head": head, "split": part, "robot": r, "samples": len(sel),
-                         "NMAE (%)": m.nmae(sel) if sel else np.nan})
-nmae = pd.DataFrame(rows).pivot_table(index=["head", "robot"], columns="split", values="NMAE (%)")
-nmae.style.format(precision=2, na_rep="-")
+nmae = {head: nmae_by_robot(m, samples) for head, m in models.items()}
+pd.Series({(h, r, split): v for h, d in nmae.items() for (r, split), v in d.items()}).unstack() \
+    .rename_axis(["head", "robot"]).style.format(precision=2, na_rep="-")
 
 # %% [markdown]
 # ```{glue:figure} fig-meta-curves
@@ -104,8 +101,10 @@ cost.style.format(precision=1)
 
 # %%
 joint = models["joint"]
+by_id = {s.id: s for s in samples}
 val = [by_id[i] for i in joint.history["val_ids"]]
-pred = np.concatenate([joint.norm.encode(joint.predict_blocks(s.features, s.joints)).ravel() for s in val]) if val else np.zeros(1)
+pred = (np.concatenate([joint.norm.encode(joint.predict_blocks(s.features, s.joints)).ravel() for s in val])
+        if val else np.zeros(1))
 true = np.concatenate([joint.norm.encode(s.blocks).ravel() for s in val]) if val else np.zeros(1)
 groups = np.concatenate([[s.base] * s.blocks.size for s in val]) if val else np.array(["-"])
 pick = np.random.default_rng(seed).choice(pred.size, size=min(4000, pred.size), replace=False)
@@ -126,14 +125,11 @@ ch.glue("fig-meta-scatter", plots.prediction_vs_label(pred[pick], true[pick], li
 # variant of one platform, then tune that platform zero-shot.
 
 # %%
-lopo = {}
-for r in robots:
-    train_set = [s for s in samples if s.base != r]
-    lopo[r] = train(train_set, replace(config, head="joint"))
+lopo = leave_one_platform_out(samples, replace(config, head="joint"))
 yardstick = models["joint"].norm      # one normalisation for every model, so that their NMAE compare
-lopo_table = pd.DataFrame({r: {"NMAE on the left-out platform (%)": lopo[r].nmae([s for s in samples if s.base == r], yardstick),
-                               "NMAE with it in training (%)": models["joint"].nmae([s for s in samples if s.base == r])}
-                           for r in robots}).T
+mine = {r: [s for s in samples if s.base == r] for r in robots}
+lopo_table = pd.DataFrame({r: {"NMAE on the left-out platform (%)": lopo[r].nmae(mine[r], yardstick),
+                               "NMAE with it in training (%)": models["joint"].nmae(mine[r])} for r in robots}).T
 lopo_table.style.format(precision=2)
 
 # %% [markdown]
@@ -150,8 +146,8 @@ lopo_table.style.format(precision=2)
 # references.
 
 # %%
-test_rng = {r: np.random.default_rng([seed, 7919, k]) for k, r in enumerate(robots)}
-refs = {r: [random_reference(bases[r], test_rng[r]) for _ in range(ch.sizes["references"])] for r in robots}
+test_rng = {r: seeds.platform_test(seed, k) for k, r in enumerate(robots)}
+refs = {r: [random_reference(bases[r], test_rng[r]) for _ in range(ch.sizes.references)] for r in robots}
 base_labels = {r: read_labels(lab / r)[f"{r}-base"] for r in robots}
 
 
@@ -175,16 +171,10 @@ checked = {(r, split): checked_prediction(bases[r], m.predict(bases[r]))
 
 rows, zn = [], {}
 for r in robots:
-    for name, ctl in controllers(r).items():
-        for k, ref in enumerate(refs[r]):
-            m = rollout(bases[r], ctl, ref, ch.sizes["steps"]).metrics()
-            rows.append({"robot": r, "controller": name, "reference": k, "stable": m.stable, "MAE (deg)": m.mae_deg,
-                         "RMSE (deg)": m.rmse_deg, "Max (deg)": m.max_deg})
+    rows += tracking_runs(bases[r], controllers(r), refs[r], ch.sizes.steps)[0]
 baselines = pd.DataFrame(rows)
 baselines.to_csv(ch.dir / "baselines.csv", index=False)
-g = baselines.groupby(["robot", "controller"], sort=False)
-table = g.mean(numeric_only=True).drop(columns=["reference", "stable"])
-table.insert(0, "stable runs", g["stable"].sum().astype(int).astype(str) + "/" + g.size().astype(str))
+table = tracking_table(rows)
 mae = table["MAE (deg)"]
 table.style.format(precision=3, na_rep="-")
 
@@ -205,20 +195,12 @@ pd.DataFrame({split: {r: checked[(r, split)][1] for r in robots} for split in ("
 # compare on one scale.
 
 # %%
-val_ids = set(models["joint"].history["val_ids"])
-val_set = [s for s in samples if s.id in val_ids]
-train_set = [s for s in samples if s.id not in val_ids]
-ablations = {
-    "augmented (all variants)": models["joint"],
-    "base robots only": train([s for s in train_set if s.id.endswith("-base")] or train_set[:1],
-                              replace(config, head="joint"), val=val_set),
-    "[Kbar, s] only": train(train_set, replace(config, head="joint", targets="gains_scales"), val=val_set),
-    "low-rank consequents (rank 4)": train(train_set, replace(config, head="joint", rank=4), val=val_set),
-}
+val_set = [by_id[i] for i in models["joint"].history["val_ids"]]
+ablation_models = ablations(samples, models["joint"], config)
 ablation_table = pd.DataFrame({name: {"training samples": len(m.history["train_ids"]),
                                       "validation NMAE (%)": m.nmae(val_set, yardstick) if val_set else np.nan,
                                       "trainable parameters": m.trainable_parameters}
-                               for name, m in ablations.items()}).T
+                               for name, m in ablation_models.items()}).T
 ablation_table.style.format(precision=2)
 
 # %% [markdown]
@@ -230,24 +212,11 @@ ablation_table.style.format(precision=2)
 # over the workers; the wall time of a parallel stage is its CPU time over its workers.
 
 # %%
-all_labels = [rec for r in robots for rec in read_labels(lab / r).values()]
-workers = load_profile(profile)["labelling"]["workers"]
-budget_rows = [
-    {"method": "Meta-LF-PID: label the dataset (offline, once)", "simulated steps": sum(x["sim_steps"] for x in all_labels),
-     "evaluations": sum(x["evals"] for x in all_labels), "cores": workers,
-     "wall seconds": sum(x["seconds"] for x in all_labels) / workers},
-    {"method": "Meta-LF-PID: train the network (offline, once)", "simulated steps": 0,
-     "evaluations": 0, "cores": 1, "wall seconds": models["joint"].history["seconds"]},
-    {"method": "Meta-LF-PID: tune a new platform", "simulated steps": 0, "evaluations": 1, "cores": 1,
-     "wall seconds": float(np.mean([cost.loc[f"latency {r} (us)", "joint"] for r in robots])) * 1e-6},
-]
-for r in robots:
-    budget_rows.append({"method": f"DE on the platform ({r})", "simulated steps": base_labels[r]["sim_steps"],
-                        "evaluations": base_labels[r]["evals"], "cores": 1, "wall seconds": base_labels[r]["seconds"]})
-    budget_rows.append({"method": f"Z-N ({r})", "simulated steps": zn[r].sim_steps, "evaluations": np.nan,
-                        "cores": 1, "wall seconds": np.nan})
-budget_rows.append({"method": "manual fuzzy-PID", "simulated steps": 0, "evaluations": 0, "cores": 0, "wall seconds": 0.0})
-budget = pd.DataFrame(budget_rows).set_index("method")
+latency = {r: cost.loc[f"latency {r} (us)", "joint"] for r in robots}
+budget = pd.DataFrame(method_costs([rec for r in robots for rec in read_labels(lab / r).values()],
+                                   ch.config.labelling.workers, models["joint"].history["seconds"],
+                                   float(np.mean(list(latency.values()))), base_labels,
+                                   {r: zn[r].sim_steps for r in robots})).set_index("method")
 budget.to_csv(ch.dir / "budget.csv")
 budget.style.format({"simulated steps": "{:,.0f}", "evaluations": "{:,.0f}", "wall seconds": "{:.4g}"}, na_rep="-")
 
@@ -255,57 +224,38 @@ budget.style.format({"simulated steps": "{:,.0f}", "evaluations": "{:,.0f}", "wa
 # ## The meta-learning claims, paper and measured
 
 # %%
-from lfpid.claims import paper_claims
-
-claims = paper_claims()
-stats = lambda robot, part: float(nmae.loc[("joint", robot), part]) if robot in robots else None
-measured = {
-    "C15": {"augmented": float(ablation_table.loc["augmented (all variants)", "validation NMAE (%)"]),
-            "base_only": float(ablation_table.loc["base robots only", "validation NMAE (%)"])},
-    "C16": {r: [stats(r, "train"), stats(r, "val")] for r in robots},
-    "C17": {"K_s_only": float(ablation_table.loc["[Kbar, s] only", "validation NMAE (%)"]),
-            "low_rank": float(ablation_table.loc["low-rank consequents (rank 4)", "validation NMAE (%)"])},
-    "C18": {h: m.trainable_parameters for h, m in models.items()},
-    "C19": {"ms": float(np.max([cost.loc[f"latency {r} (us)", "joint"] for r in robots])) / 1000},
-    "C20": {"minutes": models["joint"].history["seconds"] / 60},
-    "C21": {r: float(mae[(r, "Meta-LF-PID (platform left out)")]) for r in ("franka", "laikago") if r in robots},
-    "C40": {r: float(mae[(r, "Meta-LF-PID (random split)")]) for r in ("franka", "laikago") if r in robots},
-}
-meta_claims = pd.DataFrame([{"id": cid, "what": claims[cid]["what"], "paper": str(claims[cid]["paper"]),
-                             "measured": str({k: (round(v, 4) if isinstance(v, float) else v) for k, v in val.items()})}
-                            for cid, val in measured.items()]).set_index("id")
-meta_claims.to_csv(ch.dir / "meta_claims.csv")
-meta_claims.style.set_properties(**{"text-align": "left"})
+ablation_nmae = ablation_table["validation NMAE (%)"].astype(float).to_dict()
+measured = meta_claims(nmae["joint"], ablation_nmae, {h: m.trainable_parameters for h, m in models.items()}, latency,
+                       models["joint"].history["seconds"],
+                       {split: {r: float(mae[(r, f"Meta-LF-PID ({split})")]) for r in robots}
+                        for split in ("platform left out", "random split")})
+table_claims = claims_table(measured)
+table_claims.to_csv(ch.dir / "meta_claims.csv")
+table_claims.style.set_properties(**{"text-align": "left"})
 
 # %%
 meta_rows = baselines[baselines.controller.str.startswith("Meta")]
-raw_rows = meta_rows[~meta_rows.controller.str.contains("checked")]
-checked_rows = meta_rows[meta_rows.controller.str.contains("checked")]
-ch.glue("meta-diverged", int((~raw_rows.stable).sum()))
-ch.glue("meta-runs", len(raw_rows))
-ch.glue("meta-diverged-robots", ", ".join(sorted(set(raw_rows.robot[~raw_rows.stable]))) or "none")
-ch.glue("checked-diverged", int((~checked_rows.stable).sum()))
-ch.glue("checked-runs", len(checked_rows))
-ch.glue("backoffs", sum(c < 1 for _, c in checked.values()))
-ch.glue("predictions", len(checked))
-ch.glue("best-epoch", models["joint"].history["best_epoch"] + 1)
-ch.glue("epochs-run", models["joint"].history["epochs"])
-ch.glue("train-loss-ratio", models["joint"].history["train_loss"][-1] / models["joint"].history["train_loss"][0])
-ch.glue("franka-lopo-vs-de", float(mae[("franka", "Meta-LF-PID (platform left out)")] / mae[("franka", "DE on the platform")])
-        if "franka" in robots else float("nan"))
+raw = meta_rows[~meta_rows.controller.str.contains("checked")]
+safe = meta_rows[meta_rows.controller.str.contains("checked")]
+h = models["joint"].history
+ch.glue_all({"meta-diverged": int((~raw.stable).sum()), "meta-runs": len(raw), "checked-runs": len(safe),
+             "meta-diverged-robots": ", ".join(sorted(set(raw.robot[~raw.stable]))) or "none",
+             "checked-diverged": int((~safe.stable).sum()), "backoffs": sum(c < 1 for _, c in checked.values()),
+             "predictions": len(checked), "best-epoch": h["best_epoch"] + 1, "epochs-run": h["epochs"],
+             "train-loss-ratio": h["train_loss"][-1] / h["train_loss"][0]})
 for r in robots:
-    ch.glue(f"mae-{r}-lopo", float(mae[(r, "Meta-LF-PID (platform left out)")]))
-    ch.glue(f"mae-{r}-de", float(mae[(r, "DE on the platform")]))
-    ch.glue(f"nmae-{r}-lopo", float(lopo_table.loc[r, "NMAE on the left-out platform (%)"]))
+    ch.glue_all({f"mae-{r}-lopo": mae[(r, "Meta-LF-PID (platform left out)")], f"mae-{r}-de": mae[(r, "DE on the platform")],
+                 f"lopo-vs-de-{r}": mae[(r, "Meta-LF-PID (platform left out)")] / mae[(r, "DE on the platform")],
+                 f"nmae-{r}-lopo": lopo_table.loc[r, "NMAE on the left-out platform (%)"]})
 _ = ch.summary({
     "samples": len(samples),
-    "nmae": {f"{h}/{rb}/{sp}": float(v) for (h, rb), row in nmae.iterrows() for sp, v in row.items()},
+    "nmae": {f"{h}/{rb}/{sp}": float(v) for h, d in nmae.items() for (rb, sp), v in d.items()},
     "trainable_parameters": {h: m.trainable_parameters for h, m in models.items()},
     "training_seconds": {h: m.history["seconds"] for h, m in models.items()},
     "latency_us": {h: {r: float(cost.loc[f"latency {r} (us)", h]) for r in robots} for h in models},
     "lopo_nmae": lopo_table["NMAE on the left-out platform (%)"].to_dict(),
     "baseline_mae_deg": {f"{rb}/{c}": float(v) for (rb, c), v in mae.items()},
-    "ablation_val_nmae": ablation_table["validation NMAE (%)"].to_dict(),
+    "ablation_val_nmae": ablation_nmae,
     "budget": budget.reset_index().to_dict(orient="records"),
     "measured": measured,
 })
@@ -327,12 +277,12 @@ _ = ch.summary({
 # {glue:text}`checked-diverged:d` of the {glue:text}`checked-runs:d` checked runs diverged. The
 # check is an addition to the paper's method. It costs a few seconds of simulation per robot.
 #
-# The training curves say why the predictions are imprecise. The validation loss is lowest at epoch {glue:text}`best-epoch:d`. By
-# epoch {glue:text}`epochs-run:d` the training loss has fallen to
+# The training curves say why the predictions are imprecise. The validation loss is lowest at
+# epoch {glue:text}`best-epoch:d`. By epoch {glue:text}`epochs-run:d` the training loss has fallen to
 # {glue:text}`train-loss-ratio:.1e` of its start while the validation loss rises. The labels of
 # near-identical variants differ more than their features explain: DE at this budget lands on
 # different points of flat optima, and the network can only learn their mean.
 #
 # The paper reports a zero-shot MAE of 7.51° on Franka and 5.91° on Laikago (C21). Here, with
-# Franka left out of training, its zero-shot MAE is {glue:text}`franka-lopo-vs-de:.1f` times
+# Franka left out of training, its zero-shot MAE is {glue:text}`lopo-vs-de-franka:.1f` times
 # DE's on the platform itself. Zero-shot prediction is cheaper than DE, not as good as it.

@@ -33,30 +33,31 @@ from dataclasses import asdict, replace
 import numpy as np
 import pandas as pd
 
-from lfpid import plots
-from lfpid.adaptation import (SUBSETS, AdaptEnv, PPOConfig, action_dim, evaluate, held_out_seeds,
-                              initial_theta, per_joint_mae, summary_row, train_ppo,
-                              train_runs, training_divergence)
+from lfpid import plots, seeds
+from lfpid.adapt_env import SUBSETS, action_dim, initial_theta
 from lfpid.bullet import DT
-from lfpid.book import Chapter
-from lfpid.claims import paper_claims, rounded
-from lfpid.meta import MetaModel, checked_prediction
-from lfpid.parallel import torch_threads
+from lfpid.chapter import Chapter
+from lfpid.claims import claims_table, paper
+from lfpid.evaluation import comparison, evaluate, mean_terms, per_joint_rows, revolute_errors_deg, summary_row
+from lfpid.measures import rl_claims
+from lfpid.meta import MetaModel
 from lfpid.params import save_params
+from lfpid.ppo import PPOConfig, policy_latency_ms, subset_ablation, train_ppo, train_runs, training_divergence
 from lfpid.robots import load_robot
+from lfpid.stability import checked_prediction
 
 ch = Chapter("06_ppo_adaptation", profile, seed, artifacts)
 ch.banner()
+sz = ch.sizes
 meta = MetaModel.load(ch.upstream("05_meta_training") / "meta.pt")
-platforms = [r for r in ch.sizes["robots"] if r in ch.synthesised_robots()]
+platforms = [r for r in sz.robots if r in ch.synthesised_robots()]
 bases = {r: load_robot(r) for r in platforms}
 checked = {r: checked_prediction(bases[r], meta.predict(bases[r])) for r in platforms}
 init = {r: th for r, (th, _) in checked.items()}
 for r in platforms:                    # the initial theta, for chapter 07
     save_params(ch.dir / "params" / f"{r}-meta.json", bases[r], init[r], source="checked zero-shot prediction")
-config = PPOConfig(total_steps=ch.sizes["total_steps"], n_steps=ch.sizes["n_steps"],
-                   episode_steps=ch.sizes["episode_steps"], validation_episodes=ch.sizes["validation_episodes"],
-                   seed=42 + seed)
+config = PPOConfig(total_steps=sz.total_steps, n_steps=sz.n_steps, episode_steps=sz.episode_steps,
+                   validation_episodes=sz.validation_episodes, seed=seeds.ppo_seed(seed))
 pd.DataFrame({r: {"DOF": b.n_dof, "stability back-off of the prediction": checked[r][1],
                   "observation (5n + d)": 5 * b.n_dof + action_dim(b.n_dof, "scales"),
                   **{f"action dim, {s}": action_dim(b.n_dof, s) for s in SUBSETS}} for r, b in bases.items()}).T
@@ -92,20 +93,18 @@ pd.DataFrame([asdict(config)]).T.rename(columns={0: "value"})
 
 # %%
 out = ch.dir / "runs"
+r0 = platforms[0]                      # the ablations' platform: the profile's first (the paper: Franka)
 jobs = {("main", r): {"robot": r, "theta": init[r], "subset": "scales", "config": config, "out": out / r}
         for r in platforms}
-if "franka" in platforms:
-    jobs[("scratch", "franka")] = {"robot": "franka", "theta": initial_theta(bases["franka"]), "subset": "scales",
-                                   "config": replace(config, total_steps=ch.sizes["scratch_steps"]),
-                                   "out": out / "scratch-franka"}
-    for sub in SUBSETS:
-        for s in ch.sizes["ablation_seeds"]:
-            jobs[("ablation", sub, s)] = {
-                "robot": "franka", "theta": init["franka"], "subset": sub,
-                "config": replace(config, total_steps=ch.sizes["ablation_steps"], seed=s),
-                "out": out / f"ablation-{sub}-{s}"}
+jobs[("scratch", r0)] = {"robot": r0, "theta": initial_theta(bases[r0]), "subset": "scales",
+                         "config": replace(config, total_steps=sz.scratch_steps), "out": out / f"scratch-{r0}"}
+for sub in SUBSETS:
+    for s in sz.ablation_seeds:
+        jobs[("ablation", sub, s)] = {"robot": r0, "theta": init[r0], "subset": sub,
+                                      "config": replace(config, total_steps=sz.ablation_steps, seed=s),
+                                      "out": out / f"ablation-{sub}-{s}"}
 t0 = time.perf_counter()
-records = dict(zip(jobs, train_runs(list(jobs.values()), workers=ch.sizes["workers"], scheduler=ch.scheduler,
+records = dict(zip(jobs, train_runs(list(jobs.values()), workers=sz.workers, scheduler=ch.scheduler,
                                     progress=False)))
 train_wall = time.perf_counter() - t0
 adapted = {r: train_ppo(**jobs[("main", r)]) for r in platforms}      # loads the finished runs
@@ -139,45 +138,25 @@ ch.glue("fig-ppo-dashboard", plots.ppo_dashboard(logs))
 # episodes; improvement in percent of the Meta-LF-PID figure.
 
 # %%
-seeds = held_out_seeds(ch.sizes["test_episodes"])
-before = {r: evaluate(bases[r], init[r], seeds, config.episode_steps) for r in platforms}
-after = {r: evaluate(bases[r], init[r], seeds, config.episode_steps, policy=adapted[r].policy) for r in platforms}
-
-
-def comparison(r):
-    b, a = summary_row(before[r]), summary_row(after[r])
-    imp = {k: 100 * (b[k] - a[k]) / b[k] for k in ("MAE", "RMSE", "Max", "Std")}
-    return pd.DataFrame({"Meta-LF-PID": b, "Meta-LF-PID+RL": a, "improvement (%)": {**imp, "diverged": np.nan}}).T
-
-
-tables = {r: comparison(r) for r in platforms}
-pd.concat(tables, names=["platform"]).style.format(precision=3, na_rep="-")
+test = seeds.test_seeds(sz.test_episodes)
+before = {r: evaluate(bases[r], init[r], test, config.episode_steps) for r in platforms}
+after = {r: evaluate(bases[r], init[r], test, config.episode_steps, policy=adapted[r].policy) for r in platforms}
+tables = {r: comparison(before[r], after[r]) for r in platforms}
+pd.concat({r: pd.DataFrame(t).T for r, t in tables.items()}, names=["platform"]).style.format(precision=3, na_rep="-")
 
 # %% [markdown]
 # Table 4 of the paper, per joint, for every joint of both platforms. Franka's two finger joints
 # are prismatic and are given in mm.
 
 # %%
-joint_rows = []
-for r in platforms:
-    mb, ma = per_joint_mae(before[r]), per_joint_mae(after[r])
-    for j, joint in enumerate(bases[r].joints):
-        joint_rows.append({"platform": r, "joint": j + 1, "name": joint.name, "unit": "deg" if joint.revolute else "mm",
-                           "Meta-LF-PID": mb[j], "Meta-LF-PID+RL": ma[j], "improvement (%)": 100 * (mb[j] - ma[j]) / mb[j]})
+joint_rows = [row for r in platforms for row in per_joint_rows(bases[r], before[r], after[r])]
 per_joint = pd.DataFrame(joint_rows)
 per_joint.to_csv(ch.dir / "per_joint.csv", index=False)
 per_joint.style.format(precision=3).hide(axis="index")
 
 # %%
-r0 = platforms[0]
-rev = bases[r0].revolute
-
-
-def degrees(episodes):
-    return np.degrees(np.stack([e.errors[:, rev] for e in episodes if e.metrics.stable]))
-
-
-ch.glue("fig-rl-tracking", plots.adaptation_panels(degrees(before[r0]), degrees(after[r0]),
+ch.glue("fig-rl-tracking", plots.adaptation_panels(revolute_errors_deg(before[r0], bases[r0]),
+                                                   revolute_errors_deg(after[r0], bases[r0]),
                                                    [j.name for j in bases[r0].joints if j.revolute], DT))
 
 # %% [markdown]
@@ -210,7 +189,7 @@ ch.glue("fig-rl-ceiling", plots.ceiling({r: rj[rj.platform == r]["Meta-LF-PID"].
 
 # %%
 terms = pd.DataFrame([{"platform": r, "controller": name, **dict(zip(
-    ("10 ||e|| / sqrt(n)", "0.1 ||qd|| / sqrt(n)", "0.1 ||a||"), np.mean([e.terms for e in eps], axis=0)))}
+    ("10 ||e|| / sqrt(n)", "0.1 ||qd|| / sqrt(n)", "0.1 ||a||"), mean_terms(eps)))}
     for r in platforms for name, eps in (("Meta-LF-PID", before[r]), ("Meta-LF-PID+RL", after[r]))])
 terms.style.format(precision=4).hide(axis="index")
 
@@ -225,29 +204,20 @@ terms.style.format(precision=4).hide(axis="index")
 # step. Unstable episodes (the closed loop blew up during training) are counted as well.
 
 # %%
+meta_mae = summary_row(before[r0])["MAE"]
 ablation_rows = []
-if "franka" in platforms:
-    meta_mae = summary_row(before["franka"])["MAE"]
-    for (kind, *rest), rec in records.items():
-        if kind != "ablation":
-            continue
-        sub, s = rest
-        run = train_ppo(**jobs[(kind, sub, s)])
-        test = summary_row(evaluate(bases["franka"], init["franka"], seeds, config.episode_steps, subset=sub,
-                                    policy=run.policy))
-        div = training_divergence(run.out)
-        ablation_rows.append({"subset": sub, "dim": action_dim(9, sub), "seed": s, "test MAE (deg)": test["MAE"],
-                              "improvement (%)": 100 * (meta_mae - test["MAE"]) / meta_mae,
-                              "low-reward share, final 10 %": div["low_reward_share"],
-                              "diverged (paper's criterion)": div["diverged"],
-                              "unstable training episodes": div["unstable_episodes"]})
+for kind, *rest in records:
+    if kind == "ablation":
+        run = train_ppo(**jobs[(kind, *rest)])
+        mae_rl = summary_row(evaluate(bases[r0], init[r0], test, config.episode_steps, subset=rest[0],
+                                      policy=run.policy))["MAE"]
+        ablation_rows.append({"subset": rest[0], "dim": action_dim(bases[r0].n_dof, rest[0]), "seed": rest[1],
+                              "test MAE (deg)": mae_rl, "improvement (%)": 100 * (meta_mae - mae_rl) / meta_mae,
+                              **training_divergence(run.out)})
 ablation = pd.DataFrame(ablation_rows)
 ablation.to_csv(ch.dir / "ablation.csv", index=False)
-ablation_table = ablation.groupby(["subset", "dim"], sort=False).agg(
-    **{"test MAE (deg)": ("test MAE (deg)", "mean"), "improvement (%)": ("improvement (%)", "mean"),
-       "diverged runs": ("diverged (paper's criterion)", "sum"), "runs": ("seed", "count"),
-       "unstable training episodes": ("unstable training episodes", "sum")}) if len(ablation) else ablation
-ablation_table.style.format(precision=3) if len(ablation) else ablation_table
+ablation_table = subset_ablation(ablation_rows)
+ablation_table.style.format(precision=3).hide(axis="index")
 
 # %% [markdown]
 # ## PPO without the meta initialisation (Sec 5.4.3)
@@ -256,16 +226,12 @@ ablation_table.style.format(precision=3) if len(ablation) else ablation_table
 # documented default) instead of the meta prediction.
 
 # %%
-scratch_rows = []
-if "franka" in platforms:
-    scratch = train_ppo(**jobs[("scratch", "franka")])
-    theta0 = initial_theta(bases["franka"])
+scratch = train_ppo(**jobs[("scratch", r0)])
+theta0 = initial_theta(bases[r0])
+scratch_table = pd.DataFrame([
+    {"controller": name, **summary_row(evaluate(bases[r0], th, test, config.episode_steps, policy=pol))}
     for name, th, pol in (("manual fuzzy-PID (start)", theta0, None), ("PPO from scratch", theta0, scratch.policy),
-                          ("Meta-LF-PID (start)", init["franka"], None),
-                          ("Meta-LF-PID+RL", init["franka"], adapted["franka"].policy)):
-        scratch_rows.append({"controller": name, **summary_row(evaluate(bases["franka"], th, seeds, config.episode_steps,
-                                                                       policy=pol))})
-scratch_table = pd.DataFrame(scratch_rows)
+                          ("Meta-LF-PID (start)", init[r0], None), ("Meta-LF-PID+RL", init[r0], adapted[r0].policy))])
 scratch_table.style.format(precision=3).hide(axis="index")
 
 # %% [markdown]
@@ -275,95 +241,47 @@ scratch_table.style.format(precision=3).hide(axis="index")
 # policy's inference time per step (Table C.1 gives 4 ms):
 
 # %%
-env = AdaptEnv(bases[r0], params=init[r0], episode_steps=config.episode_steps)
-obs, _ = env.reset(seed=seeds[0])
-env.close()
-policy = adapted[r0].policy
-best = np.inf
-with torch_threads(1):
-    policy.predict(obs, deterministic=True)
-    for _ in range(5):                      # the fastest of 5 blocks, as timeit advises
-        t = time.perf_counter()
-        for _ in range(200):
-            policy.predict(obs, deterministic=True)
-        best = min(best, (time.perf_counter() - t) / 200)
-policy_ms = best * 1e3
+policy_ms = policy_latency_ms(adapted[r0].policy, bases[r0], init[r0], test[0], config.episode_steps)
 pd.DataFrame([{"policy inference per step (ms)": policy_ms}])
 
 # %% [markdown]
 # ## The paper's claims beside these measurements
 
 # %%
-claims = paper_claims()
-imp = {r: float(tables[r].loc["improvement (%)", "MAE"]) for r in platforms}
-dof = {r: bases[r].n_dof for r in platforms}
-
-
-def table_claim(r):
-    t = tables[r]
-    return {k: [float(t.loc["Meta-LF-PID", k]), float(t.loc["Meta-LF-PID+RL", k]), float(t.loc["improvement (%)", k])]
-            for k in ("MAE", "RMSE", "Max", "Std")}
-
-
-def joints(r):
-    return per_joint[per_joint.platform == r]
-
-
-measured = {
-    "C22": table_claim("franka") if "franka" in platforms else {},
-    "C23": table_claim("laikago") if "laikago" in platforms else {},
-    "C24": ({k: float(joints("franka").iloc[1][c]) for k, c in
-             (("before", "Meta-LF-PID"), ("after", "Meta-LF-PID+RL"), ("improvement", "improvement (%)"))}
-            if "franka" in platforms else {}),
-    "C25": {r: joints(r)[["Meta-LF-PID", "Meta-LF-PID+RL"]].round(3).to_numpy().tolist() for r in platforms},
-    "C26": ({"improve": int((joints("laikago")["improvement (%)"] > 0).sum()),
-             "degrade": int((joints("laikago")["improvement (%)"] < 0).sum())} if "laikago" in platforms else {}),
-    "C27": {"percent": float(sum(imp[r] * dof[r] for r in platforms) / sum(dof.values()))},
-    "C28": {"steps": config.total_steps, "envs": config.n_envs,
-            "minutes": float(np.mean([records[("main", r)]["seconds"] for r in platforms]) / 60),
-            "fps": float(np.mean([records[("main", r)]["fps"] for r in platforms])),
-            "minutes_per_1M_at_this_fps": float(1e6 / np.mean([records[("main", r)]["fps"] for r in platforms]) / 60)},
-    "C29": ({f"{sub}_{int(d)}": [float(row["test MAE (deg)"]), float(row["improvement (%)"]), int(row["diverged runs"])]
-             for (sub, d), row in ablation_table.iterrows()} if len(ablation) else {}),
-    "C30": ({"scratch_test_mae": float(scratch_table.loc[1, "MAE"]), "meta_rl_test_mae": float(scratch_table.loc[3, "MAE"]),
-             "converges": bool(scratch_table.loc[1, "MAE"] <= scratch_table.loc[3, "MAE"])}
-            if len(scratch_table) else {}),
-    "C31": {"ms": [policy_ms, None]},
-}
-rl_claims = pd.DataFrame([{"id": cid, "what": claims[cid]["what"], "paper": str(claims[cid]["paper"]),
-                           "measured": str(rounded(val))} for cid, val in measured.items()]).set_index("id")
-rl_claims.to_csv(ch.dir / "rl_claims.csv")
-rl_claims.style.set_properties(**{"text-align": "left"})
+measured = rl_claims(tables, joint_rows, {r: bases[r].n_dof for r in platforms},
+                     {r: records[("main", r)] for r in platforms}, asdict(config),
+                     {f"{row['subset']}_{int(row['dim'])}": [row["test MAE (deg)"], row["improvement (%)"],
+                                                            row["diverged runs"]] for _, row in ablation_table.iterrows()},
+                     {"scratch_test_mae": float(scratch_table.loc[1, "MAE"]),
+                      "meta_rl_test_mae": float(scratch_table.loc[3, "MAE"])}, policy_ms)
+rl_table = claims_table(measured)
+rl_table.to_csv(ch.dir / "rl_claims.csv")
+rl_table.style.set_properties(**{"text-align": "left"})
 
 # %%
 for r in platforms:
-    ch.glue(f"rl-mae-{r}-meta", float(tables[r].loc["Meta-LF-PID", "MAE"]))
-    ch.glue(f"rl-mae-{r}-rl", float(tables[r].loc["Meta-LF-PID+RL", "MAE"]))
-    ch.glue(f"rl-imp-{r}", imp[r])
-ch.glue("rl-fps", measured["C28"]["fps"])
-for r in ("franka", "laikago"):
-    ch.glue(f"paper-imp-{r}", claims["C22" if r == "franka" else "C23"]["paper"]["MAE"][2])
-    ch.glue(f"paper-mae-{r}", claims["C21"]["paper"][r])
-ch.glue("paper-steps", claims["C28"]["paper"]["steps"])
-ch.glue("paper-fps", claims["C28"]["paper"]["fps"])
-ch.glue("paper-policy-ms", claims["C31"]["paper"]["ms"][0])
-ch.glue("control-period-ms", DT * 1e3)
-ch.glue("rl-steps", config.total_steps)
-ch.glue("rl-policy-ms", policy_ms)
-ch.glue("rl-qd-share", float(terms["0.1 ||qd|| / sqrt(n)"].sum() / terms.iloc[:, 2:].to_numpy().sum()))
-ch.glue("rl-qd-franka", float(terms.set_index(["platform", "controller"]).loc[(r0, "Meta-LF-PID"), "0.1 ||qd|| / sqrt(n)"]))
-ch.glue("rl-criterion-runs", int(ablation["diverged (paper's criterion)"].sum()) if len(ablation) else 0)
-ch.glue("rl-ablation-runs", len(ablation))
-ch.glue("rl-unstable", int(sum(training_divergence(job["out"])["unstable_episodes"] for job in jobs.values())))
-ch.glue("rl-scratch-mae", float(scratch_table.loc[1, "MAE"]) if len(scratch_table) else float("nan"))
-main_runs = [rec for (kind, *_), rec in records.items() if kind == "main"]
-ch.glue("rl-collect-share", float(np.mean([r["collect_seconds"] / (r["collect_seconds"] + r["update_seconds"]) for r in main_runs])))
+    ch.glue_all({f"rl-mae-{r}-meta": tables[r]["Meta-LF-PID"]["MAE"], f"rl-mae-{r}-rl": tables[r]["Meta-LF-PID+RL"]["MAE"],
+                 f"rl-imp-{r}": tables[r]["improvement (%)"]["MAE"]})
+for r, cid in (("franka", "C22"), ("laikago", "C23")):
+    ch.glue_all({f"paper-imp-{r}": paper(cid)["MAE"][2], f"paper-mae-{r}": paper("C21")[r]})
+penalty = terms.set_index(["platform", "controller"])["0.1 ||qd|| / sqrt(n)"]
+main_runs = [records[("main", r)] for r in platforms]
+ch.glue_all({"paper-steps": paper("C28")["steps"], "paper-fps": paper("C28")["fps"], "paper-policy-ms": paper("C31")["ms"][0],
+             "rl-fps": measured["C28"]["fps"], "control-period-ms": DT * 1e3, "rl-steps": config.total_steps,
+             "rl-policy-ms": policy_ms, "rl-qd-share": float(penalty.sum() / terms.iloc[:, 2:].to_numpy().sum()),
+             "rl-qd-franka": float(penalty.loc[(r0, "Meta-LF-PID")]), "rl-criterion-runs": int(ablation["diverged"].sum()),
+             "rl-ablation-runs": len(ablation), "rl-scratch-mae": float(scratch_table.loc[1, "MAE"]),
+             "rl-unstable": sum(training_divergence(job["out"])["unstable_episodes"] for job in jobs.values()),
+             "rl-collect-share": float(np.mean([r["collect_seconds"] / (r["collect_seconds"] + r["update_seconds"])
+                                                for r in main_runs]))})
 _ = ch.summary({
-    "tables": {r: tables[r].to_dict() for r in platforms},
+    "tables": tables,
+    "ablation_platform": r0,
     "per_joint": per_joint.to_dict(orient="records"),
     "ablation": ablation.to_dict(orient="records"),
     "scratch": scratch_table.to_dict(orient="records"),
-    "runs": {"/".join(map(str, k)): {x: rec[x] for x in ("timesteps", "seconds", "fps", "best")} for k, rec in records.items()},
+    "runs": {"/".join(map(str, k)): {x: rec[x] for x in ("timesteps", "seconds", "fps", "best")}
+             for k, rec in records.items()},
     "train_wall_seconds": train_wall,
     "policy_ms": policy_ms,
     "measured": measured,

@@ -25,25 +25,27 @@ seed = 0
 artifacts = "artifacts"
 
 # %%
-import json
 import time
 
 import numpy as np
 import pandas as pd
-from scipy.stats import spearmanr
 
-from lfpid import plots
+from lfpid import plots, scenarios
 from lfpid.baselines import ziegler_nichols
-from lfpid.book import Chapter
-from lfpid.claims import paper_claims, rounded
-from lfpid.controller import manual_fuzzy_theta
-from lfpid.meta import MetaModel, checked_prediction
+from lfpid.chapter import Chapter
+from lfpid.claims import claims_table, paper
+from lfpid.config import load_profile
+from lfpid.controller import Theta, manual_fuzzy_theta
+from lfpid.costs import cores, sweep_projection
+from lfpid.measures import robustness_claims
+from lfpid.meta import MetaModel
 from lfpid.params import load_params
-from lfpid.profiles import load_profile
 from lfpid.robots import load_robot
-from lfpid.scenarios import (FORCE_EVERY, FORCE_RANGE, FRICTION_SPREAD, MASS_INERTIA_SPREAD, PAYLOAD_RANGE,
-                             SCENARIOS, ControllerSpec, pid_theta, sweep)
-from lfpid.statistics import bootstrap_ci, coefficient_of_variation, median_seed, paired_comparison
+from lfpid.robustness import (ControllerSpec, across_seeds, ceiling_point, episode_frame, improvement_by_seed,
+                              paired_by_scenario, per_seed_mae, sweep, table6)
+from lfpid.scenarios import SCENARIOS
+from lfpid.stability import checked_prediction
+from lfpid.statistics import ceiling_rule, median_seed
 from lfpid.synthesis import read_variants
 
 ch = Chapter("07_robustness", profile, seed, artifacts)
@@ -51,17 +53,9 @@ ch.banner()
 sz = ch.sizes
 meta = MetaModel.load(ch.upstream("05_meta_training") / "meta.pt")
 runs = ch.upstream("06_ppo_adaptation") / "runs"
-platforms = [r for r in sz["robots"] if r in ch.synthesised_robots() and (runs / r / "best_model.zip").exists()]
+platforms = [r for r in sz.robots if r in ch.synthesised_robots() and (runs / r / "best_model.zip").exists()]
 bases = {r: load_robot(r) for r in platforms}
-pd.DataFrame([
-    {"scenario": "none", "what": "nominal robot"},
-    {"scenario": "random_force", "what": f"every {FORCE_EVERY} steps a {FORCE_RANGE[0]:.0f}-{FORCE_RANGE[1]:.0f} N push "
-                                         "for one control period, random direction, at the end-effector link's centre of mass"},
-    {"scenario": "payload", "what": f"{PAYLOAD_RANGE[0]}-{PAYLOAD_RANGE[1]} kg point mass on the hand (quadruped: the trunk)"},
-    {"scenario": "param_uncertainty", "what": f"each link's mass and inertia x U(1 +- {MASS_INERTIA_SPREAD}), each joint's "
-                                              f"friction x U(1 +- {FRICTION_SPREAD}), simulated robot only"},
-    {"scenario": "mixed", "what": "payload and parameter uncertainty"},
-]).set_index("scenario").style.set_properties(**{"text-align": "left"})
+pd.Series(scenarios.describe(), name="what").to_frame().style.set_properties(**{"text-align": "left"})
 
 # %% [markdown]
 # Every disturbance is drawn afresh for each episode from that episode's seed, so nothing
@@ -81,22 +75,19 @@ def specs(robot, rl_policy):
     theta = load_params(ch.upstream("06_ppo_adaptation") / "params" / f"{robot.name}-meta.json", robot).pack()
     return [ControllerSpec("Meta-LF-PID", theta),
             ControllerSpec("Meta-LF-PID+RL", theta, policy=str(rl_policy)),
-            ControllerSpec("Z-N", pid_theta(robot, ziegler_nichols(robot, seed=seed).gains).pack()),
+            ControllerSpec("Z-N", Theta.of_pid(robot, ziegler_nichols(robot, seed=seed).gains).pack()),
             ControllerSpec("manual fuzzy-PID", manual_fuzzy_theta(robot.n_dof).pack())]
 
 
 controllers = {r: specs(bases[r], runs / r / "best_model.zip") for r in platforms}
-cells = [{"robot": r, "scenario": sc, "seed": s} for r in platforms for sc in SCENARIOS for s in range(sz["seeds"])]
+cells = [{"robot": r, "scenario": sc, "seed": s} for r in platforms for sc in SCENARIOS for s in range(sz.seeds)]
 t0 = time.perf_counter()
-records = sweep(cells, controllers, ch.dir, sz["episodes"], sz["steps"], workers=sz["workers"], scheduler=ch.scheduler,
+records = sweep(cells, controllers, ch.dir, sz.episodes, sz.steps, workers=sz.workers, scheduler=ch.scheduler,
                 progress=False)
 sweep_wall = time.perf_counter() - t0
-rows = [{"robot": rec["robot"], "scenario": rec["scenario"], "seed": rec["seed"], "controller": name, **{
-         k: ep[k] for k in ("mae_deg", "rmse_deg", "max_deg", "std_deg", "stable")}}
-        for rec in records for name, eps in rec["episodes"].items() for ep in eps]
-episodes = pd.DataFrame(rows)
+episodes = episode_frame(records)
 episodes.to_csv(ch.dir / "episodes.csv", index=False)
-pd.DataFrame([{"cells": len(cells), "episodes": len(episodes), "steps per episode": sz["steps"],
+pd.DataFrame([{"cells": len(cells), "episodes": len(episodes), "steps per episode": sz.steps,
                "unstable episodes": int((~episodes.stable).sum())}])
 
 # %% [markdown]
@@ -107,29 +98,16 @@ pd.DataFrame([{"cells": len(cells), "episodes": len(episodes), "steps per episod
 # episodes are counted and left out of the means.
 
 # %%
-per_seed = (episodes[episodes.stable].groupby(["robot", "scenario", "controller", "seed"])["mae_deg"].mean()
-            .unstack("seed"))
-rng = np.random.default_rng(seed)
-across = pd.DataFrame({"mean MAE (deg)": per_seed.mean(axis=1), "std across seeds": per_seed.std(axis=1),
-                       "CI 2.5 %": [bootstrap_ci(v, rng)[0] for v in per_seed.to_numpy()],
-                       "CI 97.5 %": [bootstrap_ci(v, rng)[1] for v in per_seed.to_numpy()]})
-across["unstable episodes"] = (~episodes.set_index(["robot", "scenario", "controller"]).stable).groupby(level=[0, 1, 2]).sum()
-across = across.reindex(pd.MultiIndex.from_product([platforms, SCENARIOS, [c.name for c in controllers[platforms[0]]]]))
-across.style.format(precision=3, na_rep="-")
+per_seed = per_seed_mae(episodes)
+order = [(r, sc, c.name) for r in platforms for sc in SCENARIOS for c in controllers[r]]
+across_seeds(episodes, per_seed, np.random.default_rng(seed), order).style.format(precision=3, na_rep="-")
 
 # %% [markdown]
 # Meta-LF-PID+RL against Meta-LF-PID, paired by seed: the share of seeds where RL lowers the MAE,
 # the mean relative improvement, and the Wilcoxon signed-rank p-value.
 
 # %%
-def improvement(r, sc):
-    b, a = per_seed.loc[(r, sc, "Meta-LF-PID")], per_seed.loc[(r, sc, "Meta-LF-PID+RL")]
-    return 100 * (b - a) / b
-
-
-paired = pd.DataFrame({(r, sc): paired_comparison(per_seed.loc[(r, sc, "Meta-LF-PID")], per_seed.loc[(r, sc, "Meta-LF-PID+RL")])
-                       for r in platforms for sc in SCENARIOS}).T
-paired.index.names = ["robot", "scenario"]
+paired = paired_by_scenario(per_seed, platforms, SCENARIOS)
 paired.style.format({"seeds": "{:.0f}", "share_helps": "{:.0%}", "improvement_pct": "{:.2f}", "p_value": "{:.3g}"})
 
 # %% [markdown]
@@ -140,19 +118,10 @@ paired.style.format({"seeds": "{:.0f}", "share_helps": "{:.0%}", "improvement_pc
 # as "near-median".
 
 # %%
-imp = {r: pd.DataFrame({sc: improvement(r, sc) for sc in SCENARIOS}) for r in platforms}
+imp = {r: improvement_by_seed(per_seed, r, SCENARIOS) for r in platforms}
 rep_seed = {r: median_seed(imp[r].mean(axis=1).to_dict()) for r in platforms}
-
-
-def table6(r, seeds):
-    t = pd.DataFrame({c: per_seed.xs((r, c), level=("robot", "controller"))[seeds].mean(axis=1)
-                      for c in ("Meta-LF-PID", "Meta-LF-PID+RL")}).reindex(SCENARIOS)
-    t.loc["average"] = t.mean()
-    t["improvement (%)"] = 100 * (t["Meta-LF-PID"] - t["Meta-LF-PID+RL"]) / t["Meta-LF-PID"]
-    return t
-
-
-tables = {(r, kind): table6(r, [rep_seed[r]] if kind == "representative seed" else list(per_seed.columns))
+tables = {(r, kind): table6(per_seed, r, [rep_seed[r]] if kind == "representative seed" else list(per_seed.columns),
+                            SCENARIOS)
           for r in platforms for kind in ("representative seed", "all seeds")}
 pd.concat(tables, names=["platform", "seeds"]).style.format(precision=3)
 
@@ -185,7 +154,7 @@ syn = ch.upstream("02_synthesis")
 ceiling_robots = {}                                     # robot spec -> (Robot, its platform)
 for r in platforms:
     ceiling_robots[r] = (bases[r], r)
-    for v in read_variants(syn / r)[1:1 + sz["ceiling_variants"]]:
+    for v in read_variants(syn / r)[1:1 + sz.ceiling_variants]:
         ceiling_robots[v["urdf"]] = (load_robot(v["urdf"]), r)
 
 
@@ -196,34 +165,21 @@ def meta_specs(robot, platform):
 
 
 ceiling_specs = {u: controllers[u][:2] if u in platforms else meta_specs(rb, p) for u, (rb, p) in ceiling_robots.items()}
-ceiling_cells = [{"robot": u, "scenario": "none", "seed": s} for u in ceiling_specs for s in range(sz["ceiling_seeds"])]
-ceiling_records = sweep(ceiling_cells, ceiling_specs, ch.dir / "ceiling", sz["episodes"], sz["steps"],
-                        workers=sz["workers"], scheduler=ch.scheduler, progress=False)
-points = []
-for u, (rb, platform) in ceiling_robots.items():
-    mine = [rec for rec in ceiling_records if rec["robot"] == rb.name]
-    rev = rb.revolute
-    pj = {c: np.mean([ep["per_joint_mae"] for rec in mine for ep in rec["episodes"][c] if ep["stable"]], axis=0)
-          for c in ("Meta-LF-PID", "Meta-LF-PID+RL")}
-    b, a = pj["Meta-LF-PID"][rev], pj["Meta-LF-PID+RL"][rev]
-    points.append({"robot": rb.name, "platform": platform, "CV of per-joint MAE": coefficient_of_variation(b),
-                   "mean per-joint MAE (deg)": float(b.mean()), "RL improvement (%)": float(100 * (b.mean() - a.mean()) / b.mean())})
-ceiling = pd.DataFrame(points)
-median_gain = ceiling["RL improvement (%)"].median()
+ceiling_cells = [{"robot": u, "scenario": "none", "seed": s} for u in ceiling_specs for s in range(sz.ceiling_seeds)]
+ceiling_records = sweep(ceiling_cells, ceiling_specs, ch.dir / "ceiling", sz.episodes, sz.steps,
+                        workers=sz.workers, scheduler=ch.scheduler, progress=False)
+ceiling = pd.DataFrame([{"robot": rb.name, "platform": p, **ceiling_point(ceiling_records, rb)}
+                        for rb, p in ceiling_robots.values()])
 ceiling["band"] = pd.cut(ceiling["CV of per-joint MAE"], [-np.inf, 0.2, 0.4, np.inf], labels=["< 0.2", "0.2-0.4", "> 0.4"])
-rho = spearmanr(ceiling["CV of per-joint MAE"], ceiling["RL improvement (%)"])
 ceiling.to_csv(ch.dir / "ceiling.csv", index=False)
 ceiling.style.format(precision=3).hide(axis="index")
 
 # %%
-bands = ceiling.groupby("band", observed=False)["RL improvement (%)"].agg(["count", "mean"])
-high, low = ceiling[ceiling.band == "> 0.4"], ceiling[ceiling.band == "< 0.2"]
-rule = {"high_cv_points": len(high), "high_cv_large_share": float((high["RL improvement (%)"] > median_gain).mean()) if len(high) else None,
-        "low_cv_points": len(low), "low_cv_minimal_share": float((low["RL improvement (%)"] <= median_gain).mean()) if len(low) else None,
-        "spearman_rho": float(rho.statistic), "spearman_p": float(rho.pvalue)}
-ch.glue("fig-ceiling-cv", plots.ceiling({p: ceiling[ceiling.platform == p]["CV of per-joint MAE"].to_numpy() for p in platforms},
-                                        {p: ceiling[ceiling.platform == p]["RL improvement (%)"].to_numpy() for p in platforms}))
-bands
+rule = ceiling_rule(ceiling["CV of per-joint MAE"], ceiling["RL improvement (%)"])
+by_platform = {p: ceiling[ceiling.platform == p] for p in platforms}
+ch.glue("fig-ceiling-cv", plots.ceiling({p: d["CV of per-joint MAE"].to_numpy() for p, d in by_platform.items()},
+                                        {p: d["RL improvement (%)"].to_numpy() for p, d in by_platform.items()}))
+ceiling.groupby("band", observed=False)["RL improvement (%)"].agg(["count", "mean"])
 
 # %% [markdown]
 # ```{glue:figure} fig-ceiling-cv
@@ -240,15 +196,14 @@ bands
 # ## Cost of the sweep
 
 # %%
-steps_total = len(episodes) * sz["steps"]
 cell_seconds = sum(rec["seconds"] for rec in records)     # each cell runs on one core
-throughput = steps_total / cell_seconds
-paper = load_profile("paper")["robustness"]
-paper_steps = len(platforms) * len(SCENARIOS) * paper["seeds"] * paper["episodes"] * paper["steps"] * 4
-cost = pd.DataFrame([{"simulated steps": steps_total, "core-seconds": cell_seconds, "wall (s), this execution": sweep_wall,
-                      "steps / s / core": throughput, "paper profile steps": paper_steps,
-                      "paper profile, projected hours on 2 cores": paper_steps / (throughput * 2) / 3600}])
-cost.style.format(precision=1)
+projection = sweep_projection(len(episodes) * sz.steps, cell_seconds, load_profile("paper"), len(platforms),
+                              len(SCENARIOS), len(controllers[platforms[0]]), cores())
+pd.DataFrame([{"simulated steps": len(episodes) * sz.steps, "core-seconds": cell_seconds,
+               "wall (s), this execution": sweep_wall, "steps / s / core": projection["steps_per_second_per_core"],
+               "paper profile steps": projection["paper_profile_steps"],
+               f"paper profile, projected hours on {cores()} cores": projection["paper_projected_hours"]}]
+             ).style.format(precision=1)
 
 # %% [markdown]
 # The throughput comes from the time each cell took on its core, as the cell recorded it, so a
@@ -258,58 +213,36 @@ cost.style.format(precision=1)
 # ## The paper's claims beside these measurements
 
 # %%
-claims = paper_claims()
-own = {p: ceiling[ceiling.robot == p].iloc[0] for p in platforms}      # the platforms themselves
-r_fr = "franka" if "franka" in platforms else r0
+r_fr = "franka" if "franka" in platforms else platforms[0]       # Table 6 is the paper's Franka table
 t6 = tables[(r_fr, "representative seed")]
 avg_imp = imp[r_fr].mean(axis=1)
-rank = float((avg_imp < avg_imp.loc[rep_seed[r_fr]]).mean())
-measured = {
-    "C32": {sc: [float(t6.loc[sc, "Meta-LF-PID"]), float(t6.loc[sc, "Meta-LF-PID+RL"]), float(t6.loc[sc, "improvement (%)"])]
-            for sc in t6.index},
-    "C33": {"percent": [float(avg_imp.mean()), float(avg_imp.std())]},
-    "C34": {"representative_seed": int(rep_seed[r_fr]), "percentile": rank},
-    "C35": {"every_scenario": bool(all(paired.loc[(r, sc), "improvement_pct"] > 0 for r in platforms for sc in SCENARIOS)),
-            **{r: {sc: bool(paired.loc[(r, sc), "improvement_pct"] > 0) for sc in SCENARIOS} for r in platforms}},
-    "C36": {**rule, "holds": (bool(rule["high_cv_large_share"] >= 0.5 and rule["low_cv_minimal_share"] >= 0.5)
-                              if rule["high_cv_points"] and rule["low_cv_points"] else None)},
-    "C37": {p: {"mean_per_joint_mae": float(own[p]["mean per-joint MAE (deg)"]), "rl_improvement": float(own[p]["RL improvement (%)"])}
-            for p in platforms},
-}
-# the paper's reading: below 5 deg per joint, RL gains little (here: under 5 %)
-measured["C37"]["holds"] = bool(all(v["rl_improvement"] < 5.0 for v in measured["C37"].values() if v["mean_per_joint_mae"] < 5.0))
-robust_claims = pd.DataFrame([{"id": cid, "what": claims[cid]["what"], "paper": str(claims[cid]["paper"]),
-                               "measured": str(rounded(val))} for cid, val in measured.items()]).set_index("id")
-robust_claims.style.set_properties(**{"text-align": "left"})
+own = ceiling.set_index("robot")
+measured = robustness_claims(
+    {sc: [t6.loc[sc, "Meta-LF-PID"], t6.loc[sc, "Meta-LF-PID+RL"], t6.loc[sc, "improvement (%)"]] for sc in t6.index},
+    avg_imp.to_dict(), rep_seed[r_fr],
+    {r: {sc: bool(paired.loc[(r, sc), "improvement_pct"] > 0) for sc in SCENARIOS} for r in platforms}, rule,
+    {p: {"mean_per_joint_mae": own.loc[p, "mean per-joint MAE (deg)"], "rl_improvement": own.loc[p, "RL improvement (%)"]}
+     for p in platforms})
+claims_table(measured).style.set_properties(**{"text-align": "left"})
 
 # %%
-ch.glue("ceiling-rho", rule["spearman_rho"])
-ch.glue("ceiling-p", rule["spearman_p"])
-ch.glue("ceiling-n", len(ceiling))
-ch.glue("rob-seeds", sz["seeds"])
-ch.glue("rob-rep-seed", int(rep_seed[r_fr]))
-ch.glue("rob-avg-imp", float(avg_imp.mean()))
-ch.glue("paper-avg-imp", claims["C33"]["paper"]["percent"][0])
-ch.glue("paper-avg-imp-std", claims["C33"]["paper"]["percent"][1])
-ch.glue("paper-mae-none", claims["C32"]["paper"]["none"][0])
-ch.glue("paper-mae-mixed", claims["C32"]["paper"]["mixed"][0])
-ch.glue("rob-avg-imp-std", float(avg_imp.std()))
-ch.glue("rob-share-helps", float(paired["share_helps"].astype(float).mean()))
 franka_meta = tables[(r_fr, "all seeds")].drop(index="average")["Meta-LF-PID"]
-ch.glue("rob-min-mae", float(franka_meta.min()))
-ch.glue("rob-max-mae", float(franka_meta.max()))
-ch.glue("ceiling-low", rule["low_cv_points"])
-ch.glue("ceiling-high", rule["high_cv_points"])
-ch.glue("ceiling-high-large", rule["high_cv_large_share"] if rule["high_cv_large_share"] is not None else float("nan"))
+ch.glue_all({"ceiling-rho": rule["spearman_rho"], "ceiling-p": rule["spearman_p"], "ceiling-n": len(ceiling),
+             "ceiling-low": rule["low_cv_points"], "ceiling-high": rule["high_cv_points"],
+             "ceiling-high-large": rule["high_cv_large_share"] if rule["high_cv_points"] else float("nan"),
+             "rob-seeds": sz.seeds, "rob-rep-seed": int(rep_seed[r_fr]), "rob-avg-imp": float(avg_imp.mean()),
+             "rob-avg-imp-std": float(avg_imp.std()), "rob-share-helps": float(paired["share_helps"].astype(float).mean()),
+             "rob-min-mae": float(franka_meta.min()), "rob-max-mae": float(franka_meta.max()),
+             "paper-avg-imp": paper("C33")["percent"][0], "paper-avg-imp-std": paper("C33")["percent"][1],
+             "paper-mae-none": paper("C32")["none"][0], "paper-mae-mixed": paper("C32")["mixed"][0]})
 _ = ch.summary({
     "table6": {f"{r}/{k}": t.to_dict() for (r, k), t in tables.items()},
     "paired": {f"{r}/{sc}": row.to_dict() for (r, sc), row in paired.iterrows()},
     "representative_seed": rep_seed,
     "ceiling": ceiling.drop(columns="band").to_dict(orient="records"),
-    "sweep": {"cells": len(cells), "episodes": len(episodes), "steps": steps_total, "wall_seconds": sweep_wall,
-              "core_seconds": cell_seconds,
-              "steps_per_second_per_core": throughput, "paper_projected_hours_2_cores": float(cost.iloc[0, -1])},
-    "measured": json.loads(json.dumps(measured, default=float)),
+    "sweep": {"cells": len(cells), "episodes": len(episodes), "steps": len(episodes) * sz.steps,
+              "wall_seconds": sweep_wall, "core_seconds": cell_seconds, "cores": cores(), **projection},
+    "measured": measured,
 })
 
 # %% [markdown]
@@ -317,8 +250,9 @@ _ = ch.summary({
 #
 # Over {glue:text}`rob-seeds:d` seeds, RL changes Franka's MAE by {glue:text}`rob-avg-imp:.2f` %
 # on average over the scenarios (standard deviation across seeds {glue:text}`rob-avg-imp-std:.2f` %;
-# the paper: {glue:text}`paper-avg-imp:.2f` +- {glue:text}`paper-avg-imp-std:.2f` % over 100 seeds). Averaged over platforms and scenarios, RL lowers the
-# MAE on {glue:text}`rob-share-helps:.0%` of the seeds. The representative seed by the median rule
+# the paper: {glue:text}`paper-avg-imp:.2f` +- {glue:text}`paper-avg-imp-std:.2f` % over 100 seeds).
+# Averaged over platforms and scenarios, RL lowers the MAE on {glue:text}`rob-share-helps:.0%` of
+# the seeds. The representative seed by the median rule
 # is {glue:text}`rob-rep-seed:d`. The paper's Table 6 errors grow from
 # {glue:text}`paper-mae-none:.1f`° without disturbance to {glue:text}`paper-mae-mixed:.1f`° in the
 # mixed scenario. Here Meta-LF-PID's MAE on Franka, averaged over the seeds, ranges

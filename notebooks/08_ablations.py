@@ -29,8 +29,9 @@ import numpy as np
 import pandas as pd
 
 from lfpid.artifacts import read_json
-from lfpid.book import Chapter
+from lfpid.chapter import Chapter
 from lfpid.claims import paper
+from lfpid.ppo import subset_ablation
 
 ch = Chapter("08_ablations", profile, seed, artifacts)
 ch.banner()
@@ -38,21 +39,24 @@ meta = read_json(ch.upstream("05_meta_training") / "summary.json")
 rl = read_json(ch.upstream("06_ppo_adaptation") / "summary.json")
 
 # %% [markdown]
-# ## Component analysis (Sec 5.4.3), Franka
+# ## Component analysis (Sec 5.4.3), on the ablations' platform
 #
 # Each row removes one component of the full method. The tracking figures are MAE in degrees on
-# the held-out test references of {doc}`06_ppo_adaptation`. The augmentation row is a prediction
-# error (validation NMAE, %), because without augmentation there is no dataset to tune from.
+# the held-out test references of {doc}`06_ppo_adaptation`, on the platform its ablations ran on
+# (the paper: Franka). The augmentation row is a prediction error (validation NMAE, %), because
+# without augmentation there is no dataset to tune from.
 
 # %%
-franka = rl["tables"].get("franka", {})
+platform = rl["ablation_platform"]
+table = rl["tables"][platform]
 scratch = {row["controller"]: row for row in rl["scratch"]}
 nmae = meta["ablation_val_nmae"]
+paper_table = paper("C22")["MAE"] if platform == "franka" else [np.nan, np.nan]
 components = pd.DataFrame([
     {"configuration": "full method (Meta-LF-PID+RL)", "measure": "test MAE (deg)",
-     "measured": franka.get("MAE", {}).get("Meta-LF-PID+RL", np.nan), "paper": 6.26},
+     "measured": table["Meta-LF-PID+RL"]["MAE"], "paper": paper_table[1]},
     {"configuration": "w/o RL adaptation (Meta-LF-PID)", "measure": "test MAE (deg)",
-     "measured": franka.get("MAE", {}).get("Meta-LF-PID", np.nan), "paper": paper("C21")["franka"]},
+     "measured": table["Meta-LF-PID"]["MAE"], "paper": paper_table[0]},
     {"configuration": "w/o meta-learning (PPO from the manual fuzzy-PID)", "measure": "test MAE (deg)",
      "measured": scratch.get("PPO from scratch", {}).get("MAE", np.nan), "paper": "fails to converge"},
     {"configuration": "w/o data augmentation (base robots only)", "measure": "validation NMAE (%)",
@@ -79,25 +83,16 @@ pd.DataFrame({"validation NMAE (%)": nmae}).style.format(precision=2)
 # ## Which parameters PPO adapts (Table D.1)
 
 # %%
-ablation = pd.DataFrame(rl["ablation"])
-if len(ablation):
-    d1 = ablation.groupby(["subset", "dim"], sort=False).agg(
-        **{"test MAE (deg)": ("test MAE (deg)", "mean"), "improvement (%)": ("improvement (%)", "mean"),
-           "std of improvement": ("improvement (%)", "std"), "diverged runs": ("diverged (paper's criterion)", "sum"),
-           "runs": ("seed", "count")}).reset_index()
-    paper_d1 = paper("C29")
-    d1["paper MAE (deg)"] = [paper_d1[f"{s}_{d}"][0] for s, d in zip(d1.subset, d1.dim)]
-    d1["paper improvement (%)"] = [paper_d1[f"{s}_{d}"][1] for s, d in zip(d1.subset, d1.dim)]
-    d1["paper diverged of 5"] = [paper_d1[f"{s}_{d}"][2] for s, d in zip(d1.subset, d1.dim)]
-else:
-    d1 = pd.DataFrame()
+d1 = subset_ablation(rl["ablation"])
+paper_d1 = {k.rsplit("_", 1)[0]: v for k, v in paper("C29").items()}      # "scales_27" -> "scales"
+for k, col in enumerate(("paper MAE (deg)", "paper improvement (%)", "paper diverged of 5")):
+    d1[col] = [paper_d1[sub][k] for sub in d1.subset]
 d1.style.format(precision=3).hide(axis="index")
 
 # %%
-best = d1.loc[d1["improvement (%)"].idxmax(), "subset"] if len(d1) else "-"
-ch.glue("best-subset", best)
-ch.glue("diverged-total", int(d1["diverged runs"].sum()) if len(d1) else 0)
-ch.glue("runs-total", int(d1["runs"].sum()) if len(d1) else 0)
+ch.glue("best-subset", d1.loc[d1["improvement (%)"].idxmax(), "subset"])
+ch.glue("diverged-total", int(d1["diverged runs"].sum()))
+ch.glue("runs-total", int(d1["runs"].sum()))
 _ = ch.summary({"components": components.reset_index().astype({"paper": str}).to_dict(orient="records"),
                 "subset_ablation": d1.to_dict(orient="records")})
 

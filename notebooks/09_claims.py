@@ -38,14 +38,15 @@ seed = 0
 artifacts = "artifacts"
 
 # %%
-import numpy as np
 import pandas as pd
+from IPython.display import display
 
 from lfpid.artifacts import read_json, write_json
-from lfpid.book import Chapter
-from lfpid.claims import VERDICTS, ledger, paper_claims, paper_projection, rounded
-from lfpid.errors import LfpidError
-from lfpid.profiles import load_profile
+from lfpid.chapter import Chapter
+from lfpid.claims import VERDICTS, claims_table, ledger
+from lfpid.config import load_profile
+from lfpid.costs import cores, paper_projection
+from lfpid.measures import budget_claims
 
 ch = Chapter("09_claims", profile, seed, artifacts)
 ch.banner()
@@ -71,41 +72,32 @@ done = [st for st in sorted(timings) if st != ch.stage]
 budget = pd.DataFrame({"stage": pd.Series(done, dtype=str), col: pd.Series([timings[st] / 60 for st in done], dtype=float)})
 budget.loc[len(budget)] = {"stage": "total", col: budget[col].sum()}
 lab, rl = summaries["03_labelling"], summaries["06_ppo_adaptation"]
-cores = 2
-projection = pd.DataFrame(paper_projection(lab, rl, summaries["07_robustness"], load_profile("paper"), cores))
+projection = pd.DataFrame(paper_projection(lab, rl, summaries["07_robustness"], load_profile("paper"), cores()))
 projected = float(projection["hours"].sum())
 display(budget.set_index("stage").style.format(precision=1))
 projection.style.format({"hours": "{:.1f}"}).hide(axis="index")
 
 # %% [markdown]
-# Projected in all: {glue:text}`projected-hours:.1f` hours on this 2-core machine.
+# Projected in all: {glue:text}`projected-hours:.1f` hours on this machine's
+# {glue:text}`cores:d` cores.
 
 # %%
 ch.glue("projected-hours", projected)
-main = [v for k, v in rl["runs"].items() if k.startswith("main/")]
-fps = np.mean([v["fps"] for v in main])
-measured["C38"] = ({"meta_rl_minutes": float(np.mean([v["seconds"] for v in main]) / 60),
-                    "meta_rl_minutes_at_1M_steps": float(1e6 / fps / 60),
-                    "de_minutes": float(lab["seconds_per_variant"] / 60)}, ch.stage)
-measured["C39"] = ({"hours": float(budget[col].iloc[-1] / 60) if timings else None,
-                    "paper_profile_projected_hours_2_cores": projected,
-                    # the paper's workstation has 8 cores; every long stage splits into independent units
-                    "paper_profile_projected_hours_8_cores": projected * cores / 8}, ch.stage)
+ch.glue("cores", cores())
+costs = budget_claims(lab, {k: v for k, v in rl["runs"].items() if k.startswith("main/")},
+                      float(budget[col].iloc[-1]) if timings else None, projected, cores())
+measured.update({cid: (value, ch.stage) for cid, value in costs.items()})
 
 # %% [markdown]
 # ## The ledger
 
 # %%
 rows = ledger(measured)
-missing = set(paper_claims()) - {r["id"] for r in rows}
-if missing:
-    raise LfpidError(f"the ledger misses claims {sorted(missing)}")
 for r in rows:
     r["where"]["book"] = r["where"]["book"] or ch.stage
 write_json(root / "claims" / "claims.json", [{k: r[k] for k in ("id", "what", "paper", "measured", "verdict", "where")}
                                             | {"note": r["note"]} for r in rows])
-table = pd.DataFrame([{"id": r["id"], "what": r["what"], "paper": str(r["paper"]), "measured": str(rounded(r["measured"])),
-                       "verdict": r["verdict"], "note": r["note"], "chapter": r["where"]["book"]} for r in rows]).set_index("id")
+table = claims_table({}, rows)
 table.style.set_properties(**{"text-align": "left"})
 
 # %%

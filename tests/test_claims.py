@@ -50,17 +50,36 @@ def test_rounded_rounds_nested_floats_only():
 
 
 def test_paper_projection_scales_each_stage_by_its_size_and_the_cores():
-    from lfpid.claims import paper_projection
+    from lfpid.costs import paper_projection
     from lfpid.config import load_profile
     paper = load_profile("paper")
     lab = {"steps_per_s_per_worker": 10_000.0}
     ppo = {"runs": {"main/franka": {"fps": 2000.0}, "main/laikago": {"fps": 2000.0}, "ablation/x": {"fps": 1.0}}}
-    rob = {"sweep": {"steps_per_second_per_core": 5000.0, "paper_projected_hours_2_cores": 20.0}}
-    two = {r["stage"]: r["hours"] for r in paper_projection(lab, ppo, rob, paper, cores=2)}
-    eight = {r["stage"]: r["hours"] for r in paper_projection(lab, ppo, rob, paper, cores=8)}
+    rob = {"sweep": {"steps_per_second_per_core": 5000.0, "paper_projected_hours": 20.0, "cores": 2}}
+    two = {r["stage"]: r["hours"] for r in paper_projection(lab, ppo, rob, paper, on_cores=2)}
+    eight = {r["stage"]: r["hours"] for r in paper_projection(lab, ppo, rob, paper, on_cores=8)}
     b = paper.labelling.budget
     evals = b.population * (b.generations + 1) + b.polish_evals
     assert two["labelling"] == pytest.approx(303 * evals * b.steps / 10_000 / 2 / 3600)
     assert two["PPO"] == pytest.approx(18e6 / (2000 * 2) / 3600)          # 2 platforms + scratch + 15 ablations
     assert two["robustness sweep"] == 20.0
     assert all(eight[k] == pytest.approx(two[k] / 4) for k in two)
+
+
+def test_the_packaged_claims_are_complete_on_their_own():
+    """No file outside the repository: the claims shipped in the package are C01..C40 in order,
+    each with a non-empty description, paper value and location, and nothing else."""
+    packaged = Path(claims.__file__).resolve().parent / "paper_claims.yaml"
+    assert claims.CLAIMS_FILE.resolve() == packaged
+    doc = yaml.safe_load(packaged.read_text())
+    ids = [cid for section in doc.values() for cid in section]
+    assert ids == [f"C{k:02d}" for k in range(1, 41)]
+    assert list(paper_claims()) == ids
+    for cid, claim in paper_claims().items():
+        assert set(claim) == {"what", "paper", "where"}, cid
+        assert isinstance(claim["what"], str) and claim["what"].strip(), cid
+        assert isinstance(claim["where"], str) and claim["where"].strip(), cid
+        value = claim["paper"]
+        assert value is not None and value != "" and value != {} and value != [], cid
+        if isinstance(value, dict):
+            assert all(v is not None for v in value.values()), cid

@@ -1,0 +1,156 @@
+"""The measured side of the claims ledger: each claim's value, from the figures a chapter computed.
+
+One function per chapter that measures claims. Each takes that chapter's results as plain
+values (dicts, lists, numbers) and returns {claim id: measured value}, in the shape the paper's
+value has (`lfpid.claims`), so that the verdict rules compare like with like. Chapters call these
+functions and store the result in their summary.json; the ledger (chapter 09) reads them there.
+A platform the profile does not build is left out, never filled in.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from .statistics import factor_moments
+
+#: The paper's two adaptation platforms and which of Tables 2 / 3 each one's claim is.
+TABLE_CLAIMS = {"franka": "C22", "laikago": "C23"}
+#: Reading of C37: "below 5 deg per joint RL gains little" taken as an improvement under 5 %.
+C37_MAE_DEG, C37_GAIN_PCT = 5.0, 5.0
+
+
+def _r(x: float, digits: int) -> float:
+    return round(float(x), digits)
+
+
+def dataset_claims(filtered: list[dict], kept: list[dict], ks: dict, pca: dict, errors: dict,
+                   synthesis: dict, labelling: dict) -> dict:
+    """C01-C14 from the filter's records (all and kept), the KS tests, the PCA retention, the
+    error distribution of the kept labels, and the summaries of chapters 02 and 03."""
+    rejected = len(filtered) - len(kept)
+    pre, post = factor_moments(filtered), factor_moments(kept)
+    per_robot: dict[str, int] = {}
+    for r in filtered:
+        per_robot[r["base"]] = per_robot.get(r["base"], 0) + 1
+    return {
+        "C01": synthesis["generated"],
+        "C02": len(kept),
+        "C03": {"count": rejected, "percent": _r(100 * rejected / len(filtered), 1)},
+        "C04": per_robot,
+        **{cid: {"pre": [_r(x, 3) for x in pre[f]], "post": [_r(x, 3) for x in post[f]]}
+           for cid, f in (("C05", "mass"), ("C06", "inertia"))},
+        **{cid: {k: _r(v, 3) for k, v in ks[f].items()} for cid, f in (("C07", "mass"), ("C08", "inertia"),
+                                                                        ("C09", "friction"))},
+        "C10": {"percent": _r(100 * pca["retention"], 1)},
+        "C11": {k: _r(v, 3) for k, v in errors.items()},
+        "C12": {"range": [_r(x, 3) for x in synthesis["natural_frequency_ratio"]]},
+        "C13": {"seconds": _r(labelling["seconds_per_variant"], 1), "evals": round(labelling["evals_per_variant"]),
+                "sim_steps": round(labelling["sim_steps_per_variant"]),
+                "seconds_at_128_evals": _r(labelling["seconds_at_128_evals"], 1)},
+        "C14": synthesis["passed_all_checks"] == synthesis["generated"],
+    }
+
+
+def meta_claims(nmae: dict[tuple[str, str], float], ablation_nmae: dict[str, float], parameters: dict[str, int],
+                latency_us: dict[str, float], training_seconds: float, zero_shot_mae: dict[str, dict[str, float]]) -> dict:
+    """C15-C21 and C40 of chapter 05.
+
+    nmae: (robot, "train" | "val") -> NMAE (%) of the per-joint model; ablation_nmae: validation
+    NMAE (%) by ablation name ("augmented (all variants)", "base robots only", "[Kbar, s] only",
+    "low-rank consequents (rank 4)"); parameters: trainable parameters by head; latency_us: the
+    per-joint model's latency per robot; zero_shot_mae: "platform left out" and "random split",
+    each robot -> test MAE (deg) of the raw prediction.
+    """
+    robots = sorted({r for r, _ in nmae})
+    return {
+        "C15": {"augmented": ablation_nmae["augmented (all variants)"], "base_only": ablation_nmae["base robots only"]},
+        "C16": {r: [nmae[(r, "train")], nmae[(r, "val")]] for r in robots},
+        "C17": {"K_s_only": ablation_nmae["[Kbar, s] only"], "low_rank": ablation_nmae["low-rank consequents (rank 4)"]},
+        "C18": dict(parameters),
+        "C19": {"ms": float(max(latency_us.values())) / 1000},
+        "C20": {"minutes": training_seconds / 60},
+        "C21": {r: v for r, v in zero_shot_mae["platform left out"].items() if r in TABLE_CLAIMS},
+        "C40": {r: v for r, v in zero_shot_mae["random split"].items() if r in TABLE_CLAIMS},
+    }
+
+
+def _table_claim(table: dict[str, dict]) -> dict:
+    """[before, after, improvement %] per figure of one platform's Table 2/3 (`evaluation.comparison`)."""
+    return {k: [float(table["Meta-LF-PID"][k]), float(table["Meta-LF-PID+RL"][k]), float(table["improvement (%)"][k])]
+            for k in ("MAE", "RMSE", "Max", "Std")}
+
+
+def rl_claims(tables: dict[str, dict], per_joint: list[dict], dof: dict[str, int], runs: dict[str, dict],
+              config: dict, ablation: dict[str, list], scratch: dict[str, float] | None, policy_ms: float) -> dict:
+    """C22-C31 of chapter 06.
+
+    tables: per platform, `evaluation.comparison`; per_joint: `evaluation.per_joint_rows` of every
+    platform; dof: DOF count per platform; runs: the main PPO run's record per platform; config:
+    the PPO configuration (total_steps, n_envs); ablation: "<subset>_<dim>" -> [test MAE, mean
+    improvement %, diverged runs] (Table D.1); scratch: {"scratch_test_mae", "meta_rl_test_mae"}
+    or None without the from-scratch run; policy_ms: the policy's inference time per step.
+    """
+    def joints(r):
+        return [row for row in per_joint if row["platform"] == r]
+
+    imp = {r: float(t["improvement (%)"]["MAE"]) for r, t in tables.items()}
+    fps = float(np.mean([runs[r]["fps"] for r in tables]))
+    out = {cid: _table_claim(tables[r]) if r in tables else {} for r, cid in TABLE_CLAIMS.items()}
+    out["C24"] = ({"before": float(joints("franka")[1]["Meta-LF-PID"]), "after": float(joints("franka")[1]["Meta-LF-PID+RL"]),
+                   "improvement": float(joints("franka")[1]["improvement (%)"])} if "franka" in tables else {})
+    out["C25"] = {r: [[float(np.round(row["Meta-LF-PID"], 3)), float(np.round(row["Meta-LF-PID+RL"], 3))]
+                      for row in joints(r)] for r in tables}
+    out["C26"] = ({"improve": sum(row["improvement (%)"] > 0 for row in joints("laikago")),
+                   "degrade": sum(row["improvement (%)"] < 0 for row in joints("laikago"))} if "laikago" in tables else {})
+    out["C27"] = {"percent": float(sum(imp[r] * dof[r] for r in tables) / sum(dof[r] for r in tables))}
+    out["C28"] = {"steps": config["total_steps"], "envs": config["n_envs"],
+                  "minutes": float(np.mean([runs[r]["seconds"] for r in tables]) / 60), "fps": fps,
+                  "minutes_per_1M_at_this_fps": float(1e6 / fps / 60)}
+    out["C29"] = {k: [float(v[0]), float(v[1]), int(v[2])] for k, v in ablation.items()}
+    out["C30"] = ({**scratch, "converges": bool(scratch["scratch_test_mae"] <= scratch["meta_rl_test_mae"])}
+                  if scratch else {})
+    out["C31"] = {"ms": [policy_ms, None]}
+    return out
+
+
+def robustness_claims(table6: dict[str, list[float]], average_improvement: dict[int, float], representative_seed: int,
+                      helps: dict[str, dict[str, bool]], ceiling_rule: dict, platforms: dict[str, dict]) -> dict:
+    """C32-C37 of chapter 07.
+
+    table6: scenario (and "average") -> [Meta MAE, Meta+RL MAE, improvement %] at the
+    representative seed; average_improvement: seed -> mean improvement over the scenarios (%);
+    helps: platform -> scenario -> whether RL lowers the mean MAE over seeds; ceiling_rule:
+    `statistics.ceiling_rule`; platforms: per platform its mean per-joint Meta MAE (deg) and RL
+    improvement (%) without disturbance.
+    """
+    avg = np.array(list(average_improvement.values()), float)
+    rank = float(np.mean(avg < average_improvement[representative_seed]))
+    c37 = {p: {"mean_per_joint_mae": float(v["mean_per_joint_mae"]), "rl_improvement": float(v["rl_improvement"])}
+           for p, v in platforms.items()}
+    c37["holds"] = bool(all(v["rl_improvement"] < C37_GAIN_PCT for v in c37.values() if v["mean_per_joint_mae"] < C37_MAE_DEG))
+    return {
+        "C32": {sc: [float(x) for x in v] for sc, v in table6.items()},
+        "C33": {"percent": [float(avg.mean()), float(avg.std(ddof=1)) if avg.size > 1 else math.nan]},
+        "C34": {"representative_seed": int(representative_seed), "percentile": rank},
+        "C35": {"every_scenario": bool(all(v for h in helps.values() for v in h.values())), **helps},
+        "C36": dict(ceiling_rule),
+        "C37": c37,
+    }
+
+
+def budget_claims(labelling: dict, ppo_runs: dict[str, dict], chapter_minutes: float | None, projected_hours: float,
+                  cores: int, paper_cores: int = 8) -> dict:
+    """C38 and C39 of chapter 09: the cost per platform (PPO at its measured speed, scaled to the
+    paper's 1M steps; DE per variant) and the pipeline's wall time, measured at this profile and
+    projected at the paper's onto `cores` cores, then onto the paper's `paper_cores` (every long
+    stage splits into independent units)."""
+    fps = float(np.mean([v["fps"] for v in ppo_runs.values()]))
+    return {
+        "C38": {"meta_rl_minutes": float(np.mean([v["seconds"] for v in ppo_runs.values()]) / 60),
+                "meta_rl_minutes_at_1M_steps": float(1e6 / fps / 60),
+                "de_minutes": float(labelling["seconds_per_variant"] / 60)},
+        "C39": {"hours": chapter_minutes / 60 if chapter_minutes is not None else None,
+                f"paper_profile_projected_hours_{cores}_cores": projected_hours,
+                f"paper_profile_projected_hours_{paper_cores}_cores": projected_hours * cores / paper_cores},
+    }

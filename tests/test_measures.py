@@ -1,0 +1,248 @@
+"""The claim arithmetic of `lfpid.measures` and the table helpers the chapters call, on hand-made inputs."""
+import math
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from lfpid import measures
+from lfpid.claims import RULES, claims_table, judge, paper_claims
+from lfpid.costs import method_costs, sweep_projection
+from lfpid.config import load_profile
+from lfpid.evaluation import comparison, improvement
+from lfpid.labelling import label_cost
+from lfpid.ppo import subset_ablation
+from lfpid.statistics import ceiling_rule, factor_moments, filter_counts
+from lfpid.synthesis import RANGES, natural_frequency_bound
+
+
+def _rec(base, mass, kept=True, by_min=False):
+    return {"base": base, "kept": kept, "kept_by_minimum": by_min,
+            "factors": {"mass": mass, "inertia": 2 * mass, "friction": mass / 10}}
+
+
+def test_dataset_claims_count_round_and_compare_pre_with_post():
+    filtered = [_rec("a", 1.0), _rec("a", 1.1, kept=False), _rec("b", 0.9, by_min=True), _rec("b", 1.2)]
+    kept = [r for r in filtered if r["kept"]]
+    ks = {f: {"D": 0.12345, "p": 0.98765} for f in ("mass", "inertia", "friction")}
+    m = measures.dataset_claims(filtered, kept, ks, {"retention": 0.94321}, {"mean": 1.23456, "std": 0.5},
+                                {"generated": 4, "passed_all_checks": 4, "natural_frequency_ratio": [0.97654, 1.03211]},
+                                {"seconds_per_variant": 12.345, "evals_per_variant": 99.6, "sim_steps_per_variant": 1999.5,
+                                 "seconds_at_128_evals": 15.678})
+    assert m["C01"] == 4 and m["C02"] == 3
+    assert m["C03"] == {"count": 1, "percent": 25.0}
+    assert m["C04"] == {"a": 2, "b": 2}
+    mass = np.array([1.0, 1.1, 0.9, 1.2])
+    assert m["C05"]["pre"] == [round(mass.mean(), 3), round(mass.std(ddof=1), 3)]
+    assert m["C05"]["post"] == [round(mass[[0, 2, 3]].mean(), 3), round(mass[[0, 2, 3]].std(ddof=1), 3)]
+    assert m["C07"] == {"D": 0.123, "p": 0.988}
+    assert m["C10"] == {"percent": 94.3} and m["C11"] == {"mean": 1.235, "std": 0.5}
+    assert m["C12"] == {"range": [0.977, 1.032]}
+    assert m["C13"] == {"seconds": 12.3, "evals": 100, "sim_steps": 2000, "seconds_at_128_evals": 15.7}
+    assert m["C14"] is True
+    m2 = measures.dataset_claims(filtered, kept, ks, {"retention": 1.0}, {},
+                                 {"generated": 4, "passed_all_checks": 3, "natural_frequency_ratio": [1, 1]},
+                                 {"seconds_per_variant": 1, "evals_per_variant": 1, "sim_steps_per_variant": 1,
+                                  "seconds_at_128_evals": 1})
+    assert m2["C14"] is False
+
+
+def test_meta_claims_take_the_worst_latency_and_only_the_papers_platforms():
+    nmae = {("franka", "train"): 1.0, ("franka", "val"): 2.0, ("kuka", "train"): 3.0, ("kuka", "val"): math.nan}
+    abl = {"augmented (all variants)": 3.0, "base robots only": 30.0, "[Kbar, s] only": 9.0,
+           "low-rank consequents (rank 4)": 3.5}
+    m = measures.meta_claims(nmae, abl, {"joint": 10, "dof": 20}, {"franka": 50.0, "kuka": 80.0}, 120.0,
+                             {"platform left out": {"franka": 0.2, "kuka": 0.3}, "random split": {"franka": 0.1, "kuka": 0.4}})
+    assert m["C15"] == {"augmented": 3.0, "base_only": 30.0}
+    assert m["C16"]["franka"] == [1.0, 2.0] and math.isnan(m["C16"]["kuka"][1])
+    assert m["C17"] == {"K_s_only": 9.0, "low_rank": 3.5}
+    assert m["C19"] == {"ms": 0.08} and m["C20"] == {"minutes": 2.0}
+    assert m["C21"] == {"franka": 0.2} and m["C40"] == {"franka": 0.1}       # KUKA is no paper platform
+
+
+def _table(before, after):
+    return {"Meta-LF-PID": {k: before for k in ("MAE", "RMSE", "Max", "Std")},
+            "Meta-LF-PID+RL": {k: after for k in ("MAE", "RMSE", "Max", "Std")},
+            "improvement (%)": {k: improvement(before, after) for k in ("MAE", "RMSE", "Max", "Std")}}
+
+
+def test_rl_claims_weight_the_improvement_by_dof_and_count_joints():
+    tables = {"franka": _table(2.0, 1.0), "laikago": _table(1.0, 1.1)}
+    joints = ([{"platform": "franka", "Meta-LF-PID": v, "Meta-LF-PID+RL": v / 2, "improvement (%)": 50.0} for v in (1, 2)]
+              + [{"platform": "laikago", "Meta-LF-PID": 1.0, "Meta-LF-PID+RL": a, "improvement (%)": 100 * (1 - a)}
+                 for a in (0.5, 1.5, 1.5)])
+    runs = {"franka": {"fps": 1000.0, "seconds": 60.0}, "laikago": {"fps": 3000.0, "seconds": 180.0}}
+    m = measures.rl_claims(tables, joints, {"franka": 9, "laikago": 12}, runs, {"total_steps": 10, "n_envs": 8},
+                           {"scales_27": [1.0, 2.0, 0]}, {"scratch_test_mae": 3.0, "meta_rl_test_mae": 1.0}, 0.5)
+    assert m["C22"]["MAE"] == [2.0, 1.0, 50.0] and m["C23"]["MAE"][2] == pytest.approx(-10.0)
+    assert m["C24"] == {"before": 2.0, "after": 1.0, "improvement": 50.0}           # Franka's joint 2
+    assert m["C26"] == {"improve": 1, "degrade": 2}
+    assert m["C27"]["percent"] == pytest.approx((50.0 * 9 - 10.0 * 12) / 21)
+    assert m["C28"]["fps"] == 2000.0 and m["C28"]["minutes"] == 2.0
+    assert m["C28"]["minutes_per_1M_at_this_fps"] == pytest.approx(1e6 / 2000 / 60)
+    assert m["C29"] == {"scales_27": [1.0, 2.0, 0]}
+    assert m["C30"]["converges"] is False
+    assert m["C31"] == {"ms": [0.5, None]}
+    only_laikago = measures.rl_claims({"laikago": tables["laikago"]}, joints[2:], {"laikago": 12},
+                                      {"laikago": runs["laikago"]}, {"total_steps": 1, "n_envs": 1}, {}, None, 1.0)
+    assert only_laikago["C22"] == {} and only_laikago["C24"] == {} and only_laikago["C30"] == {}
+
+
+def test_robustness_claims_rank_the_representative_seed_and_require_every_scenario():
+    avg = {0: 1.0, 1: 2.0, 2: 3.0, 3: 4.0}
+    m = measures.robustness_claims({"none": [1.0, 0.9, 10.0]}, avg, 2, {"franka": {"none": True, "payload": False}},
+                                   {"holds": None}, {"franka": {"mean_per_joint_mae": 0.1, "rl_improvement": 7.0}})
+    assert m["C33"]["percent"] == [2.5, pytest.approx(np.std([1, 2, 3, 4], ddof=1))]
+    assert m["C34"] == {"representative_seed": 2, "percentile": 0.5}
+    assert m["C35"]["every_scenario"] is False
+    assert m["C37"]["holds"] is False                      # below 5 deg per joint, yet a 7 % gain
+    ok = measures.robustness_claims({"none": [1, 1, 0]}, avg, 0, {"f": {"none": True}}, {},
+                                    {"f": {"mean_per_joint_mae": 6.0, "rl_improvement": 7.0}})
+    assert ok["C35"]["every_scenario"] is True and ok["C37"]["holds"] is True
+
+
+def test_budget_claims_scale_ppo_to_1M_steps_and_the_projection_to_the_papers_cores():
+    m = measures.budget_claims({"seconds_per_variant": 90.0}, {"main/a": {"fps": 1000.0, "seconds": 120.0}}, 30.0, 16.0, 2)
+    assert m["C38"] == {"meta_rl_minutes": 2.0, "meta_rl_minutes_at_1M_steps": pytest.approx(1e6 / 1000 / 60),
+                        "de_minutes": 1.5}
+    assert m["C39"] == {"hours": 0.5, "paper_profile_projected_hours_2_cores": 16.0,
+                        "paper_profile_projected_hours_8_cores": 4.0}
+    assert RULES["C39"]["measured_key"] in m["C39"]                      # the rule finds what it judges
+
+
+def test_the_claims_table_holds_every_measured_claim_with_its_paper_value():
+    t = claims_table({"C21": {"franka": 0.123456}, "C14": True})
+    assert list(t.index) == ["C21", "C14"]
+    assert t.loc["C21", "paper"] == str(paper_claims()["C21"]["paper"]) and t.loc["C21", "measured"] == "{'franka': 0.123}"
+    verdict = judge("C21", {"franka": 7.51}, {"franka": 0.5})[0]
+    rows = [{"id": "C21", "what": "w", "paper": 1, "measured": 0.5, "verdict": verdict, "note": "n", "where": {"book": "05"}}]
+    assert claims_table({}, rows).loc["C21", "verdict"] == "not reproduced"
+
+
+def test_factor_moments_and_filter_counts():
+    recs = [_rec("a", 1.0), _rec("a", 3.0, kept=False), _rec("b", 2.0, by_min=True)]
+    assert factor_moments(recs)["mass"] == [2.0, 1.0]
+    assert filter_counts(recs) == {"a": {"generated": 2, "below threshold": 1, "kept by the minimum rule": 0, "kept": 1},
+                                   "b": {"generated": 1, "below threshold": 0, "kept by the minimum rule": 1, "kept": 1}}
+
+
+def test_ceiling_rule_by_rank_and_undecided_when_a_band_is_empty():
+    rule = ceiling_rule([0.1, 0.15, 0.5, 0.6, 0.3], [1.0, 2.0, 10.0, 20.0, 5.0])
+    assert rule["high_cv_points"] == 2 and rule["high_cv_large_share"] == 1.0
+    assert rule["low_cv_points"] == 2 and rule["low_cv_minimal_share"] == 1.0
+    assert rule["holds"] is True and rule["spearman_rho"] == pytest.approx(1.0)
+    flipped = ceiling_rule([0.1, 0.15, 0.5, 0.6, 0.3], [20.0, 10.0, 1.0, 2.0, 5.0])
+    assert flipped["holds"] is False
+    assert ceiling_rule([0.3, 0.35, 0.25], [1.0, 2.0, 3.0])["holds"] is None
+
+
+def test_label_cost_per_variant_and_scaled_to_the_papers_evaluations():
+    recs = [{"seconds": 10.0, "evals": 100, "sim_steps": 1000}, {"seconds": 30.0, "evals": 100, "sim_steps": 3000}]
+    c = label_cost(recs, 128)
+    assert c == {"seconds_per_variant": 20.0, "evals_per_variant": 100.0, "sim_steps_per_variant": 2000.0,
+                 "steps_per_s_per_worker": 100.0, "seconds_at_128_evals": pytest.approx(0.2 * 128)}
+
+
+def test_natural_frequency_bound_of_the_papers_ranges():
+    lo, hi = natural_frequency_bound()
+    assert lo == pytest.approx((RANGES["mass"][1] * RANGES["length"][1] ** 2) ** -0.5)
+    assert hi == pytest.approx(min(RANGES["mass"][0] * RANGES["length"][0] ** 2, RANGES["inertia"][0]) ** -0.5)
+    assert 0.9 < lo < 1.0 < hi < 1.2
+
+
+def test_method_costs_and_sweep_projection():
+    labels = [{"sim_steps": 10, "evals": 2, "seconds": 4.0}] * 3
+    rows = {r["method"]: r for r in method_costs(labels, 2, 5.0, 60.0, {"f": {"sim_steps": 7, "evals": 1, "seconds": 3.0}},
+                                                 {"f": 11})}
+    assert rows["Meta-LF-PID: label the dataset (offline, once)"]["wall seconds"] == 6.0
+    assert rows["Meta-LF-PID: tune a new platform"]["wall seconds"] == pytest.approx(60e-6)
+    assert rows["Z-N (f)"]["simulated steps"] == 11 and rows["DE on the platform (f)"]["evaluations"] == 1
+    paper = load_profile("paper")
+    p = sweep_projection(1000, 2.0, paper, 2, 5, 4, 2)
+    r = paper.robustness
+    assert p["paper_profile_steps"] == 2 * 5 * r.seeds * r.episodes * r.steps * 4
+    assert p["paper_projected_hours"] == pytest.approx(p["paper_profile_steps"] / (500.0 * 2) / 3600)
+
+
+def test_comparison_and_subset_ablation():
+    from lfpid.evaluation import summary_row
+    assert improvement(4.0, 3.0) == 25.0
+    t = comparison([], [])
+    assert math.isnan(t["Meta-LF-PID"]["MAE"]) and t["Meta-LF-PID"]["diverged"] == 0
+    assert summary_row([]) == t["Meta-LF-PID"]
+    rows = [{"subset": s, "dim": d, "seed": k, "test MAE (deg)": mae, "improvement (%)": imp, "diverged": div,
+             "unstable_episodes": u}
+            for s, d, k, mae, imp, div, u in (("scales", 27, 1, 1.0, 10.0, False, 0), ("scales", 27, 2, 3.0, 20.0, True, 2),
+                                              ("both", 108, 1, 5.0, -5.0, True, 1))]
+    d1 = subset_ablation(rows)
+    assert isinstance(d1, pd.DataFrame) and list(d1.subset) == ["scales", "both"]
+    scales = d1.iloc[0]
+    assert scales["test MAE (deg)"] == 2.0 and scales["improvement (%)"] == 15.0 and scales["diverged runs"] == 1
+    assert scales["runs"] == 2 and scales["unstable training episodes"] == 2
+
+
+def _sweep_records():
+    """Hand-made sweep cells: 2 seeds x 2 scenarios, Meta MAE 2 (seed 0) and 4 (seed 1), RL halves it
+    except in "payload" on seed 1, and one unstable RL episode."""
+    def ep(m, ok=True):
+        return {"mae_deg": m, "rmse_deg": m, "max_deg": m, "std_deg": 0.0, "stable": ok, "per_joint_mae": [m, 3 * m]}
+
+    recs = []
+    for seed in (0, 1):
+        for sc in ("none", "payload"):
+            meta = 2.0 + 2 * seed
+            rl = meta if (sc == "payload" and seed == 1) else meta / 2
+            recs.append({"robot": "r", "scenario": sc, "seed": seed,
+                         "episodes": {"Meta-LF-PID": [ep(meta)], "Meta-LF-PID+RL": [ep(rl), ep(99.0, ok=False)]}})
+    return recs
+
+
+def test_the_sweep_tables_follow_the_episodes():
+    from lfpid.robustness import (across_seeds, episode_frame, improvement_by_seed, paired_by_scenario, per_seed_mae,
+                                  table6)
+    episodes = episode_frame(_sweep_records())
+    assert len(episodes) == 12 and int((~episodes.stable).sum()) == 4
+    per_seed = per_seed_mae(episodes)
+    assert per_seed.loc[("r", "none", "Meta-LF-PID+RL"), 1] == 2.0            # the unstable episode is left out
+    imp = improvement_by_seed(per_seed, "r", ("none", "payload"))
+    assert imp.loc[0, "none"] == 50.0 and imp.loc[1, "payload"] == 0.0
+    t = table6(per_seed, "r", [0, 1], ("none", "payload"))
+    assert t.loc["none", "Meta-LF-PID"] == 3.0 and t.loc["payload", "Meta-LF-PID+RL"] == pytest.approx(2.5)
+    assert t.loc["average", "improvement (%)"] == pytest.approx(100 * (3.0 - (1.5 + 2.5) / 2) / 3.0)
+    paired = paired_by_scenario(per_seed, ["r"], ("none", "payload"))
+    assert paired.loc[("r", "none"), "share_helps"] == 1.0 and paired.loc[("r", "payload"), "share_helps"] == 0.5
+    order = [("r", sc, c) for sc in ("none", "payload") for c in ("Meta-LF-PID", "Meta-LF-PID+RL")]
+    across = across_seeds(episodes, per_seed, np.random.default_rng(0), order)
+    assert list(across.index) == order
+    assert across.loc[("r", "none", "Meta-LF-PID"), "mean MAE (deg)"] == 3.0
+    assert across.loc[("r", "none", "Meta-LF-PID+RL"), "unstable episodes"] == 2
+    lo, hi = across.loc[("r", "none", "Meta-LF-PID"), ["CI 2.5 %", "CI 97.5 %"]]
+    assert 2.0 <= lo <= 3.0 <= hi <= 4.0
+
+
+def test_a_ceiling_point_uses_the_revolute_joints_of_the_stable_episodes(robots):
+    from types import SimpleNamespace
+
+    from lfpid.robustness import ceiling_point
+    robot = SimpleNamespace(name="r", revolute=np.array([True, False]))
+    p = ceiling_point(_sweep_records(), robot)
+    assert p["mean per-joint MAE (deg)"] == 3.0                                  # mean of 2 and 4, joint 1 only
+    assert p["CV of per-joint MAE"] == 0.0                                       # one revolute joint
+    assert p["RL improvement (%)"] == pytest.approx(100 * (3.0 - 2.0) / 3.0)         # RL: 1, 1, 2, 4
+
+
+def test_tracking_runs_every_controller_on_every_reference(robots):
+    from lfpid.controller import Controller
+    from lfpid.simulation import random_reference
+    from lfpid.tracking import tracking_runs, tracking_table
+    r = robots["kuka"]
+    rng = np.random.default_rng(0)
+    refs = [random_reference(r, rng) for _ in range(2)]
+    wild = Controller.pid(r, gains=(300.0, 0.05, 0.01))
+    rows, first = tracking_runs(r, {"pid": Controller.pid(r), "wild": lambda: wild}, refs, 120)
+    assert [(row["controller"], row["reference"]) for row in rows] == [("pid", 0), ("pid", 1), ("wild", 0), ("wild", 1)]
+    assert set(first) == {"pid", "wild"} and first["pid"].steps == 120
+    table = tracking_table(rows)
+    assert table.loc[("kuka", "pid"), "stable runs"] == "2/2"
+    assert table.loc[("kuka", "wild"), "stable runs"] == "0/2" and math.isnan(table.loc[("kuka", "wild"), "MAE (deg)"])
+    assert "MAE fingers (mm)" not in table                                        # KUKA has no prismatic joint
