@@ -27,6 +27,9 @@ def write_json(path: str | os.PathLike, obj: Any) -> Path:
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    umask = os.umask(0)
+    os.umask(umask)
+    os.fchmod(fd, 0o666 & ~umask)           # mkstemp's 0600 would make artifacts private
     try:
         with os.fdopen(fd, "w") as fh:
             json.dump(jsonable(obj), fh, indent=1, allow_nan=False)

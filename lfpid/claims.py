@@ -54,7 +54,7 @@ VERDICTS = ("reproduced", "not reproduced", "not measurable here", "inconsistent
 #: ("at_most") when measured <= paper * (1 + REL); a boolean when equal.
 REL = 0.25
 
-#: How each claim is judged: kind compare | range | at_most | at_least | boolean | size |
+#: How each claim is judged: kind compare | range | at_most | boolean | size |
 #: inconsistent | not_measurable, with the keys compared and the reason where the kind needs one.
 RULES: dict[str, dict] = {
     "C01": {"kind": "size", "reason": "the profile sets the number of variants"},
@@ -133,7 +133,7 @@ def judge(cid: str, paper, measured) -> tuple[str, str]:
         if not isinstance(m, bool):
             return "not measurable here", f"no {rule.get('key', 'value')} measured"
         return ("reproduced" if m == paper else "not reproduced"), f"paper {paper}, measured {m}"
-    if kind in ("range", "at_most", "at_least"):
+    if kind in ("range", "at_most"):
         p = paper[rule["key"]] if isinstance(paper, dict) else paper
         m = measured.get(rule.get("measured_key", rule["key"])) if isinstance(measured, dict) else measured
         if isinstance(m, (list, tuple)):
@@ -141,13 +141,8 @@ def judge(cid: str, paper, measured) -> tuple[str, str]:
         if not isinstance(m, (int, float)) or isinstance(m, bool) or m != m:
             return "not measurable here", "no value measured"
         lo, hi = (min(p), max(p)) if isinstance(p, (list, tuple)) else (p, p)
-        if kind == "range":
-            ok = lo * (1 - REL) <= m <= hi * (1 + REL)
-        elif kind == "at_most":
-            ok = m <= hi * (1 + REL)
-        else:
-            ok = m >= lo * (1 - REL)
-        bound = {"range": f"in [{lo:g}, {hi:g}]", "at_most": f"at most {hi:g}", "at_least": f"at least {lo:g}"}[kind]
+        ok = lo * (1 - REL) <= m <= hi * (1 + REL) if kind == "range" else m <= hi * (1 + REL)
+        bound = f"in [{lo:g}, {hi:g}]" if kind == "range" else f"at most {hi:g}"
         return ("reproduced" if ok else "not reproduced"), f"measured {m:.4g}, paper {bound} (+-{REL:.0%})"
     keys = rule.get("keys")
     p_leaves = dict(_leaves({k: paper[k] for k in keys} if keys else paper))

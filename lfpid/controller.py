@@ -183,7 +183,8 @@ def _step(e, de, integ, dfilt, kbar, s, cons, centres, inv_w, effort, beta, dt, 
     k_out = np.empty(3)
     for b in range(nb):
         for i in range(n):
-            d = dfilt[b, i] + alpha * (de[b, i] - dfilt[b, i])
+            # without the filter (alpha 1) the D term is exactly Kd de, not its rounding through the update
+            d = de[b, i] if alpha == 1.0 else dfilt[b, i] + alpha * (de[b, i] - dfilt[b, i])
             dfilt[b, i] = d
             k_out[0], k_out[1], k_out[2] = kbar[b, 0, i], kbar[b, 1, i], kbar[b, 2, i]
             if fuzzy:

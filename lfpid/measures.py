@@ -81,6 +81,29 @@ def _table_claim(table: dict[str, dict]) -> dict:
             for k in ("MAE", "RMSE", "Max", "Std")}
 
 
+def component_analysis(table: dict[str, dict], scratch_mae: float, nmae: dict[str, float], platform: str) -> list[dict]:
+    """Sec 5.4.3's component analysis on the ablations' platform: the full method and the method
+    without RL, without meta-learning (PPO from the manual fuzzy-PID, `scratch_mae`) and without
+    data augmentation, each with the paper's figure (the paper's tracking figures are Franka's;
+    on another platform they are left empty). `table` is the platform's `evaluation.comparison`,
+    `nmae` the validation NMAE (%) of `meta.ABLATIONS`."""
+    from .claims import paper
+    before, after = paper("C22")["MAE"][:2] if platform == "franka" else (math.nan, math.nan)
+    mae, pct = "test MAE (deg)", "validation NMAE (%)"
+    return [
+        {"configuration": "full method (Meta-LF-PID+RL)", "measure": mae, "measured": table["Meta-LF-PID+RL"]["MAE"],
+         "paper": after},
+        {"configuration": "w/o RL adaptation (Meta-LF-PID)", "measure": mae, "measured": table["Meta-LF-PID"]["MAE"],
+         "paper": before},
+        {"configuration": "w/o meta-learning (PPO from the manual fuzzy-PID)", "measure": mae, "measured": scratch_mae,
+         "paper": "fails to converge"},
+        {"configuration": "w/o data augmentation (base robots only)", "measure": pct, "measured": nmae["base robots only"],
+         "paper": paper("C15")["base_only"]},
+        {"configuration": "with data augmentation", "measure": pct, "measured": nmae["augmented (all variants)"],
+         "paper": paper("C15")["augmented"]},
+    ]
+
+
 def rl_claims(tables: dict[str, dict], per_joint: list[dict], dof: dict[str, int], runs: dict[str, dict],
               config: dict, ablation: dict[str, list], scratch: dict[str, float] | None, policy_ms: float) -> dict:
     """C22-C31 of chapter 06.

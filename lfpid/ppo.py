@@ -214,6 +214,9 @@ def train_ppo(robot: str | Robot, theta: Theta, subset: str = "scales", config: 
     """
     robot = robot if isinstance(robot, Robot) else load_robot(robot)
     action_dim(robot.n_dof, subset)
+    if max(seeds.training_seeds(config.seed, config.n_envs)) >= seeds.RESERVED[0] or config.seed < 0:
+        raise LfpidError(f"PPO seed {config.seed}: its {config.n_envs} training environments would use episode seeds "
+                         f"reserved for validation and test ({seeds.RESERVED[0]}-{seeds.RESERVED[1] - 1})")
     out = Path(out) if out is not None else None
     key = run_key(robot, theta, subset, config)
     if out is not None and (done := load_fresh(out / "result.json", key, out / "best_model.zip")) is not None:

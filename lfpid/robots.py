@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import math
 import os
+import re
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass, field
 
@@ -195,7 +196,8 @@ HAND_NAMES = ("hand", "flange", "ee", "end_effector", "tool")
 def end_effector(names: list[str], parents: list[int]) -> tuple[int, int]:
     """(ee_link, payload_link) from the links' names and parent indices (-1: the base).
 
-    The end effector is the first link named like a hand or flange (`HAND_NAMES`, no finger),
+    The end effector is the first link named like a hand or flange (a word of its name starting
+    with one of `HAND_NAMES`, in that order; never a finger),
     else the deepest link that is no finger: external pushes act there. A payload goes on the
     end effector of an arm, i.e. when it is named or the links form one chain; a branched robot
     without a hand (a quadruped) carries it on its trunk, the base (-1).
@@ -204,7 +206,10 @@ def end_effector(names: list[str], parents: list[int]) -> tuple[int, int]:
         return -1, -1
     for key in HAND_NAMES:
         for i, nm in enumerate(names):
-            if key in nm.lower() and "finger" not in nm.lower():
+            low = nm.lower()
+            # a word of the name starts with the key: "panda_hand", "tool0", "ee_link", not "knee"
+            words = re.split(r"[^a-z0-9]+", low)
+            if (key in low if "_" in key else any(w.startswith(key) for w in words)) and "finger" not in low:
                 return i, i
     depth = []
     for i in range(len(names)):

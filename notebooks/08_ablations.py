@@ -25,12 +25,12 @@ seed = 0
 artifacts = "artifacts"
 
 # %%
-import numpy as np
 import pandas as pd
 
 from lfpid.artifacts import read_json
 from lfpid.chapter import Chapter
 from lfpid.claims import paper
+from lfpid.measures import component_analysis
 from lfpid.ppo import subset_ablation
 
 ch = Chapter("08_ablations", profile, seed, artifacts)
@@ -48,30 +48,24 @@ rl = read_json(ch.upstream("06_ppo_adaptation") / "summary.json")
 
 # %%
 platform = rl["ablation_platform"]
-table = rl["tables"][platform]
-scratch = {row["controller"]: row for row in rl["scratch"]}
+scratch = {row["controller"]: row["MAE"] for row in rl["scratch"]}
 nmae = meta["ablation_val_nmae"]
-paper_table = paper("C22")["MAE"] if platform == "franka" else [np.nan, np.nan]
-components = pd.DataFrame([
-    {"configuration": "full method (Meta-LF-PID+RL)", "measure": "test MAE (deg)",
-     "measured": table["Meta-LF-PID+RL"]["MAE"], "paper": paper_table[1]},
-    {"configuration": "w/o RL adaptation (Meta-LF-PID)", "measure": "test MAE (deg)",
-     "measured": table["Meta-LF-PID"]["MAE"], "paper": paper_table[0]},
-    {"configuration": "w/o meta-learning (PPO from the manual fuzzy-PID)", "measure": "test MAE (deg)",
-     "measured": scratch.get("PPO from scratch", {}).get("MAE", np.nan), "paper": "fails to converge"},
-    {"configuration": "w/o data augmentation (base robots only)", "measure": "validation NMAE (%)",
-     "measured": nmae.get("base robots only", np.nan), "paper": paper("C15")["base_only"]},
-    {"configuration": "with data augmentation", "measure": "validation NMAE (%)",
-     "measured": nmae.get("augmented (all variants)", np.nan), "paper": paper("C15")["augmented"]},
-]).set_index("configuration")
-components.style.format({"measured": "{:.3f}"})
+components = pd.DataFrame(component_analysis(rl["tables"][platform], scratch["PPO from scratch"], nmae, platform))
+components.set_index("configuration").style.format({"measured": "{:.3f}"})
 
 # %% [markdown]
+# Read the table row by row against the first. A configuration that removes a component and
+# scores *lower* than the full method says that the component does not earn its place at this
+# profile's budget; one that scores higher says it does. The augmentation rows measure something
+# else, the meta-network's prediction error, because a network trained on the three base robots
+# alone has nothing else to be scored on. The paper's claim that PPO from scratch fails to
+# converge (C30) is judged in the ledger from the same test MAE: "converges" means that PPO from
+# the manual fuzzy-PID ends no worse than Meta-LF-PID+RL.
+#
 # ## What the meta-network predicts (App E.3)
 
 # %%
-ch.glue("paper-ks", paper("C17")["K_s_only"])
-ch.glue("paper-lowrank", paper("C17")["low_rank"])
+ch.glue_all({"paper-ks": paper("C17")["K_s_only"], "paper-lowrank": paper("C17")["low_rank"]})
 pd.DataFrame({"validation NMAE (%)": nmae}).style.format(precision=2)
 
 # %% [markdown]
@@ -81,6 +75,11 @@ pd.DataFrame({"validation NMAE (%)": nmae}).style.format(precision=2)
 # per joint, with the consequents it does not learn set to the training mean.
 #
 # ## Which parameters PPO adapts (Table D.1)
+#
+# Each subset was trained with the five seeds of Table D.1 on the same platform and budget, and
+# each selected policy ran on the same held-out test references. A subset with more dimensions
+# gives PPO more to adapt and more to get wrong; the divergence column applies the paper's own
+# criterion, scaled to this budget in {doc}`06_ppo_adaptation`.
 
 # %%
 d1 = subset_ablation(rl["ablation"])
@@ -90,10 +89,9 @@ for k, col in enumerate(("paper MAE (deg)", "paper improvement (%)", "paper dive
 d1.style.format(precision=3).hide(axis="index")
 
 # %%
-ch.glue("best-subset", d1.loc[d1["improvement (%)"].idxmax(), "subset"])
-ch.glue("diverged-total", int(d1["diverged runs"].sum()))
-ch.glue("runs-total", int(d1["runs"].sum()))
-_ = ch.summary({"components": components.reset_index().astype({"paper": str}).to_dict(orient="records"),
+ch.glue_all({"best-subset": d1.loc[d1["improvement (%)"].idxmax(), "subset"],
+             "diverged-total": int(d1["diverged runs"].sum()), "runs-total": int(d1["runs"].sum())})
+_ = ch.summary({"components": components.astype({"paper": str}).to_dict(orient="records"),
                 "subset_ablation": d1.to_dict(orient="records")})
 
 # %% [markdown]

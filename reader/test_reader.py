@@ -46,7 +46,7 @@ class Page(HTMLParser):
         if tag == "a" and a.get("href"):
             self.links.append(a["href"])
         cls = a.get("class") or ""
-        if "traceback" in cls.split() or "error" in cls.split() and "output" in cls.split():
+        if "traceback" in cls.split() or ("error" in cls.split() and "output" in cls.split()):
             self.errors += 1
 
 

@@ -32,6 +32,6 @@ def test_runs_once_then_skips_until_something_changes(tmp_path):
 
 def test_a_failing_notebook_fails_the_build(tmp_path):
     root = _root(tmp_path, extra="raise RuntimeError('boom')")
-    with pytest.raises(SystemExit, match="01_demo failed.*boom"):
+    with pytest.raises(SystemExit, match=r"01_demo failed.*boom"):
         run_book("smoke", 0, root=root)
     assert not (root / "book" / "executed" / "01_demo.ipynb").exists()

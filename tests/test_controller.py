@@ -1,7 +1,10 @@
+from fractions import Fraction
+
 import numpy as np
 import pytest
 
-from lfpid.controller import (BETA, N_RULES, Controller, Theta, gain_units, inv_softplus,
+from lfpid.bullet import DT
+from lfpid.controller import (BETA, DERIVATIVE_CUTOFF_HZ, N_RULES, Controller, Theta, gain_units, inv_softplus,
                               manual_fuzzy_theta, param_dim, softplus)
 from lfpid.errors import LfpidError
 
@@ -59,7 +62,7 @@ def test_gains_bounded_and_nonnegative_for_any_input(robots):
     ctl = Controller.lfpid(r, th)
     base = ctl.kbar[0]
     deviation = 0.0
-    for e, de in _random_states(rng, 300, r.n_dof) + [(np.full(r.n_dof, 1e6), np.full(r.n_dof, -1e6))]:
+    for e, de in [*_random_states(rng, 300, r.n_dof), (np.full(r.n_dof, 1e6), np.full(r.n_dof, -1e6))]:
         ctl.step(e, de)
         g = ctl.current_gains()
         assert np.all(np.isfinite(g)) and np.all(g >= 0)
@@ -102,3 +105,117 @@ def test_nan_parameters_refused(robots):
 def test_lfpid_refuses_other_dof(robots):
     with pytest.raises(LfpidError):
         Controller.lfpid(robots["kuka"], Theta.default(9))
+
+
+# ---- anti-windup and the derivative filter (`_step`) ------------------------------------------
+def _fma(x: float, y: float, z: float) -> float:
+    """x * y + z rounded once, as a fused multiply-add (the kernel is compiled with fastmath
+    `contract`, which lets LLVM fuse `a + b * c`)."""
+    return float(Fraction(x) * Fraction(y) + Fraction(z))
+
+
+def _one_step_values(x: float, y: float, z: float) -> set[float]:
+    """The two exact IEEE results of z + x * y: fused, or rounded after the product and the sum."""
+    return {_fma(x, y, z), z + x * y}
+
+
+def _single(kp, ki, kd, effort, **kw):
+    return Controller(np.array([[kp], [ki], [kd]], float), np.array([effort], float), **kw)
+
+
+@pytest.mark.parametrize("sign", [1.0, -1.0])
+def test_no_integration_while_saturated_in_the_direction_the_error_pushes(sign):
+    ctl = _single(1000.0, 10.0, 0.0, effort=0.01)
+    for _ in range(300):
+        tau = ctl.step(np.array([sign * 0.5]), np.zeros(1))
+        assert tau[0] == sign * 0.01                                   # saturated
+        assert ctl.integ[0, 0] == 0.0                                  # and nothing wound up
+
+
+def test_integration_continues_while_saturated_against_the_error():
+    # the D term drives the torque to +limit while the error is negative: integrating unwinds
+    ctl = _single(1.0, 10.0, 1000.0, effort=0.01, derivative_cutoff_hz=None)
+    expected = 0.0
+    for _ in range(20):
+        tau = ctl.step(np.array([-0.01]), np.array([1.0]))
+        assert tau[0] == 0.01
+        assert ctl.integ[0, 0] in _one_step_values(-0.01, DT, expected)
+        expected = ctl.integ[0, 0]
+    assert ctl.integ[0, 0] < 0.0
+
+
+def test_unsaturated_integration_is_exactly_the_sum_of_e_dt():
+    rng = np.random.default_rng(11)
+    ctl = _single(0.0, 3.0, 0.0, effort=np.inf)
+    prev = 0.0
+    for e in rng.normal(0, 1.0, 500):
+        ctl.step(np.array([e]), np.zeros(1))
+        assert ctl.integ[0, 0] in _one_step_values(float(e), DT, prev)
+        prev = ctl.integ[0, 0]
+    # the same errors on a controller with a finite, never reached limit integrate identically
+    far = _single(0.0, 3.0, 0.0, effort=1e9)
+    near = _single(0.0, 3.0, 0.0, effort=np.inf)
+    for e in rng.normal(0, 1.0, 200):
+        far.step(np.array([e]), np.zeros(1))
+        near.step(np.array([e]), np.zeros(1))
+    assert far.integ[0, 0] == near.integ[0, 0]
+
+
+def test_the_integral_action_never_exceeds_the_effort_limit(robots):
+    """|Ki I| <= effort after every step, with the Ki of that step, also when fuzzy scheduling
+    changes Ki from step to step. The kernel enforces |I| <= fl(effort / Ki) exactly; the product
+    Ki * fl(effort / Ki) may round one ulp above the limit (measured: 1.0000000000000002 x effort),
+    which is the only slack allowed below."""
+    r = robots["laikago"]
+    rng = np.random.default_rng(5)
+    th = Theta.unpack(rng.normal(0, 2, r.param_dim), r.n_dof)
+    ctl = Controller.lfpid(r, th)
+    one_ulp_above = np.nextafter(r.effort, np.inf)
+    saturated = 0
+    for k in range(1500):
+        e = rng.normal(0, 1.0, r.n_dof) + 2 * np.sign(np.sin(k / 50))    # long pushes both ways
+        tau = ctl.step(e, rng.normal(0, 3, r.n_dof))
+        ki = ctl.current_gains()[1]
+        assert np.all(np.abs(ctl.integ[0]) <= r.effort / ki)
+        assert np.all(np.abs(ki * ctl.integ[0]) <= one_ulp_above)
+        saturated += int(np.sum(np.abs(tau) == r.effort))
+    assert saturated > 1000                                              # the limits were reached
+
+
+def test_without_the_filter_the_first_derivative_term_is_exactly_kd_de():
+    rng = np.random.default_rng(12)
+    de = rng.normal(0, 3, (400, 1))
+    kd = 3.7
+    ctl = Controller(np.broadcast_to(np.array([[0.0], [0.0], [kd]]), (400, 3, 1)), np.full((400, 1), np.inf),
+                     derivative_cutoff_hz=None)
+    assert ctl.alpha == 1.0
+    np.testing.assert_array_equal(ctl.step(np.zeros((400, 1)), de), kd * de)
+
+
+def test_without_the_filter_the_derivative_term_is_always_exactly_kd_de():
+    kd = 3.7
+    ctl = _single(0.0, 0.0, kd, effort=np.inf, derivative_cutoff_hz=None)
+    for de in (0.1, 0.7, 0.3, 1e-3, 100.0, 1e-15):
+        assert ctl.step(np.zeros(1), np.array([de]))[0] == kd * de, de
+
+
+def test_the_default_derivative_filter_is_first_order_at_the_cutoff():
+    ctl = _single(0.0, 0.0, 2.5, effort=np.inf)
+    alpha = DT / (DT + 1.0 / (2 * np.pi * DERIVATIVE_CUTOFF_HZ))
+    assert ctl.alpha == alpha and 0.0 < alpha < 1.0
+    steps = [0.0] * 3 + [1.0] * 40 + [-0.5] * 40                         # steps in de
+    d = 0.0
+    out = []
+    for de in steps:
+        tau = ctl.step(np.zeros(1), np.array([de]))[0]
+        assert ctl.dfilt[0, 0] in _one_step_values(alpha, de - d, d)      # d_k = d_{k-1} + alpha (de - d_{k-1})
+        d = ctl.dfilt[0, 0]
+        assert tau == 2.5 * d                                             # the D term acts on the filtered d
+        out.append(d)
+    out = np.array(out)
+    assert np.all(out[:3] == 0.0)
+    k = np.arange(1, 41)
+    np.testing.assert_allclose(out[3:43], 1.0 - (1.0 - alpha) ** k, rtol=1e-13)
+    np.testing.assert_allclose(out[43:], -0.5 + (out[42] + 0.5) * (1.0 - alpha) ** k, rtol=1e-12, atol=1e-15)
+    ctl.reset()
+    assert ctl.dfilt[0, 0] == 0.0 and ctl.integ[0, 0] == 0.0

@@ -42,7 +42,7 @@ def test_labels_written_resumed_and_valid(dataset, monkeypatch):
     labels = label_dataset(dataset, TINY, seed=0, workers=1, progress=False)
     assert set(labels) == {"kuka-base", "kuka-v000"}
     records = read_labels(dataset)
-    for vid, rec in records.items():
+    for rec in records.values():
         assert rec["evals"] == TINY.evals + 1 and rec["stable"]
         # never worse than the default PID, which is DE's first member
         assert rec["rmse_deg"] <= rec["history"][0] + 1e-12
@@ -73,3 +73,48 @@ def test_dask_path_gives_the_same_labels(dataset, tmp_path):
     for vid in dask_labels:
         assert remote[vid]["rmse_deg"] == local[vid]["rmse_deg"]
         assert remote[vid]["z"] == local[vid]["z"]
+
+
+AUDIT_KEYS = {"id", "label", "pid", "zn", "zn_rule", "perturbed_min", "perturbed_median", "improving_share"}
+
+
+@pytest.fixture(scope="module")
+def audited(dataset):
+    """`audit_label` of KUKA's variant on the labelling budget's own steps, with 3 perturbations."""
+    label_dataset(dataset, TINY, seed=0, workers=1, progress=False)           # reuses finished labels
+    rec = read_labels(dataset)["kuka-v000"]
+    theta = load_params(dataset / rec["params"]).pack().tolist()
+    return rec, theta, labelling.audit_label("kuka-v000", rec["urdf"], theta, 0, TINY.steps, 3)
+
+
+def test_audit_reports_the_label_against_pid_zn_and_perturbations(audited):
+    from lfpid.baselines import RULES
+    rec, _, audit = audited
+    assert set(audit) == AUDIT_KEYS and audit["id"] == "kuka-v000"
+    # the same theta on the same reference for the same steps: the label's own error, exactly
+    assert audit["label"] == rec["rmse_deg"]
+    # the default PID is DE's first member, the first evaluation of the search
+    assert audit["pid"] == rec["history"][0]
+    assert audit["label"] <= audit["pid"]
+    assert audit["zn_rule"] in RULES and audit["zn"] > 0
+    assert audit["perturbed_min"] <= audit["perturbed_median"]
+
+
+def test_audit_improving_share_agrees_with_the_best_perturbation(audited):
+    _, _, audit = audited
+    share = audit["improving_share"]
+    assert 0.0 <= share <= 1.0
+    assert share * 3 == pytest.approx(round(share * 3), abs=1e-12)          # a share of 3 perturbations
+    assert (share > 0) == (audit["perturbed_min"] < audit["label"])
+    # of 3 perturbations the median is the second best: below the label iff at least 2 of 3 improve
+    assert (audit["perturbed_median"] < audit["label"]) == (share >= 2 / 3)
+
+
+def test_audit_is_seeded_and_follows_its_steps(audited):
+    rec, theta, audit = audited
+    assert labelling.audit_label("kuka-v000", rec["urdf"], theta, 0, TINY.steps, 3) == audit
+    other = labelling.audit_label("kuka-v000", rec["urdf"], theta, 1, TINY.steps, 3)
+    assert other["label"] != audit["label"]                                   # another seed, another reference
+    none = labelling.audit_label("kuka-v000", rec["urdf"], theta, 0, TINY.steps, 0)
+    assert none["label"] == audit["label"] and none["pid"] == audit["pid"]
+    assert np.isnan(none["perturbed_min"]) and np.isnan(none["improving_share"])

@@ -1,3 +1,5 @@
+import dataclasses
+
 import numpy as np
 import pytest
 import torch
@@ -58,17 +60,28 @@ def test_per_dof_head_refuses_an_unseen_dof_count(robots):
 
 
 def test_best_state_is_restored_not_the_last(robots):
-    model = train(_samples(robots), TrainConfig(epochs=60, patience=1000, lr=3e-2, seed=0))
+    from lfpid.meta import _loss, _tensors, split
+    from lfpid.parallel import torch_threads
+    samples = _samples(robots)
+    config = TrainConfig(epochs=60, patience=1000, lr=3e-2, seed=0)
+    model = train(samples, config)
     h = model.history
-    assert h["epochs"] == 60
+    assert h["epochs"] == 60 and len(h["val_loss"]) == 60
     best = int(np.argmin(h["val_loss"]))
     assert h["best_epoch"] == best
-    if best != 59:                                      # the restored weights give the best loss
-        from lfpid.meta import _loss, _tensors, split
-        _, val = split(_samples(robots), 0.2, 42)
+    # the precondition of the test, asserted, not assumed: with this seed and this learning rate
+    # the validation loss rises again after its minimum, so the last epoch is not the best one
+    assert best < 59 and h["val_loss"][-1] > h["val_loss"][best]
+    # the restored weights give the best epoch's validation loss (exactly: same data, one thread)
+    _, val = split(samples, config.val_fraction, config.split_seed)
+    with torch_threads(1):
         restored = _loss(model.net, _tensors(val, model.norm))
-        assert restored == pytest.approx(h["val_loss"][best], rel=1e-5)
-        assert restored < h["val_loss"][-1]
+    assert restored == h["val_loss"][best]
+    # and they are the weights the same seeded run had at the end of that epoch
+    short = train(samples, dataclasses.replace(config, epochs=best + 1))
+    assert short.history["val_loss"] == h["val_loss"][:best + 1]
+    for (k, a), (_, b) in zip(model.net.state_dict().items(), short.net.state_dict().items()):
+        assert torch.equal(a, b), k
 
 
 def test_same_seed_same_model(robots):

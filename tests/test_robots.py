@@ -71,3 +71,17 @@ def test_bad_robots_are_refused(tmp_path, content, match):
         path.write_text(content)
     with pytest.raises(LfpidError, match=match):
         load_robot(str(path) if content is not None else "no-such-robot")
+
+
+def test_end_effector_and_payload_link_by_name_then_by_chain(robots):
+    from lfpid.robots import end_effector
+    assert (robots["franka"].ee_link, robots["franka"].payload_link) == (8, 8)           # panda_hand, by name
+    kuka = robots["kuka"]
+    assert kuka.ee_link == kuka.payload_link == kuka.n_dof - 1                          # a chain: its last link
+    laikago = robots["laikago"]
+    assert laikago.payload_link == -1 and laikago.ee_link >= 0                          # branched: the trunk
+    # a finger is never the end effector, and a branch without a hand carries no payload
+    assert end_effector(["a", "b_finger"], [-1, 0]) == (0, 0)
+    assert end_effector(["leg1", "leg2"], [-1, -1]) == (0, -1)
+    assert end_effector(["upper", "knee", "foot"], [-1, 0, 1]) == (2, 2)                # "knee" holds no hand key
+    assert end_effector([], []) == (-1, -1)

@@ -82,7 +82,7 @@ def test_joint_friction_takes_effect(tmp_path, robots):
 def test_corrupt_or_missing_variant_files_are_refused(tmp_path):
     synthesize("kuka", 1, 0, tmp_path)
     (tmp_path / "kuka-v000.urdf").unlink()
-    with pytest.raises(LfpidError, match="kuka-v000.*missing"):
+    with pytest.raises(LfpidError, match=r"kuka-v000.*missing"):
         read_variants(tmp_path)
     (tmp_path / "variants.json").write_text("[{broken")
     with pytest.raises(LfpidError, match="corrupt"):
@@ -90,5 +90,5 @@ def test_corrupt_or_missing_variant_files_are_refused(tmp_path):
     (tmp_path / "variants.json").write_text(json.dumps({"id": 1}))
     with pytest.raises(LfpidError, match="corrupt"):
         read_variants(tmp_path)
-    with pytest.raises(LfpidError, match="no variants.json"):
+    with pytest.raises(LfpidError, match=r"no variants\.json"):
         read_variants(tmp_path / "nowhere")

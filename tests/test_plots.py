@@ -1,0 +1,166 @@
+"""lfpid.plots: every public figure function draws what it is given on small synthetic inputs."""
+import inspect
+
+import matplotlib
+
+matplotlib.use("Agg")
+
+import matplotlib.pyplot as plt
+import numpy as np
+import pandas as pd
+import pytest
+
+from lfpid import plots
+from lfpid.bullet import DT
+from lfpid.controller import manual_fuzzy_theta
+from lfpid.simulation import Trace
+
+RNG_SEED = 7
+
+
+@pytest.fixture(autouse=True)
+def close_figures():
+    yield
+    plt.close("all")
+
+
+def _drawn(ax) -> int:
+    """Artists drawn in an axes: lines, collections (scatter, contour, fill), patches (bars, hist), images."""
+    return len(ax.lines) + len(ax.collections) + len(ax.patches) + len(ax.images)
+
+
+def _check(fig, axes: int | None = None):
+    assert isinstance(fig, matplotlib.figure.Figure)
+    if axes is not None:
+        assert len(fig.axes) == axes
+    for ax in fig.axes:
+        assert _drawn(ax) > 0, ax.get_title() or ax.get_xlabel()
+    fig.canvas.draw()                                         # renders without error
+    return fig
+
+
+def _trace(rng, steps=50, n=3, revolute=(True, True, False)):
+    q_ref = rng.normal(0, 0.3, (steps, n))
+    return Trace(q_ref, q_ref + rng.normal(0, 0.01, (steps, n)), rng.normal(0, 1, (steps, n)), None, True, steps,
+                 np.array(revolute))
+
+
+def test_every_public_function_has_a_smoke_test():
+    public = {name for name, f in inspect.getmembers(plots, inspect.isfunction)
+              if f.__module__ == plots.__name__ and not name.startswith("_")}
+    tested = {name[len("test_"):] for name in globals() if name.startswith("test_")} & public
+    assert public == tested, public - tested
+
+
+def test_memberships():
+    fig = _check(plots.memberships(), axes=3)
+    for ax in fig.axes:
+        assert len(ax.lines) == 3
+        assert max(line.get_ydata().max() for line in ax.lines) == pytest.approx(1.0)
+
+
+def test_gain_surface(robots):
+    r = robots["franka"]
+    fig = _check(plots.gain_surface(r, manual_fuzzy_theta(r.n_dof), joint=1, points=9))
+    assert len(fig.axes) == 4                                 # K_p, K_i, K_d and the colour bar
+    assert all(len(ax.collections) > 0 for ax in fig.axes[:3])
+
+
+def test_tracking_errors():
+    rng = np.random.default_rng(RNG_SEED)
+    traces = {"franka": {"PID": _trace(rng), "LF-PID": _trace(rng)}, "kuka": {"PID": _trace(rng)}}
+    fig = _check(plots.tracking_errors(traces), axes=2)
+    assert [len(ax.lines) for ax in fig.axes] == [2, 1]
+    np.testing.assert_allclose(fig.axes[1].lines[0].get_xdata(), np.arange(50) * DT)
+
+
+def test_factor_histograms():
+    rng = np.random.default_rng(RNG_SEED)
+    recs = [{"factors": {k: float(v) for k, v in zip(plots.FACTOR_LABELS, rng.uniform(0.8, 1.2, 5))}}
+            for _ in range(12)]
+    fig = _check(plots.factor_histograms({"pre-filter": recs, "post-filter": recs[:8]}, bins=4),
+                 axes=len(plots.FACTOR_LABELS))
+    assert all(len(ax.patches) == 2 * 4 for ax in fig.axes)
+
+
+@pytest.mark.parametrize("log", [False, True])
+def test_per_robot_histogram(log):
+    rng = np.random.default_rng(RNG_SEED)
+    fig = _check(plots.per_robot_histogram({"franka": rng.uniform(1, 9, 10), "kuka": rng.uniform(2, 5, 6)},
+                                           "RMSE (deg)", bins=5, log=log), axes=1)
+    assert len(fig.axes[0].patches) == 10
+    assert fig.axes[0].get_xscale() == ("log" if log else "linear")
+
+
+def test_convergence():
+    rng = np.random.default_rng(RNG_SEED)
+    hist = {r: [np.minimum.accumulate(rng.uniform(1, 10, m)).tolist() for m in (20, 18, 25)]
+            for r in ("franka", "kuka")}
+    fig = _check(plots.convergence(hist), axes=1)
+    ax = fig.axes[0]
+    assert len(ax.lines) == 2 and len(ax.collections) == 2
+    assert len(ax.lines[0].get_xdata()) == 18                 # the shortest history
+
+
+def test_pca_projection():
+    rng = np.random.default_rng(RNG_SEED)
+    z = rng.normal(size=(8, 2))
+    kept = np.array([True, True, False, True, True, True, False, True])
+    fig = _check(plots.pca_projection(z, ["franka"] * 4 + ["kuka"] * 4, kept), axes=1)
+    # one scatter of kept variants per robot, one of crosses per robot with a rejected one
+    assert len(fig.axes[0].collections) == 4
+    assert sum(len(c.get_offsets()) for c in fig.axes[0].collections) == 8
+
+
+def test_training_curves():
+    h = {"train_loss": [1.0, 0.5, 0.3], "val_loss": [1.2, 0.6, 0.7], "best_epoch": 1}
+    fig = _check(plots.training_curves({"joint": h, "dof": h}), axes=1)
+    assert len(fig.axes[0].lines) == 2 * 3                    # train, validation and the best epoch, per model
+
+
+def test_prediction_vs_label():
+    rng = np.random.default_rng(RNG_SEED)
+    label = rng.uniform(size=30)
+    fig = _check(plots.prediction_vs_label(label + rng.normal(0, 0.05, 30), label, ["a"] * 10 + ["b"] * 20), axes=1)
+    assert len(fig.axes[0].collections) == 2 and len(fig.axes[0].lines) == 1
+
+
+def test_ppo_dashboard():
+    steps = np.arange(1, 4) * 1024
+    rng = np.random.default_rng(RNG_SEED)
+    df = pd.DataFrame({"time/total_timesteps": steps,
+                       **{col: rng.uniform(0.1, 1.0, 3) for _, col in plots.DASHBOARD}})
+    df.loc[0, "train/value_loss"] = np.nan                    # SB3 logs no update before the first rollout
+    fig = _check(plots.ppo_dashboard({"franka": df, "laikago": df}), axes=8)
+    assert all(len(ax.lines) == 2 for ax in fig.axes)
+    entropy = fig.axes[3].lines[0]
+    np.testing.assert_allclose(entropy.get_ydata(), -df["train/entropy_loss"])   # the entropy, not its loss
+    assert len(fig.axes[1].lines[0].get_xdata()) == 2         # the NaN row is dropped
+
+
+def test_adaptation_panels():
+    rng = np.random.default_rng(RNG_SEED)
+    before = rng.normal(0, 2.0, (2, 40, 3))
+    after = before * 0.8
+    fig = _check(plots.adaptation_panels(before, after, ["j1", "j2", "j3"], DT), axes=5)   # 4 panels + twin axis
+    bars = fig.axes[2].patches
+    assert len(bars) == 6
+    improvement = fig.axes[4].lines[0].get_ydata()
+    np.testing.assert_allclose(improvement, 20.0)
+
+
+def test_ceiling():
+    fig = _check(plots.ceiling({"franka": np.array([2.0, 5.0, 9.0]), "laikago": np.array([1.0, 3.0])},
+                               {"franka": np.array([10.0, 5.0, -1.0]), "laikago": np.array([0.5, 0.1])}), axes=1)
+    assert len(fig.axes[0].collections) == 2
+
+
+def test_robustness_panels():
+    scenarios = ["none", "random_force", "payload", "param_uncertainty", "mixed"]
+    rep = pd.DataFrame({"Meta-LF-PID": [7.5, 25.8, 67.1, 35.9, 88.0], "Meta-LF-PID+RL": [6.3, 25.0, 61.7, 29.0, 82.4]},
+                       index=scenarios)
+    rep["improvement (%)"] = 100 * (rep["Meta-LF-PID"] - rep["Meta-LF-PID+RL"]) / rep["Meta-LF-PID"]
+    rng = np.random.default_rng(RNG_SEED)
+    per_seed = pd.DataFrame(rng.normal(5, 2, (12, 5)), index=range(12), columns=scenarios)
+    fig = _check(plots.robustness_panels(rep, per_seed, rep_seed=3), axes=4)
+    assert len(fig.axes[0].patches) == 10 and len(fig.axes[1].patches) == 5

@@ -1,0 +1,146 @@
+"""lfpid.robustness.sweep: cells stored with their key, never recomputed while it holds."""
+import dataclasses
+import shutil
+
+import numpy as np
+import pytest
+
+import lfpid.robustness as robustness
+from lfpid import seeds
+from lfpid.artifacts import read_json
+from lfpid.controller import Theta, manual_fuzzy_theta
+from lfpid.robustness import EPISODE_FIGURES, ControllerSpec, cell_key, cell_path, sweep
+
+STEPS, EPISODES = 60, 1
+CELLS = [{"robot": "franka", "scenario": "none", "seed": 0},
+         {"robot": "franka", "scenario": "random_force", "seed": 0}]
+
+
+@pytest.fixture(scope="module")
+def controllers(robots):
+    n = robots["franka"].n_dof
+    return {"franka": [ControllerSpec("PID", Theta.default(n).pack()),
+                       ControllerSpec("manual fuzzy-PID", manual_fuzzy_theta(n).pack())]}
+
+
+class Spy:
+    """Records the tasks the sweep hands to the (real) parallel layer."""
+
+    def __init__(self):
+        self.tasks = []
+        self.real = robustness.run_parallel
+
+    def __call__(self, func, tasks, *args, **kw):
+        tasks = list(tasks)
+        self.tasks.append(tasks)
+        return self.real(func, tasks, *args, **kw)
+
+
+@pytest.fixture(scope="module")
+def swept(tmp_path_factory, controllers):
+    out = tmp_path_factory.mktemp("sweep")
+    records = sweep(CELLS, controllers, out, EPISODES, STEPS, workers=1, progress=False)
+    return out, records
+
+
+def _mtimes(out):
+    return {p.name: p.stat().st_mtime_ns for p in (out / "cells").iterdir()}
+
+
+def test_a_sweep_stores_one_record_per_cell(swept, controllers):
+    out, records = swept
+    assert [(r["robot"], r["scenario"], r["seed"]) for r in records] == [("franka", c["scenario"], 0) for c in CELLS]
+    assert sorted(p.name for p in (out / "cells").iterdir()) == ["franka-none-0.json", "franka-random_force-0.json"]
+    for cell, rec in zip(CELLS, records):
+        assert read_json(cell_path(out, cell)) == rec
+        assert rec["key"] == cell_key(cell, controllers["franka"], EPISODES, STEPS)
+        assert rec["seconds"] > 0
+        assert set(rec["episodes"]) == {"PID", "manual fuzzy-PID"}
+        for eps in rec["episodes"].values():
+            assert len(eps) == EPISODES
+            # every controller and every scenario of a seed meets the same episode seeds
+            assert [e["seed"] for e in eps] == [seeds.sweep_episode_seed(0, k) for k in range(EPISODES)]
+            assert set(EPISODE_FIGURES) <= set(eps[0]) and len(eps[0]["per_joint_mae"]) == 9
+            assert eps[0]["stable"] and eps[0]["mae_deg"] > 0
+
+
+def test_a_second_sweep_recomputes_no_cell(swept, controllers, monkeypatch):
+    out, records = swept
+    before = _mtimes(out)
+    spy = Spy()
+    monkeypatch.setattr(robustness, "run_parallel", spy)
+
+    def never(*a, **k):
+        raise AssertionError("a finished cell was computed again")
+    monkeypatch.setattr(robustness, "_indexed_cell", never)
+    again = sweep(CELLS, controllers, out, EPISODES, STEPS, workers=1, progress=False)
+    assert spy.tasks == [[]]                                  # nothing reached the parallel layer
+    assert again == records                                   # the same records, their `seconds` included
+    assert _mtimes(out) == before                             # and no file was rewritten
+
+
+def test_a_corrupt_cell_is_recomputed_and_only_it(swept, controllers, tmp_path, monkeypatch):
+    src, records = swept
+    out = tmp_path / "sweep"
+    shutil.copytree(src, out)                                 # keeps the files' times
+    before = _mtimes(out)
+    cell_path(out, CELLS[1]).write_text('{"robot": "franka", "episo')
+    spy = Spy()
+    monkeypatch.setattr(robustness, "run_parallel", spy)
+    again = sweep(CELLS, controllers, out, EPISODES, STEPS, workers=1, progress=False)
+    assert [[t["index"] for t in tasks] for tasks in spy.tasks] == [[1]]
+    assert again[0] == records[0]                             # the intact cell was loaded
+    assert read_json(cell_path(out, CELLS[1])) == again[1]    # the other one written anew...
+    assert again[1]["seconds"] != records[1]["seconds"]       # ...from a new computation,
+    assert again[1]["episodes"] == records[1]["episodes"]     # which gives the same episodes
+    after = _mtimes(out)
+    assert after["franka-none-0.json"] == before["franka-none-0.json"]
+
+
+def test_a_stale_cell_is_recomputed(swept, controllers, tmp_path, monkeypatch):
+    src, records = swept
+    out = tmp_path / "sweep"
+    shutil.copytree(src, out)
+    spy = Spy()
+    monkeypatch.setattr(robustness, "run_parallel", spy)
+    changed = {"franka": [controllers["franka"][0]]}          # one controller fewer: another key
+    again = sweep(CELLS[:1], changed, out, EPISODES, STEPS, workers=1, progress=False)
+    assert [[t["index"] for t in tasks] for tasks in spy.tasks] == [[0]]
+    assert set(again[0]["episodes"]) == {"PID"}
+    assert again[0]["episodes"]["PID"] == records[0]["episodes"]["PID"]   # controllers do not affect each other
+
+
+def test_cell_key_changes_with_what_the_cell_depends_on_and_only_with_it(controllers, tmp_path):
+    cell = CELLS[0]
+    specs = controllers["franka"]
+    base = cell_key(cell, specs, EPISODES, STEPS)
+    # the same content: equal copies of the arrays, a new cell dict
+    copies = [ControllerSpec(s.name, np.array(s.theta, copy=True)) for s in specs]
+    assert cell_key(dict(cell), copies, EPISODES, STEPS) == base
+    assert cell_key(cell, specs, EPISODES, STEPS) == base
+
+    theta = np.array(specs[1].theta, copy=True)
+    theta[-1] += 1e-12                                        # one consequent, barely
+    variants = {
+        "steps": cell_key(cell, specs, EPISODES, STEPS + 1),
+        "episodes": cell_key(cell, specs, EPISODES + 1, STEPS),
+        "theta": cell_key(cell, [specs[0], dataclasses.replace(specs[1], theta=theta)], EPISODES, STEPS),
+        "name": cell_key(cell, [dataclasses.replace(specs[0], name="hand-set PID"), specs[1]], EPISODES, STEPS),
+        "order": cell_key(cell, specs[::-1], EPISODES, STEPS),
+        "fewer": cell_key(cell, specs[:1], EPISODES, STEPS),
+        "scenario": cell_key({**cell, "scenario": "payload"}, specs, EPISODES, STEPS),
+        "seed": cell_key({**cell, "seed": 1}, specs, EPISODES, STEPS),
+        "robot": cell_key({**cell, "robot": "laikago"}, specs, EPISODES, STEPS),
+    }
+    assert base not in variants.values()
+    assert len(set(variants.values())) == len(variants)
+
+    # a policy enters by its file's content, not its path
+    a, b = tmp_path / "a.zip", tmp_path / "b.zip"
+    a.write_bytes(b"policy one")
+    b.write_bytes(b"policy one")
+    with_a = cell_key(cell, [dataclasses.replace(specs[0], policy=str(a))], EPISODES, STEPS)
+    assert with_a == cell_key(cell, [dataclasses.replace(specs[0], policy=str(b))], EPISODES, STEPS)
+    assert with_a != cell_key(cell, specs[:1], EPISODES, STEPS)
+    b.write_bytes(b"policy two")
+    assert with_a != cell_key(cell, [dataclasses.replace(specs[0], policy=str(b))], EPISODES, STEPS)
