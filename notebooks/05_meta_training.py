@@ -84,8 +84,20 @@ pd.Series({(h, r, split): v for h, d in nmae.items() for (r, split), v in d.item
 # ```
 #
 # NMAE is the mean absolute error in the normalised $[0, 1]$ target space, in percent, per robot
-# type (Table E.1; the paper gives 2.9-3.6 %). Sizes, training time and inference latency per robot
-# (paper: 104,789 parameters, 5-8 min, 0.8 ms):
+# type (Table E.1; the paper gives 2.9-3.6 %). Each target column is normalised by the range of the
+# training labels (widened by 10 %), so an NMAE of a few percent means a prediction within a few
+# percent of that range, whatever the parameter's unit. A robot type missing from a split shows a
+# dash: the random split need not put every base robot on both sides.
+#
+# The two heads differ in what they can be asked. The per-DOF head has one output layer per DOF
+# count seen in training and refuses any other count; the per-joint head decodes each joint from
+# the robot's features and the joint's own descriptors (inertia, effort, damping, friction, range,
+# place in the chain), so it tunes a robot of any size. That is why `lfpid tune` and the rest of
+# the book use the per-joint head.
+#
+# Sizes, training time and inference latency per robot (paper: 104,789 parameters, 5-8 min,
+# 0.8 ms). Latency is the fastest of seven timed blocks of the numpy forward pass, features in,
+# parameters out; a slower block measures the other processes on a shared machine, not this code.
 
 # %%
 bases = {r: load_robot(r) for r in robots}
@@ -133,6 +145,12 @@ lopo_table = pd.DataFrame({r: {"NMAE on the left-out platform (%)": lopo[r].nmae
 lopo_table.style.format(precision=2)
 
 # %% [markdown]
+# Each left-out model is trained on the other platforms' variants only, with its own random split
+# of them for early stopping. All the NMAE figures of this table are measured in the normalisation
+# of the random-split model, so that models trained on different data are compared on one scale:
+# a model's own normalisation would make its errors look smaller on exactly the targets it never
+# saw, whose range it does not cover.
+#
 # ## Zero-shot Meta-LF-PID against the baselines
 #
 # On each base platform, the same held-out test references (drawn from a stream no labelling or
@@ -179,6 +197,11 @@ mae = table["MAE (deg)"]
 table.style.format(precision=3, na_rep="-")
 
 # %% [markdown]
+# Every controller meets every reference for the same number of control periods, and a run that
+# diverges (an error beyond $\pi$ or a speed beyond 50 rad/s) counts as unstable: "stable runs"
+# says how many of them stayed bounded, and the error figures are means over those alone, so a
+# row's errors must be read together with its count of stable runs.
+#
 # The bandwidth factor each prediction needed to pass the check (1: used as predicted):
 
 # %%

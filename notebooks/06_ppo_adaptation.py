@@ -145,6 +145,11 @@ tables = {r: comparison(before[r], after[r]) for r in platforms}
 pd.concat({r: pd.DataFrame(t).T for r, t in tables.items()}, names=["platform"]).style.format(precision=3, na_rep="-")
 
 # %% [markdown]
+# Both rows of each platform come from the same episodes' references, so their difference is the
+# effect of the online adaptation alone. The error figures are means over the stable episodes and
+# "diverged" counts the others; an improvement is in percent of the Meta-LF-PID figure, positive
+# when RL lowers the error.
+#
 # Table 4 of the paper, per joint, for every joint of both platforms. Franka's two finger joints
 # are prismatic and are given in mm.
 
@@ -185,7 +190,10 @@ ch.glue("fig-rl-ceiling", plots.ceiling({r: rj[rj.platform == r]["Meta-LF-PID"].
 #
 # ## What the reward rewards
 #
-# The mean size of the three reward penalties over the test episodes, per step:
+# PPO sees the task only through the reward. The mean size of the three reward penalties over the
+# test episodes, per step, shows which of them dominates the signal: the tracking term, which the
+# scales can change; the joint-speed term, which the reference itself sets; and the action term,
+# which only asks the policy to move the scales gently.
 
 # %%
 terms = pd.DataFrame([{"platform": r, "controller": name, **dict(zip(
@@ -222,8 +230,10 @@ ablation_table.style.format(precision=3).hide(axis="index")
 # %% [markdown]
 # ## PPO without the meta initialisation (Sec 5.4.3)
 #
-# The same PPO on Franka's scales, started from the manual fuzzy-PID table (the environment's
-# documented default) instead of the meta prediction.
+# The same PPO on the ablations' platform's scales, started from the manual fuzzy-PID table (the
+# environment's documented default) instead of the meta prediction. The table sets both starting
+# points beside what PPO made of each, on the same test references; Sec 5.4.3's claim is that
+# only the meta-initialised run gets anywhere within the budget (C30, judged in the ledger).
 
 # %%
 scratch = train_ppo(**jobs[("scratch", r0)])

@@ -103,6 +103,10 @@ order = [(r, sc, c.name) for r in platforms for sc in SCENARIOS for c in control
 across_seeds(episodes, per_seed, np.random.default_rng(seed), order).style.format(precision=3, na_rep="-")
 
 # %% [markdown]
+# A seed's figure is the mean over its episodes, so the spread across seeds is the spread of what
+# one evaluation of this size would report; the bootstrap interval is the uncertainty of the mean
+# over seeds, which shrinks as seeds are added while the spread does not.
+#
 # Meta-LF-PID+RL against Meta-LF-PID, paired by seed: the share of seeds where RL lowers the MAE,
 # the mean relative improvement, and the Wilcoxon signed-rank p-value.
 
@@ -111,6 +115,11 @@ paired = paired_by_scenario(per_seed, platforms, SCENARIOS)
 paired.style.format({"seeds": "{:.0f}", "share_helps": "{:.0%}", "improvement_pct": "{:.2f}", "p_value": "{:.3g}"})
 
 # %% [markdown]
+# Pairing matters here: both controllers of a seed meet the same references and the same
+# disturbances, so the per-seed difference removes what the seed itself contributes. The Wilcoxon
+# signed-rank test asks whether those differences are centred on zero; with few seeds its
+# p-value cannot be small, whatever the effect.
+#
 # ## Table 6: the representative seed and all seeds
 #
 # The rule, fixed before looking: per platform, the representative seed is the median seed by
