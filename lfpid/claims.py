@@ -160,9 +160,10 @@ def judge(cid: str, paper, measured) -> tuple[str, str]:
     return ("reproduced" if not bad else "not reproduced"), note
 
 
-def ledger(measured: dict[str, tuple[object, str]]) -> list[dict]:
+def ledger(measured: dict[str, tuple[object, str]], chapter: str | None = None) -> list[dict]:
     """The claims ledger: one {id, what, paper, measured, verdict, note, where} per claim of the paper.
-    `measured` maps an id to (value, chapter that measured it). Raises if a claim has no rule."""
+    `measured` maps an id to (value, chapter that measured it); a claim nothing measured is placed
+    in `chapter`. Raises if a claim has no rule."""
     from .errors import LfpidError
     claims = paper_claims()
     missing = sorted(set(claims) - set(RULES))
@@ -170,8 +171,8 @@ def ledger(measured: dict[str, tuple[object, str]]) -> list[dict]:
         raise LfpidError(f"claims without a verdict rule: {', '.join(missing)}")
     rows = []
     for cid, c in claims.items():
-        value, chapter = measured.get(cid, (None, None))
+        value, where = measured.get(cid, (None, chapter))
         verdict, note = judge(cid, c["paper"], value)
         rows.append({"id": cid, "what": c["what"], "paper": c["paper"], "measured": value, "verdict": verdict,
-                     "note": note, "where": {"paper": c["where"], "book": chapter}})
+                     "note": note, "where": {"paper": c["where"], "book": where}})
     return rows

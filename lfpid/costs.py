@@ -13,6 +13,13 @@ def cores() -> int:
     return os.cpu_count() or 1
 
 
+def chapter_minutes(timings: dict[str, float], skip: str = "") -> dict[str, float]:
+    """Each chapter's wall minutes from the book pipeline's timings.json (seconds by stage), in
+    stage order, without `skip` (the chapter asking), and their "total"."""
+    out = {st: timings[st] / 60 for st in sorted(timings) if st != skip}
+    return {**out, "total": sum(out.values())}
+
+
 def method_costs(labels: list[dict], workers: int, train_seconds: float, latency_us: float,
                  platform_labels: dict[str, dict], zn_steps: dict[str, int]) -> list[dict]:
     """App C's budget rows: simulated control periods, objective evaluations, cores and wall time.

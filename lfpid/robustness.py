@@ -38,6 +38,16 @@ class ControllerSpec:
     policy: str | None = None
 
 
+def book_controllers(robot, meta_theta: np.ndarray, policy: str, zn_gains: np.ndarray) -> list[ControllerSpec]:
+    """The four controllers of the book's sweep on `robot`: Meta-LF-PID (`meta_theta`, packed),
+    Meta-LF-PID+RL (the same, adapted by the SB3 policy file `policy`), Z-N (its physical gains
+    as the exact PID reduction) and the manual fuzzy-PID."""
+    from .controller import manual_fuzzy_theta
+    return [ControllerSpec("Meta-LF-PID", meta_theta), ControllerSpec("Meta-LF-PID+RL", meta_theta, policy=str(policy)),
+            ControllerSpec("Z-N", Theta.of_pid(robot, zn_gains).pack()),
+            ControllerSpec("manual fuzzy-PID", manual_fuzzy_theta(robot.n_dof).pack())]
+
+
 def sweep_cell(robot: str, controllers: list[ControllerSpec], scenario: str, seed: int, episodes: int,
                steps: int) -> dict:
     """Every controller on the `episodes` episodes of (`scenario`, `seed`): per episode the Sec 3.4

@@ -126,6 +126,12 @@ def median_seed(scores: dict[int, float]) -> int:
 
 #: The ceiling rule's CV bands (Sec 6.2.3): heterogeneous above 0.4, uniform below 0.2.
 CV_HIGH, CV_LOW = 0.4, 0.2
+CV_BANDS = (f"< {CV_LOW}", f"{CV_LOW}-{CV_HIGH}", f"> {CV_HIGH}")
+
+
+def cv_band(cv: float) -> str:
+    """The ceiling rule's band of a CV (`CV_BANDS`): uniform below CV_LOW, heterogeneous above CV_HIGH."""
+    return CV_BANDS[0] if cv < CV_LOW else CV_BANDS[2] if cv > CV_HIGH else CV_BANDS[1]
 
 
 def ceiling_rule(cv, gain) -> dict:

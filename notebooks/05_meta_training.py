@@ -229,6 +229,10 @@ ablation_table.style.format(precision=2)
 # %% [markdown]
 # ## What each method costs
 #
+# The comparison the paper's App C makes is between paying once and paying every time. The table
+# below puts both kinds of cost in the same units, so that the number of new platforms at which
+# Meta-LF-PID's offline cost is repaid can be read off it.
+#
 # The budget table of App C, measured here: simulated control periods, objective evaluations,
 # cores and wall time. Meta-LF-PID pays offline once (labelling the dataset, then training) and
 # then one inference per new platform. DE and Z-N pay on every platform. CPU-seconds are summed
@@ -245,6 +249,11 @@ budget.style.format({"simulated steps": "{:,.0f}", "evaluations": "{:,.0f}", "wa
 
 # %% [markdown]
 # ## The meta-learning claims, paper and measured
+#
+# The values chapter 09's ledger judges: prediction errors with and without augmentation (C15),
+# per robot type (C16) and for the two reduced targets (C17); the network's size, latency and
+# training time (C18-C20); and the zero-shot tracking error (C21, measured with the platform left
+# out of training, and C40, with it in). Verdicts are left to the ledger.
 
 # %%
 ablation_nmae = ablation_table["validation NMAE (%)"].astype(float).to_dict()

@@ -35,17 +35,16 @@ from lfpid.baselines import ziegler_nichols
 from lfpid.chapter import Chapter
 from lfpid.claims import claims_table, paper
 from lfpid.config import load_profile
-from lfpid.controller import Theta, manual_fuzzy_theta
 from lfpid.costs import cores, sweep_projection
 from lfpid.measures import robustness_claims
 from lfpid.meta import MetaModel
 from lfpid.params import load_params
 from lfpid.robots import load_robot
-from lfpid.robustness import (ControllerSpec, across_seeds, ceiling_point, episode_frame, improvement_by_seed,
-                              paired_by_scenario, per_seed_mae, sweep, table6)
+from lfpid.robustness import (ControllerSpec, across_seeds, book_controllers, ceiling_point, episode_frame,
+                              improvement_by_seed, paired_by_scenario, per_seed_mae, sweep, table6)
 from lfpid.scenarios import SCENARIOS
 from lfpid.stability import checked_prediction
-from lfpid.statistics import ceiling_rule, median_seed
+from lfpid.statistics import CV_BANDS, ceiling_rule, cv_band, median_seed
 from lfpid.synthesis import read_variants
 
 ch = Chapter("07_robustness", profile, seed, artifacts)
@@ -71,15 +70,9 @@ pd.Series(scenarios.describe(), name="what").to_frame().style.set_properties(**{
 # equals "none", and mixed equals parameter uncertainty.
 
 # %%
-def specs(robot, rl_policy):
-    theta = load_params(ch.upstream("06_ppo_adaptation") / "params" / f"{robot.name}-meta.json", robot).pack()
-    return [ControllerSpec("Meta-LF-PID", theta),
-            ControllerSpec("Meta-LF-PID+RL", theta, policy=str(rl_policy)),
-            ControllerSpec("Z-N", Theta.of_pid(robot, ziegler_nichols(robot, seed=seed).gains).pack()),
-            ControllerSpec("manual fuzzy-PID", manual_fuzzy_theta(robot.n_dof).pack())]
-
-
-controllers = {r: specs(bases[r], runs / r / "best_model.zip") for r in platforms}
+params = ch.upstream("06_ppo_adaptation") / "params"
+controllers = {r: book_controllers(b, load_params(params / f"{r}-meta.json", b).pack(), runs / r / "best_model.zip",
+                                   ziegler_nichols(b, seed=seed).gains) for r, b in bases.items()}
 cells = [{"robot": r, "scenario": sc, "seed": s} for r in platforms for sc in SCENARIOS for s in range(sz.seeds)]
 t0 = time.perf_counter()
 records = sweep(cells, controllers, ch.dir, sz.episodes, sz.steps, workers=sz.workers, scheduler=ch.scheduler,
@@ -125,6 +118,12 @@ paired.style.format({"seeds": "{:.0f}", "share_helps": "{:.0%}", "improvement_pc
 # The rule, fixed before looking: per platform, the representative seed is the median seed by
 # the average improvement over the five scenarios (`median_seed`). The paper picks seed 51 of 100
 # as "near-median".
+#
+# A single seed's table is what the paper prints, and it is a sample of one: the "all seeds" rows
+# below it are the same table averaged over every seed, which is the figure a second run of this
+# study would come close to. The "average" row here averages the scenarios' MAEs first and then
+# takes the improvement of those averages; it is not the mean of the scenarios' improvements,
+# which would weight a scenario with small errors as much as one with large errors.
 
 # %%
 imp = {r: improvement_by_seed(per_seed, r, SCENARIOS) for r in platforms}
@@ -179,7 +178,7 @@ ceiling_records = sweep(ceiling_cells, ceiling_specs, ch.dir / "ceiling", sz.epi
                         workers=sz.workers, scheduler=ch.scheduler, progress=False)
 ceiling = pd.DataFrame([{"robot": rb.name, "platform": p, **ceiling_point(ceiling_records, rb)}
                         for rb, p in ceiling_robots.values()])
-ceiling["band"] = pd.cut(ceiling["CV of per-joint MAE"], [-np.inf, 0.2, 0.4, np.inf], labels=["< 0.2", "0.2-0.4", "> 0.4"])
+ceiling["band"] = pd.Categorical(ceiling["CV of per-joint MAE"].map(cv_band), categories=CV_BANDS)
 ceiling.to_csv(ch.dir / "ceiling.csv", index=False)
 ceiling.style.format(precision=3).hide(axis="index")
 
@@ -203,6 +202,10 @@ ceiling.groupby("band", observed=False)["RL improvement (%)"].agg(["count", "mea
 
 # %% [markdown]
 # ## Cost of the sweep
+#
+# The sweep is the book's longest stage at the paper's sizes: every controller, scenario, seed and
+# episode is a full closed-loop run. Its throughput here sets the projection of the paper profile
+# in {doc}`09_claims`.
 
 # %%
 cell_seconds = sum(rec["seconds"] for rec in records)     # each cell runs on one core
@@ -220,6 +223,11 @@ pd.DataFrame([{"simulated steps": len(episodes) * sz.steps, "core-seconds": cell
 # execution; cells finished earlier are read from disk.
 #
 # ## The paper's claims beside these measurements
+#
+# The measured values the ledger of {doc}`09_claims` judges: Table 6 at the representative seed
+# (C32), the average improvement over the seeds (C33), where the representative seed falls among
+# them (C34), whether RL helps in every scenario on every platform (C35), and the two ceiling
+# claims (C36, C37). Verdicts are left to the ledger.
 
 # %%
 r_fr = "franka" if "franka" in platforms else platforms[0]       # Table 6 is the paper's Franka table

@@ -45,7 +45,7 @@ from lfpid.artifacts import read_json, write_json
 from lfpid.chapter import Chapter
 from lfpid.claims import VERDICTS, claims_table, ledger
 from lfpid.config import load_profile
-from lfpid.costs import cores, paper_projection
+from lfpid.costs import chapter_minutes, cores, paper_projection
 from lfpid.measures import budget_claims
 
 ch = Chapter("09_claims", profile, seed, artifacts)
@@ -60,21 +60,18 @@ measured = {cid: (value, st) for st in stages for cid, value in summaries[st].ge
 #
 # The wall time of each chapter's last execution at this profile, as the book pipeline measured
 # it (a stage whose units were finished earlier, such as labels or PPO runs, reads them from disk
-# and takes less), and the paper profile projected onto this 2-core machine from the throughputs
+# and takes less), and the paper profile projected onto this machine's cores from the throughputs
 # measured here. The projection covers the stages that dominate the cost: labelling, PPO and the
 # robustness sweep. C38 is judged at the paper's 1M PPO steps, C39 by the projection scaled to the
 # paper's 8-core workstation, since every long stage splits into independent units.
 
 # %%
 timings = read_json(root / "timings.json") if (root / "timings.json").exists() else {}
-col = f"{profile} measured (min)"
-done = [st for st in sorted(timings) if st != ch.stage]
-budget = pd.DataFrame({"stage": pd.Series(done, dtype=str), col: pd.Series([timings[st] / 60 for st in done], dtype=float)})
-budget.loc[len(budget)] = {"stage": "total", col: budget[col].sum()}
+minutes = chapter_minutes(timings, skip=ch.stage)
 lab, rl = summaries["03_labelling"], summaries["06_ppo_adaptation"]
 projection = pd.DataFrame(paper_projection(lab, rl, summaries["07_robustness"], load_profile("paper"), cores()))
 projected = float(projection["hours"].sum())
-display(budget.set_index("stage").style.format(precision=1))
+display(pd.Series(minutes, name=f"{profile} measured (min)").to_frame().style.format(precision=1))
 projection.style.format({"hours": "{:.1f}"}).hide(axis="index")
 
 # %% [markdown]
@@ -82,19 +79,25 @@ projection.style.format({"hours": "{:.1f}"}).hide(axis="index")
 # {glue:text}`cores:d` cores.
 
 # %%
-ch.glue("projected-hours", projected)
-ch.glue("cores", cores())
+ch.glue_all({"projected-hours": projected, "cores": cores()})
 costs = budget_claims(lab, {k: v for k, v in rl["runs"].items() if k.startswith("main/")},
-                      float(budget[col].iloc[-1]) if timings else None, projected, cores())
+                      minutes["total"] if timings else None, projected, cores())
 measured.update({cid: (value, ch.stage) for cid, value in costs.items()})
 
 # %% [markdown]
+# The projection multiplies each stage's measured throughput by the paper profile's size of it,
+# and divides by the cores, as if every core stayed busy: labels, PPO runs and sweep cells are
+# independent units, so that is the best a machine of this size could do, not a promise.
+#
 # ## The ledger
+#
+# One row per claim of the paper, in the paper's order: what it claims, the value it printed, the
+# value this book measured (rounded here; full precision in `claims.json`), the verdict by the
+# claim's rule and the note that says how the rule decided. The last column names the chapter
+# that measured it.
 
 # %%
-rows = ledger(measured)
-for r in rows:
-    r["where"]["book"] = r["where"]["book"] or ch.stage
+rows = ledger(measured, chapter=ch.stage)
 write_json(root / "claims" / "claims.json", [{k: r[k] for k in ("id", "what", "paper", "measured", "verdict", "where")}
                                             | {"note": r["note"]} for r in rows])
 table = claims_table({}, rows)

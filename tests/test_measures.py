@@ -246,3 +246,26 @@ def test_tracking_runs_every_controller_on_every_reference(robots):
     assert table.loc[("kuka", "pid"), "stable runs"] == "2/2"
     assert table.loc[("kuka", "wild"), "stable runs"] == "0/2" and math.isnan(table.loc[("kuka", "wild"), "MAE (deg)"])
     assert "MAE fingers (mm)" not in table                                        # KUKA has no prismatic joint
+
+
+def test_chapter_minutes_cv_bands_and_the_ledgers_default_chapter():
+    from lfpid.claims import ledger
+    from lfpid.costs import chapter_minutes
+    from lfpid.statistics import CV_BANDS, cv_band
+    assert chapter_minutes({"02_b": 120.0, "01_a": 60.0, "09_claims": 6.0}, skip="09_claims") == {
+        "01_a": 1.0, "02_b": 2.0, "total": 3.0}
+    assert [cv_band(x) for x in (0.1, 0.2, 0.3, 0.4, 0.5)] == [CV_BANDS[0], CV_BANDS[1], CV_BANDS[1], CV_BANDS[1], CV_BANDS[2]]
+    rows = {r["id"]: r for r in ledger({"C21": ({"franka": 7.5}, "05_meta")}, chapter="09_claims")}
+    assert rows["C21"]["where"]["book"] == "05_meta" and rows["C01"]["where"]["book"] == "09_claims"
+
+
+def test_the_books_sweep_controllers(robots):
+    from lfpid.controller import Controller, Theta, manual_fuzzy_theta
+    from lfpid.robustness import book_controllers
+    r = robots["kuka"]
+    meta = manual_fuzzy_theta(r.n_dof).pack()
+    gains = Controller.pid(r).kbar[0]
+    specs = book_controllers(r, meta, "p.zip", gains)
+    assert [s.name for s in specs] == ["Meta-LF-PID", "Meta-LF-PID+RL", "Z-N", "manual fuzzy-PID"]
+    assert specs[1].policy == "p.zip" and specs[0].policy is None and specs[0].theta is meta
+    np.testing.assert_allclose(Controller.lfpid(r, Theta.unpack(specs[2].theta, r.n_dof)).kbar[0], gains, rtol=1e-12)
