@@ -97,10 +97,9 @@ per_robot.style.format(precision=3)
 # converges.
 
 # %%
-ch.glue("rmse-mean", float(table["rmse_deg"].mean()))
-ch.glue("rmse-min", float(table["rmse_deg"].min()))
-ch.glue("rmse-max", float(table["rmse_deg"].max()))
-ch.glue("rmse-ratio", paper("C11")["mean"] / float(table["rmse_deg"].mean()))
+rmse = table["rmse_deg"]
+ch.glue_all({"rmse-mean": rmse.mean(), "rmse-min": rmse.min(), "rmse-max": rmse.max(),
+             "rmse-ratio": paper("C11")["mean"] / rmse.mean()})
 ch.glue("fig-label-errors", plots.per_robot_histogram(
     {n: table.loc[table.robot == n, "rmse_deg"].tolist() for n in robots}, "label RMSE (deg)", log=True))
 ch.glue("fig-convergence", plots.convergence({n: [r["history"] for r in labels[n].values()] for n in robots}))
@@ -132,8 +131,7 @@ audit = pd.DataFrame(audit_dataset([ch.upstream("02_synthesis") / n for n in rob
 audit["beats PID"] = audit["label"] < audit["pid"]
 audit["beats Z-N"] = audit["label"] < audit["zn"]
 audit.to_csv(ch.dir / "audit.csv", index=False)
-ch.glue("n-audited", ch.sizes.checks)
-ch.glue("n-perturb", ch.sizes.perturbations)
+ch.glue_all({"n-audited": ch.sizes.checks, "n-perturb": ch.sizes.perturbations})
 audit.style.format(precision=4, subset=["label", "pid", "zn", "perturbed_min", "perturbed_median", "improving_share"])
 
 # %% [markdown]
@@ -146,18 +144,17 @@ audit.style.format(precision=4, subset=["label", "pid", "zn", "perturbed_min", "
 
 # %%
 best_gain = float(np.max(1 - audit["perturbed_min"] / audit["label"]))
-ch.glue("beats-pid", int(audit["beats PID"].sum()))
-ch.glue("beats-zn", int(audit["beats Z-N"].sum()))
-ch.glue("n-audit-total", len(audit))
-ch.glue("improving-share", float(audit["improving_share"].mean()))
-ch.glue("best-gain", max(best_gain, 0.0))
+ch.glue_all({"beats-pid": int(audit["beats PID"].sum()), "beats-zn": int(audit["beats Z-N"].sum()),
+             "n-audit-total": len(audit), "improving-share": audit["improving_share"].mean(),
+             "best-gain": max(best_gain, 0.0)})
 
 # %% [markdown]
 # ## What labelling costs
 #
 # Per variant, the simulated steps and seconds each worker measured, and the same scaled to the
 # paper's budget of {glue:text}`paper-evals:d` evaluations (Table C.1: 30-60 s per variant). The
-# 2-worker speedup is measured side by side: the same four KUKA variants labelled with one worker, then with two.
+# 2-worker speedup is measured side by side: the same four KUKA variants labelled with one worker,
+# then with two.
 
 # %%
 speed = labelling_speedup(seed=seed)

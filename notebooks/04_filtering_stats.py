@@ -116,6 +116,11 @@ ch.glue("fig-pca", plots.pca_projection(proj, [r["base"] for r in filtered], np.
 # ```
 #
 # ## Error distribution of the kept labels
+#
+# The label error of a kept variant is the tracking RMSE its own label reaches on its labelling
+# reference: the quality of the targets the meta-network learns from. The paper gives the same
+# four figures for its kept labels (C11); the standard deviation is over variants, with one degree
+# of freedom removed.
 
 # %%
 errors = error_distribution([r["rmse_deg"] for r in kept])
@@ -123,6 +128,9 @@ pd.DataFrame([errors], index=["label RMSE (deg)"])
 
 # %% [markdown]
 # ## The dataset claims, paper and measured
+#
+# Counts the profile sets (C01, C02, C04) are shown as measured, beside the paper's, so that a
+# reader can see the scale of this build; the ledger decides what can be judged at that scale.
 #
 # Every dataset claim of the paper beside this profile's measurement, all read from the artifacts
 # of chapters 2-4. Verdicts are left to the claims ledger at the end of the book.
