@@ -174,6 +174,12 @@ def load_profile(name: str, profile_dir: str | Path = PROFILE_DIR) -> Profile:
     ------
     LfpidError
         An unknown profile, a missing or malformed file, or a missing, unknown or mistyped key.
+
+    Examples
+    --------
+    >>> p = load_profile("paper")
+    >>> p.synthesis.count, p.labelling.budget.evals, p.stage("07_robustness").seeds
+    (100, 148, 100)
     """
     path = profile_path(name, profile_dir)
     try:

@@ -74,7 +74,13 @@ PARTITION = Partition()
 
 
 def param_dim(n: int) -> int:
-    """D = 6n(1 + 2R) = 330n for R = 27."""
+    """D = 6n(1 + 2R) = 330n for R = 27.
+
+    Examples
+    --------
+    >>> param_dim(7)
+    2310
+    """
     return 6 * n * (1 + 2 * N_RULES)
 
 
@@ -114,7 +120,14 @@ class Theta:
 
     @classmethod
     def default(cls, n: int, gains: tuple[float, float, float] = DEFAULT_GAINS) -> Theta:
-        """The hand-set PID: `gains` (normalised kp, ki, kd) on every joint, unit scales, zero consequents."""
+        """The hand-set PID: `gains` (normalised kp, ki, kd) on every joint, unit scales, zero consequents.
+
+        Examples
+        --------
+        >>> th = Theta.default(2)
+        >>> th.pack().shape, th.gains[:, 0].round(6).tolist()
+        ((660,), [1.0, 0.05, 2.0])
+        """
         k_raw = np.repeat(inv_softplus(np.asarray(gains, float))[:, None], n, axis=1)
         return cls(k_raw, np.ones((n, 3)), np.zeros((3, n, N_RULES, 4)))
 
@@ -137,6 +150,11 @@ def bandwidth_scaled(gains: np.ndarray, c: float) -> np.ndarray:
     The back-off of Z-N's fallback and of the stability check. Scaling all three gains alike
     would not do: on an inertia the loop needs Kp Kd > J Ki, which a uniformly smaller set
     violates sooner; the bandwidth scaling keeps the loop's shape and relaxes that bound.
+
+    Examples
+    --------
+    >>> bandwidth_scaled(np.array([1.0, 0.05, 2.0]), 0.5).tolist()
+    [0.25, 0.00625, 1.0]
     """
     g = np.asarray(gains, float)
     return g * np.array([c ** 2, c ** 3, c]).reshape((3,) + (1,) * (g.ndim - 1))

@@ -239,6 +239,12 @@ def load_robot(spec: str) -> Robot:
     ------
     LfpidError
         An unknown name, a file that is no URDF, or a URDF without movable joints.
+
+    Examples
+    --------
+    >>> franka = load_robot("franka")
+    >>> franka.n_dof, franka.param_dim, franka.joints[7].type
+    (9, 2970, 'prismatic')
     """
     name, path = resolve_urdf(spec)
     _check_urdf(path)

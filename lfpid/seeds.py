@@ -134,7 +134,13 @@ def test_seeds(episodes: int) -> list[int]:
 def sweep_episode_seed(seed: int, episode: int) -> int:
     """The seed of episode `episode` of evaluation seed `seed` in the robustness sweep. It draws the
     episode's reference, then its disturbance: the same reference in every scenario and for every
-    controller, so that both comparisons are paired."""
+    controller, so that both comparisons are paired.
+
+    Examples
+    --------
+    >>> sweep_episode_seed(0, 0) == sweep_episode_seed(0, 0) != sweep_episode_seed(0, 1)
+    True
+    """
     return int(np.random.SeedSequence([SWEEP_NAMESPACE, seed, episode]).generate_state(1)[0])
 
 

@@ -1,0 +1,12 @@
+"""The Examples sections of the public API run as written (numpydoc, as python-control does)."""
+import doctest
+
+import pytest
+
+from lfpid import config, controller, robots, seeds
+
+
+@pytest.mark.parametrize("module", [config, controller, robots, seeds], ids=lambda m: m.__name__)
+def test_docstring_examples_run(module):
+    result = doctest.testmod(module, optionflags=doctest.ELLIPSIS)
+    assert result.attempted > 0 and result.failed == 0
