@@ -189,6 +189,17 @@ def effort_fallback(cid: int, body: int, joints: list[int], spans: list[tuple[fl
     return np.maximum(1.0, 2.0 * worst)
 
 
+#: Share of the explicit-damping stability limit J/dt that simulated joint damping may use.
+DAMPING_CAP = 0.9
+
+
+def stable_damping(damping, inertia):
+    """Joint damping (N m s/rad) as simulated: PyBullet applies it explicitly, and above J/dt it
+    flips the joint speed's sign every step, so the joint diverges whatever the controller does;
+    it is capped at `DAMPING_CAP` J/dt. Arrays or floats."""
+    return np.minimum(damping, DAMPING_CAP * np.asarray(inertia) / bullet.DT)
+
+
 #: Link-name keys of a hand or flange (a finger never is one).
 HAND_NAMES = ("hand", "flange", "ee", "end_effector", "tool")
 
@@ -273,13 +284,11 @@ def load_robot(spec: str) -> Robot:
         for k, i in enumerate(movable):
             effort = float(i[10])
             damping = float(i[6])
-            # PyBullet applies joint damping explicitly: above J/dt it flips the velocity's sign each step
-            # and the joint diverges whatever the controller does. Cap it at the stability limit.
-            cap = 0.9 * inertia[k] / bullet.DT
             joints.append(Joint(
                 index=i[0], name=i[1].decode(), type=_MOVABLE[i[2]], lower=raw[k][0], upper=raw[k][1],
                 effort=effort if effort > 0 else float(fallback[k]), effort_from_urdf=effort > 0,
-                damping=min(damping, cap), damping_urdf=damping, friction=float(i[7]), link=i[12].decode()))
+                damping=float(stable_damping(damping, inertia[k])), damping_urdf=damping, friction=float(i[7]),
+                link=i[12].decode()))
         ee, payload = end_effector([i[12].decode() for i in infos], [i[16] for i in infos])
         features = _features(cid, path, body, idx, nominal, joints, infos)
     return Robot(name=name, urdf=path, joints=tuple(joints), nominal=nominal, inertia=inertia,

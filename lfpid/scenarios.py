@@ -13,9 +13,12 @@ closed loop) from a Generator:
   link. With Laikago's base fixed, a
   trunk payload loads no joint, and PyBullet frees a fixed base that is given mass, so the payload
   is then recorded but not applied: the scenario measures nothing there, and the book says so;
-- parameter uncertainty: every link's mass and inertia scaled by its own factor in [0.8, 1.2] and
-  every joint's friction by one in [0.5, 1.5], in the simulated body only. The controller keeps the
-  nominal model (its gain units come from the `Robot`, never from the body);
+- parameter uncertainty: every link's mass and inertia scaled by its own factor in [0.8, 1.2], and
+  every joint's friction and damping by one in [0.5, 1.5]; a joint whose URDF gives no friction
+  (or damping) gets one drawn from the variants' range instead (`ABSENT_FRICTION`,
+  `ABSENT_DAMPING`, as `synthesis.RANGES`), since a factor on 0 would change nothing. Damping stays
+  under the stability cap (`robots.stable_damping`). Only the simulated body changes: the
+  controller keeps the nominal model (its gain units come from the `Robot`, never from the body);
 - mixed: payload and parameter uncertainty together.
 
 A disturbance changes the simulated body in `setup` and puts it back in `restore`, which the caller
@@ -31,18 +34,21 @@ import numpy as np
 from . import bullet
 from .bullet import pb
 from .errors import LfpidError
-from .robots import Robot
+from .robots import Robot, stable_damping
 
 SCENARIOS = ("none", "random_force", "payload", "param_uncertainty", "mixed")
 FORCE_RANGE, FORCE_EVERY = (50.0, 150.0), 50
 PAYLOAD_RANGE = (0.5, 2.0)
 MASS_INERTIA_SPREAD, FRICTION_SPREAD = 0.2, 0.5
+#: Joint friction (N m) and damping (N m s/rad) drawn for a joint whose URDF gives none: the
+#: variants' ranges of Algorithm 1.
+ABSENT_FRICTION, ABSENT_DAMPING = (0.05, 0.15), (0.05, 0.2)
 
 
 @dataclass
 class EpisodeDisturbance:
     """One episode's disturbance: a payload (kg), parameter-uncertainty factors drawn at setup from
-    `uncertainty_seed` (one per link, base first, and one friction factor per joint), and pushes
+    `uncertainty_seed` (one per link, base first, and joint friction and damping), and pushes
     `forces[k]` (N, world frame) on `force_link` every `FORCE_EVERY` steps. Links are PyBullet link
     indices (-1: the base). `setup` changes the body, `restore` puts it back."""
 
@@ -55,9 +61,10 @@ class EpisodeDisturbance:
     mass_scale: np.ndarray | None = None                   #: (links + 1,) as set up
     inertia_scale: np.ndarray | None = None
     friction_scale: np.ndarray | None = None               #: (n,)
+    friction: np.ndarray | None = None                     #: (n,) joint friction as simulated, N m
+    damping: np.ndarray | None = None                      #: (n,) joint damping as simulated, N m s/rad
     _saved: dict = field(default_factory=dict, repr=False)
-    _joints: list[int] = field(default_factory=list, repr=False)
-    _friction: list[float] = field(default_factory=list, repr=False)
+    _robot: Robot | None = field(default=None, repr=False)
 
     def setup(self, cid: int, body: int, robot: Robot) -> None:
         self.restore(cid, body)
@@ -70,7 +77,13 @@ class EpisodeDisturbance:
             s = MASS_INERTIA_SPREAD
             self.mass_scale = rng.uniform(1 - s, 1 + s, len(links))
             self.inertia_scale = rng.uniform(1 - s, 1 + s, len(links))
-            self.friction_scale = rng.uniform(1 - FRICTION_SPREAD, 1 + FRICTION_SPREAD, robot.n_dof)
+            n, f = robot.n_dof, FRICTION_SPREAD
+            self.friction_scale = rng.uniform(1 - f, 1 + f, n)
+            absent_f, damping_scale, absent_d = rng.uniform(*ABSENT_FRICTION, n), rng.uniform(1 - f, 1 + f, n), \
+                rng.uniform(*ABSENT_DAMPING, n)
+            self.friction = np.where(robot.friction > 0, robot.friction * self.friction_scale, absent_f)
+            self.damping = stable_damping(np.where(robot.damping > 0, robot.damping * damping_scale, absent_d),
+                                          robot.inertia)
             for j, k in enumerate(links):
                 mass[k] *= self.mass_scale[j]
                 inertia[k] = inertia[k] * self.inertia_scale[j]
@@ -84,9 +97,9 @@ class EpisodeDisturbance:
         for k in self._saved:
             pb.changeDynamics(body, k, mass=float(mass[k]), localInertiaDiagonal=inertia[k].tolist(),
                               physicsClientId=cid)
-        if self.friction_scale is not None:
-            self._joints, self._friction = robot.joint_indices, robot.friction.tolist()
-            bullet.release_motors(cid, body, self._joints, friction=(robot.friction * self.friction_scale).tolist())
+        if self.friction is not None:
+            self._robot = robot
+            self._joint_dynamics(cid, body, self.friction, self.damping)
 
     def apply(self, cid: int, body: int, step: int) -> None:
         if len(self.forces) and step % FORCE_EVERY == 0:
@@ -98,9 +111,16 @@ class EpisodeDisturbance:
         """Put the body's masses, inertias and friction back as they were before `setup`."""
         for k, info in self._saved.items():
             pb.changeDynamics(body, k, mass=info[0], localInertiaDiagonal=list(info[2]), physicsClientId=cid)
-        if self._joints:
-            bullet.release_motors(cid, body, self._joints, friction=self._friction)
-        self._saved, self._joints, self._friction = {}, [], []
+        if self._robot is not None:
+            self._joint_dynamics(cid, body, self._robot.friction, self._robot.damping)
+        self._saved, self._robot = {}, None
+
+    def _joint_dynamics(self, cid: int, body: int, friction: np.ndarray, damping: np.ndarray) -> None:
+        """Simulate the joints with `friction` (the capped zero-speed motor) and `damping`."""
+        joints = self._robot.joint_indices
+        bullet.release_motors(cid, body, joints, friction=friction.tolist())
+        for j, b in zip(joints, damping):
+            pb.changeDynamics(body, j, jointDamping=float(b), physicsClientId=cid)
 
 
 def describe() -> dict[str, str]:
@@ -110,8 +130,9 @@ def describe() -> dict[str, str]:
         "random_force": f"every {FORCE_EVERY} steps a {FORCE_RANGE[0]:.0f}-{FORCE_RANGE[1]:.0f} N push for one control "
                         "period, random direction, at the end-effector link's centre of mass",
         "payload": f"{PAYLOAD_RANGE[0]}-{PAYLOAD_RANGE[1]} kg point mass on the hand (quadruped: the trunk)",
-        "param_uncertainty": f"each link's mass and inertia x U(1 +- {MASS_INERTIA_SPREAD}), each joint's friction "
-                             f"x U(1 +- {FRICTION_SPREAD}), simulated robot only",
+        "param_uncertainty": f"each link's mass and inertia x U(1 +- {MASS_INERTIA_SPREAD}), each joint's friction and "
+                             f"damping x U(1 +- {FRICTION_SPREAD}) (absent in the URDF: U{ABSENT_FRICTION} N m and "
+                             f"U{ABSENT_DAMPING} N m s/rad), simulated robot only",
         "mixed": "payload and parameter uncertainty",
     }
 

@@ -121,3 +121,41 @@ def test_controllers_of_one_cell_do_not_affect_each_other(robots):
     alone = sweep_cell("franka", [pid], "mixed", 1, 2, 120)
     assert both["episodes"]["pid"] == alone["episodes"]["pid"]
     assert both["episodes"]["pid"] != both["episodes"]["fuzzy"]
+
+
+def _torques(robot, disturbance=None, steps=120):
+    ref = random_reference(robot, np.random.default_rng(0))
+    ctl = Controller.lfpid(robot, manual_fuzzy_theta(robot.n_dof))
+    with bullet.client() as cid:
+        plant = Plant(robot, cid)
+        out = rollout(robot, ctl, ref, steps, plant=plant, disturbance=disturbance)
+        if disturbance is not None:
+            disturbance.restore(cid, plant.body)
+        again = rollout(robot, ctl, ref, steps, plant=plant)
+    return out, again
+
+
+@pytest.mark.parametrize("name", ["franka", "kuka", "laikago"])
+def test_parameter_uncertainty_changes_the_dynamics_even_without_urdf_friction(robots, name):
+    r = robots[name]
+    calm, _ = _torques(r)
+    d = Scenario("param_uncertainty").draw(r, np.random.default_rng(3))
+    perturbed, restored = _torques(r, d)
+    assert np.all(d.friction > 0) and np.all(d.damping > 0)            # every joint's friction and damping act
+    np.testing.assert_array_equal(np.where(r.friction > 0, 0, d.friction) > 0, r.friction == 0)
+    from lfpid.scenarios import ABSENT_DAMPING, ABSENT_FRICTION
+    from lfpid.synthesis import RANGES
+    assert (ABSENT_FRICTION, ABSENT_DAMPING) == (RANGES["friction"], RANGES["damping"])
+    assert not np.allclose(perturbed.tau, calm.tau)
+    np.testing.assert_array_equal(restored.tau, calm.tau)               # restore puts friction and damping back
+
+
+def test_the_payload_acts_on_a_chain_without_a_hand_link(robots):
+    r = robots["kuka"]
+    assert r.payload_link == r.n_dof - 1
+    calm, _ = _torques(r)
+    d = Scenario("payload").draw(r, np.random.default_rng(1))
+    loaded, restored = _torques(r, d)
+    assert d.payload_at == r.payload_link
+    assert not np.allclose(loaded.tau, calm.tau)
+    np.testing.assert_array_equal(restored.tau, calm.tau)
