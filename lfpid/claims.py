@@ -1,10 +1,13 @@
 """The paper's side of the claims ledger: its printed values, copied from the paper (they are facts)."""
 from __future__ import annotations
 
+import math
 from functools import lru_cache
 from pathlib import Path
 
 import yaml
+
+from . import rules
 
 CLAIMS_FILE = Path(__file__).with_name("paper_claims.yaml")
 
@@ -34,8 +37,8 @@ def rounded(value, digits: int = 3):
 
 def claims_table(measured: dict, ledger_rows: list[dict] | None = None):
     """The claims table a chapter shows: per claim id, what the paper claims, its value, and the
-    measured value (floats rounded); with `ledger_rows` (from `ledger`), also the verdict, its
-    note and the chapter. A pandas DataFrame indexed by id."""
+    measured value (floats rounded); with `ledger_rows` (from `ledger`), also the tolerance,
+    the verdict, its note and the chapter. A pandas DataFrame indexed by id."""
     import pandas as pd
     claims = paper_claims()
     if ledger_rows is None:
@@ -43,127 +46,231 @@ def claims_table(measured: dict, ledger_rows: list[dict] | None = None):
                  "measured": str(rounded(value))} for cid, value in measured.items()]
     else:
         rows = [{"id": r["id"], "what": r["what"], "paper": str(r["paper"]), "measured": str(rounded(r["measured"])),
-                 "verdict": r["verdict"], "note": r["note"], "chapter": r["where"]["book"]} for r in ledger_rows]
+                 "tolerance": r["tolerance"], "verdict": r["verdict"], "note": r["note"], "chapter": r["where"]["book"]}
+                for r in ledger_rows]
     return pd.DataFrame(rows).set_index("id")
 
 
 # ---- the claims ledger ------------------------------------------------------------------------
-VERDICTS = ("reproduced", "not reproduced", "not measurable here", "inconsistent in the paper")
-#: Tolerances: a number is reproduced when |measured - paper| <= max(rel * |paper|, abs), with `rel`
-#: REL and `abs` 0 unless a claim's rule says otherwise; an interval [lo, hi] when measured lies in it widened by REL; a cost
-#: ("at_most") when measured <= paper * (1 + REL); a boolean when equal.
-REL = 0.25
-
-#: How each claim is judged: kind compare | range | at_most | boolean | size |
-#: inconsistent | not_measurable, with the keys compared and the reason where the kind needs one.
-RULES: dict[str, dict] = {
-    "C01": {"kind": "size", "reason": "the profile sets the number of variants"},
-    "C02": {"kind": "size", "reason": "the kept count scales with the profile's variant count; the share is C03"},
-    "C03": {"kind": "compare", "keys": ["percent"], "abs": 5.0},
-    "C04": {"kind": "inconsistent", "reason": "Sec 4.2.2 says 150 Franka and 150 KUKA variants, Table A.3 100 per robot"},
-    "C05": {"kind": "compare"},
-    "C06": {"kind": "compare"},
-    "C07": {"kind": "compare", "abs": 0.05},
-    "C08": {"kind": "compare", "abs": 0.05},
-    "C09": {"kind": "compare", "abs": 0.05},
-    "C10": {"kind": "compare", "rel": 0.0, "abs": 2.0},
-    "C11": {"kind": "compare", "keys": ["mean", "std"]},
-    "C12": {"kind": "inconsistent", "reason": "the paper's own perturbation ranges bound the ratio to about "
-                                              "0.91-1.11, so its 0.8-1.3 cannot come from them"},
-    "C13": {"kind": "range", "key": "seconds", "measured_key": "seconds_at_128_evals"},
-    "C14": {"kind": "boolean"},
-    "C15": {"kind": "inconsistent", "reason": "the base-only NMAE is 31.2 % in Table 5 and 47.07 % in Sec 6.2.2"},
-    "C16": {"kind": "compare", "abs": 1.0},
-    "C17": {"kind": "compare", "abs": 1.0},
-    "C18": {"kind": "inconsistent", "reason": "104,789 parameters in Fig 1, about 450,000 in App E.1"},
-    "C19": {"kind": "at_most", "key": "ms"},
-    "C20": {"kind": "at_most", "key": "minutes"},
-    "C21": {"kind": "compare"},
-    "C22": {"kind": "compare", "abs": 2.0},
-    "C23": {"kind": "compare", "abs": 2.0},
-    "C24": {"kind": "compare", "abs": 2.0},
-    "C25": {"kind": "compare"},
-    "C26": {"kind": "compare", "abs": 1.0},
-    "C27": {"kind": "compare", "abs": 2.0},
-    "C28": {"kind": "inconsistent", "reason": "about 10 minutes in Sec 3.2.2 and Table A.2, 2.5 hours in Table A.5"},
-    "C29": {"kind": "compare", "abs": 2.0},
-    "C30": {"kind": "boolean", "key": "converges"},
-    "C31": {"kind": "at_most", "key": "ms", "index": 0},
-    "C32": {"kind": "compare", "abs": 2.0},
-    "C33": {"kind": "compare", "abs": 2.0},
-    "C34": {"kind": "not_measurable", "reason": "the paper's seed 51 cannot be checked without the paper's per-seed "
-                                                "results; here the representative seed is the median by rule"},
-    "C35": {"kind": "boolean", "key": "every_scenario"},
-    "C36": {"kind": "boolean", "key": "holds"},
-    "C37": {"kind": "boolean", "key": "holds"},
-    "C38": {"kind": "at_most", "key": "meta_rl_minutes", "measured_key": "meta_rl_minutes_at_1M_steps"},
-    "C39": {"kind": "at_most", "key": "hours", "measured_key": "paper_profile_projected_hours_8_cores"},
-    "C40": {"kind": "range", "key": "range", "measured_key": "franka"},
-}
+#: The tolerance for errors in degrees and times (relative), and for improvements (percentage points).
+REL, PP = 0.25, 5.0
+PPO_STEPS = ("PPO steps", 1_000_000)
 
 
-def _leaves(x, path=()):
-    """(path, value) for every number or boolean in nested dicts / lists."""
-    if isinstance(x, dict):
-        for k, v in x.items():
-            yield from _leaves(v, (*path, str(k)))
-    elif isinstance(x, (list, tuple)):
-        for i, v in enumerate(x):
-            yield from _leaves(v, (*path, i))
-    elif isinstance(x, (bool, int, float)) and x is not None:
-        yield path, x
+def _before(paper, measured):
+    """The error before RL, which no PPO budget changes: the "before" value, or the first entry of
+    every [before, after, improvement] list."""
+    if "before" in paper:
+        return {"before": paper["before"]}, {"before": measured.get("before")}
+
+    def first(x):
+        return {k: first(v) for k, v in x.items() if k not in rules.CONTEXT_KEYS} if isinstance(x, dict) else [x[0]]
+    return first(paper), first(measured)
 
 
-def _close(m: float, p: float, abs_tol: float, rel: float = REL) -> bool:
-    return abs(m - p) <= max(rel * abs(p), abs_tol)
+def _kept(paper, m):
+    return abs(m["kept"] - paper) <= 12, f"kept {m['kept']} of {m['budget']['variants generated']}, paper {paper} of 303"
 
 
-def judge(cid: str, paper, measured) -> tuple[str, str]:
-    """(verdict, note) of one claim by its rule in RULES."""
-    rule = RULES[cid]
-    kind = rule["kind"]
-    if kind in ("size", "not_measurable"):
-        return "not measurable here", rule["reason"]
-    if kind == "inconsistent":
-        return "inconsistent in the paper", rule["reason"]
-    if measured is None or measured == {} or measured == []:
-        return "not measurable here", "no measurement at this profile"
-    if kind == "boolean":
-        m = measured.get(rule["key"]) if isinstance(measured, dict) and "key" in rule else measured
-        if not isinstance(m, bool):
-            return "not measurable here", f"no {rule.get('key', 'value')} measured"
-        return ("reproduced" if m == paper else "not reproduced"), f"paper {paper}, measured {m}"
-    if kind in ("range", "at_most"):
-        p = paper[rule["key"]] if isinstance(paper, dict) else paper
-        m = measured.get(rule.get("measured_key", rule["key"])) if isinstance(measured, dict) else measured
-        if isinstance(m, (list, tuple)):
-            m = m[rule.get("index", 0)]
-        if not isinstance(m, (int, float)) or isinstance(m, bool) or m != m:
-            return "not measurable here", "no value measured"
-        lo, hi = (min(p), max(p)) if isinstance(p, (list, tuple)) else (p, p)
-        ok = lo * (1 - REL) <= m <= hi * (1 + REL) if kind == "range" else m <= hi * (1 + REL)
-        bound = f"in [{lo:g}, {hi:g}]" if kind == "range" else f"at most {hi:g}"
-        return ("reproduced" if ok else "not reproduced"), f"measured {m:.4g}, paper {bound} (+-{REL:.0%})"
-    keys = rule.get("keys")
-    p_leaves = dict(_leaves({k: paper[k] for k in keys} if keys else paper))
-    m_leaves = dict(_leaves(measured))
-    common = [k for k in p_leaves if k in m_leaves]
-    if not common:
-        return "not measurable here", "nothing measured that the paper's value can be set beside"
-    bad = [k for k in common if not (p_leaves[k] == m_leaves[k] if isinstance(p_leaves[k], bool)
-                                     else _close(float(m_leaves[k]), float(p_leaves[k]), rule.get("abs", 0.0),
-                                                 rule.get("rel", REL)))]
-    note = f"{len(common) - len(bad)} of {len(common)} values within tolerance"
-    if bad:
-        k = bad[0]
-        note += f"; e.g. {'/'.join(map(str, k))}: paper {p_leaves[k]}, measured {m_leaves[k]:.4g}"
-    return ("reproduced" if not bad else "not reproduced"), note
+def _ks(paper, m):
+    d_ok, p_side = abs(m["D"] - paper["D"]) <= 0.05, (m["p"] >= 0.05) == (paper["p"] >= 0.05)
+    return d_ok and p_side, f"D {m['D']:.3f} (paper {paper['D']}), p {m['p']:.3g} (paper {paper['p']})"
+
+
+def _augmentation(paper, m):
+    want = 100 * (paper["base_only"] - paper["augmented"]) / paper["base_only"]
+    got = 100 * (m["base_only"] - m["augmented"]) / m["base_only"]
+    return abs(got - want) <= 10, (f"augmentation cuts the NMAE by {got:.1f} % ({m['base_only']:.2f} -> "
+                                   f"{m['augmented']:.2f} %), the paper by {want:.1f} %")
+
+
+def _parameters(paper, m):
+    n = m.get("dof")
+    if not _finite(n):
+        return None, "the paper's per-DOF head was not built"
+    near = [p for p in (paper["count"], paper["also_reported"]) if abs(n - p) <= 0.1 * p]
+    return bool(near), f"per-DOF head {n:,} (per-joint head {m.get('joint', 0):,}); paper {paper['count']:,} or " \
+                       f"{paper['also_reported']:,}"
+
+
+def _finite(x) -> bool:
+    return isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x)
+
+
+def _revolute(paper, m):
+    """Table 4 on the joints in degrees only: a prismatic finger's millimetres are not the
+    paper's "degrees"."""
+    p_deg, m_deg, left = {}, {}, 0
+    for r, rows in m.items():
+        if r not in paper or not isinstance(rows, dict):
+            continue
+        keep = [j for j, u in enumerate(rows["units"]) if u == "deg" and j < len(paper[r])]
+        left += len(rows["units"]) - len(keep)
+        p_deg[r], m_deg[r] = [paper[r][j] for j in keep], [rows["mae"][j] for j in keep]
+    return p_deg, m_deg, left
+
+
+def _per_joint(paper, m):
+    p_deg, m_deg, left = _revolute(paper, m)
+    v = rules.Values(rel=REL).judge(p_deg, m_deg)
+    if v.verdict == rules.NOT_MEASURABLE:
+        return None, v.note
+    return v.verdict == rules.REPRODUCED, v.note + (f"; {left} prismatic joints left out (mm, not deg)" if left else "")
+
+
+def _per_joint_before(paper, m):
+    p_deg, m_deg, _ = _revolute(paper, m)
+    return ({r: [[row[0]] for row in v] for r, v in p_deg.items()},
+            {r: {"mae": [[row[0]] for row in v], "units": ["deg"] * len(v)} for r, v in m_deg.items()})
+
+
+def _subsets(paper, m):
+    bad = []
+    for k, (mae, imp, div) in paper.items():
+        got = m.get(k)
+        if got is None:
+            continue
+        if not (abs(got[0] - mae) <= REL * mae and abs(got[1] - imp) <= PP and abs(got[2] - div) <= 1):
+            bad.append(f"{k}: paper {[mae, imp, div]}, measured {[round(x, 3) for x in got]}")
+    judged = [k for k in paper if k in m]
+    if not judged:
+        return None, "no subset run"
+    return not bad, f"{len(judged) - len(bad)} of {len(judged)} subsets within tolerance" + (f"; {bad[0]}" if bad else "")
+
+
+def _converges(paper, m):
+    conv = bool(m["scratch_stable"] and m["scratch_test_mae"] <= 1.1 * m["meta_rl_test_mae"])
+    return conv == paper, (f"from scratch {m['scratch_test_mae']:.4g} deg vs Meta+RL {m['meta_rl_test_mae']:.4g} deg: "
+                           f"{'converges' if conv else 'does not converge'}; paper: {'converges' if paper else 'does not'}")
+
+
+def _latency(paper, m):
+    sides = [(name, m["ms"][i], paper["ms"][i]) for i, name in enumerate(("Meta+RL", "DE-optimised controller"))
+             if i < len(m["ms"]) and _finite(m["ms"][i])]
+    if not sides:
+        return None, "no latency measured"
+    return all(v <= p for _, v, p in sides), "; ".join(f"{n} {v:.3g} ms (paper at most {p:g})" for n, v, p in sides)
+
+
+def _every_scenario(paper, m):
+    effects = m.get("franka") or {}
+    if not effects:
+        return None, "Franka, Table 6's platform, was not swept"
+    low = {sc: e["ci"][0] for sc, e in effects.items()}
+    if not all(_finite(x) for x in low.values()):
+        return None, "too few paired seeds for an interval"
+    helps = all(x > 0 for x in low.values())
+    worst = min(low, key=low.get)
+    return helps == paper, (f"RL {'improves' if helps else 'does not improve'} every scenario on Franka; weakest: "
+                            f"{worst}, {effects[worst]['improvement_pct']:.2f} % [{low[worst]:.2f}, "
+                            f"{effects[worst]['ci'][1]:.2f}] over {effects[worst]['pairs']} paired seeds")
+
+
+def _rank(paper, m):
+    lo, hi = m.get("spearman_ci", [math.nan, math.nan])
+    if not (_finite(lo) and _finite(hi)):
+        return None, f"too few points for an interval ({m.get('points', 0)})"
+    holds = lo > 0
+    return holds == paper, f"Spearman rho {m['spearman_rho']:.2f} [{lo:.2f}, {hi:.2f}] over {m.get('points')} points"
+
+
+def _gains_little(paper, m):
+    from .measures import C37_GAIN_PCT, C37_MAE_DEG
+    low = {p: v for p, v in m.items() if isinstance(v, dict) and v.get("mean_per_joint_mae", math.inf) < C37_MAE_DEG}
+    if not low:
+        return None, f"no platform below {C37_MAE_DEG:g} deg per joint"
+    holds = all(v["rl_improvement"] < C37_GAIN_PCT for v in low.values())
+    return holds == paper, "; ".join(f"{p}: {v['mean_per_joint_mae']:.3g} deg, RL {v['rl_improvement']:.2f} %"
+                                     for p, v in low.items())
+
+
+def _cost_order(paper, m):
+    rl, de = m["meta_rl_minutes_at_1M_steps"], m["de_platform_minutes_at_128_evals"]
+    ok = rl <= paper["meta_rl_minutes"] and rl < de
+    return ok, f"Meta+RL {rl:.2f} min, DE per platform {de:.2f} min; paper {paper['meta_rl_minutes']} vs " \
+               f"{paper['de_minutes'][0]}-{paper['de_minutes'][1]} min"
+
+
+def _nothing_filtered(m) -> bool:
+    return m.get("rejected") == 0
+
+
+def _rule(test, tolerance):
+    return rules.Rule(test, tolerance)
+
+
+def _rules() -> dict:
+    from . import consistency as c
+    from .rules import (AtMost, Budget, ByConstruction, Equals, Inconsistent, InsideCI, Interval, SetByProfile, Spans,
+                        Values)
+    table = Values(rel=REL, pp_index=2, pp_tol=PP)
+    ppo = dict(name=PPO_STEPS[0], paper_budget=PPO_STEPS[1])
+    before = dict(independent=_before, part="the error before RL")
+    ks = ByConstruction("nothing was filtered, so D = 0 and p = 1", _rule(_ks, "D within +-0.05 of the paper's, p on its "
+                                                                             "side of 0.05"), _nothing_filtered)
+    moments = ByConstruction("nothing was filtered: the kept sample is the sampled one, its moments the sampler's",
+                             InsideCI(("mean", "std"), path="post"), _nothing_filtered)
+    return {
+        "C01": SetByProfile("variants"),
+        "C02": Budget(_rule(_kept, "+-12 variants (5 % of 303)"), "variants generated", 303),
+        "C03": Values(abs_tol=5.0, unit="pp", keys=("percent",)),
+        "C04": Inconsistent(c.variant_counts, ByConstruction("the profile sets the variants per base robot")),
+        "C05": moments, "C06": moments, "C07": ks, "C08": ks, "C09": ks,
+        "C10": Values(abs_tol=2.0, unit="pp"),
+        "C11": Values(rel=REL, keys=("mean", "std")),
+        "C12": Inconsistent(c.frequency_spread, Spans("range", 0.05)),
+        "C13": Inconsistent(c.labelling_steps, AtMost("seconds", "s", measured_key="seconds_at_128_evals")),
+        "C14": Equals("every generated variant passes all three checks"),
+        "C15": Inconsistent(c.augmented_nmae, _rule(_augmentation, "augmentation's relative cut of the NMAE over "
+                                                                   "varying label columns within +-10 pp of the paper's")),
+        "C16": Values(abs_tol=1.0, unit="pp"),
+        "C17": Values(abs_tol=1.0, unit="pp"),
+        "C18": Inconsistent(c.parameter_count, _rule(_parameters, "the paper's per-DOF head within +-10 % of either "
+                                                                  "printed count")),
+        "C19": AtMost("ms", "ms"),
+        "C20": Budget(AtMost("minutes", "min"), "labelled samples", 232),
+        "C21": Values(rel=REL),
+        "C22": Inconsistent(c.franka_table, Budget(table, **ppo, **before)),
+        "C23": Inconsistent(c.laikago_table, Budget(table, **ppo, **before)),
+        "C24": Budget(Values(rel=REL, pp_index="improvement", pp_tol=PP), **ppo, **before),
+        "C25": Budget(_rule(_per_joint, f"within +-{REL:.0%} of each joint's value, joints in degrees"), **ppo,
+                      independent=_per_joint_before, part="the error before RL"),
+        "C26": Budget(Values(abs_tol=1, unit="joints"), **ppo),
+        "C27": Inconsistent(c.weighted_improvement, Budget(Values(abs_tol=2.0, unit="pp"), **ppo)),
+        "C28": Inconsistent(c.ppo_minutes, AtMost("minutes", "min per 1M steps", measured_key="minutes_per_1M_at_this_fps")),
+        "C29": Budget(_rule(_subsets, f"MAE within +-{REL:.0%}, improvement +-{PP:g} pp, diverged runs +-1, per subset"),
+                      "PPO steps per run", 1_000_000),
+        "C30": Budget(_rule(_converges, "converges when the from-scratch run is stable and within 10 % of Meta+RL's "
+                                        "test MAE"), **ppo),
+        "C31": _rule(_latency, "at most the paper's ms, each side measured"),
+        "C32": Inconsistent(c.robustness_table, Budget(table, **ppo, **before)),
+        "C33": Budget(InsideCI(("mean", "std"), path="percent"), **ppo),
+        "C34": Inconsistent(c.representative_seed, ByConstruction("the representative seed is the median seed, by a "
+                                                                  "rule fixed in advance")),
+        "C35": Budget(_rule(_every_scenario, "on Franka, every scenario's 95 % CI of the paired improvement over seeds "
+                                             "lies above 0"), **ppo),
+        "C36": Budget(_rule(_rank, "Spearman's rho of RL gain on baseline-error CV: 95 % CI above 0"), **ppo),
+        "C37": Budget(_rule(_gains_little, "RL improves less than 5 % on every platform below 5 deg per joint"), **ppo),
+        "C38": Inconsistent(c.de_cost, _rule(_cost_order, "Meta+RL at most 12.5 min and cheaper than DE per platform, "
+                                                          "both at the paper's budgets")),
+        "C39": Inconsistent(c.pipeline_hours, AtMost("hours", "h", measured_key="paper_profile_projected_hours_8_cores")),
+        "C40": Interval("range", "franka", "deg"),
+    }
+
+
+#: How each claim is judged (`lfpid.rules`); `RULES[cid].tolerance` says with what tolerance.
+RULES: dict = _rules()
+
+
+def judge(cid: str, paper, measured) -> rules.Verdict:
+    """The verdict on claim `cid` by its rule in RULES, from its measured value."""
+    return rules.judge(RULES[cid], paper, measured, paper_claims())
 
 
 def ledger(measured: dict[str, tuple[object, str]], chapter: str | None = None) -> list[dict]:
-    """The claims ledger: one {id, what, paper, measured, verdict, note, where} per claim of the paper.
-    `measured` maps an id to (value, chapter that measured it); a claim nothing measured is placed
-    in `chapter`. Raises if a claim has no rule."""
+    """The claims ledger: one {id, what, paper, measured, tolerance, verdict, measured_side,
+    arithmetic, note, where} per claim of the paper. `measured` maps an id to (value, chapter that
+    measured it); a claim nothing measured is placed in `chapter`. Raises if a claim has no rule."""
     from .errors import LfpidError
     claims = paper_claims()
     missing = sorted(set(claims) - set(RULES))
@@ -172,7 +279,13 @@ def ledger(measured: dict[str, tuple[object, str]], chapter: str | None = None) 
     rows = []
     for cid, c in claims.items():
         value, where = measured.get(cid, (None, chapter))
-        verdict, note = judge(cid, c["paper"], value)
-        rows.append({"id": cid, "what": c["what"], "paper": c["paper"], "measured": value, "verdict": verdict,
-                     "note": note, "where": {"paper": c["where"], "book": where}})
+        v = judge(cid, c["paper"], value)
+        rows.append({"id": cid, "what": c["what"], "paper": c["paper"], "measured": value,
+                     "tolerance": RULES[cid].tolerance, "verdict": v.verdict, "measured_side": v.measured_side,
+                     "arithmetic": v.arithmetic, "note": v.note, "where": {"paper": c["where"], "book": where}})
     return rows
+
+
+def verdict_counts(rows: list[dict]) -> dict[str, int]:
+    """How many claims of the ledger `rows` fall in each verdict class, in `rules.VERDICTS` order."""
+    return {v: sum(r["verdict"] == v for r in rows) for v in rules.VERDICTS}

@@ -24,24 +24,43 @@ def _r(x: float, digits: int) -> float:
     return round(float(x), digits)
 
 
+def moment_ci(x, level: float = 0.95) -> dict[str, list[float]]:
+    """Confidence intervals of the mean (Student t) and of the standard deviation (chi-square) of
+    a sample `x`, assumed normal: {"mean": [lo, hi], "std": [lo, hi]}; NaNs below 2 values."""
+    from scipy.stats import chi2, t
+    x = np.asarray(x, float)
+    n = x.size
+    if n < 2:
+        return {"mean": [math.nan, math.nan], "std": [math.nan, math.nan]}
+    a, m, s = 1 - level, float(x.mean()), float(x.std(ddof=1))
+    half = float(t.ppf(1 - a / 2, n - 1)) * s / math.sqrt(n)
+    return {"mean": [m - half, m + half],
+            "std": [s * math.sqrt((n - 1) / chi2.ppf(1 - a / 2, n - 1)), s * math.sqrt((n - 1) / chi2.ppf(a / 2, n - 1))]}
+
+
 def dataset_claims(filtered: list[dict], kept: list[dict], ks: dict, pca: dict, errors: dict,
                    synthesis: dict, labelling: dict) -> dict:
     """C01-C14 from the filter's records (all and kept), the KS tests, the PCA retention, the
-    error distribution of the kept labels, and the summaries of chapters 02 and 03."""
+    error distribution of the kept labels, and the summaries of chapters 02 and 03. The filter's
+    figures carry `rejected`, since with nothing rejected they hold by construction."""
     rejected = len(filtered) - len(kept)
     pre, post = factor_moments(filtered), factor_moments(kept)
+
+    def moments(f):
+        ci = moment_ci([r["factors"][f] for r in kept])
+        return {"pre": [_r(x, 3) for x in pre[f]], "post": [_r(x, 3) for x in post[f]], "rejected": rejected,
+                "ci": {k: [_r(x, 4) for x in v] for k, v in ci.items()}}
     per_robot: dict[str, int] = {}
     for r in filtered:
         per_robot[r["base"]] = per_robot.get(r["base"], 0) + 1
     return {
         "C01": synthesis["generated"],
-        "C02": len(kept),
+        "C02": {"kept": len(kept), "budget": {"variants generated": synthesis["generated"]}},
         "C03": {"count": rejected, "percent": _r(100 * rejected / len(filtered), 1)},
         "C04": per_robot,
-        **{cid: {"pre": [_r(x, 3) for x in pre[f]], "post": [_r(x, 3) for x in post[f]]}
-           for cid, f in (("C05", "mass"), ("C06", "inertia"))},
-        **{cid: {k: _r(v, 3) for k, v in ks[f].items()} for cid, f in (("C07", "mass"), ("C08", "inertia"),
-                                                                        ("C09", "friction"))},
+        "C05": moments("mass"), "C06": moments("inertia"),
+        **{cid: {**{k: _r(v, 3) for k, v in ks[f].items()}, "rejected": rejected}
+           for cid, f in (("C07", "mass"), ("C08", "inertia"), ("C09", "friction"))},
         "C10": {"percent": _r(100 * pca["retention"], 1)},
         "C11": {k: _r(v, 3) for k, v in errors.items()},
         "C12": {"range": [_r(x, 3) for x in synthesis["natural_frequency_ratio"]]},
@@ -52,24 +71,36 @@ def dataset_claims(filtered: list[dict], kept: list[dict], ks: dict, pca: dict, 
     }
 
 
-def meta_claims(nmae: dict[tuple[str, str], float], ablation_nmae: dict[str, float], parameters: dict[str, int],
-                latency_us: dict[str, float], training_seconds: float, zero_shot_mae: dict[str, dict[str, float]]) -> dict:
+def meta_claims(nmae: dict[str, dict], ablation_nmae: dict[str, dict], columns: dict[str, int], parameters: dict[str, int],
+                latency_us: dict[str, float], training_seconds: float, zero_shot_mae: dict[str, dict[str, float]],
+                training_samples: int) -> dict:
     """C15-C21 and C40 of chapter 05.
 
-    nmae: (robot, "train" | "val") -> NMAE (%) of the per-joint model; ablation_nmae: validation
-    NMAE (%) by ablation name ("augmented (all variants)", "base robots only", "[Kbar, s] only",
-    "low-rank consequents (rank 4)"); parameters: trainable parameters by head; latency_us: the
-    per-joint model's latency per robot; zero_shot_mae: "platform left out" and "random split",
-    each robot -> test MAE (deg) of the raw prediction.
+    nmae: "varying" (over the label columns that vary, `columns["varying"]` of `columns["total"]`)
+    and "all" (the paper's definition), each (robot, "train" | "val") -> NMAE (%) of the per-joint
+    model; ablation_nmae: the same two, each by `meta.ABLATIONS` name -> validation NMAE (%);
+    parameters: trainable parameters by head; latency_us: the per-joint model's latency per robot;
+    zero_shot_mae: "platform left out" and "random split", each robot -> test MAE (deg) of the raw
+    prediction; training_samples: the labelled samples the model learnt from (train + validation).
+    The judged NMAE is the varying-column one; the paper's definition rides along under "all_columns".
     """
-    robots = sorted({r for r, _ in nmae})
+    from .meta import ABLATIONS
+    robots = sorted({r for r, _ in nmae["varying"]})
+    aug, base, ks, low = (ablation_nmae["varying"][a] for a in ABLATIONS)
+
+    def per_robot(d):
+        return {r: [d[(r, "train")], d[(r, "val")]] for r in robots}
+    cols = {"varying": columns["varying"], "total": columns["total"]}
+    every = ablation_nmae["all"]
     return {
-        "C15": {"augmented": ablation_nmae["augmented (all variants)"], "base_only": ablation_nmae["base robots only"]},
-        "C16": {r: [nmae[(r, "train")], nmae[(r, "val")]] for r in robots},
-        "C17": {"K_s_only": ablation_nmae["[Kbar, s] only"], "low_rank": ablation_nmae["low-rank consequents (rank 4)"]},
+        "C15": {"augmented": aug, "base_only": base, "columns": cols,
+                "all_columns": {"augmented": every[ABLATIONS[0]], "base_only": every[ABLATIONS[1]]}},
+        "C16": {**per_robot(nmae["varying"]), "columns": cols, "all_columns": per_robot(nmae["all"])},
+        "C17": {"K_s_only": ks, "low_rank": low, "columns": cols,
+                "all_columns": {"K_s_only": every[ABLATIONS[2]], "low_rank": every[ABLATIONS[3]]}},
         "C18": dict(parameters),
         "C19": {"ms": float(max(latency_us.values())) / 1000},
-        "C20": {"minutes": training_seconds / 60},
+        "C20": {"minutes": training_seconds / 60, "budget": {"labelled samples": int(training_samples)}},
         "C21": {r: v for r, v in zero_shot_mae["platform left out"].items() if r in TABLE_CLAIMS},
         "C40": {r: v for r, v in zero_shot_mae["random split"].items() if r in TABLE_CLAIMS},
     }
@@ -105,74 +136,87 @@ def component_analysis(table: dict[str, dict], scratch_mae: float, nmae: dict[st
 
 
 def rl_claims(tables: dict[str, dict], per_joint: list[dict], dof: dict[str, int], runs: dict[str, dict],
-              config: dict, ablation: dict[str, list], scratch: dict[str, float] | None, policy_ms: float) -> dict:
+              config: dict, ablation: dict[str, list], scratch: dict | None, policy_ms: float,
+              ablation_steps: int | None = None, controller_ms: float | None = None) -> dict:
     """C22-C31 of chapter 06.
 
     tables: per platform, `evaluation.comparison`; per_joint: `evaluation.per_joint_rows` of every
     platform; dof: DOF count per platform; runs: the main PPO run's record per platform; config:
     the PPO configuration (total_steps, n_envs); ablation: "<subset>_<dim>" -> [test MAE, mean
-    improvement %, diverged runs] (Table D.1); scratch: {"scratch_test_mae", "meta_rl_test_mae"}
-    or None without the from-scratch run; policy_ms: the policy's inference time per step.
+    improvement %, diverged runs] (Table D.1) at `ablation_steps` PPO steps per run; scratch:
+    {"scratch_test_mae", "meta_rl_test_mae", "scratch_stable"} or None without the from-scratch
+    run; policy_ms / controller_ms: the policy's and the LF-PID controller's time per control step.
+    Every claim that rests on PPO carries the steps it was trained for under "budget".
     """
     def joints(r):
         return [row for row in per_joint if row["platform"] == r]
 
+    budget = {"budget": {"PPO steps": int(config["total_steps"])}}
     imp = {r: float(t["improvement (%)"]["MAE"]) for r, t in tables.items()}
     fps = float(np.mean([runs[r]["fps"] for r in tables]))
-    out = {cid: _table_claim(tables[r]) if r in tables else {} for r, cid in TABLE_CLAIMS.items()}
+    out = {cid: {**_table_claim(tables[r]), **budget} if r in tables else {} for r, cid in TABLE_CLAIMS.items()}
     out["C24"] = ({"before": float(joints("franka")[1]["Meta-LF-PID"]), "after": float(joints("franka")[1]["Meta-LF-PID+RL"]),
-                   "improvement": float(joints("franka")[1]["improvement (%)"])} if "franka" in tables else {})
-    out["C25"] = {r: [[float(np.round(row["Meta-LF-PID"], 3)), float(np.round(row["Meta-LF-PID+RL"], 3))]
-                      for row in joints(r)] for r in tables}
+                   "improvement": float(joints("franka")[1]["improvement (%)"]), **budget} if "franka" in tables else {})
+    out["C25"] = {**{r: {"mae": [[float(np.round(row["Meta-LF-PID"], 3)), float(np.round(row["Meta-LF-PID+RL"], 3))]
+                                 for row in joints(r)], "units": [row["unit"] for row in joints(r)]} for r in tables},
+                  **budget}
     out["C26"] = ({"improve": sum(row["improvement (%)"] > 0 for row in joints("laikago")),
-                   "degrade": sum(row["improvement (%)"] < 0 for row in joints("laikago"))} if "laikago" in tables else {})
-    out["C27"] = {"percent": float(sum(imp[r] * dof[r] for r in tables) / sum(dof[r] for r in tables))}
+                   "degrade": sum(row["improvement (%)"] < 0 for row in joints("laikago")), **budget}
+                  if "laikago" in tables else {})
+    out["C27"] = {"percent": float(sum(imp[r] * dof[r] for r in tables) / sum(dof[r] for r in tables)), **budget}
     out["C28"] = {"steps": config["total_steps"], "envs": config["n_envs"],
                   "minutes": float(np.mean([runs[r]["seconds"] for r in tables]) / 60), "fps": fps,
                   "minutes_per_1M_at_this_fps": float(1e6 / fps / 60)}
-    out["C29"] = {k: [float(v[0]), float(v[1]), int(v[2])] for k, v in ablation.items()}
-    out["C30"] = ({**scratch, "converges": bool(scratch["scratch_test_mae"] <= scratch["meta_rl_test_mae"])}
-                  if scratch else {})
-    out["C31"] = {"ms": [policy_ms, None]}
+    out["C29"] = ({**{k: [float(v[0]), float(v[1]), int(v[2])] for k, v in ablation.items()},
+                   "budget": {"PPO steps per run": int(ablation_steps)}} if ablation and ablation_steps else {})
+    out["C30"] = {**scratch, **budget} if scratch else {}
+    out["C31"] = {"ms": [policy_ms, controller_ms]}
     return out
 
 
 def robustness_claims(table6: dict[str, list[float]], average_improvement: dict[int, float], representative_seed: int,
-                      helps: dict[str, dict[str, bool]], ceiling_rule: dict, platforms: dict[str, dict]) -> dict:
+                      effects: dict[str, dict[str, dict]], ceiling_rule: dict, platforms: dict[str, dict],
+                      divergence: dict | None = None, ppo_steps: int | None = None) -> dict:
     """C32-C37 of chapter 07.
 
     table6: scenario (and "average") -> [Meta MAE, Meta+RL MAE, improvement %] at the
-    representative seed; average_improvement: seed -> mean improvement over the scenarios (%);
-    helps: platform -> scenario -> whether RL lowers the mean MAE over seeds; ceiling_rule:
-    `statistics.ceiling_rule`; platforms: per platform its mean per-joint Meta MAE (deg) and RL
-    improvement (%) without disturbance.
+    representative seed; average_improvement: seed -> mean improvement over the scenarios (%), NaN
+    for a seed with no paired episode; effects: platform -> scenario -> `statistics.paired_effect`
+    of RL over seeds; ceiling_rule: `statistics.ceiling_rule`; platforms: per platform its mean
+    per-joint Meta MAE (deg) and RL improvement (%) without disturbance; divergence: the sweep's
+    divergence rates on the representative platform; ppo_steps: the policy's PPO budget.
     """
     avg = np.array(list(average_improvement.values()), float)
-    rank = float(np.mean(avg < average_improvement[representative_seed]))
+    ok = avg[np.isfinite(avg)]
+    rank = float(np.mean(ok < average_improvement[representative_seed]))
+    budget = {"budget": {"PPO steps": int(ppo_steps)}} if ppo_steps else {}
     c37 = {p: {"mean_per_joint_mae": float(v["mean_per_joint_mae"]), "rl_improvement": float(v["rl_improvement"])}
            for p, v in platforms.items()}
-    c37["holds"] = bool(all(v["rl_improvement"] < C37_GAIN_PCT for v in c37.values() if v["mean_per_joint_mae"] < C37_MAE_DEG))
     return {
-        "C32": {sc: [float(x) for x in v] for sc, v in table6.items()},
-        "C33": {"percent": [float(avg.mean()), float(avg.std(ddof=1)) if avg.size > 1 else math.nan]},
+        "C32": {**{sc: [float(x) for x in v] for sc, v in table6.items()}, **budget},
+        "C33": {"percent": [float(ok.mean()), float(ok.std(ddof=1)) if ok.size > 1 else math.nan],
+                "ci": {k: [_r(x, 3) for x in v] for k, v in moment_ci(ok).items()},
+                "n": {"seeds": int(avg.size), "seeds_without_pairs": int(avg.size - ok.size)},
+                **({"divergence": divergence} if divergence else {}), **budget},
         "C34": {"representative_seed": int(representative_seed), "percentile": rank},
-        "C35": {"every_scenario": bool(all(v for h in helps.values() for v in h.values())), **helps},
-        "C36": dict(ceiling_rule),
-        "C37": c37,
+        "C35": {**effects, **budget},
+        "C36": {**ceiling_rule, **budget},
+        "C37": {**c37, **budget},
     }
 
 
-def budget_claims(labelling: dict, ppo_runs: dict[str, dict], chapter_minutes: float | None, projected_hours: float,
-                  cores: int, paper_cores: int = 8) -> dict:
-    """C38 and C39 of chapter 09: the cost per platform (PPO at its measured speed, scaled to the
-    paper's 1M steps; DE per variant) and the pipeline's wall time, measured at this profile and
-    projected at the paper's onto `cores` cores, then onto the paper's `paper_cores` (every long
-    stage splits into independent units)."""
+def budget_claims(labelling: dict, ppo_runs: dict[str, dict], meta_seconds: float, chapter_minutes: float | None,
+                  projected_hours: float, cores: int, paper_cores: int = 8, paper_platforms: int = 2) -> dict:
+    """C38 and C39 of chapter 09. C38 prices both methods per new platform at the paper's budgets
+    and this machine's measured speeds: Meta+RL as PPO for 1M steps at its measured fps plus the
+    meta-training time amortised over the `paper_platforms` (as App C does), DE as one labelling
+    run (the same DE on one platform) scaled to 128 evaluations. C39 is the pipeline's wall time,
+    measured at this profile and projected at the paper's onto `cores`, then `paper_cores`, cores."""
     fps = float(np.mean([v["fps"] for v in ppo_runs.values()]))
     return {
         "C38": {"meta_rl_minutes": float(np.mean([v["seconds"] for v in ppo_runs.values()]) / 60),
-                "meta_rl_minutes_at_1M_steps": float(1e6 / fps / 60),
-                "de_minutes": float(labelling["seconds_per_variant"] / 60)},
+                "meta_rl_minutes_at_1M_steps": float(1e6 / fps / 60 + meta_seconds / 60 / paper_platforms),
+                "de_platform_minutes_at_128_evals": float(labelling["seconds_at_128_evals"] / 60)},
         "C39": {"hours": chapter_minutes / 60 if chapter_minutes is not None else None,
                 f"paper_profile_projected_hours_{cores}_cores": projected_hours,
                 f"paper_profile_projected_hours_{paper_cores}_cores": projected_hours * cores / paper_cores},

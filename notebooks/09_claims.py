@@ -20,17 +20,21 @@
 # timings. Nothing here is typed in. The ledger is also written as
 # `artifacts/<profile>/seed-<seed>/claims/claims.json`.
 #
-# Verdicts, by the tolerances of `lfpid.claims` (stated per claim in the table's note):
+# Each claim is judged by a rule of `lfpid.rules`, stated in the table's tolerance column in the
+# claim's own units, and tested on values just inside and just outside it. A rule reads the
+# measured value before it says anything. The verdict is one of six classes:
 #
-# - **reproduced**: every compared number lies within 25 % of the paper's (or within an absolute
-#   margin stated for that claim: 2 percentage points for improvements, 0.05 for KS statistics).
-#   An interval claim is reproduced by a value inside the interval widened by 25 %, a cost claim
-#   by a value at most 25 % above it, and a yes/no claim by the same answer.
-# - **not reproduced**: a compared number falls outside its tolerance.
-# - **not measurable here**: the profile sets the quantity (a count of variants or seeds), or
-#   nothing in this code can measure it. The reason is given.
-# - **inconsistent in the paper**: the paper prints two values that cannot both hold. The
-#   measured value is still shown.
+# - **reproduced**: the measurement lies within the stated tolerance;
+# - **not reproduced**: it lies outside;
+# - **holds by construction**: the code sets the value (a profile's count, a sampler's moments,
+#   a filter that removed nothing), so agreement shows nothing;
+# - **below the paper's budget**: judged at a smaller budget than the paper's (PPO steps,
+#   variants). The note names both budgets and what the measurement alone earns; the paper
+#   profile judges it for real. Where a part that no budget changes (the error before RL) already
+#   fails, the claim is not reproduced instead;
+# - **inconsistent in the paper**: the paper's own printed numbers disagree. The arithmetic is
+#   shown, and the measured side is still judged;
+# - **not measurable here**: nothing was measured at this profile, for the reason given.
 
 # %% tags=["parameters"]
 profile = "default"
@@ -43,7 +47,7 @@ from IPython.display import display
 
 from lfpid.artifacts import read_json, write_json
 from lfpid.chapter import Chapter
-from lfpid.claims import VERDICTS, claims_table, ledger
+from lfpid.claims import claims_table, ledger, verdict_counts
 from lfpid.config import load_profile
 from lfpid.costs import chapter_minutes, cores, paper_projection
 from lfpid.measures import budget_claims
@@ -81,6 +85,7 @@ projection.style.format({"hours": "{:.1f}"}).hide(axis="index")
 # %%
 ch.glue_all({"projected-hours": projected, "cores": cores()})
 costs = budget_claims(lab, {k: v for k, v in rl["runs"].items() if k.startswith("main/")},
+                      60 * summaries["05_meta_training"]["measured"]["C20"]["minutes"],
                       minutes["total"] if timings else None, projected, cores())
 measured.update({cid: (value, ch.stage) for cid, value in costs.items()})
 
@@ -92,29 +97,41 @@ measured.update({cid: (value, ch.stage) for cid, value in costs.items()})
 # ## The ledger
 #
 # One row per claim of the paper, in the paper's order: what it claims, the value it printed, the
-# value this book measured (rounded here; full precision in `claims.json`), the verdict by the
-# claim's rule and the note that says how the rule decided. The last column names the chapter
-# that measured it.
+# value this book measured (rounded here; full precision in `claims.json`), the tolerance of its
+# rule, the verdict and the note that says how the rule decided. The last column names the
+# chapter that measured it.
 
 # %%
 rows = ledger(measured, chapter=ch.stage)
-write_json(root / "claims" / "claims.json", [{k: r[k] for k in ("id", "what", "paper", "measured", "verdict", "where")}
-                                            | {"note": r["note"]} for r in rows])
+write_json(root / "claims" / "claims.json", rows)
 table = claims_table({}, rows)
 table.style.set_properties(**{"text-align": "left"})
 
 # %%
-counts = table["verdict"].value_counts().reindex(list(VERDICTS), fill_value=0)
+counts = verdict_counts(rows)
 for v, n in counts.items():
-    ch.glue(f"n-{v.replace(' ', '-')}", int(n))
-    ch.glue(f"ids-{v.replace(' ', '-')}", ", ".join(table.index[table.verdict == v]) or "none")
-ch.glue("n-claims", len(table))
-_ = ch.summary({"verdicts": counts.to_dict(), "claims": len(table)})
-counts.to_frame("claims")
+    slug = v.replace(" ", "-").replace("'", "")
+    ch.glue(f"n-{slug}", n)
+    ch.glue(f"ids-{slug}", ", ".join(r["id"] for r in rows if r["verdict"] == v) or "none")
+ch.glue("n-claims", len(rows))
+_ = ch.summary({"verdicts": counts, "claims": len(rows)})
+pd.Series(counts, name="claims").to_frame()
 
 # %% [markdown]
 # Of the {glue:text}`n-claims:d` claims, {glue:text}`n-reproduced:d` are reproduced
-# ({glue:text}`ids-reproduced`), {glue:text}`n-not-reproduced:d` are not
-# ({glue:text}`ids-not-reproduced`), {glue:text}`n-not-measurable-here:d` cannot be measured here
-# ({glue:text}`ids-not-measurable-here`), and {glue:text}`n-inconsistent-in-the-paper:d` are
-# inconsistent in the paper itself ({glue:text}`ids-inconsistent-in-the-paper`).
+# ({glue:text}`ids-reproduced`) and {glue:text}`n-not-reproduced:d` are not
+# ({glue:text}`ids-not-reproduced`). {glue:text}`n-holds-by-construction:d` hold by construction
+# ({glue:text}`ids-holds-by-construction`), {glue:text}`n-below-the-papers-budget:d` are judged
+# below the paper's budget ({glue:text}`ids-below-the-papers-budget`),
+# {glue:text}`n-inconsistent-in-the-paper:d` are inconsistent in the paper itself
+# ({glue:text}`ids-inconsistent-in-the-paper`), and {glue:text}`n-not-measurable-here:d` cannot be
+# measured here ({glue:text}`ids-not-measurable-here`).
+#
+# ## The paper against itself
+#
+# The arithmetic behind each "inconsistent in the paper", computed by `lfpid.consistency` from the
+# paper's printed numbers alone, beside what the measurement earns on its own.
+
+# %%
+pd.DataFrame([{"id": r["id"], "arithmetic": r["arithmetic"], "measured side": r["measured_side"]}
+              for r in rows if r["arithmetic"]]).set_index("id").style.set_properties(**{"text-align": "left"})

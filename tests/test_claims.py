@@ -4,7 +4,8 @@ import pytest
 import yaml
 
 import lfpid.claims as claims
-from lfpid.claims import RULES, VERDICTS, judge, ledger, paper_claims, rounded
+from lfpid.claims import RULES, judge, ledger, paper_claims, rounded
+from lfpid.rules import VERDICTS
 from lfpid.errors import LfpidError
 
 SHARED = Path(__file__).resolve().parents[2] / "shared" / "claims.yaml"
@@ -22,7 +23,7 @@ def test_every_claim_has_a_rule_and_the_ledger_covers_every_id():
     rows = ledger({})
     assert [r["id"] for r in rows] == list(paper_claims())
     assert {r["verdict"] for r in rows} <= set(VERDICTS)
-    assert {"id", "what", "paper", "measured", "verdict", "where"} <= set(rows[0])
+    assert {"id", "what", "paper", "measured", "tolerance", "verdict", "measured_side", "arithmetic", "where"} <= set(rows[0])
 
 
 def test_a_claim_without_a_rule_fails_the_ledger(monkeypatch):
@@ -31,18 +32,14 @@ def test_a_claim_without_a_rule_fails_the_ledger(monkeypatch):
         ledger({})
 
 
-def test_verdicts_follow_the_stated_tolerances():
-    assert judge("C21", {"franka": 7.51}, {"franka": 7.0})[0] == "reproduced"          # within 25 %
-    assert judge("C21", {"franka": 7.51}, {"franka": 0.2})[0] == "not reproduced"
-    assert judge("C27", {"percent": 7.8}, {"percent": 6.0})[0] == "reproduced"         # 2 points absolute
-    assert judge("C10", {"percent": 94.2}, {"percent": 100.0})[0] == "not reproduced"  # 2 points, no relative
-    assert judge("C19", {"ms": 0.8}, {"ms": 0.06})[0] == "reproduced"                  # a cost: at most
-    assert judge("C19", {"ms": 0.8}, {"ms": 1.2})[0] == "not reproduced"
-    assert judge("C40", {"range": [6.8, 8.2]}, {"franka": 7.0})[0] == "reproduced"
-    assert judge("C14", True, False)[0] == "not reproduced"
-    assert judge("C35", True, {"every_scenario": True})[0] == "reproduced"
-    assert judge("C21", {"franka": 7.51}, None)[0] == "not measurable here"
-    assert judge("C04", {}, {"franka": 3})[0] == "inconsistent in the paper"
+def test_ledger_rows_carry_the_tolerance_the_verdict_and_the_papers_arithmetic():
+    rows = {r["id"]: r for r in ledger({"C21": ({"franka": 0.2}, "05"), "C27": ({"percent": 8.0, "budget": {
+        "PPO steps": 1000}}, "06")}, chapter="09")}
+    assert rows["C21"]["verdict"] == "not reproduced" and rows["C21"]["tolerance"] == "within +-25% of each value"
+    assert rows["C21"]["where"] == {"paper": "Tables 2-3", "book": "05"} and rows["C01"]["where"]["book"] == "09"
+    assert rows["C27"]["verdict"] == "inconsistent in the paper" and rows["C27"]["measured_side"] == "below the paper's budget"
+    assert "8.31" in rows["C27"]["arithmetic"] and rows["C21"]["arithmetic"] is None
+    assert judge("C21", {"franka": 7.51}, {"franka": 7.51 * 1.25}).verdict == "reproduced"
 
 
 def test_rounded_rounds_nested_floats_only():

@@ -6,7 +6,7 @@ import pandas as pd
 import pytest
 
 from lfpid import measures
-from lfpid.claims import RULES, claims_table, judge, paper_claims
+from lfpid.claims import claims_table, judge, paper_claims
 from lfpid.costs import method_costs, sweep_projection
 from lfpid.config import load_profile
 from lfpid.evaluation import comparison, improvement
@@ -29,13 +29,15 @@ def test_dataset_claims_count_round_and_compare_pre_with_post():
                                 {"generated": 4, "passed_all_checks": 4, "natural_frequency_ratio": [0.97654, 1.03211]},
                                 {"seconds_per_variant": 12.345, "evals_per_variant": 99.6, "sim_steps_per_variant": 1999.5,
                                  "seconds_at_128_evals": 15.678})
-    assert m["C01"] == 4 and m["C02"] == 3
+    assert m["C01"] == 4 and m["C02"] == {"kept": 3, "budget": {"variants generated": 4}}
     assert m["C03"] == {"count": 1, "percent": 25.0}
     assert m["C04"] == {"a": 2, "b": 2}
     mass = np.array([1.0, 1.1, 0.9, 1.2])
     assert m["C05"]["pre"] == [round(mass.mean(), 3), round(mass.std(ddof=1), 3)]
     assert m["C05"]["post"] == [round(mass[[0, 2, 3]].mean(), 3), round(mass[[0, 2, 3]].std(ddof=1), 3)]
-    assert m["C07"] == {"D": 0.123, "p": 0.988}
+    assert m["C05"]["rejected"] == 1 and m["C05"]["ci"] == {k: [round(x, 4) for x in v]
+                                                            for k, v in measures.moment_ci(mass[[0, 2, 3]]).items()}
+    assert m["C07"] == {"D": 0.123, "p": 0.988, "rejected": 1}
     assert m["C10"] == {"percent": 94.3} and m["C11"] == {"mean": 1.235, "std": 0.5}
     assert m["C12"] == {"range": [0.977, 1.032]}
     assert m["C13"] == {"seconds": 12.3, "evals": 100, "sim_steps": 2000, "seconds_at_128_evals": 15.7}
@@ -47,16 +49,32 @@ def test_dataset_claims_count_round_and_compare_pre_with_post():
     assert m2["C14"] is False
 
 
-def test_meta_claims_take_the_worst_latency_and_only_the_papers_platforms():
+def test_moment_ci_is_the_t_and_chi_square_interval():
+    x = np.array([1.0, 2.0, 3.0, 4.0])
+    ci = measures.moment_ci(x)
+    half = 3.182446305284263 * x.std(ddof=1) / 2                  # t(0.975, 3)
+    assert ci["mean"] == pytest.approx([2.5 - half, 2.5 + half])
+    s = x.std(ddof=1)
+    assert ci["std"] == pytest.approx([s * math.sqrt(3 / 9.348403604496148), s * math.sqrt(3 / 0.2157952826238981)])
+    assert all(math.isnan(v) for v in measures.moment_ci([1.0])["mean"])
+
+
+def test_meta_claims_judge_varying_columns_and_keep_the_papers_definition_beside():
     nmae = {("franka", "train"): 1.0, ("franka", "val"): 2.0, ("kuka", "train"): 3.0, ("kuka", "val"): math.nan}
-    abl = {"augmented (all variants)": 3.0, "base robots only": 30.0, "[Kbar, s] only": 9.0,
-           "low-rank consequents (rank 4)": 3.5}
-    m = measures.meta_claims(nmae, abl, {"joint": 10, "dof": 20}, {"franka": 50.0, "kuka": 80.0}, 120.0,
-                             {"platform left out": {"franka": 0.2, "kuka": 0.3}, "random split": {"franka": 0.1, "kuka": 0.4}})
-    assert m["C15"] == {"augmented": 3.0, "base_only": 30.0}
+    names = ("augmented (all variants)", "base robots only", "[Kbar, s] only", "low-rank consequents (rank 4)")
+    abl = dict(zip(names, (3.0, 30.0, 9.0, 3.5)))
+    m = measures.meta_claims(nmae={"varying": nmae, "all": {k: v / 4 for k, v in nmae.items()}},
+                             ablation_nmae={"varying": abl, "all": {k: v / 4 for k, v in abl.items()}},
+                             columns={"varying": 87, "total": 330}, parameters={"joint": 10, "dof": 20},
+                             latency_us={"franka": 50.0, "kuka": 80.0}, training_seconds=120.0,
+                             zero_shot_mae={"platform left out": {"franka": 0.2, "kuka": 0.3},
+                                            "random split": {"franka": 0.1, "kuka": 0.4}}, training_samples=40)
+    assert m["C15"]["augmented"] == 3.0 and m["C15"]["base_only"] == 30.0
+    assert m["C15"]["all_columns"] == {"augmented": 0.75, "base_only": 7.5} and m["C15"]["columns"]["varying"] == 87
     assert m["C16"]["franka"] == [1.0, 2.0] and math.isnan(m["C16"]["kuka"][1])
-    assert m["C17"] == {"K_s_only": 9.0, "low_rank": 3.5}
-    assert m["C19"] == {"ms": 0.08} and m["C20"] == {"minutes": 2.0}
+    assert m["C16"]["all_columns"]["franka"] == [0.25, 0.5]
+    assert m["C17"]["K_s_only"] == 9.0 and m["C17"]["low_rank"] == 3.5
+    assert m["C19"] == {"ms": 0.08} and m["C20"] == {"minutes": 2.0, "budget": {"labelled samples": 40}}
     assert m["C21"] == {"franka": 0.2} and m["C40"] == {"franka": 0.1}       # KUKA is no paper platform
 
 
@@ -68,55 +86,67 @@ def _table(before, after):
 
 def test_rl_claims_weight_the_improvement_by_dof_and_count_joints():
     tables = {"franka": _table(2.0, 1.0), "laikago": _table(1.0, 1.1)}
-    joints = ([{"platform": "franka", "Meta-LF-PID": v, "Meta-LF-PID+RL": v / 2, "improvement (%)": 50.0} for v in (1, 2)]
-              + [{"platform": "laikago", "Meta-LF-PID": 1.0, "Meta-LF-PID+RL": a, "improvement (%)": 100 * (1 - a)}
-                 for a in (0.5, 1.5, 1.5)])
+    joints = ([{"platform": "franka", "unit": u, "Meta-LF-PID": v, "Meta-LF-PID+RL": v / 2, "improvement (%)": 50.0}
+               for v, u in ((1, "deg"), (2, "mm"))]
+              + [{"platform": "laikago", "unit": "deg", "Meta-LF-PID": 1.0, "Meta-LF-PID+RL": a,
+                  "improvement (%)": 100 * (1 - a)} for a in (0.5, 1.5, 1.5)])
     runs = {"franka": {"fps": 1000.0, "seconds": 60.0}, "laikago": {"fps": 3000.0, "seconds": 180.0}}
     m = measures.rl_claims(tables, joints, {"franka": 9, "laikago": 12}, runs, {"total_steps": 10, "n_envs": 8},
-                           {"scales_27": [1.0, 2.0, 0]}, {"scratch_test_mae": 3.0, "meta_rl_test_mae": 1.0}, 0.5)
+                           {"scales_27": [1.0, 2.0, 0]},
+                           {"scratch_test_mae": 3.0, "meta_rl_test_mae": 1.0, "scratch_stable": True}, 0.5,
+                           ablation_steps=64, controller_ms=0.02)
+    budget = {"budget": {"PPO steps": 10}}
     assert m["C22"]["MAE"] == [2.0, 1.0, 50.0] and m["C23"]["MAE"][2] == pytest.approx(-10.0)
-    assert m["C24"] == {"before": 2.0, "after": 1.0, "improvement": 50.0}           # Franka's joint 2
-    assert m["C26"] == {"improve": 1, "degrade": 2}
+    assert m["C22"]["budget"] == budget["budget"]
+    assert m["C24"] == {"before": 2.0, "after": 1.0, "improvement": 50.0, **budget}           # Franka's joint 2
+    assert m["C25"]["franka"] == {"mae": [[1.0, 0.5], [2.0, 1.0]], "units": ["deg", "mm"]}
+    assert m["C26"] == {"improve": 1, "degrade": 2, **budget}
     assert m["C27"]["percent"] == pytest.approx((50.0 * 9 - 10.0 * 12) / 21)
     assert m["C28"]["fps"] == 2000.0 and m["C28"]["minutes"] == 2.0
     assert m["C28"]["minutes_per_1M_at_this_fps"] == pytest.approx(1e6 / 2000 / 60)
-    assert m["C29"] == {"scales_27": [1.0, 2.0, 0]}
-    assert m["C30"]["converges"] is False
-    assert m["C31"] == {"ms": [0.5, None]}
+    assert m["C29"] == {"scales_27": [1.0, 2.0, 0], "budget": {"PPO steps per run": 64}}
+    assert m["C30"] == {"scratch_test_mae": 3.0, "meta_rl_test_mae": 1.0, "scratch_stable": True, **budget}
+    assert m["C31"] == {"ms": [0.5, 0.02]}
     only_laikago = measures.rl_claims({"laikago": tables["laikago"]}, joints[2:], {"laikago": 12},
                                       {"laikago": runs["laikago"]}, {"total_steps": 1, "n_envs": 1}, {}, None, 1.0)
     assert only_laikago["C22"] == {} and only_laikago["C24"] == {} and only_laikago["C30"] == {}
+    assert only_laikago["C29"] == {} and only_laikago["C31"] == {"ms": [1.0, None]}
 
 
-def test_robustness_claims_rank_the_representative_seed_and_require_every_scenario():
-    avg = {0: 1.0, 1: 2.0, 2: 3.0, 3: 4.0}
-    m = measures.robustness_claims({"none": [1.0, 0.9, 10.0]}, avg, 2, {"franka": {"none": True, "payload": False}},
-                                   {"holds": None}, {"franka": {"mean_per_joint_mae": 0.1, "rl_improvement": 7.0}})
-    assert m["C33"]["percent"] == [2.5, pytest.approx(np.std([1, 2, 3, 4], ddof=1))]
+def test_robustness_claims_rank_the_representative_seed_and_pass_the_effects_on():
+    avg = {0: 1.0, 1: 2.0, 2: 3.0, 3: 4.0, 4: math.nan}
+    effects = {"franka": {"none": {"pairs": 4, "ci": [0.1, 2.0]}}}
+    m = measures.robustness_claims({"none": [1.0, 0.9, 10.0]}, avg, 2, effects, {"spearman_rho": 0.5},
+                                   {"franka": {"mean_per_joint_mae": 0.1, "rl_improvement": 7.0}},
+                                   divergence={"Meta-LF-PID": 0.0}, ppo_steps=100)
+    assert m["C33"]["percent"] == [2.5, pytest.approx(np.std([1, 2, 3, 4], ddof=1))]     # the seed without pairs is counted
+    assert m["C33"]["n"] == {"seeds": 5, "seeds_without_pairs": 1} and m["C33"]["divergence"] == {"Meta-LF-PID": 0.0}
+    assert m["C33"]["ci"]["mean"][0] < 2.5 < m["C33"]["ci"]["mean"][1]
     assert m["C34"] == {"representative_seed": 2, "percentile": 0.5}
-    assert m["C35"]["every_scenario"] is False
-    assert m["C37"]["holds"] is False                      # below 5 deg per joint, yet a 7 % gain
-    ok = measures.robustness_claims({"none": [1, 1, 0]}, avg, 0, {"f": {"none": True}}, {},
-                                    {"f": {"mean_per_joint_mae": 6.0, "rl_improvement": 7.0}})
-    assert ok["C35"]["every_scenario"] is True and ok["C37"]["holds"] is True
+    assert m["C35"]["franka"] == effects["franka"] and m["C35"]["budget"] == {"PPO steps": 100}
+    assert m["C37"]["franka"] == {"mean_per_joint_mae": 0.1, "rl_improvement": 7.0}
+    assert "holds" not in m["C37"] and "every_scenario" not in m["C35"]       # the ledger's rules decide
 
 
-def test_budget_claims_scale_ppo_to_1M_steps_and_the_projection_to_the_papers_cores():
-    m = measures.budget_claims({"seconds_per_variant": 90.0}, {"main/a": {"fps": 1000.0, "seconds": 120.0}}, 30.0, 16.0, 2)
-    assert m["C38"] == {"meta_rl_minutes": 2.0, "meta_rl_minutes_at_1M_steps": pytest.approx(1e6 / 1000 / 60),
-                        "de_minutes": 1.5}
+def test_budget_claims_price_both_methods_at_the_papers_budgets():
+    m = measures.budget_claims({"seconds_at_128_evals": 90.0}, {"main/a": {"fps": 1000.0, "seconds": 120.0}}, 60.0,
+                               30.0, 16.0, 2)
+    assert m["C38"] == {"meta_rl_minutes": 2.0, "meta_rl_minutes_at_1M_steps": pytest.approx(1e6 / 1000 / 60 + 0.5),
+                        "de_platform_minutes_at_128_evals": 1.5}
     assert m["C39"] == {"hours": 0.5, "paper_profile_projected_hours_2_cores": 16.0,
                         "paper_profile_projected_hours_8_cores": 4.0}
-    assert RULES["C39"]["measured_key"] in m["C39"]                      # the rule finds what it judges
+    assert judge("C39", paper_claims()["C39"]["paper"], m["C39"]).measured_side == "not reproduced"  # 4 h > 3 h
 
 
 def test_the_claims_table_holds_every_measured_claim_with_its_paper_value():
     t = claims_table({"C21": {"franka": 0.123456}, "C14": True})
     assert list(t.index) == ["C21", "C14"]
     assert t.loc["C21", "paper"] == str(paper_claims()["C21"]["paper"]) and t.loc["C21", "measured"] == "{'franka': 0.123}"
-    verdict = judge("C21", {"franka": 7.51}, {"franka": 0.5})[0]
-    rows = [{"id": "C21", "what": "w", "paper": 1, "measured": 0.5, "verdict": verdict, "note": "n", "where": {"book": "05"}}]
+    verdict = judge("C21", {"franka": 7.51}, {"franka": 0.5}).verdict
+    rows = [{"id": "C21", "what": "w", "paper": 1, "measured": 0.5, "tolerance": "t", "verdict": verdict, "note": "n",
+             "where": {"book": "05"}}]
     assert claims_table({}, rows).loc["C21", "verdict"] == "not reproduced"
+    assert claims_table({}, rows).loc["C21", "tolerance"] == "t"
 
 
 def test_factor_moments_and_filter_counts():

@@ -1,0 +1,346 @@
+"""How the claims ledger judges each claim: one rule per claim, with its tolerance stated.
+
+A rule reads the measured value first; only then does it set it beside the paper's. Every rule
+states its tolerance in the claim's own units (`tolerance`): absolute for counts and percentage
+points, relative for errors in degrees, a bound for costs, a confidence interval or a paired test
+where the claim is about an effect. The verdict is one of `VERDICTS`:
+
+- reproduced / not reproduced: the measurement is inside / outside the tolerance;
+- holds by construction: the code sets the value (a profile's count, a sampler's moments), so
+  agreeing with the paper shows nothing;
+- below the paper's budget: judged at a smaller budget than the paper's (PPO steps, variants);
+  the note names both budgets and what the measurement alone earns, and the paper profile judges
+  it for real. A part no budget changes (the error before RL) that fails makes it not reproduced;
+- inconsistent in the paper: the paper's own printed numbers disagree (`lfpid.consistency`); the
+  measured side is still judged, in `measured_side`;
+- not measurable here: nothing was measured at this profile, with the reason.
+"""
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+
+REPRODUCED, NOT_REPRODUCED = "reproduced", "not reproduced"
+BY_CONSTRUCTION, BELOW_BUDGET = "holds by construction", "below the paper's budget"
+INCONSISTENT, NOT_MEASURABLE = "inconsistent in the paper", "not measurable here"
+VERDICTS = (REPRODUCED, NOT_REPRODUCED, BY_CONSTRUCTION, BELOW_BUDGET, INCONSISTENT, NOT_MEASURABLE)
+#: Keys of a measured value that describe it rather than being compared: the budget it was
+#: measured at, confidence intervals, counts of what was left out or diverged, the paper's
+#: definition where the judged figure uses another.
+CONTEXT_KEYS = frozenset({"budget", "note", "also_reported", "units", "ci", "rejected", "n", "columns", "all_columns",
+                          "divergence"})
+
+
+@dataclass(frozen=True)
+class Verdict:
+    """One claim's verdict (a class of `VERDICTS`) and its note; `measured_side` is the class the
+    measurement alone earns where the verdict is about the paper or the budget, and `arithmetic`
+    the paper-internal sum behind "inconsistent in the paper"."""
+    verdict: str
+    note: str
+    measured_side: str | None = None
+    arithmetic: str | None = None
+
+
+def missing(measured) -> bool:
+    """True when nothing was measured: None, an empty container, NaN."""
+    return (measured is None or (isinstance(measured, (dict, list, tuple)) and len(measured) == 0)
+            or (isinstance(measured, float) and math.isnan(measured)))
+
+
+def _no_measurement() -> Verdict:
+    return Verdict(NOT_MEASURABLE, "no measurement at this profile")
+
+
+def leaves(x, path=()):
+    """(path, value) for every number or boolean in nested dicts / lists, skipping `CONTEXT_KEYS`."""
+    if isinstance(x, dict):
+        for k, v in x.items():
+            if k not in CONTEXT_KEYS:
+                yield from leaves(v, (*path, str(k)))
+    elif isinstance(x, (list, tuple)):
+        for i, v in enumerate(x):
+            yield from leaves(v, (*path, i))
+    elif isinstance(x, (bool, int, float)):
+        yield path, x
+
+
+def _number(x) -> bool:
+    return isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x)
+
+
+# ---- rules on values -------------------------------------------------------------------------
+@dataclass(frozen=True)
+class Values:
+    """Each paper value (restricted to `keys`) beside the measured value at the same place:
+    reproduced when every one is within `abs_tol` (in `unit`: counts, percentage points) or, with
+    `rel`, within that fraction of the paper's value (errors in degrees, times). With `pp_index`,
+    list entries at that index (Tables 2-6's improvement column) are taken in percentage points
+    within `pp_tol`."""
+    abs_tol: float | None = None
+    rel: float | None = None
+    unit: str = ""
+    keys: tuple[str, ...] | None = None
+    pp_index: int | str | None = None
+    pp_tol: float = 5.0
+
+    @property
+    def tolerance(self) -> str:
+        scope = f" ({', '.join(self.keys)})" if self.keys else ""
+        base = (f"within +-{self.rel:.0%} of each value" if self.rel is not None
+                else f"+-{self.abs_tol:g} {self.unit} on each value".replace("  ", " "))
+        pp = f"; improvements +-{self.pp_tol:g} pp" if self.pp_index is not None else ""
+        return base + scope + pp
+
+    def ok(self, path: tuple, m: float, p: float) -> bool:
+        if self.pp_index is not None and path and path[-1] == self.pp_index:
+            return abs(m - p) <= self.pp_tol
+        if self.rel is not None:
+            return abs(m - p) <= self.rel * abs(p)
+        return abs(m - p) <= self.abs_tol
+
+    def judge(self, paper, measured) -> Verdict:
+        if missing(measured):
+            return _no_measurement()
+        p_leaves = dict(leaves({k: paper[k] for k in self.keys} if self.keys else paper))
+        m_leaves = dict(leaves(measured))
+        common = [k for k in p_leaves if k in m_leaves and _number(m_leaves[k])]
+        if not common:
+            return Verdict(NOT_MEASURABLE, "nothing measured that the paper's value can be set beside")
+        bad = [k for k in common if not (p_leaves[k] == m_leaves[k] if isinstance(p_leaves[k], bool)
+                                         else self.ok(k, float(m_leaves[k]), float(p_leaves[k])))]
+        note = f"{len(common) - len(bad)} of {len(common)} values within tolerance"
+        if bad:
+            k = bad[0]
+            note += f"; e.g. {'/'.join(map(str, k))}: paper {p_leaves[k]}, measured {m_leaves[k]:.4g}"
+        return Verdict(NOT_REPRODUCED if bad else REPRODUCED, note)
+
+
+def _scalar(value, key: str | None, index: int | None = None):
+    v = value.get(key) if isinstance(value, dict) and key is not None else value
+    if isinstance(v, (list, tuple)) and index is not None:
+        v = v[index] if index < len(v) else None
+    return v
+
+
+@dataclass(frozen=True)
+class AtMost:
+    """A cost: reproduced when the measured value is at most the paper's (the upper end of a
+    printed range), with no allowance: a cost claim says "it takes no longer than this"."""
+    key: str
+    unit: str
+    measured_key: str | None = None
+    index: int | None = None
+
+    @property
+    def tolerance(self) -> str:
+        return f"at most the paper's {self.unit}" + (f" ({self.measured_key})" if self.measured_key else "")
+
+    def judge(self, paper, measured) -> Verdict:
+        m = _scalar(measured, self.measured_key or self.key, self.index)
+        if missing(measured) or not _number(m):
+            return _no_measurement()
+        p = _scalar(paper, self.key, self.index)
+        hi = max(p) if isinstance(p, (list, tuple)) else p
+        return Verdict(REPRODUCED if m <= hi else NOT_REPRODUCED, f"measured {m:.4g} {self.unit}, paper at most {hi:g}")
+
+
+@dataclass(frozen=True)
+class Interval:
+    """Reproduced when the measured value lies inside the paper's printed interval, as printed."""
+    key: str
+    measured_key: str
+    unit: str
+
+    @property
+    def tolerance(self) -> str:
+        return f"inside the paper's interval ({self.unit}), no widening"
+
+    def judge(self, paper, measured) -> Verdict:
+        m = _scalar(measured, self.measured_key)
+        if missing(measured) or not _number(m):
+            return _no_measurement()
+        lo, hi = paper[self.key]
+        note = f"measured {m:.4g} {self.unit}, paper [{lo:g}, {hi:g}]"
+        return Verdict(REPRODUCED if lo <= m <= hi else NOT_REPRODUCED, note)
+
+
+@dataclass(frozen=True)
+class Spans:
+    """A spread: reproduced when the measured range covers the paper's within `margin` at each end."""
+    key: str
+    margin: float
+
+    @property
+    def tolerance(self) -> str:
+        return f"measured range covers the paper's within {self.margin:g} at each end"
+
+    def judge(self, paper, measured) -> Verdict:
+        m = _scalar(measured, self.key)
+        if missing(measured) or not isinstance(m, (list, tuple)) or len(m) != 2:
+            return _no_measurement()
+        (lo, hi), (plo, phi) = m, paper[self.key]
+        ok = lo <= plo + self.margin and hi >= phi - self.margin
+        return Verdict(REPRODUCED if ok else NOT_REPRODUCED, f"measured {lo:.3g}-{hi:.3g}, paper {plo:g}-{phi:g}")
+
+
+@dataclass(frozen=True)
+class Equals:
+    """A yes/no claim: reproduced when the measured answer (at `key`) is the paper's. `means`
+    says how the answer is decided from the measurement."""
+    means: str
+    key: str | None = None
+
+    @property
+    def tolerance(self) -> str:
+        return f"same answer; {self.means}"
+
+    def judge(self, paper, measured) -> Verdict:
+        m = _scalar(measured, self.key)
+        if missing(measured) or not isinstance(m, bool):
+            return _no_measurement()
+        return Verdict(REPRODUCED if m == paper else NOT_REPRODUCED, f"paper {paper}, measured {m}")
+
+
+@dataclass(frozen=True)
+class InsideCI:
+    """A statistic with sampling error: reproduced when each of the paper's values (at `keys`, or
+    the list entries named by `keys` at `path`) lies inside the measured 95 % interval
+    (`measured["ci"][key]`)."""
+    keys: tuple[str, ...]
+    path: str | None = None
+
+    @property
+    def tolerance(self) -> str:
+        return f"paper's {', '.join(self.keys)} inside the measured 95 % CI"
+
+    def judge(self, paper, measured) -> Verdict:
+        if missing(measured) or not isinstance(measured.get("ci"), dict):
+            return _no_measurement()
+        p = paper[self.path] if self.path else paper
+        pv = dict(zip(self.keys, p)) if isinstance(p, (list, tuple)) else {k: p[k] for k in self.keys}
+        cis = {k: measured["ci"].get(k) for k in self.keys}
+        if any(c is None or not all(map(_number, c)) for c in cis.values()):
+            return Verdict(NOT_MEASURABLE, "no confidence interval (fewer than 2 samples)")
+        out = [k for k in self.keys if not cis[k][0] <= pv[k] <= cis[k][1]]
+        note = "; ".join(f"{k}: paper {pv[k]:g}, CI [{cis[k][0]:.3g}, {cis[k][1]:.3g}]" for k in self.keys)
+        return Verdict(NOT_REPRODUCED if out else REPRODUCED, note)
+
+
+@dataclass(frozen=True)
+class Rule:
+    """A claim-specific test `test(paper, measured) -> (passed or None, note)` with its tolerance
+    in words; None, or a measurement without the fields the test reads, means nothing could be
+    judged."""
+    test: Callable
+    tolerance: str
+
+    def judge(self, paper, measured) -> Verdict:
+        if missing(measured):
+            return _no_measurement()
+        try:
+            passed, note = self.test(paper, measured)
+        except (KeyError, TypeError, IndexError, AttributeError) as exc:
+            return Verdict(NOT_MEASURABLE, f"the measurement lacks what the rule reads ({exc!r})")
+        if passed is None:
+            return Verdict(NOT_MEASURABLE, note)
+        return Verdict(REPRODUCED if passed else NOT_REPRODUCED, note)
+
+
+# ---- what is set by the code, the budget, the paper ---------------------------------------
+@dataclass(frozen=True)
+class ByConstruction:
+    """The code sets the value when `when(measured)` (e.g. nothing was filtered, so the kept
+    sample is the sampled one); otherwise `rule` judges it. Without `rule` it always holds."""
+    reason: str
+    rule: object = None
+    when: Callable = lambda measured: True
+
+    @property
+    def tolerance(self) -> str:
+        return self.rule.tolerance if self.rule is not None else "none: the code sets it"
+
+    def judge(self, paper, measured) -> Verdict:
+        if missing(measured):
+            return _no_measurement()
+        if self.rule is None or self.when(measured):
+            return Verdict(BY_CONSTRUCTION, self.reason)
+        return self.rule.judge(paper, measured)
+
+
+@dataclass(frozen=True)
+class SetByProfile:
+    """A count the profile sets: it holds by construction at the paper's count, and is below the
+    paper's budget under it."""
+    what: str
+
+    tolerance = "none: the profile sets it"
+
+    def judge(self, paper, measured) -> Verdict:
+        if missing(measured):
+            return _no_measurement()
+        if measured >= paper:
+            return Verdict(BY_CONSTRUCTION, f"the profile sets {measured} {self.what}")
+        return Verdict(BELOW_BUDGET, f"the profile sets {measured} {self.what}, the paper {paper}", BY_CONSTRUCTION)
+
+
+@dataclass(frozen=True)
+class Budget:
+    """`rule` judged at the budget `measured["budget"][name]` against the paper's `paper_budget`.
+    At or above it the rule's verdict stands. Below it the verdict is "below the paper's budget",
+    unless the part `independent(paper, measured) -> (paper part, measured part)` that no budget
+    changes already fails."""
+    rule: object
+    name: str
+    paper_budget: int
+    independent: Callable | None = None
+    part: str = ""
+
+    @property
+    def tolerance(self) -> str:
+        return f"{self.rule.tolerance}; at {self.paper_budget:,} {self.name}"
+
+    def judge(self, paper, measured) -> Verdict:
+        if missing(measured):
+            return _no_measurement()
+        budget = (measured.get("budget") or {}).get(self.name) if isinstance(measured, dict) else None
+        side = self.rule.judge(paper, measured)
+        if not _number(budget):
+            return Verdict(NOT_MEASURABLE, f"the {self.name} it was measured at are not recorded")
+        if budget >= self.paper_budget or side.verdict == NOT_MEASURABLE:
+            return side
+        if self.independent is not None:
+            fixed = self.rule.judge(*self.independent(paper, measured))
+            if fixed.verdict == NOT_REPRODUCED:
+                return Verdict(NOT_REPRODUCED, f"{self.part} already fails, at any budget: {fixed.note}")
+        return Verdict(BELOW_BUDGET, f"judged at {budget:,} of the paper's {self.paper_budget:,} {self.name}: "
+                                     f"{side.verdict} ({side.note})", side.verdict)
+
+
+@dataclass(frozen=True)
+class Inconsistent:
+    """A claim whose printed numbers the paper contradicts (`check(claims) -> Arithmetic`). When
+    the arithmetic disagrees the verdict is "inconsistent in the paper", and `rule` still judges
+    the measured side; when it agrees, `rule`'s verdict stands. Without a measurement it is not
+    measurable, with the arithmetic noted."""
+    check: Callable
+    rule: object
+
+    @property
+    def tolerance(self) -> str:
+        return self.rule.tolerance
+
+    def judge(self, paper, measured, claims: dict) -> Verdict:
+        side = self.rule.judge(paper, measured)
+        sums = self.check(claims)
+        if sums.consistent:
+            return side
+        if missing(measured):
+            return Verdict(NOT_MEASURABLE, f"{side.note}; the paper: {sums.text}", arithmetic=sums.text)
+        return Verdict(INCONSISTENT, f"{sums.text}. Measured side: {side.verdict} ({side.note})", side.verdict, sums.text)
+
+
+def judge(rule, paper, measured, claims: dict) -> Verdict:
+    """`rule`'s verdict on one claim; `claims` (every claim) feeds the paper-internal checks."""
+    return rule.judge(paper, measured, claims) if isinstance(rule, Inconsistent) else rule.judge(paper, measured)

@@ -1,0 +1,206 @@
+"""Every verdict rule of the ledger: a value just inside its tolerance passes, one just outside fails."""
+import math
+
+import pytest
+
+from lfpid import rules
+from lfpid.claims import RULES, judge, paper, paper_claims, verdict_counts
+from lfpid.rules import (BELOW_BUDGET, BY_CONSTRUCTION, INCONSISTENT, NOT_MEASURABLE, NOT_REPRODUCED, REPRODUCED, AtMost,
+                         Budget, ByConstruction, Equals, InsideCI, Interval, Spans, Values)
+
+EPS = 1e-6
+PPO = {"budget": {"PPO steps": 1_000_000}}
+SMALL = {"budget": {"PPO steps": 1000}}
+
+
+def v(cid, measured):
+    return judge(cid, paper(cid), measured)
+
+
+def test_values_absolute_in_the_claims_unit_with_no_relative_floor():
+    rule = Values(abs_tol=2.0, unit="pp")
+    assert rule.judge({"percent": 94.2}, {"percent": 94.2 + 2 - EPS}).verdict == REPRODUCED
+    assert rule.judge({"percent": 94.2}, {"percent": 94.2 + 2 + EPS}).verdict == NOT_REPRODUCED
+    assert "+-2 pp" in rule.tolerance
+
+
+def test_values_relative_and_improvements_in_points():
+    rule = Values(rel=0.25, pp_index=2, pp_tol=5.0)
+    p = {"MAE": [8.0, 6.0, 25.0]}
+    assert rule.judge(p, {"MAE": [10 - EPS, 7.5 - EPS, 30 - EPS]}).verdict == REPRODUCED
+    assert rule.judge(p, {"MAE": [10 + EPS, 6.0, 25.0]}).verdict == NOT_REPRODUCED
+    assert rule.judge(p, {"MAE": [8.0, 6.0, 30 + EPS]}).verdict == NOT_REPRODUCED
+    assert rule.judge(p, {"budget": {"PPO steps": 5}}).verdict == NOT_MEASURABLE     # context is never compared
+
+
+def test_at_most_interval_spans_equals():
+    assert AtMost("ms", "ms").judge({"ms": 0.8}, {"ms": 0.8}).verdict == REPRODUCED
+    assert AtMost("ms", "ms").judge({"ms": 0.8}, {"ms": 0.8 + EPS}).verdict == NOT_REPRODUCED
+    assert AtMost("m", "min").judge({"m": [5, 8]}, {"m": 8 + EPS}).verdict == NOT_REPRODUCED
+    iv = Interval("range", "franka", "deg")
+    assert iv.judge({"range": [6.8, 8.2]}, {"franka": 6.8}).verdict == REPRODUCED
+    assert iv.judge({"range": [6.8, 8.2]}, {"franka": 6.8 - EPS}).verdict == NOT_REPRODUCED
+    sp = Spans("range", 0.05)
+    assert sp.judge({"range": [0.8, 1.3]}, {"range": [0.85, 1.25]}).verdict == REPRODUCED
+    assert sp.judge({"range": [0.8, 1.3]}, {"range": [0.85 + EPS, 1.25]}).verdict == NOT_REPRODUCED
+    eq = Equals("x")
+    assert eq.judge(True, True).verdict == REPRODUCED and eq.judge(True, False).verdict == NOT_REPRODUCED
+    assert eq.judge(True, None).verdict == NOT_MEASURABLE
+
+
+def test_inside_ci_and_no_interval_from_one_sample():
+    rule = InsideCI(("mean", "std"), path="post")
+    m = {"ci": {"mean": [0.99, 1.0], "std": [0.05, 0.06]}}
+    assert rule.judge({"post": [0.998, 0.056]}, m).verdict == REPRODUCED
+    assert rule.judge({"post": [1.0 + EPS, 0.056]}, m).verdict == NOT_REPRODUCED
+    assert rule.judge({"post": [1.0, 0.056]}, {"ci": {"mean": [math.nan] * 2, "std": [0, 1]}}).verdict == NOT_MEASURABLE
+
+
+def test_nothing_is_decided_before_the_measurement_is_read():
+    for cid in RULES:
+        assert judge(cid, paper(cid), None).verdict == NOT_MEASURABLE, cid
+        assert judge(cid, paper(cid), {}).verdict == NOT_MEASURABLE, cid
+
+
+def test_the_filters_figures_hold_by_construction_only_when_nothing_was_filtered():
+    m = {"pre": [1.0, 0.058], "post": [1.0, 0.058], "rejected": 0, "ci": {"mean": [0.99, 1.01], "std": [0.05, 0.07]}}
+    assert v("C05", m).verdict == BY_CONSTRUCTION
+    assert v("C05", {**m, "rejected": 3}).verdict == REPRODUCED
+    assert v("C05", {**m, "rejected": 3, "ci": {"mean": [0.999, 1.01], "std": [0.05, 0.07]}}).verdict == NOT_REPRODUCED
+    assert v("C07", {"D": 0.0, "p": 1.0, "rejected": 0}).verdict == BY_CONSTRUCTION
+    assert v("C07", {"D": 0.082 + 0.05 - EPS, "p": 0.2, "rejected": 5}).verdict == REPRODUCED
+    assert v("C07", {"D": 0.082 + 0.05 + EPS, "p": 0.2, "rejected": 5}).verdict == NOT_REPRODUCED
+    assert v("C07", {"D": 0.09, "p": 0.049, "rejected": 5}).verdict == NOT_REPRODUCED   # p on the other side of 0.05
+
+
+def test_counts_the_profile_sets():
+    assert v("C01", 303).verdict == BY_CONSTRUCTION
+    below = v("C01", 63)
+    assert below.verdict == BELOW_BUDGET and "63" in below.note and "303" in below.note
+    full = {"budget": {"variants generated": 303}}
+    assert v("C02", {"kept": 232 + 12, **full}).verdict == REPRODUCED
+    assert v("C02", {"kept": 232 + 13, **full}).verdict == NOT_REPRODUCED
+    assert v("C02", {"kept": 63, "budget": {"variants generated": 63}}).verdict == BELOW_BUDGET
+    assert v("C03", {"count": 70, "percent": 23.4 - 5 - EPS}).verdict == NOT_REPRODUCED
+    c04 = v("C04", {"franka": 21, "kuka": 21, "laikago": 21})
+    assert c04.verdict == INCONSISTENT and c04.measured_side == BY_CONSTRUCTION and "300" in c04.arithmetic
+
+
+def test_budget_below_the_papers_names_both_and_keeps_what_no_budget_changes():
+    good = {"MAE": [7.51, 6.26, 16.6], "RMSE": [29.32, 25.45, 13.2], "Max": [48.49, 42.12, 13.1], "Std": [4.94, 4.40, 10.9]}
+    assert v("C22", {**good, **PPO}).verdict == REPRODUCED
+    below = v("C22", {**good, **SMALL})
+    assert below.verdict == BELOW_BUDGET and below.measured_side == REPRODUCED
+    assert "1,000 of the paper's 1,000,000" in below.note
+    far = {k: [x / 50 if i < 2 else x for i, x in enumerate(vals)] for k, vals in good.items()}
+    assert v("C22", {**far, **SMALL}).verdict == NOT_REPRODUCED      # the error before RL fails at any budget
+    assert v("C22", good).verdict == NOT_MEASURABLE                  # a budget that was not recorded
+    rule = Budget(Values(abs_tol=1, unit="joints"), "PPO steps", 10)
+    assert rule.judge({"improve": 6}, {"improve": 6, "budget": {"PPO steps": 10}}).verdict == REPRODUCED
+
+
+def test_inconsistent_claims_still_judge_the_measured_side():
+    c23 = v("C23", {"MAE": [5.91, 5.79, 2.1], "RMSE": [29.7, 29.29, 1.4], "Max": [53.09, 50.44, 5.0],
+                    "Std": [5.25, 5.18, 1.3], **PPO})
+    assert c23.verdict == INCONSISTENT and c23.measured_side == REPRODUCED and "5.912 -> 5.912" in c23.arithmetic
+    c27 = v("C27", {"percent": 7.8 + 2 + EPS, **PPO})
+    assert c27.verdict == INCONSISTENT and c27.measured_side == NOT_REPRODUCED and "8.31" in c27.arithmetic
+    c13 = v("C13", {"seconds_at_128_evals": 60 + EPS})
+    assert c13.measured_side == NOT_REPRODUCED and "256,000" in c13.arithmetic
+    assert v("C13", {"seconds_at_128_evals": 60}).measured_side == REPRODUCED
+    c34 = v("C34", {"representative_seed": 4, "percentile": 0.5})
+    assert c34.verdict == INCONSISTENT and c34.measured_side == BY_CONSTRUCTION and "3.16" in c34.arithmetic
+    assert v("C22", {"MAE": [1, 1, 0], **PPO}).arithmetic is None                   # Table 2 agrees with Table 4
+    c39 = v("C39", {"paper_profile_projected_hours_8_cores": 3.0})
+    assert c39.verdict == INCONSISTENT and c39.measured_side == REPRODUCED and "5.3 h" in c39.arithmetic
+
+
+def test_nmae_augmentation_cut_and_parameter_counts():
+    want = 100 * (31.2 - 3.33) / 31.2
+    inside = {"augmented": 100 - (want - 10 + 0.01), "base_only": 100.0}
+    outside = {"augmented": 100 - (want - 10 - 0.01), "base_only": 100.0}
+    assert v("C15", inside).measured_side == REPRODUCED and v("C15", outside).measured_side == NOT_REPRODUCED
+    assert v("C15", inside).verdict == INCONSISTENT and "47.07" in v("C15", inside).arithmetic
+    assert v("C18", {"dof": 115_267, "joint": 5}).measured_side == REPRODUCED      # 104,789 + 10 %
+    assert v("C18", {"dof": 115_268, "joint": 5}).measured_side == NOT_REPRODUCED
+    assert v("C18", {"joint": 5}).measured_side == NOT_MEASURABLE
+
+
+def test_table4_leaves_prismatic_joints_out():
+    p = paper("C25")
+    units = ["deg"] * 7 + ["mm", "mm"]
+    rows = [[b, a] for b, a in p["franka"]]
+    rows[7] = rows[8] = [100.0, 100.0]                 # fingers in mm: never compared with the paper's "degrees"
+    ok = v("C25", {"franka": {"mae": rows, "units": units}, **PPO})
+    assert ok.verdict == REPRODUCED and "2 prismatic joints left out" in ok.note
+    rows[0] = [p["franka"][0][0] * 1.25 + 0.01, p["franka"][0][1]]
+    assert v("C25", {"franka": {"mae": rows, "units": units}, **PPO}).verdict == NOT_REPRODUCED
+    assert v("C25", {"franka": {"mae": rows, "units": units}, **SMALL}).verdict == NOT_REPRODUCED   # before RL
+
+
+def test_ablation_subsets_convergence_and_latency():
+    good = {"scales_27": [6.26, 16.6, 0], "consequents_81": [6.89, 8.3, 2], "both_108": [6.42, 14.5, 3]}
+    run = {"budget": {"PPO steps per run": 1_000_000}}
+    assert v("C29", {**good, **run}).verdict == REPRODUCED
+    assert v("C29", {**good, "scales_27": [6.26, 16.6, 2], **run}).verdict == NOT_REPRODUCED     # 2 of 5, not 0 +- 1
+    assert v("C29", {**good, "scales_27": [6.26, 16.6, 1], **run}).verdict == REPRODUCED
+    assert v("C29", {**good, "budget": {"PPO steps per run": 65536}}).verdict == BELOW_BUDGET
+    fails = {"scratch_test_mae": 1.1 + EPS, "meta_rl_test_mae": 1.0, "scratch_stable": True, **PPO}
+    assert v("C30", fails).verdict == REPRODUCED                    # the paper: from scratch does not converge
+    assert v("C30", {**fails, "scratch_test_mae": 1.1}).verdict == NOT_REPRODUCED
+    assert v("C30", {**fails, "scratch_test_mae": 0.5, "scratch_stable": False}).verdict == REPRODUCED
+    assert v("C31", {"ms": [4.0, 0.1]}).verdict == REPRODUCED
+    assert v("C31", {"ms": [4.0, 0.1 + EPS]}).verdict == NOT_REPRODUCED
+    assert "Meta+RL" in v("C31", {"ms": [1.0, None]}).note
+
+
+def _effect(lo, hi=5.0):
+    return {"pairs": 10, "diverged_before": 0, "diverged_after": 0, "improvement_pct": (lo + hi) / 2, "ci": [lo, hi],
+            "p_value": 0.01}
+
+
+def test_rl_effects_need_a_paired_interval_above_zero():
+    helps = {"franka": {"none": _effect(EPS), "payload": _effect(0.5)}, **PPO}
+    assert v("C35", helps).verdict == REPRODUCED
+    assert v("C35", {"franka": {"none": _effect(-EPS), "payload": _effect(0.5)}, **PPO}).verdict == NOT_REPRODUCED
+    assert v("C35", {"laikago": {"none": _effect(1.0)}, **PPO}).verdict == NOT_MEASURABLE   # a Franka claim
+    assert v("C36", {"spearman_rho": 0.6, "spearman_ci": [EPS, 0.9], "points": 10, **PPO}).verdict == REPRODUCED
+    assert v("C36", {"spearman_rho": 0.6, "spearman_ci": [-EPS, 0.9], "points": 10, **PPO}).verdict == NOT_REPRODUCED
+    assert v("C36", {"spearman_rho": 0.6, "spearman_ci": [math.nan] * 2, "points": 3, **PPO}).verdict == NOT_MEASURABLE
+
+
+def test_gains_little_is_not_vacuous_and_costs_need_both_sides():
+    assert v("C37", {"franka": {"mean_per_joint_mae": 5.0, "rl_improvement": 20.0}, **PPO}).verdict == NOT_MEASURABLE
+    little = {"franka": {"mean_per_joint_mae": 5 - EPS, "rl_improvement": 5 - EPS}, **PPO}
+    assert v("C37", little).verdict == REPRODUCED
+    assert v("C37", {"franka": {"mean_per_joint_mae": 1.0, "rl_improvement": 5.0}, **PPO}).verdict == NOT_REPRODUCED
+    cheap = v("C38", {"meta_rl_minutes_at_1M_steps": 12.5, "de_platform_minutes_at_128_evals": 12.5 + EPS})
+    assert cheap.verdict == INCONSISTENT and cheap.measured_side == REPRODUCED and "60x" in cheap.arithmetic
+    inverted = v("C38", {"meta_rl_minutes_at_1M_steps": 10.0, "de_platform_minutes_at_128_evals": 0.5})
+    assert inverted.measured_side == NOT_REPRODUCED                          # DE is the cheaper one here
+    assert v("C38", {"meta_rl_minutes_at_1M_steps": 12.5 + EPS,
+                     "de_platform_minutes_at_128_evals": 60.0}).measured_side == NOT_REPRODUCED
+
+
+def test_the_average_improvement_needs_the_papers_mean_and_std_inside_the_intervals():
+    m = {"percent": [4.8, 1.6], "ci": {"mean": [4.0, 4.81], "std": [1.0, 2.0]}, **PPO}
+    assert v("C33", m).verdict == REPRODUCED
+    assert v("C33", {**m, "ci": {"mean": [4.0, 4.81 - EPS], "std": [1.0, 2.0]}}).verdict == NOT_REPRODUCED
+    assert v("C33", {**m, "budget": {"PPO steps": 10}}).verdict == BELOW_BUDGET
+
+
+def test_every_claim_states_a_tolerance_and_the_counts_cover_every_class():
+    for cid, rule in RULES.items():
+        assert isinstance(rule.tolerance, str) and rule.tolerance, cid
+    rows = [{"verdict": x} for x in (REPRODUCED, REPRODUCED, INCONSISTENT)]
+    assert verdict_counts(rows) == {x: {REPRODUCED: 2, INCONSISTENT: 1}.get(x, 0) for x in rules.VERDICTS}
+
+
+@pytest.mark.parametrize("cid", sorted(paper_claims()))
+def test_the_papers_own_values_never_crash_a_rule(cid):
+    assert judge(cid, paper(cid), paper(cid)).verdict in rules.VERDICTS
+
+
+def test_by_construction_without_a_rule_still_needs_a_measurement():
+    rule = ByConstruction("set")
+    assert rule.judge(1, None).verdict == NOT_MEASURABLE and rule.judge(1, 2).verdict == BY_CONSTRUCTION
