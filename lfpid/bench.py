@@ -8,20 +8,9 @@ from pathlib import Path
 import numpy as np
 
 from . import bullet, seeds
-from .controller import Controller, manual_fuzzy_theta
+from .controller import Controller, manual_fuzzy_theta, step_latency_us
 from .robots import load_robot
 from .simulation import Plant, random_reference, rollout
-
-
-def _eval_us(ctl: Controller, n: int, repeats: int = 20000) -> float:
-    """Microseconds per control step through the path the rollout uses (`step_into`)."""
-    rng = np.random.default_rng(0)
-    e, de = rng.normal(0, 0.05, (1, n)), rng.normal(0, 0.5, (1, n))
-    ctl.step_into(e, de)
-    t = time.perf_counter()
-    for _ in range(repeats):
-        ctl.step_into(e, de)
-    return (time.perf_counter() - t) / repeats * 1e6
 
 
 def bench(robot: str = "franka", steps: int = 1200, rounds: int = 21, seed: int = 0) -> dict:
@@ -51,7 +40,7 @@ def bench(robot: str = "franka", steps: int = 1200, rounds: int = 21, seed: int 
         "robot": r.name, "n_dof": r.n_dof, "steps": steps, "rounds": rounds,
         "pid_loop_steps_per_s": pid, "lfpid_loop_steps_per_s": lf,
         "ratio": float(np.median(np.array(rates["lfpid"]) / np.array(rates["pid"]))),
-        "pid_eval_us": _eval_us(make["pid"](), r.n_dof), "lfpid_eval_us": _eval_us(make["lfpid"](), r.n_dof),
+        "pid_eval_us": step_latency_us(make["pid"]()), "lfpid_eval_us": step_latency_us(make["lfpid"]()),
     }
 
 

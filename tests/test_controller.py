@@ -5,7 +5,7 @@ import pytest
 
 from lfpid.bullet import DT
 from lfpid.controller import (BETA, DERIVATIVE_CUTOFF_HZ, N_RULES, Controller, Theta, gain_units, inv_softplus,
-                              manual_fuzzy_theta, param_dim, softplus)
+                              manual_fuzzy_theta, param_dim, softplus, step_latency_us)
 from lfpid.errors import LfpidError
 
 
@@ -219,3 +219,10 @@ def test_the_default_derivative_filter_is_first_order_at_the_cutoff():
     np.testing.assert_allclose(out[43:], -0.5 + (out[42] + 0.5) * (1.0 - alpha) ** k, rtol=1e-12, atol=1e-15)
     ctl.reset()
     assert ctl.dfilt[0, 0] == 0.0 and ctl.integ[0, 0] == 0.0
+
+
+def test_step_latency_times_the_controller_and_leaves_its_state_reset():
+    ctl = Controller(np.ones((1, 3, 2)), np.full(2, 10.0))
+    us = step_latency_us(ctl, calls=50, blocks=2)
+    assert 0 < us < 1e6
+    assert not ctl.integ.any() and not ctl.dfilt.any()
