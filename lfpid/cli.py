@@ -135,11 +135,10 @@ def cmd_evaluate(args) -> dict:
 
 
 def cmd_synthesize(args) -> dict:
-    from .synthesis import synthesize
+    from .synthesis import CHECKS, synthesize
     entries = synthesize(args.robot, args.count, args.seed, args.out)
-    checks = ("mass_matrix_pd", "joint_limits", "energy_drift")
     return {"out": args.out, "variants": len(entries),
-            "passed_all_checks": sum(all(e["checks"][c]["passed"] for c in checks) for e in entries)}
+            "passed_all_checks": sum(all(e["checks"][c]["passed"] for c in CHECKS) for e in entries)}
 
 
 def cmd_label(args) -> dict:

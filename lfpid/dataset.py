@@ -3,6 +3,9 @@
 A labelled variant becomes a `Sample`: its 10-D features f, the per-joint descriptors the
 per-joint head reads, and its label theta as per-joint blocks (n, 330): each joint's 3 raw base
 gains, 3 scales and 3 x R x 4 consequents, the layout both heads predict.
+
+The labels come from a 9-D search space (`lfpid.labelling`), so most of those 330 columns are the
+same in every label: `varying_columns` finds the ones that carry information.
 """
 from __future__ import annotations
 
@@ -12,11 +15,15 @@ from pathlib import Path
 
 import numpy as np
 
+from . import seeds
 from .controller import N_RULES, Theta, param_dim
 from .errors import LfpidError
 from .robots import Robot, load_robot
 
 PER_JOINT = param_dim(1)    # 330 values per joint
+#: A block column whose label values spread by no more than this (peak to peak, in the label's
+#: own units) is constant; measured on the smoke and default labels, a column varies by 0.3 or more or not at all.
+CONSTANT_PTP = 1e-12
 #: Per-joint descriptors of the "joint" head (robot-independent units).
 JOINT_DESCRIPTORS = ("revolute", "log10_inertia", "log10_effort", "damping", "friction", "chain_position",
                      "log10_range")
@@ -97,3 +104,20 @@ def load_dataset(folders: list[str | os.PathLike], variant_folders: list[str | o
     if not samples:
         raise LfpidError("no labelled variants found in " + ", ".join(map(str, folders)))
     return samples
+
+
+def varying_columns(samples: list[Sample], tol: float = CONSTANT_PTP) -> np.ndarray:
+    """The block columns (bool, (330,)) whose label value varies over the joints of `samples`:
+    peak to peak above `tol`, in the label's units. A constant column normalises to the constant
+    0.5 (`meta.Normaliser`), which any sigmoid head outputs untrained."""
+    if not samples:
+        raise LfpidError("varying_columns needs at least one sample")
+    return np.ptp(np.concatenate([s.blocks for s in samples]), axis=0) > tol
+
+
+def split(samples: list[Sample], fraction: float, seed: int) -> tuple[list[Sample], list[Sample]]:
+    """A random train/validation split (the paper's: 20 %, seed 42)."""
+    order = seeds.meta_split(seed).permutation(len(samples))
+    n_val = round(fraction * len(samples)) if len(samples) > 1 else 0
+    val = set(order[:n_val].tolist())
+    return [s for i, s in enumerate(samples) if i not in val], [s for i, s in enumerate(samples) if i in val]

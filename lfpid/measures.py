@@ -41,7 +41,8 @@ def moment_ci(x, level: float = 0.95) -> dict[str, list[float]]:
 def dataset_claims(filtered: list[dict], kept: list[dict], ks: dict, pca: dict, errors: dict,
                    synthesis: dict, labelling: dict) -> dict:
     """C01-C14 from the filter's records (all and kept), the KS tests, the PCA retention, the
-    error distribution of the kept labels, and the summaries of chapters 02 and 03. The filter's
+    error distribution of the kept labels, and the summaries of chapters 02 and 03. C14 counts the
+    two checks the paper names (M(q) positive definite, energy drift), not the book's additions. The filter's
     figures carry `rejected`, since with nothing rejected they hold by construction."""
     rejected = len(filtered) - len(kept)
     pre, post = factor_moments(filtered), factor_moments(kept)
@@ -67,7 +68,7 @@ def dataset_claims(filtered: list[dict], kept: list[dict], ks: dict, pca: dict, 
         "C13": {"seconds": _r(labelling["seconds_per_variant"], 1), "evals": round(labelling["evals_per_variant"]),
                 "sim_steps": round(labelling["sim_steps_per_variant"]),
                 "seconds_at_128_evals": _r(labelling["seconds_at_128_evals"], 1)},
-        "C14": synthesis["passed_all_checks"] == synthesis["generated"],
+        "C14": synthesis["passed_paper_checks"] == synthesis["generated"],
     }
 
 

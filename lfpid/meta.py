@@ -11,7 +11,8 @@ denormalised element-wise to the 330n-vector. Two heads:
 
 Targets are normalised per joint-block column (the 330 values of a joint), with bounds taken from
 the training labels, so both heads learn in the same [0, 1] space and NMAE (mean absolute error
-there, in %) compares them. The dataset (features, descriptors, blocks) is `lfpid.dataset`.
+there, in %) compares them, over all 330 columns (the paper's definition) or over the columns that
+vary (`dataset.varying_columns`). The dataset (features, descriptors, blocks, split) is `lfpid.dataset`.
 """
 from __future__ import annotations
 
@@ -26,9 +27,8 @@ import numpy as np
 import torch
 from torch import nn
 
-from . import seeds
 from .controller import Theta
-from .dataset import JOINT_DESCRIPTORS, PER_JOINT, Sample, from_blocks, joint_descriptors
+from .dataset import JOINT_DESCRIPTORS, PER_JOINT, Sample, from_blocks, joint_descriptors, split
 from .errors import LfpidError
 from .parallel import torch_threads
 from .robots import FEATURE_NAMES, Robot
@@ -197,11 +197,15 @@ class MetaModel:
         """Zero-shot LF-PID parameters for `robot`."""
         return from_blocks(self.predict_blocks(robot.feature_vector(), joint_descriptors(robot)))
 
-    def nmae(self, samples: list[Sample], norm: Normaliser | None = None) -> float:
-        """Mean absolute error in the normalised [0, 1] target space, percent. Give `norm` (another
-        model's) to compare models trained on different data on one scale."""
+    def nmae(self, samples: list[Sample], norm: Normaliser | None = None, columns: np.ndarray | None = None) -> float:
+        """Mean absolute error in the normalised [0, 1] target space, percent: per sample over its
+        joints and the block `columns` (bool, (330,); None: all 330, the paper's definition), then
+        over samples. Give `norm` (another model's) to compare models trained on different data on one scale."""
         norm = norm or self.norm
-        errs = [np.abs(norm.encode(self.predict_blocks(s.features, s.joints)) - norm.encode(s.blocks)).mean()
+        cols = slice(None) if columns is None else np.asarray(columns, bool)
+        if columns is not None and (cols.shape != (PER_JOINT,) or not cols.any()):
+            raise ValueError(f"columns must be a bool mask of shape ({PER_JOINT},) with at least one True")
+        errs = [np.abs(norm.encode(self.predict_blocks(s.features, s.joints)) - norm.encode(s.blocks))[:, cols].mean()
                 for s in samples]
         return 100.0 * float(np.mean(errs))
 
@@ -255,14 +259,6 @@ class MetaModel:
             raise LfpidError(f"model file {path} is incompatible with this lfpid: {exc}") from None
         net.eval()
         return cls(net, norm, config, doc.get("history", {}))
-
-
-def split(samples: list[Sample], fraction: float, seed: int) -> tuple[list[Sample], list[Sample]]:
-    """A random train/validation split (the paper's: 20 %, seed 42)."""
-    order = seeds.meta_split(seed).permutation(len(samples))
-    n_val = round(fraction * len(samples)) if len(samples) > 1 else 0
-    val = set(order[:n_val].tolist())
-    return [s for i, s in enumerate(samples) if i not in val], [s for i, s in enumerate(samples) if i in val]
 
 
 def _tensors(samples: list[Sample], norm: Normaliser) -> dict[int, tuple[torch.Tensor, ...]]:
@@ -364,16 +360,18 @@ def _train(samples: list[Sample], config: TrainConfig, val: list[Sample] | None)
     return model
 
 
-def nmae_by_robot(model: MetaModel, samples: list[Sample]) -> dict[tuple[str, str], float]:
-    """The model's NMAE (%) per base robot on its training and validation samples (Table E.1):
-    (robot, "train" | "val") -> NMAE, NaN where a split holds no sample of that robot."""
+def nmae_by_robot(model: MetaModel, samples: list[Sample], columns: np.ndarray | None = None
+                  ) -> dict[tuple[str, str], float]:
+    """The model's NMAE (%) per base robot on its training and validation samples (Table E.1), over
+    the block `columns` (see `MetaModel.nmae`): (robot, "train" | "val") -> NMAE, NaN where a split
+    holds no sample of that robot."""
     by_id = {s.id: s for s in samples}
     out = {}
     for part in ("train", "val"):
         mine = [by_id[i] for i in model.history[f"{part}_ids"]]
         for r in sorted({s.base for s in samples}):
             sel = [s for s in mine if s.base == r]
-            out[(r, part)] = model.nmae(sel) if sel else math.nan
+            out[(r, part)] = model.nmae(sel, columns=columns) if sel else math.nan
     return out
 
 

@@ -273,7 +273,7 @@ def load_robot(spec: str) -> Robot:
         spans, raw = [], []
         for i in movable:
             lo, hi = float(i[8]), float(i[9])
-            if not lo < hi:          # URDFs without limits report lower >= upper
+            if not lo < hi or not (math.isfinite(lo) and math.isfinite(hi)):   # none, or infinite: unlimited
                 lo, hi = -math.inf, math.inf
             raw.append((lo, hi))
             spans.append((lo, hi) if math.isfinite(lo) else (-UNLIMITED_HALF_RANGE, UNLIMITED_HALF_RANGE))

@@ -27,7 +27,7 @@ from .artifacts import read_json, write_json
 from .bullet import pb
 from .errors import LfpidError
 from .robots import Robot, load_robot
-from .simulation import random_reference
+from .simulation import AMPLITUDE, FREQUENCY, RANGE_USE
 
 #: Perturbation ranges of Algorithm 1.
 RANGES = {"mass": (0.9, 1.1), "length": (0.95, 1.05), "inertia": (0.85, 1.15),
@@ -36,6 +36,10 @@ RANGES = {"mass": (0.9, 1.1), "length": (0.95, 1.05), "inertia": (0.85, 1.15),
 PD_CONFIGS, PD_EPS = 100, 1e-6
 DRIFT_STEPS, DRIFT_LIMIT = 1000, 0.01
 INERTIA_KEYS = ("ixx", "ixy", "ixz", "iyy", "iyz", "izz")
+#: The validity checks every variant goes through, as keys of its entry's "checks".
+CHECKS = ("mass_matrix_pd", "velocity_limits", "energy_drift", "inertia_physical")
+#: The checks claim C14 names (App B.1-B.2); the other two are this book's additions.
+PAPER_CHECKS = ("mass_matrix_pd", "energy_drift")
 
 
 @dataclass(frozen=True)
@@ -125,16 +129,60 @@ def mass_matrix_check(robot: Robot, rng: np.random.Generator, cid: int, body: in
     return {"passed": bool(worst > PD_EPS), "value": worst}
 
 
-def joint_limit_check(robot: Robot, rng: np.random.Generator, samples: int = 20) -> dict:
-    """Limits are ordered (or absent) and random references stay inside them with margin (m or rad)."""
+def fastest_reference_speed(robot: Robot) -> np.ndarray:
+    """(n,) the largest joint speed |qd_ref| any reference of `simulation.random_reference` can ask
+    for, rad/s or m/s: a joint's amplitude is at most min(A_max, its usable half-range) (larger
+    draws are scaled into the range), at the highest frequency f_max, so the bound is
+    min(A_max, RANGE_USE (upper - lower) / 2) 2 pi f_max."""
     lo, hi = np.array([j.span() for j in robot.joints]).T
-    t = np.linspace(0, 20, 2000)
-    margin = math.inf
-    for _ in range(samples):
-        q, _ = random_reference(robot, rng).at(t)
-        margin = min(margin, float(np.min(np.minimum(q - lo, hi - q))))
-    ordered = all(j.lower < j.upper for j in robot.joints if j.limited)
-    return {"passed": bool(ordered and margin >= 0), "value": margin}
+    return np.minimum(AMPLITUDE[1], RANGE_USE * (hi - lo) / 2) * 2 * np.pi * FREQUENCY[1]
+
+
+def urdf_limits(urdf: str, names: list[str]) -> list[dict]:
+    """Per joint of `names`, the `<limit>` attributes lower, upper, velocity its URDF gives (floats,
+    None where absent or not a number). PyBullet's own reading cannot tell an inverted range from
+    no limit (both come back as lower >= upper), so the file is read directly."""
+    limits = {j.get("name"): j.find("limit") for j in ET.parse(urdf).getroot().iter("joint")}
+
+    def number(el: ET.Element | None, key: str) -> float | None:
+        try:
+            return float(el.get(key))
+        except (AttributeError, TypeError, ValueError):
+            return None
+    return [{k: number(limits.get(n), k) for k in ("lower", "upper", "velocity")} for n in names]
+
+
+def limits_well_formed(limit: dict) -> bool:
+    """Whether one joint's `urdf_limits` entry is well-formed: a range that gives lower or upper
+    gives both, finite, with lower < upper (PyBullet treats any other range as no limit, so
+    references would sweep +-pi over a joint the URDF meant to stop); a velocity limit is finite
+    and non-negative (0 reads as none given)."""
+    lo, hi, v = limit["lower"], limit["upper"], limit["velocity"]
+    range_ok = (lo is None and hi is None) or (lo is not None and hi is not None and -math.inf < lo < hi < math.inf)
+    return range_ok and (v is None or 0 <= v < math.inf)
+
+
+def velocity_limit_check(robot: Robot) -> dict:
+    """The URDF's joint limits are well-formed (`limits_well_formed`), and the fastest reference of
+    Sec 3.4 (`fastest_reference_speed`) stays within every velocity limit the URDF gives.
+
+    Returns
+    -------
+    dict
+        passed; value: min over the joints with a velocity limit of limit / fastest reference speed
+        (passes at >= 1; None when no joint gives one); joint, velocity_limit, peak_speed: that
+        joint's name, its limit and its fastest reference speed (rad/s or m/s); malformed: the
+        names of the joints whose limits are not well-formed.
+    """
+    names = [j.name for j in robot.joints]
+    limits = urdf_limits(robot.urdf, names)
+    malformed = [n for n, lim in zip(names, limits) if not limits_well_formed(lim)]
+    ratios = [(lim["velocity"] / p, n, lim["velocity"], p)
+              for n, lim, p in zip(names, limits, fastest_reference_speed(robot).tolist())
+              if lim["velocity"] is not None and 0 < lim["velocity"] < math.inf]
+    ratio, joint, velocity, speed = min(ratios) if ratios else (None, None, None, None)
+    return {"passed": bool(not malformed and (ratio is None or ratio >= 1)), "value": ratio, "joint": joint,
+            "velocity_limit": velocity, "peak_speed": speed, "malformed": malformed}
 
 
 def energy_drift_check(robot: Robot, cid: int, body: int, steps: int = DRIFT_STEPS) -> dict:
@@ -185,27 +233,48 @@ def natural_frequency_bound(ranges: dict = RANGES) -> tuple[float, float]:
     return heaviest ** -0.5, lightest ** -0.5
 
 
-def stale_dynamics_drift(robot: Robot, mass_factor: float = 1.1) -> tuple[float, float]:
-    """Why each variant is its own body (bullet3 issue 4809): the energy drift of `robot` at rest
-    under gravity compensation, before and after scaling every link mass by `mass_factor` with
-    `changeDynamics` once the dynamics queries have seen the model."""
+def stale_dynamics_drift(robot: Robot, mass_factor: float = 1.1) -> tuple[dict, dict]:
+    """Why each variant is its own body (bullet3 issue 4809): `energy_drift_check` of `robot` at
+    rest under gravity compensation, before and after scaling every link mass by `mass_factor`
+    with `changeDynamics` once the dynamics queries have seen the model."""
     with bullet.client() as cid:
         body = robot.load(cid)
-        before = energy_drift_check(robot, cid, body)["value"]        # the queries' copy is taken here
+        before = energy_drift_check(robot, cid, body)        # the queries' copy is taken here
         for link in range(pb.getNumJoints(body, physicsClientId=cid)):
             m = pb.getDynamicsInfo(body, link, physicsClientId=cid)[0]
             pb.changeDynamics(body, link, mass=mass_factor * m, physicsClientId=cid)
-        return before, energy_drift_check(robot, cid, body)["value"]
+        return before, energy_drift_check(robot, cid, body)
 
 
 def check_variant(robot: Robot, seed: int) -> dict:
-    """The three pre-labelling checks of Sec 3.3.1, each with its value."""
+    """The checks of `CHECKS` that need the loaded robot, each with its value (`write_variant`
+    checks the inertia tensors)."""
     rng = seeds.validity(seed)
     with bullet.client() as cid:
         body = robot.load(cid)
         pd = mass_matrix_check(robot, rng, cid, body)
         drift = energy_drift_check(robot, cid, body)
-    return {"mass_matrix_pd": pd, "joint_limits": joint_limit_check(robot, rng), "energy_drift": drift}
+    return {"mass_matrix_pd": pd, "velocity_limits": velocity_limit_check(robot), "energy_drift": drift}
+
+
+def velocity_limit_summary(variants: dict[str, list[dict]]) -> dict[str, dict]:
+    """Per robot of `variants` (name -> entries of `synthesize`): how many of its variants pass
+    `velocity_limit_check`, of how many, and the check of the variant closest to a limit (lowest
+    value; any variant when none gives a velocity limit)."""
+    out = {}
+    for name, entries in variants.items():
+        checks = [e["checks"]["velocity_limits"] for e in entries]
+        worst = min(checks, key=lambda c: math.inf if c["value"] is None else c["value"])
+        out[name] = {"passed": sum(c["passed"] for c in checks), "variants": len(checks),
+                     **{k: worst[k] for k in ("joint", "velocity_limit", "peak_speed", "value")}}
+    return out
+
+
+def check_failures(variants: dict[str, list[dict]], check: str) -> str:
+    """The robots with a variant failing `check`, for the book's prose: "franka (3 of 3)", joined
+    by commas, or "none"."""
+    counts = {name: (sum(not e["checks"][check]["passed"] for e in vs), len(vs)) for name, vs in variants.items()}
+    return ", ".join(f"{name} ({bad} of {n})" for name, (bad, n) in counts.items() if bad) or "none"
 
 
 def synthesize(spec: str, count: int, seed: int, out: str | os.PathLike, include_base: bool = True) -> list[dict]:

@@ -15,8 +15,8 @@
 #
 # This chapter generates the virtual robots of Algorithm 1 (Sec 3.3.1): for each base robot,
 # variants whose link masses, inertias and lengths are scaled and whose joints get new friction and
-# damping. Every variant is written as its own URDF and put through the validity checks of
-# App B.1-B.2 before anything is labelled. It regenerates claims C01, C04, C12 and C14.
+# damping. Every variant is written as its own URDF and put through validity checks (those of
+# App B.1-B.2 and two this book adds) before anything is labelled. It regenerates claims C01, C04, C12 and C14.
 
 # %% tags=["parameters"]
 profile = "default"
@@ -26,10 +26,13 @@ artifacts = "artifacts"
 # %%
 import pandas as pd
 
-from lfpid import plots
+from lfpid import plots, simulation, synthesis
 from lfpid.chapter import Chapter
+from lfpid.claims import paper, paper_claims
+from lfpid.consistency import frequency_spread
 from lfpid.robots import load_robot
-from lfpid.synthesis import RANGES, natural_frequency_bound, stale_dynamics_drift, synthesize
+from lfpid.synthesis import (CHECKS, PAPER_CHECKS, RANGES, check_failures, natural_frequency_bound,
+                             stale_dynamics_drift, synthesize, velocity_limit_summary)
 
 ch = Chapter("02_synthesis", profile, seed, artifacts)
 ch.banner()
@@ -53,24 +56,55 @@ pd.DataFrame(RANGES, index=["low", "high"]).T
 # %%
 variants = {name: synthesize(name, ch.sizes.count, seed, ch.dir / name) for name in ch.sizes.robots}
 records = [dict(v, robot=name) for name, vs in variants.items() for v in vs]
-checks = ("mass_matrix_pd", "joint_limits", "energy_drift", "inertia_physical")
 summary = pd.DataFrame({
-    name: {"generated": len(vs), **{c: sum(v["checks"][c]["passed"] for v in vs) for c in checks}}
+    name: {"generated": len(vs), **{c: sum(v["checks"][c]["passed"] for v in vs) for c in CHECKS}}
     for name, vs in variants.items()}).T
 summary.loc["total"] = summary.sum()
+ch.glue_all({"pd-configs": synthesis.PD_CONFIGS, "pd-eps": synthesis.PD_EPS, "drift-steps": synthesis.DRIFT_STEPS,
+             "drift-limit": synthesis.DRIFT_LIMIT})
 summary
 
 # %% [markdown]
-# Counts of variants passing each check: $M(q) \succ 0$ at 100 random configurations
-# ($\lambda_{min} > 10^{-6}$), joint limits ordered and random references inside them, the energy
-# drift over 1000 steps at rest under gravity compensation below 1 %, and physically valid inertia
-# tensors. The values behind the checks:
+# Counts of variants passing each check: `mass_matrix_pd`, $M(q) \succ 0$ at
+# {glue:text}`pd-configs:d` random configurations ($\lambda_{min} >$ {glue:text}`pd-eps:.0e`);
+# `velocity_limits`, the URDF's joint limits well-formed and the fastest reference inside every
+# velocity limit (below); `energy_drift`, the relative energy drift over
+# {glue:text}`drift-steps:d` steps at rest under gravity compensation below
+# {glue:text}`drift-limit:.0%`; and `inertia_physical`, every inertia tensor positive definite and
+# within the triangle inequality. Claim C14 names the first and the third (App B.1-B.2).
+#
+# ## Joint limits and the speed of the references
+#
+# The references of Sec 3.4 stay inside the joint limits by construction, so checking their
+# positions could catch nothing. What can fail is what the URDF states and the references ask. A
+# `<limit>` that gives a lower or an upper bound must give both, finite and ordered: PyBullet reads
+# any other range as no limit, and the references would then sweep $\pm\pi$ over a joint the URDF
+# meant to stop. And the fastest joint speed a reference can ask, $2\pi f_{max}$ times the largest
+# amplitude it can give the joint, $\min(A_{max}, \text{usable half-range})$ with
+# $A_{max} =$ {glue:text}`a-max:.1f` rad and $f_{max} =$ {glue:text}`f-max:.1f` Hz, must not exceed
+# the joint's URDF velocity limit. PyBullet reports that limit but does not enforce it under torque
+# control, so without the check nothing in the pipeline would notice. Per robot, the joint closest
+# to its limit: its velocity limit and fastest reference speed (rad/s, or m/s for a prismatic
+# joint), and `value`, their ratio (the check passes at 1 or more):
+
+# %%
+ch.glue_all({"a-max": simulation.AMPLITUDE[1], "f-max": simulation.FREQUENCY[1],
+             "velocity-failing": check_failures(variants, "velocity_limits")})
+pd.DataFrame(velocity_limit_summary(variants)).T
+
+# %% [markdown]
+# Synthesis leaves the joint limits as they are, so the variants of a robot share their base
+# robot's result. Robots with variants failing the check: {glue:text}`velocity-failing`. A failing
+# robot is labelled and evaluated all the same, since the checks filter nothing, but the fastest of
+# its references ask some joint for more speed than its URDF allows.
+#
+# The values behind the checks:
 
 # %%
 values = pd.DataFrame([{
     "robot": r["robot"], "id": r["id"],
     "min eig M(q)": r["checks"]["mass_matrix_pd"]["value"],
-    "reference margin": r["checks"]["joint_limits"]["value"],
+    "velocity-limit ratio": r["checks"]["velocity_limits"]["value"],
     "energy drift": r["checks"]["energy_drift"]["value"],
     "natural-frequency ratio": r["natural_frequency_ratio"],
     "total-mass ratio": r["m_total_ratio"]} for r in records])
@@ -78,19 +112,21 @@ values.to_csv(ch.dir / "checks.csv", index=False)
 values.drop(columns="id").groupby("robot").agg(["min", "max"]).style.format("{:.3g}")
 
 # %% [markdown]
-# The energy-drift check earns its place because each variant is its own body. PyBullet's
+# Why each variant is written as its own URDF, seen through the energy-drift check. PyBullet's
 # `calculateMassMatrix` and `calculateInverseDynamics` work on a copy of the model taken when they
 # are first called, and `changeDynamics` afterwards reaches the simulation but not that copy
-# (bullet3 issue 4809). Query Franka's model once, then scale its link masses by 1.1 with
-# `changeDynamics` instead of a rewritten URDF: the gravity compensation computed from the model no
-# longer holds the simulated robot, whose energy drifts by {glue:text}`drift-change-dynamics:.1%`
-# (before the change: {glue:text}`drift-before:.1e`), against {glue:text}`drift-urdf-max:.1e` for
-# the worst rewritten variant.
+# (bullet3 issue 4809). The experiment: query Franka's model once, scale its link masses by 1.1
+# with `changeDynamics` instead of a rewritten URDF, and hold the robot at rest with the gravity
+# compensation computed from the model. Its energy drifts by
+# {glue:text}`drift-change-dynamics:.1%` (before the change: {glue:text}`drift-before:.1e`; the
+# worst rewritten variant: {glue:text}`drift-urdf-max:.1e`), and the check
+# {glue:text}`drift-verdict` the changed robot.
 
 # %%
 drift_before, drift_cd = stale_dynamics_drift(load_robot("franka"))
-ch.glue_all({"drift-change-dynamics": drift_cd, "drift-before": drift_before,
-             "drift-urdf-max": float(values["energy drift"].max())})
+ch.glue_all({"drift-change-dynamics": drift_cd["value"], "drift-before": drift_before["value"],
+             "drift-urdf-max": float(values["energy drift"].max()),
+             "drift-verdict": "passes" if drift_cd["passed"] else "rejects"})
 
 # %% [markdown]
 # ## The spread of the variants
@@ -98,21 +134,26 @@ ch.glue_all({"drift-change-dynamics": drift_cd, "drift-before": drift_before,
 # {numref}`fig-synthesis-factors` shows the drawn factors, and {numref}`fig-natural-frequency` the
 # natural frequency of each variant relative to its base robot: the mean over joints of
 # $\sqrt{M_{ii,base}/M_{ii,variant}}$ at the nominal pose, i.e. how much faster or slower each
-# joint swings under the same stiffness. The paper reports 0.8-1.3x; here the range is
+# joint swings under the same stiffness. The paper reports
+# {glue:text}`nf-paper-lo`-{glue:text}`nf-paper-hi`x; here the range is
 # {glue:text}`nf-min:.3f`-{glue:text}`nf-max:.3f`x. The paper's own ranges bound it: an effective
 # inertia is a sum of $m L^2$ terms and link inertias, so it scales by at most
-# $\max(\alpha_{mass}\alpha_{length}^2, \alpha_{inertia})$ and the ratio stays within
-# {glue:text}`nf-bound-lo:.3f`-{glue:text}`nf-bound-hi:.3f`x. The claimed 0.8-1.3x cannot come from
-# those ranges: the claim is inconsistent with the paper's own Algorithm 1.
+# $\max(\alpha_{mass}\alpha_{length}^2, \alpha_{inertia})$ and at least the min of the same, and
+# the ratio stays within {glue:text}`nf-bound-lo:.3f`-{glue:text}`nf-bound-hi:.3f`x. The printed
+# range {glue:text}`nf-verdict`.
 
 # %%
 ch.glue("fig-synthesis-factors", plots.factor_histograms({n: [v for v in vs if v["id"] != f"{n}-base"]
                                                          for n, vs in variants.items()}))
 nf = {n: [v["natural_frequency_ratio"] for v in vs] for n, vs in variants.items()}
 ch.glue("fig-natural-frequency", plots.per_robot_histogram(nf, "natural-frequency ratio to the base robot"))
-bound = natural_frequency_bound()
+bound, nf_paper = natural_frequency_bound(), paper("C12")["range"]
+inside = frequency_spread(paper_claims()).consistent
 ch.glue_all({"nf-min": float(values["natural-frequency ratio"].min()), "nf-bound-lo": bound[0],
-             "nf-max": float(values["natural-frequency ratio"].max()), "nf-bound-hi": bound[1]})
+             "nf-max": float(values["natural-frequency ratio"].max()), "nf-bound-hi": bound[1],
+             "nf-paper-lo": nf_paper[0], "nf-paper-hi": nf_paper[1],
+             "nf-verdict": "lies within that bound" if inside else "reaches outside that bound: it cannot come "
+                           "from those ranges, and the claim is inconsistent with the paper's own Algorithm 1"})
 
 # %% [markdown]
 # ```{glue:figure} fig-synthesis-factors
@@ -129,22 +170,24 @@ ch.glue_all({"nf-min": float(values["natural-frequency ratio"].min()), "nf-bound
 # ```
 #
 # In all, {glue:text}`n-generated:d` robots were generated ({glue:text}`n-variants:d` variants and
-# {glue:text}`n-base:d` base robots; the paper: 303), and {glue:text}`n-all-checks:d` passed every
-# check. The paper also contradicts itself on the count per robot (150 Franka and 150 KUKA variants
-# in Sec 4.2.2, 100 per robot for all three in Table A.3); this book follows Table A.3.
+# {glue:text}`n-base:d` base robots; the paper: 303). {glue:text}`n-all-checks:d` passed every
+# check, and {glue:text}`n-paper-checks:d` the two the paper names (C14). The paper also
+# contradicts itself on the count per robot (150 Franka and 150 KUKA variants in Sec 4.2.2, 100 per
+# robot for all three in Table A.3); this book follows Table A.3.
 
 # %%
-passed_all = int(sum(all(r["checks"][c]["passed"] for c in checks) for r in records))
+passed_all = int(sum(all(r["checks"][c]["passed"] for c in CHECKS) for r in records))
+passed_paper = int(sum(all(r["checks"][c]["passed"] for c in PAPER_CHECKS) for r in records))
 ch.glue_all({"n-generated": len(records), "n-variants": len(records) - len(variants), "n-base": len(variants),
-             "n-all-checks": passed_all})
+             "n-all-checks": passed_all, "n-paper-checks": passed_paper})
 _ = ch.summary({
     "generated": len(records), "generated_per_robot": {n: len(vs) for n, vs in variants.items()},
-    "passed_all_checks": passed_all,
-    "passed": {c: int(summary.loc["total", c]) for c in checks},
+    "passed_all_checks": passed_all, "passed_paper_checks": passed_paper,
+    "passed": {c: int(summary.loc["total", c]) for c in CHECKS},
     "natural_frequency_ratio": [float(values["natural-frequency ratio"].min()),
                                 float(values["natural-frequency ratio"].max())],
     "natural_frequency_bound": list(bound),
     "energy_drift_max": float(values["energy drift"].max()),
-    "energy_drift_change_dynamics": drift_cd,
+    "energy_drift_change_dynamics": drift_cd["value"],
     "min_eig_mass_matrix": float(values["min eig M(q)"].min()),
 })

@@ -89,17 +89,19 @@ per_robot.style.format(precision=3)
 
 # %% [markdown]
 # Label errors (RMSE in degrees over the revolute joints) per robot. The paper's labels average
-# 13.9 ± 8.4° (range 5-29°). Here the mean is {glue:text}`rmse-mean:.3f`° (range
-# {glue:text}`rmse-min:.3f`-{glue:text}`rmse-max:.3f`°), {glue:text}`rmse-ratio:.0f` times
-# smaller. The paper's figure does not reproduce: once the gains are normalised per joint, the same
-# controller structure tracks these sinusoids far more closely than the paper's labels do.
-# {numref}`fig-label-errors` shows the distribution, {numref}`fig-convergence` how the search
-# converges.
+# {glue:text}`paper-rmse-mean`° ± {glue:text}`paper-rmse-std`° (range
+# {glue:text}`paper-rmse-lo`-{glue:text}`paper-rmse-hi`°). Here the mean is
+# {glue:text}`rmse-mean:.3f`° (range {glue:text}`rmse-min:.3f`-{glue:text}`rmse-max:.3f`°): the
+# paper's mean is {glue:text}`rmse-ratio:.3g` times this one. The gains here are normalised per
+# joint by its gain unit ({doc}`01_platforms`), which bears on any comparison of the two; the
+# claims ledger ({doc}`09_claims`) judges C11. {numref}`fig-label-errors` shows the distribution,
+# {numref}`fig-convergence` how the search converges.
 
 # %%
-rmse = table["rmse_deg"]
+rmse, c11 = table["rmse_deg"], paper("C11")
 ch.glue_all({"rmse-mean": rmse.mean(), "rmse-min": rmse.min(), "rmse-max": rmse.max(),
-             "rmse-ratio": paper("C11")["mean"] / rmse.mean()})
+             "rmse-ratio": c11["mean"] / rmse.mean(), "paper-rmse-mean": c11["mean"], "paper-rmse-std": c11["std"],
+             "paper-rmse-lo": c11["range"][0], "paper-rmse-hi": c11["range"][1]})
 ch.glue("fig-label-errors", plots.per_robot_histogram(
     {n: table.loc[table.robot == n, "rmse_deg"].tolist() for n in robots}, "label RMSE (deg)", log=True))
 ch.glue("fig-convergence", plots.convergence({n: [r["history"] for r in labels[n].values()] for n in robots}))
@@ -120,10 +122,10 @@ ch.glue("fig-convergence", plots.convergence({n: [r["history"] for r in labels[n
 #
 # ## Are the labels genuine optima?
 #
-# For the first {glue:text}`n-audited:d` variants of each robot, on the variant's own labelling
-# reference: the label against the default PID and against Ziegler-Nichols tuned on that variant,
-# and against {glue:text}`n-perturb:d` random perturbations of the *full* 330n-vector. Raw gains get
-# $+\mathcal N(0, 0.1)$, scales $\times e^{\mathcal N(0, 0.1)}$, consequents $+\mathcal N(0, 0.1)$.
+# For the first variants of each robot ({glue:text}`n-audited:d` per robot), on the variant's own
+# labelling reference: the label against the default PID and against Ziegler-Nichols tuned on that
+# variant, and against {glue:text}`n-perturb:d` random perturbations of the *full* 330n-vector. Raw
+# gains get $+\mathcal N(0, 0.1)$, scales $\times e^{\mathcal N(0, 0.1)}$, consequents $+\mathcal N(0, 0.1)$.
 
 # %%
 audit = pd.DataFrame(audit_dataset([ch.upstream("02_synthesis") / n for n in robots], [ch.dir / n for n in robots],
@@ -160,16 +162,21 @@ ch.glue_all({"beats-pid": int(audit["beats PID"].sum()), "beats-zn": int(audit["
 speed = labelling_speedup(seed=seed)
 paper_evals = paper("C13")["evals"]
 cost = {name: label_cost(list(labels[name].values()), paper_evals) for name in robots}
-ch.glue_all({"paper-evals": paper_evals, "speedup": speed["labelling_speedup_2_workers"],
-             "slowdown": speed["labelling_per_variant_slowdown_2_workers"], "wall-minutes": wall / 60})
+slowdown = speed["labelling_per_variant_slowdown_2_workers"]
+ch.glue_all({"paper-evals": paper_evals, "speedup": speed["labelling_speedup_2_workers"], "slowdown": slowdown,
+             "speedup-cap": 2 / slowdown, "parallel-share": speed["labelling_speedup_2_workers"] * slowdown / 2,
+             "wall-minutes": wall / 60})
 pd.DataFrame(cost).T.style.format(precision=2)
 
 # %% [markdown]
-# Two workers label {glue:text}`speedup:.2f`x faster than one (goal: 1.8x). Most of the gap is not
-# the parallel layer: each variant itself takes {glue:text}`slowdown:.2f`x as long, by its own
-# worker's clock, with both cores running PyBullet as with one; most likely the two processes
-# compete for the machine's shared caches and memory bandwidth. This chapter's
-# labelling took {glue:text}`wall-minutes:.1f` min of wall time (0 when everything was resumed).
+# Two workers label {glue:text}`speedup:.2f`x faster than one (goal: 1.8x). By its own worker's
+# clock, each variant takes {glue:text}`slowdown:.2f`x as long when two run at once as when one
+# runs alone, which by itself caps the speedup at 2 / {glue:text}`slowdown:.2f` =
+# {glue:text}`speedup-cap:.2f`x; the parallel layer (dispatch, start-up, uneven finishing) keeps
+# {glue:text}`parallel-share:.0%` of that cap. Each worker runs the same single-threaded PyBullet,
+# so a per-variant slowdown above 1 points at the two processes competing for the machine's
+# shared caches and memory bandwidth. This chapter's labelling took
+# {glue:text}`wall-minutes:.1f` min of wall time (0 when everything was resumed).
 
 # %%
 _ = ch.summary({

@@ -14,10 +14,10 @@
 # # Filtering and dataset statistics
 #
 # This chapter applies the controllability filter of Sec 3.3.1 to the labelled variants of
-# {doc}`03_labelling`. A variant is kept if its label's error is below 30°, under the paper's
-# minimum-per-robot rule. The chapter then asks whether filtering biased the dataset (KS tests,
-# App B.3) or shrank its diversity (PCA, App B.4), and sets every dataset claim of the paper
-# (C01-C14) beside what this code measured.
+# {doc}`03_labelling`. A variant is kept if its label's error is below the threshold
+# ({glue:text}`threshold:.0f`° here), under the paper's minimum-per-robot rule. The chapter then
+# asks whether filtering biased the dataset (KS tests, App B.3) or shrank its diversity (PCA,
+# App B.4), and sets every dataset claim of the paper (C01-C14) beside what this code measured.
 
 # %% tags=["parameters"]
 profile = "default"
@@ -59,14 +59,14 @@ counts
 # With a threshold of {glue:text}`threshold:.0f`° and at least {glue:text}`minimum:d` variants per
 # robot, {glue:text}`n-kept:d` of {glue:text}`n-generated:d` robots are kept and
 # {glue:text}`n-rejected:d` ({glue:text}`rejected-share:.1%`) rejected. The paper rejects 71 of 303
-# (23.4 %). No label here comes anywhere near 30°, so the filter, the paper's main quality-control
-# step, has nothing to remove, and {glue:text}`n-by-minimum:d` variants owe their place to the
-# minimum rule.
+# (23.4 %). The largest label error here is {glue:text}`label-max:.2f`°, and
+# {glue:text}`n-by-minimum:d` variants owe their place to the minimum rule.
 
 # %%
 n_rejected = len(filtered) - len(kept)
 ch.glue_all({"threshold": threshold, "minimum": minimum, "n-kept": len(kept), "n-generated": len(filtered),
              "n-rejected": n_rejected, "rejected-share": n_rejected / len(filtered),
+             "label-max": max(r["rmse_deg"] for r in filtered),
              "n-by-minimum": int(sum(r["kept_by_minimum"] for r in filtered))})
 
 # %% [markdown]
@@ -96,8 +96,9 @@ pd.DataFrame({f: {"pre mean": pre[f][0], "pre std": pre[f][1], "post mean": post
 # on the pre-filter set, project both sets onto its first 8 components, and compare their
 # variance. The first 8 components explain {glue:text}`pca-explained:.1%` of the pre-filter
 # variance, and the post-filter set retains {glue:text}`pca-retention:.1%` of it (paper: 94.2 %).
-# {numref}`fig-pca` shows the projection. The three base robots form three clusters, because
-# $n_{dof}$ and the morphology separate them far more than any perturbation does.
+# {numref}`fig-pca` shows the projection, coloured by base robot: whether it shows one cluster per
+# base robot tells whether $n_{dof}$ and the morphology separate the robots more than the
+# perturbations spread the variants of each.
 
 # %%
 features_pre = np.array([[r["features"][k] for k in FEATURE_NAMES] for r in filtered])

@@ -25,6 +25,7 @@ seed = 0
 artifacts = "artifacts"
 
 # %%
+import time
 from dataclasses import replace
 
 import numpy as np
@@ -37,10 +38,10 @@ from lfpid.chapter import Chapter
 from lfpid.claims import claims_table
 from lfpid.controller import Controller, manual_fuzzy_theta
 from lfpid.costs import method_costs
-from lfpid.dataset import load_dataset
+from lfpid.dataset import PER_JOINT, load_dataset, varying_columns
 from lfpid.labelling import read_labels
 from lfpid.measures import meta_claims
-from lfpid.meta import TrainConfig, ablations, leave_one_platform_out, nmae_by_robot, train
+from lfpid.meta import ABLATIONS, TrainConfig, ablations, leave_one_platform_out, nmae_by_robot, train
 from lfpid.params import load_params
 from lfpid.robots import load_robot
 from lfpid.simulation import random_reference
@@ -71,8 +72,17 @@ pd.DataFrame([{"samples": len(samples), **{f"{r} samples": sum(s.base == r for s
 models = {head: train(samples, replace(config, head=head)) for head in ("joint", "dof")}
 models["joint"].save(ch.dir / "meta.pt")        # the Meta-LF-PID initialisation of chapter 06
 ch.glue("fig-meta-curves", plots.training_curves({h: m.history for h, m in models.items()}))
-nmae = {head: nmae_by_robot(m, samples) for head, m in models.items()}
-pd.Series({(h, r, split): v for h, d in nmae.items() for (r, split), v in d.items()}).unstack() \
+by_id = {s.id: s for s in samples}
+columns = varying_columns([by_id[i] for i in models["joint"].history["train_ids"]])   # both heads: one split
+k = int(columns.sum())
+VARYING, PAPER = f"varying columns ({k} of {PER_JOINT})", f"paper's definition (all {PER_JOINT} columns)"
+masks = {"varying": columns, "all": np.ones(PER_JOINT, bool)}    # all True: the paper's definition
+DEFS = (("varying", VARYING), ("all", PAPER))
+nmae = {d: {head: nmae_by_robot(m, samples, mask) for head, m in models.items()} for d, mask in masks.items()}
+ch.glue_all({"varying-columns": k, "constant-columns": PER_JOINT - k, "varying-consequents": k - 6,
+             "dilution": k / PER_JOINT})
+pd.concat({name: pd.Series({(h, r, sp): v for h, t in nmae[d].items() for (r, sp), v in t.items()}).unstack()
+           for d, name in DEFS}, axis=1) \
     .rename_axis(["head", "robot"]).style.format(precision=2, na_rep="-")
 
 # %% [markdown]
@@ -88,6 +98,19 @@ pd.Series({(h, r, split): v for h, d in nmae.items() for (r, split), v in d.item
 # training labels (widened by 10 %), so an NMAE of a few percent means a prediction within a few
 # percent of that range, whatever the parameter's unit. A robot type missing from a split shows a
 # dash: the random split need not put every base robot on both sides.
+#
+# The table gives NMAE twice. A label here is 9 numbers (shared gains, scales and rule-table
+# amplitudes, {doc}`03_labelling`) expanded into the 330 values of every joint. In the training
+# labels of this model (both heads train on the same split), {glue:text}`varying-columns:d` of the
+# 330 columns vary: the 3 base gains, the 3 scales and {glue:text}`varying-consequents:d` rule
+# consequents. The other {glue:text}`constant-columns:d` hold one value in every label. A constant
+# column normalises to exactly 0.5, which a sigmoid head outputs at zero logits: a network learns
+# it without reading anything from the features. The paper's definition averages over all 330
+# columns. Were the constant ones predicted exactly, it would be the varying-column NMAE times
+# {glue:text}`dilution:.3f`, whatever the network learned; a network that has not yet learned
+# them is charged for them instead. The "varying columns" NMAE is the error on the values that
+# carry information. The book reports both and judges C15-C17 on the varying columns
+# ({doc}`../deviations`).
 #
 # The two heads differ in what they can be asked. The per-DOF head has one output layer per DOF
 # count seen in training and refuses any other count; the per-joint head decodes each joint from
@@ -109,16 +132,15 @@ cost.style.format(precision=1)
 
 # %% [markdown]
 # {numref}`fig-meta-scatter` sets the per-joint head's predictions for the validation robots
-# against their labels.
+# against their labels, on the varying columns (the constant ones would pile up at 0.5).
 
 # %%
 joint = models["joint"]
-by_id = {s.id: s for s in samples}
 val = [by_id[i] for i in joint.history["val_ids"]]
-pred = (np.concatenate([joint.norm.encode(joint.predict_blocks(s.features, s.joints)).ravel() for s in val])
+pred = (np.concatenate([joint.norm.encode(joint.predict_blocks(s.features, s.joints))[:, columns].ravel() for s in val])
         if val else np.zeros(1))
-true = np.concatenate([joint.norm.encode(s.blocks).ravel() for s in val]) if val else np.zeros(1)
-groups = np.concatenate([[s.base] * s.blocks.size for s in val]) if val else np.array(["-"])
+true = np.concatenate([joint.norm.encode(s.blocks)[:, columns].ravel() for s in val]) if val else np.zeros(1)
+groups = np.concatenate([[s.base] * (s.n * k) for s in val]) if val else np.array(["-"])
 pick = np.random.default_rng(seed).choice(pred.size, size=min(4000, pred.size), replace=False)
 ch.glue("fig-meta-scatter", plots.prediction_vs_label(pred[pick], true[pick], list(groups[pick])))
 
@@ -127,29 +149,30 @@ ch.glue("fig-meta-scatter", plots.prediction_vs_label(pred[pick], true[pick], li
 # :name: fig-meta-scatter
 #
 # Predicted against labelled parameters of the validation robots, normalised, a random subset of
-# the values.
+# the values of the varying columns.
 # ```
 #
 # ## Leave one platform out
 #
-# The random split puts variants of every base robot on both sides, so the validation robots are
-# near-copies of training robots. The paper's cross-platform claim needs more: train without *any*
-# variant of one platform, then tune that platform zero-shot.
+# The random split puts variants of the same base robots on both sides, so a validation robot is a
+# perturbed copy of a robot whose other variants were trained on. The paper's cross-platform
+# claim needs more: train without *any* variant of one platform, then tune that platform zero-shot.
 
 # %%
 lopo = leave_one_platform_out(samples, replace(config, head="joint"))
 yardstick = models["joint"].norm      # one normalisation for every model, so that their NMAE compare
 mine = {r: [s for s in samples if s.base == r] for r in robots}
-lopo_table = pd.DataFrame({r: {"NMAE on the left-out platform (%)": lopo[r].nmae(mine[r], yardstick),
-                               "NMAE with it in training (%)": models["joint"].nmae(mine[r])} for r in robots}).T
+lopo_table = pd.concat({name: pd.DataFrame({r: {"NMAE left out (%)": lopo[r].nmae(mine[r], yardstick, masks[d]),
+                                                 "NMAE in training (%)": models["joint"].nmae(mine[r], columns=masks[d])}
+                                             for r in robots}).T for d, name in DEFS}, axis=1)
 lopo_table.style.format(precision=2)
 
 # %% [markdown]
 # Each left-out model is trained on the other platforms' variants only, with its own random split
 # of them for early stopping. All the NMAE figures of this table are measured in the normalisation
-# of the random-split model, so that models trained on different data are compared on one scale:
-# a model's own normalisation would make its errors look smaller on exactly the targets it never
-# saw, whose range it does not cover.
+# of the random-split model, and the varying columns are its own, so that models trained on
+# different data are compared on one scale: a model's own normalisation would make its errors look
+# smaller on exactly the targets it never saw, whose range it does not cover.
 #
 # ## Zero-shot Meta-LF-PID against the baselines
 #
@@ -183,8 +206,10 @@ def controllers(r):
     }
 
 
+t0 = time.perf_counter()
 checked = {(r, split): checked_prediction(bases[r], m.predict(bases[r]))
            for r in robots for split, m in (("random split", models["joint"]), ("platform left out", lopo[r]))}
+check_seconds = (time.perf_counter() - t0) / len(checked)       # wall seconds per checked prediction
 
 
 rows, zn = [], {}
@@ -214,19 +239,45 @@ pd.DataFrame({split: {r: checked[(r, split)][1] for r in robots} for split in ("
 # base robots alone (no augmentation); learning only $[\bar K, s]$ (consequents set to the
 # training mean); and low-rank consequents (each joint's $12R$ consequents as 4 coefficients on a
 # basis learned across all joints). Every NMAE here, and in the leave-one-out table, is measured
-# in the normalisation of the augmented per-joint model, so that models trained on different data
-# compare on one scale.
+# in the normalisation of the augmented per-joint model, and "varying columns" are its varying
+# columns (those of Table E.1), so that models trained on different data compare on one scale.
+# The last row is no model: it predicts every value at its training mean, the reference any
+# regression has to beat.
 
 # %%
 val_set = [by_id[i] for i in models["joint"].history["val_ids"]]
 ablation_models = ablations(samples, models["joint"], config)
 ablation_table = pd.DataFrame({name: {"training samples": len(m.history["train_ids"]),
-                                      "validation NMAE (%)": m.nmae(val_set, yardstick) if val_set else np.nan,
+                                      **{f"validation NMAE, {label} (%)": m.nmae(val_set, yardstick, masks[d])
+                                         if val_set else np.nan for d, label in DEFS},
                                       "trainable parameters": m.trainable_parameters}
                                for name, m in ablation_models.items()}).T
-ablation_table.style.format(precision=2)
+at_mean = {label: 100 * np.mean([np.abs(yardstick.mean - yardstick.encode(s.blocks))[:, masks[d]].mean()
+                                 for s in val_set]) if val_set else np.nan for d, label in DEFS}
+ablation_table.loc["training mean (no network)"] = {"training samples": len(models["joint"].history["train_ids"]),
+                                                     "trainable parameters": 0,
+                                                     **{f"validation NMAE, {lb} (%)": v for lb, v in at_mean.items()}}
+ablation_table.style.format(precision=2).format("{:,.0f}", subset=["training samples", "trainable parameters"])
+
+# %%
+ablation_nmae = {d: ablation_table.loc[list(ABLATIONS), f"validation NMAE, {label} (%)"].astype(float).to_dict()
+                 for d, label in DEFS}
+aug, ks, floor = (ablation_nmae["varying"][ABLATIONS[0]], ablation_nmae["varying"][ABLATIONS[2]], at_mean[VARYING])
+ch.glue_all({"nmae-aug-varying": aug, "nmae-ks-varying": ks, "nmae-mean-varying": floor,
+             "aug-vs-mean": "below" if aug < floor else "not below", "ks-vs-aug": "below" if ks < aug else "not below"})
 
 # %% [markdown]
+# Over the varying columns, the augmented per-joint model's validation NMAE is
+# {glue:text}`nmae-aug-varying:.1f` %, {glue:text}`aug-vs-mean` the
+# {glue:text}`nmae-mean-varying:.1f` % of predicting the training mean. The $[\bar K, s]$-only
+# model learns 6 of the {glue:text}`varying-columns:d` varying columns and sets the other
+# {glue:text}`varying-consequents:d`, the rule consequents, to their training mean, exactly as the
+# last row does. Its varying-column NMAE ({glue:text}`nmae-ks-varying:.1f` %, {glue:text}`ks-vs-aug`
+# the augmented model's) is therefore mostly the spread of the labels' rule-table amplitudes about
+# their mean: it measures how far the consequents stray from the mean, not what a network learned
+# about them. The training mean predicts every constant column exactly, so its NMAE over all 330
+# columns is its varying-column NMAE times {glue:text}`dilution:.3f`, with nothing learned.
+#
 # ## What each method costs
 #
 # The comparison the paper's App C makes is between paying once and paying every time. The table
@@ -253,14 +304,18 @@ budget.style.format({"simulated steps": "{:,.0f}", "evaluations": "{:,.0f}", "wa
 # The values chapter 09's ledger judges: prediction errors with and without augmentation (C15),
 # per robot type (C16) and for the two reduced targets (C17); the network's size, latency and
 # training time (C18-C20); and the zero-shot tracking error (C21, measured with the platform left
-# out of training, and C40, with it in). Verdicts are left to the ledger.
+# out of training, and C40, with it in). The prediction errors are passed in both definitions, with
+# the number of varying columns; C15-C17 are judged on the varying columns. Verdicts are left to
+# the ledger.
 
 # %%
-ablation_nmae = ablation_table["validation NMAE (%)"].astype(float).to_dict()
-measured = meta_claims(nmae["joint"], ablation_nmae, {h: m.trainable_parameters for h, m in models.items()}, latency,
-                       models["joint"].history["seconds"],
-                       {split: {r: float(mae[(r, f"Meta-LF-PID ({split})")]) for r in robots}
-                        for split in ("platform left out", "random split")})
+measured = meta_claims(nmae={d: nmae[d]["joint"] for d in masks}, ablation_nmae=ablation_nmae,
+                       columns={"varying": k, "total": PER_JOINT},
+                       parameters={h: m.trainable_parameters for h, m in models.items()}, latency_us=latency,
+                       training_seconds=models["joint"].history["seconds"],
+                       zero_shot_mae={split: {r: float(mae[(r, f"Meta-LF-PID ({split})")]) for r in robots}
+                                      for split in ("platform left out", "random split")},
+                       training_samples=len(samples))       # train + validation: both shaped the model
 table_claims = claims_table(measured)
 table_claims.to_csv(ch.dir / "meta_claims.csv")
 table_claims.style.set_properties(**{"text-align": "left"})
@@ -274,20 +329,29 @@ ch.glue_all({"meta-diverged": int((~raw.stable).sum()), "meta-runs": len(raw), "
              "meta-diverged-robots": ", ".join(sorted(set(raw.robot[~raw.stable]))) or "none",
              "checked-diverged": int((~safe.stable).sum()), "backoffs": sum(c < 1 for _, c in checked.values()),
              "predictions": len(checked), "best-epoch": h["best_epoch"] + 1, "epochs-run": h["epochs"],
-             "train-loss-ratio": h["train_loss"][-1] / h["train_loss"][0]})
+             "train-loss-ratio": h["train_loss"][-1] / h["train_loss"][0], "check-seconds": check_seconds,
+             "val-loss-rise": h["val_loss"][-1] / min(h["val_loss"])})
+left, kept_in = lopo_table[(VARYING, "NMAE left out (%)")], lopo_table[(VARYING, "NMAE in training (%)")]
+worse = [r for r in robots if mae[(r, "Meta-LF-PID (platform left out)")] > mae[(r, "DE on the platform")]]
+versus_de = (("less accurate than DE on ", worse), ("at least as accurate as DE on ", [r for r in robots if r not in worse]))
+ch.glue_all({"lopo-higher": int((left > kept_in).sum()), "platforms": len(robots),
+             "zero-shot-vs-de": "; ".join(text + ", ".join(rs) for text, rs in versus_de if rs)})
 for r in robots:
     ch.glue_all({f"mae-{r}-lopo": mae[(r, "Meta-LF-PID (platform left out)")], f"mae-{r}-de": mae[(r, "DE on the platform")],
                  f"lopo-vs-de-{r}": mae[(r, "Meta-LF-PID (platform left out)")] / mae[(r, "DE on the platform")],
-                 f"nmae-{r}-lopo": lopo_table.loc[r, "NMAE on the left-out platform (%)"]})
+                 f"nmae-{r}-lopo": left[r]})
 _ = ch.summary({
     "samples": len(samples),
-    "nmae": {f"{h}/{rb}/{sp}": float(v) for h, d in nmae.items() for (rb, sp), v in d.items()},
+    "columns": {"varying": k, "total": PER_JOINT},
+    "nmae": {d: {f"{h}/{rb}/{sp}": float(v) for h, t in by.items() for (rb, sp), v in t.items()} for d, by in nmae.items()},
     "trainable_parameters": {h: m.trainable_parameters for h, m in models.items()},
     "training_seconds": {h: m.history["seconds"] for h, m in models.items()},
     "latency_us": {h: {r: float(cost.loc[f"latency {r} (us)", h]) for r in robots} for h in models},
-    "lopo_nmae": lopo_table["NMAE on the left-out platform (%)"].to_dict(),
+    "lopo_nmae": {d: lopo_table[(name, "NMAE left out (%)")].to_dict() for d, name in DEFS},
     "baseline_mae_deg": {f"{rb}/{c}": float(v) for (rb, c), v in mae.items()},
-    "ablation_val_nmae": ablation_nmae,
+    "ablation_val_nmae": ablation_nmae["all"],           # the paper's definition, as chapter 08 reads it
+    "ablation_val_nmae_varying": ablation_nmae["varying"],
+    "check_seconds": check_seconds,
     "budget": budget.reset_index().to_dict(orient="records"),
     "measured": measured,
 })
@@ -296,25 +360,32 @@ _ = ch.summary({
 # Left out of training, Franka is tuned zero-shot to an MAE of {glue:text}`mae-franka-lopo:.3f`°
 # (DE on Franka itself: {glue:text}`mae-franka-de:.3f`°), KUKA to {glue:text}`mae-kuka-lopo:.3f`°
 # (DE: {glue:text}`mae-kuka-de:.3f`°) and Laikago to {glue:text}`mae-laikago-lopo:.3f`°
-# (DE: {glue:text}`mae-laikago-de:.3f`°). The parameter error on a left-out platform (NMAE
-# {glue:text}`nmae-franka-lopo:.1f`, {glue:text}`nmae-kuka-lopo:.1f` and
-# {glue:text}`nmae-laikago-lopo:.1f` %) is what the paper's random split hides.
+# (DE: {glue:text}`mae-laikago-de:.3f`°). The parameter error on a left-out platform, over the
+# varying columns, is {glue:text}`nmae-franka-lopo:.1f`, {glue:text}`nmae-kuka-lopo:.1f` and
+# {glue:text}`nmae-laikago-lopo:.1f` %. It is higher than with the platform in training on
+# {glue:text}`lopo-higher:d` of the {glue:text}`platforms:d` platforms, a difference that the
+# paper's random split cannot show.
 #
 # {glue:text}`meta-diverged:d` of the {glue:text}`meta-runs:d` raw zero-shot runs diverged
-# (platforms: {glue:text}`meta-diverged-robots`). The labels sit next to the stability boundary:
-# DE pushes the gains up to the largest that stay stable, because they track best. A regression
-# of such labels lands on either side of the boundary, and a light, heavily damped joint such as
-# KUKA's wrist leaves little margin. The stability check backed off
+# (platforms: {glue:text}`meta-diverged-robots`). A raw prediction can diverge because DE pushes
+# the gains towards the largest that stay stable, which track best, so the labels lie near the
+# stability boundary and a regression of them can land on either side of it; a light, heavily
+# damped joint such as KUKA's wrist leaves little margin. The stability check backed off
 # {glue:text}`backoffs:d` of the {glue:text}`predictions:d` predictions, and
 # {glue:text}`checked-diverged:d` of the {glue:text}`checked-runs:d` checked runs diverged. The
-# check is an addition to the paper's method. It costs a few seconds of simulation per robot.
+# check is an addition to the paper's method. It took {glue:text}`check-seconds:.1f` s of wall time
+# per prediction here, simulation included.
 #
-# The training curves say why the predictions are imprecise. The validation loss is lowest at
-# epoch {glue:text}`best-epoch:d`. By epoch {glue:text}`epochs-run:d` the training loss has fallen to
-# {glue:text}`train-loss-ratio:.1e` of its start while the validation loss rises. The labels of
-# near-identical variants differ more than their features explain: DE at this budget lands on
-# different points of flat optima, and the network can only learn their mean.
+# The training curves show how much of the labels the network can learn. The validation loss is
+# lowest at epoch {glue:text}`best-epoch:d`. By epoch {glue:text}`epochs-run:d` the training loss
+# has fallen to {glue:text}`train-loss-ratio:.1e` of its start, and the validation loss ends at
+# {glue:text}`val-loss-rise:.2f` times its minimum. Where the validation loss rises while the
+# training loss falls, the network is fitting differences between the labels of near-identical
+# variants that their features do not explain: DE at this budget can land on different points of
+# flat optima, and from such labels a network can learn no more than their mean.
 #
 # The paper reports a zero-shot MAE of 7.51° on Franka and 5.91° on Laikago (C21). Here, with
 # Franka left out of training, its zero-shot MAE is {glue:text}`lopo-vs-de-franka:.1f` times
-# DE's on the platform itself. Zero-shot prediction is cheaper than DE, not as good as it.
+# DE's on the platform itself. Zero-shot prediction replaces the search on a new platform by one
+# inference and the stability check; with the platform left out of training it is
+# {glue:text}`zero-shot-vs-de`.

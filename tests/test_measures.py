@@ -26,7 +26,8 @@ def test_dataset_claims_count_round_and_compare_pre_with_post():
     kept = [r for r in filtered if r["kept"]]
     ks = {f: {"D": 0.12345, "p": 0.98765} for f in ("mass", "inertia", "friction")}
     m = measures.dataset_claims(filtered, kept, ks, {"retention": 0.94321}, {"mean": 1.23456, "std": 0.5},
-                                {"generated": 4, "passed_all_checks": 4, "natural_frequency_ratio": [0.97654, 1.03211]},
+                                {"generated": 4, "passed_paper_checks": 4, "passed_all_checks": 3,
+                                 "natural_frequency_ratio": [0.97654, 1.03211]},
                                 {"seconds_per_variant": 12.345, "evals_per_variant": 99.6, "sim_steps_per_variant": 1999.5,
                                  "seconds_at_128_evals": 15.678})
     assert m["C01"] == 4 and m["C02"] == {"kept": 3, "budget": {"variants generated": 4}}
@@ -43,7 +44,8 @@ def test_dataset_claims_count_round_and_compare_pre_with_post():
     assert m["C13"] == {"seconds": 12.3, "evals": 100, "sim_steps": 2000, "seconds_at_128_evals": 15.7}
     assert m["C14"] is True
     m2 = measures.dataset_claims(filtered, kept, ks, {"retention": 1.0}, {},
-                                 {"generated": 4, "passed_all_checks": 3, "natural_frequency_ratio": [1, 1]},
+                                 {"generated": 4, "passed_paper_checks": 3, "passed_all_checks": 4,
+                                  "natural_frequency_ratio": [1, 1]},
                                  {"seconds_per_variant": 1, "evals_per_variant": 1, "sim_steps_per_variant": 1,
                                   "seconds_at_128_evals": 1})
     assert m2["C14"] is False

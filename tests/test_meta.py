@@ -6,8 +6,8 @@ import torch
 
 from lfpid.controller import Controller, Theta, manual_fuzzy_theta, softplus
 from lfpid.errors import LfpidError
-from lfpid.dataset import Sample, from_blocks, joint_descriptors, to_blocks
-from lfpid.meta import MetaModel, MetaNet, TrainConfig, train, weighted_mse
+from lfpid.dataset import PER_JOINT, Sample, from_blocks, joint_descriptors, to_blocks, varying_columns
+from lfpid.meta import MetaModel, MetaNet, Normaliser, TrainConfig, nmae_by_robot, train, weighted_mse
 from lfpid.stability import BACKOFF, checked_prediction
 from lfpid.simulation import random_reference, rollout
 
@@ -143,6 +143,60 @@ def test_ablation_variants_train_and_predict(robots):
     assert low.trainable_parameters < full.trainable_parameters
     with pytest.raises(ValueError):
         MetaNet("dof", (9,), rank=2)
+
+
+class _Fixed(MetaModel):
+    """A model whose prediction for sample i (features all i) is `history["pred"][i]`, unnormalised."""
+
+    def predict_blocks(self, features, joints):
+        return self.history["pred"][int(features[0])]
+
+
+def _fixed(labels, preds):
+    """Samples with blocks `labels` and a `_Fixed` model predicting `preds`, in an identity normalisation."""
+    samples = [Sample(f"r-{i}", "r", np.full(10, i), np.zeros((len(b), 7)), b, 0.1) for i, b in enumerate(labels)]
+    norm = Normaliser(np.zeros(10), np.ones(10), np.zeros(7), np.ones(7), np.zeros(PER_JOINT), np.ones(PER_JOINT),
+                      np.zeros(PER_JOINT))
+    return samples, _Fixed(MetaNet(), norm, TrainConfig(), {"pred": preds})
+
+
+def test_nmae_over_varying_columns_and_its_dilution_over_all_330():
+    base = np.random.default_rng(0).uniform(0, 1, PER_JOINT)
+    cols = [0, 5, 100]
+    labels = [np.tile(base, (n, 1)) for n in (1, 2)]
+    labels[0][0, cols] = [0.1, 0.2, 0.3]           # the three columns vary, the other 327 do not
+    labels[1][1, cols] = [0.9, 0.8, 0.7]
+    errors = [np.array([[0.1, -0.2, 0.3]]), np.array([[0.4, 0.0, 0.2], [0.0, 0.0, -0.6]])]
+    preds = [b.copy() for b in labels]
+    for p_, e in zip(preds, errors):
+        p_[:, cols] += e                               # constant columns predicted exactly
+    samples, model = _fixed(labels, preds)
+    mask = varying_columns(samples)
+    assert np.flatnonzero(mask).tolist() == cols
+    # by hand: sample 0 |0.1| + |-0.2| + |0.3| over 3 values, sample 1 (0.4 + 0.2 + 0.6) over 6, then their mean
+    by_hand = 100 * (0.6 / 3 + 1.2 / 6) / 2
+    assert model.nmae(samples, columns=mask) == pytest.approx(by_hand, rel=1e-12)
+    assert model.nmae(samples) == pytest.approx(by_hand * 3 / PER_JOINT, rel=1e-12)
+    assert model.nmae(samples, columns=np.ones(PER_JOINT, bool)) == model.nmae(samples)
+    with pytest.raises(ValueError):
+        model.nmae(samples, columns=np.zeros(PER_JOINT, bool))
+    with pytest.raises(ValueError):
+        model.nmae(samples, columns=mask[:6])
+
+
+def test_constant_columns_normalise_to_one_half_and_nmae_by_robot_passes_the_mask(trained, robots):
+    samples = _samples(robots)
+    train_set = [s for s in samples if s.id in set(trained.history["train_ids"])]
+    mask = varying_columns(train_set)
+    assert 0 < mask.sum() < PER_JOINT
+    encoded = np.concatenate([trained.norm.encode(s.blocks) for s in train_set])
+    np.testing.assert_allclose(encoded[:, ~mask], 0.5, atol=1e-9)
+    by_robot, paper = nmae_by_robot(trained, samples, mask), nmae_by_robot(trained, samples)
+    for r in ("franka", "kuka"):
+        mine = [s for s in train_set if s.base == r]
+        assert by_robot[(r, "train")] == trained.nmae(mine, columns=mask)
+        assert paper[(r, "train")] == trained.nmae(mine)
+    assert trained.history["train_nmae"] == trained.nmae(train_set)      # the history keeps the paper's definition
 
 
 def test_checked_prediction_keeps_a_stable_theta_and_backs_off_an_unstable_one(robots):

@@ -85,3 +85,12 @@ def test_end_effector_and_payload_link_by_name_then_by_chain(robots):
     assert end_effector(["leg1", "leg2"], [-1, -1]) == (0, -1)
     assert end_effector(["upper", "knee", "foot"], [-1, 0, 1]) == (2, 2)                # "knee" holds no hand key
     assert end_effector([], []) == (-1, -1)
+
+
+def test_an_infinite_joint_limit_is_read_as_unlimited(tmp_path):
+    from test_baselines import ONE_JOINT
+    path = tmp_path / "inf.urdf"
+    urdf = ONE_JOINT.format(j=0.1).replace('lower="-3" upper="3" effort="1000000"', 'lower="-3" upper="inf" effort="0"')
+    path.write_text(urdf)
+    robot = load_robot(str(path))
+    assert robot.n_dof == 1 and math.isinf(robot.joints[0].upper) and robot.effort[0] >= 1.0

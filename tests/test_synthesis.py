@@ -6,7 +6,25 @@ import pytest
 from lfpid import bullet
 from lfpid.errors import LfpidError
 from lfpid.robots import load_robot
-from lfpid.synthesis import (Factors, energy_drift_check, read_variants, synthesize, write_variant)
+from lfpid.simulation import random_reference
+from lfpid.synthesis import (CHECKS, Factors, check_failures, energy_drift_check, fastest_reference_speed,
+                             read_variants, synthesize, velocity_limit_check, velocity_limit_summary, write_variant)
+
+ONE_JOINT = """<?xml version="1.0"?>
+<robot name="one_joint">
+  <link name="base">
+    <inertial><mass value="1.0"/><inertia ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.01"/></inertial>
+  </link>
+  <link name="arm">
+    <inertial><origin xyz="0.1 0 0"/><mass value="1.0"/>
+      <inertia ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.01"/></inertial>
+  </link>
+  <joint name="spin" type="revolute">
+    <parent link="base"/><child link="arm"/><axis xyz="0 0 1"/>
+    <limit {limit}/>
+  </joint>
+</robot>
+"""
 
 
 def _mass_matrix(robot, q):
@@ -36,7 +54,10 @@ def test_random_variants_record_the_factors_applied(tmp_path, robots):
         v = load_robot(str(tmp_path / e["urdf"]))
         assert all(j.friction == pytest.approx(f["friction"]) and j.damping_urdf == pytest.approx(f["damping"])
                    for j in v.joints)
-        assert all(c["passed"] for c in e["checks"].values())
+        assert set(e["checks"]) == set(CHECKS)
+        # Franka's shoulder (2.175 rad/s) is slower than the fastest reference: the one check it fails
+        assert all(e["checks"][c]["passed"] for c in CHECKS if c != "velocity_limits")
+        assert not e["checks"]["velocity_limits"]["passed"]
 
 
 def test_same_seed_same_variants_whatever_the_count(tmp_path):
@@ -92,3 +113,68 @@ def test_corrupt_or_missing_variant_files_are_refused(tmp_path):
         read_variants(tmp_path)
     with pytest.raises(LfpidError, match=r"no variants\.json"):
         read_variants(tmp_path / "nowhere")
+
+
+@pytest.mark.parametrize("name", ["franka", "kuka", "laikago"])
+def test_fastest_reference_speed_bounds_every_reference_and_is_nearly_reached(robots, name):
+    r = robots[name]
+    bound = fastest_reference_speed(r)
+    rng = np.random.default_rng(0)
+    refs = [random_reference(r, rng) for _ in range(2000)]
+    peaks = np.array([ref.amplitude * 2 * np.pi * ref.frequency for ref in refs])   # max |qd| of a sinusoid
+    assert np.all(peaks <= bound) and np.all(peaks.max(0) > 0.9 * bound)
+
+
+def _one_joint(tmp_path, limit):
+    path = tmp_path / "one.urdf"
+    path.write_text(ONE_JOINT.format(limit=limit))
+    return load_robot(str(path))
+
+
+@pytest.mark.parametrize("limit, passed, value", [
+    ('lower="-3" upper="3" effort="10" velocity="100"', True, 100 / (0.8 * np.pi)),
+    ('lower="-3" upper="3" effort="10" velocity="0"', True, None),       # no velocity limit given
+    ('lower="-3" upper="3" effort="10" velocity="1"', False, 1 / (0.8 * np.pi)),
+    ('lower="-0.1" upper="0.1" effort="10" velocity="1"', True, 1 / (0.09 * np.pi)),  # amplitude scaled in
+])
+def test_velocity_limit_check_holds_the_fastest_reference_to_the_urdf_limit(tmp_path, limit, passed, value):
+    c = velocity_limit_check(_one_joint(tmp_path, limit))
+    assert c["passed"] is passed and c["malformed"] == []
+    assert c["value"] == (None if value is None else pytest.approx(value))
+    assert c["joint"] == (None if value is None else "spin")
+
+
+@pytest.mark.parametrize("limit", [
+    'lower="3" upper="-3" effort="10" velocity="100"',     # inverted: PyBullet reads it as no limit
+    'lower="-3" effort="10" velocity="100"',               # half given
+    'lower="3" upper="3" effort="10" velocity="100"',      # empty range
+    'lower="-3" upper="3" effort="10" velocity="inf"',
+    'lower="-3" upper="3" effort="10" velocity="-1"',
+])
+def test_malformed_urdf_limits_fail_the_check(tmp_path, limit):
+    c = velocity_limit_check(_one_joint(tmp_path, limit))
+    assert not c["passed"] and c["malformed"] == ["spin"]
+
+
+def test_velocity_limits_of_the_base_platforms(robots):
+    # the fastest reference, 0.8 rad at 0.5 Hz, asks 2.51 rad/s of a joint
+    franka = velocity_limit_check(robots["franka"])
+    assert not franka["passed"] and franka["velocity_limit"] == pytest.approx(2.175)
+    assert franka["peak_speed"] == pytest.approx(0.8 * np.pi)
+    assert velocity_limit_check(robots["kuka"])["passed"] and velocity_limit_check(robots["laikago"])["passed"]
+
+
+def _entry(passed, value, joint="j"):
+    return {"checks": {"velocity_limits": {"passed": passed, "value": value, "joint": joint,
+                                           "velocity_limit": 2.0, "peak_speed": 2.0 / value if value else None}}}
+
+
+def test_velocity_limit_summary_and_failures_name_the_worst_variant():
+    variants = {"a": [_entry(True, 3.0), _entry(False, 0.5, "shoulder"), _entry(True, 1.5)],
+                "b": [_entry(True, None, None)]}
+    summary = velocity_limit_summary(variants)
+    assert summary["a"] == {"passed": 2, "variants": 3, "joint": "shoulder", "velocity_limit": 2.0,
+                            "peak_speed": 4.0, "value": 0.5}
+    assert summary["b"]["passed"] == 1 and summary["b"]["value"] is None
+    assert check_failures(variants, "velocity_limits") == "a (1 of 3)"
+    assert check_failures({"b": variants["b"]}, "velocity_limits") == "none"
