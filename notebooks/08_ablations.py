@@ -49,7 +49,7 @@ rl = read_json(ch.upstream("06_ppo_adaptation") / "summary.json")
 # %%
 platform = rl["ablation_platform"]
 scratch = {row["controller"]: row["MAE"] for row in rl["scratch"]}
-nmae = meta["ablation_val_nmae"]
+nmae = meta["ablation_val_nmae_varying"]            # over the label columns that vary, as C15-C17 are judged
 components = pd.DataFrame(component_analysis(rl["tables"][platform], scratch["PPO from scratch"], nmae, platform))
 components.set_index("configuration").style.format({"measured": "{:.3f}"})
 
@@ -60,19 +60,23 @@ components.set_index("configuration").style.format({"measured": "{:.3f}"})
 # else, the meta-network's prediction error, because a network trained on the three base robots
 # alone has nothing else to be scored on. The paper's claim that PPO from scratch fails to
 # converge (C30) is judged in the ledger from the same test MAE: "converges" means that PPO from
-# the manual fuzzy-PID ends no worse than Meta-LF-PID+RL.
+# the manual fuzzy-PID ends stable and within 10 % of Meta-LF-PID+RL's test MAE, and the verdict
+# says at which PPO budget it was judged.
 #
 # ## What the meta-network predicts (App E.3)
 
 # %%
-ch.glue_all({"paper-ks": paper("C17")["K_s_only"], "paper-lowrank": paper("C17")["low_rank"]})
-pd.DataFrame({"validation NMAE (%)": nmae}).style.format(precision=2)
+ch.glue_all({"paper-ks": paper("C17")["K_s_only"], "paper-lowrank": paper("C17")["low_rank"],
+             "varying-cols": meta["columns"]["varying"]})
+pd.DataFrame({"varying columns": nmae, "paper's definition (all 330)": meta["ablation_val_nmae"]}).style.format(precision=2)
 
 # %% [markdown]
 # The paper reports {glue:text}`paper-ks:.1f` % for $[\bar K, s]$ only and
-# {glue:text}`paper-lowrank:.1f` % for low-rank consequents. The
-# NMAE compares different targets here: the $[\bar K, s]$-only model is scored on all 330 values
-# per joint, with the consequents it does not learn set to the training mean.
+# {glue:text}`paper-lowrank:.1f` % for low-rank consequents. The validation NMAE is shown over
+# the {glue:text}`varying-cols:d` label columns that vary (the one the ledger judges) and by the
+# paper's definition over all 330 (see {doc}`05_meta_training`). The $[\bar K, s]$-only model
+# learns only the gains and scales; the consequents it does not learn are set to the training
+# mean, and are scored like every other column.
 #
 # ## Which parameters PPO adapts (Table D.1)
 #
