@@ -55,6 +55,8 @@ def claims_table(measured: dict, ledger_rows: list[dict] | None = None):
 #: The tolerance for errors in degrees and times (relative), and for improvements (percentage points).
 REL, PP = 0.25, 5.0
 PPO_STEPS = ("PPO steps", 1_000_000)
+#: Reading of C37: "below 5 deg per joint RL gains little" taken as an improvement under 5 %.
+C37_MAE_DEG, C37_GAIN_PCT = 5.0, 5.0
 
 
 def _before(paper, measured):
@@ -175,7 +177,6 @@ def _rank(paper, m):
 
 
 def _gains_little(paper, m):
-    from .measures import C37_GAIN_PCT, C37_MAE_DEG
     low = {p: v for p, v in m.items() if isinstance(v, dict) and v.get("mean_per_joint_mae", math.inf) < C37_MAE_DEG}
     if not low:
         return None, f"no platform below {C37_MAE_DEG:g} deg per joint"

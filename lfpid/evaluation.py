@@ -2,7 +2,9 @@
 
 An episode runs on `lfpid/Adapt-v0` (`lfpid.adapt_env`), so a fixed theta and an adapted one meet
 the same reference, disturbance and closed loop. The summaries are the figures of Tables 2-4
-(Sec 3.4 metrics, in degrees over the revolute joints) with the diverged episodes counted.
+(Sec 3.4 metrics, in degrees over the revolute joints) with the diverged episodes counted: a
+comparison's means are over the episodes stable on both sides, so that a failure neither leaves a
+mean nor moves the other side's.
 """
 from __future__ import annotations
 
@@ -90,12 +92,39 @@ def evaluate(robot: str | Robot, theta: Theta, seeds: list[int], episode_steps: 
         env.close()
 
 
-def summary_row(episodes: list[Episode]) -> dict:
+def paired_mask(episodes: list[Episode], paired_with: list[list[Episode]] = ()) -> np.ndarray:
+    """Which of `episodes` enter the means (bool, (len(episodes),)): the stable ones that are stable
+    in every list of `paired_with` too, episode k against episode k (the same reference seed).
+
+    Raises
+    ------
+    ValueError
+        If a list of `paired_with` does not hold the same seeds in the same order.
+    """
+    for other in paired_with:
+        if [e.seed for e in other] != [e.seed for e in episodes]:
+            raise ValueError("paired episode lists must hold the same seeds in the same order")
+    return np.array([all(e.metrics.stable for e in group) for group in zip(episodes, *paired_with)], bool)
+
+
+def summary_row(episodes: list[Episode], paired_with: list[list[Episode]] = ()) -> dict:
     """Tables 2-3's figures over episodes: MAE, RMSE, Max, Std (deg, revolute joints), each the mean
-    over the stable episodes, and how many of them diverged."""
-    ok = [e.metrics for e in episodes if e.metrics.stable]
+    over the episodes that `paired_mask` keeps (the stable ones, or those stable on every side of a
+    comparison), with the failures beside them.
+
+    Returns
+    -------
+    dict
+        The four figures (NaN when no episode is kept), "diverged" (episodes of `episodes` that
+        diverged), "divergence rate" (their share), "episodes" and "paired episodes" (the episodes
+        the figures are means over).
+    """
+    keep = paired_mask(episodes, paired_with)
+    ok = [e.metrics for e, k in zip(episodes, keep) if k]
+    diverged = sum(not e.metrics.stable for e in episodes)
     row = {k: float(np.mean([getattr(m, f"{k.lower()}_deg") for m in ok])) if ok else math.nan for k in FIGURES}
-    return {**row, "diverged": len(episodes) - len(ok)}
+    return {**row, "diverged": diverged, "divergence rate": diverged / len(episodes) if episodes else math.nan,
+            "episodes": len(episodes), "paired episodes": len(ok)}
 
 
 def improvement(before: float, after: float) -> float:
@@ -104,25 +133,37 @@ def improvement(before: float, after: float) -> float:
 
 
 def comparison(before: list[Episode], after: list[Episode]) -> dict[str, dict]:
-    """Table 2/3 of one platform: {"Meta-LF-PID": row, "Meta-LF-PID+RL": row, "improvement (%)": row}."""
-    b, a = summary_row(before), summary_row(after)
+    """Table 2/3 of one platform: {"Meta-LF-PID": row, "Meta-LF-PID+RL": row, "improvement (%)": row}.
+
+    Both rows are `summary_row`s over the same episodes, those stable before and after, so that a
+    failure of one side cannot move the other's mean; each row counts its own diverged episodes.
+    The improvement row is that of the paired means and repeats the number of paired episodes.
+    """
+    b, a = summary_row(before, [after]), summary_row(after, [before])
     return {"Meta-LF-PID": b, "Meta-LF-PID+RL": a,
-            "improvement (%)": {**{k: improvement(b[k], a[k]) for k in FIGURES}, "diverged": math.nan}}
+            "improvement (%)": {**{k: improvement(b[k], a[k]) for k in FIGURES}, "diverged": math.nan,
+                                "divergence rate": math.nan, "episodes": b["episodes"],
+                                "paired episodes": b["paired episodes"]}}
 
 
-def per_joint_mae(episodes: list[Episode]) -> np.ndarray:
-    """Per-joint MAE (n,) over the stable episodes, in each joint's unit (deg, or mm if prismatic)."""
-    ok = [e.metrics for e in episodes if e.metrics.stable]
+def per_joint_mae(episodes: list[Episode], paired_with: list[list[Episode]] = ()) -> np.ndarray:
+    """Per-joint MAE (n,) over the episodes `paired_mask` keeps, in each joint's unit (deg, or mm if
+    prismatic); NaN when it keeps none."""
+    keep = paired_mask(episodes, paired_with)
+    ok = [e.metrics for e, k in zip(episodes, keep) if k]
     if not ok:
         return np.full(len(episodes[0].metrics.per_joint), math.nan)
     return np.mean([[pj["mae"] for pj in m.per_joint] for m in ok], axis=0)
 
 
 def per_joint_rows(robot: Robot, before: list[Episode], after: list[Episode]) -> list[dict]:
-    """Table 4 for one platform: per joint, its unit and the MAE before and after RL."""
-    mb, ma = per_joint_mae(before), per_joint_mae(after)
+    """Table 4 for one platform: per joint, its unit and the MAE before and after RL over the
+    episodes stable on both sides, and how many those are."""
+    mb, ma = per_joint_mae(before, [after]), per_joint_mae(after, [before])
+    paired = int(paired_mask(before, [after]).sum())
     return [{"platform": robot.name, "joint": j + 1, "name": joint.name, "unit": "deg" if joint.revolute else "mm",
-             "Meta-LF-PID": mb[j], "Meta-LF-PID+RL": ma[j], "improvement (%)": improvement(mb[j], ma[j])}
+             "Meta-LF-PID": mb[j], "Meta-LF-PID+RL": ma[j], "improvement (%)": improvement(mb[j], ma[j]),
+             "paired episodes": paired}
             for j, joint in enumerate(robot.joints)]
 
 
@@ -131,6 +172,8 @@ def mean_terms(episodes: list[Episode]) -> np.ndarray:
     return np.mean([e.terms for e in episodes], axis=0)
 
 
-def revolute_errors_deg(episodes: list[Episode], robot: Robot) -> np.ndarray:
-    """The revolute joints' error traces of the stable episodes, degrees (episodes, T, n_revolute)."""
-    return np.degrees(np.stack([e.errors[:, robot.revolute] for e in episodes if e.metrics.stable]))
+def revolute_errors_deg(episodes: list[Episode], robot: Robot, paired_with: list[list[Episode]] = ()) -> np.ndarray:
+    """The revolute joints' error traces of the episodes `paired_mask` keeps, degrees
+    (episodes, T, n_revolute)."""
+    keep = paired_mask(episodes, paired_with)
+    return np.degrees(np.stack([e.errors[:, robot.revolute] for e, k in zip(episodes, keep) if k]))

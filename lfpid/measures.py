@@ -16,8 +16,6 @@ from .statistics import factor_moments
 
 #: The paper's two adaptation platforms and which of Tables 2 / 3 each one's claim is.
 TABLE_CLAIMS = {"franka": "C22", "laikago": "C23"}
-#: Reading of C37: "below 5 deg per joint RL gains little" taken as an improvement under 5 %.
-C37_MAE_DEG, C37_GAIN_PCT = 5.0, 5.0
 
 
 def _r(x: float, digits: int) -> float:

@@ -127,75 +127,195 @@ def _indexed_cell(index: int, **task) -> tuple[int, dict]:
 
 
 # ---- the sweep's tables -----------------------------------------------------------------------
+# Failures are counted, never dropped unseen: every mean below says how many episodes it is over and
+# beside it how many diverged. The two controllers RL is judged by, `PAIR`, are averaged over the
+# same episodes, those where both ran stable, so that a divergence of one cannot move the other's
+# mean. A seed with no such episode has no per-seed figure (NaN) and is counted as failed.
+
+#: The controllers the paired tables compare: (before, after).
+PAIR = ("Meta-LF-PID", "Meta-LF-PID+RL")
+#: What pairs two controllers' episodes: the same reference and disturbance.
+EPISODE_KEY = ["robot", "scenario", "seed", "episode"]
+ROWS = ["robot", "scenario", "controller"]
+
+
 def episode_frame(records: list[dict]):
-    """One row per (cell, controller, episode): robot, scenario, seed, controller and the
-    `EPISODE_FIGURES`. A pandas DataFrame."""
+    """One row per (cell, controller, episode): robot, scenario, seed, episode (its index in the
+    cell), controller and the `EPISODE_FIGURES`. A pandas DataFrame."""
     import pandas as pd
-    return pd.DataFrame([{"robot": rec["robot"], "scenario": rec["scenario"], "seed": rec["seed"], "controller": name,
-                          **{k: ep[k] for k in EPISODE_FIGURES}}
-                         for rec in records for name, eps in rec["episodes"].items() for ep in eps])
+    return pd.DataFrame([{"robot": rec["robot"], "scenario": rec["scenario"], "seed": rec["seed"], "episode": k,
+                          "controller": name, **{f: ep[f] for f in EPISODE_FIGURES}}
+                         for rec in records for name, eps in rec["episodes"].items() for k, ep in enumerate(eps)])
 
 
-def per_seed_mae(episodes):
-    """Each seed's mean MAE (deg) over its stable episodes: rows (robot, scenario, controller),
-    columns seeds."""
-    stable = episodes[episodes.stable]
-    return stable.groupby(["robot", "scenario", "controller", "seed"])["mae_deg"].mean().unstack("seed")
-
-
-def across_seeds(episodes, per_seed, rng: np.random.Generator, order: list[tuple]):
-    """Per (robot, scenario, controller) in `order`: the mean over seeds of the per-seed MAE, its
-    standard deviation across seeds, a 95 % bootstrap interval of the mean, and the unstable
-    episodes."""
+def in_mean(episodes, pair: tuple[str, str] = PAIR):
+    """Which rows of `episode_frame` enter the means (a bool Series on its index): for a controller
+    of `pair`, on a robot that ran both, the episodes where both ran stable (same `EPISODE_KEY`);
+    for any other controller, its stable episodes."""
     import pandas as pd
+    stable = episodes.stable.astype(bool)
+    has_pair = episodes.groupby("robot").controller.agg(lambda c: set(pair) <= set(c))
+    paired_rows = (episodes.controller.isin(pair) & episodes.robot.map(has_pair)).to_numpy()
+    if not paired_rows.any():
+        return stable
+    by_key = episodes.assign(stable=stable).set_index([*EPISODE_KEY, "controller"]).stable.unstack("controller")
+    both = by_key[list(pair)].eq(True).all(axis=1)          # an episode one side lacks is not paired
+    joint = both.reindex(pd.MultiIndex.from_frame(episodes[EPISODE_KEY])).to_numpy()
+    return pd.Series(np.where(paired_rows, joint, stable), index=episodes.index, dtype=bool)
 
-    from .statistics import bootstrap_ci
-    ci = [bootstrap_ci(v, rng) for v in per_seed.to_numpy()]
-    out = pd.DataFrame({"mean MAE (deg)": per_seed.mean(axis=1), "std across seeds": per_seed.std(axis=1),
-                        "CI 2.5 %": [c[0] for c in ci], "CI 97.5 %": [c[1] for c in ci]})
-    out["unstable episodes"] = (~episodes.set_index(["robot", "scenario", "controller"]).stable).groupby(level=[0, 1, 2]).sum()
-    return out.reindex(pd.MultiIndex.from_tuples(order))
 
-
-def paired_by_scenario(per_seed, platforms: list[str], scenarios: tuple[str, ...], before: str = "Meta-LF-PID",
-                       after: str = "Meta-LF-PID+RL"):
-    """`statistics.paired_comparison` of `after` against `before` per (robot, scenario), paired by seed."""
+def episode_counts(episodes, pair: tuple[str, str] = PAIR, by: list[str] = ROWS):
+    """Per group of `by`: "episodes", the "unstable episodes", their share ("divergence rate") and
+    the "paired episodes" that enter the means (`in_mean`). A DataFrame indexed by `by`."""
     import pandas as pd
-
-    from .statistics import paired_comparison
-    out = pd.DataFrame({(r, sc): paired_comparison(per_seed.loc[(r, sc, before)], per_seed.loc[(r, sc, after)])
-                        for r in platforms for sc in scenarios}).T
-    out.index.names = ["robot", "scenario"]
+    f = episodes.assign(unstable=~episodes.stable.astype(bool), kept=in_mean(episodes, pair))
+    g = f.groupby(list(by))
+    out = pd.DataFrame({"episodes": g.size(), "unstable episodes": g.unstable.sum(), "paired episodes": g.kept.sum()})
+    out["divergence rate"] = out["unstable episodes"] / out["episodes"]
     return out
 
 
-def improvement_by_seed(per_seed, robot: str, scenarios: tuple[str, ...], before: str = "Meta-LF-PID",
-                        after: str = "Meta-LF-PID+RL"):
-    """RL's relative improvement (%) per seed (rows) and scenario (columns) on `robot`."""
+def per_seed_mae(episodes, pair: tuple[str, str] = PAIR):
+    """Each seed's mean MAE (deg) over the episodes `in_mean` keeps: rows (robot, scenario,
+    controller), columns seeds; NaN where it keeps none (a failed seed)."""
+    kept = episodes[in_mean(episodes, pair)]
+    means = kept.groupby([*ROWS, "seed"])["mae_deg"].mean().unstack("seed")
+    full = episodes.groupby([*ROWS, "seed"]).size().unstack("seed")      # every row and seed, failed or not
+    return means.reindex(index=full.index, columns=full.columns)
+
+
+def across_seeds(episodes, per_seed, rng: np.random.Generator, order: list[tuple], pair: tuple[str, str] = PAIR):
+    """Per (robot, scenario, controller) in `order`, over the seeds with a figure in `per_seed`
+    (`per_seed_mae` of `episodes` with the same `pair`): the mean MAE (deg), its standard deviation
+    across seeds and 95 % bootstrap interval; the IQM (`statistics.iqm`) and its 95 % bootstrap
+    interval; and the failures beside them: failed seeds, unstable episodes, divergence rate and
+    the paired episodes the figures are over."""
+    import pandas as pd
+
+    from .statistics import bootstrap_ci, iqm, iqm_ci
+    values = per_seed.to_numpy()
+    ci = np.array([bootstrap_ci(v, rng) for v in values]).reshape(-1, 2)
+    qi = np.array([iqm_ci(v, rng) for v in values]).reshape(-1, 2)
+    out = pd.DataFrame({"mean MAE (deg)": per_seed.mean(axis=1), "std across seeds": per_seed.std(axis=1),
+                        "CI 2.5 %": ci[:, 0], "CI 97.5 %": ci[:, 1], "IQM (deg)": [iqm(v) for v in values],
+                        "IQM CI 2.5 %": qi[:, 0], "IQM CI 97.5 %": qi[:, 1],
+                        "failed seeds": per_seed.isna().sum(axis=1)}, index=per_seed.index)
+    counts = episode_counts(episodes, pair)
+    out = out.join(counts[["unstable episodes", "divergence rate", "paired episodes"]])
+    return out.reindex(pd.MultiIndex.from_tuples(order))
+
+
+def _sides(episodes, per_seed, robot: str, scenario: str, before: str, after: str) -> list:
+    """Per-seed MAEs of `before` and `after` for `statistics.paired_effect`: the paired means where
+    the seed has a paired episode; elsewhere NaN for a side that diverged on one of the seed's
+    episodes, and for a side that did not (the other failed them all) its own mean."""
+    cell = episodes[(episodes.robot == robot) & (episodes.scenario == scenario)]
+    out = []
+    for c in (before, after):
+        mine = cell[cell.controller == c]
+        paired = per_seed.loc[(robot, scenario, c)]
+        own = mine[mine.stable.astype(bool)].groupby("seed").mae_deg.mean().reindex(paired.index)
+        failed = (~mine.stable.astype(bool)).groupby(mine.seed).any().reindex(paired.index, fill_value=False)
+        out.append(paired.fillna(own.where(~failed.astype(bool))))
+    return out
+
+
+def paired_by_scenario(per_seed, platforms: list[str], scenarios: tuple[str, ...], before: str = PAIR[0],
+                       after: str = PAIR[1], *, rng: np.random.Generator | None = None, episodes=None):
+    """`statistics.paired_effect` of `after` against `before` per (robot, scenario), paired by seed,
+    with the share of the paired seeds where `after` is lower ("share_helps").
+
+    Given `episodes` (the frame `per_seed` was made from), a seed without a paired episode counts
+    as diverged on the side(s) that diverged there (`_sides`), and each row adds its paired
+    episodes and each side's divergence rate; without, such a seed counts on both sides. `rng`
+    draws the bootstrap intervals (None: none). A DataFrame indexed by (robot, scenario).
+    """
+    import pandas as pd
+
+    from .statistics import paired_effect
+    counts = episode_counts(episodes, (before, after)) if episodes is not None else None
+    rows = {}
+    for r in platforms:
+        for sc in scenarios:
+            b, a = (_sides(episodes, per_seed, r, sc, before, after) if episodes is not None
+                    else (per_seed.loc[(r, sc, before)], per_seed.loc[(r, sc, after)]))
+            row = paired_effect(b, a, rng)
+            ok = b.notna() & a.notna()
+            row["share_helps"] = float(np.mean(a[ok] < b[ok])) if ok.any() else np.nan
+            if counts is not None:
+                row["paired episodes"] = int(counts.loc[(r, sc, before), "paired episodes"])
+                for c in (before, after):
+                    row[f"{c} divergence rate"] = float(counts.loc[(r, sc, c), "divergence rate"])
+            rows[(r, sc)] = row
+    out = pd.DataFrame.from_dict(rows, orient="index")
+    out.index = pd.MultiIndex.from_tuples(out.index, names=["robot", "scenario"])
+    return out
+
+
+def improvement_by_seed(per_seed, robot: str, scenarios: tuple[str, ...], before: str = PAIR[0],
+                        after: str = PAIR[1]):
+    """RL's relative improvement (%) per seed (rows) and scenario (columns) on `robot`, of the paired
+    per-seed means; NaN where the seed failed."""
     import pandas as pd
     return pd.DataFrame({sc: 100 * (per_seed.loc[(robot, sc, before)] - per_seed.loc[(robot, sc, after)])
                          / per_seed.loc[(robot, sc, before)] for sc in scenarios})
 
 
-def table6(per_seed, robot: str, seeds_: list[int], scenarios: tuple[str, ...]):
-    """Table 6 of `robot` over `seeds_`: per scenario and on average, the mean MAE of Meta-LF-PID
-    and Meta-LF-PID+RL and the improvement (%) of the averaged MAEs."""
+def improvement_iqm(imp, rng: np.random.Generator) -> dict:
+    """RL's improvement over every (scenario, seed) of one platform, `improvement_by_seed`'s table:
+    the mean, the IQM and its 95 % stratified bootstrap interval (strata: the scenarios, so each
+    keeps its seeds), and the cells counted out because the seed failed there."""
+    from .statistics import iqm, iqm_ci
+    values = imp.to_numpy()
+    strata = np.broadcast_to(np.arange(values.shape[1]), values.shape)
+    return {"mean (%)": float(np.nanmean(values)) if np.isfinite(values).any() else np.nan,
+            "IQM (%)": iqm(values), "IQM CI": list(iqm_ci(values, rng, strata)),
+            "runs": int(np.isfinite(values).sum()), "failed runs": int((~np.isfinite(values)).sum())}
+
+
+def table6(per_seed, robot: str, seeds_: list[int], scenarios: tuple[str, ...], episodes=None):
+    """Table 6 of `robot` over `seeds_`: per scenario and on average, the mean over seeds of the
+    paired per-seed MAE of each of `PAIR` and the improvement (%) of those means; failed seeds are
+    counted ("failed seeds") and, given `episodes` (`per_seed`'s frame), each side's divergence
+    rate and the paired episodes. The "average" row averages the scenarios' MAEs (NaN when a
+    scenario has none)."""
     import pandas as pd
     t = pd.DataFrame({c: per_seed.xs((robot, c), level=("robot", "controller"))[seeds_].mean(axis=1)
-                      for c in ("Meta-LF-PID", "Meta-LF-PID+RL")}).reindex(list(scenarios))
-    t.loc["average"] = t.mean()
-    t["improvement (%)"] = 100 * (t["Meta-LF-PID"] - t["Meta-LF-PID+RL"]) / t["Meta-LF-PID"]
+                      for c in PAIR}).reindex(list(scenarios))
+    t.loc["average"] = t.mean(skipna=False)
+    t["improvement (%)"] = 100 * (t[PAIR[0]] - t[PAIR[1]]) / t[PAIR[0]]
+    failed = per_seed.xs((robot, PAIR[0]), level=("robot", "controller"))[seeds_].isna().sum(axis=1)
+    t["failed seeds"] = failed.reindex(list(scenarios))
+    t.loc["average", "failed seeds"] = failed.reindex(list(scenarios)).sum()
+    if episodes is not None:
+        mine = episodes[(episodes.robot == robot) & episodes.seed.isin(seeds_) & episodes.scenario.isin(scenarios)]
+        counts = episode_counts(mine, PAIR, ["controller", "scenario"])
+        for c in PAIR:
+            n = counts.loc[c].reindex(list(scenarios))
+            t[f"{c} divergence rate"] = n["divergence rate"]
+            t.loc["average", f"{c} divergence rate"] = n["unstable episodes"].sum() / n["episodes"].sum()
+        paired = counts.loc[PAIR[0]]["paired episodes"].reindex(list(scenarios))
+        t["paired episodes"] = paired
+        t.loc["average", "paired episodes"] = paired.sum()
     return t
 
 
 def ceiling_point(records: list[dict], robot) -> dict:
-    """One point of the ceiling analysis: the CV of `robot`'s per-joint Meta-LF-PID MAE over its
-    revolute joints (stable episodes of `records` of that robot), its mean per-joint MAE (deg) and
-    RL's improvement of that mean (%)."""
+    """One point of the ceiling analysis from `robot`'s cells of `records`, over the episodes where
+    both of `PAIR` ran stable (episode k of a cell against episode k): the CV of the per-joint
+    Meta-LF-PID MAE over the revolute joints, its mean per-joint MAE (deg), RL's improvement of
+    that mean (%), the paired episodes and each side's divergence rate. NaN figures when no
+    episode pairs."""
     from .statistics import coefficient_of_variation
     mine = [rec for rec in records if rec["robot"] == robot.name]
-    pj = {c: np.mean([ep["per_joint_mae"] for rec in mine for ep in rec["episodes"][c] if ep["stable"]], axis=0)
-          for c in ("Meta-LF-PID", "Meta-LF-PID+RL")}
-    b, a = pj["Meta-LF-PID"][robot.revolute], pj["Meta-LF-PID+RL"][robot.revolute]
+    pairs = [(eb["per_joint_mae"], ea["per_joint_mae"]) for rec in mine
+             for eb, ea in zip(rec["episodes"][PAIR[0]], rec["episodes"][PAIR[1]]) if eb["stable"] and ea["stable"]]
+    rates = {f"{c} divergence rate": np.mean([not ep["stable"] for rec in mine for ep in rec["episodes"][c]])
+             for c in PAIR}
+    if not pairs:
+        return {"CV of per-joint MAE": np.nan, "mean per-joint MAE (deg)": np.nan, "RL improvement (%)": np.nan,
+                "paired episodes": 0, **rates}
+    b, a = (np.mean(np.asarray(side, float), axis=0)[robot.revolute] for side in zip(*pairs))
     return {"CV of per-joint MAE": coefficient_of_variation(b), "mean per-joint MAE (deg)": float(b.mean()),
-            "RL improvement (%)": float(100 * (b.mean() - a.mean()) / b.mean())}
+            "RL improvement (%)": float(100 * (b.mean() - a.mean()) / b.mean()), "paired episodes": len(pairs),
+            **{k: float(v) for k, v in rates.items()}}

@@ -1,9 +1,14 @@
 """Statistics: the controllability filter, KS tests and PCA retention of the dataset (Sec 3.3.1,
-App B.3-B.4), and the across-seed statistics of the robustness sweep (Sec 4.4.2, 6.2.3)."""
+App B.3-B.4), and the across-seed statistics of the robustness sweep (Sec 4.4.2, 6.2.3): bootstrap
+intervals, the interquartile mean with rliable's stratified bootstrap, the paired effect of a
+change over seeds that counts the failed ones, and the ceiling rule.
+
+Every resampling draws from a `numpy.random.Generator` the caller passes in, never global state.
+"""
 from __future__ import annotations
 
 import numpy as np
-from scipy.stats import bootstrap, ks_2samp, spearmanr, wilcoxon
+from scipy.stats import bootstrap, ks_2samp, rankdata, spearmanr, trim_mean, wilcoxon
 
 #: Factors compared pre vs post filter by the KS test (App B.3).
 KS_FACTORS = ("mass", "inertia", "friction")
@@ -97,18 +102,84 @@ def bootstrap_ci(values, rng: np.random.Generator, resamples: int = 2000, level:
     return float(res.confidence_interval.low), float(res.confidence_interval.high)
 
 
-def paired_comparison(before, after) -> dict:
-    """Per-seed paired comparison of two controllers' errors (lower is better): the share of seeds
-    where `after` is lower, the mean relative improvement (%) and the Wilcoxon signed-rank p-value."""
+def iqm(values) -> float:
+    """Interquartile mean of `values` (any shape, flattened): the mean of the middle half, a quarter
+    cut from each end (`scipy.stats.trim_mean` at 0.25, as rliable's IQM). Robust to a few outlying
+    seeds where the mean is not, and less noisy than the median. Non-finite values are dropped (the
+    caller counts them); no value gives NaN."""
+    v = np.asarray(values, float).ravel()
+    v = v[np.isfinite(v)]
+    return float(trim_mean(v, 0.25)) if v.size else float("nan")
+
+
+def iqm_ci(values, rng: np.random.Generator, strata=None, resamples: int = 2000,
+           level: float = 0.95) -> tuple[float, float]:
+    """Percentile interval of the IQM by a stratified bootstrap (rliable's): each resample draws,
+    within every stratum, as many runs as it holds, with replacement, so that each stratum (a
+    scenario, a task) keeps its weight.
+
+    Parameters
+    ----------
+    values
+        One figure per run (n,); non-finite ones are dropped with their stratum label.
+    rng
+        The generator every resample is drawn from.
+    strata
+        A label per value (n,), or None: one stratum.
+    resamples, level
+        Bootstrap resamples and the interval's confidence level.
+
+    Returns
+    -------
+    (lo, hi), NaNs with fewer than 2 finite values.
+    """
+    v = np.asarray(values, float).ravel()
+    labels = np.zeros(v.size, int) if strata is None else np.asarray(strata).ravel()
+    ok = np.isfinite(v)
+    v, labels = v[ok], labels[ok]
+    if v.size < 2:
+        return float("nan"), float("nan")
+    groups = [v[labels == s] for s in np.unique(labels)]
+    draws = np.concatenate([g[rng.integers(0, g.size, (resamples, g.size))] for g in groups], axis=1)
+    stats = trim_mean(draws, 0.25, axis=1)
+    tail = 50 * (1 - level)
+    return float(np.percentile(stats, tail)), float(np.percentile(stats, 100 - tail))
+
+
+#: The keys of `paired_effect`.
+EFFECT_KEYS = ("pairs", "diverged_before", "diverged_after", "improvement_pct", "ci", "p_value")
+
+
+def paired_effect(before, after, rng: np.random.Generator | None, level: float = 0.95) -> dict:
+    """The effect of a change on per-seed errors (lower is better), paired by seed.
+
+    Parameters
+    ----------
+    before, after
+        One error per seed (n,), the same seeds in the same order; NaN where that side of the seed
+        failed (diverged).
+    rng
+        The bootstrap's generator; None gives no interval.
+    level
+        Confidence level of the interval.
+
+    Returns
+    -------
+    dict
+        pairs: seeds where both sides are finite; diverged_before / diverged_after: seeds where
+        that side is not; improvement_pct: the mean over the pairs of 100 (b - a) / b; ci: [lo, hi],
+        the percentile bootstrap interval of that mean ([nan, nan] with fewer than 2 pairs);
+        p_value: the Wilcoxon signed-rank test of those improvements against 0 (nan when every
+        improvement is 0 or with fewer than 2 pairs).
+    """
     b, a = np.asarray(before, float), np.asarray(after, float)
     ok = np.isfinite(b) & np.isfinite(a)
-    b, a = b[ok], a[ok]
-    if b.size == 0:
-        return {"seeds": 0, "share_helps": float("nan"), "improvement_pct": float("nan"), "p_value": float("nan")}
-    diff = b - a
-    p = float(wilcoxon(b, a).pvalue) if b.size >= 2 and np.any(diff != 0) else float("nan")
-    return {"seeds": int(b.size), "share_helps": float(np.mean(diff > 0)),
-            "improvement_pct": float(np.mean(100 * diff / b)), "p_value": p}
+    rel = 100 * (b[ok] - a[ok]) / b[ok]
+    ci = bootstrap_ci(rel, rng, level=level) if rng is not None else (float("nan"), float("nan"))
+    p = float(wilcoxon(rel).pvalue) if rel.size >= 2 and np.any(rel != 0) else float("nan")
+    return {"pairs": int(ok.sum()), "diverged_before": int((~np.isfinite(b)).sum()),
+            "diverged_after": int((~np.isfinite(a)).sum()),
+            "improvement_pct": float(rel.mean()) if rel.size else float("nan"), "ci": list(ci), "p_value": p}
 
 
 def coefficient_of_variation(x) -> float:
@@ -129,24 +200,49 @@ CV_HIGH, CV_LOW = 0.4, 0.2
 CV_BANDS = (f"< {CV_LOW}", f"{CV_LOW}-{CV_HIGH}", f"> {CV_HIGH}")
 
 
-def cv_band(cv: float) -> str:
-    """The ceiling rule's band of a CV (`CV_BANDS`): uniform below CV_LOW, heterogeneous above CV_HIGH."""
+def cv_band(cv: float) -> str | None:
+    """The ceiling rule's band of a CV (`CV_BANDS`): uniform below CV_LOW, heterogeneous above CV_HIGH;
+    None for a NaN CV (a point without figures belongs to no band)."""
+    if not np.isfinite(cv):
+        return None
     return CV_BANDS[0] if cv < CV_LOW else CV_BANDS[2] if cv > CV_HIGH else CV_BANDS[1]
 
 
-def ceiling_rule(cv, gain) -> dict:
+def spearman_ci(x, y, rng: np.random.Generator, resamples: int = 2000, level: float = 0.95) -> list[float]:
+    """Percentile bootstrap interval of Spearman's rho between the points (x_i, y_i), resampling the
+    points as pairs. Spearman's rho is Pearson's on the (tie-averaged) ranks; a resample whose x or
+    y is constant has no rho and is left out. Returns [lo, hi]; [nan, nan] with fewer than 4 points."""
+    x, y = np.asarray(x, float), np.asarray(y, float)
+    if x.size < 4:
+        return [float("nan"), float("nan")]
+    idx = rng.integers(0, x.size, (resamples, x.size))
+    rx, ry = rankdata(x[idx], axis=1), rankdata(y[idx], axis=1)
+    rx, ry = rx - rx.mean(1, keepdims=True), ry - ry.mean(1, keepdims=True)
+    denom = np.sqrt((rx ** 2).sum(1) * (ry ** 2).sum(1))
+    with np.errstate(invalid="ignore", divide="ignore"):
+        rho = (rx * ry).sum(1) / denom
+    rho = rho[np.isfinite(rho)]
+    if rho.size == 0:
+        return [float("nan"), float("nan")]
+    tail = 50 * (1 - level)
+    return [float(np.percentile(rho, tail)), float(np.percentile(rho, 100 - tail))]
+
+
+def ceiling_rule(cv, gain, rng: np.random.Generator | None = None) -> dict:
     """The optimisation-ceiling rule of Sec 6.2.3 judged by rank on points (CV of the per-joint
     baseline errors, RL improvement %): the share of high-CV points (> `CV_HIGH`) that gain more
     than the median point, the share of low-CV points (< `CV_LOW`) that gain at most the median,
-    and Spearman's rank correlation. `holds` when both shares are at least one half; None when a
-    band is empty, since the rule cannot be judged whole."""
+    and Spearman's rank correlation with its 95 % bootstrap interval (`spearman_ci`, drawn from
+    `rng`; [nan, nan] without one) over the `points`. A share is None when its band is empty. The
+    verdict is the ledger's (`lfpid.claims`, C36), from the interval: band shares of a few points
+    are descriptive, since one half of them lands above the median by chance."""
     cv, gain = np.asarray(cv, float), np.asarray(gain, float)
     median = float(np.median(gain))
     high, low = gain[cv > CV_HIGH], gain[cv < CV_LOW]
     rho = spearmanr(cv, gain)
     rule = {"high_cv_points": int(high.size), "high_cv_large_share": float(np.mean(high > median)) if high.size else None,
             "low_cv_points": int(low.size), "low_cv_minimal_share": float(np.mean(low <= median)) if low.size else None,
-            "spearman_rho": float(rho.statistic), "spearman_p": float(rho.pvalue)}
-    rule["holds"] = (bool(rule["high_cv_large_share"] >= 0.5 and rule["low_cv_minimal_share"] >= 0.5)
-                     if high.size and low.size else None)
+            "spearman_rho": float(rho.statistic), "spearman_p": float(rho.pvalue),
+            "spearman_ci": spearman_ci(cv, gain, rng) if rng is not None else [float("nan"), float("nan")],
+            "points": int(cv.size)}
     return rule

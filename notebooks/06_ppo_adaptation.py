@@ -38,6 +38,8 @@ from lfpid.adapt_env import SUBSETS, action_dim, initial_theta
 from lfpid.bullet import DT
 from lfpid.chapter import Chapter
 from lfpid.claims import claims_table, paper
+from lfpid.controller import Controller, step_latency_us
+from lfpid.costs import cores
 from lfpid.evaluation import comparison, evaluate, mean_terms, per_joint_rows, revolute_errors_deg, summary_row
 from lfpid.measures import rl_claims
 from lfpid.meta import MetaModel
@@ -134,42 +136,46 @@ ch.glue("fig-ppo-dashboard", plots.ppo_dashboard(logs))
 #
 # Both run on the same held-out test references. Meta-LF-PID keeps the predicted theta. For
 # Meta-LF-PID+RL the selected policy adapts the scales online, deterministically, at every step.
-# MAE, RMSE, Max and Std as in Sec 3.4, in degrees over the revolute joints, mean over the test
-# episodes; improvement in percent of the Meta-LF-PID figure.
+# MAE, RMSE, Max and Std as in Sec 3.4, in degrees over the revolute joints, mean over the paired
+# test episodes, those stable both with and without RL; improvement in percent of the Meta-LF-PID
+# figure. Beside them, each row's diverged episodes and their share of the test episodes.
 
 # %%
 test = seeds.test_seeds(sz.test_episodes)
 before = {r: evaluate(bases[r], init[r], test, config.episode_steps) for r in platforms}
 after = {r: evaluate(bases[r], init[r], test, config.episode_steps, policy=adapted[r].policy) for r in platforms}
 tables = {r: comparison(before[r], after[r]) for r in platforms}
-pd.concat({r: pd.DataFrame(t).T for r, t in tables.items()}, names=["platform"]).style.format(precision=3, na_rep="-")
+COUNTS = {"diverged": "{:.0f}", "divergence rate": "{:.0%}", "episodes": "{:.0f}", "paired episodes": "{:.0f}"}
+(pd.concat({r: pd.DataFrame(t).T for r, t in tables.items()}, names=["platform"])
+ .style.format(precision=3, na_rep="-").format(COUNTS, subset=list(COUNTS), na_rep="-"))
 
 # %% [markdown]
 # Both rows of each platform come from the same episodes' references, so their difference is the
-# effect of the online adaptation alone. The error figures are means over the stable episodes and
-# "diverged" counts the others; an improvement is in percent of the Meta-LF-PID figure, positive
-# when RL lowers the error.
+# effect of the online adaptation alone. A diverged episode is a failure: it is counted in its
+# row's "diverged" and "divergence rate", and it leaves the means of both rows, so that the two
+# means are over the same "paired episodes" and a divergence of one side cannot flatter either.
+# An improvement is in percent of the Meta-LF-PID figure, positive when RL lowers the error.
 #
-# Table 4 of the paper, per joint, for every joint of both platforms. Franka's two finger joints
-# are prismatic and are given in mm.
+# Table 4 of the paper, per joint, for every joint of both platforms, over the same paired
+# episodes. Franka's two finger joints are prismatic and are given in mm.
 
 # %%
 joint_rows = [row for r in platforms for row in per_joint_rows(bases[r], before[r], after[r])]
 per_joint = pd.DataFrame(joint_rows)
 per_joint.to_csv(ch.dir / "per_joint.csv", index=False)
-per_joint.style.format(precision=3).hide(axis="index")
+per_joint.style.format(precision=3).format("{:.0f}", subset=["paired episodes"]).hide(axis="index")
 
 # %%
-ch.glue("fig-rl-tracking", plots.adaptation_panels(revolute_errors_deg(before[r0], bases[r0]),
-                                                   revolute_errors_deg(after[r0], bases[r0]),
+ch.glue("fig-rl-tracking", plots.adaptation_panels(revolute_errors_deg(before[r0], bases[r0], [after[r0]]),
+                                                   revolute_errors_deg(after[r0], bases[r0], [before[r0]]),
                                                    [j.name for j in bases[r0].joints if j.revolute], DT))
 
 # %% [markdown]
 # ```{glue:figure} fig-rl-tracking
 # :name: fig-rl-tracking
 #
-# Meta-LF-PID and Meta-LF-PID+RL on the first platform's test references (revolute joints):
-# (a) error norm over the first test episode, (b) error distribution, (c) per-joint MAE with the
+# Meta-LF-PID and Meta-LF-PID+RL on the first platform's paired test episodes (revolute joints):
+# (a) error norm over the first of them, (b) error distribution, (c) per-joint MAE with the
 # improvement on the right axis, (d) error CDF.
 # ```
 #
@@ -209,18 +215,21 @@ terms.style.format(precision=4).hide(axis="index")
 # runs on the same test references. The paper calls a run diverged when the episode reward is
 # below -200 for more than 20 % of the final 100k of 1M steps. Here the same share is taken over
 # the final 10 % of the steps, with -200 per 2000-step episode read as a mean reward of -0.1 per
-# step. Unstable episodes (the closed loop blew up during training) are counted as well.
+# step. Unstable episodes (the closed loop blew up during training) are counted as well. Each
+# run's test MAE and improvement are over the test episodes stable both for it and for
+# Meta-LF-PID; its test episodes that diverged are in `ablation.csv`.
 
 # %%
-meta_mae = summary_row(before[r0])["MAE"]
 ablation_rows = []
 for kind, *rest in records:
     if kind == "ablation":
         run = train_ppo(**jobs[(kind, *rest)])
-        mae_rl = summary_row(evaluate(bases[r0], init[r0], test, config.episode_steps, subset=rest[0],
-                                      policy=run.policy))["MAE"]
+        test_eps = evaluate(bases[r0], init[r0], test, config.episode_steps, subset=rest[0], policy=run.policy)
+        t = comparison(before[r0], test_eps)           # paired with Meta-LF-PID's test episodes
         ablation_rows.append({"subset": rest[0], "dim": action_dim(bases[r0].n_dof, rest[0]), "seed": rest[1],
-                              "test MAE (deg)": mae_rl, "improvement (%)": 100 * (meta_mae - mae_rl) / meta_mae,
+                              "test MAE (deg)": t["Meta-LF-PID+RL"]["MAE"], "improvement (%)": t["improvement (%)"]["MAE"],
+                              "test divergence rate": t["Meta-LF-PID+RL"]["divergence rate"],
+                              "paired test episodes": t["improvement (%)"]["paired episodes"],
                               **training_divergence(run.out)})
 ablation = pd.DataFrame(ablation_rows)
 ablation.to_csv(ch.dir / "ablation.csv", index=False)
@@ -232,27 +241,31 @@ ablation_table.style.format(precision=3).hide(axis="index")
 #
 # The same PPO on the ablations' platform's scales, started from the manual fuzzy-PID table (the
 # environment's documented default) instead of the meta prediction. The table sets both starting
-# points beside what PPO made of each, on the same test references; Sec 5.4.3's claim is that
-# only the meta-initialised run gets anywhere within the budget (C30, judged in the ledger).
+# points beside what PPO made of each, on the same test references, the figures over the test
+# episodes all four ran stable; Sec 5.4.3's claim is that only the meta-initialised run gets
+# anywhere within the budget (C30, judged in the ledger).
 
 # %%
 scratch = train_ppo(**jobs[("scratch", r0)])
 theta0 = initial_theta(bases[r0])
-scratch_table = pd.DataFrame([
-    {"controller": name, **summary_row(evaluate(bases[r0], th, test, config.episode_steps, policy=pol))}
-    for name, th, pol in (("manual fuzzy-PID (start)", theta0, None), ("PPO from scratch", theta0, scratch.policy),
-                          ("Meta-LF-PID (start)", init[r0], None), ("Meta-LF-PID+RL", init[r0], adapted[r0].policy))])
-scratch_table.style.format(precision=3).hide(axis="index")
+runs4 = {"manual fuzzy-PID (start)": evaluate(bases[r0], theta0, test, config.episode_steps),
+         "PPO from scratch": evaluate(bases[r0], theta0, test, config.episode_steps, policy=scratch.policy),
+         "Meta-LF-PID (start)": before[r0], "Meta-LF-PID+RL": after[r0]}
+scratch_table = pd.DataFrame([{"controller": name, **summary_row(eps, [o for o in runs4.values() if o is not eps])}
+                              for name, eps in runs4.items()])
+scratch_table.style.format(precision=3, na_rep="-").format(COUNTS, subset=list(COUNTS), na_rep="-").hide(axis="index")
 
 # %% [markdown]
 # ## Cost at deployment
 #
 # Meta-LF-PID+RL runs the policy network at every control step; the fixed LF-PID does not. The
-# policy's inference time per step (Table C.1 gives 4 ms):
+# policy's inference time per step (Table C.1 gives 4 ms), and the LF-PID controller's own step,
+# which is all a DE-optimised controller runs (Table C.1 gives 0.1 ms):
 
 # %%
 policy_ms = policy_latency_ms(adapted[r0].policy, bases[r0], init[r0], test[0], config.episode_steps)
-pd.DataFrame([{"policy inference per step (ms)": policy_ms}])
+controller_ms = step_latency_us(Controller.lfpid(bases[r0], init[r0])) / 1e3
+pd.DataFrame([{"policy inference per step (ms)": policy_ms, "LF-PID step (ms)": controller_ms}])
 
 # %% [markdown]
 # ## The paper's claims beside these measurements
@@ -268,7 +281,9 @@ measured = rl_claims(tables, joint_rows, {r: bases[r].n_dof for r in platforms},
                      {f"{row['subset']}_{int(row['dim'])}": [row["test MAE (deg)"], row["improvement (%)"],
                                                             row["diverged runs"]] for _, row in ablation_table.iterrows()},
                      {"scratch_test_mae": float(scratch_table.loc[1, "MAE"]),
-                      "meta_rl_test_mae": float(scratch_table.loc[3, "MAE"])}, policy_ms)
+                      "meta_rl_test_mae": float(scratch_table.loc[3, "MAE"]),
+                      "scratch_stable": bool(scratch_table.loc[1, "diverged"] == 0)}, policy_ms,
+                     ablation_steps=sz.ablation_steps, controller_ms=controller_ms)
 rl_table = claims_table(measured)
 rl_table.to_csv(ch.dir / "rl_claims.csv")
 rl_table.style.set_properties(**{"text-align": "left"})
@@ -276,16 +291,32 @@ rl_table.style.set_properties(**{"text-align": "left"})
 # %%
 for r in platforms:
     ch.glue_all({f"rl-mae-{r}-meta": tables[r]["Meta-LF-PID"]["MAE"], f"rl-mae-{r}-rl": tables[r]["Meta-LF-PID+RL"]["MAE"],
-                 f"rl-imp-{r}": tables[r]["improvement (%)"]["MAE"]})
+                 f"rl-imp-{r}": tables[r]["improvement (%)"]["MAE"],
+                 f"rl-paired-{r}": tables[r]["improvement (%)"]["paired episodes"],
+                 f"rl-episodes-{r}": tables[r]["improvement (%)"]["episodes"],
+                 f"rl-div-{r}-meta": tables[r]["Meta-LF-PID"]["divergence rate"],
+                 f"rl-div-{r}-rl": tables[r]["Meta-LF-PID+RL"]["divergence rate"]})
 for r, cid in (("franka", "C22"), ("laikago", "C23")):
     ch.glue_all({f"paper-imp-{r}": paper(cid)["MAE"][2], f"paper-mae-{r}": paper("C21")[r]})
 penalty = terms.set_index(["platform", "controller"])["0.1 ||qd|| / sqrt(n)"]
+total_penalty = terms.iloc[:, 2:].to_numpy().sum()
+qd_r0 = float(penalty.loc[(r0, "Meta-LF-PID")])
 main_runs = [records[("main", r)] for r in platforms]
+# the conclusions the prose draws, worded from the numbers they rest on
+ch.glue_all({"rl-criterion": "says little here: a mean reward below -0.1 per step (-200 per 2000-step episode) is "
+                             "reached by the speed penalty alone" if qd_r0 > 0.1 else
+                             "is not met by the speed penalty alone here, which stays short of -0.1 per step (-200 per "
+                             "2000-step episode)",
+             "rl-latency-fits": "within" if policy_ms < DT * 1e3 else "longer than",
+             "rl-r0": bases[r0].name, "rl-workers": sz.workers, "rl-cores": cores(),
+             "rl-e-share": float(terms["10 ||e|| / sqrt(n)"].sum() / total_penalty)})
 ch.glue_all({"paper-steps": paper("C28")["steps"], "paper-fps": paper("C28")["fps"], "paper-policy-ms": paper("C31")["ms"][0],
              "rl-fps": measured["C28"]["fps"], "control-period-ms": DT * 1e3, "rl-steps": config.total_steps,
-             "rl-policy-ms": policy_ms, "rl-qd-share": float(penalty.sum() / terms.iloc[:, 2:].to_numpy().sum()),
-             "rl-qd-franka": float(penalty.loc[(r0, "Meta-LF-PID")]), "rl-criterion-runs": int(ablation["diverged"].sum()),
+             "rl-policy-ms": policy_ms, "rl-qd-share": float(penalty.sum() / total_penalty), "rl-qd-franka": qd_r0,
+             "rl-criterion-runs": int(ablation["diverged"].sum()),
              "rl-ablation-runs": len(ablation), "rl-scratch-mae": float(scratch_table.loc[1, "MAE"]),
+             "rl-scratch-meta-mae": float(scratch_table.loc[2, "MAE"]),
+             "rl-scratch-paired": int(scratch_table.loc[1, "paired episodes"]),
              "rl-unstable": sum(training_divergence(job["out"])["unstable_episodes"] for job in jobs.values()),
              "rl-collect-share": float(np.mean([r["collect_seconds"] / (r["collect_seconds"] + r["update_seconds"])
                                                 for r in main_runs]))})
@@ -310,23 +341,29 @@ _ = ch.summary({
 # ({glue:text}`rl-imp-franka:.1f` %) and on Laikago from {glue:text}`rl-mae-laikago-meta:.4f`° to
 # {glue:text}`rl-mae-laikago-rl:.4f`° ({glue:text}`rl-imp-laikago:.1f` %). The paper reports
 # {glue:text}`paper-imp-franka:.1f` % and {glue:text}`paper-imp-laikago:.1f` %, from a zero-shot MAE
-# of {glue:text}`paper-mae-franka:.2f`° and {glue:text}`paper-mae-laikago:.2f`°.
+# of {glue:text}`paper-mae-franka:.2f`° and {glue:text}`paper-mae-laikago:.2f`°. These figures are
+# over the test episodes stable with and without RL: {glue:text}`rl-paired-franka:d` of
+# {glue:text}`rl-episodes-franka:d` on Franka and {glue:text}`rl-paired-laikago:d` of
+# {glue:text}`rl-episodes-laikago:d` on Laikago. Of all the test episodes, Meta-LF-PID diverged
+# on {glue:text}`rl-div-franka-meta:.0%` on Franka and {glue:text}`rl-div-laikago-meta:.0%` on
+# Laikago, Meta-LF-PID+RL on {glue:text}`rl-div-franka-rl:.0%` and {glue:text}`rl-div-laikago-rl:.0%`.
 #
-# The reward explains much of it. Of the three penalties, the joint-speed term carries
-# {glue:text}`rl-qd-share:.0%` of the total. The reference sets the speed, so the controller can
-# barely change that term. The tracking error, which the scales can change, is a small part of the
-# signal PPO receives. For the same reason the paper's divergence criterion says little here:
-# a mean reward below -0.1 per step (-200 per 2000-step episode) is reached by the speed penalty
-# alone, {glue:text}`rl-qd-franka:.3f` per step on Franka. {glue:text}`rl-criterion-runs:d` of the
-# {glue:text}`rl-ablation-runs:d` ablation runs meet it, while {glue:text}`rl-unstable:d` training
-# episodes of all the runs went unstable.
+# What PPO learns from is the reward. Of the three penalties, the joint-speed term carries
+# {glue:text}`rl-qd-share:.0%` of the total and the tracking term {glue:text}`rl-e-share:.0%`. The
+# reference sets the speed, so the controller can barely change that term; the tracking error is
+# the part of the signal the scales can change. The paper's divergence criterion
+# {glue:text}`rl-criterion`, {glue:text}`rl-qd-franka:.3f` per step on {glue:text}`rl-r0`.
+# {glue:text}`rl-criterion-runs:d` of the {glue:text}`rl-ablation-runs:d` ablation runs meet it,
+# while {glue:text}`rl-unstable:d` training episodes of all the runs went unstable.
 #
 # Started from the manual fuzzy-PID instead of the meta prediction, PPO ends at
-# {glue:text}`rl-scratch-mae:.3f`° on Franka's test references. The zero-shot Meta-LF-PID alone is at
-# {glue:text}`rl-mae-franka-meta:.3f`°.
+# {glue:text}`rl-scratch-mae:.3f`° on {glue:text}`rl-r0`'s test references, over the
+# {glue:text}`rl-scratch-paired:d` episodes all four controllers of that table ran stable. The
+# zero-shot Meta-LF-PID alone is at {glue:text}`rl-scratch-meta-mae:.3f`° on the same episodes.
 #
-# PPO runs at {glue:text}`rl-fps:.0f` environment steps per second per run here, two runs at a time
-# on 2 cores (the paper: about {glue:text}`paper-fps:,d` on 8 cores). Collecting rollouts takes
+# PPO runs at {glue:text}`rl-fps:.0f` environment steps per second per run here,
+# {glue:text}`rl-workers:d` runs at a time on {glue:text}`rl-cores:d` cores (the paper: about
+# {glue:text}`paper-fps:,d` on 8 cores). Collecting rollouts takes
 # {glue:text}`rl-collect-share:.0%` of a run's time and updating the networks the rest. The policy
 # costs {glue:text}`rl-policy-ms:.2f` ms per control step (Table C.1: {glue:text}`paper-policy-ms:d` ms),
-# within the {glue:text}`control-period-ms:.2f` ms control period of the 240 Hz loop.
+# {glue:text}`rl-latency-fits` the {glue:text}`control-period-ms:.2f` ms control period of the 240 Hz loop.

@@ -32,6 +32,7 @@ import pandas as pd
 
 from lfpid import plots, scenarios
 from lfpid.baselines import ziegler_nichols
+from lfpid.artifacts import read_json
 from lfpid.chapter import Chapter
 from lfpid.claims import claims_table, paper
 from lfpid.config import load_profile
@@ -40,11 +41,12 @@ from lfpid.measures import robustness_claims
 from lfpid.meta import MetaModel
 from lfpid.params import load_params
 from lfpid.robots import load_robot
-from lfpid.robustness import (ControllerSpec, across_seeds, book_controllers, ceiling_point, episode_frame,
-                              improvement_by_seed, paired_by_scenario, per_seed_mae, sweep, table6)
+from lfpid.robustness import (PAIR, ControllerSpec, across_seeds, book_controllers, ceiling_point, episode_counts,
+                              episode_frame, improvement_by_seed, improvement_iqm, paired_by_scenario, per_seed_mae,
+                              sweep, table6)
 from lfpid.scenarios import SCENARIOS
 from lfpid.stability import checked_prediction
-from lfpid.statistics import CV_BANDS, ceiling_rule, cv_band, median_seed
+from lfpid.statistics import CV_BANDS, EFFECT_KEYS, ceiling_rule, cv_band, median_seed
 from lfpid.synthesis import read_variants
 
 ch = Chapter("07_robustness", profile, seed, artifacts)
@@ -87,51 +89,87 @@ pd.DataFrame([{"cells": len(cells), "episodes": len(episodes), "steps per episod
 # ## Across seeds
 #
 # Per platform, scenario and controller: the mean over seeds of each seed's mean MAE (degrees),
-# the standard deviation across seeds, and a 95 % bootstrap interval of the mean. Unstable
-# episodes are counted and left out of the means.
+# the standard deviation across seeds, a 95 % bootstrap interval of the mean, and the
+# interquartile mean (IQM, the mean of the middle half of the seeds, as rliable reports) with its
+# own bootstrap interval. A diverged episode is a failure, counted beside the means in the
+# divergence rate. Meta-LF-PID and Meta-LF-PID+RL, which RL is judged by, are both averaged over
+# the same "paired episodes", those where both ran stable; a seed with no such episode has no
+# figure and is counted under "failed seeds". The baselines' figures are over their own stable
+# episodes.
 
 # %%
+rng = np.random.default_rng(seed)                 # every bootstrap of this chapter, in cell order
+COUNTS = {"divergence rate": "{:.0%}", "failed seeds": "{:.0f}", "unstable episodes": "{:.0f}",
+          "paired episodes": "{:.0f}", "pairs": "{:.0f}", "diverged_before": "{:.0f}", "diverged_after": "{:.0f}",
+          **{f"{c} divergence rate": "{:.0%}" for c in PAIR}}
+
+
+def ci_text(c) -> str:
+    return f"[{c[0]:.2f}, {c[1]:.2f}]"
+
+
+def styled(df, formats: dict | None = None):
+    """`df` at 3 decimals, its counts as integers and its rates in percent, and `formats` beside."""
+    fmt = {**{k: v for k, v in COUNTS.items() if k in df}, **(formats or {})}
+    return df.style.format(precision=3, na_rep="-").format(fmt, subset=list(fmt), na_rep="-")
+
+
 per_seed = per_seed_mae(episodes)
 order = [(r, sc, c.name) for r in platforms for sc in SCENARIOS for c in controllers[r]]
-across_seeds(episodes, per_seed, np.random.default_rng(seed), order).style.format(precision=3, na_rep="-")
+styled(across_seeds(episodes, per_seed, rng, order))
 
 # %% [markdown]
 # A seed's figure is the mean over its episodes, so the spread across seeds is the spread of what
 # one evaluation of this size would report; the bootstrap interval is the uncertainty of the mean
 # over seeds, which shrinks as seeds are added while the spread does not.
 #
-# Meta-LF-PID+RL against Meta-LF-PID, paired by seed: the share of seeds where RL lowers the MAE,
-# the mean relative improvement, and the Wilcoxon signed-rank p-value.
+# Meta-LF-PID+RL against Meta-LF-PID, paired by seed: the seeds with a figure on both sides
+# ("pairs") and those where a side diverged, the mean relative improvement with its 95 % bootstrap
+# interval, the Wilcoxon signed-rank p-value, the share of the pairs where RL lowers the MAE, and
+# the paired episodes and each side's divergence rate.
 
 # %%
-paired = paired_by_scenario(per_seed, platforms, SCENARIOS)
-paired.style.format({"seeds": "{:.0f}", "share_helps": "{:.0%}", "improvement_pct": "{:.2f}", "p_value": "{:.3g}"})
+paired = paired_by_scenario(per_seed, platforms, SCENARIOS, rng=rng, episodes=episodes)
+effects = {r: {sc: paired.loc[(r, sc), list(EFFECT_KEYS)].to_dict() for sc in SCENARIOS} for r in platforms}
+styled(paired, {"share_helps": "{:.0%}", "improvement_pct": "{:.2f}", "p_value": "{:.3g}", "ci": ci_text})
 
 # %% [markdown]
 # Pairing matters here: both controllers of a seed meet the same references and the same
 # disturbances, so the per-seed difference removes what the seed itself contributes. The Wilcoxon
-# signed-rank test asks whether those differences are centred on zero; with few seeds its
-# p-value cannot be small, whatever the effect.
+# signed-rank test asks whether those differences are centred on zero; with
+# {glue:text}`rob-seeds:d` seeds its two-sided p-value cannot fall below
+# {glue:text}`rob-min-p:.2g`, whatever the effect.
+#
+# Over all scenarios at once, per platform: RL's per-seed improvement (%) pooled over every
+# (scenario, seed), its mean and its IQM, with a stratified bootstrap interval of the IQM that
+# resamples the seeds within each scenario, so that every scenario keeps its weight. A
+# (scenario, seed) without a paired episode is a failed run, counted.
+
+# %%
+imp = {r: improvement_by_seed(per_seed, r, SCENARIOS) for r in platforms}
+overall = pd.DataFrame({r: improvement_iqm(imp[r], rng) for r in platforms}).T
+styled(overall, {"mean (%)": "{:.2f}", "IQM (%)": "{:.2f}", "IQM CI": ci_text, "runs": "{:.0f}", "failed runs": "{:.0f}"})
 #
 # ## Table 6: the representative seed and all seeds
 #
 # The rule, fixed before looking: per platform, the representative seed is the median seed by
-# the average improvement over the five scenarios (`median_seed`). The paper picks seed 51 of 100
-# as "near-median".
+# the average improvement over the five scenarios (`median_seed`). A seed that failed in a
+# scenario has no average and cannot be chosen. The paper picks seed 51 of 100 as "near-median".
 #
 # A single seed's table is what the paper prints, and it is a sample of one: the "all seeds" rows
 # below it are the same table averaged over every seed, which is the figure a second run of this
 # study would come close to. The "average" row here averages the scenarios' MAEs first and then
 # takes the improvement of those averages; it is not the mean of the scenarios' improvements,
-# which would weight a scenario with small errors as much as one with large errors.
+# which would weight a scenario with small errors as much as one with large errors. The MAEs are
+# over the paired episodes, with the failed seeds and each side's divergence rate beside them.
 
 # %%
-imp = {r: improvement_by_seed(per_seed, r, SCENARIOS) for r in platforms}
-rep_seed = {r: median_seed(imp[r].mean(axis=1).to_dict()) for r in platforms}
+avg_by_seed = {r: imp[r].mean(axis=1, skipna=False) for r in platforms}     # NaN: the seed failed somewhere
+rep_seed = {r: median_seed(avg_by_seed[r].to_dict()) for r in platforms}
 tables = {(r, kind): table6(per_seed, r, [rep_seed[r]] if kind == "representative seed" else list(per_seed.columns),
-                            SCENARIOS)
+                            SCENARIOS, episodes=episodes)
           for r in platforms for kind in ("representative seed", "all seeds")}
-pd.concat(tables, names=["platform", "seeds"]).style.format(precision=3)
+styled(pd.concat(tables, names=["platform", "seeds"]))
 
 # %%
 r0 = platforms[0]
@@ -155,7 +193,9 @@ ch.glue("fig-robustness", plots.robustness_panels(rep_tab, imp[r0], rep_seed[r0]
 # {doc}`02_synthesis`), with no disturbance. Each gets its own checked zero-shot prediction and
 # its platform's policy. CV is taken over the revolute joints' MAE. "Large" means above the median
 # gain of all the points and "minimal" below it, so the rule is judged by rank, not by a threshold
-# of its own.
+# of its own. A point's figures are over its episodes where both controllers ran stable, with
+# each side's divergence rate beside them; a point without such an episode has no figures and is
+# counted out of the rule.
 
 # %%
 syn = ch.upstream("02_synthesis")
@@ -180,10 +220,11 @@ ceiling = pd.DataFrame([{"robot": rb.name, "platform": p, **ceiling_point(ceilin
                         for rb, p in ceiling_robots.values()])
 ceiling["band"] = pd.Categorical(ceiling["CV of per-joint MAE"].map(cv_band), categories=CV_BANDS)
 ceiling.to_csv(ch.dir / "ceiling.csv", index=False)
-ceiling.style.format(precision=3).hide(axis="index")
+styled(ceiling).hide(axis="index")
 
 # %%
-rule = ceiling_rule(ceiling["CV of per-joint MAE"], ceiling["RL improvement (%)"])
+fit = ceiling.dropna(subset=["CV of per-joint MAE", "RL improvement (%)"])      # the points with figures
+rule = ceiling_rule(fit["CV of per-joint MAE"], fit["RL improvement (%)"], rng)
 by_platform = {p: ceiling[ceiling.platform == p] for p in platforms}
 ch.glue("fig-ceiling-cv", plots.ceiling({p: d["CV of per-joint MAE"].to_numpy() for p, d in by_platform.items()},
                                         {p: d["RL improvement (%)"].to_numpy() for p, d in by_platform.items()}))
@@ -198,7 +239,8 @@ ceiling.groupby("band", observed=False)["RL improvement (%)"].agg(["count", "mea
 # ```
 #
 # The Spearman rank correlation between CV and RL gain is {glue:text}`ceiling-rho:.2f`
-# (p = {glue:text}`ceiling-p:.2g`, {glue:text}`ceiling-n:d` points).
+# ({glue:text}`ceiling-rho-ci` by resampling the points; p = {glue:text}`ceiling-p:.2g`,
+# {glue:text}`ceiling-n:d` points).
 
 # %% [markdown]
 # ## Cost of the sweep
@@ -232,29 +274,69 @@ pd.DataFrame([{"simulated steps": len(episodes) * sz.steps, "core-seconds": cell
 # %%
 r_fr = "franka" if "franka" in platforms else platforms[0]       # Table 6 is the paper's Franka table
 t6 = tables[(r_fr, "representative seed")]
-avg_imp = imp[r_fr].mean(axis=1)
+avg_imp = avg_by_seed[r_fr]                                      # NaN: a seed that failed in some scenario
 own = ceiling.set_index("robot")
+fr_counts = episode_counts(episodes[episodes.robot == r_fr], by=["controller"])
+divergence = {**{c: float(fr_counts.loc[c, "divergence rate"]) for c in PAIR},
+              "paired_episodes": int(fr_counts.loc[PAIR[0], "paired episodes"]),
+              "episodes": int(fr_counts.loc[PAIR[0], "episodes"])}
+ppo_steps = read_json(runs.parent / "summary.json")["runs"][f"main/{r_fr}"]["timesteps"]    # the policy's budget
 measured = robustness_claims(
     {sc: [t6.loc[sc, "Meta-LF-PID"], t6.loc[sc, "Meta-LF-PID+RL"], t6.loc[sc, "improvement (%)"]] for sc in t6.index},
     avg_imp.to_dict(), rep_seed[r_fr],
-    {r: {sc: bool(paired.loc[(r, sc), "improvement_pct"] > 0) for sc in SCENARIOS} for r in platforms}, rule,
+    effects, rule,
     {p: {"mean_per_joint_mae": own.loc[p, "mean per-joint MAE (deg)"], "rl_improvement": own.loc[p, "RL improvement (%)"]}
-     for p in platforms})
+     for p in platforms}, divergence=divergence, ppo_steps=ppo_steps)
 claims_table(measured).style.set_properties(**{"text-align": "left"})
 
 # %%
 franka_meta = tables[(r_fr, "all seeds")].drop(index="average")["Meta-LF-PID"]
-ch.glue_all({"ceiling-rho": rule["spearman_rho"], "ceiling-p": rule["spearman_p"], "ceiling-n": len(ceiling),
+finite_avg = avg_imp.dropna()
+
+
+def interval(ci, unit=""):
+    return (f"95 % interval [{ci[0]:.2f}{unit}, {ci[1]:.2f}{unit}]" if np.isfinite(ci).all()
+            else "too few points for an interval")
+
+
+def scenarios_where(test):
+    names = [sc for sc in SCENARIOS if test(effects[r_fr][sc]["ci"])]
+    return f"{len(names)} of the {len(SCENARIOS)} scenarios" + (f" ({', '.join(names)})" if names else "")
+
+
+# the conclusions the prose draws, worded from the numbers they rest on
+band_shares = [f"of the high-CV points, {rule['high_cv_large_share']:.0%} gain more than the median point"
+               if rule["high_cv_points"] else "",
+               f"of the low-CV points, {rule['low_cv_minimal_share']:.0%} gain at most the median"
+               if rule["low_cv_points"] else ""]
+shares = "; ".join(x for x in band_shares if x)
+lo, hi = rule["spearman_ci"]
+ceiling_reading = ("cannot be judged here: too few points for an interval of the rank correlation" if not np.isfinite(lo)
+                   else "is supported here: the rank correlation's interval lies above 0" if lo > 0
+                   else "is contradicted here: the rank correlation's interval lies below 0" if hi < 0
+                   else "is not supported here: the rank correlation's interval includes 0")
+ch.glue_all({"ceiling-verdict": ceiling_reading,
+             "ceiling-shares": shares[:1].upper() + shares[1:] if shares else "No point falls in either band",
+             "ceiling-rho-ci": interval(rule["spearman_ci"]), "ceiling-out": len(ceiling) - len(fit),
+             "ceiling-rho": rule["spearman_rho"], "ceiling-p": rule["spearman_p"], "ceiling-n": len(fit),
              "ceiling-low": rule["low_cv_points"], "ceiling-high": rule["high_cv_points"],
-             "ceiling-high-large": rule["high_cv_large_share"] if rule["high_cv_points"] else float("nan"),
-             "rob-seeds": sz.seeds, "rob-rep-seed": int(rep_seed[r_fr]), "rob-avg-imp": float(avg_imp.mean()),
-             "rob-avg-imp-std": float(avg_imp.std()), "rob-share-helps": float(paired["share_helps"].astype(float).mean()),
+             "rob-platform": bases[r_fr].name, "rob-helps": scenarios_where(lambda ci: ci[0] > 0),
+             "rob-hurts": scenarios_where(lambda ci: ci[1] < 0), "rob-min-p": 2.0 ** (1 - sz.seeds),
+             "rob-div-meta": divergence["Meta-LF-PID"], "rob-div-rl": divergence["Meta-LF-PID+RL"],
+             "rob-paired": divergence["paired_episodes"], "rob-episodes": divergence["episodes"],
+             "rob-failed-seeds": int(avg_imp.isna().sum()), "rob-iqm": overall.loc[r_fr, "IQM (%)"],
+             "rob-iqm-ci": interval(overall.loc[r_fr, "IQM CI"], " %"),
+             "rob-seeds": sz.seeds, "rob-rep-seed": int(rep_seed[r_fr]), "rob-avg-imp": float(finite_avg.mean()),
+             "rob-avg-imp-std": float(finite_avg.std()),
+             "rob-share-helps": float(paired["share_helps"].astype(float).mean()),
              "rob-min-mae": float(franka_meta.min()), "rob-max-mae": float(franka_meta.max()),
              "paper-avg-imp": paper("C33")["percent"][0], "paper-avg-imp-std": paper("C33")["percent"][1],
              "paper-mae-none": paper("C32")["none"][0], "paper-mae-mixed": paper("C32")["mixed"][0]})
 _ = ch.summary({
     "table6": {f"{r}/{k}": t.to_dict() for (r, k), t in tables.items()},
     "paired": {f"{r}/{sc}": row.to_dict() for (r, sc), row in paired.iterrows()},
+    "overall": overall.to_dict(orient="index"),
+    "divergence": divergence,
     "representative_seed": rep_seed,
     "ceiling": ceiling.drop(columns="band").to_dict(orient="records"),
     "sweep": {"cells": len(cells), "episodes": len(episodes), "steps": len(episodes) * sz.steps,
@@ -265,16 +347,27 @@ _ = ch.summary({
 # %% [markdown]
 # ## Findings
 #
-# Over {glue:text}`rob-seeds:d` seeds, RL changes Franka's MAE by {glue:text}`rob-avg-imp:.2f` %
-# on average over the scenarios (standard deviation across seeds {glue:text}`rob-avg-imp-std:.2f` %;
-# the paper: {glue:text}`paper-avg-imp:.2f` +- {glue:text}`paper-avg-imp-std:.2f` % over 100 seeds).
-# Averaged over platforms and scenarios, RL lowers the MAE on {glue:text}`rob-share-helps:.0%` of
-# the seeds. The representative seed by the median rule
-# is {glue:text}`rob-rep-seed:d`. The paper's Table 6 errors grow from
-# {glue:text}`paper-mae-none:.1f`° without disturbance to {glue:text}`paper-mae-mixed:.1f`° in the
-# mixed scenario. Here Meta-LF-PID's MAE on Franka, averaged over the seeds, ranges
-# from {glue:text}`rob-min-mae:.3f`° to {glue:text}`rob-max-mae:.3f`° across the five scenarios.
+# Over {glue:text}`rob-seeds:d` seeds, RL changes {glue:text}`rob-platform`'s MAE by
+# {glue:text}`rob-avg-imp:.2f` % on average over the scenarios (standard deviation across seeds
+# {glue:text}`rob-avg-imp-std:.2f` %; the paper: {glue:text}`paper-avg-imp:.2f` +-
+# {glue:text}`paper-avg-imp-std:.2f` % over 100 seeds). {glue:text}`rob-failed-seeds:d` seeds
+# failed in some scenario, with no episode there that both controllers ran stable, and are
+# counted out of that average. Pooled over every scenario and seed, the IQM of the improvement is
+# {glue:text}`rob-iqm:.2f` % ({glue:text}`rob-iqm-ci`). Over the whole sweep on
+# {glue:text}`rob-platform`, Meta-LF-PID diverged on {glue:text}`rob-div-meta:.1%` and
+# Meta-LF-PID+RL on {glue:text}`rob-div-rl:.1%` of the {glue:text}`rob-episodes:d` episodes, and
+# {glue:text}`rob-paired:d` of them, stable on both sides, carry the paired figures.
 #
-# The ceiling rule cannot be judged whole here: {glue:text}`ceiling-low:d` of the
-# {glue:text}`ceiling-n:d` points have CV < 0.2 and {glue:text}`ceiling-high:d` have CV > 0.4. Of
-# the latter, {glue:text}`ceiling-high-large:.0%` gain more than the median point does.
+# RL's 95 % interval of the mean per-seed improvement lies above zero in {glue:text}`rob-helps`
+# and below zero in {glue:text}`rob-hurts`; elsewhere it spans zero. Averaged over platforms and
+# scenarios, RL lowers the MAE on {glue:text}`rob-share-helps:.0%` of the paired seeds. The
+# representative seed by the median rule is {glue:text}`rob-rep-seed:d`. The paper's Table 6
+# errors grow from {glue:text}`paper-mae-none:.1f`° without disturbance to
+# {glue:text}`paper-mae-mixed:.1f`° in the mixed scenario. Here Meta-LF-PID's MAE on
+# {glue:text}`rob-platform`, averaged over the seeds, ranges from {glue:text}`rob-min-mae:.3f`° to
+# {glue:text}`rob-max-mae:.3f`° across the five scenarios.
+#
+# The ceiling rule {glue:text}`ceiling-verdict`: {glue:text}`ceiling-low:d` of the
+# {glue:text}`ceiling-n:d` points have CV < 0.2 and {glue:text}`ceiling-high:d` have CV > 0.4
+# ({glue:text}`ceiling-out:d` more had no episode stable on both sides and are counted out).
+# {glue:text}`ceiling-shares`.

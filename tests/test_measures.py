@@ -158,14 +158,14 @@ def test_factor_moments_and_filter_counts():
                                    "b": {"generated": 1, "below threshold": 0, "kept by the minimum rule": 1, "kept": 1}}
 
 
-def test_ceiling_rule_by_rank_and_undecided_when_a_band_is_empty():
+def test_ceiling_rule_band_shares_rank_correlation_and_empty_bands():
     rule = ceiling_rule([0.1, 0.15, 0.5, 0.6, 0.3], [1.0, 2.0, 10.0, 20.0, 5.0])
     assert rule["high_cv_points"] == 2 and rule["high_cv_large_share"] == 1.0
     assert rule["low_cv_points"] == 2 and rule["low_cv_minimal_share"] == 1.0
-    assert rule["holds"] is True and rule["spearman_rho"] == pytest.approx(1.0)
+    assert rule["spearman_rho"] == pytest.approx(1.0) and rule["points"] == 5 and "holds" not in rule
     flipped = ceiling_rule([0.1, 0.15, 0.5, 0.6, 0.3], [20.0, 10.0, 1.0, 2.0, 5.0])
-    assert flipped["holds"] is False
-    assert ceiling_rule([0.3, 0.35, 0.25], [1.0, 2.0, 3.0])["holds"] is None
+    assert flipped["high_cv_large_share"] == 0.0 and flipped["spearman_rho"] == pytest.approx(-0.9)
+    assert ceiling_rule([0.3, 0.35, 0.25], [1.0, 2.0, 3.0])["low_cv_minimal_share"] is None
 
 
 def test_label_cost_per_variant_and_scaled_to_the_papers_evaluations():

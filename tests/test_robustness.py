@@ -144,3 +144,75 @@ def test_cell_key_changes_with_what_the_cell_depends_on_and_only_with_it(control
     assert with_a != cell_key(cell, specs[:1], EPISODES, STEPS)
     b.write_bytes(b"policy two")
     assert with_a != cell_key(cell, [dataclasses.replace(specs[0], policy=str(b))], EPISODES, STEPS)
+
+
+# ---- the sweep's tables: failures counted, the compared pair averaged over the same episodes ----
+def _records():
+    """One scenario, three seeds of two episodes. Seed 0: RL's second episode diverged (dropping it
+    would average Meta's 2 and 4 against RL's 1); seed 2: every RL episode diverged. Z-N, not
+    compared, diverges on each seed's second episode."""
+    def ep(m, ok=True):
+        return {"mae_deg": m, "rmse_deg": m, "max_deg": m, "std_deg": 0.0, "stable": ok, "per_joint_mae": [m, 3 * m]}
+    rl = {0: [ep(1.0), ep(99.0, False)], 1: [ep(1.0), ep(1.0)], 2: [ep(99.0, False), ep(99.0, False)]}
+    return [{"robot": "r", "scenario": "none", "seed": s,
+             "episodes": {"Meta-LF-PID": [ep(2.0), ep(4.0 if s == 0 else 2.0)], "Meta-LF-PID+RL": rl[s],
+                          "Z-N": [ep(5.0), ep(99.0, False)]}} for s in (0, 1, 2)]
+
+
+@pytest.fixture()
+def frame():
+    return robustness.episode_frame(_records())
+
+
+def test_the_pair_is_averaged_over_the_episodes_both_ran_stable(frame):
+    per_seed = robustness.per_seed_mae(frame)
+    assert per_seed.loc[("r", "none", "Meta-LF-PID")].tolist()[:2] == [2.0, 2.0]    # not 3.0 on seed 0
+    assert per_seed.loc[("r", "none", "Meta-LF-PID+RL")].tolist()[:2] == [1.0, 1.0]
+    # seed 2 has no paired episode: no figure on either side, rather than Meta's alone
+    assert np.isnan(per_seed.loc[("r", "none", "Meta-LF-PID"), 2])
+    assert np.isnan(per_seed.loc[("r", "none", "Meta-LF-PID+RL"), 2])
+    assert per_seed.loc[("r", "none", "Z-N")].tolist() == [5.0, 5.0, 5.0]           # its own stable episodes
+
+
+def test_across_seeds_counts_failed_seeds_and_diverged_episodes(frame):
+    per_seed = robustness.per_seed_mae(frame)
+    order = [("r", "none", c) for c in ("Meta-LF-PID", "Meta-LF-PID+RL", "Z-N")]
+    t = robustness.across_seeds(frame, per_seed, np.random.default_rng(0), order)
+    assert t["mean MAE (deg)"].tolist() == [2.0, 1.0, 5.0] and t["IQM (deg)"].tolist() == [2.0, 1.0, 5.0]
+    assert t["failed seeds"].tolist() == [1, 1, 0]
+    assert t["divergence rate"].tolist() == [0.0, 0.5, 0.5] and t["unstable episodes"].tolist() == [0, 3, 3]
+    assert t["paired episodes"].tolist() == [3, 3, 3]
+
+
+def test_paired_by_scenario_puts_a_failed_seed_on_the_side_that_diverged(frame):
+    per_seed = robustness.per_seed_mae(frame)
+    row = robustness.paired_by_scenario(per_seed, ["r"], ("none",), rng=np.random.default_rng(0),
+                                        episodes=frame).loc[("r", "none")]
+    assert row["pairs"] == 2 and row["diverged_before"] == 0 and row["diverged_after"] == 1
+    assert row["improvement_pct"] == 50.0 and row["ci"] == [50.0, 50.0] and row["share_helps"] == 1.0
+    assert row["paired episodes"] == 3
+    assert row["Meta-LF-PID divergence rate"] == 0.0 and row["Meta-LF-PID+RL divergence rate"] == 0.5
+    blind = robustness.paired_by_scenario(per_seed, ["r"], ("none",)).loc[("r", "none")]
+    assert blind["diverged_before"] == blind["diverged_after"] == 1 and np.isnan(blind["ci"]).all()
+
+
+def test_table6_and_the_improvement_iqm_show_the_failures(frame):
+    per_seed = robustness.per_seed_mae(frame)
+    t = robustness.table6(per_seed, "r", [0, 1, 2], ("none",), episodes=frame)
+    for row in ("none", "average"):
+        assert t.loc[row, ["Meta-LF-PID", "Meta-LF-PID+RL", "improvement (%)"]].tolist() == [2.0, 1.0, 50.0]
+        assert t.loc[row, "failed seeds"] == 1 and t.loc[row, "paired episodes"] == 3
+        assert t.loc[row, "Meta-LF-PID+RL divergence rate"] == 0.5 and t.loc[row, "Meta-LF-PID divergence rate"] == 0.0
+    imp = robustness.improvement_by_seed(per_seed, "r", ("none",))
+    out = robustness.improvement_iqm(imp, np.random.default_rng(0))
+    assert out["IQM (%)"] == 50.0 and out["runs"] == 2 and out["failed runs"] == 1
+
+
+def test_a_ceiling_point_pairs_the_episodes():
+    from types import SimpleNamespace
+    p = robustness.ceiling_point(_records(), SimpleNamespace(name="r", revolute=np.array([True, False])))
+    assert p["mean per-joint MAE (deg)"] == 2.0                      # dropping RL's failures would give 7/3
+    assert p["RL improvement (%)"] == 50.0 and p["paired episodes"] == 3
+    assert p["Meta-LF-PID+RL divergence rate"] == 0.5 and p["Meta-LF-PID divergence rate"] == 0.0
+    none = robustness.ceiling_point(_records()[2:], SimpleNamespace(name="r", revolute=np.array([True, False])))
+    assert none["paired episodes"] == 0 and np.isnan(none["RL improvement (%)"])
