@@ -1,4 +1,4 @@
-"""What a chapter notebook needs: its stage folder, its sizes, the banner, glue and the claims table."""
+"""What a chapter notebook needs: its stage folder, its sizes, the banner, glue and table styles."""
 from __future__ import annotations
 
 import os
@@ -74,3 +74,26 @@ class Chapter:
         """Glue every name -> value of `values`."""
         for name, value in values.items():
             self.glue(name, value)
+
+
+#: How the tables' counts and rates print: integers, and rates in percent.
+COUNT_FORMATS = {**{k: "{:.0f}" for k in ("diverged", "episodes", "paired episodes", "failed seeds", "unstable episodes",
+                                          "pairs", "diverged_before", "diverged_after", "runs", "failed runs")},
+                 "divergence rate": "{:.0%}", "Meta-LF-PID divergence rate": "{:.0%}",
+                 "Meta-LF-PID+RL divergence rate": "{:.0%}"}
+
+
+def interval_text(ci, digits: int = 2, unit: str = "", label: str = "95 % interval") -> str:
+    """A confidence interval [lo, hi] as "`label` [lo, hi]" (with `unit`), or the reason there is none."""
+    import numpy as np
+    lo, hi = ci
+    if not (np.isfinite(lo) and np.isfinite(hi)):
+        return "too few values for an interval"
+    return f"{label} [{lo:.{digits}f}{unit}, {hi:.{digits}f}{unit}]".strip()
+
+
+def styled(df, formats: dict | None = None):
+    """`df` as a chapter shows it: 3 decimals, "-" for NaN, the `COUNT_FORMATS` columns it has as
+    integers or percentages, and `formats` (column -> format string or callable) beside."""
+    fmt = {**{k: v for k, v in COUNT_FORMATS.items() if k in df}, **(formats or {})}
+    return df.style.format(precision=3, na_rep="-").format(fmt, subset=list(fmt), na_rep="-")

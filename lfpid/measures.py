@@ -60,7 +60,7 @@ def dataset_claims(filtered: list[dict], kept: list[dict], ks: dict, pca: dict, 
         "C05": moments("mass"), "C06": moments("inertia"),
         **{cid: {**{k: _r(v, 3) for k, v in ks[f].items()}, "rejected": rejected}
            for cid, f in (("C07", "mass"), ("C08", "inertia"), ("C09", "friction"))},
-        "C10": {"percent": _r(100 * pca["retention"], 1)},
+        "C10": {"percent": _r(100 * pca["retention"], 1), "rejected": rejected},
         "C11": {k: _r(v, 3) for k, v in errors.items()},
         "C12": {"range": [_r(x, 3) for x in synthesis["natural_frequency_ratio"]]},
         "C13": {"seconds": _r(labelling["seconds_per_variant"], 1), "evals": round(labelling["evals_per_variant"]),

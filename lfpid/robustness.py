@@ -319,3 +319,40 @@ def ceiling_point(records: list[dict], robot) -> dict:
     return {"CV of per-joint MAE": coefficient_of_variation(b), "mean per-joint MAE (deg)": float(b.mean()),
             "RL improvement (%)": float(100 * (b.mean() - a.mean()) / b.mean()), "paired episodes": len(pairs),
             **{k: float(v) for k, v in rates.items()}}
+
+
+# ---- the chapter's conclusions, worded from the numbers they rest on -------------------------
+def ceiling_reading(rule: dict) -> str:
+    """What Spearman's interval of `statistics.ceiling_rule` says of the ceiling rule (C36's test)."""
+    lo, hi = rule["spearman_ci"]
+    if not (np.isfinite(lo) and np.isfinite(hi)):
+        return "cannot be judged here: too few points for an interval of the rank correlation"
+    if lo > 0:
+        return "is supported here: the rank correlation's interval lies above 0"
+    if hi < 0:
+        return "is contradicted here: the rank correlation's interval lies below 0"
+    return "is not supported here: the rank correlation's interval includes 0"
+
+
+def band_shares_text(rule: dict) -> str:
+    """The ceiling rule's band shares in a sentence, or that both bands are empty."""
+    parts = [f"of the high-CV points, {rule['high_cv_large_share']:.0%} gain more than the median point"
+             if rule["high_cv_points"] else "",
+             f"of the low-CV points, {rule['low_cv_minimal_share']:.0%} gain at most the median"
+             if rule["low_cv_points"] else ""]
+    text = "; ".join(x for x in parts if x)
+    return text[:1].upper() + text[1:] if text else "No point falls in either band"
+
+
+def scenarios_with(effects: dict[str, dict], test) -> str:
+    """"k of the n scenarios (a, b)" whose `statistics.paired_effect` interval passes `test(ci)`."""
+    names = [sc for sc, e in effects.items() if test(e["ci"])]
+    return f"{len(names)} of the {len(effects)} scenarios" + (f" ({', '.join(names)})" if names else "")
+
+
+def divergence_summary(episodes, robot: str, pair: tuple[str, str] = PAIR) -> dict:
+    """On `robot`, each controller of `pair`'s divergence rate over the sweep's episodes, the
+    episodes both ran stable ("paired_episodes") and all of them ("episodes")."""
+    counts = episode_counts(episodes[episodes.robot == robot], pair=pair, by=["controller"])
+    return {**{c: float(counts.loc[c, "divergence rate"]) for c in pair},
+            "paired_episodes": int(counts.loc[pair[0], "paired episodes"]), "episodes": int(counts.loc[pair[0], "episodes"])}

@@ -36,7 +36,7 @@ import pandas as pd
 from lfpid import plots, seeds
 from lfpid.adapt_env import SUBSETS, action_dim, initial_theta
 from lfpid.bullet import DT
-from lfpid.chapter import Chapter
+from lfpid.chapter import Chapter, styled
 from lfpid.claims import claims_table, paper
 from lfpid.controller import Controller, step_latency_us
 from lfpid.costs import cores
@@ -145,9 +145,7 @@ test = seeds.test_seeds(sz.test_episodes)
 before = {r: evaluate(bases[r], init[r], test, config.episode_steps) for r in platforms}
 after = {r: evaluate(bases[r], init[r], test, config.episode_steps, policy=adapted[r].policy) for r in platforms}
 tables = {r: comparison(before[r], after[r]) for r in platforms}
-COUNTS = {"diverged": "{:.0f}", "divergence rate": "{:.0%}", "episodes": "{:.0f}", "paired episodes": "{:.0f}"}
-(pd.concat({r: pd.DataFrame(t).T for r, t in tables.items()}, names=["platform"])
- .style.format(precision=3, na_rep="-").format(COUNTS, subset=list(COUNTS), na_rep="-"))
+styled(pd.concat({r: pd.DataFrame(t).T for r, t in tables.items()}, names=["platform"]))
 
 # %% [markdown]
 # Both rows of each platform come from the same episodes' references, so their difference is the
@@ -253,7 +251,7 @@ runs4 = {"manual fuzzy-PID (start)": evaluate(bases[r0], theta0, test, config.ep
          "Meta-LF-PID (start)": before[r0], "Meta-LF-PID+RL": after[r0]}
 scratch_table = pd.DataFrame([{"controller": name, **summary_row(eps, [o for o in runs4.values() if o is not eps])}
                               for name, eps in runs4.items()])
-scratch_table.style.format(precision=3, na_rep="-").format(COUNTS, subset=list(COUNTS), na_rep="-").hide(axis="index")
+styled(scratch_table).hide(axis="index")
 
 # %% [markdown]
 # ## Cost at deployment

@@ -33,7 +33,7 @@ import pandas as pd
 from lfpid import plots, scenarios
 from lfpid.baselines import ziegler_nichols
 from lfpid.artifacts import read_json
-from lfpid.chapter import Chapter
+from lfpid.chapter import Chapter, interval_text, styled
 from lfpid.claims import claims_table, paper
 from lfpid.config import load_profile
 from lfpid.costs import cores, sweep_projection
@@ -41,9 +41,9 @@ from lfpid.measures import robustness_claims
 from lfpid.meta import MetaModel
 from lfpid.params import load_params
 from lfpid.robots import load_robot
-from lfpid.robustness import (PAIR, ControllerSpec, across_seeds, book_controllers, ceiling_point, episode_counts,
-                              episode_frame, improvement_by_seed, improvement_iqm, paired_by_scenario, per_seed_mae,
-                              sweep, table6)
+from lfpid.robustness import (ControllerSpec, across_seeds, band_shares_text, book_controllers, ceiling_point,
+                              ceiling_reading, divergence_summary, episode_frame, improvement_by_seed, improvement_iqm,
+                              paired_by_scenario, per_seed_mae, scenarios_with, sweep, table6)
 from lfpid.scenarios import SCENARIOS
 from lfpid.stability import checked_prediction
 from lfpid.statistics import CV_BANDS, EFFECT_KEYS, ceiling_rule, cv_band, median_seed
@@ -99,19 +99,8 @@ pd.DataFrame([{"cells": len(cells), "episodes": len(episodes), "steps per episod
 
 # %%
 rng = np.random.default_rng(seed)                 # every bootstrap of this chapter, in cell order
-COUNTS = {"divergence rate": "{:.0%}", "failed seeds": "{:.0f}", "unstable episodes": "{:.0f}",
-          "paired episodes": "{:.0f}", "pairs": "{:.0f}", "diverged_before": "{:.0f}", "diverged_after": "{:.0f}",
-          **{f"{c} divergence rate": "{:.0%}" for c in PAIR}}
-
-
-def ci_text(c) -> str:
-    return f"[{c[0]:.2f}, {c[1]:.2f}]"
-
-
-def styled(df, formats: dict | None = None):
-    """`df` at 3 decimals, its counts as integers and its rates in percent, and `formats` beside."""
-    fmt = {**{k: v for k, v in COUNTS.items() if k in df}, **(formats or {})}
-    return df.style.format(precision=3, na_rep="-").format(fmt, subset=list(fmt), na_rep="-")
+def ci(c) -> str:
+    return interval_text(c, label="")
 
 
 per_seed = per_seed_mae(episodes)
@@ -131,7 +120,7 @@ styled(across_seeds(episodes, per_seed, rng, order))
 # %%
 paired = paired_by_scenario(per_seed, platforms, SCENARIOS, rng=rng, episodes=episodes)
 effects = {r: {sc: paired.loc[(r, sc), list(EFFECT_KEYS)].to_dict() for sc in SCENARIOS} for r in platforms}
-styled(paired, {"share_helps": "{:.0%}", "improvement_pct": "{:.2f}", "p_value": "{:.3g}", "ci": ci_text})
+styled(paired, {"share_helps": "{:.0%}", "improvement_pct": "{:.2f}", "p_value": "{:.3g}", "ci": ci})
 
 # %% [markdown]
 # Pairing matters here: both controllers of a seed meet the same references and the same
@@ -148,7 +137,7 @@ styled(paired, {"share_helps": "{:.0%}", "improvement_pct": "{:.2f}", "p_value":
 # %%
 imp = {r: improvement_by_seed(per_seed, r, SCENARIOS) for r in platforms}
 overall = pd.DataFrame({r: improvement_iqm(imp[r], rng) for r in platforms}).T
-styled(overall, {"mean (%)": "{:.2f}", "IQM (%)": "{:.2f}", "IQM CI": ci_text, "runs": "{:.0f}", "failed runs": "{:.0f}"})
+styled(overall, {"mean (%)": "{:.2f}", "IQM (%)": "{:.2f}", "IQM CI": ci, "runs": "{:.0f}", "failed runs": "{:.0f}"})
 #
 # ## Table 6: the representative seed and all seeds
 #
@@ -276,10 +265,7 @@ r_fr = "franka" if "franka" in platforms else platforms[0]       # Table 6 is th
 t6 = tables[(r_fr, "representative seed")]
 avg_imp = avg_by_seed[r_fr]                                      # NaN: a seed that failed in some scenario
 own = ceiling.set_index("robot")
-fr_counts = episode_counts(episodes[episodes.robot == r_fr], by=["controller"])
-divergence = {**{c: float(fr_counts.loc[c, "divergence rate"]) for c in PAIR},
-              "paired_episodes": int(fr_counts.loc[PAIR[0], "paired episodes"]),
-              "episodes": int(fr_counts.loc[PAIR[0], "episodes"])}
+divergence = divergence_summary(episodes, r_fr)
 ppo_steps = read_json(runs.parent / "summary.json")["runs"][f"main/{r_fr}"]["timesteps"]    # the policy's budget
 measured = robustness_claims(
     {sc: [t6.loc[sc, "Meta-LF-PID"], t6.loc[sc, "Meta-LF-PID+RL"], t6.loc[sc, "improvement (%)"]] for sc in t6.index},
@@ -292,40 +278,16 @@ claims_table(measured).style.set_properties(**{"text-align": "left"})
 # %%
 franka_meta = tables[(r_fr, "all seeds")].drop(index="average")["Meta-LF-PID"]
 finite_avg = avg_imp.dropna()
-
-
-def interval(ci, unit=""):
-    return (f"95 % interval [{ci[0]:.2f}{unit}, {ci[1]:.2f}{unit}]" if np.isfinite(ci).all()
-            else "too few points for an interval")
-
-
-def scenarios_where(test):
-    names = [sc for sc in SCENARIOS if test(effects[r_fr][sc]["ci"])]
-    return f"{len(names)} of the {len(SCENARIOS)} scenarios" + (f" ({', '.join(names)})" if names else "")
-
-
-# the conclusions the prose draws, worded from the numbers they rest on
-band_shares = [f"of the high-CV points, {rule['high_cv_large_share']:.0%} gain more than the median point"
-               if rule["high_cv_points"] else "",
-               f"of the low-CV points, {rule['low_cv_minimal_share']:.0%} gain at most the median"
-               if rule["low_cv_points"] else ""]
-shares = "; ".join(x for x in band_shares if x)
-lo, hi = rule["spearman_ci"]
-ceiling_reading = ("cannot be judged here: too few points for an interval of the rank correlation" if not np.isfinite(lo)
-                   else "is supported here: the rank correlation's interval lies above 0" if lo > 0
-                   else "is contradicted here: the rank correlation's interval lies below 0" if hi < 0
-                   else "is not supported here: the rank correlation's interval includes 0")
-ch.glue_all({"ceiling-verdict": ceiling_reading,
-             "ceiling-shares": shares[:1].upper() + shares[1:] if shares else "No point falls in either band",
-             "ceiling-rho-ci": interval(rule["spearman_ci"]), "ceiling-out": len(ceiling) - len(fit),
+ch.glue_all({"ceiling-verdict": ceiling_reading(rule), "ceiling-shares": band_shares_text(rule),
+             "ceiling-rho-ci": interval_text(rule["spearman_ci"]), "ceiling-out": len(ceiling) - len(fit),
              "ceiling-rho": rule["spearman_rho"], "ceiling-p": rule["spearman_p"], "ceiling-n": len(fit),
              "ceiling-low": rule["low_cv_points"], "ceiling-high": rule["high_cv_points"],
-             "rob-platform": bases[r_fr].name, "rob-helps": scenarios_where(lambda ci: ci[0] > 0),
-             "rob-hurts": scenarios_where(lambda ci: ci[1] < 0), "rob-min-p": 2.0 ** (1 - sz.seeds),
+             "rob-platform": bases[r_fr].name, "rob-helps": scenarios_with(effects[r_fr], lambda c: c[0] > 0),
+             "rob-hurts": scenarios_with(effects[r_fr], lambda c: c[1] < 0), "rob-min-p": 2.0 ** (1 - sz.seeds),
              "rob-div-meta": divergence["Meta-LF-PID"], "rob-div-rl": divergence["Meta-LF-PID+RL"],
              "rob-paired": divergence["paired_episodes"], "rob-episodes": divergence["episodes"],
              "rob-failed-seeds": int(avg_imp.isna().sum()), "rob-iqm": overall.loc[r_fr, "IQM (%)"],
-             "rob-iqm-ci": interval(overall.loc[r_fr, "IQM CI"], " %"),
+             "rob-iqm-ci": interval_text(overall.loc[r_fr, "IQM CI"], unit=" %"),
              "rob-seeds": sz.seeds, "rob-rep-seed": int(rep_seed[r_fr]), "rob-avg-imp": float(finite_avg.mean()),
              "rob-avg-imp-std": float(finite_avg.std()),
              "rob-share-helps": float(paired["share_helps"].astype(float).mean()),

@@ -35,3 +35,14 @@ def test_a_failing_notebook_fails_the_build(tmp_path):
     with pytest.raises(SystemExit, match=r"01_demo failed.*boom"):
         run_book("smoke", 0, root=root)
     assert not (root / "book" / "executed" / "01_demo.ipynb").exists()
+
+
+def test_interval_text_and_styled_tables():
+    import pandas as pd
+
+    from lfpid.chapter import interval_text, styled
+    assert interval_text([0.1234, 2.5]) == "95 % interval [0.12, 2.50]"
+    assert interval_text([1, 2], digits=1, unit=" %", label="") == "[1.0 %, 2.0 %]"
+    assert interval_text([float("nan"), 1.0]) == "too few values for an interval"
+    html = styled(pd.DataFrame({"MAE": [0.12345], "divergence rate": [0.25], "episodes": [4.0]})).to_html()
+    assert "0.123" in html and "25%" in html and ">4<" in html

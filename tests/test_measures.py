@@ -39,7 +39,7 @@ def test_dataset_claims_count_round_and_compare_pre_with_post():
     assert m["C05"]["rejected"] == 1 and m["C05"]["ci"] == {k: [round(x, 4) for x in v]
                                                             for k, v in measures.moment_ci(mass[[0, 2, 3]]).items()}
     assert m["C07"] == {"D": 0.123, "p": 0.988, "rejected": 1}
-    assert m["C10"] == {"percent": 94.3} and m["C11"] == {"mean": 1.235, "std": 0.5}
+    assert m["C10"] == {"percent": 94.3, "rejected": 1} and m["C11"] == {"mean": 1.235, "std": 0.5}
     assert m["C12"] == {"range": [0.977, 1.032]}
     assert m["C13"] == {"seconds": 12.3, "evals": 100, "sim_steps": 2000, "seconds_at_128_evals": 15.7}
     assert m["C14"] is True

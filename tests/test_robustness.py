@@ -216,3 +216,19 @@ def test_a_ceiling_point_pairs_the_episodes():
     assert p["Meta-LF-PID+RL divergence rate"] == 0.5 and p["Meta-LF-PID divergence rate"] == 0.0
     none = robustness.ceiling_point(_records()[2:], SimpleNamespace(name="r", revolute=np.array([True, False])))
     assert none["paired episodes"] == 0 and np.isnan(none["RL improvement (%)"])
+
+
+def test_divergence_summary_and_the_worded_conclusions(frame):
+    d = robustness.divergence_summary(frame, "r")
+    assert d == {"Meta-LF-PID": 0.0, "Meta-LF-PID+RL": 0.5, "paired_episodes": 3, "episodes": 6}
+    rule = {"spearman_ci": [0.1, 0.9], "high_cv_points": 2, "high_cv_large_share": 1.0, "low_cv_points": 0,
+            "low_cv_minimal_share": None}
+    assert robustness.ceiling_reading(rule).startswith("is supported")
+    assert robustness.ceiling_reading({**rule, "spearman_ci": [-0.1, 0.9]}).startswith("is not supported")
+    assert robustness.ceiling_reading({**rule, "spearman_ci": [-0.9, -0.1]}).startswith("is contradicted")
+    assert robustness.ceiling_reading({**rule, "spearman_ci": [np.nan, np.nan]}).startswith("cannot be judged")
+    assert robustness.band_shares_text(rule) == "Of the high-CV points, 100% gain more than the median point"
+    assert robustness.band_shares_text({**rule, "high_cv_points": 0}) == "No point falls in either band"
+    effects = {"none": {"ci": [0.5, 1.0]}, "payload": {"ci": [-1.0, 1.0]}}
+    assert robustness.scenarios_with(effects, lambda c: c[0] > 0) == "1 of the 2 scenarios (none)"
+    assert robustness.scenarios_with(effects, lambda c: c[1] < 0) == "0 of the 2 scenarios"

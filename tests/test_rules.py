@@ -68,6 +68,8 @@ def test_the_filters_figures_hold_by_construction_only_when_nothing_was_filtered
     assert v("C05", {**m, "rejected": 3}).verdict == REPRODUCED
     assert v("C05", {**m, "rejected": 3, "ci": {"mean": [0.999, 1.01], "std": [0.05, 0.07]}}).verdict == NOT_REPRODUCED
     assert v("C07", {"D": 0.0, "p": 1.0, "rejected": 0}).verdict == BY_CONSTRUCTION
+    assert v("C10", {"percent": 100.0, "rejected": 0}).verdict == BY_CONSTRUCTION
+    assert v("C10", {"percent": 94.2 - 2 - EPS, "rejected": 2}).verdict == NOT_REPRODUCED
     assert v("C07", {"D": 0.082 + 0.05 - EPS, "p": 0.2, "rejected": 5}).verdict == REPRODUCED
     assert v("C07", {"D": 0.082 + 0.05 + EPS, "p": 0.2, "rejected": 5}).verdict == NOT_REPRODUCED
     assert v("C07", {"D": 0.09, "p": 0.049, "rejected": 5}).verdict == NOT_REPRODUCED   # p on the other side of 0.05
