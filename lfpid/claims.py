@@ -36,19 +36,29 @@ def rounded(value, digits: int = 3):
 
 
 def claims_table(measured: dict, ledger_rows: list[dict] | None = None):
-    """The claims table a chapter shows: per claim id, what the paper claims, its value, and the
-    measured value (floats rounded); with `ledger_rows` (from `ledger`), also the tolerance,
-    the verdict, its note and the chapter. A pandas DataFrame indexed by id."""
+    """The claims table a chapter shows, a pandas DataFrame indexed by id. From `measured` alone:
+    what each claim says, the paper's value and the measured one (floats rounded). With
+    `ledger_rows` (from `ledger`), the ledger as a reader scans it: what, verdict, tolerance, the
+    note that says how the rule decided (it quotes the values compared), and the chapter that
+    measured it; `values_table` gives the full values beside it."""
     import pandas as pd
     claims = paper_claims()
     if ledger_rows is None:
         rows = [{"id": cid, "what": claims[cid]["what"], "paper": str(claims[cid]["paper"]),
                  "measured": str(rounded(value))} for cid, value in measured.items()]
     else:
-        rows = [{"id": r["id"], "what": r["what"], "paper": str(r["paper"]), "measured": str(rounded(r["measured"])),
-                 "tolerance": r["tolerance"], "verdict": r["verdict"], "note": r["note"], "chapter": r["where"]["book"]}
-                for r in ledger_rows]
+        rows = [{"id": r["id"], "what": r["what"], "verdict": r["verdict"], "tolerance": r["tolerance"], "note": r["note"],
+                 "chapter": r["where"]["book"]} for r in ledger_rows]
     return pd.DataFrame(rows).set_index("id")
+
+
+def values_table(ledger_rows: list[dict]):
+    """Per claim of the ledger, the paper's value and the measured value in full (floats rounded),
+    with where each comes from."""
+    import pandas as pd
+    return pd.DataFrame([{"id": r["id"], "paper": str(r["paper"]), "measured": str(rounded(r["measured"])),
+                          "in the paper": r["where"]["paper"], "in the book": r["where"]["book"]}
+                         for r in ledger_rows]).set_index("id")
 
 
 # ---- the claims ledger ------------------------------------------------------------------------

@@ -47,7 +47,7 @@ from IPython.display import display
 
 from lfpid.artifacts import read_json, write_json
 from lfpid.chapter import Chapter
-from lfpid.claims import claims_table, ledger, verdict_counts
+from lfpid.claims import claims_table, ledger, values_table, verdict_counts
 from lfpid.config import load_profile
 from lfpid.costs import chapter_minutes, cores, paper_projection
 from lfpid.measures import budget_claims
@@ -96,10 +96,10 @@ measured.update({cid: (value, ch.stage) for cid, value in costs.items()})
 #
 # ## The ledger
 #
-# One row per claim of the paper, in the paper's order: what it claims, the value it printed, the
-# value this book measured (rounded here; full precision in `claims.json`), the tolerance of its
-# rule, the verdict and the note that says how the rule decided. The last column names the
-# chapter that measured it.
+# One row per claim of the paper, in the paper's order: what it claims, the verdict, the tolerance
+# of its rule, and the note that says how the rule decided, quoting the values it compared. The
+# last column names the chapter that measured it. The values in full follow at the end of the
+# chapter, and in `claims.json`.
 
 # %%
 rows = ledger(measured, chapter=ch.stage)
@@ -135,3 +135,12 @@ pd.Series(counts, name="claims").to_frame()
 # %%
 pd.DataFrame([{"id": r["id"], "arithmetic": r["arithmetic"], "measured side": r["measured_side"]}
               for r in rows if r["arithmetic"]]).set_index("id").style.set_properties(**{"text-align": "left"})
+
+# %% [markdown]
+# ## The values compared
+#
+# Each claim's value as the paper printed it and as this book measured it (rounded here; full
+# precision in `claims.json`), with the budget, intervals and counts the rule read beside them.
+
+# %%
+values_table(rows).style.set_properties(**{"text-align": "left"})

@@ -6,7 +6,7 @@ import pandas as pd
 import pytest
 
 from lfpid import measures
-from lfpid.claims import claims_table, judge, paper_claims
+from lfpid.claims import claims_table, judge, paper_claims, values_table
 from lfpid.costs import method_costs, sweep_projection
 from lfpid.config import load_profile
 from lfpid.evaluation import comparison, improvement
@@ -148,7 +148,9 @@ def test_the_claims_table_holds_every_measured_claim_with_its_paper_value():
     rows = [{"id": "C21", "what": "w", "paper": 1, "measured": 0.5, "tolerance": "t", "verdict": verdict, "note": "n",
              "where": {"book": "05"}}]
     assert claims_table({}, rows).loc["C21", "verdict"] == "not reproduced"
-    assert claims_table({}, rows).loc["C21", "tolerance"] == "t"
+    assert claims_table({}, rows).loc["C21", "tolerance"] == "t" and "measured" not in claims_table({}, rows)
+    rows[0]["where"]["paper"] = "Table 2"
+    assert values_table(rows).loc["C21"].tolist() == ["1", "0.5", "Table 2", "05"]
 
 
 def test_factor_moments_and_filter_counts():
