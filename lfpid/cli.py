@@ -10,8 +10,11 @@ import sys
 import numpy as np
 
 from .errors import LfpidError
+from .settings import RELEASED_STEPS, SETTINGS
 
 CONTROLLERS = ("pid", "zn", "fuzzy", "lfpid")
+#: Default length of a book-setting `lfpid evaluate` run (control periods, 10 s).
+BOOK_STEPS = 2400
 
 
 class _Parser(argparse.ArgumentParser):
@@ -26,14 +29,21 @@ def _parser() -> argparse.ArgumentParser:
     i = sub.add_parser("info", help="joints, limits, efforts and the 10-D physical features of a robot")
     i.add_argument("robot", help="franka | kuka | laikago | path to a URDF")
     i.add_argument("--json", action="store_true")
-    e = sub.add_parser("evaluate", help="track random sinusoids (Sec 3.4) and report MAE/RMSE/Max/Std")
+    e = sub.add_parser("evaluate", help="track random sinusoids (Sec 3.4) and report MAE/RMSE/Max/Std, "
+                                        "or run the released code's PD experiment (--setting released)")
     e.add_argument("robot")
+    e.add_argument("--setting", choices=tuple(SETTINGS), default="book",
+                   help="book (default): the book's loop; released: the regime of the authors' released code, "
+                        "a PD with --gains, reported by its metric and the book's")
+    e.add_argument("--gains", nargs=2, type=float, metavar=("KP", "KD"),
+                   help="--setting released: PyBullet's positionGain and velocityGain, shared by every joint")
     e.add_argument("--controller", choices=CONTROLLERS, default=None,
-                   help="default: lfpid when --params is given, else pid")
+                   help="book setting; default: lfpid when --params is given, else pid")
     e.add_argument("--params", help="params file written by a later stage (or lfpid tune)")
-    e.add_argument("--steps", type=int, default=2400, help="control periods at 240 Hz (default 2400 = 10 s)")
-    e.add_argument("--seed", type=int, default=0, help="seed of the reference trajectory")
-    e.add_argument("--actuation", choices=("torque", "position"), default="torque")
+    e.add_argument("--steps", type=int, default=None,
+                   help=f"control periods at 240 Hz (default {BOOK_STEPS} = 10 s; released: {RELEASED_STEPS})")
+    e.add_argument("--seed", type=int, default=None, help="seed of the reference trajectory (book setting; default 0)")
+    e.add_argument("--actuation", choices=("torque", "position"), default=None, help="book setting; default torque")
     e.add_argument("--json", action="store_true")
     s = sub.add_parser("synthesize", help="write perturbed variants of a robot (Algorithm 1) with validity checks")
     s.add_argument("robot")
@@ -102,14 +112,21 @@ def cmd_info(args) -> dict:
 
 
 def cmd_evaluate(args) -> dict:
+    if args.steps is not None and args.steps < 1:
+        raise LfpidError("--steps must be at least 1")
+    if args.setting == "released":
+        return _evaluate_released(args)
+    if args.gains is not None:
+        raise LfpidError("--gains applies to --setting released; the book setting takes --controller or --params")
+    from dataclasses import replace
+
     from . import seeds
     from .baselines import ziegler_nichols
     from .controller import Controller, manual_fuzzy_theta
     from .params import load_params
     from .robots import load_robot
     from .simulation import random_reference, rollout
-    if args.steps < 1:
-        raise LfpidError("--steps must be at least 1")
+    steps, seed = args.steps or BOOK_STEPS, args.seed or 0
     kind = args.controller or ("lfpid" if args.params else "pid")
     if kind == "lfpid" and not args.params:
         raise LfpidError("--controller lfpid needs --params FILE")
@@ -119,19 +136,43 @@ def cmd_evaluate(args) -> dict:
     if kind == "pid":
         ctl = Controller.pid(robot)
     elif kind == "zn":
-        ctl = ziegler_nichols(robot, seed=args.seed).controller(robot)
+        ctl = ziegler_nichols(robot, seed=seed).controller(robot)
     elif kind == "fuzzy":
         ctl = Controller.lfpid(robot, manual_fuzzy_theta(robot.n_dof))
     else:
         ctl = Controller.lfpid(robot, load_params(args.params, robot))
-    ref = random_reference(robot, seeds.evaluation(args.seed))
-    trace = rollout(robot, ctl, ref, args.steps, actuation=args.actuation)
+    ref = random_reference(robot, seeds.evaluation(seed))
+    trace = rollout(robot, ctl, ref, steps, setting=replace(SETTINGS["book"], actuation=args.actuation or "torque"))
     m = trace.metrics()
-    out = {"robot": robot.name, "controller": kind, "steps": args.steps, "seed": args.seed,
+    out = {"robot": robot.name, "controller": kind, "steps": steps, "seed": seed,
            **m.as_dict()}
     for pj, j in zip(out["per_joint"], robot.joints):
         pj["joint"] = j.name
     return out
+
+
+def _evaluate_released(args) -> dict:
+    """`lfpid evaluate --setting released`: the released code's PD run, by its metric and the book's."""
+    from .robots import load_robot
+    from .simulation import released_rollout
+    for flag, value in (("--controller", args.controller), ("--params", args.params), ("--seed", args.seed),
+                        ("--actuation", args.actuation)):
+        if value is not None:
+            raise LfpidError(f"{flag} applies to the book setting; the released setting runs a PD with --gains KP KD "
+                             "on its fixed reference under position control")
+    if args.gains is None:
+        raise LfpidError("--setting released needs --gains KP KD")
+    kp, kd = args.gains
+    robot = load_robot(args.robot)
+    steps = args.steps or RELEASED_STEPS
+    run = released_rollout(robot, kp, kd, steps)
+    book = run.book.as_dict()
+    per_joint = [{**r, "book_unit": b["unit"], "book_mae": b["mae"]}
+                 for r, b in zip(run.released.as_dict()["per_joint"], book.pop("per_joint"))]
+    return {"robot": robot.name, "setting": "released", "setting_fields": SETTINGS["released"].as_dict(),
+            "controller": "pd", "kp": kp, "kd": kd, "steps": steps, "stable": run.trace.stable,
+            "mae_deg": run.mae_deg, "overall_deg": run.overall_deg,
+            "book_mae_deg": run.book.mae_deg, "book_mae_mm": run.book.mae_mm, "book": book, "per_joint": per_joint}
 
 
 def cmd_synthesize(args) -> dict:

@@ -7,6 +7,11 @@ For an error trace e (T, n):
 - Std  = standard deviation over t of ||e(t)||_2
 The degree figures use the revolute joints only; prismatic joints (Franka's fingers) get the same
 four figures in mm, never mixed into a degree average.
+
+`released_metrics` computes the figures the authors' released code reports instead: the same MAE
+but over *every* movable joint with the error converted by 180/pi (np.degrees) whatever the joint,
+so a finger's metres count as "degrees" (1 mm = 0.057 "deg"), and an "overall" figure, the
+time-mean of ||e(t)||_2 x 180/pi.
 """
 from __future__ import annotations
 
@@ -73,3 +78,35 @@ def tracking_metrics(error: np.ndarray, revolute: np.ndarray, stable: bool = Tru
             "std": float(x.std()) if a.size else math.nan,
         })
     return Metrics(*d, *m, per_joint=per_joint, stable=stable, steps=steps)
+
+
+@dataclass(frozen=True)
+class ReleasedMetrics:
+    """The released code's figures of an error trace (see the module docstring)."""
+
+    mae_deg: float          #: mean over all movable joints of the per-joint time-mean |e| x 180/pi
+    overall_deg: float      #: time-mean of ||e(t)||_2 x 180/pi
+    per_joint: list[dict]   #: joint, type, unit ("deg", or "m*180/pi" on a prismatic joint), mae
+    stable: bool
+    steps: int
+
+    def as_dict(self) -> dict:
+        """JSON-ready: non-finite figures (unstable runs) become None."""
+        return jsonable(asdict(self))
+
+
+def released_metrics(error: np.ndarray, revolute: np.ndarray, stable: bool = True,
+                     joint_names: list[str] | None = None) -> ReleasedMetrics:
+    """The released code's MAE and overall figure of an error trace (T, n) in rad / m; NaN when unstable.
+
+    `revolute` (n,) only labels the per-joint units: the conversion is 180/pi on every joint.
+    """
+    error = np.asarray(error, float)
+    revolute = np.asarray(revolute, bool)
+    steps = error.shape[0]
+    as_deg = np.degrees(error if stable else error[:0])
+    per = np.abs(as_deg).mean(axis=0) if as_deg.shape[0] else np.full(error.shape[1], math.nan)
+    overall = float(np.linalg.norm(as_deg, axis=1).mean()) if as_deg.shape[0] else math.nan
+    per_joint = [{"joint": joint_names[i] if joint_names else i, "type": "revolute" if rev else "prismatic",
+                  "unit": "deg" if rev else "m*180/pi", "mae": float(per[i])} for i, rev in enumerate(revolute)]
+    return ReleasedMetrics(float(per.mean()), overall, per_joint, stable, steps)

@@ -2,7 +2,9 @@
 
 `ClosedLoop` steps a loaded `Plant` one control period at a time; `rollout` runs it over a whole
 reference and the RL environment one step per action, so every stage (labelling, meta
-evaluation, PPO, the robustness sweep) simulates through the same loop.
+evaluation, PPO, the robustness sweep) simulates through the same loop. The loop runs in a
+`Setting` (`lfpid.settings`): the book's by default, or the regime of the authors' released code,
+which `released_rollout` measures with both metrics.
 """
 from __future__ import annotations
 
@@ -16,8 +18,10 @@ from numba import njit
 from . import bullet
 from .bullet import pb
 from .controller import Controller
-from .metrics import Metrics, tracking_metrics
+from .errors import LfpidError
+from .metrics import Metrics, ReleasedMetrics, released_metrics, tracking_metrics
 from .robots import Robot
+from .settings import BOOK, RELEASED_AMPLITUDE, RELEASED_FREQUENCY, RELEASED_PHASE_STEP, RELEASED_STEPS, SETTINGS, Setting
 
 #: Reference ranges of Sec 3.4: amplitude (rad), frequency (Hz).
 AMPLITUDE = (0.2, 0.8)
@@ -29,7 +33,6 @@ RANGE_USE = 0.9
 #: joint speeds at 100 rad/s, so a discrete-time blow-up shows as bounded chatter at that clamp.
 DIVERGED_RAD, DIVERGED_M = math.pi, 0.5
 DIVERGED_SPEED_RAD, DIVERGED_SPEED_M = 50.0, 5.0
-ACTUATIONS = ("torque", "position")
 
 
 @dataclass(frozen=True)
@@ -66,6 +69,25 @@ def random_reference(robot: Robot, rng: np.random.Generator,
     a = np.where(a > half, a / amplitude[1] * half, a)
     offset = np.clip(robot.nominal, lo + (hi - lo) * (1 - RANGE_USE) / 2 + a, hi - (hi - lo) * (1 - RANGE_USE) / 2 - a)
     return Reference(a, f, phi, offset)
+
+
+def released_reference(robot: Robot) -> Reference:
+    """The released code's reference: 0.3 sin(2 pi 0.5 t + 0.5 i) rad (m on a prismatic joint) on
+    movable joint i = 0..n-1, the same for every episode and *not* fitted to the joint limits
+    (it leaves Franka's joints 4 and 6 and its 0-0.04 m fingers)."""
+    n = robot.n_dof
+    return Reference(np.full(n, RELEASED_AMPLITUDE), np.full(n, RELEASED_FREQUENCY),
+                     RELEASED_PHASE_STEP * np.arange(n), np.zeros(n))
+
+
+def reference_for(setting: Setting, robot: Robot, rng: np.random.Generator | None = None) -> Reference:
+    """The reference of `setting`: drawn from `rng` by `random_reference` ("book"), or the fixed
+    `released_reference` ("released", `rng` unused)."""
+    if setting.reference == "released":
+        return released_reference(robot)
+    if rng is None:
+        raise LfpidError("the book setting draws its reference at random: give a random generator")
+    return random_reference(robot, rng)
 
 
 class Disturbance(Protocol):
@@ -140,33 +162,43 @@ class ClosedLoop:
     reads the joint states and forms the errors against the reference at step t, and `act(ctl, t)`
     applies the controller's torque (or position command), the disturbance, and one 240 Hz step.
 
-    actuation: "torque" applies Eq. 1 as joint torque (TORQUE_CONTROL), saturated at the effort
-    limit. "position" hands PyBullet's POSITION_CONTROL the scheduled gains, normalised by the
-    joint inertia (positionGain = Kp dt^2 / J, velocityGain = Kd dt / J), with the integral
-    term folded into the target; the alternative the paper's appendix describes.
+    The `setting` decides how (`lfpid.settings`). Actuation "torque" applies Eq. 1 as joint
+    torque (TORQUE_CONTROL), saturated by the controller at its effort limit. "position" hands
+    PyBullet's POSITION_CONTROL the scheduled gains, with the integral term folded into the
+    target (the alternative the paper's appendix describes) and the force limits of the
+    setting's `effort`. In book units the gains are normalised by the joint inertia
+    (positionGain = Kp dt^2 / J, velocityGain = Kd dt / J, clipped to [0, 1]); in raw units they
+    are PyBullet's gains themselves, as the released code passes them. The target velocity is
+    q_dot_ref, or 0 (PyBullet's default, which the released code leaves) when the setting says "zero".
     """
 
-    def __init__(self, plant: Plant, actuation: str = "torque"):
-        if actuation not in ACTUATIONS:
-            raise ValueError(f"actuation must be 'torque' or 'position', not {actuation!r}")
-        self.plant, self.actuation = plant, actuation
+    def __init__(self, plant: Plant, setting: Setting = BOOK):
+        self.plant, self.setting = plant, setting
         robot = plant.robot
         n = robot.n_dof
         self._joints = robot.joint_indices
-        self.limit = np.where(robot.revolute, DIVERGED_RAD, DIVERGED_M)
-        self.speed_limit = np.where(robot.revolute, DIVERGED_SPEED_RAD, DIVERGED_SPEED_M)
+        if setting.divergence == "book":
+            self.limit = np.where(robot.revolute, DIVERGED_RAD, DIVERGED_M)
+            self.speed_limit = np.where(robot.revolute, DIVERGED_SPEED_RAD, DIVERGED_SPEED_M)
+        else:                                       # |x| < inf fails only for inf and NaN
+            self.limit = self.speed_limit = np.full(n, math.inf)
         self.e, self.de = np.empty((1, n)), np.empty((1, n))       #: errors at the last `sense`, rad or m
         self._q_row = np.empty(n)
-        self._effort = robot.effort.tolist()
+        self._forces = setting.effort(robot).tolist()
+        self._zeros = [0.0] * n
         self.q: tuple = ()                                          #: joint positions at the last `sense`
         self.qd: tuple = ()                                         #: joint speeds at the last `sense`
         self.disturbance: Disturbance | None = None
 
     def start(self, q_ref: np.ndarray, qd_ref: np.ndarray, disturbance: Disturbance | None = None) -> None:
-        """Follow the reference samples q_ref, qd_ref (T, n) from their first state, with `disturbance`
-        set up on the body (the caller undoes it)."""
+        """Follow the reference samples q_ref, qd_ref (T, n) from their first state (or from rest at
+        q = 0 when the setting's start is "zero"), with `disturbance` set up on the body (the
+        caller undoes it)."""
         self.q_ref, self.qd_ref = q_ref, qd_ref
-        self.plant.reset(q_ref[0], qd_ref[0])
+        if self.setting.start == "zero":
+            self.plant.reset(np.zeros_like(q_ref[0]), np.zeros_like(qd_ref[0]))
+        else:
+            self.plant.reset(q_ref[0], qd_ref[0])
         self.disturbance = disturbance
         if disturbance is not None:
             disturbance.setup(self.plant.cid, self.plant.body, self.plant.robot)
@@ -184,17 +216,23 @@ class ClosedLoop:
         disturbance of step t and one simulation step. Returns the torques (n,)."""
         cid, body = self.plant.cid, self.plant.body
         tau = controller.step_into(self.e, self.de)
-        if self.actuation == "torque":
+        setting = self.setting
+        if setting.actuation == "torque":
             pb.setJointMotorControlArray(body, self._joints, pb.TORQUE_CONTROL, forces=tau.tolist(), physicsClientId=cid)
         else:
             g = controller.current_gains()
-            inertia = self.plant.robot.inertia
             target = self.q_ref[t] + g[1] * controller.integ.reshape(-1) / np.maximum(g[0], 1e-9)
+            if setting.units == "book":
+                inertia = self.plant.robot.inertia
+                kp = np.clip(g[0] * bullet.DT ** 2 / inertia, 0, 1).tolist()
+                kd = np.clip(g[2] * bullet.DT / inertia, 0, 1).tolist()
+            else:
+                kp, kd = g[0].tolist(), g[2].tolist()
+            qd_target = self._zeros if setting.velocity_target == "zero" else self.qd_ref[t].tolist()
             pb.setJointMotorControlArray(
                 body, self._joints, pb.POSITION_CONTROL, targetPositions=target.tolist(),
-                targetVelocities=self.qd_ref[t].tolist(), forces=self._effort,
-                positionGains=np.clip(g[0] * bullet.DT ** 2 / inertia, 0, 1).tolist(),
-                velocityGains=np.clip(g[2] * bullet.DT / inertia, 0, 1).tolist(), physicsClientId=cid)
+                targetVelocities=qd_target, forces=self._forces, positionGains=kp, velocityGains=kd,
+                physicsClientId=cid)
         if self.disturbance is not None:
             self.disturbance.apply(cid, body, t)
         pb.stepSimulation(physicsClientId=cid)
@@ -202,7 +240,7 @@ class ClosedLoop:
 
 
 def rollout(robot: Robot, controller: Controller, reference: Reference, steps: int,
-            actuation: str = "torque", disturbance: Disturbance | None = None,
+            setting: Setting = BOOK, disturbance: Disturbance | None = None,
             record_gains: bool = False, cid: int | None = None, plant: Plant | None = None) -> Trace:
     """Run the closed loop for `steps` control periods from the reference's initial state.
 
@@ -212,8 +250,10 @@ def rollout(robot: Robot, controller: Controller, reference: Reference, steps: i
         The plant's model, the controller (reset here) and the reference to track.
     steps
         Control periods at 240 Hz.
-    actuation
-        "torque" (default) or "position", see `ClosedLoop`.
+    setting
+        The loop's regime (`lfpid.settings`; the book's by default), see `ClosedLoop`. The
+        reference and the controller are the caller's: `reference_for` and `Setting.controller`
+        make the setting's.
     disturbance
         Set up before the first step and applied before every step; the caller undoes it.
     record_gains
@@ -227,19 +267,17 @@ def rollout(robot: Robot, controller: Controller, reference: Reference, steps: i
     Trace
         q_ref, q, tau as (T, n) arrays; T < `steps` when the run diverged.
     """
-    if actuation not in ACTUATIONS:
-        raise ValueError(f"actuation must be 'torque' or 'position', not {actuation!r}")
     if plant is None:
         if cid is None:
             with bullet.client() as own:
-                return rollout(robot, controller, reference, steps, actuation, disturbance, record_gains, own)
+                return rollout(robot, controller, reference, steps, setting, disturbance, record_gains, own)
         plant = Plant(robot, cid)
         try:
-            return rollout(robot, controller, reference, steps, actuation, disturbance, record_gains, plant=plant)
+            return rollout(robot, controller, reference, steps, setting, disturbance, record_gains, plant=plant)
         finally:
             plant.close()
     n = robot.n_dof
-    loop = ClosedLoop(plant, actuation)
+    loop = ClosedLoop(plant, setting)
     q_ref, qd_ref = reference.at(np.arange(steps) * bullet.DT)
     loop.start(q_ref, qd_ref, disturbance)
     controller.reset()
@@ -256,3 +294,70 @@ def rollout(robot: Robot, controller: Controller, reference: Reference, steps: i
             gain_log[t] = controller.current_gains()
     return Trace(q_ref[:done], q_log[:done], tau_log[:done], None if gain_log is None else gain_log[:done],
                  stable, done, robot.revolute)
+
+
+@dataclass
+class SettingRun:
+    """A PD run in a setting, measured both ways on the same error trace.
+
+    `released` holds the released code's figures (every movable joint, a prismatic joint's metres
+    x 180/pi counted as degrees), `book` the book's (revolute joints in degrees, prismatic in mm,
+    kept apart).
+    """
+
+    setting: Setting
+    trace: Trace
+    released: ReleasedMetrics
+    book: Metrics
+
+    @property
+    def mae_deg(self) -> float:
+        """The MAE of the setting's own metric: the released code's, or the book's (revolute joints)."""
+        return self.released.mae_deg if self.setting.metric == "released" else self.book.mae_deg
+
+    @property
+    def overall_deg(self) -> float:
+        """The released code's "overall" figure: the time-mean of ||e(t)||_2 x 180/pi."""
+        return self.released.overall_deg
+
+
+def released_rollout(robot: Robot, kp, kd, steps: int = RELEASED_STEPS, setting: Setting = SETTINGS["released"],
+                     ki=0.0, rng: np.random.Generator | None = None,
+                     cid: int | None = None, plant: Plant | None = None) -> SettingRun:
+    """The released code's experiment: a PD (Ki = 0) with gains kp, kd in `setting`, on its reference.
+
+    Parameters
+    ----------
+    robot
+        The plant's model.
+    kp, kd, ki
+        Gains in the setting's sharing and units (`Setting.pid_gains`); in the released setting
+        one raw PyBullet positionGain and velocityGain for every joint.
+    steps
+        Control periods at 240 Hz (the released episode: 2000).
+    setting
+        Any setting, the released one by default; one with the book's reference draws it from `rng`.
+    cid, plant
+        As in `rollout`.
+
+    Returns
+    -------
+    SettingRun
+        The trace (T, n) and its figures by both metrics.
+
+    Notes
+    -----
+    Error timing: the released evaluation scripts log q_ref(t_k+1) - q(t_k+1) after step k, the
+    loop here q_ref(t_k) - q(t_k) before it (k = 0..T-1): the same synchronous error, the logs
+    differing by their first and last samples (under 0.01 deg on the MAE at T = 2000). The
+    released RL environment's reward uses q_ref(t_k) - q(t_k+1) instead, which at the released
+    reference's speed (0.94 rad/s) reads about 0.14 deg lower per joint.
+    """
+    if steps < 1:
+        raise LfpidError("steps must be at least 1")
+    ctl = setting.controller(robot, kp, kd, ki)
+    trace = rollout(robot, ctl, reference_for(setting, robot, rng), steps, setting, cid=cid, plant=plant)
+    names = [j.name for j in robot.joints]
+    error = trace.error
+    return SettingRun(setting, trace, released_metrics(error, robot.revolute, trace.stable, names),
+                      tracking_metrics(error, robot.revolute, trace.stable, names))

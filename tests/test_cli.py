@@ -149,3 +149,31 @@ def test_tune_refuses_bad_model_files(tmp_path):
     assert_clean_error(*lfpid("bench", "--meta", "a", "b", "--variants", "c"), "one folder per --meta dataset")
     assert_clean_error(*lfpid("tune", "kuka", "--model", str(bad), "--out", str(tmp_path / "p.json"),
                               "--adapt-steps", "-5"), "--adapt-steps must be at least 0")
+
+
+def test_evaluate_released_setting_json():
+    code, out, err = lfpid("evaluate", "franka", "--setting", "released", "--gains", "0.1", "1.0", "--steps", "60", "--json")
+    assert code == 0, err
+    d = json.loads(out)
+    assert d["setting"] == "released" and d["steps"] == 60 and d["stable"] is True
+    assert (d["kp"], d["kd"]) == (0.1, 1.0) and d["setting_fields"]["force"] == 100.0
+    pj = d["per_joint"]
+    assert [p["unit"] for p in pj] == ["deg"] * 7 + ["m*180/pi"] * 2
+    assert [p["book_unit"] for p in pj] == ["deg"] * 7 + ["mm"] * 2
+    assert {"joint", "type", "unit", "mae", "book_unit", "book_mae"} <= set(pj[0])
+    # the released MAE averages all nine joints, the book's the seven revolute ones; fingers: 1 mm = 0.0573 "deg"
+    assert d["mae_deg"] == pytest.approx(np.mean([p["mae"] for p in pj]), rel=1e-12)
+    assert d["book_mae_deg"] == pytest.approx(np.mean([p["book_mae"] for p in pj[:7]]), rel=1e-12)
+    assert pj[7]["mae"] == pytest.approx(pj[7]["book_mae"] * 180 / np.pi / 1000, rel=1e-9)
+    assert d["overall_deg"] > d["mae_deg"] > 0 and d["book"]["mae_mm"] == d["book_mae_mm"]
+
+
+def test_evaluate_setting_usage_errors():
+    assert_clean_error(*lfpid("evaluate", "franka", "--setting", "released"), "needs --gains")
+    assert_clean_error(*lfpid("evaluate", "franka", "--gains", "0.1", "1"), "--gains applies to --setting released")
+    assert_clean_error(*lfpid("evaluate", "franka", "--setting", "released", "--gains", "0.1", "1", "--controller", "pid"),
+                       "--controller applies to the book setting")
+    assert_clean_error(*lfpid("evaluate", "franka", "--setting", "released", "--gains", "nan", "1"), "finite")
+    assert_clean_error(*lfpid("evaluate", "franka", "--setting", "released", "--gains", "0.1", "1", "--steps", "0"),
+                       "at least 1")
+    assert_clean_error(*lfpid("evaluate", "franka", "--setting", "paper"), "invalid choice")

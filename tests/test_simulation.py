@@ -2,6 +2,7 @@ import numpy as np
 import pytest
 
 from lfpid.controller import Controller, gain_units
+from lfpid.settings import Setting
 from lfpid.simulation import random_reference, rollout
 
 
@@ -41,10 +42,11 @@ def test_divergence_is_reported_not_raised(robots):
 
 def test_position_actuation_runs(robots):
     r = robots["kuka"]
-    tr = rollout(r, Controller.pid(r), random_reference(r, np.random.default_rng(0)), 240, actuation="position")
+    tr = rollout(r, Controller.pid(r), random_reference(r, np.random.default_rng(0)), 240,
+                 setting=Setting(actuation="position"))
     assert tr.stable and np.isfinite(tr.metrics().mae_deg)
     with pytest.raises(ValueError):
-        rollout(r, Controller.pid(r), random_reference(r, np.random.default_rng(0)), 10, actuation="velocity")
+        Setting(actuation="velocity")
 
 
 def test_reused_plant_gives_the_same_trace_as_a_fresh_load(robots):
