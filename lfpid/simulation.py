@@ -105,10 +105,18 @@ class Plant:
     def __init__(self, robot: Robot, cid: int):
         self.robot, self.cid = robot, cid
         self.body = robot.load(cid)
+        self.position_motors = False        #: True once a POSITION_CONTROL command replaced the friction motors
 
     def reset(self, q: np.ndarray, qd: np.ndarray) -> None:
         for k, j in enumerate(self.robot.joint_indices):
             pb.resetJointState(self.body, j, float(q[k]), float(qd[k]), physicsClientId=self.cid)
+
+    def torque_ready(self) -> None:
+        """Give a body that ran under position actuation back to torque control: PyBullet keeps the
+        last position motors active (holding every joint), so they are replaced by the friction motors."""
+        if self.position_motors:
+            bullet.release_motors(self.cid, self.body, self.robot.joint_indices, friction=self.robot.friction.tolist())
+            self.position_motors = False
 
     def close(self) -> None:
         pb.removeBody(self.body, physicsClientId=self.cid)
@@ -195,6 +203,8 @@ class ClosedLoop:
         q = 0 when the setting's start is "zero"), with `disturbance` set up on the body (the
         caller undoes it)."""
         self.q_ref, self.qd_ref = q_ref, qd_ref
+        if self.setting.actuation == "torque":
+            self.plant.torque_ready()
         if self.setting.start == "zero":
             self.plant.reset(np.zeros_like(q_ref[0]), np.zeros_like(qd_ref[0]))
         else:
@@ -229,6 +239,7 @@ class ClosedLoop:
             else:
                 kp, kd = g[0].tolist(), g[2].tolist()
             qd_target = self._zeros if setting.velocity_target == "zero" else self.qd_ref[t].tolist()
+            self.plant.position_motors = True
             pb.setJointMotorControlArray(
                 body, self._joints, pb.POSITION_CONTROL, targetPositions=target.tolist(),
                 targetVelocities=qd_target, forces=self._forces, positionGains=kp, velocityGains=kd,

@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from lfpid import simulation
+from lfpid import bullet, simulation
 from lfpid.controller import Controller, gain_units
 from lfpid.errors import LfpidError
 from lfpid.metrics import released_metrics, tracking_metrics
@@ -165,3 +165,17 @@ def test_released_rollout_with_the_book_reference_needs_a_generator(robots):
         released_rollout(kuka, 0.1, 1.0, steps=10, setting=book_ref)
     run = released_rollout(kuka, 0.1, 1.0, steps=10, setting=book_ref, rng=np.random.default_rng(0))
     assert run.mae_deg == run.book.mae_deg
+
+
+def test_a_reused_plant_returns_to_torque_control_after_position_actuation(robots):
+    """PyBullet keeps a body's last POSITION_CONTROL motors: a torque run on a plant that ran under
+    position actuation must trace exactly as on a fresh one."""
+    r = robots["franka"]
+    ref = random_reference(r, np.random.default_rng(3))
+    fresh = rollout(r, Controller.pid(r), ref, 240)
+    with bullet.client() as cid:
+        plant = simulation.Plant(r, cid)
+        released_rollout(r, 0.1, 1.0, steps=50, plant=plant)
+        assert plant.position_motors
+        again = rollout(r, Controller.pid(r), ref, 240, plant=plant)
+    np.testing.assert_array_equal(again.q, fresh.q)
