@@ -15,6 +15,7 @@ never overlap.
 | `label_search`        | (seed, crc32(id), 1)                  | DE's initial population and updates |
 | `label_audit`         | (seed, crc32(id), 2)                  | the audit's perturbations           |
 | `zn_check`            | (seed, 104729)                        | Z-N's check references              |
+| `released_search`     | (seed, 60013, crc32(robot))           | DE of the released shared gains     |
 | `stability_check`     | 4242                                  | `checked_prediction`'s references   |
 | `meta_split`          | split seed (42)                       | the meta train/validation split     |
 | `platform_test`       | (seed, 7919, k)                       | chapter 05's test references        |
@@ -42,6 +43,8 @@ SWEEP_NAMESPACE = 30_000
 STABILITY_SEED = 4242
 #: Namespaces of the streams that share a pipeline seed.
 ZN_NAMESPACE, PLATFORM_TEST_NAMESPACE = 104_729, 7919
+#: Namespace of the DE over the released setting's shared gains (chapter 09_released).
+RELEASED_NAMESPACE = 60_013
 #: The reserved integer range of the validation and test episode seeds.
 RESERVED = (TEST_SEED0, SWEEP_NAMESPACE)
 
@@ -84,6 +87,12 @@ def zn_check(seed: int) -> np.random.Generator:
     """The references Z-N's gains are checked on: a stream of their own, so that no chapter
     evaluates Z-N on the references it was checked on."""
     return np.random.default_rng([seed, ZN_NAMESPACE])
+
+
+def released_search(seed: int, robot: str) -> np.random.Generator:
+    """DE's population and updates over the shared (Kp, Kd) of the released setting on base robot
+    `robot`: a stream of its own, apart from every variant's LF-PID label search."""
+    return np.random.default_rng([seed, RELEASED_NAMESPACE, _crc(robot)])
 
 
 def stability_check(seed: int = STABILITY_SEED) -> np.random.Generator:

@@ -100,6 +100,7 @@ STREAMS = {
     "meta_split": (seeds.meta_split, (42,), (43,)),
     "platform_test": (seeds.platform_test, (0, 0), (0, 1)),
     "evaluation": (seeds.evaluation, (0,), (1,)),
+    "released_search": (seeds.released_search, (0, "franka"), (0, "laikago")),
 }
 
 

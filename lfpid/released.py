@@ -1,0 +1,208 @@
+"""The authors' released regime: its shared-gain labelling, and the gap to the book taken apart.
+
+The released code tunes one positionGain Kp and one velocityGain Kd shared by every joint of a
+platform (DE, then an L-BFGS-B polish, on the mean L2 norm of the error over 720 steps) and
+reports the MAE of a 2000-step run in `SETTINGS["released"]`. `tune_shared_gains` is that
+labelling, `decomposition` walks from the book's setting to the released one, one factor at a time.
+
+Bounds. DE searches log10 Kp and log10 Kd over [0.1, 500], the gain bounds of the paper's
+Table A.3: the released objective reads them as PyBullet's raw motor gains. The search runs in
+log space because the range spans 3.7 decades, over which the objective varies on a log scale
+(measured on Franka at 720 steps: 19.1-150 deg, minima near Kp 0.3 and Kp 500 alike); uniform
+draws would put four in five members above Kp = 100.
+"""
+from __future__ import annotations
+
+import dataclasses
+import math
+import time
+
+import numpy as np
+from scipy.optimize import differential_evolution, minimize
+from scipy.stats import qmc
+
+from . import bullet, seeds
+from .controller import DEFAULT_GAINS
+from .errors import LfpidError
+from .robots import Robot
+from .settings import SETTINGS, Setting
+from .simulation import Plant, SettingRun, released_rollout
+
+#: Shared-gain bounds (PyBullet positionGain and velocityGain), the paper's Table A.3.
+GAIN_BOUNDS = (0.1, 500.0)
+#: The released labelling objective's episode (control periods at 240 Hz).
+OBJECTIVE_STEPS = 720
+#: DE's mutation and crossover (Table A.3: F = 0.8, CR = 0.7).
+MUTATION, CROSSOVER = 0.8, 0.7
+#: Objective of a run that ends non-finite (deg): worse than any finite run measured (under 500 deg).
+DIVERGED_OBJECTIVE = 1e4
+
+#: The factors from the book's setting to the released one, in the order `decomposition` applies
+#: them: (step, the Setting fields it changes). Position actuation comes before the shared raw
+#: gains because raw PyBullet motor gains have no meaning under torque actuation (0.1 "N m/rad"
+#: would drop the arm).
+FACTORS: tuple[tuple[str, dict], ...] = (
+    ("reference outside the limits", {"reference": "released", "start": "zero"}),
+    ("fingers counted as degrees", {"metric": "released"}),
+    ("position actuation", {"actuation": "position", "velocity_target": "zero"}),
+    ("shared raw gains", {"gains": "shared", "units": "raw"}),
+    ("force 100", {"force": SETTINGS["released"].force}),
+)
+#: The released loop has no divergence test: a factor where the book's test fires (see `decomposition`).
+NO_DIVERGENCE_TEST = ("no divergence test", {"divergence": "nonfinite"})
+
+
+class _Spent(Exception):
+    """The polish's evaluation budget is spent."""
+
+
+def shared_objective(robot: Robot, kp: float, kd: float, steps: int = OBJECTIVE_STEPS,
+                     setting: Setting = SETTINGS["released"], plant: Plant | None = None) -> float:
+    """The released labelling objective (deg): the time-mean of ||e(t)||_2 x 180/pi of a `steps`
+    run with shared gains (kp, kd); `DIVERGED_OBJECTIVE` when the run ends non-finite."""
+    run = released_rollout(robot, kp, kd, steps=steps, setting=setting, plant=plant)
+    value = run.overall_deg
+    return value if run.trace.stable and math.isfinite(value) else DIVERGED_OBJECTIVE
+
+
+def tune_shared_gains(robot: Robot, setting: Setting = SETTINGS["released"], seed: int = 0,
+                      population: int = 8, generations: int = 15, polish_evals: int = 20,
+                      steps: int = OBJECTIVE_STEPS) -> dict:
+    """The released labelling of one platform: DE over the shared (Kp, Kd), then L-BFGS-B.
+
+    Parameters
+    ----------
+    robot
+        The platform.
+    setting
+        A setting with shared raw gains (the released one by default).
+    seed
+        Pipeline seed of the `seeds.released_search` stream (DE's Latin-hypercube population and updates).
+    population, generations
+        DE members (at least 5) and generations after the initial population.
+    polish_evals
+        L-BFGS-B's objective evaluations at most (finite-difference gradients included).
+    steps
+        Control periods of the objective's run (the released code: 720).
+
+    Returns
+    -------
+    dict
+        kp, kd (the polished shared gains), objective (deg), de_kp, de_kd, de_objective (DE's
+        best before the polish), bounds, evaluations (both stages) and seconds (wall).
+    """
+    if setting.gains != "shared" or setting.units != "raw":
+        raise LfpidError("the released labelling tunes shared raw gains: give a setting with gains='shared', units='raw'")
+    if population < 5:
+        raise LfpidError(f"DE needs a population of at least 5, not {population}")
+    rng = seeds.released_search(seed, robot.name)
+    lo, hi = np.log10(GAIN_BOUNDS)
+    bounds = [(lo, hi), (lo, hi)]
+    t0 = time.perf_counter()
+    with bullet.client() as cid:
+        plant = Plant(robot, cid)
+
+        def objective(x: np.ndarray) -> float:
+            return shared_objective(robot, 10.0 ** x[0], 10.0 ** x[1], steps, setting, plant)
+
+        init = qmc.scale(qmc.LatinHypercube(d=2, rng=rng).random(population), [lo, lo], [hi, hi])
+        de = differential_evolution(objective, bounds, init=init, maxiter=generations, mutation=MUTATION,
+                                    recombination=CROSSOVER, polish=False, tol=0.0, rng=rng)
+        # L-BFGS-B's maxfun is checked between iterations only (its line search and finite-difference
+        # gradients overrun it), so the budget is enforced here, keeping the best point seen from DE's on
+        best, polish = [np.asarray(de.x, float), float(de.fun)], 0
+
+        def budgeted(x: np.ndarray) -> float:
+            nonlocal polish
+            if polish >= polish_evals:
+                raise _Spent
+            polish += 1
+            fx = objective(x)
+            if fx < best[1]:
+                best[:] = [np.array(x, float), fx]
+            return fx
+
+        try:
+            minimize(budgeted, de.x, method="L-BFGS-B", bounds=bounds)
+        except _Spent:
+            pass
+    x, fx = best
+    return {"kp": float(10.0 ** x[0]), "kd": float(10.0 ** x[1]), "objective": fx,
+            "de_kp": float(10.0 ** de.x[0]), "de_kd": float(10.0 ** de.x[1]), "de_objective": float(de.fun),
+            "bounds": list(GAIN_BOUNDS), "evaluations": int(de.nfev) + polish, "seconds": time.perf_counter() - t0}
+
+
+def _run(robot: Robot, setting: Setting, kp: float, kd: float, steps: int, seed: int, plant: Plant) -> SettingRun:
+    """One row's run: the book's default PID in book units, the released PD (kp, kd) in raw ones."""
+    if setting.units == "book":
+        g = DEFAULT_GAINS
+        return released_rollout(robot, g[0], g[2], ki=g[1], steps=steps, setting=setting,
+                                rng=seeds.evaluation(seed), plant=plant)
+    return released_rollout(robot, kp, kd, steps=steps, setting=setting, rng=seeds.evaluation(seed), plant=plant)
+
+
+def _row(step: str, changed: dict, setting: Setting, run: SettingRun) -> dict:
+    return {"step": step, "changed": changed, "setting": setting.as_dict(), "metric": setting.metric,
+            "mae_deg": float(run.mae_deg), "stable": bool(run.trace.stable), "steps": int(run.trace.steps),
+            "per_joint": [float(j["mae"]) for j in (run.released if setting.metric == "released" else run.book).per_joint]}
+
+
+def decomposition(robot: Robot, kp: float, kd: float, steps: int = 2000, seed: int = 0) -> list[dict]:
+    """The gap from the book's setting to the released one, one factor of `FACTORS` at a time.
+
+    Row 0 is the book's setting, each later row turns one more factor on (cumulatively), and the
+    last row is `SETTINGS["released"]`.
+
+    Gains. Every row with book units runs the book's hand-set PID, `DEFAULT_GAINS` (normalised
+    per joint: critically damped at the gain units' bandwidth), the controller the book reports as
+    "PID"; from the "shared raw gains" row on, the released PD with the shared raw gains (kp, kd),
+    Ki = 0, as the released code runs it. Expressing (kp, kd) per joint in book units instead
+    (Kp_i = kp J_i / dt^2, the inverse of the position motor's mapping) would make the gain step
+    change nothing under position actuation and hand the torque rows gains 10-100x stiffer than
+    any the book uses.
+
+    Reference. The book rows track the reference of `seeds.evaluation(seed)` (that of
+    `lfpid evaluate --seed`), the released rows the released one.
+
+    Divergence. The book's divergence test stops a run whose error or speed leaves its bounds; the
+    released loop has none. "No divergence test" is a row of its own right after the first row
+    the test stopped (that row's MAE is NaN: the book calls the run diverged). Where the test
+    never fires the trace without it is the same, so the factor joins the last row instead of a
+    row that changes nothing.
+
+    Parameters
+    ----------
+    robot
+        The platform.
+    kp, kd
+        The shared raw gains of the released rows (PyBullet positionGain, velocityGain).
+    steps
+        Control periods of every run (the released episode: 2000).
+    seed
+        Seed of the book rows' reference.
+
+    Returns
+    -------
+    list of dict
+        step, changed (the fields and their new values), setting (all fields), metric, mae_deg
+        (the row's own metric: the book's until "fingers counted as degrees", the released one
+        after), stable, steps (run), per_joint (MAE per joint in the row's metric: deg, mm or m x 180/pi).
+    """
+    setting = SETTINGS["book"]
+    with bullet.client() as cid:
+        plant = Plant(robot, cid)
+        rows = [_row("book", {}, setting, _run(robot, setting, kp, kd, steps, seed, plant))]
+        for step, changed in FACTORS:
+            setting = dataclasses.replace(setting, **changed)
+            rows.append(_row(step, dict(changed), setting, _run(robot, setting, kp, kd, steps, seed, plant)))
+            if not rows[-1]["stable"] and setting.divergence == "book":
+                step, changed = NO_DIVERGENCE_TEST
+                setting = dataclasses.replace(setting, **changed)
+                rows.append(_row(step, dict(changed), setting, _run(robot, setting, kp, kd, steps, seed, plant)))
+    if setting.divergence == "book":
+        setting = dataclasses.replace(setting, **NO_DIVERGENCE_TEST[1])
+        rows[-1]["changed"].update(NO_DIVERGENCE_TEST[1])
+        rows[-1]["setting"] = setting.as_dict()
+    if setting != SETTINGS["released"]:
+        raise LfpidError("the factors do not add up to the released setting")       # FACTORS edited out of step
+    return rows
