@@ -9,6 +9,7 @@ chapters:
   - file: book/executed/06_ppo_adaptation
   - file: book/executed/07_robustness
   - file: book/executed/08_ablations
-  - file: book/executed/09_claims
+  - file: book/executed/09_released
+  - file: book/executed/10_claims
   - file: book/deviations
   - file: book/scale

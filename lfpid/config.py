@@ -111,6 +111,20 @@ class Robustness:
 
 
 @dataclass(frozen=True)
+class Released:
+    """Chapter 09_released: platforms, the shared-gain DE (members, generations after the initial
+    population), the L-BFGS-B polish's evaluations, and the control periods of the labelling
+    objective and of the measured runs."""
+
+    robots: tuple[str, ...]
+    members: int
+    generations: int
+    polish_evals: int
+    objective_steps: int
+    steps: int
+
+
+@dataclass(frozen=True)
 class Profile:
     """A whole profile: its name and the sizes of every stage."""
 
@@ -122,6 +136,7 @@ class Profile:
     meta_training: MetaTraining
     ppo_adaptation: PPOAdaptation
     robustness: Robustness
+    released: Released
 
     def stage(self, name: str):
         """The sizes of stage `name` ("05_meta_training" or "meta_training"), None if it has none."""

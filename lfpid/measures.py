@@ -3,7 +3,7 @@
 One function per chapter that measures claims. Each takes that chapter's results as plain
 values (dicts, lists, numbers) and returns {claim id: measured value}, in the shape the paper's
 value has (`lfpid.claims`), so that the verdict rules compare like with like. Chapters call these
-functions and store the result in their summary.json; the ledger (chapter 09) reads them there.
+functions and store the result in their summary.json; the ledger (chapter 10) reads them there.
 A platform the profile does not build is left out, never filled in.
 """
 from __future__ import annotations
@@ -206,7 +206,7 @@ def robustness_claims(table6: dict[str, list[float]], average_improvement: dict[
 
 def budget_claims(labelling: dict, ppo_runs: dict[str, dict], meta_seconds: float, chapter_minutes: float | None,
                   projected_hours: float, cores: int, paper_cores: int = 8, paper_platforms: int = 2) -> dict:
-    """C38 and C39 of chapter 09. C38 prices both methods per new platform at the paper's budgets
+    """C38 and C39 of chapter 10. C38 prices both methods per new platform at the paper's budgets
     and this machine's measured speeds: Meta+RL as PPO for 1M steps at its measured fps plus the
     meta-training time amortised over the `paper_platforms` (as App C does), DE as one labelling
     run (the same DE on one platform) scaled to 128 evaluations. C39 is the pipeline's wall time,

@@ -279,3 +279,28 @@ def robustness_panels(rep: pd.DataFrame, per_seed: pd.DataFrame, rep_seed: int) 
     ax.set(ylabel="improvement (%)", title="(d) per scenario, all seeds")
     fig.tight_layout()
     return fig
+
+
+def decomposition(rows: dict[str, list[dict]], paper: dict[str, float] | None = None) -> plt.Figure:
+    """The gap from the book's setting to the released one (`lfpid.released.decomposition`): per
+    platform (panels), the MAE (deg, log scale) after each factor, in the row's own metric (book:
+    blue, released: orange). A run the book's divergence test stopped (NaN) is marked x on the axis;
+    `paper` (platform -> deg) draws the paper's value as a dashed line."""
+    fig, axes = plt.subplots(1, len(rows), figsize=(5.2 * len(rows), 3.9), squeeze=False)
+    for ax, (name, steps) in zip(axes[0], rows.items()):
+        x = np.arange(len(steps))
+        mae = np.array([r["mae_deg"] for r in steps], float)
+        colours = ["C1" if r["metric"] == "released" else "C0" for r in steps]
+        ax.bar(x, np.where(np.isfinite(mae), mae, np.nan), color=colours)
+        floor = np.nanmin(mae) / 3 if np.isfinite(mae).any() else 0.1
+        stopped = ~np.isfinite(mae)
+        ax.plot(x[stopped], np.full(stopped.sum(), floor * 1.2), "kx", ms=9, label="stopped by the book's test")
+        if paper and name in paper:
+            ax.axhline(paper[name], color="k", ls="--", lw=1, label=f"paper: {paper[name]:.2f} deg")
+        ax.set_yscale("log")
+        ax.set_ylim(bottom=floor)
+        ax.set(xticks=x, ylabel="MAE (deg)", title=name)
+        ax.set_xticklabels([r["step"] for r in steps], rotation=35, ha="right", fontsize=8)
+        ax.legend(frameon=False, fontsize=8, loc="upper left")
+    fig.tight_layout()
+    return fig

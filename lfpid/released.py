@@ -14,6 +14,7 @@ draws would put four in five members above Kp = 100.
 from __future__ import annotations
 
 import dataclasses
+import itertools
 import math
 import time
 
@@ -26,7 +27,7 @@ from .controller import DEFAULT_GAINS
 from .errors import LfpidError
 from .robots import Robot
 from .settings import SETTINGS, Setting
-from .simulation import Plant, SettingRun, released_rollout
+from .simulation import Plant, SettingRun, released_reference, released_rollout
 
 #: Shared-gain bounds (PyBullet positionGain and velocityGain), the paper's Table A.3.
 GAIN_BOUNDS = (0.1, 500.0)
@@ -206,3 +207,45 @@ def decomposition(robot: Robot, kp: float, kd: float, steps: int = 2000, seed: i
     if setting != SETTINGS["released"]:
         raise LfpidError("the factors do not add up to the released setting")       # FACTORS edited out of step
     return rows
+
+
+def leaves_limits(robot: Robot) -> np.ndarray:
+    """Which joints (n,) the released reference drives outside their limits at some time."""
+    ref = released_reference(robot)
+    lo, hi = np.array([j.span() for j in robot.joints]).T
+    return (ref.offset - ref.amplitude < lo) | (ref.offset + ref.amplitude > hi)
+
+
+def joint_rows(robot: Robot, run: SettingRun, paper: list[list[float]], book: list[dict]) -> list[dict]:
+    """The per-joint table of one platform: the released run's MAE beside the paper's Table 4
+    (its Meta-LF-PID column, `paper` as C25 stores it: [before, after] per joint) and the book
+    setting's Meta-LF-PID per joint (`book`: chapter 06's per_joint rows of this platform).
+
+    Returns one dict per joint: joint (1-based), name, "leaves limits" (`leaves_limits`), unit of
+    the released figure ("deg" or "m*180/pi"), released, paper, "released - paper", book (in the
+    book's unit: deg or mm), book unit.
+    """
+    if not (len(paper) == len(book) == len(run.released.per_joint) == robot.n_dof):
+        raise LfpidError("the released run, the paper's Table 4 and the book's per-joint rows name different joints")
+    out = []
+    outside = leaves_limits(robot)
+    for k, (mine, printed, theirs) in enumerate(zip(run.released.per_joint, paper, book), start=1):
+        out.append({"joint": k, "name": mine["joint"], "leaves limits": bool(outside[k - 1]), "unit": mine["unit"],
+                    "released": mine["mae"], "paper": printed[0], "released - paper": mine["mae"] - printed[0],
+                    "book": theirs["Meta-LF-PID"], "book unit": theirs["unit"]})
+    return out
+
+
+def largest_step(rows: list[dict]) -> dict:
+    """The factor of a `decomposition` that moves the MAE most, by its ratio to the row before
+    (rows whose MAE or predecessor's is NaN skipped): step, before, after (deg), ratio."""
+    best = None
+    for before, after in itertools.pairwise(rows):
+        a, b = before["mae_deg"], after["mae_deg"]
+        if math.isfinite(a) and math.isfinite(b) and a > 0 and b > 0:
+            ratio = b / a
+            if best is None or abs(math.log(ratio)) > abs(math.log(best["ratio"])):
+                best = {"step": after["step"], "before": a, "after": b, "ratio": ratio}
+    if best is None:
+        raise LfpidError("no two successive finite rows to compare")
+    return best

@@ -94,7 +94,7 @@ per_robot.style.format(precision=3)
 # {glue:text}`rmse-mean:.3f`° (range {glue:text}`rmse-min:.3f`-{glue:text}`rmse-max:.3f`°): the
 # paper's mean is {glue:text}`rmse-ratio:.3g` times this one. The gains here are normalised per
 # joint by its gain unit ({doc}`01_platforms`), which bears on any comparison of the two; the
-# claims ledger ({doc}`09_claims`) judges C11. {numref}`fig-label-errors` shows the distribution,
+# claims ledger ({doc}`10_claims`) judges C11. {numref}`fig-label-errors` shows the distribution,
 # {numref}`fig-convergence` how the search converges.
 
 # %%

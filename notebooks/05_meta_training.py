@@ -301,7 +301,7 @@ budget.style.format({"simulated steps": "{:,.0f}", "evaluations": "{:,.0f}", "wa
 # %% [markdown]
 # ## The meta-learning claims, paper and measured
 #
-# The values chapter 09's ledger judges: prediction errors with and without augmentation (C15),
+# The values chapter 10's ledger judges: prediction errors with and without augmentation (C15),
 # per robot type (C16) and for the two reduced targets (C17); the network's size, latency and
 # training time (C18-C20); and the zero-shot tracking error (C21, measured with the platform left
 # out of training, and C40, with it in). The prediction errors are passed in both definitions, with

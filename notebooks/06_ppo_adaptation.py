@@ -268,7 +268,7 @@ pd.DataFrame([{"policy inference per step (ms)": policy_ms, "LF-PID step (ms)": 
 # %% [markdown]
 # ## The paper's claims beside these measurements
 #
-# The values chapter 09's ledger judges: Tables 2 and 3 (C22, C23), Franka's joint 2 and all
+# The values chapter 10's ledger judges: Tables 2 and 3 (C22, C23), Franka's joint 2 and all
 # per-joint errors of Table 4 (C24, C25), how many of Laikago's joints improve (C26), the
 # DOF-weighted improvement (C27), PPO's budget and speed (C28), Table D.1 (C29), PPO from scratch
 # (C30) and the policy's latency (C31). Verdicts are left to the ledger.

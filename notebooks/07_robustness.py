@@ -236,7 +236,7 @@ ceiling.groupby("band", observed=False)["RL improvement (%)"].agg(["count", "mea
 #
 # The sweep is the book's longest stage at the paper's sizes: every controller, scenario, seed and
 # episode is a full closed-loop run. Its throughput here sets the projection of the paper profile
-# in {doc}`09_claims`.
+# in {doc}`10_claims`.
 
 # %%
 cell_seconds = sum(rec["seconds"] for rec in records)     # each cell runs on one core
@@ -255,7 +255,7 @@ pd.DataFrame([{"simulated steps": len(episodes) * sz.steps, "core-seconds": cell
 #
 # ## The paper's claims beside these measurements
 #
-# The measured values the ledger of {doc}`09_claims` judges: Table 6 at the representative seed
+# The measured values the ledger of {doc}`10_claims` judges: Table 6 at the representative seed
 # (C32), the average improvement over the seeds (C33), where the representative seed falls among
 # them (C34), whether RL helps in every scenario on every platform (C35), and the two ceiling
 # claims (C36, C37). Verdicts are left to the ledger.

@@ -6,12 +6,12 @@ import shutil
 import pytest
 
 from lfpid.config import (PROFILE_DIR, PROFILES, Budget, FilteringStats, Labelling, MetaTraining, Platforms,
-                          PPOAdaptation, Profile, Robustness, Synthesis, load_profile, profile_path)
+                          PPOAdaptation, Profile, Released, Robustness, Synthesis, load_profile, profile_path)
 from lfpid.errors import LfpidError
 
 STAGES = {"platforms": Platforms, "synthesis": Synthesis, "labelling": Labelling,
           "filtering_stats": FilteringStats, "meta_training": MetaTraining,
-          "ppo_adaptation": PPOAdaptation, "robustness": Robustness}
+          "ppo_adaptation": PPOAdaptation, "robustness": Robustness, "released": Released}
 
 
 def _fields(cls):
@@ -44,7 +44,8 @@ def test_paper_sizes_and_stage_lookup():
     assert p.stage("05_meta_training") is p.meta_training and p.stage("meta_training") is p.meta_training
     assert p.stage("06_ppo_adaptation") is p.ppo_adaptation and p.stage("07_robustness") is p.robustness
     assert p.stage("01_platforms") is p.platforms and p.stage("04_filtering_stats") is p.filtering_stats
-    assert p.stage("09_claims") is None and p.stage("08_ablations") is None
+    assert p.stage("10_claims") is None and p.stage("08_ablations") is None
+    assert p.stage("09_released") is p.released and (p.released.members, p.released.generations) == (8, 15)
     assert p.labelling.budget.evals == 8 * 16 + 20 == 148
     assert p.robustness.seeds == 100 and p.synthesis.count == 100
 
@@ -73,6 +74,8 @@ def _rewrite(folder, name, old, new, count=1):
     (r"polish_evals: 20, ", "", r"budget: missing key 'polish_evals'"),
     # an unknown key
     (r"^  ceiling_seeds: 5", "  ceiling_seeds: 5\n  verbose: 1", r"unknown key 'verbose'"),
+    (r"^  members: 8 ", "  member: 8 ", r"released: unknown key 'member'"),
+    (r"^  objective_steps: 720 ", "  objective_steps: 720.0 ", r"released\.objective_steps: expected int"),
     (r"^synthesis:", "extras: {}\nsynthesis:", r"unknown key 'extras'"),
     # wrong types: a string, a bool, a float where an int goes
     (r"^  count: 100 ", "  count: hundred ", r"synthesis\.count: expected int, got 'hundred'"),

@@ -286,11 +286,11 @@ def test_chapter_minutes_cv_bands_and_the_ledgers_default_chapter():
     from lfpid.claims import ledger
     from lfpid.costs import chapter_minutes
     from lfpid.statistics import CV_BANDS, cv_band
-    assert chapter_minutes({"02_b": 120.0, "01_a": 60.0, "09_claims": 6.0}, skip="09_claims") == {
+    assert chapter_minutes({"02_b": 120.0, "01_a": 60.0, "10_claims": 6.0}, skip="10_claims") == {
         "01_a": 1.0, "02_b": 2.0, "total": 3.0}
     assert [cv_band(x) for x in (0.1, 0.2, 0.3, 0.4, 0.5)] == [CV_BANDS[0], CV_BANDS[1], CV_BANDS[1], CV_BANDS[1], CV_BANDS[2]]
-    rows = {r["id"]: r for r in ledger({"C21": ({"franka": 7.5}, "05_meta")}, chapter="09_claims")}
-    assert rows["C21"]["where"]["book"] == "05_meta" and rows["C01"]["where"]["book"] == "09_claims"
+    rows = {r["id"]: r for r in ledger({"C21": ({"franka": 7.5}, "05_meta")}, chapter="10_claims")}
+    assert rows["C21"]["where"]["book"] == "05_meta" and rows["C01"]["where"]["book"] == "10_claims"
 
 
 def test_the_books_sweep_controllers(robots):

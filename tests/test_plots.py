@@ -164,3 +164,17 @@ def test_robustness_panels():
     per_seed = pd.DataFrame(rng.normal(5, 2, (12, 5)), index=range(12), columns=scenarios)
     fig = _check(plots.robustness_panels(rep, per_seed, rep_seed=3), axes=4)
     assert len(fig.axes[0].patches) == 10 and len(fig.axes[1].patches) == 5
+
+
+def test_decomposition():
+    def rows(maes):
+        return [{"step": f"s{k}", "mae_deg": m, "metric": "book" if k < 2 else "released"} for k, m in enumerate(maes)]
+    fig = _check(plots.decomposition({"franka": rows([0.2, 2.0, 3.9, float("nan"), 3.7]),
+                                      "laikago": rows([0.2, 0.3, 0.3, 0.2])}, paper={"franka": 7.51}), axes=2)
+    franka = fig.axes[0]
+    heights = [p.get_height() for p in franka.patches]
+    np.testing.assert_allclose(heights, [0.2, 2.0, 3.9, np.nan, 3.7])
+    assert franka.patches[0].get_facecolor() != franka.patches[2].get_facecolor()       # the metric's colour
+    stopped, paper = franka.lines[0], franka.lines[1]
+    assert list(stopped.get_xdata()) == [3] and list(paper.get_ydata()) == [7.51, 7.51]
+    assert len(fig.axes[1].lines) == 1 and len(fig.axes[1].lines[0].get_xdata()) == 0     # nothing stopped, no paper line

@@ -8,7 +8,8 @@ import pytest
 from lfpid import seeds
 from lfpid.controller import DEFAULT_GAINS
 from lfpid.errors import LfpidError
-from lfpid.released import FACTORS, GAIN_BOUNDS, decomposition, shared_objective, tune_shared_gains
+from lfpid.released import (FACTORS, GAIN_BOUNDS, decomposition, joint_rows, largest_step, leaves_limits, shared_objective,
+                            tune_shared_gains)
 from lfpid.settings import SETTINGS
 from lfpid.simulation import released_rollout
 
@@ -74,3 +75,30 @@ def test_every_factor_acts(rows):
     else:
         assert rows[-1]["changed"]["divergence"] == "nonfinite"
     assert np.isfinite(rows[-1]["mae_deg"])
+
+
+def test_the_joints_the_released_reference_drives_outside_their_limits(robots):
+    # Franka: joint 4 spans [-3.07, -0.07] and joint 6 [-0.02, 3.75] rad, the fingers 0-0.04 m, all
+    # against 0 +- 0.3; Laikago's and KUKA's ranges hold the reference
+    assert np.flatnonzero(leaves_limits(robots["franka"])).tolist() == [3, 5, 7, 8]
+    assert not leaves_limits(robots["laikago"]).any()
+
+
+def test_joint_rows_set_each_joint_beside_the_paper_and_the_book(robots):
+    franka = robots["franka"]
+    run = released_rollout(franka, 0.3, 1.0, steps=60)
+    book = [{"Meta-LF-PID": 0.1 * k, "unit": "deg" if k < 8 else "mm"} for k in range(9)]
+    table = joint_rows(franka, run, [[float(k), 0.0] for k in range(9)], book)
+    assert [r["joint"] for r in table] == list(range(1, 10)) and table[7]["unit"] == "m*180/pi"
+    assert table[3]["released - paper"] == pytest.approx(run.released.per_joint[3]["mae"] - 3.0)
+    assert table[8]["book"] == pytest.approx(0.8) and table[8]["book unit"] == "mm" and table[3]["leaves limits"]
+    with pytest.raises(LfpidError, match="different joints"):
+        joint_rows(franka, run, [[1.0, 0.0]] * 8, book)
+
+
+def test_largest_step_skips_stopped_runs_and_reads_ratios_both_ways():
+    rows = [{"step": s, "mae_deg": m} for s, m in (("book", 0.2), ("a", 2.0), ("b", float("nan")), ("c", 14.0),
+                                                   ("d", 0.5))]
+    assert largest_step(rows) == {"step": "d", "before": 14.0, "after": 0.5, "ratio": 0.5 / 14.0}
+    with pytest.raises(LfpidError):
+        largest_step(rows[:1])

@@ -39,3 +39,10 @@ robustness:
   ceiling_variants: 4
   ceiling_seeds: 2
   workers: 2
+released:
+  robots: [franka, laikago]
+  members: 16
+  generations: 20
+  polish_evals: 40
+  objective_steps: 720
+  steps: 2000

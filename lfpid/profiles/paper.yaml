@@ -39,3 +39,10 @@ robustness:
   ceiling_variants: 20
   ceiling_seeds: 5
   workers: 8
+released:
+  robots: [franka, laikago]
+  members: 8            # Table A.3: DE population 8, 15 iterations
+  generations: 15
+  polish_evals: 100     # the released polish, run to convergence within 100 evaluations
+  objective_steps: 720  # the released code's labelling objective
+  steps: 2000           # Table A.4 episode

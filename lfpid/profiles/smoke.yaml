@@ -39,3 +39,10 @@ robustness:
   ceiling_variants: 1   # variants per platform in the optimisation-ceiling analysis
   ceiling_seeds: 1
   workers: 2
+released:
+  robots: [franka, laikago]
+  members: 6            # DE population over the shared (Kp, Kd) (paper: 8)
+  generations: 2        # (paper: 15)
+  polish_evals: 6       # L-BFGS-B objective evaluations at most
+  objective_steps: 720  # the released labelling objective's episode
+  steps: 2000           # the released evaluation episode

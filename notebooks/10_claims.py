@@ -52,7 +52,7 @@ from lfpid.config import load_profile
 from lfpid.costs import chapter_minutes, cores, paper_projection
 from lfpid.measures import budget_claims
 
-ch = Chapter("09_claims", profile, seed, artifacts)
+ch = Chapter("10_claims", profile, seed, artifacts)
 ch.banner()
 root = ch.dir.parent
 stages = ["03_labelling", "04_filtering_stats", "05_meta_training", "06_ppo_adaptation", "07_robustness"]

@@ -1,0 +1,222 @@
+# ---
+# jupyter:
+#   jupytext:
+#     text_representation:
+#       extension: .py
+#       format_name: percent
+#   kernelspec:
+#     display_name: lfpid (.venv)
+#     language: python
+#     name: lfpid
+# ---
+
+# %% [markdown]
+# # Where the paper's numbers come from
+#
+# The book measures the zero-shot Meta-LF-PID in hundredths to tenths of a degree
+# ({doc}`05_meta_training`, {doc}`06_ppo_adaptation`); the paper prints several degrees (Tables
+# 2-4). This chapter runs the regime of the authors' released code as a named setting of the same
+# simulator (`lfpid.settings.SETTINGS["released"]`) and measures it:
+#
+# - **Control.** PyBullet's POSITION_CONTROL with one positionGain $K_p$ and one velocityGain $K_d$
+#   shared by every movable joint, force 100 on every joint (the URDF's effort overridden), no
+#   integral term, no fuzzy system.
+# - **Reference.** $0.3 \sin(2\pi \cdot 0.5\, t + 0.5\, i)$ rad (m on a prismatic joint) on joint
+#   $i$, from rest at $q = 0$, the same in every episode and not fitted to the joint limits.
+# - **Metric.** The mean over every movable joint of its time-mean $|e|$ times $180/\pi$, Franka's
+#   fingers' metres included as "degrees".
+# - **Labelling.** DE over the shared $(K_p, K_d)$, then an L-BFGS-B polish, on the mean
+#   $\|e\|_2$ of a 720-step run (`lfpid.released.tune_shared_gains`).
+#
+# It then takes the gap apart, turning on one factor of the released regime at a time from the
+# book's setting (`lfpid.released.decomposition`).
+
+# %% tags=["parameters"]
+profile = "default"
+seed = 0
+artifacts = "artifacts"
+
+# %%
+import itertools
+
+import numpy as np
+import pandas as pd
+
+from lfpid import plots
+from lfpid.artifacts import read_json
+from lfpid.bullet import DT
+from lfpid.chapter import Chapter, styled
+from lfpid.claims import paper
+from lfpid.released import GAIN_BOUNDS, decomposition, joint_rows, largest_step, tune_shared_gains
+from lfpid.robots import load_robot
+from lfpid.simulation import released_reference, released_rollout
+
+ch = Chapter("09_released", profile, seed, artifacts)
+ch.banner()
+sz = ch.sizes
+book = read_json(ch.upstream("06_ppo_adaptation") / "summary.json")
+platforms = [r for r in sz.robots if r in book["tables"]]
+robots = {r: load_robot(r) for r in platforms}
+
+# %% [markdown]
+# ## The released labelling and its MAE
+#
+# DE searches $\log_{10} K_p$ and $\log_{10} K_d$ over [{glue:text}`bound-lo:.1f`,
+# {glue:text}`bound-hi:.0f`], the gain bounds of the paper's Table A.3, with the profile's
+# population and generations; the polish refines DE's best. Each platform's tuned gains then run
+# the released 2000-step episode, measured as the released code measures it.
+
+# %%
+tuned, runs, rows = {}, {}, {}
+for r in platforms:
+    tuned[r] = tune_shared_gains(robots[r], seed=seed, population=sz.members, generations=sz.generations,
+                                 polish_evals=sz.polish_evals, steps=sz.objective_steps)
+    runs[r] = released_rollout(robots[r], tuned[r]["kp"], tuned[r]["kd"], steps=sz.steps)
+    rows[r] = decomposition(robots[r], tuned[r]["kp"], tuned[r]["kd"], steps=sz.steps, seed=seed)
+c21 = paper("C21")
+gains = pd.DataFrame([{"platform": r, "Kp": tuned[r]["kp"], "Kd": tuned[r]["kd"], "objective (deg)": tuned[r]["objective"],
+                       "evaluations": tuned[r]["evaluations"], "seconds": tuned[r]["seconds"],
+                       "released MAE (deg)": runs[r].mae_deg, "paper (deg)": c21[r],
+                       "book: Meta-LF-PID (deg)": book["tables"][r]["Meta-LF-PID"]["MAE"]} for r in platforms])
+styled(gains.set_index("platform"), {"evaluations": "{:.0f}", "seconds": "{:.1f}"})
+
+# %%
+values = {"bound-lo": GAIN_BOUNDS[0], "bound-hi": GAIN_BOUNDS[1]}
+for r in platforms:
+    mae, printed = runs[r].mae_deg, c21[r]
+    values.update({f"{r}-kp": tuned[r]["kp"], f"{r}-kd": tuned[r]["kd"], f"{r}-mae": mae, f"paper-{r}": printed,
+                   f"{r}-book": book["tables"][r]["Meta-LF-PID"]["MAE"],
+                   f"{r}-vs-paper": (f"{printed / mae:.1f} times below the paper's" if mae < printed
+                                     else f"{mae / printed:.1f} times above the paper's"),
+                   f"{r}-vs-book": runs[r].mae_deg / book["tables"][r]["Meta-LF-PID"]["MAE"]})
+ch.glue_all(values)
+
+# %% [markdown]
+# On Franka the released labelling finds $K_p$ = {glue:text}`franka-kp:.3g`, $K_d$ =
+# {glue:text}`franka-kd:.3g`, and the released episode measures {glue:text}`franka-mae:.2f`°,
+# {glue:text}`franka-vs-paper` {glue:text}`paper-franka:.2f`° and
+# {glue:text}`franka-vs-book:.0f` times the book's zero-shot Meta-LF-PID
+# ({glue:text}`franka-book:.3f`°). On Laikago: $K_p$ = {glue:text}`laikago-kp:.3g`, $K_d$ =
+# {glue:text}`laikago-kd:.3g`, {glue:text}`laikago-mae:.2f`°, {glue:text}`laikago-vs-paper`
+# {glue:text}`paper-laikago:.2f`°, {glue:text}`laikago-vs-book:.0f` times the book's
+# {glue:text}`laikago-book:.3f`°.
+#
+# ## Per joint, beside Table 4
+#
+# The released figure per joint (deg, or a finger's m × 180/π), the paper's Meta-LF-PID column of
+# Table 4, and the book setting's zero-shot Meta-LF-PID from {doc}`06_ppo_adaptation` (deg, or mm
+# on a finger: the book keeps the units apart).
+
+# %%
+c25 = paper("C25")
+per_joint = {r: joint_rows(robots[r], runs[r], c25[r], [j for j in book["per_joint"] if j["platform"] == r])
+             for r in platforms}
+table = pd.concat({r: pd.DataFrame(per_joint[r]).set_index("joint") for r in platforms}, names=["platform"])
+styled(table)
+
+# %%
+MATCH_DEG = 0.3        # a joint "matches" Table 4 within this (deg)
+near = {r: [j["joint"] for j in per_joint[r] if abs(j["released - paper"]) < MATCH_DEG] for r in platforms}
+outside = {r: [j["joint"] for j in per_joint[r] if j["leaves limits"]] for r in platforms}
+
+
+def joints(ks):
+    return ", ".join(map(str, ks)) or "none"
+
+
+# the released MAE of a joint that never moves: the time-mean of |q_ref| (deg), per joint
+still = {r: np.degrees(np.abs(released_reference(robots[r]).at(np.arange(sz.steps) * DT)[0])).mean(axis=0)
+         for r in platforms}
+STILL_DEG = 1.0        # a printed figure this close to it says the joint barely moved
+held = {r: [j["joint"] for j, s in zip(per_joint[r], still[r]) if abs(j["paper"] - s) < STILL_DEG] for r in platforms}
+ch.glue_all({"match-deg": MATCH_DEG, "still-deg": STILL_DEG, "still-mean": float(np.mean(still[platforms[0]])),
+             **{f"{r}-held": joints(held[r]) for r in platforms},
+             **{f"{r}-near": joints(near[r]) for r in platforms},
+             **{f"{r}-near-n": len(near[r]) for r in platforms},
+             **{f"{r}-outside": joints(outside[r]) for r in platforms},
+             **{f"{r}-outside-near": joints(sorted(set(outside[r]) & set(near[r]))) for r in platforms},
+             **{f"{r}-joints": len(per_joint[r]) for r in platforms}})
+
+# %% [markdown]
+# Within {glue:text}`match-deg:.1f`° of Table 4: {glue:text}`franka-near-n:d` of Franka's
+# {glue:text}`franka-joints:d` joints (joints {glue:text}`franka-near`) and
+# {glue:text}`laikago-near-n:d` of Laikago's {glue:text}`laikago-joints:d` (joints
+# {glue:text}`laikago-near`). The released reference leaves the limits of Franka's joints
+# {glue:text}`franka-outside` and of Laikago's joints {glue:text}`laikago-outside`; of these,
+# {glue:text}`franka-outside-near` and {glue:text}`laikago-outside-near` match. Such a joint sits
+# against a stop for part of every period, so its error is set by the reference and the limit
+# rather than by the gains, and any controller that holds the others reproduces the paper's figure.
+#
+# A joint that never moves reads about {glue:text}`still-mean:.1f`° in the released metric (the
+# time-mean of $|q_{ref}|$). The paper's Table 4 lies within {glue:text}`still-deg:.0f`° of that on
+# Franka's joints {glue:text}`franka-held` and Laikago's joints {glue:text}`laikago-held`: in the
+# paper's runs those joints barely moved. The book's Laikago (pybullet_data's fixed-base
+# `laikago_toes_zup.urdf`) leaves every joint free to track the reference, so the released setting
+# here does not reproduce that part of the paper's Laikago figures; which body, limits or ground
+# contact held those joints in the authors' runs is not settled by this chapter.
+#
+# ## The gap, one factor at a time
+#
+# Each row turns one more factor of the released regime on, from the book's setting (first row)
+# to the released one (last row). The rows in book units run the book's hand-set PID
+# (`lfpid.controller.DEFAULT_GAINS`, the "PID" of {doc}`01_platforms`), the rows from "shared raw
+# gains" on the released PD with the tuned gains. Position actuation comes before the shared raw
+# gains, because PyBullet's motor gains mean nothing to a torque loop. The MAE is the row's own
+# metric: the book's (revolute joints) until "fingers counted as degrees", the released one after.
+# A run the book's divergence test stops shows no MAE; the next row then turns the test off, as
+# the released loop has none.
+
+# %%
+steps = pd.concat({r: pd.DataFrame([{"step": x["step"], "changed": ", ".join(f"{k}={v}" for k, v in x["changed"].items()),
+                                     "MAE (deg)": x["mae_deg"], "stable": x["stable"]} for x in rows[r]])
+                   for r in platforms}, names=["platform", "row"])
+styled(steps).set_properties(subset=["changed"], **{"text-align": "left"})
+
+# %%
+ch.glue("fig-released-steps", plots.decomposition(rows, {r: c21[r] for r in platforms}))
+big = {r: largest_step(rows[r]) for r in platforms}
+force = {r: next(k for k, x in enumerate(rows[r]) if x["step"] == "force 100") for r in platforms}
+
+
+def force_effect(r):
+    before, after = rows[r][force[r] - 1]["mae_deg"], rows[r][force[r]]["mae_deg"]
+    efforts = ", ".join(f"{e:g}" for e in sorted(set(robots[r].effort)))
+    moved = "changes nothing" if after == before else f"moves the MAE from {before:.2f}° to {after:.2f}°"
+    return f"the URDF efforts {efforts} (N m, N) replaced by 100 {moved}"
+
+
+def idle(r):
+    """The factors that leave the MAE unchanged on platform r, each with the reason the robot gives."""
+    reasons = {"fingers counted as degrees": "no prismatic joint" if robots[r].revolute.all() else None,
+               "force 100": "its URDF effort is 100 on every joint" if (robots[r].effort == 100).all() else None}
+    same = [b["step"] for a, b in itertools.pairwise(rows[r]) if a["mae_deg"] == b["mae_deg"]]
+    return "; ".join(f'"{st}" ({reasons.get(st) or "no measured effect"})' for st in same) or "none"
+
+
+ch.glue_all({**{f"{r}-big-step": big[r]["step"] for r in platforms},
+             **{f"{r}-big-ratio": big[r]["ratio"] for r in platforms},
+             **{f"{r}-first": rows[r][0]["mae_deg"] for r in platforms},
+             **{f"{r}-force": force_effect(r) for r in platforms},
+             **{f"{r}-idle": idle(r) for r in platforms}})
+
+# %% [markdown]
+# ```{glue:figure} fig-released-steps
+# :name: fig-released-steps
+#
+# The MAE after each factor of the released regime (log scale), in the book's metric (blue) and
+# the released one (orange); x marks a run the book's divergence test stopped, the dashed line the
+# paper's value.
+# ```
+#
+# From the book's {glue:text}`franka-first:.2f`° on Franka, the factor that moves the MAE most is
+# "{glue:text}`franka-big-step`" (× {glue:text}`franka-big-ratio:.2f`); on Laikago, from
+# {glue:text}`laikago-first:.2f`°, it is "{glue:text}`laikago-big-step`"
+# (× {glue:text}`laikago-big-ratio:.2f`). A factor can move the MAE either way. On Franka
+# {glue:text}`franka-force`; on Laikago {glue:text}`laikago-force`. The factors that change
+# nothing, and why: on Franka {glue:text}`franka-idle`; on Laikago {glue:text}`laikago-idle`.
+
+# %%
+_ = ch.summary({"released": {r: {"gains": tuned[r], "mae_deg": runs[r].mae_deg, "overall_deg": runs[r].overall_deg,
+                                 "stable": runs[r].trace.stable, "per_joint": per_joint[r], "decomposition": rows[r]}
+                             for r in platforms},
+                "paper": {r: c21[r] for r in platforms}})
