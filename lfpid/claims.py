@@ -49,16 +49,23 @@ def claims_table(measured: dict, ledger_rows: list[dict] | None = None):
     else:
         rows = [{"id": r["id"], "what": r["what"], "verdict": r["verdict"], "tolerance": r["tolerance"], "note": r["note"],
                  "chapter": r["where"]["book"]} for r in ledger_rows]
+        if any(r.get("released") for r in ledger_rows):
+            for row, r in zip(rows, ledger_rows):
+                row["released setting"] = r["released"]["verdict"] if r.get("released") else ""
     return pd.DataFrame(rows).set_index("id")
 
 
 def values_table(ledger_rows: list[dict]):
     """Per claim of the ledger, the paper's value and the measured value in full (floats rounded),
-    with where each comes from."""
+    with where each comes from, and the released setting's value where it was judged."""
     import pandas as pd
-    return pd.DataFrame([{"id": r["id"], "paper": str(r["paper"]), "measured": str(rounded(r["measured"])),
-                          "in the paper": r["where"]["paper"], "in the book": r["where"]["book"]}
-                         for r in ledger_rows]).set_index("id")
+    table = pd.DataFrame([{"id": r["id"], "paper": str(r["paper"]), "measured": str(rounded(r["measured"])),
+                           "in the paper": r["where"]["paper"], "in the book": r["where"]["book"]}
+                          for r in ledger_rows]).set_index("id")
+    if any(r.get("released") for r in ledger_rows):
+        table["released setting"] = [str(rounded(r["released"]["measured"])) if r.get("released") else ""
+                                     for r in ledger_rows]
+    return table
 
 
 # ---- the claims ledger ------------------------------------------------------------------------
@@ -274,15 +281,38 @@ def _rules() -> dict:
 RULES: dict = _rules()
 
 
+def _per_joint_released(paper, m):
+    """Table 4's error before RL against the released setting's per-joint MAE, every joint: the
+    released code counts a finger's m x 180/pi as "degrees", and so does the paper's table."""
+    before = {r: [row[0] for row in paper[r]] for r in m if r in paper and isinstance(m[r], dict)}
+    v = rules.Values(rel=REL).judge(before, {r: m[r]["mae"] for r in before})
+    return (None if v.verdict == rules.NOT_MEASURABLE else v.verdict == rules.REPRODUCED), v.note
+
+
+#: The absolute claims judged in the released setting too (chapter 09_released): its figure by the
+#: rule of the book's column, or for C25 by that rule's part before RL (the released setting runs
+#: no RL) over every joint.
+RELEASED_RULES: dict = {
+    "C21": RULES["C21"],
+    "C25": _rule(_per_joint_released, f"before RL, within +-{REL:.0%} of each joint's value, every joint (a finger's "
+                                      "m x 180/pi as the paper's degrees)"),
+    "C40": RULES["C40"],
+}
+
+
 def judge(cid: str, paper, measured) -> rules.Verdict:
     """The verdict on claim `cid` by its rule in RULES, from its measured value."""
     return rules.judge(RULES[cid], paper, measured, paper_claims())
 
 
-def ledger(measured: dict[str, tuple[object, str]], chapter: str | None = None) -> list[dict]:
+def ledger(measured: dict[str, tuple[object, str]], chapter: str | None = None,
+           released: dict[str, object] | None = None) -> list[dict]:
     """The claims ledger: one {id, what, paper, measured, tolerance, verdict, measured_side,
-    arithmetic, note, where} per claim of the paper. `measured` maps an id to (value, chapter that
-    measured it); a claim nothing measured is placed in `chapter`. Raises if a claim has no rule."""
+    arithmetic, note, where, released} per claim of the paper. `measured` maps an id to (value,
+    chapter that measured it); a claim nothing measured is placed in `chapter`. `released` maps
+    the ids of `RELEASED_RULES` to their value in the released setting; each such row's "released"
+    is then {measured, tolerance, verdict, note} by that rule, beside the book setting's verdict
+    (None for the other claims). Raises if a claim has no rule."""
     from .errors import LfpidError
     claims = paper_claims()
     missing = sorted(set(claims) - set(RULES))
@@ -294,7 +324,12 @@ def ledger(measured: dict[str, tuple[object, str]], chapter: str | None = None) 
         v = judge(cid, c["paper"], value)
         rows.append({"id": cid, "what": c["what"], "paper": c["paper"], "measured": value,
                      "tolerance": RULES[cid].tolerance, "verdict": v.verdict, "measured_side": v.measured_side,
-                     "arithmetic": v.arithmetic, "note": v.note, "where": {"paper": c["where"], "book": where}})
+                     "arithmetic": v.arithmetic, "note": v.note, "where": {"paper": c["where"], "book": where},
+                     "released": None})
+        if released is not None and cid in RELEASED_RULES:
+            rv = rules.judge(RELEASED_RULES[cid], c["paper"], released.get(cid), claims)
+            rows[-1]["released"] = {"measured": released.get(cid), "tolerance": RELEASED_RULES[cid].tolerance,
+                                    "verdict": rv.verdict, "note": rv.note}
     return rows
 
 

@@ -216,7 +216,14 @@ ch.glue_all({**{f"{r}-big-step": big[r]["step"] for r in platforms},
 # nothing, and why: on Franka {glue:text}`franka-idle`; on Laikago {glue:text}`laikago-idle`.
 
 # %%
+# the absolute claims' values in the released setting, in the ledger's shapes ({doc}`10_claims`)
+measured_released = {
+    "C21": {r: runs[r].mae_deg for r in platforms},
+    "C25": {r: {"mae": [j["released"] for j in per_joint[r]], "units": [j["unit"] for j in per_joint[r]]} for r in platforms},
+    "C40": {r: runs[r].mae_deg for r in platforms},
+}
 _ = ch.summary({"released": {r: {"gains": tuned[r], "mae_deg": runs[r].mae_deg, "overall_deg": runs[r].overall_deg,
                                  "stable": runs[r].trace.stable, "per_joint": per_joint[r], "decomposition": rows[r]}
                              for r in platforms},
-                "paper": {r: c21[r] for r in platforms}})
+                "paper": {r: c21[r] for r in platforms},
+                "measured_released": measured_released})

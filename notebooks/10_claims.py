@@ -98,11 +98,15 @@ measured.update({cid: (value, ch.stage) for cid, value in costs.items()})
 #
 # One row per claim of the paper, in the paper's order: what it claims, the verdict, the tolerance
 # of its rule, and the note that says how the rule decided, quoting the values it compared. The
-# last column names the chapter that measured it. The values in full follow at the end of the
-# chapter, and in `claims.json`.
+# "chapter" column names the chapter that measured it. The verdict is the book setting's; the
+# absolute claims (C21, C25, C40) are judged in the authors' released regime too
+# ({doc}`09_released`), in the column "released setting". The values in full follow at the end
+# of the chapter, and in `claims.json`.
 
 # %%
-rows = ledger(measured, chapter=ch.stage)
+released_file = root / "09_released" / "summary.json"
+released = read_json(released_file)["measured_released"] if released_file.exists() else None
+rows = ledger(measured, chapter=ch.stage, released=released)
 write_json(root / "claims" / "claims.json", rows)
 table = claims_table({}, rows)
 table.style.set_properties(**{"text-align": "left"})
@@ -126,6 +130,25 @@ pd.Series(counts, name="claims").to_frame()
 # {glue:text}`n-inconsistent-in-the-paper:d` are inconsistent in the paper itself
 # ({glue:text}`ids-inconsistent-in-the-paper`), and {glue:text}`n-not-measurable-here:d` cannot be
 # measured here ({glue:text}`ids-not-measurable-here`).
+#
+# ## The absolute claims in both settings
+#
+# The same rule judges each setting's figure (for C25, Table 4's error before RL over every joint,
+# the fingers counted as the released code counts them). A claim whose verdict moves with the
+# setting says how much of the gap the regime explains.
+
+# %%
+both = [r for r in rows if r["released"]]
+moved = [r["id"] for r in both if r["released"]["verdict"] != r["verdict"]]
+ch.glue_all({"moved": ", ".join(moved) or "none", "n-moved": len(moved), "n-both": len(both)})
+pd.DataFrame([{"id": r["id"], "what": r["what"], "book setting": r["verdict"], "released setting": r["released"]["verdict"],
+               "released note": r["released"]["note"]} for r in both],
+             columns=["id", "what", "book setting", "released setting", "released note"]).set_index("id").style.set_properties(
+    **{"text-align": "left"})
+
+# %% [markdown]
+# Of the {glue:text}`n-both:d` absolute claims judged in both settings, {glue:text}`n-moved:d` move
+# verdict with the setting ({glue:text}`moved`).
 #
 # ## The paper against itself
 #

@@ -80,3 +80,32 @@ def test_the_packaged_claims_are_complete_on_their_own():
         assert value is not None and value != "" and value != {} and value != [], cid
         if isinstance(value, dict):
             assert all(v is not None for v in value.values()), cid
+
+
+def test_the_released_setting_is_judged_beside_the_book_on_the_absolute_claims():
+    from lfpid.claims import RELEASED_RULES, claims_table, values_table
+    book = {"C21": ({"franka": 0.09, "laikago": 0.03}, "05")}
+    plain = {r["id"]: r for r in ledger(book)}
+    assert all(r["released"] is None for r in plain.values()) and "released setting" not in claims_table({}, list(
+        plain.values()))
+    franka = [row[0] for row in paper_claims()["C25"]["paper"]["franka"]]
+    near = {"C21": {"franka": 7.0, "laikago": 5.5}, "C40": {"franka": 7.0},
+            "C25": {"franka": {"mae": [1.1 * x for x in franka], "units": ["deg"] * 7 + ["m*180/pi"] * 2}}}
+    rows = {r["id"]: r for r in ledger(book, released=near)}
+    assert {cid for cid, r in rows.items() if r["released"]} == set(RELEASED_RULES) == {"C21", "C25", "C40"}
+    for cid in RELEASED_RULES:
+        assert rows[cid]["released"]["verdict"] == "reproduced", (cid, rows[cid]["released"]["note"])
+        # the book setting's verdict is the one without the released column
+        assert (rows[cid]["verdict"], rows[cid]["note"]) == (plain[cid]["verdict"], plain[cid]["note"])
+    assert "9 of 9" in rows["C25"]["released"]["note"]          # the fingers are judged too, as the paper counts them
+    far = {"C21": {"franka": 3.7, "laikago": 0.2}, "C40": {"franka": 3.7},
+           "C25": {"franka": {"mae": [1.1 * x for x in franka[:8]] + [1.0], "units": ["deg"] * 7 + ["m*180/pi"] * 2}}}
+    rows = {r["id"]: r for r in ledger(book, released=far)}
+    assert {rows[cid]["released"]["verdict"] for cid in RELEASED_RULES} == {"not reproduced"}
+    assert "franka/8" in rows["C25"]["released"]["note"]
+    table = claims_table({}, list(rows.values()))
+    assert table.loc["C21", "released setting"] == "not reproduced" and table.loc["C01", "released setting"] == ""
+    assert values_table(list(rows.values())).loc["C40", "released setting"] == "{'franka': 3.7}"
+    # a released value not measured is "not measurable here", never a silent pass
+    unmeasured = {r["id"]: r for r in ledger(book, released={})}
+    assert {unmeasured[cid]["released"]["verdict"] for cid in RELEASED_RULES} == {"not measurable here"}
