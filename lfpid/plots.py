@@ -298,9 +298,9 @@ def decomposition(rows: dict[str, list[dict]], paper: dict[str, float] | None = 
         if paper and name in paper:
             ax.axhline(paper[name], color="k", ls="--", lw=1, label=f"paper: {paper[name]:.2f} deg")
         ax.set_yscale("log")
-        ax.set_ylim(bottom=floor)
+        ax.set_ylim(floor, 3 * max(np.nanmax(mae), paper.get(name, 0) if paper else 0))   # room for the legend
         ax.set(xticks=x, ylabel="MAE (deg)", title=name)
         ax.set_xticklabels([r["step"] for r in steps], rotation=35, ha="right", fontsize=8)
-        ax.legend(frameon=False, fontsize=8, loc="upper left")
+        ax.legend(frameon=False, fontsize=8, loc="best")
     fig.tight_layout()
     return fig

@@ -107,6 +107,7 @@ def tune_shared_gains(robot: Robot, setting: Setting = SETTINGS["released"], see
             return shared_objective(robot, 10.0 ** x[0], 10.0 ** x[1], steps, setting, plant)
 
         init = qmc.scale(qmc.LatinHypercube(d=2, rng=rng).random(population), [lo, lo], [hi, hi])
+        # tol=0: every generation of the budget runs (no early stop), as the profiles' budgets assume
         de = differential_evolution(objective, bounds, init=init, maxiter=generations, mutation=MUTATION,
                                     recombination=CROSSOVER, polish=False, tol=0.0, rng=rng)
         # L-BFGS-B's maxfun is checked between iterations only (its line search and finite-difference
