@@ -38,6 +38,7 @@ artifacts = "artifacts"
 
 # %%
 import itertools
+from pathlib import Path
 
 import numpy as np
 import pandas as pd
@@ -121,7 +122,7 @@ outside = {r: [j["joint"] for j in per_joint[r] if j["leaves limits"]] for r in 
 
 
 def joints(ks):
-    return ", ".join(map(str, ks)) or "none"
+    return f"joint{'s' if len(ks) > 1 else ''} {', '.join(map(str, ks))}" if ks else "no joint"
 
 
 # the released MAE of a joint that never moves: the time-mean of |q_ref| (deg), per joint
@@ -131,6 +132,8 @@ STILL_DEG = 1.0        # a printed figure this close to it says the joint barely
 held = {r: [j["joint"] for j, s in zip(per_joint[r], still[r]) if abs(j["paper"] - s) < STILL_DEG] for r in platforms}
 ch.glue_all({"match-deg": MATCH_DEG, "still-deg": STILL_DEG, "still-mean": float(np.mean(still[platforms[0]])),
              **{f"{r}-held": joints(held[r]) for r in platforms},
+             **{f"{r}-held-free": joints(sorted(set(held[r]) - set(outside[r]))) for r in platforms},
+             **{f"{r}-urdf": Path(robots[r].urdf).name for r in platforms},
              **{f"{r}-near": joints(near[r]) for r in platforms},
              **{f"{r}-near-n": len(near[r]) for r in platforms},
              **{f"{r}-outside": joints(outside[r]) for r in platforms},
@@ -139,21 +142,23 @@ ch.glue_all({"match-deg": MATCH_DEG, "still-deg": STILL_DEG, "still-mean": float
 
 # %% [markdown]
 # Within {glue:text}`match-deg:.1f`° of Table 4: {glue:text}`franka-near-n:d` of Franka's
-# {glue:text}`franka-joints:d` joints (joints {glue:text}`franka-near`) and
-# {glue:text}`laikago-near-n:d` of Laikago's {glue:text}`laikago-joints:d` (joints
-# {glue:text}`laikago-near`). The released reference leaves the limits of Franka's joints
-# {glue:text}`franka-outside` and of Laikago's joints {glue:text}`laikago-outside`; of these,
-# {glue:text}`franka-outside-near` and {glue:text}`laikago-outside-near` match. Such a joint sits
-# against a stop for part of every period, so its error is set by the reference and the limit
-# rather than by the gains, and any controller that holds the others reproduces the paper's figure.
+# {glue:text}`franka-joints:d` joints ({glue:text}`franka-near`) and
+# {glue:text}`laikago-near-n:d` of Laikago's {glue:text}`laikago-joints:d`
+# ({glue:text}`laikago-near`). The released reference leaves the limits of
+# {glue:text}`franka-outside` of Franka and of {glue:text}`laikago-outside` of Laikago; of these,
+# {glue:text}`franka-outside-near` (Franka) and {glue:text}`laikago-outside-near` (Laikago) match. Such a
+# joint sits against a stop for part of every period, so its error is set by the reference and
+# the limit rather than by the gains, and any controller that holds the others reproduces the
+# paper's figure.
 #
 # A joint that never moves reads about {glue:text}`still-mean:.1f`° in the released metric (the
 # time-mean of $|q_{ref}|$). The paper's Table 4 lies within {glue:text}`still-deg:.0f`° of that on
-# Franka's joints {glue:text}`franka-held` and Laikago's joints {glue:text}`laikago-held`: in the
-# paper's runs those joints barely moved. The book's Laikago (pybullet_data's fixed-base
-# `laikago_toes_zup.urdf`) leaves every joint free to track the reference, so the released setting
-# here does not reproduce that part of the paper's Laikago figures; which body, limits or ground
-# contact held those joints in the authors' runs is not settled by this chapter.
+# Franka's {glue:text}`franka-held` and Laikago's {glue:text}`laikago-held`: in the paper's runs
+# those joints barely moved. Of these, Franka's {glue:text}`franka-held-free` and Laikago's
+# {glue:text}`laikago-held-free` lie inside their limits in the book's models
+# ({glue:text}`franka-urdf` and {glue:text}`laikago-urdf`, fixed base), where the released
+# setting lets them track; which body, limits or contact held them in the authors' runs is not
+# settled here.
 #
 # ## The gap, one factor at a time
 #
