@@ -58,7 +58,11 @@ def run_book(profile: str, seed: int, root: Path = ROOT, artifacts: Path | None 
     timings_file = artifacts / profile / f"seed-{seed}" / "timings.json"
     timings = read_json(timings_file) if timings_file.exists() else {}
     ran = []
-    for src in chapters(root):
+    sources = chapters(root)
+    for stale in set(executed.glob("*.ipynb")) - {executed / f"{src.stem}.ipynb" for src in sources}:
+        stale.unlink()          # a renamed or removed chapter: its old page must not be published
+        keys.pop(stale.stem, None)
+    for src in sources:
         stage = src.stem
         key = chapter_key(key, src.read_bytes())
         out = executed / f"{stage}.ipynb"

@@ -1,4 +1,5 @@
-"""The paper's side of the claims ledger: its printed values, copied from the paper (they are facts)."""
+"""The claims ledger: the paper's printed values (copied from the paper; they are facts), each claim's
+verdict by its rule in `RULES` (`lfpid.rules`), and the tables a chapter shows."""
 from __future__ import annotations
 
 import math
@@ -38,20 +39,19 @@ def rounded(value, digits: int = 3):
 def claims_table(measured: dict, ledger_rows: list[dict] | None = None):
     """The claims table a chapter shows, a pandas DataFrame indexed by id. From `measured` alone:
     what each claim says, the paper's value and the measured one (floats rounded). With
-    `ledger_rows` (from `ledger`), the ledger as a reader scans it: what, verdict, tolerance, the
-    note that says how the rule decided (it quotes the values compared), and the chapter that
-    measured it; `values_table` gives the full values beside it."""
+    `ledger_rows` (from `ledger`), the ledger as a reader scans it: what, verdict (and the released
+    setting's, where one was judged), tolerance, the chapter that measured it, and the note that
+    says how the rule decided (it quotes the values compared); `values_table` gives the values."""
     import pandas as pd
     claims = paper_claims()
     if ledger_rows is None:
         rows = [{"id": cid, "what": claims[cid]["what"], "paper": str(claims[cid]["paper"]),
                  "measured": str(rounded(value))} for cid, value in measured.items()]
     else:
-        rows = [{"id": r["id"], "what": r["what"], "verdict": r["verdict"], "tolerance": r["tolerance"], "note": r["note"],
-                 "chapter": r["where"]["book"]} for r in ledger_rows]
-        if any(r.get("released") for r in ledger_rows):
-            for row, r in zip(rows, ledger_rows):
-                row["released setting"] = r["released"]["verdict"] if r.get("released") else ""
+        released = any(r.get("released") for r in ledger_rows)
+        rows = [{"id": r["id"], "what": r["what"], "verdict": r["verdict"],
+                 **({"released setting": r["released"]["verdict"] if r.get("released") else ""} if released else {}),
+                 "tolerance": r["tolerance"], "chapter": r["where"]["book"], "note": r["note"]} for r in ledger_rows]
     return pd.DataFrame(rows).set_index("id")
 
 

@@ -30,6 +30,14 @@ def test_runs_once_then_skips_until_something_changes(tmp_path):
     assert run_book("smoke", 4, root=root) == ["01_demo"]        # the notebook changed
 
 
+def test_a_renamed_chapter_leaves_no_stale_page(tmp_path):
+    root = _root(tmp_path)
+    run_book("smoke", 0, root=root)
+    (root / "notebooks" / "01_demo.py").rename(root / "notebooks" / "02_demo.py")
+    assert run_book("smoke", 0, root=root) == ["02_demo"]
+    assert sorted(p.name for p in (root / "book" / "executed").glob("*.ipynb")) == ["02_demo.ipynb"]
+
+
 def test_a_failing_notebook_fails_the_build(tmp_path):
     root = _root(tmp_path, extra="raise RuntimeError('boom')")
     with pytest.raises(SystemExit, match=r"01_demo failed.*boom"):
