@@ -62,6 +62,7 @@ def run_book(profile: str, seed: int, root: Path = ROOT, artifacts: Path | None 
     for stale in set(executed.glob("*.ipynb")) - {executed / f"{src.stem}.ipynb" for src in sources}:
         stale.unlink()          # a renamed or removed chapter: its old page must not be published
         keys.pop(stale.stem, None)
+        timings.pop(stale.stem, None)
     for src in sources:
         stage = src.stem
         key = chapter_key(key, src.read_bytes())
