@@ -40,8 +40,9 @@ def claims_table(measured: dict, ledger_rows: list[dict] | None = None):
     """The claims table a chapter shows, a pandas DataFrame indexed by id. From `measured` alone:
     what each claim says, the paper's value and the measured one (floats rounded). With
     `ledger_rows` (from `ledger`), the ledger as a reader scans it: what, verdict (and the released
-    setting's, where one was judged), tolerance, the chapter that measured it, and the note that
-    says how the rule decided (it quotes the values compared); `values_table` gives the values."""
+    setting's, where one was judged), the note that says how the rule decided (it quotes the values
+    compared), the tolerance, and the number of the chapter that measured it; `values_table` gives
+    the values in full."""
     import pandas as pd
     claims = paper_claims()
     if ledger_rows is None:
@@ -51,7 +52,8 @@ def claims_table(measured: dict, ledger_rows: list[dict] | None = None):
         released = any(r.get("released") for r in ledger_rows)
         rows = [{"id": r["id"], "what": r["what"], "verdict": r["verdict"],
                  **({"released setting": r["released"]["verdict"] if r.get("released") else ""} if released else {}),
-                 "tolerance": r["tolerance"], "chapter": r["where"]["book"], "note": r["note"]} for r in ledger_rows]
+                 "note": r["note"], "tolerance": r["tolerance"], "chapter": str(r["where"]["book"]).split("_")[0]}
+                for r in ledger_rows]
     return pd.DataFrame(rows).set_index("id")
 
 

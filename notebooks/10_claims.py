@@ -96,9 +96,9 @@ measured.update({cid: (value, ch.stage) for cid, value in costs.items()})
 #
 # ## The ledger
 #
-# One row per claim of the paper, in the paper's order: what it claims, the verdict, the tolerance
-# of its rule, and the note that says how the rule decided, quoting the values it compared. The
-# "chapter" column names the chapter that measured it. The verdict is the book setting's; the
+# One row per claim of the paper, in the paper's order: what it claims, the verdict, the note that
+# says how the rule decided, quoting the values it compared, and the tolerance of its rule. The
+# "chapter" column gives the number of the chapter that measured it. The verdict is the book setting's; the
 # absolute claims (C21, C25, C40) are judged in the authors' released regime too
 # ({doc}`09_released`), in the column "released setting". The values in full follow at the end
 # of the chapter, and in `claims.json`.
