@@ -326,19 +326,13 @@ class Controller:
 def step_latency_us(ctl: Controller, calls: int = 2000, blocks: int = 7, seed: int = 0) -> float:
     """Microseconds per control step of `ctl` through the path the rollout uses (`step_into`), on
     random errors of its joint count: the fastest of `blocks` timed blocks of `calls`, as `timeit`
-    advises, since slower blocks on a shared machine time the other processes."""
-    import time
+    advises (`timing.fastest_per_call`)."""
+    from .timing import fastest_per_call
     rng = np.random.default_rng(seed)
     e, de = rng.normal(0, 0.05, (1, ctl.n)), rng.normal(0, 0.5, (1, ctl.n))
-    ctl.step_into(e, de)
-    best = math.inf
-    for _ in range(blocks):
-        t = time.perf_counter()
-        for _ in range(calls):
-            ctl.step_into(e, de)
-        best = min(best, (time.perf_counter() - t) / calls)
+    seconds = fastest_per_call(lambda: ctl.step_into(e, de), calls, blocks)
     ctl.reset()
-    return best * 1e6
+    return seconds * 1e6
 
 
 def check_finite(theta: np.ndarray) -> None:

@@ -32,6 +32,7 @@ from .dataset import JOINT_DESCRIPTORS, PER_JOINT, Sample, from_blocks, joint_de
 from .errors import LfpidError
 from .parallel import torch_threads
 from .robots import FEATURE_NAMES, Robot
+from .timing import fastest_per_call
 
 FORMAT = "lfpid-meta/1"
 
@@ -211,17 +212,9 @@ class MetaModel:
 
     def latency_us(self, robot: Robot, calls: int = 200, blocks: int = 7) -> float:
         """Inference latency for `robot` in microseconds per prediction (features to blocks): the
-        fastest of `blocks` timed blocks of `calls`, as `timeit` advises, because slower blocks on a
-        shared machine measure the other processes, not this code."""
+        fastest of `blocks` timed blocks of `calls`, as `timeit` advises (`timing.fastest_per_call`)."""
         f, d = robot.feature_vector(), joint_descriptors(robot)
-        self.predict_blocks(f, d)
-        best = math.inf
-        for _ in range(blocks):
-            t = time.perf_counter()
-            for _ in range(calls):
-                self.predict_blocks(f, d)
-            best = min(best, (time.perf_counter() - t) / calls)
-        return best * 1e6
+        return fastest_per_call(lambda: self.predict_blocks(f, d), calls, blocks) * 1e6
 
     @property
     def trainable_parameters(self) -> int:

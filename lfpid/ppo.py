@@ -33,6 +33,7 @@ from .errors import LfpidError
 from .evaluation import run_episode
 from .parallel import run_parallel, torch_threads
 from .robots import Robot, load_robot
+from .timing import fastest_per_call
 
 #: Most checkpoints written per run.
 CHECKPOINTS = 10
@@ -313,16 +314,9 @@ def subset_ablation(rows: list[dict]):
 def policy_latency_ms(policy, robot: Robot, theta: Theta, seed: int, episode_steps: int, calls: int = 200,
                       blocks: int = 5) -> float:
     """The policy's deterministic inference time per control step (ms), on an observation of the
-    episode of `seed`: the fastest of `blocks` timed blocks of `calls`, as `timeit` advises."""
+    episode of `seed`: the fastest of `blocks` timed blocks of `calls` (`timing.fastest_per_call`)."""
     env = AdaptEnv(robot, params=theta, episode_steps=episode_steps)
     obs, _ = env.reset(seed=seed)
     env.close()
-    best = math.inf
     with torch_threads(1):
-        policy.predict(obs, deterministic=True)
-        for _ in range(blocks):
-            t = time.perf_counter()
-            for _ in range(calls):
-                policy.predict(obs, deterministic=True)
-            best = min(best, (time.perf_counter() - t) / calls)
-    return best * 1e3
+        return fastest_per_call(lambda: policy.predict(obs, deterministic=True), calls, blocks) * 1e3

@@ -2,6 +2,7 @@ import math
 
 import numpy as np
 import pytest
+from conftest import one_joint_urdf
 
 from lfpid import bullet
 from lfpid.baselines import BISECTIONS, GAIN_RANGE, PROBE_STEPS, RULES, ultimate_gain, ziegler_nichols
@@ -24,24 +25,6 @@ def test_ziegler_nichols_is_finite_and_stable(robots):
 
 # ---- the ultimate-gain experiment against the discrete stability limit ------------------------
 
-ONE_JOINT = """<?xml version="1.0"?>
-<robot name="one_joint">
-  <link name="base">
-    <inertial><origin xyz="0 0 0"/><mass value="1.0"/>
-      <inertia ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.01"/></inertial>
-  </link>
-  <link name="rotor">
-    <inertial><origin xyz="0 0 0"/><mass value="2.0"/>
-      <inertia ixx="{j}" ixy="0" ixz="0" iyy="{j}" iyz="0" izz="{j}"/></inertial>
-  </link>
-  <joint name="spin" type="revolute">
-    <parent link="base"/><child link="rotor"/>
-    <origin xyz="0 0 0"/><axis xyz="0 0 1"/>
-    <limit lower="-3" upper="3" effort="1000000" velocity="1000"/>
-    <dynamics damping="0" friction="0"/>
-  </joint>
-</robot>
-"""
 
 #: Relative width of the final bisection bracket: the log range split BISECTIONS times.
 RESOLUTION = math.exp((math.log(GAIN_RANGE[1]) - math.log(GAIN_RANGE[0])) / 2 ** BISECTIONS)   # 1.0045
@@ -92,7 +75,7 @@ def test_ultimate_gain_of_one_undamped_joint_is_the_discrete_stability_limit(tmp
     [0.99, RESOLUTION] x 4 J / dt^2 and, against the replica, one bracket.
     """
     path = tmp_path / "one_joint.urdf"
-    path.write_text(ONE_JOINT.format(j=j))
+    path.write_text(one_joint_urdf(j=j))
     robot = load_robot(str(path))
     assert robot.n_dof == 1 and robot.damping[0] == 0.0 and robot.friction[0] == 0.0
     inertia = robot.inertia[0]

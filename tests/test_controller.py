@@ -226,3 +226,10 @@ def test_step_latency_times_the_controller_and_leaves_its_state_reset():
     us = step_latency_us(ctl, calls=50, blocks=2)
     assert 0 < us < 1e6
     assert not ctl.integ.any() and not ctl.dfilt.any()
+
+
+def test_fastest_per_call_warms_up_then_times_every_block():
+    from lfpid.timing import fastest_per_call
+    calls = []
+    seconds = fastest_per_call(lambda: calls.append(1), calls=5, blocks=3)
+    assert len(calls) == 1 + 5 * 3 and 0 < seconds < 1

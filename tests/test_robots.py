@@ -3,6 +3,7 @@ import re
 
 import numpy as np
 import pytest
+from conftest import one_joint_urdf
 
 from lfpid.errors import LfpidError
 from lfpid.robots import FEATURE_NAMES, load_robot, resolve_urdf
@@ -88,9 +89,7 @@ def test_end_effector_and_payload_link_by_name_then_by_chain(robots):
 
 
 def test_an_infinite_joint_limit_is_read_as_unlimited(tmp_path):
-    from test_baselines import ONE_JOINT
     path = tmp_path / "inf.urdf"
-    urdf = ONE_JOINT.format(j=0.1).replace('lower="-3" upper="3" effort="1000000"', 'lower="-3" upper="inf" effort="0"')
-    path.write_text(urdf)
+    path.write_text(one_joint_urdf(j=0.1, upper="inf", effort="0"))
     robot = load_robot(str(path))
     assert robot.n_dof == 1 and math.isinf(robot.joints[0].upper) and robot.effort[0] >= 1.0

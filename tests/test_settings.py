@@ -4,6 +4,7 @@ import math
 
 import numpy as np
 import pytest
+from conftest import one_joint_urdf
 
 from lfpid import bullet, simulation
 from lfpid.controller import Controller, gain_units
@@ -15,31 +16,9 @@ from lfpid.simulation import random_reference, released_reference, released_roll
 
 RELEASED = SETTINGS["released"]
 
-#: One movable joint on a fixed base; `ONE_JOINT` of test_baselines with the joint's type, limits,
-#: effort and the rotor's centre of mass (an offset along x under a horizontal axis y is a gravity load).
-ONE = """<?xml version="1.0"?>
-<robot name="one_{kind}">
-  <link name="base">
-    <inertial><origin xyz="0 0 0"/><mass value="1.0"/>
-      <inertia ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.01"/></inertial>
-  </link>
-  <link name="rotor">
-    <inertial><origin xyz="{com} 0 0"/><mass value="2.0"/>
-      <inertia ixx="0.05" ixy="0" ixz="0" iyy="0.05" iyz="0" izz="0.05"/></inertial>
-  </link>
-  <joint name="j" type="{kind}">
-    <parent link="base"/><child link="rotor"/>
-    <origin xyz="0 0 0"/><axis xyz="{axis}"/>
-    <limit lower="{lower}" upper="{upper}" effort="{effort}" velocity="1000"/>
-    <dynamics damping="0" friction="0"/>
-  </joint>
-</robot>
-"""
-
-
 def _one(tmp_path, kind="revolute", lower=-3.0, upper=3.0, effort=1000.0, com=0.0, axis="0 0 1"):
     path = tmp_path / f"one_{kind}_{effort}_{com}.urdf"
-    path.write_text(ONE.format(kind=kind, lower=lower, upper=upper, effort=effort, com=com, axis=axis))
+    path.write_text(one_joint_urdf(kind, j=0.05, com=com, axis=axis, lower=lower, upper=upper, effort=effort))
     return load_robot(str(path))
 
 
