@@ -12,9 +12,20 @@ with theta_t the adapted subset (`SUBSETS`):
 - "consequents" (d = 9n, App D: 81 on Franka): the biases b of Kp, Ki, Kd in rules 1, 5 and 27 of
   every joint, updated additively, b <- clip(b + a, -3, 3), because a multiplicative update cannot
   move a bias that starts at zero (3 is where tanh saturates);
-- "both" (d = 12n): the scales, then the biases.
+- "both" (d = 12n): the scales, then the biases;
+- "gains" (d = 2, the authors' released code): Kp <- Kbar_p (1 + a_0) and Kd <- Kbar_d (1 + a_1)
+  on every joint, not accumulated (each step's gains are the base gains times that step's
+  action), with the observation [q_t, qd_t, e_t, t/T] (3n + 1,). The released code names the
+  action [dKp, dKd] without a scale; it is read here relative to the base gains with the paper's
+  bound 0.2, so that it means the same at any gain magnitude.
 Errors are in rad (m for prismatic joints), speeds in rad/s (m/s). theta returns to its initial
 value at every reset; each episode draws its reference from the episode's seed.
+
+The environment runs in a `Setting` (`lfpid.settings`), the book's by default. In the released
+setting the reference and the start are the same in every episode (the seed then only seeds the
+policy's exploration), the divergence test only catches a non-finite state, the metrics are the
+released code's (`lfpid.metrics.released_metrics`), and `kbar` gives the base gains in its raw
+units: PyBullet's positionGain and velocityGain, shared by every joint.
 
 Every penalty is non-negative, so the reward never exceeds 0 and only the lower clip binds.
 
@@ -35,12 +46,15 @@ import numpy as np
 from . import bullet
 from .controller import S_MAX, S_MIN, Controller, Theta, input_refs, manual_fuzzy_theta
 from .errors import LfpidError
-from .metrics import Metrics, tracking_metrics
+from .metrics import Metrics, ReleasedMetrics, released_metrics, tracking_metrics
 from .robots import Robot, load_robot
 from .scenarios import Scenario
-from .simulation import ClosedLoop, Plant, random_reference
+from .settings import BOOK, Setting
+from .simulation import ClosedLoop, Plant, reference_for
 
+#: The LF-PID subsets of Table D.1, and the released code's shared PD gains.
 SUBSETS = ("scales", "consequents", "both")
+GAINS = "gains"
 #: Bound of every action component (Sec 3.2.2).
 ACTION_LIMIT = 0.2
 #: Reward weights alpha_1..3 and clip range (Sec 3.2.2).
@@ -55,10 +69,15 @@ EPISODE_STEPS = 2000
 
 
 def action_dim(n: int, subset: str) -> int:
-    """d = 3n (scales), 9n (consequents) or 12n (both) for an n-DOF robot."""
-    if subset not in SUBSETS:
-        raise LfpidError(f"subset must be one of {', '.join(SUBSETS)}, not {subset!r}")
-    return {"scales": 3 * n, "consequents": 9 * n, "both": 12 * n}[subset]
+    """d = 3n (scales), 9n (consequents), 12n (both) or 2 (gains) for an n-DOF robot."""
+    if subset not in (*SUBSETS, GAINS):
+        raise LfpidError(f"subset must be one of {', '.join((*SUBSETS, GAINS))}, not {subset!r}")
+    return {"scales": 3 * n, "consequents": 9 * n, "both": 12 * n, GAINS: 2}[subset]
+
+
+def observation_dim(n: int, subset: str) -> int:
+    """5n + d for the LF-PID subsets, 3n + 1 for the released code's "gains"."""
+    return 3 * n + 1 if subset == GAINS else 5 * n + action_dim(n, subset)
 
 
 def reward_terms(e: np.ndarray, qd: np.ndarray, a: np.ndarray) -> tuple[float, float, float]:
@@ -104,12 +123,17 @@ class AdaptEnv(gym.Env):
     params, model
         The initial theta (`initial_theta`).
     subset
-        "scales" | "consequents" | "both".
+        "scales" | "consequents" | "both" | "gains".
     episode_steps
         Control periods per episode.
     scenario
         An optional `lfpid.scenarios.Scenario`, whose disturbance is drawn afresh at every reset
         from the episode's seed (after the reference) and undone at the next reset.
+    setting
+        The loop's regime (module docstring), the book's by default.
+    kbar
+        Base gains (3, n) in the setting's units, replacing theta's (`Controller.lfpid`); with
+        theta's consequents zero the controller is exactly the PD/PID of these gains.
 
     `theta0` is the theta every episode starts from; replacing it takes effect at the next reset.
     """
@@ -117,22 +141,25 @@ class AdaptEnv(gym.Env):
     metadata: ClassVar[dict] = {"render_modes": []}
 
     def __init__(self, robot: str | Robot = "franka", params: Theta | str | None = None, model=None,
-                 subset: str = "scales", episode_steps: int = EPISODE_STEPS, scenario: Scenario | None = None):
+                 subset: str = "scales", episode_steps: int = EPISODE_STEPS, scenario: Scenario | None = None,
+                 setting: Setting = BOOK, kbar: np.ndarray | None = None):
         super().__init__()
         self.robot = robot if isinstance(robot, Robot) else load_robot(robot)
         n = self.robot.n_dof
         self.subset, self.episode_steps, self.scenario = subset, int(episode_steps), scenario
+        self.setting, self.kbar = setting, None if kbar is None else np.array(kbar, float)
         self.disturbance = None
         if self.episode_steps < 1:
             raise LfpidError("episode_steps must be at least 1")
         self.theta0 = initial_theta(self.robot, params, model)
         d = action_dim(n, subset)
         self.action_space = gym.spaces.Box(-ACTION_LIMIT, ACTION_LIMIT, (d,), np.float32)
-        self.observation_space = gym.spaces.Box(-np.inf, np.inf, (5 * n + d,), np.float32)
+        self.observation_space = gym.spaces.Box(-np.inf, np.inf, (observation_dim(n, subset),), np.float32)
+        self._effort = setting.effort(self.robot)
         self._stack = contextlib.ExitStack()
         self.cid = self._stack.enter_context(bullet.client())
         self.plant = Plant(self.robot, self.cid)
-        self.loop = ClosedLoop(self.plant)
+        self.loop = ClosedLoop(self.plant, setting)
         self._refs = input_refs(self.robot)
         self.errors = np.empty((self.episode_steps, n))     # e_t before each step's control action
         self.t = 0
@@ -154,6 +181,10 @@ class AdaptEnv(gym.Env):
         return np.concatenate([self.scales.ravel(), self.biases.ravel()])
 
     def _apply(self, a: np.ndarray) -> None:
+        if self.subset == GAINS:                    # not accumulated: this step's gains only
+            self.ctl.kbar[0, 0] = self._kbar0[0] * (1.0 + a[0])
+            self.ctl.kbar[0, 2] = self._kbar0[2] * (1.0 + a[1])
+            return
         k = 0
         if self.subset in ("scales", "both"):
             m = self.scales.size
@@ -178,6 +209,8 @@ class AdaptEnv(gym.Env):
         return self._qd
 
     def _observe(self) -> np.ndarray:
+        if self.subset == GAINS:
+            return np.concatenate([self._q, self._qd, self.loop.e[0], [self.t / self.episode_steps]]).astype(np.float32)
         return np.concatenate([self._q, self._qd, self.loop.e[0], self._subset_values(),
                                self.q_ref[self.t], self.qd_ref[self.t]]).astype(np.float32)
 
@@ -191,7 +224,7 @@ class AdaptEnv(gym.Env):
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         super().reset(seed=seed)
-        self.reference = random_reference(self.robot, self.np_random)
+        self.reference = reference_for(self.setting, self.robot, self.np_random)
         # one step beyond the episode: the state after the last action is scored against it
         self.q_ref, self.qd_ref = self.reference.at(np.arange(self.episode_steps + 1) * bullet.DT)
         if self.disturbance is not None:
@@ -199,7 +232,8 @@ class AdaptEnv(gym.Env):
         self.disturbance = None if self.scenario is None else self.scenario.draw(self.robot, self.np_random,
                                                                                   self.episode_steps)
         self.loop.start(self.q_ref, self.qd_ref, self.disturbance)
-        self.ctl = Controller.lfpid(self.robot, self.theta0)
+        self.ctl = Controller.lfpid(self.robot, self.theta0, kbar=self.kbar, effort=self._effort)
+        self._kbar0 = self.ctl.kbar[0].copy()
         self.scales = np.clip(self.theta0.s, S_MIN, S_MAX).copy()
         self.biases = self.theta0.c[:, :, CONSEQUENT_RULES, 3].copy()      # (3, n, 3)
         self.t, self.diverged_at = 0, None
@@ -225,10 +259,13 @@ class AdaptEnv(gym.Env):
             info["metrics"] = self.metrics()
         return self._observe(), r, False, truncated, info
 
-    def metrics(self) -> Metrics:
-        """Tracking metrics (Sec 3.4) of the episode so far, over the errors e_0 .. e_t-1."""
+    def metrics(self) -> Metrics | ReleasedMetrics:
+        """Tracking metrics of the episode so far, over the errors e_0 .. e_t-1: the book's (Sec 3.4),
+        or the released code's in a setting with the released metric."""
         steps = self.t if self.diverged_at is None else self.diverged_at
-        return tracking_metrics(self.errors[:steps], self.robot.revolute, stable=self.diverged_at is None)
+        measure = released_metrics if self.setting.metric == "released" else tracking_metrics
+        return measure(self.errors[:steps], self.robot.revolute, self.diverged_at is None,
+                       [j.name for j in self.robot.joints])
 
     def close(self) -> None:
         self._stack.close()

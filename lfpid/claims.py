@@ -284,21 +284,25 @@ RULES: dict = _rules()
 
 
 def _per_joint_released(paper, m):
-    """Table 4's error before RL against the released setting's per-joint MAE, every joint: the
-    released code counts a finger's m x 180/pi as "degrees", and so does the paper's table."""
-    before = {r: [row[0] for row in paper[r]] for r in m if r in paper and isinstance(m[r], dict)}
-    v = rules.Values(rel=REL).judge(before, {r: m[r]["mae"] for r in before})
+    """Table 4 against the released setting's per-joint MAE, every joint: the released code counts
+    a finger's m x 180/pi as "degrees", and so does the paper's table."""
+    rows = {r: paper[r] for r in m if r in paper and isinstance(m[r], dict)}
+    v = rules.Values(rel=REL).judge(rows, {r: m[r]["mae"] for r in rows})
     return (None if v.verdict == rules.NOT_MEASURABLE else v.verdict == rules.REPRODUCED), v.note
 
 
-#: The absolute claims judged in the released setting too (chapter 09_released): its figure by the
-#: rule of the book's column, or for C25 by that rule's part before RL (the released setting runs
-#: no RL) over every joint.
+def _per_joint_released_before(paper, m):
+    return ({r: [[row[0]] for row in v] for r, v in paper.items()},
+            {r: {"mae": [[row[0]] for row in v["mae"]]} for r, v in m.items() if isinstance(v, dict) and "mae" in v})
+
+
+#: The claims judged in the released setting too (chapter 09_released): its figures by the rule of
+#: the book's column, C25 over every joint (a finger as the paper's "degrees").
 RELEASED_RULES: dict = {
-    "C21": RULES["C21"],
-    "C25": _rule(_per_joint_released, f"before RL, within +-{REL:.0%} of each joint's value, every joint (a finger's "
-                                      "m x 180/pi as the paper's degrees)"),
-    "C40": RULES["C40"],
+    **{cid: RULES[cid] for cid in ("C21", "C22", "C23", "C24", "C26", "C27", "C40")},
+    "C25": rules.Budget(_rule(_per_joint_released, f"within +-{REL:.0%} of each joint's value, every joint (a finger's "
+                                                   "m x 180/pi as the paper's degrees)"),
+                        *PPO_STEPS, independent=_per_joint_released_before, part="the error before RL"),
 }
 
 
@@ -313,7 +317,7 @@ def ledger(measured: dict[str, tuple[object, str]], chapter: str | None = None,
     arithmetic, note, where, released} per claim of the paper. `measured` maps an id to (value,
     chapter that measured it); a claim nothing measured is placed in `chapter`. `released` maps
     the ids of `RELEASED_RULES` to their value in the released setting; each such row's "released"
-    is then {measured, tolerance, verdict, note} by that rule, beside the book setting's verdict
+    is then {measured, tolerance, verdict, measured_side, note} by that rule, beside the book setting's verdict
     (None for the other claims). Raises if a claim has no rule."""
     from .errors import LfpidError
     claims = paper_claims()
@@ -331,8 +335,58 @@ def ledger(measured: dict[str, tuple[object, str]], chapter: str | None = None,
         if released is not None and cid in RELEASED_RULES:
             rv = rules.judge(RELEASED_RULES[cid], c["paper"], released.get(cid), claims)
             rows[-1]["released"] = {"measured": released.get(cid), "tolerance": RELEASED_RULES[cid].tolerance,
-                                    "verdict": rv.verdict, "note": rv.note}
+                                    "verdict": rv.verdict, "measured_side": rv.measured_side, "note": rv.note}
     return rows
+
+
+#: Which finding of chapter 09_released bears on a claim that is not reproduced: the error scale
+#: of the regime (absolute errors in degrees, and the filters and labels they set), or the RL
+#: headroom (what PPO can still gain). A claim in neither is one that chapter does not measure.
+SCALE_CLAIMS = ("C02", "C03", "C11", "C21", "C24", "C25", "C32", "C40")
+HEADROOM_CLAIMS = ("C22", "C23", "C26", "C27", "C29", "C33", "C35", "C36", "C37")
+
+
+def _by_platform(findings: dict, setting: str, adapted: str, key: str) -> str:
+    rows = {x["platform"]: x[key] for x in findings["rl_comparison"]
+            if x["setting"] == setting and x["adapted"] == adapted}
+    return " / ".join(f"{rows[r]:.3g}" for r in sorted(rows))
+
+
+def why_differs(rows: list[dict], findings: dict) -> dict[str, str]:
+    """Why each claim that is not reproduced differs, from chapter 09_released's findings: {id: text}
+    for every row of `ledger` whose verdict, or measured side, is "not reproduced".
+
+    `findings` is that chapter's summary: "rl_comparison" (`lfpid.released.rl_comparison`) and
+    "largest_step" (per platform, `lfpid.released.largest_step`). A claim judged in the released
+    setting too starts with that verdict; then the scale finding (the MAE before RL in each
+    setting and the factor of the regime that moves it most) or the headroom finding (RL's improvement in each
+    setting), platforms in name order.
+    """
+    out = {}
+    steps = findings["largest_step"]
+    platforms = " / ".join(sorted(steps))
+    for r in rows:
+        if rules.NOT_REPRODUCED not in (r["verdict"], r["measured_side"]):
+            continue
+        parts = []
+        if r.get("released"):
+            rel = r["released"]
+            side = f" (measured side: {rel['measured_side']})" if rel.get("measured_side") else ""
+            parts.append(f"released setting: {rel['verdict']}{side}")
+        if r["id"] in SCALE_CLAIMS:
+            big = "; ".join(f"{p}: \"{v['step']}\" x{v['ratio']:.2g}" for p, v in sorted(steps.items()))
+            parts.append(f"MAE before RL ({platforms}) {_by_platform(findings, 'book', 'scales', 'before (deg)')} deg in "
+                         f"the book setting, {_by_platform(findings, 'released', 'gains', 'before (deg)')} deg in the "
+                         f"released one, paper {_by_platform(findings, 'paper', 'scales', 'before (deg)')} deg; the "
+                         f"factor of the regime moving it most: {big}")
+        elif r["id"] in HEADROOM_CLAIMS:
+            parts.append(f"RL improvement ({platforms}) {_by_platform(findings, 'book', 'scales', 'improvement (%)')} % "
+                         f"in the book setting, {_by_platform(findings, 'released', 'gains', 'improvement (%)')} % in "
+                         f"the released one, paper {_by_platform(findings, 'paper', 'scales', 'improvement (%)')} %")
+        else:
+            parts.append("the released regime (chapter 09) does not measure this claim")
+        out[r["id"]] = "; ".join(parts)
+    return out
 
 
 def verdict_counts(rows: list[dict]) -> dict[str, int]:

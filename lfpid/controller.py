@@ -312,15 +312,24 @@ class Controller:
         return cls(g * gain_units(robot), robot.effort, **kw)
 
     @classmethod
-    def lfpid(cls, robot, theta: np.ndarray | Theta, **kw) -> Controller:
-        """LF-PID for `robot` from theta (330n,) or its named views."""
+    def lfpid(cls, robot, theta: np.ndarray | Theta, kbar: np.ndarray | None = None,
+              effort: np.ndarray | None = None, **kw) -> Controller:
+        """LF-PID for `robot` from theta (330n,) or its named views.
+
+        `kbar` (3, n), if given, replaces theta's base gains softplus(k_raw) x gain units: the
+        released setting's shared raw gains, scheduled by theta's scales and rules. `effort` (n,)
+        replaces the URDF's force limits (`Setting.effort`)."""
         th = theta if isinstance(theta, Theta) else Theta.unpack(theta, robot.n_dof)
         if th.n != robot.n_dof:
             raise LfpidError(f"parameters are for a {th.n}-DOF robot, {robot.name} has {robot.n_dof}")
         check_finite(th.pack())
-        kbar = softplus(th.k_raw) * gain_units(robot)
+        if kbar is None:
+            kbar = softplus(th.k_raw) * gain_units(robot)
+        elif np.shape(kbar) != (3, robot.n_dof) or not np.all(np.isfinite(kbar)) or np.any(np.asarray(kbar) < 0):
+            raise LfpidError(f"base gains must be finite, non-negative and of shape (3, {robot.n_dof})")
         scales = np.clip(th.s, S_MIN, S_MAX) / input_refs(robot)
-        return cls(kbar, robot.effort, scales=scales, consequents=th.c, **kw)
+        return cls(np.array(kbar, float), robot.effort if effort is None else effort, scales=scales,
+                   consequents=th.c, **kw)
 
 
 def step_latency_us(ctl: Controller, calls: int = 2000, blocks: int = 7, seed: int = 0) -> float:

@@ -15,10 +15,11 @@ import numpy as np
 
 from .adapt_env import ACTION_LIMIT, AdaptEnv, reward_terms
 from .controller import Theta
-from .metrics import Metrics
+from .metrics import Metrics, ReleasedMetrics
 from .parallel import torch_threads
 from .robots import Robot
 from .scenarios import Scenario
+from .settings import BOOK, Setting
 
 FIGURES = ("MAE", "RMSE", "Max", "Std")
 
@@ -28,7 +29,7 @@ class Episode:
     """One evaluated episode: tracking metrics, return, the error trace (T, n) and the final theta."""
 
     seed: int
-    metrics: Metrics
+    metrics: Metrics | ReleasedMetrics
     ret: float
     errors: np.ndarray = field(repr=False)
     theta: Theta = field(repr=False)
@@ -64,7 +65,8 @@ def run_episode(env: AdaptEnv, seed: int, policy=None) -> Episode:
 
 
 def evaluate(robot: str | Robot, theta: Theta, seeds: list[int], episode_steps: int, subset: str = "scales",
-             policy=None, scenario: Scenario | None = None) -> list[Episode]:
+             policy=None, scenario: Scenario | None = None, setting: Setting = BOOK,
+             kbar: np.ndarray | None = None) -> list[Episode]:
     """Episodes on the reference (and disturbance) of each seed: fixed theta (policy None) or
     adapted online by `policy`.
 
@@ -80,12 +82,15 @@ def evaluate(robot: str | Robot, theta: Theta, seeds: list[int], episode_steps: 
         The adapted subset and the SB3 policy adapting it (None: theta stays fixed).
     scenario
         A disturbance scenario drawn per episode, or None.
+    setting, kbar
+        The loop's setting and base gains (`lfpid.adapt_env.AdaptEnv`).
 
     Returns
     -------
     list of Episode
     """
-    env = AdaptEnv(robot, params=theta, subset=subset, episode_steps=episode_steps, scenario=scenario)
+    env = AdaptEnv(robot, params=theta, subset=subset, episode_steps=episode_steps, scenario=scenario,
+                   setting=setting, kbar=kbar)
     try:
         return [run_episode(env, s, policy) for s in seeds]
     finally:

@@ -173,6 +173,34 @@ def rl_claims(tables: dict[str, dict], per_joint: list[dict], dof: dict[str, int
     return out
 
 
+def released_claims(zero_shot: dict[str, float], per_joint: dict[str, list[dict]], rl: dict[str, dict],
+                    dof: dict[str, int], ppo_steps: int) -> dict:
+    """The absolute claims in the released setting (chapter 09_released), in the book's shapes.
+
+    zero_shot: per platform the released MAE of the DE-labelled PD (deg, released metric);
+    per_joint: per platform `lfpid.released.joint_rows`; rl: per platform the `adaptation_rows`
+    row of the released code's RL (PPO on the shared gains); dof: DOF per platform; ppo_steps:
+    the runs' PPO budget. C22/C23 hold the MAE only: the released code computes no other figure.
+    """
+    budget = {"budget": {"PPO steps": int(ppo_steps)}}
+    out = {"C21": dict(zero_shot), "C40": dict(zero_shot)}
+    for r, cid in TABLE_CLAIMS.items():
+        if r in rl:
+            out[cid] = {"MAE": [float(rl[r]["start MAE (deg)"]), float(rl[r]["adapted MAE (deg)"]),
+                                float(rl[r]["improvement (%)"])], **budget}
+    out["C25"] = {**{r: {"mae": [[float(b), float(a)] for b, a in rl[r]["per_joint"]],
+                         "units": [j["unit"] for j in per_joint[r]]} for r in rl}, **budget}
+    if "franka" in rl:
+        (b, a) = rl["franka"]["per_joint"][1]
+        out["C24"] = {"before": float(b), "after": float(a), "improvement": float(100 * (b - a) / b), **budget}
+    if "laikago" in rl:
+        pairs = rl["laikago"]["per_joint"]
+        out["C26"] = {"improve": sum(a < b for b, a in pairs), "degrade": sum(a > b for b, a in pairs), **budget}
+    out["C27"] = {"percent": float(sum(rl[r]["improvement (%)"] * dof[r] for r in rl) / sum(dof[r] for r in rl)),
+                  **budget}
+    return out
+
+
 def robustness_claims(table6: dict[str, list[float]], average_improvement: dict[int, float], representative_seed: int,
                       effects: dict[str, dict[str, dict]], ceiling_rule: dict, platforms: dict[str, dict],
                       divergence: dict | None = None, ppo_steps: int | None = None) -> dict:

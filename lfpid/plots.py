@@ -304,3 +304,20 @@ def decomposition(rows: dict[str, list[dict]], paper: dict[str, float] | None = 
         ax.legend(frameon=False, fontsize=8, loc="best")
     fig.tight_layout()
     return fig
+
+
+def rl_settings(rows: list[dict]) -> plt.Figure:
+    """The RL improvement (%) per platform (panels) in the paper, the book setting and the released
+    setting, one bar per (setting, adapted subset) of `lfpid.released.rl_comparison`."""
+    platforms = list(dict.fromkeys(r["platform"] for r in rows))
+    fig, axes = plt.subplots(1, len(platforms), figsize=(4.6 * len(platforms), 3.4), squeeze=False, sharey=True)
+    colours = {"paper": "0.55", "book": "C0", "released": "C1"}
+    for ax, p in zip(axes[0], platforms):
+        mine = [r for r in rows if r["platform"] == p]
+        ax.bar(range(len(mine)), [r["improvement (%)"] for r in mine], color=[colours[r["setting"]] for r in mine])
+        ax.set_xticks(range(len(mine)), [f"{r['setting']}\n{r['adapted']}" for r in mine])
+        ax.axhline(0, color="k", lw=0.8)
+        ax.set_title(p)
+    axes[0][0].set_ylabel("RL improvement of the MAE (%)")
+    fig.tight_layout()
+    return fig

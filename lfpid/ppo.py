@@ -33,6 +33,7 @@ from .errors import LfpidError
 from .evaluation import run_episode
 from .parallel import run_parallel, torch_threads
 from .robots import Robot, load_robot
+from .settings import BOOK, Setting
 from .timing import fastest_per_call
 
 #: Most checkpoints written per run.
@@ -70,6 +71,13 @@ class PPOConfig:
         return seeds.validation_seeds(self.validation_episodes)
 
 
+def profile_config(sizes, seed: int) -> PPOConfig:
+    """The main PPO runs' configuration of a profile (`lfpid.config.PPOAdaptation` sizes) and
+    pipeline seed: chapter 06's, and that of the released setting's runs paired with it."""
+    return PPOConfig(total_steps=sizes.total_steps, n_steps=sizes.n_steps, episode_steps=sizes.episode_steps,
+                     validation_episodes=sizes.validation_episodes, seed=seeds.ppo_seed(seed))
+
+
 class GradNormPPO(PPO):
     """SB3's PPO that also logs `train/grad_norm`, the gradient norm before clipping, per update
     (post-accumulate-grad hooks sum the squares during backward, before SB3 clips)."""
@@ -96,10 +104,12 @@ class GradNormPPO(PPO):
             self.logger.record("train/grad_norm", float(np.mean(norms)))
 
 
-def make_vec_env(robot: Robot, theta: Theta, subset: str, config: PPOConfig, monitor: str | None = None):
+def make_vec_env(robot: Robot, theta: Theta, subset: str, config: PPOConfig, monitor: str | None = None,
+                 setting: Setting = BOOK, kbar: np.ndarray | None = None):
     """config.n_envs environments in one process (DummyVecEnv: on 2 cores, subprocesses cost more
     in pickling than they gain), seeded from config.seed, with episode statistics (VecMonitor)."""
-    venv = DummyVecEnv([lambda: AdaptEnv(robot, params=theta, subset=subset, episode_steps=config.episode_steps)
+    venv = DummyVecEnv([lambda: AdaptEnv(robot, params=theta, subset=subset, episode_steps=config.episode_steps,
+                                         setting=setting, kbar=kbar)
                         for _ in range(config.n_envs)])
     venv.seed(config.seed)          # environment i: seed + i (`seeds.training_seeds`)
     return VecMonitor(venv, filename=monitor, info_keywords=("diverged",))
@@ -183,14 +193,18 @@ class Adaptation:
     out: Path | None
 
 
-def run_key(robot: Robot, theta: Theta, subset: str, config: PPOConfig) -> str:
-    """Content key of a PPO run: the robot's URDF, theta, subset, config and the code (`lfpid.cache`)."""
+def run_key(robot: Robot, theta: Theta, subset: str, config: PPOConfig, setting: Setting = BOOK,
+            kbar: np.ndarray | None = None) -> str:
+    """Content key of a PPO run: the robot's URDF, theta, subset, config, setting, base gains and
+    the code (`lfpid.cache`)."""
     return content_key(file_bytes(robot.urdf), np.ascontiguousarray(theta.pack()).tobytes(), subset,
-                       asdict(config), code_key("ppo"))
+                       asdict(config), setting.as_dict(), None if kbar is None else np.asarray(kbar, float).tolist(),
+                       code_key("ppo"))
 
 
 def train_ppo(robot: str | Robot, theta: Theta, subset: str = "scales", config: PPOConfig = PPOConfig(),
-              out: str | os.PathLike | None = None, progress: bool = False, threads: int = 1) -> Adaptation:
+              out: str | os.PathLike | None = None, progress: bool = False, threads: int = 1,
+              setting: Setting = BOOK, kbar: np.ndarray | None = None) -> Adaptation:
     """PPO on `lfpid/Adapt-v0` from `theta`, seeded by config.seed.
 
     Parameters
@@ -207,6 +221,9 @@ def train_ppo(robot: str | Robot, theta: Theta, subset: str = "scales", config: 
         Show SB3's progress bar.
     threads
         torch's threads for the run (`parallel.torch_threads`).
+    setting, kbar
+        The environments' setting and base gains (`lfpid.adapt_env.AdaptEnv`): the book's by
+        default, or the released regime with its shared raw gains.
 
     Returns
     -------
@@ -219,18 +236,18 @@ def train_ppo(robot: str | Robot, theta: Theta, subset: str = "scales", config: 
         raise LfpidError(f"PPO seed {config.seed}: its {config.n_envs} training environments would use episode seeds "
                          f"reserved for validation and test ({seeds.RESERVED[0]}-{seeds.RESERVED[1] - 1})")
     out = Path(out) if out is not None else None
-    key = run_key(robot, theta, subset, config)
+    key = run_key(robot, theta, subset, config, setting, kbar)
     if out is not None and (done := load_fresh(out / "result.json", key, out / "best_model.zip")) is not None:
         return Adaptation(GradNormPPO.load(out / "best_model.zip", device="cpu"), done, out)
     with torch_threads(threads):
-        return _train_ppo(robot, theta, subset, config, out, progress, key)
+        return _train_ppo(robot, theta, subset, config, out, progress, key, setting, kbar)
 
 
-def _train_ppo(robot, theta, subset, config, out, progress, key) -> Adaptation:
+def _train_ppo(robot, theta, subset, config, out, progress, key, setting, kbar) -> Adaptation:
     if out is not None:
         out.mkdir(parents=True, exist_ok=True)
-    venv = make_vec_env(robot, theta, subset, config, monitor=str(out / "monitor.csv") if out else None)
-    val_env = AdaptEnv(robot, params=theta, subset=subset, episode_steps=config.episode_steps)
+    venv = make_vec_env(robot, theta, subset, config, str(out / "monitor.csv") if out else None, setting, kbar)
+    val_env = AdaptEnv(robot, params=theta, subset=subset, episode_steps=config.episode_steps, setting=setting, kbar=kbar)
     arch = list(config.net_arch)
     model = GradNormPPO("MlpPolicy", venv, learning_rate=config.learning_rate, n_steps=config.n_steps,
                 batch_size=config.batch_size, n_epochs=config.n_epochs, gamma=config.gamma,
@@ -249,7 +266,7 @@ def _train_ppo(robot, theta, subset, config, out, progress, key) -> Adaptation:
     seconds = time.perf_counter() - t0
     if validation.best_state is not None:
         model.policy.load_state_dict(validation.best_state)
-    record = jsonable({"robot": robot.name, "subset": subset, "config": asdict(config),
+    record = jsonable({"robot": robot.name, "subset": subset, "config": asdict(config), "setting": setting.as_dict(),
                        "timesteps": int(model.num_timesteps), "seconds": seconds, "fps": model.num_timesteps / seconds,
                        "collect_seconds": timing.collect, "update_seconds": timing.update,
                        "validation": validation.history, "best": validation.best})

@@ -3,7 +3,9 @@
 The released code tunes one positionGain Kp and one velocityGain Kd shared by every joint of a
 platform (DE, then an L-BFGS-B polish, on the mean L2 norm of the error over 720 steps) and
 reports the MAE of a 2000-step run in `SETTINGS["released"]`. `tune_shared_gains` is that
-labelling, `decomposition` walks from the book's setting to the released one, one factor at a time.
+labelling, `decomposition` walks from the book's setting to the released one, one factor at a time,
+and `adaptation_jobs` / `adaptation_rows` run the paper's PPO in the released setting from those
+labels, paired with the book setting's runs (same PPO configuration and seeds).
 
 Bounds. DE searches log10 Kp and log10 Kd over [0.1, 500], the gain bounds of the paper's
 Table A.3: the released objective reads them as PyBullet's raw motor gains. The search runs in
@@ -23,7 +25,7 @@ from scipy.optimize import differential_evolution, minimize
 from scipy.stats import qmc
 
 from . import bullet, seeds
-from .controller import DEFAULT_GAINS
+from .controller import DEFAULT_GAINS, Theta
 from .errors import LfpidError
 from .robots import Robot
 from .settings import SETTINGS, Setting
@@ -250,3 +252,76 @@ def largest_step(rows: list[dict]) -> dict:
     if best is None:
         raise LfpidError("no two successive finite rows to compare")
     return best
+
+
+# ---- RL in the released setting ---------------------------------------------------------------
+#: What PPO adapts in the released setting (`lfpid.adapt_env`): the released code's shared PD gains,
+#: and the paper's LF-PID scales.
+ADAPTED = ("gains", "scales")
+
+
+def adaptation_start(robot: Robot, subset: str, tuned: dict, lfpid_theta: Theta) -> dict:
+    """Where a released-setting PPO run starts: {"theta", "kbar"} for `lfpid.adapt_env.AdaptEnv`.
+
+    Both start from the released labels `tuned` (kp, kd: `tune_shared_gains`) as base gains, Ki = 0.
+    "gains" runs them as the plain PD of the released code (zero consequents, so the controller is
+    exactly that PD); "scales" schedules them with `lfpid_theta`'s scales and rules (the book's
+    checked Meta-LF-PID, whose scales PPO adapts in the book setting), so that the two settings
+    adapt the same fuzzy system.
+    """
+    if subset not in ADAPTED:
+        raise LfpidError(f"the released setting adapts one of {', '.join(ADAPTED)}, not {subset!r}")
+    kbar = SETTINGS["released"].pid_gains(robot, tuned["kp"], tuned["kd"])
+    theta = Theta.default(robot.n_dof) if subset == "gains" else lfpid_theta
+    return {"theta": theta, "kbar": kbar}
+
+
+def adaptation_jobs(robot: Robot, tuned: dict, lfpid_theta: Theta, config, out) -> dict[str, dict]:
+    """The released setting's PPO runs on one platform, one per subset of `ADAPTED`: keyword dicts
+    for `lfpid.ppo.train_ppo` / `train_runs`, with `config` (a `PPOConfig`: pass the book setting's
+    for a paired comparison) and each run in out/<subset>."""
+    return {sub: {"robot": robot, "subset": sub, "config": config, "out": out / sub, "setting": SETTINGS["released"],
+                  **adaptation_start(robot, sub, tuned, lfpid_theta)} for sub in ADAPTED}
+
+
+def adaptation_rows(jobs: dict[str, dict], policies: dict, seed: int) -> dict[str, dict]:
+    """Each released-setting run of `adaptation_jobs` evaluated: the episode of `seed` with the start
+    held fixed and adapted online by the run's policy (`policies[subset]`, deterministic).
+
+    The released episode has one reference and one start, and a deterministic policy, so one
+    episode is the whole test set. Returns per subset: subset, dim (action), start MAE (deg, the
+    released metric), adapted MAE, improvement (%), stable (both runs), per_joint ([start, adapted]
+    per joint, deg or a finger's m x 180/pi).
+    """
+    from .adapt_env import action_dim
+    from .evaluation import evaluate, improvement
+    rows = {}
+    for sub, job in jobs.items():
+        kw = {"subset": sub, "setting": job["setting"], "kbar": job["kbar"]}
+        before = evaluate(job["robot"], job["theta"], [seed], job["config"].episode_steps, **kw)[0].metrics
+        after = evaluate(job["robot"], job["theta"], [seed], job["config"].episode_steps, policy=policies[sub],
+                         **kw)[0].metrics
+        rows[sub] = {"subset": sub, "dim": action_dim(job["robot"].n_dof, sub), "start MAE (deg)": before.mae_deg,
+                     "adapted MAE (deg)": after.mae_deg, "improvement (%)": improvement(before.mae_deg, after.mae_deg),
+                     "stable": bool(before.stable and after.stable),
+                     "per_joint": [[b["mae"], a["mae"]] for b, a in zip(before.per_joint, after.per_joint)]}
+    return rows
+
+
+def rl_comparison(rl_rows: dict[str, dict[str, dict]], book_tables: dict[str, dict],
+                  paper: dict[str, list[float]]) -> list[dict]:
+    """The RL improvement per platform in each setting beside the paper's: one row per (platform,
+    setting, adapted subset) with MAE before and after RL (deg, each setting's own metric) and the
+    improvement (%). `rl_rows`: `adaptation_rows` per platform; `book_tables`: chapter 06's
+    `evaluation.comparison` per platform (the scales, test episodes stable on both sides);
+    `paper`: per platform Table 2/3's MAE row [before, after, improvement %]."""
+    out = []
+    for r, rows in rl_rows.items():
+        out.append({"platform": r, "setting": "paper", "adapted": "scales", "before (deg)": paper[r][0],
+                    "after (deg)": paper[r][1], "improvement (%)": paper[r][2]})
+        t = book_tables[r]
+        out.append({"platform": r, "setting": "book", "adapted": "scales", "before (deg)": t["Meta-LF-PID"]["MAE"],
+                    "after (deg)": t["Meta-LF-PID+RL"]["MAE"], "improvement (%)": t["improvement (%)"]["MAE"]})
+        out += [{"platform": r, "setting": "released", "adapted": x["subset"], "before (deg)": x["start MAE (deg)"],
+                 "after (deg)": x["adapted MAE (deg)"], "improvement (%)": x["improvement (%)"]} for x in rows.values()]
+    return out

@@ -44,7 +44,7 @@ from lfpid.evaluation import comparison, evaluate, mean_terms, per_joint_rows, r
 from lfpid.measures import rl_claims
 from lfpid.meta import MetaModel
 from lfpid.params import save_params
-from lfpid.ppo import PPOConfig, policy_latency_ms, subset_ablation, train_ppo, train_runs, training_divergence
+from lfpid.ppo import policy_latency_ms, profile_config, subset_ablation, train_ppo, train_runs, training_divergence
 from lfpid.robots import load_robot
 from lfpid.stability import checked_prediction
 
@@ -58,8 +58,7 @@ checked = {r: checked_prediction(bases[r], meta.predict(bases[r])) for r in plat
 init = {r: th for r, (th, _) in checked.items()}
 for r in platforms:                    # the initial theta, for chapter 07
     save_params(ch.dir / "params" / f"{r}-meta.json", bases[r], init[r], source="checked zero-shot prediction")
-config = PPOConfig(total_steps=sz.total_steps, n_steps=sz.n_steps, episode_steps=sz.episode_steps,
-                   validation_episodes=sz.validation_episodes, seed=seeds.ppo_seed(seed))
+config = profile_config(sz, seed)
 pd.DataFrame({r: {"DOF": b.n_dof, "stability back-off of the prediction": checked[r][1],
                   "observation (5n + d)": 5 * b.n_dof + action_dim(b.n_dof, "scales"),
                   **{f"action dim, {s}": action_dim(b.n_dof, s) for s in SUBSETS}} for r, b in bases.items()}).T

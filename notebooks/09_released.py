@@ -29,7 +29,9 @@
 #   $\|e\|_2$ of a 720-step run (`lfpid.released.tune_shared_gains`).
 #
 # It then takes the gap apart, turning on one factor of the released regime at a time from the
-# book's setting (`lfpid.released.decomposition`).
+# book's setting (`lfpid.released.decomposition`), and runs the paper's PPO in the released
+# setting, paired with the book setting's runs of {doc}`06_ppo_adaptation`, to see whether the
+# paper's RL headroom exists there.
 
 # %% tags=["parameters"]
 profile = "default"
@@ -43,12 +45,16 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from lfpid import plots
+from lfpid import plots, seeds
 from lfpid.artifacts import read_json
 from lfpid.bullet import DT
 from lfpid.chapter import Chapter, styled
 from lfpid.claims import paper
-from lfpid.released import GAIN_BOUNDS, decomposition, joint_rows, largest_step, tune_shared_gains
+from lfpid.measures import released_claims
+from lfpid.params import load_params
+from lfpid.ppo import profile_config, train_ppo, train_runs
+from lfpid.released import (GAIN_BOUNDS, adaptation_jobs, adaptation_rows, decomposition, joint_rows, largest_step,
+                            rl_comparison, tune_shared_gains)
 from lfpid.robots import load_robot
 from lfpid.simulation import released_reference, released_rollout
 
@@ -220,15 +226,87 @@ ch.glue_all({**{f"{r}-big-step": big[r]["step"] for r in platforms},
 # {glue:text}`franka-force`; on Laikago {glue:text}`laikago-force`. The factors that change
 # nothing, and why: on Franka {glue:text}`franka-idle`; on Laikago {glue:text}`laikago-idle`.
 
+# %% [markdown]
+# ## RL in the released setting
+#
+# The paper's RL gains (+{glue:text}`paper-imp-franka:.1f` % on Franka, +{glue:text}`paper-imp-laikago:.1f` %
+# on Laikago, Tables 2-3) are measured from a zero-shot error of several degrees; the book setting
+# starts from hundredths of a degree, where little is left to gain. Here PPO runs from the released
+# labels, in the released setting, with the configuration and seeds of the book setting's main
+# runs in {doc}`06_ppo_adaptation` ({glue:text}`rl-steps:,d` steps each, App A.2's
+# hyperparameters), on two parameter sets:
+#
+# - **gains**, the released code's RL: the action $[\Delta K_p, \Delta K_d]$ scales the shared
+#   gains, $K_p = \bar K_p (1 + a_0)$, $K_d = \bar K_d (1 + a_1)$, anew at every step (it does not
+#   accumulate); the observation is $[q, \dot q, e, t/T]$;
+# - **scales**, the paper's: the book's checked Meta-LF-PID (its fuzzy scales and rules) scheduling
+#   the released labels as base gains, its $3n$ scales adapted as in the book setting.
+#
+# The reward is that of Sec 3.2.2 in both. The released episode has one reference and one start,
+# and the selected policy acts deterministically, so one episode is the whole test. Each run is
+# compared with its own start held fixed.
+
 # %%
-# the absolute claims' values in the released setting, in the ledger's shapes ({doc}`10_claims`)
-measured_released = {
-    "C21": {r: runs[r].mae_deg for r in platforms},
-    "C25": {r: {"mae": [j["released"] for j in per_joint[r]], "units": [j["unit"] for j in per_joint[r]]} for r in platforms},
-    "C40": {r: runs[r].mae_deg for r in platforms},
-}
+pz = ch.config.ppo_adaptation
+config = profile_config(pz, seed)
+book_theta = {r: load_params(ch.upstream("06_ppo_adaptation") / "params" / f"{r}-meta.json", robots[r])
+              for r in platforms}
+jobs = {r: adaptation_jobs(robots[r], tuned[r], book_theta[r], config, ch.dir / "ppo" / r) for r in platforms}
+train_runs([j for r in platforms for j in jobs[r].values()], workers=pz.workers, scheduler=ch.scheduler, progress=False)
+policies = {r: {sub: train_ppo(**job).policy for sub, job in jobs[r].items()} for r in platforms}   # loads them
+rl = {r: adaptation_rows(jobs[r], policies[r], seeds.test_seeds(1)[0]) for r in platforms}
+paper_rl = {"franka": paper("C22")["MAE"], "laikago": paper("C23")["MAE"]}
+compared = rl_comparison(rl, book["tables"], paper_rl)
+styled(pd.DataFrame(compared).set_index(["platform", "setting", "adapted"]))
+
+# %%
+ch.glue("fig-released-rl", plots.rl_settings(compared))
+by = {(x["platform"], x["setting"], x["adapted"]): x["improvement (%)"] for x in compared}
+
+
+def headroom(r):
+    """Whether the released setting's RL gain lands nearer the paper's than the book setting's does."""
+    p, b, g = by[(r, "paper", "scales")], by[(r, "book", "scales")], by[(r, "released", "gains")]
+    nearer = abs(g - p) < abs(b - p)
+    return f"{'' if nearer else 'no '}nearer the paper's than the book setting's"
+
+
+ch.glue_all({"rl-steps": config.total_steps,
+             **{f"paper-imp-{r}": by[(r, "paper", "scales")] for r in platforms},
+             **{f"book-imp-{r}": by[(r, "book", "scales")] for r in platforms},
+             **{f"rel-imp-{r}-{sub}": by[(r, "released", sub)] for r in platforms for sub in ("gains", "scales")},
+             **{f"rel-start-{r}": rl[r]["gains"]["start MAE (deg)"] for r in platforms},
+             **{f"rel-after-{r}": rl[r]["gains"]["adapted MAE (deg)"] for r in platforms},
+             **{f"headroom-{r}": headroom(r) for r in platforms}})
+
+# %% [markdown]
+# ```{glue:figure} fig-released-rl
+# :name: fig-released-rl
+#
+# The RL improvement of the MAE per platform: the paper's (grey), the book setting's PPO on the
+# scales (blue), and the released setting's PPO on the shared gains and on the scales (orange).
+# ```
+#
+# In the released setting PPO on the shared gains moves Franka's MAE from
+# {glue:text}`rel-start-franka:.3f`° to {glue:text}`rel-after-franka:.3f`°
+# ({glue:text}`rel-imp-franka-gains:.2f` %) and Laikago's from {glue:text}`rel-start-laikago:.3f`° to
+# {glue:text}`rel-after-laikago:.3f`° ({glue:text}`rel-imp-laikago-gains:.2f` %); on the scales,
+# {glue:text}`rel-imp-franka-scales:.2f` % and {glue:text}`rel-imp-laikago-scales:.2f` %. The book
+# setting gains {glue:text}`book-imp-franka:.2f` % and {glue:text}`book-imp-laikago:.2f` %, the paper
+# {glue:text}`paper-imp-franka:.1f` % and {glue:text}`paper-imp-laikago:.1f` %. The released
+# setting's gain on the shared gains is {glue:text}`headroom-franka` on Franka, and
+# {glue:text}`headroom-laikago` on Laikago, at {glue:text}`rl-steps:,d` of the paper's 1,000,000 steps.
+
+# %%
+# the claims' values in the released setting, in the ledger's shapes ({doc}`10_claims`)
+measured_released = released_claims({r: runs[r].mae_deg for r in platforms}, per_joint,
+                                    {r: rl[r]["gains"] for r in platforms}, {r: robots[r].n_dof for r in platforms},
+                                    config.total_steps)
 _ = ch.summary({"released": {r: {"gains": tuned[r], "mae_deg": runs[r].mae_deg, "overall_deg": runs[r].overall_deg,
-                                 "stable": runs[r].trace.stable, "per_joint": per_joint[r], "decomposition": rows[r]}
+                                 "stable": runs[r].trace.stable, "per_joint": per_joint[r], "decomposition": rows[r],
+                                 "rl": rl[r]}
                              for r in platforms},
+                "rl_comparison": compared,
+                "largest_step": big,
                 "paper": {r: c21[r] for r in platforms},
                 "measured_released": measured_released})

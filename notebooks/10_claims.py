@@ -47,7 +47,7 @@ from IPython.display import display
 
 from lfpid.artifacts import read_json, write_json
 from lfpid.chapter import Chapter
-from lfpid.claims import claims_table, ledger, values_table, verdict_counts
+from lfpid.claims import RELEASED_RULES, claims_table, ledger, values_table, verdict_counts, why_differs
 from lfpid.config import load_profile
 from lfpid.costs import chapter_minutes, cores, paper_projection
 from lfpid.measures import budget_claims
@@ -99,15 +99,15 @@ measured.update({cid: (value, ch.stage) for cid, value in costs.items()})
 # One row per claim of the paper, in the paper's order: what it claims, the verdict, the note that
 # says how the rule decided, quoting the values it compared, and the tolerance of its rule. The
 # "chapter" column gives the number of the chapter that measured it. The verdict is the book setting's; the
-# absolute claims (C21, C25, C40) are judged in the authors' released regime too
-# ({doc}`09_released`), in the column "released setting". The values in full follow at the end
-# of the chapter, and in `claims.json`.
+# claims on absolute errors and RL gains ({glue:text}`released-ids`) are judged in the authors'
+# released regime too ({doc}`09_released`), in the column "released setting". The values in full
+# follow at the end of the chapter, and in `claims.json`.
 
 # %%
 released_file = root / "09_released" / "summary.json"
-released = read_json(released_file)["measured_released"] if released_file.exists() else None
-rows = ledger(measured, chapter=ch.stage, released=released)
-write_json(root / "claims" / "claims.json", rows)
+findings = read_json(released_file) if released_file.exists() else None
+rows = ledger(measured, chapter=ch.stage, released=findings["measured_released"] if findings else None)
+ch.glue("released-ids", ", ".join(RELEASED_RULES))
 table = claims_table({}, rows)
 table.style.set_properties(**{"text-align": "left"})
 
@@ -133,22 +133,47 @@ pd.Series(counts, name="claims").to_frame()
 #
 # ## The absolute claims in both settings
 #
-# The same rule judges each setting's figure (for C25, Table 4's error before RL over every joint,
-# the fingers counted as the released code counts them). A claim whose verdict moves with the
-# setting says how much of the gap the regime explains.
+# The same rule judges each setting's figure (for C25 every joint, the fingers counted as the
+# released code counts them; C22 and C23 on the MAE, the one figure the released code computes).
+# Where the paper contradicts itself the verdict is "inconsistent in the paper" in both settings,
+# and the measured side says what each measurement earns on its own. A claim whose verdict, or
+# measured side, moves with the setting says how much of the gap the regime explains.
 
 # %%
 both = [r for r in rows if r["released"]]
-moved = [r["id"] for r in both if r["released"]["verdict"] != r["verdict"]]
+
+
+def earned(side):
+    """What a measurement earns: the verdict, or the measured side where the paper is inconsistent."""
+    return side["measured_side"] or side["verdict"]
+
+
+moved = [r["id"] for r in both if earned(r["released"]) != earned(r)]
 ch.glue_all({"moved": ", ".join(moved) or "none", "n-moved": len(moved), "n-both": len(both)})
-pd.DataFrame([{"id": r["id"], "what": r["what"], "book setting": r["verdict"], "released setting": r["released"]["verdict"],
+pd.DataFrame([{"id": r["id"], "what": r["what"], "book setting": earned(r), "released setting": earned(r["released"]),
                "released note": r["released"]["note"]} for r in both],
              columns=["id", "what", "book setting", "released setting", "released note"]).set_index("id").style.set_properties(
     **{"text-align": "left"})
 
 # %% [markdown]
-# Of the {glue:text}`n-both:d` absolute claims judged in both settings, {glue:text}`n-moved:d` move
-# verdict with the setting ({glue:text}`moved`).
+# Of the {glue:text}`n-both:d` claims judged in both settings, {glue:text}`n-moved:d` move with the
+# setting ({glue:text}`moved`).
+#
+# ## Why the verdicts differ
+#
+# For every claim whose verdict, or measured side, is "not reproduced": what the released regime
+# of {doc}`09_released` shows about it. A claim on absolute errors gets the MAE before RL in both
+# settings and the factor of the regime that moves it most; a claim on what RL gains gets RL's
+# improvement in both settings; a claim that chapter does not measure says so.
+
+# %%
+why = why_differs(rows, findings) if findings else {}
+for r in rows:
+    r["why"] = why.get(r["id"])
+write_json(root / "claims" / "claims.json", rows)
+pd.DataFrame([{"id": r["id"], "what": r["what"], "verdict": r["verdict"], "why it differs": r["why"]}
+              for r in rows if r["why"]], columns=["id", "what", "verdict", "why it differs"]).set_index(
+    "id").style.set_properties(**{"text-align": "left"})
 #
 # ## The paper against itself
 #

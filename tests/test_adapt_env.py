@@ -39,8 +39,9 @@ def test_action_dimension_is_3n_for_any_robot(robots):
         n = robots[name].n_dof
         assert action_dim(n, "scales") == 3 * n
         assert action_dim(n, "consequents") == 9 * n and action_dim(n, "both") == 12 * n
+        assert action_dim(n, "gains") == 2               # the released code's [dKp, dKd], any DOF
     with pytest.raises(LfpidError, match="subset must be one of"):
-        action_dim(7, "gains")
+        action_dim(7, "kp")
 
 
 def test_scales_update_multiplicatively_and_clip(franka_env):
@@ -151,3 +152,67 @@ def test_ppo_is_seeded_logs_the_dashboard_and_resumes(tmp_path, robots):
         "rl_model_128_steps.zip", "rl_model_256_steps.zip"]                   # SB3's CheckpointCallback
     again = train_ppo(r, theta, "scales", cfg, out=tmp_path / "a")            # finished: loaded, not re-run
     assert again.record == a.record
+
+
+# ---- the released setting -----------------------------------------------------------------------
+def _released_env(robot, steps=120):
+    from lfpid.settings import SETTINGS
+    rel = SETTINGS["released"]
+    return AdaptEnv(robot, params=Theta.default(robot.n_dof), subset="gains", episode_steps=steps, setting=rel,
+                    kbar=rel.pid_gains(robot, 0.4, 1.2))
+
+
+def test_released_gains_env_at_rest_is_the_released_rollout_whatever_the_seed(robots):
+    from lfpid.simulation import released_rollout
+    env = _released_env(robots["franka"])
+    try:
+        a, b = run_episode(env, 3), run_episode(env, 77)
+    finally:
+        env.close()
+    run = released_rollout(robots["franka"], 0.4, 1.2, steps=120)
+    assert np.array_equal(a.errors, run.trace.error) and np.array_equal(b.errors, a.errors)
+    assert a.metrics.mae_deg == run.mae_deg                  # the released metric, fingers as "degrees"
+    assert a.metrics.per_joint[-1]["unit"] == "m*180/pi"
+
+
+def test_released_gains_action_scales_the_shared_gains_and_does_not_accumulate(robots):
+    env = _released_env(robots["franka"], steps=10)
+    n = robots["franka"].n_dof
+    try:
+        obs, _ = env.reset(seed=0)
+        assert env.action_space.shape == (2,) and obs.shape == env.observation_space.shape == (3 * n + 1,)
+        base = env.ctl.kbar[0].copy()
+        for _ in range(3):                              # the same action thrice: the same gains, not 1.1^3
+            obs, *_ = env.step(np.array([0.1, -0.2], np.float32))
+        g = env.ctl.current_gains()
+        assert np.allclose(g[0], 0.4 * 1.1) and np.allclose(g[2], 1.2 * 0.8) and np.all(g[1] == 0)
+        assert obs[-1] == pytest.approx(3 / 10)          # t/T
+        env.step(np.array([0.0, 0.0], np.float32))
+        assert np.array_equal(env.ctl.current_gains()[[0, 2]], base[[0, 2]])
+    finally:
+        env.close()
+
+
+def test_lfpid_with_given_base_gains_and_zero_rules_is_that_pid(robots):
+    r = robots["kuka"]
+    gains = np.vstack([np.full(r.n_dof, 30.0), np.zeros(r.n_dof), np.full(r.n_dof, 2.0)])
+    a = Controller.lfpid(r, Theta.default(r.n_dof), kbar=gains, effort=np.full(r.n_dof, 5.0))
+    b = Controller(gains, np.full(r.n_dof, 5.0))
+    e, de = np.linspace(-0.3, 0.3, r.n_dof), np.linspace(0.2, -0.1, r.n_dof)
+    assert np.array_equal(a.step(e, de), b.step(e, de))
+    assert np.all(np.abs(a.step(e, de)) <= 5.0)                 # the given effort saturates
+    with pytest.raises(LfpidError, match="shape"):
+        Controller.lfpid(r, Theta.default(r.n_dof), kbar=gains[:2])
+    with pytest.raises(LfpidError, match="non-negative"):
+        Controller.lfpid(r, Theta.default(r.n_dof), kbar=-gains)
+
+
+def test_the_run_key_tells_the_settings_and_base_gains_apart(robots):
+    from lfpid.ppo import run_key
+    from lfpid.settings import SETTINGS
+    r, th, cfg = robots["franka"], Theta.default(9), PPOConfig()
+    kbar = SETTINGS["released"].pid_gains(r, 0.4, 1.2)
+    keys = {run_key(r, th, "gains", cfg), run_key(r, th, "gains", cfg, SETTINGS["released"]),
+            run_key(r, th, "gains", cfg, SETTINGS["released"], kbar), run_key(r, th, "gains", cfg, SETTINGS["released"],
+                                                                              kbar * 1.01)}
+    assert len(keys) == 4

@@ -82,30 +82,79 @@ def test_the_packaged_claims_are_complete_on_their_own():
             assert all(v is not None for v in value.values()), cid
 
 
+def _released(scale: float, finger: float | None = None, steps: int = 1_000_000) -> dict:
+    """Released-setting values at `scale` times the paper's (C40: times 7.0 deg, inside [6.8, 8.2] at
+    1.1; C26's counts as printed), at `steps` PPO steps; `finger` replaces Franka's last joint's values."""
+    c = paper_claims()
+    budget = {"budget": {"PPO steps": steps}}
+    table = {r: [[scale * b, scale * a] for b, a in c["C25"]["paper"][r]] for r in ("franka", "laikago")}
+    if finger is not None:
+        table["franka"][-1] = [finger, finger]
+    mae = {k: c[k]["paper"]["MAE"] for k in ("C22", "C23")}
+    return {"C21": {r: scale * v for r, v in c["C21"]["paper"].items()}, "C40": {"franka": scale * 7.0},
+            "C22": {"MAE": [scale * mae["C22"][0], scale * mae["C22"][1], mae["C22"][2]], **budget},
+            "C23": {"MAE": [scale * mae["C23"][0], scale * mae["C23"][1], mae["C23"][2]], **budget},
+            "C24": {k: (v if k == "improvement" else scale * v) for k, v in c["C24"]["paper"].items()} | budget,
+            "C25": {**{r: {"mae": v, "units": ["deg"] * (7 if r == "franka" else 12) + ["m*180/pi"] * 2 * (r == "franka")}
+                       for r, v in table.items()}, **budget},
+            "C26": {**c["C26"]["paper"], **budget}, "C27": {"percent": c["C27"]["paper"]["percent"], **budget}}
+
+
 def test_the_released_setting_is_judged_beside_the_book_on_the_absolute_claims():
     from lfpid.claims import RELEASED_RULES, claims_table, values_table
     book = {"C21": ({"franka": 0.09, "laikago": 0.03}, "05")}
     plain = {r["id"]: r for r in ledger(book)}
     assert all(r["released"] is None for r in plain.values()) and "released setting" not in claims_table({}, list(
         plain.values()))
-    franka = [row[0] for row in paper_claims()["C25"]["paper"]["franka"]]
-    near = {"C21": {"franka": 7.0, "laikago": 5.5}, "C40": {"franka": 7.0},
-            "C25": {"franka": {"mae": [1.1 * x for x in franka], "units": ["deg"] * 7 + ["m*180/pi"] * 2}}}
-    rows = {r["id"]: r for r in ledger(book, released=near)}
-    assert {cid for cid, r in rows.items() if r["released"]} == set(RELEASED_RULES) == {"C21", "C25", "C40"}
+    rows = {r["id"]: r for r in ledger(book, released=_released(1.1))}
+    assert {cid for cid, r in rows.items() if r["released"]} == set(RELEASED_RULES)
+    assert set(RELEASED_RULES) == {"C21", "C22", "C23", "C24", "C25", "C26", "C27", "C40"}
     for cid in RELEASED_RULES:
-        assert rows[cid]["released"]["verdict"] == "reproduced", (cid, rows[cid]["released"]["note"])
+        side = rows[cid]["released"]
+        assert (side["measured_side"] or side["verdict"]) == "reproduced", (cid, side["note"])
         # the book setting's verdict is the one without the released column
         assert (rows[cid]["verdict"], rows[cid]["note"]) == (plain[cid]["verdict"], plain[cid]["note"])
-    assert "9 of 9" in rows["C25"]["released"]["note"]          # the fingers are judged too, as the paper counts them
-    far = {"C21": {"franka": 3.7, "laikago": 0.2}, "C40": {"franka": 3.7},
-           "C25": {"franka": {"mae": [1.1 * x for x in franka[:8]] + [1.0], "units": ["deg"] * 7 + ["m*180/pi"] * 2}}}
+    assert rows["C23"]["released"]["verdict"] == "inconsistent in the paper"       # the paper's own arithmetic
+    assert "42 of 42" in rows["C25"]["released"]["note"]    # every joint before and after, the fingers as the paper counts
+    far = _released(1.3, finger=1.0)                        # just outside the +-25 % on every error
     rows = {r["id"]: r for r in ledger(book, released=far)}
-    assert {rows[cid]["released"]["verdict"] for cid in RELEASED_RULES} == {"not reproduced"}
-    assert "franka/8" in rows["C25"]["released"]["note"]
+    for cid in ("C21", "C22", "C24", "C25", "C40"):
+        assert rows[cid]["released"]["verdict"] == "not reproduced", cid
+    assert "franka/0/0" in rows["C25"]["released"]["note"]
+    assert rows["C26"]["released"]["verdict"] == "reproduced"    # counts, not errors: unchanged by the scale
+    # below the paper's budget the RL part is not judged, the error before RL still is
+    low = {r["id"]: r for r in ledger(book, released=_released(1.1, steps=2048))}
+    assert low["C22"]["released"]["verdict"] == "below the paper's budget"
+    assert {r["id"]: r for r in ledger(book, released=_released(1.3, steps=2048))}["C22"]["released"][
+        "verdict"] == "not reproduced"
     table = claims_table({}, list(rows.values()))
     assert table.loc["C21", "released setting"] == "not reproduced" and table.loc["C01", "released setting"] == ""
-    assert values_table(list(rows.values())).loc["C40", "released setting"] == "{'franka': 3.7}"
+    assert values_table(list(rows.values())).loc["C40", "released setting"] == f"{{'franka': {round(1.3 * 7.0, 3)}}}"
     # a released value not measured is "not measurable here", never a silent pass
     unmeasured = {r["id"]: r for r in ledger(book, released={})}
-    assert {unmeasured[cid]["released"]["verdict"] for cid in RELEASED_RULES} == {"not measurable here"}
+    assert {unmeasured[cid]["released"]["verdict"] for cid in RELEASED_RULES} <= {"not measurable here",
+                                                                                 "inconsistent in the paper"}
+
+
+def test_why_differs_explains_every_claim_not_reproduced_from_the_released_findings():
+    from lfpid.claims import HEADROOM_CLAIMS, SCALE_CLAIMS, why_differs
+    rows = ledger({"C21": ({"franka": 0.09, "laikago": 0.03}, "05"), "C03": ({"percent": 23.4}, "04")},
+                  released=_released(1.3))
+    findings = {"largest_step": {"franka": {"step": "reference outside the limits", "ratio": 9.5},
+                                 "laikago": {"step": "position actuation", "ratio": 5.8}},
+                "rl_comparison": [{"platform": p, "setting": s, "adapted": a, "before (deg)": b, "improvement (%)": i}
+                                  for p, s, a, b, i in (("franka", "paper", "scales", 7.51, 16.6),
+                                                        ("franka", "book", "scales", 0.085, 4.3),
+                                                        ("franka", "released", "gains", 4.57, -0.09),
+                                                        ("laikago", "paper", "scales", 5.91, 2.1),
+                                                        ("laikago", "book", "scales", 0.025, -0.2),
+                                                        ("laikago", "released", "gains", 0.35, 0.4))]}
+    why = why_differs(rows, findings)
+    failing = {r["id"] for r in rows if "not reproduced" in (r["verdict"], r["measured_side"])}
+    assert set(why) == failing and "C21" in failing and "C03" not in failing     # C03 measured as printed
+    assert why["C21"].startswith("released setting: not reproduced; MAE before RL (franka / laikago) 0.085 / 0.025 deg")
+    assert "4.57 / 0.35 deg in the released one" in why["C21"] and '"reference outside the limits" x9.5' in why["C21"]
+    assert all("RL improvement (franka / laikago) 4.3 / -0.2 %" in why[c] for c in failing & set(HEADROOM_CLAIMS))
+    assert all("MAE before RL" in why[c] for c in failing & set(SCALE_CLAIMS))
+    assert all(why[c] == "the released regime (chapter 09) does not measure this claim"
+               for c in failing - set(SCALE_CLAIMS) - set(HEADROOM_CLAIMS))

@@ -303,3 +303,19 @@ def test_the_books_sweep_controllers(robots):
     assert [s.name for s in specs] == ["Meta-LF-PID", "Meta-LF-PID+RL", "Z-N", "manual fuzzy-PID"]
     assert specs[1].policy == "p.zip" and specs[0].policy is None and specs[0].theta is meta
     np.testing.assert_allclose(Controller.lfpid(r, Theta.unpack(specs[2].theta, r.n_dof)).kbar[0], gains, rtol=1e-12)
+
+
+def test_released_claims_take_the_released_codes_rl_into_the_books_shapes():
+    rl = {"franka": {"start MAE (deg)": 4.0, "adapted MAE (deg)": 3.0, "improvement (%)": 25.0,
+                     "per_joint": [[1.0, 1.0], [8.0, 2.0]] + [[1.0, 1.0]] * 7},
+          "laikago": {"start MAE (deg)": 2.0, "adapted MAE (deg)": 2.1, "improvement (%)": -5.0,
+                      "per_joint": [[1.0, 0.5]] * 3 + [[1.0, 1.5]] * 8 + [[1.0, 1.0]]}}
+    per_joint = {"franka": [{"unit": "deg"}] * 7 + [{"unit": "m*180/pi"}] * 2, "laikago": [{"unit": "deg"}] * 12}
+    m = measures.released_claims({"franka": 3.9, "laikago": 2.2}, per_joint, rl, {"franka": 9, "laikago": 12}, 4096)
+    assert m["C21"] == m["C40"] == {"franka": 3.9, "laikago": 2.2}
+    assert m["C22"] == {"MAE": [4.0, 3.0, 25.0], "budget": {"PPO steps": 4096}} and m["C23"]["MAE"][2] == -5.0
+    assert m["C24"] == {"before": 8.0, "after": 2.0, "improvement": 75.0, "budget": {"PPO steps": 4096}}
+    assert m["C25"]["franka"]["units"][-1] == "m*180/pi" and m["C25"]["laikago"]["mae"][0] == [1.0, 0.5]
+    assert (m["C26"]["improve"], m["C26"]["degrade"]) == (3, 8)                 # the unchanged joint is neither
+    assert m["C27"]["percent"] == pytest.approx((25.0 * 9 - 5.0 * 12) / 21)
+    assert judge("C22", paper_claims()["C22"]["paper"], m["C22"]).verdict == "not reproduced"   # 4.0 vs 7.51 before RL

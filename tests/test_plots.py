@@ -178,3 +178,16 @@ def test_decomposition():
     stopped, paper = franka.lines[0], franka.lines[1]
     assert list(stopped.get_xdata()) == [3] and list(paper.get_ydata()) == [7.51, 7.51]
     assert len(fig.axes[1].lines) == 1 and len(fig.axes[1].lines[0].get_xdata()) == 0     # nothing stopped, no paper line
+
+
+def test_rl_settings():
+    rows = [{"platform": p, "setting": s, "adapted": a, "improvement (%)": i}
+            for p, s, a, i in (("franka", "paper", "scales", 16.6), ("franka", "book", "scales", 4.3),
+                               ("franka", "released", "gains", -0.1), ("franka", "released", "scales", 0.5),
+                               ("laikago", "paper", "scales", 2.1), ("laikago", "book", "scales", -0.2))]
+    fig = _check(plots.rl_settings(rows), axes=2)
+    np.testing.assert_allclose([p.get_height() for p in fig.axes[0].patches], [16.6, 4.3, -0.1, 0.5])
+    assert len(fig.axes[1].patches) == 2
+    assert [t.get_text() for t in fig.axes[0].get_xticklabels()][2] == "released\ngains"
+    colours = [p.get_facecolor() for p in fig.axes[0].patches]
+    assert colours[2] == colours[3] != colours[1] != colours[0]           # one colour per setting

@@ -1,6 +1,7 @@
 """lfpid.released: the shared-gain labelling and the decomposition of the gap, on short Franka runs."""
 import itertools
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -102,3 +103,51 @@ def test_largest_step_skips_stopped_runs_and_reads_ratios_both_ways():
     assert largest_step(rows) == {"step": "d", "before": 14.0, "after": 0.5, "ratio": 0.5 / 14.0}
     with pytest.raises(LfpidError):
         largest_step(rows[:1])
+
+
+def test_released_adaptation_starts_from_the_labels_as_plain_pd_or_scheduled_by_the_lfpid(robots):
+    from lfpid.controller import Theta, manual_fuzzy_theta
+    from lfpid.ppo import PPOConfig
+    from lfpid.released import adaptation_jobs, adaptation_start
+    franka, tuned = robots["franka"], {"kp": 0.4, "kd": 1.2}
+    fuzzy = manual_fuzzy_theta(franka.n_dof)
+    gains = adaptation_start(franka, "gains", tuned, fuzzy)
+    assert np.array_equal(gains["kbar"], SETTINGS["released"].pid_gains(franka, 0.4, 1.2))
+    assert np.all(gains["theta"].c == 0) and gains["theta"].pack().tolist() == Theta.default(9).pack().tolist()
+    assert adaptation_start(franka, "scales", tuned, fuzzy)["theta"] is fuzzy
+    with pytest.raises(LfpidError, match="adapts one of"):
+        adaptation_start(franka, "both", tuned, fuzzy)
+    jobs = adaptation_jobs(franka, tuned, fuzzy, PPOConfig(seed=3), Path("/nonexistent"))
+    assert list(jobs) == ["gains", "scales"] and {j["config"].seed for j in jobs.values()} == {3}
+    assert all(j["setting"] == SETTINGS["released"] and j["out"].name == s for s, j in jobs.items())
+
+
+class _Constant:
+    """A stand-in policy with SB3's predict signature: the same action at every step."""
+
+    def __init__(self, action):
+        self.action = np.asarray(action, np.float32)
+
+    def predict(self, obs, deterministic=True):
+        return self.action, None
+
+
+def test_adaptation_rows_measure_each_policy_against_its_own_start(robots):
+    from lfpid.controller import manual_fuzzy_theta
+    from lfpid.ppo import PPOConfig
+    from lfpid.released import adaptation_jobs, adaptation_rows, rl_comparison
+    franka = robots["franka"]
+    jobs = adaptation_jobs(franka, {"kp": 0.4, "kd": 1.2}, manual_fuzzy_theta(9), PPOConfig(episode_steps=120),
+                           Path("/nonexistent"))
+    stiffer = {"gains": _Constant([0.2, 0.0]), "scales": _Constant(np.zeros(27))}
+    rows = adaptation_rows(jobs, stiffer, seed=seeds.test_seeds(1)[0])
+    start = released_rollout(franka, 0.4, 1.2, steps=120).mae_deg
+    g = rows["gains"]
+    assert g["start MAE (deg)"] == start and g["adapted MAE (deg)"] == released_rollout(franka, 0.48, 1.2, steps=120).mae_deg
+    assert g["improvement (%)"] == pytest.approx(100 * (start - g["adapted MAE (deg)"]) / start) and g["stable"]
+    assert rows["scales"]["improvement (%)"] == 0.0 and rows["scales"]["dim"] == 27 and len(g["per_joint"]) == 9
+    book = {"franka": {"Meta-LF-PID": {"MAE": 0.2}, "Meta-LF-PID+RL": {"MAE": 0.19}, "improvement (%)": {"MAE": 5.0}}}
+    table = rl_comparison({"franka": rows}, book, {"franka": [7.51, 6.26, 16.6]})
+    assert [(x["setting"], x["adapted"]) for x in table] == [("paper", "scales"), ("book", "scales"),
+                                                              ("released", "gains"), ("released", "scales")]
+    assert table[0]["improvement (%)"] == 16.6 and table[1]["improvement (%)"] == 5.0
