@@ -342,8 +342,17 @@ def ledger(measured: dict[str, tuple[object, str]], chapter: str | None = None,
 #: Which finding of chapter 09_released bears on a claim that is not reproduced: the error scale
 #: of the regime (absolute errors in degrees, and the filters and labels they set), or the RL
 #: headroom (what PPO can still gain). A claim in neither is one that chapter does not measure.
+SCALE, HEADROOM, UNMEASURED = "error scale", "RL headroom", "not measured in chapter 09"
 SCALE_CLAIMS = ("C02", "C03", "C11", "C21", "C24", "C25", "C32", "C40")
 HEADROOM_CLAIMS = ("C22", "C23", "C26", "C27", "C29", "C33", "C35", "C36", "C37")
+
+
+def why_differs(rows: list[dict]) -> dict[str, str]:
+    """Which finding of chapter 09_released explains each claim that is not reproduced: {id:
+    SCALE | HEADROOM | UNMEASURED} for every row of `ledger` whose verdict, or measured side, is
+    "not reproduced"."""
+    return {r["id"]: SCALE if r["id"] in SCALE_CLAIMS else HEADROOM if r["id"] in HEADROOM_CLAIMS else UNMEASURED
+            for r in rows if rules.NOT_REPRODUCED in (r["verdict"], r["measured_side"])}
 
 
 def _by_platform(findings: dict, setting: str, adapted: str, key: str) -> str:
@@ -352,41 +361,27 @@ def _by_platform(findings: dict, setting: str, adapted: str, key: str) -> str:
     return " / ".join(f"{rows[r]:.3g}" for r in sorted(rows))
 
 
-def why_differs(rows: list[dict], findings: dict) -> dict[str, str]:
-    """Why each claim that is not reproduced differs, from chapter 09_released's findings: {id: text}
-    for every row of `ledger` whose verdict, or measured side, is "not reproduced".
+def finding_texts(findings: dict) -> dict[str, str]:
+    """What chapter 09_released measured, per finding of `why_differs`, platforms in name order.
 
     `findings` is that chapter's summary: "rl_comparison" (`lfpid.released.rl_comparison`) and
-    "largest_step" (per platform, `lfpid.released.largest_step`). A claim judged in the released
-    setting too starts with that verdict; then the scale finding (the MAE before RL in each
-    setting and the factor of the regime that moves it most) or the headroom finding (RL's improvement in each
-    setting), platforms in name order.
+    "largest_step" (per platform, `lfpid.released.largest_step`). The scale finding is the MAE
+    before RL in each setting and the factor of the regime that moves it most; the headroom
+    finding RL's improvement in each setting.
     """
-    out = {}
     steps = findings["largest_step"]
     platforms = " / ".join(sorted(steps))
-    for r in rows:
-        if rules.NOT_REPRODUCED not in (r["verdict"], r["measured_side"]):
-            continue
-        parts = []
-        if r.get("released"):
-            rel = r["released"]
-            side = f" (measured side: {rel['measured_side']})" if rel.get("measured_side") else ""
-            parts.append(f"released setting: {rel['verdict']}{side}")
-        if r["id"] in SCALE_CLAIMS:
-            big = "; ".join(f"{p}: \"{v['step']}\" x{v['ratio']:.2g}" for p, v in sorted(steps.items()))
-            parts.append(f"MAE before RL ({platforms}) {_by_platform(findings, 'book', 'scales', 'before (deg)')} deg in "
-                         f"the book setting, {_by_platform(findings, 'released', 'gains', 'before (deg)')} deg in the "
-                         f"released one, paper {_by_platform(findings, 'paper', 'scales', 'before (deg)')} deg; the "
-                         f"factor of the regime moving it most: {big}")
-        elif r["id"] in HEADROOM_CLAIMS:
-            parts.append(f"RL improvement ({platforms}) {_by_platform(findings, 'book', 'scales', 'improvement (%)')} % "
-                         f"in the book setting, {_by_platform(findings, 'released', 'gains', 'improvement (%)')} % in "
-                         f"the released one, paper {_by_platform(findings, 'paper', 'scales', 'improvement (%)')} %")
-        else:
-            parts.append("the released regime (chapter 09) does not measure this claim")
-        out[r["id"]] = "; ".join(parts)
-    return out
+    big = "; ".join(f"{p}: \"{v['step']}\" x{v['ratio']:.2g}" for p, v in sorted(steps.items()))
+    return {
+        SCALE: (f"MAE before RL ({platforms}) {_by_platform(findings, 'book', 'scales', 'before (deg)')} deg in the book "
+                f"setting, {_by_platform(findings, 'released', 'gains', 'before (deg)')} deg in the released one, paper "
+                f"{_by_platform(findings, 'paper', 'scales', 'before (deg)')} deg; the factor of the regime moving it "
+                f"most: {big}"),
+        HEADROOM: (f"RL improvement ({platforms}) {_by_platform(findings, 'book', 'scales', 'improvement (%)')} % in the "
+                   f"book setting, {_by_platform(findings, 'released', 'gains', 'improvement (%)')} % in the released "
+                   f"one, paper {_by_platform(findings, 'paper', 'scales', 'improvement (%)')} %"),
+        UNMEASURED: "the released regime does not bear on these claims as chapter 09 measures it",
+    }
 
 
 def verdict_counts(rows: list[dict]) -> dict[str, int]:

@@ -49,7 +49,7 @@ from lfpid import plots, seeds
 from lfpid.artifacts import read_json
 from lfpid.bullet import DT
 from lfpid.chapter import Chapter, styled
-from lfpid.claims import paper
+from lfpid.claims import PP, paper
 from lfpid.measures import released_claims
 from lfpid.params import load_params
 from lfpid.ppo import profile_config, train_ppo, train_runs
@@ -230,8 +230,9 @@ ch.glue_all({**{f"{r}-big-step": big[r]["step"] for r in platforms},
 # ## RL in the released setting
 #
 # The paper's RL gains (+{glue:text}`paper-imp-franka:.1f` % on Franka, +{glue:text}`paper-imp-laikago:.1f` %
-# on Laikago, Tables 2-3) are measured from a zero-shot error of several degrees; the book setting
-# starts from hundredths of a degree, where little is left to gain. Here PPO runs from the released
+# on Laikago, Tables 2-3) are measured from a zero-shot MAE of {glue:text}`paper-before-franka:.2f`° and
+# {glue:text}`paper-before-laikago:.2f`°; the book setting's PPO starts from
+# {glue:text}`book-before-franka:.3f`° and {glue:text}`book-before-laikago:.3f`°. Here PPO runs from the released
 # labels, in the released setting, with the configuration and seeds of the book setting's main
 # runs in {doc}`06_ppo_adaptation` ({glue:text}`rl-steps:,d` steps each, App A.2's
 # hyperparameters), on two parameter sets:
@@ -265,14 +266,15 @@ by = {(x["platform"], x["setting"], x["adapted"]): x["improvement (%)"] for x in
 
 
 def headroom(r):
-    """Whether the released setting's RL gain lands nearer the paper's than the book setting's does."""
-    p, b, g = by[(r, "paper", "scales")], by[(r, "book", "scales")], by[(r, "released", "gains")]
-    nearer = abs(g - p) < abs(b - p)
-    return f"{'' if nearer else 'no '}nearer the paper's than the book setting's"
+    """Where the released code's RL gain lands against the paper's, by the ledger's tolerance (PP)."""
+    p, g = by[(r, "paper", "scales")], by[(r, "released", "gains")]
+    return f"{'within' if abs(g - p) <= PP else 'outside'} the ledger's +-{PP:g} pp of the paper's"
 
 
 ch.glue_all({"rl-steps": config.total_steps,
              **{f"paper-imp-{r}": by[(r, "paper", "scales")] for r in platforms},
+             **{f"{who}-before-{x['platform']}": x["before (deg)"] for x in compared for who in ("paper", "book")
+                if x["setting"] == who},
              **{f"book-imp-{r}": by[(r, "book", "scales")] for r in platforms},
              **{f"rel-imp-{r}-{sub}": by[(r, "released", sub)] for r in platforms for sub in ("gains", "scales")},
              **{f"rel-start-{r}": rl[r]["gains"]["start MAE (deg)"] for r in platforms},
@@ -293,12 +295,13 @@ ch.glue_all({"rl-steps": config.total_steps,
 # {glue:text}`rel-after-laikago:.3f`° ({glue:text}`rel-imp-laikago-gains:.2f` %); on the scales,
 # {glue:text}`rel-imp-franka-scales:.2f` % and {glue:text}`rel-imp-laikago-scales:.2f` %. The book
 # setting gains {glue:text}`book-imp-franka:.2f` % and {glue:text}`book-imp-laikago:.2f` %, the paper
-# {glue:text}`paper-imp-franka:.1f` % and {glue:text}`paper-imp-laikago:.1f` %. The released
-# setting's gain on the shared gains is {glue:text}`headroom-franka` on Franka, and
-# {glue:text}`headroom-laikago` on Laikago, at {glue:text}`rl-steps:,d` of the paper's 1,000,000 steps.
+# {glue:text}`paper-imp-franka:.1f` % and {glue:text}`paper-imp-laikago:.1f` %. The released code's
+# RL gain is {glue:text}`headroom-franka` on Franka and {glue:text}`headroom-laikago` on Laikago,
+# at {glue:text}`rl-steps:,d` of the paper's 1,000,000 steps. A tolerance in percentage points
+# cannot tell a gain of the paper's size from none where the paper's gain is itself that small.
 
 # %%
-# the claims' values in the released setting, in the ledger's shapes ({doc}`10_claims`)
+# the claims' values in the released setting, in the ledger's shapes (chapter 10)
 measured_released = released_claims({r: runs[r].mae_deg for r in platforms}, per_joint,
                                     {r: rl[r]["gains"] for r in platforms}, {r: robots[r].n_dof for r in platforms},
                                     config.total_steps)

@@ -47,7 +47,7 @@ from IPython.display import display
 
 from lfpid.artifacts import read_json, write_json
 from lfpid.chapter import Chapter
-from lfpid.claims import RELEASED_RULES, claims_table, ledger, values_table, verdict_counts, why_differs
+from lfpid.claims import RELEASED_RULES, claims_table, finding_texts, ledger, values_table, verdict_counts, why_differs
 from lfpid.config import load_profile
 from lfpid.costs import chapter_minutes, cores, paper_projection
 from lfpid.measures import budget_claims
@@ -161,20 +161,23 @@ pd.DataFrame([{"id": r["id"], "what": r["what"], "book setting": earned(r), "rel
 #
 # ## Why the verdicts differ
 #
-# For every claim whose verdict, or measured side, is "not reproduced": what the released regime
-# of {doc}`09_released` shows about it. A claim on absolute errors gets the MAE before RL in both
-# settings and the factor of the regime that moves it most; a claim on what RL gains gets RL's
-# improvement in both settings; a claim that chapter does not measure says so.
+# Every claim whose verdict, or measured side, is "not reproduced", grouped by the finding of
+# {doc}`09_released` that bears on it: a claim on absolute errors (or on the filters and labels
+# they set) by the error scale of the regime, a claim on what RL gains by the RL headroom in each
+# setting. The claims judged in the released setting too have their verdict there in the table above.
 
 # %%
-why = why_differs(rows, findings) if findings else {}
+why = why_differs(rows)
 for r in rows:
     r["why"] = why.get(r["id"])
 write_json(root / "claims" / "claims.json", rows)
-pd.DataFrame([{"id": r["id"], "what": r["what"], "verdict": r["verdict"], "why it differs": r["why"]}
-              for r in rows if r["why"]], columns=["id", "what", "verdict", "why it differs"]).set_index(
-    "id").style.set_properties(**{"text-align": "left"})
-#
+texts = finding_texts(findings) if findings else {}
+pd.DataFrame([{"finding": f, "claims": ", ".join(c for c, w in why.items() if w == f),
+               "what chapter 09 measured": texts.get(f, "chapter 09 was not built")}
+              for f in dict.fromkeys(why.values())], columns=["finding", "claims", "what chapter 09 measured"]
+             ).set_index("finding").style.set_properties(**{"text-align": "left"})
+
+# %% [markdown]
 # ## The paper against itself
 #
 # The arithmetic behind each "inconsistent in the paper", computed by `lfpid.consistency` from the

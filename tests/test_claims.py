@@ -137,24 +137,31 @@ def test_the_released_setting_is_judged_beside_the_book_on_the_absolute_claims()
 
 
 def test_why_differs_explains_every_claim_not_reproduced_from_the_released_findings():
-    from lfpid.claims import HEADROOM_CLAIMS, SCALE_CLAIMS, why_differs
+    from lfpid.claims import HEADROOM, SCALE, UNMEASURED, finding_texts, why_differs
     rows = ledger({"C21": ({"franka": 0.09, "laikago": 0.03}, "05"), "C03": ({"percent": 23.4}, "04")},
                   released=_released(1.3))
+    why = why_differs(rows)
+    failing = {r["id"] for r in rows if "not reproduced" in (r["verdict"], r["measured_side"])}
+    assert set(why) == failing and "C21" in failing and "C03" not in failing     # C03 measured as printed
+    assert why == {"C21": SCALE}
+    fails = [{"id": c, "verdict": v, "measured_side": m} for c, v, m in (
+        ("C22", "not reproduced", None), ("C16", "not reproduced", None), ("C23", "inconsistent in the paper",
+                                                                            "not reproduced"),
+        ("C19", "reproduced", None), ("C27", "inconsistent in the paper", "below the paper's budget"))]
+    assert why_differs(fails) == {"C22": HEADROOM, "C16": UNMEASURED, "C23": HEADROOM}
     findings = {"largest_step": {"franka": {"step": "reference outside the limits", "ratio": 9.5},
                                  "laikago": {"step": "position actuation", "ratio": 5.8}},
                 "rl_comparison": [{"platform": p, "setting": s, "adapted": a, "before (deg)": b, "improvement (%)": i}
                                   for p, s, a, b, i in (("franka", "paper", "scales", 7.51, 16.6),
                                                         ("franka", "book", "scales", 0.085, 4.3),
                                                         ("franka", "released", "gains", 4.57, -0.09),
+                                                        ("franka", "released", "scales", 4.6, 0.5),
                                                         ("laikago", "paper", "scales", 5.91, 2.1),
                                                         ("laikago", "book", "scales", 0.025, -0.2),
                                                         ("laikago", "released", "gains", 0.35, 0.4))]}
-    why = why_differs(rows, findings)
-    failing = {r["id"] for r in rows if "not reproduced" in (r["verdict"], r["measured_side"])}
-    assert set(why) == failing and "C21" in failing and "C03" not in failing     # C03 measured as printed
-    assert why["C21"].startswith("released setting: not reproduced; MAE before RL (franka / laikago) 0.085 / 0.025 deg")
-    assert "4.57 / 0.35 deg in the released one" in why["C21"] and '"reference outside the limits" x9.5' in why["C21"]
-    assert all("RL improvement (franka / laikago) 4.3 / -0.2 %" in why[c] for c in failing & set(HEADROOM_CLAIMS))
-    assert all("MAE before RL" in why[c] for c in failing & set(SCALE_CLAIMS))
-    assert all(why[c] == "the released regime (chapter 09) does not measure this claim"
-               for c in failing - set(SCALE_CLAIMS) - set(HEADROOM_CLAIMS))
+    texts = finding_texts(findings)
+    assert texts[SCALE] == ("MAE before RL (franka / laikago) 0.085 / 0.025 deg in the book setting, 4.57 / 0.35 deg in "
+                            "the released one, paper 7.51 / 5.91 deg; the factor of the regime moving it most: franka: "
+                            '"reference outside the limits" x9.5; laikago: "position actuation" x5.8')
+    assert texts[HEADROOM] == ("RL improvement (franka / laikago) 4.3 / -0.2 % in the book setting, -0.09 / 0.4 % in the "
+                               "released one, paper 16.6 / 2.1 %")              # the released code's RL: the gains
