@@ -1,4 +1,4 @@
-"""The `lfpid` command: info, evaluate, synthesize, label, meta-train, tune, bench.
+"""The `lfpid` command: info, evaluate, synthesize, zoo, label, meta-train, tune, bench.
 
 Bad input: one line on stderr, exit code 2."""
 from __future__ import annotations
@@ -51,6 +51,11 @@ def _parser() -> argparse.ArgumentParser:
     s.add_argument("--seed", type=int, default=0)
     s.add_argument("--out", required=True, help="folder for the variant URDFs and variants.json")
     s.add_argument("--json", action="store_true")
+    z = sub.add_parser("zoo", help="write procedurally generated robots (serial arms, legged bodies) as checked URDFs")
+    z.add_argument("--count", type=int, required=True, help="robots to draw")
+    z.add_argument("--seed", type=int, default=0, help="zoo seed: robot k comes from the stream (seed, k)")
+    z.add_argument("--out", required=True, help="folder for the URDFs and zoo.json")
+    z.add_argument("--json", action="store_true")
     lb = sub.add_parser("label", help="label every variant of a folder by DE + Nelder-Mead (Algorithm 2)")
     lb.add_argument("dir", help="a folder written by lfpid synthesize")
     lb.add_argument("--budget", choices=("smoke", "default", "paper"), default="default",
@@ -182,6 +187,16 @@ def cmd_synthesize(args) -> dict:
             "passed_all_checks": sum(all(e["checks"][c]["passed"] for c in CHECKS) for e in entries)}
 
 
+def cmd_zoo(args) -> dict:
+    from collections import Counter
+
+    from .zoo import generate
+    entries = generate(args.count, args.seed, args.out)
+    return {"out": args.out, "robots": len(entries), "kinds": dict(Counter(e["kind"] for e in entries)),
+            "dof": [min(e["n_dof"] for e in entries), max(e["n_dof"] for e in entries)],
+            "passed_all_checks": len(entries)}
+
+
 def cmd_label(args) -> dict:
     from .config import load_profile
     from .labelling import label_dataset
@@ -263,7 +278,7 @@ def cmd_bench(args) -> dict:
 def main(argv: list[str] | None = None) -> int:
     args = _parser().parse_args(argv)
     try:
-        out = {"info": cmd_info, "evaluate": cmd_evaluate, "synthesize": cmd_synthesize, "label": cmd_label,
+        out = {"info": cmd_info, "evaluate": cmd_evaluate, "synthesize": cmd_synthesize, "zoo": cmd_zoo, "label": cmd_label,
                "meta-train": cmd_meta_train, "tune": cmd_tune, "bench": cmd_bench}[args.cmd](args)
     except LfpidError as exc:
         print(f"lfpid: error: {exc}", file=sys.stderr)

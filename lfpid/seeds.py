@@ -16,6 +16,7 @@ never overlap.
 | `label_audit`         | (seed, crc32(id), 2)                  | the audit's perturbations           |
 | `zn_check`            | (seed, 104729)                        | Z-N's check references              |
 | `released_search`     | (seed, 60013, crc32(robot))           | DE of the released shared gains     |
+| `zoo`                 | (seed, 70001, k)                      | zoo robot k (`lfpid.zoo`)           |
 | `stability_check`     | 4242                                  | `checked_prediction`'s references   |
 | `meta_split`          | split seed (42)                       | the meta train/validation split     |
 | `platform_test`       | (seed, 7919, k)                       | chapter 05's test references        |
@@ -45,6 +46,8 @@ STABILITY_SEED = 4242
 ZN_NAMESPACE, PLATFORM_TEST_NAMESPACE = 104_729, 7919
 #: Namespace of the DE over the released setting's shared gains (chapter 09_released).
 RELEASED_NAMESPACE = 60_013
+#: Namespace of the procedural robot zoo.
+ZOO_NAMESPACE = 70_001
 #: The reserved integer range of the validation and test episode seeds.
 RESERVED = (TEST_SEED0, SWEEP_NAMESPACE)
 
@@ -93,6 +96,12 @@ def released_search(seed: int, robot: str) -> np.random.Generator:
     """DE's population and updates over the shared (Kp, Kd) of the released setting on base robot
     `robot`: a stream of its own, apart from every variant's LF-PID label search."""
     return np.random.default_rng([seed, RELEASED_NAMESPACE, _crc(robot)])
+
+
+def zoo(seed: int, k: int) -> np.random.Generator:
+    """Robot k of the zoo of `seed` (`lfpid.zoo.draw`): one stream per robot, so that a zoo's
+    first robots do not depend on its size."""
+    return np.random.default_rng([seed, ZOO_NAMESPACE, k])
 
 
 def stability_check(seed: int = STABILITY_SEED) -> np.random.Generator:
