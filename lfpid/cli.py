@@ -149,8 +149,8 @@ def cmd_evaluate(args) -> dict:
     ref = random_reference(robot, seeds.evaluation(seed))
     trace = rollout(robot, ctl, ref, steps, setting=replace(SETTINGS["book"], actuation=args.actuation or "torque"))
     m = trace.metrics()
-    out = {"robot": robot.name, "controller": kind, "steps": steps, "seed": seed,
-           **m.as_dict()}
+    out = {"robot": robot.name, "controller": kind, "steps": steps, "seed": seed, **m.as_dict(),
+           "unstable_because": trace.failure.text() if trace.failure else None}
     for pj, j in zip(out["per_joint"], robot.joints):
         pj["joint"] = j.name
     return out
@@ -176,6 +176,7 @@ def _evaluate_released(args) -> dict:
                  for r, b in zip(run.released.as_dict()["per_joint"], book.pop("per_joint"))]
     return {"robot": robot.name, "setting": "released", "setting_fields": SETTINGS["released"].as_dict(),
             "controller": "pd", "kp": kp, "kd": kd, "steps": steps, "stable": run.trace.stable,
+            "unstable_because": run.trace.failure.text() if run.trace.failure else None,
             "mae_deg": run.mae_deg, "overall_deg": run.overall_deg,
             "book_mae_deg": run.book.mae_deg, "book_mae_mm": run.book.mae_mm, "book": book, "per_joint": per_joint}
 

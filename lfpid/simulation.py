@@ -122,9 +122,31 @@ class Plant:
         pb.removeBody(self.body, physicsClientId=self.cid)
 
 
+@dataclass(frozen=True)
+class Failure:
+    """Why a run was declared diverged: the first joint over a bound at the step it was sensed.
+
+    `criterion` is "error" (|q_ref - q| over DIVERGED_RAD / DIVERGED_M), "speed" (|qd| over
+    DIVERGED_SPEED_*) or "non-finite"; `value` and `limit` are in rad, m, rad/s or m/s."""
+
+    step: int
+    joint: int
+    name: str
+    criterion: str
+    value: float
+    limit: float
+
+    def text(self) -> str:
+        """One line: which joint, which criterion, at which step."""
+        what = "a non-finite state" if self.criterion == "non-finite" else \
+            f"|{self.criterion}| {abs(self.value):.3g} over {self.limit:.3g}"
+        return f"joint {self.joint + 1} ({self.name}): {what} at step {self.step} ({self.step * bullet.DT:.3f} s)"
+
+
 @dataclass
 class Trace:
-    """What a rollout measured. Arrays (T, n) in rad or m; `steps` < requested when it diverged."""
+    """What a rollout measured. Arrays (T, n) in rad or m; `steps` < requested when it diverged,
+    and `failure` says why."""
 
     q_ref: np.ndarray
     q: np.ndarray
@@ -133,6 +155,7 @@ class Trace:
     stable: bool
     steps: int
     revolute: np.ndarray = field(repr=False)
+    failure: Failure | None = None
 
     @property
     def error(self) -> np.ndarray:
@@ -215,11 +238,25 @@ class ClosedLoop:
 
     def sense(self, t: int, q_row: np.ndarray | None = None) -> bool:
         """Read the joint states and the errors against step t of the reference (q into `q_row` if
-        given). False once the run has diverged (see DIVERGED_*)."""
+        given). False once the run has diverged (see DIVERGED_*; `failure(t)` says why)."""
         st = pb.getJointStates(self.plant.body, self._joints, physicsClientId=self.plant.cid)
         self.q, self.qd, *_ = zip(*st)
         return _errors(self.q, self.qd, self.q_ref[t], self.qd_ref[t], self.limit, self.speed_limit,
                        self.e, self.de, self._q_row if q_row is None else q_row)
+
+    def failure(self, t: int) -> Failure:
+        """Why the last `sense` (at step t) failed: the first joint over a bound, non-finite first."""
+        e, qd = self.e[0], np.asarray(self.qd, float)
+        joints = self.plant.robot.joints
+        for i in range(len(e)):
+            if not (math.isfinite(e[i]) and math.isfinite(qd[i])):
+                return Failure(t, i, joints[i].name, "non-finite", math.nan, math.nan)
+        for i in range(len(e)):
+            if not abs(e[i]) < self.limit[i]:
+                return Failure(t, i, joints[i].name, "error", float(e[i]), float(self.limit[i]))
+            if not abs(qd[i]) < self.speed_limit[i]:
+                return Failure(t, i, joints[i].name, "speed", float(qd[i]), float(self.speed_limit[i]))
+        raise LfpidError("the last sense did not fail")
 
     def act(self, controller: Controller, t: int) -> np.ndarray:
         """One control period: the controller's torque on the last sensed errors, applied, then the
@@ -295,16 +332,16 @@ def rollout(robot: Robot, controller: Controller, reference: Reference, steps: i
     q_log = np.empty((steps, n))
     tau_log = np.empty((steps, n))
     gain_log = np.empty((steps, 3, n)) if record_gains else None
-    stable, done = True, steps
+    stable, done, failure = True, steps, None
     for t in range(steps):
         if not loop.sense(t, q_log[t]):
-            stable, done = False, t
+            stable, done, failure = False, t, loop.failure(t)
             break
         tau_log[t] = loop.act(controller, t)
         if gain_log is not None:
             gain_log[t] = controller.current_gains()
     return Trace(q_ref[:done], q_log[:done], tau_log[:done], None if gain_log is None else gain_log[:done],
-                 stable, done, robot.revolute)
+                 stable, done, robot.revolute, failure)
 
 
 @dataclass

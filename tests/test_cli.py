@@ -1,4 +1,5 @@
 import json
+import re
 import subprocess
 import sys
 
@@ -41,6 +42,19 @@ def test_evaluate_json_with_params_file(tmp_path, robots):
     # softplus^-1, so the gains agree to rounding; the exact reduction is tested in test_controller)
     code, out_pid, _ = lfpid("evaluate", "kuka", "--controller", "pid", "--steps", "240", "--json")
     assert json.loads(out_pid)["mae_deg"] == pytest.approx(d["mae_deg"], rel=1e-9)
+    assert d["unstable_because"] is None
+
+
+def test_evaluate_says_why_a_run_was_unstable(tmp_path, robots):
+    r = robots["kuka"]
+    path = tmp_path / "stiff.json"
+    save_params(path, r, Theta.default(r.n_dof, gains=(1.0, 0.05, 300.0)), source="test")    # Kd dt / J >> 2
+    code, out, err = lfpid("evaluate", "kuka", "--params", str(path), "--steps", "240", "--json")
+    assert code == 0, err
+    d = json.loads(out)
+    assert d["stable"] is False and d["mae_deg"] is None
+    assert re.fullmatch(r"joint \d \(lbr_iiwa_joint_\d\): \|(speed|error)\| [\d.]+ over [\d.]+ at step \d+ \([\d.]+ s\)",
+                        d["unstable_because"]), d["unstable_because"]
 
 
 def test_params_file_round_trip(tmp_path, robots):

@@ -38,6 +38,31 @@ def test_divergence_is_reported_not_raised(robots):
     assert not tr.stable and tr.steps < 2000
     m = tr.metrics()
     assert not m.stable and np.isnan(m.mae_deg)
+    f = tr.failure                           # the first joint over a bound, at the step the run stopped
+    assert f.step == tr.steps and f.criterion in ("error", "speed") and abs(f.value) >= f.limit
+    assert f.name == r.joints[f.joint].name and f.text().startswith(f"joint {f.joint + 1} ({f.name}): |")
+    assert rollout(r, Controller.pid(r), random_reference(r, np.random.default_rng(0)), 50).failure is None
+
+
+def test_the_failure_names_the_joint_and_the_criterion(robots):
+    from lfpid import bullet
+    from lfpid.simulation import DIVERGED_RAD, DIVERGED_SPEED_RAD, ClosedLoop, Plant
+    r = robots["kuka"]
+    with bullet.client() as cid:
+        loop = ClosedLoop(Plant(r, cid))
+        n = r.n_dof
+        loop.e[0] = 0.0
+        loop.qd = (0.0,) * n
+        with pytest.raises(Exception, match="did not fail"):
+            loop.failure(5)
+        loop.qd = (0.0, 0.0, -60.0) + (0.0,) * (n - 3)
+        loop.e[0, 4] = DIVERGED_RAD + 0.1                 # joint 3's speed comes first
+        assert (loop.failure(5).joint, loop.failure(5).criterion, loop.failure(5).limit) == (2, "speed", DIVERGED_SPEED_RAD)
+        loop.e[0, 1] = -4.0
+        assert (loop.failure(7).joint, loop.failure(7).criterion, loop.failure(7).value) == (1, "error", -4.0)
+        loop.e[0, 6] = np.nan                             # a non-finite state outranks every bound
+        f = loop.failure(9)
+        assert (f.joint, f.criterion, f.step) == (6, "non-finite", 9) and "non-finite state at step 9" in f.text()
 
 
 def test_position_actuation_runs(robots):
