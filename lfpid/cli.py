@@ -76,8 +76,6 @@ def _parser() -> argparse.ArgumentParser:
     tu.add_argument("robot")
     tu.add_argument("--model", required=True)
     tu.add_argument("--out", required=True, help="params file to write (lfpid evaluate --params accepts it)")
-    tu.add_argument("--unchecked", action="store_true",
-                    help="write the raw prediction, without the stability check and back-off")
     tu.add_argument("--adapt-steps", type=int, default=0, metavar="N",
                     help="then adapt the scales by PPO (paper configuration) for N environment steps, "
                          "rounded up to whole updates of 8 x --n-steps")
@@ -233,9 +231,8 @@ def cmd_tune(args) -> dict:
         raise LfpidError("--adapt-steps must be at least 0 and --n-steps at least 1")
     model = MetaModel.load(args.model)      # a bad model file fails before the robot is loaded
     robot = load_robot(args.robot)
-    theta, backoff = model.predict(robot), 1.0
-    if not args.unchecked:
-        theta, backoff = checked_prediction(robot, theta)
+    # never hands out a controller that diverges on the task: checked, backed off, or refused
+    theta, backoff = checked_prediction(robot, model.predict(robot))
     out = {"robot": robot.name, "n_dof": robot.n_dof, "params": args.out, "param_dim": robot.param_dim,
            "backoff": backoff}
     if args.adapt_steps == 0:
@@ -256,9 +253,11 @@ def cmd_tune(args) -> dict:
         zero_shot, final = run_episode(env, val_seed), run_episode(env, val_seed, adapted.policy)
     finally:
         env.close()
-    save_params(args.out, robot, final.theta, policy=str(run_dir / "best_model.zip"),
+    adapted_theta, adapted_backoff = checked_prediction(robot, final.theta)      # the same check for what is written
+    save_params(args.out, robot, adapted_theta, policy=str(run_dir / "best_model.zip"),
                 source=f"lfpid tune --model {args.model} --adapt-steps {args.adapt_steps} (PPO on the scales)")
-    return {**out, "ppo_steps": adapted.record["timesteps"], "policy": str(run_dir / "best_model.zip"),
+    return {**out, "adapted_backoff": adapted_backoff, "ppo_steps": adapted.record["timesteps"],
+            "policy": str(run_dir / "best_model.zip"),
             "validation_mae_deg_zero_shot": zero_shot.metrics.mae_deg, "validation_mae_deg_adapted": final.metrics.mae_deg}
 
 

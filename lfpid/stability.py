@@ -1,52 +1,101 @@
-"""The stability check of a zero-shot prediction: an LF-PID handed to a user must not diverge.
+"""The stability check of a controller `lfpid` hands out: an LF-PID must not diverge on the task.
 
 The labels sit next to the stability boundary (the best tracking gains are the largest stable
-ones), so a regression of them can land beyond it. `checked_prediction` runs a theta on
-references of its own stream (`seeds.stability_check`, never a test seed) and, while a run
-diverges, slows the loop down by the bandwidth back-off of `controller.bandwidth_scaled`. This is
-not part of the paper's method; the book reports raw and checked predictions side by side.
+ones), so a regression of them can land beyond it. `checked_prediction` runs a theta on references
+that span the task of Sec 3.4: the four corners of its distribution (amplitude 0.2 or 0.8 rad,
+frequency 0.1 or 0.5 Hz, on every joint at once) and `EXTRA_RUNS` random references, all from the
+check's own stream (`seeds.stability_check`, never a test seed). It must stay stable on each of
+them both as it is and with every gain scaled up by `GAIN_MARGIN`, so that it keeps a margin
+against a plant a little off its model. While a run diverges, the loop is slowed down by the
+bandwidth back-off of `controller.bandwidth_scaled`. When no back-off passes the check refuses,
+naming the run that failed. This is not part of the paper's method; the book reports raw and
+checked predictions side by side.
 """
 from __future__ import annotations
 
+import itertools
+
 from . import bullet, seeds
-from .controller import Controller, Theta
+from .controller import Controller, Theta, inv_softplus
 from .errors import LfpidError
 from .robots import Robot
-from .simulation import Plant, random_reference, rollout
+from .simulation import AMPLITUDE, FREQUENCY, Failure, Plant, Reference, random_reference, rollout
 
-#: Runs, control periods per run, bandwidth factor per back-off and the most back-offs tried.
-CHECK_RUNS, CHECK_STEPS, BACKOFF, MAX_BACKOFFS = 2, 2000, 0.7, 8
+#: Random references beyond the corners, control periods per run, bandwidth factor per back-off
+#: and the most back-offs tried.
+EXTRA_RUNS, CHECK_STEPS, BACKOFF, MAX_BACKOFFS = 2, 2000, 0.7, 8
+#: The gain margin: the controller must also be stable with Kp, Ki and Kd all scaled by this.
+GAIN_MARGIN = 1.5
+#: The corners of the reference distribution of Sec 3.4: (amplitude rad, frequency Hz).
+CORNERS = tuple(itertools.product(AMPLITUDE, FREQUENCY))
 
 
-def checked_prediction(robot: Robot, theta: Theta, seed: int = seeds.STABILITY_SEED, runs: int = CHECK_RUNS,
-                       steps: int = CHECK_STEPS) -> tuple[Theta, float]:
+def check_references(robot: Robot, seed: int = seeds.STABILITY_SEED, extra: int = EXTRA_RUNS) -> list[tuple[str, Reference]]:
+    """The check's references, each with its label: the `CORNERS` (every joint at that amplitude and
+    frequency, phases drawn; an amplitude beyond a joint's range is scaled into it, as in
+    `random_reference`), then `extra` random references of Sec 3.4."""
+    rng = seeds.stability_check(seed)
+    refs = [(f"A = {a:g} rad, f = {f:g} Hz", random_reference(robot, rng, amplitude=(a, a), frequency=(f, f)))
+            for a, f in CORNERS]
+    return refs + [(f"random reference {k + 1}", random_reference(robot, rng)) for k in range(extra)]
+
+
+def with_gain_factor(theta: Theta, factor: float) -> Theta:
+    """The same LF-PID with every base gain (Kp, Ki, Kd of every joint) times `factor`."""
+    return Theta(inv_softplus(factor * theta.gains), theta.s, theta.c)
+
+
+def first_failure(robot: Robot, theta: Theta, refs: list[tuple[str, Reference]], steps: int, margin: float,
+                  plant: Plant) -> tuple[str, Failure] | None:
+    """The first run of the check that diverges, as (what ran, why), or None: each reference with
+    theta as it is, then with its gains times `margin`."""
+    for factor in (1.0, margin):
+        ctl = Controller.lfpid(robot, theta if factor == 1.0 else with_gain_factor(theta, factor))
+        for label, ref in refs:
+            trace = rollout(robot, ctl, ref, steps, plant=plant)
+            if not trace.stable:
+                return f"{label}, gains x{factor:g}", trace.failure
+    return None
+
+
+def checked_prediction(robot: Robot, theta: Theta, seed: int = seeds.STABILITY_SEED, steps: int = CHECK_STEPS,
+                       margin: float = GAIN_MARGIN, extra: int = EXTRA_RUNS) -> tuple[Theta, float]:
     """A zero-shot prediction made safe to deploy, and the bandwidth factor c it needed (1: none).
 
     Parameters
     ----------
     robot, theta
         The robot and the predicted LF-PID parameters.
-    seed, runs, steps
-        The check's reference stream, its number of runs and their length (control periods).
+    seed, steps
+        The check's reference stream and the length of its runs (control periods).
+    margin
+        The gain factor the controller must also be stable at (1: no margin).
+    extra
+        Random references beyond the four corners.
 
     Returns
     -------
     (Theta, float)
         `theta` with its base gains at c = 0.7^k times the bandwidth, for the smallest k whose
-        runs all stay stable, and c.
+        runs all stay stable (`first_failure` finds none), and c.
 
     Raises
     ------
     LfpidError
-        If the runs still diverge after `MAX_BACKOFFS` back-offs.
+        If a run still diverges after `MAX_BACKOFFS` back-offs: one line naming the run, the
+        joint, the criterion and the step.
     """
-    rng = seeds.stability_check(seed)
-    refs = [random_reference(robot, rng) for _ in range(runs)]
+    if margin < 1:
+        raise LfpidError(f"the gain margin must be at least 1, not {margin}")
+    refs = check_references(robot, seed, extra)
     with bullet.client() as cid:
         plant = Plant(robot, cid)
         for k in range(MAX_BACKOFFS + 1):
             c = BACKOFF ** k
             trial = theta.with_bandwidth(c)
-            if all(rollout(robot, Controller.lfpid(robot, trial), ref, steps, plant=plant).stable for ref in refs):
+            failed = first_failure(robot, trial, refs, steps, margin, plant)
+            if failed is None:
                 return trial, c
-    raise LfpidError(f"the prediction for {robot.name} stays unstable after {MAX_BACKOFFS} back-offs")
+    run, why = failed
+    raise LfpidError(f"no stable controller for {robot.name}: after {MAX_BACKOFFS} back-offs (bandwidth x{c:.3g}) "
+                     f"the run on {run} diverges: {why.text()}")

@@ -4,11 +4,13 @@ tuning on robots no training saw.
 Every robot is drawn from its own stream (`seeds.zoo`), so a zoo is a pure function of (seed,
 count). Its bodies are physically valid by construction:
 
-- links are solid boxes, so each inertia tensor is that of a box (positive, within the triangle
-  inequality); link masses span 0.05-20 kg (arms) and trunks 0.5-50 kg (legged bodies);
-- link lengths 0.05-0.6 m, cross-sections 4-12 % of the robot's scale;
-- joint damping and friction are 0 or log-uniform over 0.01-3 (N m s/rad, N m): the range real
-  URDFs carry, beyond the 0.05-0.2 the variants are trained on;
+- links are solid boxes of one density per robot (300-3000 kg/m^3: structure and actuators), so
+  each inertia tensor is that of a box (positive, within the triangle inequality) and the masses
+  follow the sizes, over several orders of magnitude: arms reach 0.2-2 m over 2-12 links that
+  taper to half their width, legged trunks are 0.15-1.2 m long;
+- joint friction and damping are 0 or a share of the static gravity load the joint carries, as
+  real URDFs pair large values with heavy joints; on the large robots they reach several N m,
+  far beyond the 0.05-0.2 the variants are trained on;
 - effort limits are realistic (1.5-4 times the static gravity load a joint carries), 0, or
   absent; revolute joints are limited or continuous; prismatic joints always have a stroke;
 - velocity limits, where given, exceed the fastest reference of Sec 3.4 on that joint.
@@ -31,12 +33,17 @@ from .artifacts import read_json, write_json
 from .errors import LfpidError
 
 KINDS = ("arm", "legged")
-#: Serial arms: joints, link length (m), link mass (kg), share of prismatic joints.
-ARM_JOINTS, LINK_LENGTH, LINK_MASS, PRISMATIC_SHARE = (2, 12), (0.05, 0.6), (0.05, 20.0), 0.1
-#: Legged bodies on a fixed base: legs, joints per leg, trunk mass (kg), leg mass share of the trunk.
-LEGS, LEG_JOINTS, TRUNK_MASS, LEG_SHARE = (2, 4), (2, 3), (0.5, 50.0), (0.02, 0.15)
-#: Joint damping (N m s/rad) and friction (N m): zero with probability ZERO_SHARE, else log-uniform.
-DYNAMICS, ZERO_SHARE = (0.01, 3.0), 0.25
+#: Serial arms: joints, total reach (m), base width share of the reach, share of prismatic joints.
+ARM_JOINTS, REACH, WIDTH_SHARE, PRISMATIC_SHARE = (2, 12), (0.2, 2.0), (0.06, 0.12), 0.1
+#: Link density (kg/m^3 of the link's box: structure and actuators together), the least link mass
+#: (kg), length and width (m): below them a link's inertia nears the mass-matrix check's bound.
+DENSITY, MIN_MASS, MIN_LINK, MIN_WIDTH = (300.0, 3000.0), 0.02, 0.06, 0.03
+#: Legged bodies on a fixed base: legs, joints per leg, trunk length (m).
+LEGS, LEG_JOINTS, TRUNK_LENGTH = (2, 4), (2, 3), (0.15, 1.2)
+#: Joint friction (N m) and damping (N m s/rad) as shares of the static gravity load the joint
+#: carries (N m; per rad/s for damping): zero with probability ZERO_SHARE, else log-uniform. Real
+#: URDFs pair large values with heavy joints; the absolute values reach several N m on the large robots.
+FRICTION_SHARE, DAMPING_SHARE, ZERO_SHARE = (0.005, 0.1), (0.001, 0.05), 0.25
 #: Effort limit: its multiple of the static gravity load; the shares written as 0 and left out.
 EFFORT_MARGIN, ZERO_EFFORT, NO_EFFORT = (1.5, 4.0), 0.15, 0.15
 #: Share of revolute joints without limits (continuous) and of joints without a velocity limit.
@@ -81,8 +88,9 @@ def _log_uniform(rng: np.random.Generator, lo: float, hi: float) -> float:
     return float(math.exp(rng.uniform(math.log(lo), math.log(hi))))
 
 
-def _dynamics(rng: np.random.Generator) -> float:
-    return 0.0 if rng.random() < ZERO_SHARE else _log_uniform(rng, *DYNAMICS)
+def _share(rng: np.random.Generator, share: tuple[float, float], load: float) -> float:
+    """Friction or damping: 0, or a log-uniform share of the joint's static `load`, rounded."""
+    return 0.0 if rng.random() < ZERO_SHARE else round(_log_uniform(rng, *share) * load, 6)
 
 
 def _effort(rng: np.random.Generator, load: float) -> float | None:
@@ -113,60 +121,67 @@ def _fastest(lower: float | None, upper: float | None) -> float:
     return min(AMPLITUDE[1], half) * 2 * math.pi * FREQUENCY[1]
 
 
+def _box(rng_density: float, width: float, length: float) -> float:
+    return max(MIN_MASS, rng_density * width * width * length)
+
+
+def _joint(rng: np.random.Generator, name: str, kind: str, parent: str, child: str, origin, axis, lo, hi,
+           load: float) -> JointSpec:
+    return JointSpec(name, kind, parent, child, origin, axis, lo, hi, _effort(rng, load), _velocity(rng, _fastest(lo, hi)),
+                     _share(rng, DAMPING_SHARE, load), _share(rng, FRICTION_SHARE, load))
+
+
 def _arm(rng: np.random.Generator) -> tuple[list[LinkSpec], list[JointSpec]]:
     n = int(rng.integers(ARM_JOINTS[0], ARM_JOINTS[1] + 1))
-    scale = _log_uniform(rng, *LINK_MASS)               # the first link's mass; later links taper
-    lengths = [_log_uniform(rng, *LINK_LENGTH) for _ in range(n)]
-    width = 0.04 + 0.08 * rng.random()                   # m, a cross-section shared by the links
-    masses = [max(LINK_MASS[0], scale * 0.85 ** k) for k in range(n)]
-    links = [LinkSpec("base", max(1.0, 2 * scale), (0.2, 0.2, 0.1), (0.0, 0.0, 0.05))]
-    links += [LinkSpec(f"link{k + 1}", masses[k], (width, width, lengths[k]), (0.0, 0.0, lengths[k] / 2))
+    reach = max(_log_uniform(rng, *REACH), MIN_LINK * n)
+    split = rng.uniform(0.5, 1.5, size=n)
+    lengths = (reach * split / split.sum()).tolist()
+    width0, density = max(MIN_WIDTH, reach * rng.uniform(*WIDTH_SHARE)), _log_uniform(rng, *DENSITY)
+    widths = [max(MIN_WIDTH, width0 * (1 - 0.5 * k / max(n - 1, 1))) for k in range(n)]     # tapering to half
+    masses = [_box(density, w, length) for w, length in zip(widths, lengths)]
+    links = [LinkSpec("base", max(1.0, 2 * sum(masses)), (2 * width0, 2 * width0, width0), (0.0, 0.0, width0 / 2))]
+    links += [LinkSpec(f"link{k + 1}", masses[k], (widths[k], widths[k], lengths[k]), (0.0, 0.0, lengths[k] / 2))
               for k in range(n)]
     joints = []
     for k in range(n):
-        below = sum(masses[k:])                          # what joint k carries
-        reach = sum(lengths[k:])
+        # the static load of the outstretched arm beyond joint k: each link's weight at its centre's distance
+        levers = np.cumsum([0.0, *lengths[k:]])[:-1] + np.array(lengths[k:]) / 2
         prismatic = k > 0 and rng.random() < PRISMATIC_SHARE
         if prismatic:
-            kind, lo, hi = "prismatic", 0.0, round(rng.uniform(0.05, 0.4), 4)
-            axis, load = (0.0, 0.0, 1.0), GRAVITY * below
+            kind, lo, hi = "prismatic", 0.0, round(rng.uniform(0.1, 0.5) * lengths[k - 1], 4)
+            axis, load = (0.0, 0.0, 1.0), GRAVITY * sum(masses[k:])
         else:
             kind, lo, hi = _revolute_range(rng)
             axis = (0.0, 0.0, 1.0) if k == 0 else [(0.0, 1.0, 0.0), (0.0, 0.0, 1.0), (1.0, 0.0, 0.0)][int(rng.integers(3))]
-            load = GRAVITY * below * reach / 2
-        origin = (0.0, 0.0, 0.1 if k == 0 else lengths[k - 1])
-        joints.append(JointSpec(f"joint{k + 1}", kind, links[k].name, links[k + 1].name, origin, axis, lo, hi,
-                                _effort(rng, load), _velocity(rng, _fastest(lo, hi)), _dynamics(rng), _dynamics(rng)))
+            load = GRAVITY * float(np.dot(masses[k:], levers))
+        origin = (0.0, 0.0, width0 if k == 0 else lengths[k - 1])
+        joints.append(_joint(rng, f"joint{k + 1}", kind, links[k].name, links[k + 1].name, origin, axis, lo, hi, load))
     return links, joints
 
 
 def _legged(rng: np.random.Generator) -> tuple[list[LinkSpec], list[JointSpec]]:
     legs = int(rng.integers(LEGS[0], LEGS[1] + 1))
     per_leg = int(rng.integers(LEG_JOINTS[0], LEG_JOINTS[1] + 1))
-    trunk_mass = _log_uniform(rng, *TRUNK_MASS)
-    size = (rng.uniform(0.2, 1.0), rng.uniform(0.1, 0.5), rng.uniform(0.05, 0.2))
-    links = [LinkSpec("trunk", trunk_mass, size, (0.0, 0.0, 0.0))]
+    length, density = _log_uniform(rng, *TRUNK_LENGTH), _log_uniform(rng, *DENSITY)
+    size = (length, length * rng.uniform(0.3, 0.6), length * rng.uniform(0.1, 0.25))
+    links = [LinkSpec("trunk", max(MIN_MASS, density * size[0] * size[1] * size[2]), size, (0.0, 0.0, 0.0))]
     joints = []
-    leg_length = rng.uniform(0.25, 1.0) * size[0]
-    width = 0.1 * min(size[:2])
+    leg_length, width = length * rng.uniform(0.5, 1.2), size[2] * rng.uniform(0.3, 0.6)
     for leg in range(legs):
         angle = 2 * math.pi * (leg + 0.5) / legs          # attach points around the trunk's rim
         attach = (round(size[0] / 2 * math.cos(angle), 4), round(size[1] / 2 * math.sin(angle), 4), 0.0)
-        mass = trunk_mass * rng.uniform(*LEG_SHARE)
         axes = [(1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (0.0, 1.0, 0.0)][-per_leg:]
-        seg = [leg_length * rng.uniform(0.1, 0.5) if a == (1.0, 0.0, 0.0) else leg_length / 2 * rng.uniform(0.7, 1.3)
-               for a in axes]
-        seg_mass = [mass * s / sum(seg) for s in seg]
+        seg = [width * 1.5 if a == (1.0, 0.0, 0.0) else leg_length / 2 * rng.uniform(0.8, 1.2) for a in axes]
+        seg_mass = [_box(density, width * (1 - 0.3 * k / per_leg), s) for k, s in enumerate(seg)]
         parent, origin = "trunk", attach
-        for k, (axis, length, m) in enumerate(zip(axes, seg, seg_mass)):
+        for k, (axis, s, m) in enumerate(zip(axes, seg, seg_mass)):
             child = f"leg{leg + 1}_link{k + 1}"
-            links.append(LinkSpec(child, max(0.02, m), (width, width, length), (0.0, 0.0, -length / 2)))
+            links.append(LinkSpec(child, m, (width, width, s), (0.0, 0.0, -s / 2)))
             kind, lo, hi = _revolute_range(rng)
-            load = GRAVITY * sum(seg_mass[k:]) * sum(seg[k:]) / 2
-            joints.append(JointSpec(f"leg{leg + 1}_joint{k + 1}", kind, parent, child, origin, axis, lo, hi,
-                                    _effort(rng, load), _velocity(rng, _fastest(lo, hi)), _dynamics(rng),
-                                    _dynamics(rng)))
-            parent, origin = child, (0.0, 0.0, -length)
+            levers = np.cumsum([0.0, *seg[k:]])[:-1] + np.array(seg[k:]) / 2
+            joints.append(_joint(rng, f"leg{leg + 1}_joint{k + 1}", kind, parent, child, origin, axis, lo, hi,
+                                 GRAVITY * float(np.dot(seg_mass[k:], levers))))
+            parent, origin = child, (0.0, 0.0, -s)
     return links, joints
 
 

@@ -182,7 +182,8 @@ lopo_table.style.format(precision=2)
 # this profile's budget. Meta-LF-PID is the per-joint model's zero-shot prediction, from the
 # random-split model (the platform's variants were in training) and from the leave-one-out model
 # (they were not), each as predicted and after the stability check that `lfpid tune` applies
-# (`checked_prediction`: two runs on references of their own; while one diverges, the loop's
+# (`checked_prediction`: runs on references of its own at the four corners of the reference
+# distribution and two random ones, each also with every gain x1.5; while one diverges, the loop's
 # bandwidth is scaled down by 0.7 at a time). MAE in degrees over revolute joints, mean over
 # references.
 

@@ -4,12 +4,10 @@ import numpy as np
 import pytest
 import torch
 
-from lfpid.controller import Controller, Theta, manual_fuzzy_theta, softplus
+from lfpid.controller import Theta, manual_fuzzy_theta
 from lfpid.errors import LfpidError
 from lfpid.dataset import PER_JOINT, Sample, from_blocks, joint_descriptors, to_blocks, varying_columns
 from lfpid.meta import MetaModel, MetaNet, Normaliser, TrainConfig, nmae_by_robot, train, weighted_mse
-from lfpid.stability import BACKOFF, checked_prediction
-from lfpid.simulation import random_reference, rollout
 
 
 def test_blocks_round_trip():
@@ -197,20 +195,3 @@ def test_constant_columns_normalise_to_one_half_and_nmae_by_robot_passes_the_mas
         assert by_robot[(r, "train")] == trained.nmae(mine, columns=mask)
         assert paper[(r, "train")] == trained.nmae(mine)
     assert trained.history["train_nmae"] == trained.nmae(train_set)      # the history keeps the paper's definition
-
-
-def test_checked_prediction_keeps_a_stable_theta_and_backs_off_an_unstable_one(robots):
-    r = robots["kuka"]
-    fine = manual_fuzzy_theta(r.n_dof)
-    same, c = checked_prediction(r, fine, runs=1, steps=400)
-    assert c == 1.0
-    np.testing.assert_allclose(same.pack(), fine.pack())
-    wild = Theta.default(r.n_dof, gains=(60.0, 0.05, 2.0))
-    ref = random_reference(r, np.random.default_rng(4242))
-    assert not rollout(r, Controller.lfpid(r, wild), ref, 400).stable
-    safe, c = checked_prediction(r, wild, runs=1, steps=400)
-    assert c < 1.0 and np.isclose(np.log(c) / np.log(BACKOFF), round(np.log(c) / np.log(BACKOFF)))
-    np.testing.assert_allclose(softplus(safe.k_raw), softplus(wild.k_raw) * np.array([c ** 2, c ** 3, c])[:, None])
-    assert rollout(r, Controller.lfpid(r, safe), ref, 400).stable
-    np.testing.assert_array_equal(safe.c, wild.c)
-    np.testing.assert_array_equal(safe.s, wild.s)

@@ -1,0 +1,95 @@
+"""lfpid.stability: the check every controller `lfpid` hands out passes, with its margin."""
+import numpy as np
+import pytest
+
+from lfpid.controller import Controller, Theta, manual_fuzzy_theta, softplus
+from lfpid.errors import LfpidError
+from lfpid.simulation import AMPLITUDE, FREQUENCY, RANGE_USE, random_reference, rollout
+from lfpid.stability import (BACKOFF, CORNERS, GAIN_MARGIN, check_references, checked_prediction, first_failure,
+                             with_gain_factor)
+
+STEPS = 400
+
+
+def test_the_check_spans_the_corners_of_the_reference_distribution(robots):
+    r = robots["kuka"]
+    refs = check_references(r, extra=2)
+    assert len(refs) == len(CORNERS) + 2 == 6
+    assert {(a, f) for a, f in CORNERS} == {(a, f) for a in AMPLITUDE for f in FREQUENCY}
+    half = RANGE_USE * np.diff([j.span() for j in r.joints], axis=1).ravel() / 2
+    for (label, ref), (a, f) in zip(refs, CORNERS):
+        assert np.all(ref.frequency == f) and f"A = {a:g} rad, f = {f:g} Hz" == label
+        np.testing.assert_allclose(ref.amplitude, np.minimum(a, half))     # scaled into a joint's range only
+    assert [label for label, _ in refs[4:]] == ["random reference 1", "random reference 2"]
+    again = check_references(r, extra=2)
+    assert all(np.array_equal(a.phase, b.phase) for (_, a), (_, b) in zip(refs, again))     # its own fixed stream
+
+
+def test_gain_factor_scales_every_base_gain_and_nothing_else(robots):
+    th = manual_fuzzy_theta(robots["kuka"].n_dof)
+    big = with_gain_factor(th, 1.5)
+    np.testing.assert_allclose(softplus(big.k_raw), 1.5 * softplus(th.k_raw))
+    assert big.s is th.s and big.c is th.c
+
+
+def test_a_stable_theta_passes_unchanged(robots):
+    r = robots["kuka"]
+    fine = manual_fuzzy_theta(r.n_dof)
+    same, c = checked_prediction(r, fine, steps=STEPS)
+    assert c == 1.0
+    np.testing.assert_allclose(same.pack(), fine.pack())
+
+
+def test_an_unstable_theta_is_backed_off_until_every_run_holds(robots):
+    r = robots["kuka"]
+    wild = Theta.default(r.n_dof, gains=(60.0, 0.05, 2.0))
+    ref = random_reference(r, np.random.default_rng(4242))
+    assert not rollout(r, Controller.lfpid(r, wild), ref, STEPS).stable
+    safe, c = checked_prediction(r, wild, steps=STEPS)
+    k = round(np.log(c) / np.log(BACKOFF))
+    assert c < 1.0 and np.isclose(c, BACKOFF ** k)
+    np.testing.assert_allclose(softplus(safe.k_raw), softplus(wild.k_raw) * np.array([c ** 2, c ** 3, c])[:, None])
+    np.testing.assert_array_equal(safe.c, wild.c)
+    np.testing.assert_array_equal(safe.s, wild.s)
+    from lfpid import bullet
+    from lfpid.simulation import Plant
+    with bullet.client() as cid:
+        plant = Plant(r, cid)
+        refs = check_references(r)
+        assert first_failure(r, safe, refs, STEPS, GAIN_MARGIN, plant) is None
+        # one back-off less fails somewhere: the check stopped at the first level that holds
+        assert first_failure(r, wild.with_bandwidth(c / BACKOFF), refs, STEPS, GAIN_MARGIN, plant) is not None
+
+
+def test_the_margin_acts(robots):
+    """A theta stable as it is but not with its gains x1.5 passes without the margin, and is backed
+    off with it."""
+    r = robots["kuka"]
+    from lfpid import bullet
+    from lfpid.simulation import Plant
+    refs = check_references(r)
+    edge = None
+    with bullet.client() as cid:
+        plant = Plant(r, cid)
+        for kd in np.linspace(10.0, 60.0, 26):          # Kd dt / J crosses the discrete limit in this range
+            th = Theta.default(r.n_dof, gains=(1.0, 0.05, float(kd)))
+            if first_failure(r, th, refs, STEPS, 1.0, plant) is None and \
+                    first_failure(r, th, refs, STEPS, GAIN_MARGIN, plant) is not None:
+                edge = th
+                break
+    assert edge is not None
+    assert checked_prediction(r, edge, steps=STEPS, margin=1.0)[1] == 1.0
+    assert checked_prediction(r, edge, steps=STEPS)[1] < 1.0
+
+
+def test_no_stable_controller_is_refused_in_one_line(robots, monkeypatch):
+    import lfpid.stability as stability
+    monkeypatch.setattr(stability, "MAX_BACKOFFS", 0)
+    r = robots["kuka"]
+    with pytest.raises(LfpidError) as err:
+        checked_prediction(r, Theta.default(r.n_dof, gains=(60.0, 0.05, 2.0)), steps=STEPS)
+    msg = str(err.value)
+    assert "\n" not in msg and msg.startswith("no stable controller for kuka: after 0 back-offs")
+    assert "diverges: joint" in msg and "at step" in msg
+    with pytest.raises(LfpidError, match="margin"):
+        checked_prediction(r, manual_fuzzy_theta(r.n_dof), margin=0.5)
