@@ -127,7 +127,8 @@ class Failure:
     """Why a run was declared diverged: the first joint over a bound at the step it was sensed.
 
     `criterion` is "error" (|q_ref - q| over DIVERGED_RAD / DIVERGED_M), "speed" (|qd| over
-    DIVERGED_SPEED_*) or "non-finite"; `value` and `limit` are in rad, m, rad/s or m/s."""
+    DIVERGED_SPEED_*) or "non-finite" (or, from `lfpid.stability`, "held error": a stable run's
+    error over what the check allows); `value` and `limit` are in rad, m, rad/s or m/s."""
 
     step: int
     joint: int
@@ -138,8 +139,12 @@ class Failure:
 
     def text(self) -> str:
         """One line: which joint, which criterion, at which step."""
-        what = "a non-finite state" if self.criterion == "non-finite" else \
-            f"|{self.criterion}| {abs(self.value):.3g} over {self.limit:.3g}"
+        if self.criterion == "non-finite":
+            what = "a non-finite state"
+        elif self.criterion == "held error":
+            what = f"|error| {abs(self.value):.3g} over the {self.limit:.3g} the check allows"
+        else:
+            what = f"|{self.criterion}| {abs(self.value):.3g} over {self.limit:.3g}"
         return f"joint {self.joint + 1} ({self.name}): {what} at step {self.step} ({self.step * bullet.DT:.3f} s)"
 
 

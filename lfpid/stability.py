@@ -4,28 +4,38 @@ The labels sit next to the stability boundary (the best tracking gains are the l
 ones), so a regression of them can land beyond it. `checked_prediction` runs a theta on references
 that span the task of Sec 3.4: the four corners of its distribution (amplitude 0.2 or 0.8 rad,
 frequency 0.1 or 0.5 Hz, on every joint at once) and `EXTRA_RUNS` random references, all from the
-check's own stream (`seeds.stability_check`, never a test seed). It must stay stable on each of
-them both as it is and with every gain scaled up by `GAIN_MARGIN`, so that it keeps a margin
-against a plant a little off its model. While a run diverges, the loop is slowed down by the
-bandwidth back-off of `controller.bandwidth_scaled`. When no back-off passes the check refuses,
-naming the run that failed. This is not part of the paper's method; the book reports raw and
-checked predictions side by side.
+check's own stream (`seeds.stability_check`, never a test seed).
+
+- It must stay stable on each of them both as it is and with every gain scaled up by
+  `GAIN_MARGIN`, so that it keeps a margin against a plant a little off its model.
+- It must hold the robot on the task: a run whose error ever exceeds `HOLD_RAD` (`HOLD_M` on a
+  prismatic joint) fails too, as when the effort limits cannot carry the robot against gravity
+  (the divergence test alone would pass an arm hanging from a joint).
+
+While a run fails, the loop is slowed down by the bandwidth back-off of
+`controller.bandwidth_scaled`. When no back-off passes the check refuses, naming the run that
+failed. This is not part of the paper's method; the book reports raw and checked predictions side
+by side.
 """
 from __future__ import annotations
 
 import itertools
 
+import numpy as np
+
 from . import bullet, seeds
 from .controller import Controller, Theta, inv_softplus
 from .errors import LfpidError
 from .robots import Robot
-from .simulation import AMPLITUDE, FREQUENCY, Failure, Plant, Reference, random_reference, rollout
+from .simulation import AMPLITUDE, FREQUENCY, Failure, Plant, Reference, Trace, random_reference, rollout
 
 #: Random references beyond the corners, control periods per run, bandwidth factor per back-off
 #: and the most back-offs tried.
 EXTRA_RUNS, CHECK_STEPS, BACKOFF, MAX_BACKOFFS = 2, 2000, 0.7, 8
 #: The gain margin: the controller must also be stable with Kp, Ki and Kd all scaled by this.
 GAIN_MARGIN = 1.5
+#: The largest error a run of the check may show: rad, and m on a prismatic joint.
+HOLD_RAD, HOLD_M = 1.0, 0.1
 #: The corners of the reference distribution of Sec 3.4: (amplitude rad, frequency Hz).
 CORNERS = tuple(itertools.product(AMPLITUDE, FREQUENCY))
 
@@ -45,16 +55,29 @@ def with_gain_factor(theta: Theta, factor: float) -> Theta:
     return Theta(inv_softplus(factor * theta.gains), theta.s, theta.c)
 
 
+def not_held(robot: Robot, trace: Trace) -> Failure | None:
+    """The first joint whose error exceeds `HOLD_RAD` / `HOLD_M` in a stable run, at its largest, or None."""
+    limit = np.where(robot.revolute, HOLD_RAD, HOLD_M)
+    err = np.abs(trace.error)
+    over = np.flatnonzero(err.max(axis=0) > limit)
+    if over.size == 0:
+        return None
+    j = int(over[0])
+    step = int(np.argmax(err[:, j]))
+    return Failure(step, j, robot.joints[j].name, "held error", float(trace.error[step, j]), float(limit[j]))
+
+
 def first_failure(robot: Robot, theta: Theta, refs: list[tuple[str, Reference]], steps: int, margin: float,
                   plant: Plant) -> tuple[str, Failure] | None:
-    """The first run of the check that diverges, as (what ran, why), or None: each reference with
-    theta as it is, then with its gains times `margin`."""
+    """The first run of the check that fails, as (what ran, why), or None: each reference with theta
+    as it is, then with its gains times `margin`; a run fails when it diverges or `not_held` finds a joint."""
     for factor in (1.0, margin):
         ctl = Controller.lfpid(robot, theta if factor == 1.0 else with_gain_factor(theta, factor))
         for label, ref in refs:
             trace = rollout(robot, ctl, ref, steps, plant=plant)
-            if not trace.stable:
-                return f"{label}, gains x{factor:g}", trace.failure
+            why = trace.failure if not trace.stable else not_held(robot, trace)
+            if why is not None:
+                return f"{label}, gains x{factor:g}", why
     return None
 
 
@@ -98,4 +121,4 @@ def checked_prediction(robot: Robot, theta: Theta, seed: int = seeds.STABILITY_S
                 return trial, c
     run, why = failed
     raise LfpidError(f"no stable controller for {robot.name}: after {MAX_BACKOFFS} back-offs (bandwidth x{c:.3g}) "
-                     f"the run on {run} diverges: {why.text()}")
+                     f"the run on {run} fails: {why.text()}")

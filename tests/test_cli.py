@@ -6,6 +6,7 @@ import sys
 import numpy as np
 import pytest
 
+from conftest import one_joint_urdf
 from lfpid.controller import Theta
 from lfpid.params import load_params, save_params
 
@@ -151,6 +152,12 @@ def test_meta_train_and_tune_any_robot(tmp_path):
     assert rec["ppo_steps"] == 64 and (tmp_path / "kuka-adapted.ppo" / "best_model.zip").is_file()
     code, stdout, err = lfpid("evaluate", "kuka", "--params", str(adapted), "--steps", "120", "--json")
     assert code == 0 and json.loads(stdout)["stable"], err
+    # a 2 kg arm 0.3 m out on a joint limited to 0.05 N m: no controller holds it, so tune refuses
+    weak = tmp_path / "weak.urdf"
+    weak.write_text(one_joint_urdf(com=0.3, axis="0 1 0", effort="0.05"))
+    refused = tmp_path / "weak.json"
+    assert_clean_error(*lfpid("tune", str(weak), "--model", str(model), "--out", str(refused)), "no stable controller")
+    assert not refused.exists()
 
 
 def test_tune_refuses_bad_model_files(tmp_path):

@@ -5,8 +5,8 @@ import pytest
 from lfpid.controller import Controller, Theta, manual_fuzzy_theta, softplus
 from lfpid.errors import LfpidError
 from lfpid.simulation import AMPLITUDE, FREQUENCY, RANGE_USE, random_reference, rollout
-from lfpid.stability import (BACKOFF, CORNERS, GAIN_MARGIN, check_references, checked_prediction, first_failure,
-                             with_gain_factor)
+from lfpid.stability import (BACKOFF, CORNERS, GAIN_MARGIN, HOLD_RAD, check_references, checked_prediction,
+                             first_failure, not_held, with_gain_factor)
 
 STEPS = 400
 
@@ -71,8 +71,8 @@ def test_the_margin_acts(robots):
     edge = None
     with bullet.client() as cid:
         plant = Plant(r, cid)
-        for kd in np.linspace(10.0, 60.0, 26):          # Kd dt / J crosses the discrete limit in this range
-            th = Theta.default(r.n_dof, gains=(1.0, 0.05, float(kd)))
+        for kp in np.arange(1.0, 20.0):                 # the stiffness crosses the loop's limit in this range
+            th = Theta.default(r.n_dof, gains=(float(kp), 0.05, 2.0))
             if first_failure(r, th, refs, STEPS, 1.0, plant) is None and \
                     first_failure(r, th, refs, STEPS, GAIN_MARGIN, plant) is not None:
                 edge = th
@@ -90,6 +90,24 @@ def test_no_stable_controller_is_refused_in_one_line(robots, monkeypatch):
         checked_prediction(r, Theta.default(r.n_dof, gains=(60.0, 0.05, 2.0)), steps=STEPS)
     msg = str(err.value)
     assert "\n" not in msg and msg.startswith("no stable controller for kuka: after 0 back-offs")
-    assert "diverges: joint" in msg and "at step" in msg
+    assert "fails: joint" in msg and "at step" in msg
     with pytest.raises(LfpidError, match="margin"):
         checked_prediction(r, manual_fuzzy_theta(r.n_dof), margin=0.5)
+
+
+def test_a_robot_its_efforts_cannot_hold_is_refused(tmp_path):
+    from conftest import one_joint_urdf
+    from lfpid.robots import load_robot
+    path = tmp_path / "weak.urdf"
+    path.write_text(one_joint_urdf(com=0.3, axis="0 1 0", effort="0.05"))    # 5.9 N m of gravity, 0.05 N m of effort
+    weak = load_robot(str(path))
+    trace = rollout(weak, Controller.lfpid(weak, manual_fuzzy_theta(1)), check_references(weak)[0][1], STEPS)
+    assert trace.stable                                 # the divergence test alone lets it hang
+    why = not_held(weak, trace)
+    assert why.criterion == "held error" and abs(why.value) > HOLD_RAD and why.limit == HOLD_RAD
+    refusal = r"no stable controller for weak: .* fails: joint 1 \(spin\): \|error\| [\d.]+ over the 1 the check allows"
+    with pytest.raises(LfpidError, match=refusal):
+        checked_prediction(weak, manual_fuzzy_theta(1), steps=STEPS)
+    strong = tmp_path / "strong.urdf"
+    strong.write_text(one_joint_urdf(com=0.3, axis="0 1 0", effort="100"))
+    assert checked_prediction(load_robot(str(strong)), manual_fuzzy_theta(1), steps=STEPS)[1] == 1.0
