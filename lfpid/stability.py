@@ -8,9 +8,12 @@ check's own stream (`seeds.stability_check`, never a test seed).
 
 - It must stay stable on each of them both as it is and with every gain scaled up by
   `GAIN_MARGIN`, so that it keeps a margin against a plant a little off its model.
-- It must hold the robot on the task: a run whose error ever exceeds `HOLD_RAD` (`HOLD_M` on a
-  prismatic joint) fails too, as when the effort limits cannot carry the robot against gravity
-  (the divergence test alone would pass an arm hanging from a joint).
+- It must hold the robot: on a still reference at the nominal pose, an error that ever exceeds
+  `HOLD_RAD` (`HOLD_M` on a prismatic joint) fails too, as when the effort limits cannot carry
+  the robot against gravity (the divergence test alone would pass an arm hanging from a joint).
+  Only the still reference is held to it: at a corner of the distribution (every joint at
+  0.8 rad and 0.5 Hz at once) a platform's own effort limits can fall short of the torque the
+  motion takes, whatever the gains, and that is no instability.
 
 While a run fails, the loop is slowed down by the bandwidth back-off of
 `controller.bandwidth_scaled`. When no back-off passes the check refuses, naming the run that
@@ -67,17 +70,28 @@ def not_held(robot: Robot, trace: Trace) -> Failure | None:
     return Failure(step, j, robot.joints[j].name, "held error", float(trace.error[step, j]), float(limit[j]))
 
 
+def still_reference(robot: Robot) -> Reference:
+    """The still reference at the nominal pose: zero amplitude on every joint."""
+    n = robot.n_dof
+    return Reference(np.zeros(n), np.zeros(n), np.zeros(n), robot.nominal.copy())
+
+
 def first_failure(robot: Robot, theta: Theta, refs: list[tuple[str, Reference]], steps: int, margin: float,
                   plant: Plant) -> tuple[str, Failure] | None:
-    """The first run of the check that fails, as (what ran, why), or None: each reference with theta
-    as it is, then with its gains times `margin`; a run fails when it diverges or `not_held` finds a joint."""
+    """The first run of the check that fails, as (what ran, why), or None: the still reference held
+    within `HOLD_RAD` / `HOLD_M` (`not_held`), then each of `refs` with theta as it is and with its
+    gains times `margin`, none diverging."""
+    ctl = Controller.lfpid(robot, theta)
+    trace = rollout(robot, ctl, still_reference(robot), steps, plant=plant)
+    why = trace.failure if not trace.stable else not_held(robot, trace)
+    if why is not None:
+        return "the nominal pose, held still, gains x1", why
     for factor in (1.0, margin):
         ctl = Controller.lfpid(robot, theta if factor == 1.0 else with_gain_factor(theta, factor))
         for label, ref in refs:
             trace = rollout(robot, ctl, ref, steps, plant=plant)
-            why = trace.failure if not trace.stable else not_held(robot, trace)
-            if why is not None:
-                return f"{label}, gains x{factor:g}", why
+            if not trace.stable:
+                return f"{label}, gains x{factor:g}", trace.failure
     return None
 
 

@@ -111,3 +111,28 @@ def test_a_robot_its_efforts_cannot_hold_is_refused(tmp_path):
     strong = tmp_path / "strong.urdf"
     strong.write_text(one_joint_urdf(com=0.3, axis="0 1 0", effort="100"))
     assert checked_prediction(load_robot(str(strong)), manual_fuzzy_theta(1), steps=STEPS)[1] == 1.0
+
+
+@pytest.fixture(scope="module")
+def zoo_robots(tmp_path_factory):
+    from lfpid.robots import load_robot
+    from lfpid.zoo import generate
+    out = tmp_path_factory.mktemp("zoo")
+    return [load_robot(str(out / e["file"])) for e in generate(3, 2, out)]
+
+
+def test_a_checked_controller_stays_stable_on_fresh_references_or_is_refused(robots, zoo_robots):
+    """The contract of `lfpid tune`: a prediction too stiff for the robot is either refused or, once
+    checked, stable on 8 references the check never saw. The platforms are never refused."""
+    steps = 1000
+    for r in [robots[n] for n in ("franka", "kuka", "laikago")] + zoo_robots:
+        stiff = manual_fuzzy_theta(r.n_dof, gains=(20.0, 0.5, 6.0))
+        try:
+            safe, _ = checked_prediction(r, stiff, steps=steps)
+        except LfpidError as refusal:
+            assert r.name.startswith("zoo") and str(refusal).startswith(f"no stable controller for {r.name}")
+            continue
+        rng = np.random.default_rng(777)
+        for _ in range(8):
+            trace = rollout(r, Controller.lfpid(r, safe), random_reference(r, rng), steps)
+            assert trace.stable, (r.name, trace.failure)
