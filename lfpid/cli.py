@@ -1,4 +1,4 @@
-"""The `lfpid` command: info, evaluate, synthesize, label, meta-train, tune, bench.
+"""The `lfpid` command: info, evaluate, synthesize, zoo, label, meta-train, tune, bench.
 
 Bad input: one line on stderr, exit code 2."""
 from __future__ import annotations
@@ -51,6 +51,11 @@ def _parser() -> argparse.ArgumentParser:
     s.add_argument("--seed", type=int, default=0)
     s.add_argument("--out", required=True, help="folder for the variant URDFs and variants.json")
     s.add_argument("--json", action="store_true")
+    z = sub.add_parser("zoo", help="write procedurally generated robots (serial arms, legged bodies) as checked URDFs")
+    z.add_argument("--count", type=int, required=True, help="robots to draw")
+    z.add_argument("--seed", type=int, default=0, help="zoo seed: robot k comes from the stream (seed, k)")
+    z.add_argument("--out", required=True, help="folder for the URDFs and zoo.json")
+    z.add_argument("--json", action="store_true")
     lb = sub.add_parser("label", help="label every variant of a folder by DE + Nelder-Mead (Algorithm 2)")
     lb.add_argument("dir", help="a folder written by lfpid synthesize")
     lb.add_argument("--budget", choices=("smoke", "default", "paper"), default="default",
@@ -71,8 +76,6 @@ def _parser() -> argparse.ArgumentParser:
     tu.add_argument("robot")
     tu.add_argument("--model", required=True)
     tu.add_argument("--out", required=True, help="params file to write (lfpid evaluate --params accepts it)")
-    tu.add_argument("--unchecked", action="store_true",
-                    help="write the raw prediction, without the stability check and back-off")
     tu.add_argument("--adapt-steps", type=int, default=0, metavar="N",
                     help="then adapt the scales by PPO (paper configuration) for N environment steps, "
                          "rounded up to whole updates of 8 x --n-steps")
@@ -144,8 +147,8 @@ def cmd_evaluate(args) -> dict:
     ref = random_reference(robot, seeds.evaluation(seed))
     trace = rollout(robot, ctl, ref, steps, setting=replace(SETTINGS["book"], actuation=args.actuation or "torque"))
     m = trace.metrics()
-    out = {"robot": robot.name, "controller": kind, "steps": steps, "seed": seed,
-           **m.as_dict()}
+    out = {"robot": robot.name, "controller": kind, "steps": steps, "seed": seed, **m.as_dict(),
+           "unstable_because": trace.failure.text() if trace.failure else None}
     for pj, j in zip(out["per_joint"], robot.joints):
         pj["joint"] = j.name
     return out
@@ -171,6 +174,7 @@ def _evaluate_released(args) -> dict:
                  for r, b in zip(run.released.as_dict()["per_joint"], book.pop("per_joint"))]
     return {"robot": robot.name, "setting": "released", "setting_fields": SETTINGS["released"].as_dict(),
             "controller": "pd", "kp": kp, "kd": kd, "steps": steps, "stable": run.trace.stable,
+            "unstable_because": run.trace.failure.text() if run.trace.failure else None,
             "mae_deg": run.mae_deg, "overall_deg": run.overall_deg,
             "book_mae_deg": run.book.mae_deg, "book_mae_mm": run.book.mae_mm, "book": book, "per_joint": per_joint}
 
@@ -180,6 +184,16 @@ def cmd_synthesize(args) -> dict:
     entries = synthesize(args.robot, args.count, args.seed, args.out)
     return {"out": args.out, "variants": len(entries),
             "passed_all_checks": sum(all(e["checks"][c]["passed"] for c in CHECKS) for e in entries)}
+
+
+def cmd_zoo(args) -> dict:
+    from collections import Counter
+
+    from .zoo import generate
+    entries = generate(args.count, args.seed, args.out)
+    return {"out": args.out, "robots": len(entries), "kinds": dict(Counter(e["kind"] for e in entries)),
+            "dof": [min(e["n_dof"] for e in entries), max(e["n_dof"] for e in entries)],
+            "passed_all_checks": len(entries)}
 
 
 def cmd_label(args) -> dict:
@@ -217,9 +231,8 @@ def cmd_tune(args) -> dict:
         raise LfpidError("--adapt-steps must be at least 0 and --n-steps at least 1")
     model = MetaModel.load(args.model)      # a bad model file fails before the robot is loaded
     robot = load_robot(args.robot)
-    theta, backoff = model.predict(robot), 1.0
-    if not args.unchecked:
-        theta, backoff = checked_prediction(robot, theta)
+    # never hands out a controller that diverges on the task: checked, backed off, or refused
+    theta, backoff = checked_prediction(robot, model.predict(robot))
     out = {"robot": robot.name, "n_dof": robot.n_dof, "params": args.out, "param_dim": robot.param_dim,
            "backoff": backoff}
     if args.adapt_steps == 0:
@@ -240,9 +253,11 @@ def cmd_tune(args) -> dict:
         zero_shot, final = run_episode(env, val_seed), run_episode(env, val_seed, adapted.policy)
     finally:
         env.close()
-    save_params(args.out, robot, final.theta, policy=str(run_dir / "best_model.zip"),
+    adapted_theta, adapted_backoff = checked_prediction(robot, final.theta)      # the same check for what is written
+    save_params(args.out, robot, adapted_theta, policy=str(run_dir / "best_model.zip"),
                 source=f"lfpid tune --model {args.model} --adapt-steps {args.adapt_steps} (PPO on the scales)")
-    return {**out, "ppo_steps": adapted.record["timesteps"], "policy": str(run_dir / "best_model.zip"),
+    return {**out, "adapted_backoff": adapted_backoff, "ppo_steps": adapted.record["timesteps"],
+            "policy": str(run_dir / "best_model.zip"),
             "validation_mae_deg_zero_shot": zero_shot.metrics.mae_deg, "validation_mae_deg_adapted": final.metrics.mae_deg}
 
 
@@ -263,7 +278,7 @@ def cmd_bench(args) -> dict:
 def main(argv: list[str] | None = None) -> int:
     args = _parser().parse_args(argv)
     try:
-        out = {"info": cmd_info, "evaluate": cmd_evaluate, "synthesize": cmd_synthesize, "label": cmd_label,
+        out = {"info": cmd_info, "evaluate": cmd_evaluate, "synthesize": cmd_synthesize, "zoo": cmd_zoo, "label": cmd_label,
                "meta-train": cmd_meta_train, "tune": cmd_tune, "bench": cmd_bench}[args.cmd](args)
     except LfpidError as exc:
         print(f"lfpid: error: {exc}", file=sys.stderr)

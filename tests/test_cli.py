@@ -1,10 +1,12 @@
 import json
+import re
 import subprocess
 import sys
 
 import numpy as np
 import pytest
 
+from conftest import one_joint_urdf
 from lfpid.controller import Theta
 from lfpid.params import load_params, save_params
 
@@ -41,6 +43,19 @@ def test_evaluate_json_with_params_file(tmp_path, robots):
     # softplus^-1, so the gains agree to rounding; the exact reduction is tested in test_controller)
     code, out_pid, _ = lfpid("evaluate", "kuka", "--controller", "pid", "--steps", "240", "--json")
     assert json.loads(out_pid)["mae_deg"] == pytest.approx(d["mae_deg"], rel=1e-9)
+    assert d["unstable_because"] is None
+
+
+def test_evaluate_says_why_a_run_was_unstable(tmp_path, robots):
+    r = robots["kuka"]
+    path = tmp_path / "stiff.json"
+    save_params(path, r, Theta.default(r.n_dof, gains=(1.0, 0.05, 300.0)), source="test")    # Kd dt / J >> 2
+    code, out, err = lfpid("evaluate", "kuka", "--params", str(path), "--steps", "240", "--json")
+    assert code == 0, err
+    d = json.loads(out)
+    assert d["stable"] is False and d["mae_deg"] is None
+    assert re.fullmatch(r"joint \d \(lbr_iiwa_joint_\d\): \|(speed|error)\| [\d.]+ over [\d.]+ at step \d+ \([\d.]+ s\)",
+                        d["unstable_because"]), d["unstable_because"]
 
 
 def test_params_file_round_trip(tmp_path, robots):
@@ -137,6 +152,12 @@ def test_meta_train_and_tune_any_robot(tmp_path):
     assert rec["ppo_steps"] == 64 and (tmp_path / "kuka-adapted.ppo" / "best_model.zip").is_file()
     code, stdout, err = lfpid("evaluate", "kuka", "--params", str(adapted), "--steps", "120", "--json")
     assert code == 0 and json.loads(stdout)["stable"], err
+    # a 2 kg arm 0.3 m out on a joint limited to 0.05 N m: no controller holds it, so tune refuses
+    weak = tmp_path / "weak.urdf"
+    weak.write_text(one_joint_urdf(com=0.3, axis="0 1 0", effort="0.05"))
+    refused = tmp_path / "weak.json"
+    assert_clean_error(*lfpid("tune", str(weak), "--model", str(model), "--out", str(refused)), "no stable controller")
+    assert not refused.exists()
 
 
 def test_tune_refuses_bad_model_files(tmp_path):

@@ -1,0 +1,270 @@
+"""A procedural robot zoo: serial arms and branched legged bodies, written as URDFs, for testing
+tuning on robots no training saw.
+
+Every robot is drawn from its own stream (`seeds.zoo`), so a zoo is a pure function of (seed,
+count). Its bodies are physically valid by construction:
+
+- links are solid boxes of one density per robot (300-3000 kg/m^3: structure and actuators), so
+  each inertia tensor is that of a box (positive, within the triangle inequality) and the masses
+  follow the sizes, over several orders of magnitude: arms reach 0.2-2 m over 2-12 links that
+  taper to half their width, legged trunks are 0.15-1.2 m long;
+- joint friction and damping are 0 or a share of the static gravity load the joint carries, as
+  real URDFs pair large values with heavy joints; on the large robots they reach several N m,
+  far beyond the 0.05-0.2 the variants are trained on;
+- effort limits are realistic (1.5-4 times the static gravity load a joint carries), 0, or
+  absent; revolute joints are limited or continuous; prismatic joints always have a stroke;
+- velocity limits, where given, exceed the fastest reference of Sec 3.4 on that joint.
+
+`generate` writes the URDFs and `zoo.json` and runs the synthesis stage's validity checks on every
+robot (`lfpid.synthesis.CHECKS`); a robot that failed one would be a bug of this module, so it raises.
+"""
+from __future__ import annotations
+
+import math
+import os
+import xml.etree.ElementTree as ET
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+import numpy as np
+
+from . import seeds
+from .artifacts import read_json, write_json
+from .errors import LfpidError
+
+KINDS = ("arm", "legged")
+#: Serial arms: joints, total reach (m), base width share of the reach, share of prismatic joints.
+ARM_JOINTS, REACH, WIDTH_SHARE, PRISMATIC_SHARE = (2, 12), (0.2, 2.0), (0.06, 0.12), 0.1
+#: Link density (kg/m^3 of the link's box: structure and actuators together), the least link mass
+#: (kg), length and width (m): below them a link's inertia nears the mass-matrix check's bound.
+DENSITY, MIN_MASS, MIN_LINK, MIN_WIDTH = (300.0, 3000.0), 0.02, 0.06, 0.03
+#: Legged bodies on a fixed base: legs, joints per leg, trunk length (m).
+LEGS, LEG_JOINTS, TRUNK_LENGTH = (2, 4), (2, 3), (0.15, 1.2)
+#: Joint friction (N m) and damping (N m s/rad) as shares of the static gravity load the joint
+#: carries (N m; per rad/s for damping): zero with probability ZERO_SHARE, else log-uniform. Real
+#: URDFs pair large values with heavy joints; the absolute values reach several N m on the large robots.
+FRICTION_SHARE, DAMPING_SHARE, ZERO_SHARE = (0.005, 0.1), (0.001, 0.05), 0.25
+#: Effort limit: its multiple of the static gravity load; the shares written as 0 and left out.
+EFFORT_MARGIN, ZERO_EFFORT, NO_EFFORT = (1.5, 4.0), 0.15, 0.15
+#: Share of revolute joints without limits (continuous) and of joints without a velocity limit.
+CONTINUOUS, NO_VELOCITY = 0.25, 0.3
+GRAVITY = 9.81
+
+
+@dataclass(frozen=True)
+class JointSpec:
+    """One movable joint of a zoo robot as written into its URDF."""
+
+    name: str
+    type: str                   #: "revolute", "continuous" or "prismatic"
+    parent: str
+    child: str
+    origin: tuple[float, float, float]
+    axis: tuple[float, float, float]
+    lower: float | None         #: None: no range (continuous)
+    upper: float | None
+    effort: float | None        #: None: attribute left out
+    velocity: float | None
+    damping: float
+    friction: float
+
+
+@dataclass(frozen=True)
+class LinkSpec:
+    """One link: a solid box of `size` (m, x y z) and `mass` (kg), its centre at `com` (m)."""
+
+    name: str
+    mass: float
+    size: tuple[float, float, float]
+    com: tuple[float, float, float]
+
+    def inertia(self) -> tuple[float, float, float]:
+        """The box's principal moments (kg m^2) about its centre: m (b^2 + c^2) / 12, ..."""
+        a, b, c = self.size
+        return (self.mass * (b * b + c * c) / 12, self.mass * (a * a + c * c) / 12, self.mass * (a * a + b * b) / 12)
+
+
+def _log_uniform(rng: np.random.Generator, lo: float, hi: float) -> float:
+    return float(math.exp(rng.uniform(math.log(lo), math.log(hi))))
+
+
+def _share(rng: np.random.Generator, share: tuple[float, float], load: float) -> float:
+    """Friction or damping: 0, or a log-uniform share of the joint's static `load`, rounded."""
+    return 0.0 if rng.random() < ZERO_SHARE else round(_log_uniform(rng, *share) * load, 6)
+
+
+def _effort(rng: np.random.Generator, load: float) -> float | None:
+    """A realistic limit for a static `load` (N m or N), or 0, or None (left out)."""
+    u = rng.random()
+    if u < ZERO_EFFORT:
+        return 0.0
+    if u < ZERO_EFFORT + NO_EFFORT:
+        return None
+    return round(max(0.5, rng.uniform(*EFFORT_MARGIN) * load), 4)
+
+
+def _velocity(rng: np.random.Generator, fastest: float) -> float | None:
+    """A velocity limit above `fastest` (the fastest reference speed the joint can be asked for), or None."""
+    return None if rng.random() < NO_VELOCITY else round(fastest * rng.uniform(1.2, 4.0), 4)
+
+
+def _revolute_range(rng: np.random.Generator) -> tuple[str, float | None, float | None]:
+    if rng.random() < CONTINUOUS:
+        return "continuous", None, None
+    return "revolute", round(-rng.uniform(0.6, math.pi), 4), round(rng.uniform(0.6, math.pi), 4)
+
+
+def _fastest(lower: float | None, upper: float | None) -> float:
+    """The fastest reference speed of Sec 3.4 on a joint of this range (see `synthesis.fastest_reference_speed`)."""
+    from .simulation import AMPLITUDE, FREQUENCY, RANGE_USE
+    half = math.pi if lower is None else RANGE_USE * (upper - lower) / 2
+    return min(AMPLITUDE[1], half) * 2 * math.pi * FREQUENCY[1]
+
+
+def _box(rng_density: float, width: float, length: float) -> float:
+    return max(MIN_MASS, rng_density * width * width * length)
+
+
+def _joint(rng: np.random.Generator, name: str, kind: str, parent: str, child: str, origin, axis, lo, hi,
+           load: float) -> JointSpec:
+    return JointSpec(name, kind, parent, child, origin, axis, lo, hi, _effort(rng, load), _velocity(rng, _fastest(lo, hi)),
+                     _share(rng, DAMPING_SHARE, load), _share(rng, FRICTION_SHARE, load))
+
+
+def _arm(rng: np.random.Generator) -> tuple[list[LinkSpec], list[JointSpec]]:
+    n = int(rng.integers(ARM_JOINTS[0], ARM_JOINTS[1] + 1))
+    reach = max(_log_uniform(rng, *REACH), MIN_LINK * n)
+    split = rng.uniform(0.5, 1.5, size=n)
+    lengths = (reach * split / split.sum()).tolist()
+    width0, density = max(MIN_WIDTH, reach * rng.uniform(*WIDTH_SHARE)), _log_uniform(rng, *DENSITY)
+    widths = [max(MIN_WIDTH, width0 * (1 - 0.5 * k / max(n - 1, 1))) for k in range(n)]     # tapering to half
+    masses = [_box(density, w, length) for w, length in zip(widths, lengths)]
+    links = [LinkSpec("base", max(1.0, 2 * sum(masses)), (2 * width0, 2 * width0, width0), (0.0, 0.0, width0 / 2))]
+    links += [LinkSpec(f"link{k + 1}", masses[k], (widths[k], widths[k], lengths[k]), (0.0, 0.0, lengths[k] / 2))
+              for k in range(n)]
+    joints = []
+    for k in range(n):
+        # the static load of the outstretched arm beyond joint k: each link's weight at its centre's distance
+        levers = np.cumsum([0.0, *lengths[k:]])[:-1] + np.array(lengths[k:]) / 2
+        prismatic = k > 0 and rng.random() < PRISMATIC_SHARE
+        if prismatic:
+            kind, lo, hi = "prismatic", 0.0, round(rng.uniform(0.1, 0.5) * lengths[k - 1], 4)
+            axis, load = (0.0, 0.0, 1.0), GRAVITY * sum(masses[k:])
+        else:
+            kind, lo, hi = _revolute_range(rng)
+            axis = (0.0, 0.0, 1.0) if k == 0 else [(0.0, 1.0, 0.0), (0.0, 0.0, 1.0), (1.0, 0.0, 0.0)][int(rng.integers(3))]
+            load = GRAVITY * float(np.dot(masses[k:], levers))
+        origin = (0.0, 0.0, width0 if k == 0 else lengths[k - 1])
+        joints.append(_joint(rng, f"joint{k + 1}", kind, links[k].name, links[k + 1].name, origin, axis, lo, hi, load))
+    return links, joints
+
+
+def _legged(rng: np.random.Generator) -> tuple[list[LinkSpec], list[JointSpec]]:
+    legs = int(rng.integers(LEGS[0], LEGS[1] + 1))
+    per_leg = int(rng.integers(LEG_JOINTS[0], LEG_JOINTS[1] + 1))
+    length, density = _log_uniform(rng, *TRUNK_LENGTH), _log_uniform(rng, *DENSITY)
+    size = (length, length * rng.uniform(0.3, 0.6), length * rng.uniform(0.1, 0.25))
+    links = [LinkSpec("trunk", max(MIN_MASS, density * size[0] * size[1] * size[2]), size, (0.0, 0.0, 0.0))]
+    joints = []
+    leg_length, width = length * rng.uniform(0.5, 1.2), size[2] * rng.uniform(0.3, 0.6)
+    for leg in range(legs):
+        angle = 2 * math.pi * (leg + 0.5) / legs          # attach points around the trunk's rim
+        attach = (round(size[0] / 2 * math.cos(angle), 4), round(size[1] / 2 * math.sin(angle), 4), 0.0)
+        axes = [(1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (0.0, 1.0, 0.0)][-per_leg:]
+        seg = [width * 1.5 if a == (1.0, 0.0, 0.0) else leg_length / 2 * rng.uniform(0.8, 1.2) for a in axes]
+        seg_mass = [_box(density, width * (1 - 0.3 * k / per_leg), s) for k, s in enumerate(seg)]
+        parent, origin = "trunk", attach
+        for k, (axis, s, m) in enumerate(zip(axes, seg, seg_mass)):
+            child = f"leg{leg + 1}_link{k + 1}"
+            links.append(LinkSpec(child, m, (width, width, s), (0.0, 0.0, -s / 2)))
+            kind, lo, hi = _revolute_range(rng)
+            levers = np.cumsum([0.0, *seg[k:]])[:-1] + np.array(seg[k:]) / 2
+            joints.append(_joint(rng, f"leg{leg + 1}_joint{k + 1}", kind, parent, child, origin, axis, lo, hi,
+                                 GRAVITY * float(np.dot(seg_mass[k:], levers))))
+            parent, origin = child, (0.0, 0.0, -s)
+    return links, joints
+
+
+def _xyz(v) -> str:
+    return " ".join(f"{x:.6g}" for x in v)
+
+
+def urdf_text(name: str, links: list[LinkSpec], joints: list[JointSpec]) -> str:
+    """The URDF of a zoo robot: links with box inertials (no geometry: nothing collides) and joints."""
+    robot = ET.Element("robot", name=name)
+    for link in links:
+        el = ET.SubElement(ET.SubElement(robot, "link", name=link.name), "inertial")
+        ET.SubElement(el, "origin", xyz=_xyz(link.com), rpy="0 0 0")
+        ET.SubElement(el, "mass", value=f"{link.mass:.6g}")
+        ixx, iyy, izz = link.inertia()
+        ET.SubElement(el, "inertia", ixx=f"{ixx:.6g}", ixy="0", ixz="0", iyy=f"{iyy:.6g}", iyz="0", izz=f"{izz:.6g}")
+    for j in joints:
+        el = ET.SubElement(robot, "joint", name=j.name, type=j.type)
+        ET.SubElement(el, "parent", link=j.parent)
+        ET.SubElement(el, "child", link=j.child)
+        ET.SubElement(el, "origin", xyz=_xyz(j.origin), rpy="0 0 0")
+        ET.SubElement(el, "axis", xyz=_xyz(j.axis))
+        limit = {k: f"{v:.6g}" for k, v in (("lower", j.lower), ("upper", j.upper), ("effort", j.effort),
+                                             ("velocity", j.velocity)) if v is not None}
+        ET.SubElement(el, "limit", **limit)
+        ET.SubElement(el, "dynamics", damping=f"{j.damping:.6g}", friction=f"{j.friction:.6g}")
+    ET.indent(robot)
+    return ET.tostring(robot, encoding="unicode") + "\n"
+
+
+def draw(seed: int, k: int) -> tuple[str, list[LinkSpec], list[JointSpec]]:
+    """Robot k of the zoo of `seed`: (kind, links, joints), from its own stream."""
+    rng = seeds.zoo(seed, k)
+    kind = KINDS[int(rng.random() < 0.4)]
+    return (kind, *(_arm(rng) if kind == "arm" else _legged(rng)))
+
+
+def generate(count: int, seed: int, out: str | os.PathLike) -> list[dict]:
+    """Write `count` zoo robots of `seed` as out/<name>.urdf and out/zoo.json, each checked.
+
+    Returns one entry per robot: name, kind, file (relative to out), n_dof, prismatic, continuous,
+    efforts ("urdf" / "zero" / "absent" counts), damping and friction (max over joints), features
+    (`lfpid.robots.Robot.features`) and checks (`lfpid.synthesis.CHECKS`, each with its value).
+
+    Raises
+    ------
+    LfpidError
+        A count below 1, or a generated robot that fails a validity check.
+    """
+    from .robots import load_robot
+    from .synthesis import check_variant, inertia_is_physical
+    if count < 1:
+        raise LfpidError(f"a zoo needs at least one robot, not {count}")
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    entries = []
+    for k in range(count):
+        kind, links, joints = draw(seed, k)
+        name = f"zoo{seed}_{k:03d}_{kind}{len(joints)}"
+        path = out / f"{name}.urdf"
+        path.write_text(urdf_text(name, links, joints))
+        robot = load_robot(str(path))
+        checks = check_variant(robot, seed)
+        checks["inertia_physical"] = {"passed": all(inertia_is_physical(np.diag(link.inertia())) for link in links),
+                                      "value": None}
+        failed = [c for c, v in checks.items() if not v["passed"]]
+        if failed:
+            raise LfpidError(f"zoo robot {name} fails {', '.join(failed)}: the generator's ranges are wrong")
+        entries.append({"name": name, "kind": kind, "file": path.name, "n_dof": len(joints),
+                        "prismatic": sum(j.type == "prismatic" for j in joints),
+                        "continuous": sum(j.type == "continuous" for j in joints),
+                        "efforts": {"urdf": sum(bool(j.effort) for j in joints),
+                                    "zero": sum(j.effort == 0.0 for j in joints),
+                                    "absent": sum(j.effort is None for j in joints)},
+                        "damping": max(j.damping for j in joints), "friction": max(j.friction for j in joints),
+                        "joints": [asdict(j) for j in joints], "features": robot.features, "checks": checks})
+    write_json(out / "zoo.json", {"seed": seed, "count": count, "robots": entries})
+    return entries
+
+
+def read_zoo(folder: str | os.PathLike) -> list[dict]:
+    """The entries of a zoo written by `generate`, with each file made absolute."""
+    folder = Path(folder)
+    if not (folder / "zoo.json").exists():
+        raise LfpidError(f"{folder} holds no zoo.json: write one with `lfpid zoo`")
+    return [{**e, "file": str(folder / e["file"])} for e in read_json(folder / "zoo.json")["robots"]]
