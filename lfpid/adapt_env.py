@@ -50,7 +50,8 @@ from .metrics import Metrics, ReleasedMetrics, released_metrics, tracking_metric
 from .robots import Robot, load_robot
 from .scenarios import Scenario
 from .settings import BOOK, Setting
-from .simulation import ClosedLoop, Plant, reference_for
+from .simulation import ClosedLoop, Plant
+from .references import reference_for
 
 #: The LF-PID subsets of Table D.1, and the released code's shared PD gains.
 SUBSETS = ("scales", "consequents", "both")

@@ -23,7 +23,8 @@ from . import bullet, seeds
 from .bullet import pb
 from .controller import Controller, bandwidth_scaled, gain_units
 from .robots import Robot
-from .simulation import Plant, random_reference, rollout
+from .simulation import Plant, rollout
+from .references import random_reference
 
 #: Duration of one P-only probe (control periods) and the search range of the normalised gain.
 PROBE_STEPS = 180

@@ -10,7 +10,8 @@ import numpy as np
 from . import bullet, seeds
 from .controller import Controller, manual_fuzzy_theta, step_latency_us
 from .robots import load_robot
-from .simulation import Plant, random_reference, rollout
+from .simulation import Plant, rollout
+from .references import random_reference
 
 
 def bench(robot: str = "franka", steps: int = 1200, rounds: int = 21, seed: int = 0) -> dict:

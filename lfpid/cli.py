@@ -128,7 +128,8 @@ def cmd_evaluate(args) -> dict:
     from .controller import Controller, manual_fuzzy_theta
     from .params import load_params
     from .robots import load_robot
-    from .simulation import random_reference, rollout
+    from .simulation import rollout
+    from .references import random_reference
     steps, seed = args.steps or BOOK_STEPS, args.seed or 0
     kind = args.controller or ("lfpid" if args.params else "pid")
     if kind == "lfpid" and not args.params:

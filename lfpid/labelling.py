@@ -43,7 +43,8 @@ from .controller import DEFAULT_GAINS, Controller, Theta, manual_fuzzy_theta
 from .errors import LfpidError
 from .params import write_params
 from .robots import load_robot
-from .simulation import Plant, random_reference, rollout
+from .simulation import Plant, rollout
+from .references import random_reference
 from .synthesis import read_variants
 
 #: The 9-D search space: (name, lower, upper).

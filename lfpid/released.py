@@ -29,7 +29,8 @@ from .controller import DEFAULT_GAINS, Theta
 from .errors import LfpidError
 from .robots import Robot
 from .settings import SETTINGS, Setting
-from .simulation import Plant, SettingRun, released_reference, released_rollout
+from .simulation import Plant, SettingRun, released_rollout
+from .references import released_reference
 
 #: Shared-gain bounds (PyBullet positionGain and velocityGain), the paper's Table A.3.
 GAIN_BOUNDS = (0.1, 500.0)

@@ -1,4 +1,4 @@
-"""The closed loop: PyBullet DIRECT at 240 Hz, torque control, references inside the joint limits.
+"""The closed loop: PyBullet DIRECT at 240 Hz, torque control, the references of `lfpid.references`.
 
 `ClosedLoop` steps a loaded `Plant` one control period at a time; `rollout` runs it over a whole
 reference and the RL environment one step per action, so every stage (labelling, meta
@@ -21,73 +21,14 @@ from .controller import Controller
 from .errors import LfpidError
 from .metrics import Metrics, ReleasedMetrics, released_metrics, tracking_metrics
 from .robots import Robot
-from .settings import BOOK, RELEASED_AMPLITUDE, RELEASED_FREQUENCY, RELEASED_PHASE_STEP, RELEASED_STEPS, SETTINGS, Setting
+from .references import Reference, reference_for
+from .settings import BOOK, RELEASED_STEPS, SETTINGS, Setting
 
-#: Reference ranges of Sec 3.4: amplitude (rad), frequency (Hz).
-AMPLITUDE = (0.2, 0.8)
-FREQUENCY = (0.1, 0.5)
-#: Share of a joint's range a reference may use (keeps clear of the limit stops).
-RANGE_USE = 0.9
 #: A rollout is declared unstable once an error exceeds DIVERGED_* (rad, or m for prismatic
 #: joints), a speed exceeds DIVERGED_SPEED_* (rad/s, m/s), or a state is not finite. PyBullet clamps
 #: joint speeds at 100 rad/s, so a discrete-time blow-up shows as bounded chatter at that clamp.
 DIVERGED_RAD, DIVERGED_M = math.pi, 0.5
 DIVERGED_SPEED_RAD, DIVERGED_SPEED_M = 50.0, 5.0
-
-
-@dataclass(frozen=True)
-class Reference:
-    """q_ref,i(t) = A_i sin(2 pi f_i t + phi_i) + q0_i, all arrays of shape (n,)."""
-
-    amplitude: np.ndarray
-    frequency: np.ndarray
-    phase: np.ndarray
-    offset: np.ndarray
-
-    def at(self, t: float | np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """(q_ref, qd_ref) at time(s) t (s); shapes (n,) or (T, n)."""
-        t = np.asarray(t, float)[..., None]
-        w = 2 * np.pi * self.frequency
-        arg = w * t + self.phase
-        return self.amplitude * np.sin(arg) + self.offset, self.amplitude * w * np.cos(arg)
-
-
-def random_reference(robot: Robot, rng: np.random.Generator,
-                     amplitude: tuple[float, float] = AMPLITUDE,
-                     frequency: tuple[float, float] = FREQUENCY) -> Reference:
-    """Random sinusoids of Sec 3.4, scaled and offset so that they stay inside every joint's limits.
-
-    Amplitudes are drawn in rad; a joint whose usable half-range is smaller (e.g. Franka's 4 cm
-    fingers, in m) gets its amplitude scaled into the range: A_i <- A_i / 0.8 * half-range.
-    """
-    n = robot.n_dof
-    a = rng.uniform(*amplitude, size=n)
-    f = rng.uniform(*frequency, size=n)
-    phi = rng.uniform(0, 2 * np.pi, size=n)
-    lo, hi = np.array([j.span() for j in robot.joints]).T
-    half = RANGE_USE * (hi - lo) / 2
-    a = np.where(a > half, a / amplitude[1] * half, a)
-    offset = np.clip(robot.nominal, lo + (hi - lo) * (1 - RANGE_USE) / 2 + a, hi - (hi - lo) * (1 - RANGE_USE) / 2 - a)
-    return Reference(a, f, phi, offset)
-
-
-def released_reference(robot: Robot) -> Reference:
-    """The released code's reference: 0.3 sin(2 pi 0.5 t + 0.5 i) rad (m on a prismatic joint) on
-    movable joint i = 0..n-1, the same for every episode and *not* fitted to the joint limits
-    (it leaves Franka's joints 4 and 6 and its 0-0.04 m fingers)."""
-    n = robot.n_dof
-    return Reference(np.full(n, RELEASED_AMPLITUDE), np.full(n, RELEASED_FREQUENCY),
-                     RELEASED_PHASE_STEP * np.arange(n), np.zeros(n))
-
-
-def reference_for(setting: Setting, robot: Robot, rng: np.random.Generator | None = None) -> Reference:
-    """The reference of `setting`: drawn from `rng` by `random_reference` ("book"), or the fixed
-    `released_reference` ("released", `rng` unused)."""
-    if setting.reference == "released":
-        return released_reference(robot)
-    if rng is None:
-        raise LfpidError("the book setting draws its reference at random: give a random generator")
-    return random_reference(robot, rng)
 
 
 class Disturbance(Protocol):

@@ -2,18 +2,20 @@
 
 The labels sit next to the stability boundary (the best tracking gains are the largest stable
 ones), so a regression of them can land beyond it. `checked_prediction` runs a theta on references
-that span the task of Sec 3.4: the four corners of its distribution (amplitude 0.2 or 0.8 rad,
-frequency 0.1 or 0.5 Hz, on every joint at once) and `EXTRA_RUNS` random references, all from the
-check's own stream (`seeds.stability_check`, never a test seed).
+that span the task of Sec 3.4: four corner references, on which every joint visits each corner of
+the distribution (amplitude 0.2 or 0.8 rad, frequency 0.1 or 0.5 Hz) once, a quarter of the
+joints at each corner on each reference, and `EXTRA_RUNS` random references, all from the check's
+own stream (`seeds.stability_check`, never a test seed). A reference with every joint at the
+hardest corner at once is not among them: on Franka its effort limits fall short of the torque
+that motion takes, whatever the gains, and the run's error passes pi, which no back-off cures.
 
 - It must stay stable on each of them both as it is and with every gain scaled up by
   `GAIN_MARGIN`, so that it keeps a margin against a plant a little off its model.
 - It must hold the robot: on a still reference at the nominal pose, an error that ever exceeds
   `HOLD_RAD` (`HOLD_M` on a prismatic joint) fails too, as when the effort limits cannot carry
   the robot against gravity (the divergence test alone would pass an arm hanging from a joint).
-  Only the still reference is held to it: at a corner of the distribution (every joint at
-  0.8 rad and 0.5 Hz at once) a platform's own effort limits can fall short of the torque the
-  motion takes, whatever the gains, and that is no instability.
+  Only the still reference is held to it: tracking a fast reference with a large error is no
+  instability.
 
 While a run fails, the loop is slowed down by the bandwidth back-off of
 `controller.bandwidth_scaled`. When no back-off passes the check refuses, naming the run that
@@ -30,7 +32,8 @@ from . import bullet, seeds
 from .controller import Controller, Theta, inv_softplus
 from .errors import LfpidError
 from .robots import Robot
-from .simulation import AMPLITUDE, FREQUENCY, Failure, Plant, Reference, Trace, random_reference, rollout
+from .simulation import Failure, Plant, Trace, rollout
+from .references import AMPLITUDE, FREQUENCY, Reference, fitted_reference, random_reference
 
 #: Random references beyond the corners, control periods per run, bandwidth factor per back-off
 #: and the most back-offs tried.
@@ -44,12 +47,18 @@ CORNERS = tuple(itertools.product(AMPLITUDE, FREQUENCY))
 
 
 def check_references(robot: Robot, seed: int = seeds.STABILITY_SEED, extra: int = EXTRA_RUNS) -> list[tuple[str, Reference]]:
-    """The check's references, each with its label: the `CORNERS` (every joint at that amplitude and
-    frequency, phases drawn; an amplitude beyond a joint's range is scaled into it, as in
-    `random_reference`), then `extra` random references of Sec 3.4."""
+    """The check's references, each with its label: the four corner references, on which joint i
+    takes corner (k + o_i) mod 4 of `CORNERS` on reference k (o_i drawn, phases drawn; an amplitude
+    beyond a joint's range is scaled into it, as in `random_reference`), then `extra` random
+    references of Sec 3.4."""
     rng = seeds.stability_check(seed)
-    refs = [(f"A = {a:g} rad, f = {f:g} Hz", random_reference(robot, rng, amplitude=(a, a), frequency=(f, f)))
-            for a, f in CORNERS]
+    n = robot.n_dof
+    shift = rng.permutation(n) % len(CORNERS)          # a quarter of the joints at each corner
+    corners = np.array(CORNERS)
+    refs = []
+    for k in range(len(CORNERS)):
+        a, f = corners[(k + shift) % len(CORNERS)].T
+        refs.append((f"corner reference {k + 1}", fitted_reference(robot, a, f, rng.uniform(0, 2 * np.pi, size=n))))
     return refs + [(f"random reference {k + 1}", random_reference(robot, rng)) for k in range(extra)]
 
 

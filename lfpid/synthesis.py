@@ -27,7 +27,7 @@ from .artifacts import read_json, write_json
 from .bullet import pb
 from .errors import LfpidError
 from .robots import Robot, load_robot
-from .simulation import AMPLITUDE, FREQUENCY, RANGE_USE
+from .references import AMPLITUDE, FREQUENCY, RANGE_USE
 
 #: Perturbation ranges of Algorithm 1.
 RANGES = {"mass": (0.9, 1.1), "length": (0.95, 1.05), "inertia": (0.85, 1.15),
@@ -130,7 +130,7 @@ def mass_matrix_check(robot: Robot, rng: np.random.Generator, cid: int, body: in
 
 
 def fastest_reference_speed(robot: Robot) -> np.ndarray:
-    """(n,) the largest joint speed |qd_ref| any reference of `simulation.random_reference` can ask
+    """(n,) the largest joint speed |qd_ref| any reference of `references.random_reference` can ask
     for, rad/s or m/s: a joint's amplitude is at most min(A_max, its usable half-range) (larger
     draws are scaled into the range), at the highest frequency f_max, so the bound is
     min(A_max, RANGE_USE (upper - lower) / 2) 2 pi f_max."""

@@ -10,7 +10,8 @@ from collections.abc import Callable
 
 from .controller import Controller
 from .robots import Robot
-from .simulation import Reference, Trace, rollout
+from .simulation import Trace, rollout
+from .references import Reference
 
 #: The figures of a tracking row (Sec 3.4; degrees over the revolute joints, mm over the prismatic).
 ROW_FIGURES = {"MAE (deg)": "mae_deg", "RMSE (deg)": "rmse_deg", "Max (deg)": "max_deg", "Std (deg)": "std_deg",

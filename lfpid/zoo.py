@@ -116,7 +116,7 @@ def _revolute_range(rng: np.random.Generator) -> tuple[str, float | None, float 
 
 def _fastest(lower: float | None, upper: float | None) -> float:
     """The fastest reference speed of Sec 3.4 on a joint of this range (see `synthesis.fastest_reference_speed`)."""
-    from .simulation import AMPLITUDE, FREQUENCY, RANGE_USE
+    from .references import AMPLITUDE, FREQUENCY, RANGE_USE
     half = math.pi if lower is None else RANGE_USE * (upper - lower) / 2
     return min(AMPLITUDE[1], half) * 2 * math.pi * FREQUENCY[1]
 

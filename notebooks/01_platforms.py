@@ -33,7 +33,7 @@ from lfpid.bullet import DT
 from lfpid.chapter import Chapter
 from lfpid.controller import DERIVATIVE_CUTOFF_HZ, OMEGA_C, Controller, gain_units, manual_fuzzy_theta
 from lfpid.robots import FEATURE_NAMES, load_robot
-from lfpid.simulation import random_reference
+from lfpid.references import random_reference
 from lfpid.tracking import tracking_runs, tracking_table
 
 ch = Chapter("01_platforms", profile, seed, artifacts)

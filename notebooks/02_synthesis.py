@@ -26,7 +26,7 @@ artifacts = "artifacts"
 # %%
 import pandas as pd
 
-from lfpid import plots, simulation, synthesis
+from lfpid import plots, references, synthesis
 from lfpid.chapter import Chapter
 from lfpid.claims import paper, paper_claims
 from lfpid.consistency import frequency_spread
@@ -88,7 +88,7 @@ summary
 # joint), and `value`, their ratio (the check passes at 1 or more):
 
 # %%
-ch.glue_all({"a-max": simulation.AMPLITUDE[1], "f-max": simulation.FREQUENCY[1],
+ch.glue_all({"a-max": references.AMPLITUDE[1], "f-max": references.FREQUENCY[1],
              "velocity-failing": check_failures(variants, "velocity_limits")})
 pd.DataFrame(velocity_limit_summary(variants)).T
 

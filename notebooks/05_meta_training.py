@@ -44,7 +44,7 @@ from lfpid.measures import meta_claims
 from lfpid.meta import ABLATIONS, TrainConfig, ablations, leave_one_platform_out, nmae_by_robot, train
 from lfpid.params import load_params
 from lfpid.robots import load_robot
-from lfpid.simulation import random_reference
+from lfpid.references import random_reference
 from lfpid.stability import checked_prediction
 from lfpid.tracking import tracking_runs, tracking_table
 
@@ -182,10 +182,10 @@ lopo_table.style.format(precision=2)
 # this profile's budget. Meta-LF-PID is the per-joint model's zero-shot prediction, from the
 # random-split model (the platform's variants were in training) and from the leave-one-out model
 # (they were not), each as predicted and after the stability check that `lfpid tune` applies
-# (`checked_prediction`: runs on references of its own at the four corners of the reference
-# distribution and two random ones, each also with every gain x1.5; while one diverges, the loop's
-# bandwidth is scaled down by 0.7 at a time). MAE in degrees over revolute joints, mean over
-# references.
+# (`checked_prediction`: runs on references of its own on which every joint visits the four
+# corners of the reference distribution, and two random ones, each also with every gain x1.5, and
+# a hold of the nominal pose; while one fails, the loop's bandwidth is scaled down by 0.7 at a
+# time). MAE in degrees over revolute joints, mean over references.
 
 # %%
 test_rng = {r: seeds.platform_test(seed, k) for k, r in enumerate(robots)}

@@ -56,7 +56,8 @@ from lfpid.ppo import profile_config, train_ppo, train_runs
 from lfpid.released import (GAIN_BOUNDS, adaptation_jobs, adaptation_rows, decomposition, joint_rows, largest_step,
                             rl_comparison, tune_shared_gains)
 from lfpid.robots import load_robot
-from lfpid.simulation import released_reference, released_rollout
+from lfpid.simulation import released_rollout
+from lfpid.references import released_reference
 
 ch = Chapter("09_released", profile, seed, artifacts)
 ch.banner()

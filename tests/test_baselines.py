@@ -9,7 +9,8 @@ from lfpid.baselines import BISECTIONS, GAIN_RANGE, PROBE_STEPS, RULES, ultimate
 from lfpid.bullet import pb
 from lfpid.controller import gain_units
 from lfpid.robots import load_robot
-from lfpid.simulation import Plant, random_reference, rollout
+from lfpid.simulation import Plant, rollout
+from lfpid.references import random_reference
 
 
 def test_ziegler_nichols_is_finite_and_stable(robots):

@@ -267,7 +267,7 @@ def test_a_ceiling_point_uses_the_revolute_joints_of_the_stable_episodes(robots)
 
 def test_tracking_runs_every_controller_on_every_reference(robots):
     from lfpid.controller import Controller
-    from lfpid.simulation import random_reference
+    from lfpid.references import random_reference
     from lfpid.tracking import tracking_runs, tracking_table
     r = robots["kuka"]
     rng = np.random.default_rng(0)

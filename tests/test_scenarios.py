@@ -7,7 +7,8 @@ from lfpid.bullet import pb
 from lfpid.controller import Controller, manual_fuzzy_theta
 from lfpid.errors import LfpidError
 from lfpid.scenarios import FORCE_EVERY, SCENARIOS, Scenario
-from lfpid.simulation import Plant, random_reference, rollout
+from lfpid.simulation import Plant, rollout
+from lfpid.references import random_reference
 
 
 def masses(cid, body):

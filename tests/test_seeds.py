@@ -8,7 +8,7 @@ from lfpid import seeds
 from lfpid.config import load_profile
 from lfpid.errors import LfpidError
 from lfpid.ppo import PPOConfig
-from lfpid.simulation import random_reference
+from lfpid.references import random_reference
 
 PIPELINE_SEEDS = range(100)
 

@@ -3,7 +3,8 @@ import pytest
 
 from lfpid.controller import Controller, gain_units
 from lfpid.settings import Setting
-from lfpid.simulation import random_reference, rollout
+from lfpid.simulation import rollout
+from lfpid.references import random_reference
 
 
 @pytest.mark.parametrize("name", ["franka", "kuka", "laikago"])

@@ -4,22 +4,30 @@ import pytest
 
 from lfpid.controller import Controller, Theta, manual_fuzzy_theta, softplus
 from lfpid.errors import LfpidError
-from lfpid.simulation import AMPLITUDE, FREQUENCY, RANGE_USE, random_reference, rollout
+from lfpid.simulation import rollout
+from lfpid.references import AMPLITUDE, FREQUENCY, RANGE_USE, random_reference
 from lfpid.stability import (BACKOFF, CORNERS, GAIN_MARGIN, HOLD_RAD, check_references, checked_prediction,
-                             first_failure, not_held, with_gain_factor)
+                             first_failure, not_held, still_reference, with_gain_factor)
 
 STEPS = 400
 
 
 def test_the_check_spans_the_corners_of_the_reference_distribution(robots):
-    r = robots["kuka"]
+    r = robots["laikago"]
     refs = check_references(r, extra=2)
     assert len(refs) == len(CORNERS) + 2 == 6
-    assert {(a, f) for a, f in CORNERS} == {(a, f) for a in AMPLITUDE for f in FREQUENCY}
+    assert set(CORNERS) == {(a, f) for a in AMPLITUDE for f in FREQUENCY}
     half = RANGE_USE * np.diff([j.span() for j in r.joints], axis=1).ravel() / 2
-    for (label, ref), (a, f) in zip(refs, CORNERS):
-        assert np.all(ref.frequency == f) and f"A = {a:g} rad, f = {f:g} Hz" == label
-        np.testing.assert_allclose(ref.amplitude, np.minimum(a, half))     # scaled into a joint's range only
+    visits = np.zeros((r.n_dof, len(CORNERS)), int)
+    for label, ref in refs[:4]:
+        assert label.startswith("corner reference")
+        for i in range(r.n_dof):
+            a = next(a for a, f in CORNERS if f == ref.frequency[i] and np.isclose(ref.amplitude[i], min(a, half[i])))
+            visits[i, CORNERS.index((a, ref.frequency[i]))] += 1
+        counts = np.bincount([CORNERS.index(c) for c in zip(np.where(np.isclose(ref.amplitude, 0.8), 0.8, 0.2),
+                                                               ref.frequency)], minlength=4)
+        assert counts.max() - counts.min() <= 1                    # a quarter of the joints at each corner
+    assert np.all(visits == 1)                                     # every joint visits every corner once
     assert [label for label, _ in refs[4:]] == ["random reference 1", "random reference 2"]
     again = check_references(r, extra=2)
     assert all(np.array_equal(a.phase, b.phase) for (_, a), (_, b) in zip(refs, again))     # its own fixed stream
@@ -101,7 +109,7 @@ def test_a_robot_its_efforts_cannot_hold_is_refused(tmp_path):
     path = tmp_path / "weak.urdf"
     path.write_text(one_joint_urdf(com=0.3, axis="0 1 0", effort="0.05"))    # 5.9 N m of gravity, 0.05 N m of effort
     weak = load_robot(str(path))
-    trace = rollout(weak, Controller.lfpid(weak, manual_fuzzy_theta(1)), check_references(weak)[0][1], STEPS)
+    trace = rollout(weak, Controller.lfpid(weak, manual_fuzzy_theta(1)), still_reference(weak), STEPS)
     assert trace.stable                                 # the divergence test alone lets it hang
     why = not_held(weak, trace)
     assert why.criterion == "held error" and abs(why.value) > HOLD_RAD and why.limit == HOLD_RAD

@@ -6,7 +6,7 @@ import pytest
 from lfpid import bullet
 from lfpid.errors import LfpidError
 from lfpid.robots import load_robot
-from lfpid.simulation import random_reference
+from lfpid.references import random_reference
 from lfpid.synthesis import (CHECKS, Factors, check_failures, energy_drift_check, fastest_reference_speed,
                              read_variants, synthesize, velocity_limit_check, velocity_limit_summary, write_variant)
 

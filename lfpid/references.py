@@ -1,0 +1,82 @@
+"""The references a joint tracks: the random sinusoids of Sec 3.4 inside the joint limits, and the
+fixed one of the authors' released code.
+
+A `Reference` is q_ref,i(t) = A_i sin(2 pi f_i t + phi_i) + q0_i per joint; every stage (labelling,
+evaluation, PPO, the sweep, the stability check) draws its references here from its own stream
+(`lfpid.seeds`), and `reference_for` gives a setting's (`lfpid.settings`).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .errors import LfpidError
+from .robots import Robot
+from .settings import RELEASED_AMPLITUDE, RELEASED_FREQUENCY, RELEASED_PHASE_STEP, Setting
+
+#: Reference ranges of Sec 3.4: amplitude (rad), frequency (Hz).
+AMPLITUDE = (0.2, 0.8)
+FREQUENCY = (0.1, 0.5)
+#: Share of a joint's range a reference may use (keeps clear of the limit stops).
+RANGE_USE = 0.9
+
+@dataclass(frozen=True)
+class Reference:
+    """q_ref,i(t) = A_i sin(2 pi f_i t + phi_i) + q0_i, all arrays of shape (n,)."""
+
+    amplitude: np.ndarray
+    frequency: np.ndarray
+    phase: np.ndarray
+    offset: np.ndarray
+
+    def at(self, t: float | np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(q_ref, qd_ref) at time(s) t (s); shapes (n,) or (T, n)."""
+        t = np.asarray(t, float)[..., None]
+        w = 2 * np.pi * self.frequency
+        arg = w * t + self.phase
+        return self.amplitude * np.sin(arg) + self.offset, self.amplitude * w * np.cos(arg)
+
+
+def random_reference(robot: Robot, rng: np.random.Generator,
+                     amplitude: tuple[float, float] = AMPLITUDE,
+                     frequency: tuple[float, float] = FREQUENCY) -> Reference:
+    """Random sinusoids of Sec 3.4, scaled and offset so that they stay inside every joint's limits
+    (`fitted_reference`): amplitude, frequency and phase drawn per joint."""
+    n = robot.n_dof
+    a = rng.uniform(*amplitude, size=n)
+    f = rng.uniform(*frequency, size=n)
+    phi = rng.uniform(0, 2 * np.pi, size=n)
+    return fitted_reference(robot, a, f, phi, amplitude[1])
+
+
+def fitted_reference(robot: Robot, amplitude: np.ndarray, frequency: np.ndarray, phase: np.ndarray,
+                     amplitude_max: float = AMPLITUDE[1]) -> Reference:
+    """Sinusoids of the given amplitudes (rad, or m), frequencies (Hz) and phases (n,), fitted into
+    every joint's limits: a joint whose usable half-range is smaller than its amplitude (e.g.
+    Franka's 4 cm fingers, in m) gets A_i <- A_i / `amplitude_max` * half-range, and the offsets
+    keep the whole swing inside the range, as near the nominal pose as that allows."""
+    lo, hi = np.array([j.span() for j in robot.joints]).T
+    half = RANGE_USE * (hi - lo) / 2
+    a = np.where(amplitude > half, amplitude / amplitude_max * half, amplitude)
+    offset = np.clip(robot.nominal, lo + (hi - lo) * (1 - RANGE_USE) / 2 + a, hi - (hi - lo) * (1 - RANGE_USE) / 2 - a)
+    return Reference(a, np.asarray(frequency, float), np.asarray(phase, float), offset)
+
+
+def released_reference(robot: Robot) -> Reference:
+    """The released code's reference: 0.3 sin(2 pi 0.5 t + 0.5 i) rad (m on a prismatic joint) on
+    movable joint i = 0..n-1, the same for every episode and *not* fitted to the joint limits
+    (it leaves Franka's joints 4 and 6 and its 0-0.04 m fingers)."""
+    n = robot.n_dof
+    return Reference(np.full(n, RELEASED_AMPLITUDE), np.full(n, RELEASED_FREQUENCY),
+                     RELEASED_PHASE_STEP * np.arange(n), np.zeros(n))
+
+
+def reference_for(setting: Setting, robot: Robot, rng: np.random.Generator | None = None) -> Reference:
+    """The reference of `setting`: drawn from `rng` by `random_reference` ("book"), or the fixed
+    `released_reference` ("released", `rng` unused)."""
+    if setting.reference == "released":
+        return released_reference(robot)
+    if rng is None:
+        raise LfpidError("the book setting draws its reference at random: give a random generator")
+    return random_reference(robot, rng)
