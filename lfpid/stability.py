@@ -46,6 +46,10 @@ HOLD_RAD, HOLD_M = 1.0, 0.1
 CORNERS = tuple(itertools.product(AMPLITUDE, FREQUENCY))
 
 
+class Refused(LfpidError):
+    """No back-off of a prediction passes the check: `lfpid` hands out no controller for the robot."""
+
+
 def check_references(robot: Robot, seed: int = seeds.STABILITY_SEED, extra: int = EXTRA_RUNS) -> list[tuple[str, Reference]]:
     """The check's references, each with its label: the four corner references, on which joint i
     takes corner (k + o_i) mod 4 of `CORNERS` on reference k (o_i drawn, phases drawn; an amplitude
@@ -127,9 +131,9 @@ def checked_prediction(robot: Robot, theta: Theta, seed: int = seeds.STABILITY_S
 
     Raises
     ------
-    LfpidError
-        If a run still diverges after `MAX_BACKOFFS` back-offs: one line naming the run, the
-        joint, the criterion and the step.
+    Refused
+        If a run still fails after `MAX_BACKOFFS` back-offs: one line naming the run, the joint,
+        the criterion and the step.
     """
     if margin < 1:
         raise LfpidError(f"the gain margin must be at least 1, not {margin}")
@@ -143,5 +147,14 @@ def checked_prediction(robot: Robot, theta: Theta, seed: int = seeds.STABILITY_S
             if failed is None:
                 return trial, c
     run, why = failed
-    raise LfpidError(f"no stable controller for {robot.name}: after {MAX_BACKOFFS} back-offs (bandwidth x{c:.3g}) "
+    raise Refused(f"no stable controller for {robot.name}: after {MAX_BACKOFFS} back-offs (bandwidth x{c:.3g}) "
                      f"the run on {run} fails: {why.text()}")
+
+
+def checked_or_refused(robot: Robot, theta: Theta, **check) -> tuple[Theta | None, float | None, str | None]:
+    """`checked_prediction` for a table that counts refusals: (theta, c, None), or (None, None,
+    the refusal's line) when no back-off passes."""
+    try:
+        return (*checked_prediction(robot, theta, **check), None)
+    except Refused as refusal:
+        return None, None, str(refusal)

@@ -6,6 +6,7 @@ and the table says how many runs stayed stable.
 """
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 
 from .controller import Controller
@@ -18,23 +19,30 @@ ROW_FIGURES = {"MAE (deg)": "mae_deg", "RMSE (deg)": "rmse_deg", "Max (deg)": "m
                "MAE fingers (mm)": "mae_mm"}
 
 
-def tracking_runs(robot: Robot, controllers: dict[str, Controller | Callable[[], Controller]],
+def tracking_runs(robot: Robot, controllers: dict[str, Controller | Callable[[], Controller] | None],
                   references: list[Reference], steps: int) -> tuple[list[dict], dict[str, Trace]]:
     """Every controller (or factory of one) on every reference for `steps` control periods.
+
+    A controller given as None is one the stability check refused (`lfpid.stability.Refused`):
+    each of its runs is a failure, unstable with no figures and marked refused, never left out.
 
     Returns
     -------
     rows, first
-        One row per (controller, reference): robot, controller, reference, stable and the
-        `ROW_FIGURES`; and each controller's trace on the first reference.
+        One row per (controller, reference): robot, controller, reference, stable, refused and the
+        `ROW_FIGURES`; and each run controller's trace on the first reference.
     """
     rows, first = [], {}
     for name, make in controllers.items():
         ctl = make() if callable(make) else make
         for k, ref in enumerate(references):
+            if ctl is None:
+                rows.append({"robot": robot.name, "controller": name, "reference": k, "stable": False, "refused": True,
+                             **dict.fromkeys(ROW_FIGURES, math.nan)})
+                continue
             tr = rollout(robot, ctl, ref, steps)
             m = tr.metrics()
-            rows.append({"robot": robot.name, "controller": name, "reference": k, "stable": m.stable,
+            rows.append({"robot": robot.name, "controller": name, "reference": k, "stable": m.stable, "refused": False,
                          **{col: getattr(m, attr) for col, attr in ROW_FIGURES.items()}})
             if k == 0:
                 first[name] = tr
@@ -43,11 +51,15 @@ def tracking_runs(robot: Robot, controllers: dict[str, Controller | Callable[[],
 
 def tracking_table(rows: list[dict]):
     """Mean figures per (robot, controller) over the stable runs, with a "stable runs" column
-    ("k/K"). A pandas DataFrame in the order the rows came."""
+    ("k/K", "0/K refused" for a controller the check refused). A pandas DataFrame in the order the
+    rows came."""
     import pandas as pd
     df = pd.DataFrame(rows)
+    if "refused" not in df:
+        df["refused"] = False
     g = df.groupby(["robot", "controller"], sort=False)
-    table = g.mean(numeric_only=True).drop(columns=["reference", "stable"])
+    table = g.mean(numeric_only=True).drop(columns=["reference", "stable", "refused"])
     table = table.dropna(axis=1, how="all")
-    table.insert(0, "stable runs", g["stable"].sum().astype(int).astype(str) + "/" + g.size().astype(str))
+    refused = g["refused"].all().map({True: " refused", False: ""})
+    table.insert(0, "stable runs", g["stable"].sum().astype(int).astype(str) + "/" + g.size().astype(str) + refused)
     return table

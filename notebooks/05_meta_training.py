@@ -45,7 +45,7 @@ from lfpid.meta import ABLATIONS, TrainConfig, ablations, leave_one_platform_out
 from lfpid.params import load_params
 from lfpid.robots import load_robot
 from lfpid.references import random_reference
-from lfpid.stability import checked_prediction
+from lfpid.stability import checked_or_refused
 from lfpid.tracking import tracking_runs, tracking_table
 
 ch = Chapter("05_meta_training", profile, seed, artifacts)
@@ -201,14 +201,20 @@ def controllers(r):
         "manual fuzzy-PID": Controller.lfpid(robot, manual_fuzzy_theta(robot.n_dof)),
         "DE on the platform": Controller.lfpid(robot, load_params(lab / r / base_labels[r]["params"], robot)),
         "Meta-LF-PID (random split)": Controller.lfpid(robot, models["joint"].predict(robot)),
-        "Meta-LF-PID (random split, checked)": Controller.lfpid(robot, checked[(r, "random split")][0]),
+        "Meta-LF-PID (random split, checked)": checked_controller(robot, (r, "random split")),
         "Meta-LF-PID (platform left out)": Controller.lfpid(robot, lopo[r].predict(robot)),
-        "Meta-LF-PID (platform left out, checked)": Controller.lfpid(robot, checked[(r, "platform left out")][0]),
+        "Meta-LF-PID (platform left out, checked)": checked_controller(robot, (r, "platform left out")),
     }
 
 
+def checked_controller(robot, key):
+    """The checked prediction's controller, or None where the check refused it (every run a failure)."""
+    theta = checked[key][0]
+    return None if theta is None else Controller.lfpid(robot, theta)
+
+
 t0 = time.perf_counter()
-checked = {(r, split): checked_prediction(bases[r], m.predict(bases[r]))
+checked = {(r, split): checked_or_refused(bases[r], m.predict(bases[r]))
            for r in robots for split, m in (("random split", models["joint"]), ("platform left out", lopo[r]))}
 check_seconds = (time.perf_counter() - t0) / len(checked)       # wall seconds per checked prediction
 
@@ -228,10 +234,12 @@ table.style.format(precision=3, na_rep="-")
 # says how many of them stayed bounded, and the error figures are means over those alone, so a
 # row's errors must be read together with its count of stable runs.
 #
-# The bandwidth factor each prediction needed to pass the check (1: used as predicted):
+# The bandwidth factor each prediction needed to pass the check (1: used as predicted), or the
+# check's refusal where no back-off passed (its runs above count as failures, "refused"):
 
 # %%
-pd.DataFrame({split: {r: checked[(r, split)][1] for r in robots} for split in ("random split", "platform left out")})
+pd.DataFrame({split: {r: checked[(r, split)][2] or checked[(r, split)][1] for r in robots}
+              for split in ("random split", "platform left out")}).style.set_properties(**{"text-align": "left"})
 
 # %% [markdown]
 # ## Ablations
@@ -326,9 +334,11 @@ meta_rows = baselines[baselines.controller.str.startswith("Meta")]
 raw = meta_rows[~meta_rows.controller.str.contains("checked")]
 safe = meta_rows[meta_rows.controller.str.contains("checked")]
 h = models["joint"].history
-ch.glue_all({"meta-diverged": int((~raw.stable).sum()), "meta-runs": len(raw), "checked-runs": len(safe),
+ch.glue_all({"meta-diverged": int((~raw.stable).sum()), "meta-runs": len(raw), "checked-runs": int((~safe.refused).sum()),
              "meta-diverged-robots": ", ".join(sorted(set(raw.robot[~raw.stable]))) or "none",
-             "checked-diverged": int((~safe.stable).sum()), "backoffs": sum(c < 1 for _, c in checked.values()),
+             "checked-diverged": int((~safe.stable & ~safe.refused).sum()),
+             "backoffs": sum(c is not None and c < 1 for _, c, _ in checked.values()),
+             "refused": sum(why is not None for *_, why in checked.values()),
              "predictions": len(checked), "best-epoch": h["best_epoch"] + 1, "epochs-run": h["epochs"],
              "train-loss-ratio": h["train_loss"][-1] / h["train_loss"][0], "check-seconds": check_seconds,
              "val-loss-rise": h["val_loss"][-1] / min(h["val_loss"])})
@@ -372,8 +382,9 @@ _ = ch.summary({
 # the gains towards the largest that stay stable, which track best, so the labels lie near the
 # stability boundary and a regression of them can land on either side of it; a light, heavily
 # damped joint such as KUKA's wrist leaves little margin. The stability check backed off
-# {glue:text}`backoffs:d` of the {glue:text}`predictions:d` predictions, and
-# {glue:text}`checked-diverged:d` of the {glue:text}`checked-runs:d` checked runs diverged. The
+# {glue:text}`backoffs:d` of the {glue:text}`predictions:d` predictions and refused
+# {glue:text}`refused:d`, whose runs count as failures; {glue:text}`checked-diverged:d` of the
+# {glue:text}`checked-runs:d` checked runs diverged. The
 # check is an addition to the paper's method. It took {glue:text}`check-seconds:.1f` s of wall time
 # per prediction here, simulation included.
 #

@@ -144,3 +144,21 @@ def test_a_checked_controller_stays_stable_on_fresh_references_or_is_refused(rob
         for _ in range(8):
             trace = rollout(r, Controller.lfpid(r, safe), random_reference(r, rng), steps)
             assert trace.stable, (r.name, trace.failure)
+
+
+def test_a_refusal_is_counted_never_dropped(robots, monkeypatch):
+    import lfpid.stability as stability
+    from lfpid.references import random_reference as draw
+    from lfpid.tracking import tracking_runs, tracking_table
+    r = robots["kuka"]
+    monkeypatch.setattr(stability, "MAX_BACKOFFS", 0)
+    theta, c, why = stability.checked_or_refused(r, Theta.default(r.n_dof, gains=(60.0, 0.05, 2.0)), steps=STEPS)
+    assert theta is None and c is None and why.startswith("no stable controller for kuka")
+    assert stability.checked_or_refused(r, manual_fuzzy_theta(r.n_dof), steps=STEPS)[1:] == (1.0, None)
+    with pytest.raises(LfpidError, match="parameters are for a 3-DOF robot"):   # other errors are no refusals
+        stability.checked_or_refused(r, manual_fuzzy_theta(3), steps=STEPS)
+    refs = [draw(r, np.random.default_rng(k)) for k in range(2)]
+    rows, first = tracking_runs(r, {"PID": Controller.pid(r), "refused": None}, refs, 60)
+    table = tracking_table(rows)
+    assert table.loc[("kuka", "refused"), "stable runs"] == "0/2 refused" and "refused" not in first
+    assert table.loc[("kuka", "PID"), "stable runs"] == "2/2" and np.isnan(table.loc[("kuka", "refused"), "MAE (deg)"])
