@@ -194,7 +194,7 @@ def cmd_zoo(args) -> dict:
     entries = generate(args.count, args.seed, args.out)
     return {"out": args.out, "robots": len(entries), "kinds": dict(Counter(e["kind"] for e in entries)),
             "dof": [min(e["n_dof"] for e in entries), max(e["n_dof"] for e in entries)],
-            "passed_all_checks": len(entries)}
+            "passed_all_checks": sum(all(c["passed"] for c in e["checks"].values()) for e in entries)}
 
 
 def cmd_label(args) -> dict:

@@ -63,6 +63,14 @@ def fitted_reference(robot: Robot, amplitude: np.ndarray, frequency: np.ndarray,
     return Reference(a, np.asarray(frequency, float), np.asarray(phase, float), offset)
 
 
+def fastest_speed(lower, upper):
+    """The largest joint speed |qd_ref| (rad/s or m/s; arrays or floats) any `random_reference` can
+    ask of a joint with span [lower, upper]: its amplitude is at most min(A_max, its usable
+    half-range) (larger draws are scaled into the range), at the highest frequency f_max, so the
+    bound is min(A_max, RANGE_USE (upper - lower) / 2) 2 pi f_max."""
+    return np.minimum(AMPLITUDE[1], RANGE_USE * (np.asarray(upper) - np.asarray(lower)) / 2) * 2 * np.pi * FREQUENCY[1]
+
+
 def released_reference(robot: Robot) -> Reference:
     """The released code's reference: 0.3 sin(2 pi 0.5 t + 0.5 i) rad (m on a prismatic joint) on
     movable joint i = 0..n-1, the same for every episode and *not* fitted to the joint limits

@@ -294,14 +294,16 @@ def adaptation_rows(jobs: dict[str, dict], policies: dict, seed: int) -> dict[st
     released metric), adapted MAE, improvement (%), stable (both runs), per_joint ([start, adapted]
     per joint, deg or a finger's m x 180/pi).
     """
-    from .adapt_env import action_dim
-    from .evaluation import evaluate, improvement
+    from .adapt_env import AdaptEnv, action_dim
+    from .evaluation import improvement, run_episode
     rows = {}
     for sub, job in jobs.items():
-        kw = {"subset": sub, "setting": job["setting"], "kbar": job["kbar"]}
-        before = evaluate(job["robot"], job["theta"], [seed], job["config"].episode_steps, **kw)[0].metrics
-        after = evaluate(job["robot"], job["theta"], [seed], job["config"].episode_steps, policy=policies[sub],
-                         **kw)[0].metrics
+        env = AdaptEnv(job["robot"], params=job["theta"], subset=sub, episode_steps=job["config"].episode_steps,
+                       setting=job["setting"], kbar=job["kbar"])
+        try:                                          # one body for both episodes
+            before, after = (run_episode(env, seed, policy).metrics for policy in (None, policies[sub]))
+        finally:
+            env.close()
         rows[sub] = {"subset": sub, "dim": action_dim(job["robot"].n_dof, sub), "start MAE (deg)": before.mae_deg,
                      "adapted MAE (deg)": after.mae_deg, "improvement (%)": improvement(before.mae_deg, after.mae_deg),
                      "stable": bool(before.stable and after.stable),

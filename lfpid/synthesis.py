@@ -27,7 +27,7 @@ from .artifacts import read_json, write_json
 from .bullet import pb
 from .errors import LfpidError
 from .robots import Robot, load_robot
-from .references import AMPLITUDE, FREQUENCY, RANGE_USE
+from .references import fastest_speed
 
 #: Perturbation ranges of Algorithm 1.
 RANGES = {"mass": (0.9, 1.1), "length": (0.95, 1.05), "inertia": (0.85, 1.15),
@@ -131,11 +131,9 @@ def mass_matrix_check(robot: Robot, rng: np.random.Generator, cid: int, body: in
 
 def fastest_reference_speed(robot: Robot) -> np.ndarray:
     """(n,) the largest joint speed |qd_ref| any reference of `references.random_reference` can ask
-    for, rad/s or m/s: a joint's amplitude is at most min(A_max, its usable half-range) (larger
-    draws are scaled into the range), at the highest frequency f_max, so the bound is
-    min(A_max, RANGE_USE (upper - lower) / 2) 2 pi f_max."""
+    of each joint, rad/s or m/s (`references.fastest_speed` over the joints' spans)."""
     lo, hi = np.array([j.span() for j in robot.joints]).T
-    return np.minimum(AMPLITUDE[1], RANGE_USE * (hi - lo) / 2) * 2 * np.pi * FREQUENCY[1]
+    return fastest_speed(lo, hi)
 
 
 def urdf_limits(urdf: str, names: list[str]) -> list[dict]:

@@ -115,10 +115,13 @@ def _revolute_range(rng: np.random.Generator) -> tuple[str, float | None, float 
 
 
 def _fastest(lower: float | None, upper: float | None) -> float:
-    """The fastest reference speed of Sec 3.4 on a joint of this range (see `synthesis.fastest_reference_speed`)."""
-    from .references import AMPLITUDE, FREQUENCY, RANGE_USE
-    half = math.pi if lower is None else RANGE_USE * (upper - lower) / 2
-    return min(AMPLITUDE[1], half) * 2 * math.pi * FREQUENCY[1]
+    """The fastest reference of Sec 3.4 on a joint of this range (None: continuous, the span a
+    `Robot` gives an unlimited joint)."""
+    from .references import fastest_speed
+    from .robots import UNLIMITED_HALF_RANGE
+    if lower is None:
+        lower, upper = -UNLIMITED_HALF_RANGE, UNLIMITED_HALF_RANGE
+    return float(fastest_speed(lower, upper))
 
 
 def _box(rng_density: float, width: float, length: float) -> float:
