@@ -11,5 +11,6 @@ chapters:
   - file: book/executed/08_ablations
   - file: book/executed/09_released
   - file: book/executed/10_claims
+  - file: book/executed/11_beyond
   - file: book/deviations
   - file: book/scale

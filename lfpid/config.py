@@ -125,6 +125,17 @@ class Released:
 
 
 @dataclass(frozen=True)
+class Beyond:
+    """Chapter 11_beyond: the test-zoo robots, fresh references per robot, their length (control
+    periods), and local workers; DE uses the labelling budget."""
+
+    robots: int
+    references: int
+    steps: int
+    workers: int
+
+
+@dataclass(frozen=True)
 class Profile:
     """A whole profile: its name and the sizes of every stage."""
 
@@ -137,6 +148,7 @@ class Profile:
     ppo_adaptation: PPOAdaptation
     robustness: Robustness
     released: Released
+    beyond: Beyond
 
     def stage(self, name: str):
         """The sizes of stage `name` ("05_meta_training" or "meta_training"), None if it has none."""

@@ -17,6 +17,8 @@ never overlap.
 | `zn_check`            | (seed, 104729)                        | Z-N's check references              |
 | `released_search`     | (seed, 60013, crc32(robot))           | DE of the released shared gains     |
 | `zoo`                 | (seed, 70001, k)                      | zoo robot k (`lfpid.zoo`)           |
+| `transfer_reference`  | (seed, 80021, crc32(robot))           | chapter 11's fresh references       |
+| `test_zoo_seed`       | 1000 + seed                           | the zoo seed of chapter 11's robots |
 | `stability_check`     | 4242                                  | `checked_prediction`'s references   |
 | `meta_split`          | split seed (42)                       | the meta train/validation split     |
 | `platform_test`       | (seed, 7919, k)                       | chapter 05's test references        |
@@ -48,6 +50,9 @@ ZN_NAMESPACE, PLATFORM_TEST_NAMESPACE = 104_729, 7919
 RELEASED_NAMESPACE = 60_013
 #: Namespace of the procedural robot zoo.
 ZOO_NAMESPACE = 70_001
+#: Namespace of the transfer study's references, and the first zoo seed of its test zoos (no
+#: training draws a zoo: a training zoo must take seeds below TEST_ZOO0).
+TRANSFER_NAMESPACE, TEST_ZOO0 = 80_021, 1000
 #: The reserved integer range of the validation and test episode seeds.
 RESERVED = (TEST_SEED0, SWEEP_NAMESPACE)
 
@@ -102,6 +107,17 @@ def zoo(seed: int, k: int) -> np.random.Generator:
     """Robot k of the zoo of `seed` (`lfpid.zoo.draw`): one stream per robot, so that a zoo's
     first robots do not depend on its size."""
     return np.random.default_rng([seed, ZOO_NAMESPACE, k])
+
+
+def test_zoo_seed(seed: int) -> int:
+    """The zoo seed of the test zoo of pipeline seed `seed` (chapter 11_beyond)."""
+    return TEST_ZOO0 + seed
+
+
+def transfer_reference(seed: int, robot: str) -> np.random.Generator:
+    """The fresh references of `robot` in the transfer study (`lfpid.transfer`): apart from the
+    stability check's, the labelling's and every test stream."""
+    return np.random.default_rng([seed, TRANSFER_NAMESPACE, _crc(robot)])
 
 
 def stability_check(seed: int = STABILITY_SEED) -> np.random.Generator:

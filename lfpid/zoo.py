@@ -11,8 +11,10 @@ count). Its bodies are physically valid by construction:
 - joint friction and damping are 0 or a share of the static gravity load the joint carries, as
   real URDFs pair large values with heavy joints; on the large robots they reach several N m,
   far beyond the 0.05-0.2 the variants are trained on;
-- effort limits are realistic (1.5-4 times the static gravity load a joint carries), 0, or
-  absent; revolute joints are limited or continuous; prismatic joints always have a stroke;
+- effort limits are realistic (1.5-4 times the task load a joint carries: the static gravity
+  load plus the torque that accelerates the outstretched chain beyond it at the fastest
+  reference's peak acceleration, as an actuator is sized for its task), 0, or absent;
+- revolute joints are limited or continuous; prismatic joints always have a stroke;
 - velocity limits, where given, exceed the fastest reference of Sec 3.4 on that joint.
 
 `generate` writes the URDFs and `zoo.json` and runs the synthesis stage's validity checks on every
@@ -44,7 +46,8 @@ LEGS, LEG_JOINTS, TRUNK_LENGTH = (2, 4), (2, 3), (0.15, 1.2)
 #: carries (N m; per rad/s for damping): zero with probability ZERO_SHARE, else log-uniform. Real
 #: URDFs pair large values with heavy joints; the absolute values reach several N m on the large robots.
 FRICTION_SHARE, DAMPING_SHARE, ZERO_SHARE = (0.005, 0.1), (0.001, 0.05), 0.25
-#: Effort limit: its multiple of the static gravity load; the shares written as 0 and left out.
+#: Effort limit: its multiple of the task load (static gravity load + peak inertial load); the
+#: shares written as 0 and left out.
 EFFORT_MARGIN, ZERO_EFFORT, NO_EFFORT = (1.5, 4.0), 0.15, 0.15
 #: Share of revolute joints without limits (continuous) and of joints without a velocity limit.
 CONTINUOUS, NO_VELOCITY = 0.25, 0.3
@@ -94,7 +97,7 @@ def _share(rng: np.random.Generator, share: tuple[float, float], load: float) ->
 
 
 def _effort(rng: np.random.Generator, load: float) -> float | None:
-    """A realistic limit for a static `load` (N m or N), or 0, or None (left out)."""
+    """A realistic limit for a task `load` (N m or N), or 0, or None (left out)."""
     u = rng.random()
     if u < ZERO_EFFORT:
         return 0.0
@@ -124,13 +127,31 @@ def _fastest(lower: float | None, upper: float | None) -> float:
     return float(fastest_speed(lower, upper))
 
 
+def _peak_acceleration(lower: float | None, upper: float | None) -> float:
+    """The largest acceleration (rad/s^2 or m/s^2) a reference of Sec 3.4 asks of a joint of this range."""
+    from .references import FREQUENCY
+    return _fastest(lower, upper) * 2 * math.pi * FREQUENCY[1]
+
+
+def _chain_inertia(masses, lengths, widths, levers, prismatic: bool) -> float:
+    """The outstretched chain beyond a joint: its mass (kg) for a prismatic joint, else its
+    inertia about the joint (kg m^2), each box at its centre's lever plus its own moment."""
+    m = np.asarray(masses, float)
+    if prismatic:
+        return float(m.sum())
+    own = m * (np.asarray(lengths) ** 2 + np.asarray(widths) ** 2) / 12
+    return float(np.dot(m, np.asarray(levers) ** 2) + own.sum())
+
+
 def _box(rng_density: float, width: float, length: float) -> float:
     return max(MIN_MASS, rng_density * width * width * length)
 
 
 def _joint(rng: np.random.Generator, name: str, kind: str, parent: str, child: str, origin, axis, lo, hi,
-           load: float) -> JointSpec:
-    return JointSpec(name, kind, parent, child, origin, axis, lo, hi, _effort(rng, load), _velocity(rng, _fastest(lo, hi)),
+           load: float, inertia: float) -> JointSpec:
+    """A joint carrying static gravity `load` (N m or N) and the chain `inertia` beyond it."""
+    task = load + inertia * _peak_acceleration(lo, hi)
+    return JointSpec(name, kind, parent, child, origin, axis, lo, hi, _effort(rng, task), _velocity(rng, _fastest(lo, hi)),
                      _share(rng, DAMPING_SHARE, load), _share(rng, FRICTION_SHARE, load))
 
 
@@ -158,7 +179,9 @@ def _arm(rng: np.random.Generator) -> tuple[list[LinkSpec], list[JointSpec]]:
             axis = (0.0, 0.0, 1.0) if k == 0 else [(0.0, 1.0, 0.0), (0.0, 0.0, 1.0), (1.0, 0.0, 0.0)][int(rng.integers(3))]
             load = GRAVITY * float(np.dot(masses[k:], levers))
         origin = (0.0, 0.0, width0 if k == 0 else lengths[k - 1])
-        joints.append(_joint(rng, f"joint{k + 1}", kind, links[k].name, links[k + 1].name, origin, axis, lo, hi, load))
+        inertia = _chain_inertia(masses[k:], lengths[k:], widths[k:], levers, prismatic)
+        joints.append(_joint(rng, f"joint{k + 1}", kind, links[k].name, links[k + 1].name, origin, axis, lo, hi,
+                             load, inertia))
     return links, joints
 
 
@@ -175,15 +198,17 @@ def _legged(rng: np.random.Generator) -> tuple[list[LinkSpec], list[JointSpec]]:
         attach = (round(size[0] / 2 * math.cos(angle), 4), round(size[1] / 2 * math.sin(angle), 4), 0.0)
         axes = [(1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (0.0, 1.0, 0.0)][-per_leg:]
         seg = [width * 1.5 if a == (1.0, 0.0, 0.0) else leg_length / 2 * rng.uniform(0.8, 1.2) for a in axes]
-        seg_mass = [_box(density, width * (1 - 0.3 * k / per_leg), s) for k, s in enumerate(seg)]
+        seg_width = [width * (1 - 0.3 * k / per_leg) for k in range(per_leg)]
+        seg_mass = [_box(density, w, s) for w, s in zip(seg_width, seg)]
         parent, origin = "trunk", attach
         for k, (axis, s, m) in enumerate(zip(axes, seg, seg_mass)):
             child = f"leg{leg + 1}_link{k + 1}"
-            links.append(LinkSpec(child, m, (width, width, s), (0.0, 0.0, -s / 2)))
+            links.append(LinkSpec(child, m, (seg_width[k], seg_width[k], s), (0.0, 0.0, -s / 2)))
             kind, lo, hi = _revolute_range(rng)
             levers = np.cumsum([0.0, *seg[k:]])[:-1] + np.array(seg[k:]) / 2
             joints.append(_joint(rng, f"leg{leg + 1}_joint{k + 1}", kind, parent, child, origin, axis, lo, hi,
-                                 GRAVITY * float(np.dot(seg_mass[k:], levers))))
+                                 GRAVITY * float(np.dot(seg_mass[k:], levers)),
+                                 _chain_inertia(seg_mass[k:], seg[k:], seg_width[k:], levers, False)))
             parent, origin = child, (0.0, 0.0, -s)
     return links, joints
 

@@ -191,3 +191,22 @@ def test_rl_settings():
     assert [t.get_text() for t in fig.axes[0].get_xticklabels()][2] == "released\ngains"
     colours = [p.get_facecolor() for p in fig.axes[0].patches]
     assert colours[2] == colours[3] != colours[1] != colours[0]           # one colour per setting
+
+
+def test_ratio_ecdf():
+    ratios = {"Meta-LF-PID": np.array([0.8, 1.5, 3.0, np.inf]), "default PID": np.array([5.0, 9.0, np.nan, 12.0])}
+    fig = _check(plots.ratio_ecdf(ratios, 2.0), axes=1)
+    lines = fig.axes[0].lines
+    assert len(lines) == 3 and lines[2].get_xdata()[0] == 2.0                 # two curves and the goal
+    meta_y = lines[0].get_ydata()
+    assert np.nanmax(meta_y) == 0.75                                         # a failed robot keeps it below 1
+    assert np.nanmax(lines[1].get_ydata()) == 1.0                            # nan (DE failed) is left out
+
+
+def test_ratio_by_feature():
+    import pandas as pd
+    df = pd.DataFrame({"DOF": [3, 6, 9], "friction max": [0.0, 0.1, 2.0], "A /DE": [1.2, np.inf, 0.9],
+                       "B /DE": [4.0, 5.0, 6.0]})
+    fig = _check(plots.ratio_by_feature(df, ["A", "B"]), axes=2)
+    crosses = [c for c in fig.axes[0].collections if len(c.get_offsets())]
+    assert sorted(len(c.get_offsets()) for c in crosses) == [1, 2, 3]         # A: 2 finite + 1 failed; B: 3

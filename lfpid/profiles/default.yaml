@@ -46,3 +46,8 @@ released:
   polish_evals: 40
   objective_steps: 720
   steps: 2000
+beyond:
+  robots: 30            # test-zoo robots (chapter 11), on top of the three platforms
+  references: 8
+  steps: 2400
+  workers: 2

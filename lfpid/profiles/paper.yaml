@@ -46,3 +46,8 @@ released:
   polish_evals: 100     # the released polish, run to convergence within 100 evaluations
   objective_steps: 720  # the released code's labelling objective
   steps: 2000           # Table A.4 episode
+beyond:
+  robots: 100
+  references: 8
+  steps: 2400
+  workers: 2

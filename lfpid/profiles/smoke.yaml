@@ -46,3 +46,8 @@ released:
   polish_evals: 6       # L-BFGS-B objective evaluations at most
   objective_steps: 720  # the released labelling objective's episode
   steps: 2000           # the released evaluation episode
+beyond:
+  robots: 3             # test-zoo robots (chapter 11)
+  references: 2         # fresh references per robot and controller
+  steps: 480
+  workers: 2

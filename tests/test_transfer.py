@@ -1,0 +1,99 @@
+"""The transfer study: a failed controller is counted, never averaged away; the goals' rules at
+their edges; the baselines sound on the platforms; a study that resumes."""
+import math
+
+import numpy as np
+import pytest
+
+from lfpid import transfer
+from lfpid.config import Budget
+from lfpid.controller import Theta, manual_fuzzy_theta
+
+
+def entry(mae, runs=2, refused=None, diverged=0):
+    maes = [mae] * runs if mae is not None else [None] * runs
+    if diverged:
+        maes[:diverged] = [None] * diverged
+    ok = all(m is not None for m in maes)
+    return {"backoff": None if refused else 1.0, "refused": refused, "check_seconds": 1.0, "runs": runs,
+            "diverged": diverged, "failures": ["joint 0 (j): |speed| 60 over 50 at step 3 (0.013 s)"] * diverged,
+            "mae_deg": maes, "mae_deg_mean": float(np.mean(maes)) if ok else None}
+
+
+def row(name, meta, pid=1.0, de=0.1, **kw):
+    controllers = {"Meta-LF-PID": meta, "default PID": entry(pid), "manual fuzzy-PID": entry(pid),
+                   "Z-N": entry(pid), "DE": entry(de)}
+    return {"robot": name, "n_dof": 3, "mass_kg": 1.0, "friction_max": 0.1, "damping_max": 0.0, **kw,
+            "controllers": controllers}
+
+
+def test_a_failed_controller_counts_as_failed_and_its_ratio_is_infinite():
+    rows = [row("a", entry(0.1)), row("b", entry(0.2, diverged=1)),
+            row("c", entry(None, refused="no stable controller for c: after 8 back-offs ...: joint 1 ..."))]
+    rates = transfer.stability_rates(rows)["Meta-LF-PID"]
+    assert (rates["stable robots"], rates["refused"], rates["diverged runs"], rates["runs"]) == (1, 1, 1, 6)
+    assert rates["stable run share"] == pytest.approx(3 / 6)       # 2 + 1 + 0: the refused robot's runs all failed
+    assert [transfer.ratio_to_optimum(r, "Meta-LF-PID") for r in rows] == [1.0, math.inf, math.inf]
+    misses = transfer.zero_shot_failures(rows)
+    assert [m["robot"] for m in misses] == ["b", "c"]
+    assert misses[0]["why"].startswith("1 of 2 runs diverged; first: joint 0") and misses[1]["why"].startswith("after 8")
+
+
+def test_a_robot_where_de_failed_is_left_out_of_the_ratio_and_counted():
+    rows = [row("a", entry(0.1)), row("b", entry(0.1), de=None)]
+    rows[1]["controllers"]["DE"] = entry(None, diverged=2)
+    g = transfer.goals(rows)
+    assert math.isnan(transfer.ratio_to_optimum(rows[1], "Meta-LF-PID"))
+    assert (g["judged against DE"], g["DE failed"], g["within ratio share"]) == (1, 1, 1.0)
+
+
+def test_the_ratio_goal_holds_at_its_share_and_fails_just_below():
+    def zoo(outside):
+        return [row(f"r{k}", entry(0.1 * (2.01 if k < outside else 2.0))) for k in range(10)]
+    assert transfer.goals(zoo(1))["goal ratio met"]                       # 9 of 10 within 2x: 90 %
+    assert not transfer.goals(zoo(2))["goal ratio met"]                   # 8 of 10
+    assert transfer.goals(zoo(0))["within ratio share"] == 1.0            # exactly 2x is within
+
+
+def test_zero_shot_must_match_the_default_pid_on_every_robot():
+    assert transfer.goals([row("a", entry(0.5), pid=0.5)])["goal default PID met"]
+    assert not transfer.goals([row("a", entry(0.51), pid=0.5)])["goal default PID met"]
+    beaten = row("b", entry(0.9), pid=None)
+    beaten["controllers"]["default PID"] = entry(None, diverged=1)       # a failed baseline counts as beaten
+    assert transfer.goals([beaten])["as good as default PID"] == 1
+    assert not transfer.goals([row("c", entry(None, diverged=1))])["goal default PID met"]
+    assert not transfer.goals([row("c", entry(0.1, diverged=1))])["goal divergences met"]
+
+
+def test_the_frame_keeps_failures_visible():
+    df = transfer.frame([row("a", entry(None, diverged=2)), row("b", entry(0.2))], {"b": "arm"})
+    assert df.kind.tolist() == ["platform", "arm"]
+    assert math.isnan(df["Meta-LF-PID"][0]) and math.isinf(df["Meta-LF-PID /DE"][0])
+    assert df["Meta-LF-PID /DE"][1] == pytest.approx(2.0)
+
+
+def test_the_baselines_pass_the_check_unchanged_on_the_platforms(robots):
+    """On the three platforms the commissioning changes nothing: the book's baselines are the hand-set ones."""
+    for name in ("franka", "kuka", "laikago"):
+        r = robots[name]
+        for theta in (Theta.default(r.n_dof), manual_fuzzy_theta(r.n_dof)):
+            c = transfer.commissioned(r, theta)
+            assert c["refused"] is None and c["backoff"] == 1.0, (name, c["refused"])
+
+
+def test_the_study_runs_every_controller_and_resumes(tmp_path, monkeypatch):
+    from lfpid.zoo import generate
+    entries = generate(1, 5, tmp_path / "zoo")
+    urdfs = [str(tmp_path / "zoo" / entries[0]["file"])]
+    budget = Budget(population=5, generations=1, polish_evals=2, steps=120)
+    predict = lambda robot: manual_fuzzy_theta(robot.n_dof)    # noqa: E731
+    rows = transfer.study(urdfs, predict, tmp_path, budget, 0, references=2, steps=240, progress=False)
+    assert len(rows) == 1 and set(rows[0]["controllers"]) == set(transfer.CONTROLLERS)
+    assert all(len(e["mae_deg"]) == 2 for e in rows[0]["controllers"].values())
+    assert (tmp_path / "rows" / f"{rows[0]['robot']}.json").is_file()
+    def redone(**task):
+        raise RuntimeError("redone")
+    monkeypatch.setattr(transfer, "robot_row", redone)
+    assert transfer.study(urdfs, predict, tmp_path, budget, 0, references=2, steps=240, progress=False) == rows
+    with pytest.raises(RuntimeError, match="redone"):       # another size is another key: the row is redone
+        transfer.study(urdfs, predict, tmp_path, budget, 0, references=3, steps=240, progress=False)
