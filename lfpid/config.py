@@ -127,11 +127,14 @@ class Released:
 @dataclass(frozen=True)
 class Beyond:
     """Chapter 11_beyond: the test-zoo robots, fresh references per robot, their length (control
-    periods), and local workers; DE uses the labelling budget."""
+    periods), the widened training set (wide variants per platform, training-zoo robots), and
+    local workers; DE and the new labels use the labelling budget."""
 
     robots: int
     references: int
     steps: int
+    wide_variants: int
+    train_robots: int
     workers: int
 
 

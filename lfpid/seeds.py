@@ -9,6 +9,7 @@ never overlap.
 | stream                | entropy                               | draws                               |
 | --------------------- | ------------------------------------- | ----------------------------------- |
 | `variant`             | (seed, m)                             | the factors of variant m            |
+| `wide_variant`        | (seed, 90001, m)                      | the factors of wide variant m       |
 | `validity`            | seed                                  | poses of the validity checks        |
 | `effort_fallback`     | 0                                     | poses of the effort-limit fallback  |
 | `label_reference`     | (seed, crc32(id))                     | a variant's labelling reference     |
@@ -18,7 +19,8 @@ never overlap.
 | `released_search`     | (seed, 60013, crc32(robot))           | DE of the released shared gains     |
 | `zoo`                 | (seed, 70001, k)                      | zoo robot k (`lfpid.zoo`)           |
 | `transfer_reference`  | (seed, 80021, crc32(robot))           | chapter 11's fresh references       |
-| `test_zoo_seed`       | 1000 + seed                           | the zoo seed of chapter 11's robots |
+| `test_zoo_seed`       | 1000 + seed                           | chapter 11's test zoo               |
+| `train_zoo_seed`      | 2000 + seed                           | chapter 11's training zoo           |
 | `stability_check`     | 4242                                  | `checked_prediction`'s references   |
 | `meta_split`          | split seed (42)                       | the meta train/validation split     |
 | `platform_test`       | (seed, 7919, k)                       | chapter 05's test references        |
@@ -50,9 +52,10 @@ ZN_NAMESPACE, PLATFORM_TEST_NAMESPACE = 104_729, 7919
 RELEASED_NAMESPACE = 60_013
 #: Namespace of the procedural robot zoo.
 ZOO_NAMESPACE = 70_001
-#: Namespace of the transfer study's references, and the first zoo seed of its test zoos (no
-#: training draws a zoo: a training zoo must take seeds below TEST_ZOO0).
-TRANSFER_NAMESPACE, TEST_ZOO0 = 80_021, 1000
+#: Namespace of the transfer study's references, the first zoo seeds of its test and training
+#: zoos (apart for every pipeline seed below 1000), and the namespace of the wide variants.
+TRANSFER_NAMESPACE, TEST_ZOO0, TRAIN_ZOO0, ZOO_SEEDS = 80_021, 1000, 2000, 1000
+WIDE_NAMESPACE = 90_001
 #: The reserved integer range of the validation and test episode seeds.
 RESERVED = (TEST_SEED0, SWEEP_NAMESPACE)
 
@@ -109,9 +112,25 @@ def zoo(seed: int, k: int) -> np.random.Generator:
     return np.random.default_rng([seed, ZOO_NAMESPACE, k])
 
 
+def _zoo_seed(first: int, seed: int) -> int:
+    if not 0 <= seed < ZOO_SEEDS:
+        raise LfpidError(f"pipeline seed {seed} is outside 0..{ZOO_SEEDS - 1}: its zoos would meet another seed's")
+    return first + seed
+
+
 def test_zoo_seed(seed: int) -> int:
-    """The zoo seed of the test zoo of pipeline seed `seed` (chapter 11_beyond)."""
-    return TEST_ZOO0 + seed
+    """The zoo seed of the test zoo of pipeline seed `seed` (chapter 11_beyond): no training draws it."""
+    return _zoo_seed(TEST_ZOO0, seed)
+
+
+def train_zoo_seed(seed: int) -> int:
+    """The zoo seed of the training zoo of pipeline seed `seed` (chapter 11_beyond), apart from every test zoo."""
+    return _zoo_seed(TRAIN_ZOO0, seed)
+
+
+def wide_variant(seed: int, m: int) -> np.random.Generator:
+    """The factors of wide variant m of a base robot (`synthesis.WIDE_RANGES`), apart from `variant`'s."""
+    return np.random.default_rng([seed, WIDE_NAMESPACE, m])
 
 
 def transfer_reference(seed: int, robot: str) -> np.random.Generator:

@@ -32,6 +32,9 @@ from .references import fastest_speed
 #: Perturbation ranges of Algorithm 1.
 RANGES = {"mass": (0.9, 1.1), "length": (0.95, 1.05), "inertia": (0.85, 1.15),
           "friction": (0.05, 0.15), "damping": (0.05, 0.2)}
+#: The same with joint friction and damping from none to what real URDFs carry (N m, N m s/rad):
+#: the wide variants of chapter 11, which measures what training on them changes.
+WIDE_RANGES = {**RANGES, "friction": (0.0, 2.0), "damping": (0.0, 2.0)}
 #: Check settings of App B.1-B.2.
 PD_CONFIGS, PD_EPS = 100, 1e-6
 DRIFT_STEPS, DRIFT_LIMIT = 1000, 0.01
@@ -53,8 +56,8 @@ class Factors:
     damping: float | None = None    #: N m s/rad; None keeps the URDF's values
 
     @classmethod
-    def draw(cls, rng: np.random.Generator) -> Factors:
-        return cls(**{k: float(rng.uniform(*RANGES[k])) for k in ("mass", "length", "inertia", "friction", "damping")})
+    def draw(cls, rng: np.random.Generator, ranges: dict = RANGES) -> Factors:
+        return cls(**{k: float(rng.uniform(*ranges[k])) for k in ("mass", "length", "inertia", "friction", "damping")})
 
 
 def _scale_xyz(el: ET.Element | None, f: float) -> None:
@@ -275,10 +278,12 @@ def check_failures(variants: dict[str, list[dict]], check: str) -> str:
     return ", ".join(f"{name} ({bad} of {n})" for name, (bad, n) in counts.items() if bad) or "none"
 
 
-def synthesize(spec: str, count: int, seed: int, out: str | os.PathLike, include_base: bool = True) -> list[dict]:
+def synthesize(spec: str, count: int, seed: int, out: str | os.PathLike, include_base: bool = True,
+               wide: bool = False) -> list[dict]:
     """Write `count` variants of robot `spec` (plus the base robot itself) into `out`, with
     `out/variants.json`. Variant m draws from `seeds.variant(seed, m)`: the same seed gives the
-    same variants whatever `count` is.
+    same variants whatever `count` is. With `wide`, friction and damping come from `WIDE_RANGES`,
+    variant m is "<name>-w<m>" and draws from `seeds.wide_variant(seed, m)`.
 
     Parameters
     ----------
@@ -305,8 +310,9 @@ def synthesize(spec: str, count: int, seed: int, out: str | os.PathLike, include
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     entries = []
+    tag, stream, ranges = ("w", seeds.wide_variant, WIDE_RANGES) if wide else ("v", seeds.variant, RANGES)
     todo = ([("base", Factors())] if include_base else []) + [
-        (f"v{m:03d}", Factors.draw(seeds.variant(seed, m))) for m in range(count)]
+        (f"{tag}{m:03d}", Factors.draw(stream(seed, m), ranges)) for m in range(count)]
     for tag, factors in todo:
         vid = f"{base.name}-{tag}"
         urdf = out / f"{vid}.urdf"

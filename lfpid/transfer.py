@@ -1,9 +1,11 @@
 """Zero-shot transfer beyond the three platforms: every controller of the book on robots no
 training saw, on the same fresh references.
 
-For each robot (a test-zoo robot of `lfpid.zoo`, or a platform) five controllers run:
+For each robot (a test-zoo robot of `lfpid.zoo`, or a platform) these controllers run:
 
-- **Meta-LF-PID**: the meta-network's zero-shot prediction, checked (`stability.checked_prediction`);
+- **Meta-LF-PID**: the meta-network's zero-shot prediction, checked (`stability.checked_prediction`),
+  and, under other names, the predictions of other meta-networks (chapter 11's "Meta-LF-PID
+  (widened)", trained with `widened_training_set` too);
 - **default PID**, **manual fuzzy-PID**, **Z-N** (`baselines.ziegler_nichols`): the baselines,
   commissioned as a careful engineer would bring them up on a new robot, by the same check and
   bandwidth back-off (on the three platforms they pass it unchanged);
@@ -14,6 +16,11 @@ Each runs on `references` fresh references of Sec 3.4 from the robot's own strea
 check refuses counts as failed on every reference; a run that diverges counts as failed. A
 controller's MAE on a robot is the mean over its references, and exists only when every run
 stayed stable: a failure is never averaged away.
+
+`widened_training_set` is the training that covers real robots: platform variants whose joint
+friction and damping range from none to what real URDFs carry (`synthesis.WIDE_RANGES`) and
+training-zoo robots (`seeds.train_zoo_seed`, apart from every test zoo), labelled by the
+labelling optimiser.
 """
 from __future__ import annotations
 
@@ -31,9 +38,11 @@ from .controller import Controller, Theta, manual_fuzzy_theta
 from .references import random_reference
 from .robots import load_robot
 
-CONTROLLERS = ("Meta-LF-PID", "default PID", "manual fuzzy-PID", "Z-N", "DE")
+#: The baselines, and every row's controllers after the predictions.
+BASELINES = ("default PID", "manual fuzzy-PID", "Z-N")
 #: The tuned controllers: what `lfpid tune` writes, and the per-robot optimum it is measured against.
 TUNED, OPTIMUM = "Meta-LF-PID", "DE"
+CONTROLLERS = (TUNED, *BASELINES, OPTIMUM)
 #: The issue's goal for zero-shot: within this factor of DE's MAE on at least GOAL_SHARE of the test zoo.
 GOAL_RATIO, GOAL_SHARE = 2.0, 0.9
 
@@ -46,22 +55,23 @@ def commissioned(robot, theta: Theta) -> dict:
     return {"theta": checked, "backoff": c, "refused": why}
 
 
-def controller_thetas(robot, meta_theta: Theta, budget: Budget, seed: int) -> tuple[dict[str, Theta], dict]:
-    """The five controllers' parameters before the check, and what tuning them cost
-    ({"zn_rule", "de_rmse_deg", "de_evals"})."""
+def controller_thetas(robot, predictions: dict[str, Theta], budget: Budget, seed: int) -> tuple[dict[str, Theta], dict]:
+    """Every controller's parameters before the check: `predictions`, the baselines and DE, and
+    what tuning them cost ({"zn_rule", "de_rmse_deg", "de_evals"})."""
     from .baselines import ziegler_nichols
     from .labelling import label_variant
     zn = ziegler_nichols(robot, seed=seed)
     de = label_variant(robot.name, robot.urdf, budget, seed)
-    thetas = {"Meta-LF-PID": meta_theta, "default PID": Theta.default(robot.n_dof),
+    thetas = {**predictions, "default PID": Theta.default(robot.n_dof),
               "manual fuzzy-PID": manual_fuzzy_theta(robot.n_dof), "Z-N": Theta.of_pid(robot, zn.gains),
               "DE": Theta.unpack(np.array(de["theta"]), robot.n_dof)}
     return thetas, {"zn_rule": zn.rule, "de_rmse_deg": de["rmse_deg"], "de_evals": de["evals"]}
 
 
-def robot_row(urdf: str, meta_theta: list[float], budget: Budget, seed: int, references: int, steps: int) -> dict:
-    """Every controller of `CONTROLLERS` on one robot, on the same `references` fresh references of
-    `steps` control periods.
+def robot_row(urdf: str, predictions: dict[str, list[float]], budget: Budget, seed: int, references: int,
+              steps: int) -> dict:
+    """Every controller on one robot (the `predictions`, flat thetas by name, then `BASELINES` and
+    DE), on the same `references` fresh references of `steps` control periods.
 
     Returns
     -------
@@ -76,7 +86,8 @@ def robot_row(urdf: str, meta_theta: list[float], budget: Budget, seed: int, ref
     from .simulation import rollout
     t0 = time.perf_counter()
     robot = load_robot(urdf)
-    thetas, tuning = controller_thetas(robot, Theta.unpack(np.array(meta_theta), robot.n_dof), budget, seed)
+    given = {name: Theta.unpack(np.array(theta), robot.n_dof) for name, theta in predictions.items()}
+    thetas, tuning = controller_thetas(robot, given, budget, seed)
     rng = seeds.transfer_reference(seed, robot.name)
     refs = [random_reference(robot, rng) for _ in range(references)]
     out = {}
@@ -107,26 +118,28 @@ def robot_row(urdf: str, meta_theta: list[float], budget: Budget, seed: int, ref
             "controllers": out, "seconds": time.perf_counter() - t0}
 
 
-def row_key(urdf: str, meta_theta: list[float], budget: Budget, seed: int, references: int, steps: int) -> str:
-    """Content key of a robot's row: its URDF, the prediction, the sizes, the seed and the code."""
+def row_key(urdf: str, predictions: dict[str, list[float]], budget: Budget, seed: int, references: int,
+            steps: int) -> str:
+    """Content key of a robot's row: its URDF, the predictions, the sizes, the seed and the code."""
     from dataclasses import asdict
-    return content_key(Path(urdf).read_bytes(), meta_theta, (asdict(budget), seed, references, steps),
+    return content_key(Path(urdf).read_bytes(), predictions, (asdict(budget), seed, references, steps),
                        code_key("transfer"))
 
 
-def study(urdfs: list[str], predict, out: str | os.PathLike, budget: Budget, seed: int, references: int, steps: int,
-          workers: int = 1, scheduler: str | None = None, progress: bool = True) -> list[dict]:
+def study(urdfs: list[str], predictors: dict, out: str | os.PathLike, budget: Budget, seed: int, references: int,
+          steps: int, workers: int = 1, scheduler: str | None = None, progress: bool = True) -> list[dict]:
     """`robot_row` for every URDF of `urdfs`, in parallel, each row written to out/rows/<robot>.json
     as it finishes (atomically); a row that exists with the same key (`row_key`) is not redone,
-    so an interrupted study resumes. `predict` maps a `Robot` to the meta-network's Theta.
-    Returns the rows in the order of `urdfs`."""
+    so an interrupted study resumes. `predictors` maps a controller's name to a function from a
+    `Robot` to its predicted Theta. Returns the rows in the order of `urdfs`."""
     from .parallel import run_parallel
     out = Path(out)
     tasks, rows, names = [], {}, []
     for urdf in urdfs:
         robot = load_robot(urdf)
         names.append(robot.name)
-        task = {"urdf": robot.urdf, "meta_theta": predict(robot).pack().tolist(), "budget": budget, "seed": seed,
+        predictions = {name: predict(robot).pack().tolist() for name, predict in predictors.items()}
+        task = {"urdf": robot.urdf, "predictions": predictions, "budget": budget, "seed": seed,
                 "references": references, "steps": steps}
         key = row_key(**task)
         path = out / "rows" / f"{robot.name}.json"
@@ -148,11 +161,16 @@ def failed(entry: dict) -> bool:
     return entry["mae_deg_mean"] is None
 
 
+def controller_names(rows: list[dict]) -> list[str]:
+    """The controllers of the rows, in their order (the predictions, `BASELINES`, DE)."""
+    return list(rows[0]["controllers"]) if rows else list(CONTROLLERS)
+
+
 def stability_rates(rows: list[dict]) -> dict[str, dict]:
     """Per controller: robots it was stable on (every run), refusals, diverged runs, and the share
     of runs that stayed stable (a refused controller's runs all count as failed)."""
     rates = {}
-    for name in CONTROLLERS:
+    for name in controller_names(rows):
         entries = [r["controllers"][name] for r in rows]
         runs = sum(e["runs"] for e in entries)
         stable_runs = sum(sum(m is not None for m in e["mae_deg"]) for e in entries)
@@ -173,22 +191,22 @@ def ratio_to_optimum(row: dict, name: str) -> float:
     return mine["mae_deg_mean"] / best["mae_deg_mean"]
 
 
-def goals(rows: list[dict]) -> dict:
-    """The issue's three measures on `rows`: robots on which a checked Meta-LF-PID run diverged,
+def goals(rows: list[dict], tuned: str = TUNED) -> dict:
+    """The issue's three measures on `rows` for the prediction `tuned`: robots on which a checked run diverged,
     robots where it is at least as good as the default PID (a failed default PID counts as beaten,
     a failed Meta-LF-PID as not), and the share of robots within `GOAL_RATIO` of DE (a failed
     Meta-LF-PID counts as outside, a robot where DE failed is left out and counted)."""
-    tuned = [r["controllers"][TUNED] for r in rows]
+    mine = [r["controllers"][tuned] for r in rows]
     pid = [r["controllers"]["default PID"] for r in rows]
-    as_good = [not failed(t) and (failed(p) or t["mae_deg_mean"] <= p["mae_deg_mean"]) for t, p in zip(tuned, pid)]
-    ratios = np.array([ratio_to_optimum(r, TUNED) for r in rows])
+    as_good = [not failed(t) and (failed(p) or t["mae_deg_mean"] <= p["mae_deg_mean"]) for t, p in zip(mine, pid)]
+    ratios = np.array([ratio_to_optimum(r, tuned) for r in rows])
     judged = ratios[np.isfinite(ratios) | np.isinf(ratios)]
     within = float(np.mean(judged <= GOAL_RATIO)) if judged.size else math.nan
-    return {"robots": len(rows), "diverged robots": sum(t["diverged"] > 0 for t in tuned),
-            "refused robots": sum(t["refused"] is not None for t in tuned),
+    return {"robots": len(rows), "diverged robots": sum(t["diverged"] > 0 for t in mine),
+            "refused robots": sum(t["refused"] is not None for t in mine),
             "as good as default PID": int(sum(as_good)), "within ratio share": within,
             "judged against DE": int(judged.size), "DE failed": int(np.isnan(ratios).sum()),
-            "goal divergences met": all(t["diverged"] == 0 for t in tuned),
+            "goal divergences met": all(t["diverged"] == 0 for t in mine),
             "goal default PID met": all(as_good), "goal ratio met": bool(within >= GOAL_SHARE)}
 
 
@@ -201,10 +219,11 @@ def frame(rows: list[dict], kinds: dict[str, str] | None = None):
     for r in rows:
         line = {"robot": r["robot"], "kind": (kinds or {}).get(r["robot"], "platform"), "DOF": r["n_dof"],
                 "mass (kg)": r["mass_kg"], "friction max": r["friction_max"], "damping max": r["damping_max"]}
-        for name in CONTROLLERS:
+        names = list(r["controllers"])
+        for name in names:
             m = r["controllers"][name]["mae_deg_mean"]
             line[name] = math.nan if m is None else m
-        for name in CONTROLLERS[:-1]:
+        for name in names[:-1]:
             line[f"{name} /DE"] = ratio_to_optimum(r, name)
         lines.append(line)
     return pd.DataFrame(lines)
@@ -215,9 +234,9 @@ def goal_rows(g: dict, zoo: dict) -> list[dict]:
     robot (`g`), the ratio to DE from `goals` over the test zoo alone (`zoo`)."""
     n = g["robots"]
     return [
-        {"goal": "no checked Meta-LF-PID run diverges", "measured": f"{g['diverged robots']} of {n} robots with a "
+        {"goal": "no checked run diverges", "measured": f"{g['diverged robots']} of {n} robots with a "
          f"diverged run ({g['refused robots']} refused)", "met": g["goal divergences met"]},
-        {"goal": "Meta-LF-PID at least as good as the default PID on every robot",
+        {"goal": "at least as good as the default PID on every robot",
          "measured": f"{g['as good as default PID']} of {n} robots", "met": g["goal default PID met"]},
         {"goal": f"within {GOAL_RATIO:g}x of DE on at least {GOAL_SHARE:.0%} of the test zoo",
          "measured": f"{zoo['within ratio share']:.0%} of {zoo['judged against DE']} test-zoo robots "
@@ -225,14 +244,14 @@ def goal_rows(g: dict, zoo: dict) -> list[dict]:
     ]
 
 
-def zero_shot_failures(rows: list[dict], features: dict[str, dict] | None = None) -> list[dict]:
+def zero_shot_failures(rows: list[dict], features: dict[str, dict] | None = None, tuned: str = TUNED) -> list[dict]:
     """The robots where zero-shot Meta-LF-PID misses a goal, each with why: refused (the check's
     line), diverged (the first failure), worse than the default PID, or beyond `GOAL_RATIO` of DE;
     with the robot's features from `features` (by robot name) where given."""
     out = []
     for r in rows:
-        t, p = r["controllers"][TUNED], r["controllers"]["default PID"]
-        ratio = ratio_to_optimum(r, TUNED)
+        t, p = r["controllers"][tuned], r["controllers"]["default PID"]
+        ratio = ratio_to_optimum(r, tuned)
         if t["refused"]:
             why = t["refused"].split(": ", 1)[-1]
         elif t["diverged"]:
@@ -246,3 +265,43 @@ def zero_shot_failures(rows: list[dict], features: dict[str, dict] | None = None
         out.append({"robot": r["robot"], "n_dof": r["n_dof"], "backoff": t["backoff"], "ratio to DE": ratio,
                     "why": why, **(features or {}).get(r["robot"], {})})
     return out
+
+
+def widened_training_set(out: str | os.PathLike, platforms: list[str], wide_variants: int, train_robots: int,
+                         budget: Budget, seed: int, workers: int = 1, scheduler: str | None = None) -> list[Path]:
+    """Write and label the widened training set under `out`: `wide_variants` wide variants of each
+    of `platforms` (out/wide/<platform>, `synthesis.synthesize(wide=True)`) and `train_robots`
+    robots of the training zoo (out/train_zoo, `seeds.train_zoo_seed`). Labels resume like the
+    book's (`labelling.label_dataset`). Returns the folders, each a labelled variant folder."""
+    from .labelling import label_dataset
+    from .synthesis import synthesize
+    from .zoo import generate
+    out = Path(out)
+    folders = []
+    for name in platforms:
+        folder = out / "wide" / name
+        synthesize(name, wide_variants, seed, folder, include_base=False, wide=True)
+        folders.append(folder)
+    if train_robots:
+        generate(train_robots, seeds.train_zoo_seed(seed), out / "train_zoo")
+        folders.append(out / "train_zoo")
+    for folder in folders:
+        label_dataset(folder, budget, seed, workers, scheduler, progress=False)
+    return folders
+
+
+def controllable(folders: list[Path], threshold_deg: float) -> set[str]:
+    """The ids of `folders`' variants that pass the paper's validity checks (`synthesis.PAPER_CHECKS`:
+    Franka's slow shoulder fails the book's velocity check on every variant) and whose stable label's
+    error is below the controllability threshold (the filter of chapter 04, without its minimum per robot)."""
+    from .labelling import read_labels
+    from .synthesis import PAPER_CHECKS, read_variants
+    keep = set()
+    for folder in folders:
+        labels = read_labels(folder)
+        for v in read_variants(folder):
+            checks_ok = all(v["checks"][c]["passed"] for c in PAPER_CHECKS)
+            label = labels[v["id"]]
+            if checks_ok and label["stable"] and label["rmse_deg"] < threshold_deg:
+                keep.add(v["id"])
+    return keep

@@ -248,7 +248,8 @@ def draw(seed: int, k: int) -> tuple[str, list[LinkSpec], list[JointSpec]]:
 
 
 def generate(count: int, seed: int, out: str | os.PathLike) -> list[dict]:
-    """Write `count` zoo robots of `seed` as out/<name>.urdf and out/zoo.json, each checked.
+    """Write `count` zoo robots of `seed` as out/<name>.urdf, out/zoo.json and out/variants.json
+    (the zoo as a folder of variants of base "zoo", for labelling), each robot checked.
 
     Returns one entry per robot: name, kind, file (relative to out), n_dof, prismatic, continuous,
     efforts ("urdf" / "zero" / "absent" counts), damping and friction (max over joints), features
@@ -287,6 +288,9 @@ def generate(count: int, seed: int, out: str | os.PathLike) -> list[dict]:
                         "damping": max(j.damping for j in joints), "friction": max(j.friction for j in joints),
                         "joints": [asdict(j) for j in joints], "features": robot.features, "checks": checks})
     write_json(out / "zoo.json", {"seed": seed, "count": count, "robots": entries})
+    # a zoo folder is also a variant folder: `lfpid label` labels it, `load_dataset` reads it
+    write_json(out / "variants.json", [{"id": e["name"], "base": "zoo", "urdf": e["file"], "n_dof": e["n_dof"],
+                                        "checks": e["checks"]} for e in entries])
     return entries
 
 

@@ -101,6 +101,9 @@ STREAMS = {
     "platform_test": (seeds.platform_test, (0, 0), (0, 1)),
     "evaluation": (seeds.evaluation, (0,), (1,)),
     "released_search": (seeds.released_search, (0, "franka"), (0, "laikago")),
+    "wide_variant": (seeds.wide_variant, (0, 0), (0, 1)),
+    "transfer_reference": (seeds.transfer_reference, (0, "zoo1000_000_arm3"), (0, "panda")),
+    "zoo": (seeds.zoo, (0, 0), (0, 1)),
 }
 
 
@@ -141,3 +144,15 @@ def test_zn_is_never_checked_on_the_references_chapter_01_evaluates_it_on(robots
     evaluated = random_reference(r, seeds.evaluation(0))
     assert not np.array_equal(checked.amplitude, evaluated.amplitude)
     assert not np.array_equal(checked.phase, evaluated.phase)
+
+
+def test_a_wide_variant_never_shares_the_stream_of_a_paper_variant():
+    assert not np.array_equal(_draws(seeds.wide_variant(0, 3)), _draws(seeds.variant(0, 3)))
+
+
+def test_test_and_training_zoos_are_apart_for_every_pipeline_seed():
+    tests = {seeds.test_zoo_seed(s) for s in range(seeds.ZOO_SEEDS)}
+    trains = {seeds.train_zoo_seed(s) for s in range(seeds.ZOO_SEEDS)}
+    assert len(tests) == len(trains) == seeds.ZOO_SEEDS and not tests & trains
+    with pytest.raises(LfpidError, match=r"pipeline seed 1000 is outside 0\.\.999"):
+        seeds.test_zoo_seed(seeds.ZOO_SEEDS)

@@ -7,7 +7,7 @@ from lfpid import bullet
 from lfpid.errors import LfpidError
 from lfpid.robots import load_robot
 from lfpid.references import random_reference
-from lfpid.synthesis import (CHECKS, Factors, check_failures, energy_drift_check, fastest_reference_speed,
+from lfpid.synthesis import (CHECKS, RANGES, Factors, check_failures, energy_drift_check, fastest_reference_speed,
                              read_variants, synthesize, velocity_limit_check, velocity_limit_summary, write_variant)
 
 ONE_JOINT = """<?xml version="1.0"?>
@@ -178,3 +178,15 @@ def test_velocity_limit_summary_and_failures_name_the_worst_variant():
     assert summary["b"]["passed"] == 1 and summary["b"]["value"] is None
     assert check_failures(variants, "velocity_limits") == "a (1 of 3)"
     assert check_failures({"b": variants["b"]}, "velocity_limits") == "none"
+
+
+def test_wide_variants_draw_friction_and_damping_from_the_wide_ranges_on_streams_of_their_own(tmp_path):
+    from lfpid.synthesis import WIDE_RANGES
+    wide = synthesize("kuka", 6, 11, tmp_path / "w", include_base=False, wide=True)
+    paper = synthesize("kuka", 6, 11, tmp_path / "p", include_base=False)
+    assert [e["id"] for e in wide[:2]] == ["kuka-w000", "kuka-w001"]
+    for key in ("friction", "damping"):
+        values = np.array([e["factors"][key] for e in wide])
+        lo, hi = WIDE_RANGES[key]
+        assert np.all((values >= lo) & (values <= hi)) and values.max() > RANGES[key][1]   # beyond the paper's
+    assert all(w["factors"]["mass"] != p["factors"]["mass"] for w, p in zip(wide, paper))

@@ -87,13 +87,32 @@ def test_the_study_runs_every_controller_and_resumes(tmp_path, monkeypatch):
     urdfs = [str(tmp_path / "zoo" / entries[0]["file"])]
     budget = Budget(population=5, generations=1, polish_evals=2, steps=120)
     predict = lambda robot: manual_fuzzy_theta(robot.n_dof)    # noqa: E731
-    rows = transfer.study(urdfs, predict, tmp_path, budget, 0, references=2, steps=240, progress=False)
+    predictors = {"Meta-LF-PID": predict}
+    rows = transfer.study(urdfs, predictors, tmp_path, budget, 0, references=2, steps=240, progress=False)
     assert len(rows) == 1 and set(rows[0]["controllers"]) == set(transfer.CONTROLLERS)
     assert all(len(e["mae_deg"]) == 2 for e in rows[0]["controllers"].values())
     assert (tmp_path / "rows" / f"{rows[0]['robot']}.json").is_file()
     def redone(**task):
         raise RuntimeError("redone")
     monkeypatch.setattr(transfer, "robot_row", redone)
-    assert transfer.study(urdfs, predict, tmp_path, budget, 0, references=2, steps=240, progress=False) == rows
+    assert transfer.study(urdfs, predictors, tmp_path, budget, 0, references=2, steps=240, progress=False) == rows
     with pytest.raises(RuntimeError, match="redone"):       # another size is another key: the row is redone
-        transfer.study(urdfs, predict, tmp_path, budget, 0, references=3, steps=240, progress=False)
+        transfer.study(urdfs, predictors, tmp_path, budget, 0, references=3, steps=240, progress=False)
+
+
+def test_the_widened_set_keeps_only_controllable_variants_that_pass_the_paper_checks(tmp_path):
+    from lfpid.artifacts import write_json
+    folder = tmp_path / "set"
+    ok = {"passed": True, "value": None}
+    variants = [{"id": vid, "urdf": "kuka", "checks": {"mass_matrix_pd": ok, "energy_drift": ok,
+                                                       "velocity_limits": {"passed": False, "value": 3.0}}}
+                for vid in ("a", "b", "c", "d")]
+    variants[3]["checks"]["energy_drift"] = {"passed": False, "value": 0.2}
+    (folder / "labels").mkdir(parents=True)
+    (folder / "kuka").write_text("")            # read_variants wants each URDF to exist
+    write_json(folder / "variants.json", variants)
+    labels = {"a": (1.0, True), "b": (30.0, True), "c": (29.9, False), "d": (1.0, True)}
+    write_json(folder / "labels.json", {k: {} for k in labels})
+    for vid, (rmse, stable) in labels.items():
+        write_json(folder / "labels" / f"{vid}.json", {"rmse_deg": rmse, "stable": stable})
+    assert transfer.controllable([folder], 30.0) == {"a"}       # b at the threshold, c unstable, d fails a check

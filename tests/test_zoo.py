@@ -105,3 +105,21 @@ def test_a_robot_that_fails_a_check_stops_the_zoo(tmp_path, monkeypatch):
     with pytest.raises(LfpidError, match="fails energy_drift"):
         generate(1, 0, tmp_path)
     assert not (tmp_path / "zoo.json").exists()             # nothing half-written is published
+
+
+def test_a_zoo_folder_is_a_variant_folder(zoo):
+    from lfpid.synthesis import read_variants
+    out, entries = zoo
+    variants = read_variants(out)
+    assert [v["id"] for v in variants] == [e["name"] for e in entries] and {v["base"] for v in variants} == {"zoo"}
+    assert all(load_robot(v["urdf"]).n_dof == e["n_dof"] for v, e in zip(variants[:3], entries))
+
+
+def test_effort_limits_carry_the_inertial_load_of_the_task():
+    """The inertial term acts: the same draw with the chain's inertia gives a larger limit."""
+    from lfpid import zoo as z
+    def limit(inertia):
+        rng = np.random.default_rng(4)       # a draw that writes a limit (neither 0 nor absent)
+        return z._joint(rng, "j", "revolute", "a", "b", (0, 0, 0), (0, 1, 0), -1.0, 1.0, 10.0, inertia).effort
+    assert limit(0.0) is not None and limit(2.0) == pytest.approx(limit(0.0) * (10 + 2.0 * z._peak_acceleration(-1, 1)) / 10,
+                                                                   rel=1e-3)

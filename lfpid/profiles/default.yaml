@@ -50,4 +50,6 @@ beyond:
   robots: 30            # test-zoo robots (chapter 11), on top of the three platforms
   references: 8
   steps: 2400
+  wide_variants: 10     # platform variants with friction and damping 0-2 (training)
+  train_robots: 20      # training-zoo robots (zoo seeds 2000+), apart from the test zoo
   workers: 2

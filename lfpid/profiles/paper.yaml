@@ -50,4 +50,6 @@ beyond:
   robots: 100
   references: 8
   steps: 2400
+  wide_variants: 30     # platform variants with friction and damping 0-2 (training)
+  train_robots: 100     # training-zoo robots (zoo seeds 2000+), apart from the test zoo
   workers: 2

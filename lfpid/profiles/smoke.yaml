@@ -50,4 +50,6 @@ beyond:
   robots: 3             # test-zoo robots (chapter 11)
   references: 2         # fresh references per robot and controller
   steps: 480
+  wide_variants: 1      # platform variants with friction and damping 0-2 (training)
+  train_robots: 2       # training-zoo robots (zoo seeds 2000+), apart from the test zoo
   workers: 2
