@@ -116,3 +116,27 @@ def test_the_widened_set_keeps_only_controllable_variants_that_pass_the_paper_ch
     for vid, (rmse, stable) in labels.items():
         write_json(folder / "labels" / f"{vid}.json", {"rmse_deg": rmse, "stable": stable})
     assert transfer.controllable([folder], 30.0) == {"a"}       # b at the threshold, c unstable, d fails a check
+
+
+def test_a_commissioned_baseline_on_zoo_robots_is_refused_or_stable_on_fresh_references(tmp_path):
+    """On zoo robots the default PID and the manual fuzzy-PID, once through the check, either are
+    refused in one line or stay stable on 8 references the check never saw; most pass."""
+    from lfpid.controller import Controller
+    from lfpid.references import random_reference
+    from lfpid.robots import load_robot
+    from lfpid.simulation import rollout
+    from lfpid.zoo import generate
+    passed = 0
+    for e in generate(3, 2, tmp_path):
+        r = load_robot(str(tmp_path / e["file"]))
+        for theta in (Theta.default(r.n_dof), manual_fuzzy_theta(r.n_dof)):
+            c = transfer.commissioned(r, theta)
+            if c["refused"] is not None:
+                assert c["theta"] is None and c["refused"].startswith(f"no stable controller for {r.name}")
+                continue
+            passed += 1
+            rng = np.random.default_rng(31)
+            for _ in range(8):
+                trace = rollout(r, Controller.lfpid(r, c["theta"]), random_reference(r, rng), 1000)
+                assert trace.stable, (r.name, trace.failure)
+    assert passed >= 4
