@@ -13,7 +13,8 @@ With all consequents zero, dK = 0 exactly and the controller *is* the PID with g
 
 Gain units. A 0.01 kg m^2 wrist and a 4 kg m^2 shoulder cannot share gain bounds, so every
 gain in theta is dimensionless and multiplied by a per-joint unit built from the joint's
-effective inertia J (diagonal of M(q_nom)), its damping b and friction f:
+effective inertia J (M_ii at q_nom, capped at 10x the apparent inertia 1/(M^-1)_ii: see
+`robots.effective_inertia`), its damping b and friction f:
 
     Kp = kp * (J omega_c^2 + b omega_c + f / e_ref)     stiffness that moves J, b and f at omega_c
     Ki = ki * (J omega_c^2 + b omega_c + f / e_ref) * omega_c

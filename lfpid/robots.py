@@ -85,7 +85,7 @@ class Robot:
     urdf: str
     joints: tuple[Joint, ...]
     nominal: np.ndarray = field(repr=False)     #: (n,) nominal pose q_nom
-    inertia: np.ndarray = field(repr=False)     #: (n,) effective inertia diag M(q_nom), kg m^2 or kg
+    inertia: np.ndarray = field(repr=False)     #: (n,) effective inertia at q_nom (`effective_inertia`), kg m^2 or kg
     features: dict[str, float] = field(repr=False)
     ee_link: int = -1                            #: hand/flange link index (pushes act here), see `end_effector`
     payload_link: int = -1                       #: link a payload goes on (-1: the base)
@@ -189,6 +189,21 @@ def effort_fallback(cid: int, body: int, joints: list[int], spans: list[tuple[fl
     return np.maximum(1.0, 2.0 * worst)
 
 
+#: The most a joint's effective inertia may exceed its apparent inertia (see `effective_inertia`):
+#: above every joint of the three platforms and their variants (at most 8.7, on Franka's elbow).
+COUPLING_CAP = 10.0
+
+
+def effective_inertia(mass_matrix: np.ndarray) -> np.ndarray:
+    """The inertia (n,) each joint's loop is normalised by: M_ii, the inertia with the other joints
+    locked, capped at `COUPLING_CAP` times the apparent inertia 1 / (M^-1)_ii, the inertia with
+    the others free. On a chain of light links the two part by up to 100x, and a loop tuned on
+    M_ii is then that much too stiff for the motion the coupled joints allow: it diverges at 240 Hz
+    whatever a uniform back-off does. kg m^2 (kg on a prismatic joint)."""
+    m = np.asarray(mass_matrix, float)
+    return np.minimum(np.diag(m), COUPLING_CAP / np.diag(np.linalg.inv(m)))
+
+
 #: Share of the explicit-damping stability limit J/dt that simulated joint damping may use.
 DAMPING_CAP = 0.9
 
@@ -278,7 +293,7 @@ def load_robot(spec: str) -> Robot:
             raw.append((lo, hi))
             spans.append((lo, hi) if math.isfinite(lo) else (-UNLIMITED_HALF_RANGE, UNLIMITED_HALF_RANGE))
         nominal = np.array([_nominal(lo, hi) for lo, hi in raw])
-        inertia = np.diag(np.array(pb.calculateMassMatrix(body, nominal.tolist(), physicsClientId=cid))).copy()
+        inertia = effective_inertia(np.array(pb.calculateMassMatrix(body, nominal.tolist(), physicsClientId=cid)))
         fallback = effort_fallback(cid, body, idx, spans, rng)
         joints = []
         for k, i in enumerate(movable):

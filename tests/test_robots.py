@@ -93,3 +93,16 @@ def test_an_infinite_joint_limit_is_read_as_unlimited(tmp_path):
     path.write_text(one_joint_urdf(j=0.1, upper="inf", effort="0"))
     robot = load_robot(str(path))
     assert robot.n_dof == 1 and math.isinf(robot.joints[0].upper) and robot.effort[0] >= 1.0
+
+
+def test_effective_inertia_is_m_ii_unless_the_coupling_cap_binds(robots):
+    from lfpid import bullet
+    from lfpid.bullet import pb
+    from lfpid.robots import COUPLING_CAP, effective_inertia
+    for r in robots.values():                    # the platforms: M_ii exactly
+        with bullet.client() as cid:
+            m = np.array(pb.calculateMassMatrix(r.load(cid), r.nominal.tolist(), physicsClientId=cid))
+        np.testing.assert_array_equal(r.inertia, np.diag(m))
+    coupled = np.array([[1.0, 0.999], [0.999, 1.0]])     # apparent inertia 1 - 0.999^2 = 0.001999
+    np.testing.assert_allclose(effective_inertia(coupled), COUPLING_CAP * (1 - 0.999 ** 2), rtol=1e-9)
+    np.testing.assert_array_equal(effective_inertia(np.diag([2.0, 3.0])), [2.0, 3.0])
