@@ -60,10 +60,11 @@ zoo = generate(sz.robots, seeds.test_zoo_seed(seed), ch.dir / "zoo")
 # ## The test zoo
 #
 # Every robot passed the validity checks of {doc}`02_synthesis`. Joint friction and damping are 0
-# or a share of the gravity load a joint carries, so the large robots carry several N m, far
-# beyond the 0.05-0.2 of the paper's variants. Effort limits are sized from the task (the gravity
-# load plus the torque of the fastest reference), or 0 or absent; the controllers then saturate at
-# the fallback of {mod}`lfpid.robots`.
+# or a share of the gravity load a joint carries; the largest friction in this zoo is
+# {glue:text}`zoo-friction:.2f` N m and the largest damping {glue:text}`zoo-damping:.2f` N m s/rad,
+# against 0.05-0.2 in the paper's variants. Effort limits are sized from the task (the gravity
+# load plus the torque of the fastest reference), or 0 or absent: {glue:text}`zoo-fallback:d` of the
+# {glue:text}`zoo-size:d` robots have a joint that saturates at the fallback of {mod}`lfpid.robots`.
 
 # %%
 robots = pd.DataFrame([{"robot": e["name"], "kind": e["kind"], "DOF": e["n_dof"], "prismatic": e["prismatic"],
@@ -71,6 +72,8 @@ robots = pd.DataFrame([{"robot": e["name"], "kind": e["kind"], "DOF": e["n_dof"]
                         "effort 0 / absent": e["efforts"]["zero"] + e["efforts"]["absent"],
                         "mass (kg)": e["features"]["m_total"], "reach (m)": e["features"]["L_reach"],
                         "friction max": e["friction"], "damping max": e["damping"]} for e in zoo])
+ch.glue_all({"zoo-friction": robots["friction max"].max(), "zoo-damping": robots["damping max"].max(),
+             "zoo-fallback": int((robots["effort 0 / absent"] > 0).sum()), "zoo-size": len(robots)})
 robots.set_index("robot").style.format(precision=3)
 
 # %% [markdown]
@@ -134,9 +137,10 @@ ch.glue_all({"n-robots": len(rows), "n-zoo": len(zoo_rows), "meta-stable": tuned
 # check refused it on {glue:text}`meta-refused:d`, and {glue:text}`meta-diverged:d` of its runs
 # diverged after passing the check. The widened network was stable on {glue:text}`wide-stable:d`,
 # the default PID on {glue:text}`pid-stable:d`, the manual fuzzy-PID on {glue:text}`fuzzy-stable:d`,
-# Z-N on {glue:text}`zn-stable:d` and DE on {glue:text}`de-stable:d`. A robot on which the check
-# refuses every controller, DE included, is one whose effort limits or light distal links leave no
-# stable loop at 240 Hz; the refusal lines below say which joint and criterion.
+# Z-N on {glue:text}`zn-stable:d` and DE on {glue:text}`de-stable:d`. A refusal says that no
+# back-off of that controller's loop (its bandwidth scaled by 0.7 up to 8 times) held the robot
+# through the check; the table of misses below gives, for the zero-shot network, the run, joint
+# and criterion that failed.
 #
 # ## MAE against per-robot DE
 #
