@@ -15,7 +15,7 @@
 #
 # The paper's title promises *cross-platform* tuning, and a practitioner runs `lfpid tune` on a
 # robot of their own. This chapter goes beyond the paper. It draws a test zoo of procedurally
-# generated robots (serial arms and branched legged bodies, {mod}`lfpid.zoo`) from zoo seeds that
+# generated robots (serial arms and branched legged bodies, `lfpid.zoo`) from zoo seeds that
 # no training ever used, and runs on every robot, and on the three platforms, the controllers of
 # the book on the same fresh references:
 #
@@ -64,7 +64,7 @@ zoo = generate(sz.robots, seeds.test_zoo_seed(seed), ch.dir / "zoo")
 # {glue:text}`zoo-friction:.2f` N m and the largest damping {glue:text}`zoo-damping:.2f` N m s/rad,
 # against 0.05-0.2 in the paper's variants. Effort limits are sized from the task (the gravity
 # load plus the torque of the fastest reference), or 0 or absent: {glue:text}`zoo-fallback:d` of the
-# {glue:text}`zoo-size:d` robots have a joint that saturates at the fallback of {mod}`lfpid.robots`.
+# {glue:text}`zoo-size:d` robots have a joint that saturates at the fallback of `lfpid.robots`.
 
 # %%
 robots = pd.DataFrame([{"robot": e["name"], "kind": e["kind"], "DOF": e["n_dof"], "prismatic": e["prismatic"],
