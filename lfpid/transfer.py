@@ -49,23 +49,32 @@ GOAL_RATIO, GOAL_SHARE = 2.0, 0.9
 
 def commissioned(robot, theta: Theta) -> dict:
     """`theta` through the stability check: {"theta": Theta or None, "backoff": c or None,
-    "refused": the refusal's line or None}."""
+    "refused": the refusal's line or None}. Parameters that make no controller at all (NaN or
+    infinite values, as Z-N gives when its experiment finds no oscillation period) are refused
+    too, with the reason."""
+    from .errors import LfpidError
     from .stability import checked_or_refused
-    checked, c, why = checked_or_refused(robot, theta)
+    try:
+        checked, c, why = checked_or_refused(robot, theta)
+    except LfpidError as exc:
+        return {"theta": None, "backoff": None, "refused": f"no controller for {robot.name}: {exc}"}
     return {"theta": checked, "backoff": c, "refused": why}
 
 
 def controller_thetas(robot, predictions: dict[str, Theta], budget: Budget, seed: int) -> tuple[dict[str, Theta], dict]:
     """Every controller's parameters before the check: `predictions`, the baselines and DE, and
-    what tuning them cost ({"zn_rule", "de_rmse_deg", "de_evals"})."""
+    what tuning them cost ({"zn_rule", "zn_finite", "de_rmse_deg", "de_evals"})."""
     from .baselines import ziegler_nichols
     from .labelling import label_variant
     zn = ziegler_nichols(robot, seed=seed)
     de = label_variant(robot.name, robot.urdf, budget, seed)
+    with np.errstate(divide="ignore", invalid="ignore"):    # a zero or infinite Z-N gain: refused by the check
+        zn_theta = Theta.of_pid(robot, zn.gains)
     thetas = {**predictions, "default PID": Theta.default(robot.n_dof),
-              "manual fuzzy-PID": manual_fuzzy_theta(robot.n_dof), "Z-N": Theta.of_pid(robot, zn.gains),
+              "manual fuzzy-PID": manual_fuzzy_theta(robot.n_dof), "Z-N": zn_theta,
               "DE": Theta.unpack(np.array(de["theta"]), robot.n_dof)}
-    return thetas, {"zn_rule": zn.rule, "de_rmse_deg": de["rmse_deg"], "de_evals": de["evals"]}
+    return thetas, {"zn_rule": zn.rule, "zn_finite": bool(np.all(np.isfinite(zn.gains)) and np.all(zn.gains > 0)),
+                    "de_rmse_deg": de["rmse_deg"], "de_evals": de["evals"]}
 
 
 def robot_row(urdf: str, predictions: dict[str, list[float]], budget: Budget, seed: int, references: int,

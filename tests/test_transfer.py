@@ -140,3 +140,12 @@ def test_a_commissioned_baseline_on_zoo_robots_is_refused_or_stable_on_fresh_ref
                 trace = rollout(r, Controller.lfpid(r, c["theta"]), random_reference(r, rng), 1000)
                 assert trace.stable, (r.name, trace.failure)
     assert passed >= 4
+
+
+def test_parameters_that_make_no_controller_are_refused_with_the_reason(robots):
+    r = robots["kuka"]
+    with np.errstate(divide="ignore"):
+        broken = Theta.of_pid(r, np.stack([np.ones(r.n_dof), np.zeros(r.n_dof), np.full(r.n_dof, np.inf)]))
+    c = transfer.commissioned(r, broken)
+    assert c["theta"] is None and c["backoff"] is None
+    assert c["refused"].startswith("no controller for kuka: parameter vector holds") and "\n" not in c["refused"]
