@@ -129,9 +129,12 @@ def robot_row(urdf: str, predictions: dict[str, list[float]], budget: Budget, se
 
 def row_key(urdf: str, predictions: dict[str, list[float]], budget: Budget, seed: int, references: int,
             steps: int) -> str:
-    """Content key of a robot's row: its URDF, the predictions, the sizes, the seed and the code."""
+    """Content key of a robot's row: its URDF (a base-robot name or a path), the predictions, the
+    sizes, the seed and the code."""
     from dataclasses import asdict
-    return content_key(Path(urdf).read_bytes(), predictions, (asdict(budget), seed, references, steps),
+
+    from .robots import resolve_urdf
+    return content_key(Path(resolve_urdf(urdf)[1]).read_bytes(), predictions, (asdict(budget), seed, references, steps),
                        code_key("transfer"))
 
 
@@ -148,7 +151,8 @@ def study(urdfs: list[str], predictors: dict, out: str | os.PathLike, budget: Bu
         robot = load_robot(urdf)
         names.append(robot.name)
         predictions = {name: predict(robot).pack().tolist() for name, predict in predictors.items()}
-        task = {"urdf": robot.urdf, "predictions": predictions, "budget": budget, "seed": seed,
+        # the spec as given: a platform keeps its name ("kuka", not its URDF's "model")
+        task = {"urdf": urdf, "predictions": predictions, "budget": budget, "seed": seed,
                 "references": references, "steps": steps}
         key = row_key(**task)
         path = out / "rows" / f"{robot.name}.json"
@@ -156,11 +160,11 @@ def study(urdfs: list[str], predictors: dict, out: str | os.PathLike, budget: Bu
             rows[robot.name] = done
         else:
             tasks.append((robot.name, path, key, task))
-    pending = {task["urdf"]: (name, path, key) for name, path, key, task in tasks}
+    pending = {name: (path, key) for name, path, key, _ in tasks}
     for row in run_parallel(robot_row, [t for *_, t in tasks], workers, scheduler, progress, desc="transfer",
                             initial=len(rows)):
-        name, path, key = pending[row["urdf"]]
-        rows[name] = store(path, row, key)
+        path, key = pending[row["robot"]]
+        rows[row["robot"]] = store(path, row, key)
     return [rows[name] for name in names]
 
 

@@ -149,3 +149,9 @@ def test_parameters_that_make_no_controller_are_refused_with_the_reason(robots):
     c = transfer.commissioned(r, broken)
     assert c["theta"] is None and c["backoff"] is None
     assert c["refused"].startswith("no controller for kuka: parameter vector holds") and "\n" not in c["refused"]
+
+
+def test_a_platform_keeps_its_name_and_its_key_reads_its_urdf():
+    budget = Budget(population=5, generations=1, polish_evals=2, steps=120)
+    keys = {transfer.row_key(name, {}, budget, 0, 1, 10) for name in ("kuka", "franka")}
+    assert len(keys) == 2 and transfer.row_key("kuka", {}, budget, 0, 1, 10) in keys
