@@ -63,7 +63,7 @@ def commissioned(robot, theta: Theta) -> dict:
 
 def controller_thetas(robot, predictions: dict[str, Theta], budget: Budget, seed: int) -> tuple[dict[str, Theta], dict]:
     """Every controller's parameters before the check: `predictions`, the baselines and DE, and
-    what tuning them cost ({"zn_rule", "zn_finite", "de_rmse_deg", "de_evals"})."""
+    what tuning them cost ({"zn_rule", "de_rmse_deg", "de_evals"})."""
     from .baselines import ziegler_nichols
     from .labelling import label_variant
     zn = ziegler_nichols(robot, seed=seed)
@@ -73,8 +73,7 @@ def controller_thetas(robot, predictions: dict[str, Theta], budget: Budget, seed
     thetas = {**predictions, "default PID": Theta.default(robot.n_dof),
               "manual fuzzy-PID": manual_fuzzy_theta(robot.n_dof), "Z-N": zn_theta,
               "DE": Theta.unpack(np.array(de["theta"]), robot.n_dof)}
-    return thetas, {"zn_rule": zn.rule, "zn_finite": bool(np.all(np.isfinite(zn.gains)) and np.all(zn.gains > 0)),
-                    "de_rmse_deg": de["rmse_deg"], "de_evals": de["evals"]}
+    return thetas, {"zn_rule": zn.rule, "de_rmse_deg": de["rmse_deg"], "de_evals": de["evals"]}
 
 
 def robot_row(urdf: str, predictions: dict[str, list[float]], budget: Budget, seed: int, references: int,
@@ -92,7 +91,8 @@ def robot_row(urdf: str, predictions: dict[str, list[float]], budget: Budget, se
         failures (why each failed run failed), mae_deg (list per reference, None where it
         failed) and mae_deg_mean (None unless every run stayed stable).
     """
-    from .simulation import rollout
+    from . import bullet
+    from .simulation import Plant, rollout
     t0 = time.perf_counter()
     robot = load_robot(urdf)
     given = {name: Theta.unpack(np.array(theta), robot.n_dof) for name, theta in predictions.items()}
@@ -100,26 +100,20 @@ def robot_row(urdf: str, predictions: dict[str, list[float]], budget: Budget, se
     rng = seeds.transfer_reference(seed, robot.name)
     refs = [random_reference(robot, rng) for _ in range(references)]
     out = {}
-    for name, theta in thetas.items():
-        t1 = time.perf_counter()
-        c = commissioned(robot, theta)
-        check_seconds = time.perf_counter() - t1
-        maes, failures, diverged = [], [], 0
-        for ref in refs:
-            if c["theta"] is None:
-                maes.append(None)
-                continue
-            tr = rollout(robot, Controller.lfpid(robot, c["theta"]), ref, steps)
-            if tr.stable:
-                maes.append(float(tr.metrics().mae_deg))
-            else:
-                maes.append(None)
-                diverged += 1
-                failures.append(tr.failure.text())
-        ok = all(m is not None for m in maes)
-        out[name] = {"backoff": c["backoff"], "refused": c["refused"], "check_seconds": check_seconds,
-                     "runs": len(refs), "diverged": diverged,
-                     "failures": failures, "mae_deg": maes, "mae_deg_mean": float(np.mean(maes)) if ok else None}
+    with bullet.client() as cid:
+        plant = Plant(robot, cid)           # one simulator for every run of this robot
+        for name, theta in thetas.items():
+            t1 = time.perf_counter()
+            c = commissioned(robot, theta)
+            check_seconds = time.perf_counter() - t1
+            traces = [] if c["theta"] is None else [rollout(robot, Controller.lfpid(robot, c["theta"]), ref, steps,
+                                                            plant=plant) for ref in refs]
+            maes = [float(tr.metrics().mae_deg) if tr.stable else None for tr in traces] or [None] * len(refs)
+            failures = [tr.failure.text() for tr in traces if not tr.stable]
+            ok = all(m is not None for m in maes)
+            out[name] = {"backoff": c["backoff"], "refused": c["refused"], "check_seconds": check_seconds,
+                         "runs": len(refs), "diverged": len(failures), "failures": failures, "mae_deg": maes,
+                         "mae_deg_mean": float(np.mean(maes)) if ok else None}
     urdf_damping = [j.damping_urdf for j in robot.joints]
     return {"robot": robot.name, "n_dof": robot.n_dof, "urdf": robot.urdf, "mass_kg": robot.features["m_total"],
             "friction_max": float(np.max(robot.friction)), "damping_max": float(np.max(urdf_damping)),

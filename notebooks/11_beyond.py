@@ -47,7 +47,8 @@ from lfpid.artifacts import read_json
 from lfpid.chapter import Chapter
 from lfpid.dataset import load_dataset
 from lfpid.meta import MetaModel, TrainConfig, train
-from lfpid.synthesis import read_variants
+from lfpid.stability import BACKOFF, MAX_BACKOFFS
+from lfpid.synthesis import RANGES, WIDE_RANGES, read_variants
 from lfpid.zoo import generate
 
 ch = Chapter("11_beyond", profile, seed, artifacts)
@@ -62,7 +63,8 @@ zoo = generate(sz.robots, seeds.test_zoo_seed(seed), ch.dir / "zoo")
 # Every robot passed the validity checks of {doc}`02_synthesis`. Joint friction and damping are 0
 # or a share of the gravity load a joint carries; the largest friction in this zoo is
 # {glue:text}`zoo-friction:.2f` N m and the largest damping {glue:text}`zoo-damping:.2f` N m s/rad,
-# against 0.05-0.2 in the paper's variants. Effort limits are sized from the task (the gravity
+# against at most {glue:text}`paper-friction:.2f` N m and {glue:text}`paper-damping:.2f` N m s/rad in
+# the paper's variants. Effort limits are sized from the task (the gravity
 # load plus the torque of the fastest reference), or 0 or absent: {glue:text}`zoo-fallback:d` of the
 # {glue:text}`zoo-size:d` robots have a joint that saturates at the fallback of `lfpid.robots`.
 
@@ -73,16 +75,19 @@ robots = pd.DataFrame([{"robot": e["name"], "kind": e["kind"], "DOF": e["n_dof"]
                         "mass (kg)": e["features"]["m_total"], "reach (m)": e["features"]["L_reach"],
                         "friction max": e["friction"], "damping max": e["damping"]} for e in zoo])
 ch.glue_all({"zoo-friction": robots["friction max"].max(), "zoo-damping": robots["damping max"].max(),
-             "zoo-fallback": int((robots["effort 0 / absent"] > 0).sum()), "zoo-size": len(robots)})
+             "zoo-fallback": int((robots["effort 0 / absent"] > 0).sum()), "zoo-size": len(robots),
+             "paper-friction": RANGES["friction"][1], "paper-damping": RANGES["damping"][1],
+             "wide-friction": WIDE_RANGES["friction"][1], "wide-damping": WIDE_RANGES["damping"][1]})
 robots.set_index("robot").style.format(precision=3)
 
 # %% [markdown]
 # ## Training that covers real robots
 #
-# The paper's variants draw joint friction from 0.05-0.15 and damping from 0.05-0.2, which real
-# URDFs leave far behind. The widened training set adds, to the controllable variants that
-# {doc}`05_meta_training` trained on, platform variants whose friction and damping range from 0
-# to 2 (`synthesis.WIDE_RANGES`, the other factors as in the paper), and robots of a training zoo
+# The paper's variants draw joint friction and damping from narrow ranges (`synthesis.RANGES`),
+# which real URDFs leave far behind. The widened training set adds, to the controllable variants
+# that {doc}`05_meta_training` trained on, platform variants whose friction reaches
+# {glue:text}`wide-friction:.1f` N m and damping {glue:text}`wide-damping:.1f` N m s/rad
+# (`synthesis.WIDE_RANGES`, the other factors as in the paper), and robots of a training zoo
 # drawn from zoo seeds apart from every test zoo. Both are labelled by the same optimiser and
 # budget, and filtered by the controllability rule of {doc}`04_filtering_stats`. The widened
 # network is trained exactly as the book's, with the same epochs, patience and split.
@@ -129,7 +134,7 @@ ch.glue_all({"n-robots": len(rows), "n-zoo": len(zoo_rows), "meta-stable": tuned
              "meta-refused": tuned["refused"], "meta-diverged": tuned["diverged runs"],
              "wide-stable": rates[WIDE]["stable robots"], "pid-stable": rates["default PID"]["stable robots"],
              "fuzzy-stable": rates["manual fuzzy-PID"]["stable robots"], "zn-stable": rates["Z-N"]["stable robots"],
-             "de-stable": rates["DE"]["stable robots"]})
+             "de-stable": rates["DE"]["stable robots"], "backoff": BACKOFF, "max-backoffs": MAX_BACKOFFS})
 
 # %% [markdown]
 # Of the {glue:text}`n-robots:d` robots ({glue:text}`n-zoo:d` from the test zoo, and the
@@ -138,7 +143,8 @@ ch.glue_all({"n-robots": len(rows), "n-zoo": len(zoo_rows), "meta-stable": tuned
 # diverged after passing the check. The widened network was stable on {glue:text}`wide-stable:d`,
 # the default PID on {glue:text}`pid-stable:d`, the manual fuzzy-PID on {glue:text}`fuzzy-stable:d`,
 # Z-N on {glue:text}`zn-stable:d` and DE on {glue:text}`de-stable:d`. A refusal says that no
-# back-off of that controller's loop (its bandwidth scaled by 0.7 up to 8 times) held the robot
+# back-off of that controller's loop (its bandwidth scaled by {glue:text}`backoff:.1f` up to
+# {glue:text}`max-backoffs:d` times) held the robot
 # through the check; the table of misses below gives, for the zero-shot network, the run, joint
 # and criterion that failed.
 #
