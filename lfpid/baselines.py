@@ -11,7 +11,9 @@ On a rigid joint sampled at 240 Hz the ultimate gain is set by the sampling, not
 (the P loop of an undamped inertia only loses stability when Kp dt^2 / J reaches 4), so T_u comes
 out near two control periods and the table lands close to the discrete stability limit. The tuned
 gains are therefore checked in closed-loop tracking runs, falling back to the standard more
-conservative rules (`RULES`) and finally to less integral action; what was used is reported.
+conservative rules (`RULES`), then to less integral action, and finally to a slower loop; what was
+used is reported. A joint whose P loop never visibly oscillates (heavy damping or friction) has no
+measured period: T_u is then the natural period 2 pi sqrt(J / K_u) of its inertia on that spring.
 """
 from __future__ import annotations
 
@@ -30,11 +32,15 @@ from .references import random_reference
 PROBE_STEPS = 180
 GAIN_RANGE = (1e-2, 1e6)
 BISECTIONS = 12
+#: Halvings of Ki tried on the last rule before its bandwidth is backed off: an integrator that
+#: outruns the loop is the first thing an engineer takes out, and the slower loop costs tracking.
+INTEGRAL_BACKOFFS = 4
 
 
 @dataclass
 class ZNResult:
-    """Gains (3, n) in physical units, K_u (n,), T_u (n,) in s, the rule used and the Ki back-off."""
+    """Gains (3, n) in physical units, K_u (n,), T_u (n,) in s, the rule used, the bandwidth
+    back-off c and the factor on the rule's Ki."""
 
     gains: np.ndarray
     ku: np.ndarray
@@ -43,6 +49,7 @@ class ZNResult:
     backoff: float
     stable: bool
     sim_steps: int = 0      #: control periods simulated by the experiment and the checks
+    integral: float = 1.0   #: the factor on the rule's Ki (1: as the rule gives it)
 
     def controller(self, robot: Robot) -> Controller:
         return Controller(self.gains, robot.effort)
@@ -87,13 +94,14 @@ def _probe(plant: Plant, k: int, kp: float, counter: list[int]) -> tuple[bool, f
 
 
 def ultimate_gain(plant: Plant, k: int, counter: list[int] | None = None) -> tuple[float, float]:
-    """(K_u, T_u) of joint k: the smallest proportional gain at which the P loop stops decaying."""
+    """(K_u, T_u) of joint k: the smallest proportional gain at which the P loop stops decaying,
+    and the period there (the natural period 2 pi sqrt(J / K_u) when the loop showed none)."""
     counter = counter if counter is not None else [0]
     unit = gain_units(plant.robot)[0, k]
     lo, hi = np.log(GAIN_RANGE[0]), np.log(GAIN_RANGE[1])
     growing, period = _probe(plant, k, unit * np.exp(hi), counter)
     if not growing:
-        return unit * np.exp(hi), period
+        return _with_period(plant, k, unit * np.exp(hi), period)
     for _ in range(BISECTIONS):
         mid = 0.5 * (lo + hi)
         g, p = _probe(plant, k, unit * np.exp(mid), counter)
@@ -104,7 +112,13 @@ def ultimate_gain(plant: Plant, k: int, counter: list[int] | None = None) -> tup
     ku = unit * np.exp(hi)
     # The period at the boundary itself: probe just below it, where the oscillation is clean.
     _, p = _probe(plant, k, unit * np.exp(lo), counter)
-    return float(ku), float(p if np.isfinite(p) else period)
+    return _with_period(plant, k, ku, p if np.isfinite(p) else period)
+
+
+def _with_period(plant: Plant, k: int, ku: float, period: float) -> tuple[float, float]:
+    """(K_u, T_u), T_u the measured period or, when there is none, the natural one of joint k."""
+    natural = 2 * np.pi * np.sqrt(plant.robot.inertia[k] / ku)
+    return float(ku), float(period if np.isfinite(period) and period > 0 else natural)
 
 
 #: Tuning rules tried in order, as (Kp / K_u, Ti / T_u, Td / T_u): classic Z-N first, then the
@@ -122,8 +136,9 @@ def ziegler_nichols(robot: Robot, seed: int = 0, check_steps: int = 2400, checks
     `check_steps` on references drawn from `seed`.
 
     The first rule of `RULES` whose gains keep every check run stable is taken. If none does, the
-    last rule's loop is slowed down: its bandwidth is scaled by c = 1/2, 1/4, ...
-    (`controller.bandwidth_scaled`) until the runs are stable (`backoff` = c). The check references
+    last rule's Ki is halved up to `INTEGRAL_BACKOFFS` times (`integral`), and then that loop is
+    slowed down: its bandwidth is scaled by c = 1/2, 1/4, ... (`controller.bandwidth_scaled`) until
+    the runs are stable (`backoff` = c). The check references
     come from their own stream (`seeds.zn_check`), so no evaluation reuses them.
 
     Parameters
@@ -138,8 +153,8 @@ def ziegler_nichols(robot: Robot, seed: int = 0, check_steps: int = 2400, checks
     Returns
     -------
     ZNResult
-        Physical gains (3, n), K_u (n,), T_u (n,) in s, the rule used, the back-off, whether the
-        checks passed, and the control periods simulated.
+        Physical gains (3, n), K_u (n,), T_u (n,) in s, the rule used, the bandwidth back-off,
+        whether the checks passed, the control periods simulated and the factor on Ki.
     """
     n = robot.n_dof
     ku, tu = np.empty(n), np.empty(n)
@@ -168,10 +183,16 @@ def ziegler_nichols(robot: Robot, seed: int = 0, check_steps: int = 2400, checks
             gains = np.stack([kp, kp / (ti * tu), kp * td * tu])
             if stable(gains):
                 return ZNResult(gains, ku, tu, rule, 1.0, True, counter[0])
+        integral = 1.0
+        for _ in range(INTEGRAL_BACKOFFS):
+            integral *= 0.5
+            gains[1] *= 0.5
+            if stable(gains):
+                return ZNResult(gains, ku, tu, rule, 1.0, True, counter[0], integral)
         backoff = 1.0
         for _ in range(12):
             backoff *= 0.5
             trial = bandwidth_scaled(gains, backoff)
             if stable(trial):
-                return ZNResult(trial, ku, tu, rule, backoff, True, counter[0])
-    return ZNResult(trial, ku, tu, rule, backoff, False, counter[0])
+                return ZNResult(trial, ku, tu, rule, backoff, True, counter[0], integral)
+    return ZNResult(trial, ku, tu, rule, backoff, False, counter[0], integral)

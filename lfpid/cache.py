@@ -24,9 +24,10 @@ MODULE_DATA: dict[str, tuple[str, ...]] = {"claims": ("paper_claims.yaml",)}
 
 def imported_modules(source: str, name: str = "") -> set[str]:
     """The lfpid modules a Python source (a module of the package, or a notebook) imports,
-    anywhere in it, other than `name` itself."""
+    anywhere in it, other than `name` itself. Imports under `if TYPE_CHECKING:` are for type
+    hints only: no computation reaches them."""
     out: set[str] = set()
-    for node in ast.walk(ast.parse(source)):
+    for node in _runtime_nodes(ast.parse(source)):
         if isinstance(node, ast.ImportFrom):
             if node.level == 1:                                   # from .x import y / from . import x
                 base = node.module
@@ -44,6 +45,18 @@ def imported_modules(source: str, name: str = "") -> set[str]:
                 if parts[0] == "lfpid" and len(parts) > 1:
                     out.add(parts[1])
     return {m for m in out if (PACKAGE_DIR / f"{m}.py").is_file() and m != name}
+
+
+def _runtime_nodes(tree: ast.AST):
+    """Every node of `tree` except those inside an `if TYPE_CHECKING:` block."""
+    stack = [tree]
+    while stack:
+        node = stack.pop()
+        yield node
+        if isinstance(node, ast.If) and isinstance(node.test, ast.Name) and node.test.id == "TYPE_CHECKING":
+            stack.extend(node.orelse)
+            continue
+        stack.extend(ast.iter_child_nodes(node))
 
 
 @cache

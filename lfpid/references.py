@@ -8,12 +8,15 @@ evaluation, PPO, the sweep, the stability check) draws its references here from 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from .errors import LfpidError
-from .robots import Robot
 from .settings import RELEASED_AMPLITUDE, RELEASED_FREQUENCY, RELEASED_PHASE_STEP, Setting
+
+if TYPE_CHECKING:          # robots sizes its effort fallback from these ranges
+    from .robots import Robot
 
 #: Reference ranges of Sec 3.4: amplitude (rad), frequency (Hz).
 AMPLITUDE = (0.2, 0.8)

@@ -178,14 +178,27 @@ def _nominal(lo: float, hi: float) -> float:
 
 
 def effort_fallback(cid: int, body: int, joints: list[int], spans: list[tuple[float, float]],
-                    rng: np.random.Generator, samples: int = 32) -> np.ndarray:
-    """Twice the largest static gravity torque over random poses, at least 1 N m: a limit that can hold the robot."""
-    worst = np.zeros(len(joints))
-    zeros = [0.0] * len(joints)
+                    rng: np.random.Generator, samples: int = 32, friction=None, damping=None) -> np.ndarray:
+    """The effort limit (n,) of a joint whose URDF gives 0 or none, N m (N if prismatic): twice the
+    largest torque the task asks of it, at least 1 N m, as an actuator would be sized.
+
+    The torque is the inverse dynamics over `samples` random poses, each with every joint at the
+    fastest reference of Sec 3.4 (amplitude 0.8 rad at 0.5 Hz: velocity and acceleration at
+    their peaks, signs drawn), plus the joint's viscous damping at that speed and its friction
+    (`friction`, `damping`: (n,), zero if None). Gravity alone would leave a light joint unable
+    to hold against the reaction of its heavy neighbours accelerating."""
+    from .references import AMPLITUDE, FREQUENCY
+    omega = 2 * math.pi * FREQUENCY[1]
+    speed, accel = AMPLITUDE[1] * omega, AMPLITUDE[1] * omega ** 2
+    n = len(joints)
+    friction = np.zeros(n) if friction is None else np.asarray(friction, float)
+    damping = np.zeros(n) if damping is None else np.asarray(damping, float)
+    worst = np.zeros(n)
     for _ in range(samples):
         q = [float(rng.uniform(lo, hi)) for lo, hi in spans]
-        tau = pb.calculateInverseDynamics(body, q, zeros, zeros, physicsClientId=cid)
-        worst = np.maximum(worst, np.abs(tau))
+        qd, qdd = speed * rng.choice((-1.0, 1.0), n), accel * rng.choice((-1.0, 1.0), n)
+        tau = pb.calculateInverseDynamics(body, q, qd.tolist(), qdd.tolist(), physicsClientId=cid)
+        worst = np.maximum(worst, np.abs(tau) + damping * speed + friction)
     return np.maximum(1.0, 2.0 * worst)
 
 
@@ -294,7 +307,8 @@ def load_robot(spec: str) -> Robot:
             spans.append((lo, hi) if math.isfinite(lo) else (-UNLIMITED_HALF_RANGE, UNLIMITED_HALF_RANGE))
         nominal = np.array([_nominal(lo, hi) for lo, hi in raw])
         inertia = effective_inertia(np.array(pb.calculateMassMatrix(body, nominal.tolist(), physicsClientId=cid)))
-        fallback = effort_fallback(cid, body, idx, spans, rng)
+        fallback = effort_fallback(cid, body, idx, spans, rng, friction=[float(i[7]) for i in movable],
+                                   damping=[float(i[6]) for i in movable])
         joints = []
         for k, i in enumerate(movable):
             effort = float(i[10])

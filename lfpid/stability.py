@@ -38,7 +38,7 @@ from .references import AMPLITUDE, FREQUENCY, Reference, fitted_reference, rando
 #: Random references beyond the corners, control periods per run (as long as the book's evaluation
 #: episodes: a run that diverges late must be seen), bandwidth factor per back-off
 #: and the most back-offs tried.
-EXTRA_RUNS, CHECK_STEPS, BACKOFF, MAX_BACKOFFS = 2, 2400, 0.7, 8
+EXTRA_RUNS, CHECK_STEPS, BACKOFF, MAX_BACKOFFS = 6, 2400, 0.7, 8
 #: The gain margin: the controller must also be stable with Kp, Ki and Kd all scaled by this.
 GAIN_MARGIN = 1.5
 #: The largest error a run of the check may show: rad, and m on a prismatic joint.

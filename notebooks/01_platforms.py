@@ -163,7 +163,8 @@ table.style.format(precision=3, na_rep="-")
 # Ziegler-Nichols gains came about, per robot:
 
 # %%
-pd.DataFrame({name: {"rule": z.rule, "bandwidth back-off": z.backoff, "stable on its checks": z.stable,
+pd.DataFrame({name: {"rule": z.rule, "Ki factor": z.integral, "bandwidth back-off": z.backoff,
+                     "stable on its checks": z.stable,
                      "K_u / unit (median)": float(np.median(z.ku / gain_units(robots[name])[0])),
                      "T_u / dt (median)": float(np.median(z.tu / DT))} for name, z in zn.items()}).T
 

@@ -66,7 +66,8 @@ zoo = generate(sz.robots, seeds.test_zoo_seed(seed), ch.dir / "zoo")
 # against at most {glue:text}`paper-friction:.2f` N m and {glue:text}`paper-damping:.2f` N m s/rad in
 # the paper's variants. Effort limits are sized from the task (the gravity
 # load plus the torque of the fastest reference), or 0 or absent: {glue:text}`zoo-fallback:d` of the
-# {glue:text}`zoo-size:d` robots have a joint that saturates at the fallback of `lfpid.robots`.
+# {glue:text}`zoo-size:d` robots have a joint whose limit is the fallback of `lfpid.robots`
+# (twice the torque the fastest reference asks of it).
 
 # %%
 robots = pd.DataFrame([{"robot": e["name"], "kind": e["kind"], "DOF": e["n_dof"], "prismatic": e["prismatic"],

@@ -19,7 +19,10 @@ def test_ziegler_nichols_is_finite_and_stable(robots):
     assert zn.stable and np.all(np.isfinite(zn.gains)) and np.all(zn.gains > 0)
     assert np.all(zn.ku > 0) and np.all(np.isfinite(zn.tu)) and np.all(zn.tu > 0)
     assert zn.rule in RULES and 0 < zn.backoff <= 1
-    np.testing.assert_allclose(zn.gains[0], RULES[zn.rule][0] * zn.ku * zn.backoff ** 2)
+    a, ti, _ = RULES[zn.rule]
+    np.testing.assert_allclose(zn.gains[0], a * zn.ku * zn.backoff ** 2)
+    np.testing.assert_allclose(zn.gains[1], zn.integral * a * zn.ku / (ti * zn.tu) * zn.backoff ** 3)
+    assert 0 < zn.integral <= 1
     tr = rollout(r, zn.controller(r), random_reference(r, np.random.default_rng(7)), 480)
     assert tr.stable and np.isfinite(tr.metrics().mae_deg)
 
@@ -58,6 +61,14 @@ def _semi_implicit_ku(unit: float, inertia: float, q0: float) -> float:
         else:
             lo = mid
     return unit * math.exp(hi)
+
+
+def test_a_loop_without_an_oscillation_gets_its_natural_period():
+    from types import SimpleNamespace
+    from lfpid.baselines import _with_period
+    plant = SimpleNamespace(robot=SimpleNamespace(inertia=np.array([0.5])))
+    assert _with_period(plant, 0, 200.0, math.inf) == (200.0, pytest.approx(2 * math.pi * math.sqrt(0.5 / 200.0)))
+    assert _with_period(plant, 0, 200.0, 0.01) == (200.0, 0.01)
 
 
 @pytest.mark.parametrize("j", [0.05, 0.8])

@@ -47,6 +47,12 @@ def test_imported_modules_finds_relative_absolute_and_function_local_imports():
     assert imported_modules("import lfpid\nimport numpy\n") == set()
 
 
+def test_imports_for_type_hints_only_are_not_dependencies():
+    source = ("from typing import TYPE_CHECKING\nif TYPE_CHECKING:\n    from .robots import Robot\n"
+              "else:\n    from .seeds import zoo\nfrom .errors import LfpidError\n")
+    assert imported_modules(source) == {"seeds", "errors"}
+
+
 def test_closure_of_labelling_reaches_the_simulation_but_not_ppo():
     lab = closure("labelling")
     assert {"labelling", "bullet", "simulation", "controller"} <= set(lab)

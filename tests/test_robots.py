@@ -51,6 +51,18 @@ def test_zero_effort_urdf_gets_a_physical_fallback(tmp_path):
     assert r.joints[1].effort > 20
 
 
+def test_effort_fallback_carries_the_fastest_reference_not_only_gravity(tmp_path):
+    # a rotor about the vertical axis carries no gravity load: the fallback is its inertia times
+    # the fastest reference's peak acceleration, twice over (a static sizing would give 1 N m)
+    from conftest import one_joint_urdf
+    from lfpid.references import AMPLITUDE, FREQUENCY
+    urdf = tmp_path / "rotor.urdf"
+    urdf.write_text(one_joint_urdf(j=0.5, effort="0"))
+    joint = load_robot(str(urdf)).joints[0]
+    assert not joint.effort_from_urdf
+    assert joint.effort == pytest.approx(2 * 0.5 * AMPLITUDE[1] * (2 * math.pi * FREQUENCY[1]) ** 2, rel=1e-6)
+
+
 def test_damping_above_the_explicit_stability_limit_is_capped(robots):
     last = robots["kuka"].joints[-1]
     assert last.damping_urdf == 0.5 and last.damping < last.damping_urdf

@@ -81,6 +81,15 @@ def test_the_baselines_pass_the_check_unchanged_on_the_platforms(robots):
             assert c["refused"] is None and c["backoff"] == 1.0, (name, c["refused"])
 
 
+def test_ziegler_nichols_is_commissioned_on_every_platform(robots):
+    """Z-N's own fallback (rules, less Ki, a slower loop) leaves gains the check can bring up."""
+    from lfpid.baselines import ziegler_nichols
+    for name in ("franka", "kuka", "laikago"):
+        r = robots[name]
+        c = transfer.commissioned(r, Theta.of_pid(r, ziegler_nichols(r, seed=0).gains))
+        assert c["refused"] is None, c["refused"]
+
+
 def test_the_study_runs_every_controller_and_resumes(tmp_path, monkeypatch):
     from lfpid.zoo import generate
     entries = generate(1, 5, tmp_path / "zoo")
@@ -119,8 +128,10 @@ def test_the_widened_set_keeps_only_controllable_variants_that_pass_the_paper_ch
 
 
 def test_a_commissioned_baseline_on_zoo_robots_is_refused_or_stable_on_fresh_references(tmp_path):
-    """On zoo robots the default PID and the manual fuzzy-PID, once through the check, either are
-    refused in one line or stay stable on 8 references the check never saw; most pass."""
+    """On zoo robots the default PID, the manual fuzzy-PID and Z-N (finite gains: a joint without
+    an oscillation period gets its natural one), once through the check, either are refused in one
+    line or stay stable on 8 references the check never saw; most pass."""
+    from lfpid.baselines import ziegler_nichols
     from lfpid.controller import Controller
     from lfpid.references import random_reference
     from lfpid.robots import load_robot
@@ -129,7 +140,9 @@ def test_a_commissioned_baseline_on_zoo_robots_is_refused_or_stable_on_fresh_ref
     passed = 0
     for e in generate(3, 2, tmp_path):
         r = load_robot(str(tmp_path / e["file"]))
-        for theta in (Theta.default(r.n_dof), manual_fuzzy_theta(r.n_dof)):
+        zn = ziegler_nichols(r, seed=0)
+        assert np.all(np.isfinite(zn.gains)) and np.all(zn.gains > 0), r.name
+        for theta in (Theta.default(r.n_dof), manual_fuzzy_theta(r.n_dof), Theta.of_pid(r, zn.gains)):
             c = transfer.commissioned(r, theta)
             if c["refused"] is not None:
                 assert c["theta"] is None and c["refused"].startswith(f"no stable controller for {r.name}")
@@ -139,7 +152,7 @@ def test_a_commissioned_baseline_on_zoo_robots_is_refused_or_stable_on_fresh_ref
             for _ in range(8):
                 trace = rollout(r, Controller.lfpid(r, c["theta"]), random_reference(r, rng), 1000)
                 assert trace.stable, (r.name, trace.failure)
-    assert passed >= 4
+    assert passed >= 6
 
 
 def test_parameters_that_make_no_controller_are_refused_with_the_reason(robots):
