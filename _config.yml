@@ -8,7 +8,10 @@ exclude_patterns: [".*", ".*/**", .venv, .build, artifacts, _build, notebooks, t
 execute:
   execute_notebooks: "off"
 sphinx:
+  # MathJax 3.2.2 from the lock (sphinx-mathjax-offline), copied into _static: formulas typeset offline
+  extra_extensions: [sphinx-mathjax-offline]
   config:
+    mathjax_path: mathjax/tex-chtml.js
     numfig: true
     html_show_copyright: false
     nb_output_stderr: remove

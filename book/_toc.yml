@@ -14,3 +14,4 @@ chapters:
   - file: book/executed/11_beyond
   - file: book/deviations
   - file: book/scale
+  - file: book/provenance

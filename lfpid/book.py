@@ -10,14 +10,24 @@ artifacts of earlier stages), so a chapter re-runs exactly when something it dep
 A failed notebook stops the build with a non-zero exit; the failed copy is kept in .build/ for
 inspection. Each chapter's wall time goes to artifacts/<profile>/seed-<seed>/timings.json.
 Inside a notebook, `lfpid.chapter.Chapter` gives the stage folder, the sizes, banner and glue.
+
+While a chapter runs, the progress bars of its long stages (labelling, PPO runs, sweep cells) are
+forwarded to the build's stderr, with the chapter's duration at its last build as the estimate.
+The executed notebook keeps no path of the build machine: papermill's injected-parameters cell
+shows the profile, the seed and the artifacts folder relative to the checkout, and stands in for
+the source's own parameters cell. At the end `lfpid.provenance` writes book/provenance.md.
 """
 from __future__ import annotations
 
 import argparse
 import os
+import re
 import sys
 import time
 from pathlib import Path
+
+import nbformat
+from jupyter_client.manager import AsyncKernelManager
 
 from .artifacts import read_json, write_json
 from .cache import code_key, content_key, imported_modules
@@ -35,6 +45,48 @@ def _environment_bytes(root: Path) -> bytes:
 def chapter_key(previous: str, source: bytes) -> str:
     """The key of a chapter: the key before it, its source, and the code of the lfpid modules it imports."""
     return content_key(previous, source, code_key(*imported_modules(source.decode())))
+
+
+class IPCKernelManager(AsyncKernelManager):
+    """The chapter kernels talk over local sockets: no TCP port, no unencrypted-TCP warning per chapter."""
+
+    transport = "ipc"
+
+
+class ProgressBars:
+    """A kernel's stderr as papermill streams it, of which only progress bars (tqdm's "k/n" updates)
+    reach `sink`: warnings and other noise stay in the notebook, where the book removes stderr."""
+
+    BAR = re.compile(r"^(.*?)\d+%\|.*\| *(\d+/\d+)")
+
+    def __init__(self, stage: str, sink=sys.stderr):
+        self.stage, self.sink, self.last = stage, sink, None
+
+    def write(self, text: str) -> None:
+        for part in re.split(r"[\r\n]+", text):
+            bar = self.BAR.search(part)
+            if bar and bar.groups() != self.last:       # one line per step of a bar, not per redraw
+                self.last = bar.groups()
+                self.sink.write(f"[book] {self.stage}: {part.strip()}\n")
+
+    def flush(self) -> None:
+        self.sink.flush()
+
+
+def reader_parameters(nb, profile: str, seed: int, artifacts: Path, root: Path) -> None:
+    """Make an executed notebook show what a reader can reuse: the injected-parameters cell with the
+    artifacts folder relative to `root`, the source's parameters cell hidden behind it, and no
+    absolute path in papermill's metadata."""
+    rel = os.path.relpath(artifacts, root)
+    for cell in nb.cells:
+        tags = cell.metadata.setdefault("tags", [])
+        if "injected-parameters" in tags:
+            cell.source = f"# Parameters of this build\nprofile = {profile!r}\nseed = {seed}\nartifacts = {rel!r}\n"
+        elif "parameters" in tags and "remove-cell" not in tags:
+            tags.append("remove-cell")
+    pm = nb.metadata.get("papermill", {})
+    pm.update(input_path=f"notebooks/{Path(pm.get('input_path', '')).stem}.py", output_path=None)
+    pm.get("parameters", {})["artifacts"] = rel
 
 
 def chapters(root: Path = ROOT) -> list[Path]:
@@ -70,7 +122,8 @@ def run_book(profile: str, seed: int, root: Path = ROOT, artifacts: Path | None 
         if not force and keys.get(stage) == key and out.exists():
             print(f"[book] {stage}: up to date", flush=True)
             continue
-        print(f"[book] {stage}: running (profile={profile}, seed={seed})", flush=True)
+        last = f"; {timings[stage] / 60:.1f} min at its last build" if stage in timings else ""
+        print(f"[book] {stage}: running (profile={profile}, seed={seed}{last})", flush=True)
         keys.pop(stage, None)
         write_json(keys_file, keys)
         converted, partial = build / f"{stage}.ipynb", build / f"{stage}.executed.ipynb"
@@ -80,17 +133,24 @@ def run_book(profile: str, seed: int, root: Path = ROOT, artifacts: Path | None 
         jupytext.write(nb, converted)
         t0 = time.perf_counter()
         try:
-            papermill.execute_notebook(
+            done = papermill.execute_notebook(
                 str(converted), str(partial), kernel_name=kernel, cwd=str(root), progress_bar=False,
-                parameters={"profile": profile, "seed": seed, "artifacts": str(artifacts)})
+                parameters={"profile": profile, "seed": seed, "artifacts": str(artifacts)},
+                stderr_file=ProgressBars(stage), kernel_manager_class=IPCKernelManager)
         except papermill.PapermillExecutionError as exc:
             raise SystemExit(f"[book] {stage} failed ({exc.ename}: {exc.evalue}); see {partial}") from None
+        reader_parameters(done, profile, seed, artifacts, root)
+        nbformat.write(done, partial)
         os.replace(partial, out)
         timings[stage] = time.perf_counter() - t0
+        print(f"[book] {stage}: done in {timings[stage] / 60:.1f} min", flush=True)
         write_json(timings_file, timings)
         keys[stage] = key
         write_json(keys_file, keys)
         ran.append(stage)
+    from .provenance import collect, page
+    info = collect(root, executed, [src.stem for src in sources], ran, profile, seed)
+    (root / "book" / "provenance.md").write_text(page(info))
     return ran
 
 

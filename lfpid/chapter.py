@@ -44,14 +44,16 @@ class Chapter:
         return [p.name for p in sorted(syn.iterdir()) if (p / "variants.json").exists()]
 
     def banner(self) -> None:
-        """Show the line every chapter opens with: which profile and seed built it (displayed, so
-        that it shows wherever the call stands in its cell)."""
+        """Show the line every chapter opens with: which profile and seed built it, how to re-run it,
+        and a link to the page saying how the book was built (displayed, so that it shows wherever
+        the call stands in its cell)."""
         from IPython.display import Markdown, display
 
         import lfpid
         display(Markdown(f"> **Built with profile `{self.profile}`, seed `{self.seed}`** "
                          f"(lfpid {lfpid.__version__}); sizes: `{self.sizes}`. "
-                         f"Re-run: `make book PROFILE={self.profile} SEED={self.seed}`."))
+                         f"Re-run: `make book PROFILE={self.profile} SEED={self.seed}`. "
+                         "[How this book was built](../provenance.html)."))
 
     def summary(self, figures: dict) -> Path:
         """Write this stage's key figures to summary.json (atomically)."""

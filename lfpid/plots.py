@@ -7,6 +7,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 
 from .controller import PARTITION, Controller, Partition, Theta
+from .figstyle import styled
 
 if TYPE_CHECKING:
     import pandas as pd
@@ -15,6 +16,7 @@ INPUT_LABELS = (r"$s_e e / e_{ref}$", r"$s_{\dot e} \dot e / \dot e_{ref}$", r"$
 MF_LABELS = ("N", "Z", "P")
 
 
+@styled
 def memberships(partition: Partition = PARTITION, span: float = 2.0) -> plt.Figure:
     """The shared Gaussian partitions of the three fuzzy inputs."""
     x = np.linspace(-span, span, 401)
@@ -30,6 +32,7 @@ def memberships(partition: Partition = PARTITION, span: float = 2.0) -> plt.Figu
     return fig
 
 
+@styled
 def gain_surface(robot, theta: Theta, joint: int, span: float = 2.0, points: int = 61) -> plt.Figure:
     """K(e, de) / Kbar - 1 for Kp, Ki, Kd of one joint, integral state zero, on the normalised inputs."""
     ctl = Controller.lfpid(robot, theta)
@@ -56,6 +59,7 @@ def gain_surface(robot, theta: Theta, joint: int, span: float = 2.0, points: int
     return fig
 
 
+@styled
 def tracking_errors(traces: dict[str, dict], unit: str = "deg") -> plt.Figure:
     """Per robot (rows), the revolute-joint error norm ||e(t)|| over time for each controller."""
     robots = list(traces)
@@ -77,6 +81,7 @@ FACTOR_LABELS = {"mass": r"$\alpha_{mass}$", "length": r"$\alpha_{length}$", "in
                  "friction": r"$\mu_{friction}$ (N m)", "damping": r"$\beta_{damping}$ (N m s/rad)"}
 
 
+@styled
 def factor_histograms(groups: dict[str, list[dict]], bins: int = 12) -> plt.Figure:
     """Histograms of the five perturbation factors, one series per group (e.g. pre / post filter)."""
     fig, axes = plt.subplots(1, len(FACTOR_LABELS), figsize=(13, 2.6))
@@ -91,6 +96,7 @@ def factor_histograms(groups: dict[str, list[dict]], bins: int = 12) -> plt.Figu
     return fig
 
 
+@styled
 def per_robot_histogram(values: dict[str, list[float]], xlabel: str, bins: int = 15, log: bool = False) -> plt.Figure:
     """One histogram per robot of a per-variant quantity."""
     fig, ax = plt.subplots(figsize=(7, 3))
@@ -108,6 +114,7 @@ def per_robot_histogram(values: dict[str, list[float]], xlabel: str, bins: int =
     return fig
 
 
+@styled
 def convergence(histories: dict[str, list[list[float]]]) -> plt.Figure:
     """Best-so-far objective against evaluations: median and 10-90 % band over variants, per robot."""
     fig, ax = plt.subplots(figsize=(7, 3.2))
@@ -126,6 +133,7 @@ def convergence(histories: dict[str, list[list[float]]]) -> plt.Figure:
     return fig
 
 
+@styled
 def pca_projection(z: np.ndarray, robots: list[str], kept: np.ndarray) -> plt.Figure:
     """Variants on the first two principal components, by robot; rejected ones crossed."""
     fig, ax = plt.subplots(figsize=(6, 4))
@@ -142,6 +150,7 @@ def pca_projection(z: np.ndarray, robots: list[str], kept: np.ndarray) -> plt.Fi
     return fig
 
 
+@styled
 def training_curves(histories: dict[str, dict]) -> plt.Figure:
     """Train and validation loss per epoch for each model; the restored best epoch marked."""
     fig, ax = plt.subplots(figsize=(7, 3.2))
@@ -158,6 +167,7 @@ def training_curves(histories: dict[str, dict]) -> plt.Figure:
     return fig
 
 
+@styled
 def prediction_vs_label(pred: np.ndarray, label: np.ndarray, groups: list[str]) -> plt.Figure:
     """Normalised predicted against labelled parameters (one point per value), by group."""
     fig, ax = plt.subplots(figsize=(4.2, 4))
@@ -180,6 +190,7 @@ DASHBOARD = (("(a) episode reward", "rollout/ep_rew_mean"), ("(b) value loss", "
              ("(g) learning rate", "train/learning_rate"), ("(h) gradient norm (before clipping)", "train/grad_norm"))
 
 
+@styled
 def ppo_dashboard(logs: dict[str, pd.DataFrame]) -> plt.Figure:
     """Fig 5's eight panels from SB3 progress logs (one DataFrame per run), against timesteps.
     SB3 logs the entropy *loss*, minus the policy's entropy; panel (d) shows the entropy itself."""
@@ -199,6 +210,7 @@ def ppo_dashboard(logs: dict[str, pd.DataFrame]) -> plt.Figure:
     return fig
 
 
+@styled
 def adaptation_panels(before: np.ndarray, after: np.ndarray, joints: list[str], dt: float,
                       labels: tuple[str, str] = ("Meta-LF-PID", "Meta-LF-PID+RL")) -> plt.Figure:
     """The four-panel tracking figure: (a) error norm over one episode, (b) error histograms,
@@ -233,6 +245,7 @@ def adaptation_panels(before: np.ndarray, after: np.ndarray, joints: list[str], 
     return fig
 
 
+@styled
 def ceiling(baseline: dict[str, np.ndarray], gain: dict[str, np.ndarray]) -> plt.Figure:
     """The optimisation-ceiling view: per-joint baseline MAE (deg) against the RL improvement (%)."""
     fig, ax = plt.subplots(figsize=(5.5, 3.8))
@@ -246,6 +259,7 @@ def ceiling(baseline: dict[str, np.ndarray], gain: dict[str, np.ndarray]) -> plt
     return fig
 
 
+@styled
 def robustness_panels(rep: pd.DataFrame, per_seed: pd.DataFrame, rep_seed: int) -> plt.Figure:
     """Fig 4: (a) MAE by scenario, Meta vs Meta+RL, representative seed; (b) improvement by scenario
     there; (c) distribution over seeds of the average improvement, representative seed marked;
@@ -281,6 +295,7 @@ def robustness_panels(rep: pd.DataFrame, per_seed: pd.DataFrame, rep_seed: int) 
     return fig
 
 
+@styled
 def decomposition(rows: dict[str, list[dict]], paper: dict[str, float] | None = None) -> plt.Figure:
     """The gap from the book's setting to the released one (`lfpid.released.decomposition`): per
     platform (panels), the MAE (deg, log scale) after each factor, in the row's own metric (book:
@@ -306,6 +321,7 @@ def decomposition(rows: dict[str, list[dict]], paper: dict[str, float] | None = 
     return fig
 
 
+@styled
 def rl_settings(rows: list[dict]) -> plt.Figure:
     """The RL improvement (%) per platform (panels) in the paper, the book setting and the released
     setting, one bar per (setting, adapted subset) of `lfpid.released.rl_comparison`."""
@@ -323,6 +339,7 @@ def rl_settings(rows: list[dict]) -> plt.Figure:
     return fig
 
 
+@styled
 def ratio_ecdf(ratios: dict[str, np.ndarray], goal: float) -> plt.Figure:
     """The distribution of each controller's MAE over DE's across robots, as an empirical CDF on a
     log axis; a robot where the controller failed (ratio inf) keeps the curve below 1."""
@@ -345,6 +362,7 @@ def ratio_ecdf(ratios: dict[str, np.ndarray], goal: float) -> plt.Figure:
     return fig
 
 
+@styled
 def ratio_by_feature(df: pd.DataFrame, controllers: list[str]) -> plt.Figure:
     """Each controller's MAE over DE's per robot against the DOF count and against the largest joint
     friction (two panels, log y); a failed run is drawn at the top edge as a cross."""

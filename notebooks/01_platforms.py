@@ -101,6 +101,7 @@ ch.glue("fig-partitions", plots.memberships())
 # %% [markdown]
 # ```{glue:figure} fig-partitions
 # :name: fig-partitions
+# :alt: Three panels of bell-shaped membership curves N, Z and P over each normalised fuzzy input
 #
 # Shared Gaussian partitions (N, Z, P) of the three normalised fuzzy inputs: error, error rate,
 # integral of error. Their product gives the $R = 27$ rule activations.
@@ -118,6 +119,7 @@ ch.glue("fig-surface", plots.gain_surface(first, manual_fuzzy_theta(first.n_dof)
 # %% [markdown]
 # ```{glue:figure} fig-surface
 # :name: fig-surface
+# :alt: Three filled contour maps of the relative gain correction over normalised error and error rate
 #
 # Gain-scheduling surface of the hand-set LF-PID on Franka's joint 2: relative correction
 # $K/\bar K - 1$ of each gain over normalised error and error rate (integral state zero).
@@ -179,6 +181,7 @@ _ = ch.summary({"mae_deg": summary, "stable": all(row["stable"] for row in resul
 # %% [markdown]
 # ```{glue:figure} fig-tracking
 # :name: fig-tracking
+# :alt: Line plots, one per platform, of the tracking error norm over time for each controller
 #
 # Revolute-joint tracking error norm $\|e(t)\|$ (degrees, log scale) of PID, Z-N and the hand-set
 # LF-PID on each platform, first reference trajectory.

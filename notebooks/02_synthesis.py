@@ -158,12 +158,14 @@ ch.glue_all({"nf-min": float(values["natural-frequency ratio"].min()), "nf-bound
 # %% [markdown]
 # ```{glue:figure} fig-synthesis-factors
 # :name: fig-synthesis-factors
+# :alt: Histograms of each perturbation factor drawn for the variants, one panel per factor
 #
 # The perturbation factors drawn for the variants of each robot (base robots excluded).
 # ```
 #
 # ```{glue:figure} fig-natural-frequency
 # :name: fig-natural-frequency
+# :alt: Distribution of each variant's natural-frequency ratio to its base robot, per robot
 #
 # Natural-frequency ratio of each variant to its base robot (mean over joints of
 # $\sqrt{M_{ii,base}/M_{ii,variant}}$ at the nominal pose).

@@ -109,12 +109,14 @@ ch.glue("fig-convergence", plots.convergence({n: [r["history"] for r in labels[n
 # %% [markdown]
 # ```{glue:figure} fig-label-errors
 # :name: fig-label-errors
+# :alt: Strip plot of the label error of every variant on a log axis, one column per robot
 #
 # Label error (RMSE over the labelling reference, degrees, log scale) of every variant, per robot.
 # ```
 #
 # ```{glue:figure} fig-convergence
 # :name: fig-convergence
+# :alt: Best objective against evaluations, a median line and a shaded band for each robot
 #
 # Best objective so far against objective evaluations: median over the variants of each robot,
 # with the 10-90 % band. The first evaluation is the default PID.

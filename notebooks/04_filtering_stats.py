@@ -86,6 +86,7 @@ pd.DataFrame({f: {"pre mean": pre[f][0], "pre std": pre[f][1], "post mean": post
 # %% [markdown]
 # ```{glue:figure} fig-filter-factors
 # :name: fig-filter-factors
+# :alt: Histograms of the perturbation factors before and after the filter, one panel per factor
 #
 # Perturbation factors of all generated robots (pre-filter) and of the kept ones (post-filter).
 # ```
@@ -111,6 +112,7 @@ ch.glue("fig-pca", plots.pca_projection(proj, [r["base"] for r in filtered], np.
 # %% [markdown]
 # ```{glue:figure} fig-pca
 # :name: fig-pca
+# :alt: Scatter of every generated robot on two principal components, rejected robots crossed
 #
 # Every generated robot on the first two principal components of the standardised features;
 # rejected robots (if any) are crossed.

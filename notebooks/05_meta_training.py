@@ -88,6 +88,7 @@ pd.concat({name: pd.Series({(h, r, sp): v for h, t in nmae[d].items() for (r, sp
 # %% [markdown]
 # ```{glue:figure} fig-meta-curves
 # :name: fig-meta-curves
+# :alt: Training and validation loss curves against epoch for the two network heads
 #
 # Training (solid) and validation (dashed) loss of the per-joint and the per-DOF head; the dotted
 # line marks the epoch whose weights were restored.
@@ -147,6 +148,7 @@ ch.glue("fig-meta-scatter", plots.prediction_vs_label(pred[pick], true[pick], li
 # %% [markdown]
 # ```{glue:figure} fig-meta-scatter
 # :name: fig-meta-scatter
+# :alt: Scatter of predicted against labelled normalised parameters with the identity line
 #
 # Predicted against labelled parameters of the validation robots, normalised, a random subset of
 # the values of the varying columns.

@@ -125,6 +125,7 @@ ch.glue("fig-ppo-dashboard", plots.ppo_dashboard(logs))
 # %% [markdown]
 # ```{glue:figure} fig-ppo-dashboard
 # :name: fig-ppo-dashboard
+# :alt: Eight panels of PPO training curves against steps, one line per platform
 #
 # PPO training of the scales on each platform: (a) mean episode reward, (b) value loss, (c) policy
 # loss, (d) entropy, (e) explained variance, (f) clip fraction, (g) learning rate, (h) gradient
@@ -170,6 +171,7 @@ ch.glue("fig-rl-tracking", plots.adaptation_panels(revolute_errors_deg(before[r0
 # %% [markdown]
 # ```{glue:figure} fig-rl-tracking
 # :name: fig-rl-tracking
+# :alt: Four panels comparing Meta-LF-PID with and without RL on the paired test episodes
 #
 # Meta-LF-PID and Meta-LF-PID+RL on the first platform's paired test episodes (revolute joints):
 # (a) error norm over the first of them, (b) error distribution, (c) per-joint MAE with the
@@ -187,6 +189,7 @@ ch.glue("fig-rl-ceiling", plots.ceiling({r: rj[rj.platform == r]["Meta-LF-PID"].
 # %% [markdown]
 # ```{glue:figure} fig-rl-ceiling
 # :name: fig-rl-ceiling
+# :alt: Scatter of each joint's Meta-LF-PID MAE against the improvement RL brought
 #
 # Per revolute joint: Meta-LF-PID MAE on the test references against the improvement RL brought.
 # ```

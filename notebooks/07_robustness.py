@@ -168,6 +168,7 @@ ch.glue("fig-robustness", plots.robustness_panels(rep_tab, imp[r0], rep_seed[r0]
 # %% [markdown]
 # ```{glue:figure} fig-robustness
 # :name: fig-robustness
+# :alt: Four panels of the robustness sweep: MAE by scenario, the improvement, its spread over seeds
 #
 # Robustness on the first platform: (a) MAE by scenario of Meta-LF-PID and Meta-LF-PID+RL on
 # the representative seed, (b) the improvement there, (c) the average improvement of every seed,
@@ -222,6 +223,7 @@ ceiling.groupby("band", observed=False)["RL improvement (%)"].agg(["count", "mea
 # %% [markdown]
 # ```{glue:figure} fig-ceiling-cv
 # :name: fig-ceiling-cv
+# :alt: Scatter of the per-joint error CV of each robot against the improvement RL brought
 #
 # Each platform and variant: the CV of its per-joint Meta-LF-PID errors (x axis here) against
 # the improvement RL brought (y axis).

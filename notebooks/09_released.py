@@ -214,6 +214,7 @@ ch.glue_all({**{f"{r}-big-step": big[r]["step"] for r in platforms},
 # %% [markdown]
 # ```{glue:figure} fig-released-steps
 # :name: fig-released-steps
+# :alt: Bar charts, one per platform, of the MAE after each factor of the released regime on a log axis
 #
 # The MAE after each factor of the released regime (log scale), in the book's metric (blue) and
 # the released one (orange); x marks a run the book's divergence test stopped, the dashed line the
@@ -285,6 +286,7 @@ ch.glue_all({"rl-steps": config.total_steps,
 # %% [markdown]
 # ```{glue:figure} fig-released-rl
 # :name: fig-released-rl
+# :alt: Bar charts, one per platform, of the RL improvement in the paper, the book and the released setting
 #
 # The RL improvement of the MAE per platform: the paper's (grey), the book setting's PPO on the
 # scales (blue), and the released setting's PPO on the shared gains and on the scales (orange).

@@ -165,6 +165,7 @@ ch.glue_all({"meta-median-ratio": medians[transfer.TUNED], "wide-median-ratio": 
 # %% [markdown]
 # ```{glue:figure} fig-ratio
 # :name: fig-beyond-ratio
+# :alt: Cumulative distribution curves of each controller's MAE ratio to DE on a log axis
 #
 # The MAE of each controller over DE's on each test-zoo robot, as the share of robots at or below
 # a ratio (log axis). A robot where the controller failed keeps its curve below 1.
@@ -183,6 +184,7 @@ on_zoo.groupby("DOF")[[f"{c} /DE" for c in names[:-1]]].median().style.format(pr
 # %% [markdown]
 # ```{glue:figure} fig-features
 # :name: fig-beyond-features
+# :alt: Two scatter plots of the MAE ratio to DE against the number of joints and the largest friction
 #
 # The two Meta-LF-PIDs' and the default PID's MAE over DE's per test-zoo robot, against the number
 # of joints (left) and the largest joint friction (right). Crosses at the top edge are robots
@@ -242,7 +244,7 @@ df[df.kind == "platform"].set_index("robot")[[transfer.TUNED, WIDE, "default PID
 # %%
 check_s = np.array([r["controllers"][transfer.TUNED]["check_seconds"] for r in rows])
 ch.glue_all({"check-median": float(np.median(check_s)), "check-max": float(check_s.max())})
-ch.summary({"check_seconds": {"median": float(np.median(check_s)), "max": float(check_s.max())},
+_ = ch.summary({"check_seconds": {"median": float(np.median(check_s)), "max": float(check_s.max())},
             "rates": rates, "goals": {c: {"all": a, "zoo": z} for c, (a, z) in g.items()}, "median_ratio": medians,
             "training": {"book_samples": len(book_samples), "new_samples": len(new_samples)},
             "rows": [{k: v for k, v in r.items() if k != "urdf"} for r in rows]})

@@ -1,6 +1,13 @@
+import hashlib
+import io
+import json
+import re
+from pathlib import Path
+
 import pytest
 
-from lfpid.book import run_book
+from lfpid.book import ProgressBars, run_book
+from lfpid.provenance import PACKAGES
 
 NOTEBOOK = '''# %% tags=["parameters"]
 profile = "smoke"
@@ -11,6 +18,10 @@ artifacts = "artifacts"
 print("seed is", seed)
 {extra}
 '''
+
+#: Every control character but TAB, LF and CR.
+CONTROL = re.compile(r"[\x00-\x08\x0b\x0c\x0e-\x1f\x7f]")
+REPO = Path(__file__).resolve().parents[1]
 
 
 def _root(tmp_path, extra=""):
@@ -54,3 +65,43 @@ def test_interval_text_and_styled_tables():
     assert interval_text([float("nan"), 1.0]) == "too few values for an interval"
     html = styled(pd.DataFrame({"MAE": [0.12345], "divergence rate": [0.25], "episodes": [4.0]})).to_html()
     assert "0.123" in html and "25%" in html and ">4<" in html
+
+
+def test_the_executed_notebook_shows_reusable_parameters_and_no_machine_path(tmp_path):
+    root = _root(tmp_path)
+    run_book("smoke", 2, root=root, artifacts=tmp_path / "art")
+    text = (root / "book" / "executed" / "01_demo.ipynb").read_text()
+    nb = json.loads(text)
+    injected = [c for c in nb["cells"] if "injected-parameters" in c["metadata"]["tags"]]
+    own = [c for c in nb["cells"] if "parameters" in c["metadata"]["tags"]]
+    assert "".join(injected[0]["source"]).splitlines()[1:] == ["profile = 'smoke'", "seed = 2", "artifacts = 'art'"]
+    assert "remove-cell" in own[0]["metadata"]["tags"] and "remove-cell" not in injected[0]["metadata"]["tags"]
+    assert str(tmp_path) not in text
+
+
+def test_the_provenance_page_is_written_from_the_build(tmp_path):
+    root = _root(tmp_path)
+    (root / "environment.lock").write_text("numpy==2.0\n")
+    run_book("smoke", 0, root=root)
+    first = (root / "book" / "provenance.md").read_text()
+    assert "| 01_demo | re-run |" in first and "not a git checkout" in first
+    assert hashlib.sha256(b"numpy==2.0\n").hexdigest() in first and "`smoke`, `0`" in first
+    assert all(f"| {name} |" in first for name in PACKAGES)
+    run_book("smoke", 0, root=root)
+    assert "| 01_demo | reused from the cache |" in (root / "book" / "provenance.md").read_text()
+
+
+def test_only_progress_bars_reach_the_build_log():
+    sink = io.StringIO()
+    bars = ProgressBars("03_labelling", sink)
+    bars.write("UserWarning: something noisy\n")
+    bars.write("\rlabel:  40%|####      | 20/50 [00:10<00:15,  2.0it/s]")
+    bars.write("\rlabel:  40%|####      | 20/50 [00:11<00:16,  1.9it/s]")       # a redraw: no new line
+    assert sink.getvalue() == "[book] 03_labelling: label:  40%|####      | 20/50 [00:10<00:15,  2.0it/s]\n"
+
+
+@pytest.mark.parametrize("source", sorted([*REPO.glob("book/*.md"), *REPO.glob("notebooks/*.py"), REPO / "_config.yml",
+                                           REPO / "README.md"]), ids=lambda p: p.name)
+def test_book_sources_hold_no_control_character(source):
+    found = CONTROL.search(source.read_text())
+    assert found is None, f"{source.name}: {found.group()!r} at offset {found.start()}"

@@ -210,3 +210,17 @@ def test_ratio_by_feature():
     fig = _check(plots.ratio_by_feature(df, ["A", "B"]), axes=2)
     crosses = [c for c in fig.axes[0].collections if len(c.get_offsets())]
     assert sorted(len(c.get_offsets()) for c in crosses) == [1, 2, 3]         # A: 2 finite + 1 failed; B: 3
+
+
+def test_every_figure_function_draws_in_the_book_style():
+    from lfpid.figstyle import PALETTE, styled
+    public = [f for name, f in inspect.getmembers(plots, inspect.isfunction)
+              if not name.startswith("_") and f.__module__ == plots.__name__]
+    unstyled = [f.__name__ for f in public if not hasattr(f, "__wrapped__")]
+    assert public and not unstyled, unstyled
+    with plt.rc_context({"figure.facecolor": (1, 1, 1, 0)}):       # the inline backend's transparent default
+        fig = plots.memberships()
+        line = fig.axes[0].lines[0]
+        assert fig.get_facecolor() == (1.0, 1.0, 1.0, 1.0)
+        assert matplotlib.colors.to_hex(line.get_color()) == PALETTE[0].lower()
+    assert styled(lambda: plt.rcParams["figure.facecolor"])() == "white"
