@@ -83,9 +83,11 @@ def observation_dim(n: int, subset: str) -> int:
 
 def reward_terms(e: np.ndarray, qd: np.ndarray, a: np.ndarray) -> tuple[float, float, float]:
     """The three penalties of the reward, before clipping: alpha_1 ||e|| / sqrt(n),
-    alpha_2 ||qd|| / sqrt(n), alpha_3 ||a|| (math.sqrt of dot products: np.linalg.norm costs 6 us)."""
+    alpha_2 ||qd|| / sqrt(n), alpha_3 ||a|| (math.sqrt of ndarray.dot, the cheapest exact norm of a
+    short vector: np.linalg.norm costs 6 us, the @ operator twice what .dot does)."""
     root_n = math.sqrt(len(e))
-    return (ALPHA[0] * math.sqrt(e @ e) / root_n, ALPHA[1] * math.sqrt(qd @ qd) / root_n, ALPHA[2] * math.sqrt(a @ a))
+    return (ALPHA[0] * math.sqrt(e.dot(e)) / root_n, ALPHA[1] * math.sqrt(qd.dot(qd)) / root_n,
+            ALPHA[2] * math.sqrt(a.dot(a)))
 
 
 def reward(e: np.ndarray, qd: np.ndarray, a: np.ndarray) -> float:
@@ -98,7 +100,12 @@ def reward(e: np.ndarray, qd: np.ndarray, a: np.ndarray) -> float:
     a
         The action (d,).
     """
-    return max(-sum(reward_terms(e, qd, a)), REWARD_RANGE[0])
+    return clipped_reward(reward_terms(e, qd, a))
+
+
+def clipped_reward(terms: tuple[float, float, float]) -> float:
+    """The reward of the penalties `terms` (`reward_terms`): minus their sum, at least REWARD_RANGE[0]."""
+    return max(-sum(terms), REWARD_RANGE[0])
 
 
 def initial_theta(robot: Robot, params: Theta | str | os.PathLike | None = None, model=None) -> Theta:
@@ -156,6 +163,8 @@ class AdaptEnv(gym.Env):
         d = action_dim(n, subset)
         self.action_space = gym.spaces.Box(-ACTION_LIMIT, ACTION_LIMIT, (d,), np.float32)
         self.observation_space = gym.spaces.Box(-np.inf, np.inf, (observation_dim(n, subset),), np.float32)
+        self._obs = np.empty(observation_dim(n, subset), np.float32)
+        self.terms: tuple[float, float, float] | None = None    #: the last step's reward penalties
         self._effort = setting.effort(self.robot)
         self._stack = contextlib.ExitStack()
         self.cid = self._stack.enter_context(bullet.client())
@@ -186,14 +195,16 @@ class AdaptEnv(gym.Env):
             self.ctl.kbar[0, 0] = self._kbar0[0] * (1.0 + a[0])
             self.ctl.kbar[0, 2] = self._kbar0[2] * (1.0 + a[1])
             return
+        if self.subset == "scales" and not a.any():
+            return      # the scales were clipped at reset: a zero action leaves them exactly as they are
         k = 0
         if self.subset in ("scales", "both"):
             m = self.scales.size
-            self.scales = np.clip(self.scales * (1.0 + a[:m].reshape(self.scales.shape)), S_MIN, S_MAX)
+            self.scales = np.minimum(np.maximum(self.scales * (1.0 + a[:m].reshape(self.scales.shape)), S_MIN), S_MAX)
             self.ctl.scales[0] = self.scales / self._refs
             k = m
         if self.subset in ("consequents", "both"):
-            self.biases = np.clip(self.biases + a[k:].reshape(self.biases.shape), -BIAS_LIMIT, BIAS_LIMIT)
+            self.biases = np.minimum(np.maximum(self.biases + a[k:].reshape(self.biases.shape), -BIAS_LIMIT), BIAS_LIMIT)
             # the kernel's table (1, n, R, 12): the bias of gain g is coefficient 4 g + 3
             for gi in range(3):
                 self.ctl._table[0][:, CONSEQUENT_RULES, 4 * gi + 3] = self.biases[gi]
@@ -210,15 +221,19 @@ class AdaptEnv(gym.Env):
         return self._qd
 
     def _observe(self) -> np.ndarray:
+        n, obs = self.robot.n_dof, self._obs
+        obs[:n], obs[n:2 * n], obs[2 * n:3 * n] = self.loop.q, self._qd, self.loop.e[0]
         if self.subset == GAINS:
-            return np.concatenate([self._q, self._qd, self.loop.e[0], [self.t / self.episode_steps]]).astype(np.float32)
-        return np.concatenate([self._q, self._qd, self.loop.e[0], self._subset_values(),
-                               self.q_ref[self.t], self.qd_ref[self.t]]).astype(np.float32)
+            obs[3 * n] = self.t / self.episode_steps
+        else:
+            values = self._subset_values()
+            obs[3 * n:-2 * n], obs[-2 * n:-n], obs[-n:] = values, self.q_ref[self.t], self.qd_ref[self.t]
+        return obs.copy()        # the caller may keep it (SB3's buffers do)
 
     def _sense(self) -> bool:
         """Read the joint states at step t into the errors (and the log); False once diverged."""
         ok = self.loop.sense(self.t)
-        self._q, self._qd = np.asarray(self.loop.q), np.asarray(self.loop.qd)
+        self._qd = np.asarray(self.loop.qd)
         if self.t < self.episode_steps:
             self.errors[self.t] = self.loop.e[0]
         return ok
@@ -242,13 +257,16 @@ class AdaptEnv(gym.Env):
         return self._observe(), {}
 
     def step(self, action):
-        a = np.clip(np.asarray(action, float).reshape(-1), -ACTION_LIMIT, ACTION_LIMIT)
+        # np.clip costs several microseconds on arrays this small; minimum/maximum do the same
+        a = np.minimum(np.maximum(np.asarray(action, float).reshape(-1), -ACTION_LIMIT), ACTION_LIMIT)
         self._apply(a)
+        self.terms = None
         if self.diverged_at is None:
             self.loop.act(self.ctl, self.t)
             self.t += 1
             if self._sense():
-                r = reward(self.loop.e[0], self._qd, a)
+                self.terms = reward_terms(self.loop.e[0], self._qd, a)
+                r = clipped_reward(self.terms)
             else:
                 self.diverged_at, r = self.t, REWARD_RANGE[0]
         else:                                           # absorbing failed state: the floor until the end
@@ -259,6 +277,30 @@ class AdaptEnv(gym.Env):
         if truncated:
             info["metrics"] = self.metrics()
         return self._observe(), r, False, truncated, info
+
+    def run_fixed(self) -> tuple[float, np.ndarray]:
+        """The rest of the episode with zero actions, exactly as `step` with a zero action until the
+        end would run it, without the observations a fixed theta never reads: (the return, the
+        summed penalties (3,) of the steps that stayed stable). Evaluation episodes of a fixed theta
+        run at the speed of the plain closed loop this way."""
+        zero = np.zeros(self.action_space.shape)
+        ret, t1, t2, t3 = 0.0, 0.0, 0.0, 0.0     # float adds, as numpy's elementwise ones: the same bits
+        self._apply(zero)           # what every zero step applies: idempotent after the first
+        while self.t < self.episode_steps:
+            self.terms = None
+            if self.diverged_at is None:
+                self.loop.act(self.ctl, self.t)
+                self.t += 1
+                if self._sense():
+                    self.terms = p1, p2, p3 = reward_terms(self.loop.e[0], self._qd, zero)
+                    ret += clipped_reward(self.terms)
+                    t1, t2, t3 = t1 + p1, t2 + p2, t3 + p3
+                    continue
+                self.diverged_at = self.t
+            else:
+                self.t += 1
+            ret += REWARD_RANGE[0]
+        return ret, np.array([t1, t2, t3])
 
     def metrics(self) -> Metrics | ReleasedMetrics:
         """Tracking metrics of the episode so far, over the errors e_0 .. e_t-1: the book's (Sec 3.4),

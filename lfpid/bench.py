@@ -103,3 +103,114 @@ def ppo_fps(robot: str = "franka", rollouts: int = 2, seed: int = 0) -> dict:
     rec = train_ppo(r, initial_theta(r), "scales", config).record
     return {"ppo_robot": r.name, "ppo_steps": rec["timesteps"], "ppo_fps": rec["fps"],
             "ppo_collect_seconds": rec["collect_seconds"], "ppo_update_seconds": rec["update_seconds"]}
+
+
+#: What a sweep cell spends its time on, by the function that spends it (`sweep_breakdown`): the
+#: parts of a step, and the cell's setup (robot load, policy load), first match wins.
+PARTS = {
+    "cell setup": ("loadURDF", "calculateInverseDynamics", "calculateMassMatrix", "getJointInfo", "getDynamicsInfo",
+                   "save_util", "zipfile", "serialization", "_load_from_file"),
+    "simulation": ("stepSimulation", "setJointMotorControlArray"),
+    "state read": ("getJointStates", "_errors", "sense"),
+    "controller": ("controller.py",),
+    "policy": ("policy.py", "torch", "stable_baselines3"),
+    "disturbance": ("scenarios.py", "applyExternalForce", "changeDynamics"),
+}
+
+
+def _part(func: tuple[str, int, str]) -> str:
+    path, _, name = func
+    for part, keys in PARTS.items():
+        if any(k in name or k in path for k in keys):
+            return part
+    return "bookkeeping"
+
+
+def _sweep_controllers(robot, tmp: str, seed: int):
+    """The book's four sweep controllers on `robot`, with an untrained policy of the paper's network
+    size saved to `tmp` (inference costs the same as a trained one's)."""
+    from stable_baselines3 import PPO
+
+    from .adapt_env import AdaptEnv
+    from .baselines import ziegler_nichols
+    from .ppo import PPOConfig
+    from .robustness import book_controllers
+    theta = manual_fuzzy_theta(robot.n_dof)
+    env = AdaptEnv(robot, params=theta, episode_steps=10)
+    arch = list(PPOConfig().net_arch)
+    PPO("MlpPolicy", env, device="cpu", seed=seed, policy_kwargs={"net_arch": {"pi": arch, "vf": arch}}).save(f"{tmp}/p.zip")
+    env.close()
+    return book_controllers(robot, theta.pack(), f"{tmp}/p.zip", ziegler_nichols(robot, seed=seed).gains)
+
+
+def sweep_breakdown(cell, steps: int) -> dict[str, float]:
+    """The share of a sweep cell's time in each part of `PARTS` (and "bookkeeping": the rest), from
+    cProfile's own time per function; a builtin no part names (numpy's) counts to its callers' parts.
+    The profiler slows every call alike, so shares, not times."""
+    import cProfile
+    import pstats
+    prof = cProfile.Profile()
+    prof.runcall(cell, steps)
+    share: dict[str, float] = dict.fromkeys([*PARTS, "bookkeeping"], 0.0)
+    for func, (_, _, tottime, _, callers) in pstats.Stats(prof).stats.items():
+        part = _part(func)
+        if part == "bookkeeping" and func[0] == "~" and callers:     # a numpy builtin: its caller's part
+            for caller, (_, _, tt, _) in callers.items():
+                share[_part(caller)] += tt
+        else:
+            share[part] += tottime
+    total = sum(share.values())
+    return {k: v / total for k, v in share.items()}
+
+
+def sweep_bench(robot: str = "franka", steps: int = 2400, rounds: int = 10, seed: int = 0, episodes: int = 2) -> dict:
+    """The robustness sweep's throughput against the plain PID loop and the bare simulation step, in
+    adjacent pairs, `rounds` times (ratios: medians of per-pair ratios, as `bench`).
+
+    A sweep cell runs the book's four controllers (Meta-LF-PID, Meta-LF-PID+RL with a policy of
+    the paper's size, Z-N, manual fuzzy-PID) for `episodes` episodes of `steps` (the default
+    profile's cell) through `robustness.sweep_cell`, setup included, under each disturbance
+    scenario in turn, round by round, as the sweep runs them all: its steps per second are per
+    core, as the sweep's cells run one per core. The breakdown is `sweep_breakdown`'s, on a cell of
+    the last scenario (mixed: every disturbance at once).
+    """
+    import tempfile
+
+    from .robustness import sweep_cell
+    from .scenarios import SCENARIOS
+    r = load_robot(robot)
+    ref = random_reference(r, seeds.evaluation(seed))
+    with tempfile.TemporaryDirectory() as tmp:
+        specs = _sweep_controllers(r, tmp, seed)
+
+        def cell(n: int, scenario: str = SCENARIOS[-1]) -> float:
+            t = time.perf_counter()
+            sweep_cell(r.urdf, specs, scenario, seed, episodes, n)
+            return len(specs) * episodes * n / (time.perf_counter() - t)
+        rates: dict[str, list[float]] = {"sweep": [], "pid": [], "raw": []}
+        with bullet.client() as cid:
+            plant = Plant(r, cid)
+
+            def pid() -> float:
+                t = time.perf_counter()
+                trace = rollout(r, Controller.pid(r), ref, steps, plant=plant)
+                return trace.steps / (time.perf_counter() - t)
+
+            def raw() -> float:
+                plant.reset(r.nominal, np.zeros(r.n_dof))
+                t = time.perf_counter()
+                for _ in range(steps):
+                    bullet.pb.stepSimulation(physicsClientId=cid)
+                return steps / (time.perf_counter() - t)
+            cell(10), pid(), raw()                                   # warm-up
+            for i in range(rounds):
+                order = (("sweep", cell), ("pid", pid), ("raw", raw))
+                for k, f in order if i % 2 == 0 else order[::-1]:
+                    rates[k].append(f(steps, SCENARIOS[i % len(SCENARIOS)]) if k == "sweep" else f())
+        breakdown = sweep_breakdown(cell, steps)
+    sweep, pid_rate, raw_rate = (np.array(rates[k]) for k in ("sweep", "pid", "raw"))
+    return {"sweep_robot": r.name, "sweep_scenarios": list(SCENARIOS), "sweep_steps": steps, "sweep_episodes": episodes,
+            "sweep_rounds": rounds,
+            "sweep_steps_per_s_per_core": float(np.median(sweep)), "pid_loop_steps_per_s": float(np.median(pid_rate)),
+            "raw_step_per_s": float(np.median(raw_rate)), "sweep_ratio": float(np.median(sweep / pid_rate)),
+            "pid_to_raw_ratio": float(np.median(pid_rate / raw_rate)), "sweep_breakdown": breakdown}

@@ -90,6 +90,8 @@ def _parser() -> argparse.ArgumentParser:
                    help="also label 4 KUKA variants with 1 and with 2 workers: throughput and speedup")
     b.add_argument("--ppo", action="store_true",
                    help="also run PPO with the paper's configuration on Franka for 2 updates: ppo_fps")
+    b.add_argument("--sweep", action="store_true",
+                   help="also time robustness-sweep cells against the PID loop and the bare step: sweep_ratio")
     b.add_argument("--meta", nargs="+", metavar="DATASET_DIR",
                    help="also train the meta-network on these labelled datasets: training time, latency")
     b.add_argument("--variants", nargs="+", metavar="VARIANTS_DIR",
@@ -263,7 +265,7 @@ def cmd_tune(args) -> dict:
 
 
 def cmd_bench(args) -> dict:
-    from .bench import bench, labelling_speedup, meta_cost, ppo_fps
+    from .bench import bench, labelling_speedup, meta_cost, ppo_fps, sweep_bench
     if args.variants and len(args.variants) != len(args.meta or ()):
         raise LfpidError("--variants needs one folder per --meta dataset")
     out = bench(robot=args.robot, steps=args.steps, rounds=args.rounds)
@@ -271,6 +273,8 @@ def cmd_bench(args) -> dict:
         out.update(labelling_speedup())
     if args.ppo:
         out.update(ppo_fps())
+    if args.sweep:
+        out.update(sweep_bench(robot=args.robot, steps=args.steps))
     if args.meta:
         out.update(meta_cost(args.meta, args.variants))
     return out

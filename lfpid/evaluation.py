@@ -13,10 +13,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .adapt_env import ACTION_LIMIT, AdaptEnv, reward_terms
+from .adapt_env import AdaptEnv
 from .controller import Theta
 from .metrics import Metrics, ReleasedMetrics
-from .parallel import torch_threads
+from .policy import numpy_policy
 from .robots import Robot
 from .scenarios import Scenario
 from .settings import BOOK, Setting
@@ -46,19 +46,20 @@ def run_episode(env: AdaptEnv, seed: int, policy=None) -> Episode:
     seed
         The episode's seed: its reference, then its disturbance.
     policy
-        An SB3 model acting deterministically; None keeps theta fixed (zero actions): the
-        Meta-LF-PID without RL.
+        An SB3 model (or its `NumpyPolicy`) acting deterministically, through its numpy forward
+        pass (`lfpid.policy`); None keeps theta fixed (zero actions): the Meta-LF-PID without RL.
     """
-    with torch_threads(1):
-        obs, _ = env.reset(seed=seed)
-        zero = np.zeros(env.action_space.shape, np.float32)
+    policy = numpy_policy(policy)
+    obs, _ = env.reset(seed=seed)
+    if policy is None:
+        ret, terms = env.run_fixed()
+    else:
         ret, truncated, terms = 0.0, False, np.zeros(3)
         while not truncated:
-            a = zero if policy is None else policy.predict(obs, deterministic=True)[0]
-            obs, r, _, truncated, _ = env.step(a)
+            obs, r, _, truncated, _ = env.step(policy.action(obs))
             ret += r
-            if env.diverged_at is None:
-                terms += reward_terms(env.e, env.qd, np.clip(np.asarray(a, float), -ACTION_LIMIT, ACTION_LIMIT))
+            if env.terms is not None:
+                terms += env.terms
     m = env.metrics()
     steps = m.steps if m.stable else env.diverged_at
     return Episode(seed, m, ret, env.errors[:steps].copy(), env.theta, tuple(terms / max(steps, 1)))

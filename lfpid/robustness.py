@@ -8,8 +8,10 @@ and is not redone.
 """
 from __future__ import annotations
 
+import os
 import time
 from dataclasses import dataclass
+from functools import lru_cache
 from pathlib import Path
 
 import numpy as np
@@ -20,8 +22,9 @@ from .artifacts import jsonable
 from .cache import code_key, content_key, load_fresh, store
 from .controller import Theta
 from .evaluation import run_episode
+from .policy import load_policy
 from .parallel import run_parallel
-from .robots import load_robot
+from .robots import Robot, load_robot, resolve_urdf
 from .scenarios import Scenario
 
 #: The figures kept per episode.
@@ -48,14 +51,26 @@ def book_controllers(robot, meta_theta: np.ndarray, policy: str, zn_gains: np.nd
             ControllerSpec("manual fuzzy-PID", manual_fuzzy_theta(robot.n_dof).pack())]
 
 
+def cell_robot(spec: str) -> Robot:
+    """`load_robot(spec)`, loaded once per worker: a worker runs many cells of one robot, and a URDF
+    load with its features costs more than a small cell's episodes (keyed by the file's size and
+    modification time, so a rewritten URDF is read again)."""
+    st = os.stat(resolve_urdf(spec)[1])
+    return _cell_robot(spec, st.st_size, st.st_mtime_ns)
+
+
+@lru_cache(maxsize=8)
+def _cell_robot(spec: str, size: int, mtime_ns: int) -> Robot:
+    return load_robot(spec)
+
+
 def sweep_cell(robot: str, controllers: list[ControllerSpec], scenario: str, seed: int, episodes: int,
                steps: int) -> dict:
     """Every controller on the `episodes` episodes of (`scenario`, `seed`): per episode the Sec 3.4
     metrics and the per-joint MAE, and the cell's own wall `seconds` on its core (so that a resumed
     sweep still knows its throughput). Returns a JSON-ready record."""
-    from stable_baselines3 import PPO
     t0 = time.perf_counter()
-    r = load_robot(robot)
+    r = cell_robot(robot)
     out = {"robot": r.name, "urdf": r.urdf, "scenario": scenario, "seed": seed, "episodes": {}}
     episode_seeds = [seeds.sweep_episode_seed(seed, e) for e in range(episodes)]
     # one environment (one URDF load) for every controller: each episode starts from theta0
@@ -64,7 +79,7 @@ def sweep_cell(robot: str, controllers: list[ControllerSpec], scenario: str, see
     try:
         for spec in controllers:
             env.theta0 = Theta.unpack(spec.theta, r.n_dof)
-            policy = PPO.load(spec.policy, device="cpu") if spec.policy else None
+            policy = load_policy(spec.policy) if spec.policy else None
             out["episodes"][spec.name] = [{"seed": e.seed, **{k: getattr(e.metrics, k) for k in EPISODE_FIGURES},
                                            "per_joint_mae": [pj["mae"] for pj in e.metrics.per_joint]}
                                           for e in (run_episode(env, s, policy) for s in episode_seeds)]

@@ -216,3 +216,59 @@ def test_the_run_key_tells_the_settings_and_base_gains_apart(robots):
             run_key(r, th, "gains", cfg, SETTINGS["released"], kbar), run_key(r, th, "gains", cfg, SETTINGS["released"],
                                                                               kbar * 1.01)}
     assert len(keys) == 4
+
+
+@pytest.mark.parametrize("subset", ["scales", "consequents", "both", "gains"])
+def test_the_observation_and_the_penalties_are_the_documented_ones(robots, subset):
+    from lfpid.adapt_env import reward_terms
+    env = AdaptEnv(robots["franka"], subset=subset, episode_steps=20)
+    try:
+        env.reset(seed=4)
+        rng = np.random.default_rng(0)
+        for k in range(5):
+            a = rng.uniform(-0.3, 0.3, env.action_space.shape) * (k % 2)       # zero actions, then random ones
+            obs, r, *_ = env.step(a)
+            head = [np.array(env.loop.q), env._qd, env.loop.e[0]]
+            tail = [[env.t / env.episode_steps]] if subset == "gains" else [env._subset_values(), env.q_ref[env.t],
+                                                                             env.qd_ref[env.t]]
+            np.testing.assert_array_equal(obs, np.concatenate(head + tail).astype(np.float32))
+            clipped = np.clip(a, -ACTION_LIMIT, ACTION_LIMIT)
+            assert env.terms == reward_terms(env.e, env.qd, clipped)
+            assert r == max(-sum(env.terms), REWARD_RANGE[0])
+    finally:
+        env.close()
+
+
+def _stepped(env, seed):
+    """The episode of `seed` with zero actions through `step`, as a policy of zeros would run it."""
+    env.reset(seed=seed)
+    ret, terms, truncated = 0.0, np.zeros(3), False
+    while not truncated:
+        _, r, _, truncated, _ = env.step(np.zeros(env.action_space.shape, np.float32))
+        ret += r
+        if env.terms is not None:
+            terms += env.terms
+    return ret, terms, env.errors.copy(), env.diverged_at, env.theta
+
+
+@pytest.mark.parametrize("subset, wild", [("scales", False), ("consequents", True), ("gains", False), ("scales", True)])
+def test_a_fixed_theta_episode_is_the_zero_action_episode_exactly(robots, subset, wild):
+    """`run_fixed` (what `run_episode` runs without a policy) against `step` with zero actions: the same
+    errors, divergence step, return, penalties and final theta, bit for bit; with biases beyond
+    BIAS_LIMIT (clipped by the first step either way), and with gains that diverge."""
+    r = robots["kuka"]
+    theta = Theta.default(r.n_dof)
+    if wild:        # KUKA's loop diverges at these gains (as in the test above)
+        theta = Theta.default(r.n_dof, gains=(300.0, 0.05, 0.01)) if subset == "scales" else \
+            Theta(theta.k_raw, theta.s, theta.c + 5.0)
+    env = AdaptEnv(r, params=theta, subset=subset, episode_steps=300)
+    try:
+        ret, terms, errors, diverged, final = _stepped(env, 2)
+        ep = run_episode(env, 2)
+        assert ep.ret == ret and ep.theta.pack().tolist() == final.pack().tolist()
+        steps = len(ep.errors)
+        np.testing.assert_array_equal(ep.errors, errors[:steps])
+        assert env.diverged_at == diverged and (diverged is not None) == (subset == "scales" and wild)
+        np.testing.assert_array_equal(np.array(ep.terms) * max(steps, 1), terms)
+    finally:
+        env.close()

@@ -1,0 +1,27 @@
+"""lfpid.bench: the sweep's throughput fields and where its time goes (behaviour, not speed)."""
+import pytest
+
+from lfpid.bench import PARTS, _part, sweep_bench
+
+
+def test_sweep_bench_reports_the_ratio_fields_and_a_breakdown_that_sums_to_one():
+    out = sweep_bench(steps=40, rounds=2, episodes=1)
+    for k in ("sweep_steps_per_s_per_core", "pid_loop_steps_per_s", "raw_step_per_s"):
+        assert out[k] > 0
+    assert out["sweep_ratio"] > 0 and out["sweep_scenarios"][-1] == "mixed"
+    parts = out["sweep_breakdown"]
+    assert set(parts) == {*PARTS, "bookkeeping"} and sum(parts.values()) == pytest.approx(1.0)
+    assert parts["simulation"] > 0 and parts["policy"] > 0 and parts["state read"] > 0
+
+
+@pytest.mark.parametrize("func, part", [
+    (("~", 0, "<built-in method pybullet.stepSimulation>"), "simulation"),
+    (("~", 0, "<built-in method pybullet.getJointStates>"), "state read"),
+    (("~", 0, "<built-in method pybullet.loadURDF>"), "cell setup"),
+    (("/x/lfpid/policy.py", 56, "action"), "policy"),
+    (("/x/lfpid/controller.py", 190, "_step"), "controller"),
+    (("/x/lfpid/scenarios.py", 80, "apply"), "disturbance"),
+    (("/x/lfpid/adapt_env.py", 257, "step"), "bookkeeping"),
+])
+def test_each_function_counts_to_its_part(func, part):
+    assert _part(func) == part
