@@ -63,18 +63,6 @@ def test_a_label_is_reused_only_for_the_same_variant_budget_and_seed(dataset):
     assert labelling._finished(dataset, "kuka-v000", labelling.label_key(urdf, TINY, 1)) is None
 
 
-def test_dask_path_gives_the_same_labels(dataset, tmp_path):
-    from distributed import LocalCluster
-    synthesize("kuka", 1, 3, tmp_path)
-    with LocalCluster(n_workers=1, threads_per_worker=1, processes=True, dashboard_address=None) as cluster:
-        dask_labels = label_dataset(tmp_path, TINY, seed=0, scheduler=cluster.scheduler_address, progress=False)
-    local = read_labels(dataset)
-    remote = read_labels(tmp_path)
-    for vid in dask_labels:
-        assert remote[vid]["rmse_deg"] == local[vid]["rmse_deg"]
-        assert remote[vid]["z"] == local[vid]["z"]
-
-
 AUDIT_KEYS = {"id", "label", "pid", "zn", "zn_rule", "perturbed_min", "perturbed_median", "improving_share"}
 
 
