@@ -51,11 +51,15 @@ def client() -> Iterator[int]:
         pb.disconnect(cid)
 
 
+#: Inertia tensors as written in the file (not PyBullet's guess), and no visual meshes: nothing here
+#: renders, and Laikago's meshes alone took 190 MB per client (14 MB without) and 80 % of a load.
+LOAD_FLAGS = pb.URDF_USE_INERTIA_FROM_FILE | pb.URDF_IGNORE_VISUAL_SHAPES
+
+
 def load(cid: int, urdf: str, fixed_base: bool = True) -> int:
-    """Load `urdf` as its own body, with the inertia tensors written in the file (not PyBullet's guess)."""
+    """Load `urdf` as its own body (`LOAD_FLAGS`): its dynamics exactly as with its visual shapes."""
     with quiet():
-        return pb.loadURDF(urdf, useFixedBase=fixed_base, flags=pb.URDF_USE_INERTIA_FROM_FILE,
-                           physicsClientId=cid)
+        return pb.loadURDF(urdf, useFixedBase=fixed_base, flags=LOAD_FLAGS, physicsClientId=cid)
 
 
 def release_motors(cid: int, body: int, joints: list[int], friction: list[float] | None = None) -> None:

@@ -86,3 +86,28 @@ def test_reused_plant_gives_the_same_trace_as_a_fresh_load(robots):
         rollout(r, Controller.pid(r, (3.0, 0.1, 1.0)), random_reference(r, np.random.default_rng(9)), 300, plant=plant)
         reused = rollout(r, Controller.pid(r), ref, 300, plant=plant)
     np.testing.assert_array_equal(fresh.q, reused.q)
+
+
+def test_bodies_load_without_visual_shapes_and_the_same_dynamics(robots):
+    """`bullet.load` skips the URDF's visual meshes (PyBullet then shows the collision shapes), and
+    under the same torques the body's joints move exactly as the body loaded with them (each in a
+    client of its own)."""
+    from lfpid import bullet
+    from lfpid.bullet import pb
+
+    def run(cid, body):
+        joints = list(r.joint_indices)
+        pb.setJointMotorControlArray(body, joints, pb.VELOCITY_CONTROL, forces=[0.0] * len(joints), physicsClientId=cid)
+        for tau in np.random.default_rng(1).normal(0, 5, size=(50, len(joints))):
+            pb.setJointMotorControlArray(body, joints, pb.TORQUE_CONTROL, forces=tau.tolist(), physicsClientId=cid)
+            pb.stepSimulation(physicsClientId=cid)
+        meshes = {v[4] for v in pb.getVisualShapeData(body, physicsClientId=cid)}
+        return np.array([s[:2] for s in pb.getJointStates(body, joints, physicsClientId=cid)]), meshes
+
+    r = robots["laikago"]
+    with bullet.client() as a, bullet.client() as b:
+        lean = run(a, bullet.load(a, r.urdf))
+        with bullet.quiet():
+            full = run(b, pb.loadURDF(r.urdf, useFixedBase=True, flags=pb.URDF_USE_INERTIA_FROM_FILE, physicsClientId=b))
+    np.testing.assert_array_equal(lean[0], full[0])
+    assert np.abs(lean[0]).max() > 0.01 and lean[1] != full[1]       # the torques moved it; other meshes
