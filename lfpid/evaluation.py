@@ -56,7 +56,7 @@ def run_episode(env: AdaptEnv, seed: int, policy=None) -> Episode:
     else:
         ret, truncated, terms = 0.0, False, np.zeros(3)
         while not truncated:
-            obs, r, _, truncated, _ = env.step(policy.action(obs))
+            obs, r, _, truncated, _ = env.step(policy.predict(obs, deterministic=True)[0])
             ret += r
             if env.terms is not None:
                 terms += env.terms

@@ -70,10 +70,10 @@ class NumpyPolicy:
 
 
 def numpy_policy(policy):
-    """`policy` as a `NumpyPolicy`: converted from an SB3 model, or returned as it is (None too)."""
-    if policy is None or isinstance(policy, NumpyPolicy):
-        return policy
-    return NumpyPolicy.from_sb3(policy)
+    """An SB3 model (anything with an SB3 `.policy`) as its `NumpyPolicy`; anything else (None, a
+    NumpyPolicy, an object with SB3's `predict`) as it is."""
+    from stable_baselines3.common.policies import BasePolicy
+    return NumpyPolicy.from_sb3(policy) if isinstance(getattr(policy, "policy", None), BasePolicy) else policy
 
 
 def load_policy(path: str | os.PathLike) -> NumpyPolicy:
