@@ -275,11 +275,13 @@ def zero_shot_failures(rows: list[dict], features: dict[str, dict] | None = None
 
 
 def widened_training_set(out: str | os.PathLike, platforms: list[str], wide_variants: int, train_robots: int,
-                         budget: Budget, seed: int, workers: int = 1, scheduler: str | None = None) -> list[Path]:
+                         budget: Budget, seed: int, workers: int = 1, scheduler: str | None = None,
+                         progress: bool = True) -> list[Path]:
     """Write and label the widened training set under `out`: `wide_variants` wide variants of each
     of `platforms` (out/wide/<platform>, `synthesis.synthesize(wide=True)`) and `train_robots`
     robots of the training zoo (out/train_zoo, `seeds.train_zoo_seed`). Labels resume like the
-    book's (`labelling.label_dataset`). Returns the folders, each a labelled variant folder."""
+    book's (`labelling.label_dataset`, with its progress bar if `progress`). Returns the folders,
+    each a labelled variant folder."""
     from .labelling import label_dataset
     from .synthesis import synthesize
     from .zoo import generate
@@ -293,7 +295,7 @@ def widened_training_set(out: str | os.PathLike, platforms: list[str], wide_vari
         generate(train_robots, seeds.train_zoo_seed(seed), out / "train_zoo")
         folders.append(out / "train_zoo")
     for folder in folders:
-        label_dataset(folder, budget, seed, workers, scheduler, progress=False)
+        label_dataset(folder, budget, seed, workers, scheduler, progress=progress)
     return folders
 
 
