@@ -113,7 +113,7 @@ pd.DataFrame([{"set": "the book's kept variants (chapter 05)", "labelled": len(k
 urdfs = [str(ch.dir / "zoo" / e["file"]) for e in zoo] + list(cfg.platforms.robots)
 WIDE = "Meta-LF-PID (widened)"
 rows = transfer.study(urdfs, {transfer.TUNED: meta.predict, WIDE: widened.predict}, ch.dir, cfg.labelling.budget,
-                      seed, sz.references, sz.steps, workers=sz.workers, scheduler=ch.scheduler, progress=False)
+                      seed, sz.references, sz.steps, workers=sz.workers, scheduler=ch.scheduler)
 kinds = {e["name"]: e["kind"] for e in zoo}
 zoo_rows = [r for r in rows if r["robot"] in kinds]
 df = transfer.frame(rows, kinds)
