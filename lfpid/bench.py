@@ -185,7 +185,7 @@ def sweep_bench(robot: str = "franka", steps: int = 2400, rounds: int = 10, seed
 
         def cell(n: int, scenario: str = SCENARIOS[-1]) -> float:
             t = time.perf_counter()
-            sweep_cell(r.urdf, specs, scenario, seed, episodes, n)
+            sweep_cell(r.urdf, specs, scenario, seed, episodes, n, pipeline=0)
             return len(specs) * episodes * n / (time.perf_counter() - t)
         rates: dict[str, list[float]] = {"sweep": [], "pid": [], "raw": []}
         with bullet.client() as cid:

@@ -116,7 +116,7 @@ def varying_columns(samples: list[Sample], tol: float = CONSTANT_PTP) -> np.ndar
 
 
 def split(samples: list[Sample], fraction: float, seed: int) -> tuple[list[Sample], list[Sample]]:
-    """A random train/validation split (the paper's: 20 %, seed 42)."""
+    """A random train/validation split (the paper's: 20 %) from pipeline seed `seed`'s stream."""
     order = seeds.meta_split(seed).permutation(len(samples))
     n_val = round(fraction * len(samples)) if len(samples) > 1 else 0
     val = set(order[:n_val].tolist())

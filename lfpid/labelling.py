@@ -41,6 +41,7 @@ from .cache import code_key, content_key, load_fresh, store
 from .config import Budget
 from .controller import DEFAULT_GAINS, Controller, Theta, manual_fuzzy_theta
 from .errors import LfpidError
+from .metrics import rmse_floor
 from .params import write_params
 from .robots import load_robot
 from .simulation import Plant, rollout
@@ -88,20 +89,39 @@ def labelling_reference(robot, seed: int, variant_id: str):
 
 
 class Objective:
-    """L_v(theta(z)) on one variant, counting evaluations and simulated steps, keeping the history."""
+    """L_v(theta(z)) on one variant, counting evaluations and simulated steps, keeping the history.
 
-    def __init__(self, robot, reference, steps: int, plant: Plant):
+    Cut-short losers. DE (immediate updating) keeps a trial only if it is no worse than its target,
+    the population member it was bred for. The objective mirrors the population's energies
+    (`popsize` members, then one trial per member in order each generation), so it knows each
+    trial's target, and a trial's run stops as soon as its RMSE is certain to exceed the target's
+    energy (`rollout`'s stop_rmse): DE takes the same path and finds the same label for fewer
+    simulated steps. `track`, DE's callback, checks the mirror against DE's own energies after
+    every generation and raises if they differ. With `popsize` None (and in the polish: Nelder-Mead
+    compares exact values) no run is cut short."""
+
+    def __init__(self, robot, reference, steps: int, plant: Plant, popsize: int | None = None):
         self.robot, self.reference, self.steps, self.plant = robot, reference, steps, plant
+        self.popsize = popsize
         self.evals = 0
         self.sim_steps = 0
+        self.stopped = 0                    # runs cut short because they had lost
         self.best = math.inf
         self.history: list[float] = []      # best-so-far tracking RMSE after each evaluation
+        self.energies: np.ndarray | None = None     # DE's population energies, mirrored
+        self._generation: list[float] = []          # this generation's objective values, in order
 
-    def score(self, theta: Theta) -> float:
-        tr = rollout(self.robot, Controller.lfpid(self.robot, theta), self.reference, self.steps, plant=self.plant)
+    def score(self, theta: Theta, stop_rmse: float = math.inf) -> float:
+        # a run that diverges scores at least PENALTY: only below it does "worse than x" decide
+        stop = stop_rmse if stop_rmse < PENALTY else math.inf
+        tr = rollout(self.robot, Controller.lfpid(self.robot, theta), self.reference, self.steps, plant=self.plant,
+                     stop_rmse=stop)
         self.evals += 1
         self.sim_steps += tr.steps
-        if not tr.stable:
+        if tr.stopped:
+            self.stopped += 1
+            value = rmse_floor(tr.error, tr.revolute, self.steps)    # above `stop`: the trial loses
+        elif not tr.stable:
             value = PENALTY * (2.0 - tr.steps / self.steps)
         else:
             m = tr.metrics()
@@ -112,15 +132,52 @@ class Objective:
 
     def __call__(self, z: np.ndarray) -> float:
         """The search objective: the score with the tie-breaking factor."""
-        return self.score(theta_from_z(z, self.robot.n_dof)) * (1.0 + TIE_BREAK * tie_break(z))
+        factor = 1.0 + TIE_BREAK * tie_break(z)
+        k = len(self._generation)
+        target = math.inf if self.energies is None else float(self.energies[k])
+        value = self.score(theta_from_z(z, self.robot.n_dof), target / factor) * factor
+        self._generation.append(value)
+        if self.energies is not None:
+            _accept(self.energies, k, value)
+        elif self.popsize is not None and len(self._generation) == self.popsize:    # the initial population
+            self.energies = np.array(self._generation)
+            _promote(self.energies)
+            self._generation = []
+        return value
+
+    def track(self, intermediate_result) -> None:
+        """DE's callback after each generation: its energies must be the mirror's."""
+        if self.energies is not None and not np.array_equal(self.energies, intermediate_result.population_energies):
+            raise LfpidError("scipy's differential_evolution did not breed one trial per member in order: "
+                             "cutting losers short would change its path")
+        self._generation = []
+
+    def polishing(self) -> None:
+        """From here on every run is scored in full."""
+        self.energies, self.popsize = None, None
+
+
+def _promote(energies: np.ndarray) -> None:
+    """scipy's DE: the best member moves to index 0."""
+    best = int(np.argmin(energies))
+    energies[[0, best]] = energies[[best, 0]]
+
+
+def _accept(energies: np.ndarray, k: int, value: float) -> None:
+    """scipy's DE (immediate updating): the trial of member k replaces it if no worse, and is
+    promoted if no worse than the best."""
+    if value <= energies[k]:
+        energies[k] = value
+        if value <= energies[0]:
+            _promote(energies)
 
 
 def label_variant(variant_id: str, urdf: str, budget: Budget, seed: int) -> dict:
     """Label one variant: seeded DE over the subspace, then Nelder-Mead as DE's polish.
 
     Returns a record: id, z (9,), theta (330n,), rmse_deg (the stored label's RMSE, deg), stable,
-    evals, sim_steps, seconds, history (best-so-far objective per evaluation), and the robot's
-    n_dof, name, URDF and joint names."""
+    evals, sim_steps, stopped (runs cut short as lost, `Objective`), seconds, history (best-so-far
+    objective per evaluation), and the robot's n_dof, name, URDF and joint names."""
     t0 = time.perf_counter()
     robot = load_robot(urdf)
     ref = labelling_reference(robot, seed, variant_id)
@@ -129,20 +186,22 @@ def label_variant(variant_id: str, urdf: str, budget: Budget, seed: int) -> dict
     init = qmc.scale(qmc.LatinHypercube(d=len(BOUNDS), rng=rng).random(budget.population), lo, hi)
     init[0] = default_z()
 
-    def polish(func, x0, **kw):
-        return minimize(func, x0, method="Nelder-Mead", bounds=kw.get("bounds"),
-                        options={"maxfev": budget.polish_evals, "xatol": 1e-4, "fatol": 1e-6})
-
     with bullet.client() as cid:
-        obj = Objective(robot, ref, budget.steps, Plant(robot, cid))
+        obj = Objective(robot, ref, budget.steps, Plant(robot, cid), popsize=budget.population)
+
+        def polish(func, x0, **kw):
+            obj.polishing()
+            return minimize(func, x0, method="Nelder-Mead", bounds=kw.get("bounds"),
+                            options={"maxfev": budget.polish_evals, "xatol": 1e-4, "fatol": 1e-6})
+
         res = differential_evolution(obj, BOUNDS, maxiter=budget.generations, init=init, tol=0.0,
-                                     mutation=MUTATION, recombination=RECOMBINATION, rng=rng,
+                                     mutation=MUTATION, recombination=RECOMBINATION, rng=rng, callback=obj.track,
                                      polish=polish if budget.polish_evals > 0 else False)
         theta = theta_from_z(res.x, robot.n_dof)
         # the label is the vector that is stored: re-score it as such
         final = obj.score(theta)
     return {"id": variant_id, "z": res.x.tolist(), "theta": theta.pack().tolist(), "rmse_deg": final,
-            "stable": final < PENALTY, "evals": obj.evals, "sim_steps": obj.sim_steps,
+            "stable": final < PENALTY, "evals": obj.evals, "sim_steps": obj.sim_steps, "stopped": obj.stopped,
             "seconds": time.perf_counter() - t0, "history": obj.history, "n_dof": robot.n_dof,
             "robot": robot.name, "urdf": robot.urdf, "joints": [j.name for j in robot.joints]}
 
@@ -196,7 +255,7 @@ def label_dataset(folder: str | os.PathLike, budget: Budget, seed: int = 0, work
     Returns
     -------
     dict
-        Per variant id: params (relative path), rmse_deg, evals, sim_steps, seconds, stable.
+        Per variant id: params (relative path), rmse_deg, evals, sim_steps, stopped, seconds, stable.
     """
     from .parallel import run_parallel
 
@@ -210,8 +269,8 @@ def label_dataset(folder: str | os.PathLike, budget: Budget, seed: int = 0, work
     for result in run_parallel(label_variant, tasks, workers, scheduler, progress, desc=f"labelling {folder.name}",
                                initial=len(done)):
         done[result["id"]] = _store(folder, result, keys[result["id"]])
-    labels = {e["id"]: {k: done[e["id"]][k] for k in ("params", "rmse_deg", "evals", "sim_steps", "seconds", "stable")}
-              for e in entries}
+    kept = ("params", "rmse_deg", "evals", "sim_steps", "stopped", "seconds", "stable")
+    labels = {e["id"]: {k: done[e["id"]][k] for k in kept} for e in entries}
     write_json(folder / "labels.json", labels)
     return labels
 
@@ -229,11 +288,14 @@ def read_labels(folder: str | os.PathLike) -> dict:
 def label_cost(records: list[dict], evals: int) -> dict:
     """What labelling `records` (label records: seconds, evals, sim_steps, as each worker timed
     them) cost: seconds, evaluations and simulated steps per variant, simulated steps per second
-    per worker, and the seconds per variant scaled to `evals` evaluations (the paper's budget)."""
+    per worker, the share of runs cut short as lost (`Objective`), and the seconds per variant
+    scaled to `evals` evaluations (the paper's budget)."""
     seconds = np.array([r["seconds"] for r in records], float)
     n_evals = np.array([r["evals"] for r in records], float)
     steps = np.array([r["sim_steps"] for r in records], float)
+    cut = sum(r["stopped"] for r in records) / n_evals.sum()
     return {"seconds_per_variant": float(seconds.mean()), "evals_per_variant": float(n_evals.mean()),
+            "cut_short_share": float(cut),
             "sim_steps_per_variant": float(steps.mean()), "steps_per_s_per_worker": float(steps.sum() / seconds.sum()),
             f"seconds_at_{evals}_evals": float((seconds / n_evals).mean() * evals)}
 

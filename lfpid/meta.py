@@ -94,7 +94,6 @@ class TrainConfig:
     epochs: int = 500
     patience: int = 50
     val_fraction: float = 0.2
-    split_seed: int = 42
     seed: int = 0
     #: Ablations (App E.3): "gains_scales" learns [Kbar, s] only, the consequents are the training
     #: mean; `rank` predicts each joint's consequents as r coefficients on a learned basis.
@@ -305,7 +304,7 @@ def train(samples: list[Sample], config: TrainConfig = TrainConfig(), val: list[
 
 def _train(samples: list[Sample], config: TrainConfig, val: list[Sample] | None) -> MetaModel:
     if val is None:
-        samples, val = split(samples, config.val_fraction, config.split_seed)
+        samples, val = split(samples, config.val_fraction, config.seed)
     if not samples:
         raise LfpidError("no training samples left after the validation split")
     norm = Normaliser.fit(samples)

@@ -54,6 +54,20 @@ def _four(e: np.ndarray) -> tuple[float, float, float, float]:
             float(norm.max()), float(norm.std()))
 
 
+def rmse_columns(revolute: np.ndarray) -> tuple[np.ndarray, float]:
+    """The joints the objective's RMSE is taken over, and its unit per rad or m: the revolute
+    joints in degrees, or, on a robot without any, the prismatic ones in mm."""
+    revolute = np.asarray(revolute, bool)
+    return (revolute, math.degrees(1.0)) if revolute.any() else (~revolute, MM_PER_M)
+
+
+def rmse_floor(error: np.ndarray, revolute: np.ndarray, steps: int) -> float:
+    """The least RMSE (`rmse_columns`' unit) a run of `steps` periods can have whose first
+    error.shape[0] periods had `error` (T, n): every period left adds a non-negative term."""
+    cols, scale = rmse_columns(revolute)
+    return scale * math.sqrt(float(np.sum(np.asarray(error)[:, cols] ** 2)) / steps)
+
+
 def tracking_metrics(error: np.ndarray, revolute: np.ndarray, stable: bool = True,
                      joint_names: list[str] | None = None) -> Metrics:
     """Metrics of an error trace (T, n) in rad / m. An unstable run reports NaN, never a huge number."""

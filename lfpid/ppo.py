@@ -68,7 +68,8 @@ class PPOConfig:
 
     @property
     def validation_seeds(self) -> list[int]:
-        return seeds.validation_seeds(self.validation_episodes)
+        """Of the pipeline seed whose block holds the PPO seed."""
+        return seeds.validation_seeds(seeds.pipeline_of(self.seed), self.validation_episodes)
 
 
 def profile_config(sizes, seed: int) -> PPOConfig:
@@ -232,9 +233,7 @@ def train_ppo(robot: str | Robot, theta: Theta, subset: str = "scales", config: 
     """
     robot = robot if isinstance(robot, Robot) else load_robot(robot)
     action_dim(robot.n_dof, subset)
-    if max(seeds.training_seeds(config.seed, config.n_envs)) >= seeds.RESERVED[0] or config.seed < 0:
-        raise LfpidError(f"PPO seed {config.seed}: its {config.n_envs} training environments would use episode seeds "
-                         f"reserved for validation and test ({seeds.RESERVED[0]}-{seeds.RESERVED[1] - 1})")
+    seeds.check_training(config.seed, config.n_envs)
     out = Path(out) if out is not None else None
     key = run_key(robot, theta, subset, config, setting, kbar)
     if out is not None and (done := load_fresh(out / "result.json", key, out / "best_model.zip")) is not None:

@@ -1,7 +1,7 @@
 """The robustness sweep of Sec 4.4.2: every controller, scenario and evaluation seed, resumable.
 
-A sweep is a list of cells {robot, scenario, seed}. A cell runs every controller of its robot on
-the cell's episodes (`seeds.sweep_episode_seed`: the same references and disturbances for every
+A sweep is a list of cells {robot, scenario, seed, pipeline}. A cell runs every controller of its robot on
+the cell's episodes (`seeds.sweep_episode_seeds`: the same references and disturbances for every
 controller and, references, for every scenario) in one environment. Cells run through the
 parallel layer; each finished cell is stored atomically with its key (controllers, sizes, code)
 and is not redone.
@@ -65,14 +65,15 @@ def _cell_robot(spec: str, size: int, mtime_ns: int) -> Robot:
 
 
 def sweep_cell(robot: str, controllers: list[ControllerSpec], scenario: str, seed: int, episodes: int,
-               steps: int) -> dict:
-    """Every controller on the `episodes` episodes of (`scenario`, `seed`): per episode the Sec 3.4
+               steps: int, pipeline: int) -> dict:
+    """Every controller on the `episodes` episodes of (`scenario`, evaluation seed `seed`) of pipeline
+    seed `pipeline` (`seeds.sweep_episode_seeds`): per episode the Sec 3.4
     metrics and the per-joint MAE, and the cell's own wall `seconds` on its core (so that a resumed
     sweep still knows its throughput). Returns a JSON-ready record."""
     t0 = time.perf_counter()
     r = cell_robot(robot)
-    out = {"robot": r.name, "urdf": r.urdf, "scenario": scenario, "seed": seed, "episodes": {}}
-    episode_seeds = [seeds.sweep_episode_seed(seed, e) for e in range(episodes)]
+    out = {"robot": r.name, "urdf": r.urdf, "scenario": scenario, "seed": seed, "pipeline": pipeline, "episodes": {}}
+    episode_seeds = seeds.sweep_episode_seeds(pipeline, seed, episodes)
     # one environment (one URDF load) for every controller: each episode starts from theta0
     env = AdaptEnv(r, params=Theta.unpack(controllers[0].theta, r.n_dof), episode_steps=steps,
                    scenario=Scenario(scenario))
@@ -92,7 +93,7 @@ def sweep_cell(robot: str, controllers: list[ControllerSpec], scenario: str, see
 def cell_key(cell: dict, controllers: list[ControllerSpec], episodes: int, steps: int) -> str:
     """Content key of one cell: robot, scenario, seed, sizes, every controller (theta and policy
     file) and the code (`lfpid.cache`)."""
-    parts = [(cell["robot"], cell["scenario"], cell["seed"], episodes, steps)]
+    parts = [(cell["robot"], cell["scenario"], cell["seed"], cell["pipeline"], episodes, steps)]
     for spec in controllers:
         parts += [spec.name, np.ascontiguousarray(spec.theta).tobytes(),
                   Path(spec.policy).read_bytes() if spec.policy else b""]
@@ -105,13 +106,14 @@ def cell_path(out: str | Path, cell: dict) -> Path:
 
 def sweep(cells: list[dict], controllers: dict[str, list[ControllerSpec]], out, episodes: int, steps: int,
           workers: int = 1, scheduler: str | None = None, progress: bool = True) -> list[dict]:
-    """Run `sweep_cell` for every cell {robot, scenario, seed} (controllers by robot) through the
+    """Run `sweep_cell` for every cell {robot, scenario, seed, pipeline} (controllers by robot) through the
     parallel layer.
 
     Parameters
     ----------
     cells
-        {robot, scenario, seed} dicts; robot is a name or URDF, a key of `controllers`.
+        {robot, scenario, seed, pipeline} dicts: robot a name or URDF, a key of `controllers`; seed
+        the evaluation seed; pipeline the pipeline seed.
     controllers
         The controllers of each robot.
     out
@@ -129,7 +131,8 @@ def sweep(cells: list[dict], controllers: dict[str, list[ControllerSpec]], out, 
     keys = [cell_key(c, controllers[c["robot"]], episodes, steps) for c in cells]
     done = {i: rec for i, c in enumerate(cells) if (rec := load_fresh(cell_path(out, c), keys[i])) is not None}
     tasks = [{"index": i, "robot": cells[i]["robot"], "controllers": controllers[cells[i]["robot"]],
-              "scenario": cells[i]["scenario"], "seed": cells[i]["seed"], "episodes": episodes, "steps": steps}
+              "scenario": cells[i]["scenario"], "seed": cells[i]["seed"], "pipeline": cells[i]["pipeline"],
+              "episodes": episodes, "steps": steps}
              for i in range(len(cells)) if i not in done]
     for i, rec in run_parallel(_indexed_cell, tasks, workers, scheduler, progress, desc="sweep",
                                total=len(cells), initial=len(done)):

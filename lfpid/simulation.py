@@ -19,7 +19,7 @@ from . import bullet
 from .bullet import pb
 from .controller import Controller
 from .errors import LfpidError
-from .metrics import Metrics, ReleasedMetrics, released_metrics, tracking_metrics
+from .metrics import Metrics, ReleasedMetrics, released_metrics, rmse_columns, tracking_metrics
 from .robots import Robot
 from .references import Reference, reference_for
 from .settings import BOOK, RELEASED_STEPS, SETTINGS, Setting
@@ -102,6 +102,7 @@ class Trace:
     steps: int
     revolute: np.ndarray = field(repr=False)
     failure: Failure | None = None
+    stopped: bool = False   #: cut short by `rollout`'s stop_rmse: its RMSE over all steps exceeds that
 
     @property
     def error(self) -> np.ndarray:
@@ -235,7 +236,8 @@ class ClosedLoop:
 
 def rollout(robot: Robot, controller: Controller, reference: Reference, steps: int,
             setting: Setting = BOOK, disturbance: Disturbance | None = None,
-            record_gains: bool = False, cid: int | None = None, plant: Plant | None = None) -> Trace:
+            record_gains: bool = False, cid: int | None = None, plant: Plant | None = None,
+            stop_rmse: float = math.inf) -> Trace:
     """Run the closed loop for `steps` control periods from the reference's initial state.
 
     Parameters
@@ -255,19 +257,25 @@ def rollout(robot: Robot, controller: Controller, reference: Reference, steps: i
     cid, plant
         Give `plant` to reuse a loaded body, or `cid` to load one into that client for this run
         only; with neither, the run gets a client of its own.
+    stop_rmse
+        Stop a stable run, `stopped`, as soon as its RMSE over all `steps` (deg over the revolute
+        joints, mm when it has none: the `Metrics` figure) is certain to exceed this: the squared
+        error already summed, over `steps`, is checked every STOP_EVERY periods. A search that
+        only needs to know "worse than x" saves the rest of the run.
 
     Returns
     -------
     Trace
-        q_ref, q, tau as (T, n) arrays; T < `steps` when the run diverged.
+        q_ref, q, tau as (T, n) arrays; T < `steps` when the run diverged or was stopped.
     """
     if plant is None:
+        args = (robot, controller, reference, steps, setting, disturbance, record_gains)
         if cid is None:
             with bullet.client() as own:
-                return rollout(robot, controller, reference, steps, setting, disturbance, record_gains, own)
+                return rollout(*args, own, stop_rmse=stop_rmse)
         plant = Plant(robot, cid)
         try:
-            return rollout(robot, controller, reference, steps, setting, disturbance, record_gains, plant=plant)
+            return rollout(*args, plant=plant, stop_rmse=stop_rmse)
         finally:
             plant.close()
     n = robot.n_dof
@@ -278,7 +286,8 @@ def rollout(robot: Robot, controller: Controller, reference: Reference, steps: i
     q_log = np.empty((steps, n))
     tau_log = np.empty((steps, n))
     gain_log = np.empty((steps, 3, n)) if record_gains else None
-    stable, done, failure = True, steps, None
+    stable, done, failure, stopped = True, steps, None, False
+    watch = _RmseFloor(robot.revolute, steps, stop_rmse) if math.isfinite(stop_rmse) else None
     for t in range(steps):
         if not loop.sense(t, q_log[t]):
             stable, done, failure = False, t, loop.failure(t)
@@ -286,8 +295,32 @@ def rollout(robot: Robot, controller: Controller, reference: Reference, steps: i
         tau_log[t] = loop.act(controller, t)
         if gain_log is not None:
             gain_log[t] = controller.current_gains()
+        if watch is not None and (t + 1) % STOP_EVERY == 0 and watch.exceeded(q_ref, q_log, t + 1):
+            stopped, done = True, t + 1
+            break
     return Trace(q_ref[:done], q_log[:done], tau_log[:done], None if gain_log is None else gain_log[:done],
-                 stable, done, robot.revolute, failure)
+                 stable, done, robot.revolute, failure, stopped)
+
+
+#: How often (control periods) `rollout` checks its stop_rmse.
+STOP_EVERY = 120
+
+
+class _RmseFloor:
+    """The squared tracking error summed so far, against what a run whose RMSE is `bound` sums
+    over all its `steps` (`metrics.rmse_floor`, kept up to date block by block)."""
+
+    def __init__(self, revolute: np.ndarray, steps: int, bound: float):
+        self.cols, scale = rmse_columns(revolute)
+        # a relative margin far above the rounding of the two ways of summing
+        self.limit = (bound / scale) ** 2 * steps * (1.0 + 1e-9)
+        self.total, self.upto = 0.0, 0
+
+    def exceeded(self, q_ref: np.ndarray, q_log: np.ndarray, t: int) -> bool:
+        e = q_ref[self.upto:t, self.cols] - q_log[self.upto:t, self.cols]
+        self.total += float(np.sum(e * e))
+        self.upto = t
+        return self.total > self.limit
 
 
 @dataclass

@@ -51,12 +51,12 @@ class Refused(LfpidError):
     """No back-off of a prediction passes the check: `lfpid` hands out no controller for the robot."""
 
 
-def check_references(robot: Robot, seed: int = seeds.STABILITY_SEED, extra: int = EXTRA_RUNS) -> list[tuple[str, Reference]]:
+def check_references(robot: Robot, extra: int = EXTRA_RUNS) -> list[tuple[str, Reference]]:
     """The check's references, each with its label: the four corner references, on which joint i
     takes corner (k + o_i) mod 4 of `CORNERS` on reference k (o_i drawn, phases drawn; an amplitude
     beyond a joint's range is scaled into it, as in `random_reference`), then `extra` random
     references of Sec 3.4."""
-    rng = seeds.stability_check(seed)
+    rng = seeds.stability_check()
     n = robot.n_dof
     shift = rng.permutation(n) % len(CORNERS)          # a quarter of the joints at each corner
     corners = np.array(CORNERS)
@@ -109,7 +109,7 @@ def first_failure(robot: Robot, theta: Theta, refs: list[tuple[str, Reference]],
     return None
 
 
-def checked_prediction(robot: Robot, theta: Theta, seed: int = seeds.STABILITY_SEED, steps: int = CHECK_STEPS,
+def checked_prediction(robot: Robot, theta: Theta, steps: int = CHECK_STEPS,
                        margin: float = GAIN_MARGIN, extra: int = EXTRA_RUNS) -> tuple[Theta, float]:
     """A zero-shot prediction made safe to deploy, and the bandwidth factor c it needed (1: none).
 
@@ -117,8 +117,8 @@ def checked_prediction(robot: Robot, theta: Theta, seed: int = seeds.STABILITY_S
     ----------
     robot, theta
         The robot and the predicted LF-PID parameters.
-    seed, steps
-        The check's reference stream and the length of its runs (control periods).
+    steps
+        The length of the check's runs (control periods); its references are `check_references`'.
     margin
         The gain factor the controller must also be stable at (1: no margin).
     extra
@@ -138,7 +138,7 @@ def checked_prediction(robot: Robot, theta: Theta, seed: int = seeds.STABILITY_S
     """
     if margin < 1:
         raise LfpidError(f"the gain margin must be at least 1, not {margin}")
-    refs = check_references(robot, seed, extra)
+    refs = check_references(robot, extra)
     with bullet.client() as cid:
         plant = Plant(robot, cid)
         for k in range(MAX_BACKOFFS + 1):

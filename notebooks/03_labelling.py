@@ -156,16 +156,20 @@ ch.glue_all({"beats-pid": int(audit["beats PID"].sum()), "beats-zn": int(audit["
 # ## What labelling costs
 #
 # Per variant, the simulated steps and seconds each worker measured, and the same scaled to the
-# paper's budget of {glue:text}`paper-evals:d` evaluations (Table C.1: 30-60 s per variant). The
-# 2-worker speedup is measured side by side: the same four KUKA variants labelled with one worker,
-# then with two.
+# paper's budget of {glue:text}`paper-evals:d` evaluations (Table C.1: 30-60 s per variant). A DE
+# trial's run stops as soon as it is certain to lose against the member it was bred for
+# (`labelling.Objective`): the search, and so every label, is what it would have been, and
+# {glue:text}`cut-short:.0%` of all runs were cut short that way. The 2-worker speedup is measured
+# side by side: the same four KUKA variants labelled with one worker, then with two.
 
 # %%
 speed = labelling_speedup(seed=seed)
 paper_evals = paper("C13")["evals"]
 cost = {name: label_cost(list(labels[name].values()), paper_evals) for name in robots}
+everything = label_cost([r for name in robots for r in labels[name].values()], paper_evals)
 slowdown = speed["labelling_per_variant_slowdown_2_workers"]
-ch.glue_all({"paper-evals": paper_evals, "speedup": speed["labelling_speedup_2_workers"], "slowdown": slowdown,
+ch.glue_all({"paper-evals": paper_evals, "cut-short": everything["cut_short_share"],
+             "speedup": speed["labelling_speedup_2_workers"], "slowdown": slowdown,
              "speedup-cap": 2 / slowdown, "parallel-share": speed["labelling_speedup_2_workers"] * slowdown / 2,
              "wall-minutes": wall / 60})
 pd.DataFrame(cost).T.style.format(precision=2)
@@ -185,7 +189,7 @@ _ = ch.summary({
     "labelled": len(table), "labelled_per_robot": table.groupby("robot").size().to_dict(),
     "rmse_deg": {"mean": float(table.rmse_deg.mean()), "std": float(table.rmse_deg.std()),
                  "min": float(table.rmse_deg.min()), "max": float(table.rmse_deg.max())},
-    **label_cost([r for name in robots for r in labels[name].values()], paper_evals),
+    **everything,
     "speedup_2_workers": speed["labelling_speedup_2_workers"],
     "per_variant_slowdown_2_workers": speed["labelling_per_variant_slowdown_2_workers"],
     "audit": {"beats_pid": int(audit["beats PID"].sum()), "beats_zn": int(audit["beats Z-N"].sum()),

@@ -56,15 +56,15 @@ kept = set(read_json(ch.upstream("04_filtering_stats") / "summary.json")["kept_i
 samples = load_dataset([lab / r for r in robots], [syn / r for r in robots], ids=kept)
 config = TrainConfig(epochs=ch.sizes.epochs, patience=ch.sizes.patience, seed=seed)
 pd.DataFrame([{"samples": len(samples), **{f"{r} samples": sum(s.base == r for s in samples) for r in robots},
-               "epochs (max)": config.epochs, "patience": config.patience, "validation": config.val_fraction,
-               "split seed": config.split_seed}])
+               "epochs (max)": config.epochs, "patience": config.patience, "validation": config.val_fraction}])
 
 # %% [markdown]
 # ## Training both heads on the paper's random split
 #
 # Adam (learning rate $10^{-3}$, weight decay $10^{-5}$), batch 32, weighted MSE with
 # $w_v \propto 1/\text{label error}$, early stopping 50 epochs after the best validation loss on
-# a 20 % random split (seed 42), with the best epoch's weights restored
+# a 20 % random split (the paper's seed 42; here the pipeline seed's split stream,
+# `seeds.meta_split`, so that every pipeline seed splits afresh), with the best epoch's weights restored
 # ({numref}`fig-meta-curves`). Batches never mix DOF counts, because the per-DOF head has one
 # output layer per count.
 

@@ -102,7 +102,7 @@ jobs[("scratch", r0)] = {"robot": r0, "theta": initial_theta(bases[r0]), "subset
 for sub in SUBSETS:
     for s in sz.ablation_seeds:
         jobs[("ablation", sub, s)] = {"robot": r0, "theta": init[r0], "subset": sub,
-                                      "config": replace(config, total_steps=sz.ablation_steps, seed=s),
+                                      "config": replace(config, total_steps=sz.ablation_steps, seed=seeds.ppo_seed(seed, s)),
                                       "out": out / f"ablation-{sub}-{s}"}
 t0 = time.perf_counter()
 records = dict(zip(jobs, train_runs(list(jobs.values()), workers=sz.workers, scheduler=ch.scheduler,
@@ -141,7 +141,7 @@ ch.glue("fig-ppo-dashboard", plots.ppo_dashboard(logs))
 # figure. Beside them, each row's diverged episodes and their share of the test episodes.
 
 # %%
-test = seeds.test_seeds(sz.test_episodes)
+test = seeds.test_seeds(seed, sz.test_episodes)
 before = {r: evaluate(bases[r], init[r], test, config.episode_steps) for r in platforms}
 after = {r: evaluate(bases[r], init[r], test, config.episode_steps, policy=adapted[r].policy) for r in platforms}
 tables = {r: comparison(before[r], after[r]) for r in platforms}

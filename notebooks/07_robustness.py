@@ -75,7 +75,8 @@ pd.Series(scenarios.describe(), name="what").to_frame().style.set_properties(**{
 params = ch.upstream("06_ppo_adaptation") / "params"
 controllers = {r: book_controllers(b, load_params(params / f"{r}-meta.json", b).pack(), runs / r / "best_model.zip",
                                    ziegler_nichols(b, seed=seed).gains) for r, b in bases.items()}
-cells = [{"robot": r, "scenario": sc, "seed": s} for r in platforms for sc in SCENARIOS for s in range(sz.seeds)]
+cells = [{"robot": r, "scenario": sc, "seed": s, "pipeline": seed}
+         for r in platforms for sc in SCENARIOS for s in range(sz.seeds)]
 t0 = time.perf_counter()
 records = sweep(cells, controllers, ch.dir, sz.episodes, sz.steps, workers=sz.workers, scheduler=ch.scheduler,
                 progress=False)
@@ -203,7 +204,8 @@ def meta_specs(robot, platform):
 
 
 ceiling_specs = {u: controllers[u][:2] if u in platforms else meta_specs(rb, p) for u, (rb, p) in ceiling_robots.items()}
-ceiling_cells = [{"robot": u, "scenario": "none", "seed": s} for u in ceiling_specs for s in range(sz.ceiling_seeds)]
+ceiling_cells = [{"robot": u, "scenario": "none", "seed": s, "pipeline": seed}
+                 for u in ceiling_specs for s in range(sz.ceiling_seeds)]
 ceiling_records = sweep(ceiling_cells, ceiling_specs, ch.dir / "ceiling", sz.episodes, sz.steps,
                         workers=sz.workers, scheduler=ch.scheduler, progress=False)
 ceiling = pd.DataFrame([{"robot": rb.name, "platform": p, **ceiling_point(ceiling_records, rb)}

@@ -257,7 +257,7 @@ book_theta = {r: load_params(ch.upstream("06_ppo_adaptation") / "params" / f"{r}
 jobs = {r: adaptation_jobs(robots[r], tuned[r], book_theta[r], config, ch.dir / "ppo" / r) for r in platforms}
 train_runs([j for r in platforms for j in jobs[r].values()], workers=pz.workers, scheduler=ch.scheduler, progress=False)
 policies = {r: {sub: train_ppo(**job).policy for sub, job in jobs[r].items()} for r in platforms}   # loads them
-rl = {r: adaptation_rows(jobs[r], policies[r], seeds.test_seeds(1)[0]) for r in platforms}
+rl = {r: adaptation_rows(jobs[r], policies[r], seeds.test_seeds(seed, 1)[0]) for r in platforms}
 paper_rl = {"franka": paper("C22")["MAE"], "laikago": paper("C23")["MAE"]}
 compared = rl_comparison(rl, book["tables"], paper_rl)
 styled(pd.DataFrame(compared).set_index(["platform", "setting", "adapted"]))

@@ -20,7 +20,8 @@ from lfpid.synthesis import synthesize
 
 DASK = Path(sys.executable).with_name("dask")
 TINY = Budget(population=5, generations=1, polish_evals=3, steps=120)
-CELLS = [{"robot": "franka", "scenario": "none", "seed": 0}, {"robot": "franka", "scenario": "mixed", "seed": 1}]
+CELLS = [{"robot": "franka", "scenario": "none", "seed": 0, "pipeline": 0},
+         {"robot": "franka", "scenario": "mixed", "seed": 1, "pipeline": 0}]
 
 
 def _start(args, log):

@@ -81,8 +81,9 @@ def test_audit_reports_the_label_against_pid_zn_and_perturbations(audited):
     assert set(audit) == AUDIT_KEYS and audit["id"] == "kuka-v000"
     # the same theta on the same reference for the same steps: the label's own error, exactly
     assert audit["label"] == rec["rmse_deg"]
-    # the default PID is DE's first member, the first evaluation of the search
-    assert audit["pid"] == rec["history"][0]
+    # the default PID is DE's first member, the first evaluation of the search; DE maps its members
+    # through [0, 1] and back, which can move z by an ulp, so the two runs agree to rounding only
+    assert audit["pid"] == pytest.approx(rec["history"][0], rel=1e-9)
     assert audit["label"] <= audit["pid"]
     assert audit["zn_rule"] in RULES and audit["zn"] > 0
     assert audit["perturbed_min"] <= audit["perturbed_median"]
@@ -106,3 +107,37 @@ def test_audit_is_seeded_and_follows_its_steps(audited):
     none = labelling.audit_label("kuka-v000", rec["urdf"], theta, 0, TINY.steps, 0)
     assert none["label"] == audit["label"] and none["pid"] == audit["pid"]
     assert np.isnan(none["perturbed_min"]) and np.isnan(none["improving_share"])
+
+
+def test_cutting_losers_short_finds_the_same_label_for_fewer_steps(dataset, monkeypatch):
+    from lfpid.synthesis import read_variants
+    e = read_variants(dataset)[1]
+    budget = Budget(population=6, generations=4, polish_evals=4, steps=480)
+    cut = labelling.label_variant(e["id"], e["urdf"], budget, 0)
+    # the same search scoring every run in full (no mirror, so no target is known)
+    whole = labelling.Objective.__init__
+    monkeypatch.setattr(labelling.Objective, "__init__",
+                        lambda self, *a, popsize=None, **k: whole(self, *a, popsize=None, **k))
+    full = labelling.label_variant(e["id"], e["urdf"], budget, 0)
+    assert full["stopped"] == 0 < cut["stopped"]
+    assert cut["z"] == full["z"] and cut["rmse_deg"] == full["rmse_deg"] and cut["history"] == full["history"]
+    assert cut["evals"] == full["evals"] and cut["sim_steps"] < full["sim_steps"]
+
+
+def test_the_mirror_of_des_population_is_checked_every_generation():
+    from types import SimpleNamespace
+    obj = labelling.Objective(None, None, 10, None, popsize=3)
+    obj.energies = np.array([1.0, 2.0, 3.0])
+    obj.track(SimpleNamespace(population_energies=np.array([1.0, 2.0, 3.0])))
+    with pytest.raises(labelling.LfpidError, match="in order"):
+        obj.track(SimpleNamespace(population_energies=np.array([1.0, 2.5, 3.0])))
+
+
+def test_des_acceptance_is_mirrored():
+    e = np.array([2.0, 5.0, 4.0])
+    labelling._accept(e, 1, 6.0)           # worse than its target: kept out
+    np.testing.assert_array_equal(e, [2.0, 5.0, 4.0])
+    labelling._accept(e, 2, 3.5)           # better: replaces it
+    np.testing.assert_array_equal(e, [2.0, 5.0, 3.5])
+    labelling._accept(e, 1, 1.0)           # better than the best: replaces and is promoted
+    np.testing.assert_array_equal(e, [1.0, 2.0, 3.5])

@@ -171,9 +171,11 @@ def test_ceiling_rule_band_shares_rank_correlation_and_empty_bands():
 
 
 def test_label_cost_per_variant_and_scaled_to_the_papers_evaluations():
-    recs = [{"seconds": 10.0, "evals": 100, "sim_steps": 1000}, {"seconds": 30.0, "evals": 100, "sim_steps": 3000}]
+    recs = [{"seconds": 10.0, "evals": 100, "sim_steps": 1000, "stopped": 10},
+            {"seconds": 30.0, "evals": 100, "sim_steps": 3000, "stopped": 40}]
     c = label_cost(recs, 128)
-    assert c == {"seconds_per_variant": 20.0, "evals_per_variant": 100.0, "sim_steps_per_variant": 2000.0,
+    assert c == {"seconds_per_variant": 20.0, "evals_per_variant": 100.0, "cut_short_share": 0.25,
+                 "sim_steps_per_variant": 2000.0,
                  "steps_per_s_per_worker": 100.0, "seconds_at_128_evals": pytest.approx(0.2 * 128)}
 
 

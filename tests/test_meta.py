@@ -71,7 +71,7 @@ def test_best_state_is_restored_not_the_last(robots):
     # the validation loss rises again after its minimum, so the last epoch is not the best one
     assert best < 59 and h["val_loss"][-1] > h["val_loss"][best]
     # the restored weights give the best epoch's validation loss (exactly: same data, one thread)
-    _, val = split(samples, config.val_fraction, config.split_seed)
+    _, val = split(samples, config.val_fraction, config.seed)
     with torch_threads(1):
         restored = _loss(model.net, _tensors(val, model.norm))
     assert restored == h["val_loss"][best]

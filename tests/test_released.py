@@ -140,7 +140,7 @@ def test_adaptation_rows_measure_each_policy_against_its_own_start(robots):
     jobs = adaptation_jobs(franka, {"kp": 0.4, "kd": 1.2}, manual_fuzzy_theta(9), PPOConfig(episode_steps=120),
                            Path("/nonexistent"))
     stiffer = {"gains": _Constant([0.2, 0.0]), "scales": _Constant(np.zeros(27))}
-    rows = adaptation_rows(jobs, stiffer, seed=seeds.test_seeds(1)[0])
+    rows = adaptation_rows(jobs, stiffer, seed=seeds.test_seeds(0, 1)[0])
     start = released_rollout(franka, 0.4, 1.2, steps=120).mae_deg
     g = rows["gains"]
     assert g["start MAE (deg)"] == start and g["adapted MAE (deg)"] == released_rollout(franka, 0.48, 1.2, steps=120).mae_deg

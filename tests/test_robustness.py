@@ -12,8 +12,8 @@ from lfpid.controller import Theta, manual_fuzzy_theta
 from lfpid.robustness import EPISODE_FIGURES, ControllerSpec, cell_key, cell_path, sweep
 
 STEPS, EPISODES = 60, 1
-CELLS = [{"robot": "franka", "scenario": "none", "seed": 0},
-         {"robot": "franka", "scenario": "random_force", "seed": 0}]
+CELLS = [{"robot": "franka", "scenario": "none", "seed": 0, "pipeline": 0},
+         {"robot": "franka", "scenario": "random_force", "seed": 0, "pipeline": 0}]
 
 
 @pytest.fixture(scope="module")
@@ -59,7 +59,7 @@ def test_a_sweep_stores_one_record_per_cell(swept, controllers):
         for eps in rec["episodes"].values():
             assert len(eps) == EPISODES
             # every controller and every scenario of a seed meets the same episode seeds
-            assert [e["seed"] for e in eps] == [seeds.sweep_episode_seed(0, k) for k in range(EPISODES)]
+            assert [e["seed"] for e in eps] == seeds.sweep_episode_seeds(0, cell["seed"], EPISODES)
             assert set(EPISODE_FIGURES) <= set(eps[0]) and len(eps[0]["per_joint_mae"]) == 9
             assert eps[0]["stable"] and eps[0]["mae_deg"] > 0
 
@@ -130,6 +130,7 @@ def test_cell_key_changes_with_what_the_cell_depends_on_and_only_with_it(control
         "fewer": cell_key(cell, specs[:1], EPISODES, STEPS),
         "scenario": cell_key({**cell, "scenario": "payload"}, specs, EPISODES, STEPS),
         "seed": cell_key({**cell, "seed": 1}, specs, EPISODES, STEPS),
+        "pipeline": cell_key({**cell, "pipeline": 1}, specs, EPISODES, STEPS),
         "robot": cell_key({**cell, "robot": "laikago"}, specs, EPISODES, STEPS),
     }
     assert base not in variants.values()

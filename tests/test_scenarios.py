@@ -118,8 +118,8 @@ def test_controllers_of_one_cell_do_not_affect_each_other(robots):
     r = robots["franka"]
     fuzzy = ControllerSpec("fuzzy", manual_fuzzy_theta(r.n_dof).pack())
     pid = ControllerSpec("pid", Theta.of_pid(r, Controller.pid(r).kbar[0]).pack())
-    both = sweep_cell("franka", [fuzzy, pid], "mixed", 1, 2, 120)
-    alone = sweep_cell("franka", [pid], "mixed", 1, 2, 120)
+    both = sweep_cell("franka", [fuzzy, pid], "mixed", 1, 2, 120, pipeline=0)
+    alone = sweep_cell("franka", [pid], "mixed", 1, 2, 120, pipeline=0)
     assert both["episodes"]["pid"] == alone["episodes"]["pid"]
     assert both["episodes"]["pid"] != both["episodes"]["fuzzy"]
 

@@ -111,3 +111,23 @@ def test_bodies_load_without_visual_shapes_and_the_same_dynamics(robots):
             full = run(b, pb.loadURDF(r.urdf, useFixedBase=True, flags=pb.URDF_USE_INERTIA_FROM_FILE, physicsClientId=b))
     np.testing.assert_array_equal(lean[0], full[0])
     assert np.abs(lean[0]).max() > 0.01 and lean[1] != full[1]       # the torques moved it; other meshes
+
+
+def test_stop_rmse_cuts_a_losing_run_short_and_keeps_a_winning_one_whole(robots):
+    from lfpid.metrics import rmse_floor
+    from lfpid.simulation import STOP_EVERY
+    r = robots["kuka"]
+    ref = random_reference(r, np.random.default_rng(3))
+    ctl = Controller.pid(r, (0.3, 0.0, 0.5))
+    full = rollout(r, ctl, ref, 1200)
+    rmse = full.metrics().rmse_deg
+    assert rmse_floor(full.error, full.revolute, 1200) == pytest.approx(rmse, rel=1e-12)
+    # a bound just under the run's RMSE stops it, at a check, with a floor over the bound
+    cut = rollout(r, ctl, ref, 1200, stop_rmse=rmse * 0.7)
+    assert cut.stopped and cut.stable and cut.steps % STOP_EVERY == 0 and cut.steps < 1200
+    assert rmse * 0.7 < rmse_floor(cut.error, cut.revolute, 1200) <= rmse
+    np.testing.assert_array_equal(cut.q, full.q[:cut.steps])
+    # a bound at the run's RMSE never stops it: the run is the unbounded one
+    kept = rollout(r, ctl, ref, 1200, stop_rmse=rmse)
+    assert not kept.stopped and kept.steps == 1200
+    np.testing.assert_array_equal(kept.q, full.q)
