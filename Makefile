@@ -2,12 +2,13 @@
 # Both create .venv from environment.lock first when it is missing or out of date.
 PROFILE ?= default
 SEED ?= 0
+SEEDS ?= 0 1 2
 PYTHON ?= python3.11
 VENV := .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
 
-.PHONY: setup book notebooks html test lint unit reader lock clean
+.PHONY: setup book notebooks seeds html test lint unit reader lock clean
 
 setup: $(STAMP)
 
@@ -27,6 +28,12 @@ html: setup
 book: notebooks
 	$(MAKE) html
 
+# The whole pipeline once per seed of SEEDS (each resumable); the book shows the first seed's
+# chapters and, on its page "Across pipeline seeds", the ledger of every seed.
+seeds: setup
+	$(PY) -m lfpid.book --profile $(PROFILE) --seeds $(SEEDS)
+	$(MAKE) html
+
 # ruff with stable-baselines3's rule set and a complexity cap (pyproject.toml)
 lint: setup
 	$(VENV)/bin/ruff check lfpid tests notebooks reader
@@ -35,7 +42,7 @@ unit: setup
 	$(PY) -m pytest tests
 
 test: lint unit
-	$(MAKE) book PROFILE=smoke SEED=0
+	$(MAKE) seeds PROFILE=smoke SEEDS="0 1"
 	$(MAKE) reader
 
 # The built book read in headless Chromium: pages, figures, error outputs, internal links.

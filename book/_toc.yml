@@ -12,6 +12,7 @@ chapters:
   - file: book/executed/09_released
   - file: book/executed/10_claims
   - file: book/executed/11_beyond
+  - file: book/executed/12_across_seeds
   - file: book/deviations
   - file: book/scale
   - file: book/provenance

@@ -1,6 +1,7 @@
 """The book pipeline: jupytext sources -> papermill -> book/executed/, re-running only what changed.
 
     python -m lfpid.book --profile default --seed 0
+    python -m lfpid.book --profile default --seeds 0 1 2
 
 Each chapter notebooks/NN_stage.py is converted to .ipynb and executed by papermill with the
 parameters `profile`, `seed` and `artifacts`. Its key (`lfpid.cache`) hashes the notebook, the
@@ -10,6 +11,12 @@ artifacts of earlier stages), so a chapter re-runs exactly when something it dep
 A failed notebook stops the build with a non-zero exit; the failed copy is kept in .build/ for
 inspection. Each chapter's wall time goes to artifacts/<profile>/seed-<seed>/timings.json.
 Inside a notebook, `lfpid.chapter.Chapter` gives the stage folder, the sizes, banner and glue.
+
+With --seeds, the whole pipeline runs once per seed, each into its own artifacts/<profile>/seed-<s>/
+and each resumable like a single build: the seeds after the first into .build/seeds/ (executed,
+not published), then the first seed into book/executed/. The book then holds the chapters of the
+first seed, and its page `ACROSS_SEEDS` the ledger of every seed: that chapter's key holds every
+seed's ledger (`replication.ledger_bytes`), so it re-runs when any of them changed.
 
 While a chapter runs, the progress bars of its long stages (labelling, PPO runs, sweep cells) are
 forwarded to the build's stderr, with the chapter's duration at its last build as the estimate.
@@ -35,6 +42,8 @@ from .config import profile_path
 
 ROOT = Path(__file__).resolve().parent.parent
 KERNEL = "lfpid"
+#: The chapter built from every seed's claims ledger.
+ACROSS_SEEDS = "12_across_seeds"
 
 
 def _environment_bytes(root: Path) -> bytes:
@@ -94,13 +103,17 @@ def chapters(root: Path = ROOT) -> list[Path]:
 
 
 def run_book(profile: str, seed: int, root: Path = ROOT, artifacts: Path | None = None,
-             kernel: str = KERNEL, force: bool = False) -> list[str]:
-    """Execute every chapter whose key changed into book/executed/. Returns the stages that ran."""
+             kernel: str = KERNEL, force: bool = False, executed: Path | None = None) -> list[str]:
+    """Execute every chapter whose key changed into `executed` (default book/executed/, the
+    published book, whose provenance page it then writes). Returns the stages that ran."""
     import jupytext
     import papermill
 
+    from .replication import ledger_bytes
+
     artifacts = Path(artifacts or root / "artifacts").resolve()
-    executed, build = root / "book" / "executed", root / ".build"
+    published = executed is None
+    executed, build = Path(executed or root / "book" / "executed"), root / ".build"
     executed.mkdir(parents=True, exist_ok=True)
     build.mkdir(exist_ok=True)
     keys_file = executed / ".keys.json"
@@ -109,6 +122,11 @@ def run_book(profile: str, seed: int, root: Path = ROOT, artifacts: Path | None 
     # wall seconds of each chapter's last execution, for the budget of the claims chapter
     timings_file = artifacts / profile / f"seed-{seed}" / "timings.json"
     timings = read_json(timings_file) if timings_file.exists() else {}
+    from .provenance import git_state
+    commit, dirty = git_state(root)
+    # what this build runs at, for the page across seeds (before that page runs); "ran" at the end
+    stamp = timings_file.parent / "build.json"
+    write_json(stamp, {"commit": commit, "dirty": dirty, "ran": None})
     ran = []
     sources = chapters(root)
     for stale in set(executed.glob("*.ipynb")) - {executed / f"{src.stem}.ipynb" for src in sources}:
@@ -118,6 +136,8 @@ def run_book(profile: str, seed: int, root: Path = ROOT, artifacts: Path | None 
     for src in sources:
         stage = src.stem
         key = chapter_key(key, src.read_bytes())
+        if stage == ACROSS_SEEDS:
+            key = content_key(key, ledger_bytes(artifacts, profile))
         out = executed / f"{stage}.ipynb"
         if not force and keys.get(stage) == key and out.exists():
             print(f"[book] {stage}: up to date", flush=True)
@@ -148,9 +168,28 @@ def run_book(profile: str, seed: int, root: Path = ROOT, artifacts: Path | None 
         keys[stage] = key
         write_json(keys_file, keys)
         ran.append(stage)
-    from .provenance import collect, page
-    info = collect(root, executed, [src.stem for src in sources], ran, profile, seed)
-    (root / "book" / "provenance.md").write_text(page(info))
+    write_json(stamp, {"commit": commit, "dirty": dirty, "ran": ran})
+    if published:
+        from .provenance import collect, page
+        info = collect(root, executed, [src.stem for src in sources], ran, profile, seed)
+        (root / "book" / "provenance.md").write_text(page(info))
+    return ran
+
+
+def run_seeds(profile: str, seeds: list[int], root: Path = ROOT, artifacts: Path | None = None,
+              kernel: str = KERNEL, force: bool = False) -> dict[int, list[str]]:
+    """The whole pipeline once per seed, one after another (each build keeps both cores busy):
+    the seeds after the first into .build/seeds/<profile>/seed-<s>/, the first last, into the
+    published book/executed/, so that its `ACROSS_SEEDS` page reads every seed's ledger. Returns
+    the stages each seed ran."""
+    from .errors import LfpidError
+    if not seeds or len(set(seeds)) != len(seeds):
+        raise LfpidError(f"--seeds needs distinct seeds, not {seeds}")
+    ran = {}
+    for s in [*seeds[1:], seeds[0]]:
+        print(f"[book] seed {s} of {seeds} (profile={profile})", flush=True)
+        executed = None if s == seeds[0] else root / ".build" / "seeds" / profile / f"seed-{s}"
+        ran[s] = run_book(profile, s, root, artifacts, kernel, force, executed)
     return ran
 
 
@@ -158,12 +197,17 @@ def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(prog="python -m lfpid.book", description=__doc__.split("\n")[0])
     p.add_argument("--profile", default="default")
     p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--seeds", type=int, nargs="+", default=None,
+                   help="build every seed (the first is published, with the ledgers of all)")
     p.add_argument("--artifacts", default=None)
     p.add_argument("--force", action="store_true", help="re-run every chapter")
     a = p.parse_args(argv)
     from .errors import LfpidError
     try:
-        run_book(a.profile, a.seed, artifacts=a.artifacts, force=a.force)
+        if a.seeds:
+            run_seeds(a.profile, a.seeds, artifacts=a.artifacts, force=a.force)
+        else:
+            run_book(a.profile, a.seed, artifacts=a.artifacts, force=a.force)
     except LfpidError as exc:
         print(f"lfpid.book: error: {exc}", file=sys.stderr)
         return 2

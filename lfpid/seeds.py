@@ -28,6 +28,7 @@ several pipeline seeds and shows that no two coincide, within a seed or across s
 | `zn_check`            | (seed, ZN)                              | Z-N's check references              |
 | `released_search`     | (seed, RELEASED, crc32(robot))          | DE of the released shared gains     |
 | `zoo`                 | (zoo seed, ZOO, k)                      | zoo robot k (`lfpid.zoo`)           |
+| `zoo_check`           | (zoo seed, ZOO_CHECK, k)                | the validity checks of zoo robot k  |
 | `transfer_reference`  | (seed, TRANSFER, crc32(robot))          | chapter 11's fresh references       |
 | `stability_check`     | (FIXED, STABILITY)                      | `checked_prediction`'s references   |
 | `meta_split`          | (seed, SPLIT)                           | the meta train/validation split     |
@@ -67,8 +68,9 @@ FIXED = 1 << 31
 #: Namespaces of the array streams: distinct, none below 1000 (so none is a count or an index).
 VARIANT, WIDE, VALIDITY, EFFORT, LABEL, ZN, RELEASED = 50_021, 90_001, 50_033, 50_047, 50_053, 104_729, 60_013
 ZOO, TRANSFER, STABILITY, SPLIT, PLATFORM_TEST, EVALUATION = 70_001, 80_021, 50_069, 50_077, 7919, 50_087
+ZOO_CHECK = 50_093
 NAMESPACES = (VARIANT, WIDE, VALIDITY, EFFORT, LABEL, ZN, RELEASED, ZOO, TRANSFER, STABILITY, SPLIT, PLATFORM_TEST,
-              EVALUATION)
+              EVALUATION, ZOO_CHECK)
 #: The first zoo seeds of chapter 11's test and training zoos (`test_zoo_seed`, `train_zoo_seed`).
 TEST_ZOO0, TRAIN_ZOO0 = 1000, 2000
 
@@ -139,6 +141,11 @@ def zoo(seed: int, k: int) -> np.random.Generator:
     """Robot k of the zoo of zoo seed `seed` (`lfpid.zoo.draw`): one stream per robot, so that a
     zoo's first robots do not depend on its size."""
     return np.random.default_rng([seed, ZOO, k])
+
+
+def zoo_check(seed: int, k: int) -> np.random.Generator:
+    """The poses and references of the validity checks of robot k of the zoo of zoo seed `seed`."""
+    return np.random.default_rng([seed, ZOO_CHECK, k])
 
 
 def test_zoo_seed(seed: int) -> int:

@@ -247,10 +247,9 @@ def stale_dynamics_drift(robot: Robot, mass_factor: float = 1.1) -> tuple[dict, 
         return before, energy_drift_check(robot, cid, body)
 
 
-def check_variant(robot: Robot, seed: int) -> dict:
+def check_variant(robot: Robot, rng: np.random.Generator) -> dict:
     """The checks of `CHECKS` that need the loaded robot, each with its value (`write_variant`
-    checks the inertia tensors)."""
-    rng = seeds.validity(seed)
+    checks the inertia tensors), on poses and references drawn from `rng`."""
     with bullet.client() as cid:
         body = robot.load(cid)
         pd = mass_matrix_check(robot, rng, cid, body)
@@ -318,7 +317,7 @@ def synthesize(spec: str, count: int, seed: int, out: str | os.PathLike, include
         urdf = out / f"{vid}.urdf"
         applied = write_variant(base.urdf, factors, urdf)
         variant = load_robot(str(urdf))
-        checks = check_variant(variant, seed)
+        checks = check_variant(variant, seeds.validity(seed))
         checks["inertia_physical"] = {"passed": applied["inertia_physical"], "value": None}
         f = asdict(factors)
         f["friction"] = f["friction"] if f["friction"] is not None else float(variant.friction.mean())

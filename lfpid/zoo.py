@@ -273,7 +273,7 @@ def generate(count: int, seed: int, out: str | os.PathLike) -> list[dict]:
         path = out / f"{name}.urdf"
         path.write_text(urdf_text(name, links, joints))
         robot = load_robot(str(path))
-        checks = check_variant(robot, seed)
+        checks = check_variant(robot, seeds.zoo_check(seed, k))
         checks["inertia_physical"] = {"passed": all(inertia_is_physical(np.diag(link.inertia())) for link in links),
                                       "value": None}
         failed = [c for c, v in checks.items() if not v["passed"]]

@@ -152,3 +152,19 @@ def test_internal_links_resolve(doc):
         if parts.fragment and target.suffix == ".html":
             ids = cache.setdefault(target, parse(target.read_text()).ids)
             assert unquote(parts.fragment) in ids, f"{doc}: link {href} has no anchor {parts.fragment}"
+
+
+@pytest.mark.skipif(not HTML.exists(), reason="the book is not built (make html)")
+def test_the_page_across_seeds_shows_every_seeds_ledger():
+    """Every seed with a ledger of the published profile has its ledger on the page (a caption
+    "Seed N" per seed), and the page counts them."""
+    import json
+    nb = json.loads((ROOT / "book" / "executed" / "12_across_seeds.ipynb").read_text())
+    params = nb["metadata"]["papermill"]["parameters"]
+    seeds = sorted(int(p.parent.parent.name[5:]) for p in
+                   (ROOT / params["artifacts"] / params["profile"]).glob("seed-*/claims/claims.json"))
+    text = "".join(parse((HTML / "book" / "executed" / "12_across_seeds.html").read_text()).text)
+    assert seeds, "no seed's ledger was built"
+    for s in seeds:
+        assert f"Seed {s}" in text, f"the ledger of seed {s} is not on the page"
+    assert f"The ledgers of {len(seeds)} pipeline seeds" in text

@@ -105,3 +105,29 @@ def test_only_progress_bars_reach_the_build_log():
 def test_book_sources_hold_no_control_character(source):
     found = CONTROL.search(source.read_text())
     assert found is None, f"{source.name}: {found.group()!r} at offset {found.start()}"
+
+
+def test_seeds_build_each_seed_and_publish_the_first_last(tmp_path):
+    from lfpid.book import run_seeds
+    root = _root(tmp_path)
+    ran = run_seeds("smoke", [5, 6], root=root, artifacts=root / "artifacts")
+    assert list(ran) == [6, 5] and ran == {6: ["01_demo"], 5: ["01_demo"]}
+    assert "seed is 5" in (root / "book" / "executed" / "01_demo.ipynb").read_text()
+    assert "seed is 6" in (root / ".build" / "seeds" / "smoke" / "seed-6" / "01_demo.ipynb").read_text()
+    for s in (5, 6):
+        assert json.loads((root / "artifacts" / "smoke" / f"seed-{s}" / "build.json").read_text())["ran"] == ["01_demo"]
+    assert run_seeds("smoke", [5, 6], root=root, artifacts=root / "artifacts") == {6: [], 5: []}   # resumed
+    with pytest.raises(Exception, match="distinct seeds"):
+        run_seeds("smoke", [5, 5], root=root)
+
+
+def test_the_page_across_seeds_re_runs_when_any_seeds_ledger_changes(tmp_path):
+    from lfpid.artifacts import write_json
+    from lfpid.book import ACROSS_SEEDS
+    root = _root(tmp_path)
+    (root / "notebooks" / f"{ACROSS_SEEDS}.py").write_text(NOTEBOOK.format(extra=""))
+    art = root / "artifacts"
+    assert run_book("smoke", 0, root=root, artifacts=art) == ["01_demo", ACROSS_SEEDS]
+    assert run_book("smoke", 0, root=root, artifacts=art) == []
+    write_json(art / "smoke" / "seed-7" / "claims" / "claims.json", [])          # another seed's ledger appears
+    assert run_book("smoke", 0, root=root, artifacts=art) == [ACROSS_SEEDS]

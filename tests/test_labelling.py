@@ -1,3 +1,5 @@
+import json
+
 import numpy as np
 import pytest
 
@@ -141,3 +143,37 @@ def test_des_acceptance_is_mirrored():
     np.testing.assert_array_equal(e, [2.0, 5.0, 3.5])
     labelling._accept(e, 1, 1.0)           # better than the best: replaces and is promoted
     np.testing.assert_array_equal(e, [1.0, 2.0, 3.5])
+
+
+def test_pipeline_seeds_give_other_labels_and_splits_and_a_seed_gives_the_same_ones(dataset, tmp_path):
+    from lfpid.dataset import split
+    from lfpid.synthesis import read_variants
+    e = read_variants(dataset)[1]
+    runs = {s: labelling.label_variant(e["id"], e["urdf"], TINY, s) for s in (0, 1)}
+    again = labelling.label_variant(e["id"], e["urdf"], TINY, 0)
+    timing = {"seconds"}
+    assert {k: v for k, v in again.items() if k not in timing} == {k: v for k, v in runs[0].items() if k not in timing}
+    assert runs[0]["z"] != runs[1]["z"] and runs[0]["history"][1:] != runs[1]["history"][1:]
+    # the whole stage: the same seed writes the same variants, labels and parameters
+    for out in ("a", "b"):
+        synthesize("kuka", 2, 2, tmp_path / out)
+        label_dataset(tmp_path / out, TINY, seed=2, workers=1, progress=False)
+    files = sorted(p.relative_to(tmp_path / "a") for p in (tmp_path / "a").rglob("*.json"))
+    for f in files:
+        a, b = (json.loads((tmp_path / d / f).read_text()) for d in ("a", "b"))
+        if f.parts[0] == "labels" or f.name == "labels.json":
+            a, b = _without_seconds(a), _without_seconds(b)
+        assert _paths_relative(a, tmp_path / "a") == _paths_relative(b, tmp_path / "b"), f
+    samples = list(range(20))
+    assert split(samples, 0.2, 0) != split(samples, 0.2, 1)
+    assert split(samples, 0.2, 0) == split(samples, 0.2, 0)
+
+
+def _without_seconds(doc):
+    if isinstance(doc, dict):
+        return {k: _without_seconds(v) for k, v in doc.items() if k != "seconds"}
+    return doc
+
+
+def _paths_relative(doc, folder):
+    return json.loads(json.dumps(doc).replace(str(folder), "<out>"))

@@ -117,11 +117,12 @@ def test_no_two_streams_coincide_within_a_pipeline_seed_or_across_seeds():
         for zs in (seeds.test_zoo_seed(p), seeds.train_zoo_seed(p)):
             for k in range(3):
                 add(f"zoo({zs}, {k})", seeds.zoo(zs, k))
+                add(f"zoo_check({zs}, {k})", seeds.zoo_check(zs, k))
         ints = (seeds.training_seeds(seeds.ppo_seed(p), 8) + seeds.validation_seeds(p, 3) + seeds.test_seeds(p, 3)
                 + seeds.sweep_episode_seeds(p, 0, 3))
         for x in ints:
             add(f"episode {x}", np.random.default_rng(np.random.SeedSequence(x)))
-    assert len(states) == 2 + 5 * (4 + 9 + 15 + 6 + 17)
+    assert len(states) == 2 + 5 * (4 + 9 + 15 + 12 + 17)
 
 
 def test_namespaces_are_distinct_and_none_is_a_small_index():
