@@ -1,6 +1,7 @@
 """What the method costs: the budget table of App C and the paper profile projected from measured speeds."""
 from __future__ import annotations
 
+import math
 import os
 
 import numpy as np
@@ -48,38 +49,72 @@ def method_costs(labels: list[dict], workers: int, train_seconds: float, latency
 
 
 def sweep_projection(steps: int, core_seconds: float, paper: Profile, platforms: int, scenarios: int,
-                     controllers: int, on_cores: int) -> dict:
+                     controllers: int, on_cores: int, speedup: float | None = None) -> dict:
     """The robustness sweep's throughput (simulated steps per core-second, as each cell timed
-    itself) and the hours the paper profile's sweep would take on `on_cores` cores."""
+    itself) and the hours the paper profile's sweep would take on `on_cores` cores: at the
+    `speedup` measured on them (`measured_speedup`), or, not measured, with every core busy."""
     rate = steps / core_seconds
     r = paper.robustness
     paper_steps = platforms * scenarios * r.seeds * r.episodes * r.steps * controllers
-    return {"steps_per_second_per_core": rate, "paper_profile_steps": paper_steps,
-            "paper_projected_hours": paper_steps / (rate * on_cores) / 3600}
+    return {"steps_per_second_per_core": rate, "paper_profile_steps": paper_steps, "speedup": speedup,
+            "paper_projected_hours": paper_steps / (rate * (speedup or on_cores)) / 3600}
 
 
-def paper_projection(labelling: dict, ppo: dict, robustness: dict, paper_sizes: Profile, on_cores: int) -> list[dict]:
-    """Hours the paper profile would take on `on_cores` cores, per long stage, from the throughputs
-    measured at another profile: the summaries of chapters 03 (labelling: steps/s per worker),
-    06 (PPO: environment steps/s of each platform run) and 07 (the sweep's own projection).
-    Each stage splits into independent units (labels, PPO runs, sweep cells), assumed to keep
-    every core busy. Returns rows {stage, size, throughput, hours}."""
+def measured_speedup(records: list[dict], since: float, workers: int) -> float | None:
+    """How many cores a parallel stage kept busy, measured on its units (labels, PPO runs, sweep
+    cells, each with its own `seconds` and the `finished` time.time() it ended at): over the units
+    that ran after `since` (the chapter's start; units read from disk ran earlier), their summed
+    seconds over the span from the first start to the last finish. None if no more than `workers`
+    units ran: too few to fill the cores even once."""
+    ran = [r for r in records if "finished" in r and r["finished"] - r["seconds"] >= since]
+    if len(ran) <= workers:
+        return None
+    span = max(r["finished"] for r in ran) - min(r["finished"] - r["seconds"] for r in ran)
+    return sum(r["seconds"] for r in ran) / span if span > 0 else None
+
+
+def amdahl(speedup: float, workers: int, cores: int) -> float:
+    """The speedup on `cores` of a stage measured at `speedup` on `workers`, by Amdahl's law: the
+    serial share s that the measurement implies, s = (workers / speedup - 1) / (workers - 1) in
+    [0, 1], gives 1 / (s + (1 - s) / cores). At `cores` == `workers` it returns the measurement
+    (capped at `workers`)."""
+    s = min(max((workers / speedup - 1) / (workers - 1), 0.0), 1.0)
+    return 1.0 / (s + (1.0 - s) / cores)
+
+
+def paper_projection(labelling: dict, ppo: dict, robustness: dict, paper_sizes: Profile, workers: int,
+                     on_cores: tuple[int, ...] = (2, 8)) -> list[dict]:
+    """Hours the paper profile would take on each of `on_cores` cores, per long stage, from what
+    was measured at another profile: the throughput of one unit (chapter 03: simulated steps per
+    second per worker, and the share of a run's steps its evaluations simulated; chapter 06: each
+    platform run's environment steps per second; chapter 07: the sweep's steps per second per
+    core), and the speedup each stage reached on `workers` cores (`measured_speedup`, "speedup" in
+    each summary), carried to other core counts by `amdahl`. A stage whose speedup was not
+    measured (its units were read from disk) is projected as if it kept every core busy, and its
+    row says so (NaN speedup). Returns rows {stage, size, throughput, core hours, speedup on
+    `workers` (measured), and "hours on N cores" for each N}."""
     pl = paper_sizes.labelling.budget
-    evals = pl.evals
     variants = len(paper_sizes.synthesis.robots) * (paper_sizes.synthesis.count + 1)
-    rate = labelling["steps_per_s_per_worker"]
+    # the share of its steps an evaluation simulated: runs stop at divergence, or once lost
+    share = labelling["sim_steps_per_variant"] / (labelling["evals_per_variant"] * labelling["budget"]["steps"])
     pa = paper_sizes.ppo_adaptation
     fps = sum(v["fps"] for k, v in ppo["runs"].items() if k.startswith("main/")) / len(pa.robots)
     ppo_steps = len(pa.robots) * pa.total_steps + pa.scratch_steps + 3 * len(pa.ablation_seeds) * pa.ablation_steps
-    rob = paper_sizes.robustness
-    sweep = robustness["sweep"]
-    return [
-        {"stage": "labelling", "size": f"{variants} variants x {evals} evaluations x {pl.steps} steps",
-         "throughput": f"{rate:.0f} steps/s per worker", "hours": variants * evals * pl.steps / rate / on_cores / 3600},
-        {"stage": "PPO", "size": f"{ppo_steps:,} environment steps", "throughput": f"{fps:.0f} steps/s per run",
-         "hours": ppo_steps / (fps * on_cores) / 3600},
-        {"stage": "robustness sweep", "size": f"{rob.seeds} seeds x 5 scenarios x {rob.episodes} episodes x "
-                                              f"{rob.steps:,} steps x 4 controllers",
-         "throughput": f"{sweep['steps_per_second_per_core']:.0f} steps/s per core",
-         "hours": sweep["paper_projected_hours"] * sweep["cores"] / on_cores},
+    rob, sweep = paper_sizes.robustness, robustness["sweep"]
+    stages = [
+        ("labelling", f"{variants} variants x {pl.evals} evaluations x {pl.steps} steps x {share:.2f} simulated",
+         f"{labelling['steps_per_s_per_worker']:.0f} steps/s per worker",
+         variants * pl.evals * pl.steps * share / labelling["steps_per_s_per_worker"], labelling.get("speedup")),
+        ("PPO", f"{ppo_steps:,} environment steps", f"{fps:.0f} steps/s per run", ppo_steps / fps, ppo.get("speedup")),
+        ("robustness sweep", f"{rob.seeds} seeds x 5 scenarios x {rob.episodes} episodes x {rob.steps:,} steps x "
+                             "4 controllers", f"{sweep['steps_per_second_per_core']:.0f} steps/s per core",
+         sweep["paper_profile_steps"] / sweep["steps_per_second_per_core"], sweep.get("speedup")),
     ]
+    rows = []
+    for stage, size, throughput, core_seconds, speedup in stages:
+        row = {"stage": stage, "size": size, "throughput": throughput, "core hours": core_seconds / 3600,
+               f"speedup on {workers} (measured)": math.nan if speedup is None else speedup}
+        for n in on_cores:
+            row[f"hours on {n} cores"] = core_seconds / (n if speedup is None else amdahl(speedup, workers, n)) / 3600
+        rows.append(row)
+    return rows

@@ -176,8 +176,9 @@ def label_variant(variant_id: str, urdf: str, budget: Budget, seed: int) -> dict
     """Label one variant: seeded DE over the subspace, then Nelder-Mead as DE's polish.
 
     Returns a record: id, z (9,), theta (330n,), rmse_deg (the stored label's RMSE, deg), stable,
-    evals, sim_steps, stopped (runs cut short as lost, `Objective`), seconds, history (best-so-far
-    objective per evaluation), and the robot's n_dof, name, URDF and joint names."""
+    evals, sim_steps, stopped (runs cut short as lost, `Objective`), seconds, finished (the
+    time.time() it ended at), history (best-so-far objective per evaluation), and the robot's n_dof,
+    name, URDF and joint names."""
     t0 = time.perf_counter()
     robot = load_robot(urdf)
     ref = labelling_reference(robot, seed, variant_id)
@@ -202,7 +203,7 @@ def label_variant(variant_id: str, urdf: str, budget: Budget, seed: int) -> dict
         final = obj.score(theta)
     return {"id": variant_id, "z": res.x.tolist(), "theta": theta.pack().tolist(), "rmse_deg": final,
             "stable": final < PENALTY, "evals": obj.evals, "sim_steps": obj.sim_steps, "stopped": obj.stopped,
-            "seconds": time.perf_counter() - t0, "history": obj.history, "n_dof": robot.n_dof,
+            "seconds": time.perf_counter() - t0, "finished": time.time(), "history": obj.history, "n_dof": robot.n_dof,
             "robot": robot.name, "urdf": robot.urdf, "joints": [j.name for j in robot.joints]}
 
 
@@ -255,7 +256,8 @@ def label_dataset(folder: str | os.PathLike, budget: Budget, seed: int = 0, work
     Returns
     -------
     dict
-        Per variant id: params (relative path), rmse_deg, evals, sim_steps, stopped, seconds, stable.
+        Per variant id: params (relative path), rmse_deg, evals, sim_steps, stopped, seconds, finished,
+        stable.
     """
     from .parallel import run_parallel
 
@@ -269,7 +271,7 @@ def label_dataset(folder: str | os.PathLike, budget: Budget, seed: int = 0, work
     for result in run_parallel(label_variant, tasks, workers, scheduler, progress, desc=f"labelling {folder.name}",
                                initial=len(done)):
         done[result["id"]] = _store(folder, result, keys[result["id"]])
-    kept = ("params", "rmse_deg", "evals", "sim_steps", "stopped", "seconds", "stable")
+    kept = ("params", "rmse_deg", "evals", "sim_steps", "stopped", "seconds", "finished", "stable")
     labels = {e["id"]: {k: done[e["id"]][k] for k in kept} for e in entries}
     write_json(folder / "labels.json", labels)
     return labels

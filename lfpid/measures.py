@@ -16,6 +16,8 @@ from .statistics import factor_moments
 
 #: The paper's two adaptation platforms and which of Tables 2 / 3 each one's claim is.
 TABLE_CLAIMS = {"franka": "C22", "laikago": "C23"}
+#: The cores of the paper's workstation (Table A.5), onto which C39 projects the paper profile.
+PAPER_CORES = 8
 
 
 def _r(x: float, digits: int) -> float:
@@ -233,18 +235,18 @@ def robustness_claims(table6: dict[str, list[float]], average_improvement: dict[
 
 
 def budget_claims(labelling: dict, ppo_runs: dict[str, dict], meta_seconds: float, chapter_minutes: float | None,
-                  projected_hours: float, cores: int, paper_cores: int = 8, paper_platforms: int = 2) -> dict:
+                  projected_hours: dict[int, float], paper_platforms: int = 2) -> dict:
     """C38 and C39 of chapter 10. C38 prices both methods per new platform at the paper's budgets
     and this machine's measured speeds: Meta+RL as PPO for 1M steps at its measured fps plus the
     meta-training time amortised over the `paper_platforms` (as App C does), DE as one labelling
     run (the same DE on one platform) scaled to 128 evaluations. C39 is the pipeline's wall time,
-    measured at this profile and projected at the paper's onto `cores`, then `paper_cores`, cores."""
+    measured at this profile, and the paper profile's projected onto each core count of
+    `projected_hours` (`costs.paper_projection`: this machine's, and PAPER_CORES)."""
     fps = float(np.mean([v["fps"] for v in ppo_runs.values()]))
     return {
         "C38": {"meta_rl_minutes": float(np.mean([v["seconds"] for v in ppo_runs.values()]) / 60),
                 "meta_rl_minutes_at_1M_steps": float(1e6 / fps / 60 + meta_seconds / 60 / paper_platforms),
                 "de_platform_minutes_at_128_evals": float(labelling["seconds_at_128_evals"] / 60)},
         "C39": {"hours": chapter_minutes / 60 if chapter_minutes is not None else None,
-                f"paper_profile_projected_hours_{cores}_cores": projected_hours,
-                f"paper_profile_projected_hours_{paper_cores}_cores": projected_hours * cores / paper_cores},
+                **{f"paper_profile_projected_hours_{n}_cores": h for n, h in projected_hours.items()}},
     }

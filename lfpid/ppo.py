@@ -266,7 +266,8 @@ def _train_ppo(robot, theta, subset, config, out, progress, key, setting, kbar) 
     if validation.best_state is not None:
         model.policy.load_state_dict(validation.best_state)
     record = jsonable({"robot": robot.name, "subset": subset, "config": asdict(config), "setting": setting.as_dict(),
-                       "timesteps": int(model.num_timesteps), "seconds": seconds, "fps": model.num_timesteps / seconds,
+                       "timesteps": int(model.num_timesteps), "seconds": seconds, "finished": time.time(),
+                       "fps": model.num_timesteps / seconds,
                        "collect_seconds": timing.collect, "update_seconds": timing.update,
                        "validation": validation.history, "best": validation.best})
     if out is not None:

@@ -68,8 +68,8 @@ def sweep_cell(robot: str, controllers: list[ControllerSpec], scenario: str, see
                steps: int, pipeline: int) -> dict:
     """Every controller on the `episodes` episodes of (`scenario`, evaluation seed `seed`) of pipeline
     seed `pipeline` (`seeds.sweep_episode_seeds`): per episode the Sec 3.4
-    metrics and the per-joint MAE, and the cell's own wall `seconds` on its core (so that a resumed
-    sweep still knows its throughput). Returns a JSON-ready record."""
+    metrics and the per-joint MAE, the cell's own wall `seconds` on its core (so that a resumed
+    sweep still knows its throughput) and the time.time() it `finished` at. Returns a JSON-ready record."""
     t0 = time.perf_counter()
     r = cell_robot(robot)
     out = {"robot": r.name, "urdf": r.urdf, "scenario": scenario, "seed": seed, "pipeline": pipeline, "episodes": {}}
@@ -86,7 +86,7 @@ def sweep_cell(robot: str, controllers: list[ControllerSpec], scenario: str, see
                                           for e in (run_episode(env, s, policy) for s in episode_seeds)]
     finally:
         env.close()
-    out["seconds"] = time.perf_counter() - t0
+    out["seconds"], out["finished"] = time.perf_counter() - t0, time.time()
     return jsonable(out)
 
 

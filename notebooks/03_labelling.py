@@ -35,6 +35,7 @@ from lfpid import plots
 from lfpid.bench import labelling_speedup
 from lfpid.chapter import Chapter
 from lfpid.claims import paper
+from lfpid.costs import measured_speedup
 from lfpid.labelling import SUBSPACE, audit_dataset, label_cost, label_dataset, read_labels
 
 ch = Chapter("03_labelling", profile, seed, artifacts)
@@ -196,4 +197,5 @@ _ = ch.summary({
               "audited": len(audit), "improving_share": float(audit["improving_share"].mean()),
               "best_perturbation_gain": best_gain},
     "budget": asdict(budget), "wall_seconds": wall,
+    "speedup": measured_speedup([r for name in robots for r in labels[name].values()], ch.started, workers),
 })

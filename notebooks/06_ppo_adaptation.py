@@ -39,7 +39,7 @@ from lfpid.bullet import DT
 from lfpid.chapter import Chapter, styled
 from lfpid.claims import claims_table, paper
 from lfpid.controller import Controller, step_latency_us
-from lfpid.costs import cores
+from lfpid.costs import cores, measured_speedup
 from lfpid.evaluation import comparison, evaluate, mean_terms, per_joint_rows, revolute_errors_deg, summary_row
 from lfpid.measures import rl_claims
 from lfpid.meta import MetaModel
@@ -329,6 +329,7 @@ _ = ch.summary({
     "runs": {"/".join(map(str, k)): {x: rec[x] for x in ("timesteps", "seconds", "fps", "best")}
              for k, rec in records.items()},
     "train_wall_seconds": train_wall,
+    "speedup": measured_speedup(list(records.values()), ch.started, sz.workers),
     "policy_ms": policy_ms,
     "measured": measured,
 })

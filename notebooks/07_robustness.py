@@ -36,7 +36,7 @@ from lfpid.artifacts import read_json
 from lfpid.chapter import Chapter, interval_text, styled
 from lfpid.claims import claims_table, paper
 from lfpid.config import load_profile
-from lfpid.costs import cores, sweep_projection
+from lfpid.costs import cores, measured_speedup, sweep_projection
 from lfpid.measures import robustness_claims
 from lfpid.meta import MetaModel
 from lfpid.params import load_params
@@ -245,17 +245,22 @@ ceiling.groupby("band", observed=False)["RL improvement (%)"].agg(["count", "mea
 # %%
 cell_seconds = sum(rec["seconds"] for rec in records)     # each cell runs on one core
 projection = sweep_projection(len(episodes) * sz.steps, cell_seconds, load_profile("paper"), len(platforms),
-                              len(SCENARIOS), len(controllers[platforms[0]]), cores())
+                              len(SCENARIOS), len(controllers[platforms[0]]), cores(),
+                              measured_speedup(records, ch.started, sz.workers))
 pd.DataFrame([{"simulated steps": len(episodes) * sz.steps, "core-seconds": cell_seconds,
                "wall (s), this execution": sweep_wall, "steps / s / core": projection["steps_per_second_per_core"],
+               f"speedup on {cores()} cores": projection["speedup"],
                "paper profile steps": projection["paper_profile_steps"],
                f"paper profile, projected hours on {cores()} cores": projection["paper_projected_hours"]}]
-             ).style.format(precision=1)
+             ).style.format(precision=1, na_rep="not measured")
 
 # %% [markdown]
 # The throughput comes from the time each cell took on its core, as the cell recorded it, so a
 # resumed sweep reports the same figure. The wall time counts only the cells that ran in this
-# execution; cells finished earlier are read from disk.
+# execution; cells finished earlier are read from disk. The speedup is the cells' summed seconds
+# over the span in which they ran (`costs.measured_speedup`): how many of the cores the sweep kept
+# busy. The projection divides by it; it is not measured when too few cells ran in this execution,
+# and the projection then assumes every core busy.
 #
 # ## The paper's claims beside these measurements
 #

@@ -50,6 +50,7 @@ from lfpid.chapter import Chapter
 from lfpid.claims import RELEASED_RULES, claims_table, finding_texts, ledger, values_table, verdict_counts, why_differs
 from lfpid.config import load_profile
 from lfpid.costs import chapter_minutes, cores, paper_projection
+from lfpid.measures import PAPER_CORES
 from lfpid.measures import budget_claims
 
 ch = Chapter("10_claims", profile, seed, artifacts)
@@ -66,33 +67,42 @@ measured = {cid: (value, st) for st in stages for cid, value in summaries[st].ge
 # it (a stage whose units were finished earlier, such as labels or PPO runs, reads them from disk
 # and takes less), and the paper profile projected onto this machine's cores from the throughputs
 # measured here. The projection covers the stages that dominate the cost: labelling, PPO and the
-# robustness sweep. C38 is judged at the paper's 1M PPO steps, C39 by the projection scaled to the
-# paper's 8-core workstation, since every long stage splits into independent units.
+# robustness sweep. C38 is judged at the paper's 1M PPO steps, C39 by the projection onto the
+# paper's 8-core workstation.
 
 # %%
 timings = read_json(root / "timings.json") if (root / "timings.json").exists() else {}
 minutes = chapter_minutes(timings, skip=ch.stage)
 lab, rl = summaries["03_labelling"], summaries["06_ppo_adaptation"]
-projection = pd.DataFrame(paper_projection(lab, rl, summaries["07_robustness"], load_profile("paper"), cores()))
-projected = float(projection["hours"].sum())
+workers = ch.config.labelling.workers
+projection = pd.DataFrame(paper_projection(lab, rl, summaries["07_robustness"], load_profile("paper"), workers,
+                                           on_cores=(cores(), PAPER_CORES)))
+projected = {n: float(projection[f"hours on {n} cores"].sum()) for n in (cores(), PAPER_CORES)}
 display(pd.Series(minutes, name=f"{profile} measured (min)").to_frame().style.format(precision=1))
-projection.style.format({"hours": "{:.1f}"}).hide(axis="index")
+projection.style.format(precision=1, na_rep="not measured").hide(axis="index")
 
 # %% [markdown]
 # Projected in all: {glue:text}`projected-hours:.1f` hours on this machine's
-# {glue:text}`cores:d` cores.
+# {glue:text}`cores:d` cores, {glue:text}`projected-paper:.1f` hours on the paper's
+# {glue:text}`paper-cores:d`.
 
 # %%
-ch.glue_all({"projected-hours": projected, "cores": cores()})
+ch.glue_all({"projected-hours": projected[cores()], "cores": cores(), "projected-paper": projected[PAPER_CORES],
+             "paper-cores": PAPER_CORES, "workers": workers})
 costs = budget_claims(lab, {k: v for k, v in rl["runs"].items() if k.startswith("main/")},
                       60 * summaries["05_meta_training"]["measured"]["C20"]["minutes"],
-                      minutes["total"] if timings else None, projected, cores())
+                      minutes["total"] if timings else None, projected)
 measured.update({cid: (value, ch.stage) for cid, value in costs.items()})
 
 # %% [markdown]
-# The projection multiplies each stage's measured throughput by the paper profile's size of it,
-# and divides by the cores, as if every core stayed busy: labels, PPO runs and sweep cells are
-# independent units, so that is the best a machine of this size could do, not a promise.
+# The projection multiplies each stage's measured throughput (one unit on one core) by the paper
+# profile's size of it, and divides by the speedup that stage reached here on
+# {glue:text}`workers:d` workers: how many cores its units kept busy, their summed seconds over the
+# span in which they ran (`costs.measured_speedup`). To other core counts the speedup is carried by
+# Amdahl's law, with the serial share the measurement implies (`costs.amdahl`), which assumes
+# nothing else about the larger machine: its per-core speed and memory bandwidth are this one's.
+# A stage whose units all came from disk has no measured speedup; it is projected as if it kept
+# every core busy, and its row says "not measured".
 #
 # ## The ledger
 #

@@ -1,3 +1,4 @@
+import math
 from pathlib import Path
 
 import pytest
@@ -46,21 +47,59 @@ def test_rounded_rounds_nested_floats_only():
     assert rounded({"a": [1.23456, 2], "b": {"c": 0.5555}}, 2) == {"a": [1.23, 2], "b": {"c": 0.56}}
 
 
-def test_paper_projection_scales_each_stage_by_its_size_and_the_cores():
-    from lfpid.costs import paper_projection
+def _projection_inputs(speedups=(None, None, None)):
+    lab = {"steps_per_s_per_worker": 10_000.0, "sim_steps_per_variant": 150.0, "evals_per_variant": 2.0,
+           "budget": {"steps": 100}, "speedup": speedups[0]}
+    ppo = {"runs": {"main/franka": {"fps": 2000.0}, "main/laikago": {"fps": 2000.0}, "ablation/x": {"fps": 1.0}},
+           "speedup": speedups[1]}
+    rob = {"sweep": {"steps_per_second_per_core": 5000.0, "paper_profile_steps": 3.6e8, "speedup": speedups[2]}}
+    return lab, ppo, rob
+
+
+def test_paper_projection_scales_each_stage_by_its_size_and_its_measured_speedup():
     from lfpid.config import load_profile
+    from lfpid.costs import amdahl, paper_projection
     paper = load_profile("paper")
-    lab = {"steps_per_s_per_worker": 10_000.0}
-    ppo = {"runs": {"main/franka": {"fps": 2000.0}, "main/laikago": {"fps": 2000.0}, "ablation/x": {"fps": 1.0}}}
-    rob = {"sweep": {"steps_per_second_per_core": 5000.0, "paper_projected_hours": 20.0, "cores": 2}}
-    two = {r["stage"]: r["hours"] for r in paper_projection(lab, ppo, rob, paper, on_cores=2)}
-    eight = {r["stage"]: r["hours"] for r in paper_projection(lab, ppo, rob, paper, on_cores=8)}
+    rows = {r["stage"]: r for r in paper_projection(*_projection_inputs((1.5, 2.0, 1.0)), paper, 2, (2, 8))}
     b = paper.labelling.budget
     evals = b.population * (b.generations + 1) + b.polish_evals
-    assert two["labelling"] == pytest.approx(303 * evals * b.steps / 10_000 / 2 / 3600)
-    assert two["PPO"] == pytest.approx(18e6 / (2000 * 2) / 3600)          # 2 platforms + scratch + 15 ablations
-    assert two["robustness sweep"] == 20.0
-    assert all(eight[k] == pytest.approx(two[k] / 4) for k in two)
+    # 303 variants; the measured 75 % of each evaluation's steps simulated
+    assert rows["labelling"]["core hours"] == pytest.approx(303 * evals * b.steps * 0.75 / 10_000 / 3600)
+    assert rows["labelling"]["hours on 2 cores"] == pytest.approx(rows["labelling"]["core hours"] / 1.5)
+    assert rows["labelling"]["hours on 8 cores"] == pytest.approx(rows["labelling"]["core hours"] / amdahl(1.5, 2, 8))
+    assert rows["PPO"]["core hours"] == pytest.approx(18e6 / 2000 / 3600)   # 2 platforms + scratch + 15 ablations
+    assert rows["PPO"]["hours on 8 cores"] == pytest.approx(rows["PPO"]["core hours"] / 8)     # it scaled perfectly
+    assert rows["robustness sweep"]["hours on 8 cores"] == pytest.approx(20.0)                  # it did not scale
+
+
+def test_a_stage_without_a_measured_speedup_is_projected_with_every_core_busy_and_says_so():
+    from lfpid.config import load_profile
+    from lfpid.costs import paper_projection
+    rows = {r["stage"]: r for r in paper_projection(*_projection_inputs(), load_profile("paper"), 2, (2, 8))}
+    for r in rows.values():
+        assert math.isnan(r["speedup on 2 (measured)"])
+        assert r["hours on 8 cores"] == pytest.approx(r["core hours"] / 8)
+
+
+def test_amdahl_returns_the_measurement_at_its_cores_and_bounds_the_rest():
+    from lfpid.costs import amdahl
+    assert amdahl(1.6, 2, 2) == pytest.approx(1.6)
+    assert amdahl(2.0, 2, 8) == pytest.approx(8.0) and amdahl(1.0, 2, 8) == pytest.approx(1.0)
+    s = 2 / 1.6 - 1
+    assert amdahl(1.6, 2, 8) == pytest.approx(1 / (s + (1 - s) / 8))
+    assert amdahl(2.5, 2, 2) == pytest.approx(2.0)            # a measurement above the cores is capped
+
+
+def test_measured_speedup_counts_only_the_units_of_this_execution():
+    from lfpid.costs import measured_speedup
+    # two workers busy from t=100 to t=110: four units of 5 s each
+    units = [{"seconds": 5.0, "finished": f} for f in (105.0, 105.0, 110.0, 110.0)]
+    assert measured_speedup(units, since=100.0, workers=2) == pytest.approx(2.0)
+    earlier = [{"seconds": 5.0, "finished": 50.0}] * 3                      # read from disk: ran before
+    assert measured_speedup(units + earlier, since=100.0, workers=2) == pytest.approx(2.0)
+    assert measured_speedup(units[:2] + earlier, since=100.0, workers=2) is None
+    one = [{"seconds": 5.0, "finished": 100.0 + 5 * k} for k in range(1, 4)]   # one at a time
+    assert measured_speedup(one, since=100.0, workers=2) == pytest.approx(1.0)
 
 
 def test_the_packaged_claims_are_complete_on_their_own():

@@ -132,7 +132,7 @@ def test_robustness_claims_rank_the_representative_seed_and_pass_the_effects_on(
 
 def test_budget_claims_price_both_methods_at_the_papers_budgets():
     m = measures.budget_claims({"seconds_at_128_evals": 90.0}, {"main/a": {"fps": 1000.0, "seconds": 120.0}}, 60.0,
-                               30.0, 16.0, 2)
+                               30.0, {2: 16.0, 8: 4.0})
     assert m["C38"] == {"meta_rl_minutes": 2.0, "meta_rl_minutes_at_1M_steps": pytest.approx(1e6 / 1000 / 60 + 0.5),
                         "de_platform_minutes_at_128_evals": 1.5}
     assert m["C39"] == {"hours": 0.5, "paper_profile_projected_hours_2_cores": 16.0,
