@@ -45,6 +45,40 @@ def bench(robot: str = "franka", steps: int = 1200, rounds: int = 21, seed: int 
     }
 
 
+def labelling_bench(robot: str = "kuka", steps: int = 2000, rounds: int = 9, seed: int = 0) -> dict:
+    """One evaluation of the labelling's objective (`labelling.Objective.score`: the controller
+    built from a theta, the run on the variant's labelling reference, its RMSE) against the plain
+    PID loop on the same plant and reference, in adjacent pairs in alternating order, `rounds`
+    times; the ratio is the median of the per-pair ratios, as in `bench`. The theta is the manual
+    fuzzy-PID's, so every rule of the table is evaluated at every step."""
+    from .labelling import Objective, labelling_reference
+    r = load_robot(robot)
+    ref = labelling_reference(r, seed, r.name)
+    theta = manual_fuzzy_theta(r.n_dof)
+    rates: dict[str, list[float]] = {"labelling": [], "pid": []}
+    with bullet.client() as cid:
+        plant = Plant(r, cid)
+        obj = Objective(r, ref, steps, plant)
+
+        def label() -> float:
+            before, t = obj.sim_steps, time.perf_counter()
+            obj.score(theta)
+            return (obj.sim_steps - before) / (time.perf_counter() - t)
+
+        def pid() -> float:
+            ctl = Controller.pid(r)                 # the loop alone, as in `bench`
+            t = time.perf_counter()
+            return rollout(r, ctl, ref, steps, plant=plant).steps / (time.perf_counter() - t)
+        label(), pid()                                              # warm-up
+        for i in range(rounds):
+            for k in (("labelling", "pid") if i % 2 == 0 else ("pid", "labelling")):
+                rates[k].append(label() if k == "labelling" else pid())
+    lab, pid_rate = np.array(rates["labelling"]), np.array(rates["pid"])
+    return {"labelling_bench_robot": r.name, "labelling_eval_steps_per_s": float(np.median(lab)),
+            "labelling_pid_loop_steps_per_s": float(np.median(pid_rate)),
+            "labelling_ratio": float(np.median(lab / pid_rate))}
+
+
 def labelling_speedup(robot: str = "kuka", variants: int = 4, seed: int = 0, budget=None) -> dict:
     """Label the same `variants` variants with 1 and with 2 workers (joblib), timing both.
 

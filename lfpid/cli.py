@@ -87,7 +87,8 @@ def _parser() -> argparse.ArgumentParser:
     b.add_argument("--steps", type=int, default=1200, help="control periods per timed run")
     b.add_argument("--rounds", type=int, default=21, help="PID/LF-PID pairs")
     b.add_argument("--labelling", action="store_true",
-                   help="also label 4 KUKA variants with 1 and with 2 workers: throughput and speedup")
+                   help="also label 4 KUKA variants with 1 and with 2 workers (throughput and speedup), and "
+                        "time a labelling evaluation against the PID loop: labelling_ratio")
     b.add_argument("--ppo", action="store_true",
                    help="also run PPO with the paper's configuration on Franka for 2 updates: ppo_fps")
     b.add_argument("--sweep", action="store_true",
@@ -265,18 +266,22 @@ def cmd_tune(args) -> dict:
 
 
 def cmd_bench(args) -> dict:
-    from .bench import bench, labelling_speedup, meta_cost, ppo_fps, sweep_bench
+    from .bench import bench, labelling_bench, labelling_speedup, meta_cost, ppo_fps, sweep_bench
+    from .costs import GOALS
     if args.variants and len(args.variants) != len(args.meta or ()):
         raise LfpidError("--variants needs one folder per --meta dataset")
     out = bench(robot=args.robot, steps=args.steps, rounds=args.rounds)
     if args.labelling:
         out.update(labelling_speedup())
+        out.update(labelling_bench())
     if args.ppo:
         out.update(ppo_fps())
     if args.sweep:
+        # its pid_loop_steps_per_s, measured beside the sweep cells, replaces the one beside LF-PID
         out.update(sweep_bench(robot=args.robot, steps=args.steps))
     if args.meta:
         out.update(meta_cost(args.meta, args.variants))
+    out["goals"] = {k: {"goal": g, "measured": out[k], "met": out[k] >= g} for k, g in GOALS.items() if k in out}
     return out
 
 

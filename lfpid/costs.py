@@ -9,6 +9,25 @@ import numpy as np
 from .config import Profile
 
 
+#: The project's throughput goals (`lfpid bench`, chapter 10's table): a labelling evaluation and a
+#: sweep cell as shares of the plain PID loop timed beside them, and PPO's environment steps/s.
+GOALS = {"labelling_ratio": 0.6, "sweep_ratio": 0.5, "ppo_fps": 1300.0}
+
+
+def throughput_goals(labelling: dict, ppo: dict, robustness: dict) -> list[dict]:
+    """The goals of `GOALS` against what chapters 03, 06 and 07 measured (their summaries): rows
+    {stage, figure, measured, goal, met}. A figure a summary lacks is measured NaN, not met."""
+    main = [v["fps"] for k, v in ppo["runs"].items() if k.startswith("main/")]
+    measured = {"labelling_ratio": labelling.get("labelling_ratio", math.nan),
+                "sweep_ratio": robustness["sweep"].get("sweep_ratio", math.nan),
+                "ppo_fps": float(np.mean(main)) if main else math.nan}
+    what = {"labelling_ratio": ("labelling", "an evaluation's steps/s over the PID loop's"),
+            "sweep_ratio": ("robustness sweep", "a cell's steps/s over the PID loop's"),
+            "ppo_fps": ("PPO", "environment steps/s of a platform run")}
+    return [{"stage": what[k][0], "figure": what[k][1], "measured": measured[k], "goal": g,
+             "met": bool(measured[k] >= g)} for k, g in GOALS.items()]
+
+
 def cores() -> int:
     """The cores of this machine, onto which the paper profile is projected."""
     return os.cpu_count() or 1

@@ -32,7 +32,7 @@ import numpy as np
 import pandas as pd
 
 from lfpid import plots
-from lfpid.bench import labelling_speedup
+from lfpid.bench import labelling_bench, labelling_speedup
 from lfpid.chapter import Chapter
 from lfpid.claims import paper
 from lfpid.costs import measured_speedup
@@ -165,6 +165,7 @@ ch.glue_all({"beats-pid": int(audit["beats PID"].sum()), "beats-zn": int(audit["
 
 # %%
 speed = labelling_speedup(seed=seed)
+evaluation = labelling_bench(steps=budget.steps, seed=seed)
 paper_evals = paper("C13")["evals"]
 cost = {name: label_cost(list(labels[name].values()), paper_evals) for name in robots}
 everything = label_cost([r for name in robots for r in labels[name].values()], paper_evals)
@@ -172,7 +173,8 @@ slowdown = speed["labelling_per_variant_slowdown_2_workers"]
 ch.glue_all({"paper-evals": paper_evals, "cut-short": everything["cut_short_share"],
              "speedup": speed["labelling_speedup_2_workers"], "slowdown": slowdown,
              "speedup-cap": 2 / slowdown, "parallel-share": speed["labelling_speedup_2_workers"] * slowdown / 2,
-             "wall-minutes": wall / 60})
+             "wall-minutes": wall / 60, "eval-ratio": evaluation["labelling_ratio"],
+             "worker-ratio": everything["steps_per_s_per_worker"] / evaluation["labelling_pid_loop_steps_per_s"]})
 pd.DataFrame(cost).T.style.format(precision=2)
 
 # %% [markdown]
@@ -184,6 +186,12 @@ pd.DataFrame(cost).T.style.format(precision=2)
 # so a per-variant slowdown above 1 points at the two processes competing for the machine's
 # shared caches and memory bandwidth. This chapter's labelling took
 # {glue:text}`wall-minutes:.1f` min of wall time (0 when everything was resumed).
+#
+# One evaluation of the objective (the controller built from its theta, the run, its RMSE) runs at
+# {glue:text}`eval-ratio:.2f` of the plain PID loop's steps per second, timed beside it in
+# alternating pairs (`bench.labelling_bench`). Labelling as a whole, by each worker's clock, ran at
+# {glue:text}`worker-ratio:.2f` of that loop: it adds DE's own work, runs that stop early (where
+# start-up weighs more), and two workers sharing the machine.
 
 # %%
 _ = ch.summary({
@@ -197,5 +205,7 @@ _ = ch.summary({
               "audited": len(audit), "improving_share": float(audit["improving_share"].mean()),
               "best_perturbation_gain": best_gain},
     "budget": asdict(budget), "wall_seconds": wall,
+    "labelling_ratio": evaluation["labelling_ratio"],
+    "pid_loop_steps_per_s": evaluation["labelling_pid_loop_steps_per_s"],
     "speedup": measured_speedup([r for name in robots for r in labels[name].values()], ch.started, workers),
 })

@@ -32,6 +32,7 @@ import pandas as pd
 
 from lfpid import plots, scenarios
 from lfpid.baselines import ziegler_nichols
+from lfpid.bench import sweep_bench
 from lfpid.artifacts import read_json
 from lfpid.chapter import Chapter, interval_text, styled
 from lfpid.claims import claims_table, paper
@@ -262,6 +263,24 @@ pd.DataFrame([{"simulated steps": len(episodes) * sz.steps, "core-seconds": cell
 # busy. The projection divides by it; it is not measured when too few cells ran in this execution,
 # and the projection then assumes every core busy.
 #
+# Beside the plain PID loop, timed in alternating pairs in one process (`bench.sweep_bench`, on
+# {glue:text}`bench-robot` with this profile's episode length), a sweep cell runs at
+# {glue:text}`sweep-ratio:.2f` of the loop's steps per second, and the loop at
+# {glue:text}`pid-to-raw:.2f` of the bare simulation step's. Of a cell's time, the simulation
+# takes {glue:text}`share-simulation:.0%`, the state read {glue:text}`share-state:.0%`, the
+# controllers {glue:text}`share-controller:.0%`, the RL policy {glue:text}`share-policy:.0%`, the
+# disturbances {glue:text}`share-disturbance:.0%` and the rest (the episode's bookkeeping, the
+# cell's setup) {glue:text}`share-rest:.0%` (cProfile's own time per function, by `bench.PARTS`).
+
+# %%
+ratio = sweep_bench(robot=platforms[0], steps=sz.steps, rounds=5, seed=seed)
+parts = ratio["sweep_breakdown"]
+ch.glue_all({"bench-robot": ratio["sweep_robot"], "sweep-ratio": ratio["sweep_ratio"],
+             "pid-to-raw": ratio["pid_to_raw_ratio"], "share-simulation": parts["simulation"],
+             "share-state": parts["state read"], "share-controller": parts["controller"],
+             "share-policy": parts["policy"], "share-disturbance": parts["disturbance"],
+             "share-rest": parts["bookkeeping"] + parts["cell setup"]})
+#
 # ## The paper's claims beside these measurements
 #
 # The measured values the ledger of {doc}`10_claims` judges: Table 6 at the representative seed
@@ -311,7 +330,8 @@ _ = ch.summary({
     "representative_seed": rep_seed,
     "ceiling": ceiling.drop(columns="band").to_dict(orient="records"),
     "sweep": {"cells": len(cells), "episodes": len(episodes), "steps": len(episodes) * sz.steps,
-              "wall_seconds": sweep_wall, "core_seconds": cell_seconds, "cores": cores(), **projection},
+              "wall_seconds": sweep_wall, "core_seconds": cell_seconds, "cores": cores(), **projection,
+              **{k: ratio[k] for k in ("sweep_ratio", "pid_loop_steps_per_s", "raw_step_per_s", "sweep_breakdown")}},
     "measured": measured,
 })
 

@@ -49,7 +49,7 @@ from lfpid.artifacts import read_json, write_json
 from lfpid.chapter import Chapter
 from lfpid.claims import RELEASED_RULES, claims_table, finding_texts, ledger, values_table, verdict_counts, why_differs
 from lfpid.config import load_profile
-from lfpid.costs import chapter_minutes, cores, paper_projection
+from lfpid.costs import chapter_minutes, cores, paper_projection, throughput_goals
 from lfpid.measures import PAPER_CORES
 from lfpid.measures import budget_claims
 
@@ -103,6 +103,12 @@ measured.update({cid: (value, ch.stage) for cid, value in costs.items()})
 # nothing else about the larger machine: its per-core speed and memory bandwidth are this one's.
 # A stage whose units all came from disk has no measured speedup; it is projected as if it kept
 # every core busy, and its row says "not measured".
+#
+# The project's own throughput goals, as shares of the plain PID loop timed beside each stage in
+# one process (chapters {doc}`03_labelling` and {doc}`07_robustness`), and PPO's speed:
+
+# %%
+pd.DataFrame(throughput_goals(lab, rl, summaries["07_robustness"])).style.format(precision=2).hide(axis="index")
 #
 # ## The ledger
 #

@@ -25,3 +25,22 @@ def test_sweep_bench_reports_the_ratio_fields_and_a_breakdown_that_sums_to_one()
 ])
 def test_each_function_counts_to_its_part(func, part):
     assert _part(func) == part
+
+
+def test_labelling_bench_times_an_objective_evaluation_beside_the_pid_loop():
+    from lfpid.bench import labelling_bench
+    out = labelling_bench(steps=240, rounds=2)
+    assert out["labelling_eval_steps_per_s"] > 0 and out["labelling_pid_loop_steps_per_s"] > 0
+    assert out["labelling_ratio"] > 0
+
+
+def test_bench_reports_each_goal_it_measured_against_its_threshold(monkeypatch):
+    import lfpid.bench as b
+    from lfpid.cli import cmd_bench, _parser
+    from lfpid.costs import GOALS
+    monkeypatch.setattr(b, "bench", lambda **k: {"ratio": 1.0})
+    monkeypatch.setattr(b, "sweep_bench", lambda **k: {"sweep_ratio": GOALS["sweep_ratio"] - 1e-9})
+    out = cmd_bench(_parser().parse_args(["bench", "--sweep"]))
+    assert out["goals"] == {"sweep_ratio": {"goal": 0.5, "measured": 0.5 - 1e-9, "met": False}}
+    monkeypatch.setattr(b, "sweep_bench", lambda **k: {"sweep_ratio": GOALS["sweep_ratio"]})
+    assert cmd_bench(_parser().parse_args(["bench", "--sweep"]))["goals"]["sweep_ratio"]["met"]

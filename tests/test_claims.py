@@ -204,3 +204,15 @@ def test_why_differs_explains_every_claim_not_reproduced_from_the_released_findi
                             '"reference outside the limits" x9.5; laikago: "position actuation" x5.8')
     assert texts[HEADROOM] == ("RL improvement (franka / laikago) 4.3 / -0.2 % in the book setting, -0.09 / 0.4 % in the "
                                "released one, paper 16.6 / 2.1 %")              # the released code's RL: the gains
+
+
+def test_throughput_goals_are_met_at_the_goal_and_not_just_below_it():
+    from lfpid.costs import GOALS, throughput_goals
+    lab, ppo, rob = _projection_inputs()
+    lab["labelling_ratio"] = GOALS["labelling_ratio"]
+    rob["sweep"]["sweep_ratio"] = GOALS["sweep_ratio"] - 1e-9
+    rows = {r["stage"]: r for r in throughput_goals(lab, ppo, rob)}
+    assert rows["labelling"]["met"] and not rows["robustness sweep"]["met"]
+    assert rows["PPO"]["measured"] == 2000.0 and rows["PPO"]["met"]
+    del lab["labelling_ratio"]
+    assert not {r["stage"]: r for r in throughput_goals(lab, ppo, rob)}["labelling"]["met"]      # not measured
