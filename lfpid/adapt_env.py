@@ -260,23 +260,27 @@ class AdaptEnv(gym.Env):
         # np.clip costs several microseconds on arrays this small; minimum/maximum do the same
         a = np.minimum(np.maximum(np.asarray(action, float).reshape(-1), -ACTION_LIMIT), ACTION_LIMIT)
         self._apply(a)
+        r = self._advance(a)
+        truncated = self.t >= self.episode_steps
+        info = {"diverged": self.diverged_at is not None}
+        if truncated:
+            info["metrics"] = self.metrics()
+        return self._observe(), r, False, truncated, info
+
+    def _advance(self, a: np.ndarray) -> float:
+        """One control period under the applied action `a`: act, sense and reward it; once the run
+        has diverged, the absorbing failed state's floor until the end."""
         self.terms = None
         if self.diverged_at is None:
             self.loop.act(self.ctl, self.t)
             self.t += 1
             if self._sense():
                 self.terms = reward_terms(self.loop.e[0], self._qd, a)
-                r = clipped_reward(self.terms)
-            else:
-                self.diverged_at, r = self.t, REWARD_RANGE[0]
-        else:                                           # absorbing failed state: the floor until the end
+                return clipped_reward(self.terms)
+            self.diverged_at = self.t
+        else:
             self.t += 1
-            r = REWARD_RANGE[0]
-        truncated = self.t >= self.episode_steps
-        info = {"diverged": self.diverged_at is not None}
-        if truncated:
-            info["metrics"] = self.metrics()
-        return self._observe(), r, False, truncated, info
+        return REWARD_RANGE[0]
 
     def run_fixed(self) -> tuple[float, np.ndarray]:
         """The rest of the episode with zero actions, exactly as `step` with a zero action until the
@@ -287,19 +291,10 @@ class AdaptEnv(gym.Env):
         ret, t1, t2, t3 = 0.0, 0.0, 0.0, 0.0     # float adds, as numpy's elementwise ones: the same bits
         self._apply(zero)           # what every zero step applies: idempotent after the first
         while self.t < self.episode_steps:
-            self.terms = None
-            if self.diverged_at is None:
-                self.loop.act(self.ctl, self.t)
-                self.t += 1
-                if self._sense():
-                    self.terms = p1, p2, p3 = reward_terms(self.loop.e[0], self._qd, zero)
-                    ret += clipped_reward(self.terms)
-                    t1, t2, t3 = t1 + p1, t2 + p2, t3 + p3
-                    continue
-                self.diverged_at = self.t
-            else:
-                self.t += 1
-            ret += REWARD_RANGE[0]
+            ret += self._advance(zero)
+            if self.terms is not None:
+                p1, p2, p3 = self.terms
+                t1, t2, t3 = t1 + p1, t2 + p2, t3 + p3
         return ret, np.array([t1, t2, t3])
 
     def metrics(self) -> Metrics | ReleasedMetrics:

@@ -9,17 +9,39 @@ stage imports, directly or not, invalidates that stage's results and nothing els
 from __future__ import annotations
 
 import ast
+import functools
 import hashlib
 import os
+from collections.abc import Callable
 from functools import cache
 from pathlib import Path
-from typing import Any
+from typing import Any, TypeVar
 
 from .artifacts import read_json, write_json
 
+T = TypeVar("T")
 PACKAGE_DIR = Path(__file__).resolve().parent
 #: Data files a module reads, hashed with its source.
 MODULE_DATA: dict[str, tuple[str, ...]] = {"claims": ("paper_claims.yaml",)}
+
+
+def per_file(path_of: Callable[[str], str | os.PathLike] = os.fspath, maxsize: int = 8):
+    """Memoise a loader of one file per process (a worker that runs many units of one robot or
+    policy loads it once), keyed by its argument and the file's size and modification time, so
+    that a rewritten file is read again. `path_of` maps the argument to the file (default: it is
+    the path)."""
+    def wrap(load: Callable[[Any], T]) -> Callable[[Any], T]:
+        @functools.lru_cache(maxsize=maxsize)
+        def cached(arg, size: int, mtime_ns: int) -> T:
+            return load(arg)
+
+        @functools.wraps(load)
+        def get(arg) -> T:
+            st = os.stat(path_of(arg))
+            return cached(os.fspath(arg) if isinstance(arg, os.PathLike) else arg, st.st_size, st.st_mtime_ns)
+        get.cache_clear = cached.cache_clear
+        return get
+    return wrap
 
 
 def imported_modules(source: str, name: str = "") -> set[str]:

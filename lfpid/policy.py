@@ -10,10 +10,10 @@ from __future__ import annotations
 
 import os
 from dataclasses import dataclass
-from functools import lru_cache
 
 import numpy as np
 
+from .cache import per_file
 from .errors import LfpidError
 
 #: The activations SB3's MlpExtractor may use, by torch class name.
@@ -76,15 +76,10 @@ def numpy_policy(policy):
     return NumpyPolicy.from_sb3(policy) if isinstance(getattr(policy, "policy", None), BasePolicy) else policy
 
 
+@per_file()
 def load_policy(path: str | os.PathLike) -> NumpyPolicy:
     """The numpy actor of the SB3 PPO model saved at `path` (a .zip). Building the SB3 model costs
-    more than a sweep cell's episodes at small sizes, so a worker converts each file once (the
-    cache is keyed by the file's path, size and modification time)."""
-    st = os.stat(path)
-    return _load(os.fspath(path), st.st_size, st.st_mtime_ns)
-
-
-@lru_cache(maxsize=8)
-def _load(path: str, size: int, mtime_ns: int) -> NumpyPolicy:
+    more than a sweep cell's episodes at small sizes, so a worker converts each file once
+    (`cache.per_file`)."""
     from stable_baselines3 import PPO
     return NumpyPolicy.from_sb3(PPO.load(path, device="cpu"))

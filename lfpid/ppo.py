@@ -330,10 +330,13 @@ def subset_ablation(rows: list[dict]):
 
 def policy_latency_ms(policy, robot: Robot, theta: Theta, seed: int, episode_steps: int, calls: int = 200,
                       blocks: int = 5) -> float:
-    """The policy's deterministic inference time per control step (ms), on an observation of the
-    episode of `seed`: the fastest of `blocks` timed blocks of `calls` (`timing.fastest_per_call`)."""
+    """The policy's deterministic inference time per control step (ms), as the book's evaluation
+    episodes run it (`policy.numpy_policy`: the actor's forward pass in numpy; an SB3 model is
+    converted first), on an observation of the episode of `seed`: the fastest of `blocks` timed
+    blocks of `calls` (`timing.fastest_per_call`)."""
+    from .policy import numpy_policy
     env = AdaptEnv(robot, params=theta, episode_steps=episode_steps)
     obs, _ = env.reset(seed=seed)
     env.close()
-    with torch_threads(1):
-        return fastest_per_call(lambda: policy.predict(obs, deterministic=True), calls, blocks) * 1e3
+    actor = numpy_policy(policy)
+    return fastest_per_call(lambda: actor.predict(obs, deterministic=True), calls, blocks) * 1e3

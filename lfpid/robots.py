@@ -177,10 +177,16 @@ def _nominal(lo: float, hi: float) -> float:
     return float(np.clip(0.0, lo + margin, hi - margin))
 
 
+#: The effort fallback (`effort_fallback`): this many times the largest torque the task asks of a
+#: joint, and at least EFFORT_FLOOR N m, as an actuator would be sized.
+EFFORT_MARGIN, EFFORT_FLOOR = 2.0, 1.0
+
+
 def effort_fallback(cid: int, body: int, joints: list[int], spans: list[tuple[float, float]],
                     rng: np.random.Generator, samples: int = 32, friction=None, damping=None) -> np.ndarray:
-    """The effort limit (n,) of a joint whose URDF gives 0 or none, N m (N if prismatic): twice the
-    largest torque the task asks of it, at least 1 N m, as an actuator would be sized.
+    """The effort limit (n,) of a joint whose URDF gives 0 or none, N m (N if prismatic):
+    EFFORT_MARGIN times the largest torque the task asks of it, at least EFFORT_FLOOR, as an
+    actuator would be sized.
 
     The torque is the inverse dynamics over `samples` random poses, each with every joint at the
     fastest reference of Sec 3.4 (amplitude 0.8 rad at 0.5 Hz: velocity and acceleration at
@@ -199,7 +205,7 @@ def effort_fallback(cid: int, body: int, joints: list[int], spans: list[tuple[fl
         qd, qdd = speed * rng.choice((-1.0, 1.0), n), accel * rng.choice((-1.0, 1.0), n)
         tau = pb.calculateInverseDynamics(body, q, qd.tolist(), qdd.tolist(), physicsClientId=cid)
         worst = np.maximum(worst, np.abs(tau) + damping * speed + friction)
-    return np.maximum(1.0, 2.0 * worst)
+    return np.maximum(EFFORT_FLOOR, EFFORT_MARGIN * worst)
 
 
 #: The most a joint's effective inertia may exceed its apparent inertia (see `effective_inertia`):

@@ -8,10 +8,8 @@ and is not redone.
 """
 from __future__ import annotations
 
-import os
 import time
 from dataclasses import dataclass
-from functools import lru_cache
 from pathlib import Path
 
 import numpy as np
@@ -19,7 +17,7 @@ import numpy as np
 from . import seeds
 from .adapt_env import AdaptEnv
 from .artifacts import jsonable
-from .cache import code_key, content_key, load_fresh, store
+from .cache import code_key, content_key, load_fresh, per_file, store
 from .controller import Theta
 from .evaluation import run_episode
 from .policy import load_policy
@@ -51,16 +49,10 @@ def book_controllers(robot, meta_theta: np.ndarray, policy: str, zn_gains: np.nd
             ControllerSpec("manual fuzzy-PID", manual_fuzzy_theta(robot.n_dof).pack())]
 
 
+@per_file(lambda spec: resolve_urdf(spec)[1])
 def cell_robot(spec: str) -> Robot:
     """`load_robot(spec)`, loaded once per worker: a worker runs many cells of one robot, and a URDF
-    load with its features costs more than a small cell's episodes (keyed by the file's size and
-    modification time, so a rewritten URDF is read again)."""
-    st = os.stat(resolve_urdf(spec)[1])
-    return _cell_robot(spec, st.st_size, st.st_mtime_ns)
-
-
-@lru_cache(maxsize=8)
-def _cell_robot(spec: str, size: int, mtime_ns: int) -> Robot:
+    load with its features costs more than a small cell's episodes (`cache.per_file`)."""
     return load_robot(spec)
 
 

@@ -259,8 +259,9 @@ styled(scratch_table).hide(axis="index")
 # ## Cost at deployment
 #
 # Meta-LF-PID+RL runs the policy network at every control step; the fixed LF-PID does not. The
-# policy's inference time per step (Table C.1 gives 4 ms), and the LF-PID controller's own step,
-# which is all a DE-optimised controller runs (Table C.1 gives 0.1 ms):
+# policy's inference time per step (Table C.1 gives 4 ms), as this book's evaluation runs it (the
+# actor's forward pass in numpy, `lfpid.policy`), and the LF-PID controller's own step, which is
+# all a DE-optimised controller runs (Table C.1 gives 0.1 ms):
 
 # %%
 policy_ms = policy_latency_ms(adapted[r0].policy, bases[r0], init[r0], test[0], config.episode_steps)

@@ -47,6 +47,7 @@ from lfpid.artifacts import read_json
 from lfpid.chapter import Chapter
 from lfpid.dataset import load_dataset
 from lfpid.meta import MetaModel, TrainConfig, train
+from lfpid.robots import EFFORT_MARGIN
 from lfpid.stability import BACKOFF, MAX_BACKOFFS
 from lfpid.synthesis import RANGES, WIDE_RANGES, read_variants
 from lfpid.zoo import generate
@@ -67,7 +68,7 @@ zoo = generate(sz.robots, seeds.test_zoo_seed(seed), ch.dir / "zoo")
 # the paper's variants. Effort limits are sized from the task (the gravity
 # load plus the torque of the fastest reference), or 0 or absent: {glue:text}`zoo-fallback:d` of the
 # {glue:text}`zoo-size:d` robots have a joint whose limit is the fallback of `lfpid.robots`
-# (twice the torque the fastest reference asks of it).
+# ({glue:text}`effort-margin:.1f` times the torque the fastest reference asks of it).
 
 # %%
 robots = pd.DataFrame([{"robot": e["name"], "kind": e["kind"], "DOF": e["n_dof"], "prismatic": e["prismatic"],
@@ -77,6 +78,7 @@ robots = pd.DataFrame([{"robot": e["name"], "kind": e["kind"], "DOF": e["n_dof"]
                         "friction max": e["friction"], "damping max": e["damping"]} for e in zoo])
 ch.glue_all({"zoo-friction": robots["friction max"].max(), "zoo-damping": robots["damping max"].max(),
              "zoo-fallback": int((robots["effort 0 / absent"] > 0).sum()), "zoo-size": len(robots),
+             "effort-margin": EFFORT_MARGIN,
              "paper-friction": RANGES["friction"][1], "paper-damping": RANGES["damping"][1],
              "wide-friction": WIDE_RANGES["friction"][1], "wide-damping": WIDE_RANGES["damping"][1]})
 robots.set_index("robot").style.format(precision=3)

@@ -204,3 +204,24 @@ def test_store_is_atomic_and_leaves_no_temporary_files(tmp_path):
         store(path, {"a": 3, "bad": object()}, "k3")
     assert load_fresh(path, "k2") == {"a": 2, "key": "k2"}             # ...so the old record stands
     assert sorted(p.name for p in tmp_path.iterdir()) == ["rec.json"]  # and no temporary file is left
+
+
+def test_per_file_loads_once_until_the_file_changes(tmp_path):
+    import os
+    calls = []
+
+    @cache.per_file()
+    def load(path):
+        calls.append(path)
+        return open(path).read()
+    f = tmp_path / "a.txt"
+    f.write_text("one")
+    assert load(f) == load(str(f)) == "one" and len(calls) == 1     # a Path and its string: one file
+    f.write_text("three")                                            # another size: read again
+    assert load(f) == "three" and len(calls) == 2
+    st = f.stat()
+    f.write_text("four!")                                            # same size, new mtime: read again
+    os.utime(f, ns=(st.st_atime_ns, st.st_mtime_ns + 10**9))
+    assert load(f) == "four!" and len(calls) == 3
+    with pytest.raises(FileNotFoundError):
+        load(tmp_path / "missing.txt")

@@ -38,3 +38,17 @@ def test_a_numpy_policy_passes_through_and_refuses_sampling(model):
     assert numpy_policy(mine) is mine and numpy_policy(None) is None
     with pytest.raises(LfpidError, match="deterministically"):
         mine.predict(np.zeros(3, np.float32), deterministic=False)
+
+
+def test_policy_latency_times_the_actor_the_evaluation_runs(robots):
+    from lfpid.adapt_env import initial_theta
+    from lfpid.ppo import policy_latency_ms
+    seen = []
+
+    class Actor:                 # not an SB3 model: numpy_policy passes it through, as a NumpyPolicy
+        def predict(self, obs, deterministic=True):
+            seen.append(obs.shape)
+            return np.zeros(27), None
+    r = robots["franka"]
+    ms = policy_latency_ms(Actor(), r, initial_theta(r), 0, 100, calls=3, blocks=2)
+    assert ms > 0 and len(seen) == 1 + 3 * 2 and len(set(seen)) == 1
