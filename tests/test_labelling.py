@@ -151,7 +151,7 @@ def test_pipeline_seeds_give_other_labels_and_splits_and_a_seed_gives_the_same_o
     e = read_variants(dataset)[1]
     runs = {s: labelling.label_variant(e["id"], e["urdf"], TINY, s) for s in (0, 1)}
     again = labelling.label_variant(e["id"], e["urdf"], TINY, 0)
-    timing = {"seconds"}
+    timing = {"seconds", "finished"}
     assert {k: v for k, v in again.items() if k not in timing} == {k: v for k, v in runs[0].items() if k not in timing}
     assert runs[0]["z"] != runs[1]["z"] and runs[0]["history"][1:] != runs[1]["history"][1:]
     # the whole stage: the same seed writes the same variants, labels and parameters
@@ -171,7 +171,7 @@ def test_pipeline_seeds_give_other_labels_and_splits_and_a_seed_gives_the_same_o
 
 def _without_seconds(doc):
     if isinstance(doc, dict):
-        return {k: _without_seconds(v) for k, v in doc.items() if k != "seconds"}
+        return {k: _without_seconds(v) for k, v in doc.items() if k not in ("seconds", "finished")}
     return doc
 
 
