@@ -8,10 +8,8 @@ and is not redone.
 """
 from __future__ import annotations
 
-import os
 import time
 from dataclasses import dataclass
-from functools import lru_cache
 from pathlib import Path
 
 import numpy as np
@@ -19,7 +17,7 @@ import numpy as np
 from . import seeds
 from .adapt_env import AdaptEnv
 from .artifacts import jsonable
-from .cache import code_key, content_key, load_fresh, store
+from .cache import code_key, content_key, load_fresh, per_file, store
 from .controller import Theta
 from .evaluation import run_episode
 from .policy import load_policy
@@ -51,16 +49,10 @@ def book_controllers(robot, meta_theta: np.ndarray, policy: str, zn_gains: np.nd
             ControllerSpec("manual fuzzy-PID", manual_fuzzy_theta(robot.n_dof).pack())]
 
 
+@per_file(lambda spec: resolve_urdf(spec)[1])
 def cell_robot(spec: str) -> Robot:
     """`load_robot(spec)`, loaded once per worker: a worker runs many cells of one robot, and a URDF
-    load with its features costs more than a small cell's episodes (keyed by the file's size and
-    modification time, so a rewritten URDF is read again)."""
-    st = os.stat(resolve_urdf(spec)[1])
-    return _cell_robot(spec, st.st_size, st.st_mtime_ns)
-
-
-@lru_cache(maxsize=8)
-def _cell_robot(spec: str, size: int, mtime_ns: int) -> Robot:
+    load with its features costs more than a small cell's episodes (`cache.per_file`)."""
     return load_robot(spec)
 
 
@@ -68,8 +60,8 @@ def sweep_cell(robot: str, controllers: list[ControllerSpec], scenario: str, see
                steps: int, pipeline: int) -> dict:
     """Every controller on the `episodes` episodes of (`scenario`, evaluation seed `seed`) of pipeline
     seed `pipeline` (`seeds.sweep_episode_seeds`): per episode the Sec 3.4
-    metrics and the per-joint MAE, and the cell's own wall `seconds` on its core (so that a resumed
-    sweep still knows its throughput). Returns a JSON-ready record."""
+    metrics and the per-joint MAE, the cell's own wall `seconds` on its core (so that a resumed
+    sweep still knows its throughput) and the time.time() it `finished` at. Returns a JSON-ready record."""
     t0 = time.perf_counter()
     r = cell_robot(robot)
     out = {"robot": r.name, "urdf": r.urdf, "scenario": scenario, "seed": seed, "pipeline": pipeline, "episodes": {}}
@@ -86,7 +78,7 @@ def sweep_cell(robot: str, controllers: list[ControllerSpec], scenario: str, see
                                           for e in (run_episode(env, s, policy) for s in episode_seeds)]
     finally:
         env.close()
-    out["seconds"] = time.perf_counter() - t0
+    out["seconds"], out["finished"] = time.perf_counter() - t0, time.time()
     return jsonable(out)
 
 

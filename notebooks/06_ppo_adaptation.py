@@ -39,7 +39,7 @@ from lfpid.bullet import DT
 from lfpid.chapter import Chapter, styled
 from lfpid.claims import claims_table, paper
 from lfpid.controller import Controller, step_latency_us
-from lfpid.costs import cores
+from lfpid.costs import cores, measured_speedup
 from lfpid.evaluation import comparison, evaluate, mean_terms, per_joint_rows, revolute_errors_deg, summary_row
 from lfpid.measures import rl_claims
 from lfpid.meta import MetaModel
@@ -259,8 +259,9 @@ styled(scratch_table).hide(axis="index")
 # ## Cost at deployment
 #
 # Meta-LF-PID+RL runs the policy network at every control step; the fixed LF-PID does not. The
-# policy's inference time per step (Table C.1 gives 4 ms), and the LF-PID controller's own step,
-# which is all a DE-optimised controller runs (Table C.1 gives 0.1 ms):
+# policy's inference time per step (Table C.1 gives 4 ms), as this book's evaluation runs it (the
+# actor's forward pass in numpy, `lfpid.policy`), and the LF-PID controller's own step, which is
+# all a DE-optimised controller runs (Table C.1 gives 0.1 ms):
 
 # %%
 policy_ms = policy_latency_ms(adapted[r0].policy, bases[r0], init[r0], test[0], config.episode_steps)
@@ -329,6 +330,7 @@ _ = ch.summary({
     "runs": {"/".join(map(str, k)): {x: rec[x] for x in ("timesteps", "seconds", "fps", "best")}
              for k, rec in records.items()},
     "train_wall_seconds": train_wall,
+    "speedup": measured_speedup(list(records.values()), ch.started, sz.workers),
     "policy_ms": policy_ms,
     "measured": measured,
 })

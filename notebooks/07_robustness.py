@@ -32,11 +32,12 @@ import pandas as pd
 
 from lfpid import plots, scenarios
 from lfpid.baselines import ziegler_nichols
+from lfpid.bench import sweep_bench
 from lfpid.artifacts import read_json
 from lfpid.chapter import Chapter, interval_text, styled
 from lfpid.claims import claims_table, paper
 from lfpid.config import load_profile
-from lfpid.costs import cores, sweep_projection
+from lfpid.costs import cores, measured_speedup, sweep_projection
 from lfpid.measures import robustness_claims
 from lfpid.meta import MetaModel
 from lfpid.params import load_params
@@ -245,17 +246,40 @@ ceiling.groupby("band", observed=False)["RL improvement (%)"].agg(["count", "mea
 # %%
 cell_seconds = sum(rec["seconds"] for rec in records)     # each cell runs on one core
 projection = sweep_projection(len(episodes) * sz.steps, cell_seconds, load_profile("paper"), len(platforms),
-                              len(SCENARIOS), len(controllers[platforms[0]]), cores())
+                              len(SCENARIOS), len(controllers[platforms[0]]), cores(),
+                              measured_speedup(records, ch.started, sz.workers))
 pd.DataFrame([{"simulated steps": len(episodes) * sz.steps, "core-seconds": cell_seconds,
                "wall (s), this execution": sweep_wall, "steps / s / core": projection["steps_per_second_per_core"],
+               f"speedup on {cores()} cores": projection["speedup"],
                "paper profile steps": projection["paper_profile_steps"],
                f"paper profile, projected hours on {cores()} cores": projection["paper_projected_hours"]}]
-             ).style.format(precision=1)
+             ).style.format(precision=1, na_rep="not measured")
 
 # %% [markdown]
 # The throughput comes from the time each cell took on its core, as the cell recorded it, so a
 # resumed sweep reports the same figure. The wall time counts only the cells that ran in this
-# execution; cells finished earlier are read from disk.
+# execution; cells finished earlier are read from disk. The speedup is the cells' summed seconds
+# over the span in which they ran (`costs.measured_speedup`): how many of the cores the sweep kept
+# busy. The projection divides by it; it is not measured when too few cells ran in this execution,
+# and the projection then assumes every core busy.
+#
+# Beside the plain PID loop, timed in alternating pairs in one process (`bench.sweep_bench`, on
+# {glue:text}`bench-robot` with this profile's episode length), a sweep cell runs at
+# {glue:text}`sweep-ratio:.2f` of the loop's steps per second, and the loop at
+# {glue:text}`pid-to-raw:.2f` of the bare simulation step's. Of a cell's time, the simulation
+# takes {glue:text}`share-simulation:.0%`, the state read {glue:text}`share-state:.0%`, the
+# controllers {glue:text}`share-controller:.0%`, the RL policy {glue:text}`share-policy:.0%`, the
+# disturbances {glue:text}`share-disturbance:.0%` and the rest (the episode's bookkeeping, the
+# cell's setup) {glue:text}`share-rest:.0%` (cProfile's own time per function, by `bench.PARTS`).
+
+# %%
+ratio = sweep_bench(robot=platforms[0], steps=sz.steps, rounds=5, seed=seed)
+parts = ratio["sweep_breakdown"]
+ch.glue_all({"bench-robot": ratio["sweep_robot"], "sweep-ratio": ratio["sweep_ratio"],
+             "pid-to-raw": ratio["pid_to_raw_ratio"], "share-simulation": parts["simulation"],
+             "share-state": parts["state read"], "share-controller": parts["controller"],
+             "share-policy": parts["policy"], "share-disturbance": parts["disturbance"],
+             "share-rest": parts["bookkeeping"] + parts["cell setup"]})
 #
 # ## The paper's claims beside these measurements
 #
@@ -306,7 +330,8 @@ _ = ch.summary({
     "representative_seed": rep_seed,
     "ceiling": ceiling.drop(columns="band").to_dict(orient="records"),
     "sweep": {"cells": len(cells), "episodes": len(episodes), "steps": len(episodes) * sz.steps,
-              "wall_seconds": sweep_wall, "core_seconds": cell_seconds, "cores": cores(), **projection},
+              "wall_seconds": sweep_wall, "core_seconds": cell_seconds, "cores": cores(), **projection,
+              **{k: ratio[k] for k in ("sweep_ratio", "pid_loop_steps_per_s", "raw_step_per_s", "sweep_breakdown")}},
     "measured": measured,
 })
 
