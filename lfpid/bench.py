@@ -205,8 +205,9 @@ def sweep_bench(robot: str = "franka", steps: int = 2400, rounds: int = 10, seed
     the paper's size, Z-N, manual fuzzy-PID) for `episodes` episodes of `steps` (the default
     profile's cell) through `robustness.sweep_cell`, setup included, under each disturbance
     scenario in turn, round by round, as the sweep runs them all: its steps per second are per
-    core, as the sweep's cells run one per core. The breakdown is `sweep_breakdown`'s, on a cell of
-    the last scenario (mixed: every disturbance at once).
+    core, as the sweep's cells run one per core. The floor (`floor_loop`) is the fastest any
+    Python loop through PyBullet can sense and act. The breakdown is `sweep_breakdown`'s, on a cell
+    of the last scenario (mixed: every disturbance at once).
     """
     import tempfile
 
@@ -221,7 +222,7 @@ def sweep_bench(robot: str = "franka", steps: int = 2400, rounds: int = 10, seed
             t = time.perf_counter()
             sweep_cell(r.urdf, specs, scenario, seed, episodes, n, pipeline=0)
             return len(specs) * episodes * n / (time.perf_counter() - t)
-        rates: dict[str, list[float]] = {"sweep": [], "pid": [], "raw": []}
+        rates: dict[str, list[float]] = {"sweep": [], "pid": [], "raw": [], "floor": []}
         with bullet.client() as cid:
             plant = Plant(r, cid)
 
@@ -236,15 +237,36 @@ def sweep_bench(robot: str = "franka", steps: int = 2400, rounds: int = 10, seed
                 for _ in range(steps):
                     bullet.pb.stepSimulation(physicsClientId=cid)
                 return steps / (time.perf_counter() - t)
-            cell(10), pid(), raw()                                   # warm-up
+
+            def floor() -> float:
+                return floor_loop(plant, steps)
+            cell(10), pid(), raw(), floor()                          # warm-up
             for i in range(rounds):
-                order = (("sweep", cell), ("pid", pid), ("raw", raw))
+                order = (("sweep", cell), ("pid", pid), ("raw", raw), ("floor", floor))
                 for k, f in order if i % 2 == 0 else order[::-1]:
                     rates[k].append(f(steps, SCENARIOS[i % len(SCENARIOS)]) if k == "sweep" else f())
         breakdown = sweep_breakdown(cell, steps)
-    sweep, pid_rate, raw_rate = (np.array(rates[k]) for k in ("sweep", "pid", "raw"))
+    sweep, pid_rate, raw_rate, floor_rate = (np.array(rates[k]) for k in ("sweep", "pid", "raw", "floor"))
     return {"sweep_robot": r.name, "sweep_scenarios": list(SCENARIOS), "sweep_steps": steps, "sweep_episodes": episodes,
             "sweep_rounds": rounds,
             "sweep_steps_per_s_per_core": float(np.median(sweep)), "pid_loop_steps_per_s": float(np.median(pid_rate)),
-            "raw_step_per_s": float(np.median(raw_rate)), "sweep_ratio": float(np.median(sweep / pid_rate)),
-            "pid_to_raw_ratio": float(np.median(pid_rate / raw_rate)), "sweep_breakdown": breakdown}
+            "raw_step_per_s": float(np.median(raw_rate)), "floor_steps_per_s": float(np.median(floor_rate)),
+            "sweep_ratio": float(np.median(sweep / pid_rate)), "pid_to_raw_ratio": float(np.median(pid_rate / raw_rate)),
+            "sweep_to_floor": float(np.median(sweep / floor_rate)), "pid_to_floor": float(np.median(pid_rate / floor_rate)),
+            "sweep_breakdown": breakdown}
+
+
+def floor_loop(plant: Plant, steps: int) -> float:
+    """Control periods per second of the simulator calls no Python control loop can avoid, with
+    nothing between them: command the joint torques, step, read the joint states. Any loop that
+    senses and acts every period through PyBullet's API runs at most this fast (steps/s)."""
+    r, cid, body = plant.robot, plant.cid, plant.body
+    joints, zeros, pb = r.joint_indices, [0.0] * r.n_dof, bullet.pb
+    plant.torque_ready()
+    plant.reset(r.nominal, np.zeros(r.n_dof))
+    t = time.perf_counter()
+    for _ in range(steps):
+        pb.setJointMotorControlArray(body, joints, pb.TORQUE_CONTROL, forces=zeros, physicsClientId=cid)
+        pb.stepSimulation(physicsClientId=cid)
+        pb.getJointStates(body, joints, physicsClientId=cid)
+    return steps / (time.perf_counter() - t)

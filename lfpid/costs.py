@@ -12,20 +12,33 @@ from .config import Profile
 #: The project's throughput goals (`lfpid bench`, chapter 10's table): a labelling evaluation and a
 #: sweep cell as shares of the plain PID loop timed beside them, and PPO's environment steps/s.
 GOALS = {"labelling_ratio": 0.6, "sweep_ratio": 0.5, "ppo_fps": 1300.0}
+#: The wall-time goals, each an upper bound: the default book built from scratch on 2 cores (min),
+#: and the paper profile projected onto 2 cores (h, C39's measured field).
+WALL_GOALS = {"default_build_minutes": 15.0, "paper_hours_2_cores": 6.0}
 
 
-def throughput_goals(labelling: dict, ppo: dict, robustness: dict) -> list[dict]:
-    """The goals of `GOALS` against what chapters 03, 06 and 07 measured (their summaries): rows
-    {stage, figure, measured, goal, met}. A figure a summary lacks is measured NaN, not met."""
+def throughput_goals(labelling: dict, ppo: dict, robustness: dict, build_minutes: float | None = None,
+                     paper_hours: float | None = None) -> list[dict]:
+    """The goals of `GOALS` (at least) against what chapters 03, 06 and 07 measured (their
+    summaries), then those of `WALL_GOALS` (at most) that are given: the default build's wall
+    minutes and the paper profile's projected hours on 2 cores. Rows {stage, figure, measured,
+    goal, met}. A figure a summary lacks is measured NaN, not met."""
     main = [v["fps"] for k, v in ppo["runs"].items() if k.startswith("main/")]
     measured = {"labelling_ratio": labelling.get("labelling_ratio", math.nan),
                 "sweep_ratio": robustness["sweep"].get("sweep_ratio", math.nan),
                 "ppo_fps": float(np.mean(main)) if main else math.nan}
     what = {"labelling_ratio": ("labelling", "an evaluation's steps/s over the PID loop's"),
             "sweep_ratio": ("robustness sweep", "a cell's steps/s over the PID loop's"),
-            "ppo_fps": ("PPO", "environment steps/s of a platform run")}
-    return [{"stage": what[k][0], "figure": what[k][1], "measured": measured[k], "goal": g,
+            "ppo_fps": ("PPO", "environment steps/s of a platform run"),
+            "default_build_minutes": ("the default book", "wall minutes from scratch, at most"),
+            "paper_hours_2_cores": ("the paper profile", "projected hours on 2 cores, at most")}
+    rows = [{"stage": what[k][0], "figure": what[k][1], "measured": measured[k], "goal": g,
              "met": bool(measured[k] >= g)} for k, g in GOALS.items()]
+    for k, value in (("default_build_minutes", build_minutes), ("paper_hours_2_cores", paper_hours)):
+        if value is not None:
+            rows.append({"stage": what[k][0], "figure": what[k][1], "measured": value, "goal": WALL_GOALS[k],
+                         "met": bool(value <= WALL_GOALS[k])})
+    return rows
 
 
 def cores() -> int:
@@ -110,8 +123,17 @@ def paper_projection(labelling: dict, ppo: dict, robustness: dict, paper_sizes: 
     core), and the speedup each stage reached on `workers` cores (`measured_speedup`, "speedup" in
     each summary), carried to other core counts by `amdahl`. A stage whose speedup was not
     measured (its units were read from disk) is projected as if it kept every core busy, and its
-    row says so (NaN speedup). Returns rows {stage, size, throughput, core hours, speedup on
-    `workers` (measured), and "hours on N cores" for each N}."""
+    row says so (NaN speedup).
+
+    The floor: a simulating stage's unit runs at a share of the simulator floor (`bench.floor_loop`,
+    timed beside the PID loop in chapter 07's `sweep_bench`): the sweep at its `sweep_to_floor`,
+    labelling at its `labelling_ratio` (over the PID loop) times the loop's `pid_to_floor`. Its hours
+    at the floor are its hours times that share: what it would take if every control period cost
+    only the simulator calls. PPO is bound by the network's training, not the simulator: its floor
+    hours are its hours (NaN share).
+
+    Returns rows {stage, size, throughput, core hours, speedup on `workers` (measured), "hours on N
+    cores" for each N, "share of the floor", and "hours on N cores at the floor" for the first N}."""
     pl = paper_sizes.labelling.budget
     variants = len(paper_sizes.synthesis.robots) * (paper_sizes.synthesis.count + 1)
     # the share of its steps an evaluation simulated: runs stop at divergence, or once lost
@@ -129,11 +151,16 @@ def paper_projection(labelling: dict, ppo: dict, robustness: dict, paper_sizes: 
                              "4 controllers", f"{sweep['steps_per_second_per_core']:.0f} steps/s per core",
          sweep["paper_profile_steps"] / sweep["steps_per_second_per_core"], sweep.get("speedup")),
     ]
+    floor = {"labelling": labelling.get("labelling_ratio", math.nan) * sweep.get("pid_to_floor", math.nan),
+             "PPO": math.nan, "robustness sweep": sweep.get("sweep_to_floor", math.nan)}
     rows = []
     for stage, size, throughput, core_seconds, speedup in stages:
         row = {"stage": stage, "size": size, "throughput": throughput, "core hours": core_seconds / 3600,
                f"speedup on {workers} (measured)": math.nan if speedup is None else speedup}
         for n in on_cores:
             row[f"hours on {n} cores"] = core_seconds / (n if speedup is None else amdahl(speedup, workers, n)) / 3600
+        row["share of the floor"] = floor[stage]
+        row[f"hours on {on_cores[0]} cores at the floor"] = row[f"hours on {on_cores[0]} cores"] * (
+            1.0 if stage == "PPO" else floor[stage])
         rows.append(row)
     return rows

@@ -140,7 +140,8 @@ styled(paired, {"share_helps": "{:.0%}", "improvement_pct": "{:.2f}", "p_value":
 imp = {r: improvement_by_seed(per_seed, r, SCENARIOS) for r in platforms}
 overall = pd.DataFrame({r: improvement_iqm(imp[r], rng) for r in platforms}).T
 styled(overall, {"mean (%)": "{:.2f}", "IQM (%)": "{:.2f}", "IQM CI": ci, "runs": "{:.0f}", "failed runs": "{:.0f}"})
-#
+
+# %% [markdown]
 # ## Table 6: the representative seed and all seeds
 #
 # The rule, fixed before looking: per platform, the representative seed is the median seed by
@@ -266,7 +267,10 @@ pd.DataFrame([{"simulated steps": len(episodes) * sz.steps, "core-seconds": cell
 # Beside the plain PID loop, timed in alternating pairs in one process (`bench.sweep_bench`, on
 # {glue:text}`bench-robot` with this profile's episode length), a sweep cell runs at
 # {glue:text}`sweep-ratio:.2f` of the loop's steps per second, and the loop at
-# {glue:text}`pid-to-raw:.2f` of the bare simulation step's. Of a cell's time, the simulation
+# {glue:text}`pid-to-raw:.2f` of the bare simulation step's. The floor of any loop that senses and
+# acts every period through PyBullet is its three calls alone (set the torques, step, read the
+# joint states; `bench.floor_loop`): the PID loop runs at {glue:text}`pid-to-floor:.2f` of it, a
+# sweep cell at {glue:text}`sweep-to-floor:.2f`. Of a cell's time, the simulation
 # takes {glue:text}`share-simulation:.0%`, the state read {glue:text}`share-state:.0%`, the
 # controllers {glue:text}`share-controller:.0%`, the RL policy {glue:text}`share-policy:.0%`, the
 # disturbances {glue:text}`share-disturbance:.0%` and the rest (the episode's bookkeeping, the
@@ -276,11 +280,13 @@ pd.DataFrame([{"simulated steps": len(episodes) * sz.steps, "core-seconds": cell
 ratio = sweep_bench(robot=platforms[0], steps=sz.steps, rounds=5, seed=seed)
 parts = ratio["sweep_breakdown"]
 ch.glue_all({"bench-robot": ratio["sweep_robot"], "sweep-ratio": ratio["sweep_ratio"],
-             "pid-to-raw": ratio["pid_to_raw_ratio"], "share-simulation": parts["simulation"],
+             "pid-to-raw": ratio["pid_to_raw_ratio"], "pid-to-floor": ratio["pid_to_floor"],
+             "sweep-to-floor": ratio["sweep_to_floor"], "share-simulation": parts["simulation"],
              "share-state": parts["state read"], "share-controller": parts["controller"],
              "share-policy": parts["policy"], "share-disturbance": parts["disturbance"],
              "share-rest": parts["bookkeeping"] + parts["cell setup"]})
-#
+
+# %% [markdown]
 # ## The paper's claims beside these measurements
 #
 # The measured values the ledger of {doc}`10_claims` judges: Table 6 at the representative seed
@@ -331,7 +337,8 @@ _ = ch.summary({
     "ceiling": ceiling.drop(columns="band").to_dict(orient="records"),
     "sweep": {"cells": len(cells), "episodes": len(episodes), "steps": len(episodes) * sz.steps,
               "wall_seconds": sweep_wall, "core_seconds": cell_seconds, "cores": cores(), **projection,
-              **{k: ratio[k] for k in ("sweep_ratio", "pid_loop_steps_per_s", "raw_step_per_s", "sweep_breakdown")}},
+              **{k: ratio[k] for k in ("sweep_ratio", "pid_loop_steps_per_s", "raw_step_per_s", "floor_steps_per_s",
+                                        "sweep_to_floor", "pid_to_floor", "sweep_breakdown")}},
     "measured": measured,
 })
 

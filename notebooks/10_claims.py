@@ -49,7 +49,7 @@ from lfpid.artifacts import read_json, write_json
 from lfpid.chapter import Chapter
 from lfpid.claims import RELEASED_RULES, claims_table, finding_texts, ledger, values_table, verdict_counts, why_differs
 from lfpid.config import load_profile
-from lfpid.costs import chapter_minutes, cores, paper_projection, throughput_goals
+from lfpid.costs import WALL_GOALS, chapter_minutes, cores, paper_projection, throughput_goals
 from lfpid.measures import PAPER_CORES
 from lfpid.measures import budget_claims
 
@@ -75,20 +75,36 @@ timings = read_json(root / "timings.json") if (root / "timings.json").exists() e
 minutes = chapter_minutes(timings, skip=ch.stage)
 lab, rl = summaries["03_labelling"], summaries["06_ppo_adaptation"]
 workers = ch.config.labelling.workers
+on = tuple(dict.fromkeys((cores(), 2, PAPER_CORES)))             # this machine's, the goal's 2, the paper's
 projection = pd.DataFrame(paper_projection(lab, rl, summaries["07_robustness"], load_profile("paper"), workers,
-                                           on_cores=(cores(), PAPER_CORES)))
-projected = {n: float(projection[f"hours on {n} cores"].sum()) for n in (cores(), PAPER_CORES)}
+                                           on_cores=on))
+projected = {n: float(projection[f"hours on {n} cores"].sum()) for n in on}
+at_floor = float(projection[f"hours on {cores()} cores at the floor"].sum())
 display(pd.Series(minutes, name=f"{profile} measured (min)").to_frame().style.format(precision=1))
-projection.style.format(precision=1, na_rep="not measured").hide(axis="index")
+projection.style.format(precision=2, na_rep="not measured").hide(axis="index")
 
 # %% [markdown]
 # Projected in all: {glue:text}`projected-hours:.1f` hours on this machine's
 # {glue:text}`cores:d` cores, {glue:text}`projected-paper:.1f` hours on the paper's
 # {glue:text}`paper-cores:d`.
+#
+# How much of that is the simulator's own cost: the last columns give each simulating stage's
+# speed as a share of the floor, the three PyBullet calls that any control loop makes every
+# period (set the torques, step, read the joint states) with nothing between them, timed beside
+# the sweep in {doc}`07_robustness`, and its hours had every period cost only those calls. PPO is
+# left at its measured speed, since its time goes to the network's training. At the floor the
+# paper profile would take {glue:text}`floor-hours:.1f` hours on {glue:text}`cores:d` cores:
+# {glue:text}`floor-verdict`.
 
 # %%
+goal_hours = WALL_GOALS["paper_hours_2_cores"]
 ch.glue_all({"projected-hours": projected[cores()], "cores": cores(), "projected-paper": projected[PAPER_CORES],
-             "paper-cores": PAPER_CORES, "workers": workers})
+             "paper-cores": PAPER_CORES, "workers": workers, "floor-hours": at_floor,
+             "floor-verdict": (f"within the project's goal of {goal_hours:.0f} hours on 2 cores, so that goal asks the "
+                               "simulating stages to run closer to the floor" if at_floor <= goal_hours else
+                               f"over the project's goal of {goal_hours:.0f} hours on 2 cores, so no per-step speed-up "
+                               "of the loops' own Python reaches that goal at these sizes")
+                              if cores() == 2 else f"the project's goal of {goal_hours:.0f} hours is for 2 cores"})
 costs = budget_claims(lab, {k: v for k, v in rl["runs"].items() if k.startswith("main/")},
                       60 * summaries["05_meta_training"]["measured"]["C20"]["minutes"],
                       minutes["total"] if timings else None, projected)
@@ -104,12 +120,18 @@ measured.update({cid: (value, ch.stage) for cid, value in costs.items()})
 # A stage whose units all came from disk has no measured speedup; it is projected as if it kept
 # every core busy, and its row says "not measured".
 #
-# The project's own throughput goals, as shares of the plain PID loop timed beside each stage in
-# one process (chapters {doc}`03_labelling` and {doc}`07_robustness`), and PPO's speed:
+# The project's own goals: throughputs as shares of the plain PID loop timed beside each stage in
+# one process (chapters {doc}`03_labelling` and {doc}`07_robustness`), PPO's speed, and two wall
+# times, the paper profile's projection onto 2 cores and, at the default profile, the book's own
+# minutes (the sum of each chapter's last execution above, a from-scratch figure when every
+# chapter ran from scratch):
 
 # %%
-pd.DataFrame(throughput_goals(lab, rl, summaries["07_robustness"])).style.format(precision=2).hide(axis="index")
-#
+build = minutes["total"] if timings and profile == "default" else None
+pd.DataFrame(throughput_goals(lab, rl, summaries["07_robustness"], build, projected[2])
+             ).style.format(precision=2).hide(axis="index")
+
+# %% [markdown]
 # ## The ledger
 #
 # One row per claim of the paper, in the paper's order: what it claims, the verdict, the note that

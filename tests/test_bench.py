@@ -6,12 +6,28 @@ from lfpid.bench import PARTS, _part, sweep_bench
 
 def test_sweep_bench_reports_the_ratio_fields_and_a_breakdown_that_sums_to_one():
     out = sweep_bench(steps=40, rounds=2, episodes=1)
-    for k in ("sweep_steps_per_s_per_core", "pid_loop_steps_per_s", "raw_step_per_s"):
+    for k in ("sweep_steps_per_s_per_core", "pid_loop_steps_per_s", "raw_step_per_s", "floor_steps_per_s",
+              "sweep_to_floor", "pid_to_floor"):
         assert out[k] > 0
     assert out["sweep_ratio"] > 0 and out["sweep_scenarios"][-1] == "mixed"
     parts = out["sweep_breakdown"]
     assert set(parts) == {*PARTS, "bookkeeping"} and sum(parts.values()) == pytest.approx(1.0)
     assert parts["simulation"] > 0 and parts["policy"] > 0 and parts["state read"] > 0
+
+
+def test_the_floor_loop_really_steps_the_released_robot_under_gravity():
+    import numpy as np
+
+    from lfpid import bullet
+    from lfpid.bench import floor_loop
+    from lfpid.robots import load_robot
+    from lfpid.simulation import Plant
+    r = load_robot("franka")
+    with bullet.client() as cid:
+        plant = Plant(r, cid)
+        assert floor_loop(plant, 120) > 0
+        q = np.array([s[0] for s in bullet.pb.getJointStates(plant.body, r.joint_indices, physicsClientId=cid)])
+    assert np.abs(q - r.nominal).max() > 1e-3        # zero torque: the arm falls, so every step ran
 
 
 @pytest.mark.parametrize("func, part", [

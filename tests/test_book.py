@@ -107,6 +107,17 @@ def test_book_sources_hold_no_control_character(source):
     assert found is None, f"{source.name}: {found.group()!r} at offset {found.start()}"
 
 
+@pytest.mark.parametrize("source", sorted(REPO.glob("notebooks/*.py")), ids=lambda p: p.name)
+def test_no_heading_or_glued_prose_is_left_inside_a_code_cell(source):
+    """A markdown cell whose `# %% [markdown]` marker is lost joins the code cell above as comments:
+    its heading and prose vanish from the page without an error."""
+    import jupytext
+    for cell in jupytext.read(source).cells:
+        if cell.cell_type == "code":
+            lost = [line for line in cell.source.splitlines() if re.match(r"# (#+ |.*\{glue:|.*\{doc\})", line)]
+            assert not lost, f"{source.name}: markdown inside a code cell: {lost[0]!r}"
+
+
 def test_seeds_build_each_seed_and_publish_the_first_last(tmp_path):
     from lfpid.book import run_seeds
     root = _root(tmp_path)

@@ -72,6 +72,22 @@ def test_paper_projection_scales_each_stage_by_its_size_and_its_measured_speedup
     assert rows["robustness sweep"]["hours on 8 cores"] == pytest.approx(20.0)                  # it did not scale
 
 
+def test_the_floor_scales_each_simulating_stage_by_its_share_of_the_floor_and_leaves_ppo_as_measured():
+    from lfpid.config import load_profile
+    from lfpid.costs import paper_projection
+    lab, ppo, rob = _projection_inputs((1.5, 2.0, 1.0))
+    lab["labelling_ratio"], rob["sweep"]["pid_to_floor"], rob["sweep"]["sweep_to_floor"] = 0.9, 0.8, 0.4
+    rows = {r["stage"]: r for r in paper_projection(lab, ppo, rob, load_profile("paper"), 2, (2, 8))}
+    assert rows["labelling"]["share of the floor"] == pytest.approx(0.72)
+    assert rows["labelling"]["hours on 2 cores at the floor"] == pytest.approx(0.72 * rows["labelling"]["hours on 2 cores"])
+    assert rows["robustness sweep"]["hours on 2 cores at the floor"] == pytest.approx(0.4 * 20.0)
+    assert math.isnan(rows["PPO"]["share of the floor"])
+    assert rows["PPO"]["hours on 2 cores at the floor"] == rows["PPO"]["hours on 2 cores"]
+    del rob["sweep"]["sweep_to_floor"]                                  # not measured: no floor, not a zero
+    rows = {r["stage"]: r for r in paper_projection(lab, ppo, rob, load_profile("paper"), 2, (2, 8))}
+    assert math.isnan(rows["robustness sweep"]["hours on 2 cores at the floor"])
+
+
 def test_a_stage_without_a_measured_speedup_is_projected_with_every_core_busy_and_says_so():
     from lfpid.config import load_profile
     from lfpid.costs import paper_projection
@@ -216,3 +232,14 @@ def test_throughput_goals_are_met_at_the_goal_and_not_just_below_it():
     assert rows["PPO"]["measured"] == 2000.0 and rows["PPO"]["met"]
     del lab["labelling_ratio"]
     assert not {r["stage"]: r for r in throughput_goals(lab, ppo, rob)}["labelling"]["met"]      # not measured
+
+
+def test_the_wall_goals_are_upper_bounds_met_at_the_goal_and_not_just_above_it():
+    from lfpid.costs import WALL_GOALS, throughput_goals
+    lab, ppo, rob = _projection_inputs()
+    assert len(throughput_goals(lab, ppo, rob)) == 3                    # not given: no row
+    minutes, hours = WALL_GOALS["default_build_minutes"], WALL_GOALS["paper_hours_2_cores"]
+    rows = {r["stage"]: r for r in throughput_goals(lab, ppo, rob, build_minutes=minutes, paper_hours=hours + 1e-9)}
+    assert rows["the default book"]["met"] and not rows["the paper profile"]["met"]
+    rows = {r["stage"]: r for r in throughput_goals(lab, ppo, rob, build_minutes=minutes + 1e-9, paper_hours=hours)}
+    assert not rows["the default book"]["met"] and rows["the paper profile"]["met"]
