@@ -23,6 +23,7 @@ from pathlib import Path
 import numpy as np
 
 from .artifacts import read_json
+from .errors import LfpidError
 from .figstyle import styled
 
 #: Seeds below which a bootstrap interval of the median is not computed (it would span the sample).
@@ -33,22 +34,30 @@ FEW_SEEDS = 3
 LEDGER = Path("claims") / "claims.json"
 
 
-def ledgers(artifacts: str | os.PathLike, profile: str) -> dict[int, list[dict]]:
-    """Every pipeline seed's claims ledger of `profile` under `artifacts`, by seed (ascending)."""
-    found = {}
-    for folder in Path(artifacts, profile).glob("seed-*"):
-        if re.fullmatch(r"seed-\d+", folder.name) and (folder / LEDGER).is_file():
-            found[int(folder.name[5:])] = read_json(folder / LEDGER)
+def seed_folders(artifacts: str | os.PathLike, profile: str) -> dict[int, Path]:
+    """The artifacts folder of every pipeline seed of `profile` whose build wrote a ledger, by seed
+    (ascending)."""
+    found = {int(f.name[5:]): f for f in Path(artifacts, profile).glob("seed-*")
+             if re.fullmatch(r"seed-\d+", f.name) and (f / LEDGER).is_file()}
     return dict(sorted(found.items()))
+
+
+def ledgers(artifacts: str | os.PathLike, profile: str) -> dict[int, list[dict]]:
+    """Every pipeline seed's claims ledger of `profile` under `artifacts`, by seed (ascending). An
+    error if there is none: the page compares ledgers, so chapter 10 must have written one."""
+    folders = seed_folders(artifacts, profile)
+    if not folders:
+        raise LfpidError(f"no claims ledger of profile {profile!r} under {artifacts}/{profile}/seed-*/{LEDGER}: "
+                         "build the book (chapter 10_claims writes it) first")
+    return {s: read_json(f / LEDGER) for s, f in folders.items()}
 
 
 def builds(artifacts: str | os.PathLike, profile: str) -> dict[int, dict]:
     """Per seed with a ledger: the commit its last build ran at, and whether the tree was dirty
     (the build.json `lfpid.book` writes; None where there is none)."""
     out = {}
-    for s in ledgers(artifacts, profile):
-        f = Path(artifacts, profile, f"seed-{s}", "build.json")
-        doc = read_json(f) if f.is_file() else {}
+    for s, folder in seed_folders(artifacts, profile).items():
+        doc = read_json(folder / "build.json") if (folder / "build.json").is_file() else {}
         out[s] = {"commit": doc.get("commit"), "dirty": doc.get("dirty")}
     return out
 
@@ -80,8 +89,8 @@ def coverage_text(stamps: dict[int, dict]) -> str:
 
 def ledger_bytes(artifacts: str | os.PathLike, profile: str) -> bytes:
     """The content of every seed's ledger of `profile`, for the key of a page built from them."""
-    return b"".join(f"{s}:".encode() + (Path(artifacts, profile, f"seed-{s}") / LEDGER).read_bytes()
-                    for s in ledgers(artifacts, profile))
+    return b"".join(f"{s}:".encode() + (folder / LEDGER).read_bytes()
+                    for s, folder in seed_folders(artifacts, profile).items())
 
 
 def measured_verdict(row: dict) -> str:

@@ -6,6 +6,7 @@ import pytest
 
 from lfpid import replication
 from lfpid.artifacts import write_json
+from lfpid.errors import LfpidError
 
 
 def _row(cid, verdict, measured, side=None, what="a claim"):
@@ -33,7 +34,13 @@ def test_ledgers_are_found_by_seed_in_order(tmp_path):
     write_json(tmp_path / "smoke" / "seed-x" / "claims" / "claims.json", [])
     found = replication.ledgers(tmp_path, "smoke")
     assert list(found) == [0, 2, 10] and found[10][0]["measured"] == 10
-    assert replication.ledgers(tmp_path, "default") == {}
+    with pytest.raises(LfpidError, match="no claims ledger of profile 'default'"):
+        replication.ledgers(tmp_path, "default")
+    assert replication.ledger_bytes(tmp_path, "default") == b""      # a key even before any ledger
+    write_json(tmp_path / "smoke" / "seed-2" / "build.json", {"commit": "abc", "dirty": False})
+    assert replication.builds(tmp_path, "smoke") == {0: {"commit": None, "dirty": None},
+                                                     2: {"commit": "abc", "dirty": False},
+                                                     10: {"commit": None, "dirty": None}}
     before = replication.ledger_bytes(tmp_path, "smoke")
     write_json(tmp_path / "smoke" / "seed-2" / "claims" / "claims.json", [_row("C01", "not reproduced", 2)])
     assert replication.ledger_bytes(tmp_path, "smoke") != before     # any seed's change changes the key
