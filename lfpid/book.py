@@ -129,10 +129,12 @@ def run_book(profile: str, seed: int, root: Path = ROOT, artifacts: Path | None 
     write_json(stamp, {"commit": commit, "dirty": dirty, "ran": None})
     ran = []
     sources = chapters(root)
+    # a renamed or removed chapter's time must not count in the budget
+    timings = {stage: t for stage, t in timings.items() if stage in {src.stem for src in sources}}
+    write_json(timings_file, timings)
     for stale in set(executed.glob("*.ipynb")) - {executed / f"{src.stem}.ipynb" for src in sources}:
         stale.unlink()          # a renamed or removed chapter: its old page must not be published
         keys.pop(stale.stem, None)
-        timings.pop(stale.stem, None)
     for src in sources:
         stage = src.stem
         key = chapter_key(key, src.read_bytes())

@@ -81,30 +81,32 @@ projection = pd.DataFrame(paper_projection(lab, rl, summaries["07_robustness"], 
 projected = {n: float(projection[f"hours on {n} cores"].sum()) for n in on}
 at_floor = float(projection[f"hours on {cores()} cores at the floor"].sum())
 display(pd.Series(minutes, name=f"{profile} measured (min)").to_frame().style.format(precision=1))
-projection.style.format(precision=2, na_rep="not measured").hide(axis="index")
+projection.set_index("stage").T.style.format(precision=2, na_rep="not measured")
 
 # %% [markdown]
 # Projected in all: {glue:text}`projected-hours:.1f` hours on this machine's
 # {glue:text}`cores:d` cores, {glue:text}`projected-paper:.1f` hours on the paper's
 # {glue:text}`paper-cores:d`.
 #
-# How much of that is the simulator's own cost: the last columns give each simulating stage's
+# How much of that is the simulator's own cost: the last rows give each simulating stage's
 # speed as a share of the floor, the three PyBullet calls that any control loop makes every
 # period (set the torques, step, read the joint states) with nothing between them, timed beside
 # the sweep in {doc}`07_robustness`, and its hours had every period cost only those calls. PPO is
-# left at its measured speed, since its time goes to the network's training. At the floor the
+# left at its measured speed (its share is not measured), since its time goes to the network's
+# training. At the floor the
 # paper profile would take {glue:text}`floor-hours:.1f` hours on {glue:text}`cores:d` cores:
 # {glue:text}`floor-verdict`.
 
 # %%
-goal_hours = WALL_GOALS["paper_hours_2_cores"]
+goal = WALL_GOALS["paper_hours_2_cores"]
+if cores() != 2:
+    floor_verdict = f"the project's goal of {goal:.0f} hours is for 2 cores"
+elif at_floor <= goal:
+    floor_verdict = f"within the project's goal of {goal:.0f} hours, which asks the simulating stages to run closer to it"
+else:
+    floor_verdict = f"over the project's goal of {goal:.0f} hours, which no speed-up of the loops' own Python reaches"
 ch.glue_all({"projected-hours": projected[cores()], "cores": cores(), "projected-paper": projected[PAPER_CORES],
-             "paper-cores": PAPER_CORES, "workers": workers, "floor-hours": at_floor,
-             "floor-verdict": (f"within the project's goal of {goal_hours:.0f} hours on 2 cores, so that goal asks the "
-                               "simulating stages to run closer to the floor" if at_floor <= goal_hours else
-                               f"over the project's goal of {goal_hours:.0f} hours on 2 cores, so no per-step speed-up "
-                               "of the loops' own Python reaches that goal at these sizes")
-                              if cores() == 2 else f"the project's goal of {goal_hours:.0f} hours is for 2 cores"})
+             "paper-cores": PAPER_CORES, "workers": workers, "floor-hours": at_floor, "floor-verdict": floor_verdict})
 costs = budget_claims(lab, {k: v for k, v in rl["runs"].items() if k.startswith("main/")},
                       60 * summaries["05_meta_training"]["measured"]["C20"]["minutes"],
                       minutes["total"] if timings else None, projected)

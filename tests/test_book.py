@@ -47,6 +47,7 @@ def test_a_renamed_chapter_leaves_no_stale_page(tmp_path):
     (root / "notebooks" / "01_demo.py").rename(root / "notebooks" / "02_demo.py")
     assert run_book("smoke", 0, root=root) == ["02_demo"]
     assert sorted(p.name for p in (root / "book" / "executed").glob("*.ipynb")) == ["02_demo.ipynb"]
+    assert list(json.loads((root / "artifacts" / "smoke" / "seed-0" / "timings.json").read_text())) == ["02_demo"]
 
 
 def test_a_failing_notebook_fails_the_build(tmp_path):
