@@ -122,6 +122,16 @@ def verdict_table(by_seed: dict[int, list[dict]]):
     return table.drop(columns=empty)
 
 
+def verdict_display(verdicts):
+    """`verdict_table` as the page shows it, one column per seed: each seed's measured verdict,
+    where it has one, joins its verdict in the same cell ("verdict; measured: ...")."""
+    out = verdicts.copy()
+    for col in [c for c in verdicts.columns if c.endswith(" measured")]:
+        seed_col = col[: -len(" measured")]
+        out[seed_col] = [f"{v}; measured: {m}" if m else v for v, m in zip(verdicts[seed_col], verdicts[col])]
+    return out.drop(columns=[c for c in verdicts.columns if c.endswith(" measured")])
+
+
 def stability_counts(verdicts, first_seed: int):
     """Per verdict class of the first seed: claims, and how many of them keep their verdict and
     measured verdict on every seed (`verdict_table`'s "stable"); a "total" row last."""

@@ -32,7 +32,8 @@ from IPython.display import display
 from lfpid.chapter import Chapter
 from lfpid.claims import claims_table
 from lfpid.replication import (CI_MIN_SEEDS, builds, coverage_text, headline, headline_figure, ledgers, moving,
-                               seeds_table, shown, spread_table, stability_counts, verdict_table)
+                               seeds_table, shown, spread_table, stability_counts, verdict_display,
+                               verdict_table)
 
 ch = Chapter("12_across_seeds", profile, seed, artifacts)
 ch.banner()
@@ -53,7 +54,7 @@ seeds_table(by_seed, stamps)
 # thing on every seed. The second condition matters for the verdicts "inconsistent in the paper"
 # and "below the paper's budget": the paper's arithmetic and the profile set them, identically for
 # every seed, and the ledger states beside them what the measurement alone earns (its measured
-# side, shown in the "measured" columns where it differs from the verdict).
+# side, shown after the verdict, "measured: ...", where it differs).
 
 # %%
 verdicts = verdict_table(by_seed)
@@ -61,7 +62,7 @@ counts = stability_counts(verdicts, built[0])
 unstable = verdicts.index[~verdicts.stable].tolist()
 ch.glue_all({"n-stable": int(verdicts.stable.sum()), "n-claims": len(verdicts), "n-unstable": len(unstable),
              "unstable": ", ".join(unstable) or "none"})
-verdicts.style.set_properties(**{"text-align": "left"})
+verdict_display(verdicts).style.set_properties(**{"text-align": "left"})
 
 # %% [markdown]
 # Of the {glue:text}`n-claims:d` claims, {glue:text}`n-stable:d` keep their verdict on every seed

@@ -3,8 +3,8 @@
 Run after `make html` (`make reader`): each page of the table of contents is opened in Debian's
 Chromium with the network cut off, as a reader on a train would; after the load event a script
 records, for every image, whether it decoded (naturalWidth > 0), and Chromium dumps the resulting
-DOM. Then: the page exists, every image is displayed and has alt text, no code cell scrolls
-sideways, no output cell holds an error, every page
+DOM. Then: the page exists, every image is displayed and has alt text, no code cell and no shown
+output (a table) scrolls sideways in a laptop's window, no output cell holds an error, every page
 with math shows it typeset by the MathJax served with the book (no raw TeX left in the prose),
 no page holds a control character or a path of the machine that built it, every chapter links
 to the provenance page, and every internal link leads to an existing page and anchor.
@@ -31,7 +31,11 @@ CONTROL = re.compile(r"[\x00-\x08\x0b\x0c\x0e-\x1f\x7f]")
 PROBE = ("<script>window.addEventListener('load', () => {document.querySelectorAll('img').forEach("
          "i => i.setAttribute('data-decoded', i.complete && i.naturalWidth > 0 ? 'yes' : 'no'));"
          "document.querySelectorAll('div.cell pre').forEach("
-         "p => p.setAttribute('data-scrolls', p.scrollWidth > p.clientWidth + 1 ? 'yes' : 'no'));});</script>")
+         "p => p.setAttribute('data-scrolls', p.scrollWidth > p.clientWidth + 1 ? 'yes' : 'no'));"
+         "document.querySelectorAll('div.cell_output div.output').forEach(d => d.setAttribute('data-scrolls', "
+         "d.checkVisibility() && d.scrollWidth > d.clientWidth + 1 ? 'yes' : 'no'));});</script>")
+#: A laptop's window: the width at which no code cell and no shown output may scroll sideways.
+WINDOW = "--window-size=1280,2000"
 
 
 def pages() -> list[str]:
@@ -48,7 +52,7 @@ class Page(HTMLParser):
     def __init__(self):
         super().__init__()
         self.images, self.ids, self.links, self.errors, self.typeset = [], set(), [], 0, 0
-        self.math, self.text, self.prose, self.depth, self.scrolling = 0, [], [], 0, 0
+        self.math, self.text, self.prose, self.depth, self.scrolling, self.wide = 0, [], [], 0, 0, 0
 
     def handle_endtag(self, tag):
         if tag in self.CODE:
@@ -73,6 +77,8 @@ class Page(HTMLParser):
             self.images.append(a)
         if tag == "pre" and a.get("data-scrolls") == "yes":
             self.scrolling += 1
+        if tag == "div" and a.get("data-scrolls") == "yes":
+            self.wide += 1
         if tag == "a" and a.get("href"):
             self.links.append(a["href"])
         cls = a.get("class") or ""
@@ -91,7 +97,7 @@ def rendered(page: Path, tmp: Path) -> str:
     probe = page.with_name(f".reader-{page.name}")
     probe.write_text(page.read_text().replace("</body>", PROBE + "</body>"))
     try:
-        out = subprocess.run([CHROMIUM, "--headless", "--no-sandbox", "--disable-gpu", f"--user-data-dir={tmp}", OFFLINE,
+        out = subprocess.run([CHROMIUM, "--headless", "--no-sandbox", "--disable-gpu", f"--user-data-dir={tmp}", OFFLINE, WINDOW,
                               "--allow-file-access-from-files", "--virtual-time-budget=10000", "--dump-dom",
                               probe.as_uri()], capture_output=True, text=True, timeout=120)
     finally:
@@ -113,6 +119,7 @@ def test_page_loads_with_every_figure_and_no_error_output(doc, tmp_path):
     blind = [i.get("src") for i in dom.images if not i.get("alt") or i.get("alt") == i.get("src")]
     assert not blind, f"{doc}: figures without alt text: {blind}"
     assert dom.scrolling == 0, f"{doc}: {dom.scrolling} code cells scroll sideways"
+    assert dom.wide == 0, f"{doc}: {dom.wide} shown outputs (tables) scroll sideways"
     if doc.startswith("book/executed/"):
         assert re.search(r"Built with profile", page.read_text()), f"{doc} has no profile/seed banner"
         assert "../provenance.html" in dom.links, f"{doc}: its banner does not link the provenance page"

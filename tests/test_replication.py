@@ -52,6 +52,10 @@ def test_a_verdict_is_stable_only_if_verdict_and_measured_side_agree_on_every_se
     # the verdict alone of C02 is the same (the paper's arithmetic set it); its measurement is not
     assert v.loc["C02", "seed 0"] == v.loc["C02", "seed 1"] == "inconsistent in the paper"
     assert (v.loc["C02", "seed 0 measured"], v.loc["C02", "seed 1 measured"]) == ("not reproduced", "reproduced")
+    shown = replication.verdict_display(v)
+    assert list(shown.columns) == ["what", "seed 0", "seed 1", "stable"]
+    assert shown.loc["C02", "seed 1"] == "inconsistent in the paper; measured: reproduced"
+    assert shown.loc["C01", "seed 0"] == v.loc["C01", "seed 0"]                   # no measured side: the verdict alone
     counts = replication.stability_counts(v, 0)
     assert counts.loc["total"].tolist() == [4, 2]
     assert counts.loc["reproduced"].tolist() == [2, 1]
