@@ -97,8 +97,8 @@ def rendered(page: Path, tmp: Path) -> str:
     probe = page.with_name(f".reader-{page.name}")
     probe.write_text(page.read_text().replace("</body>", PROBE + "</body>"))
     try:
-        out = subprocess.run([CHROMIUM, "--headless", "--no-sandbox", "--disable-gpu", f"--user-data-dir={tmp}", OFFLINE, WINDOW,
-                              "--allow-file-access-from-files", "--virtual-time-budget=10000", "--dump-dom",
+        out = subprocess.run([CHROMIUM, "--headless", "--no-sandbox", "--disable-gpu", f"--user-data-dir={tmp}", OFFLINE,
+                              WINDOW, "--allow-file-access-from-files", "--virtual-time-budget=10000", "--dump-dom",
                               probe.as_uri()], capture_output=True, text=True, timeout=120)
     finally:
         probe.unlink()
