@@ -10,6 +10,7 @@ import sys
 import numpy as np
 
 from .errors import LfpidError
+from .references import TASKS
 from .settings import RELEASED_STEPS, SETTINGS
 
 CONTROLLERS = ("pid", "zn", "fuzzy", "lfpid")
@@ -44,6 +45,9 @@ def _parser() -> argparse.ArgumentParser:
                    help=f"control periods at 240 Hz (default {BOOK_STEPS} = 10 s; released: {RELEASED_STEPS})")
     e.add_argument("--seed", type=int, default=None, help="seed of the reference trajectory (book setting; default 0)")
     e.add_argument("--actuation", choices=("torque", "position"), default=None, help="book setting; default torque")
+    e.add_argument("--task", choices=TASKS, default=None,
+                   help="paper: the references of Sec 3.4; feasible: scaled to what the robot's effort and velocity "
+                        "limits allow (default: the params file's task, else paper)")
     e.add_argument("--json", action="store_true")
     s = sub.add_parser("synthesize", help="write perturbed variants of a robot (Algorithm 1) with validity checks")
     s.add_argument("robot")
@@ -72,7 +76,8 @@ def _parser() -> argparse.ArgumentParser:
                     help="joint: works for any DOF count (default); dof: the paper's per-DOF heads")
     mt.add_argument("--epochs", type=int, default=500)
     mt.add_argument("--json", action="store_true")
-    tu = sub.add_parser("tune", help="zero-shot LF-PID parameters for a robot from a trained model")
+    tu = sub.add_parser("tune", help="LF-PID parameters for a robot from a trained model: zero-shot, or searched "
+                                     "from there within --budget seconds")
     tu.add_argument("robot")
     tu.add_argument("--model", required=True)
     tu.add_argument("--out", required=True, help="params file to write (lfpid evaluate --params accepts it)")
@@ -80,7 +85,15 @@ def _parser() -> argparse.ArgumentParser:
                     help="then adapt the scales by PPO (paper configuration) for N environment steps, "
                          "rounded up to whole updates of 8 x --n-steps")
     tu.add_argument("--n-steps", type=int, default=2048, help="PPO steps per environment per update (paper: 2048)")
-    tu.add_argument("--seed", type=int, default=0, help="PPO seed")
+    tu.add_argument("--seed", type=int, default=0, help="seed of the search and of PPO")
+    tu.add_argument("--budget", type=float, default=None, metavar="SECONDS",
+                    help="search from the prediction for this many seconds (DE + Nelder-Mead, with the default PID "
+                         "and Z-N among the candidates); default: zero-shot")
+    tu.add_argument("--evaluations", type=int, default=None, metavar="N",
+                    help="search for exactly N evaluations instead of --budget (the same result for the same --seed)")
+    tu.add_argument("--task", choices=TASKS, default="paper",
+                    help="paper (default): the references of Sec 3.4, refused when the robot's limits cannot do them; "
+                         "feasible: scaled to what its effort and velocity limits allow")
     tu.add_argument("--json", action="store_true")
     b = sub.add_parser("bench", help="closed-loop throughput of PID vs LF-PID, controller latency")
     b.add_argument("--robot", default="franka")
@@ -129,10 +142,9 @@ def cmd_evaluate(args) -> dict:
     from . import seeds
     from .baselines import ziegler_nichols
     from .controller import Controller, manual_fuzzy_theta
-    from .params import load_params
+    from .params import load_params, params_task
     from .robots import load_robot
     from .simulation import rollout
-    from .references import random_reference
     steps, seed = args.steps or BOOK_STEPS, args.seed or 0
     kind = args.controller or ("lfpid" if args.params else "pid")
     if kind == "lfpid" and not args.params:
@@ -148,14 +160,41 @@ def cmd_evaluate(args) -> dict:
         ctl = Controller.lfpid(robot, manual_fuzzy_theta(robot.n_dof))
     else:
         ctl = Controller.lfpid(robot, load_params(args.params, robot))
-    ref = random_reference(robot, seeds.evaluation(seed))
+    task = _task(robot, args.task, params_task(args.params) if args.params else None)
+    ref = task.reference(robot, seeds.evaluation(seed))
     trace = rollout(robot, ctl, ref, steps, setting=replace(SETTINGS["book"], actuation=args.actuation or "torque"))
     m = trace.metrics()
-    out = {"robot": robot.name, "controller": kind, "steps": steps, "seed": seed, **m.as_dict(),
-           "unstable_because": trace.failure.text() if trace.failure else None}
+    out = {"robot": robot.name, "controller": kind, "steps": steps, "seed": seed, "task_scale": task.scale,
+           **m.as_dict(), **verdict(robot, trace, ref)}
     for pj, j in zip(out["per_joint"], robot.joints):
         pj["joint"] = j.name
     return out
+
+
+def _task(robot, mode: str | None, recorded: float | None):
+    """The task of an evaluation: `--task` when given, else the params file's, else the paper's."""
+    from .feasibility import task_for
+    from .references import PAPER_TASK, Task
+    if mode is not None:
+        return task_for(robot, mode) if mode == "feasible" else PAPER_TASK
+    return PAPER_TASK if recorded is None else Task(recorded)
+
+
+def verdict(robot, trace, ref) -> dict:
+    """What a run says of its controller: "infeasible" (the reference asks more than a joint's
+    effort or velocity limit: no controller could follow it, whatever the run did), "diverged",
+    "failed to track" (`stability.not_tracked`) or "tracks", with the lines that say why."""
+    from . import bullet
+    from .feasibility import shortfall, demand
+    from .stability import not_tracked
+    with bullet.client() as cid:
+        short = shortfall(robot, demand(robot, ref, trace.steps * bullet.DT, cid, robot.load(cid)))
+    lost = not_tracked(robot, trace, ref) if trace.stable else None
+    word = ("infeasible" if short is not None else "diverged" if not trace.stable
+            else "failed to track" if lost is not None else "tracks")
+    return {"verdict": word, "unstable_because": trace.failure.text() if trace.failure else None,
+            "infeasible_because": short.text() if short is not None else None,
+            "not_tracking_because": lost.text() if lost is not None else None}
 
 
 def _evaluate_released(args) -> dict:
@@ -227,20 +266,41 @@ def cmd_meta_train(args) -> dict:
 
 
 def cmd_tune(args) -> dict:
+    from .feasibility import task_for
     from .meta import MetaModel
     from .params import save_params
     from .stability import checked_prediction
     from .robots import load_robot
     if args.adapt_steps < 0 or args.n_steps < 1:
         raise LfpidError("--adapt-steps must be at least 0 and --n-steps at least 1")
+    if args.budget is not None and args.evaluations is not None:
+        raise LfpidError("give --budget SECONDS or --evaluations N, not both")
+    if args.evaluations is not None and args.evaluations < 0:
+        raise LfpidError("--evaluations must be at least 0")
+    if args.budget is not None and not args.budget > 0:
+        raise LfpidError(f"--budget must be a positive number of seconds, not {args.budget}")
     model = MetaModel.load(args.model)      # a bad model file fails before the robot is loaded
     robot = load_robot(args.robot)
-    # never hands out a controller that diverges on the task: checked, backed off, or refused
-    theta, backoff = checked_prediction(robot, model.predict(robot))
+    task = task_for(robot, args.task)       # a task the robot's limits cannot do is refused, named
+    # never hands out a controller that diverges on the task or does not track it: checked, backed off, or refused
+    search = None
+    if args.budget is None and args.evaluations is None:
+        theta, backoff = checked_prediction(robot, model.predict(robot), task=task)
+        how = "zero-shot"
+    else:
+        from .tuning import budgeted_search
+        tuned = budgeted_search(robot, model.predict(robot), seconds=args.budget, evaluations=args.evaluations,
+                                seed=args.seed, task=task, progress=sys.stderr.isatty())
+        theta, backoff, how = tuned.theta, tuned.backoff, f"searched: {tuned.name}"
+        search = {"chosen": tuned.name, "score": tuned.score, "candidates": tuned.candidates,
+                  "evaluations": tuned.evaluations, "seconds": tuned.seconds, "seed": args.seed}
     out = {"robot": robot.name, "n_dof": robot.n_dof, "params": args.out, "param_dim": robot.param_dim,
-           "backoff": backoff}
+           "backoff": backoff, "task_scale": task.scale, "tuned": how}
+    if search is not None:
+        out["search"] = search
     if args.adapt_steps == 0:
-        save_params(args.out, robot, theta, source=f"lfpid tune --model {args.model} (zero-shot)")
+        save_params(args.out, robot, theta, source=f"lfpid tune --model {args.model} ({how})",
+                    task_scale=task.scale, **({"search": search} if search else {}))
         return out
     from pathlib import Path
 
@@ -257,8 +317,8 @@ def cmd_tune(args) -> dict:
         zero_shot, final = run_episode(env, val_seed), run_episode(env, val_seed, adapted.policy)
     finally:
         env.close()
-    adapted_theta, adapted_backoff = checked_prediction(robot, final.theta)      # the same check for what is written
-    save_params(args.out, robot, adapted_theta, policy=str(run_dir / "best_model.zip"),
+    adapted_theta, adapted_backoff = checked_prediction(robot, final.theta, task=task)  # the same check for what is written
+    save_params(args.out, robot, adapted_theta, policy=str(run_dir / "best_model.zip"), task_scale=task.scale,
                 source=f"lfpid tune --model {args.model} --adapt-steps {args.adapt_steps} (PPO on the scales)")
     return {**out, "adapted_backoff": adapted_backoff, "ppo_steps": adapted.record["timesteps"],
             "policy": str(run_dir / "best_model.zip"),

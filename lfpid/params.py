@@ -35,6 +35,15 @@ def write_params(path: str | os.PathLike, robot: str, urdf: str, joints: list[st
                       "k_raw": theta.k_raw, "s": theta.s, "c": theta.c, "source": source, **extra})
 
 
+def params_task(path: str | os.PathLike) -> float | None:
+    """The task scale a params file was checked on (`references.Task.scale`), None when it records none."""
+    with open(path) as fh:
+        scale = json.load(fh).get("task_scale")
+    if scale is not None and not (isinstance(scale, (int, float)) and 0 < scale <= 1):
+        raise LfpidError(f"params file {path}: task_scale {scale!r} is not in (0, 1]")
+    return scale
+
+
 def load_params(path: str | os.PathLike, robot: Robot | None = None) -> Theta:
     """Read and validate a params file; with `robot`, also check that it fits that robot's DOF count.
 

@@ -24,6 +24,44 @@ FREQUENCY = (0.1, 0.5)
 #: Share of a joint's range a reference may use (keeps clear of the limit stops).
 RANGE_USE = 0.9
 
+
+@dataclass(frozen=True)
+class Task:
+    """The tracking task: the random sinusoids of Sec 3.4 with amplitude and frequency ranges both
+    scaled by `scale` (1: the paper's task; `feasibility.feasible_task` finds a smaller one for a
+    robot whose actuators cannot do it)."""
+
+    scale: float = 1.0
+
+    def __post_init__(self):
+        if not 0 < self.scale <= 1:
+            raise LfpidError(f"a task's scale lies in (0, 1], not {self.scale}")
+
+    @property
+    def amplitude(self) -> tuple[float, float]:
+        """Amplitude range (rad, or m before fitting into a joint's range)."""
+        return AMPLITUDE[0] * self.scale, AMPLITUDE[1] * self.scale
+
+    @property
+    def frequency(self) -> tuple[float, float]:
+        """Frequency range (Hz)."""
+        return FREQUENCY[0] * self.scale, FREQUENCY[1] * self.scale
+
+    @property
+    def corners(self) -> tuple[tuple[float, float], ...]:
+        """The four corners (amplitude, frequency) of the task's distribution."""
+        return tuple((a, f) for a in self.amplitude for f in self.frequency)
+
+    def reference(self, robot: Robot, rng: np.random.Generator) -> Reference:
+        """A reference of this task (`random_reference` over its ranges)."""
+        return random_reference(robot, rng, self.amplitude, self.frequency)
+
+
+PAPER_TASK = Task()
+#: The tasks `lfpid tune` and `lfpid evaluate` take (`--task`): the paper's, or the largest one the
+#: robot's limits allow (`feasibility.task_for`).
+TASKS = ("paper", "feasible")
+
 @dataclass(frozen=True)
 class Reference:
     """q_ref,i(t) = A_i sin(2 pi f_i t + phi_i) + q0_i, all arrays of shape (n,)."""

@@ -61,6 +61,7 @@ class Joint:
     damping_urdf: float   #: joint damping as written in the URDF
     friction: float       #: joint (Coulomb) friction from the URDF, applied as in `bullet.release_motors`
     link: str             #: child link name
+    velocity: float = math.inf  #: the URDF's velocity limit (rad/s or m/s), inf when it gives 0 or none
 
     @property
     def limited(self) -> bool:
@@ -142,6 +143,7 @@ class Robot:
                 {"name": j.name, "type": j.type,
                  "lower": j.lower if j.limited else None, "upper": j.upper if j.limited else None,
                  "effort": j.effort, "effort_from_urdf": j.effort_from_urdf,
+                 "velocity": j.velocity if math.isfinite(j.velocity) else None,
                  "damping": j.damping_urdf, "friction": j.friction}
                 for j in self.joints
             ],
@@ -323,7 +325,7 @@ def load_robot(spec: str) -> Robot:
                 index=i[0], name=i[1].decode(), type=_MOVABLE[i[2]], lower=raw[k][0], upper=raw[k][1],
                 effort=effort if effort > 0 else float(fallback[k]), effort_from_urdf=effort > 0,
                 damping=float(stable_damping(damping, inertia[k])), damping_urdf=damping, friction=float(i[7]),
-                link=i[12].decode()))
+                link=i[12].decode(), velocity=float(i[11]) if i[11] > 0 else math.inf))
         ee, payload = end_effector([i[12].decode() for i in infos], [i[16] for i in infos])
         features = _features(cid, path, body, idx, nominal, joints, infos)
     return Robot(name=name, urdf=path, joints=tuple(joints), nominal=nominal, inertia=inertia,

@@ -31,6 +31,9 @@ several pipeline seeds and shows that no two coincide, within a seed or across s
 | `zoo_check`           | (zoo seed, ZOO_CHECK, k)                | the validity checks of zoo robot k  |
 | `transfer_reference`  | (seed, TRANSFER, crc32(robot))          | chapter 11's fresh references       |
 | `stability_check`     | (FIXED, STABILITY)                      | `checked_prediction`'s references   |
+| `stability_kicks`     | (FIXED, KICKS)                          | the check's kicked starts           |
+| `tune_search`         | (seed, TUNE)                            | `lfpid tune --budget`'s search      |
+| `leak_probe`          | (FIXED, LEAK, crc32(robot))             | the leak study's probe controllers  |
 | `meta_split`          | (seed, SPLIT)                           | the meta train/validation split     |
 | `platform_test`       | (seed, PLATFORM_TEST, k)                | chapter 05's test references        |
 | `evaluation`          | (seed, EVALUATION)                      | `lfpid evaluate`, chapter 01        |
@@ -68,9 +71,9 @@ FIXED = 1 << 31
 #: Namespaces of the array streams: distinct, none below 1000 (so none is a count or an index).
 VARIANT, WIDE, VALIDITY, EFFORT, LABEL, ZN, RELEASED = 50_021, 90_001, 50_033, 50_047, 50_053, 104_729, 60_013
 ZOO, TRANSFER, STABILITY, SPLIT, PLATFORM_TEST, EVALUATION = 70_001, 80_021, 50_069, 50_077, 7919, 50_087
-ZOO_CHECK = 50_093
+ZOO_CHECK, KICKS, TUNE, LEAK = 50_093, 50_101, 50_111, 50_119
 NAMESPACES = (VARIANT, WIDE, VALIDITY, EFFORT, LABEL, ZN, RELEASED, ZOO, TRANSFER, STABILITY, SPLIT, PLATFORM_TEST,
-              EVALUATION, ZOO_CHECK)
+              EVALUATION, ZOO_CHECK, KICKS, TUNE, LEAK)
 #: The first zoo seeds of chapter 11's test and training zoos (`test_zoo_seed`, `train_zoo_seed`).
 TEST_ZOO0, TRAIN_ZOO0 = 1000, 2000
 
@@ -167,6 +170,21 @@ def transfer_reference(seed: int, robot: str) -> np.random.Generator:
 def stability_check() -> np.random.Generator:
     """The references of the stability check of a zero-shot prediction (the same for every seed)."""
     return np.random.default_rng([FIXED, STABILITY])
+
+
+def stability_kicks() -> np.random.Generator:
+    """The signs of the stability check's kicked starts (the same for every seed, as its references)."""
+    return np.random.default_rng([FIXED, KICKS])
+
+
+def tune_search(seed: int) -> np.random.Generator:
+    """The population and updates of `lfpid tune --budget`'s search (`lfpid.tuning`) for `--seed`."""
+    return _rng(seed, TUNE)
+
+
+def leak_probe(robot: str) -> np.random.Generator:
+    """The random probe controllers the leak study (`lfpid.leaks`) checks on `robot` (the same for every seed)."""
+    return np.random.default_rng([FIXED, LEAK, _crc(robot)])
 
 
 def meta_split(seed: int) -> np.random.Generator:

@@ -69,7 +69,8 @@ class Failure:
 
     `criterion` is "error" (|q_ref - q| over DIVERGED_RAD / DIVERGED_M), "speed" (|qd| over
     DIVERGED_SPEED_*) or "non-finite" (or, from `lfpid.stability`, "held error": a stable run's
-    error over what the check allows); `value` and `limit` are in rad, m, rad/s or m/s."""
+    error over what the check allows, and "tracking": a joint's mean |error| over its share of the
+    reference's swing, `step` then the run's length); `value` and `limit` are in rad, m, rad/s or m/s."""
 
     step: int
     joint: int
@@ -84,6 +85,9 @@ class Failure:
             what = "a non-finite state"
         elif self.criterion == "held error":
             what = f"|error| {abs(self.value):.3g} over the {self.limit:.3g} the check allows"
+        elif self.criterion == "tracking":
+            return (f"joint {self.joint + 1} ({self.name}): mean |error| {self.value:.3g} over the {self.limit:.3g} "
+                    f"a joint that follows this reference shows, over {self.step * bullet.DT:.3f} s")
         else:
             what = f"|{self.criterion}| {abs(self.value):.3g} over {self.limit:.3g}"
         return f"joint {self.joint + 1} ({self.name}): {what} at step {self.step} ({self.step * bullet.DT:.3f} s)"
@@ -168,14 +172,17 @@ class ClosedLoop:
         self.qd: tuple = ()                                         #: joint speeds at the last `sense`
         self.disturbance: Disturbance | None = None
 
-    def start(self, q_ref: np.ndarray, qd_ref: np.ndarray, disturbance: Disturbance | None = None) -> None:
-        """Follow the reference samples q_ref, qd_ref (T, n) from their first state (or from rest at
-        q = 0 when the setting's start is "zero"), with `disturbance` set up on the body (the
-        caller undoes it)."""
+    def start(self, q_ref: np.ndarray, qd_ref: np.ndarray, disturbance: Disturbance | None = None,
+              q0: np.ndarray | None = None) -> None:
+        """Follow the reference samples q_ref, qd_ref (T, n) from their first state (from rest at
+        `q0` when given, or at q = 0 when the setting's start is "zero"), with `disturbance` set up
+        on the body (the caller undoes it)."""
         self.q_ref, self.qd_ref = q_ref, qd_ref
         if self.setting.actuation == "torque":
             self.plant.torque_ready()
-        if self.setting.start == "zero":
+        if q0 is not None:
+            self.plant.reset(np.asarray(q0, float), np.zeros_like(qd_ref[0]))
+        elif self.setting.start == "zero":
             self.plant.reset(np.zeros_like(q_ref[0]), np.zeros_like(qd_ref[0]))
         else:
             self.plant.reset(q_ref[0], qd_ref[0])
@@ -237,7 +244,7 @@ class ClosedLoop:
 def rollout(robot: Robot, controller: Controller, reference: Reference, steps: int,
             setting: Setting = BOOK, disturbance: Disturbance | None = None,
             record_gains: bool = False, cid: int | None = None, plant: Plant | None = None,
-            stop_rmse: float = math.inf) -> Trace:
+            stop_rmse: float = math.inf, q0: np.ndarray | None = None) -> Trace:
     """Run the closed loop for `steps` control periods from the reference's initial state.
 
     Parameters
@@ -262,6 +269,9 @@ def rollout(robot: Robot, controller: Controller, reference: Reference, steps: i
         joints, mm when it has none: the `Metrics` figure) is certain to exceed this: the squared
         error already summed, over `steps`, is checked every STOP_EVERY periods. A search that
         only needs to know "worse than x" saves the rest of the run.
+    q0
+        Start at rest at this pose (n,) instead of the reference's initial state: a kick the loop
+        must recover from.
 
     Returns
     -------
@@ -272,16 +282,16 @@ def rollout(robot: Robot, controller: Controller, reference: Reference, steps: i
         args = (robot, controller, reference, steps, setting, disturbance, record_gains)
         if cid is None:
             with bullet.client() as own:
-                return rollout(*args, own, stop_rmse=stop_rmse)
+                return rollout(*args, own, stop_rmse=stop_rmse, q0=q0)
         plant = Plant(robot, cid)
         try:
-            return rollout(*args, plant=plant, stop_rmse=stop_rmse)
+            return rollout(*args, plant=plant, stop_rmse=stop_rmse, q0=q0)
         finally:
             plant.close()
     n = robot.n_dof
     loop = ClosedLoop(plant, setting)
     q_ref, qd_ref = reference.at(np.arange(steps) * bullet.DT)
-    loop.start(q_ref, qd_ref, disturbance)
+    loop.start(q_ref, qd_ref, disturbance, q0)
     controller.reset()
     q_log = np.empty((steps, n))
     tau_log = np.empty((steps, n))

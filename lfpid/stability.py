@@ -14,17 +14,24 @@ that motion takes, whatever the gains, and the run's error passes pi, which no b
 - It must hold the robot: on a still reference at the nominal pose, an error that ever exceeds
   `HOLD_RAD` (`HOLD_M` on a prismatic joint) fails too, as when the effort limits cannot carry
   the robot against gravity (the divergence test alone would pass an arm hanging from a joint).
-  Only the still reference is held to it: tracking a fast reference with a large error is no
-  instability.
+  It must also bring the robot back to that pose from `KICKS` kicked starts (every joint `KICK`
+  of its range off the nominal pose, signs drawn): an upright pendulum starts on its unstable
+  equilibrium, where a weak loop holds it by symmetry alone.
+- It must track (`not_tracked`): on every reference of the check, at gains x1, each joint's mean
+  |error| stays below `TRACK_RATIO` times the reference's own mean swing |q_ref - q0| (2A/pi), the
+  error of a joint that stood still at the reference's centre. A run that stays bounded at an
+  error of the reference's size is no working controller.
 
-While a run fails, the loop is slowed down by the bandwidth back-off of
+While a run diverges, the loop is slowed down by the bandwidth back-off of
 `controller.bandwidth_scaled`. When no back-off passes the check refuses, naming the run that
-failed. This is not part of the paper's method; the book reports raw and checked predictions side
-by side.
+failed; a controller that does not track is refused at once, since a slower loop tracks worse.
+Whether the robot's actuators can do the task at all is `lfpid.feasibility`'s question, asked
+before this check. This is not part of the paper's method; the book reports raw and checked
+predictions side by side.
 """
 from __future__ import annotations
 
-import itertools
+import math
 
 import numpy as np
 
@@ -33,7 +40,7 @@ from .controller import Controller, Theta, inv_softplus
 from .errors import LfpidError
 from .robots import Robot
 from .simulation import Failure, Plant, Trace, rollout
-from .references import AMPLITUDE, FREQUENCY, Reference, fitted_reference, random_reference
+from .references import PAPER_TASK, Reference, Task, fitted_reference
 
 #: Random references beyond the corners, control periods per run (as long as the book's evaluation
 #: episodes: a run that diverges late must be seen), bandwidth factor per back-off
@@ -43,28 +50,34 @@ EXTRA_RUNS, CHECK_STEPS, BACKOFF, MAX_BACKOFFS = 6, 2400, 0.7, 8
 GAIN_MARGIN = 1.5
 #: The largest error a run of the check may show: rad, and m on a prismatic joint.
 HOLD_RAD, HOLD_M = 1.0, 0.1
+#: Kicked holds: how many, and how far off the nominal pose each joint starts (share of its span).
+KICKS, KICK = 2, 0.001
+#: A joint tracks a reference when its mean |error| is below this share of the reference's mean
+#: swing 2A/pi: half the error of standing still at the reference's centre.
+TRACK_RATIO = 0.5
 #: The corners of the reference distribution of Sec 3.4: (amplitude rad, frequency Hz).
-CORNERS = tuple(itertools.product(AMPLITUDE, FREQUENCY))
+CORNERS = PAPER_TASK.corners
 
 
 class Refused(LfpidError):
     """No back-off of a prediction passes the check: `lfpid` hands out no controller for the robot."""
 
 
-def check_references(robot: Robot, extra: int = EXTRA_RUNS) -> list[tuple[str, Reference]]:
-    """The check's references, each with its label: the four corner references, on which joint i
-    takes corner (k + o_i) mod 4 of `CORNERS` on reference k (o_i drawn, phases drawn; an amplitude
-    beyond a joint's range is scaled into it, as in `random_reference`), then `extra` random
-    references of Sec 3.4."""
+def check_references(robot: Robot, extra: int = EXTRA_RUNS, task: Task = PAPER_TASK) -> list[tuple[str, Reference]]:
+    """The check's references of `task`, each with its label: the four corner references, on which
+    joint i takes corner (k + o_i) mod 4 of the task's corners on reference k (o_i drawn, phases
+    drawn; an amplitude beyond a joint's range is scaled into it, as in `random_reference`), then
+    `extra` random references of the task. The draws do not depend on the task's scale."""
     rng = seeds.stability_check()
     n = robot.n_dof
-    shift = rng.permutation(n) % len(CORNERS)          # a quarter of the joints at each corner
-    corners = np.array(CORNERS)
+    shift = rng.permutation(n) % len(task.corners)          # a quarter of the joints at each corner
+    corners = np.array(task.corners)
     refs = []
-    for k in range(len(CORNERS)):
-        a, f = corners[(k + shift) % len(CORNERS)].T
-        refs.append((f"corner reference {k + 1}", fitted_reference(robot, a, f, rng.uniform(0, 2 * np.pi, size=n))))
-    return refs + [(f"random reference {k + 1}", random_reference(robot, rng)) for k in range(extra)]
+    for k in range(len(corners)):
+        a, f = corners[(k + shift) % len(corners)].T
+        refs.append((f"corner reference {k + 1}",
+                     fitted_reference(robot, a, f, rng.uniform(0, 2 * np.pi, size=n), task.amplitude[1])))
+    return refs + [(f"random reference {k + 1}", task.reference(robot, rng)) for k in range(extra)]
 
 
 def with_gain_factor(theta: Theta, factor: float) -> Theta:
@@ -84,6 +97,29 @@ def not_held(robot: Robot, trace: Trace) -> Failure | None:
     return Failure(step, j, robot.joints[j].name, "held error", float(trace.error[step, j]), float(limit[j]))
 
 
+def not_tracked(robot: Robot, trace: Trace, reference: Reference, ratio: float = TRACK_RATIO) -> Failure | None:
+    """The joint that tracks `reference` worst, if its mean |error| exceeds `ratio` times the
+    reference's mean swing 2A/pi on that joint; None when every joint tracks (a still joint, A = 0,
+    is judged by `not_held` instead)."""
+    swing = 2 / np.pi * np.asarray(reference.amplitude, float)
+    mae = np.abs(trace.error).mean(axis=0)
+    moving = swing > 0
+    excess = np.where(moving, mae / np.where(moving, swing, 1.0), 0.0)
+    j = int(np.argmax(excess))
+    if excess[j] <= ratio:
+        return None
+    return Failure(trace.steps, j, robot.joints[j].name, "tracking", float(mae[j]), float(ratio * swing[j]))
+
+
+def kicked_starts(robot: Robot) -> list[np.ndarray]:
+    """`KICKS` poses `KICK` of each joint's span off the nominal pose, signs drawn
+    (`seeds.stability_kicks`), kept inside the span."""
+    rng = seeds.stability_kicks()
+    lo, hi = np.array([j.span() for j in robot.joints]).T
+    signs = rng.choice((-1.0, 1.0), size=(KICKS, robot.n_dof))
+    return [np.clip(robot.nominal + KICK * (hi - lo) * s, lo, hi) for s in signs]
+
+
 def still_reference(robot: Robot) -> Reference:
     """The still reference at the nominal pose: zero amplitude on every joint."""
     n = robot.n_dof
@@ -91,26 +127,33 @@ def still_reference(robot: Robot) -> Reference:
 
 
 def first_failure(robot: Robot, theta: Theta, refs: list[tuple[str, Reference]], steps: int, margin: float,
-                  plant: Plant) -> tuple[str, Failure] | None:
+                  plant: Plant, track: float = TRACK_RATIO) -> tuple[str, Failure] | None:
     """The first run of the check that fails, as (what ran, why), or None: the still reference held
-    within `HOLD_RAD` / `HOLD_M` (`not_held`), then each of `refs` with theta as it is and with its
-    gains times `margin`, none diverging."""
+    within `HOLD_RAD` / `HOLD_M` (`not_held`) from the nominal pose and from the `kicked_starts`,
+    then each of `refs` with theta as it is, none diverging and every joint tracking within
+    `track` (`not_tracked`; inf: no tracking bound), then with its gains times `margin`, none diverging."""
     ctl = Controller.lfpid(robot, theta)
-    trace = rollout(robot, ctl, still_reference(robot), steps, plant=plant)
-    why = trace.failure if not trace.stable else not_held(robot, trace)
-    if why is not None:
-        return "the nominal pose, held still, gains x1", why
+    still = still_reference(robot)
+    for k, q0 in enumerate([None, *kicked_starts(robot)]):
+        trace = rollout(robot, ctl, still, steps, plant=plant, q0=q0)
+        why = trace.failure if not trace.stable else not_held(robot, trace)
+        if why is not None:
+            start = "the nominal pose" if q0 is None else f"kicked start {k}"
+            return f"{start}, held still, gains x1", why
     for factor in (1.0, margin):
         ctl = Controller.lfpid(robot, theta if factor == 1.0 else with_gain_factor(theta, factor))
         for label, ref in refs:
             trace = rollout(robot, ctl, ref, steps, plant=plant)
-            if not trace.stable:
-                return f"{label}, gains x{factor:g}", trace.failure
+            why = trace.failure if not trace.stable else (not_tracked(robot, trace, ref, track) if factor == 1.0
+                                                           else None)
+            if why is not None:
+                return f"{label}, gains x{factor:g}", why
     return None
 
 
-def checked_prediction(robot: Robot, theta: Theta, steps: int = CHECK_STEPS,
-                       margin: float = GAIN_MARGIN, extra: int = EXTRA_RUNS) -> tuple[Theta, float]:
+def checked_prediction(robot: Robot, theta: Theta, steps: int = CHECK_STEPS, margin: float = GAIN_MARGIN,
+                       extra: int = EXTRA_RUNS, task: Task = PAPER_TASK,
+                       track: float = TRACK_RATIO) -> tuple[Theta, float]:
     """A zero-shot prediction made safe to deploy, and the bandwidth factor c it needed (1: none).
 
     Parameters
@@ -123,33 +166,46 @@ def checked_prediction(robot: Robot, theta: Theta, steps: int = CHECK_STEPS,
         The gain factor the controller must also be stable at (1: no margin).
     extra
         Random references beyond the four corners.
+    task
+        The task whose references the check runs (`check_references`).
+    track
+        The tracking bound (`not_tracked`; inf: none).
 
     Returns
     -------
     (Theta, float)
         `theta` with its base gains at c = 0.7^k times the bandwidth, for the smallest k whose
-        runs all stay stable (`first_failure` finds none), and c.
+        runs all pass (`first_failure` finds none), and c.
 
     Raises
     ------
     Refused
-        If a run still fails after `MAX_BACKOFFS` back-offs: one line naming the run, the joint,
-        the criterion and the step.
+        If a run still fails after `MAX_BACKOFFS` back-offs, or a joint does not track: one line
+        naming the run, the joint, the criterion and the step.
     """
     if margin < 1:
         raise LfpidError(f"the gain margin must be at least 1, not {margin}")
-    refs = check_references(robot, extra)
+    refs = check_references(robot, extra, task)
     with bullet.client() as cid:
         plant = Plant(robot, cid)
         for k in range(MAX_BACKOFFS + 1):
             c = BACKOFF ** k
             trial = theta.with_bandwidth(c)
-            failed = first_failure(robot, trial, refs, steps, margin, plant)
+            failed = first_failure(robot, trial, refs, steps, margin, plant, track)
             if failed is None:
                 return trial, c
+            if failed[1].criterion == "tracking":       # a slower loop only tracks worse
+                break
     run, why = failed
-    raise Refused(f"no stable controller for {robot.name}: after {MAX_BACKOFFS} back-offs (bandwidth x{c:.3g}) "
-                     f"the run on {run} fails: {why.text()}")
+    raise Refused(f"no stable controller for {robot.name}: after {k} back-offs (bandwidth x{c:.3g}) "
+                  f"the run on {run} fails: {why.text()}")
+
+
+def divergence_checked(robot: Robot, theta: Theta, **check) -> tuple[Theta, float]:
+    """`checked_prediction` without its tracking bound: the start the paper's pipeline needs on
+    every platform (PPO in chapter 06, the sweep in chapter 07), a controller that neither
+    diverges nor drops the robot. How well it tracks is what those chapters measure."""
+    return checked_prediction(robot, theta, track=math.inf, **check)
 
 
 def checked_or_refused(robot: Robot, theta: Theta, **check) -> tuple[Theta | None, float | None, str | None]:

@@ -35,6 +35,13 @@ from .artifacts import read_json, write_json
 from .errors import LfpidError
 
 KINDS = ("arm", "legged")
+#: Kinds a zoo may also be asked for (`generate(kinds=...)`): long chains with light distal links,
+#: and hobby-servo arms whose joints carry their task load with little effort to spare.
+EXTRA_KINDS = ("chain", "servo")
+#: Long chains: joints, reach (m), mass ratio of the last link to the first.
+CHAIN_JOINTS, CHAIN_REACH, CHAIN_TAPER = (10, 20), (0.8, 2.0), (0.005, 0.05)
+#: Hobby-servo arms: joints, reach (m), link masses (kg), effort over the task load.
+SERVO_JOINTS, SERVO_REACH, SERVO_MASS, SERVO_MARGIN = (2, 6), (0.1, 0.35), (0.02, 0.15), (1.1, 1.5)
 #: Serial arms: joints, total reach (m), base width share of the reach, share of prismatic joints.
 ARM_JOINTS, REACH, WIDTH_SHARE, PRISMATIC_SHARE = (2, 12), (0.2, 2.0), (0.06, 0.12), 0.1
 #: Link density (kg/m^3 of the link's box: structure and actuators together), the least link mass
@@ -185,6 +192,60 @@ def _arm(rng: np.random.Generator) -> tuple[list[LinkSpec], list[JointSpec]]:
     return links, joints
 
 
+def _serial(rng: np.random.Generator, lengths: list[float], widths: list[float], masses: list[float],
+            effort_margin: tuple[float, float] | None = None) -> tuple[list[LinkSpec], list[JointSpec]]:
+    """A serial chain of revolute joints (limited, pitch and roll alternating after a yaw base)
+    over boxes of these sizes and masses; efforts as `_joint` draws them, or `effort_margin`
+    times the task load when given."""
+    n = len(lengths)
+    links = [LinkSpec("base", max(1.0, 2 * sum(masses)), (2 * widths[0], 2 * widths[0], widths[0]),
+                      (0.0, 0.0, widths[0] / 2))]
+    links += [LinkSpec(f"link{k + 1}", masses[k], (widths[k], widths[k], lengths[k]), (0.0, 0.0, lengths[k] / 2))
+              for k in range(n)]
+    joints = []
+    for k in range(n):
+        levers = np.cumsum([0.0, *lengths[k:]])[:-1] + np.array(lengths[k:]) / 2
+        lo, hi = round(-rng.uniform(1.5, 2.8), 4), round(rng.uniform(1.5, 2.8), 4)
+        axis = (0.0, 0.0, 1.0) if k == 0 else [(0.0, 1.0, 0.0), (1.0, 0.0, 0.0)][k % 2]
+        load = GRAVITY * float(np.dot(masses[k:], levers))
+        inertia = _chain_inertia(masses[k:], lengths[k:], widths[k:], levers, False)
+        origin = (0.0, 0.0, widths[0] if k == 0 else lengths[k - 1])
+        j = _joint(rng, f"joint{k + 1}", "revolute", links[k].name, links[k + 1].name, origin, axis, lo, hi,
+                   load, inertia)
+        if effort_margin is not None:
+            task = load + inertia * _peak_acceleration(lo, hi)
+            j = JointSpec(**{**asdict(j), "effort": round(rng.uniform(*effort_margin) * task, 6)})
+        joints.append(j)
+    return links, joints
+
+
+def _chain(rng: np.random.Generator) -> tuple[list[LinkSpec], list[JointSpec]]:
+    """A long chain whose link masses fall geometrically to `CHAIN_TAPER` of the first."""
+    n = int(rng.integers(CHAIN_JOINTS[0], CHAIN_JOINTS[1] + 1))
+    reach = _log_uniform(rng, *CHAIN_REACH)
+    lengths = [reach / n] * n
+    taper = _log_uniform(rng, *CHAIN_TAPER) ** (1 / (n - 1))
+    width0, density = max(MIN_WIDTH, reach * rng.uniform(*WIDTH_SHARE) / 2), _log_uniform(rng, *DENSITY)
+    mass0 = _box(density, width0, lengths[0])
+    masses = [max(MIN_MASS / 4, mass0 * taper ** k) for k in range(n)]
+    widths = [max(MIN_WIDTH / 2, width0 * math.sqrt(m / mass0)) for m in masses]
+    return _serial(rng, lengths, widths, masses)
+
+
+def _servo(rng: np.random.Generator) -> tuple[list[LinkSpec], list[JointSpec]]:
+    """A hobby-servo arm: light links, every effort limit a little above its task load."""
+    n = int(rng.integers(SERVO_JOINTS[0], SERVO_JOINTS[1] + 1))
+    reach = _log_uniform(rng, *SERVO_REACH)
+    split = rng.uniform(0.7, 1.3, size=n)
+    lengths = (reach * split / split.sum()).tolist()
+    masses = [_log_uniform(rng, *SERVO_MASS) for _ in range(n)]
+    widths = [MIN_WIDTH] * n
+    return _serial(rng, lengths, widths, masses, SERVO_MARGIN)
+
+
+BUILDERS = {"chain": _chain, "servo": _servo}
+
+
 def _legged(rng: np.random.Generator) -> tuple[list[LinkSpec], list[JointSpec]]:
     legs = int(rng.integers(LEGS[0], LEGS[1] + 1))
     per_leg = int(rng.integers(LEG_JOINTS[0], LEG_JOINTS[1] + 1))
@@ -240,16 +301,22 @@ def urdf_text(name: str, links: list[LinkSpec], joints: list[JointSpec]) -> str:
     return ET.tostring(robot, encoding="unicode") + "\n"
 
 
-def draw(seed: int, k: int) -> tuple[str, list[LinkSpec], list[JointSpec]]:
-    """Robot k of the zoo of `seed`: (kind, links, joints), from its own stream."""
+def draw(seed: int, k: int, kinds: tuple[str, ...] | None = None) -> tuple[str, list[LinkSpec], list[JointSpec]]:
+    """Robot k of the zoo of `seed`: (kind, links, joints), from its own stream; an arm or a
+    legged body, or, with `kinds`, robot k is of kind kinds[k mod len(kinds)]."""
     rng = seeds.zoo(seed, k)
+    if kinds is not None:
+        kind = kinds[k % len(kinds)]
+        build = BUILDERS.get(kind) or {"arm": _arm, "legged": _legged}[kind]
+        return kind, *build(rng)
     kind = KINDS[int(rng.random() < 0.4)]
     return (kind, *(_arm(rng) if kind == "arm" else _legged(rng)))
 
 
-def generate(count: int, seed: int, out: str | os.PathLike) -> list[dict]:
+def generate(count: int, seed: int, out: str | os.PathLike, kinds: tuple[str, ...] | None = None) -> list[dict]:
     """Write `count` zoo robots of `seed` as out/<name>.urdf, out/zoo.json and out/variants.json
-    (the zoo as a folder of variants of base "zoo", for labelling), each robot checked.
+    (the zoo as a folder of variants of base "zoo", for labelling), each robot checked. With
+    `kinds` (of `KINDS` and `EXTRA_KINDS`), robot k is of kind kinds[k mod len(kinds)].
 
     Returns one entry per robot: name, kind, file (relative to out), n_dof, prismatic, continuous,
     efforts ("urdf" / "zero" / "absent" counts), damping and friction (max over joints), features
@@ -264,11 +331,14 @@ def generate(count: int, seed: int, out: str | os.PathLike) -> list[dict]:
     from .synthesis import check_variant, inertia_is_physical
     if count < 1:
         raise LfpidError(f"a zoo needs at least one robot, not {count}")
+    unknown = set(kinds or ()) - set(KINDS) - set(EXTRA_KINDS)
+    if unknown:
+        raise LfpidError(f"unknown zoo kind {sorted(unknown)[0]!r}: one of {', '.join(KINDS + EXTRA_KINDS)}")
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     entries = []
     for k in range(count):
-        kind, links, joints = draw(seed, k)
+        kind, links, joints = draw(seed, k, kinds)
         name = f"zoo{seed}_{k:03d}_{kind}{len(joints)}"
         path = out / f"{name}.urdf"
         path.write_text(urdf_text(name, links, joints))

@@ -45,7 +45,7 @@ from lfpid.meta import ABLATIONS, TrainConfig, ablations, leave_one_platform_out
 from lfpid.params import load_params
 from lfpid.robots import load_robot
 from lfpid.references import random_reference
-from lfpid.stability import BACKOFF, EXTRA_RUNS, GAIN_MARGIN, checked_or_refused
+from lfpid.stability import BACKOFF, EXTRA_RUNS, GAIN_MARGIN, KICKS, TRACK_RATIO, checked_or_refused
 from lfpid.tracking import tracking_runs, tracking_table
 
 ch = Chapter("05_meta_training", profile, seed, artifacts)
@@ -186,7 +186,9 @@ lopo_table.style.format(precision=2)
 # (they were not), each as predicted and after the stability check that `lfpid tune` applies
 # (`checked_prediction`: runs on references of its own on which every joint visits the four
 # corners of the reference distribution, and {glue:text}`check-extra:d` random ones, each also with
-# every gain x{glue:text}`check-margin:g`, and a hold of the nominal pose; while one fails, the loop's
+# every gain x{glue:text}`check-margin:g`, and holds of the nominal pose, from it and from
+# {glue:text}`check-kicks:d` kicked starts; at gains x1 every joint must track, its mean error below
+# {glue:text}`check-track:g` times the reference's mean swing; while a run diverges, the loop's
 # bandwidth is scaled down by {glue:text}`check-backoff:g` at a time). MAE in degrees over revolute
 # joints, mean over references.
 
@@ -342,6 +344,7 @@ ch.glue_all({"meta-diverged": int((~raw.stable).sum()), "meta-runs": len(raw), "
              "checked-diverged": int((~safe.stable & ~safe.refused).sum()),
              "backoffs": sum(c is not None and c < 1 for _, c, _ in checked.values()),
              "check-extra": EXTRA_RUNS, "check-margin": GAIN_MARGIN, "check-backoff": BACKOFF,
+             "check-kicks": KICKS, "check-track": TRACK_RATIO,
              "refused": sum(why is not None for *_, why in checked.values()),
              "predictions": len(checked), "best-epoch": h["best_epoch"] + 1, "epochs-run": h["epochs"],
              "train-loss-ratio": h["train_loss"][-1] / h["train_loss"][0], "check-seconds": check_seconds,

@@ -46,7 +46,7 @@ from lfpid.robustness import (ControllerSpec, across_seeds, band_shares_text, bo
                               ceiling_reading, divergence_summary, episode_frame, improvement_by_seed, improvement_iqm,
                               paired_by_scenario, per_seed_mae, scenarios_with, sweep, table6)
 from lfpid.scenarios import SCENARIOS
-from lfpid.stability import checked_prediction
+from lfpid.stability import divergence_checked
 from lfpid.statistics import CV_BANDS, EFFECT_KEYS, ceiling_rule, cv_band, median_seed
 from lfpid.synthesis import read_variants
 
@@ -200,7 +200,7 @@ for r in platforms:
 
 
 def meta_specs(robot, platform):
-    theta = checked_prediction(robot, meta.predict(robot))[0].pack()
+    theta = divergence_checked(robot, meta.predict(robot))[0].pack()
     return [ControllerSpec("Meta-LF-PID", theta),
             ControllerSpec("Meta-LF-PID+RL", theta, policy=str(runs / platform / "best_model.zip"))]
 

@@ -152,12 +152,28 @@ def test_meta_train_and_tune_any_robot(tmp_path):
     assert rec["ppo_steps"] == 64 and (tmp_path / "kuka-adapted.ppo" / "best_model.zip").is_file()
     code, stdout, err = lfpid("evaluate", "kuka", "--params", str(adapted), "--steps", "120", "--json")
     assert code == 0 and json.loads(stdout)["stable"], err
-    # a 2 kg arm 0.3 m out on a joint limited to 0.05 N m: no controller holds it, so tune refuses
+    # a 2 kg arm 0.3 m out on a joint limited to 0.05 N m: no controller holds it, so tune refuses, naming the limit
     weak = tmp_path / "weak.urdf"
     weak.write_text(one_joint_urdf(com=0.3, axis="0 1 0", effort="0.05"))
     refused = tmp_path / "weak.json"
-    assert_clean_error(*lfpid("tune", str(weak), "--model", str(model), "--out", str(refused)), "no stable controller")
+    assert_clean_error(*lfpid("tune", str(weak), "--model", str(model), "--out", str(refused)),
+                       "weak cannot do the paper's task: on the check's corner reference 4, joint 1 (spin) needs")
+    assert_clean_error(*lfpid("tune", str(weak), "--model", str(model), "--out", str(refused), "--task", "feasible"),
+                       "effort limit of 0.05 N m")
     assert not refused.exists()
+    # a search of a fixed number of evaluations: the same params for the same seed, never worse than the default PID
+    runs = []
+    for k in range(2):
+        path = tmp_path / f"searched{k}.json"
+        code, stdout, err = lfpid("tune", "kuka", "--model", str(model), "--out", str(path), "--evaluations", "24",
+                                  "--seed", "3", "--json")
+        assert code == 0, err
+        runs.append((json.loads(stdout), json.loads(path.read_text())))
+    (rec, doc), (_, again) = runs
+    assert doc["k_raw"] == again["k_raw"] and doc["s"] == again["s"] and doc["c"] == again["c"]
+    search = rec["search"]
+    assert set(search["candidates"]) >= {"zero-shot", "default PID", "Z-N"} and doc["search"] == search
+    assert search["score"] <= search["candidates"]["default PID"] and search["evaluations"] >= 24
 
 
 def test_tune_refuses_bad_model_files(tmp_path):
@@ -198,3 +214,14 @@ def test_evaluate_setting_usage_errors():
     assert_clean_error(*lfpid("evaluate", "franka", "--setting", "released", "--gains", "0.1", "1", "--steps", "0"),
                        "at least 1")
     assert_clean_error(*lfpid("evaluate", "franka", "--setting", "paper"), "invalid choice")
+
+
+def test_evaluate_gives_a_verdict_that_names_the_limit(tmp_path):
+    code, out, err = lfpid("evaluate", "kuka", "--steps", "480", "--json")
+    d = json.loads(out)
+    assert code == 0 and d["verdict"] == "tracks" and d["task_scale"] == 1.0, err
+    weak = tmp_path / "weak.urdf"
+    weak.write_text(one_joint_urdf(com=0.3, axis="0 1 0", effort="0.05"))
+    d = json.loads(lfpid("evaluate", str(weak), "--steps", "480", "--json")[1])
+    assert d["verdict"] == "infeasible"
+    assert re.fullmatch(r"joint 1 \(spin\) needs [\d.]+ N m against its effort limit of 0.05 N m", d["infeasible_because"])

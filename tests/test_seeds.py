@@ -104,8 +104,11 @@ def test_no_two_streams_coincide_within_a_pipeline_seed_or_across_seeds():
 
     add("effort_fallback", seeds.effort_fallback())
     add("stability_check", seeds.stability_check())
+    add("stability_kicks", seeds.stability_kicks())
+    for name in ("franka", "zoo1000_000_arm3"):
+        add(f"leak_probe({name})", seeds.leak_probe(name))
     for p in range(5):
-        for f in (seeds.validity, seeds.zn_check, seeds.meta_split, seeds.evaluation):
+        for f in (seeds.validity, seeds.zn_check, seeds.meta_split, seeds.evaluation, seeds.tune_search):
             add(f"{f.__name__}({p})", f(p))
         for k in range(3):
             for f in (seeds.variant, seeds.wide_variant, seeds.platform_test):
@@ -122,7 +125,7 @@ def test_no_two_streams_coincide_within_a_pipeline_seed_or_across_seeds():
                 + seeds.sweep_episode_seeds(p, 0, 3))
         for x in ints:
             add(f"episode {x}", np.random.default_rng(np.random.SeedSequence(x)))
-    assert len(states) == 2 + 5 * (4 + 9 + 15 + 12 + 17)
+    assert len(states) == 5 + 5 * (5 + 9 + 15 + 12 + 17)
 
 
 def test_namespaces_are_distinct_and_none_is_a_small_index():
@@ -145,6 +148,8 @@ STREAMS = {
     "wide_variant": (seeds.wide_variant, (0, 0), (0, 1)),
     "transfer_reference": (seeds.transfer_reference, (0, "zoo1000_000_arm3"), (0, "panda")),
     "zoo": (seeds.zoo, (1000, 0), (1000, 1)),
+    "tune_search": (seeds.tune_search, (0,), (1,)),
+    "leak_probe": (seeds.leak_probe, ("franka",), ("kuka",)),
 }
 
 
@@ -162,7 +167,7 @@ def test_a_stream_gives_the_same_draws_for_the_same_arguments_and_others_otherwi
 
 
 def test_the_fixed_streams_are_fixed():
-    for f in (seeds.effort_fallback, seeds.stability_check):
+    for f in (seeds.effort_fallback, seeds.stability_check, seeds.stability_kicks):
         np.testing.assert_array_equal(_draws(f()), _draws(f()))
 
 

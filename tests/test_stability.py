@@ -162,3 +162,66 @@ def test_a_refusal_is_counted_never_dropped(robots, monkeypatch):
     table = tracking_table(rows)
     assert table.loc[("kuka", "refused"), "stable runs"] == "0/2 refused" and "refused" not in first
     assert table.loc[("kuka", "PID"), "stable runs"] == "2/2" and np.isnan(table.loc[("kuka", "refused"), "MAE (deg)"])
+
+
+def test_the_tracking_bound_at_its_edge(robots):
+    """A joint whose mean |error| is TRACK_RATIO times the reference's mean swing tracks; 1e-9 more does not."""
+    from lfpid.references import Reference
+    from lfpid.simulation import Trace
+    from lfpid.stability import TRACK_RATIO, not_tracked
+    r = robots["kuka"]
+    ref = Reference(np.full(7, 0.5), np.full(7, 0.2), np.zeros(7), np.zeros(7))
+    q_ref = np.zeros((100, 7))
+    for factor, caught in ((1.0, False), (1.0 + 1e-9, True)):
+        e = np.full(7, TRACK_RATIO * 2 / np.pi * 0.5)
+        e[3] *= factor
+        why = not_tracked(r, Trace(q_ref, q_ref - e, q_ref, None, True, 100, r.revolute), ref)
+        assert (why is not None) == caught
+        if caught:
+            assert why.criterion == "tracking" and why.joint == 3 and why.name == "lbr_iiwa_joint_4"
+
+
+def test_a_bounded_run_at_the_size_of_its_reference_is_refused(tmp_path, monkeypatch):
+    """A rotor with 0.001 N m of effort barely moves: its run on a slow reference stays bounded at
+    the reference's size. Only the tracking bound catches it; without it the check hands it out."""
+    import lfpid.stability as stability
+    from conftest import one_joint_urdf
+    from lfpid import bullet
+    from lfpid.robots import load_robot
+    from lfpid.simulation import Plant
+    from lfpid.stability import not_tracked
+    path = tmp_path / "feeble.urdf"
+    path.write_text(one_joint_urdf(j=1.0, effort="0.001"))
+    r = load_robot(str(path))
+    theta = manual_fuzzy_theta(1)
+    slow = check_references(r)[:1]          # amplitude 0.2 rad at 0.1 Hz
+    steps = 1200
+    trace = rollout(r, Controller.lfpid(r, theta), slow[0][1], steps)
+    assert trace.stable and not_tracked(r, trace, slow[0][1]).criterion == "tracking"
+    with bullet.client() as cid:
+        plant = Plant(r, cid)
+        assert first_failure(r, theta, slow, steps, GAIN_MARGIN, plant, track=np.inf) is None
+        assert first_failure(r, theta, slow, steps, GAIN_MARGIN, plant)[1].criterion == "tracking"
+    monkeypatch.setattr(stability, "check_references", lambda *a: slow)
+    with pytest.raises(LfpidError, match=r"no stable controller for feeble: after 0 back-offs .*mean \|error\|"):
+        checked_prediction(r, theta, steps=steps)
+    assert checked_prediction(r, theta, steps=steps, track=np.inf)[1] == 1.0
+
+
+def test_a_kicked_start_finds_an_unstable_equilibrium(tmp_path, monkeypatch):
+    """An upright pendulum with 0.001 N m stays up when started exactly upright; kicked, it falls."""
+    import lfpid.stability as stability
+    from conftest import upright_urdf
+    from lfpid import bullet
+    from lfpid.robots import load_robot
+    from lfpid.simulation import Plant
+    path = tmp_path / "upright.urdf"
+    path.write_text(upright_urdf(effort=0.001))
+    r = load_robot(str(path))
+    theta = manual_fuzzy_theta(1)
+    with bullet.client() as cid:
+        plant = Plant(r, cid)
+        run, why = first_failure(r, theta, [], 1200, GAIN_MARGIN, plant)
+        assert run.startswith("kicked start") and why.criterion in ("held error", "error")
+        monkeypatch.setattr(stability, "KICKS", 0)
+        assert first_failure(r, theta, [], 1200, GAIN_MARGIN, plant) is None

@@ -123,3 +123,14 @@ def test_effort_limits_carry_the_inertial_load_of_the_task():
         return z._joint(rng, "j", "revolute", "a", "b", (0, 0, 0), (0, 1, 0), -1.0, 1.0, 10.0, inertia).effort
     assert limit(0.0) is not None and limit(2.0) == pytest.approx(limit(0.0) * (10 + 2.0 * z._peak_acceleration(-1, 1)) / 10,
                                                                    rel=1e-3)
+
+
+def test_a_zoo_of_chains_and_servo_arms(tmp_path):
+    from lfpid.zoo import CHAIN_JOINTS, SERVO_JOINTS, generate
+    entries = generate(4, 7, tmp_path, kinds=("chain", "servo"))
+    assert [e["kind"] for e in entries] == ["chain", "servo", "chain", "servo"]
+    for e in entries:
+        lo, hi = CHAIN_JOINTS if e["kind"] == "chain" else SERVO_JOINTS
+        assert lo <= e["n_dof"] <= hi and all(c["passed"] for c in e["checks"].values())
+    with pytest.raises(LfpidError, match="unknown zoo kind 'hand'"):
+        generate(1, 7, tmp_path, kinds=("hand",))
