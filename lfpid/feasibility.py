@@ -1,11 +1,12 @@
 """Task feasibility: can the robot's actuators do what a reference asks, whatever the controller?
-
 A reference q_ref(t) asks each joint for the torque of the inverse dynamics along it (gravity,
 Coriolis and the torque that accelerates the chain as the reference does) plus the joint's
 damping at the reference's speed and its friction: `demand`. A joint whose effort limit lies
 below that peak cannot follow the reference with any gains: its error is set by the actuator, and
 a "stable" run at an error of the reference's own size says nothing about the controller. Nor
-can a joint whose URDF velocity limit lies below the reference's peak speed.
+can a joint whose URDF velocity limit lies below the reference's peak speed. Over a task, speeds
+are bounded exactly (`fastest_demand`), and torques are found along the stability check's
+references, whose corner references put every joint at each corner of the task's ranges.
 
 `shortfall` names the joint that falls shortest (the largest ratio of need to limit), and
 `feasible_task` scales the task of Sec 3.4 down (`references.Task`) until every reference of the
@@ -23,7 +24,7 @@ import numpy as np
 from . import bullet
 from .bullet import pb
 from .errors import LfpidError
-from .references import PAPER_TASK, TASKS, Reference, Task
+from .references import PAPER_TASK, TASKS, Reference, Task, fastest_speed
 from .robots import Robot
 
 #: Share of an effort or velocity limit a reference of the feasible task may ask: the rest is
@@ -99,16 +100,26 @@ def shortfall(robot: Robot, need: Demand, headroom: float = 1.0) -> Shortfall | 
     return worst
 
 
+def fastest_demand(robot: Robot, task: Task) -> Demand:
+    """The speed bound of every reference of `task` (`references.fastest_speed`, exact), no torque."""
+    lo, hi = np.array([j.span() for j in robot.joints]).T
+    return Demand(np.zeros(robot.n_dof), fastest_speed(lo, hi, task))
+
+
 def worst_shortfall(robot: Robot, references: list[tuple[str, Reference]], seconds: float,
-                    headroom: float = 1.0) -> tuple[str, Shortfall] | None:
-    """The reference, with its `shortfall`, that most exceeds `headroom` of a limit, or None."""
+                    headroom: float = 1.0, task: Task | None = None) -> tuple[str, Shortfall] | None:
+    """The reference, with its `shortfall`, that most exceeds `headroom` of a limit, or None; with
+    `task`, its fastest reference's speed (`fastest_demand`) is judged first, as "the fastest
+    reference of the task"."""
     worst = None
+    if task is not None and (short := shortfall(robot, fastest_demand(robot, task), headroom)) is not None:
+        worst = ("the fastest reference of the task", short)
     with bullet.client() as cid:
         body = robot.load(cid)
         for label, ref in references:
             short = shortfall(robot, demand(robot, ref, seconds, cid, body), headroom)
             if short is not None and (worst is None or short.ratio > worst[1].ratio):
-                worst = (label, short)
+                worst = (f"the check's {label}", short)
     return worst
 
 
@@ -124,9 +135,9 @@ def feasible_task(robot: Robot, references, seconds: float) -> Task:
         When even `MIN_SCALE` of the task asks more, naming the joint and the limit.
     """
     def fits(scale: float):
-        return worst_shortfall(robot, references(Task(scale)), seconds, HEADROOM)
+        return worst_shortfall(robot, references(Task(scale)), seconds, HEADROOM, Task(scale))
 
-    if worst_shortfall(robot, references(PAPER_TASK), seconds) is None:
+    if worst_shortfall(robot, references(PAPER_TASK), seconds, task=PAPER_TASK) is None:
         return PAPER_TASK
     if (short := fits(MIN_SCALE)) is not None:
         label, why = short
@@ -148,8 +159,8 @@ def task_for(robot: Robot, mode: str = "paper") -> Task:
         return feasible_task(robot, lambda task: check_references(robot, task=task), seconds)
     if mode != "paper":
         raise LfpidError(f"unknown task {mode!r}: one of {', '.join(TASKS)}")
-    if (worst := worst_shortfall(robot, check_references(robot), seconds)) is not None:
+    if (worst := worst_shortfall(robot, check_references(robot), seconds, task=PAPER_TASK)) is not None:
         label, why = worst
-        raise Infeasible(f"{robot.name} cannot do the paper's task: on the check's {label}, {why.text()} "
+        raise Infeasible(f"{robot.name} cannot do the paper's task: on {label}, {why.text()} "
                          "(--task feasible scales the references to what it can do)")
     return PAPER_TASK

@@ -104,12 +104,13 @@ def fitted_reference(robot: Robot, amplitude: np.ndarray, frequency: np.ndarray,
     return Reference(a, np.asarray(frequency, float), np.asarray(phase, float), offset)
 
 
-def fastest_speed(lower, upper):
-    """The largest joint speed |qd_ref| (rad/s or m/s; arrays or floats) any `random_reference` can
-    ask of a joint with span [lower, upper]: its amplitude is at most min(A_max, its usable
+def fastest_speed(lower, upper, task: Task = PAPER_TASK):
+    """The largest joint speed |qd_ref| (rad/s or m/s; arrays or floats) any reference of `task`
+    can ask of a joint with span [lower, upper]: its amplitude is at most min(A_max, its usable
     half-range) (larger draws are scaled into the range), at the highest frequency f_max, so the
     bound is min(A_max, RANGE_USE (upper - lower) / 2) 2 pi f_max."""
-    return np.minimum(AMPLITUDE[1], RANGE_USE * (np.asarray(upper) - np.asarray(lower)) / 2) * 2 * np.pi * FREQUENCY[1]
+    half = RANGE_USE * (np.asarray(upper) - np.asarray(lower)) / 2
+    return np.minimum(task.amplitude[1], half) * 2 * np.pi * task.frequency[1]
 
 
 def released_reference(robot: Robot) -> Reference:

@@ -85,6 +85,11 @@ def with_gain_factor(theta: Theta, factor: float) -> Theta:
     return Theta(inv_softplus(factor * theta.gains), theta.s, theta.c)
 
 
+def check_runs(extra: int = EXTRA_RUNS) -> int:
+    """The runs of one level of the check: the holds, then every reference at gains x1 and x margin."""
+    return 1 + KICKS + 2 * (len(CORNERS) + extra)
+
+
 def not_held(robot: Robot, trace: Trace) -> Failure | None:
     """The first joint whose error exceeds `HOLD_RAD` / `HOLD_M` in a stable run, at its largest, or None."""
     limit = np.where(robot.revolute, HOLD_RAD, HOLD_M)

@@ -8,7 +8,8 @@ For each robot (a test-zoo robot of `lfpid.zoo`, or a platform) these controller
   (widened)", trained with `widened_training_set` too);
 - **default PID**, **manual fuzzy-PID**, **Z-N** (`baselines.ziegler_nichols`): the baselines,
   commissioned as a careful engineer would bring them up on a new robot, by the same check and
-  bandwidth back-off (on the three platforms they pass it unchanged);
+  bandwidth back-off (on Kuka and Laikago they pass it unchanged; on Franka the hand-set gains do
+  not track the fingers and are refused);
 - **DE**: the labelling optimiser (`labelling.label_variant`) tuned on that robot, checked too.
 
 Each runs on `references` fresh references of Sec 3.4 from the robot's own stream

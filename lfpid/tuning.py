@@ -45,6 +45,8 @@ SEARCH_REFERENCES, SEARCH_STEPS = 2, 1200
 POPULATION, SPREAD = 8, 0.1
 #: Share of the evaluations left to Nelder-Mead after DE.
 POLISH_SHARE = 0.3
+#: Full stability checks (each back-off level is one) the seconds budget sets aside for the end.
+CHECKS_SET_ASIDE = 3
 
 
 class Candidate(NamedTuple):
@@ -129,7 +131,7 @@ def budgeted_search(robot: Robot, prediction: Theta, seconds: float | None = Non
     :return: the chosen candidate (`Tuned`)
     :raises Refused: when no candidate passes the check
     """
-    from .stability import CHECK_STEPS, Refused, check_references, checked_prediction
+    from .stability import CHECK_STEPS, Refused, check_references, check_runs, checked_prediction
     if (seconds is None) == (evaluations is None):
         raise LfpidError("give the search a budget in seconds or in evaluations, not both")
     if seconds is not None and not seconds > 0:
@@ -156,8 +158,7 @@ def budgeted_search(robot: Robot, prediction: Theta, seconds: float | None = Non
         per_eval = (time.perf_counter() - t1) / len(scored)
         say("candidates scored: " + ", ".join(f"{c.name} {c.score:.3g}" for c in scored))
         if evaluations is None:
-            # a check runs 3 holds and 2 x 10 references of CHECK_STEPS: set two of them aside
-            check = 2 * 23 * CHECK_STEPS / (SEARCH_REFERENCES * SEARCH_STEPS) * per_eval
+            check = CHECKS_SET_ASIDE * check_runs() * CHECK_STEPS / (SEARCH_REFERENCES * SEARCH_STEPS) * per_eval
             evaluations = budget_evaluations(seconds - (time.perf_counter() - t0), per_eval, check)
         best = _search(obj, robot, prediction, zn, evaluations, rng, say)
         if best is not None:

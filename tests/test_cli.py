@@ -225,3 +225,36 @@ def test_evaluate_gives_a_verdict_that_names_the_limit(tmp_path):
     d = json.loads(lfpid("evaluate", str(weak), "--steps", "480", "--json")[1])
     assert d["verdict"] == "infeasible"
     assert re.fullmatch(r"joint 1 \(spin\) needs [\d.]+ N m against its effort limit of 0.05 N m", d["infeasible_because"])
+
+
+@pytest.fixture(scope="module")
+def tiny_model(tmp_path_factory):
+    """A meta-network trained for a few epochs on two labelled Kuka variants (smoke budget)."""
+    tmp = tmp_path_factory.mktemp("model")
+    assert lfpid("synthesize", "kuka", "--count", "1", "--seed", "4", "--out", str(tmp / "kuka"))[0] == 0
+    assert lfpid("label", str(tmp / "kuka"), "--budget", "smoke")[0] == 0
+    model = tmp / "meta.pt"
+    assert lfpid("meta-train", str(tmp / "kuka"), "--out", str(model), "--epochs", "5")[0] == 0
+    return model
+
+
+def test_tune_refuses_in_one_line_or_hands_out_a_controller_that_tracks(tmp_path, tiny_model):
+    """The contract of `lfpid tune` on a robot of every class (an arm, a legged body, a long chain, a
+    hobby-servo arm, a platform): exit 2 with one line and no file, or params that track, verdict
+    "tracks", on fresh references `lfpid evaluate --seed` draws and the check never ran."""
+    from lfpid.zoo import generate
+    entries = generate(4, 11, tmp_path / "zoo", kinds=("arm", "legged", "chain", "servo"))
+    for spec in [str(tmp_path / "zoo" / e["file"]) for e in entries] + ["kuka"]:
+        params = tmp_path / "p.json"
+        code, out, err = lfpid("tune", spec, "--model", str(tiny_model), "--out", str(params))
+        if code == 2:
+            assert_clean_error(code, out, err, "lfpid: error: ")
+            assert not params.exists(), spec
+            continue
+        assert code == 0, err
+        for s in (101, 102):
+            code, out, err = lfpid("evaluate", spec, "--params", str(params), "--seed", str(s), "--json")
+            d = json.loads(out)
+            assert code == 0 and d["verdict"] == "tracks", (spec, s, d["verdict"], d["unstable_because"],
+                                                            d["not_tracking_because"], d["infeasible_because"])
+        params.unlink()

@@ -32,6 +32,19 @@ def test_a_shortfall_at_its_edge(robots):
     assert why.joint == 2 and why.limit == "effort" and why.name == "lbr_iiwa_joint_3"
 
 
+def test_the_fastest_speed_of_a_task_bounds_its_references(robots):
+    from lfpid.feasibility import fastest_demand
+    r = robots["franka"]
+    for task in (PAPER_TASK, Task(0.6)):
+        bound = fastest_demand(r, task).speed
+        rng = np.random.default_rng(1)
+        for _ in range(20):
+            ref = task.reference(r, rng)
+            assert np.all(np.abs(ref.at(np.linspace(0, 10, 400))[1]) <= bound * (1 + 1e-12))
+        # the corner a joint can reach: amplitude A_max (or its range) at f_max
+        assert bound[0] == pytest.approx(task.amplitude[1] * 2 * np.pi * task.frequency[1])
+
+
 def test_the_paper_task_is_refused_where_the_limits_cannot_do_it(tmp_path, robots):
     path = tmp_path / "upright.urdf"
     path.write_text(upright_urdf(effort=0.001))
@@ -54,8 +67,9 @@ def test_the_feasible_task_is_the_largest_that_fits(robots):
 
     task = task_for(r, "feasible")
     assert 0.5 < task.scale < 1
-    assert worst_shortfall(r, refs(task), seconds, HEADROOM) is None
-    assert worst_shortfall(r, refs(Task(task.scale + 1e-3)), seconds, HEADROOM) is not None
+    assert worst_shortfall(r, refs(task), seconds, HEADROOM, task) is None
+    above = Task(task.scale + 1e-3)
+    assert worst_shortfall(r, refs(above), seconds, HEADROOM, above) is not None
     path_task = feasible_task(r, refs, seconds)
     assert path_task == task
 
