@@ -120,7 +120,7 @@ def _print(obj: dict, as_json: bool) -> None:
         print(json.dumps(jsonable(obj), indent=1))
         return
     for k, v in obj.items():
-        if isinstance(v, (list, dict)):
+        if v is None or isinstance(v, (list, dict)):      # --json carries them
             continue
         print(f"{k:>24}: {v:.4g}" if isinstance(v, float) else f"{k:>24}: {v}")
 

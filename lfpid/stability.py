@@ -158,7 +158,7 @@ def first_failure(robot: Robot, theta: Theta, refs: list[tuple[str, Reference]],
 
 def checked_prediction(robot: Robot, theta: Theta, steps: int = CHECK_STEPS, margin: float = GAIN_MARGIN,
                        extra: int = EXTRA_RUNS, task: Task = PAPER_TASK,
-                       track: float = TRACK_RATIO) -> tuple[Theta, float]:
+                       track: float = TRACK_RATIO, backoffs: int | None = None) -> tuple[Theta, float]:
     """A zero-shot prediction made safe to deploy, and the bandwidth factor c it needed (1: none).
 
     Parameters
@@ -175,6 +175,8 @@ def checked_prediction(robot: Robot, theta: Theta, steps: int = CHECK_STEPS, mar
         The task whose references the check runs (`check_references`).
     track
         The tracking bound (`not_tracked`; inf: none).
+    backoffs
+        The most back-offs tried (None: `MAX_BACKOFFS`).
 
     Returns
     -------
@@ -185,7 +187,7 @@ def checked_prediction(robot: Robot, theta: Theta, steps: int = CHECK_STEPS, mar
     Raises
     ------
     Refused
-        If a run still fails after `MAX_BACKOFFS` back-offs, or a joint does not track: one line
+        If a run still fails after `backoffs` back-offs, or a joint does not track: one line
         naming the run, the joint, the criterion and the step.
     """
     if margin < 1:
@@ -193,7 +195,7 @@ def checked_prediction(robot: Robot, theta: Theta, steps: int = CHECK_STEPS, mar
     refs = check_references(robot, extra, task)
     with bullet.client() as cid:
         plant = Plant(robot, cid)
-        for k in range(MAX_BACKOFFS + 1):
+        for k in range((MAX_BACKOFFS if backoffs is None else backoffs) + 1):
             c = BACKOFF ** k
             trial = theta.with_bandwidth(c)
             failed = first_failure(robot, trial, refs, steps, margin, plant, track)

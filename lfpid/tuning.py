@@ -10,10 +10,11 @@ search optimises what the check then judges.
 
 The candidates are the prediction as it is (its full per-joint theta), the default PID, Z-N and
 the search's best. Each is scored on the same references, then, best first, passed through the
-stability check on the task (backed off where it needs to be, and re-scored then) until the next
-one's score cannot beat the best that passed; that one is the answer. Since the default PID is a
-candidate, the answer scores no worse than it on those references whenever the default PID
-passes the check.
+stability check on the task (backed off by at most `SEARCH_BACKOFFS` levels, the default PID by as
+many as the check allows, and re-scored then) until the next one's score cannot beat the best
+that passed; that one is the answer. Since the default PID is a candidate, the answer scores no
+worse than it on those references whenever the default PID passes the check. Once the seconds
+are spent, only the default PID is still checked, and only while nothing has passed.
 
 Determinism. DE and Nelder-Mead draw from `seeds.tune_search(seed)`, and the search stops after
 an evaluation count, not a time: `budget_evaluations` turns the seconds into that count once,
@@ -47,6 +48,9 @@ POPULATION, SPREAD = 8, 0.1
 POLISH_SHARE = 0.3
 #: Full stability checks (each back-off level is one) the seconds budget sets aside for the end.
 CHECKS_SET_ASIDE = 3
+#: The most back-offs a searched candidate may need: one that needs more has lost its advantage,
+#: and each level costs a whole check.
+SEARCH_BACKOFFS = 2
 
 
 class Candidate(NamedTuple):
@@ -131,7 +135,7 @@ def budgeted_search(robot: Robot, prediction: Theta, seconds: float | None = Non
     :return: the chosen candidate (`Tuned`)
     :raises Refused: when no candidate passes the check
     """
-    from .stability import CHECK_STEPS, Refused, check_references, check_runs, checked_prediction
+    from .stability import CHECK_STEPS, MAX_BACKOFFS, Refused, check_references, check_runs, checked_prediction
     if (seconds is None) == (evaluations is None):
         raise LfpidError("give the search a budget in seconds or in evaluations, not both")
     if seconds is not None and not seconds > 0:
@@ -168,8 +172,14 @@ def budgeted_search(robot: Robot, prediction: Theta, seconds: float | None = Non
         for cand in sorted(scored, key=lambda c: c.score):
             if not math.isfinite(cand.score) or cand.score >= PENALTY or (chosen and cand.score >= chosen.score):
                 break           # nothing after it can beat what passed (a back-off only slows the loop)
+            late = seconds is not None and time.perf_counter() - t0 > seconds
+            if late and chosen is not None:
+                break           # out of time with an answer in hand
+            if late and cand.name != "default PID" and any(k.name == "default PID" for k in scored):
+                continue        # out of time: only the default PID, the guarantee, is still checked
             try:
-                theta, c = checked_prediction(robot, cand.theta, task=task)
+                theta, c = checked_prediction(robot, cand.theta, task=task,
+                                              backoffs=MAX_BACKOFFS if cand.name == "default PID" else SEARCH_BACKOFFS)
             except Refused as refusal:
                 refusals.append(f"{cand.name}: {refusal}")
                 continue
