@@ -11,6 +11,7 @@ import numpy as np
 
 from .errors import LfpidError
 from .references import TASKS
+from .zoo import EXTRA_KINDS, KINDS
 from .settings import RELEASED_STEPS, SETTINGS
 
 CONTROLLERS = ("pid", "zn", "fuzzy", "lfpid")
@@ -59,6 +60,8 @@ def _parser() -> argparse.ArgumentParser:
     z.add_argument("--count", type=int, required=True, help="robots to draw")
     z.add_argument("--seed", type=int, default=0, help="zoo seed: robot k comes from the stream (seed, k)")
     z.add_argument("--out", required=True, help="folder for the URDFs and zoo.json")
+    z.add_argument("--kinds", nargs="+", choices=KINDS + EXTRA_KINDS, default=None,
+                   help="robot k is of kind KINDS[k mod len(KINDS)] (default: arms and legged bodies at random)")
     z.add_argument("--json", action="store_true")
     lb = sub.add_parser("label", help="label every variant of a folder by DE + Nelder-Mead (Algorithm 2)")
     lb.add_argument("dir", help="a folder written by lfpid synthesize")
@@ -233,7 +236,7 @@ def cmd_zoo(args) -> dict:
     from collections import Counter
 
     from .zoo import generate
-    entries = generate(args.count, args.seed, args.out)
+    entries = generate(args.count, args.seed, args.out, tuple(args.kinds) if args.kinds else None)
     return {"out": args.out, "robots": len(entries), "kinds": dict(Counter(e["kind"] for e in entries)),
             "dof": [min(e["n_dof"] for e in entries), max(e["n_dof"] for e in entries)],
             "passed_all_checks": sum(all(c["passed"] for c in e["checks"].values()) for e in entries)}
