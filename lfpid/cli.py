@@ -26,7 +26,9 @@ class _Parser(argparse.ArgumentParser):
 
 
 def _parser() -> argparse.ArgumentParser:
+    from . import __version__
     p = _Parser(prog="lfpid", description="LF-PID gains and evaluation for any robot URDF.")
+    p.add_argument("--version", action="version", version=f"lfpid {__version__}")
     sub = p.add_subparsers(dest="cmd", required=True, parser_class=_Parser)
     i = sub.add_parser("info", help="joints, limits, efforts and the 10-D physical features of a robot")
     i.add_argument("robot", help="franka | kuka | laikago | path to a URDF")

@@ -258,3 +258,11 @@ def test_tune_refuses_in_one_line_or_hands_out_a_controller_that_tracks(tmp_path
             assert code == 0 and d["verdict"] == "tracks", (spec, s, d["verdict"], d["unstable_because"],
                                                             d["not_tracking_because"], d["infeasible_because"])
         params.unlink()
+
+
+def test_version_and_module_entry_point():
+    from lfpid import __version__
+    p = subprocess.run([sys.executable, "-m", "lfpid", "--version"], capture_output=True, text=True, timeout=60)
+    assert p.returncode == 0 and p.stdout.strip() == f"lfpid {__version__}"
+    p = subprocess.run([sys.executable, "-m", "lfpid", "--help"], capture_output=True, text=True, timeout=60)
+    assert p.returncode == 0 and "tune" in p.stdout
