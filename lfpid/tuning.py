@@ -16,10 +16,11 @@ that passed; that one is the answer. Since the default PID is a candidate, the a
 worse than it on those references whenever the default PID passes the check. Once the seconds
 are spent, only the default PID is still checked, and only while nothing has passed.
 
-Determinism. DE and Nelder-Mead draw from `seeds.tune_search(seed)`, and the search stops after
-an evaluation count, not a time: `budget_evaluations` turns the seconds into that count once,
-from the measured cost of scoring the candidates. Given the same count (`evaluations`) the
-search is the same for the same seed on any machine.
+Determinism. DE and Nelder-Mead draw from `seeds.tune_search(seed)`. Given an evaluation count
+(`evaluations`) the search stops after it, and is the same for the same seed on any machine.
+Given seconds, `budget_evaluations` turns them into a count once, from the measured cost of
+scoring the candidates, and the clock stops the search too where evaluations cost more than
+that: a time budget is only as repeatable as the machine's speed.
 """
 from __future__ import annotations
 
@@ -161,10 +162,13 @@ def budgeted_search(robot: Robot, prediction: Theta, seconds: float | None = Non
                   for name, th in starts.items()]
         per_eval = (time.perf_counter() - t1) / len(scored)
         say("candidates scored: " + ", ".join(f"{c.name} {c.score:.3g}" for c in scored))
+        deadline = None
         if evaluations is None:
             check = CHECKS_SET_ASIDE * check_runs() * CHECK_STEPS / (SEARCH_REFERENCES * SEARCH_STEPS) * per_eval
             evaluations = budget_evaluations(seconds - (time.perf_counter() - t0), per_eval, check)
-        best = _search(obj, robot, prediction, zn, evaluations, rng, say)
+            # runs that diverged early made the candidates cheap: the clock also stops the search
+            deadline = t0 + seconds - check
+        best = _search(obj, robot, prediction, zn, evaluations, rng, say, deadline)
         if best is not None:
             scored.append(Candidate("search", theta_from_z(best, robot.n_dof), obj.score(theta_from_z(best, robot.n_dof))))
         spent = obj.evaluations
@@ -194,9 +198,10 @@ def budgeted_search(robot: Robot, prediction: Theta, seconds: float | None = Non
 
 
 def _search(obj: SearchObjective, robot: Robot, prediction: Theta, zn: Theta, evaluations: int,
-            rng: np.random.Generator, say) -> np.ndarray | None:
+            rng: np.random.Generator, say, deadline: float | None = None) -> np.ndarray | None:
     """DE then Nelder-Mead over the subspace from the population around the prediction, within
-    `evaluations`; the best z, or None when the budget leaves no room for a generation."""
+    `evaluations` (and before the perf_counter `deadline`, when given); the best z, or None when
+    the budget leaves no room for a generation."""
     lo, hi = np.array(BOUNDS).T
     polish = int(evaluations * POLISH_SHARE)
     generations = (evaluations - polish) // POPULATION - 1
@@ -212,7 +217,7 @@ def _search(obj: SearchObjective, robot: Robot, prediction: Theta, zn: Theta, ev
     best = {"z": centre, "f": math.inf}
 
     def counted(z):
-        if obj.evaluations >= budget:
+        if obj.evaluations >= budget or (deadline is not None and time.perf_counter() > deadline):
             raise _Spent
         f = obj(z)
         if f < best["f"]:
