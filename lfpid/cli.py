@@ -150,6 +150,7 @@ def cmd_evaluate(args) -> dict:
     from .params import load_params, params_task
     from .robots import load_robot
     from .simulation import rollout
+    from .stability import run_verdict
     steps, seed = args.steps or BOOK_STEPS, args.seed or 0
     kind = args.controller or ("lfpid" if args.params else "pid")
     if kind == "lfpid" and not args.params:
@@ -170,7 +171,7 @@ def cmd_evaluate(args) -> dict:
     trace = rollout(robot, ctl, ref, steps, setting=replace(SETTINGS["book"], actuation=args.actuation or "torque"))
     m = trace.metrics()
     out = {"robot": robot.name, "controller": kind, "steps": steps, "seed": seed, "task_scale": task.scale,
-           **m.as_dict(), **verdict(robot, trace, ref)}
+           **m.as_dict(), **run_verdict(robot, trace, ref)._asdict()}
     for pj, j in zip(out["per_joint"], robot.joints):
         pj["joint"] = j.name
     return out
@@ -183,23 +184,6 @@ def _task(robot, mode: str | None, recorded: float | None):
     if mode is not None:
         return task_for(robot, mode) if mode == "feasible" else PAPER_TASK
     return PAPER_TASK if recorded is None else Task(recorded)
-
-
-def verdict(robot, trace, ref) -> dict:
-    """What a run says of its controller: "infeasible" (the reference asks more than a joint's
-    effort or velocity limit: no controller could follow it, whatever the run did), "diverged",
-    "failed to track" (`stability.not_tracked`) or "tracks", with the lines that say why."""
-    from . import bullet
-    from .feasibility import shortfall, demand
-    from .stability import not_tracked
-    with bullet.client() as cid:
-        short = shortfall(robot, demand(robot, ref, trace.steps * bullet.DT, cid, robot.load(cid)))
-    lost = not_tracked(robot, trace, ref) if trace.stable else None
-    word = ("infeasible" if short is not None else "diverged" if not trace.stable
-            else "failed to track" if lost is not None else "tracks")
-    return {"verdict": word, "unstable_because": trace.failure.text() if trace.failure else None,
-            "infeasible_because": short.text() if short is not None else None,
-            "not_tracking_because": lost.text() if lost is not None else None}
 
 
 def _evaluate_released(args) -> dict:

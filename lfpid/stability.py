@@ -32,6 +32,7 @@ predictions side by side.
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import numpy as np
 
@@ -213,6 +214,29 @@ def divergence_checked(robot: Robot, theta: Theta, **check) -> tuple[Theta, floa
     every platform (PPO in chapter 06, the sweep in chapter 07), a controller that neither
     diverges nor drops the robot. How well it tracks is what those chapters measure."""
     return checked_prediction(robot, theta, track=math.inf, **check)
+
+
+class Verdict(NamedTuple):
+    """What one run says of its controller (`run_verdict`), with the lines that say why."""
+
+    verdict: str                        #: "infeasible", "diverged", "failed to track" or "tracks"
+    unstable_because: str | None
+    infeasible_because: str | None
+    not_tracking_because: str | None
+
+
+def run_verdict(robot: Robot, trace: Trace, reference: Reference) -> Verdict:
+    """"infeasible" when `reference` asks more than a joint's effort or velocity limit
+    (`feasibility.shortfall`: no controller could follow it, whatever the run did), else
+    "diverged", "failed to track" (`not_tracked`) or "tracks"."""
+    from .feasibility import demand, shortfall
+    with bullet.client() as cid:
+        short = shortfall(robot, demand(robot, reference, trace.steps * bullet.DT, cid, robot.load(cid)))
+    lost = not_tracked(robot, trace, reference) if trace.stable else None
+    word = ("infeasible" if short is not None else "diverged" if not trace.stable
+            else "failed to track" if lost is not None else "tracks")
+    return Verdict(word, trace.failure.text() if trace.failure else None, short.text() if short else None,
+                   lost.text() if lost else None)
 
 
 def checked_or_refused(robot: Robot, theta: Theta, **check) -> tuple[Theta | None, float | None, str | None]:
