@@ -179,7 +179,7 @@ def cmd_evaluate(args) -> dict:
 
 def _task(robot, mode: str | None, recorded: float | None):
     """The task of an evaluation: `--task` when given, else the params file's, else the paper's."""
-    from .feasibility import task_for
+    from .stability import task_for
     from .references import PAPER_TASK, Task
     if mode is not None:
         return task_for(robot, mode) if mode == "feasible" else PAPER_TASK
@@ -255,7 +255,7 @@ def cmd_meta_train(args) -> dict:
 
 
 def cmd_tune(args) -> dict:
-    from .feasibility import task_for
+    from .stability import task_for
     from .meta import MetaModel
     from .params import save_params
     from .stability import checked_prediction

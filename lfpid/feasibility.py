@@ -24,7 +24,7 @@ import numpy as np
 from . import bullet
 from .bullet import pb
 from .errors import LfpidError
-from .references import PAPER_TASK, TASKS, Reference, Task, fastest_speed
+from .references import PAPER_TASK, Reference, Task, fastest_speed
 from .robots import Robot
 
 #: Share of an effort or velocity limit a reference of the feasible task may ask: the rest is
@@ -147,20 +147,3 @@ def feasible_task(robot: Robot, references, seconds: float) -> Task:
         mid = (lo + hi) / 2
         lo, hi = (mid, hi) if fits(mid) is None else (lo, mid)
     return Task(lo)
-
-
-def task_for(robot: Robot, mode: str = "paper") -> Task:
-    """The task a controller for `robot` is checked on: "paper", the task of Sec 3.4, refused
-    (`Infeasible`) when a reference of the stability check asks more than a limit of some joint;
-    or "feasible", `feasible_task` on the check's references."""
-    from .stability import CHECK_STEPS, check_references
-    seconds = CHECK_STEPS * bullet.DT
-    if mode == "feasible":
-        return feasible_task(robot, lambda task: check_references(robot, task=task), seconds)
-    if mode != "paper":
-        raise LfpidError(f"unknown task {mode!r}: one of {', '.join(TASKS)}")
-    if (worst := worst_shortfall(robot, check_references(robot), seconds, task=PAPER_TASK)) is not None:
-        label, why = worst
-        raise Infeasible(f"{robot.name} cannot do the paper's task: on {label}, {why.text()} "
-                         "(--task feasible scales the references to what it can do)")
-    return PAPER_TASK

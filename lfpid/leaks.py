@@ -2,7 +2,7 @@
 
 For every robot of a set (zoo robots of several kinds, the platforms), each controller under
 study goes through what `lfpid tune` does with it: the task's feasibility
-(`feasibility.task_for`, the paper's task), then the stability check
+(`stability.task_for`, the paper's task), then the stability check
 (`stability.checked_prediction`). A controller let out then runs on `fresh` references drawn as
 `lfpid evaluate --seed s` draws them (s = 0 .. fresh - 1), which the check never ran. A run that
 diverges there is a leak; one that stays bounded but does not follow its reference
@@ -62,10 +62,10 @@ def robot_leaks(urdf: str, kind: str, predictions: dict[str, list[float]], probe
     """Every controller on one robot (the default PID, `predictions` by name, `probe_count`
     probes) through the feasibility test and the check, then on `fresh` references of `steps`
     control periods when let out. Rows as dicts (`LeakRow`)."""
-    from .feasibility import Infeasible, task_for
+    from .feasibility import Infeasible
     from .references import random_reference
     from .simulation import Plant, rollout
-    from .stability import Refused, checked_prediction, not_tracked
+    from .stability import Refused, checked_prediction, not_tracked, task_for
     robot = load_robot(urdf)
     thetas = {"default PID": Theta.default(robot.n_dof),
               **{name: Theta.unpack(np.array(th), robot.n_dof) for name, th in predictions.items()},

@@ -59,7 +59,7 @@ class Task:
 
 PAPER_TASK = Task()
 #: The tasks `lfpid tune` and `lfpid evaluate` take (`--task`): the paper's, or the largest one the
-#: robot's limits allow (`feasibility.task_for`).
+#: robot's limits allow (`stability.task_for`).
 TASKS = ("paper", "feasible")
 
 @dataclass(frozen=True)

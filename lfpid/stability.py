@@ -39,9 +39,10 @@ import numpy as np
 from . import bullet, seeds
 from .controller import Controller, Theta, inv_softplus
 from .errors import LfpidError
+from .feasibility import Infeasible, demand, feasible_task, shortfall, worst_shortfall
 from .robots import Robot
 from .simulation import Failure, Plant, Trace, rollout
-from .references import PAPER_TASK, Reference, Task, fitted_reference
+from .references import PAPER_TASK, TASKS, Reference, Task, fitted_reference
 
 #: Random references beyond the corners, control periods per run (as long as the book's evaluation
 #: episodes: a run that diverges late must be seen), bandwidth factor per back-off
@@ -79,6 +80,22 @@ def check_references(robot: Robot, extra: int = EXTRA_RUNS, task: Task = PAPER_T
         refs.append((f"corner reference {k + 1}",
                      fitted_reference(robot, a, f, rng.uniform(0, 2 * np.pi, size=n), task.amplitude[1])))
     return refs + [(f"random reference {k + 1}", task.reference(robot, rng)) for k in range(extra)]
+
+
+def task_for(robot: Robot, mode: str = "paper") -> Task:
+    """The task a controller for `robot` is checked on: "paper", the task of Sec 3.4, refused
+    (`Infeasible`) when a reference of the stability check asks more than a limit of some joint;
+    or "feasible", `feasible_task` on the check's references."""
+    seconds = CHECK_STEPS * bullet.DT
+    if mode == "feasible":
+        return feasible_task(robot, lambda task: check_references(robot, task=task), seconds)
+    if mode != "paper":
+        raise LfpidError(f"unknown task {mode!r}: one of {', '.join(TASKS)}")
+    if (worst := worst_shortfall(robot, check_references(robot), seconds, task=PAPER_TASK)) is not None:
+        label, why = worst
+        raise Infeasible(f"{robot.name} cannot do the paper's task: on {label}, {why.text()} "
+                         "(--task feasible scales the references to what it can do)")
+    return PAPER_TASK
 
 
 def with_gain_factor(theta: Theta, factor: float) -> Theta:
@@ -229,7 +246,6 @@ def run_verdict(robot: Robot, trace: Trace, reference: Reference) -> Verdict:
     """"infeasible" when `reference` asks more than a joint's effort or velocity limit
     (`feasibility.shortfall`: no controller could follow it, whatever the run did), else
     "diverged", "failed to track" (`not_tracked`) or "tracks"."""
-    from .feasibility import demand, shortfall
     with bullet.client() as cid:
         short = shortfall(robot, demand(robot, reference, trace.steps * bullet.DT, cid, robot.load(cid)))
     lost = not_tracked(robot, trace, reference) if trace.stable else None

@@ -3,11 +3,10 @@ import pytest
 
 from conftest import one_joint_urdf, upright_urdf
 from lfpid import bullet
-from lfpid.feasibility import (HEADROOM, Demand, Infeasible, demand, feasible_task, shortfall, task_for,
-                               worst_shortfall)
+from lfpid.feasibility import HEADROOM, Demand, Infeasible, demand, feasible_task, shortfall, worst_shortfall
 from lfpid.references import PAPER_TASK, Reference, Task
 from lfpid.robots import load_robot
-from lfpid.stability import CHECK_STEPS, check_references
+from lfpid.stability import CHECK_STEPS, check_references, task_for
 
 
 def test_the_demand_of_a_rotor_is_its_inertia_times_the_peak_acceleration(tmp_path):
