@@ -8,7 +8,7 @@ VENV := .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
 
-.PHONY: setup book notebooks seeds html test lint unit reader lock clean
+.PHONY: setup book notebooks seeds html test lint unit reader model lock clean
 
 setup: $(STAMP)
 
@@ -48,6 +48,11 @@ test: lint unit
 # The built book read in headless Chromium: pages, figures, error outputs, internal links.
 reader: setup
 	$(PY) -m pytest reader
+
+# The model `lfpid tune` uses without --model (lfpid/data): chapter 11's choice on its validation
+# zoo, exported from the book's artifacts at PROFILE and SEED with its provenance and sha256.
+model: setup
+	$(PY) -m lfpid.shipped --profile $(PROFILE) --seed $(SEED)
 
 # Regenerate environment.lock from requirements.in (fully pinned, hashed). torch is the CPU
 # build that lies in /opt/wheels on these machines (pip's find-links), hence its +cpu pin.

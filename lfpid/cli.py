@@ -6,6 +6,7 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+from pathlib import Path
 
 import numpy as np
 
@@ -84,7 +85,9 @@ def _parser() -> argparse.ArgumentParser:
     tu = sub.add_parser("tune", help="LF-PID parameters for a robot from a trained model: zero-shot, or searched "
                                      "from there within --budget seconds")
     tu.add_argument("robot")
-    tu.add_argument("--model", required=True)
+    tu.add_argument("--model", default=None,
+                    help="a model file (.npz from make model, or .pt from lfpid meta-train); default: the model "
+                         "shipped with lfpid (lfpid info --model says which)")
     tu.add_argument("--out", required=True, help="params file to write (lfpid evaluate --params accepts it)")
     tu.add_argument("--adapt-steps", type=int, default=0, metavar="N",
                     help="then adapt the scales by PPO (paper configuration) for N environment steps, "
@@ -254,9 +257,27 @@ def cmd_meta_train(args) -> dict:
             "seconds": h["seconds"], "trainable_parameters": model.trainable_parameters}
 
 
+def load_model(path: str | None):
+    """The predictor of `--model`: a `predictor.Predictor` npz, or a torch `meta.MetaModel` (.pt)
+    turned into one (which imports torch); the shipped one when none is given."""
+    from . import shipped
+    from .predictor import Predictor
+    if path is None:
+        return shipped.load()
+    if Path(path).suffix == ".npz":
+        return Predictor.load(path)
+    from .meta import MetaModel
+    return MetaModel.load(path).predictor()
+
+
+def _shipped_line() -> str:
+    from .shipped import provenance
+    p = provenance()
+    return f"{p.model}, chapter 11 at {p.profile} seed {p.seed}, commit {p.commit[:10]}, sha256 {p.sha256[:12]}"
+
+
 def cmd_tune(args) -> dict:
     from .stability import task_for
-    from .meta import MetaModel
     from .params import save_params
     from .stability import checked_prediction
     from .robots import load_robot
@@ -268,9 +289,10 @@ def cmd_tune(args) -> dict:
         raise LfpidError("--evaluations must be at least 0")
     if args.budget is not None and not args.budget > 0:
         raise LfpidError(f"--budget must be a positive number of seconds, not {args.budget}")
-    model = MetaModel.load(args.model)      # a bad model file fails before the robot is loaded
+    model = load_model(args.model)            # a bad model file fails before the robot is loaded
     robot = load_robot(args.robot)
     task = task_for(robot, args.task)       # a task the robot's limits cannot do is refused, named
+    model_name = args.model or f"shipped ({_shipped_line()})"
     # never hands out a controller that diverges on the task or does not track it: checked, backed off, or refused
     search = None
     if args.budget is None and args.evaluations is None:
@@ -288,11 +310,9 @@ def cmd_tune(args) -> dict:
     if search is not None:
         out["search"] = search
     if args.adapt_steps == 0:
-        save_params(args.out, robot, theta, source=f"lfpid tune --model {args.model} ({how})",
+        save_params(args.out, robot, theta, source=f"lfpid tune --model {model_name} ({how})",
                     task_scale=task.scale, **({"search": search} if search else {}))
         return out
-    from pathlib import Path
-
     from .adapt_env import AdaptEnv
     from .evaluation import run_episode
     from .ppo import PPOConfig, train_ppo
@@ -308,7 +328,7 @@ def cmd_tune(args) -> dict:
         env.close()
     adapted_theta, adapted_backoff = checked_prediction(robot, final.theta, task=task)  # the same check for what is written
     save_params(args.out, robot, adapted_theta, policy=str(run_dir / "best_model.zip"), task_scale=task.scale,
-                source=f"lfpid tune --model {args.model} --adapt-steps {args.adapt_steps} (PPO on the scales)")
+                source=f"lfpid tune --model {model_name} --adapt-steps {args.adapt_steps} (PPO on the scales)")
     return {**out, "adapted_backoff": adapted_backoff, "ppo_steps": adapted.record["timesteps"],
             "policy": str(run_dir / "best_model.zip"),
             "validation_mae_deg_zero_shot": zero_shot.metrics.mae_deg, "validation_mae_deg_adapted": final.metrics.mae_deg}

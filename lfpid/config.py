@@ -127,14 +127,17 @@ class Released:
 @dataclass(frozen=True)
 class Beyond:
     """Chapter 11_beyond: the test-zoo robots, fresh references per robot, their length (control
-    periods), the widened training set (wide variants per platform, training-zoo robots), and
-    local workers; DE and the new labels use the labelling budget."""
+    periods), the widened training set (wide variants per platform, training-zoo robots), the
+    validation-zoo robots the shipped model is chosen on, the test robots whose search curves are
+    drawn, and local workers; DE and the new labels use the labelling budget."""
 
     robots: int
     references: int
     steps: int
     wide_variants: int
     train_robots: int
+    validation_robots: int
+    curve_robots: int
     workers: int
 
 

@@ -109,7 +109,7 @@ def load_dataset(folders: list[str | os.PathLike], variant_folders: list[str | o
 def varying_columns(samples: list[Sample], tol: float = CONSTANT_PTP) -> np.ndarray:
     """The block columns (bool, (330,)) whose label value varies over the joints of `samples`:
     peak to peak above `tol`, in the label's units. A constant column normalises to the constant
-    0.5 (`meta.Normaliser`), which any sigmoid head outputs untrained."""
+    0.5 (`predictor.Normaliser`), which any sigmoid head outputs untrained."""
     if not samples:
         raise LfpidError("varying_columns needs at least one sample")
     return np.ptp(np.concatenate([s.blocks for s in samples]), axis=0) > tol

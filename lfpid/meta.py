@@ -31,6 +31,7 @@ from .controller import Theta
 from .dataset import JOINT_DESCRIPTORS, PER_JOINT, Sample, from_blocks, joint_descriptors, split
 from .errors import LfpidError
 from .parallel import torch_threads
+from .predictor import Normaliser, Predictor
 from .robots import FEATURE_NAMES, Robot
 from .timing import fastest_per_call
 
@@ -106,39 +107,6 @@ class TrainConfig:
 
 
 @dataclass
-class Normaliser:
-    """Feature/descriptor z-scores and per-column target bounds, fitted on the training samples."""
-
-    f_mean: np.ndarray
-    f_std: np.ndarray
-    d_mean: np.ndarray
-    d_std: np.ndarray
-    lo: np.ndarray
-    hi: np.ndarray
-    mean: np.ndarray     #: per-column mean of the training targets (normalised)
-
-    @classmethod
-    def fit(cls, samples: list[Sample], margin: float = 0.1) -> Normaliser:
-        f = np.stack([s.features for s in samples])
-        d = np.concatenate([s.joints for s in samples])
-        t = np.concatenate([s.blocks for s in samples])
-        lo, hi = t.min(0), t.max(0)
-        width = np.maximum(hi - lo, 1e-3)
-        lo, hi = lo - margin * width, hi + margin * width
-        return cls(f.mean(0), np.where(f.std(0) > 0, f.std(0), 1.0), d.mean(0), np.where(d.std(0) > 0, d.std(0), 1.0),
-                   lo, hi, ((t - lo) / (hi - lo)).mean(0))
-
-    def inputs(self, s: Sample) -> tuple[np.ndarray, np.ndarray]:
-        return (s.features - self.f_mean) / self.f_std, (s.joints - self.d_mean) / self.d_std
-
-    def encode(self, blocks: np.ndarray) -> np.ndarray:
-        return (blocks - self.lo) / (self.hi - self.lo)
-
-    def decode(self, unit: np.ndarray) -> np.ndarray:
-        return self.lo + unit * (self.hi - self.lo)
-
-
-@dataclass
 class MetaModel:
     """A trained network with its normaliser: predicts theta for any robot (`predict`)."""
 
@@ -146,52 +114,19 @@ class MetaModel:
     norm: Normaliser
     config: TrainConfig
     history: dict = field(default_factory=dict)
-    _np: dict | None = field(default=None, repr=False)
+    _predictor: Predictor | None = field(default=None, repr=False)
+
+    def predictor(self) -> Predictor:
+        """The network as numpy arrays (`lfpid.predictor`): what predicting needs, without torch."""
+        if self._predictor is None:
+            weights = {k: (v.detach().numpy().T if v.ndim == 2 else v.detach().numpy()).copy()
+                       for k, v in self.net.state_dict().items()}
+            self._predictor = Predictor(weights, self.net.head, self.net.rank, self.config.targets, self.norm)
+        return self._predictor
 
     def predict_blocks(self, features: np.ndarray, joints: np.ndarray) -> np.ndarray:
-        """Denormalised blocks (n, 330) for one robot, by the numpy forward pass (`_forward`)."""
-        f = ((features - self.norm.f_mean) / self.norm.f_std).astype(np.float32)
-        d = ((joints - self.norm.d_mean) / self.norm.d_std).astype(np.float32)
-        unit = self._forward(f, d).astype(np.float64)
-        if self.config.targets == "gains_scales":
-            unit[:, 6:] = self.norm.mean[6:]
-        return self.norm.decode(unit)
-
-    def _weights(self) -> dict:
-        """float32 numpy copies of the weights, linear maps stored (in, out) and contiguous."""
-        if self._np is None:
-            self._np = {k: (v.detach().numpy().T if v.ndim == 2 else v.detach().numpy()).copy()
-                        for k, v in self.net.state_dict().items()}
-        return self._np
-
-    def _forward(self, f: np.ndarray, d: np.ndarray) -> np.ndarray:
-        """The network for one robot in numpy: a dozen small array operations instead of torch's
-        per-operator dispatch, which alone costs more than the 0.1 ms latency budget."""
-        w = self._weights()
-
-        def linear(x, k):
-            return x @ w[f"{k}.weight"] + w[f"{k}.bias"]
-
-        def layer_norm(x, k):           # x is one feature vector here
-            xc = x - x.sum() / x.size
-            return xc * (w[f"{k}.weight"] / np.sqrt(xc @ xc / x.size + 1e-5)) + w[f"{k}.bias"]
-
-        h = np.maximum(layer_norm(linear(f, "encoder.0"), "encoder.1"), 0)
-        h = np.maximum(layer_norm(linear(h, "encoder.3"), "encoder.4"), 0)
-        h = np.maximum(linear(h, "encoder.6"), 0)
-        n = d.shape[0]
-        if self.net.head == "dof":
-            if f"heads.{n}.weight" not in w:
-                self.net(torch.zeros(1, len(f)), torch.zeros(1, n, d.shape[1]))   # raises the clear error
-            z = linear(h, f"heads.{n}").reshape(n, PER_JOINT)
-        else:
-            # decoder.0 on [h, d_j]: the robot's half is the same for every joint, so apply it once
-            wd = w["decoder.0.weight"]
-            z = np.maximum(h @ wd[:h.size] + w["decoder.0.bias"] + d @ wd[h.size:], 0)
-            z = linear(z, "decoder.2")
-            if self.net.rank is not None:
-                z = np.concatenate([z[:, :6], linear(z[:, 6:], "basis")], axis=1)
-        return 1.0 / (1.0 + np.exp(-z))
+        """Denormalised blocks (n, 330) for one robot, by the numpy forward pass."""
+        return self.predictor().predict_blocks(features, joints)
 
     def predict(self, robot: Robot) -> Theta:
         """Zero-shot LF-PID parameters for `robot`."""

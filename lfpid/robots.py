@@ -215,14 +215,43 @@ def effort_fallback(cid: int, body: int, joints: list[int], spans: list[tuple[fl
 COUPLING_CAP = 10.0
 
 
+#: The effective inertia (kg m^2 or kg) of a joint that moves no inertia at all, whose loop would
+#: be normalised by 0: a point-mass link (zero inertia tensor, a quirk of real URDFs) on its own
+#: joint's axis makes M singular. Such a robot fails the mass-matrix check (`synthesis.PD_EPS`,
+#: 1e-6, far above this); the floor only lets `load_robot` read it, so that the check can say so.
+SINGULAR_FLOOR = 1e-9
+
+
 def effective_inertia(mass_matrix: np.ndarray) -> np.ndarray:
     """The inertia (n,) each joint's loop is normalised by: M_ii, the inertia with the other joints
     locked, capped at `COUPLING_CAP` times the apparent inertia 1 / (M^-1)_ii, the inertia with
     the others free. On a chain of light links the two part by up to 100x, and a loop tuned on
     M_ii is then that much too stiff for the motion the coupled joints allow: it diverges at 240 Hz
-    whatever a uniform back-off does. kg m^2 (kg on a prismatic joint)."""
+    whatever a uniform back-off does. kg m^2 (kg on a prismatic joint). A singular M (a joint that
+    moves nothing, or that others can follow at no cost) has no inverse: its apparent inertia is
+    then the Schur complement, 0 for such a joint, and the result at least `SINGULAR_FLOOR`."""
     m = np.asarray(mass_matrix, float)
-    return np.minimum(np.diag(m), COUPLING_CAP / np.diag(np.linalg.inv(m)))
+    try:
+        inertia = np.minimum(np.diag(m), COUPLING_CAP / np.diag(np.linalg.inv(m)))
+    except np.linalg.LinAlgError:
+        inertia = None
+    if inertia is None or not np.all(inertia > SINGULAR_FLOOR):      # singular, or but for round-off
+        inertia = np.maximum(np.minimum(np.diag(m), COUPLING_CAP * _apparent_inertia(m)), SINGULAR_FLOOR)
+    return inertia
+
+
+def _apparent_inertia(m: np.ndarray) -> np.ndarray:
+    """1 / (M^-1)_ii where M may be singular: the Schur complement M_ii - b^T A^+ b of joint i,
+    A and b the other joints' block and coupling (A^+ its pseudo-inverse), the least inertia joint
+    i shows when the others are free; (n,), at least 0."""
+    n = len(m)
+    out = np.diag(m).copy()
+    for i in range(n):
+        rest = [k for k in range(n) if k != i]
+        if rest:
+            b = m[rest, i]
+            out[i] -= b @ np.linalg.pinv(m[np.ix_(rest, rest)], hermitian=True) @ b
+    return np.maximum(out, 0.0)
 
 
 #: Share of the explicit-damping stability limit J/dt that simulated joint damping may use.

@@ -39,6 +39,7 @@ several pipeline seeds and shows that no two coincide, within a seed or across s
 | `evaluation`          | (seed, EVALUATION)                      | `lfpid evaluate`, chapter 01        |
 | `test_zoo_seed`       | 1000 + seed                             | chapter 11's test zoo               |
 | `train_zoo_seed`      | 2000 + seed                             | chapter 11's training zoo           |
+| `validation_zoo_seed` | 3000 + seed                             | chapter 11's validation zoo         |
 | `ppo_seed`            | block + 42 (+ offset of an ablation)    | PPO: weights, and training episodes |
 | PPO training episodes | PPO seed + env index (SB3's seeding)    | training references                 |
 | `validation_seeds`    | block + 20000 + k                       | PPO model selection                 |
@@ -75,7 +76,7 @@ ZOO_CHECK, KICKS, TUNE, LEAK = 50_093, 50_101, 50_111, 50_119
 NAMESPACES = (VARIANT, WIDE, VALIDITY, EFFORT, LABEL, ZN, RELEASED, ZOO, TRANSFER, STABILITY, SPLIT, PLATFORM_TEST,
               EVALUATION, ZOO_CHECK, KICKS, TUNE, LEAK)
 #: The first zoo seeds of chapter 11's test and training zoos (`test_zoo_seed`, `train_zoo_seed`).
-TEST_ZOO0, TRAIN_ZOO0 = 1000, 2000
+TEST_ZOO0, TRAIN_ZOO0, VALIDATION_ZOO0 = 1000, 2000, 3000
 
 
 def _check(seed: int) -> int:
@@ -159,6 +160,12 @@ def test_zoo_seed(seed: int) -> int:
 def train_zoo_seed(seed: int) -> int:
     """The zoo seed of the training zoo of pipeline seed `seed` (chapter 11_beyond), apart from every test zoo."""
     return TRAIN_ZOO0 + _check(seed)
+
+
+def validation_zoo_seed(seed: int) -> int:
+    """The zoo seed of the validation zoo of pipeline seed `seed` (chapter 11_beyond), on which the
+    model `lfpid tune` ships is chosen: apart from every test and training zoo."""
+    return VALIDATION_ZOO0 + _check(seed)
 
 
 def transfer_reference(seed: int, robot: str) -> np.random.Generator:

@@ -5,7 +5,7 @@ For each robot (a test-zoo robot of `lfpid.zoo`, or a platform) these controller
 
 - **Meta-LF-PID**: the meta-network's zero-shot prediction, checked (`stability.checked_prediction`),
   and, under other names, the predictions of other meta-networks (chapter 11's "Meta-LF-PID
-  (widened)", trained with `widened_training_set` too);
+  (widened)", trained with `widening.training_set` too);
 - **default PID**, **manual fuzzy-PID**, **Z-N** (`baselines.ziegler_nichols`): the baselines,
   commissioned as a careful engineer would bring them up on a new robot, by the same check and
   bandwidth back-off (on Kuka and Laikago they pass it unchanged; on Franka the hand-set gains do
@@ -18,10 +18,8 @@ check refuses counts as failed on every reference; a run that diverges counts as
 controller's MAE on a robot is the mean over its references, and exists only when every run
 stayed stable: a failure is never averaged away.
 
-`widened_training_set` is the training that covers real robots: platform variants whose joint
-friction and damping range from none to what real URDFs carry (`synthesis.WIDE_RANGES`) and
-training-zoo robots (`seeds.train_zoo_seed`, apart from every test zoo), labelled by the
-labelling optimiser.
+The training that covers real robots is `lfpid.widening`'s. The model `lfpid tune` ships is
+chosen between the networks (`choose`) on the rows of a validation zoo.
 """
 from __future__ import annotations
 
@@ -29,6 +27,7 @@ import math
 import os
 import time
 from pathlib import Path
+from typing import NamedTuple
 
 import numpy as np
 
@@ -44,6 +43,10 @@ BASELINES = ("default PID", "manual fuzzy-PID", "Z-N")
 #: The tuned controllers: what `lfpid tune` writes, and the per-robot optimum it is measured against.
 TUNED, OPTIMUM = "Meta-LF-PID", "DE"
 CONTROLLERS = (TUNED, *BASELINES, OPTIMUM)
+#: The mix of chapter 11's zoos (test, training, validation), robot k of kind ZOO_KINDS[k mod 10]
+#: (`zoo.generate`): industrial-size arms and legged bodies, hobby-servo arms, hands of many light
+#: joints, and one long chain in ten.
+ZOO_KINDS = ("arm", "legged", "servo", "hand", "arm", "legged", "chain", "hand", "servo", "arm")
 #: The issue's goal for zero-shot: within this factor of DE's MAE on at least GOAL_SHARE of the test zoo.
 GOAL_RATIO, GOAL_SHARE = 2.0, 0.9
 
@@ -62,9 +65,13 @@ def commissioned(robot, theta: Theta) -> dict:
     return {"theta": checked, "backoff": c, "refused": why}
 
 
-def controller_thetas(robot, predictions: dict[str, Theta], budget: Budget, seed: int) -> tuple[dict[str, Theta], dict]:
+def controller_thetas(robot, predictions: dict[str, Theta], budget: Budget, seed: int,
+                      baselines: bool = True) -> tuple[dict[str, Theta], dict]:
     """Every controller's parameters before the check: `predictions`, the baselines and DE, and
-    what tuning them cost ({"zn_rule", "de_rmse_deg", "de_evals"})."""
+    what tuning them cost ({"zn_rule", "de_rmse_deg", "de_evals"}); without `baselines`, the
+    predictions and the default PID alone (the validation zoo's yardstick), at no cost."""
+    if not baselines:
+        return {**predictions, "default PID": Theta.default(robot.n_dof)}, {}
     from .baselines import ziegler_nichols
     from .labelling import label_variant
     zn = ziegler_nichols(robot, seed=seed)
@@ -78,14 +85,16 @@ def controller_thetas(robot, predictions: dict[str, Theta], budget: Budget, seed
 
 
 def robot_row(urdf: str, predictions: dict[str, list[float]], budget: Budget, seed: int, references: int,
-              steps: int) -> dict:
+              steps: int, baselines: bool = True) -> dict:
     """Every controller on one robot (the `predictions`, flat thetas by name, then `BASELINES` and
-    DE), on the same `references` fresh references of `steps` control periods.
+    DE, or the default PID alone without `baselines`), on the same `references` fresh references
+    of `steps` control periods.
 
     Returns
     -------
     dict
-        robot, n_dof, urdf, mass_kg, friction_max and damping_max (over joints, from the URDF),
+        robot, n_dof, urdf, mass_kg, infeasible (`infeasible_because`), friction_max and
+        damping_max (over joints, from the URDF),
         effort_fallback (joints without a URDF effort limit), tuning (`controller_thetas`),
         seconds, and per controller (under "controllers"): backoff, check_seconds (the check's wall time),
         refused (line or None), runs, diverged (runs that diverged after passing the check),
@@ -97,7 +106,7 @@ def robot_row(urdf: str, predictions: dict[str, list[float]], budget: Budget, se
     t0 = time.perf_counter()
     robot = load_robot(urdf)
     given = {name: Theta.unpack(np.array(theta), robot.n_dof) for name, theta in predictions.items()}
-    thetas, tuning = controller_thetas(robot, given, budget, seed)
+    thetas, tuning = controller_thetas(robot, given, budget, seed, baselines)
     rng = seeds.transfer_reference(seed, robot.name)
     refs = [random_reference(robot, rng) for _ in range(references)]
     out = {}
@@ -117,25 +126,40 @@ def robot_row(urdf: str, predictions: dict[str, list[float]], budget: Budget, se
                          "mae_deg_mean": float(np.mean(maes)) if ok else None}
     urdf_damping = [j.damping_urdf for j in robot.joints]
     return {"robot": robot.name, "n_dof": robot.n_dof, "urdf": robot.urdf, "mass_kg": robot.features["m_total"],
+            "infeasible": infeasible_because(robot),
             "friction_max": float(np.max(robot.friction)), "damping_max": float(np.max(urdf_damping)),
             "effort_fallback": sum(not j.effort_from_urdf for j in robot.joints), "tuning": tuning,
             "controllers": out, "seconds": time.perf_counter() - t0}
 
 
+def infeasible_because(robot) -> str | None:
+    """Why the robot's effort or velocity limits cannot do the paper's task (`stability.task_for`),
+    or None: on such a robot no controller can track, and its row says so rather than rank them."""
+    from .feasibility import Infeasible
+    from .stability import task_for
+    try:
+        task_for(robot)
+    except Infeasible as exc:
+        return str(exc)
+    return None
+
+
 def row_key(urdf: str, predictions: dict[str, list[float]], budget: Budget, seed: int, references: int,
-            steps: int) -> str:
+            steps: int, baselines: bool = True) -> str:
     """Content key of a robot's row: its URDF (a base-robot name or a path), the predictions, the
     sizes, the seed and the code."""
     from dataclasses import asdict
 
     from .robots import resolve_urdf
-    return content_key(Path(resolve_urdf(urdf)[1]).read_bytes(), predictions, (asdict(budget), seed, references, steps),
-                       code_key("transfer"))
+    return content_key(Path(resolve_urdf(urdf)[1]).read_bytes(), predictions,
+                       (asdict(budget), seed, references, steps, baselines), code_key("transfer"))
 
 
 def study(urdfs: list[str], predictors: dict, out: str | os.PathLike, budget: Budget, seed: int, references: int,
-          steps: int, workers: int = 1, scheduler: str | None = None, progress: bool = True) -> list[dict]:
-    """`robot_row` for every URDF of `urdfs`, in parallel, each row written to out/rows/<robot>.json
+          steps: int, workers: int = 1, scheduler: str | None = None, progress: bool = True,
+          baselines: bool = True) -> list[dict]:
+    """`robot_row` (with or without its `baselines`) for every URDF of `urdfs`, in parallel, each
+    row written to out/rows/<robot>.json
     as it finishes (atomically); a row that exists with the same key (`row_key`) is not redone,
     so an interrupted study resumes. `predictors` maps a controller's name to a function from a
     `Robot` to its predicted Theta. Returns the rows in the order of `urdfs`."""
@@ -148,7 +172,7 @@ def study(urdfs: list[str], predictors: dict, out: str | os.PathLike, budget: Bu
         predictions = {name: predict(robot).pack().tolist() for name, predict in predictors.items()}
         # the spec as given: a platform keeps its name ("kuka", not its URDF's "model")
         task = {"urdf": urdf, "predictions": predictions, "budget": budget, "seed": seed,
-                "references": references, "steps": steps}
+                "references": references, "steps": steps, "baselines": baselines}
         key = row_key(**task)
         path = out / "rows" / f"{robot.name}.json"
         if (done := load_fresh(path, key)) is not None:
@@ -199,18 +223,55 @@ def ratio_to_optimum(row: dict, name: str) -> float:
     return mine["mae_deg_mean"] / best["mae_deg_mean"]
 
 
+def ratio_to_default(row: dict, name: str) -> float:
+    """MAE of controller `name` over the default PID's on this robot: inf if `name` failed, 0 if
+    only the default PID failed, nan if both did."""
+    mine, pid = row["controllers"][name], row["controllers"]["default PID"]
+    if failed(mine):
+        return math.nan if failed(pid) else math.inf
+    return 0.0 if failed(pid) else mine["mae_deg_mean"] / pid["mae_deg_mean"]
+
+
+class Choice(NamedTuple):
+    """The model chosen on the validation zoo (`choose`), with every candidate's measurement."""
+
+    model: str
+    median_ratio: dict[str, float]      #: median MAE over the default PID's, per candidate
+    failed: dict[str, int]              #: validation robots where the candidate failed
+    why: str
+
+
+def choose(rows: list[dict], candidates: list[str]) -> Choice:
+    """The candidate whose checked zero-shot controllers fail (refused or diverged) on the fewest
+    validation robots, and among those, has the smallest median MAE over the default PID's (a
+    failure counting as infinitely worse; the first candidate wins a tie). Only validation robots
+    enter: the test zoo never steers the choice."""
+    medians = {c: float(np.nanmedian([ratio_to_default(r, c) for r in rows])) for c in candidates}
+    fails = {c: sum(failed(r["controllers"][c]) for r in rows) for c in candidates}
+    best = min(candidates, key=lambda c: (fails[c], medians[c], candidates.index(c)))
+    why = (f"fewest failures, then smallest median MAE over the default PID's, on {len(rows)} validation-zoo robots: "
+           + ", ".join(f"{c} {medians[c]:.3g} ({fails[c]} failed)" for c in candidates))
+    return Choice(best, medians, fails, why)
+
+
+def feasible(rows: list[dict]) -> list[dict]:
+    """The rows of robots whose limits can do the task: the goals are judged on these alone."""
+    return [r for r in rows if not r.get("infeasible")]
+
+
 def goals(rows: list[dict], tuned: str = TUNED) -> dict:
-    """The issue's three measures on `rows` for the prediction `tuned`: robots on which a checked run diverged,
-    robots where it is at least as good as the default PID (a failed default PID counts as beaten,
-    a failed Meta-LF-PID as not), and the share of robots within `GOAL_RATIO` of DE (a failed
+    """The issue's three measures for the prediction `tuned`, on the feasible rows (`feasible`;
+    the others are counted apart): robots on which a checked run diverged, robots where it is at
+    least as good as the default PID (a failed default PID counts as beaten, a failed
+    Meta-LF-PID as not), and the share of robots within `GOAL_RATIO` of DE (a failed
     Meta-LF-PID counts as outside, a robot where DE failed is left out and counted)."""
+    infeasible = len(rows) - len(rows := feasible(rows))
     mine = [r["controllers"][tuned] for r in rows]
-    pid = [r["controllers"]["default PID"] for r in rows]
-    as_good = [not failed(t) and (failed(p) or t["mae_deg_mean"] <= p["mae_deg_mean"]) for t, p in zip(mine, pid)]
+    as_good = [as_good_as_default(r, tuned) for r in rows]
     ratios = np.array([ratio_to_optimum(r, tuned) for r in rows])
     judged = ratios[np.isfinite(ratios) | np.isinf(ratios)]
     within = float(np.mean(judged <= GOAL_RATIO)) if judged.size else math.nan
-    return {"robots": len(rows), "diverged robots": sum(t["diverged"] > 0 for t in mine),
+    return {"robots": len(rows), "infeasible robots": infeasible, "diverged robots": sum(t["diverged"] > 0 for t in mine),
             "refused robots": sum(t["refused"] is not None for t in mine),
             "as good as default PID": int(sum(as_good)), "within ratio share": within,
             "judged against DE": int(judged.size), "DE failed": int(np.isnan(ratios).sum()),
@@ -219,13 +280,14 @@ def goals(rows: list[dict], tuned: str = TUNED) -> dict:
 
 
 def frame(rows: list[dict], kinds: dict[str, str] | None = None):
-    """One line per robot: robot, kind (from `kinds`, default "platform"), DOF, mass, the largest
+    """One line per robot: robot, kind (from `kinds`, default "platform"), DOF, feasible, mass, the largest
     friction and damping, then each controller's MAE (deg; NaN where it failed) and its MAE over DE's
     ("/DE", inf where it failed)."""
     import pandas as pd
     lines = []
     for r in rows:
         line = {"robot": r["robot"], "kind": (kinds or {}).get(r["robot"], "platform"), "DOF": r["n_dof"],
+                "feasible": not r.get("infeasible"),
                 "mass (kg)": r["mass_kg"], "friction max": r["friction_max"], "damping max": r["damping_max"]}
         names = list(r["controllers"])
         for name in names:
@@ -237,10 +299,43 @@ def frame(rows: list[dict], kinds: dict[str, str] | None = None):
     return pd.DataFrame(lines)
 
 
+def quartiles(ratios) -> tuple[float, float, float]:
+    """Quartiles of MAE ratios, a failure (inf) ranked worst and a robot without DE (nan) left out:
+    order statistics (the inverted CDF), since interpolating towards a failure means nothing."""
+    r = np.asarray(ratios, float)
+    r = r[~np.isnan(r)]
+    if not r.size:
+        return (math.nan,) * 3
+    return tuple(float(q) for q in np.quantile(r, (0.25, 0.5, 0.75), method="inverted_cdf"))
+
+
+def as_good_as_default(row: dict, name: str) -> bool:
+    """`name` did not fail on this robot, and its MAE is at most the default PID's (or the default PID failed)."""
+    mine, pid = row["controllers"][name], row["controllers"]["default PID"]
+    return not failed(mine) and (failed(pid) or mine["mae_deg_mean"] <= pid["mae_deg_mean"])
+
+
+def class_table(rows: list[dict], kinds: dict[str, str], names: list[str]) -> list[dict]:
+    """Per class of robot (`kinds` by robot name; the platforms as "platform"): the robots, those
+    infeasible (counted apart), then over the feasible ones, per controller of `names`, the
+    quartiles of its MAE over DE's and the share at least as good as the default PID."""
+    out = []
+    for kind in dict.fromkeys([kinds.get(r["robot"], "platform") for r in rows]):
+        mine = [r for r in rows if kinds.get(r["robot"], "platform") == kind]
+        ok = feasible(mine)
+        line = {"class": kind, "robots": len(mine), "infeasible": len(mine) - len(ok)}
+        for name in names:
+            q = quartiles([ratio_to_optimum(r, name) for r in ok])
+            line[f"{name} /DE q1, median, q3"] = ", ".join(f"{x:.2f}" for x in q)
+            line[f"{name} >= default PID"] = float(np.mean([as_good_as_default(r, name) for r in ok])) if ok else math.nan
+        out.append(line)
+    return out
+
+
 def goal_rows(g: dict, zoo: dict) -> list[dict]:
     """The three goals as table rows (goal, measured, met): the first two from `goals` over every
     robot (`g`), the ratio to DE from `goals` over the test zoo alone (`zoo`)."""
-    n = g["robots"]
+    n = f"{g['robots']} feasible" if g["infeasible robots"] else g["robots"]
     return [
         {"goal": "no checked run diverges", "measured": f"{g['diverged robots']} of {n} robots with a "
          f"diverged run ({g['refused robots']} refused)", "met": g["goal divergences met"]},
@@ -273,45 +368,3 @@ def zero_shot_failures(rows: list[dict], features: dict[str, dict] | None = None
         out.append({"robot": r["robot"], "n_dof": r["n_dof"], "backoff": t["backoff"], "ratio to DE": ratio,
                     "why": why, **(features or {}).get(r["robot"], {})})
     return out
-
-
-def widened_training_set(out: str | os.PathLike, platforms: list[str], wide_variants: int, train_robots: int,
-                         budget: Budget, seed: int, workers: int = 1, scheduler: str | None = None,
-                         progress: bool = True) -> list[Path]:
-    """Write and label the widened training set under `out`: `wide_variants` wide variants of each
-    of `platforms` (out/wide/<platform>, `synthesis.synthesize(wide=True)`) and `train_robots`
-    robots of the training zoo (out/train_zoo, `seeds.train_zoo_seed`). Labels resume like the
-    book's (`labelling.label_dataset`, with its progress bar if `progress`). Returns the folders,
-    each a labelled variant folder."""
-    from .labelling import label_dataset
-    from .synthesis import synthesize
-    from .zoo import generate
-    out = Path(out)
-    folders = []
-    for name in platforms:
-        folder = out / "wide" / name
-        synthesize(name, wide_variants, seed, folder, include_base=False, wide=True)
-        folders.append(folder)
-    if train_robots:
-        generate(train_robots, seeds.train_zoo_seed(seed), out / "train_zoo")
-        folders.append(out / "train_zoo")
-    for folder in folders:
-        label_dataset(folder, budget, seed, workers, scheduler, progress=progress)
-    return folders
-
-
-def controllable(folders: list[Path], threshold_deg: float) -> set[str]:
-    """The ids of `folders`' variants that pass the paper's validity checks (`synthesis.PAPER_CHECKS`:
-    Franka's slow shoulder fails the book's velocity check on every variant) and whose stable label's
-    error is below the controllability threshold (the filter of chapter 04, without its minimum per robot)."""
-    from .labelling import read_labels
-    from .synthesis import PAPER_CHECKS, read_variants
-    keep = set()
-    for folder in folders:
-        labels = read_labels(folder)
-        for v in read_variants(folder):
-            checks_ok = all(v["checks"][c]["passed"] for c in PAPER_CHECKS)
-            label = labels[v["id"]]
-            if checks_ok and label["stable"] and label["rmse_deg"] < threshold_deg:
-                keep.add(v["id"])
-    return keep

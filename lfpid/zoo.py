@@ -1,5 +1,5 @@
-"""A procedural robot zoo: serial arms and branched legged bodies, written as URDFs, for testing
-tuning on robots no training saw.
+"""A procedural robot zoo: serial arms and branched legged bodies (and, on request, long chains,
+hobby-servo arms and hands), written as URDFs, for testing tuning on robots no training saw.
 
 Every robot is drawn from its own stream (`seeds.zoo`), so a zoo is a pure function of (seed,
 count). Its bodies are physically valid by construction:
@@ -17,6 +17,14 @@ count). Its bodies are physically valid by construction:
 - revolute joints are limited or continuous; prismatic joints always have a stroke;
 - velocity limits, where given, exceed the fastest reference of Sec 3.4 on that joint.
 
+A body is a list of links and joints (`bodyspec.LinkSpec`, `bodyspec.JointSpec`), written as
+URDF by `bodyspec.urdf_text`. Like real URDFs, some robots carry quirks (`quirks.add_quirks`,
+drawn from a child of the robot's stream, so the body is the one drawn without them): a massless
+frame (a link without <inertial>, as ROS's tool0 or a sensor frame) on a fixed joint at a tip, a
+point-mass link (mass, zero inertia), a joint that mimics its parent joint (<mimic>). The frame
+loads massless (`bullet.load`); PyBullet ignores <mimic>, so the mimic joint is an ordinary
+actuated joint (see `generate`).
+
 `generate` writes the URDFs and `zoo.json` and runs the synthesis stage's validity checks on every
 robot (`lfpid.synthesis.CHECKS`); a robot that failed one would be a bug of this module, so it raises.
 """
@@ -24,20 +32,21 @@ from __future__ import annotations
 
 import math
 import os
-import xml.etree.ElementTree as ET
-from dataclasses import asdict, dataclass
+from dataclasses import asdict
 from pathlib import Path
 
 import numpy as np
 
 from . import seeds
 from .artifacts import read_json, write_json
+from .bodyspec import JointSpec, LinkSpec, urdf_text
 from .errors import LfpidError
+from .quirks import add_quirks
 
 KINDS = ("arm", "legged")
 #: Kinds a zoo may also be asked for (`generate(kinds=...)`): long chains with light distal links,
-#: and hobby-servo arms whose joints carry their task load with little effort to spare.
-EXTRA_KINDS = ("chain", "servo")
+#: hobby-servo arms whose joints carry their task load with little effort to spare, and hands.
+EXTRA_KINDS = ("chain", "servo", "hand")
 #: Long chains: joints, reach (m), mass ratio of the last link to the first.
 CHAIN_JOINTS, CHAIN_REACH, CHAIN_TAPER = (10, 20), (0.8, 2.0), (0.005, 0.05)
 #: Hobby-servo arms: joints, reach (m), link masses (kg), effort over the task load.
@@ -58,40 +67,16 @@ FRICTION_SHARE, DAMPING_SHARE, ZERO_SHARE = (0.005, 0.1), (0.001, 0.05), 0.25
 EFFORT_MARGIN, ZERO_EFFORT, NO_EFFORT = (1.5, 4.0), 0.15, 0.15
 #: Share of revolute joints without limits (continuous) and of joints without a velocity limit.
 CONTINUOUS, NO_VELOCITY = 0.25, 0.3
+#: Hands on a fixed palm: fingers, joints per finger, phalanx length (m) and mass (kg), as robot
+#: hands have them (Allegro, Shadow: 0.01-0.07 kg, 0.02-0.05 m); share of fingers whose first joint
+#: abducts (about the palm's normal) rather than flexes.
+HAND_FINGERS, FINGER_JOINTS, PHALANX, PHALANX_MASS, ABDUCTION = (3, 5), (2, 4), (0.02, 0.06), (0.005, 0.05), 0.6
+#: The least inertia of a phalanx about its centre (kg m^2): a finger's joints can move its links
+#: nearly about their centres, so its least mass-matrix eigenvalue falls to a fraction of this,
+#: and the check wants it above 1e-6 (`synthesis.PD_EPS`); a phalanx is made heavy enough (and, at
+#: the mass bound, long enough) to carry this.
+PHALANX_INERTIA = 5e-6
 GRAVITY = 9.81
-
-
-@dataclass(frozen=True)
-class JointSpec:
-    """One movable joint of a zoo robot as written into its URDF."""
-
-    name: str
-    type: str                   #: "revolute", "continuous" or "prismatic"
-    parent: str
-    child: str
-    origin: tuple[float, float, float]
-    axis: tuple[float, float, float]
-    lower: float | None         #: None: no range (continuous)
-    upper: float | None
-    effort: float | None        #: None: attribute left out
-    velocity: float | None
-    damping: float
-    friction: float
-
-
-@dataclass(frozen=True)
-class LinkSpec:
-    """One link: a solid box of `size` (m, x y z) and `mass` (kg), its centre at `com` (m)."""
-
-    name: str
-    mass: float
-    size: tuple[float, float, float]
-    com: tuple[float, float, float]
-
-    def inertia(self) -> tuple[float, float, float]:
-        """The box's principal moments (kg m^2) about its centre: m (b^2 + c^2) / 12, ..."""
-        a, b, c = self.size
-        return (self.mass * (b * b + c * c) / 12, self.mass * (a * a + c * c) / 12, self.mass * (a * a + b * b) / 12)
 
 
 def _log_uniform(rng: np.random.Generator, lo: float, hi: float) -> float:
@@ -243,7 +228,45 @@ def _servo(rng: np.random.Generator) -> tuple[list[LinkSpec], list[JointSpec]]:
     return _serial(rng, lengths, widths, masses, SERVO_MARGIN)
 
 
-BUILDERS = {"chain": _chain, "servo": _servo}
+def _hand(rng: np.random.Generator) -> tuple[list[LinkSpec], list[JointSpec]]:
+    """A hand: `HAND_FINGERS` fingers along the top edge of a fixed palm (its width along x, its
+    normal y), each a chain of light phalanges tapering to the tip on revolute joints that flex it
+    (about x), the first of a share `ABDUCTION` of them abducting it (about y) instead."""
+    fingers = int(rng.integers(HAND_FINGERS[0], HAND_FINGERS[1] + 1))
+    density, width = _log_uniform(rng, *DENSITY), rng.uniform(0.016, 0.024)
+    palm = (fingers * width * rng.uniform(1.3, 1.8), width * rng.uniform(1.2, 2.0), rng.uniform(0.07, 0.11))
+    links = [LinkSpec("palm", max(MIN_MASS, density * palm[0] * palm[1] * palm[2]), palm, (0.0, 0.0, palm[2] / 2))]
+    joints = []
+    for f in range(fingers):
+        n = int(rng.integers(FINGER_JOINTS[0], FINGER_JOINTS[1] + 1))
+        abducts = rng.random() < ABDUCTION
+        first, taper = rng.uniform(0.035, PHALANX[1]), rng.uniform(0.7, 0.9)
+        widths = [width * (1 - 0.25 * k / n) for k in range(n)]
+        # a phalanx carries PHALANX_INERTIA about its centre, m (l^2 + w^2) / 12: at the mass bound it needs this length
+        lengths = [float(np.clip(first * taper ** k, PHALANX[0], PHALANX[1])) for k in range(n)]
+        lengths = [max(length, math.sqrt(max(0.0, 12 * PHALANX_INERTIA / PHALANX_MASS[1] - w * w)))
+                   for w, length in zip(widths, lengths)]
+        masses = [float(np.clip(max(density * w * w * length, 12 * PHALANX_INERTIA / (length ** 2 + w * w)), *PHALANX_MASS))
+                  for w, length in zip(widths, lengths)]
+        for k in reversed(range(n - 1)):            # no phalanx is lighter than the one beyond it
+            masses[k] = max(masses[k], masses[k + 1])
+        parent, origin = "palm", (round(palm[0] * ((f + 0.5) / fingers - 0.5), 4), 0.0, palm[2])
+        for k in range(n):
+            child = f"finger{f + 1}_link{k + 1}"
+            links.append(LinkSpec(child, masses[k], (widths[k], widths[k], lengths[k]), (0.0, 0.0, lengths[k] / 2)))
+            if k == 0 and abducts:
+                axis, lo, hi = (0.0, 1.0, 0.0), round(-rng.uniform(0.3, 0.6), 4), round(rng.uniform(0.3, 0.6), 4)
+            else:                                   # a finger flexes towards the palm's face, hardly back
+                axis, lo, hi = (1.0, 0.0, 0.0), round(-rng.uniform(0.05, 0.3), 4), round(rng.uniform(1.2, 1.7), 4)
+            levers = np.cumsum([0.0, *lengths[k:]])[:-1] + np.array(lengths[k:]) / 2
+            joints.append(_joint(rng, f"finger{f + 1}_joint{k + 1}", "revolute", parent, child, origin, axis, lo, hi,
+                                 GRAVITY * float(np.dot(masses[k:], levers)),
+                                 _chain_inertia(masses[k:], lengths[k:], widths[k:], levers, False)))
+            parent, origin = child, (0.0, 0.0, lengths[k])
+    return links, joints
+
+
+BUILDERS = {"chain": _chain, "servo": _servo, "hand": _hand}
 
 
 def _legged(rng: np.random.Generator) -> tuple[list[LinkSpec], list[JointSpec]]:
@@ -274,58 +297,48 @@ def _legged(rng: np.random.Generator) -> tuple[list[LinkSpec], list[JointSpec]]:
     return links, joints
 
 
-def _xyz(v) -> str:
-    return " ".join(f"{x:.6g}" for x in v)
 
-
-def urdf_text(name: str, links: list[LinkSpec], joints: list[JointSpec]) -> str:
-    """The URDF of a zoo robot: links with box inertials (no geometry: nothing collides) and joints."""
-    robot = ET.Element("robot", name=name)
-    for link in links:
-        el = ET.SubElement(ET.SubElement(robot, "link", name=link.name), "inertial")
-        ET.SubElement(el, "origin", xyz=_xyz(link.com), rpy="0 0 0")
-        ET.SubElement(el, "mass", value=f"{link.mass:.6g}")
-        ixx, iyy, izz = link.inertia()
-        ET.SubElement(el, "inertia", ixx=f"{ixx:.6g}", ixy="0", ixz="0", iyy=f"{iyy:.6g}", iyz="0", izz=f"{izz:.6g}")
-    for j in joints:
-        el = ET.SubElement(robot, "joint", name=j.name, type=j.type)
-        ET.SubElement(el, "parent", link=j.parent)
-        ET.SubElement(el, "child", link=j.child)
-        ET.SubElement(el, "origin", xyz=_xyz(j.origin), rpy="0 0 0")
-        ET.SubElement(el, "axis", xyz=_xyz(j.axis))
-        limit = {k: f"{v:.6g}" for k, v in (("lower", j.lower), ("upper", j.upper), ("effort", j.effort),
-                                             ("velocity", j.velocity)) if v is not None}
-        ET.SubElement(el, "limit", **limit)
-        ET.SubElement(el, "dynamics", damping=f"{j.damping:.6g}", friction=f"{j.friction:.6g}")
-    ET.indent(robot)
-    return ET.tostring(robot, encoding="unicode") + "\n"
-
-
-def draw(seed: int, k: int, kinds: tuple[str, ...] | None = None) -> tuple[str, list[LinkSpec], list[JointSpec]]:
+def draw(seed: int, k: int, kinds: tuple[str, ...] | None = None,
+         quirks: bool = True) -> tuple[str, list[LinkSpec], list[JointSpec]]:
     """Robot k of the zoo of `seed`: (kind, links, joints), from its own stream; an arm or a
-    legged body, or, with `kinds`, robot k is of kind kinds[k mod len(kinds)]."""
+    legged body, or, with `kinds`, robot k is of kind kinds[k mod len(kinds)]. With `quirks`, the
+    quirks of real URDFs (`add_quirks`) are drawn on it from a child of that stream, so the body is
+    the one drawn without them."""
     rng = seeds.zoo(seed, k)
+    quirk_rng = rng.spawn(1)[0]                     # spawning draws nothing from rng
     if kinds is not None:
         kind = kinds[k % len(kinds)]
         build = BUILDERS.get(kind) or {"arm": _arm, "legged": _legged}[kind]
-        return kind, *build(rng)
-    kind = KINDS[int(rng.random() < 0.4)]
-    return (kind, *(_arm(rng) if kind == "arm" else _legged(rng)))
+    else:
+        kind = KINDS[int(rng.random() < 0.4)]
+        build = _arm if kind == "arm" else _legged
+    links, joints = build(rng)
+    return (kind, *add_quirks(quirk_rng, kind, links, joints)) if quirks else (kind, links, joints)
 
 
-def generate(count: int, seed: int, out: str | os.PathLike, kinds: tuple[str, ...] | None = None) -> list[dict]:
+def generate(count: int, seed: int, out: str | os.PathLike, kinds: tuple[str, ...] | None = None,
+             quirks: bool = True) -> list[dict]:
     """Write `count` zoo robots of `seed` as out/<name>.urdf, out/zoo.json and out/variants.json
     (the zoo as a folder of variants of base "zoo", for labelling), each robot checked. With
-    `kinds` (of `KINDS` and `EXTRA_KINDS`), robot k is of kind kinds[k mod len(kinds)].
+    `kinds` (of `KINDS` and `EXTRA_KINDS`), robot k is of kind kinds[k mod len(kinds)]; `quirks`
+    as in `draw`.
 
-    Returns one entry per robot: name, kind, file (relative to out), n_dof, prismatic, continuous,
-    efforts ("urdf" / "zero" / "absent" counts), damping and friction (max over joints), features
+    Returns one entry per robot: name, kind, file (relative to out), n_dof (movable joints: a
+    fixed one is no degree of freedom), prismatic, continuous, efforts ("urdf" / "zero" / "absent"
+    counts), damping and friction (max over joints), the quirks' counts (dummy_links: massless
+    frames, point_masses: links of zero inertia, mimic: joints that mimic another), joints (the
+    movable ones, in the order `load_robot` finds them) and fixed_joints, features
     (`lfpid.robots.Robot.features`) and checks (`lfpid.synthesis.CHECKS`, each with its value).
+
+    What `load_robot` makes of the quirks: a frame without <inertial> is massless, as URDF says
+    (`bullet.load` corrects PyBullet's default of 1 kg), a point mass is loaded as written, and
+    <mimic> is ignored, so a mimic joint is one more actuated joint, controlled on its own; only
+    its entry says it was one.
 
     Raises
     ------
     LfpidError
-        A count below 1, or a generated robot that fails a validity check.
+        A count below 1, an unknown kind, or a generated robot that fails a validity check.
     """
     from .robots import load_robot
     from .synthesis import check_variant, inertia_is_physical
@@ -338,25 +351,32 @@ def generate(count: int, seed: int, out: str | os.PathLike, kinds: tuple[str, ..
     out.mkdir(parents=True, exist_ok=True)
     entries = []
     for k in range(count):
-        kind, links, joints = draw(seed, k, kinds)
-        name = f"zoo{seed}_{k:03d}_{kind}{len(joints)}"
+        kind, links, joints = draw(seed, k, kinds, quirks)
+        movable = [j for j in joints if j.type != "fixed"]
+        name = f"zoo{seed}_{k:03d}_{kind}{len(movable)}"
         path = out / f"{name}.urdf"
         path.write_text(urdf_text(name, links, joints))
         robot = load_robot(str(path))
         checks = check_variant(robot, seeds.zoo_check(seed, k))
-        checks["inertia_physical"] = {"passed": all(inertia_is_physical(np.diag(link.inertia())) for link in links),
-                                      "value": None}
+        # a point mass or a frame has no tensor to check: the zero tensor is their exact inertia
+        checks["inertia_physical"] = {"passed": all(link.inertial != "box" or inertia_is_physical(np.diag(link.inertia()))
+                                                    for link in links), "value": None}
         failed = [c for c, v in checks.items() if not v["passed"]]
         if failed:
             raise LfpidError(f"zoo robot {name} fails {', '.join(failed)}: the generator's ranges are wrong")
-        entries.append({"name": name, "kind": kind, "file": path.name, "n_dof": len(joints),
-                        "prismatic": sum(j.type == "prismatic" for j in joints),
-                        "continuous": sum(j.type == "continuous" for j in joints),
-                        "efforts": {"urdf": sum(bool(j.effort) for j in joints),
-                                    "zero": sum(j.effort == 0.0 for j in joints),
-                                    "absent": sum(j.effort is None for j in joints)},
-                        "damping": max(j.damping for j in joints), "friction": max(j.friction for j in joints),
-                        "joints": [asdict(j) for j in joints], "features": robot.features, "checks": checks})
+        entries.append({"name": name, "kind": kind, "file": path.name, "n_dof": len(movable),
+                        "prismatic": sum(j.type == "prismatic" for j in movable),
+                        "continuous": sum(j.type == "continuous" for j in movable),
+                        "efforts": {"urdf": sum(bool(j.effort) for j in movable),
+                                    "zero": sum(j.effort == 0.0 for j in movable),
+                                    "absent": sum(j.effort is None for j in movable)},
+                        "damping": max(j.damping for j in movable), "friction": max(j.friction for j in movable),
+                        "dummy_links": sum(link.inertial == "none" for link in links),
+                        "point_masses": sum(link.inertial == "point" for link in links),
+                        "mimic": sum(j.mimic is not None for j in movable),
+                        "joints": [asdict(j) for j in movable],
+                        "fixed_joints": [asdict(j) for j in joints if j.type == "fixed"],
+                        "features": robot.features, "checks": checks})
     write_json(out / "zoo.json", {"seed": seed, "count": count, "robots": entries})
     # a zoo folder is also a variant folder: `lfpid label` labels it, `load_dataset` reads it
     write_json(out / "variants.json", [{"id": e["name"], "base": "zoo", "urdf": e["file"], "n_dof": e["n_dof"],

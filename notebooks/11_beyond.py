@@ -11,13 +11,14 @@
 # ---
 
 # %% [markdown]
-# # Beyond the three platforms: zero-shot tuning on robots no training saw
+# # What the meta-network is worth: zero-shot tuning and warm starts on robots no training saw
 #
-# The paper's title promises *cross-platform* tuning, and a practitioner runs `lfpid tune` on a
-# robot of their own. This chapter goes beyond the paper. It draws a test zoo of procedurally
-# generated robots (serial arms and branched legged bodies, `lfpid.zoo`) from zoo seeds that
-# no training ever used, and runs on every robot, and on the three platforms, the controllers of
-# the book on the same fresh references:
+# The paper's title promises *cross-platform* tuning, and its thesis is that meta-learning gives a
+# useful initialisation. A practitioner runs `lfpid tune` on a robot of their own. This chapter
+# goes beyond the paper to test both. It draws a test zoo of procedurally generated robots from zoo
+# seeds that no training and no choice ever used: industrial-size arms and legged bodies,
+# hobby-servo arms, hands of many light joints and long chains (`lfpid.zoo`). On every robot, and
+# on the three platforms, it runs the controllers of the book on the same fresh references:
 #
 # - **Meta-LF-PID**: the meta-network of {doc}`05_meta_training`, zero-shot, through the
 #   stability check that `lfpid tune` applies (a refusal counts as a failure);
@@ -28,8 +29,11 @@
 # - **DE**: the labelling optimiser of {doc}`03_labelling`, tuned on that robot at the labelling
 #   budget, the per-robot optimum the zero-shot predictions are measured against.
 #
-# A run that diverges counts as failed, and a controller's MAE on a robot exists only when all its
-# runs stayed stable. Leave-one-platform-out stays in {doc}`05_meta_training`.
+# Of the two networks, a validation zoo chooses the one `lfpid tune` ships. The chapter then runs
+# the search of `lfpid tune --budget` from four starts and counts what a warm start at the
+# prediction saves. A run that diverges counts as failed, and a controller's MAE on a robot exists
+# only when all its runs stayed stable. A robot whose effort or speed limits cannot do the task is
+# counted apart. Leave-one-platform-out stays in {doc}`05_meta_training`.
 
 # %% tags=["parameters"]
 profile = "default"
@@ -42,8 +46,10 @@ from dataclasses import replace
 import numpy as np
 import pandas as pd
 
-from lfpid import plots, seeds, transfer
+from lfpid import claims, seeds, transfer, transferplot, worth
+from lfpid import widening
 from lfpid.artifacts import read_json
+from lfpid.config import load_profile
 from lfpid.chapter import Chapter
 from lfpid.dataset import load_dataset
 from lfpid.meta import MetaModel, TrainConfig, train
@@ -56,7 +62,7 @@ ch = Chapter("11_beyond", profile, seed, artifacts)
 ch.banner()
 sz, cfg = ch.sizes, ch.config
 meta = MetaModel.load(ch.upstream("05_meta_training") / "meta.pt")
-zoo = generate(sz.robots, seeds.test_zoo_seed(seed), ch.dir / "zoo")
+zoo = generate(sz.robots, seeds.test_zoo_seed(seed), ch.dir / "zoo", transfer.ZOO_KINDS)
 
 # %% [markdown]
 # ## The test zoo
@@ -68,16 +74,23 @@ zoo = generate(sz.robots, seeds.test_zoo_seed(seed), ch.dir / "zoo")
 # the paper's variants. Effort limits are sized from the task (the gravity
 # load plus the torque of the fastest reference), or 0 or absent: {glue:text}`zoo-fallback:d` of the
 # {glue:text}`zoo-size:d` robots have a joint whose limit is the fallback of `lfpid.robots`
-# ({glue:text}`effort-margin:.1f` times the torque the fastest reference asks of it).
+# ({glue:text}`effort-margin:.1f` times the torque the fastest reference asks of it). Like real
+# URDFs, {glue:text}`zoo-quirky:d` carry a quirk: a massless frame on a fixed joint (a link without
+# `<inertial>`, loaded massless), a link of zero inertia, or a joint that mimics its parent
+# (PyBullet ignores `<mimic>`, so it is controlled as one more joint). The kinds:
+# {glue:text}`zoo-kinds`.
 
 # %%
 robots = pd.DataFrame([{"robot": e["name"], "kind": e["kind"], "DOF": e["n_dof"], "prismatic": e["prismatic"],
-                        "continuous": e["continuous"],
+                        "continuous": e["continuous"], "mimic": e["mimic"], "massless frames": e["dummy_links"],
+                        "point masses": e["point_masses"],
                         "effort 0 / absent": e["efforts"]["zero"] + e["efforts"]["absent"],
                         "mass (kg)": e["features"]["m_total"], "reach (m)": e["features"]["L_reach"],
                         "friction max": e["friction"], "damping max": e["damping"]} for e in zoo])
 ch.glue_all({"zoo-friction": robots["friction max"].max(), "zoo-damping": robots["damping max"].max(),
              "zoo-fallback": int((robots["effort 0 / absent"] > 0).sum()), "zoo-size": len(robots),
+             "zoo-quirky": int((robots[["mimic", "massless frames", "point masses"]].sum(axis=1) > 0).sum()),
+             "zoo-kinds": ", ".join(f"{n} {k}" for k, n in robots["kind"].value_counts().items()),
              "effort-margin": EFFORT_MARGIN,
              "paper-friction": RANGES["friction"][1], "paper-damping": RANGES["damping"][1],
              "wide-friction": WIDE_RANGES["friction"][1], "wide-damping": WIDE_RANGES["damping"][1]})
@@ -90,8 +103,8 @@ robots.set_index("robot").style.format(precision=3)
 # which real URDFs leave far behind. The widened training set adds, to the controllable variants
 # that {doc}`05_meta_training` trained on, platform variants whose friction reaches
 # {glue:text}`wide-friction:.1f` N m and damping {glue:text}`wide-damping:.1f` N m s/rad
-# (`synthesis.WIDE_RANGES`, the other factors as in the paper), and robots of a training zoo
-# drawn from zoo seeds apart from every test zoo. Both are labelled by the same optimiser and
+# (`synthesis.WIDE_RANGES`, the other factors as in the paper), and robots of a training zoo of the
+# test zoo's mix of kinds, drawn from zoo seeds apart from every test zoo. Both are labelled by the same optimiser and
 # budget, and filtered by the controllability rule of {doc}`04_filtering_stats`. The widened
 # network is trained exactly as the book's, with the same epochs, patience and split.
 
@@ -100,9 +113,9 @@ syn, lab = ch.upstream("02_synthesis"), ch.upstream("03_labelling")
 kept = set(read_json(ch.upstream("04_filtering_stats") / "summary.json")["kept_ids"])
 book_samples = load_dataset([lab / r for r in ch.synthesised_robots()], [syn / r for r in ch.synthesised_robots()],
                             ids=kept)
-folders = transfer.widened_training_set(ch.dir / "training", list(cfg.synthesis.robots), sz.wide_variants,
+folders = widening.training_set(ch.dir / "training", list(cfg.synthesis.robots), sz.wide_variants,
                                         sz.train_robots, cfg.labelling.budget, seed, sz.workers, ch.scheduler)
-controllable = transfer.controllable(folders, cfg.filtering_stats.threshold_deg)
+controllable = widening.controllable(folders, cfg.filtering_stats.threshold_deg)
 new_samples = load_dataset(folders, ids=controllable)
 config = TrainConfig(epochs=cfg.meta_training.epochs, patience=cfg.meta_training.patience, seed=seed)
 widened = train(book_samples + new_samples, replace(config, head="joint"))
@@ -111,10 +124,41 @@ ids = {f"{f.parent.name}/{f.name}": {v["id"] for v in read_variants(f)} for f in
 pd.DataFrame([{"set": "the book's kept variants (chapter 05)", "labelled": len(kept), "kept": len(book_samples)},
               *[{"set": name, "labelled": len(i), "kept": len(i & controllable)} for name, i in ids.items()]])
 
+# %% [markdown]
+# ## The model `lfpid tune` ships
+#
+# The two networks are candidates for the model `lfpid tune` uses when it is given none. The choice
+# is made on a validation zoo of {glue:text}`val-size:d` robots of the same mix, drawn from zoo seeds
+# apart from the test and training zoos (`seeds.validation_zoo_seed`), so that no test robot steers
+# it. On each validation robot each candidate's zero-shot prediction goes through the stability
+# check and runs on fresh references beside the default PID. The rule (`transfer.choose`) takes
+# the candidate that fails (refused or diverged) on the fewest validation robots, then the smallest
+# median MAE over the default PID's.
+
+# %%
+val = generate(sz.validation_robots, seeds.validation_zoo_seed(seed), ch.dir / "validation_zoo", transfer.ZOO_KINDS)
+WIDE = "Meta-LF-PID (widened)"
+candidates = {transfer.TUNED: meta, WIDE: widened}
+val_rows = transfer.study([str(ch.dir / "validation_zoo" / e["file"]) for e in val],
+                          {name: m.predict for name, m in candidates.items()}, ch.dir / "validation",
+                          cfg.labelling.budget, seed, sz.references, sz.steps, workers=sz.workers,
+                          scheduler=ch.scheduler, baselines=False)
+choice = transfer.choose(val_rows, list(candidates))
+shipped = candidates[choice.model]
+shipped.save(ch.dir / "meta_shipped.pt")
+ch.glue_all({"val-size": len(val), "shipped-model": choice.model,
+             "shipped-ratio": choice.median_ratio[choice.model], "shipped-failed": choice.failed[choice.model]})
+pd.DataFrame({"median MAE / default PID's": choice.median_ratio, "validation robots failed": choice.failed})
+
+# %% [markdown]
+# The model shipped is **{glue:text}`shipped-model`**: it failed on {glue:text}`shipped-failed:d`
+# validation robots, and its median MAE there is {glue:text}`shipped-ratio:.2f` times the default
+# PID's. `make model` exports it from this chapter's artifacts into the package
+# (`lfpid/data/meta.npz`) with the commit, profile, seed and sha256 it came from (`lfpid.shipped`).
+
 # %%
 urdfs = [str(ch.dir / "zoo" / e["file"]) for e in zoo] + list(cfg.platforms.robots)
-WIDE = "Meta-LF-PID (widened)"
-rows = transfer.study(urdfs, {transfer.TUNED: meta.predict, WIDE: widened.predict}, ch.dir, cfg.labelling.budget,
+rows = transfer.study(urdfs, {name: m.predict for name, m in candidates.items()}, ch.dir, cfg.labelling.budget,
                       seed, sz.references, sz.steps, workers=sz.workers, scheduler=ch.scheduler)
 kinds = {e["name"]: e["kind"] for e in zoo}
 zoo_rows = [r for r in rows if r["robot"] in kinds]
@@ -151,15 +195,27 @@ ch.glue_all({"n-robots": len(rows), "n-zoo": len(zoo_rows), "meta-stable": tuned
 # through the check; the table of misses below gives, for the zero-shot network, the run, joint
 # and criterion that failed.
 #
+# {glue:text}`n-infeasible:d` of the robots cannot do the paper's task at all: a joint's effort or
+# velocity limit lies below what some reference of the check asks (`lfpid.feasibility`), and no
+# controller can track there. They stay in the stability counts and are kept out of every ratio
+# and goal below:
+
+# %%
+infeasible = [{"robot": r["robot"], "why": r["infeasible"].split(": ", 1)[-1]} for r in rows if r["infeasible"]]
+ch.glue("n-infeasible", len(infeasible))
+pd.DataFrame(infeasible).set_index("robot") if infeasible else "every robot can do the paper's task"
+
+# %% [markdown]
+#
 # ## MAE against per-robot DE
 #
 # Each controller's MAE over DE's on the same robot and references, across the test zoo: a curve
 # that reaches 1 to the left of the dashed line has every robot within the goal's factor of DE.
 
 # %%
-on_zoo = df[df.kind != "platform"]
+on_zoo = df[(df.kind != "platform") & df.feasible]
 ratios = {c: on_zoo[f"{c} /DE"].to_numpy(float) for c in names[:-1]}
-ch.glue("fig-ratio", plots.ratio_ecdf(ratios, transfer.GOAL_RATIO))
+ch.glue("fig-ratio", transferplot.ratio_ecdf(ratios, transfer.GOAL_RATIO))
 medians = {c: float(np.nanmedian(r)) if np.isfinite(r).any() else np.inf for c, r in ratios.items()}
 ch.glue_all({"meta-median-ratio": medians[transfer.TUNED], "wide-median-ratio": medians[WIDE],
              "pid-median-ratio": medians["default PID"]})
@@ -180,7 +236,7 @@ ch.glue_all({"meta-median-ratio": medians[transfer.TUNED], "wide-median-ratio": 
 # ## By DOF count and by friction
 
 # %%
-ch.glue("fig-features", plots.ratio_by_feature(on_zoo, [transfer.TUNED, WIDE, "default PID"]))
+ch.glue("fig-features", transferplot.ratio_by_feature(on_zoo, [transfer.TUNED, WIDE, "default PID"]))
 on_zoo.groupby("DOF")[[f"{c} /DE" for c in names[:-1]]].median().style.format(precision=2)
 
 # %% [markdown]
@@ -199,6 +255,14 @@ on_zoo.groupby("DOF")[[f"{c} /DE" for c in names[:-1]]].median().style.format(pr
 # %%
 df.set_index("robot")[["kind", "DOF", "friction max", "damping max", *names]].style.format(
     precision=3, na_rep="failed")
+
+# %% [markdown]
+# Per class of robot, over the feasible ones: each controller's MAE over DE's (quartiles; a failure
+# ranks as infinitely worse) and the share of robots on which it is at least as good as the default PID.
+
+# %%
+pd.DataFrame(transfer.class_table(rows, kinds, names[:-1])).set_index("class").style.format(
+    {f"{c} >= default PID": "{:.0%}" for c in names[:-1]})
 
 # %% [markdown]
 # ## Where zero-shot fails, and why
@@ -239,14 +303,89 @@ df[df.kind == "platform"].set_index("robot")[[transfer.TUNED, WIDE, "default PID
     precision=3, na_rep="failed")
 
 # %% [markdown]
-# What `lfpid tune` spends on a robot beyond the network's prediction is the check: here it took
-# {glue:text}`check-median:.2f` s in the median over these robots and {glue:text}`check-max:.2f` s
-# at most (on a machine the other worker shares).
+# ## What a search from each start buys
+#
+# Zero-shot is one prediction; `lfpid tune --budget` searches from it. Whether the network is worth
+# having shows in how fast a search from its prediction gets where DE from scratch gets. On the
+# first {glue:text}`curve-robots:d` test robots, the search of `lfpid tune --budget` runs for
+# {glue:text}`curve-evals:d` evaluations (this profile's labelling budget; the paper's is
+# {glue:text}`paper-evals:d`) from the shipped model's prediction, from the default PID, and from
+# DE's latin hypercube, all on the same objective and stream (`lfpid.worth`). The figures give
+# each start's best score so far, and its MAE on fresh references, over DE from scratch's final one.
+
+# %%
+paper_evals, curve_evals = load_profile("paper").labelling.budget.evals, cfg.labelling.budget.evals
+curve_urdfs = [str(ch.dir / "zoo" / e["file"]) for e in zoo][:sz.curve_robots]
+curves = worth.study(curve_urdfs, shipped.predict, ch.dir, curve_evals, (paper_evals, curve_evals), seed,
+                     sz.references, sz.steps, workers=sz.workers, scheduler=ch.scheduler)
+score_ratio, zero_score, evals = worth.ratios(curves)
+mae_ratio, zero_mae, marks = worth.ratios(curves, "mae_deg")
+ch.glue("fig-curves", transferplot.budget_curves(score_ratio, evals, zero_score, worth.REACH))
+ch.glue("fig-curves-mae", transferplot.budget_curves(mae_ratio, marks, zero_mae, worth.REACH,
+                                              ylabel="MAE / DE from scratch's final MAE"))
+worth_summary = worth.summary(curves)
+warm, pid_start, scratch = worth.STARTS
+ch.glue_all({"curve-robots": len(curves), "curve-evals": curve_evals, "paper-evals": paper_evals,
+             "reach": worth.REACH, "curve-refs": worth.CURVE_REFERENCES,
+             "warm-saved": worth_summary[warm]["median saved"], "warm-reached": worth_summary[warm]["reached"],
+             "pid-saved": worth_summary[pid_start]["median saved"],
+             "pid-reached": worth_summary[pid_start]["reached"],
+             "zero-median-score": float(np.nanmedian(zero_score))})
+
+# %% [markdown]
+# ```{glue:figure} fig-curves
+# :name: fig-beyond-curves
+# :alt: Median ratio of the best search score to DE's final score against evaluations, per start
+#
+# The best score so far of each start over DE from scratch's final score (median over robots,
+# interquartile band, log axis), against the evaluations spent; the diamond at 0 is the zero-shot
+# prediction, the dashed line {glue:text}`reach:.1f` times DE's final score.
+# ```
+#
+# ```{glue:figure} fig-curves-mae
+# :name: fig-beyond-curves-mae
+# :alt: Median ratio of MAE on fresh references to DE's final MAE at a few checkpoints, per start
+#
+# The same searches' best controllers at a few checkpoints, by their MAE on
+# {glue:text}`curve-refs:d` fresh references over DE from scratch's final one (a diverged run
+# counts as infinitely worse).
+# ```
+#
+# The zero-shot prediction scores {glue:text}`zero-median-score:.2f` times DE's final score in the
+# median. To come within {glue:text}`reach:.1f` times DE's final score, a search warm-started at
+# the prediction needs in the median {glue:text}`warm-saved:.0f` evaluations fewer than DE from
+# scratch (it got there on {glue:text}`warm-reached:d` of {glue:text}`curve-robots:d` robots);
+# warm-started at the default PID, which needs no network, {glue:text}`pid-saved:.0f` fewer (on
+# {glue:text}`pid-reached:d`). A start that never gets there counts as having spent the whole
+# search; a negative count means it took longer than DE from scratch.
+#
+# ## What each start costs
+#
+# Wall time here, on a machine the other worker shares: the zero-shot prediction costs its
+# stability check, each search its evaluations. The paper puts DE from scratch at
+# {glue:text}`paper-de-min` min per platform (App C).
 
 # %%
 check_s = np.array([r["controllers"][transfer.TUNED]["check_seconds"] for r in rows])
-ch.glue_all({"check-median": float(np.median(check_s)), "check-max": float(check_s.max())})
+costs = pd.DataFrame([{"start": worth.ZERO_SHOT, "what": "the stability check", "median s": np.median(check_s),
+                       "max s": check_s.max()},
+                      *[{"start": s, "what": f"{curve_evals} evaluations",
+                         "median s": worth_summary["seconds"][s],
+                         "max s": max(c[s]["seconds"][-1] for c in curves)} for s in worth.STARTS]])
+ch.glue_all({"check-median": float(np.median(check_s)), "check-max": float(check_s.max()),
+             "paper-de-min": "-".join(f"{m:g}" for m in claims.paper("C38")["de_minutes"]),
+             "de-seconds": worth_summary["seconds"][scratch]})
+costs.set_index("start").style.format(precision=2)
+
+# %% [markdown]
+# DE from scratch at this budget takes {glue:text}`de-seconds:.1f` s per robot in the median here.
+
+# %%
 _ = ch.summary({"check_seconds": {"median": float(np.median(check_s)), "max": float(check_s.max())},
-            "rates": rates, "goals": {c: {"all": a, "zoo": z} for c, (a, z) in g.items()}, "median_ratio": medians,
-            "training": {"book_samples": len(book_samples), "new_samples": len(new_samples)},
-            "rows": [{k: v for k, v in r.items() if k != "urdf"} for r in rows]})
+                "rates": rates, "goals": {c: {"all": a, "zoo": z} for c, (a, z) in g.items()}, "median_ratio": medians,
+                "training": {"book_samples": len(book_samples), "new_samples": len(new_samples)},
+                "shipped": {"model": choice.model, "file": "meta_shipped.pt", "why": choice.why},
+                "validation": {"median_ratio": choice.median_ratio, "failed": choice.failed},
+                "classes": transfer.class_table(rows, kinds, names[:-1]), "curves": worth_summary,
+                "infeasible": infeasible,
+                "rows": [{k: v for k, v in r.items() if k != "urdf"} for r in rows]})

@@ -238,15 +238,16 @@ def tiny_model(tmp_path_factory):
     return model
 
 
-def test_tune_refuses_in_one_line_or_hands_out_a_controller_that_tracks(tmp_path, tiny_model):
-    """The contract of `lfpid tune` on a robot of every class (an arm, a legged body, a long chain, a
-    hobby-servo arm, a platform): exit 2 with one line and no file, or params that track, verdict
-    "tracks", on fresh references `lfpid evaluate --seed` draws and the check never ran."""
+def test_tune_refuses_in_one_line_or_hands_out_a_controller_that_tracks(tmp_path):
+    """The contract of `lfpid tune` with the shipped model on a robot of every class (an arm, a
+    legged body, a long chain, a hobby-servo arm, a hand, a platform): exit 2 with one line and no
+    file, or params that track, verdict "tracks", on fresh references `lfpid evaluate --seed` draws
+    and the check never ran."""
     from lfpid.zoo import generate
-    entries = generate(4, 11, tmp_path / "zoo", kinds=("arm", "legged", "chain", "servo"))
+    entries = generate(5, 11, tmp_path / "zoo", kinds=("arm", "legged", "chain", "servo", "hand"))
     for spec in [str(tmp_path / "zoo" / e["file"]) for e in entries] + ["kuka"]:
         params = tmp_path / "p.json"
-        code, out, err = lfpid("tune", spec, "--model", str(tiny_model), "--out", str(params))
+        code, out, err = lfpid("tune", spec, "--out", str(params))
         if code == 2:
             assert_clean_error(code, out, err, "lfpid: error: ")
             assert not params.exists(), spec
@@ -257,6 +258,7 @@ def test_tune_refuses_in_one_line_or_hands_out_a_controller_that_tracks(tmp_path
             d = json.loads(out)
             assert code == 0 and d["verdict"] == "tracks", (spec, s, d["verdict"], d["unstable_because"],
                                                             d["not_tracking_because"], d["infeasible_because"])
+        assert "lfpid tune --model shipped (" in json.loads(params.read_text())["source"]
         params.unlink()
 
 

@@ -122,7 +122,7 @@ def test_numpy_inference_matches_the_network(trained, robots):
     d = (joint_descriptors(r) - trained.norm.d_mean) / trained.norm.d_std
     with torch.no_grad():
         ref = trained.net(torch.tensor(f[None], dtype=torch.float32), torch.tensor(d[None], dtype=torch.float32))[0]
-    np.testing.assert_allclose(trained._forward(f, d), ref.numpy(), atol=1e-5)
+    np.testing.assert_allclose(trained.predictor().forward(f, d), ref.numpy(), atol=1e-5)
 
 
 def test_ablation_variants_train_and_predict(robots):
@@ -136,7 +136,7 @@ def test_ablation_variants_train_and_predict(robots):
     d = ((samples[0].joints - low.norm.d_mean) / low.norm.d_std).astype(np.float32)
     with torch.no_grad():
         ref = low.net(torch.tensor(f[None]), torch.tensor(d[None]))[0].numpy()
-    np.testing.assert_allclose(low._forward(f, d), ref, atol=1e-5)
+    np.testing.assert_allclose(low.predictor().forward(f, d), ref, atol=1e-5)
     full = train(samples, TrainConfig(epochs=5))
     assert low.trainable_parameters < full.trainable_parameters
     with pytest.raises(ValueError):

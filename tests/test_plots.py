@@ -10,7 +10,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from lfpid import plots
+from lfpid import plots, transferplot
 from lfpid.bullet import DT
 from lfpid.controller import manual_fuzzy_theta
 from lfpid.simulation import Trace
@@ -45,9 +45,16 @@ def _trace(rng, steps=50, n=3, revolute=(True, True, False)):
                  np.array(revolute))
 
 
+FIGURE_MODULES = (plots, transferplot)
+
+
+def _figures():
+    return [f for m in FIGURE_MODULES for name, f in inspect.getmembers(m, inspect.isfunction)
+            if f.__module__ == m.__name__ and not name.startswith("_")]
+
+
 def test_every_public_function_has_a_smoke_test():
-    public = {name for name, f in inspect.getmembers(plots, inspect.isfunction)
-              if f.__module__ == plots.__name__ and not name.startswith("_")}
+    public = {f.__name__ for f in _figures()}
     tested = {name[len("test_"):] for name in globals() if name.startswith("test_")} & public
     assert public == tested, public - tested
 
@@ -195,7 +202,7 @@ def test_rl_settings():
 
 def test_ratio_ecdf():
     ratios = {"Meta-LF-PID": np.array([0.8, 1.5, 3.0, np.inf]), "default PID": np.array([5.0, 9.0, np.nan, 12.0])}
-    fig = _check(plots.ratio_ecdf(ratios, 2.0), axes=1)
+    fig = _check(transferplot.ratio_ecdf(ratios, 2.0), axes=1)
     lines = fig.axes[0].lines
     assert len(lines) == 3 and lines[2].get_xdata()[0] == 2.0                 # two curves and the goal
     meta_y = lines[0].get_ydata()
@@ -207,15 +214,32 @@ def test_ratio_by_feature():
     import pandas as pd
     df = pd.DataFrame({"DOF": [3, 6, 9], "friction max": [0.0, 0.1, 2.0], "A /DE": [1.2, np.inf, 0.9],
                        "B /DE": [4.0, 5.0, 6.0]})
-    fig = _check(plots.ratio_by_feature(df, ["A", "B"]), axes=2)
+    fig = _check(transferplot.ratio_by_feature(df, ["A", "B"]), axes=2)
     crosses = [c for c in fig.axes[0].collections if len(c.get_offsets())]
     assert sorted(len(c.get_offsets()) for c in crosses) == [1, 2, 3]         # A: 2 finite + 1 failed; B: 3
 
 
+def test_budget_curves():
+    rng = np.random.default_rng(RNG_SEED)
+    x = np.array([8, 16, 40, 232])
+    starts = ("warm at the prediction", "warm at the default PID", "DE from scratch")
+    ratios = {s: np.minimum.accumulate(rng.uniform(1, 5, (6, x.size)), axis=1) for s in starts}
+    ratios[starts[2]][0, 0] = np.nan                                          # a robot without a value there
+    fig = _check(transferplot.budget_curves(ratios, x, zero_shot=rng.uniform(1, 3, 6)), axes=1)
+    ax = fig.axes[0]
+    mine = [line for line in ax.lines if line.get_label() in starts]
+    assert [line.get_label() for line in mine] == list(starts)                # one line per start
+    np.testing.assert_array_equal(mine[0].get_xdata(), x)
+    np.testing.assert_allclose(mine[0].get_ydata(), np.median(ratios[starts[0]], axis=0))
+    assert ax.get_yscale() == "log"
+    assert ax.collections[-1].get_offsets()[0][0] == 0                        # the zero-shot at 0 evaluations
+    bare = _check(transferplot.budget_curves({starts[0]: ratios[starts[0]]}, x, goal=None), axes=1)
+    assert len(bare.axes[0].lines) == 1
+
+
 def test_every_figure_function_draws_in_the_book_style():
     from lfpid.figstyle import PALETTE, styled
-    public = [f for name, f in inspect.getmembers(plots, inspect.isfunction)
-              if not name.startswith("_") and f.__module__ == plots.__name__]
+    public = _figures()
     unstyled = [f.__name__ for f in public if not hasattr(f, "__wrapped__")]
     assert public and not unstyled, unstyled
     with plt.rc_context({"figure.facecolor": (1, 1, 1, 0)}):       # the inline backend's transparent default

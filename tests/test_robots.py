@@ -118,3 +118,23 @@ def test_effective_inertia_is_m_ii_unless_the_coupling_cap_binds(robots):
     coupled = np.array([[1.0, 0.999], [0.999, 1.0]])     # apparent inertia 1 - 0.999^2 = 0.001999
     np.testing.assert_allclose(effective_inertia(coupled), COUPLING_CAP * (1 - 0.999 ** 2), rtol=1e-9)
     np.testing.assert_array_equal(effective_inertia(np.diag([2.0, 3.0])), [2.0, 3.0])
+
+
+def test_a_point_mass_on_its_own_axis_loads_and_fails_the_mass_matrix_check(tmp_path):
+    """A link of zero inertia centred on its joint's axis (a quirk of real URDFs) moves nothing:
+    M is singular. load_robot reads it (its inertia floored, no LinAlgError) so the check can refuse it."""
+    from lfpid import bullet, seeds
+    from lfpid.robots import SINGULAR_FLOOR, effective_inertia
+    from lfpid.synthesis import mass_matrix_check
+    path = tmp_path / "point.urdf"
+    path.write_text(one_joint_urdf(j=0.0, com=0.0))
+    robot = load_robot(str(path))
+    assert robot.inertia.tolist() == [SINGULAR_FLOOR]
+    with bullet.client() as cid:
+        assert not mass_matrix_check(robot, seeds.zoo_check(0, 0), cid, robot.load(cid))["passed"]
+    # off its axis the point mass is an ordinary joint: m r^2
+    path.write_text(one_joint_urdf(j=0.0, com=0.1))
+    assert load_robot(str(path)).inertia == pytest.approx([2.0 * 0.1 ** 2])
+    # a joint the others follow at no cost has apparent inertia 0 (the Schur complement), a free one its own
+    np.testing.assert_array_equal(effective_inertia(np.ones((2, 2))), [SINGULAR_FLOOR, SINGULAR_FLOOR])
+    np.testing.assert_array_equal(effective_inertia(np.diag([0.0, 2.0])), [SINGULAR_FLOOR, 2.0])

@@ -117,7 +117,7 @@ def test_no_two_streams_coincide_within_a_pipeline_seed_or_across_seeds():
             for f in (seeds.label_reference, seeds.label_search, seeds.label_audit, seeds.released_search,
                       seeds.transfer_reference):
                 add(f"{f.__name__}({p}, {vid})", f(p, vid))
-        for zs in (seeds.test_zoo_seed(p), seeds.train_zoo_seed(p)):
+        for zs in (seeds.test_zoo_seed(p), seeds.train_zoo_seed(p), seeds.validation_zoo_seed(p)):
             for k in range(3):
                 add(f"zoo({zs}, {k})", seeds.zoo(zs, k))
                 add(f"zoo_check({zs}, {k})", seeds.zoo_check(zs, k))
@@ -125,7 +125,7 @@ def test_no_two_streams_coincide_within_a_pipeline_seed_or_across_seeds():
                 + seeds.sweep_episode_seeds(p, 0, 3))
         for x in ints:
             add(f"episode {x}", np.random.default_rng(np.random.SeedSequence(x)))
-    assert len(states) == 5 + 5 * (5 + 9 + 15 + 12 + 17)
+    assert len(states) == 5 + 5 * (5 + 9 + 15 + 18 + 17)
 
 
 def test_namespaces_are_distinct_and_none_is_a_small_index():
@@ -197,9 +197,11 @@ def test_a_wide_variant_never_shares_the_stream_of_a_paper_variant():
     assert not np.array_equal(_draws(seeds.wide_variant(0, 3)), _draws(seeds.variant(0, 3)))
 
 
-def test_test_and_training_zoos_are_apart_for_every_pipeline_seed():
+def test_test_training_and_validation_zoos_are_apart_for_every_pipeline_seed():
     tests = {seeds.test_zoo_seed(s) for s in range(seeds.SEEDS)}
     trains = {seeds.train_zoo_seed(s) for s in range(seeds.SEEDS)}
-    assert len(tests) == len(trains) == seeds.SEEDS and not tests & trains
+    vals = {seeds.validation_zoo_seed(s) for s in range(seeds.SEEDS)}
+    assert len(tests) == len(trains) == len(vals) == seeds.SEEDS
+    assert not tests & trains and not tests & vals and not trains & vals
     with pytest.raises(LfpidError, match=r"pipeline seed 1000 is outside 0\.\.999"):
         seeds.test_zoo_seed(seeds.SEEDS)

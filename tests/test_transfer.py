@@ -6,7 +6,7 @@ import re
 import numpy as np
 import pytest
 
-from lfpid import transfer
+from lfpid import transfer, widening
 from lfpid.config import Budget
 from lfpid.controller import Theta, manual_fuzzy_theta
 
@@ -133,7 +133,7 @@ def test_the_widened_set_keeps_only_controllable_variants_that_pass_the_paper_ch
     write_json(folder / "labels.json", {k: {} for k in labels})
     for vid, (rmse, stable) in labels.items():
         write_json(folder / "labels" / f"{vid}.json", {"rmse_deg": rmse, "stable": stable})
-    assert transfer.controllable([folder], 30.0) == {"a"}       # b at the threshold, c unstable, d fails a check
+    assert widening.controllable([folder], 30.0) == {"a"}       # b at the threshold, c unstable, d fails a check
 
 
 def test_a_commissioned_baseline_on_zoo_robots_is_refused_or_stable_on_fresh_references(tmp_path):
@@ -177,3 +177,59 @@ def test_a_platform_keeps_its_name_and_its_key_reads_its_urdf():
     budget = Budget(population=5, generations=1, polish_evals=2, steps=120)
     keys = {transfer.row_key(name, {}, budget, 0, 1, 10) for name in ("kuka", "franka")}
     assert len(keys) == 2 and transfer.row_key("kuka", {}, budget, 0, 1, 10) in keys
+
+
+def test_the_model_is_chosen_by_its_failures_then_its_median_ratio_to_the_default_pid():
+    def vrow(name, a, b, pid=1.0):
+        return {"robot": name, "controllers": {"A": a, "B": b, "default PID": entry(pid)}}
+    rows = [vrow("r1", entry(0.25), entry(0.5)), vrow("r2", entry(0.375), entry(0.625)),
+            vrow("r3", entry(None, refused="no stable controller"), entry(0.75))]
+    c = transfer.choose(rows, ["A", "B"])
+    assert (c.model, c.median_ratio, c.failed) == ("B", {"A": 0.375, "B": 0.625}, {"A": 1, "B": 0})
+    assert "3 validation-zoo robots" in c.why
+    rows[2] = vrow("r3", entry(0.875), entry(0.75))         # without its refusal, A's smaller median wins
+    assert transfer.choose(rows, ["A", "B"]).model == "A"
+    assert transfer.choose([vrow("r", entry(0.5), entry(0.5))], ["B", "A"]).model == "B"    # a tie: the first
+    both = vrow("r", entry(None, refused="x"), entry(0.5), pid=None)
+    assert math.isnan(transfer.ratio_to_default(both, "A")) and transfer.ratio_to_default(both, "B") == 0.0
+
+
+def test_a_validation_study_runs_the_predictions_and_the_default_pid_alone(tmp_path):
+    from lfpid.zoo import generate
+    entries = generate(1, 5, tmp_path / "zoo")
+    urdfs = [str(tmp_path / "zoo" / entries[0]["file"])]
+    budget = Budget(population=5, generations=1, polish_evals=2, steps=120)
+    rows = transfer.study(urdfs, {"A": lambda robot: manual_fuzzy_theta(robot.n_dof)}, tmp_path, budget, 0,
+                          references=2, steps=240, progress=False, baselines=False)
+    assert list(rows[0]["controllers"]) == ["A", "default PID"] and rows[0]["tuning"] == {}
+
+
+def test_an_infeasible_robot_is_counted_apart_from_the_goals():
+    rows = [row("a", entry(0.1)), row("b", entry(None, refused="x"), infeasible="b cannot do the paper's task: ...")]
+    g = transfer.goals(rows)
+    assert (g["robots"], g["infeasible robots"], g["refused robots"], g["goal default PID met"]) == (1, 1, 0, True)
+    assert transfer.goal_rows(g, g)[1]["measured"] == "1 of 1 feasible robots"
+    assert transfer.frame(rows)["feasible"].tolist() == [True, False]
+
+
+def test_a_row_says_when_the_robot_cannot_do_the_task(tmp_path):
+    from conftest import upright_urdf
+    from lfpid.robots import load_robot
+    assert transfer.infeasible_because(load_robot("kuka")) is None
+    (tmp_path / "upright.urdf").write_text(upright_urdf(effort=0.001))
+    weak = load_robot(str(tmp_path / "upright.urdf"))
+    assert "cannot do the paper's task" in transfer.infeasible_because(weak)
+
+
+def test_the_class_table_ranks_a_failure_worst_and_keeps_infeasible_robots_apart():
+    rows = [row("a1", entry(0.2)), row("a2", entry(0.3)), row("a3", entry(None, refused="x")),
+            row("h1", entry(2.0)), row("h2", entry(0.1), infeasible="h2 cannot do the paper's task"), row("kuka", entry(0.1))]
+    kinds = {"a1": "arm", "a2": "arm", "a3": "arm", "h1": "hand", "h2": "hand"}
+    table = {t["class"]: t for t in transfer.class_table(rows, kinds, ["Meta-LF-PID"])}
+    assert list(table) == ["arm", "hand", "platform"]
+    arm = table["arm"]
+    assert (arm["robots"], arm["infeasible"]) == (3, 0)
+    assert arm["Meta-LF-PID /DE q1, median, q3"] == "2.00, 3.00, inf"
+    assert arm["Meta-LF-PID >= default PID"] == pytest.approx(2 / 3)
+    hand = table["hand"]
+    assert (hand["robots"], hand["infeasible"], hand["Meta-LF-PID >= default PID"]) == (2, 1, 0.0)

@@ -52,4 +52,6 @@ beyond:
   steps: 2400
   wide_variants: 10     # platform variants with friction and damping 0-2 (training)
   train_robots: 20      # training-zoo robots (zoo seeds 2000+), apart from the test zoo
+  validation_robots: 12  # validation-zoo robots (zoo seeds 3000+): the shipped model is chosen on them
+  curve_robots: 12       # test robots whose search curves chapter 11 draws, from four starts
   workers: 2

@@ -52,4 +52,6 @@ beyond:
   steps: 2400
   wide_variants: 30     # platform variants with friction and damping 0-2 (training)
   train_robots: 100     # training-zoo robots (zoo seeds 2000+), apart from the test zoo
+  validation_robots: 40  # validation-zoo robots (zoo seeds 3000+): the shipped model is chosen on them
+  curve_robots: 100       # test robots whose search curves chapter 11 draws, from four starts
   workers: 2

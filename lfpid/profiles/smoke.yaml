@@ -52,4 +52,6 @@ beyond:
   steps: 480
   wide_variants: 1      # platform variants with friction and damping 0-2 (training)
   train_robots: 2       # training-zoo robots (zoo seeds 2000+), apart from the test zoo
+  validation_robots: 2  # validation-zoo robots (zoo seeds 3000+): the shipped model is chosen on them
+  curve_robots: 1       # test robots whose search curves chapter 11 draws, from four starts
   workers: 2
