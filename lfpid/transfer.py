@@ -318,7 +318,8 @@ def as_good_as_default(row: dict, name: str) -> bool:
 def class_table(rows: list[dict], kinds: dict[str, str], names: list[str]) -> list[dict]:
     """Per class of robot (`kinds` by robot name; the platforms as "platform"): the robots, those
     infeasible (counted apart), then over the feasible ones, per controller of `names`, the
-    quartiles of its MAE over DE's and the share at least as good as the default PID."""
+    quartiles of its MAE over DE's and (but for the default PID itself) the share at least as good
+    as the default PID."""
     out = []
     for kind in dict.fromkeys([kinds.get(r["robot"], "platform") for r in rows]):
         mine = [r for r in rows if kinds.get(r["robot"], "platform") == kind]
@@ -327,7 +328,8 @@ def class_table(rows: list[dict], kinds: dict[str, str], names: list[str]) -> li
         for name in names:
             q = quartiles([ratio_to_optimum(r, name) for r in ok])
             line[f"{name} /DE q1, median, q3"] = ", ".join(f"{x:.2f}" for x in q)
-            line[f"{name} >= default PID"] = float(np.mean([as_good_as_default(r, name) for r in ok])) if ok else math.nan
+            if name != "default PID":
+                line[f"{name} >= default PID"] = float(np.mean([as_good_as_default(r, name) for r in ok])) if ok else math.nan
         out.append(line)
     return out
 

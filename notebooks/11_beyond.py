@@ -257,12 +257,14 @@ df.set_index("robot")[["kind", "DOF", "friction max", "damping max", *names]].st
     precision=3, na_rep="failed")
 
 # %% [markdown]
-# Per class of robot, over the feasible ones: each controller's MAE over DE's (quartiles; a failure
-# ranks as infinitely worse) and the share of robots on which it is at least as good as the default PID.
+# Per class of robot, over the feasible ones: the two networks' and the default PID's MAE over DE's
+# (quartiles; a failure ranks as infinitely worse), and the share of robots on which each network
+# is at least as good as the default PID.
 
 # %%
-pd.DataFrame(transfer.class_table(rows, kinds, names[:-1])).set_index("class").style.format(
-    {f"{c} >= default PID": "{:.0%}" for c in names[:-1]})
+shown = [transfer.TUNED, WIDE, "default PID"]
+pd.DataFrame(transfer.class_table(rows, kinds, shown)).set_index("class").style.format(
+    {f"{c} >= default PID": "{:.0%}" for c in shown[:2]})
 
 # %% [markdown]
 # ## Where zero-shot fails, and why

@@ -225,7 +225,8 @@ def test_the_class_table_ranks_a_failure_worst_and_keeps_infeasible_robots_apart
     rows = [row("a1", entry(0.2)), row("a2", entry(0.3)), row("a3", entry(None, refused="x")),
             row("h1", entry(2.0)), row("h2", entry(0.1), infeasible="h2 cannot do the paper's task"), row("kuka", entry(0.1))]
     kinds = {"a1": "arm", "a2": "arm", "a3": "arm", "h1": "hand", "h2": "hand"}
-    table = {t["class"]: t for t in transfer.class_table(rows, kinds, ["Meta-LF-PID"])}
+    table = {t["class"]: t for t in transfer.class_table(rows, kinds, ["Meta-LF-PID", "default PID"])}
+    assert "default PID >= default PID" not in table["arm"] and "default PID /DE q1, median, q3" in table["arm"]
     assert list(table) == ["arm", "hand", "platform"]
     arm = table["arm"]
     assert (arm["robots"], arm["infeasible"]) == (3, 0)
