@@ -23,7 +23,12 @@ def jsonable(obj: Any) -> Any:
 
 
 def write_json(path: str | os.PathLike, obj: Any) -> Path:
-    """Write `obj` as JSON atomically (temporary file in the same folder, then rename)."""
+    """Write `obj` as JSON atomically (`write_text`)."""
+    return write_text(path, json.dumps(jsonable(obj), indent=1, allow_nan=False) + "\n")
+
+
+def write_text(path: str | os.PathLike, text: str) -> Path:
+    """Write `text` atomically: a temporary file in the same folder, then a rename."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
@@ -32,8 +37,7 @@ def write_json(path: str | os.PathLike, obj: Any) -> Path:
     os.fchmod(fd, 0o666 & ~umask)           # mkstemp's 0600 would make artifacts private
     try:
         with os.fdopen(fd, "w") as fh:
-            json.dump(jsonable(obj), fh, indent=1, allow_nan=False)
-            fh.write("\n")
+            fh.write(text)
         os.replace(tmp, path)
     except BaseException:
         os.unlink(tmp)

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 from pathlib import Path
 
@@ -103,6 +104,12 @@ def _parser() -> argparse.ArgumentParser:
                     help="paper (default): the references of Sec 3.4, refused when the robot's limits cannot do them; "
                          "feasible: scaled to what its effort and velocity limits allow")
     tu.add_argument("--json", action="store_true")
+    x = sub.add_parser("export", help="a params file's physical gains for a robot stack: ros2_control YAML, csv or json")
+    x.add_argument("params", help="params file written by lfpid tune (or a later stage)")
+    x.add_argument("--format", choices=("ros2_control", "csv", "json"), default="ros2_control",
+                   help="ros2_control (default): ros2_controllers' pid_controller layout; csv: a row per joint; json")
+    x.add_argument("--robot", help="the robot's URDF, needed only for a params file that records no gains")
+    x.add_argument("--out", help="file to write (default: stdout)")
     b = sub.add_parser("bench", help="closed-loop throughput of PID vs LF-PID, controller latency")
     b.add_argument("--robot", default="franka")
     b.add_argument("--steps", type=int, default=1200, help="control periods per timed run")
@@ -128,9 +135,26 @@ def _print(obj: dict, as_json: bool) -> None:
         print(json.dumps(jsonable(obj), indent=1))
         return
     for k, v in obj.items():
-        if v is None or isinstance(v, (list, dict)):      # --json carries them
+        if v is None or isinstance(v, (list, dict)):      # --json carries them; the tables follow
             continue
         print(f"{k:>24}: {v:.4g}" if isinstance(v, float) else f"{k:>24}: {v}")
+    if "gains" in obj:
+        from .gains import Gains
+        print(Gains.from_dict(obj["gains"]).table())
+    elif isinstance(obj.get("joints"), list):
+        print(_joints_table(obj["joints"]))
+
+
+def _joints_table(joints: list[dict]) -> str:
+    """`lfpid info`'s joints as text: name, type, limits, effort, velocity, damping, friction."""
+    def num(x):
+        return "-" if x is None else f"{x:.4g}"
+    rows = [("joint", "type", "lower", "upper", "effort", "velocity", "damping", "friction")]
+    rows += [(j["name"], j["type"], num(j["lower"]), num(j["upper"]),
+              num(j["effort"]) + ("" if j["effort_from_urdf"] else " (fallback)"), num(j["velocity"]),
+              num(j["damping"]), num(j["friction"])) for j in joints]
+    widths = [max(len(r[k]) for r in rows) for k in range(len(rows[0]))]
+    return "\n".join("  ".join(c.ljust(w) for c, w in zip(r, widths)).rstrip() for r in rows)
 
 
 def cmd_info(args) -> dict:
@@ -168,7 +192,8 @@ def cmd_evaluate(args) -> dict:
     elif kind == "fuzzy":
         ctl = Controller.lfpid(robot, manual_fuzzy_theta(robot.n_dof))
     else:
-        ctl = Controller.lfpid(robot, load_params(args.params, robot))
+        theta = load_params(args.params, robot)
+        ctl = Controller.lfpid(robot, theta)
     task = _task(robot, args.task, params_task(args.params) if args.params else None)
     ref = task.reference(robot, seeds.evaluation(seed))
     trace = rollout(robot, ctl, ref, steps, setting=replace(SETTINGS["book"], actuation=args.actuation or "torque"))
@@ -177,6 +202,10 @@ def cmd_evaluate(args) -> dict:
            **m.as_dict(), **run_verdict(robot, trace, ref)._asdict()}
     for pj, j in zip(out["per_joint"], robot.joints):
         pj["joint"] = j.name
+    if kind == "lfpid":
+        from .gains import gains_of
+        from .params import params_backoff
+        out["gains"] = gains_of(robot, theta, params_backoff(args.params)).as_dict()
     return out
 
 
@@ -292,7 +321,7 @@ def cmd_tune(args) -> dict:
     model = load_model(args.model)            # a bad model file fails before the robot is loaded
     robot = load_robot(args.robot)
     task = task_for(robot, args.task)       # a task the robot's limits cannot do is refused, named
-    model_name = args.model or f"shipped ({_shipped_line()})"
+    model_name = Path(args.model).name if args.model else f"shipped ({_shipped_line()})"    # no machine path
     # never hands out a controller that diverges on the task or does not track it: checked, backed off, or refused
     search = None
     if args.budget is None and args.evaluations is None:
@@ -305,19 +334,20 @@ def cmd_tune(args) -> dict:
         theta, backoff, how = tuned.theta, tuned.backoff, f"searched: {tuned.name}"
         search = {"chosen": tuned.name, "score": tuned.score, "candidates": tuned.candidates,
                   "evaluations": tuned.evaluations, "seconds": tuned.seconds, "seed": args.seed}
+    from .gains import gains_of
     out = {"robot": robot.name, "n_dof": robot.n_dof, "params": args.out, "param_dim": robot.param_dim,
            "backoff": backoff, "task_scale": task.scale, "tuned": how}
     if search is not None:
         out["search"] = search
     if args.adapt_steps == 0:
-        save_params(args.out, robot, theta, source=f"lfpid tune --model {model_name} ({how})",
+        save_params(args.out, robot, theta, source=f"lfpid tune --model {model_name} ({how})", backoff=backoff,
                     task_scale=task.scale, **({"search": search} if search else {}))
-        return out
+        return {**out, "gains": gains_of(robot, theta, backoff).as_dict()}
     from .adapt_env import AdaptEnv
     from .evaluation import run_episode
     from .ppo import PPOConfig, train_ppo
     config = PPOConfig(total_steps=args.adapt_steps, n_steps=args.n_steps, seed=args.seed)
-    run_dir = Path(args.out).with_suffix(".ppo")
+    run_dir = Path(args.out).resolve().with_suffix(".ppo")
     adapted = train_ppo(robot, theta, "scales", config, out=run_dir, progress=not args.json)
     # a params file is static: it holds the scales the policy reaches on a validation episode
     env = AdaptEnv(robot, params=theta, episode_steps=config.episode_steps)
@@ -327,11 +357,31 @@ def cmd_tune(args) -> dict:
     finally:
         env.close()
     adapted_theta, adapted_backoff = checked_prediction(robot, final.theta, task=task)  # the same check for what is written
-    save_params(args.out, robot, adapted_theta, policy=str(run_dir / "best_model.zip"), task_scale=task.scale,
+    policy = os.path.relpath(run_dir / "best_model.zip", Path(args.out).resolve().parent)   # beside the file, portable
+    save_params(args.out, robot, adapted_theta, policy=policy, task_scale=task.scale, backoff=adapted_backoff,
                 source=f"lfpid tune --model {model_name} --adapt-steps {args.adapt_steps} (PPO on the scales)")
-    return {**out, "adapted_backoff": adapted_backoff, "ppo_steps": adapted.record["timesteps"],
+    return {**out, "gains": gains_of(robot, adapted_theta, adapted_backoff).as_dict(),
+            "adapted_backoff": adapted_backoff, "ppo_steps": adapted.record["timesteps"],
             "policy": str(run_dir / "best_model.zip"),
             "validation_mae_deg_zero_shot": zero_shot.metrics.mae_deg, "validation_mae_deg_adapted": final.metrics.mae_deg}
+
+
+def cmd_export(args) -> dict:
+    from .artifacts import write_text
+    from .gains import export, gains_of
+    from .params import load_params, params_backoff, params_gains
+    gains = params_gains(args.params)
+    if gains is None:
+        if args.robot is None:
+            raise LfpidError(f"params file {args.params} records no physical gains: give --robot URDF to compute them")
+        from .robots import load_robot
+        robot = load_robot(args.robot)
+        gains = gains_of(robot, load_params(args.params, robot), params_backoff(args.params))
+    text = export(gains, args.format)
+    if args.out is None:
+        return {"text": text}
+    write_text(args.out, text)
+    return {"robot": gains.robot, "format": args.format, "out": args.out, "joints": len(gains.joints)}
 
 
 def cmd_bench(args) -> dict:
@@ -358,14 +408,17 @@ def main(argv: list[str] | None = None) -> int:
     args = _parser().parse_args(argv)
     try:
         out = {"info": cmd_info, "evaluate": cmd_evaluate, "synthesize": cmd_synthesize, "zoo": cmd_zoo, "label": cmd_label,
-               "meta-train": cmd_meta_train, "tune": cmd_tune, "bench": cmd_bench}[args.cmd](args)
+               "meta-train": cmd_meta_train, "tune": cmd_tune, "export": cmd_export, "bench": cmd_bench}[args.cmd](args)
     except LfpidError as exc:
         print(f"lfpid: error: {exc}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         print("lfpid: interrupted", file=sys.stderr)
         return 130
-    _print(out, args.json)
+    if set(out) == {"text"}:               # an export to stdout: the file's text alone
+        sys.stdout.write(out["text"])
+        return 0
+    _print(out, getattr(args, "json", False))
     return 0
 
 

@@ -1,47 +1,119 @@
 """Params files: the JSON a stage writes for one robot, holding the named views of theta.
 
-    {"format": "lfpid-params/2", "robot": "franka", "n_dof": 9, "joints": [...],
+    {"format": "lfpid-params/3", "lfpid": "0.1.0", "robot": "franka", "urdf": "panda.urdf",
+     "urdf_sha256": "...", "n_dof": 9, "joints": [...names...],
      "k_raw": (3, n) raw base gains theta_K (softplus^-1 of the normalised gains),
-     "s": (n, 3) fuzzy input scales, "c": (3, n, R, 4) TS consequents, "source": "..."}
+     "s": (n, 3) fuzzy input scales, "c": (3, n, R, 4) TS consequents,
+     "constants": what turns them into a controller (`CONSTANTS`), "gains": the physical gains
+     per joint (`gains.gains_of`, where the robot was loaded), "source": "..."}
+
+A file is portable: it names the URDF by its file name and sha256, never by a path of the
+machine that wrote it, and carries the constants that turn theta into physical gains. Read with
+a robot (`load_params`), a file written for another URDF or other joints is refused.
 """
 from __future__ import annotations
 
+import hashlib
 import json
 import os
 
 import numpy as np
 
+from . import __version__, controller
 from .artifacts import write_json
+from .bullet import DT
 from .controller import N_RULES, Theta, check_finite
 from .errors import LfpidError
 from .robots import Robot
 
-FORMAT = "lfpid-params/2"
-#: Earlier formats still read: lfpid-params/1 named k_raw "kbar".
-RAW_GAINS_KEY = {FORMAT: "k_raw", "lfpid-params/1": "kbar"}
+FORMAT = "lfpid-params/3"
+#: Earlier formats still read: lfpid-params/1 named k_raw "kbar"; /2 had no sha256 or constants.
+RAW_GAINS_KEY = {FORMAT: "k_raw", "lfpid-params/2": "k_raw", "lfpid-params/1": "kbar"}
+#: What turns theta into the controller, beside the robot's own gain units: recorded in every file.
+CONSTANTS = {"dt_s": DT, "omega_c_rad_s": controller.OMEGA_C, "beta": controller.BETA,
+             "scale_bounds": [controller.S_MIN, controller.S_MAX],
+             "e_ref": {"revolute_rad": controller.E_REF_REVOLUTE, "prismatic_m": controller.E_REF_PRISMATIC},
+             "de_ref_per_e_ref_1_s": controller.DE_REF_PER_E, "i_ref_per_e_ref_s": controller.I_REF_PER_E,
+             "derivative_cutoff_hz": controller.DERIVATIVE_CUTOFF_HZ,
+             "memberships": {"centres": controller.PARTITION.centres.tolist(),
+                             "widths": controller.PARTITION.widths.tolist()}}
 
 
-def save_params(path: str | os.PathLike, robot: Robot, theta: Theta, source: str = "", **extra) -> None:
-    """Write theta for `robot` to `path` atomically."""
-    write_params(path, robot.name, robot.urdf, [j.name for j in robot.joints], theta, source, **extra)
+def urdf_sha256(urdf: str) -> str:
+    """The sha256 of a URDF file's bytes."""
+    with open(urdf, "rb") as fh:
+        return hashlib.sha256(fh.read()).hexdigest()
+
+
+def save_params(path: str | os.PathLike, robot: Robot, theta: Theta, source: str = "",
+                backoff: float | None = None, **extra) -> None:
+    """Write theta for `robot` to `path` atomically, with its physical gains (`gains.gains_of`)."""
+    from .gains import gains_of
+    write_params(path, robot.name, robot.urdf, [j.name for j in robot.joints], theta, source,
+                 gains=gains_of(robot, theta, backoff).as_dict(), **extra)
 
 
 def write_params(path: str | os.PathLike, robot: str, urdf: str, joints: list[str], theta: Theta,
                  source: str = "", **extra) -> None:
-    """`save_params` from the robot's name, URDF and joint names, without loading the robot."""
+    """`save_params` from the robot's name, URDF and joint names, without loading the robot (and
+    so without its physical gains)."""
     if len(joints) != theta.n:
         raise LfpidError(f"{len(joints)} joint names for a {theta.n}-DOF parameter vector")
-    write_json(path, {"format": FORMAT, "robot": robot, "urdf": urdf, "n_dof": theta.n, "joints": list(joints),
-                      "k_raw": theta.k_raw, "s": theta.s, "c": theta.c, "source": source, **extra})
+    write_json(path, {"format": FORMAT, "lfpid": __version__, "robot": robot, "urdf": os.path.basename(urdf),
+                      "urdf_sha256": urdf_sha256(urdf), "n_dof": theta.n, "joints": list(joints),
+                      "k_raw": theta.k_raw, "s": theta.s, "c": theta.c, "constants": CONSTANTS, "source": source,
+                      **extra})
+
+
+def _read(path: str | os.PathLike) -> dict:
+    try:
+        with open(path) as fh:
+            doc = json.load(fh)
+    except FileNotFoundError:
+        raise LfpidError(f"params file {path} does not exist") from None
+    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
+        raise LfpidError(f"params file {path} is not valid JSON: {exc}") from None
+    if not isinstance(doc, dict) or doc.get("format") not in RAW_GAINS_KEY:
+        raise LfpidError(f"params file {path} is not an {FORMAT} file")
+    return doc
+
+
+def params_backoff(path: str | os.PathLike) -> float | None:
+    """The stability check's back-off a params file records, None when it records none."""
+    gains = _read(path).get("gains")
+    return gains.get("backoff") if isinstance(gains, dict) else None
+
+
+def params_gains(path: str | os.PathLike):
+    """The physical gains a params file records (`gains.Gains`), None when it records none."""
+    from .gains import Gains
+    doc = _read(path)
+    if doc.get("gains") is None:
+        return None
+    try:
+        return Gains.from_dict(doc["gains"])
+    except (KeyError, TypeError, ValueError) as exc:
+        raise LfpidError(f"params file {path}: its gains are malformed: {exc}") from None
 
 
 def params_task(path: str | os.PathLike) -> float | None:
     """The task scale a params file was checked on (`references.Task.scale`), None when it records none."""
-    with open(path) as fh:
-        scale = json.load(fh).get("task_scale")
+    scale = _read(path).get("task_scale")
     if scale is not None and not (isinstance(scale, (int, float)) and 0 < scale <= 1):
         raise LfpidError(f"params file {path}: task_scale {scale!r} is not in (0, 1]")
     return scale
+
+
+def _same_robot(path, doc: dict, robot: Robot) -> None:
+    """Refuse a file written for another URDF (its sha256) or other joint names."""
+    if doc.get("urdf_sha256") not in (None, sha := urdf_sha256(robot.urdf)):
+        raise LfpidError(f"params file {path} was written for {doc.get('urdf')} (sha256 {doc['urdf_sha256'][:12]}), "
+                         f"not for {os.path.basename(robot.urdf)} (sha256 {sha[:12]})")
+    names = [j.name for j in robot.joints]
+    if "joints" in doc and list(doc["joints"]) != names:
+        first = next(k for k, (a, b) in enumerate(zip(doc["joints"], names)) if a != b)
+        raise LfpidError(f"params file {path} names joint {first + 1} {doc['joints'][first]!r}; "
+                         f"{robot.name}'s is {names[first]!r}")
 
 
 def load_params(path: str | os.PathLike, robot: Robot | None = None) -> Theta:
@@ -55,17 +127,10 @@ def load_params(path: str | os.PathLike, robot: Robot | None = None) -> Theta:
     Raises
     ------
     LfpidError
-        A missing, malformed or non-finite file, or one for another DOF count.
+        A missing, malformed or non-finite file, or, with `robot`, one for another DOF count,
+        another URDF (sha256) or other joint names.
     """
-    try:
-        with open(path) as fh:
-            doc = json.load(fh)
-    except FileNotFoundError:
-        raise LfpidError(f"params file {path} does not exist") from None
-    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
-        raise LfpidError(f"params file {path} is not valid JSON: {exc}") from None
-    if not isinstance(doc, dict) or doc.get("format") not in RAW_GAINS_KEY:
-        raise LfpidError(f"params file {path} is not an {FORMAT} file")
+    doc = _read(path)
     keys = (RAW_GAINS_KEY[doc["format"]], "s", "c")
     try:
         n = int(doc["n_dof"])
@@ -75,6 +140,8 @@ def load_params(path: str | os.PathLike, robot: Robot | None = None) -> Theta:
     if robot is not None and n != robot.n_dof:
         raise LfpidError(f"params file {path} is for a {n}-DOF robot ({doc.get('robot')}), "
                          f"{robot.name} has {robot.n_dof} movable joints")
+    if robot is not None:
+        _same_robot(path, doc, robot)
     shapes = [(3, n), (n, 3), (3, n, N_RULES, 4)]
     for key, arr, shape in zip(keys, arrays, shapes):
         if arr.shape != shape:

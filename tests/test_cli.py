@@ -268,3 +268,25 @@ def test_version_and_module_entry_point():
     assert p.returncode == 0 and p.stdout.strip() == f"lfpid {__version__}"
     p = subprocess.run([sys.executable, "-m", "lfpid", "--help"], capture_output=True, text=True, timeout=60)
     assert p.returncode == 0 and "tune" in p.stdout
+
+
+def test_tune_export_and_evaluate_agree_on_the_physical_gains(tmp_path, tiny_model):
+    import yaml
+    params = tmp_path / "k.json"
+    code, out, err = lfpid("tune", "kuka", "--model", str(tiny_model), "--out", str(params))
+    assert code == 0, err
+    assert "lbr_iiwa_joint_1" in out and "N m/rad" in out                # the table, not only scalars
+    code, yml, err = lfpid("export", str(params), "--format", "ros2_control")
+    assert code == 0, err
+    gains = yaml.safe_load(yml)["lfpid_pid_controller"]["ros__parameters"]["gains"]
+    code, out, err = lfpid("evaluate", "kuka", "--params", str(params), "--steps", "240", "--json")
+    evaluated = json.loads(out)["gains"]["joints"]
+    assert [gains[j["joint"]][k] for j in evaluated for k in "pid"] == [j[k] for j in evaluated for k in ("kp", "ki", "kd")]
+    assert lfpid("export", str(params), "--format", "csv", "--out", str(tmp_path / "k.csv"))[0] == 0
+    assert (tmp_path / "k.csv").read_text().startswith("joint,kp,ki,kd")
+    doc = json.loads(params.read_text())
+    del doc["gains"]                                                     # as a labelling stage writes it
+    (tmp_path / "bare.json").write_text(json.dumps(doc))
+    assert_clean_error(*lfpid("export", str(tmp_path / "bare.json")), "give --robot URDF")
+    code, again, err = lfpid("export", str(tmp_path / "bare.json"), "--robot", "kuka")
+    assert code == 0 and "backoff" not in again and yaml.safe_load(again)["lfpid_pid_controller"], err

@@ -1,0 +1,177 @@
+"""Physical gains: what an LF-PID's parameters are on the robot, per joint, and the files a
+robot stack reads (`table`, `to_csv`, `to_ros2_control`).
+
+theta holds dimensionless gains; on joint i the base gains are Kbar = softplus(theta_K) times the
+joint's gain unit (`controller.gain_units`), in N m/rad, N m/(rad s) and N m s/rad (N/m ... on a
+prismatic joint). The fuzzy schedule moves each gain to Kbar (1 + beta tanh dK), with dK a
+weighted mean of the rules' affine consequents a . x + b over the scaled error state x. So:
+
+- with every consequent zero, dK = 0 and the LF-PID *is* the PID with gains Kbar: a static PID
+  in any robot stack reproduces it exactly (`Gains.static`);
+- with the slopes a zero, dK lies between the smallest and the largest bias b (and 0, where no
+  rule fires), so each gain stays in Kbar (1 + beta tanh [min(b, 0), max(b, 0)]);
+- otherwise the schedule can reach any gain in Kbar (1 - beta, 1 + beta), the bound reported.
+
+The loop these gains close runs at 1/DT = 240 Hz, takes its derivative on the measured velocity
+error through a first-order low-pass at `controller.DERIVATIVE_CUTOFF_HZ`, integrates
+conditionally (no integration while the torque saturates in the error's direction), bounds
+|Ki int e| by the effort limit and saturates the torque there. A stack that runs another rate or
+filter runs another loop: the exports say so in their comments.
+"""
+from __future__ import annotations
+
+import csv
+import io
+import json
+import math
+from typing import NamedTuple
+
+import numpy as np
+
+from .bullet import DT
+from .controller import BETA, DERIVATIVE_CUTOFF_HZ, Theta, gain_units, softplus
+
+
+class JointGains(NamedTuple):
+    """One joint's gains: base gains (physical units), the range the schedule moves each in, its effort limit."""
+
+    joint: str
+    prismatic: bool
+    kp: float
+    ki: float
+    kd: float
+    kp_range: tuple[float, float]
+    ki_range: tuple[float, float]
+    kd_range: tuple[float, float]
+    effort: float
+
+    @property
+    def units(self) -> tuple[str, str, str, str]:
+        """Units of Kp, Ki, Kd and the effort limit."""
+        if self.prismatic:
+            return "N/m", "N/(m s)", "N s/m", "N"
+        return "N m/rad", "N m/(rad s)", "N m s/rad", "N m"
+
+
+class Gains(NamedTuple):
+    """An LF-PID as physical gains per joint (`gains_of`)."""
+
+    robot: str
+    joints: tuple[JointGains, ...]
+    static: bool                #: every consequent zero: the LF-PID is exactly the PID of the base gains
+    backoff: float | None       #: the stability check's bandwidth back-off, when known
+    rate_hz: float = 1.0 / DT
+    derivative_cutoff_hz: float = DERIVATIVE_CUTOFF_HZ
+
+    def table(self) -> str:
+        """The per-joint table as text (what `lfpid tune` and `lfpid evaluate --params` print)."""
+        head = ("joint", "Kp", "Ki", "Kd", "effort", "units", "schedule moves Kp, Ki, Kd within")
+        lines = [head]
+        for j in self.joints:
+            ranges = ", ".join(f"{lo:.4g}-{hi:.4g}" for lo, hi in (j.kp_range, j.ki_range, j.kd_range))
+            lines.append((j.joint, f"{j.kp:.4g}", f"{j.ki:.4g}", f"{j.kd:.4g}", f"{j.effort:.4g}",
+                          "N/m, N" if j.prismatic else "N m/rad, N m", "fixed (a static PID)" if self.static else ranges))
+        widths = [max(len(row[k]) for row in lines) for k in range(len(head))]
+        text = ["  ".join(cell.ljust(w) for cell, w in zip(row, widths)).rstrip() for row in lines]
+        footer = (f"{self.rate_hz:g} Hz torque loop, derivative on the velocity error low-passed at "
+                  f"{self.derivative_cutoff_hz:g} Hz, conditional integration, |Ki int e| and torque capped at the effort"
+                  + ("" if self.backoff is None else f"; stability back-off x{self.backoff:.3g} applied"))
+        return "\n".join([*text, footer])
+
+    @classmethod
+    def from_dict(cls, d: dict) -> Gains:
+        """The inverse of `as_dict` (a params file's "gains")."""
+        joints = tuple(JointGains(j["joint"], bool(j["prismatic"]), float(j["kp"]), float(j["ki"]), float(j["kd"]),
+                                  *(tuple(map(float, j[k])) for k in ("kp_range", "ki_range", "kd_range")),
+                                  float(j["effort"])) for j in d["joints"])
+        return cls(d["robot"], joints, bool(d["static"]), d["backoff"], float(d["rate_hz"]),
+                   float(d["derivative_cutoff_hz"]))
+
+    def as_dict(self) -> dict:
+        """The JSON form: what `--json` prints."""
+        return {"robot": self.robot, "static": self.static, "backoff": self.backoff, "rate_hz": self.rate_hz,
+                "derivative_cutoff_hz": self.derivative_cutoff_hz,
+                "joints": [{**j._asdict(), "units": dict(zip(("kp", "ki", "kd", "effort"), j.units))}
+                           for j in self.joints]}
+
+
+def _schedule_range(kbar: float, c: np.ndarray) -> tuple[float, float]:
+    """The gains the schedule can reach from Kbar, given one gain's consequents c (R, 4) on one joint."""
+    if not np.any(c[:, :3]):
+        lo, hi = min(float(c[:, 3].min()), 0.0), max(float(c[:, 3].max()), 0.0)
+        return kbar * (1 + BETA * math.tanh(lo)), kbar * (1 + BETA * math.tanh(hi))
+    return kbar * (1 - BETA), kbar * (1 + BETA)
+
+
+def gains_of(robot, theta: Theta, backoff: float | None = None) -> Gains:
+    """`theta` on `robot` as physical gains per joint (the module docstring says how).
+
+    >>> from lfpid.robots import load_robot
+    >>> g = gains_of(load_robot("kuka"), Theta.default(7))
+    >>> g.static, g.joints[0].joint, g.joints[0].units[0]
+    (True, 'lbr_iiwa_joint_1', 'N m/rad')
+    >>> g.joints[0].kp_range == (g.joints[0].kp, g.joints[0].kp)      # no schedule: the PID itself
+    True
+    """
+    kbar = softplus(theta.k_raw) * gain_units(robot)
+    joints = []
+    for i, j in enumerate(robot.joints):
+        ranges = [_schedule_range(float(kbar[g, i]), theta.c[g, i]) for g in range(3)]
+        joints.append(JointGains(j.name, not j.revolute, *map(float, kbar[:, i]), *ranges, float(j.effort)))
+    return Gains(robot.name, tuple(joints), not np.any(theta.c), backoff)
+
+
+FORMATS = ("ros2_control", "csv", "json")
+
+
+def export(g: Gains, fmt: str) -> str:
+    """`g` as text in one of `FORMATS`."""
+    if fmt == "ros2_control":
+        return to_ros2_control(g)
+    if fmt == "csv":
+        return to_csv(g)
+    if fmt == "json":
+        return json.dumps(g.as_dict(), indent=1) + "\n"
+    raise ValueError(f"unknown format {fmt!r}: one of {', '.join(FORMATS)}")
+
+
+def to_csv(g: Gains) -> str:
+    """One row per joint: name, Kp, Ki, Kd, effort, the schedule's range of each gain, units."""
+    buf = io.StringIO()
+    w = csv.writer(buf, lineterminator="\n")
+    w.writerow(["joint", "kp", "ki", "kd", "effort", "kp_min", "kp_max", "ki_min", "ki_max", "kd_min", "kd_max",
+                "kp_unit", "ki_unit", "kd_unit", "effort_unit"])
+    for j in g.joints:
+        w.writerow([j.joint, *(repr(x) for x in (j.kp, j.ki, j.kd, j.effort, *j.kp_range, *j.ki_range, *j.kd_range)),
+                    *j.units])
+    return buf.getvalue()
+
+
+def to_ros2_control(g: Gains, controller: str = "lfpid_pid_controller") -> str:
+    """The gains in the layout of ros2_controllers' `pid_controller` (effort command, position and
+    velocity state): per joint p, i, d, the integral clamp at the effort limit (|Ki int e| <= effort,
+    as here), conditional integration as anti-windup, and the output clamp at the effort limit
+    (both spellings: `u_clamp_*` / `antiwindup_strategy` of current releases, `antiwindup` of older
+    ones). Comments give the rate and filter the gains were tuned with and whether a static PID
+    reproduces the LF-PID."""
+    names = [json.dumps(j.joint) for j in g.joints]      # a JSON string is a YAML string, whatever the name
+    out = [f"# LF-PID gains for {g.robot}, written by lfpid: ros2_controllers pid_controller layout.",
+           f"# Tuned at a {g.rate_hz:g} Hz torque loop, derivative on the velocity error through a first-order",
+           f"# low-pass at {g.derivative_cutoff_hz:g} Hz (pid_controller has no such filter: filter the velocity",
+           "# state, or expect a noisier D term), conditional integration, torque saturated at the effort limit.",
+           ("# Every consequent is zero: this static PID reproduces the LF-PID exactly." if g.static else
+            "# The LF-PID schedules its gains; a static PID with the base gains below is its centre, and the"
+            " schedule moves each gain within:")]
+    if not g.static:
+        out += [f"#   {j.joint}: p {j.kp_range[0]:.6g}..{j.kp_range[1]:.6g}, i {j.ki_range[0]:.6g}..{j.ki_range[1]:.6g},"
+                f" d {j.kd_range[0]:.6g}..{j.kd_range[1]:.6g}" for j in g.joints]
+    if g.backoff is not None:
+        out.append(f"# The stability check's bandwidth back-off x{g.backoff:.6g} is applied.")
+    out += [f"{controller}:", "  ros__parameters:", f"    dof_names: [{', '.join(names)}]",
+            "    command_interface: effort", "    reference_and_state_interfaces: [position, velocity]", "    gains:"]
+    for j in g.joints:
+        e = j.effort
+        out.append(f"      {json.dumps(j.joint)}: {{p: {j.kp!r}, i: {j.ki!r}, d: {j.kd!r}, i_clamp_max: {e!r}, "
+                   f"i_clamp_min: {-e!r}, u_clamp_max: {e!r}, u_clamp_min: {-e!r}, antiwindup: true, "
+                   "antiwindup_strategy: conditional_integration}")
+    return "\n".join(out) + "\n"
