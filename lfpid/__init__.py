@@ -1,10 +1,22 @@
 """lfpid: the learnable fuzzy gain-scheduled PID (LF-PID) of the paper, as a tested library.
 
-One module per concept (the README's layout lists them). Importing lfpid registers the RL
-environment `lfpid/Adapt-v0` (`lfpid.adapt_env.AdaptEnv`) with gymnasium.
+One module per concept (the README's layout lists them). The names a user needs are here
+(`lfpid.api`): `load_robot`, `tune`, `evaluate` and the records they return, imported on first
+use so that `import lfpid` stays light. Importing lfpid registers the RL environment
+`lfpid/Adapt-v0` (`lfpid.adapt_env.AdaptEnv`) with gymnasium.
 """
 __version__ = "0.1.0"
 ENV_ID = "lfpid/Adapt-v0"
+#: The public API, from `lfpid.api`.
+API = ("load_robot", "tune", "evaluate", "TunedGains", "Evaluation", "load_model")
+__all__ = ["ENV_ID", "__version__", *API]
+
+
+def __getattr__(name: str):
+    if name in API:
+        from . import api
+        return getattr(api, name)
+    raise AttributeError(f"module 'lfpid' has no attribute {name!r}")
 
 
 def _register_env() -> None:

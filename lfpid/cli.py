@@ -169,15 +169,9 @@ def cmd_evaluate(args) -> dict:
         return _evaluate_released(args)
     if args.gains is not None:
         raise LfpidError("--gains applies to --setting released; the book setting takes --controller or --params")
-    from dataclasses import replace
-
-    from . import seeds
-    from .baselines import ziegler_nichols
-    from .controller import Controller, manual_fuzzy_theta
+    from .api import evaluate
     from .params import load_params, params_task
     from .robots import load_robot
-    from .simulation import rollout
-    from .stability import run_verdict
     steps, seed = args.steps or BOOK_STEPS, args.seed or 0
     kind = args.controller or ("lfpid" if args.params else "pid")
     if kind == "lfpid" and not args.params:
@@ -185,24 +179,15 @@ def cmd_evaluate(args) -> dict:
     if args.params and kind != "lfpid":
         raise LfpidError(f"--params applies to the lfpid controller, not {kind}")
     robot = load_robot(args.robot)
-    if kind == "pid":
-        ctl = Controller.pid(robot)
-    elif kind == "zn":
-        ctl = ziegler_nichols(robot, seed=seed).controller(robot)
-    elif kind == "fuzzy":
-        ctl = Controller.lfpid(robot, manual_fuzzy_theta(robot.n_dof))
-    else:
-        theta = load_params(args.params, robot)
-        ctl = Controller.lfpid(robot, theta)
+    theta = load_params(args.params, robot) if kind == "lfpid" else None
     task = _task(robot, args.task, params_task(args.params) if args.params else None)
-    ref = task.reference(robot, seeds.evaluation(seed))
-    trace = rollout(robot, ctl, ref, steps, setting=replace(SETTINGS["book"], actuation=args.actuation or "torque"))
-    m = trace.metrics()
+    run = evaluate(robot, theta if theta is not None else kind, seed=seed, steps=steps, task=task,
+                   actuation=args.actuation or "torque")
     out = {"robot": robot.name, "controller": kind, "steps": steps, "seed": seed, "task_scale": task.scale,
-           **m.as_dict(), **run_verdict(robot, trace, ref)._asdict()}
+           **run.metrics.as_dict(), **run.verdict._asdict()}
     for pj, j in zip(out["per_joint"], robot.joints):
         pj["joint"] = j.name
-    if kind == "lfpid":
+    if theta is not None:
         from .gains import gains_of
         from .params import params_backoff
         out["gains"] = gains_of(robot, theta, params_backoff(args.params)).as_dict()
@@ -286,19 +271,6 @@ def cmd_meta_train(args) -> dict:
             "seconds": h["seconds"], "trainable_parameters": model.trainable_parameters}
 
 
-def load_model(path: str | None):
-    """The predictor of `--model`: a `predictor.Predictor` npz, or a torch `meta.MetaModel` (.pt)
-    turned into one (which imports torch); the shipped one when none is given."""
-    from . import shipped
-    from .predictor import Predictor
-    if path is None:
-        return shipped.load()
-    if Path(path).suffix == ".npz":
-        return Predictor.load(path)
-    from .meta import MetaModel
-    return MetaModel.load(path).predictor()
-
-
 def _shipped_line() -> str:
     from .shipped import provenance
     p = provenance()
@@ -306,10 +278,8 @@ def _shipped_line() -> str:
 
 
 def cmd_tune(args) -> dict:
-    from .stability import task_for
     from .params import save_params
     from .stability import checked_prediction
-    from .robots import load_robot
     if args.adapt_steps < 0 or args.n_steps < 1:
         raise LfpidError("--adapt-steps must be at least 0 and --n-steps at least 1")
     if args.budget is not None and args.evaluations is not None:
@@ -318,22 +288,16 @@ def cmd_tune(args) -> dict:
         raise LfpidError("--evaluations must be at least 0")
     if args.budget is not None and not args.budget > 0:
         raise LfpidError(f"--budget must be a positive number of seconds, not {args.budget}")
+    from .api import load_model, tune
     model = load_model(args.model)            # a bad model file fails before the robot is loaded
-    robot = load_robot(args.robot)
-    task = task_for(robot, args.task)       # a task the robot's limits cannot do is refused, named
     model_name = Path(args.model).name if args.model else f"shipped ({_shipped_line()})"    # no machine path
     # never hands out a controller that diverges on the task or does not track it: checked, backed off, or refused
-    search = None
-    if args.budget is None and args.evaluations is None:
-        theta, backoff = checked_prediction(robot, model.predict(robot), task=task)
-        how = "zero-shot"
-    else:
-        from .tuning import budgeted_search
-        tuned = budgeted_search(robot, model.predict(robot), seconds=args.budget, evaluations=args.evaluations,
-                                seed=args.seed, task=task, progress=sys.stderr.isatty())
-        theta, backoff, how = tuned.theta, tuned.backoff, f"searched: {tuned.name}"
-        search = {"chosen": tuned.name, "score": tuned.score, "candidates": tuned.candidates,
-                  "evaluations": tuned.evaluations, "seconds": tuned.seconds, "seed": args.seed}
+    tuned = tune(args.robot, model, budget=args.budget, evaluations=args.evaluations, seed=args.seed, task=args.task,
+                 progress=sys.stderr.isatty())
+    robot, theta, backoff, task, how = tuned.robot, tuned.theta, tuned.backoff, tuned.task, tuned.how
+    search = None if tuned.search is None else {
+        "chosen": tuned.search.name, "score": tuned.search.score, "candidates": tuned.search.candidates,
+        "evaluations": tuned.search.evaluations, "seconds": tuned.search.seconds, "seed": args.seed}
     from .gains import gains_of
     out = {"robot": robot.name, "n_dof": robot.n_dof, "params": args.out, "param_dim": robot.param_dim,
            "backoff": backoff, "task_scale": task.scale, "tuned": how}

@@ -245,13 +245,16 @@ def test_tune_refuses_in_one_line_or_hands_out_a_controller_that_tracks(tmp_path
     and the check never ran."""
     from lfpid.zoo import generate
     entries = generate(5, 11, tmp_path / "zoo", kinds=("arm", "legged", "chain", "servo", "hand"))
+    handed_out = []
     for spec in [str(tmp_path / "zoo" / e["file"]) for e in entries] + ["kuka"]:
         params = tmp_path / "p.json"
         code, out, err = lfpid("tune", spec, "--out", str(params))
         if code == 2:
             assert_clean_error(code, out, err, "lfpid: error: ")
+            assert "no stable controller" in err or "cannot do" in err, err      # a refusal, not a broken model
             assert not params.exists(), spec
             continue
+        handed_out.append(spec)
         assert code == 0, err
         for s in (101, 102):
             code, out, err = lfpid("evaluate", spec, "--params", str(params), "--seed", str(s), "--json")
@@ -260,6 +263,7 @@ def test_tune_refuses_in_one_line_or_hands_out_a_controller_that_tracks(tmp_path
                                                             d["not_tracking_because"], d["infeasible_because"])
         assert "lfpid tune --model shipped (" in json.loads(params.read_text())["source"]
         params.unlink()
+    assert "kuka" in handed_out, handed_out                 # the contract is not kept by refusing everything
 
 
 def test_version_and_module_entry_point():

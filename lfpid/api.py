@@ -1,0 +1,181 @@
+"""The Python API: tune a robot, look at its gains, export them, evaluate them.
+
+`lfpid.tune` is `lfpid tune`: the shipped model's zero-shot prediction (or a model of your own),
+through the stability check, or, with a budget, the search warm-started there. It returns a
+`TunedGains`: the robot, the checked parameters, and their physical gains per joint.
+
+Examples
+--------
+>>> import lfpid
+>>> tuned = lfpid.tune("kuka")
+>>> tuned.gains.joints[0].joint, tuned.gains.joints[0].units[0]
+('lbr_iiwa_joint_1', 'N m/rad')
+>>> print(tuned.export("csv").splitlines()[0])
+joint,kp,ki,kd,effort,kp_min,kp_max,ki_min,ki_max,kd_min,kd_max,kp_unit,ki_unit,kd_unit,effort_unit
+>>> result = tuned.evaluate(seed=3)
+>>> result.verdict.verdict
+'tracks'
+>>> lfpid.evaluate("kuka", "pid", seed=3).verdict.verdict
+'tracks'
+"""
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass, replace
+from typing import NamedTuple
+
+from .controller import Theta
+from .gains import Gains, export, gains_of
+from .metrics import Metrics
+from .references import PAPER_TASK, Task
+from .robots import Robot, load_robot
+from .stability import Verdict
+
+#: The controllers `evaluate` builds by name (or give it a `TunedGains` or a `Theta`).
+CONTROLLERS = ("pid", "zn", "fuzzy")
+#: Control periods of an evaluation: 10 s at 240 Hz, as the book's episodes.
+EVALUATION_STEPS = 2400
+
+
+class Evaluation(NamedTuple):
+    """One evaluation run (`evaluate`): its metrics (Sec 3.4), its verdict and what it ran."""
+
+    robot: str
+    controller: str
+    seed: int
+    steps: int
+    task_scale: float
+    metrics: Metrics
+    verdict: Verdict
+
+
+@dataclass(frozen=True)
+class TunedGains:
+    """What `tune` hands out: a controller that passed the stability check on `task`.
+
+    :param robot: the robot
+    :param theta: the checked LF-PID parameters
+    :param backoff: the check's bandwidth back-off (1: none)
+    :param task: the task it was checked on
+    :param how: "zero-shot" or "searched: <candidate>"
+    :param search: what the search tried and cost (`tuning.Tuned`), when there was one
+    """
+
+    robot: Robot
+    theta: Theta
+    backoff: float
+    task: Task
+    how: str
+    search: object | None = None
+
+    @property
+    def gains(self) -> Gains:
+        """The physical gains per joint (`gains.gains_of`)."""
+        return gains_of(self.robot, self.theta, self.backoff)
+
+    def table(self) -> str:
+        """The per-joint table `lfpid tune` prints."""
+        return self.gains.table()
+
+    def export(self, fmt: str = "ros2_control") -> str:
+        """The gains as "ros2_control" YAML, "csv" or "json" text (`gains.export`)."""
+        return export(self.gains, fmt)
+
+    def evaluate(self, seed: int = 0, steps: int = EVALUATION_STEPS) -> Evaluation:
+        """Run the controller on the fresh reference of `seed` (`evaluate`)."""
+        return evaluate(self.robot, self, seed=seed, steps=steps, task=self.task)
+
+    def save(self, path: str | os.PathLike, source: str = "lfpid.tune") -> None:
+        """Write the params file `lfpid evaluate --params` and `lfpid export` read."""
+        from .params import save_params
+        save_params(path, self.robot, self.theta, source=f"{source} ({self.how})", backoff=self.backoff,
+                    task_scale=self.task.scale)
+
+
+def tune(robot: str | Robot, model=None, budget: float | None = None, evaluations: int | None = None,
+         seed: int = 0, task: str = "paper", progress: bool = False) -> TunedGains:
+    """Tune `robot` (a name, a URDF path or a `Robot`) as `lfpid tune` does.
+
+    :param robot: franka | kuka | laikago, a URDF path, or a loaded `Robot`
+    :param model: a `predictor.Predictor` or `meta.MetaModel`, a model file, or None for the shipped model
+    :param budget: seconds of search from the prediction; None (default) for zero-shot
+    :param evaluations: an exact count of search evaluations instead of `budget`
+    :param seed: the search's seed
+    :param task: "paper", or "feasible" to scale the references to what the limits allow
+    :param progress: a line per search stage on stderr
+    :return: the checked controller (`TunedGains`)
+    :raises LfpidError: an unreadable model, a task the robot cannot do (`feasibility.Infeasible`),
+        or no controller that passes the check (`stability.Refused`)
+    """
+    from .stability import checked_prediction, task_for
+    model = _model(model)
+    robot = robot if isinstance(robot, Robot) else load_robot(robot)
+    checked_task = task_for(robot, task)
+    prediction = model.predict(robot)
+    if budget is None and evaluations is None:
+        theta, backoff = checked_prediction(robot, prediction, task=checked_task)
+        return TunedGains(robot, theta, backoff, checked_task, "zero-shot")
+    from .tuning import budgeted_search
+    found = budgeted_search(robot, prediction, seconds=budget, evaluations=evaluations, seed=seed,
+                            task=checked_task, progress=progress)
+    return TunedGains(robot, found.theta, found.backoff, checked_task, f"searched: {found.name}", found)
+
+
+def _model(model):
+    """A predictor from what `tune` was given."""
+    if model is None or isinstance(model, (str, os.PathLike)):
+        return load_model(None if model is None else str(model))
+    return model
+
+
+def load_model(path: str | None):
+    """The predictor of a model file: a `predictor.Predictor` npz, or a torch `meta.MetaModel` (.pt)
+    turned into one (which imports torch); the shipped one (`lfpid.shipped`) when `path` is None."""
+    from pathlib import Path
+
+    from . import shipped
+    from .predictor import Predictor
+    if path is None:
+        return shipped.load()
+    if Path(path).suffix == ".npz":
+        return Predictor.load(path)
+    from .meta import MetaModel
+    return MetaModel.load(path).predictor()
+
+
+def evaluate(robot: str | Robot, controller="pid", seed: int = 0, steps: int = EVALUATION_STEPS,
+             task: Task = PAPER_TASK, actuation: str = "torque") -> Evaluation:
+    """Run a controller on `robot` along the evaluation reference of `seed` (`seeds.evaluation`),
+    as `lfpid evaluate` does, and judge the run (`stability.run_verdict`).
+
+    :param robot: a name, a URDF path or a `Robot`
+    :param controller: "pid", "zn" or "fuzzy" (`CONTROLLERS`), a `TunedGains`, or a `Theta`
+    :param seed: the reference's seed
+    :param steps: control periods at 240 Hz
+    :param task: the task the reference is drawn from
+    :param actuation: "torque" (the book's) or "position"
+    """
+    from . import seeds
+    from .baselines import ziegler_nichols
+    from .controller import Controller, manual_fuzzy_theta
+    from .errors import LfpidError
+    from .settings import SETTINGS
+    from .simulation import rollout
+    from .stability import run_verdict
+    robot = robot if isinstance(robot, Robot) else load_robot(robot)
+    if isinstance(controller, TunedGains):
+        ctl, name = Controller.lfpid(robot, controller.theta), "lfpid"
+    elif isinstance(controller, Theta):
+        ctl, name = Controller.lfpid(robot, controller), "lfpid"
+    elif controller == "pid":
+        ctl, name = Controller.pid(robot), "pid"
+    elif controller == "zn":
+        ctl, name = ziegler_nichols(robot, seed=seed).controller(robot), "zn"
+    elif controller == "fuzzy":
+        ctl, name = Controller.lfpid(robot, manual_fuzzy_theta(robot.n_dof)), "fuzzy"
+    else:
+        raise LfpidError(f"unknown controller {controller!r}: one of {', '.join(CONTROLLERS)}, a TunedGains or a Theta")
+    ref = task.reference(robot, seeds.evaluation(seed))
+    trace = rollout(robot, ctl, ref, steps, setting=replace(SETTINGS["book"], actuation=actuation))
+    return Evaluation(robot.name, name, seed, steps, task.scale, trace.metrics(), run_verdict(robot, trace, ref))
+
