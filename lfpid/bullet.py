@@ -3,7 +3,6 @@ from __future__ import annotations
 
 import contextlib
 import ctypes
-import functools
 import os
 import sys
 from collections.abc import Iterator
@@ -57,78 +56,13 @@ def client() -> Iterator[int]:
 LOAD_FLAGS = pb.URDF_USE_INERTIA_FROM_FILE | pb.URDF_IGNORE_VISUAL_SHAPES
 
 
-#: What a link without <inertial> weighs here. URDF makes it massless (a tool or sensor frame);
-#: PyBullet gives it 1 kg and a unit inertia, a phantom load at the tip of many ROS arms. Bullet's
-#: multibody needs a mass above 0 on a child link, so it gets this, and inertia to match.
-MASSLESS_KG, MASSLESS_INERTIA = 1e-6, 1e-12
-
-
 def load(cid: int, urdf: str, fixed_base: bool = True) -> int:
     """Load `urdf` as its own body (`LOAD_FLAGS`): its dynamics exactly as with its visual shapes,
-    and every link without <inertial> at `MASSLESS_KG` (`as_loaded`)."""
+    from the file `urdf.loadable` gives (massless links massless, `package://` meshes resolved)."""
+    from .urdf import loadable
+    path = loadable(urdf)                   # before `quiet`, which would swallow its warning
     with quiet():
-        return pb.loadURDF(as_loaded(urdf), useFixedBase=fixed_base, flags=LOAD_FLAGS, physicsClientId=cid)
-
-
-def massless_links(urdf: str) -> frozenset[str]:
-    """The names of the links of `urdf` that have no <inertial> element."""
-    root = _root(urdf)
-    return frozenset() if root is None else frozenset(
-        link.get("name") for link in root.iter("link") if link.find("inertial") is None)
-
-
-def as_loaded(urdf: str) -> str:
-    """The file PyBullet loads for `urdf`: the file itself, or, when some link has no <inertial>, a
-    copy (in this process's temporary folder, removed at exit) where each such link has an
-    explicit `MASSLESS_KG` inertial and relative mesh paths point at the original's folder. A
-    rewritten file, not `changeDynamics`, since `calculateMassMatrix` and
-    `calculateInverseDynamics` ignore the latter (bullet3 issue 4809)."""
-    try:
-        return _as_loaded(urdf, os.stat(urdf).st_mtime_ns)
-    except OSError:                 # a name on PyBullet's search path: pybullet_data's robots have inertials
-        return urdf
-
-
-def _root(urdf: str):
-    import xml.etree.ElementTree as ET
-    try:
-        return ET.parse(urdf).getroot()
-    except (ET.ParseError, OSError):
-        return None                 # not ours to judge here: PyBullet says whether it loads
-
-
-@functools.lru_cache(maxsize=256)
-def _as_loaded(urdf: str, mtime_ns: int) -> str:
-    import tempfile
-    import xml.etree.ElementTree as ET
-    root = _root(urdf)
-    if root is None or not (massless := massless_links(urdf)):
-        return urdf
-    for link in root.iter("link"):
-        if link.get("name") in massless:
-            el = ET.SubElement(link, "inertial")
-            ET.SubElement(el, "mass", value=repr(MASSLESS_KG))
-            ET.SubElement(el, "inertia", ixx=repr(MASSLESS_INERTIA), iyy=repr(MASSLESS_INERTIA),
-                          izz=repr(MASSLESS_INERTIA), ixy="0", ixz="0", iyz="0")
-    folder = os.path.dirname(os.path.abspath(urdf))
-    for mesh in root.iter("mesh"):
-        name = mesh.get("filename", "")
-        if name and "://" not in name and not os.path.isabs(name):
-            mesh.set("filename", os.path.join(folder, name))
-    fd, path = tempfile.mkstemp(suffix=".urdf", prefix="massless-", dir=_scratch())
-    with os.fdopen(fd, "wb") as f:
-        f.write(ET.tostring(root))
-    return path
-
-
-@functools.lru_cache(maxsize=1)
-def _scratch() -> str:
-    import atexit
-    import shutil
-    import tempfile
-    folder = tempfile.mkdtemp(prefix="lfpid-")
-    atexit.register(shutil.rmtree, folder, ignore_errors=True)
-    return folder
+        return pb.loadURDF(path, useFixedBase=fixed_base, flags=LOAD_FLAGS, physicsClientId=cid)
 
 
 def release_motors(cid: int, body: int, joints: list[int], friction: list[float] | None = None) -> None:

@@ -32,11 +32,15 @@ def _parser() -> argparse.ArgumentParser:
     p = _Parser(prog="lfpid", description="LF-PID gains and evaluation for any robot URDF.")
     p.add_argument("--version", action="version", version=f"lfpid {__version__}")
     sub = p.add_subparsers(dest="cmd", required=True, parser_class=_Parser)
-    i = sub.add_parser("info", help="joints, limits, efforts and the 10-D physical features of a robot")
+    urdf = argparse.ArgumentParser(add_help=False)      # what every command that reads a robot takes
+    urdf.add_argument("--package-path", action="append", default=[], metavar="DIR",
+                      help="a folder holding ROS packages, where package://PKG/... meshes are looked up as DIR/PKG/... "
+                           "(repeatable; ROS_PACKAGE_PATH too). A mesh found nowhere is skipped: the inertials suffice")
+    i = sub.add_parser("info", help="joints, limits, efforts and the 10-D physical features of a robot", parents=[urdf])
     i.add_argument("robot", help="franka | kuka | laikago | path to a URDF")
     i.add_argument("--json", action="store_true")
     e = sub.add_parser("evaluate", help="track random sinusoids (Sec 3.4) and report MAE/RMSE/Max/Std, "
-                                        "or run the released code's PD experiment (--setting released)")
+                                        "or run the released code's PD experiment (--setting released)", parents=[urdf])
     e.add_argument("robot")
     e.add_argument("--setting", choices=tuple(SETTINGS), default="book",
                    help="book (default): the book's loop; released: the regime of the authors' released code, "
@@ -54,7 +58,8 @@ def _parser() -> argparse.ArgumentParser:
                    help="paper: the references of Sec 3.4; feasible: scaled to what the robot's effort and velocity "
                         "limits allow (default: the params file's task, else paper)")
     e.add_argument("--json", action="store_true")
-    s = sub.add_parser("synthesize", help="write perturbed variants of a robot (Algorithm 1) with validity checks")
+    s = sub.add_parser("synthesize", help="write perturbed variants of a robot (Algorithm 1) with validity checks",
+                       parents=[urdf])
     s.add_argument("robot")
     s.add_argument("--count", type=int, required=True, help="variants to draw (the base robot is added)")
     s.add_argument("--seed", type=int, default=0)
@@ -84,7 +89,7 @@ def _parser() -> argparse.ArgumentParser:
     mt.add_argument("--epochs", type=int, default=500)
     mt.add_argument("--json", action="store_true")
     tu = sub.add_parser("tune", help="LF-PID parameters for a robot from a trained model: zero-shot, or searched "
-                                     "from there within --budget seconds")
+                                     "from there within --budget seconds", parents=[urdf])
     tu.add_argument("robot")
     tu.add_argument("--model", default=None,
                     help="a model file (.npz from make model, or .pt from lfpid meta-train); default: the model "
@@ -370,6 +375,9 @@ def cmd_bench(args) -> dict:
 
 def main(argv: list[str] | None = None) -> int:
     args = _parser().parse_args(argv)
+    if getattr(args, "package_path", None):                 # lfpid.urdf reads it, and so do the workers
+        os.environ["ROS_PACKAGE_PATH"] = os.pathsep.join(
+            [os.path.abspath(d) for d in args.package_path] + [d for d in [os.environ.get("ROS_PACKAGE_PATH")] if d])
     try:
         out = {"info": cmd_info, "evaluate": cmd_evaluate, "synthesize": cmd_synthesize, "zoo": cmd_zoo, "label": cmd_label,
                "meta-train": cmd_meta_train, "tune": cmd_tune, "export": cmd_export, "bench": cmd_bench}[args.cmd](args)

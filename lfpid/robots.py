@@ -10,7 +10,6 @@ from __future__ import annotations
 import math
 import os
 import re
-import xml.etree.ElementTree as ET
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -160,15 +159,6 @@ def resolve_urdf(spec: str) -> tuple[str, str]:
         if os.path.isfile(candidate):
             return os.path.splitext(os.path.basename(candidate))[0], os.path.abspath(candidate)
     raise LfpidError(f"unknown robot '{spec}': give one of {', '.join(BASE_ROBOTS)} or a URDF file path")
-
-
-def _check_urdf(path: str) -> None:
-    try:
-        root = ET.parse(path).getroot()
-    except (ET.ParseError, UnicodeDecodeError, OSError) as exc:
-        raise LfpidError(f"{path} is not a URDF file: {exc}") from None
-    if root.tag != "robot":
-        raise LfpidError(f"{path} is not a URDF file: root element is <{root.tag}>, expected <robot>")
 
 
 def _nominal(lo: float, hi: float) -> float:
@@ -322,8 +312,9 @@ def load_robot(spec: str) -> Robot:
     >>> franka.n_dof, franka.param_dim, franka.joints[7].type
     (9, 2970, 'prismatic')
     """
+    from .urdf import check, read
     name, path = resolve_urdf(spec)
-    _check_urdf(path)
+    check(read(path), path)
     rng = seeds.effort_fallback()
     with bullet.client() as cid:
         try:

@@ -73,11 +73,9 @@ def inertia_is_physical(tensor: np.ndarray) -> bool:
 
 def write_variant(base_urdf: str, factors: Factors, out: str | os.PathLike) -> dict:
     """Write the perturbed URDF of `base_urdf` to `out`; return what was applied and checked per link."""
-    try:
-        tree = ET.parse(base_urdf)
-    except (ET.ParseError, OSError) as exc:
-        raise LfpidError(f"{base_urdf} is not a URDF file: {exc}") from None
-    root = tree.getroot()
+    from .urdf import read, resolve_mesh
+    root = read(base_urdf)
+    tree = ET.ElementTree(root)
     base_dir = os.path.dirname(os.path.abspath(base_urdf))
     valid = []
     for link in root.iter("link"):
@@ -107,11 +105,12 @@ def write_variant(base_urdf: str, factors: Factors, out: str | os.PathLike) -> d
                 dyn.set("friction", repr(factors.friction))
             if factors.damping is not None:
                 dyn.set("damping", repr(factors.damping))
-    for mesh in root.iter("mesh"):   # meshes resolve from the base robot's folder
+    for mesh in root.iter("mesh"):
+        # a path relative to the base robot's folder, made absolute; package:// as it is, found by the package path
         name = mesh.get("filename", "")
-        rel = name[len("package://"):] if name.startswith("package://") else name
-        if not os.path.isabs(rel):
-            mesh.set("filename", os.path.join(base_dir, rel))
+        found = resolve_mesh(name, base_dir)
+        if found is not None and not name.startswith("package://"):
+            mesh.set("filename", found)
     out = Path(out)
     out.parent.mkdir(parents=True, exist_ok=True)
     tmp = out.with_suffix(".tmp")

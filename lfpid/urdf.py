@@ -1,0 +1,179 @@
+"""Reading a URDF as ROS packages write it, before PyBullet does.
+
+`check` refuses, in one line naming the link or joint, what would otherwise crash deep in the
+simulator or load silently wrong: a mass or inertia that is negative, NaN or not a number, a joint
+whose lower limit lies above its upper one, a joint type lfpid cannot control (spherical, planar,
+floating), and several root links. A NUL byte or whitespace at the end of the file, which PyBullet
+accepts, is accepted too.
+
+`loadable` gives the file PyBullet loads. Most URDFs load as they are. A copy (in this process's
+temporary folder, removed at exit) is written when:
+
+- a link has no <inertial>: URDF makes it massless (a tool or sensor frame), PyBullet would give
+  it 1 kg and a unit inertia, a phantom load at an arm's tip; the copy gives it `MASSLESS_KG`.
+  Bullet's multibody needs a mass above 0 on a child link. A copy, not `changeDynamics`, since
+  `calculateMassMatrix` and `calculateInverseDynamics` ignore the latter (bullet3 issue 4809);
+- a mesh is named `package://pkg/...`: it is looked up as <dir>/pkg/... in each folder of
+  ROS_PACKAGE_PATH (which `lfpid --package-path` extends);
+- a mesh cannot be found at all: its <visual> or <collision> element is dropped, since the
+  dynamics need the inertials alone, and one warning names the first missing file.
+
+Relative mesh paths are made absolute from the original's folder in every copy.
+"""
+from __future__ import annotations
+
+import functools
+import math
+import os
+import sys
+import xml.etree.ElementTree as ET
+
+from .errors import LfpidError
+
+#: What a link without <inertial> weighs here (kg), and its inertia (kg m^2).
+MASSLESS_KG, MASSLESS_INERTIA = 1e-6, 1e-12
+#: The joint types lfpid controls (fixed ones join their links), and those it refuses.
+CONTROLLED, UNSUPPORTED = ("revolute", "continuous", "prismatic", "fixed"), ("spherical", "planar", "floating")
+
+
+def read(path: str) -> ET.Element:
+    """The root element of a URDF file, tolerant of the trailing NUL bytes and whitespace
+    PyBullet accepts; `LfpidError` for a file that is no URDF."""
+    try:
+        with open(path, "rb") as fh:
+            data = fh.read().rstrip(b"\0 \t\r\n")
+        root = ET.fromstring(data)
+    except (ET.ParseError, OSError) as exc:
+        raise LfpidError(f"{path} is not a URDF file: {exc}") from None
+    if root.tag != "robot":
+        raise LfpidError(f"{path} is not a URDF file: root element is <{root.tag}>, expected <robot>")
+    return root
+
+
+def _number(el, attr: str, where: str, default: float | None = None, infinite: bool = False) -> float:
+    """A numeric attribute; NaN refused, and an infinity unless `infinite` (a limit may be one)."""
+    raw = el.get(attr)
+    if raw is None and default is not None:
+        return default
+    try:
+        value = float(raw)
+    except (TypeError, ValueError):
+        raise LfpidError(f"{where}: {attr} {raw!r} is not a number") from None
+    if math.isnan(value) or (math.isinf(value) and not infinite):
+        raise LfpidError(f"{where}: {attr} is {raw}")
+    return value
+
+
+def check(root: ET.Element, path: str) -> None:
+    """Refuse, naming the link or joint, what lfpid cannot load right (the module docstring)."""
+    for link in root.iter("link"):
+        inertial = link.find("inertial")
+        if inertial is None:
+            continue
+        where = f"{path}: link {link.get('name')!r}"
+        mass = inertial.find("mass")
+        if mass is not None and _number(mass, "value", where + " mass") < 0:
+            raise LfpidError(f"{where} has a negative mass ({mass.get('value')} kg)")
+        inertia = inertial.find("inertia")
+        if inertia is not None:
+            values = {a: _number(inertia, a, where + " inertia", 0.0) for a in ("ixx", "iyy", "izz", "ixy", "ixz", "iyz")}
+            if min(values["ixx"], values["iyy"], values["izz"]) < 0:
+                raise LfpidError(f"{where} has a negative moment of inertia")
+    children = set()
+    for joint in root.iter("joint"):
+        kind, where = joint.get("type"), f"{path}: joint {joint.get('name')!r}"
+        if kind in UNSUPPORTED:
+            raise LfpidError(f"{where} is {kind}: lfpid controls revolute, continuous and prismatic joints")
+        if kind not in CONTROLLED:
+            raise LfpidError(f"{where} has the unknown type {kind!r}")
+        limit = joint.find("limit")
+        if limit is not None and kind in ("revolute", "prismatic") and {"lower", "upper"} <= set(limit.keys()):
+            lo, hi = (_number(limit, a, where, infinite=True) for a in ("lower", "upper"))
+            if lo > hi:
+                raise LfpidError(f"{where} has its lower limit {lo:g} above its upper limit {hi:g}")
+        child = joint.find("child")
+        if child is not None:
+            children.add(child.get("link"))
+    roots = [link.get("name") for link in root.iter("link") if link.get("name") not in children]
+    if len(roots) > 1:
+        raise LfpidError(f"{path} has {len(roots)} root links ({', '.join(roots[:3])}): a robot is one tree")
+
+
+def loadable(path: str) -> str:
+    """The file PyBullet loads for `path`: itself, or a rewritten copy (the module docstring)."""
+    try:
+        stamp = os.stat(path).st_mtime_ns
+    except OSError:                 # a name on PyBullet's search path: pybullet_data's robots load as they are
+        return path
+    return _loadable(os.path.abspath(path), stamp, os.environ.get("ROS_PACKAGE_PATH", ""))
+
+
+@functools.lru_cache(maxsize=256)
+def _loadable(path: str, stamp: int, package_path: str) -> str:
+    try:
+        root = read(path)
+    except LfpidError:
+        return path                 # not ours to judge here: PyBullet says whether it loads
+    changed = False
+    for link in root.iter("link"):
+        if link.find("inertial") is None:
+            el = ET.SubElement(link, "inertial")
+            ET.SubElement(el, "mass", value=repr(MASSLESS_KG))
+            ET.SubElement(el, "inertia", ixx=repr(MASSLESS_INERTIA), iyy=repr(MASSLESS_INERTIA),
+                          izz=repr(MASSLESS_INERTIA), ixy="0", ixz="0", iyz="0")
+            changed = True
+    folder, missing = os.path.dirname(path), []
+    packages = [d for d in package_path.split(os.pathsep) if d]
+    for link in root.iter("link"):
+        for kind in ("visual", "collision"):
+            for geometry in link.findall(kind):
+                mesh = geometry.find("geometry/mesh")
+                name = "" if mesh is None else mesh.get("filename", "")
+                if not name:
+                    continue
+                found = _mesh(name, folder, packages)
+                if found is None:
+                    link.remove(geometry)
+                    missing.append(name)
+                    changed = True
+                elif found != name:
+                    mesh.set("filename", found)
+                    changed = changed or name.startswith("package://")
+    if missing:
+        print(f"lfpid: warning: {path}: {len(missing)} mesh file(s) not found, first {missing[0]}; "
+              "loaded without that geometry (the inertials suffice)", file=sys.stderr)
+    if not changed:
+        return path
+    import tempfile
+    fd, copy = tempfile.mkstemp(suffix=".urdf", prefix="loadable-", dir=_scratch())
+    with os.fdopen(fd, "wb") as f:
+        f.write(ET.tostring(root))
+    return copy
+
+
+def resolve_mesh(name: str, folder: str) -> str | None:
+    """Where the mesh reference `name` of a URDF in `folder` points, by ROS_PACKAGE_PATH for a
+    package:// one: an absolute path that exists, or None."""
+    return _mesh(name, folder, [d for d in os.environ.get("ROS_PACKAGE_PATH", "").split(os.pathsep) if d])
+
+
+def _mesh(name: str, folder: str, packages: list[str]) -> str | None:
+    """Where a mesh reference points: an absolute path that exists, or None."""
+    if name.startswith("package://"):
+        rel = name[len("package://"):]
+        hits = [os.path.join(d, rel) for d in packages if os.path.isfile(os.path.join(d, rel))]
+        return hits[0] if hits else None
+    if name.startswith("file://"):
+        name = name[len("file://"):]
+    full = name if os.path.isabs(name) else os.path.join(folder, name)
+    return full if os.path.isfile(full) else None
+
+
+@functools.lru_cache(maxsize=1)
+def _scratch() -> str:
+    import atexit
+    import shutil
+    import tempfile
+    folder = tempfile.mkdtemp(prefix="lfpid-")
+    atexit.register(shutil.rmtree, folder, ignore_errors=True)
+    return folder
