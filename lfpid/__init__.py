@@ -7,9 +7,12 @@ use so that `import lfpid` stays light. Importing lfpid registers the RL environ
 """
 __version__ = "0.1.0"
 ENV_ID = "lfpid/Adapt-v0"
+#: Episode length of App A.4 (control periods): `lfpid.adapt_env.AdaptEnv`'s default, and the
+#: registered env's `max_episode_steps`.
+EPISODE_STEPS = 2000
 #: The public API, from `lfpid.api`.
 API = ("load_robot", "tune", "evaluate", "TunedGains", "Evaluation", "load_model")
-__all__ = ["ENV_ID", "__version__", *API]
+__all__ = ["ENV_ID", "EPISODE_STEPS", "__version__", *API]
 
 
 def __getattr__(name: str):
@@ -22,7 +25,7 @@ def __getattr__(name: str):
 def _register_env() -> None:
     import gymnasium as gym
     if ENV_ID not in gym.registry:
-        gym.register(ENV_ID, entry_point="lfpid.adapt_env:AdaptEnv")
+        gym.register(ENV_ID, entry_point="lfpid.adapt_env:AdaptEnv", max_episode_steps=EPISODE_STEPS)
 
 
 _register_env()

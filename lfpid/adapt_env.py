@@ -43,7 +43,7 @@ from typing import ClassVar
 import gymnasium as gym
 import numpy as np
 
-from . import bullet
+from . import EPISODE_STEPS, bullet  # EPISODE_STEPS: defined with the env's registration
 from .controller import S_MAX, S_MIN, Controller, Theta, input_refs, manual_fuzzy_theta
 from .errors import LfpidError
 from .metrics import Metrics, ReleasedMetrics, released_metrics, tracking_metrics
@@ -65,8 +65,6 @@ REWARD_RANGE = (-100.0, 10.0)
 CONSEQUENT_RULES = (0, 4, 26)
 #: Bound of an adapted consequent bias (tanh argument units).
 BIAS_LIMIT = 3.0
-#: Episode length of App A.4 (control periods).
-EPISODE_STEPS = 2000
 
 
 def action_dim(n: int, subset: str) -> int:
@@ -257,6 +255,8 @@ class AdaptEnv(gym.Env):
         return self._observe(), {}
 
     def step(self, action):
+        if self.t >= self.episode_steps:
+            raise LfpidError(f"the episode ended after {self.episode_steps} steps: call reset() before stepping again")
         # np.clip costs several microseconds on arrays this small; minimum/maximum do the same
         a = np.minimum(np.maximum(np.asarray(action, float).reshape(-1), -ACTION_LIMIT), ACTION_LIMIT)
         self._apply(a)

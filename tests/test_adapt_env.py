@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 from gymnasium.utils.env_checker import check_env
 
-import lfpid  # noqa: F401  (registers lfpid/Adapt-v0)
+import lfpid
 from lfpid.adapt_env import (ACTION_LIMIT, BIAS_LIMIT, CONSEQUENT_RULES, REWARD_RANGE, AdaptEnv, action_dim,
                              initial_theta, reward)
 from lfpid.evaluation import run_episode
@@ -272,3 +272,14 @@ def test_a_fixed_theta_episode_is_the_zero_action_episode_exactly(robots, subset
         np.testing.assert_array_equal(np.array(ep.terms) * max(steps, 1), terms)
     finally:
         env.close()
+
+
+def test_the_registered_env_ends_its_episode_and_refuses_a_step_past_it(robots):
+    assert gym.spec(lfpid.ENV_ID).max_episode_steps == lfpid.EPISODE_STEPS
+    env = AdaptEnv(robots["kuka"], episode_steps=3)
+    env.reset(seed=0)
+    truncated = [env.step(np.zeros(env.action_space.shape))[3] for _ in range(3)]
+    assert truncated == [False, False, True]
+    with pytest.raises(LfpidError, match="call reset"):
+        env.step(np.zeros(env.action_space.shape))
+    env.close()
