@@ -29,12 +29,11 @@ from .gains import Gains, export, gains_of
 from .metrics import Metrics
 from .references import PAPER_TASK, Task
 from .robots import Robot, load_robot
+from .settings import EVALUATION_STEPS
 from .stability import Verdict
 
 #: The controllers `evaluate` builds by name (or give it a `TunedGains` or a `Theta`).
 CONTROLLERS = ("pid", "zn", "fuzzy")
-#: Control periods of an evaluation: 10 s at 240 Hz, as the book's episodes.
-EVALUATION_STEPS = 2400
 
 
 class Evaluation(NamedTuple):
@@ -47,6 +46,7 @@ class Evaluation(NamedTuple):
     task_scale: float
     metrics: Metrics
     verdict: Verdict
+    trace: object                   #: the run itself (`simulation.Trace`)
 
 
 @dataclass(frozen=True)
@@ -80,6 +80,10 @@ class TunedGains:
     def export(self, fmt: str = "ros2_control") -> str:
         """The gains as "ros2_control" YAML, "csv" or "json" text (`gains.export`)."""
         return export(self.gains, fmt)
+
+    def step(self) -> list:
+        """Each joint's step response (`step`)."""
+        return step(self.robot, self)
 
     def evaluate(self, seed: int = 0, steps: int = EVALUATION_STEPS) -> Evaluation:
         """Run the controller on the fresh reference of `seed` (`evaluate`)."""
@@ -156,26 +160,38 @@ def evaluate(robot: str | Robot, controller="pid", seed: int = 0, steps: int = E
     :param actuation: "torque" (the book's) or "position"
     """
     from . import seeds
-    from .baselines import ziegler_nichols
-    from .controller import Controller, manual_fuzzy_theta
-    from .errors import LfpidError
     from .settings import SETTINGS
     from .simulation import rollout
     from .stability import run_verdict
     robot = robot if isinstance(robot, Robot) else load_robot(robot)
-    if isinstance(controller, TunedGains):
-        ctl, name = Controller.lfpid(robot, controller.theta), "lfpid"
-    elif isinstance(controller, Theta):
-        ctl, name = Controller.lfpid(robot, controller), "lfpid"
-    elif controller == "pid":
-        ctl, name = Controller.pid(robot), "pid"
-    elif controller == "zn":
-        ctl, name = ziegler_nichols(robot, seed=seed).controller(robot), "zn"
-    elif controller == "fuzzy":
-        ctl, name = Controller.lfpid(robot, manual_fuzzy_theta(robot.n_dof)), "fuzzy"
-    else:
-        raise LfpidError(f"unknown controller {controller!r}: one of {', '.join(CONTROLLERS)}, a TunedGains or a Theta")
+    ctl, name = controller_for(robot, controller, seed)
     ref = task.reference(robot, seeds.evaluation(seed))
     trace = rollout(robot, ctl, ref, steps, setting=replace(SETTINGS["book"], actuation=actuation))
-    return Evaluation(robot.name, name, seed, steps, task.scale, trace.metrics(), run_verdict(robot, trace, ref))
+    return Evaluation(robot.name, name, seed, steps, task.scale, trace.metrics(), run_verdict(robot, trace, ref), trace)
+
+
+def controller_for(robot: Robot, controller, seed: int = 0):
+    """(the `controller.Controller`, its name) for "pid", "zn" (its experiment seeded by `seed`),
+    "fuzzy", a `TunedGains` or a `Theta`."""
+    from .baselines import ziegler_nichols
+    from .controller import Controller, manual_fuzzy_theta
+    from .errors import LfpidError
+    if isinstance(controller, TunedGains):
+        return Controller.lfpid(robot, controller.theta), "lfpid"
+    if isinstance(controller, Theta):
+        return Controller.lfpid(robot, controller), "lfpid"
+    if controller == "pid":
+        return Controller.pid(robot), "pid"
+    if controller == "zn":
+        return ziegler_nichols(robot, seed=seed).controller(robot), "zn"
+    if controller == "fuzzy":
+        return Controller.lfpid(robot, manual_fuzzy_theta(robot.n_dof)), "fuzzy"
+    raise LfpidError(f"unknown controller {controller!r}: one of {', '.join(CONTROLLERS)}, a TunedGains or a Theta")
+
+
+def step(robot: str | Robot, controller="pid", seed: int = 0) -> list:
+    """Each joint's step response (`response.step_responses`): [(StepInfo, Trace)] per joint."""
+    from .response import step_responses
+    robot = robot if isinstance(robot, Robot) else load_robot(robot)
+    return step_responses(robot, controller_for(robot, controller, seed)[0])
 

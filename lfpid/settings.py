@@ -37,6 +37,8 @@ RELEASED_AMPLITUDE, RELEASED_FREQUENCY, RELEASED_PHASE_STEP = 0.3, 0.5, 0.5
 RELEASED_FORCE = 100.0
 #: The released code's episode length (control periods at 240 Hz).
 RELEASED_STEPS = 2000
+#: Control periods of a book-setting evaluation run (`lfpid evaluate`, `lfpid.evaluate`): 10 s at 240 Hz.
+EVALUATION_STEPS = 2400
 
 _CHOICES = {
     "actuation": ("torque", "position"),

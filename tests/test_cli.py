@@ -294,3 +294,24 @@ def test_tune_export_and_evaluate_agree_on_the_physical_gains(tmp_path, tiny_mod
     assert_clean_error(*lfpid("export", str(tmp_path / "bare.json")), "give --robot URDF")
     code, again, err = lfpid("export", str(tmp_path / "bare.json"), "--robot", "kuka")
     assert code == 0 and "backoff" not in again and yaml.safe_load(again)["lfpid_pid_controller"], err
+
+
+def test_every_argument_of_every_command_has_help():
+    import argparse
+
+    from lfpid.cliargs import parser
+    sub = next(a for a in parser()._actions if isinstance(a, argparse._SubParsersAction))
+    bare = [f"{name} {a.dest}" for name, p in sub.choices.items() for a in p._actions
+            if not a.help and not isinstance(a, argparse._HelpAction)]
+    assert not bare, bare
+
+
+def test_evaluate_draws_the_run_and_the_steps(tmp_path):
+    code, out, err = lfpid("evaluate", "kuka", "--step", "--json", "--plot", str(tmp_path / "s.png"))
+    info = json.loads(out)["step_info"]
+    assert code == 0 and len(info) == 7 and all(i["stable"] and i["rise_time"] > 0 for i in info), err
+    assert (tmp_path / "s.png").read_bytes()[:4] == b"\x89PNG"
+    code, out, err = lfpid("evaluate", "kuka", "--steps", "240", "--plot", str(tmp_path / "t.png"))
+    assert code == 0 and "plot" in out and (tmp_path / "t.png").stat().st_size > 0, err
+    assert_clean_error(*lfpid("evaluate", "kuka", "--steps", "24", "--plot", str(tmp_path / "no" / "t.png")),
+                       "cannot write the figure")

@@ -10,7 +10,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from lfpid import plots, transferplot
+from lfpid import plots, responseplot, transferplot
 from lfpid.bullet import DT
 from lfpid.controller import manual_fuzzy_theta
 from lfpid.simulation import Trace
@@ -45,7 +45,7 @@ def _trace(rng, steps=50, n=3, revolute=(True, True, False)):
                  np.array(revolute))
 
 
-FIGURE_MODULES = (plots, transferplot)
+FIGURE_MODULES = (plots, transferplot, responseplot)
 
 
 def _figures():
@@ -248,3 +248,23 @@ def test_every_figure_function_draws_in_the_book_style():
         assert fig.get_facecolor() == (1.0, 1.0, 1.0, 1.0)
         assert matplotlib.colors.to_hex(line.get_color()) == PALETTE[0].lower()
     assert styled(lambda: plt.rcParams["figure.facecolor"])() == "white"
+
+
+def test_tracking():
+    tr = _trace(np.random.default_rng(0))
+    fig = _check(responseplot.tracking(tr, ["a", "b", "c"], np.array([1.0, 2.0, 3.0])), axes=9)
+    assert fig.axes[2].get_ylabel() == "torque (N m)" and fig.axes[8].get_ylabel() == "torque (N)"   # c is prismatic
+    assert len(fig.axes[5].lines) == 3                        # torque and its two limits
+
+
+def test_steps():
+    from lfpid.response import StepInfo
+    t = np.arange(50)
+    q_ref = np.zeros((50, 2))
+    q_ref[1:, 1] = 0.1
+    q = q_ref * (1 - np.exp(-t / 5.0))[:, None]
+    tr = Trace(q_ref, q, np.zeros((50, 2)), None, True, 50, np.array([True, True]))
+    info = StepInfo("j2", 0.1, 0.05, 0.1, 0.0, 1.0, True)
+    fig = _check(responseplot.steps([tr], [info]), axes=1)
+    np.testing.assert_allclose(fig.axes[0].lines[0].get_ydata(), q[:, 1] / 0.1)
+    assert "j2: rise 50 ms" in fig.axes[0].get_legend().get_texts()[0].get_text()

@@ -1,0 +1,133 @@
+"""The `lfpid` command line's arguments: one subparser per command, every argument with its help.
+A parse error is one line on stderr and exit code 2, as every other refusal (`lfpid.cli`)."""
+from __future__ import annotations
+
+import argparse
+import sys
+
+from .references import TASKS
+from .settings import EVALUATION_STEPS, RELEASED_STEPS, SETTINGS
+from .zoo import EXTRA_KINDS, KINDS
+
+#: The controllers `lfpid evaluate --controller` runs.
+CONTROLLERS = ("pid", "zn", "fuzzy", "lfpid")
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message: str):  # one clear line instead of usage + message
+        print(f"lfpid: error: {message}", file=sys.stderr)
+        sys.exit(2)
+
+
+def parser() -> argparse.ArgumentParser:
+    """The parser of every command, its arguments each with their help."""
+    from . import __version__
+    p = _Parser(prog="lfpid", description="LF-PID gains and evaluation for any robot URDF.")
+    p.add_argument("--version", action="version", version=f"lfpid {__version__}")
+    json_help = "print JSON instead of text"
+    robot_help = "franka | kuka | laikago | path to a URDF"
+    sub = p.add_subparsers(dest="cmd", required=True, parser_class=_Parser)
+    urdf = argparse.ArgumentParser(add_help=False)      # what every command that reads a robot takes
+    urdf.add_argument("--package-path", action="append", default=[], metavar="DIR",
+                      help="a folder holding ROS packages, where package://PKG/... meshes are looked up as DIR/PKG/... "
+                           "(repeatable; ROS_PACKAGE_PATH too). A mesh found nowhere is skipped: the inertials suffice")
+    i = sub.add_parser("info", help="joints, limits, efforts and the 10-D physical features of a robot", parents=[urdf])
+    i.add_argument("robot", help=robot_help)
+    i.add_argument("--json", action="store_true", help=json_help)
+    e = sub.add_parser("evaluate", help="track random sinusoids (Sec 3.4) and report MAE/RMSE/Max/Std, "
+                                        "or run the released code's PD experiment (--setting released)", parents=[urdf])
+    e.add_argument("robot", help=robot_help)
+    e.add_argument("--setting", choices=tuple(SETTINGS), default="book",
+                   help="book (default): the book's loop; released: the regime of the authors' released code, "
+                        "a PD with --gains, reported by its metric and the book's")
+    e.add_argument("--gains", nargs=2, type=float, metavar=("KP", "KD"),
+                   help="--setting released: PyBullet's positionGain and velocityGain, shared by every joint")
+    e.add_argument("--controller", choices=CONTROLLERS, default=None,
+                   help="book setting; default: lfpid when --params is given, else pid")
+    e.add_argument("--params", help="params file written by a later stage (or lfpid tune)")
+    e.add_argument("--steps", type=int, default=None,
+                   help=f"control periods at 240 Hz (default {EVALUATION_STEPS} = 10 s; released: {RELEASED_STEPS})")
+    e.add_argument("--seed", type=int, default=None, help="seed of the reference trajectory (book setting; default 0)")
+    e.add_argument("--actuation", choices=("torque", "position"), default=None, help="book setting; default torque")
+    e.add_argument("--task", choices=TASKS, default=None,
+                   help="paper: the references of Sec 3.4; feasible: scaled to what the robot's effort and velocity "
+                        "limits allow (default: the params file's task, else paper)")
+    e.add_argument("--step", action="store_true",
+                   help="instead, step each joint in turn from the nominal pose: rise time, overshoot, settling time")
+    e.add_argument("--plot", metavar="FILE.png",
+                   help="draw the run per joint (q against q_ref, the error, the torque against its limit), or the steps")
+    e.add_argument("--json", action="store_true", help=json_help)
+    s = sub.add_parser("synthesize", help="write perturbed variants of a robot (Algorithm 1) with validity checks",
+                       parents=[urdf])
+    s.add_argument("robot", help=robot_help)
+    s.add_argument("--count", type=int, required=True, help="variants to draw (the base robot is added)")
+    s.add_argument("--seed", type=int, default=0, help="variant m is drawn from the stream (seed, m)")
+    s.add_argument("--out", required=True, help="folder for the variant URDFs and variants.json")
+    s.add_argument("--json", action="store_true", help=json_help)
+    z = sub.add_parser("zoo", help="write procedurally generated robots (serial arms, legged bodies) as checked URDFs")
+    z.add_argument("--count", type=int, required=True, help="robots to draw")
+    z.add_argument("--seed", type=int, default=0, help="zoo seed: robot k comes from the stream (seed, k)")
+    z.add_argument("--out", required=True, help="folder for the URDFs and zoo.json")
+    z.add_argument("--kinds", nargs="+", choices=KINDS + EXTRA_KINDS, default=None,
+                   help="robot k is of kind KINDS[k mod len(KINDS)] (default: arms and legged bodies at random)")
+    z.add_argument("--json", action="store_true", help=json_help)
+    lb = sub.add_parser("label", help="label every variant of a folder by DE + Nelder-Mead (Algorithm 2)")
+    lb.add_argument("dir", help="a folder written by lfpid synthesize")
+    lb.add_argument("--budget", choices=("smoke", "default", "paper"), default="default",
+                    help="the labelling budget of that profile (params/<budget>.yaml)")
+    lb.add_argument("--seed", type=int, default=0, help="seed of each variant's labelling reference and search")
+    lb.add_argument("--workers", type=int, default=1, help="local worker processes (joblib)")
+    lb.add_argument("--scheduler", help="address of a Dask scheduler to label on instead")
+    lb.add_argument("--json", action="store_true", help=json_help)
+    mt = sub.add_parser("meta-train", help="train the meta-network on labelled datasets (App A.1)")
+    mt.add_argument("datasets", nargs="+", help="folders written by lfpid label")
+    mt.add_argument("--out", required=True, help="model file to write")
+    mt.add_argument("--seed", type=int, default=0, help="seed of the weights and the train/validation split")
+    mt.add_argument("--head", choices=("joint", "dof"), default="joint",
+                    help="joint: works for any DOF count (default); dof: the paper's per-DOF heads")
+    mt.add_argument("--epochs", type=int, default=500, help="at most this many epochs (early stopping, App A.1)")
+    mt.add_argument("--json", action="store_true", help=json_help)
+    tu = sub.add_parser("tune", help="LF-PID parameters for a robot from a trained model: zero-shot, or searched "
+                                     "from there within --budget seconds", parents=[urdf])
+    tu.add_argument("robot", help=robot_help)
+    tu.add_argument("--model", default=None,
+                    help="a model file (.npz from make model, or .pt from lfpid meta-train); default: the model "
+                         "shipped with lfpid (lfpid info --model says which)")
+    tu.add_argument("--out", required=True, help="params file to write (lfpid evaluate --params accepts it)")
+    tu.add_argument("--adapt-steps", type=int, default=0, metavar="N",
+                    help="then adapt the scales by PPO (paper configuration) for N environment steps, "
+                         "rounded up to whole updates of 8 x --n-steps")
+    tu.add_argument("--n-steps", type=int, default=2048, help="PPO steps per environment per update (paper: 2048)")
+    tu.add_argument("--seed", type=int, default=0, help="seed of the search and of PPO")
+    tu.add_argument("--budget", type=float, default=None, metavar="SECONDS",
+                    help="search from the prediction for this many seconds (DE + Nelder-Mead, with the default PID "
+                         "and Z-N among the candidates); default: zero-shot")
+    tu.add_argument("--evaluations", type=int, default=None, metavar="N",
+                    help="search for exactly N evaluations instead of --budget (the same result for the same --seed)")
+    tu.add_argument("--task", choices=TASKS, default="paper",
+                    help="paper (default): the references of Sec 3.4, refused when the robot's limits cannot do them; "
+                         "feasible: scaled to what its effort and velocity limits allow")
+    tu.add_argument("--json", action="store_true", help=json_help)
+    x = sub.add_parser("export", help="a params file's physical gains for a robot stack: ros2_control YAML, csv or json")
+    x.add_argument("params", help="params file written by lfpid tune (or a later stage)")
+    x.add_argument("--format", choices=("ros2_control", "csv", "json"), default="ros2_control",
+                   help="ros2_control (default): ros2_controllers' pid_controller layout; csv: a row per joint; json")
+    x.add_argument("--robot", help="the robot's URDF, needed only for a params file that records no gains")
+    x.add_argument("--out", help="file to write (default: stdout)")
+    b = sub.add_parser("bench", help="closed-loop throughput of PID vs LF-PID, controller latency")
+    b.add_argument("--robot", default="franka", help="the robot timed (default franka)")
+    b.add_argument("--steps", type=int, default=1200, help="control periods per timed run")
+    b.add_argument("--rounds", type=int, default=21, help="PID/LF-PID pairs")
+    b.add_argument("--labelling", action="store_true",
+                   help="also label 4 KUKA variants with 1 and with 2 workers (throughput and speedup), and "
+                        "time a labelling evaluation against the PID loop: labelling_ratio")
+    b.add_argument("--ppo", action="store_true",
+                   help="also run PPO with the paper's configuration on Franka for 2 updates: ppo_fps")
+    b.add_argument("--sweep", action="store_true",
+                   help="also time robustness-sweep cells against the PID loop and the bare step: sweep_ratio")
+    b.add_argument("--meta", nargs="+", metavar="DATASET_DIR",
+                   help="also train the meta-network on these labelled datasets: training time, latency")
+    b.add_argument("--variants", nargs="+", metavar="VARIANTS_DIR",
+                   help="where the --meta datasets' variants.json lie, one per dataset (default: the same)")
+    b.add_argument("--json", action="store_true", help=json_help)
+    return p
