@@ -19,7 +19,7 @@ def test_step_info_on_a_first_order_response_matches_its_closed_form():
 def test_step_info_of_a_response_that_never_arrives():
     t = np.arange(10) * 0.1
     rise, settling, overshoot, sse = step_info(t, np.full(10, 0.5), 0.0, 1.0)
-    assert rise is None and settling == pytest.approx(1.0) and sse == pytest.approx(50.0)
+    assert rise is None and settling == pytest.approx(1.0) and overshoot == 0.0 and sse == pytest.approx(50.0)
 
 
 def test_each_joint_is_stepped_alone_and_a_stiffer_loop_rises_faster(robots):
