@@ -304,7 +304,8 @@ def load_robot(spec: str) -> Robot:
     Raises
     ------
     LfpidError
-        An unknown name, a file that is no URDF, or a URDF without movable joints.
+        An unknown name, a file that is no URDF, a URDF without movable joints, one that
+        `urdf.check` refuses (naming the link or joint), or a joint that moves no inertia.
 
     Examples
     --------
@@ -335,6 +336,10 @@ def load_robot(spec: str) -> Robot:
             spans.append((lo, hi) if math.isfinite(lo) else (-UNLIMITED_HALF_RANGE, UNLIMITED_HALF_RANGE))
         nominal = np.array([_nominal(lo, hi) for lo, hi in raw])
         inertia = effective_inertia(np.array(pb.calculateMassMatrix(body, nominal.tolist(), physicsClientId=cid)))
+        if (still := np.flatnonzero(inertia <= SINGULAR_FLOOR)).size:
+            raise LfpidError(f"{path}: joint {movable[still[0]][1].decode()!r} moves no inertia at the nominal pose "
+                             "(the mass matrix is singular): the links it carries need mass off its axis or "
+                             "inertia about it")
         fallback = effort_fallback(cid, body, idx, spans, rng, friction=[float(i[7]) for i in movable],
                                    damping=[float(i[6]) for i in movable])
         joints = []

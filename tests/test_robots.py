@@ -120,18 +120,14 @@ def test_effective_inertia_is_m_ii_unless_the_coupling_cap_binds(robots):
     np.testing.assert_array_equal(effective_inertia(np.diag([2.0, 3.0])), [2.0, 3.0])
 
 
-def test_a_point_mass_on_its_own_axis_loads_and_fails_the_mass_matrix_check(tmp_path):
+def test_a_point_mass_on_its_own_axis_is_refused_naming_the_joint_that_moves_nothing(tmp_path):
     """A link of zero inertia centred on its joint's axis (a quirk of real URDFs) moves nothing:
-    M is singular. load_robot reads it (its inertia floored, no LinAlgError) so the check can refuse it."""
-    from lfpid import bullet, seeds
+    M is singular, and no gain unit exists for that joint."""
     from lfpid.robots import SINGULAR_FLOOR, effective_inertia
-    from lfpid.synthesis import mass_matrix_check
     path = tmp_path / "point.urdf"
     path.write_text(one_joint_urdf(j=0.0, com=0.0))
-    robot = load_robot(str(path))
-    assert robot.inertia.tolist() == [SINGULAR_FLOOR]
-    with bullet.client() as cid:
-        assert not mass_matrix_check(robot, seeds.zoo_check(0, 0), cid, robot.load(cid))["passed"]
+    with pytest.raises(LfpidError, match="joint 'spin' moves no inertia at the nominal pose"):
+        load_robot(str(path))
     # off its axis the point mass is an ordinary joint: m r^2
     path.write_text(one_joint_urdf(j=0.0, com=0.1))
     assert load_robot(str(path)).inertia == pytest.approx([2.0 * 0.1 ** 2])
