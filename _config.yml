@@ -9,8 +9,13 @@ execute:
   execute_notebooks: "off"
 sphinx:
   # MathJax 3.2.2 from the lock (sphinx-mathjax-offline), copied into _static: formulas typeset offline
-  extra_extensions: [sphinx-mathjax-offline]
+  # autodoc and napoleon for the API page (book/api.md), from the library's own docstrings
+  extra_extensions: [sphinx-mathjax-offline, sphinx.ext.autodoc, sphinx.ext.napoleon]
   config:
+    autodoc_typehints: "none"
+    autodoc_member_order: bysource
+    # the API page documents the user's names, not every type their signatures mention
+    nitpick_ignore_regex: [["py:class", ".*"], ["py:obj", ".*"]]
     mathjax_path: mathjax/tex-chtml.js
     numfig: true
     html_show_copyright: false

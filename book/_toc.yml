@@ -13,6 +13,7 @@ chapters:
   - file: book/executed/10_claims
   - file: book/executed/11_beyond
   - file: book/executed/12_across_seeds
+  - file: book/api
   - file: book/deviations
   - file: book/scale
   - file: book/provenance

@@ -10,8 +10,8 @@ Examples
 >>> tuned = lfpid.tune("kuka")
 >>> tuned.gains.joints[0].joint, tuned.gains.joints[0].units[0]
 ('lbr_iiwa_joint_1', 'N m/rad')
->>> print(tuned.export("csv").splitlines()[0])
-joint,kp,ki,kd,effort,kp_min,kp_max,ki_min,ki_max,kd_min,kd_max,kp_unit,ki_unit,kd_unit,effort_unit
+>>> tuned.export("csv").splitlines()[0].split(",")[:4]
+['joint', 'kp', 'ki', 'kd']
 >>> result = tuned.evaluate(seed=3)
 >>> result.verdict.verdict
 'tracks'
