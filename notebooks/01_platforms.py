@@ -27,7 +27,7 @@ artifacts = "artifacts"
 import numpy as np
 import pandas as pd
 
-from lfpid import plots, seeds
+from lfpid import api, plots, responseplot, seeds
 from lfpid.baselines import ziegler_nichols
 from lfpid.bullet import DT
 from lfpid.chapter import Chapter
@@ -201,3 +201,43 @@ _ = ch.summary({"mae_deg": summary, "stable": all(row["stable"] for row in resul
 # where the classic rule diverges, the standard conservative variants are tried and finally the
 # loop's bandwidth is backed off (table above). Even so, a check on three references does not
 # guarantee stability on others: the heuristic's errors and divergences are a result, not a bug.
+
+# %% [markdown]
+# ## One joint loop up close: Kuka's steps and a run
+#
+# A control engineer judges a loop by its step and by what it asks of the actuator. `lfpid
+# evaluate --step` steps each joint in turn from the nominal pose (the others held) and reads rise
+# time, overshoot and settling time as python-control's `step_info` does (`lfpid.response`);
+# `--plot` draws a run per joint against its effort limit (`lfpid.responseplot`). Here for the
+# plain PID on Kuka:
+
+# %%
+steps_kuka = api.step("kuka", "pid")
+ch.glue("fig-steps", responseplot.steps([t for _, t in steps_kuka], [i for i, _ in steps_kuka]))
+run_kuka = api.evaluate("kuka", "pid", seed=seed, steps=ch.sizes.steps)
+kuka = robots["kuka"]
+ch.glue("fig-run", responseplot.tracking(run_kuka.trace, [j.name for j in kuka.joints], kuka.effort))
+step_table = pd.DataFrame([i._asdict() for i, _ in steps_kuka]).set_index("joint")
+ch.glue_all({"step-overshoot-max": float(step_table["overshoot_pct"].max()),
+             "step-settling-max": float(step_table["settling_time"].max())})
+step_table.drop(columns="stable").style.format(precision=3)
+
+# %% [markdown]
+# ```{glue:figure} fig-steps
+# :name: fig-steps
+# :alt: Step responses of Kuka's seven joints under the plain PID, as the share of the step covered
+#
+# Each of Kuka's joints stepped alone under the plain PID, as the share of the step covered over
+# time; dotted: the 2 % settling band.
+# ```
+#
+# The largest overshoot is {glue:text}`step-overshoot-max:.1f` % and the slowest joint settles
+# within 2 % after {glue:text}`step-settling-max:.2f` s.
+#
+# ```{glue:figure} fig-run
+# :name: fig-run
+# :alt: Per joint of Kuka, q against q_ref, the tracking error, and the torque against its effort limit
+#
+# One evaluation run of the plain PID on Kuka: per joint, q against $q_{ref}$ (left), the error
+# (middle) and the torque with its effort limit dotted (right).
+# ```
