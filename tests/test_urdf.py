@@ -71,11 +71,16 @@ def test_package_meshes_resolve_by_the_package_path_and_the_dynamics_need_none(p
     (arm(extra='<link name="stray">' + INERTIAL.format(com=0, mass=1, i=0.01) + "</link>"),
      "has 2 root links (base_link, stray)"),
 ])
-def test_every_load_failure_names_its_cause(tmp_path, urdf, match):
+def test_every_load_failure_names_its_cause_in_one_line_and_exit_2(tmp_path, urdf, match):
+    import subprocess
+    import sys
     path = tmp_path / "bad.urdf"
     path.write_text(urdf.replace("package://my_robot/meshes/link.obj", "link.obj"))
     with pytest.raises(LfpidError, match=match.replace("(", r"\(").replace(")", r"\)")):
         load_robot(str(path))
+    p = subprocess.run([sys.executable, "-m", "lfpid", "info", str(path)], capture_output=True, text=True, timeout=120)
+    lines = p.stderr.strip().splitlines()
+    assert p.returncode == 2 and len(lines) == 1 and match in lines[0] and "Traceback" not in p.stderr
 
 
 def test_a_trailing_nul_byte_that_pybullet_accepts_is_accepted(tmp_path):
