@@ -1,6 +1,7 @@
 """Artifacts on disk: atomic JSON writes and the per-stage folders artifacts/<profile>/seed-<seed>/<stage>/."""
 from __future__ import annotations
 
+import contextlib
 import json
 import math
 import os
@@ -28,19 +29,30 @@ def write_json(path: str | os.PathLike, obj: Any) -> Path:
 
 
 def write_text(path: str | os.PathLike, text: str) -> Path:
-    """Write `text` atomically: a temporary file in the same folder, then a rename."""
+    """Write `text` atomically (`write_bytes`)."""
+    return write_bytes(path, text.encode())
+
+
+def write_bytes(path: str | os.PathLike, data: bytes) -> Path:
+    """Write `data` atomically, the one way every writer of lfpid writes a file: a temporary file
+    of a unique name in the same folder, created exclusively (so a planted file or symlink of any
+    name is never written through), flushed to disk, then renamed over `path` (a symlink at `path`
+    is replaced, never followed). A failure leaves no temporary file behind."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
     umask = os.umask(0)
     os.umask(umask)
-    os.fchmod(fd, 0o666 & ~umask)           # mkstemp's 0600 would make artifacts private
     try:
-        with os.fdopen(fd, "w") as fh:
-            fh.write(text)
+        os.fchmod(fd, 0o666 & ~umask)       # mkstemp's 0600 would make artifacts private
+        with os.fdopen(fd, "wb") as fh:
+            fh.write(data)
+            fh.flush()
+            os.fsync(fh.fileno())
         os.replace(tmp, path)
     except BaseException:
-        os.unlink(tmp)
+        with contextlib.suppress(FileNotFoundError):
+            os.unlink(tmp)
         raise
     return path
 

@@ -129,19 +129,35 @@ def file_bytes(path: str | os.PathLike) -> bytes:
 
 
 def load_fresh(path: str | os.PathLike, key: str, *needs: str | os.PathLike) -> dict | None:
-    """The record at `path` if it was stored with `key` and every file in `needs` exists, else None
-    (missing, corrupt, stale or incomplete: then the result is recomputed)."""
+    """The record at `path` if it was stored with `key`, every file in `needs` exists, and every
+    file the record lists (`store`'s `files`) still has the sha256 it was stored with; else None
+    (missing, corrupt, stale, incomplete or damaged: then the result is recomputed)."""
     try:
         rec = read_json(path)
     except (FileNotFoundError, ValueError):
         return None
     if not isinstance(rec, dict) or rec.get("key") != key or not all(Path(p).is_file() for p in needs):
         return None
+    folder = Path(path).parent
+    for name, digest in (rec.get("files") or {}).items():
+        if _sha256(folder / name) != digest:
+            return None
     return rec
 
 
-def store(path: str | os.PathLike, record: dict, key: str) -> dict:
-    """Write `record` with its `key` atomically; returns the record as stored."""
-    rec = {**record, "key": key}
+def store(path: str | os.PathLike, record: dict, key: str, files: list[str | os.PathLike] = ()) -> dict:
+    """Write `record` with its `key` atomically, and the sha256 of each of `files` (the unit's
+    other outputs, written before it) by their path relative to the record's folder, so that
+    `load_fresh` recognises a damaged one; returns the record as stored."""
+    folder = Path(path).parent.resolve()
+    sums = {os.path.relpath(Path(f).resolve(), folder): _sha256(f) for f in files}
+    rec = {**record, "key": key, **({"files": sums} if sums else {})}
     write_json(path, rec)
     return rec
+
+
+def _sha256(path: str | os.PathLike) -> str | None:
+    try:
+        return hashlib.sha256(Path(path).read_bytes()).hexdigest()
+    except OSError:
+        return None

@@ -109,14 +109,16 @@ def _steps(args, robot, controller, seed: int) -> dict:
 
 def _save_figure(fig, path: str) -> None:
     """Write a figure atomically (the format from the file's suffix), and free it."""
+    import io
+
     import matplotlib.pyplot as plt
-    target = Path(path)
-    tmp = target.with_name(f".{target.name}.tmp{target.suffix}")
+
+    from .artifacts import write_bytes
+    buf = io.BytesIO()
     try:
-        fig.savefig(tmp, dpi=120)
-        os.replace(tmp, target)
+        fig.savefig(buf, dpi=120, format=Path(path).suffix.lstrip(".") or "png")
+        write_bytes(path, buf.getvalue())
     except (OSError, ValueError) as exc:
-        tmp.unlink(missing_ok=True)
         raise LfpidError(f"cannot write the figure {path}: {exc}") from None
     finally:
         plt.close(fig)

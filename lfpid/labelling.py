@@ -220,10 +220,11 @@ def _store(folder: Path, result: dict, key: str) -> dict:
                  Theta.unpack(np.array(result["theta"]), result["n_dof"]), source=f"lfpid label ({vid})",
                  rmse_deg=result["rmse_deg"])
     record = {k: v for k, v in result.items() if k not in ("theta", "joints")}
-    return store(folder / "labels" / f"{vid}.json", {**record, "params": str(params)}, key)
+    return store(folder / "labels" / f"{vid}.json", {**record, "params": str(params)}, key, files=[folder / params])
 
 
 def _finished(folder: Path, vid: str, key: str) -> dict | None:
+    """The label record of `vid` if it and its params file are whole (`load_fresh` checks the sha256)."""
     rec = load_fresh(folder / "labels" / f"{vid}.json", key)
     return rec if rec is not None and (folder / rec.get("params", "")).is_file() else None
 

@@ -17,6 +17,7 @@ vary (`dataset.varying_columns`). The dataset (features, descriptors, blocks, sp
 from __future__ import annotations
 
 import copy
+import io
 import math
 import os
 import time
@@ -29,6 +30,7 @@ from torch import nn
 
 from .controller import Theta
 from .dataset import JOINT_DESCRIPTORS, PER_JOINT, Sample, from_blocks, joint_descriptors, split
+from .artifacts import write_bytes
 from .errors import LfpidError
 from .parallel import torch_threads
 from .predictor import Normaliser, Predictor
@@ -162,9 +164,9 @@ class MetaModel:
                "dofs": sorted(int(k) for k in self.net.heads) if self.net.head == "dof" else [],
                "norm": {k: torch.as_tensor(v) for k, v in asdict(self.norm).items()},
                "history": self.history}
-        tmp = path.with_suffix(path.suffix + ".tmp")
-        torch.save(doc, tmp)
-        os.replace(tmp, path)
+        buf = io.BytesIO()
+        torch.save(doc, buf)
+        write_bytes(path, buf.getvalue())
 
     @classmethod
     def load(cls, path: str | os.PathLike) -> MetaModel:

@@ -26,7 +26,7 @@ from stable_baselines3.common.vec_env import DummyVecEnv, VecMonitor
 
 from . import seeds
 from .adapt_env import EPISODE_STEPS, AdaptEnv, action_dim
-from .artifacts import jsonable
+from .artifacts import jsonable, write_bytes
 from .cache import code_key, content_key, file_bytes, load_fresh, store
 from .controller import Theta
 from .errors import LfpidError
@@ -70,6 +70,14 @@ class PPOConfig:
     def validation_seeds(self) -> list[int]:
         """Of the pipeline seed whose block holds the PPO seed."""
         return seeds.validation_seeds(seeds.pipeline_of(self.seed), self.validation_episodes)
+
+
+def save_model(model: PPO, path: Path) -> None:
+    """`model.save` through `artifacts.write_bytes`: atomic, never through a planted file."""
+    import io
+    buf = io.BytesIO()
+    model.save(buf)
+    write_bytes(path, buf.getvalue())
 
 
 def profile_config(sizes, seed: int) -> PPOConfig:
@@ -141,7 +149,7 @@ class Validation(BaseCallback):
             self.best = row
             self.best_state = copy.deepcopy(self.model.policy.state_dict())
             if self.out is not None:
-                self.model.save(self.out / "best_model.zip")
+                save_model(self.model, self.out / "best_model.zip")
 
     def _on_rollout_start(self) -> None:
         self._validate()
@@ -236,7 +244,8 @@ def train_ppo(robot: str | Robot, theta: Theta, subset: str = "scales", config: 
     seeds.check_training(config.seed, config.n_envs)
     out = Path(out) if out is not None else None
     key = run_key(robot, theta, subset, config, setting, kbar)
-    if out is not None and (done := load_fresh(out / "result.json", key, out / "best_model.zip")) is not None:
+    done = None if out is None else load_fresh(out / "result.json", key, out / "best_model.zip")
+    if done is not None and "best_model.zip" in done.get("files", {}):        # its sha256 matched: safe to unpickle
         return Adaptation(GradNormPPO.load(out / "best_model.zip", device="cpu"), done, out)
     with torch_threads(threads):
         return _train_ppo(robot, theta, subset, config, out, progress, key, setting, kbar)
@@ -271,8 +280,9 @@ def _train_ppo(robot, theta, subset, config, out, progress, key, setting, kbar) 
                        "collect_seconds": timing.collect, "update_seconds": timing.update,
                        "validation": validation.history, "best": validation.best})
     if out is not None:
-        model.save(out / "best_model.zip")
-        record = store(out / "result.json", record, key)      # written last: marks the run finished
+        save_model(model, out / "best_model.zip")
+        # written last: marks the run finished, and holds the policy's sha256, checked before it is unpickled
+        record = store(out / "result.json", record, key, files=[out / "best_model.zip"])
     else:
         record = {**record, "key": key}
     return Adaptation(model, record, out)

@@ -18,6 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .artifacts import write_bytes
 from .controller import Theta
 from .dataset import PER_JOINT, from_blocks, joint_descriptors
 from .errors import LfpidError
@@ -127,9 +128,7 @@ class Predictor:
         buf = io.BytesIO()
         np.savez(buf, __meta__=np.array(meta), **{f"w/{k}": v for k, v in self.weights.items()},
                  **{f"norm/{k}": v for k, v in asdict(self.norm).items()})
-        tmp = path.with_name(path.name + ".tmp")
-        tmp.write_bytes(buf.getvalue())
-        os.replace(tmp, path)
+        write_bytes(path, buf.getvalue())
 
     @classmethod
     def load(cls, path: str | os.PathLike) -> Predictor:

@@ -14,6 +14,7 @@ see the variant. Per variant, with factors drawn once for the whole robot:
 """
 from __future__ import annotations
 
+import io
 import math
 import os
 import xml.etree.ElementTree as ET
@@ -23,7 +24,7 @@ from pathlib import Path
 import numpy as np
 
 from . import bullet, seeds
-from .artifacts import read_json, write_json
+from .artifacts import read_json, write_bytes, write_json
 from .bullet import pb
 from .errors import LfpidError
 from .robots import Robot, load_robot
@@ -111,11 +112,9 @@ def write_variant(base_urdf: str, factors: Factors, out: str | os.PathLike) -> d
         found = resolve_mesh(name, base_dir)
         if found is not None and not name.startswith("package://"):
             mesh.set("filename", found)
-    out = Path(out)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    tmp = out.with_suffix(".tmp")
-    tree.write(tmp, xml_declaration=True, encoding="utf-8")
-    os.replace(tmp, out)
+    buf = io.BytesIO()
+    tree.write(buf, xml_declaration=True, encoding="utf-8")
+    write_bytes(out, buf.getvalue())
     return {"inertia_physical": bool(all(valid))}
 
 

@@ -38,7 +38,7 @@ from pathlib import Path
 import numpy as np
 
 from . import seeds
-from .artifacts import read_json, write_json
+from .artifacts import read_json, write_json, write_text
 from .bodyspec import JointSpec, LinkSpec, urdf_text
 from .errors import LfpidError
 from .quirks import add_quirks
@@ -355,7 +355,7 @@ def generate(count: int, seed: int, out: str | os.PathLike, kinds: tuple[str, ..
         movable = [j for j in joints if j.type != "fixed"]
         name = f"zoo{seed}_{k:03d}_{kind}{len(movable)}"
         path = out / f"{name}.urdf"
-        path.write_text(urdf_text(name, links, joints))
+        write_text(path, urdf_text(name, links, joints))
         robot = load_robot(str(path))
         checks = check_variant(robot, seeds.zoo_check(seed, k))
         # a point mass or a frame has no tensor to check: the zero tensor is their exact inertia

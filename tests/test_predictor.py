@@ -6,7 +6,7 @@ import pytest
 
 from lfpid import shipped
 from lfpid.errors import LfpidError
-from lfpid.cli import load_model
+from lfpid.api import load_model
 from lfpid.predictor import Predictor, sha256
 
 
