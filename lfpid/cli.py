@@ -10,6 +10,7 @@ from pathlib import Path
 
 import numpy as np
 
+from . import validate
 from .cliargs import parser
 from .errors import LfpidError
 from .settings import EVALUATION_STEPS, RELEASED_STEPS, SETTINGS
@@ -59,8 +60,12 @@ def cmd_info(args) -> dict:
 
 
 def cmd_evaluate(args) -> dict:
-    if args.steps is not None and args.steps < 1:
-        raise LfpidError("--steps must be at least 1")
+    validate.at_least(args.steps, "--steps", 1)
+    validate.at_least(args.seed, "--seed", 0)
+    if args.params is not None:
+        validate.input_file(args.params, "params file")
+    if args.plot is not None:
+        validate.output_file(args.plot, "--plot")
     if args.setting == "released":
         return _evaluate_released(args)
     if args.gains is not None:
@@ -160,6 +165,9 @@ def _evaluate_released(args) -> dict:
 
 def cmd_synthesize(args) -> dict:
     from .synthesis import CHECKS, synthesize
+    validate.output_folder(args.out)
+    validate.at_least(args.count, "--count", 1)
+    validate.at_least(args.seed, "--seed", 0)
     entries = synthesize(args.robot, args.count, args.seed, args.out)
     return {"out": args.out, "variants": len(entries),
             "passed_all_checks": sum(all(e["checks"][c]["passed"] for c in CHECKS) for e in entries)}
@@ -169,6 +177,9 @@ def cmd_zoo(args) -> dict:
     from collections import Counter
 
     from .zoo import generate
+    validate.output_folder(args.out)
+    validate.at_least(args.count, "--count", 1)
+    validate.at_least(args.seed, "--seed", 0)
     entries = generate(args.count, args.seed, args.out, tuple(args.kinds) if args.kinds else None)
     return {"out": args.out, "robots": len(entries), "kinds": dict(Counter(e["kind"] for e in entries)),
             "dof": [min(e["n_dof"] for e in entries), max(e["n_dof"] for e in entries)],
@@ -178,8 +189,10 @@ def cmd_zoo(args) -> dict:
 def cmd_label(args) -> dict:
     from .config import load_profile
     from .labelling import label_dataset
-    if args.workers < 1:
-        raise LfpidError("--workers must be at least 1")
+    validate.input_folder(args.dir, "label folder")
+    validate.at_least(args.workers, "--workers", 1)
+    validate.at_least(args.seed, "--seed", 0)
+    validate.scheduler(args.scheduler)
     labels = label_dataset(args.dir, load_profile(args.budget).labelling.budget, seed=args.seed, workers=args.workers,
                            scheduler=args.scheduler, progress=not args.json)
     rmse = [v["rmse_deg"] for v in labels.values()]
@@ -190,8 +203,10 @@ def cmd_label(args) -> dict:
 def cmd_meta_train(args) -> dict:
     from .dataset import load_dataset
     from .meta import TrainConfig, train
-    if args.epochs < 1:
-        raise LfpidError("--epochs must be at least 1")
+    validate.at_least(args.epochs, "--epochs", 1)
+    validate.output_file(args.out)
+    for d in args.datasets:
+        validate.input_folder(d, "dataset")
     samples = load_dataset(args.datasets)
     model = train(samples, TrainConfig(head=args.head, seed=args.seed, epochs=args.epochs))
     model.save(args.out)
@@ -219,6 +234,7 @@ def cmd_tune(args) -> dict:
     if args.budget is not None and not args.budget > 0:
         raise LfpidError(f"--budget must be a positive number of seconds, not {args.budget}")
     from .api import load_model, tune
+    validate.output_file(args.out)            # before the check's seconds are spent
     model = load_model(args.model)            # a bad model file fails before the robot is loaded
     model_name = Path(args.model).name if args.model else f"shipped ({_shipped_line()})"    # no machine path
     # never hands out a controller that diverges on the task or does not track it: checked, backed off, or refused
@@ -264,6 +280,9 @@ def cmd_export(args) -> dict:
     from .artifacts import write_text
     from .gains import export, gains_of
     from .params import load_params, params_backoff, params_gains
+    validate.input_file(args.params, "params file")
+    if args.out is not None:
+        validate.output_file(args.out)
     gains = params_gains(args.params)
     if gains is None:
         if args.robot is None:
@@ -283,6 +302,8 @@ def cmd_bench(args) -> dict:
     from .costs import GOALS
     if args.variants and len(args.variants) != len(args.meta or ()):
         raise LfpidError("--variants needs one folder per --meta dataset")
+    validate.at_least(args.steps, "--steps", 1)
+    validate.at_least(args.rounds, "--rounds", 1)
     out = bench(robot=args.robot, steps=args.steps, rounds=args.rounds)
     if args.labelling:
         out.update(labelling_speedup())

@@ -35,7 +35,7 @@ import numpy as np
 from scipy.optimize import differential_evolution, minimize
 from scipy.stats import qmc
 
-from . import bullet, seeds
+from . import bullet, seeds, validate
 from .artifacts import read_json, write_json
 from .cache import code_key, content_key, load_fresh, store
 from .config import Budget
@@ -285,7 +285,16 @@ def read_labels(folder: str | os.PathLike) -> dict:
         index = read_json(folder / "labels.json")
     except FileNotFoundError:
         raise LfpidError(f"{folder} holds no labels.json (write it with lfpid label)") from None
-    return {vid: read_json(folder / "labels" / f"{vid}.json") for vid in index}
+    except ValueError as exc:
+        raise LfpidError(f"{folder / 'labels.json'} is corrupt ({exc}): run lfpid label again to repair it") from None
+    out = {}
+    for vid in index:
+        path = folder / "labels" / f"{validate.name(vid, 'variant id', str(folder / 'labels.json'))}.json"
+        try:
+            out[vid] = read_json(path)
+        except (FileNotFoundError, ValueError) as exc:
+            raise LfpidError(f"label {path} is missing or corrupt ({exc}): run lfpid label again to repair it") from None
+    return out
 
 
 def label_cost(records: list[dict], evals: int) -> dict:

@@ -19,6 +19,10 @@ def torch_threads(n: int = 1):
         torch.set_num_threads(saved)
 
 
+#: How long a Dask scheduler may take to answer before the stage gives up, in one line.
+CONNECT_TIMEOUT = "10s"
+
+
 def run_parallel(func: Callable, tasks: Iterable[dict], workers: int = 1, scheduler: str | None = None,
                  progress: bool = True, desc: str = "", total: int | None = None, initial: int = 0) -> Iterator:
     """Yield `func(**task)` for every task, in the order they finish, with a progress bar.
@@ -38,7 +42,12 @@ def run_parallel(func: Callable, tasks: Iterable[dict], workers: int = 1, schedu
         if tasks:
             if scheduler:
                 from distributed import Client
-                client = Client(scheduler)
+                from .errors import LfpidError
+                try:
+                    client = Client(scheduler, timeout=CONNECT_TIMEOUT)
+                except (OSError, TimeoutError, ValueError) as exc:
+                    raise LfpidError(f"no Dask scheduler answers at {scheduler} within {CONNECT_TIMEOUT}: "
+                                     f"{type(exc).__name__}") from None
             with parallel_config(backend="dask" if scheduler else "loky", n_jobs=-1 if scheduler else workers):
                 for result in Parallel(return_as="generator_unordered")(delayed(func)(**t) for t in tasks):
                     bar.update()

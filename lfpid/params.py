@@ -29,6 +29,9 @@ from .robots import Robot
 FORMAT = "lfpid-params/3"
 #: Earlier formats still read: lfpid-params/1 named k_raw "kbar"; /2 had no sha256 or constants.
 RAW_GAINS_KEY = {FORMAT: "k_raw", "lfpid-params/2": "k_raw", "lfpid-params/1": "kbar"}
+#: The largest |theta_K| a params file may hold: softplus(50) = 50 gain units, far past any loop
+#: that stays stable at 240 Hz (the labels' and the network's lie within a few units).
+K_RAW_BOUND = 50.0
 #: What turns theta into the controller, beside the robot's own gain units: recorded in every file.
 CONSTANTS = {"dt_s": DT, "omega_c_rad_s": controller.OMEGA_C, "beta": controller.BETA,
              "scale_bounds": [controller.S_MIN, controller.S_MAX],
@@ -71,8 +74,14 @@ def _read(path: str | os.PathLike) -> dict:
             doc = json.load(fh)
     except FileNotFoundError:
         raise LfpidError(f"params file {path} does not exist") from None
+    except IsADirectoryError:
+        raise LfpidError(f"params file {path} is a folder, not a file") from None
     except (json.JSONDecodeError, UnicodeDecodeError) as exc:
         raise LfpidError(f"params file {path} is not valid JSON: {exc}") from None
+    except RecursionError:
+        raise LfpidError(f"params file {path} nests too deep to be a params file") from None
+    except OSError as exc:
+        raise LfpidError(f"params file {path} cannot be read: {exc.strerror}") from None
     if not isinstance(doc, dict) or doc.get("format") not in RAW_GAINS_KEY:
         raise LfpidError(f"params file {path} is not an {FORMAT} file")
     return doc
@@ -132,11 +141,15 @@ def load_params(path: str | os.PathLike, robot: Robot | None = None) -> Theta:
     """
     doc = _read(path)
     keys = (RAW_GAINS_KEY[doc["format"]], "s", "c")
-    try:
-        n = int(doc["n_dof"])
-        arrays = [np.asarray(doc[k], dtype=float) for k in keys]
-    except (KeyError, TypeError, ValueError) as exc:
-        raise LfpidError(f"params file {path} is malformed: {exc}") from None
+    n = doc.get("n_dof")
+    if not isinstance(n, int) or isinstance(n, bool) or n < 1:
+        raise LfpidError(f"params file {path}: n_dof {n!r} is not a positive whole number")
+    for k in keys:
+        if k not in doc:
+            raise LfpidError(f"params file {path} is malformed: it has no '{k}'")
+        if (bad := _not_numbers(doc[k])) is not None:
+            raise LfpidError(f"params file {path}: '{k}' holds {bad!r}, not a number")
+    arrays = [np.asarray(doc[k], dtype=float) for k in keys]
     if robot is not None and n != robot.n_dof:
         raise LfpidError(f"params file {path} is for a {n}-DOF robot ({doc.get('robot')}), "
                          f"{robot.name} has {robot.n_dof} movable joints")
@@ -151,4 +164,21 @@ def load_params(path: str | os.PathLike, robot: Robot | None = None) -> Theta:
         check_finite(theta.pack())
     except LfpidError as exc:
         raise LfpidError(f"params file {path}: {exc}") from None
+    if np.any(np.abs(theta.k_raw) > K_RAW_BOUND):
+        raise LfpidError(f"params file {path}: a raw gain beyond +-{K_RAW_BOUND:g} (softplus of it is no gain a loop "
+                         "at 240 Hz survives)")
+    if np.any(theta.s <= 0):
+        raise LfpidError(f"params file {path}: the fuzzy input scales must be positive")
     return theta
+
+
+def _not_numbers(value):
+    """The first leaf of nested lists that is no number (a bool, a string, null...), or None."""
+    stack = [value]
+    while stack:
+        v = stack.pop()
+        if isinstance(v, list):
+            stack.extend(v)
+        elif isinstance(v, bool) or not isinstance(v, (int, float)):
+            return v
+    return None

@@ -23,7 +23,7 @@ from pathlib import Path
 
 import numpy as np
 
-from . import bullet, seeds
+from . import bullet, seeds, validate
 from .artifacts import read_json, write_bytes, write_json
 from .bullet import pb
 from .errors import LfpidError
@@ -304,6 +304,7 @@ def synthesize(spec: str, count: int, seed: int, out: str | os.PathLike, include
     if count < 0:
         raise LfpidError("--count must be non-negative")
     base = load_robot(spec)
+    validate.name(base.name, "robot name", spec)           # variant ids, and so file names, start with it
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     entries = []
@@ -343,6 +344,10 @@ def read_variants(folder: str | os.PathLike) -> list[dict]:
     if not isinstance(entries, list) or not all(isinstance(e, dict) and {"id", "urdf"} <= set(e) for e in entries):
         raise LfpidError(f"{path} is corrupt: expected a list of variants with 'id' and 'urdf'")
     for e in entries:
+        validate.name(e["id"], "variant id", str(path))         # an id becomes labels/<id>.json: never a path
+        validate.name(os.path.basename(str(e["urdf"])), "URDF name", str(path))
+        if os.path.isabs(str(e["urdf"])) or ".." in Path(str(e["urdf"])).parts:
+            raise LfpidError(f"{path}: variant {e['id']}'s URDF {e['urdf']!r} lies outside the folder")
         e["urdf"] = str(folder / e["urdf"])
         if not os.path.isfile(e["urdf"]):
             raise LfpidError(f"variant {e['id']}: URDF file {e['urdf']} is missing")

@@ -32,6 +32,9 @@ from .errors import LfpidError
 
 #: What a link without <inertial> weighs here (kg), and its inertia (kg m^2).
 MASSLESS_KG, MASSLESS_INERTIA = 1e-6, 1e-12
+#: The largest mass (kg) and moment of inertia (kg m^2) a link may have: no robot link weighs a
+#: thousand tonnes, and a value beyond is a typo or an attack (1e300 overflows the dynamics).
+MASS_MAX, INERTIA_MAX = 1e6, 1e6
 #: The joint types lfpid controls (fixed ones join their links), and those it refuses.
 CONTROLLED, UNSUPPORTED = ("revolute", "continuous", "prismatic", "fixed"), ("spherical", "planar", "floating")
 
@@ -66,19 +69,35 @@ def _number(el, attr: str, where: str, default: float | None = None, infinite: b
 
 def check(root: ET.Element, path: str) -> None:
     """Refuse, naming the link or joint, what lfpid cannot load right (the module docstring)."""
+    _check_links(root, path)
+    _check_joints(root, path)
+
+
+def _check_links(root: ET.Element, path: str) -> None:
     for link in root.iter("link"):
         inertial = link.find("inertial")
         if inertial is None:
             continue
         where = f"{path}: link {link.get('name')!r}"
         mass = inertial.find("mass")
-        if mass is not None and _number(mass, "value", where + " mass") < 0:
+        m = 0.0 if mass is None else _number(mass, "value", where + " mass")
+        if m < 0:
             raise LfpidError(f"{where} has a negative mass ({mass.get('value')} kg)")
+        if m > MASS_MAX:
+            raise LfpidError(f"{where} has a mass of {m:g} kg, beyond {MASS_MAX:g}")
         inertia = inertial.find("inertia")
         if inertia is not None:
-            values = {a: _number(inertia, a, where + " inertia", 0.0) for a in ("ixx", "iyy", "izz", "ixy", "ixz", "iyz")}
-            if min(values["ixx"], values["iyy"], values["izz"]) < 0:
+            v = {a: _number(inertia, a, where + " inertia", 0.0) for a in ("ixx", "iyy", "izz", "ixy", "ixz", "iyz")}
+            if min(v["ixx"], v["iyy"], v["izz"]) < 0:
                 raise LfpidError(f"{where} has a negative moment of inertia")
+            if max(abs(x) for x in v.values()) > INERTIA_MAX:
+                raise LfpidError(f"{where} has an inertia beyond {INERTIA_MAX:g} kg m^2")
+            tensor = [[v["ixx"], v["ixy"], v["ixz"]], [v["ixy"], v["iyy"], v["iyz"]], [v["ixz"], v["iyz"], v["izz"]]]
+            if min(_eigenvalues(tensor)) < -1e-9 * max(1.0, max(v["ixx"], v["iyy"], v["izz"])):
+                raise LfpidError(f"{where} has an inertia tensor that is not positive semi-definite")
+
+
+def _check_joints(root: ET.Element, path: str) -> None:
     children = set()
     for joint in root.iter("joint"):
         kind, where = joint.get("type"), f"{path}: joint {joint.get('name')!r}"
@@ -91,12 +110,20 @@ def check(root: ET.Element, path: str) -> None:
             lo, hi = (_number(limit, a, where, infinite=True) for a in ("lower", "upper"))
             if lo > hi:
                 raise LfpidError(f"{where} has its lower limit {lo:g} above its upper limit {hi:g}")
+        for attr in ("effort", "velocity"):     # 0 or absent: none given (the effort falls back, `robots`)
+            if limit is not None and attr in limit.keys() and _number(limit, attr, where, infinite=True) < 0:
+                raise LfpidError(f"{where} has a negative {attr} limit ({limit.get(attr)})")
         child = joint.find("child")
         if child is not None:
             children.add(child.get("link"))
     roots = [link.get("name") for link in root.iter("link") if link.get("name") not in children]
     if len(roots) > 1:
         raise LfpidError(f"{path} has {len(roots)} root links ({', '.join(roots[:3])}): a robot is one tree")
+
+
+def _eigenvalues(tensor: list[list[float]]) -> list[float]:
+    import numpy as np
+    return np.linalg.eigvalsh(np.array(tensor)).tolist()
 
 
 def loadable(path: str) -> str:

@@ -68,3 +68,87 @@ def test_a_truncated_label_is_relabelled_on_resume(tmp_path):
     params.write_text(whole[: len(whole) // 2])
     assert lfpid("label", str(out), "--budget", "smoke")[0] == 0
     assert params.read_text() == whole                                      # recomputed, and the same
+
+
+def _refused(code, out, err, match, tmp_path=None, before=None):
+    lines = [line for line in err.splitlines() if line.strip()]
+    assert code == 2 and len(lines) == 1 and "Traceback" not in err and match in lines[0], (code, err)
+    if tmp_path is not None:
+        assert sorted(p.name for p in tmp_path.iterdir()) == before, "something was left on disk"
+
+
+@pytest.fixture
+def kuka_params(tmp_path_factory, robots):
+    from lfpid.controller import Theta
+    from lfpid.params import save_params
+    path = tmp_path_factory.mktemp("p") / "k.json"
+    save_params(path, robots["kuka"], Theta.default(7))
+    return path
+
+
+@pytest.mark.parametrize("args, match", [
+    (["zoo", "--count", "2", "--seed", "-1", "--out", "{tmp}/z"], "--seed must be at least 0"),
+    (["zoo", "--count", "0", "--out", "{tmp}/z"], "--count must be at least 1"),
+    (["synthesize", "kuka", "--count", "1", "--seed", "-1", "--out", "{tmp}/s"], "--seed must be at least 0"),
+    (["synthesize", "kuka", "--count", "1", "--out", "/dev/null/s"], "/dev/null is not a folder"),
+    (["synthesize", "kuka", "--count", "1", "--out", "{tmp}/file"], "exists and is not a folder"),
+    (["bench", "--steps", "0"], "--steps must be at least 1"),
+    (["bench", "--rounds", "0"], "--rounds must be at least 1"),
+    (["label", "{tmp}/file"], "is not a folder"),
+    (["label", "{tmp}", "--scheduler", "not a url"], "is no scheduler address"),
+    (["meta-train", "{tmp}", "--out", "{tmp}"], "is a folder, not a file"),
+    (["evaluate", "kuka", "--params", "{tmp}"], "is not a file"),
+    (["evaluate", "kuka", "--steps", "0"], "--steps must be at least 1"),
+    (["tune", "kuka", "--out", "/dev/null/p.json"], "/dev/null is not a folder"),
+    (["export", "{tmp}/missing.json"], "does not exist"),
+])
+def test_bad_flags_and_paths_are_refused_before_any_work_in_one_line(tmp_path, args, match):
+    (tmp_path / "file").write_text("x")
+    before = sorted(p.name for p in tmp_path.iterdir())
+    _refused(*lfpid(*[a.replace("{tmp}", str(tmp_path)) for a in args]), match, tmp_path, before)
+
+
+@pytest.mark.parametrize("edit, match", [
+    (lambda d: d.update(n_dof=7.5), "n_dof 7.5 is not a positive whole number"),
+    (lambda d: d.update(n_dof=True), "n_dof True is not a positive whole number"),
+    (lambda d: d["s"][0].__setitem__(0, True), "'s' holds True, not a number"),
+    (lambda d: d["s"][0].__setitem__(0, 0.0), "scales must be positive"),
+    (lambda d: d["s"][0].__setitem__(0, -1.0), "scales must be positive"),
+    (lambda d: d["k_raw"][0].__setitem__(0, 1e300), "a raw gain beyond +-50"),
+    (lambda d: d["k_raw"][0].__setitem__(0, "big"), "'k_raw' holds 'big', not a number"),
+])
+def test_a_params_file_outside_its_schema_is_refused_naming_the_field(tmp_path, kuka_params, edit, match):
+    doc = json.loads(kuka_params.read_text())
+    edit(doc)
+    (tmp_path / "bad.json").write_text(json.dumps(doc))
+    _refused(*lfpid("evaluate", "kuka", "--params", str(tmp_path / "bad.json"), "--steps", "24"), match)
+
+
+def test_a_deeply_nested_params_file_is_refused_in_one_line(tmp_path):
+    (tmp_path / "deep.json").write_text("[" * 100_000 + "]" * 100_000)
+    _refused(*lfpid("evaluate", "kuka", "--params", str(tmp_path / "deep.json"), "--steps", "24"), "nests too deep")
+
+
+def test_ids_from_input_files_never_become_paths_outside_the_folder(tmp_path):
+    out = tmp_path / "kuka"
+    assert lfpid("synthesize", "kuka", "--count", "1", "--seed", "4", "--out", str(out))[0] == 0
+    entries = json.loads((out / "variants.json").read_text())
+    for bad in ("../../../x", "/tmp/abs", "a/b"):
+        entries[1]["id"] = bad
+        (out / "variants.json").write_text(json.dumps(entries))
+        _refused(*lfpid("label", str(out), "--budget", "smoke"), "is not a plain name")
+    entries[1]["id"], entries[1]["urdf"] = "kuka-v000", "../../kuka-v000.urdf"
+    (out / "variants.json").write_text(json.dumps(entries))
+    _refused(*lfpid("label", str(out), "--budget", "smoke"), "lies outside the folder")
+    assert not (tmp_path / "x.json").exists() and not list(tmp_path.parent.glob("x*"))
+
+
+def test_a_truncated_labels_index_is_refused_with_its_repair(tmp_path):
+    out = tmp_path / "kuka"
+    assert lfpid("synthesize", "kuka", "--count", "1", "--seed", "4", "--out", str(out))[0] == 0
+    assert lfpid("label", str(out), "--budget", "smoke")[0] == 0
+    index = (out / "labels.json").read_text()
+    (out / "labels.json").write_text(index[: len(index) // 2])
+    _refused(*lfpid("meta-train", str(out), "--out", str(tmp_path / "m.pt")), "run lfpid label again to repair it")
+    assert lfpid("label", str(out), "--budget", "smoke")[0] == 0
+    assert (out / "labels.json").read_text() == index

@@ -148,10 +148,10 @@ def test_velocity_limit_check_holds_the_fastest_reference_to_the_urdf_limit(tmp_
     'lower="-3" effort="10" velocity="100"',               # half given
     'lower="3" upper="3" effort="10" velocity="100"',      # empty range
     'lower="-3" upper="3" effort="10" velocity="inf"',
-    'lower="-3" upper="3" effort="10" velocity="-1"',
 ])
 def test_malformed_urdf_limits_fail_the_check(tmp_path, limit):
-    """(An inverted range, which PyBullet reads as no limit, is refused on loading: test_urdf.)"""
+    """(An inverted range, which PyBullet reads as no limit, and a negative velocity limit are refused on
+    loading: test_urdf.)"""
     c = velocity_limit_check(_one_joint(tmp_path, limit))
     assert not c["passed"] and c["malformed"] == ["spin"]
 

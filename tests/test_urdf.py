@@ -1,4 +1,6 @@
 """Real robot descriptions: package:// meshes, missing meshes, and every load failure named."""
+import re
+
 import numpy as np
 import pytest
 
@@ -67,6 +69,12 @@ def test_package_meshes_resolve_by_the_package_path_and_the_dynamics_need_none(p
     (arm(inertia="-0.01"), "link 'link1' has a negative moment of inertia"),
     (arm(lower="1", upper="-1"), "joint 'joint1' has its lower limit 1 above its upper limit -1"),
     (arm(joint="spherical"), "joint 'joint1' is spherical"),
+    (arm().replace('velocity="5"', 'velocity="-1"'), "joint 'joint1' has a negative velocity limit (-1)"),
+    (arm().replace('effort="50"', 'effort="-5"'), "joint 'joint1' has a negative effort limit (-5)"),
+    (arm(mass="1e300"), "link 'link1' has a mass of 1e+300 kg, beyond 1e+06"),
+    (arm(inertia="nan"), "link 'link1' inertia: ixx is nan"),
+    (arm().replace('<mass value="1.0"/><inertia ixx="0.01" ixy="0"', '<mass value="1.0"/><inertia ixx="0.01" ixy="0.05"'),
+     "link 'link1' has an inertia tensor that is not positive semi-definite"),
     (arm(joint="planar"), "joint 'joint1' is planar"),
     (arm(extra='<link name="stray">' + INERTIAL.format(com=0, mass=1, i=0.01) + "</link>"),
      "has 2 root links (base_link, stray)"),
@@ -76,7 +84,7 @@ def test_every_load_failure_names_its_cause_in_one_line_and_exit_2(tmp_path, urd
     import sys
     path = tmp_path / "bad.urdf"
     path.write_text(urdf.replace("package://my_robot/meshes/link.obj", "link.obj"))
-    with pytest.raises(LfpidError, match=match.replace("(", r"\(").replace(")", r"\)")):
+    with pytest.raises(LfpidError, match=re.escape(match)):
         load_robot(str(path))
     p = subprocess.run([sys.executable, "-m", "lfpid", "info", str(path)], capture_output=True, text=True, timeout=120)
     lines = p.stderr.strip().splitlines()
