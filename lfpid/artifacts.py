@@ -57,6 +57,16 @@ def write_bytes(path: str | os.PathLike, data: bytes) -> Path:
     return path
 
 
+def remove_stale_temporaries(folder: str | os.PathLike) -> int:
+    """Delete what a writer killed mid-write (kill -9) left in `folder`: `write_bytes`'s temporary
+    files (".<name>.<random>.tmp"), which no finished result ever is. Returns how many."""
+    stale = list(Path(folder).glob(".*.tmp")) if Path(folder).is_dir() else []
+    for f in stale:
+        with contextlib.suppress(FileNotFoundError):
+            f.unlink()
+    return len(stale)
+
+
 def read_json(path: str | os.PathLike) -> Any:
     with open(path) as fh:
         return json.load(fh)

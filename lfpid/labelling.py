@@ -36,7 +36,7 @@ from scipy.optimize import differential_evolution, minimize
 from scipy.stats import qmc
 
 from . import bullet, seeds, validate
-from .artifacts import read_json, write_json
+from .artifacts import read_json, remove_stale_temporaries, write_json
 from .cache import code_key, content_key, load_fresh, store
 from .config import Budget
 from .controller import DEFAULT_GAINS, Controller, Theta, manual_fuzzy_theta
@@ -264,6 +264,8 @@ def label_dataset(folder: str | os.PathLike, budget: Budget, seed: int = 0, work
 
     entries = read_variants(folder)
     folder = Path(out or folder)
+    for sub in (folder, folder / "labels", folder / "params"):     # a run killed mid-write left these
+        remove_stale_temporaries(sub)
     code = code_key("labelling")
     keys = {e["id"]: label_key(e["urdf"], budget, seed, code) for e in entries}
     done = {e["id"]: r for e in entries if (r := _finished(folder, e["id"], keys[e["id"]]))}

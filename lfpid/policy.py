@@ -80,6 +80,20 @@ def numpy_policy(policy):
 def load_policy(path: str | os.PathLike) -> NumpyPolicy:
     """The numpy actor of the SB3 PPO model saved at `path` (a .zip). Building the SB3 model costs
     more than a sweep cell's episodes at small sizes, so a worker converts each file once
-    (`cache.per_file`)."""
+    (`cache.per_file`). An SB3 zip holds pickles: it is opened only when the training run's own
+    record beside it (result.json, `ppo.train_ppo`) holds its sha256."""
+    import hashlib
+    from pathlib import Path
+
     from stable_baselines3 import PPO
+
+    from .artifacts import read_json
+    from .errors import LfpidError
+    p = Path(path)
+    try:
+        recorded = read_json(p.parent / "result.json").get("files", {}).get(p.name)
+    except (OSError, ValueError, AttributeError):
+        recorded = None
+    if recorded is None or recorded != hashlib.sha256(p.read_bytes()).hexdigest():
+        raise LfpidError(f"policy {path} is not the one its training run recorded (sha256): not unpickling it")
     return NumpyPolicy.from_sb3(PPO.load(path, device="cpu"))

@@ -152,3 +152,45 @@ def test_a_truncated_labels_index_is_refused_with_its_repair(tmp_path):
     _refused(*lfpid("meta-train", str(out), "--out", str(tmp_path / "m.pt")), "run lfpid label again to repair it")
     assert lfpid("label", str(out), "--budget", "smoke")[0] == 0
     assert (out / "labels.json").read_text() == index
+
+
+def test_a_planted_policy_is_never_unpickled(tmp_path, monkeypatch):
+    from stable_baselines3 import PPO
+
+    from lfpid.errors import LfpidError
+    from lfpid.policy import load_policy
+    monkeypatch.setattr(PPO, "load", classmethod(lambda cls, *a, **k: pytest.fail("unpickled a planted zip")))
+    (tmp_path / "best_model.zip").write_bytes(b"PK planted")
+    for record in (None, {"key": "k"}, {"key": "k", "files": {"best_model.zip": "0" * 64}}):
+        if record is not None:
+            write_json(tmp_path / "result.json", record)
+        with pytest.raises(LfpidError, match="not unpickling it"):
+            load_policy.__wrapped__(tmp_path / "best_model.zip")
+
+
+def test_labelling_killed_mid_way_resumes_to_the_uninterrupted_result(tmp_path):
+    import signal
+    import time
+    for name in ("once", "killed"):
+        assert lfpid("synthesize", "kuka", "--count", "4", "--seed", "4", "--out", str(tmp_path / name))[0] == 0
+    assert lfpid("label", str(tmp_path / "once"), "--budget", "smoke")[0] == 0
+    p = subprocess.Popen([sys.executable, "-m", "lfpid", "label", str(tmp_path / "killed"), "--budget", "smoke"],
+                         stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
+    deadline = time.time() + 120
+    while not list((tmp_path / "killed" / "labels").glob("*.json")) and time.time() < deadline:
+        time.sleep(0.05)
+    os.killpg(p.pid, signal.SIGKILL)                                        # kill -9, workers and all
+    p.wait()
+    done = len(list((tmp_path / "killed" / "labels").glob("*.json")))
+    assert 1 <= done < 5, done                                              # it died mid-way
+    assert lfpid("label", str(tmp_path / "killed"), "--budget", "smoke")[0] == 0
+    for f in sorted((tmp_path / "once" / "params").glob("*.json")):
+        assert (tmp_path / "killed" / "params" / f.name).read_bytes() == f.read_bytes(), f.name
+    assert not [p for p in (tmp_path / "killed").rglob("*.tmp")]
+
+
+def test_a_resume_removes_what_a_killed_writer_left(tmp_path):
+    from lfpid.artifacts import remove_stale_temporaries
+    (tmp_path / ".labels.json.abc123.tmp").write_text("half")
+    (tmp_path / "labels.json").write_text("{}")
+    assert remove_stale_temporaries(tmp_path) == 1 and [p.name for p in tmp_path.iterdir()] == ["labels.json"]
