@@ -172,9 +172,13 @@ def _sweep_controllers(robot, tmp: str, seed: int):
     theta = manual_fuzzy_theta(robot.n_dof)
     env = AdaptEnv(robot, params=theta, episode_steps=10)
     arch = list(PPOConfig().net_arch)
-    PPO("MlpPolicy", env, device="cpu", seed=seed, policy_kwargs={"net_arch": {"pi": arch, "vf": arch}}).save(f"{tmp}/p.zip")
+    from .cache import store
+    from .ppo import save_model
+    save_model(PPO("MlpPolicy", env, device="cpu", seed=seed, policy_kwargs={"net_arch": {"pi": arch, "vf": arch}}),
+               Path(tmp) / "best_model.zip")
+    store(Path(tmp) / "result.json", {}, "bench", files=[Path(tmp) / "best_model.zip"])   # as a training run records it
     env.close()
-    return book_controllers(robot, theta.pack(), f"{tmp}/p.zip", ziegler_nichols(robot, seed=seed).gains)
+    return book_controllers(robot, theta.pack(), f"{tmp}/best_model.zip", ziegler_nichols(robot, seed=seed).gains)
 
 
 def sweep_breakdown(cell, steps: int) -> dict[str, float]:

@@ -29,9 +29,9 @@ from .robots import Robot
 FORMAT = "lfpid-params/3"
 #: Earlier formats still read: lfpid-params/1 named k_raw "kbar"; /2 had no sha256 or constants.
 RAW_GAINS_KEY = {FORMAT: "k_raw", "lfpid-params/2": "k_raw", "lfpid-params/1": "kbar"}
-#: The largest |theta_K| a params file may hold: softplus(50) = 50 gain units, far past any loop
-#: that stays stable at 240 Hz (the labels' and the network's lie within a few units).
-K_RAW_BOUND = 50.0
+#: The largest |theta_K| a params file may hold: softplus(1000) = 1000 gain units, far past any
+#: loop that stays stable at 240 Hz (labels and predictions lie within tens), yet finite to spare.
+K_RAW_BOUND = 1000.0
 #: What turns theta into the controller, beside the robot's own gain units: recorded in every file.
 CONSTANTS = {"dt_s": DT, "omega_c_rad_s": controller.OMEGA_C, "beta": controller.BETA,
              "scale_bounds": [controller.S_MIN, controller.S_MAX],

@@ -14,7 +14,8 @@ temporary folder, removed at exit) is written when:
   Bullet's multibody needs a mass above 0 on a child link. A copy, not `changeDynamics`, since
   `calculateMassMatrix` and `calculateInverseDynamics` ignore the latter (bullet3 issue 4809);
 - a mesh is named `package://pkg/...`: it is looked up as <dir>/pkg/... in each folder of
-  ROS_PACKAGE_PATH (which `lfpid --package-path` extends);
+  ROS_PACKAGE_PATH (which `lfpid --package-path` extends), then, as PyBullet does, relative to the
+  URDF's folder and the `ANCESTORS` folders above it (pkg/urdf/robot.urdf in a source tree);
 - a mesh cannot be found at all: its <visual> or <collision> element is dropped, since the
   dynamics need the inertials alone, and one warning names the first missing file.
 
@@ -27,11 +28,14 @@ import math
 import os
 import sys
 import xml.etree.ElementTree as ET
+from pathlib import Path
 
 from .errors import LfpidError
 
 #: What a link without <inertial> weighs here (kg), and its inertia (kg m^2).
 MASSLESS_KG, MASSLESS_INERTIA = 1e-6, 1e-12
+#: How many folders above a URDF's own a package:// mesh is looked for.
+ANCESTORS = 3
 #: The largest mass (kg) and moment of inertia (kg m^2) a link may have: no robot link weighs a
 #: thousand tonnes, and a value beyond is a typo or an attack (1e300 overflows the dynamics).
 MASS_MAX, INERTIA_MAX = 1e6, 1e6
@@ -164,8 +168,10 @@ def _loadable(path: str, stamp: int, package_path: str) -> str:
                     missing.append(name)
                     changed = True
                 elif found != name:
-                    mesh.set("filename", found)
-                    changed = changed or name.startswith("package://")
+                    mesh.set("filename", found)     # absolute in any copy
+                    # PyBullet finds package://REL beside the URDF itself; elsewhere it needs the copy
+                    own = os.path.join(folder, name[len("package://"):])
+                    changed = changed or (name.startswith("package://") and found != own)
     if missing:
         print(f"lfpid: warning: {path}: {len(missing)} mesh file(s) not found, first {missing[0]}; "
               "loaded without that geometry (the inertials suffice)", file=sys.stderr)
@@ -188,7 +194,10 @@ def _mesh(name: str, folder: str, packages: list[str]) -> str | None:
     """Where a mesh reference points: an absolute path that exists, or None."""
     if name.startswith("package://"):
         rel = name[len("package://"):]
-        hits = [os.path.join(d, rel) for d in packages if os.path.isfile(os.path.join(d, rel))]
+        # ROS's package path first; then as PyBullet reads it (relative to the URDF's folder), and
+        # the folders above it, where a package sits in a ROS source tree (pkg/urdf/robot.urdf)
+        up = [folder, *[str(p) for p in list(Path(folder).parents)[:ANCESTORS]]]
+        hits = [os.path.join(d, rel) for d in [*packages, *up] if os.path.isfile(os.path.join(d, rel))]
         return hits[0] if hits else None
     if name.startswith("file://"):
         name = name[len("file://"):]

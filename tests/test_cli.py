@@ -61,6 +61,7 @@ def test_evaluate_says_why_a_run_was_unstable(tmp_path, robots):
 def test_params_file_round_trip(tmp_path, robots):
     r = robots["franka"]
     th = Theta.unpack(np.random.default_rng(0).normal(size=r.param_dim), r.n_dof)
+    th.s = np.abs(th.s) + 0.01                                  # scales are positive
     save_params(tmp_path / "p.json", r, th)
     np.testing.assert_array_equal(load_params(tmp_path / "p.json", r).pack(), th.pack())
 
@@ -313,5 +314,4 @@ def test_evaluate_draws_the_run_and_the_steps(tmp_path):
     assert (tmp_path / "s.png").read_bytes()[:4] == b"\x89PNG"
     code, out, err = lfpid("evaluate", "kuka", "--steps", "240", "--plot", str(tmp_path / "t.png"))
     assert code == 0 and "plot" in out and (tmp_path / "t.png").stat().st_size > 0, err
-    assert_clean_error(*lfpid("evaluate", "kuka", "--steps", "24", "--plot", str(tmp_path / "no" / "t.png")),
-                       "cannot write the figure")
+    assert_clean_error(*lfpid("evaluate", "kuka", "--steps", "24", "--plot", "/dev/null/t.png"), "is not a folder")

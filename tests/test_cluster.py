@@ -78,7 +78,10 @@ def test_sweep_cells_through_the_cluster_equal_the_local_ones(cluster, tmp_path,
     from lfpid.adapt_env import AdaptEnv
     n = robots["franka"].n_dof
     env = AdaptEnv(robots["franka"], episode_steps=10)
-    PPO("MlpPolicy", env, device="cpu", seed=0, policy_kwargs={"net_arch": [16]}).save(tmp_path / "p.zip")
+    from lfpid.cache import store
+    from lfpid.ppo import save_model
+    save_model(PPO("MlpPolicy", env, device="cpu", seed=0, policy_kwargs={"net_arch": [16]}), tmp_path / "p.zip")
+    store(tmp_path / "result.json", {}, "test", files=[tmp_path / "p.zip"])      # as train_ppo records its policy
     env.close()
     fuzzy = manual_fuzzy_theta(n).pack()
     controllers = {"franka": [ControllerSpec("PID", Theta.default(n).pack()), ControllerSpec("manual fuzzy-PID", fuzzy),

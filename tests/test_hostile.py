@@ -114,7 +114,7 @@ def test_bad_flags_and_paths_are_refused_before_any_work_in_one_line(tmp_path, a
     (lambda d: d["s"][0].__setitem__(0, True), "'s' holds True, not a number"),
     (lambda d: d["s"][0].__setitem__(0, 0.0), "scales must be positive"),
     (lambda d: d["s"][0].__setitem__(0, -1.0), "scales must be positive"),
-    (lambda d: d["k_raw"][0].__setitem__(0, 1e300), "a raw gain beyond +-50"),
+    (lambda d: d["k_raw"][0].__setitem__(0, 1e300), "a raw gain beyond +-1000"),
     (lambda d: d["k_raw"][0].__setitem__(0, "big"), "'k_raw' holds 'big', not a number"),
 ])
 def test_a_params_file_outside_its_schema_is_refused_naming_the_field(tmp_path, kuka_params, edit, match):

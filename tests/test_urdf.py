@@ -54,11 +54,16 @@ def test_package_meshes_resolve_by_the_package_path_and_the_dynamics_need_none(p
     bare.write_text(arm().replace("<visual>", "<!--").replace("</visual>", "-->").replace("<collision>", "<!--")
                     .replace("</collision>", "-->"))
     np.testing.assert_array_equal(with_meshes, _mass_matrix(bare))
-    monkeypatch.setenv("ROS_PACKAGE_PATH", str(tmp_path / "elsewhere"))      # a package nobody installed
-    robot = load_robot(str(path))
+    monkeypatch.delenv("ROS_PACKAGE_PATH")
+    load_robot(str(path))                                     # found above the URDF, as in a ROS source tree
+    assert capsys.readouterr().err == ""
+    alone = tmp_path / "elsewhere" / "a" / "b" / "c" / "my_robot.urdf"   # a package nobody installed
+    alone.parent.mkdir(parents=True)
+    alone.write_text(path.read_text())
+    robot = load_robot(str(alone))
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "not found, first package://my_robot/meshes/link.obj" in err[0]
-    np.testing.assert_array_equal(_mass_matrix(path), with_meshes)
+    np.testing.assert_array_equal(_mass_matrix(alone), with_meshes)
     assert robot.n_dof == 1
 
 
@@ -116,7 +121,10 @@ def test_the_cli_finds_package_meshes_by_package_path_and_refuses_bad_files_in_o
                                     env=env, timeout=120)
     p = run("info", str(path), "--package-path", str(share), "--json")
     assert p.returncode == 0 and p.stderr == "", p.stderr
-    assert "not found" in run("info", str(path)).stderr                  # without it: a warning, and it loads
+    alone = tmp_path / "x" / "y" / "z" / "w" / "my_robot.urdf"
+    alone.parent.mkdir(parents=True)
+    alone.write_text(path.read_text())
+    assert "not found" in run("info", str(alone)).stderr                 # no package anywhere: a warning, and it loads
     bad = tmp_path / "bad.urdf"
     bad.write_text(arm(joint="spherical", mesh="link.obj"))
     p = run("info", str(bad))
@@ -139,3 +147,10 @@ def test_variants_keep_every_mesh_resolvable_from_where_they_are_written(package
             assert "not found" not in capsys.readouterr().err, v["urdf"]
             meshes = [m.get("filename") for m in read(v["urdf"]).iter("mesh")]
             assert meshes and all(m.startswith("package://") or m.startswith(str(share)) for m in meshes)
+
+
+def test_pybullet_datas_own_robots_load_without_a_warning(capsys):
+    for name in ("franka", "kuka", "laikago"):
+        load_robot(name)
+        assert loadable(load_robot(name).urdf) == load_robot(name).urdf
+    assert capsys.readouterr().err == ""
