@@ -3,123 +3,17 @@
 Bad input: one line on stderr, exit code 2."""
 from __future__ import annotations
 
-import argparse
 import json
+import os
 import sys
 from pathlib import Path
 
 import numpy as np
 
+from . import validate
+from .cliargs import parser
 from .errors import LfpidError
-from .references import TASKS
-from .zoo import EXTRA_KINDS, KINDS
-from .settings import RELEASED_STEPS, SETTINGS
-
-CONTROLLERS = ("pid", "zn", "fuzzy", "lfpid")
-#: Default length of a book-setting `lfpid evaluate` run (control periods, 10 s).
-BOOK_STEPS = 2400
-
-
-class _Parser(argparse.ArgumentParser):
-    def error(self, message: str):  # one clear line instead of usage + message
-        print(f"lfpid: error: {message}", file=sys.stderr)
-        sys.exit(2)
-
-
-def _parser() -> argparse.ArgumentParser:
-    from . import __version__
-    p = _Parser(prog="lfpid", description="LF-PID gains and evaluation for any robot URDF.")
-    p.add_argument("--version", action="version", version=f"lfpid {__version__}")
-    sub = p.add_subparsers(dest="cmd", required=True, parser_class=_Parser)
-    i = sub.add_parser("info", help="joints, limits, efforts and the 10-D physical features of a robot")
-    i.add_argument("robot", help="franka | kuka | laikago | path to a URDF")
-    i.add_argument("--json", action="store_true")
-    e = sub.add_parser("evaluate", help="track random sinusoids (Sec 3.4) and report MAE/RMSE/Max/Std, "
-                                        "or run the released code's PD experiment (--setting released)")
-    e.add_argument("robot")
-    e.add_argument("--setting", choices=tuple(SETTINGS), default="book",
-                   help="book (default): the book's loop; released: the regime of the authors' released code, "
-                        "a PD with --gains, reported by its metric and the book's")
-    e.add_argument("--gains", nargs=2, type=float, metavar=("KP", "KD"),
-                   help="--setting released: PyBullet's positionGain and velocityGain, shared by every joint")
-    e.add_argument("--controller", choices=CONTROLLERS, default=None,
-                   help="book setting; default: lfpid when --params is given, else pid")
-    e.add_argument("--params", help="params file written by a later stage (or lfpid tune)")
-    e.add_argument("--steps", type=int, default=None,
-                   help=f"control periods at 240 Hz (default {BOOK_STEPS} = 10 s; released: {RELEASED_STEPS})")
-    e.add_argument("--seed", type=int, default=None, help="seed of the reference trajectory (book setting; default 0)")
-    e.add_argument("--actuation", choices=("torque", "position"), default=None, help="book setting; default torque")
-    e.add_argument("--task", choices=TASKS, default=None,
-                   help="paper: the references of Sec 3.4; feasible: scaled to what the robot's effort and velocity "
-                        "limits allow (default: the params file's task, else paper)")
-    e.add_argument("--json", action="store_true")
-    s = sub.add_parser("synthesize", help="write perturbed variants of a robot (Algorithm 1) with validity checks")
-    s.add_argument("robot")
-    s.add_argument("--count", type=int, required=True, help="variants to draw (the base robot is added)")
-    s.add_argument("--seed", type=int, default=0)
-    s.add_argument("--out", required=True, help="folder for the variant URDFs and variants.json")
-    s.add_argument("--json", action="store_true")
-    z = sub.add_parser("zoo", help="write procedurally generated robots (serial arms, legged bodies) as checked URDFs")
-    z.add_argument("--count", type=int, required=True, help="robots to draw")
-    z.add_argument("--seed", type=int, default=0, help="zoo seed: robot k comes from the stream (seed, k)")
-    z.add_argument("--out", required=True, help="folder for the URDFs and zoo.json")
-    z.add_argument("--kinds", nargs="+", choices=KINDS + EXTRA_KINDS, default=None,
-                   help="robot k is of kind KINDS[k mod len(KINDS)] (default: arms and legged bodies at random)")
-    z.add_argument("--json", action="store_true")
-    lb = sub.add_parser("label", help="label every variant of a folder by DE + Nelder-Mead (Algorithm 2)")
-    lb.add_argument("dir", help="a folder written by lfpid synthesize")
-    lb.add_argument("--budget", choices=("smoke", "default", "paper"), default="default",
-                    help="the labelling budget of that profile (params/<budget>.yaml)")
-    lb.add_argument("--seed", type=int, default=0)
-    lb.add_argument("--workers", type=int, default=1, help="local worker processes (joblib)")
-    lb.add_argument("--scheduler", help="address of a Dask scheduler to label on instead")
-    lb.add_argument("--json", action="store_true")
-    mt = sub.add_parser("meta-train", help="train the meta-network on labelled datasets (App A.1)")
-    mt.add_argument("datasets", nargs="+", help="folders written by lfpid label")
-    mt.add_argument("--out", required=True, help="model file to write")
-    mt.add_argument("--seed", type=int, default=0)
-    mt.add_argument("--head", choices=("joint", "dof"), default="joint",
-                    help="joint: works for any DOF count (default); dof: the paper's per-DOF heads")
-    mt.add_argument("--epochs", type=int, default=500)
-    mt.add_argument("--json", action="store_true")
-    tu = sub.add_parser("tune", help="LF-PID parameters for a robot from a trained model: zero-shot, or searched "
-                                     "from there within --budget seconds")
-    tu.add_argument("robot")
-    tu.add_argument("--model", default=None,
-                    help="a model file (.npz from make model, or .pt from lfpid meta-train); default: the model "
-                         "shipped with lfpid (lfpid info --model says which)")
-    tu.add_argument("--out", required=True, help="params file to write (lfpid evaluate --params accepts it)")
-    tu.add_argument("--adapt-steps", type=int, default=0, metavar="N",
-                    help="then adapt the scales by PPO (paper configuration) for N environment steps, "
-                         "rounded up to whole updates of 8 x --n-steps")
-    tu.add_argument("--n-steps", type=int, default=2048, help="PPO steps per environment per update (paper: 2048)")
-    tu.add_argument("--seed", type=int, default=0, help="seed of the search and of PPO")
-    tu.add_argument("--budget", type=float, default=None, metavar="SECONDS",
-                    help="search from the prediction for this many seconds (DE + Nelder-Mead, with the default PID "
-                         "and Z-N among the candidates); default: zero-shot")
-    tu.add_argument("--evaluations", type=int, default=None, metavar="N",
-                    help="search for exactly N evaluations instead of --budget (the same result for the same --seed)")
-    tu.add_argument("--task", choices=TASKS, default="paper",
-                    help="paper (default): the references of Sec 3.4, refused when the robot's limits cannot do them; "
-                         "feasible: scaled to what its effort and velocity limits allow")
-    tu.add_argument("--json", action="store_true")
-    b = sub.add_parser("bench", help="closed-loop throughput of PID vs LF-PID, controller latency")
-    b.add_argument("--robot", default="franka")
-    b.add_argument("--steps", type=int, default=1200, help="control periods per timed run")
-    b.add_argument("--rounds", type=int, default=21, help="PID/LF-PID pairs")
-    b.add_argument("--labelling", action="store_true",
-                   help="also label 4 KUKA variants with 1 and with 2 workers (throughput and speedup), and "
-                        "time a labelling evaluation against the PID loop: labelling_ratio")
-    b.add_argument("--ppo", action="store_true",
-                   help="also run PPO with the paper's configuration on Franka for 2 updates: ppo_fps")
-    b.add_argument("--sweep", action="store_true",
-                   help="also time robustness-sweep cells against the PID loop and the bare step: sweep_ratio")
-    b.add_argument("--meta", nargs="+", metavar="DATASET_DIR",
-                   help="also train the meta-network on these labelled datasets: training time, latency")
-    b.add_argument("--variants", nargs="+", metavar="VARIANTS_DIR",
-                   help="where the --meta datasets' variants.json lie, one per dataset (default: the same)")
-    b.add_argument("--json", action="store_true")
-    return p
+from .settings import EVALUATION_STEPS, RELEASED_STEPS, SETTINGS
 
 
 def _print(obj: dict, as_json: bool) -> None:
@@ -128,9 +22,36 @@ def _print(obj: dict, as_json: bool) -> None:
         print(json.dumps(jsonable(obj), indent=1))
         return
     for k, v in obj.items():
-        if v is None or isinstance(v, (list, dict)):      # --json carries them
+        if v is None or isinstance(v, (list, dict)):      # --json carries them; the tables follow
             continue
         print(f"{k:>24}: {v:.4g}" if isinstance(v, float) else f"{k:>24}: {v}")
+    if "gains" in obj:
+        from .gains import Gains
+        print(Gains.from_dict(obj["gains"]).table())
+    elif isinstance(obj.get("joints"), list):
+        print(_joints_table(obj["joints"]))
+    if "step_info" in obj:
+        print(_table([("joint", "step", "rise (s)", "settling (s)", "overshoot %", "steady-state error %")]
+                     + [(i["joint"], f"{i['step']:.4g}", "-" if i["rise_time"] is None else f"{i['rise_time']:.3f}",
+                         f"{i['settling_time']:.3f}", f"{i['overshoot_pct']:.1f}", f"{i['steady_state_error_pct']:.2f}")
+                        for i in obj["step_info"]]))
+
+
+def _joints_table(joints: list[dict]) -> str:
+    """`lfpid info`'s joints as text: name, type, limits, effort, velocity, damping, friction."""
+    def num(x):
+        return "-" if x is None else f"{x:.4g}"
+    rows = [("joint", "type", "lower", "upper", "effort", "velocity", "damping", "friction")]
+    rows += [(j["name"], j["type"], num(j["lower"]), num(j["upper"]),
+              num(j["effort"]) + ("" if j["effort_from_urdf"] else " (fallback)"), num(j["velocity"]),
+              num(j["damping"]), num(j["friction"])) for j in joints]
+    return _table(rows)
+
+
+def _table(rows: list[tuple[str, ...]]) -> str:
+    """Rows of cells as aligned text, the first row the header."""
+    widths = [max(len(r[k]) for r in rows) for k in range(len(rows[0]))]
+    return "\n".join("  ".join(c.ljust(w) for c, w in zip(r, widths)).rstrip() for r in rows)
 
 
 def cmd_info(args) -> dict:
@@ -139,45 +60,73 @@ def cmd_info(args) -> dict:
 
 
 def cmd_evaluate(args) -> dict:
-    if args.steps is not None and args.steps < 1:
-        raise LfpidError("--steps must be at least 1")
+    validate.at_least(args.steps, "--steps", 1)
+    validate.at_least(args.seed, "--seed", 0)
+    if args.params is not None:
+        validate.input_file(args.params, "params file")
+    if args.plot is not None:
+        validate.output_file(args.plot, "--plot")
     if args.setting == "released":
         return _evaluate_released(args)
     if args.gains is not None:
         raise LfpidError("--gains applies to --setting released; the book setting takes --controller or --params")
-    from dataclasses import replace
-
-    from . import seeds
-    from .baselines import ziegler_nichols
-    from .controller import Controller, manual_fuzzy_theta
+    from .api import evaluate
     from .params import load_params, params_task
     from .robots import load_robot
-    from .simulation import rollout
-    from .stability import run_verdict
-    steps, seed = args.steps or BOOK_STEPS, args.seed or 0
+    steps, seed = args.steps or EVALUATION_STEPS, args.seed or 0
     kind = args.controller or ("lfpid" if args.params else "pid")
     if kind == "lfpid" and not args.params:
         raise LfpidError("--controller lfpid needs --params FILE")
     if args.params and kind != "lfpid":
         raise LfpidError(f"--params applies to the lfpid controller, not {kind}")
     robot = load_robot(args.robot)
-    if kind == "pid":
-        ctl = Controller.pid(robot)
-    elif kind == "zn":
-        ctl = ziegler_nichols(robot, seed=seed).controller(robot)
-    elif kind == "fuzzy":
-        ctl = Controller.lfpid(robot, manual_fuzzy_theta(robot.n_dof))
-    else:
-        ctl = Controller.lfpid(robot, load_params(args.params, robot))
+    theta = load_params(args.params, robot) if kind == "lfpid" else None
+    if args.step:
+        return _steps(args, robot, theta if theta is not None else kind, seed)
     task = _task(robot, args.task, params_task(args.params) if args.params else None)
-    ref = task.reference(robot, seeds.evaluation(seed))
-    trace = rollout(robot, ctl, ref, steps, setting=replace(SETTINGS["book"], actuation=args.actuation or "torque"))
-    m = trace.metrics()
+    run = evaluate(robot, theta if theta is not None else kind, seed=seed, steps=steps, task=task,
+                   actuation=args.actuation or "torque")
     out = {"robot": robot.name, "controller": kind, "steps": steps, "seed": seed, "task_scale": task.scale,
-           **m.as_dict(), **run_verdict(robot, trace, ref)._asdict()}
+           **run.metrics.as_dict(), **run.verdict._asdict()}
     for pj, j in zip(out["per_joint"], robot.joints):
         pj["joint"] = j.name
+    if args.plot:
+        from .responseplot import tracking
+        _save_figure(tracking(run.trace, [j.name for j in robot.joints], robot.effort), args.plot)
+        out["plot"] = args.plot
+    if theta is not None:
+        from .gains import gains_of
+        from .params import params_backoff
+        out["gains"] = gains_of(robot, theta, params_backoff(args.params)).as_dict()
     return out
+
+
+def _steps(args, robot, controller, seed: int) -> dict:
+    """`lfpid evaluate --step`: each joint's step response (`response.step_responses`)."""
+    from .api import step
+    runs = step(robot, controller, seed)
+    if args.plot:
+        from .responseplot import steps
+        _save_figure(steps([t for _, t in runs], [i for i, _ in runs]), args.plot)
+    return {"robot": robot.name, "controller": args.controller or ("lfpid" if args.params else "pid"),
+            "plot": args.plot, "step_info": [i._asdict() for i, _ in runs]}
+
+
+def _save_figure(fig, path: str) -> None:
+    """Write a figure atomically (the format from the file's suffix), and free it."""
+    import io
+
+    import matplotlib.pyplot as plt
+
+    from .artifacts import write_bytes
+    buf = io.BytesIO()
+    try:
+        fig.savefig(buf, dpi=120, format=Path(path).suffix.lstrip(".") or "png")
+        write_bytes(path, buf.getvalue())
+    except (OSError, ValueError) as exc:
+        raise LfpidError(f"cannot write the figure {path}: {exc}") from None
+    finally:
+        plt.close(fig)
 
 
 def _task(robot, mode: str | None, recorded: float | None):
@@ -216,6 +165,9 @@ def _evaluate_released(args) -> dict:
 
 def cmd_synthesize(args) -> dict:
     from .synthesis import CHECKS, synthesize
+    validate.output_folder(args.out)
+    validate.at_least(args.count, "--count", 1)
+    validate.at_least(args.seed, "--seed", 0)
     entries = synthesize(args.robot, args.count, args.seed, args.out)
     return {"out": args.out, "variants": len(entries),
             "passed_all_checks": sum(all(e["checks"][c]["passed"] for c in CHECKS) for e in entries)}
@@ -225,6 +177,9 @@ def cmd_zoo(args) -> dict:
     from collections import Counter
 
     from .zoo import generate
+    validate.output_folder(args.out)
+    validate.at_least(args.count, "--count", 1)
+    validate.at_least(args.seed, "--seed", 0)
     entries = generate(args.count, args.seed, args.out, tuple(args.kinds) if args.kinds else None)
     return {"out": args.out, "robots": len(entries), "kinds": dict(Counter(e["kind"] for e in entries)),
             "dof": [min(e["n_dof"] for e in entries), max(e["n_dof"] for e in entries)],
@@ -234,8 +189,10 @@ def cmd_zoo(args) -> dict:
 def cmd_label(args) -> dict:
     from .config import load_profile
     from .labelling import label_dataset
-    if args.workers < 1:
-        raise LfpidError("--workers must be at least 1")
+    validate.input_folder(args.dir, "label folder")
+    validate.at_least(args.workers, "--workers", 1)
+    validate.at_least(args.seed, "--seed", 0)
+    validate.scheduler(args.scheduler)
     labels = label_dataset(args.dir, load_profile(args.budget).labelling.budget, seed=args.seed, workers=args.workers,
                            scheduler=args.scheduler, progress=not args.json)
     rmse = [v["rmse_deg"] for v in labels.values()]
@@ -246,8 +203,10 @@ def cmd_label(args) -> dict:
 def cmd_meta_train(args) -> dict:
     from .dataset import load_dataset
     from .meta import TrainConfig, train
-    if args.epochs < 1:
-        raise LfpidError("--epochs must be at least 1")
+    validate.at_least(args.epochs, "--epochs", 1)
+    validate.output_file(args.out)
+    for d in args.datasets:
+        validate.input_folder(d, "dataset")
     samples = load_dataset(args.datasets)
     model = train(samples, TrainConfig(head=args.head, seed=args.seed, epochs=args.epochs))
     model.save(args.out)
@@ -257,19 +216,6 @@ def cmd_meta_train(args) -> dict:
             "seconds": h["seconds"], "trainable_parameters": model.trainable_parameters}
 
 
-def load_model(path: str | None):
-    """The predictor of `--model`: a `predictor.Predictor` npz, or a torch `meta.MetaModel` (.pt)
-    turned into one (which imports torch); the shipped one when none is given."""
-    from . import shipped
-    from .predictor import Predictor
-    if path is None:
-        return shipped.load()
-    if Path(path).suffix == ".npz":
-        return Predictor.load(path)
-    from .meta import MetaModel
-    return MetaModel.load(path).predictor()
-
-
 def _shipped_line() -> str:
     from .shipped import provenance
     p = provenance()
@@ -277,10 +223,8 @@ def _shipped_line() -> str:
 
 
 def cmd_tune(args) -> dict:
-    from .stability import task_for
     from .params import save_params
     from .stability import checked_prediction
-    from .robots import load_robot
     if args.adapt_steps < 0 or args.n_steps < 1:
         raise LfpidError("--adapt-steps must be at least 0 and --n-steps at least 1")
     if args.budget is not None and args.evaluations is not None:
@@ -289,35 +233,31 @@ def cmd_tune(args) -> dict:
         raise LfpidError("--evaluations must be at least 0")
     if args.budget is not None and not args.budget > 0:
         raise LfpidError(f"--budget must be a positive number of seconds, not {args.budget}")
+    from .api import load_model, tune
+    validate.output_file(args.out)            # before the check's seconds are spent
     model = load_model(args.model)            # a bad model file fails before the robot is loaded
-    robot = load_robot(args.robot)
-    task = task_for(robot, args.task)       # a task the robot's limits cannot do is refused, named
-    model_name = args.model or f"shipped ({_shipped_line()})"
+    model_name = Path(args.model).name if args.model else f"shipped ({_shipped_line()})"    # no machine path
     # never hands out a controller that diverges on the task or does not track it: checked, backed off, or refused
-    search = None
-    if args.budget is None and args.evaluations is None:
-        theta, backoff = checked_prediction(robot, model.predict(robot), task=task)
-        how = "zero-shot"
-    else:
-        from .tuning import budgeted_search
-        tuned = budgeted_search(robot, model.predict(robot), seconds=args.budget, evaluations=args.evaluations,
-                                seed=args.seed, task=task, progress=sys.stderr.isatty())
-        theta, backoff, how = tuned.theta, tuned.backoff, f"searched: {tuned.name}"
-        search = {"chosen": tuned.name, "score": tuned.score, "candidates": tuned.candidates,
-                  "evaluations": tuned.evaluations, "seconds": tuned.seconds, "seed": args.seed}
+    tuned = tune(args.robot, model, budget=args.budget, evaluations=args.evaluations, seed=args.seed, task=args.task,
+                 progress=sys.stderr.isatty())
+    robot, theta, backoff, task, how = tuned.robot, tuned.theta, tuned.backoff, tuned.task, tuned.how
+    search = None if tuned.search is None else {
+        "chosen": tuned.search.name, "score": tuned.search.score, "candidates": tuned.search.candidates,
+        "evaluations": tuned.search.evaluations, "seconds": tuned.search.seconds, "seed": args.seed}
+    from .gains import gains_of
     out = {"robot": robot.name, "n_dof": robot.n_dof, "params": args.out, "param_dim": robot.param_dim,
            "backoff": backoff, "task_scale": task.scale, "tuned": how}
     if search is not None:
         out["search"] = search
     if args.adapt_steps == 0:
-        save_params(args.out, robot, theta, source=f"lfpid tune --model {model_name} ({how})",
+        save_params(args.out, robot, theta, source=f"lfpid tune --model {model_name} ({how})", backoff=backoff,
                     task_scale=task.scale, **({"search": search} if search else {}))
-        return out
+        return {**out, "gains": gains_of(robot, theta, backoff).as_dict()}
     from .adapt_env import AdaptEnv
     from .evaluation import run_episode
     from .ppo import PPOConfig, train_ppo
     config = PPOConfig(total_steps=args.adapt_steps, n_steps=args.n_steps, seed=args.seed)
-    run_dir = Path(args.out).with_suffix(".ppo")
+    run_dir = Path(args.out).resolve().with_suffix(".ppo")
     adapted = train_ppo(robot, theta, "scales", config, out=run_dir, progress=not args.json)
     # a params file is static: it holds the scales the policy reaches on a validation episode
     env = AdaptEnv(robot, params=theta, episode_steps=config.episode_steps)
@@ -327,11 +267,34 @@ def cmd_tune(args) -> dict:
     finally:
         env.close()
     adapted_theta, adapted_backoff = checked_prediction(robot, final.theta, task=task)  # the same check for what is written
-    save_params(args.out, robot, adapted_theta, policy=str(run_dir / "best_model.zip"), task_scale=task.scale,
+    policy = os.path.relpath(run_dir / "best_model.zip", Path(args.out).resolve().parent)   # beside the file, portable
+    save_params(args.out, robot, adapted_theta, policy=policy, task_scale=task.scale, backoff=adapted_backoff,
                 source=f"lfpid tune --model {model_name} --adapt-steps {args.adapt_steps} (PPO on the scales)")
-    return {**out, "adapted_backoff": adapted_backoff, "ppo_steps": adapted.record["timesteps"],
+    return {**out, "gains": gains_of(robot, adapted_theta, adapted_backoff).as_dict(),
+            "adapted_backoff": adapted_backoff, "ppo_steps": adapted.record["timesteps"],
             "policy": str(run_dir / "best_model.zip"),
             "validation_mae_deg_zero_shot": zero_shot.metrics.mae_deg, "validation_mae_deg_adapted": final.metrics.mae_deg}
+
+
+def cmd_export(args) -> dict:
+    from .artifacts import write_text
+    from .gains import export, gains_of
+    from .params import load_params, params_backoff, params_gains
+    validate.input_file(args.params, "params file")
+    if args.out is not None:
+        validate.output_file(args.out)
+    gains = params_gains(args.params)
+    if gains is None:
+        if args.robot is None:
+            raise LfpidError(f"params file {args.params} records no physical gains: give --robot URDF to compute them")
+        from .robots import load_robot
+        robot = load_robot(args.robot)
+        gains = gains_of(robot, load_params(args.params, robot), params_backoff(args.params))
+    text = export(gains, args.format)
+    if args.out is None:
+        return {"text": text}
+    write_text(args.out, text)
+    return {"robot": gains.robot, "format": args.format, "out": args.out, "joints": len(gains.joints)}
 
 
 def cmd_bench(args) -> dict:
@@ -339,6 +302,8 @@ def cmd_bench(args) -> dict:
     from .costs import GOALS
     if args.variants and len(args.variants) != len(args.meta or ()):
         raise LfpidError("--variants needs one folder per --meta dataset")
+    validate.at_least(args.steps, "--steps", 1)
+    validate.at_least(args.rounds, "--rounds", 1)
     out = bench(robot=args.robot, steps=args.steps, rounds=args.rounds)
     if args.labelling:
         out.update(labelling_speedup())
@@ -355,17 +320,23 @@ def cmd_bench(args) -> dict:
 
 
 def main(argv: list[str] | None = None) -> int:
-    args = _parser().parse_args(argv)
+    args = parser().parse_args(argv)
+    if getattr(args, "package_path", None):                 # lfpid.urdf reads it, and so do the workers
+        os.environ["ROS_PACKAGE_PATH"] = os.pathsep.join(
+            [os.path.abspath(d) for d in args.package_path] + [d for d in [os.environ.get("ROS_PACKAGE_PATH")] if d])
     try:
         out = {"info": cmd_info, "evaluate": cmd_evaluate, "synthesize": cmd_synthesize, "zoo": cmd_zoo, "label": cmd_label,
-               "meta-train": cmd_meta_train, "tune": cmd_tune, "bench": cmd_bench}[args.cmd](args)
+               "meta-train": cmd_meta_train, "tune": cmd_tune, "export": cmd_export, "bench": cmd_bench}[args.cmd](args)
     except LfpidError as exc:
         print(f"lfpid: error: {exc}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         print("lfpid: interrupted", file=sys.stderr)
         return 130
-    _print(out, args.json)
+    if set(out) == {"text"}:               # an export to stdout: the file's text alone
+        sys.stdout.write(out["text"])
+        return 0
+    _print(out, getattr(args, "json", False))
     return 0
 
 

@@ -35,8 +35,8 @@ import numpy as np
 from scipy.optimize import differential_evolution, minimize
 from scipy.stats import qmc
 
-from . import bullet, seeds
-from .artifacts import read_json, write_json
+from . import bullet, seeds, validate
+from .artifacts import read_json, remove_stale_temporaries, write_json
 from .cache import code_key, content_key, load_fresh, store
 from .config import Budget
 from .controller import DEFAULT_GAINS, Controller, Theta, manual_fuzzy_theta
@@ -220,10 +220,11 @@ def _store(folder: Path, result: dict, key: str) -> dict:
                  Theta.unpack(np.array(result["theta"]), result["n_dof"]), source=f"lfpid label ({vid})",
                  rmse_deg=result["rmse_deg"])
     record = {k: v for k, v in result.items() if k not in ("theta", "joints")}
-    return store(folder / "labels" / f"{vid}.json", {**record, "params": str(params)}, key)
+    return store(folder / "labels" / f"{vid}.json", {**record, "params": str(params)}, key, files=[folder / params])
 
 
 def _finished(folder: Path, vid: str, key: str) -> dict | None:
+    """The label record of `vid` if it and its params file are whole (`load_fresh` checks the sha256)."""
     rec = load_fresh(folder / "labels" / f"{vid}.json", key)
     return rec if rec is not None and (folder / rec.get("params", "")).is_file() else None
 
@@ -263,6 +264,8 @@ def label_dataset(folder: str | os.PathLike, budget: Budget, seed: int = 0, work
 
     entries = read_variants(folder)
     folder = Path(out or folder)
+    for sub in (folder, folder / "labels", folder / "params"):     # a run killed mid-write left these
+        remove_stale_temporaries(sub)
     code = code_key("labelling")
     keys = {e["id"]: label_key(e["urdf"], budget, seed, code) for e in entries}
     done = {e["id"]: r for e in entries if (r := _finished(folder, e["id"], keys[e["id"]]))}
@@ -284,7 +287,16 @@ def read_labels(folder: str | os.PathLike) -> dict:
         index = read_json(folder / "labels.json")
     except FileNotFoundError:
         raise LfpidError(f"{folder} holds no labels.json (write it with lfpid label)") from None
-    return {vid: read_json(folder / "labels" / f"{vid}.json") for vid in index}
+    except ValueError as exc:
+        raise LfpidError(f"{folder / 'labels.json'} is corrupt ({exc}): run lfpid label again to repair it") from None
+    out = {}
+    for vid in index:
+        path = folder / "labels" / f"{validate.name(vid, 'variant id', str(folder / 'labels.json'))}.json"
+        try:
+            out[vid] = read_json(path)
+        except (FileNotFoundError, ValueError) as exc:
+            raise LfpidError(f"label {path} is missing or corrupt ({exc}): run lfpid label again to repair it") from None
+    return out
 
 
 def label_cost(records: list[dict], evals: int) -> dict:

@@ -10,7 +10,6 @@ from __future__ import annotations
 import math
 import os
 import re
-import xml.etree.ElementTree as ET
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -162,15 +161,6 @@ def resolve_urdf(spec: str) -> tuple[str, str]:
     raise LfpidError(f"unknown robot '{spec}': give one of {', '.join(BASE_ROBOTS)} or a URDF file path")
 
 
-def _check_urdf(path: str) -> None:
-    try:
-        root = ET.parse(path).getroot()
-    except (ET.ParseError, UnicodeDecodeError, OSError) as exc:
-        raise LfpidError(f"{path} is not a URDF file: {exc}") from None
-    if root.tag != "robot":
-        raise LfpidError(f"{path} is not a URDF file: root element is <{root.tag}>, expected <robot>")
-
-
 def _nominal(lo: float, hi: float) -> float:
     """Zero if it lies well inside the limits, else the point 10 % of the range inside the nearest limit."""
     if not (math.isfinite(lo) and math.isfinite(hi)):
@@ -314,7 +304,8 @@ def load_robot(spec: str) -> Robot:
     Raises
     ------
     LfpidError
-        An unknown name, a file that is no URDF, or a URDF without movable joints.
+        An unknown name, a file that is no URDF, a URDF without movable joints, one that
+        `urdf.check` refuses (naming the link or joint), or a joint that moves no inertia.
 
     Examples
     --------
@@ -322,8 +313,9 @@ def load_robot(spec: str) -> Robot:
     >>> franka.n_dof, franka.param_dim, franka.joints[7].type
     (9, 2970, 'prismatic')
     """
+    from .urdf import check, read
     name, path = resolve_urdf(spec)
-    _check_urdf(path)
+    check(read(path), path)
     rng = seeds.effort_fallback()
     with bullet.client() as cid:
         try:
@@ -344,6 +336,10 @@ def load_robot(spec: str) -> Robot:
             spans.append((lo, hi) if math.isfinite(lo) else (-UNLIMITED_HALF_RANGE, UNLIMITED_HALF_RANGE))
         nominal = np.array([_nominal(lo, hi) for lo, hi in raw])
         inertia = effective_inertia(np.array(pb.calculateMassMatrix(body, nominal.tolist(), physicsClientId=cid)))
+        if (still := np.flatnonzero(inertia <= SINGULAR_FLOOR)).size:
+            raise LfpidError(f"{path}: joint {movable[still[0]][1].decode()!r} moves no inertia at the nominal pose "
+                             "(the mass matrix is singular): the links it carries need mass off its axis or "
+                             "inertia about it")
         fallback = effort_fallback(cid, body, idx, spans, rng, friction=[float(i[7]) for i in movable],
                                    damping=[float(i[6]) for i in movable])
         joints = []

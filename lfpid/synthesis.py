@@ -14,6 +14,7 @@ see the variant. Per variant, with factors drawn once for the whole robot:
 """
 from __future__ import annotations
 
+import io
 import math
 import os
 import xml.etree.ElementTree as ET
@@ -22,8 +23,8 @@ from pathlib import Path
 
 import numpy as np
 
-from . import bullet, seeds
-from .artifacts import read_json, write_json
+from . import bullet, seeds, validate
+from .artifacts import read_json, write_bytes, write_json
 from .bullet import pb
 from .errors import LfpidError
 from .robots import Robot, load_robot
@@ -73,11 +74,9 @@ def inertia_is_physical(tensor: np.ndarray) -> bool:
 
 def write_variant(base_urdf: str, factors: Factors, out: str | os.PathLike) -> dict:
     """Write the perturbed URDF of `base_urdf` to `out`; return what was applied and checked per link."""
-    try:
-        tree = ET.parse(base_urdf)
-    except (ET.ParseError, OSError) as exc:
-        raise LfpidError(f"{base_urdf} is not a URDF file: {exc}") from None
-    root = tree.getroot()
+    from .urdf import read, resolve_mesh
+    root = read(base_urdf)
+    tree = ET.ElementTree(root)
     base_dir = os.path.dirname(os.path.abspath(base_urdf))
     valid = []
     for link in root.iter("link"):
@@ -107,16 +106,15 @@ def write_variant(base_urdf: str, factors: Factors, out: str | os.PathLike) -> d
                 dyn.set("friction", repr(factors.friction))
             if factors.damping is not None:
                 dyn.set("damping", repr(factors.damping))
-    for mesh in root.iter("mesh"):   # meshes resolve from the base robot's folder
+    for mesh in root.iter("mesh"):
+        # a path relative to the base robot's folder, made absolute; package:// as it is, found by the package path
         name = mesh.get("filename", "")
-        rel = name[len("package://"):] if name.startswith("package://") else name
-        if not os.path.isabs(rel):
-            mesh.set("filename", os.path.join(base_dir, rel))
-    out = Path(out)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    tmp = out.with_suffix(".tmp")
-    tree.write(tmp, xml_declaration=True, encoding="utf-8")
-    os.replace(tmp, out)
+        found = resolve_mesh(name, base_dir)
+        if found is not None and not name.startswith("package://"):
+            mesh.set("filename", found)
+    buf = io.BytesIO()
+    tree.write(buf, xml_declaration=True, encoding="utf-8")
+    write_bytes(out, buf.getvalue())
     return {"inertia_physical": bool(all(valid))}
 
 
@@ -306,6 +304,7 @@ def synthesize(spec: str, count: int, seed: int, out: str | os.PathLike, include
     if count < 0:
         raise LfpidError("--count must be non-negative")
     base = load_robot(spec)
+    validate.name(base.name, "robot name", spec)           # variant ids, and so file names, start with it
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     entries = []
@@ -345,6 +344,10 @@ def read_variants(folder: str | os.PathLike) -> list[dict]:
     if not isinstance(entries, list) or not all(isinstance(e, dict) and {"id", "urdf"} <= set(e) for e in entries):
         raise LfpidError(f"{path} is corrupt: expected a list of variants with 'id' and 'urdf'")
     for e in entries:
+        validate.name(e["id"], "variant id", str(path))         # an id becomes labels/<id>.json: never a path
+        validate.name(os.path.basename(str(e["urdf"])), "URDF name", str(path))
+        if os.path.isabs(str(e["urdf"])) or ".." in Path(str(e["urdf"])).parts:
+            raise LfpidError(f"{path}: variant {e['id']}'s URDF {e['urdf']!r} lies outside the folder")
         e["urdf"] = str(folder / e["urdf"])
         if not os.path.isfile(e["urdf"]):
             raise LfpidError(f"variant {e['id']}: URDF file {e['urdf']} is missing")

@@ -61,6 +61,7 @@ def test_evaluate_says_why_a_run_was_unstable(tmp_path, robots):
 def test_params_file_round_trip(tmp_path, robots):
     r = robots["franka"]
     th = Theta.unpack(np.random.default_rng(0).normal(size=r.param_dim), r.n_dof)
+    th.s = np.abs(th.s) + 0.01                                  # scales are positive
     save_params(tmp_path / "p.json", r, th)
     np.testing.assert_array_equal(load_params(tmp_path / "p.json", r).pack(), th.pack())
 
@@ -245,13 +246,16 @@ def test_tune_refuses_in_one_line_or_hands_out_a_controller_that_tracks(tmp_path
     and the check never ran."""
     from lfpid.zoo import generate
     entries = generate(5, 11, tmp_path / "zoo", kinds=("arm", "legged", "chain", "servo", "hand"))
+    handed_out = []
     for spec in [str(tmp_path / "zoo" / e["file"]) for e in entries] + ["kuka"]:
         params = tmp_path / "p.json"
         code, out, err = lfpid("tune", spec, "--out", str(params))
         if code == 2:
             assert_clean_error(code, out, err, "lfpid: error: ")
+            assert "no stable controller" in err or "cannot do" in err, err      # a refusal, not a broken model
             assert not params.exists(), spec
             continue
+        handed_out.append(spec)
         assert code == 0, err
         for s in (101, 102):
             code, out, err = lfpid("evaluate", spec, "--params", str(params), "--seed", str(s), "--json")
@@ -260,6 +264,7 @@ def test_tune_refuses_in_one_line_or_hands_out_a_controller_that_tracks(tmp_path
                                                             d["not_tracking_because"], d["infeasible_because"])
         assert "lfpid tune --model shipped (" in json.loads(params.read_text())["source"]
         params.unlink()
+    assert "kuka" in handed_out, handed_out                 # the contract is not kept by refusing everything
 
 
 def test_version_and_module_entry_point():
@@ -268,3 +273,45 @@ def test_version_and_module_entry_point():
     assert p.returncode == 0 and p.stdout.strip() == f"lfpid {__version__}"
     p = subprocess.run([sys.executable, "-m", "lfpid", "--help"], capture_output=True, text=True, timeout=60)
     assert p.returncode == 0 and "tune" in p.stdout
+
+
+def test_tune_export_and_evaluate_agree_on_the_physical_gains(tmp_path, tiny_model):
+    import yaml
+    params = tmp_path / "k.json"
+    code, out, err = lfpid("tune", "kuka", "--model", str(tiny_model), "--out", str(params))
+    assert code == 0, err
+    assert "lbr_iiwa_joint_1" in out and "N m/rad" in out                # the table, not only scalars
+    code, yml, err = lfpid("export", str(params), "--format", "ros2_control")
+    assert code == 0, err
+    gains = yaml.safe_load(yml)["lfpid_pid_controller"]["ros__parameters"]["gains"]
+    code, out, err = lfpid("evaluate", "kuka", "--params", str(params), "--steps", "240", "--json")
+    evaluated = json.loads(out)["gains"]["joints"]
+    assert [gains[j["joint"]][k] for j in evaluated for k in "pid"] == [j[k] for j in evaluated for k in ("kp", "ki", "kd")]
+    assert lfpid("export", str(params), "--format", "csv", "--out", str(tmp_path / "k.csv"))[0] == 0
+    assert (tmp_path / "k.csv").read_text().startswith("joint,kp,ki,kd")
+    doc = json.loads(params.read_text())
+    del doc["gains"]                                                     # as a labelling stage writes it
+    (tmp_path / "bare.json").write_text(json.dumps(doc))
+    assert_clean_error(*lfpid("export", str(tmp_path / "bare.json")), "give --robot URDF")
+    code, again, err = lfpid("export", str(tmp_path / "bare.json"), "--robot", "kuka")
+    assert code == 0 and "backoff" not in again and yaml.safe_load(again)["lfpid_pid_controller"], err
+
+
+def test_every_argument_of_every_command_has_help():
+    import argparse
+
+    from lfpid.cliargs import parser
+    sub = next(a for a in parser()._actions if isinstance(a, argparse._SubParsersAction))
+    bare = [f"{name} {a.dest}" for name, p in sub.choices.items() for a in p._actions
+            if not a.help and not isinstance(a, argparse._HelpAction)]
+    assert not bare, bare
+
+
+def test_evaluate_draws_the_run_and_the_steps(tmp_path):
+    code, out, err = lfpid("evaluate", "kuka", "--step", "--json", "--plot", str(tmp_path / "s.png"))
+    info = json.loads(out)["step_info"]
+    assert code == 0 and len(info) == 7 and all(i["stable"] and i["rise_time"] > 0 for i in info), err
+    assert (tmp_path / "s.png").read_bytes()[:4] == b"\x89PNG"
+    code, out, err = lfpid("evaluate", "kuka", "--steps", "240", "--plot", str(tmp_path / "t.png"))
+    assert code == 0 and "plot" in out and (tmp_path / "t.png").stat().st_size > 0, err
+    assert_clean_error(*lfpid("evaluate", "kuka", "--steps", "24", "--plot", "/dev/null/t.png"), "is not a folder")
