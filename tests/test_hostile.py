@@ -194,3 +194,65 @@ def test_a_resume_removes_what_a_killed_writer_left(tmp_path):
     (tmp_path / ".labels.json.abc123.tmp").write_text("half")
     (tmp_path / "labels.json").write_text("{}")
     assert remove_stale_temporaries(tmp_path) == 1 and [p.name for p in tmp_path.iterdir()] == ["labels.json"]
+
+
+SWEEP = """
+import sys
+from lfpid.controller import Theta, manual_fuzzy_theta
+from lfpid.robustness import ControllerSpec, sweep
+cells = [{"robot": "kuka", "scenario": s, "seed": k, "pipeline": 0}
+         for s in ("none", "random_force") for k in range(3)]
+ctl = {"kuka": [ControllerSpec("PID", Theta.default(7).pack()), ControllerSpec("fuzzy", manual_fuzzy_theta(7).pack())]}
+sweep(cells, ctl, sys.argv[1], 2, 240, workers=1, progress=False)
+"""
+
+
+def test_a_sweep_killed_mid_way_resumes_to_the_uninterrupted_result(tmp_path):
+    import signal
+    import time
+    script = tmp_path / "sweep.py"
+    script.write_text(SWEEP)
+    assert subprocess.run([sys.executable, str(script), str(tmp_path / "once")], timeout=300).returncode == 0
+    p = subprocess.Popen([sys.executable, str(script), str(tmp_path / "killed")], start_new_session=True)
+    deadline = time.time() + 120
+    while len(list((tmp_path / "killed" / "cells").glob("*.json"))) < 1 and time.time() < deadline:
+        time.sleep(0.05)
+    os.killpg(p.pid, signal.SIGKILL)
+    p.wait()
+    assert 1 <= len(list((tmp_path / "killed" / "cells").glob("*.json"))) < 6            # it died mid-way
+    assert subprocess.run([sys.executable, str(script), str(tmp_path / "killed")], timeout=300).returncode == 0
+    for f in sorted((tmp_path / "once" / "cells").glob("*.json")):
+        a, b = (json.loads(p.read_text()) for p in (f, tmp_path / "killed" / "cells" / f.name))
+        assert a["episodes"] == b["episodes"] and a["key"] == b["key"], f.name
+
+
+PPO_RUN = """
+import sys
+from lfpid.controller import manual_fuzzy_theta
+from lfpid.ppo import PPOConfig, train_ppo
+from lfpid.robots import load_robot
+config = PPOConfig(total_steps=6 * 8 * 16, n_steps=16, batch_size=32, n_epochs=1, net_arch=(16,), episode_steps=40,
+                   validation_episodes=1, seed=42)
+train_ppo(load_robot("kuka"), manual_fuzzy_theta(7), "scales", config, out=sys.argv[1], progress=False)
+"""
+
+
+def test_ppo_killed_mid_way_reruns_to_the_uninterrupted_result(tmp_path):
+    import signal
+    import time
+    script = tmp_path / "ppo.py"
+    script.write_text(PPO_RUN)
+    assert subprocess.run([sys.executable, str(script), str(tmp_path / "once")], timeout=600).returncode == 0
+    p = subprocess.Popen([sys.executable, str(script), str(tmp_path / "killed")], start_new_session=True)
+    deadline = time.time() + 300
+    while not (tmp_path / "killed" / "best_model.zip").exists() and time.time() < deadline:
+        time.sleep(0.05)
+    os.killpg(p.pid, signal.SIGKILL)
+    p.wait()
+    assert not (tmp_path / "killed" / "result.json").exists()                            # it died before finishing
+    assert subprocess.run([sys.executable, str(script), str(tmp_path / "killed")], timeout=600).returncode == 0
+    a, b = (json.loads((tmp_path / d / "result.json").read_text()) for d in ("once", "killed"))
+    assert a["validation"] == b["validation"] and a["best"] == b["best"] and a["key"] == b["key"]
+    from stable_baselines3 import PPO                                   # the zips differ in their metadata, not their weights
+    wa, wb = (PPO.load(tmp_path / d / "best_model.zip", device="cpu").policy.state_dict() for d in ("once", "killed"))
+    assert all((wa[k] == wb[k]).all() for k in wa)
