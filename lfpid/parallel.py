@@ -35,19 +35,20 @@ def run_parallel(func: Callable, tasks: Iterable[dict], workers: int = 1, schedu
     from tqdm import tqdm
 
     tasks = list(tasks)
+    client = None
+    if tasks and scheduler:             # before the bar: a refusal is then the only line on stderr
+        from distributed import Client
+
+        from .errors import LfpidError
+        try:
+            client = Client(scheduler, timeout=CONNECT_TIMEOUT)
+        except (OSError, TimeoutError, ValueError) as exc:
+            raise LfpidError(f"no Dask scheduler answers at {scheduler} within {CONNECT_TIMEOUT}: "
+                             f"{type(exc).__name__}") from None
     bar = tqdm(total=len(tasks) + initial if total is None else total, initial=initial, desc=desc,
                disable=not progress)
-    client = None
     try:
         if tasks:
-            if scheduler:
-                from distributed import Client
-                from .errors import LfpidError
-                try:
-                    client = Client(scheduler, timeout=CONNECT_TIMEOUT)
-                except (OSError, TimeoutError, ValueError) as exc:
-                    raise LfpidError(f"no Dask scheduler answers at {scheduler} within {CONNECT_TIMEOUT}: "
-                                     f"{type(exc).__name__}") from None
             with parallel_config(backend="dask" if scheduler else "loky", n_jobs=-1 if scheduler else workers):
                 for result in Parallel(return_as="generator_unordered")(delayed(func)(**t) for t in tasks):
                     bar.update()

@@ -256,3 +256,12 @@ def test_ppo_killed_mid_way_reruns_to_the_uninterrupted_result(tmp_path):
     from stable_baselines3 import PPO                                   # the zips differ in their metadata, not their weights
     wa, wb = (PPO.load(tmp_path / d / "best_model.zip", device="cpu").policy.state_dict() for d in ("once", "killed"))
     assert all((wa[k] == wb[k]).all() for k in wa)
+
+
+def test_a_scheduler_where_nothing_listens_is_one_line_within_the_timeout(tmp_path):
+    import time
+    out = tmp_path / "kuka"
+    assert lfpid("synthesize", "kuka", "--count", "1", "--seed", "4", "--out", str(out))[0] == 0
+    t0 = time.time()
+    _refused(*lfpid("label", str(out), "--scheduler", "tcp://127.0.0.1:9"), "no Dask scheduler answers at tcp://127.0.0.1:9")
+    assert time.time() - t0 < 60
