@@ -204,7 +204,9 @@ def controllers(r):
     return {
         "Z-N": zn[r].controller(robot),
         "manual fuzzy-PID": Controller.lfpid(robot, manual_fuzzy_theta(robot.n_dof)),
-        "DE on the platform": Controller.lfpid(robot, load_params(lab / r / base_labels[r]["params"], robot)),
+        # the label was written for the base variant's URDF, the platform's own copy (factors 1): another
+        # file, the same robot, so it is read without the params file's URDF check
+        "DE on the platform": Controller.lfpid(robot, load_params(lab / r / base_labels[r]["params"])),
         "Meta-LF-PID (random split)": Controller.lfpid(robot, models["joint"].predict(robot)),
         "Meta-LF-PID (random split, checked)": checked_controller(robot, (r, "random split")),
         "Meta-LF-PID (platform left out)": Controller.lfpid(robot, lopo[r].predict(robot)),
