@@ -15,7 +15,7 @@ sphinx:
     autodoc_typehints: "none"
     autodoc_member_order: bysource
     # the API page documents the user's names, not every type their signatures mention
-    nitpick_ignore_regex: [["py:class", ".*"], ["py:obj", ".*"]]
+    nitpick_ignore_regex: [["py:class", ".*"], ["py:obj", ".*"], ["py:exc", ".*"]]
     mathjax_path: mathjax/tex-chtml.js
     numfig: true
     html_show_copyright: false
