@@ -265,3 +265,24 @@ def test_a_scheduler_where_nothing_listens_is_one_line_within_the_timeout(tmp_pa
     t0 = time.time()
     _refused(*lfpid("label", str(out), "--scheduler", "tcp://127.0.0.1:9"), "no Dask scheduler answers at tcp://127.0.0.1:9")
     assert time.time() - t0 < 60
+
+
+def test_a_truncated_transfer_row_or_search_curve_is_recomputed_on_resume(tmp_path, monkeypatch):
+    from conftest import one_joint_urdf
+
+    from lfpid import transfer, worth
+    from lfpid.config import Budget
+    from lfpid.controller import Theta
+    urdf = tmp_path / "one.urdf"
+    urdf.write_text(one_joint_urdf(com=0.1, axis="0 1 0"))
+    budget = Budget(population=5, generations=1, polish_evals=2, steps=120)
+    predict = {"A": lambda robot: Theta.default(robot.n_dof)}
+    rows = transfer.study([str(urdf)], predict, tmp_path / "t", budget, 0, 1, 120, progress=False)
+    curves = worth.study([str(urdf)], predict["A"], tmp_path / "w", 24, (24,), 0, 1, 120, progress=False)
+    for path in (tmp_path / "t" / "rows" / "one.json", tmp_path / "w" / "curves" / "one.json"):
+        text = path.read_text()
+        path.write_text(text[: len(text) // 2])
+    redone = transfer.study([str(urdf)], predict, tmp_path / "t", budget, 0, 1, 120, progress=False)[0]["controllers"]
+    assert {k: v["mae_deg"] for k, v in redone.items()} == {k: v["mae_deg"] for k, v in rows[0]["controllers"].items()}
+    again = worth.study([str(urdf)], predict["A"], tmp_path / "w", 24, (24,), 0, 1, 120, progress=False)
+    assert again[0][worth.SCRATCH]["scores"] == curves[0][worth.SCRATCH]["scores"]
