@@ -79,7 +79,7 @@ def write_variant(base_urdf: str, factors: Factors, out: str | os.PathLike) -> d
     tree = ET.ElementTree(root)
     base_dir = os.path.dirname(os.path.abspath(base_urdf))
     valid = []
-    for link in root.iter("link"):
+    for link in root.findall("link"):
         inertial = link.find("inertial")
         if inertial is None:
             continue
@@ -95,7 +95,7 @@ def write_variant(base_urdf: str, factors: Factors, out: str | os.PathLike) -> d
             t = np.array([[vals["ixx"], vals["ixy"], vals["ixz"]], [vals["ixy"], vals["iyy"], vals["iyz"]],
                           [vals["ixz"], vals["iyz"], vals["izz"]]])
             valid.append(inertia_is_physical(t))
-    for joint in root.iter("joint"):
+    for joint in root.findall("joint"):
         _scale_xyz(joint.find("origin"), factors.length)
         if joint.get("type") in ("revolute", "prismatic", "continuous") and (
                 factors.friction is not None or factors.damping is not None):

@@ -78,7 +78,8 @@ def check(root: ET.Element, path: str) -> None:
 
 
 def _check_links(root: ET.Element, path: str) -> None:
-    for link in root.iter("link"):
+    # the robot's own <link> and <joint> elements only: a <transmission> or <gazebo> block names joints too
+    for link in root.findall("link"):
         inertial = link.find("inertial")
         if inertial is None:
             continue
@@ -103,7 +104,7 @@ def _check_links(root: ET.Element, path: str) -> None:
 
 def _check_joints(root: ET.Element, path: str) -> None:
     children = set()
-    for joint in root.iter("joint"):
+    for joint in root.findall("joint"):
         kind, where = joint.get("type"), f"{path}: joint {joint.get('name')!r}"
         if kind in UNSUPPORTED:
             raise LfpidError(f"{where} is {kind}: lfpid controls revolute, continuous and prismatic joints")
@@ -120,7 +121,7 @@ def _check_joints(root: ET.Element, path: str) -> None:
         child = joint.find("child")
         if child is not None:
             children.add(child.get("link"))
-    roots = [link.get("name") for link in root.iter("link") if link.get("name") not in children]
+    roots = [link.get("name") for link in root.findall("link") if link.get("name") not in children]
     if len(roots) > 1:
         raise LfpidError(f"{path} has {len(roots)} root links ({', '.join(roots[:3])}): a robot is one tree")
 
@@ -146,7 +147,7 @@ def _loadable(path: str, stamp: int, package_path: str) -> str:
     except LfpidError:
         return path                 # not ours to judge here: PyBullet says whether it loads
     changed = False
-    for link in root.iter("link"):
+    for link in root.findall("link"):
         if link.find("inertial") is None:
             el = ET.SubElement(link, "inertial")
             ET.SubElement(el, "mass", value=repr(MASSLESS_KG))
@@ -155,7 +156,7 @@ def _loadable(path: str, stamp: int, package_path: str) -> str:
             changed = True
     folder, missing = os.path.dirname(path), []
     packages = [d for d in package_path.split(os.pathsep) if d]
-    for link in root.iter("link"):
+    for link in root.findall("link"):
         for kind in ("visual", "collision"):
             for geometry in link.findall(kind):
                 mesh = geometry.find("geometry/mesh")

@@ -154,3 +154,17 @@ def test_pybullet_datas_own_robots_load_without_a_warning(capsys):
         load_robot(name)
         assert loadable(load_robot(name).urdf) == load_robot(name).urdf
     assert capsys.readouterr().err == ""
+
+
+def test_a_ros_urdf_with_transmissions_and_gazebo_blocks_loads(tmp_path):
+    """ROS descriptions name their joints again inside <transmission> (and links inside <gazebo>):
+    those are no joints of the robot (pybullet_data's xarm6 and a1 have them)."""
+    extra = ('<transmission name="t1"><type>transmission_interface/SimpleTransmission</type>'
+             '<joint name="joint1"><hardwareInterface>hardware_interface/EffortJointInterface</hardwareInterface>'
+             '</joint><actuator name="m1"><mechanicalReduction>1</mechanicalReduction></actuator></transmission>'
+             '<gazebo reference="link1"><material>Gazebo/Grey</material></gazebo>')
+    (tmp_path / "link.obj").write_text(CUBE)
+    path = tmp_path / "ros.urdf"
+    path.write_text(arm(mesh="link.obj", extra=extra))
+    assert load_robot(str(path)).n_dof == 1
+    assert load_robot("xarm/xarm6_robot.urdf").n_dof == 6 and load_robot("a1/a1.urdf").n_dof == 12
