@@ -28,21 +28,20 @@ def name(value, what: str, where: str) -> str:
 
 def input_file(path, what: str) -> Path:
     """An existing regular file."""
-    p = Path(path)
-    if not p.exists():
-        raise LfpidError(f"{what} {path} does not exist")
-    if not p.is_file():
-        raise LfpidError(f"{what} {path} is not a file")
-    return p
+    return _existing(path, what, Path.is_file, "a file")
 
 
 def input_folder(path, what: str) -> Path:
     """An existing folder."""
+    return _existing(path, what, Path.is_dir, "a folder")
+
+
+def _existing(path, what: str, kind, noun: str) -> Path:
     p = Path(path)
     if not p.exists():
         raise LfpidError(f"{what} {path} does not exist")
-    if not p.is_dir():
-        raise LfpidError(f"{what} {path} is not a folder")
+    if not kind(p):
+        raise LfpidError(f"{what} {path} is not {noun}")
     return p
 
 

@@ -16,6 +16,18 @@ def lfpid(*args, cwd=None):
     return p.returncode, p.stdout, p.stderr
 
 
+def _kill_when(cmd: list[str], ready, within: float = 300) -> None:
+    """Run `cmd` in a session of its own, and kill -9 it (workers and all) once `ready()` holds."""
+    import signal
+    import time
+    p = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
+    deadline = time.time() + within
+    while not ready() and time.time() < deadline:
+        time.sleep(0.05)
+    os.killpg(p.pid, signal.SIGKILL)
+    p.wait()
+
+
 def test_a_write_replaces_a_planted_symlink_and_never_writes_through_it(tmp_path):
     victim = tmp_path / "victim.txt"
     victim.write_text("precious")
@@ -169,18 +181,11 @@ def test_a_planted_policy_is_never_unpickled(tmp_path, monkeypatch):
 
 
 def test_labelling_killed_mid_way_resumes_to_the_uninterrupted_result(tmp_path):
-    import signal
-    import time
     for name in ("once", "killed"):
         assert lfpid("synthesize", "kuka", "--count", "4", "--seed", "4", "--out", str(tmp_path / name))[0] == 0
     assert lfpid("label", str(tmp_path / "once"), "--budget", "smoke")[0] == 0
-    p = subprocess.Popen([sys.executable, "-m", "lfpid", "label", str(tmp_path / "killed"), "--budget", "smoke"],
-                         stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
-    deadline = time.time() + 120
-    while not list((tmp_path / "killed" / "labels").glob("*.json")) and time.time() < deadline:
-        time.sleep(0.05)
-    os.killpg(p.pid, signal.SIGKILL)                                        # kill -9, workers and all
-    p.wait()
+    _kill_when([sys.executable, "-m", "lfpid", "label", str(tmp_path / "killed"), "--budget", "smoke"],
+               lambda: list((tmp_path / "killed" / "labels").glob("*.json")))
     done = len(list((tmp_path / "killed" / "labels").glob("*.json")))
     assert 1 <= done < 5, done                                              # it died mid-way
     assert lfpid("label", str(tmp_path / "killed"), "--budget", "smoke")[0] == 0
@@ -208,17 +213,11 @@ sweep(cells, ctl, sys.argv[1], 2, 240, workers=1, progress=False)
 
 
 def test_a_sweep_killed_mid_way_resumes_to_the_uninterrupted_result(tmp_path):
-    import signal
-    import time
     script = tmp_path / "sweep.py"
     script.write_text(SWEEP)
     assert subprocess.run([sys.executable, str(script), str(tmp_path / "once")], timeout=300).returncode == 0
-    p = subprocess.Popen([sys.executable, str(script), str(tmp_path / "killed")], start_new_session=True)
-    deadline = time.time() + 120
-    while len(list((tmp_path / "killed" / "cells").glob("*.json"))) < 1 and time.time() < deadline:
-        time.sleep(0.05)
-    os.killpg(p.pid, signal.SIGKILL)
-    p.wait()
+    _kill_when([sys.executable, str(script), str(tmp_path / "killed")],
+               lambda: list((tmp_path / "killed" / "cells").glob("*.json")))
     assert 1 <= len(list((tmp_path / "killed" / "cells").glob("*.json"))) < 6            # it died mid-way
     assert subprocess.run([sys.executable, str(script), str(tmp_path / "killed")], timeout=300).returncode == 0
     for f in sorted((tmp_path / "once" / "cells").glob("*.json")):
@@ -238,17 +237,11 @@ train_ppo(load_robot("kuka"), manual_fuzzy_theta(7), "scales", config, out=sys.a
 
 
 def test_ppo_killed_mid_way_reruns_to_the_uninterrupted_result(tmp_path):
-    import signal
-    import time
     script = tmp_path / "ppo.py"
     script.write_text(PPO_RUN)
     assert subprocess.run([sys.executable, str(script), str(tmp_path / "once")], timeout=600).returncode == 0
-    p = subprocess.Popen([sys.executable, str(script), str(tmp_path / "killed")], start_new_session=True)
-    deadline = time.time() + 300
-    while not (tmp_path / "killed" / "best_model.zip").exists() and time.time() < deadline:
-        time.sleep(0.05)
-    os.killpg(p.pid, signal.SIGKILL)
-    p.wait()
+    _kill_when([sys.executable, str(script), str(tmp_path / "killed")],
+               lambda: (tmp_path / "killed" / "best_model.zip").exists())
     assert not (tmp_path / "killed" / "result.json").exists()                            # it died before finishing
     assert subprocess.run([sys.executable, str(script), str(tmp_path / "killed")], timeout=600).returncode == 0
     a, b = (json.loads((tmp_path / d / "result.json").read_text()) for d in ("once", "killed"))
