@@ -189,7 +189,7 @@ def cmd_zoo(args) -> dict:
 def cmd_label(args) -> dict:
     from .config import load_profile
     from .labelling import label_dataset
-    validate.input_folder(args.dir, "label folder")
+    validate.output_folder(validate.input_folder(args.dir, "label folder"), "label folder")  # labels are written into it
     validate.at_least(args.workers, "--workers", 1)
     validate.at_least(args.seed, "--seed", 0)
     validate.scheduler(args.scheduler)

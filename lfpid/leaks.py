@@ -111,30 +111,23 @@ def study(robots: list[tuple[str, str]], predictors: dict, out: str | os.PathLik
     """`robot_leaks` for every (urdf, kind) of `robots`, in parallel, each robot's rows written to
     out/leaks/<robot>.json as they finish; a robot whose rows exist with the same key is not
     redone. `predictors` maps a name to a function from a `Robot` to its predicted Theta."""
-    from .cache import code_key, content_key, load_fresh, store
-    from .parallel import run_parallel
+    from .cache import code_key, content_key
+    from .parallel import Unit, resume
     from .robots import resolve_urdf
-    out = Path(out)
-    done, tasks, order = {}, [], []
+    units = []
     for urdf, kind in robots:
         robot = load_robot(urdf)
-        order.append(robot.name)
         task = {"urdf": urdf, "kind": kind, "probe_count": probe_count, "fresh": fresh, "steps": steps,
                 "predictions": {n: p(robot).pack().tolist() for n, p in predictors.items()}}
         key = content_key(Path(resolve_urdf(urdf)[1]).read_bytes(), task["predictions"],
                           (kind, probe_count, fresh, steps), code_key("leaks"))
-        path = out / "leaks" / f"{robot.name}.json"
-        if (rec := load_fresh(path, key)) is not None:
-            done[robot.name] = rec["rows"]
-        else:
-            tasks.append((robot.name, path, key, task))
-    pending = {name: (path, key) for name, path, key, _ in tasks}
-    for rows in run_parallel(robot_leaks, [t for *_, t in tasks], workers, scheduler, progress, desc="leaks",
-                             initial=len(done)):
-        name = rows[0]["robot"]
-        path, key = pending[name]
-        done[name] = store(path, {"rows": rows}, key)["rows"]
-    return [LeakRow(**r) for name in order for r in done[name]]
+        units.append(Unit(Path(out) / "leaks" / f"{robot.name}.json", key, task))
+    records = resume(units, _leak_record, workers, scheduler, progress, desc="leaks")
+    return [LeakRow(**r) for rec in records for r in rec["rows"]]
+
+
+def _leak_record(**task) -> dict:
+    return {"rows": robot_leaks(**task)}
 
 
 class LeakRate(NamedTuple):

@@ -3,6 +3,8 @@ from __future__ import annotations
 
 import contextlib
 from collections.abc import Callable, Iterable, Iterator
+from pathlib import Path
+from typing import NamedTuple
 
 
 @contextlib.contextmanager
@@ -57,3 +59,31 @@ def run_parallel(func: Callable, tasks: Iterable[dict], workers: int = 1, schedu
         bar.close()
         if client is not None:
             client.close()
+
+
+class Unit(NamedTuple):
+    """One resumable unit of a long stage: where its record is stored, the key it must carry to
+    count as done (`cache.content_key`), and the keyword arguments of the function that computes it."""
+
+    path: Path
+    key: str
+    task: dict
+
+
+def resume(units: list[Unit], func: Callable[..., dict], workers: int = 1, scheduler: str | None = None,
+           progress: bool = True, desc: str = "") -> list[dict]:
+    """Every unit's record, in the order of `units`: read from its path when it is stored whole
+    with its key (`cache.load_fresh`), else computed by `func(**unit.task)` on `run_parallel` and
+    stored atomically as it arrives, so that an interrupted stage resumes where it stopped and a
+    damaged record is recomputed."""
+    from .cache import load_fresh, store
+    records = {i: rec for i, u in enumerate(units) if (rec := load_fresh(u.path, u.key)) is not None}
+    tasks = [{"func": func, "index": i, "task": u.task} for i, u in enumerate(units) if i not in records]
+    for i, rec in run_parallel(_indexed, tasks, workers, scheduler, progress, desc=desc, total=len(units),
+                               initial=len(records)):
+        records[i] = store(units[i].path, rec, units[i].key)
+    return [records[i] for i in range(len(units))]
+
+
+def _indexed(func: Callable[..., dict], index: int, task: dict) -> tuple[int, dict]:
+    return index, func(**task)

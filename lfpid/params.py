@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import math
 import os
 
 import numpy as np
@@ -82,15 +83,15 @@ def _read(path: str | os.PathLike) -> dict:
         raise LfpidError(f"params file {path} nests too deep to be a params file") from None
     except OSError as exc:
         raise LfpidError(f"params file {path} cannot be read: {exc.strerror}") from None
-    if not isinstance(doc, dict) or doc.get("format") not in RAW_GAINS_KEY:
+    if not isinstance(doc, dict) or not isinstance(doc.get("format"), str) or doc["format"] not in RAW_GAINS_KEY:
         raise LfpidError(f"params file {path} is not an {FORMAT} file")
     return doc
 
 
 def params_backoff(path: str | os.PathLike) -> float | None:
     """The stability check's back-off a params file records, None when it records none."""
-    gains = _read(path).get("gains")
-    return gains.get("backoff") if isinstance(gains, dict) else None
+    gains = params_gains(path)
+    return None if gains is None else gains.backoff
 
 
 def params_gains(path: str | os.PathLike):
@@ -100,25 +101,41 @@ def params_gains(path: str | os.PathLike):
     if doc.get("gains") is None:
         return None
     try:
-        return Gains.from_dict(doc["gains"])
-    except (KeyError, TypeError, ValueError) as exc:
-        raise LfpidError(f"params file {path}: its gains are malformed: {exc}") from None
+        gains = Gains.from_dict(doc["gains"])
+    except (KeyError, TypeError, ValueError, AttributeError, OverflowError) as exc:
+        raise LfpidError(f"params file {path}: its gains are malformed: {type(exc).__name__} {exc}") from None
+    numbers = [gains.rate_hz, gains.derivative_cutoff_hz, *(x for j in gains.joints for x in
+               (j.kp, j.ki, j.kd, *j.kp_range, *j.ki_range, *j.kd_range, j.effort))]
+    raw = doc["gains"]
+    if (bad := _not_numbers([raw["rate_hz"], raw["derivative_cutoff_hz"],
+                             *([j[k] for k in ("kp", "ki", "kd", "kp_range", "ki_range", "kd_range", "effort")]
+                               for j in raw["joints"])])) is not None or not all(map(math.isfinite, numbers)):
+        raise LfpidError(f"params file {path}: its gains hold {bad!r}, not a finite number")
+    if gains.backoff is not None and not (_is_number(gains.backoff) and 0 < gains.backoff <= 1):
+        raise LfpidError(f"params file {path}: its gains' backoff {gains.backoff!r} is not in (0, 1]")
+    if not isinstance(gains.robot, str) or not all(isinstance(j.joint, str) for j in gains.joints):
+        raise LfpidError(f"params file {path}: its gains name the robot or a joint by no string")
+    return gains
 
 
 def params_task(path: str | os.PathLike) -> float | None:
     """The task scale a params file was checked on (`references.Task.scale`), None when it records none."""
     scale = _read(path).get("task_scale")
-    if scale is not None and not (isinstance(scale, (int, float)) and 0 < scale <= 1):
+    if scale is not None and not (_is_number(scale) and 0 < scale <= 1):
         raise LfpidError(f"params file {path}: task_scale {scale!r} is not in (0, 1]")
     return scale
 
 
 def _same_robot(path, doc: dict, robot: Robot) -> None:
     """Refuse a file written for another URDF (its sha256) or other joint names."""
+    if not isinstance(doc.get("urdf_sha256"), (str, type(None))) or not isinstance(doc.get("joints", []), list):
+        raise LfpidError(f"params file {path}: urdf_sha256 or joints is malformed")
     if doc.get("urdf_sha256") not in (None, sha := urdf_sha256(robot.urdf)):
         raise LfpidError(f"params file {path} was written for {doc.get('urdf')} (sha256 {doc['urdf_sha256'][:12]}), "
                          f"not for {os.path.basename(robot.urdf)} (sha256 {sha[:12]})")
     names = [j.name for j in robot.joints]
+    if "joints" in doc and len(doc["joints"]) != len(names):
+        raise LfpidError(f"params file {path} names {len(doc['joints'])} joints; {robot.name} has {len(names)}")
     if "joints" in doc and list(doc["joints"]) != names:
         first = next(k for k, (a, b) in enumerate(zip(doc["joints"], names)) if a != b)
         raise LfpidError(f"params file {path} names joint {first + 1} {doc['joints'][first]!r}; "
@@ -149,7 +166,10 @@ def load_params(path: str | os.PathLike, robot: Robot | None = None) -> Theta:
             raise LfpidError(f"params file {path} is malformed: it has no '{k}'")
         if (bad := _not_numbers(doc[k])) is not None:
             raise LfpidError(f"params file {path}: '{k}' holds {bad!r}, not a number")
-    arrays = [np.asarray(doc[k], dtype=float) for k in keys]
+    try:
+        arrays = [np.asarray(doc[k], dtype=float) for k in keys]
+    except (ValueError, OverflowError):                 # ragged nesting, or an integer past any float
+        raise LfpidError(f"params file {path}: one of {keys} is not a regular array of floats") from None
     if robot is not None and n != robot.n_dof:
         raise LfpidError(f"params file {path} is for a {n}-DOF robot ({doc.get('robot')}), "
                          f"{robot.name} has {robot.n_dof} movable joints")
@@ -170,6 +190,10 @@ def load_params(path: str | os.PathLike, robot: Robot | None = None) -> Theta:
     if np.any(theta.s <= 0):
         raise LfpidError(f"params file {path}: the fuzzy input scales must be positive")
     return theta
+
+
+def _is_number(value) -> bool:
+    return isinstance(value, (int, float)) and not isinstance(value, bool)
 
 
 def _not_numbers(value):

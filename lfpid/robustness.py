@@ -17,11 +17,11 @@ import numpy as np
 from . import seeds
 from .adapt_env import AdaptEnv
 from .artifacts import jsonable
-from .cache import code_key, content_key, load_fresh, per_file, store
+from .cache import code_key, content_key, per_file
 from .controller import Theta
 from .evaluation import run_episode
 from .policy import load_policy
-from .parallel import run_parallel
+from .parallel import Unit, resume
 from .robots import Robot, load_robot, resolve_urdf
 from .scenarios import Scenario
 
@@ -120,20 +120,11 @@ def sweep(cells: list[dict], controllers: dict[str, list[ControllerSpec]], out, 
     list of dict
         Every cell's record, in the order of `cells`, with its `key`.
     """
-    keys = [cell_key(c, controllers[c["robot"]], episodes, steps) for c in cells]
-    done = {i: rec for i, c in enumerate(cells) if (rec := load_fresh(cell_path(out, c), keys[i])) is not None}
-    tasks = [{"index": i, "robot": cells[i]["robot"], "controllers": controllers[cells[i]["robot"]],
-              "scenario": cells[i]["scenario"], "seed": cells[i]["seed"], "pipeline": cells[i]["pipeline"],
-              "episodes": episodes, "steps": steps}
-             for i in range(len(cells)) if i not in done]
-    for i, rec in run_parallel(_indexed_cell, tasks, workers, scheduler, progress, desc="sweep",
-                               total=len(cells), initial=len(done)):
-        done[i] = store(cell_path(out, cells[i]), rec, keys[i])
-    return [done[i] for i in range(len(cells))]
-
-
-def _indexed_cell(index: int, **task) -> tuple[int, dict]:
-    return index, sweep_cell(**task)
+    units = [Unit(cell_path(out, c), cell_key(c, controllers[c["robot"]], episodes, steps),
+                  {"robot": c["robot"], "controllers": controllers[c["robot"]], "scenario": c["scenario"],
+                   "seed": c["seed"], "pipeline": c["pipeline"], "episodes": episodes, "steps": steps})
+             for c in cells]
+    return resume(units, sweep_cell, workers, scheduler, progress, desc="sweep")
 
 
 # ---- the sweep's tables -----------------------------------------------------------------------

@@ -32,7 +32,7 @@ from typing import NamedTuple
 import numpy as np
 
 from . import seeds
-from .cache import code_key, content_key, load_fresh, store
+from .cache import code_key, content_key
 from .config import Budget
 from .controller import Controller, Theta, manual_fuzzy_theta
 from .references import random_reference
@@ -163,28 +163,16 @@ def study(urdfs: list[str], predictors: dict, out: str | os.PathLike, budget: Bu
     as it finishes (atomically); a row that exists with the same key (`row_key`) is not redone,
     so an interrupted study resumes. `predictors` maps a controller's name to a function from a
     `Robot` to its predicted Theta. Returns the rows in the order of `urdfs`."""
-    from .parallel import run_parallel
-    out = Path(out)
-    tasks, rows, names = [], {}, []
+    from .parallel import Unit, resume
+    units = []
     for urdf in urdfs:
         robot = load_robot(urdf)
-        names.append(robot.name)
         predictions = {name: predict(robot).pack().tolist() for name, predict in predictors.items()}
         # the spec as given: a platform keeps its name ("kuka", not its URDF's "model")
         task = {"urdf": urdf, "predictions": predictions, "budget": budget, "seed": seed,
                 "references": references, "steps": steps, "baselines": baselines}
-        key = row_key(**task)
-        path = out / "rows" / f"{robot.name}.json"
-        if (done := load_fresh(path, key)) is not None:
-            rows[robot.name] = done
-        else:
-            tasks.append((robot.name, path, key, task))
-    pending = {name: (path, key) for name, path, key, _ in tasks}
-    for row in run_parallel(robot_row, [t for *_, t in tasks], workers, scheduler, progress, desc="transfer",
-                            initial=len(rows)):
-        path, key = pending[row["robot"]]
-        rows[row["robot"]] = store(path, row, key)
-    return [rows[name] for name in names]
+        units.append(Unit(Path(out) / "rows" / f"{robot.name}.json", row_key(**task), task))
+    return resume(units, robot_row, workers, scheduler, progress, desc="transfer")
 
 
 # ---- what the rows say -------------------------------------------------------------------------

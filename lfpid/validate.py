@@ -52,8 +52,19 @@ def _writable_ancestor(p: Path, flag: str) -> None:
         parent = parent.parent
     if not parent.is_dir():
         raise LfpidError(f"{flag} {p}: {parent} is not a folder")
-    if not os.access(parent, os.W_OK | os.X_OK):
-        raise LfpidError(f"{flag} {p}: {parent} is not writable")
+    _probe(parent, f"{flag} {p}: {parent}")
+
+
+def _probe(folder: Path, what: str) -> None:
+    """Create and remove a file in `folder`: permissions alone do not tell (root passes every
+    `os.access` test, yet cannot write into /proc or a read-only mount)."""
+    import tempfile
+    try:
+        fd, probe = tempfile.mkstemp(dir=folder, prefix=".lfpid-probe-")
+    except OSError as exc:
+        raise LfpidError(f"{what} is not writable ({exc.strerror})") from None
+    os.close(fd)
+    os.unlink(probe)
 
 
 def output_folder(path, flag: str = "--out") -> Path:
@@ -63,8 +74,7 @@ def output_folder(path, flag: str = "--out") -> Path:
     if p.exists():
         if not p.is_dir():
             raise LfpidError(f"{flag} {path} exists and is not a folder")
-        if not os.access(p, os.W_OK | os.X_OK):
-            raise LfpidError(f"{flag} {path} is not writable")
+        _probe(p, f"{flag} {path}")
         return p
     _writable_ancestor(p, flag)
     return p

@@ -25,7 +25,7 @@ from pathlib import Path
 import numpy as np
 
 from . import seeds
-from .cache import code_key, content_key, load_fresh, store
+from .cache import code_key, content_key
 from .controller import Controller, Theta
 from .references import random_reference
 from .robots import load_robot
@@ -85,27 +85,17 @@ def study(urdfs: list[str], predict, out: str | os.PathLike, evaluations: int, b
           progress: bool = True) -> list[dict]:
     """`curve_row` for every URDF, in parallel, each row written to out/curves/<robot>.json as it
     finishes and not redone while its key (URDF, prediction, sizes, seed, code) holds."""
-    from .parallel import run_parallel
+    from .parallel import Unit, resume
     from .robots import resolve_urdf
-    out = Path(out)
-    rows, pending, tasks, names = {}, {}, [], []
+    units = []
     for urdf in urdfs:
         robot = load_robot(urdf)
-        names.append(robot.name)
         task = {"urdf": urdf, "prediction": predict(robot).pack().tolist(), "evaluations": evaluations,
                 "budgets": tuple(budgets), "seed": seed, "references": references, "steps": steps}
         key = content_key(Path(resolve_urdf(urdf)[1]).read_bytes(), task["prediction"],
                           (evaluations, tuple(budgets), seed, references, steps), code_key("worth"))
-        path = out / "curves" / f"{robot.name}.json"
-        if (done := load_fresh(path, key)) is not None:
-            rows[robot.name] = done
-        else:
-            pending[robot.name] = (path, key)
-            tasks.append(task)
-    for row in run_parallel(curve_row, tasks, workers, scheduler, progress, desc="curves", initial=len(rows)):
-        path, key = pending[row["robot"]]
-        rows[row["robot"]] = store(path, row, key)
-    return [rows[n] for n in names]
+        units.append(Unit(Path(out) / "curves" / f"{robot.name}.json", key, task))
+    return resume(units, curve_row, workers, scheduler, progress, desc="curves")
 
 
 def _reach(scores: list[float], target: float) -> int | None:

@@ -113,6 +113,18 @@ def kuka_params(tmp_path_factory, robots):
     (["evaluate", "kuka", "--steps", "0"], "--steps must be at least 1"),
     (["tune", "kuka", "--out", "/dev/null/p.json"], "/dev/null is not a folder"),
     (["export", "{tmp}/missing.json"], "does not exist"),
+    # unwritable places that refuse even root: /proc takes no new file, whatever the permissions say
+    (["zoo", "--count", "1", "--out", "/proc/z"], "--out /proc/z: /proc is not writable"),
+    (["zoo", "--count", "1", "--out", "/dev/null/z"], "/dev/null is not a folder"),
+    (["zoo", "--count", "1", "--out", "{tmp}/file"], "exists and is not a folder"),
+    (["synthesize", "kuka", "--count", "1", "--out", "/proc/s"], "/proc is not writable"),
+    (["label", "/proc/self"], "label folder /proc/self is not writable"),
+    (["meta-train", "{tmp}", "--out", "/proc/m.pt"], "/proc is not writable"),
+    (["meta-train", "{tmp}", "--out", "{tmp}/file/m.pt"], "is not a folder"),
+    (["tune", "kuka", "--out", "/proc/p.json"], "/proc is not writable"),
+    (["tune", "kuka", "--out", "{tmp}"], "is a folder, not a file"),
+    (["evaluate", "kuka", "--steps", "24", "--plot", "/proc/r.png"], "/proc is not writable"),
+    (["export", "{tmp}/file", "--out", "/proc/g.yaml"], "/proc is not writable"),
 ])
 def test_bad_flags_and_paths_are_refused_before_any_work_in_one_line(tmp_path, args, match):
     (tmp_path / "file").write_text("x")
@@ -236,7 +248,7 @@ train_ppo(load_robot("kuka"), manual_fuzzy_theta(7), "scales", config, out=sys.a
 """
 
 
-def test_ppo_killed_mid_way_reruns_to_the_uninterrupted_result(tmp_path):
+def test_ppo_killed_mid_way_or_with_a_truncated_policy_reruns_to_the_uninterrupted_result(tmp_path):
     script = tmp_path / "ppo.py"
     script.write_text(PPO_RUN)
     assert subprocess.run([sys.executable, str(script), str(tmp_path / "once")], timeout=600).returncode == 0
@@ -249,6 +261,11 @@ def test_ppo_killed_mid_way_reruns_to_the_uninterrupted_result(tmp_path):
     from stable_baselines3 import PPO                                   # the zips differ in their metadata, not their weights
     wa, wb = (PPO.load(tmp_path / d / "best_model.zip", device="cpu").policy.state_dict() for d in ("once", "killed"))
     assert all((wa[k] == wb[k]).all() for k in wa)
+    zipped = tmp_path / "once" / "best_model.zip"                       # a truncated policy: trained again
+    zipped.write_bytes(zipped.read_bytes()[:100])
+    assert subprocess.run([sys.executable, str(script), str(tmp_path / "once")], timeout=600).returncode == 0
+    assert json.loads((tmp_path / "once" / "result.json").read_text())["validation"] == b["validation"]
+    assert PPO.load(zipped, device="cpu").policy.state_dict().keys() == wb.keys()
 
 
 def test_a_scheduler_where_nothing_listens_is_one_line_within_the_timeout(tmp_path):
@@ -260,10 +277,10 @@ def test_a_scheduler_where_nothing_listens_is_one_line_within_the_timeout(tmp_pa
     assert time.time() - t0 < 60
 
 
-def test_a_truncated_transfer_row_or_search_curve_is_recomputed_on_resume(tmp_path, monkeypatch):
+def test_a_truncated_transfer_row_search_curve_or_leak_record_is_recomputed_on_resume(tmp_path):
     from conftest import one_joint_urdf
 
-    from lfpid import transfer, worth
+    from lfpid import leaks, transfer, worth
     from lfpid.config import Budget
     from lfpid.controller import Theta
     urdf = tmp_path / "one.urdf"
@@ -272,10 +289,31 @@ def test_a_truncated_transfer_row_or_search_curve_is_recomputed_on_resume(tmp_pa
     predict = {"A": lambda robot: Theta.default(robot.n_dof)}
     rows = transfer.study([str(urdf)], predict, tmp_path / "t", budget, 0, 1, 120, progress=False)
     curves = worth.study([str(urdf)], predict["A"], tmp_path / "w", 24, (24,), 0, 1, 120, progress=False)
-    for path in (tmp_path / "t" / "rows" / "one.json", tmp_path / "w" / "curves" / "one.json"):
+    leaked = leaks.study([(str(urdf), "arm")], predict, tmp_path / "l", 1, 2, 120, progress=False)
+    for path in (tmp_path / "t" / "rows" / "one.json", tmp_path / "w" / "curves" / "one.json",
+                 tmp_path / "l" / "leaks" / "one.json"):
         text = path.read_text()
         path.write_text(text[: len(text) // 2])
     redone = transfer.study([str(urdf)], predict, tmp_path / "t", budget, 0, 1, 120, progress=False)[0]["controllers"]
     assert {k: v["mae_deg"] for k, v in redone.items()} == {k: v["mae_deg"] for k, v in rows[0]["controllers"].items()}
     again = worth.study([str(urdf)], predict["A"], tmp_path / "w", 24, (24,), 0, 1, 120, progress=False)
     assert again[0][worth.SCRATCH]["scores"] == curves[0][worth.SCRATCH]["scores"]
+    redone = leaks.study([(str(urdf), "arm")], predict, tmp_path / "l", 1, 2, 120, progress=False)
+    untimed = [r._replace(check_seconds=0) for r in redone]                 # measured again: its time differs
+    assert untimed == [r._replace(check_seconds=0) for r in leaked] and redone != leaked
+
+
+@pytest.mark.parametrize("command", [["info"], ["evaluate", "--steps", "24"], ["tune", "--out", "{tmp}/p.json"],
+                                     ["synthesize", "--count", "1", "--out", "{tmp}/v"]])
+@pytest.mark.parametrize("urdf, match", [
+    (lambda u: u.replace('<mass value="2.0"/>', '<mass value="-2.0"/>'), "has a negative mass"),
+    (lambda u: u.replace('<mass value="2.0"/>', '<mass value="nan"/>'), "mass: value is nan"),
+    (lambda u: u, "has its lower limit 1 above its upper limit -1"),
+])
+def test_every_command_that_reads_a_urdf_refuses_bad_physics_before_any_work(tmp_path, command, urdf, match):
+    from conftest import one_joint_urdf
+    path = tmp_path / "bad.urdf"
+    path.write_text(urdf(one_joint_urdf(lower="1", upper="-1") if "limit" in match else one_joint_urdf()))
+    before = sorted(p.name for p in tmp_path.iterdir())
+    args = [command[0], str(path), *[a.replace("{tmp}", str(tmp_path)) for a in command[1:]]]
+    _refused(*lfpid(*args), match, tmp_path, before)

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 import lfpid.robustness as robustness
-from lfpid import seeds
+from lfpid import parallel, seeds
 from lfpid.artifacts import read_json
 from lfpid.controller import Theta, manual_fuzzy_theta
 from lfpid.robustness import EPISODE_FIGURES, ControllerSpec, cell_key, cell_path, sweep
@@ -28,7 +28,7 @@ class Spy:
 
     def __init__(self):
         self.tasks = []
-        self.real = robustness.run_parallel
+        self.real = parallel.run_parallel
 
     def __call__(self, func, tasks, *args, **kw):
         tasks = list(tasks)
@@ -68,11 +68,11 @@ def test_a_second_sweep_recomputes_no_cell(swept, controllers, monkeypatch):
     out, records = swept
     before = _mtimes(out)
     spy = Spy()
-    monkeypatch.setattr(robustness, "run_parallel", spy)
+    monkeypatch.setattr(parallel, "run_parallel", spy)
 
     def never(*a, **k):
         raise AssertionError("a finished cell was computed again")
-    monkeypatch.setattr(robustness, "_indexed_cell", never)
+    monkeypatch.setattr(robustness, "sweep_cell", never)
     again = sweep(CELLS, controllers, out, EPISODES, STEPS, workers=1, progress=False)
     assert spy.tasks == [[]]                                  # nothing reached the parallel layer
     assert again == records                                   # the same records, their `seconds` included
@@ -86,7 +86,7 @@ def test_a_corrupt_cell_is_recomputed_and_only_it(swept, controllers, tmp_path, 
     before = _mtimes(out)
     cell_path(out, CELLS[1]).write_text('{"robot": "franka", "episo')
     spy = Spy()
-    monkeypatch.setattr(robustness, "run_parallel", spy)
+    monkeypatch.setattr(parallel, "run_parallel", spy)
     again = sweep(CELLS, controllers, out, EPISODES, STEPS, workers=1, progress=False)
     assert [[t["index"] for t in tasks] for tasks in spy.tasks] == [[1]]
     assert again[0] == records[0]                             # the intact cell was loaded
@@ -102,7 +102,7 @@ def test_a_stale_cell_is_recomputed(swept, controllers, tmp_path, monkeypatch):
     out = tmp_path / "sweep"
     shutil.copytree(src, out)
     spy = Spy()
-    monkeypatch.setattr(robustness, "run_parallel", spy)
+    monkeypatch.setattr(parallel, "run_parallel", spy)
     changed = {"franka": [controllers["franka"][0]]}          # one controller fewer: another key
     again = sweep(CELLS[:1], changed, out, EPISODES, STEPS, workers=1, progress=False)
     assert [[t["index"] for t in tasks] for tasks in spy.tasks] == [[0]]
