@@ -47,11 +47,12 @@ from . import EPISODE_STEPS, bullet  # EPISODE_STEPS: defined with the env's reg
 from .controller import S_MAX, S_MIN, Controller, Theta, input_refs, manual_fuzzy_theta
 from .errors import LfpidError
 from .metrics import Metrics, ReleasedMetrics, released_metrics, tracking_metrics
+from .rate import DT
+from .references import reference_for
 from .robots import Robot, load_robot
 from .scenarios import Scenario
 from .settings import BOOK, Setting
 from .simulation import ClosedLoop, Plant
-from .references import reference_for
 
 #: The LF-PID subsets of Table D.1, and the released code's shared PD gains.
 SUBSETS = ("scales", "consequents", "both")
@@ -240,7 +241,7 @@ class AdaptEnv(gym.Env):
         super().reset(seed=seed)
         self.reference = reference_for(self.setting, self.robot, self.np_random)
         # one step beyond the episode: the state after the last action is scored against it
-        self.q_ref, self.qd_ref = self.reference.at(np.arange(self.episode_steps + 1) * bullet.DT)
+        self.q_ref, self.qd_ref = self.reference.at(np.arange(self.episode_steps + 1) * DT)
         if self.disturbance is not None:
             self.disturbance.restore(self.cid, self.plant.body)
         self.disturbance = None if self.scenario is None else self.scenario.draw(self.robot, self.np_random,

@@ -24,9 +24,10 @@ import numpy as np
 from . import bullet, seeds
 from .bullet import pb
 from .controller import Controller, bandwidth_scaled, gain_units
+from .rate import DT
+from .references import random_reference
 from .robots import Robot
 from .simulation import Plant, rollout
-from .references import random_reference
 
 #: Duration of one P-only probe (control periods) and the search range of the normalised gain.
 PROBE_STEPS = 180
@@ -84,12 +85,12 @@ def _probe(plant: Plant, k: int, kp: float, counter: list[int]) -> tuple[bool, f
         pb.setJointMotorControlArray(body, joints, pb.TORQUE_CONTROL, forces=tau.tolist(), physicsClientId=cid)
         pb.stepSimulation(physicsClientId=cid)
     if diverged:
-        return True, 2 * bullet.DT
+        return True, 2 * DT
     third = PROBE_STEPS // 3
     x = err - err[third:].mean()
     early, late = np.abs(x[:third]).max(), np.abs(x[-third:]).max()
     crossings = np.flatnonzero(np.diff(np.signbit(x[third:])))
-    period = 2 * np.mean(np.diff(crossings)) * bullet.DT if crossings.size > 2 else np.inf
+    period = 2 * np.mean(np.diff(crossings)) * DT if crossings.size > 2 else np.inf
     return bool(late >= 1.02 * early), float(period)
 
 

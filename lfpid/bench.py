@@ -13,6 +13,10 @@ from .robots import load_robot
 from .simulation import Plant, rollout
 from .references import random_reference
 
+#: The project's throughput goals (`lfpid bench`, chapter 10's table): a labelling evaluation and a
+#: sweep cell as shares of the plain PID loop timed beside them, and PPO's environment steps/s.
+GOALS = {"labelling_ratio": 0.6, "sweep_ratio": 0.5, "ppo_fps": 1300.0}
+
 
 def bench(robot: str = "franka", steps: int = 1200, rounds: int = 21, seed: int = 0) -> dict:
     """PID and LF-PID loops on the same robot, plant and reference, in adjacent pairs, `rounds` times.

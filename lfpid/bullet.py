@@ -33,8 +33,7 @@ with quiet():
     import pybullet as pb
 import pybullet_data  # noqa: E402
 
-#: Control period of every closed loop in this project (s): PyBullet's default step, 240 Hz.
-DT = 1.0 / 240.0
+from .rate import DT  # noqa: E402  (the period the client steps at: `setTimeStep(DT)`)
 GRAVITY = -9.81
 
 

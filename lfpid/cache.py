@@ -22,7 +22,7 @@ from .artifacts import read_json, write_json
 T = TypeVar("T")
 PACKAGE_DIR = Path(__file__).resolve().parent
 #: Data files a module reads, hashed with its source.
-MODULE_DATA: dict[str, tuple[str, ...]] = {"claims": ("paper_claims.yaml",)}
+MODULE_DATA: dict[str, tuple[str, ...]] = {"book.claims": ("paper_claims.yaml",)}
 
 
 def per_file(path_of: Callable[[str], str | os.PathLike] = os.fspath, maxsize: int = 8):
@@ -44,29 +44,43 @@ def per_file(path_of: Callable[[str], str | os.PathLike] = os.fspath, maxsize: i
     return wrap
 
 
+def module_file(module: str) -> Path | None:
+    """The source of an lfpid module named relative to the package ("robots", "book.claims"; a
+    subpackage by its `__init__.py`), or None when there is none."""
+    base = PACKAGE_DIR.joinpath(*module.split("."))
+    for path in (base.with_suffix(".py"), base / "__init__.py"):
+        if path.is_file():
+            return path
+    return None
+
+
 def imported_modules(source: str, name: str = "") -> set[str]:
-    """The lfpid modules a Python source (a module of the package, or a notebook) imports,
-    anywhere in it, other than `name` itself. Imports under `if TYPE_CHECKING:` are for type
-    hints only: no computation reaches them."""
+    """The lfpid modules a Python source (the module `name` of the package, or a notebook) imports,
+    anywhere in it, other than itself, named relative to the package ("robots", "book.claims").
+    Relative imports are resolved from `name`'s package. Importing a module of a subpackage also
+    runs the subpackage's `__init__`, which is then an import too. Imports under
+    `if TYPE_CHECKING:` are for type hints only: no computation reaches them."""
+    own = module_file(name) if name else None
+    package = name.split(".") if own is not None and own.name == "__init__.py" else name.split(".")[:-1] if name else []
     out: set[str] = set()
     for node in _runtime_nodes(ast.parse(source)):
         if isinstance(node, ast.ImportFrom):
-            if node.level == 1:                                   # from .x import y / from . import x
-                base = node.module
-            elif node.level == 0 and node.module and node.module.split(".")[0] == "lfpid":
-                base = node.module.partition(".")[2] or None      # from lfpid.x import y / from lfpid import x
+            if node.level:                                        # from .x import y, from ..x import y
+                if node.level - 1 > len(package):
+                    continue                                      # above the package: not lfpid
+                parts = package[:len(package) - node.level + 1] + (node.module.split(".") if node.module else [])
+            elif node.module and node.module.split(".")[0] == "lfpid":
+                parts = node.module.split(".")[1:]                # from lfpid.x import y, from lfpid import x
             else:
                 continue
-            if base:
-                out.add(base.split(".")[0])
-            else:
-                out.update(a.name for a in node.names)
+            target = ".".join(parts)
+            for alias in node.names:                              # a name may be a module itself
+                sub = f"{target}.{alias.name}" if target else alias.name
+                out.add(sub if module_file(sub) else target)
         elif isinstance(node, ast.Import):
-            for a in node.names:
-                parts = a.name.split(".")
-                if parts[0] == "lfpid" and len(parts) > 1:
-                    out.add(parts[1])
-    return {m for m in out if (PACKAGE_DIR / f"{m}.py").is_file() and m != name}
+            out.update(".".join(a.name.split(".")[1:]) for a in node.names if a.name.split(".")[0] == "lfpid")
+    with_packages = {".".join(m.split(".")[:k]) for m in out if m for k in range(1, m.count(".") + 2)}
+    return {m for m in with_packages if module_file(m) is not None and m != name}
 
 
 def _runtime_nodes(tree: ast.AST):
@@ -81,10 +95,24 @@ def _runtime_nodes(tree: ast.AST):
         stack.extend(ast.iter_child_nodes(node))
 
 
+def module_names() -> list[str]:
+    """Every module of the package, subpackages included, by its name relative to the package
+    (the top level's own `__init__` and `__main__` by their stems)."""
+    names = []
+    for path in sorted(PACKAGE_DIR.rglob("*.py")):
+        parts = path.relative_to(PACKAGE_DIR).with_suffix("").parts
+        if "__pycache__" in parts:
+            continue
+        if len(parts) > 1 and parts[-1] == "__init__":
+            parts = parts[:-1]
+        names.append(".".join(parts))
+    return names
+
+
 @cache
 def import_graph() -> dict[str, frozenset[str]]:
     """Module -> the lfpid modules it imports, for every module of the package."""
-    return {p.stem: frozenset(imported_modules(p.read_text(), p.stem)) for p in sorted(PACKAGE_DIR.glob("*.py"))}
+    return {m: frozenset(imported_modules(module_file(m).read_text(), m)) for m in module_names()}
 
 
 def closure(*modules: str) -> list[str]:
@@ -104,12 +132,13 @@ def closure(*modules: str) -> list[str]:
 
 
 def code_key(*modules: str) -> str:
-    """Hash of the source (and data files) of `modules` and everything they import."""
+    """Hash of the source (and data files, beside the module) of `modules` and everything they import."""
     h = hashlib.sha256()
     for m in closure(*modules):
-        h.update(m.encode() + b"\0" + (PACKAGE_DIR / f"{m}.py").read_bytes())
+        path = module_file(m)
+        h.update(m.encode() + b"\0" + path.read_bytes())
         for data in MODULE_DATA.get(m, ()):
-            h.update((PACKAGE_DIR / data).read_bytes())
+            h.update((path.parent / data).read_bytes())
     return h.hexdigest()
 
 

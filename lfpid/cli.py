@@ -298,8 +298,7 @@ def cmd_export(args) -> dict:
 
 
 def cmd_bench(args) -> dict:
-    from .bench import bench, labelling_bench, labelling_speedup, meta_cost, ppo_fps, sweep_bench
-    from .costs import GOALS
+    from .bench import GOALS, bench, labelling_bench, labelling_speedup, meta_cost, ppo_fps, sweep_bench
     if args.variants and len(args.variants) != len(args.meta or ()):
         raise LfpidError("--variants needs one folder per --meta dataset")
     validate.at_least(args.steps, "--steps", 1)

@@ -36,8 +36,8 @@ from dataclasses import dataclass, field
 import numpy as np
 from numba import njit
 
-from .bullet import DT
 from .errors import LfpidError
+from .rate import DT
 
 #: Membership functions per input and rules (Sec 3.1: M_e = M_de = M_I = 3, R = 27).
 N_MF = 3

@@ -1,6 +1,6 @@
 """The book's one figure style: a colour-blind-safe palette, opaque backgrounds, readable sizes.
 
-Every figure function of `lfpid.plots` draws inside `styled`, so a figure looks the same whatever
+Every figure function of `lfpid.book.plots` draws inside `styled`, so a figure looks the same whatever
 the kernel's matplotlib defaults are (the inline backend's are transparent, which the theme's dark
 mode turns unreadable).
 """

@@ -28,8 +28,8 @@ from typing import NamedTuple
 
 import numpy as np
 
-from .bullet import DT
 from .controller import BETA, DERIVATIVE_CUTOFF_HZ, Theta, gain_units, softplus
+from .rate import DT
 
 
 class JointGains(NamedTuple):

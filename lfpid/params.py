@@ -22,9 +22,9 @@ import numpy as np
 
 from . import __version__, controller
 from .artifacts import write_json
-from .bullet import DT
 from .controller import N_RULES, Theta, check_finite
 from .errors import LfpidError
+from .rate import DT
 from .robots import Robot
 
 FORMAT = "lfpid-params/3"

@@ -21,7 +21,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from .bullet import DT
+from .rate import DT
 
 #: The step: share of the joint's range, and its most (rad, m); the run's length in periods (2 s).
 STEP_SHARE, STEP_RAD, STEP_M, STEP_STEPS = 0.1, 0.1, 0.01, 480

@@ -18,6 +18,7 @@ import pybullet_data
 from . import bullet, seeds
 from .bullet import pb
 from .errors import LfpidError
+from .rate import DT
 
 #: The paper's three base platforms, by name, as paths inside pybullet_data.
 BASE_ROBOTS: dict[str, str] = {
@@ -252,7 +253,7 @@ def stable_damping(damping, inertia):
     """Joint damping (N m s/rad) as simulated: PyBullet applies it explicitly, and above J/dt it
     flips the joint speed's sign every step, so the joint diverges whatever the controller does;
     it is capped at `DAMPING_CAP` J/dt. Arrays or floats."""
-    return np.minimum(damping, DAMPING_CAP * np.asarray(inertia) / bullet.DT)
+    return np.minimum(damping, DAMPING_CAP * np.asarray(inertia) / DT)
 
 
 #: Link-name keys of a hand or flange (a finger never is one).

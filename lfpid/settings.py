@@ -101,7 +101,7 @@ class Setting:
         LfpidError
             Shared gains given per joint, a wrong joint count, or a negative or non-finite gain.
         """
-        from .controller import gain_units     # here, so that the CLI's parser imports no PyBullet
+        from .controller import gain_units     # here: the CLI's parser reads this module, and controller loads numba
         n = robot.n_dof
         rows = []
         for label, g in (("Kp", kp), ("Ki", ki), ("Kd", kd)):

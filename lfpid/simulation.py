@@ -1,5 +1,4 @@
 """The closed loop: PyBullet DIRECT at 240 Hz, torque control, the references of `lfpid.references`.
-
 `ClosedLoop` steps a loaded `Plant` one control period at a time; `rollout` runs it over a whole
 reference and the RL environment one step per action, so every stage (labelling, meta
 evaluation, PPO, the robustness sweep) simulates through the same loop. The loop runs in a
@@ -20,8 +19,9 @@ from .bullet import pb
 from .controller import Controller
 from .errors import LfpidError
 from .metrics import Metrics, ReleasedMetrics, released_metrics, rmse_columns, tracking_metrics
-from .robots import Robot
+from .rate import DT
 from .references import Reference, reference_for
+from .robots import Robot
 from .settings import BOOK, RELEASED_STEPS, SETTINGS, Setting
 
 #: A rollout is declared unstable once an error exceeds DIVERGED_* (rad, or m for prismatic
@@ -87,10 +87,10 @@ class Failure:
             what = f"|error| {abs(self.value):.3g} over the {self.limit:.3g} the check allows"
         elif self.criterion == "tracking":
             return (f"joint {self.joint + 1} ({self.name}): mean |error| {self.value:.3g} over the {self.limit:.3g} "
-                    f"a joint that follows this reference shows, over {self.step * bullet.DT:.3f} s")
+                    f"a joint that follows this reference shows, over {self.step * DT:.3f} s")
         else:
             what = f"|{self.criterion}| {abs(self.value):.3g} over {self.limit:.3g}"
-        return f"joint {self.joint + 1} ({self.name}): {what} at step {self.step} ({self.step * bullet.DT:.3f} s)"
+        return f"joint {self.joint + 1} ({self.name}): {what} at step {self.step} ({self.step * DT:.3f} s)"
 
 
 @dataclass
@@ -114,7 +114,7 @@ class Trace:
 
     @property
     def t(self) -> np.ndarray:
-        return np.arange(self.steps) * bullet.DT
+        return np.arange(self.steps) * DT
 
     def metrics(self) -> Metrics:
         return tracking_metrics(self.error, self.revolute, stable=self.stable)
@@ -225,8 +225,8 @@ class ClosedLoop:
             target = self.q_ref[t] + g[1] * controller.integ.reshape(-1) / np.maximum(g[0], 1e-9)
             if setting.units == "book":
                 inertia = self.plant.robot.inertia
-                kp = np.clip(g[0] * bullet.DT ** 2 / inertia, 0, 1).tolist()
-                kd = np.clip(g[2] * bullet.DT / inertia, 0, 1).tolist()
+                kp = np.clip(g[0] * DT ** 2 / inertia, 0, 1).tolist()
+                kd = np.clip(g[2] * DT / inertia, 0, 1).tolist()
             else:
                 kp, kd = g[0].tolist(), g[2].tolist()
             qd_target = self._zeros if setting.velocity_target == "zero" else self.qd_ref[t].tolist()
@@ -290,7 +290,7 @@ def rollout(robot: Robot, controller: Controller, reference: Reference, steps: i
             plant.close()
     n = robot.n_dof
     loop = ClosedLoop(plant, setting)
-    q_ref, qd_ref = reference.at(np.arange(steps) * bullet.DT)
+    q_ref, qd_ref = reference.at(np.arange(steps) * DT)
     loop.start(q_ref, qd_ref, disturbance, q0)
     controller.reset()
     q_log = np.empty((steps, n))

@@ -40,9 +40,10 @@ from . import bullet, seeds
 from .controller import Controller, Theta, inv_softplus
 from .errors import LfpidError
 from .feasibility import Infeasible, demand, feasible_task, shortfall, worst_shortfall
+from .rate import DT
+from .references import PAPER_TASK, TASKS, Reference, Task, fitted_reference
 from .robots import Robot
 from .simulation import Failure, Plant, Trace, rollout
-from .references import PAPER_TASK, TASKS, Reference, Task, fitted_reference
 
 #: Random references beyond the corners, control periods per run (as long as the book's evaluation
 #: episodes: a run that diverges late must be seen), bandwidth factor per back-off
@@ -86,7 +87,7 @@ def task_for(robot: Robot, mode: str = "paper") -> Task:
     """The task a controller for `robot` is checked on: "paper", the task of Sec 3.4, refused
     (`Infeasible`) when a reference of the stability check asks more than a limit of some joint;
     or "feasible", `feasible_task` on the check's references."""
-    seconds = CHECK_STEPS * bullet.DT
+    seconds = CHECK_STEPS * DT
     if mode == "feasible":
         return feasible_task(robot, lambda task: check_references(robot, task=task), seconds)
     if mode != "paper":
@@ -247,7 +248,7 @@ def run_verdict(robot: Robot, trace: Trace, reference: Reference) -> Verdict:
     (`feasibility.shortfall`: no controller could follow it, whatever the run did), else
     "diverged", "failed to track" (`not_tracked`) or "tracks"."""
     with bullet.client() as cid:
-        short = shortfall(robot, demand(robot, reference, trace.steps * bullet.DT, cid, robot.load(cid)))
+        short = shortfall(robot, demand(robot, reference, trace.steps * DT, cid, robot.load(cid)))
     lost = not_tracked(robot, trace, reference) if trace.stable else None
     word = ("infeasible" if short is not None else "diverged" if not trace.stable
             else "failed to track" if lost is not None else "tracks")

@@ -234,7 +234,7 @@ def ceiling_rule(cv, gain, rng: np.random.Generator | None = None) -> dict:
     than the median point, the share of low-CV points (< `CV_LOW`) that gain at most the median,
     and Spearman's rank correlation with its 95 % bootstrap interval (`spearman_ci`, drawn from
     `rng`; [nan, nan] without one) over the `points`. A share is None when its band is empty. The
-    verdict is the ledger's (`lfpid.claims`, C36), from the interval: band shares of a few points
+    verdict is the ledger's (`lfpid.book.claims`, C36), from the interval: band shares of a few points
     are descriptive, since one half of them lands above the median by chance."""
     cv, gain = np.asarray(cv, float), np.asarray(gain, float)
     median = float(np.median(gain))

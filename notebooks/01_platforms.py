@@ -27,10 +27,12 @@ artifacts = "artifacts"
 import numpy as np
 import pandas as pd
 
-from lfpid import api, plots, responseplot, seeds
+from lfpid import api, responseplot, schedule, seeds
+
+from lfpid.book import plots
 from lfpid.baselines import ziegler_nichols
-from lfpid.bullet import DT
-from lfpid.chapter import Chapter
+from lfpid.rate import DT
+from lfpid.book.chapter import Chapter
 from lfpid.controller import DERIVATIVE_CUTOFF_HZ, OMEGA_C, Controller, gain_units, manual_fuzzy_theta
 from lfpid.robots import FEATURE_NAMES, load_robot
 from lfpid.references import random_reference
@@ -96,7 +98,7 @@ features.style.format(precision=4)
 # joint's error state onto these partitions, and the Takagi-Sugeno consequents.
 
 # %%
-ch.glue("fig-partitions", plots.memberships())
+ch.glue("fig-partitions", plots.memberships(schedule.membership_curves()))
 
 # %% [markdown]
 # ```{glue:figure} fig-partitions
@@ -114,7 +116,7 @@ ch.glue("fig-partitions", plots.memberships())
 
 # %%
 first = next(iter(robots.values()))
-ch.glue("fig-surface", plots.gain_surface(first, manual_fuzzy_theta(first.n_dof), joint=1))
+ch.glue("fig-surface", plots.gain_surface(schedule.gain_surface(first, manual_fuzzy_theta(first.n_dof), joint=1)))
 
 # %% [markdown]
 # ```{glue:figure} fig-surface

@@ -31,11 +31,11 @@ from dataclasses import asdict
 import numpy as np
 import pandas as pd
 
-from lfpid import plots
+from lfpid.book import plots
 from lfpid.bench import labelling_bench, labelling_speedup
-from lfpid.chapter import Chapter
-from lfpid.claims import paper
-from lfpid.costs import measured_speedup
+from lfpid.book.chapter import Chapter
+from lfpid.book.claims import paper
+from lfpid.book.costs import measured_speedup
 from lfpid.labelling import SUBSPACE, audit_dataset, label_cost, label_dataset, read_labels
 
 ch = Chapter("03_labelling", profile, seed, artifacts)

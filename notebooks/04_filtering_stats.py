@@ -28,12 +28,12 @@ artifacts = "artifacts"
 import numpy as np
 import pandas as pd
 
-from lfpid import plots
+from lfpid.book import plots
 from lfpid.artifacts import read_json
-from lfpid.chapter import Chapter
-from lfpid.claims import claims_table
+from lfpid.book.chapter import Chapter
+from lfpid.book.claims import claims_table
 from lfpid.labelling import labelled_variants
-from lfpid.measures import dataset_claims
+from lfpid.book.measures import dataset_claims
 from lfpid.robots import FEATURE_NAMES
 from lfpid.statistics import (controllability_filter, error_distribution, factor_moments, filter_counts, ks_tests,
                               pca_retention)

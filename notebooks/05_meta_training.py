@@ -31,16 +31,18 @@ from dataclasses import replace
 import numpy as np
 import pandas as pd
 
-from lfpid import plots, seeds
+from lfpid import seeds
+
+from lfpid.book import plots
 from lfpid.artifacts import read_json
 from lfpid.baselines import ziegler_nichols
-from lfpid.chapter import Chapter
-from lfpid.claims import claims_table
+from lfpid.book.chapter import Chapter
+from lfpid.book.claims import claims_table
 from lfpid.controller import Controller, manual_fuzzy_theta
-from lfpid.costs import method_costs
+from lfpid.book.costs import method_costs
 from lfpid.dataset import PER_JOINT, load_dataset, varying_columns
 from lfpid.labelling import read_labels
-from lfpid.measures import meta_claims
+from lfpid.book.measures import meta_claims
 from lfpid.meta import ABLATIONS, TrainConfig, ablations, leave_one_platform_out, nmae_by_robot, train
 from lfpid.params import load_params
 from lfpid.robots import load_robot

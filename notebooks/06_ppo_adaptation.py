@@ -35,15 +35,17 @@ from dataclasses import asdict, replace
 import numpy as np
 import pandas as pd
 
-from lfpid import plots, seeds
+from lfpid import seeds
+
+from lfpid.book import plots
 from lfpid.adapt_env import SUBSETS, action_dim, initial_theta
-from lfpid.bullet import DT
-from lfpid.chapter import Chapter, styled
-from lfpid.claims import claims_table, paper
+from lfpid.rate import DT
+from lfpid.book.chapter import Chapter, styled
+from lfpid.book.claims import claims_table, paper
 from lfpid.controller import Controller, step_latency_us
-from lfpid.costs import cores, measured_speedup
+from lfpid.book.costs import cores, measured_speedup
 from lfpid.evaluation import comparison, evaluate, mean_terms, per_joint_rows, revolute_errors_deg, summary_row
-from lfpid.measures import rl_claims
+from lfpid.book.measures import rl_claims
 from lfpid.meta import MetaModel
 from lfpid.params import save_params
 from lfpid.ppo import policy_latency_ms, profile_config, subset_ablation, train_ppo, train_runs, training_divergence

@@ -30,15 +30,17 @@ import time
 import numpy as np
 import pandas as pd
 
-from lfpid import plots, scenarios
+from lfpid import scenarios
+
+from lfpid.book import plots
 from lfpid.baselines import ziegler_nichols
 from lfpid.bench import sweep_bench
 from lfpid.artifacts import read_json
-from lfpid.chapter import Chapter, interval_text, styled
-from lfpid.claims import claims_table, paper
+from lfpid.book.chapter import Chapter, interval_text, styled
+from lfpid.book.claims import claims_table, paper
 from lfpid.config import load_profile
-from lfpid.costs import cores, measured_speedup, sweep_projection
-from lfpid.measures import robustness_claims
+from lfpid.book.costs import cores, measured_speedup, sweep_projection
+from lfpid.book.measures import robustness_claims
 from lfpid.meta import MetaModel
 from lfpid.params import load_params
 from lfpid.robots import load_robot

@@ -45,12 +45,14 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from lfpid import plots, seeds
+from lfpid import seeds
+
+from lfpid.book import plots
 from lfpid.artifacts import read_json
-from lfpid.bullet import DT
-from lfpid.chapter import Chapter, styled
-from lfpid.claims import PP, paper
-from lfpid.measures import released_claims
+from lfpid.rate import DT
+from lfpid.book.chapter import Chapter, styled
+from lfpid.book.claims import PP, paper
+from lfpid.book.measures import released_claims
 from lfpid.params import load_params
 from lfpid.ppo import profile_config, train_ppo, train_runs
 from lfpid.released import (GAIN_BOUNDS, adaptation_jobs, adaptation_rows, decomposition, joint_rows, largest_step,

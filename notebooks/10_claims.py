@@ -15,12 +15,12 @@
 #
 # Every quantitative claim of the paper, with the value this book measured beside the value the
 # paper printed, and a verdict. The paper's values are copied from the paper into
-# `lfpid/paper_claims.yaml`. The measured values are read from the `summary.json` that each earlier
+# `lfpid/book/paper_claims.yaml`. The measured values are read from the `summary.json` that each earlier
 # chapter wrote, except the costs of C38 and C39, which this chapter computes from those chapters'
 # timings. Nothing here is typed in. The ledger is also written as
 # `artifacts/<profile>/seed-<seed>/claims/claims.json`.
 #
-# Each claim is judged by a rule of `lfpid.rules`, stated in the table's tolerance column in the
+# Each claim is judged by a rule of `lfpid.book.rules`, stated in the table's tolerance column in the
 # claim's own units, and tested on values just inside and just outside it. A rule reads the
 # measured value before it says anything. The verdict is one of six classes:
 #
@@ -46,12 +46,12 @@ import pandas as pd
 from IPython.display import display
 
 from lfpid.artifacts import read_json, write_json
-from lfpid.chapter import Chapter
-from lfpid.claims import RELEASED_RULES, claims_table, finding_texts, ledger, values_table, verdict_counts, why_differs
+from lfpid.book.chapter import Chapter
+from lfpid.book.claims import RELEASED_RULES, claims_table, finding_texts, ledger, values_table, verdict_counts, why_differs
 from lfpid.config import load_profile
-from lfpid.costs import WALL_GOALS, chapter_minutes, cores, paper_projection, throughput_goals
-from lfpid.measures import PAPER_CORES
-from lfpid.measures import budget_claims
+from lfpid.book.costs import WALL_GOALS, chapter_minutes, cores, paper_projection, throughput_goals
+from lfpid.book.measures import PAPER_CORES
+from lfpid.book.measures import budget_claims
 
 ch = Chapter("10_claims", profile, seed, artifacts)
 ch.banner()
@@ -220,7 +220,7 @@ pd.DataFrame([{"finding": f, "claims": ", ".join(c for c, w in why.items() if w 
 # %% [markdown]
 # ## The paper against itself
 #
-# The arithmetic behind each "inconsistent in the paper", computed by `lfpid.consistency` from the
+# The arithmetic behind each "inconsistent in the paper", computed by `lfpid.book.consistency` from the
 # paper's printed numbers alone, beside what the measurement earns on its own.
 
 # %%

@@ -46,11 +46,13 @@ from dataclasses import replace
 import numpy as np
 import pandas as pd
 
-from lfpid import claims, seeds, transfer, transferplot, worth
+from lfpid import seeds, transfer, worth
+
+from lfpid.book import claims, transferplot
 from lfpid import widening
 from lfpid.artifacts import read_json
 from lfpid.config import load_profile
-from lfpid.chapter import Chapter
+from lfpid.book.chapter import Chapter
 from lfpid.dataset import load_dataset
 from lfpid.meta import MetaModel, TrainConfig, train
 from lfpid.robots import EFFORT_MARGIN

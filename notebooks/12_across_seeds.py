@@ -29,9 +29,9 @@ artifacts = "artifacts"
 import numpy as np
 from IPython.display import display
 
-from lfpid.chapter import Chapter
-from lfpid.claims import claims_table
-from lfpid.replication import (CI_MIN_SEEDS, builds, coverage_text, headline, headline_figure, ledgers, moving,
+from lfpid.book.chapter import Chapter
+from lfpid.book.claims import claims_table
+from lfpid.book.replication import (CI_MIN_SEEDS, builds, coverage_text, headline, headline_figure, ledgers, moving,
                                seeds_table, shown, spread_table, stability_counts, verdict_display,
                                verdict_table)
 

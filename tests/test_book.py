@@ -6,8 +6,8 @@ from pathlib import Path
 
 import pytest
 
-from lfpid.book import ProgressBars, run_book
-from lfpid.provenance import PACKAGES
+from lfpid.book.runner import ProgressBars, run_book
+from lfpid.book.provenance import PACKAGES
 
 NOTEBOOK = '''# %% tags=["parameters"]
 profile = "smoke"
@@ -60,7 +60,7 @@ def test_a_failing_notebook_fails_the_build(tmp_path):
 def test_interval_text_and_styled_tables():
     import pandas as pd
 
-    from lfpid.chapter import interval_text, styled
+    from lfpid.book.chapter import interval_text, styled
     assert interval_text([0.1234, 2.5]) == "95 % interval [0.12, 2.50]"
     assert interval_text([1, 2], digits=1, unit=" %", label="") == "[1.0 %, 2.0 %]"
     assert interval_text([float("nan"), 1.0]) == "too few values for an interval"
@@ -120,7 +120,7 @@ def test_no_heading_or_glued_prose_is_left_inside_a_code_cell(source):
 
 
 def test_seeds_build_each_seed_and_publish_the_first_last(tmp_path):
-    from lfpid.book import run_seeds
+    from lfpid.book.runner import run_seeds
     root = _root(tmp_path)
     ran = run_seeds("smoke", [5, 6], root=root, artifacts=root / "artifacts")
     assert list(ran) == [6, 5] and ran == {6: ["01_demo"], 5: ["01_demo"]}
@@ -135,7 +135,7 @@ def test_seeds_build_each_seed_and_publish_the_first_last(tmp_path):
 
 def test_the_page_across_seeds_re_runs_when_any_seeds_ledger_changes(tmp_path):
     from lfpid.artifacts import write_json
-    from lfpid.book import ACROSS_SEEDS
+    from lfpid.book.runner import ACROSS_SEEDS
     root = _root(tmp_path)
     (root / "notebooks" / f"{ACROSS_SEEDS}.py").write_text(NOTEBOOK.format(extra=""))
     art = root / "artifacts"

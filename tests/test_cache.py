@@ -104,7 +104,7 @@ def test_the_import_graph_of_lfpid_has_no_cycle():
 
 
 def test_no_module_of_lfpid_has_more_than_400_lines():
-    lines = {p.name: len(p.read_text().splitlines()) for p in sorted(cache.PACKAGE_DIR.glob("*.py"))}
+    lines = {m: len(cache.module_file(m).read_text().splitlines()) for m in cache.module_names()}
     assert len(lines) > 20
     assert {name: n for name, n in lines.items() if n > MAX_LINES} == {}
 
@@ -115,9 +115,8 @@ def package_copy(tmp_path, monkeypatch):
     src = cache.PACKAGE_DIR
     dst = tmp_path / "lfpid"
     dst.mkdir()
-    for p in src.glob("*.py"):
-        shutil.copy2(p, dst / p.name)
-    shutil.copy2(src / "paper_claims.yaml", dst / "paper_claims.yaml")
+    dst.rmdir()
+    shutil.copytree(src, dst, ignore=shutil.ignore_patterns("__pycache__", "data", "profiles"))
     cache.import_graph.cache_clear()
     monkeypatch.setattr(cache, "PACKAGE_DIR", dst)
     yield dst
@@ -129,7 +128,7 @@ def _edit(path):
 
 
 def test_code_key_follows_the_source_of_the_modules_a_stage_reaches(package_copy):
-    stages = ("labelling", "ppo", "robustness", "config", "claims")
+    stages = ("labelling", "ppo", "robustness", "config", "book.claims")
     before = {s: code_key(s) for s in stages}
     assert before == {s: code_key(s) for s in stages}                 # a key is a function of the files
 
@@ -146,20 +145,20 @@ def test_code_key_follows_the_source_of_the_modules_a_stage_reaches(package_copy
         assert after_bullet[s] != after_ppo[s], s
     assert after_bullet["config"] == after_ppo["config"]               # config reaches no simulation
 
-    (package_copy / "paper_claims.yaml").write_text((package_copy / "paper_claims.yaml").read_text() + "\n# edit\n")
+    _edit(package_copy / "book" / "paper_claims.yaml")
     after_data = {s: code_key(s) for s in stages}
-    assert after_data["claims"] != after_bullet["claims"]             # a module's data file is hashed with it
+    assert after_data["book.claims"] != after_bullet["book.claims"]             # a module's data file is hashed with it
     assert all(after_data[s] == after_bullet[s] for s in ("labelling", "ppo", "robustness", "config"))
 
 
 def test_a_new_import_extends_the_closure(package_copy):
     cache.import_graph.cache_clear()
-    assert "plots" not in closure("seeds")
+    assert "simulation" not in closure("seeds")
     path = package_copy / "seeds.py"
     before = code_key("seeds")
-    path.write_text(path.read_text() + "\n\ndef _later():\n    from . import plots\n    return plots\n")
+    path.write_text(path.read_text() + "\n\ndef _later():\n    from . import simulation\n    return simulation\n")
     cache.import_graph.cache_clear()
-    assert {"plots", "controller", "bullet"} <= set(closure("seeds"))
+    assert {"simulation", "controller", "bullet"} <= set(closure("seeds"))
     assert code_key("seeds") != before
 
 
@@ -225,3 +224,41 @@ def test_per_file_loads_once_until_the_file_changes(tmp_path):
     assert load(f) == "four!" and len(calls) == 3
     with pytest.raises(FileNotFoundError):
         load(tmp_path / "missing.txt")
+
+
+def test_imports_inside_a_subpackage_resolve_from_its_package():
+    source = textwrap.dedent('''
+        from . import rules
+        from .measures import x
+        from ..robots import load_robot
+        from .. import seeds
+        from ...outside import y              # above lfpid: not a module of it
+        import lfpid.book.costs
+        ''')
+    assert imported_modules(source, "book.claims") == {"book", "book.rules", "book.measures", "robots", "seeds",
+                                                       "book.costs"}
+    notebook = "from lfpid.book import plots\nfrom lfpid.book.chapter import Chapter\nfrom lfpid import robots\n"
+    assert imported_modules(notebook) == {"book", "book.plots", "book.chapter", "robots"}
+    assert imported_modules("from .rules import A\n", "book") == {"book.rules"}   # the package's own __init__
+
+
+def test_an_edit_in_a_subpackage_module_changes_the_key_of_every_chapter_that_reaches_it(package_copy):
+    ledger = "from lfpid.book.claims import ledger\n"         # chapter 10's import: claims reaches rules
+    figure = "from lfpid.book import plots\n"
+    before = {n: code_key(*imported_modules(src)) for n, src in (("ledger", ledger), ("figure", figure))}
+    assert "book.rules" in closure(*imported_modules(ledger))
+    _edit(package_copy / "book" / "rules.py")
+    cache.import_graph.cache_clear()
+    after = {n: code_key(*imported_modules(src)) for n, src in (("ledger", ledger), ("figure", figure))}
+    assert after["ledger"] != before["ledger"] and after["figure"] == before["figure"]
+    _edit(package_copy / "controller.py")                             # the method module plots draws from
+    cache.import_graph.cache_clear()
+    assert code_key(*imported_modules(figure)) != after["figure"]
+
+
+def test_the_two_wings_import_one_way_only_from_the_book_into_the_method():
+    graph = import_graph()
+    wing = {m for m in graph if m == "book" or m.startswith("book.")}
+    assert {"book.claims", "book.rules", "book.runner", "book.plots"} <= wing
+    assert {m: sorted(graph[m] & wing) for m in graph if m not in wing and graph[m] & wing} == {}
+    assert any(graph[m] - wing for m in wing)                          # the book does read the method

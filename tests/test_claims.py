@@ -4,9 +4,9 @@ from pathlib import Path
 import pytest
 import yaml
 
-import lfpid.claims as claims
-from lfpid.claims import RULES, judge, ledger, paper_claims, rounded
-from lfpid.rules import VERDICTS
+import lfpid.book.claims as claims
+from lfpid.book.claims import RULES, judge, ledger, paper_claims, rounded
+from lfpid.book.rules import VERDICTS
 from lfpid.errors import LfpidError
 
 SHARED = Path(__file__).resolve().parents[2] / "shared" / "claims.yaml"
@@ -58,7 +58,7 @@ def _projection_inputs(speedups=(None, None, None)):
 
 def test_paper_projection_scales_each_stage_by_its_size_and_its_measured_speedup():
     from lfpid.config import load_profile
-    from lfpid.costs import amdahl, paper_projection
+    from lfpid.book.costs import amdahl, paper_projection
     paper = load_profile("paper")
     rows = {r["stage"]: r for r in paper_projection(*_projection_inputs((1.5, 2.0, 1.0)), paper, 2, (2, 8))}
     b = paper.labelling.budget
@@ -74,7 +74,7 @@ def test_paper_projection_scales_each_stage_by_its_size_and_its_measured_speedup
 
 def test_the_floor_scales_each_simulating_stage_by_its_share_of_the_floor_and_leaves_ppo_as_measured():
     from lfpid.config import load_profile
-    from lfpid.costs import paper_projection
+    from lfpid.book.costs import paper_projection
     lab, ppo, rob = _projection_inputs((1.5, 2.0, 1.0))
     lab["labelling_ratio"], rob["sweep"]["pid_to_floor"], rob["sweep"]["sweep_to_floor"] = 0.9, 0.8, 0.4
     rows = {r["stage"]: r for r in paper_projection(lab, ppo, rob, load_profile("paper"), 2, (2, 8))}
@@ -90,7 +90,7 @@ def test_the_floor_scales_each_simulating_stage_by_its_share_of_the_floor_and_le
 
 def test_a_stage_without_a_measured_speedup_is_projected_with_every_core_busy_and_says_so():
     from lfpid.config import load_profile
-    from lfpid.costs import paper_projection
+    from lfpid.book.costs import paper_projection
     rows = {r["stage"]: r for r in paper_projection(*_projection_inputs(), load_profile("paper"), 2, (2, 8))}
     for r in rows.values():
         assert math.isnan(r["speedup on 2 (measured)"])
@@ -98,7 +98,7 @@ def test_a_stage_without_a_measured_speedup_is_projected_with_every_core_busy_an
 
 
 def test_amdahl_returns_the_measurement_at_its_cores_and_bounds_the_rest():
-    from lfpid.costs import amdahl
+    from lfpid.book.costs import amdahl
     assert amdahl(1.6, 2, 2) == pytest.approx(1.6)
     assert amdahl(2.0, 2, 8) == pytest.approx(8.0) and amdahl(1.0, 2, 8) == pytest.approx(1.0)
     s = 2 / 1.6 - 1
@@ -107,7 +107,7 @@ def test_amdahl_returns_the_measurement_at_its_cores_and_bounds_the_rest():
 
 
 def test_measured_speedup_counts_only_the_units_of_this_execution():
-    from lfpid.costs import measured_speedup
+    from lfpid.book.costs import measured_speedup
     # two workers busy from t=100 to t=110: four units of 5 s each
     units = [{"seconds": 5.0, "finished": f} for f in (105.0, 105.0, 110.0, 110.0)]
     assert measured_speedup(units, since=100.0, workers=2) == pytest.approx(2.0)
@@ -156,7 +156,7 @@ def _released(scale: float, finger: float | None = None, steps: int = 1_000_000)
 
 
 def test_the_released_setting_is_judged_beside_the_book_on_the_absolute_claims():
-    from lfpid.claims import RELEASED_RULES, claims_table, values_table
+    from lfpid.book.claims import RELEASED_RULES, claims_table, values_table
     book = {"C21": ({"franka": 0.09, "laikago": 0.03}, "05")}
     plain = {r["id"]: r for r in ledger(book)}
     assert all(r["released"] is None for r in plain.values()) and "released setting" not in claims_table({}, list(
@@ -192,7 +192,7 @@ def test_the_released_setting_is_judged_beside_the_book_on_the_absolute_claims()
 
 
 def test_why_differs_explains_every_claim_not_reproduced_from_the_released_findings():
-    from lfpid.claims import HEADROOM, SCALE, UNMEASURED, finding_texts, why_differs
+    from lfpid.book.claims import HEADROOM, SCALE, UNMEASURED, finding_texts, why_differs
     rows = ledger({"C21": ({"franka": 0.09, "laikago": 0.03}, "05"), "C03": ({"percent": 23.4}, "04")},
                   released=_released(1.3))
     why = why_differs(rows)
@@ -223,7 +223,8 @@ def test_why_differs_explains_every_claim_not_reproduced_from_the_released_findi
 
 
 def test_throughput_goals_are_met_at_the_goal_and_not_just_below_it():
-    from lfpid.costs import GOALS, throughput_goals
+    from lfpid.bench import GOALS
+    from lfpid.book.costs import throughput_goals
     lab, ppo, rob = _projection_inputs()
     lab["labelling_ratio"] = GOALS["labelling_ratio"]
     rob["sweep"]["sweep_ratio"] = GOALS["sweep_ratio"] - 1e-9
@@ -235,7 +236,7 @@ def test_throughput_goals_are_met_at_the_goal_and_not_just_below_it():
 
 
 def test_the_wall_goals_are_upper_bounds_met_at_the_goal_and_not_just_above_it():
-    from lfpid.costs import WALL_GOALS, throughput_goals
+    from lfpid.book.costs import WALL_GOALS, throughput_goals
     lab, ppo, rob = _projection_inputs()
     assert len(throughput_goals(lab, ppo, rob)) == 3                    # not given: no row
     minutes, hours = WALL_GOALS["default_build_minutes"], WALL_GOALS["paper_hours_2_cores"]

@@ -3,8 +3,8 @@ import copy
 
 import pytest
 
-from lfpid import consistency as c
-from lfpid.claims import paper_claims
+from lfpid.book import consistency as c
+from lfpid.book.claims import paper_claims
 
 
 @pytest.fixture

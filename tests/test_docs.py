@@ -11,3 +11,17 @@ from lfpid import api, config, controller, gains, response, robots, seeds, setti
 def test_docstring_examples_run(module):
     result = doctest.testmod(module, optionflags=doctest.ELLIPSIS)
     assert result.attempted > 0 and result.failed == 0
+
+
+def test_the_readme_layout_names_every_module_of_both_wings():
+    import re
+    from pathlib import Path
+
+    from lfpid.cache import module_names
+    readme = (Path(__file__).resolve().parents[1] / "README.md").read_text()
+    method, wing = readme.split("`lfpid/` holds two wings", 1)[1].split("`lfpid/book/`, the book's wing", 1)
+    named = lambda text: set(re.findall(r"^\| (`[\w`, ]+`) \|", text, flags=re.M))  # noqa: E731
+    flat = lambda cells: {n.strip(" `") for c in cells for n in c.split(",")}        # noqa: E731
+    modules = {m for m in module_names() if not m.startswith("__") and m not in ("book", "book.__main__")}
+    assert flat(named(method)) == {m for m in modules if "." not in m}
+    assert {f"book.{n}" for n in flat(named(wing))} == {m for m in modules if m.startswith("book.")}

@@ -1,13 +1,13 @@
-"""The claim arithmetic of `lfpid.measures` and the table helpers the chapters call, on hand-made inputs."""
+"""The claim arithmetic of `lfpid.book.measures` and the table helpers the chapters call, on hand-made inputs."""
 import math
 
 import numpy as np
 import pandas as pd
 import pytest
 
-from lfpid import measures
-from lfpid.claims import claims_table, judge, paper_claims, values_table
-from lfpid.costs import method_costs, sweep_projection
+from lfpid.book import measures
+from lfpid.book.claims import claims_table, judge, paper_claims, values_table
+from lfpid.book.costs import method_costs, sweep_projection
 from lfpid.config import load_profile
 from lfpid.evaluation import comparison, improvement
 from lfpid.labelling import label_cost
@@ -285,8 +285,8 @@ def test_tracking_runs_every_controller_on_every_reference(robots):
 
 
 def test_chapter_minutes_cv_bands_and_the_ledgers_default_chapter():
-    from lfpid.claims import ledger
-    from lfpid.costs import chapter_minutes
+    from lfpid.book.claims import ledger
+    from lfpid.book.costs import chapter_minutes
     from lfpid.statistics import CV_BANDS, cv_band
     assert chapter_minutes({"02_b": 120.0, "01_a": 60.0, "10_claims": 6.0}, skip="10_claims") == {
         "01_a": 1.0, "02_b": 2.0, "total": 3.0}

@@ -1,4 +1,4 @@
-"""lfpid.plots: every public figure function draws what it is given on small synthetic inputs."""
+"""lfpid.book.plots: every public figure function draws what it is given on small synthetic inputs."""
 import inspect
 
 import matplotlib
@@ -10,9 +10,10 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from lfpid import plots, responseplot, transferplot
-from lfpid.bullet import DT
-from lfpid.controller import manual_fuzzy_theta
+from lfpid import responseplot, schedule
+
+from lfpid.book import plots, transferplot
+from lfpid.rate import DT
 from lfpid.simulation import Trace
 
 RNG_SEED = 7
@@ -60,15 +61,16 @@ def test_every_public_function_has_a_smoke_test():
 
 
 def test_memberships():
-    fig = _check(plots.memberships(), axes=3)
+    fig = _check(plots.memberships(schedule.membership_curves()), axes=3)
     for ax in fig.axes:
         assert len(ax.lines) == 3
         assert max(line.get_ydata().max() for line in ax.lines) == pytest.approx(1.0)
 
 
-def test_gain_surface(robots):
-    r = robots["franka"]
-    fig = _check(plots.gain_surface(r, manual_fuzzy_theta(r.n_dof), joint=1, points=9))
+def test_gain_surface():
+    g = np.linspace(-2, 2, 9)
+    e, de = np.meshgrid(g, g)
+    fig = _check(plots.gain_surface(schedule.GainSurface(e, de, np.stack([0.1 * e, -0.1 * e, 0.2 * de]))))
     assert len(fig.axes) == 4                                 # K_p, K_i, K_d and the colour bar
     assert all(len(ax.collections) > 0 for ax in fig.axes[:3])
 
@@ -243,7 +245,7 @@ def test_every_figure_function_draws_in_the_book_style():
     unstyled = [f.__name__ for f in public if not hasattr(f, "__wrapped__")]
     assert public and not unstyled, unstyled
     with plt.rc_context({"figure.facecolor": (1, 1, 1, 0)}):       # the inline backend's transparent default
-        fig = plots.memberships()
+        fig = plots.memberships(schedule.membership_curves())
         line = fig.axes[0].lines[0]
         assert fig.get_facecolor() == (1.0, 1.0, 1.0, 1.0)
         assert matplotlib.colors.to_hex(line.get_color()) == PALETTE[0].lower()

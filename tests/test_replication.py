@@ -1,10 +1,10 @@
-"""lfpid.replication: every seed's ledger side by side."""
+"""lfpid.book.replication: every seed's ledger side by side."""
 import math
 
 import numpy as np
 import pytest
 
-from lfpid import replication
+from lfpid.book import replication
 from lfpid.artifacts import write_json
 from lfpid.errors import LfpidError
 

@@ -3,9 +3,9 @@ import math
 
 import pytest
 
-from lfpid import rules
-from lfpid.claims import RULES, judge, paper, paper_claims, verdict_counts
-from lfpid.rules import (BELOW_BUDGET, BY_CONSTRUCTION, INCONSISTENT, NOT_MEASURABLE, NOT_REPRODUCED, REPRODUCED, AtMost,
+from lfpid.book import rules
+from lfpid.book.claims import RULES, judge, paper, paper_claims, verdict_counts
+from lfpid.book.rules import (BELOW_BUDGET, BY_CONSTRUCTION, INCONSISTENT, NOT_MEASURABLE, NOT_REPRODUCED, REPRODUCED, AtMost,
                          Budget, ByConstruction, Equals, InsideCI, Interval, Spans, Values)
 
 EPS = 1e-6

@@ -2,7 +2,7 @@
 
 One function per chapter that measures claims. Each takes that chapter's results as plain
 values (dicts, lists, numbers) and returns {claim id: measured value}, in the shape the paper's
-value has (`lfpid.claims`), so that the verdict rules compare like with like. Chapters call these
+value has (`lfpid.book.claims`), so that the verdict rules compare like with like. Chapters call these
 functions and store the result in their summary.json; the ledger (chapter 10) reads them there.
 A platform the profile does not build is left out, never filled in.
 """
@@ -12,7 +12,7 @@ import math
 
 import numpy as np
 
-from .statistics import factor_moments
+from ..statistics import factor_moments
 
 #: The paper's two adaptation platforms and which of Tables 2 / 3 each one's claim is.
 TABLE_CLAIMS = {"franka": "C22", "laikago": "C23"}
@@ -85,7 +85,7 @@ def meta_claims(nmae: dict[str, dict], ablation_nmae: dict[str, dict], columns: 
     prediction; training_samples: the labelled samples the model learnt from (train + validation).
     The judged NMAE is the varying-column one; the paper's definition rides along under "all_columns".
     """
-    from .meta import ABLATIONS
+    from ..meta import ABLATIONS
     robots = sorted({r for r, _ in nmae["varying"]})
     aug, base, ks, low = (ablation_nmae["varying"][a] for a in ABLATIONS)
 

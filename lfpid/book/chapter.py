@@ -6,8 +6,8 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from .artifacts import stage_dir, write_json
-from .config import Profile, load_profile
+from ..artifacts import stage_dir, write_json
+from ..config import Profile, load_profile
 
 
 @dataclass

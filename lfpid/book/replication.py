@@ -22,9 +22,9 @@ from pathlib import Path
 
 import numpy as np
 
-from .artifacts import read_json
-from .errors import LfpidError
-from .figstyle import styled
+from ..artifacts import read_json
+from ..errors import LfpidError
+from ..figstyle import styled
 
 #: Seeds below which a bootstrap interval of the median is not computed (it would span the sample).
 CI_MIN_SEEDS = 5

@@ -11,7 +11,7 @@ where the claim is about an effect. The verdict is one of `VERDICTS`:
 - below the paper's budget: judged at a smaller budget than the paper's (PPO steps, variants);
   the note names both budgets and what the measurement alone earns, and the paper profile judges
   it for real. A part no budget changes (the error before RL) that fails makes it not reproduced;
-- inconsistent in the paper: the paper's own printed numbers disagree (`lfpid.consistency`); the
+- inconsistent in the paper: the paper's own printed numbers disagree (`lfpid.book.consistency`); the
   measured side is still judged, in `measured_side`;
 - not measurable here: nothing was measured at this profile, with the reason.
 """

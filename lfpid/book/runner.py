@@ -1,6 +1,6 @@
 """The book pipeline: jupytext sources -> papermill -> book/executed/, re-running only what changed.
 
-    python -m lfpid.book --profile default --seed 0
+    python -m lfpid.book --profile default --seed 0      (runs this module: lfpid/book/__main__.py)
     python -m lfpid.book --profile default --seeds 0 1 2
 
 Each chapter notebooks/NN_stage.py is converted to .ipynb and executed by papermill with the
@@ -10,7 +10,7 @@ import), the lock file, pyproject.toml and the key of the chapter before it (a s
 artifacts of earlier stages), so a chapter re-runs exactly when something it depends on changed.
 A failed notebook stops the build with a non-zero exit; the failed copy is kept in .build/ for
 inspection. Each chapter's wall time goes to artifacts/<profile>/seed-<seed>/timings.json.
-Inside a notebook, `lfpid.chapter.Chapter` gives the stage folder, the sizes, banner and glue.
+Inside a notebook, `lfpid.book.chapter.Chapter` gives the stage folder, the sizes, banner and glue.
 
 With --seeds, the whole pipeline runs once per seed, each into its own artifacts/<profile>/seed-<s>/
 and each resumable like a single build: the seeds after the first into .build/seeds/ (executed,
@@ -22,7 +22,7 @@ While a chapter runs, the progress bars of its long stages (labelling, PPO runs,
 forwarded to the build's stderr, with the chapter's duration at its last build as the estimate.
 The executed notebook keeps no path of the build machine: papermill's injected-parameters cell
 shows the profile, the seed and the artifacts folder relative to the checkout, and stands in for
-the source's own parameters cell. At the end `lfpid.provenance` writes book/provenance.md.
+the source's own parameters cell. At the end `lfpid.book.provenance` writes book/provenance.md.
 """
 from __future__ import annotations
 
@@ -36,11 +36,11 @@ from pathlib import Path
 import nbformat
 from jupyter_client.manager import AsyncKernelManager
 
-from .artifacts import read_json, write_json
-from .cache import code_key, content_key, imported_modules
-from .config import profile_path
+from ..artifacts import read_json, write_json
+from ..cache import code_key, content_key, imported_modules
+from ..config import profile_path
 
-ROOT = Path(__file__).resolve().parent.parent
+ROOT = Path(__file__).resolve().parents[2]
 KERNEL = "lfpid"
 #: The chapter built from every seed's claims ledger.
 ACROSS_SEEDS = "12_across_seeds"
@@ -184,7 +184,7 @@ def run_seeds(profile: str, seeds: list[int], root: Path = ROOT, artifacts: Path
     the seeds after the first into .build/seeds/<profile>/seed-<s>/, the first last, into the
     published book/executed/, so that its `ACROSS_SEEDS` page reads every seed's ledger. Returns
     the stages each seed ran."""
-    from .errors import LfpidError
+    from ..errors import LfpidError
     if not seeds or len(set(seeds)) != len(seeds):
         raise LfpidError(f"--seeds needs distinct seeds, not {seeds}")
     ran = {}
@@ -204,7 +204,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--artifacts", default=None)
     p.add_argument("--force", action="store_true", help="re-run every chapter")
     a = p.parse_args(argv)
-    from .errors import LfpidError
+    from ..errors import LfpidError
     try:
         if a.seeds:
             run_seeds(a.profile, a.seeds, artifacts=a.artifacts, force=a.force)

@@ -1,10 +1,10 @@
 """The paper checked against itself: arithmetic on its own printed numbers.
 
 Several claims cannot all be true as printed, whatever any reproduction measures. Each function
-here takes the paper's values (`lfpid.claims.paper_claims`, plus the few printed figures that no
+here takes the paper's values (`lfpid.book.claims.paper_claims`, plus the few printed figures that no
 claim holds, quoted below with their source), does the arithmetic, and returns an `Arithmetic`:
 whether the printed numbers agree within their printing precision, and the sum that shows it.
-The ledger (`lfpid.rules`) calls the check of a claim before its verdict, and still judges the
+The ledger (`lfpid.book.rules`) calls the check of a claim before its verdict, and still judges the
 measured side.
 """
 from __future__ import annotations
@@ -53,7 +53,7 @@ def variant_counts(claims: dict) -> Arithmetic:
 def frequency_spread(claims: dict) -> Arithmetic:
     """C12: the natural-frequency spread that Algorithm 1's perturbation ranges allow, against the
     printed 0.8-1.3 (`synthesis.natural_frequency_bound`)."""
-    from .synthesis import RANGES, natural_frequency_bound
+    from ..synthesis import RANGES, natural_frequency_bound
     lo, hi = natural_frequency_bound(RANGES)
     plo, phi = claims["C12"]["paper"]["range"]
     ok = plo >= lo - DEG_PRECISION and phi <= hi + DEG_PRECISION

@@ -6,12 +6,10 @@ import os
 
 import numpy as np
 
-from .config import Profile
+from ..bench import GOALS
+from ..config import Profile
 
 
-#: The project's throughput goals (`lfpid bench`, chapter 10's table): a labelling evaluation and a
-#: sweep cell as shares of the plain PID loop timed beside them, and PPO's environment steps/s.
-GOALS = {"labelling_ratio": 0.6, "sweep_ratio": 0.5, "ppo_fps": 1300.0}
 #: The wall-time goals, each an upper bound: the default book built from scratch on 2 cores (min),
 #: and the paper profile projected onto 2 cores (h, C39's measured field).
 WALL_GOALS = {"default_build_minutes": 15.0, "paper_hours_2_cores": 6.0}

@@ -8,7 +8,7 @@ from typing import TYPE_CHECKING
 import matplotlib.pyplot as plt
 import numpy as np
 
-from .figstyle import styled
+from ..figstyle import styled
 
 if TYPE_CHECKING:
     import pandas as pd

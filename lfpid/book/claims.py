@@ -1,5 +1,5 @@
 """The claims ledger: the paper's printed values (copied from the paper; they are facts), each claim's
-verdict by its rule in `RULES` (`lfpid.rules`), and the tables a chapter shows."""
+verdict by its rule in `RULES` (`lfpid.book.rules`), and the tables a chapter shows."""
 from __future__ import annotations
 
 import math
@@ -279,7 +279,7 @@ def _rules() -> dict:
     }
 
 
-#: How each claim is judged (`lfpid.rules`); `RULES[cid].tolerance` says with what tolerance.
+#: How each claim is judged (`lfpid.book.rules`); `RULES[cid].tolerance` says with what tolerance.
 RULES: dict = _rules()
 
 
@@ -319,7 +319,7 @@ def ledger(measured: dict[str, tuple[object, str]], chapter: str | None = None,
     the ids of `RELEASED_RULES` to their value in the released setting; each such row's "released"
     is then {measured, tolerance, verdict, measured_side, note} by that rule, beside the book setting's verdict
     (None for the other claims). Raises if a claim has no rule."""
-    from .errors import LfpidError
+    from ..errors import LfpidError
     claims = paper_claims()
     missing = sorted(set(claims) - set(RULES))
     if missing:

@@ -6,8 +6,8 @@ from typing import TYPE_CHECKING
 import matplotlib.pyplot as plt
 import numpy as np
 
-from .controller import PARTITION, Controller, Partition, Theta
-from .figstyle import styled
+from ..figstyle import styled
+from ..schedule import GainSurface, MembershipCurves
 
 if TYPE_CHECKING:
     import pandas as pd
@@ -17,14 +17,12 @@ MF_LABELS = ("N", "Z", "P")
 
 
 @styled
-def memberships(partition: Partition = PARTITION, span: float = 2.0) -> plt.Figure:
-    """The shared Gaussian partitions of the three fuzzy inputs."""
-    x = np.linspace(-span, span, 401)
+def memberships(curves: MembershipCurves) -> plt.Figure:
+    """The shared Gaussian partitions of the three fuzzy inputs (`schedule.membership_curves`)."""
     fig, axes = plt.subplots(1, 3, figsize=(10, 2.6), sharey=True)
     for d, ax in enumerate(axes):
-        mu = partition.membership(x, d)
-        for m in range(mu.shape[1]):
-            ax.plot(x, mu[:, m], label=MF_LABELS[m])
+        for m in range(curves.mu.shape[2]):
+            ax.plot(curves.x, curves.mu[d, :, m], label=MF_LABELS[m])
         ax.set_xlabel(INPUT_LABELS[d])
     axes[0].set_ylabel("membership")
     axes[0].legend(frameon=False)
@@ -33,25 +31,11 @@ def memberships(partition: Partition = PARTITION, span: float = 2.0) -> plt.Figu
 
 
 @styled
-def gain_surface(robot, theta: Theta, joint: int, span: float = 2.0, points: int = 61) -> plt.Figure:
-    """K(e, de) / Kbar - 1 for Kp, Ki, Kd of one joint, integral state zero, on the normalised inputs."""
-    ctl = Controller.lfpid(robot, theta)
-    g = np.linspace(-span, span, points)
-    e_n, de_n = np.meshgrid(g, g)
-    refs = 1.0 / ctl.scales[0, joint]          # physical error that maps to normalised input 1
-    batch = e_n.size
-    n = robot.n_dof
-    grid = Controller(np.repeat(ctl.kbar, batch, 0), np.full((batch, n), np.inf),
-                      scales=np.repeat(ctl.scales, batch, 0), consequents=np.repeat(ctl.cons, batch, 0),
-                      derivative_cutoff_hz=None)
-    e = np.zeros((batch, n))
-    de = np.zeros((batch, n))
-    e[:, joint], de[:, joint] = e_n.ravel() * refs[0], de_n.ravel() * refs[1]
-    grid.step(e, de)
-    rel = grid.current_gains()[:, :, joint] / ctl.kbar[0, :, joint] - 1.0
+def gain_surface(surface: GainSurface) -> plt.Figure:
+    """K(e, de) / Kbar - 1 for Kp, Ki, Kd of one joint (`schedule.gain_surface`)."""
     fig, axes = plt.subplots(1, 3, figsize=(11, 3.2), sharey=True)
     for k, (ax, name) in enumerate(zip(axes, ("K_p", "K_i", "K_d"))):
-        im = ax.contourf(e_n, de_n, rel[:, k].reshape(e_n.shape), levels=21, cmap="RdBu_r", vmin=-0.5, vmax=0.5)
+        im = ax.contourf(surface.e, surface.de, surface.relative[k], levels=21, cmap="RdBu_r", vmin=-0.5, vmax=0.5)
         ax.set_title(rf"${name}/\bar {name[0]}_{{{name[2]}}} - 1$")
         ax.set_xlabel(INPUT_LABELS[0])
     axes[0].set_ylabel(INPUT_LABELS[1])
