@@ -21,6 +21,8 @@ from .errors import LfpidError
 from .robots import Robot, load_robot
 
 PER_JOINT = param_dim(1)    # 330 values per joint
+#: The head of a joint's block: its 3 base gains and its 3 input scales; the consequents follow.
+GAINS_SCALES = 6
 #: A block column whose label values spread by no more than this (peak to peak, in the label's
 #: own units) is constant; measured on the smoke and default labels, a column varies by 0.3 or more or not at all.
 CONSTANT_PTP = 1e-12
@@ -47,8 +49,8 @@ def to_blocks(theta: np.ndarray, n: int) -> np.ndarray:
 def from_blocks(blocks: np.ndarray) -> Theta:
     """Inverse of `to_blocks`."""
     n = blocks.shape[0]
-    return Theta(blocks[:, :3].T.copy(), blocks[:, 3:6].copy(),
-                 blocks[:, 6:].reshape(n, 3, N_RULES, 4).transpose(1, 0, 2, 3).copy())
+    return Theta(blocks[:, :3].T.copy(), blocks[:, 3:GAINS_SCALES].copy(),
+                 blocks[:, GAINS_SCALES:].reshape(n, 3, N_RULES, 4).transpose(1, 0, 2, 3).copy())
 
 
 @dataclass

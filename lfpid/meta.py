@@ -29,7 +29,7 @@ import torch
 from torch import nn
 
 from .controller import Theta
-from .dataset import JOINT_DESCRIPTORS, PER_JOINT, Sample, from_blocks, joint_descriptors, split
+from .dataset import GAINS_SCALES, JOINT_DESCRIPTORS, PER_JOINT, Sample, from_blocks, joint_descriptors, split
 from .artifacts import write_bytes
 from .errors import LfpidError
 from .parallel import torch_threads
@@ -58,10 +58,10 @@ class MetaNet(nn.Module):
         if head == "dof":
             self.heads = nn.ModuleDict({str(n): nn.Linear(128, PER_JOINT * n) for n in dofs})
         else:
-            out = PER_JOINT if rank is None else 6 + rank
+            out = PER_JOINT if rank is None else GAINS_SCALES + rank
             self.decoder = nn.Sequential(nn.Linear(128 + n_desc, 128), nn.ReLU(), nn.Linear(128, out))
             if rank is not None:   # consequents = v U + u0: r coefficients per joint, a basis shared by all
-                self.basis = nn.Linear(rank, PER_JOINT - 6)
+                self.basis = nn.Linear(rank, PER_JOINT - GAINS_SCALES)
 
     def forward(self, features: torch.Tensor, joints: torch.Tensor) -> torch.Tensor:
         """features (B, 10), joints (B, n, 7) normalised -> blocks (B, n, 330) in [0, 1]."""
@@ -74,7 +74,7 @@ class MetaNet(nn.Module):
             return torch.sigmoid(self.heads[str(n)](h)).view(b, n, PER_JOINT)
         z = self.decoder(torch.cat([h[:, None, :].expand(b, n, h.shape[1]), joints], dim=2))
         if self.rank is not None:
-            z = torch.cat([z[..., :6], self.basis(z[..., 6:])], dim=2)
+            z = torch.cat([z[..., :GAINS_SCALES], self.basis(z[..., GAINS_SCALES:])], dim=2)
         return torch.sigmoid(z)
 
 
@@ -105,7 +105,7 @@ class TrainConfig:
 
     @property
     def columns(self) -> slice:
-        return slice(0, 6) if self.targets == "gains_scales" else slice(None)
+        return slice(0, GAINS_SCALES) if self.targets == "gains_scales" else slice(None)
 
 
 @dataclass

@@ -27,10 +27,10 @@ from scipy.stats import qmc
 from . import bullet, seeds
 from .controller import DEFAULT_GAINS, Theta
 from .errors import LfpidError
+from .references import released_reference
 from .robots import Robot
 from .settings import SETTINGS, Setting
 from .simulation import Plant, SettingRun, released_rollout
-from .references import released_reference
 
 #: Shared-gain bounds (PyBullet positionGain and velocityGain), the paper's Table A.3.
 GAIN_BOUNDS = (0.1, 500.0)
@@ -47,11 +47,14 @@ DIVERGED_OBJECTIVE = 1e4
 #: would drop the arm).
 FACTORS: tuple[tuple[str, dict], ...] = (
     ("reference outside the limits", {"reference": "released", "start": "zero"}),
-    ("fingers counted as degrees", {"metric": "released"}),
+    (METRIC_STEP := "fingers counted as degrees", {"metric": "released"}),
     ("position actuation", {"actuation": "position", "velocity_target": "zero"}),
     ("shared raw gains", {"gains": "shared", "units": "raw"}),
-    ("force 100", {"force": SETTINGS["released"].force}),
+    (FORCE_STEP := f"force {SETTINGS['released'].force:g}", {"force": SETTINGS["released"].force}),
 )
+#: A joint's released MAE "matches" Table 4 within MATCH_DEG; a printed figure within STILL_DEG of
+#: what a joint that never moves reads says the joint barely moved in the paper's runs (deg).
+MATCH_DEG, STILL_DEG = 0.3, 1.0
 #: The released loop has no divergence test: a factor where the book's test fires (see `decomposition`).
 NO_DIVERGENCE_TEST = ("no divergence test", {"divergence": "nonfinite"})
 

@@ -20,8 +20,8 @@ from .artifacts import jsonable
 from .cache import code_key, content_key, per_file
 from .controller import Theta
 from .evaluation import run_episode
-from .policy import load_policy
 from .parallel import Unit, resume
+from .policy import load_policy
 from .robots import Robot, load_robot, resolve_urdf
 from .scenarios import Scenario
 
@@ -39,13 +39,17 @@ class ControllerSpec:
     policy: str | None = None
 
 
+def meta_controllers(meta_theta: np.ndarray, policy: str) -> list[ControllerSpec]:
+    """Meta-LF-PID (`meta_theta`, packed) and Meta-LF-PID+RL (the same, adapted by the SB3 policy
+    file `policy`): the pair the sweep and the ceiling run."""
+    return [ControllerSpec("Meta-LF-PID", meta_theta), ControllerSpec("Meta-LF-PID+RL", meta_theta, policy=str(policy))]
+
+
 def book_controllers(robot, meta_theta: np.ndarray, policy: str, zn_gains: np.ndarray) -> list[ControllerSpec]:
-    """The four controllers of the book's sweep on `robot`: Meta-LF-PID (`meta_theta`, packed),
-    Meta-LF-PID+RL (the same, adapted by the SB3 policy file `policy`), Z-N (its physical gains
-    as the exact PID reduction) and the manual fuzzy-PID."""
+    """The four controllers of the book's sweep on `robot`: `meta_controllers`, Z-N (its physical
+    gains as the exact PID reduction) and the manual fuzzy-PID."""
     from .controller import manual_fuzzy_theta
-    return [ControllerSpec("Meta-LF-PID", meta_theta), ControllerSpec("Meta-LF-PID+RL", meta_theta, policy=str(policy)),
-            ControllerSpec("Z-N", Theta.of_pid(robot, zn_gains).pack()),
+    return [*meta_controllers(meta_theta, policy), ControllerSpec("Z-N", Theta.of_pid(robot, zn_gains).pack()),
             ControllerSpec("manual fuzzy-PID", manual_fuzzy_theta(robot.n_dof).pack())]
 
 
@@ -274,22 +278,22 @@ def improvement_iqm(imp, rng: np.random.Generator) -> dict:
             "runs": int(np.isfinite(values).sum()), "failed runs": int((~np.isfinite(values)).sum())}
 
 
-def table6(per_seed, robot: str, seeds_: list[int], scenarios: tuple[str, ...], episodes=None):
-    """Table 6 of `robot` over `seeds_`: per scenario and on average, the mean over seeds of the
+def scenario_table(per_seed, robot: str, over_seeds: list[int], scenarios: tuple[str, ...], episodes=None):
+    """Table 6 of `robot` over `over_seeds`: per scenario and on average, the mean over seeds of the
     paired per-seed MAE of each of `PAIR` and the improvement (%) of those means; failed seeds are
     counted ("failed seeds") and, given `episodes` (`per_seed`'s frame), each side's divergence
     rate and the paired episodes. The "average" row averages the scenarios' MAEs (NaN when a
     scenario has none)."""
     import pandas as pd
-    t = pd.DataFrame({c: per_seed.xs((robot, c), level=("robot", "controller"))[seeds_].mean(axis=1)
+    t = pd.DataFrame({c: per_seed.xs((robot, c), level=("robot", "controller"))[over_seeds].mean(axis=1)
                       for c in PAIR}).reindex(list(scenarios))
     t.loc["average"] = t.mean(skipna=False)
     t["improvement (%)"] = 100 * (t[PAIR[0]] - t[PAIR[1]]) / t[PAIR[0]]
-    failed = per_seed.xs((robot, PAIR[0]), level=("robot", "controller"))[seeds_].isna().sum(axis=1)
+    failed = per_seed.xs((robot, PAIR[0]), level=("robot", "controller"))[over_seeds].isna().sum(axis=1)
     t["failed seeds"] = failed.reindex(list(scenarios))
     t.loc["average", "failed seeds"] = failed.reindex(list(scenarios)).sum()
     if episodes is not None:
-        mine = episodes[(episodes.robot == robot) & episodes.seed.isin(seeds_) & episodes.scenario.isin(scenarios)]
+        mine = episodes[(episodes.robot == robot) & episodes.seed.isin(over_seeds) & episodes.scenario.isin(scenarios)]
         counts = episode_counts(mine, PAIR, ["controller", "scenario"])
         for c in PAIR:
             n = counts.loc[c].reindex(list(scenarios))

@@ -10,13 +10,19 @@ import math
 from collections.abc import Callable
 
 from .controller import Controller
+from .references import Reference
 from .robots import Robot
 from .simulation import Trace, rollout
-from .references import Reference
 
 #: The figures of a tracking row (Sec 3.4; degrees over the revolute joints, mm over the prismatic).
 ROW_FIGURES = {"MAE (deg)": "mae_deg", "RMSE (deg)": "rmse_deg", "Max (deg)": "max_deg", "Std (deg)": "std_deg",
                "MAE fingers (mm)": "mae_mm"}
+
+
+def lfpid_or_refused(robot: Robot, theta) -> Controller | None:
+    """The LF-PID of `theta` on `robot`, or None where the stability check refused it (theta None):
+    what `tracking_runs` counts as a refused controller."""
+    return None if theta is None else Controller.lfpid(robot, theta)
 
 
 def tracking_runs(robot: Robot, controllers: dict[str, Controller | Callable[[], Controller] | None],

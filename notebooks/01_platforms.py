@@ -23,19 +23,18 @@ profile = "default"
 seed = 0
 artifacts = "artifacts"
 
-# %%
+# %% tags=["hide-input"]
 import numpy as np
 import pandas as pd
 
 from lfpid import api, responseplot, schedule, seeds
-
-from lfpid.book import plots
 from lfpid.baselines import ziegler_nichols
-from lfpid.rate import DT
+from lfpid.book import plots
 from lfpid.book.chapter import Chapter
 from lfpid.controller import DERIVATIVE_CUTOFF_HZ, OMEGA_C, Controller, gain_units, manual_fuzzy_theta
-from lfpid.robots import FEATURE_NAMES, load_robot
+from lfpid.rate import DT
 from lfpid.references import random_reference
+from lfpid.robots import FEATURE_NAMES, load_robot
 from lfpid.tracking import tracking_runs, tracking_table
 
 ch = Chapter("01_platforms", profile, seed, artifacts)
@@ -97,7 +96,7 @@ features.style.format(precision=4)
 # ({numref}`fig-partitions`); what differs per joint are the input scales $s$, which map the
 # joint's error state onto these partitions, and the Takagi-Sugeno consequents.
 
-# %%
+# %% tags=["hide-input"]
 ch.glue("fig-partitions", plots.memberships(schedule.membership_curves()))
 
 # %% [markdown]

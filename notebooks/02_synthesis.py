@@ -23,18 +23,25 @@ profile = "default"
 seed = 0
 artifacts = "artifacts"
 
-# %%
+# %% tags=["hide-input"]
 import pandas as pd
 
 from lfpid import references, synthesis
-
 from lfpid.book import plots
 from lfpid.book.chapter import Chapter
 from lfpid.book.claims import paper, paper_claims
 from lfpid.book.consistency import frequency_spread
 from lfpid.robots import load_robot
-from lfpid.synthesis import (CHECKS, PAPER_CHECKS, RANGES, check_failures, natural_frequency_bound,
-                             stale_dynamics_drift, synthesize, velocity_limit_summary)
+from lfpid.synthesis import (
+                             CHECKS,
+                             PAPER_CHECKS,
+                             RANGES,
+                             check_failures,
+                             natural_frequency_bound,
+                             stale_dynamics_drift,
+                             synthesize,
+                             velocity_limit_summary,
+)
 
 ch = Chapter("02_synthesis", profile, seed, artifacts)
 ch.banner()

@@ -24,15 +24,15 @@ profile = "default"
 seed = 0
 artifacts = "artifacts"
 
-# %%
+# %% tags=["hide-input"]
 import time
 from dataclasses import asdict
 
 import numpy as np
 import pandas as pd
 
-from lfpid.book import plots
 from lfpid.bench import labelling_bench, labelling_speedup
+from lfpid.book import plots
 from lfpid.book.chapter import Chapter
 from lfpid.book.claims import paper
 from lfpid.book.costs import measured_speedup

@@ -24,19 +24,18 @@ profile = "default"
 seed = 0
 artifacts = "artifacts"
 
-# %%
+# %% tags=["hide-input"]
 import numpy as np
 import pandas as pd
 
-from lfpid.book import plots
 from lfpid.artifacts import read_json
+from lfpid.book import plots
 from lfpid.book.chapter import Chapter
 from lfpid.book.claims import claims_table
-from lfpid.labelling import labelled_variants
 from lfpid.book.measures import dataset_claims
+from lfpid.labelling import labelled_variants
 from lfpid.robots import FEATURE_NAMES
-from lfpid.statistics import (controllability_filter, error_distribution, factor_moments, filter_counts, ks_tests,
-                              pca_retention)
+from lfpid.statistics import controllability_filter, error_distribution, factor_moments, filter_counts, ks_tests, pca_retention
 
 ch = Chapter("04_filtering_stats", profile, seed, artifacts)
 ch.banner()

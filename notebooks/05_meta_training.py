@@ -24,7 +24,7 @@ profile = "default"
 seed = 0
 artifacts = "artifacts"
 
-# %%
+# %% tags=["hide-input"]
 import time
 from dataclasses import replace
 
@@ -32,23 +32,22 @@ import numpy as np
 import pandas as pd
 
 from lfpid import seeds
-
-from lfpid.book import plots
 from lfpid.artifacts import read_json
 from lfpid.baselines import ziegler_nichols
+from lfpid.book import plots
 from lfpid.book.chapter import Chapter
 from lfpid.book.claims import claims_table
-from lfpid.controller import Controller, manual_fuzzy_theta
 from lfpid.book.costs import method_costs
-from lfpid.dataset import PER_JOINT, load_dataset, varying_columns
-from lfpid.labelling import read_labels
 from lfpid.book.measures import meta_claims
+from lfpid.controller import Controller, manual_fuzzy_theta
+from lfpid.dataset import GAINS_SCALES, PER_JOINT, load_dataset, varying_columns
+from lfpid.labelling import read_labels
 from lfpid.meta import ABLATIONS, TrainConfig, ablations, leave_one_platform_out, nmae_by_robot, train
 from lfpid.params import load_params
-from lfpid.robots import load_robot
 from lfpid.references import random_reference
+from lfpid.robots import load_robot
 from lfpid.stability import BACKOFF, EXTRA_RUNS, GAIN_MARGIN, KICKS, TRACK_RATIO, checked_or_refused
-from lfpid.tracking import tracking_runs, tracking_table
+from lfpid.tracking import lfpid_or_refused, tracking_runs, tracking_table
 
 ch = Chapter("05_meta_training", profile, seed, artifacts)
 ch.banner()
@@ -81,7 +80,7 @@ VARYING, PAPER = f"varying columns ({k} of {PER_JOINT})", f"paper's definition (
 masks = {"varying": columns, "all": np.ones(PER_JOINT, bool)}    # all True: the paper's definition
 DEFS = (("varying", VARYING), ("all", PAPER))
 nmae = {d: {head: nmae_by_robot(m, samples, mask) for head, m in models.items()} for d, mask in masks.items()}
-ch.glue_all({"varying-columns": k, "constant-columns": PER_JOINT - k, "varying-consequents": k - 6,
+ch.glue_all({"varying-columns": k, "constant-columns": PER_JOINT - k, "varying-consequents": k - GAINS_SCALES,
              "dilution": k / PER_JOINT})
 pd.concat({name: pd.Series({(h, r, sp): v for h, t in nmae[d].items() for (r, sp), v in t.items()}).unstack()
            for d, name in DEFS}, axis=1) \
@@ -198,39 +197,23 @@ lopo_table.style.format(precision=2)
 test_rng = {r: seeds.platform_test(seed, k) for k, r in enumerate(robots)}
 refs = {r: [random_reference(bases[r], test_rng[r]) for _ in range(ch.sizes.references)] for r in robots}
 base_labels = {r: read_labels(lab / r)[f"{r}-base"] for r in robots}
-
-
-def controllers(r):
-    robot = bases[r]
-    zn[r] = ziegler_nichols(robot, seed=seed)
-    return {
-        "Z-N": zn[r].controller(robot),
-        "manual fuzzy-PID": Controller.lfpid(robot, manual_fuzzy_theta(robot.n_dof)),
-        # the label was written for the base variant's URDF, the platform's own copy (factors 1): another
-        # file, the same robot, so it is read without the params file's URDF check
-        "DE on the platform": Controller.lfpid(robot, load_params(lab / r / base_labels[r]["params"])),
-        "Meta-LF-PID (random split)": Controller.lfpid(robot, models["joint"].predict(robot)),
-        "Meta-LF-PID (random split, checked)": checked_controller(robot, (r, "random split")),
-        "Meta-LF-PID (platform left out)": Controller.lfpid(robot, lopo[r].predict(robot)),
-        "Meta-LF-PID (platform left out, checked)": checked_controller(robot, (r, "platform left out")),
-    }
-
-
-def checked_controller(robot, key):
-    """The checked prediction's controller, or None where the check refused it (every run a failure)."""
-    theta = checked[key][0]
-    return None if theta is None else Controller.lfpid(robot, theta)
-
-
 t0 = time.perf_counter()
 checked = {(r, split): checked_or_refused(bases[r], m.predict(bases[r]))
            for r in robots for split, m in (("random split", models["joint"]), ("platform left out", lopo[r]))}
 check_seconds = (time.perf_counter() - t0) / len(checked)       # wall seconds per checked prediction
-
-
-rows, zn = [], {}
-for r in robots:
-    rows += tracking_runs(bases[r], controllers(r), refs[r], ch.sizes.steps)[0]
+zn = {r: ziegler_nichols(bases[r], seed=seed) for r in robots}
+# DE's label was written for the base variant's URDF, the platform's own copy (factors 1): another
+# file, the same robot, so it is read without the params file's URDF check
+controllers = {r: {"Z-N": zn[r].controller(bases[r]),
+                   "manual fuzzy-PID": Controller.lfpid(bases[r], manual_fuzzy_theta(bases[r].n_dof)),
+                   "DE on the platform": Controller.lfpid(bases[r], load_params(lab / r / base_labels[r]["params"])),
+                   "Meta-LF-PID (random split)": Controller.lfpid(bases[r], models["joint"].predict(bases[r])),
+                   "Meta-LF-PID (random split, checked)": lfpid_or_refused(bases[r], checked[(r, "random split")][0]),
+                   "Meta-LF-PID (platform left out)": Controller.lfpid(bases[r], lopo[r].predict(bases[r])),
+                   "Meta-LF-PID (platform left out, checked)":
+                       lfpid_or_refused(bases[r], checked[(r, "platform left out")][0])}
+               for r in robots}
+rows = [row for r in robots for row in tracking_runs(bases[r], controllers[r], refs[r], ch.sizes.steps)[0]]
 baselines = pd.DataFrame(rows)
 baselines.to_csv(ch.dir / "baselines.csv", index=False)
 table = tracking_table(rows)
@@ -280,9 +263,11 @@ ablation_table.style.format(precision=2).format("{:,.0f}", subset=["training sam
 # %%
 ablation_nmae = {d: ablation_table.loc[list(ABLATIONS), f"validation NMAE, {label} (%)"].astype(float).to_dict()
                  for d, label in DEFS}
-aug, ks, floor = (ablation_nmae["varying"][ABLATIONS[0]], ablation_nmae["varying"][ABLATIONS[2]], at_mean[VARYING])
-ch.glue_all({"nmae-aug-varying": aug, "nmae-ks-varying": ks, "nmae-mean-varying": floor,
-             "aug-vs-mean": "below" if aug < floor else "not below", "ks-vs-aug": "below" if ks < aug else "not below"})
+aug, gains_scales_only = ablation_nmae["varying"][ABLATIONS[0]], ablation_nmae["varying"][ABLATIONS[2]]
+floor = at_mean[VARYING]
+ch.glue_all({"nmae-aug-varying": aug, "nmae-ks-varying": gains_scales_only, "nmae-mean-varying": floor,
+             "aug-vs-mean": "below" if aug < floor else "not below",
+             "ks-vs-aug": "below" if gains_scales_only < aug else "not below"})
 
 # %% [markdown]
 # Over the varying columns, the augmented per-joint model's validation NMAE is

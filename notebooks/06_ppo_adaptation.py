@@ -28,7 +28,7 @@ profile = "default"
 seed = 0
 artifacts = "artifacts"
 
-# %%
+# %% tags=["hide-input"]
 import time
 from dataclasses import asdict, replace
 
@@ -36,19 +36,18 @@ import numpy as np
 import pandas as pd
 
 from lfpid import seeds
-
-from lfpid.book import plots
 from lfpid.adapt_env import SUBSETS, action_dim, initial_theta
-from lfpid.rate import DT
+from lfpid.book import plots
 from lfpid.book.chapter import Chapter, styled
 from lfpid.book.claims import claims_table, paper
-from lfpid.controller import Controller, step_latency_us
 from lfpid.book.costs import cores, measured_speedup
-from lfpid.evaluation import comparison, evaluate, mean_terms, per_joint_rows, revolute_errors_deg, summary_row
 from lfpid.book.measures import rl_claims
+from lfpid.controller import Controller, step_latency_us
+from lfpid.evaluation import comparison, evaluate, mean_terms, per_joint_rows, revolute_errors_deg, summary_row
 from lfpid.meta import MetaModel
 from lfpid.params import save_params
 from lfpid.ppo import policy_latency_ms, profile_config, subset_ablation, train_ppo, train_runs, training_divergence
+from lfpid.rate import DT
 from lfpid.robots import load_robot
 from lfpid.stability import divergence_checked
 
@@ -167,7 +166,7 @@ per_joint = pd.DataFrame(joint_rows)
 per_joint.to_csv(ch.dir / "per_joint.csv", index=False)
 per_joint.style.format(precision=3).format("{:.0f}", subset=["paired episodes"]).hide(axis="index")
 
-# %%
+# %% tags=["hide-input"]
 ch.glue("fig-rl-tracking", plots.adaptation_panels(revolute_errors_deg(before[r0], bases[r0], [after[r0]]),
                                                    revolute_errors_deg(after[r0], bases[r0], [before[r0]]),
                                                    [j.name for j in bases[r0].joints if j.revolute], DT))

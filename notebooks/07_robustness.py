@@ -24,29 +24,42 @@ profile = "default"
 seed = 0
 artifacts = "artifacts"
 
-# %%
+# %% tags=["hide-input"]
 import time
 
 import numpy as np
 import pandas as pd
 
 from lfpid import scenarios
-
-from lfpid.book import plots
+from lfpid.artifacts import read_json
 from lfpid.baselines import ziegler_nichols
 from lfpid.bench import sweep_bench
-from lfpid.artifacts import read_json
-from lfpid.book.chapter import Chapter, interval_text, styled
+from lfpid.book import plots
+from lfpid.book.chapter import Chapter, interval_cell, interval_text, styled
 from lfpid.book.claims import claims_table, paper
-from lfpid.config import load_profile
 from lfpid.book.costs import cores, measured_speedup, sweep_projection
 from lfpid.book.measures import robustness_claims
+from lfpid.config import load_profile
 from lfpid.meta import MetaModel
 from lfpid.params import load_params
 from lfpid.robots import load_robot
-from lfpid.robustness import (ControllerSpec, across_seeds, band_shares_text, book_controllers, ceiling_point,
-                              ceiling_reading, divergence_summary, episode_frame, improvement_by_seed, improvement_iqm,
-                              paired_by_scenario, per_seed_mae, scenarios_with, sweep, table6)
+from lfpid.robustness import (
+    across_seeds,
+    band_shares_text,
+    book_controllers,
+    ceiling_point,
+    ceiling_reading,
+    divergence_summary,
+    episode_frame,
+    improvement_by_seed,
+    improvement_iqm,
+    meta_controllers,
+    paired_by_scenario,
+    per_seed_mae,
+    scenarios_with,
+    sweep,
+    scenario_table,
+)
 from lfpid.scenarios import SCENARIOS
 from lfpid.stability import divergence_checked
 from lfpid.statistics import CV_BANDS, EFFECT_KEYS, ceiling_rule, cv_band, median_seed
@@ -103,10 +116,6 @@ pd.DataFrame([{"cells": len(cells), "episodes": len(episodes), "steps per episod
 
 # %%
 rng = np.random.default_rng(seed)                 # every bootstrap of this chapter, in cell order
-def ci(c) -> str:
-    return interval_text(c, label="")
-
-
 per_seed = per_seed_mae(episodes)
 order = [(r, sc, c.name) for r in platforms for sc in SCENARIOS for c in controllers[r]]
 styled(across_seeds(episodes, per_seed, rng, order))
@@ -124,7 +133,7 @@ styled(across_seeds(episodes, per_seed, rng, order))
 # %%
 paired = paired_by_scenario(per_seed, platforms, SCENARIOS, rng=rng, episodes=episodes)
 effects = {r: {sc: paired.loc[(r, sc), list(EFFECT_KEYS)].to_dict() for sc in SCENARIOS} for r in platforms}
-styled(paired, {"share_helps": "{:.0%}", "improvement_pct": "{:.2f}", "p_value": "{:.3g}", "ci": ci})
+styled(paired, {"share_helps": "{:.0%}", "improvement_pct": "{:.2f}", "p_value": "{:.3g}", "ci": interval_cell})
 
 # %% [markdown]
 # Pairing matters here: both controllers of a seed meet the same references and the same
@@ -141,7 +150,8 @@ styled(paired, {"share_helps": "{:.0%}", "improvement_pct": "{:.2f}", "p_value":
 # %%
 imp = {r: improvement_by_seed(per_seed, r, SCENARIOS) for r in platforms}
 overall = pd.DataFrame({r: improvement_iqm(imp[r], rng) for r in platforms}).T
-styled(overall, {"mean (%)": "{:.2f}", "IQM (%)": "{:.2f}", "IQM CI": ci, "runs": "{:.0f}", "failed runs": "{:.0f}"})
+styled(overall, {"mean (%)": "{:.2f}", "IQM (%)": "{:.2f}", "IQM CI": interval_cell, "runs": "{:.0f}",
+                 "failed runs": "{:.0f}"})
 
 # %% [markdown]
 # ## Table 6: the representative seed and all seeds
@@ -160,7 +170,7 @@ styled(overall, {"mean (%)": "{:.2f}", "IQM (%)": "{:.2f}", "IQM CI": ci, "runs"
 # %%
 avg_by_seed = {r: imp[r].mean(axis=1, skipna=False) for r in platforms}     # NaN: the seed failed somewhere
 rep_seed = {r: median_seed(avg_by_seed[r].to_dict()) for r in platforms}
-tables = {(r, kind): table6(per_seed, r, [rep_seed[r]] if kind == "representative seed" else list(per_seed.columns),
+tables = {(r, kind): scenario_table(per_seed, r, [rep_seed[r]] if kind == "representative seed" else list(per_seed.columns),
                             SCENARIOS, episodes=episodes)
           for r in platforms for kind in ("representative seed", "all seeds")}
 styled(pd.concat(tables, names=["platform", "seeds"]))
@@ -200,14 +210,9 @@ for r in platforms:
     for v in read_variants(syn / r)[1:1 + sz.ceiling_variants]:
         ceiling_robots[v["urdf"]] = (load_robot(v["urdf"]), r)
 
-
-def meta_specs(robot, platform):
-    theta = divergence_checked(robot, meta.predict(robot))[0].pack()
-    return [ControllerSpec("Meta-LF-PID", theta),
-            ControllerSpec("Meta-LF-PID+RL", theta, policy=str(runs / platform / "best_model.zip"))]
-
-
-ceiling_specs = {u: controllers[u][:2] if u in platforms else meta_specs(rb, p) for u, (rb, p) in ceiling_robots.items()}
+ceiling_specs = {u: controllers[u][:2] if u in platforms else
+                 meta_controllers(divergence_checked(rb, meta.predict(rb))[0].pack(), runs / p / "best_model.zip")
+                 for u, (rb, p) in ceiling_robots.items()}
 ceiling_cells = [{"robot": u, "scenario": "none", "seed": s, "pipeline": seed}
                  for u in ceiling_specs for s in range(sz.ceiling_seeds)]
 ceiling_records = sweep(ceiling_cells, ceiling_specs, ch.dir / "ceiling", sz.episodes, sz.steps,
@@ -331,7 +336,7 @@ ch.glue_all({"ceiling-verdict": ceiling_reading(rule), "ceiling-shares": band_sh
              "paper-avg-imp": paper("C33")["percent"][0], "paper-avg-imp-std": paper("C33")["percent"][1],
              "paper-mae-none": paper("C32")["none"][0], "paper-mae-mixed": paper("C32")["mixed"][0]})
 _ = ch.summary({
-    "table6": {f"{r}/{k}": t.to_dict() for (r, k), t in tables.items()},
+    "scenario_table": {f"{r}/{k}": t.to_dict() for (r, k), t in tables.items()},
     "paired": {f"{r}/{sc}": row.to_dict() for (r, sc), row in paired.iterrows()},
     "overall": overall.to_dict(orient="index"),
     "divergence": divergence,

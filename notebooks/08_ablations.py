@@ -24,7 +24,7 @@ profile = "default"
 seed = 0
 artifacts = "artifacts"
 
-# %%
+# %% tags=["hide-input"]
 import pandas as pd
 
 from lfpid.artifacts import read_json

@@ -38,28 +38,37 @@ profile = "default"
 seed = 0
 artifacts = "artifacts"
 
-# %%
-import itertools
+# %% tags=["hide-input"]
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
 
 from lfpid import seeds
-
-from lfpid.book import plots
 from lfpid.artifacts import read_json
-from lfpid.rate import DT
+from lfpid.book import plots
 from lfpid.book.chapter import Chapter, styled
 from lfpid.book.claims import PP, paper
 from lfpid.book.measures import released_claims
+from lfpid.book.phrases import force_effect, idle_factors, joints_phrase, within_phrase
 from lfpid.params import load_params
 from lfpid.ppo import profile_config, train_ppo, train_runs
-from lfpid.released import (GAIN_BOUNDS, adaptation_jobs, adaptation_rows, decomposition, joint_rows, largest_step,
-                            rl_comparison, tune_shared_gains)
+from lfpid.rate import DT
+from lfpid.references import released_reference
+from lfpid.released import (
+    GAIN_BOUNDS,
+    MATCH_DEG,
+    STILL_DEG,
+    adaptation_jobs,
+    adaptation_rows,
+    decomposition,
+    joint_rows,
+    largest_step,
+    rl_comparison,
+    tune_shared_gains,
+)
 from lfpid.robots import load_robot
 from lfpid.simulation import released_rollout
-from lfpid.references import released_reference
 
 ch = Chapter("09_released", profile, seed, artifacts)
 ch.banner()
@@ -125,28 +134,21 @@ table = pd.concat({r: pd.DataFrame(per_joint[r]).set_index("joint") for r in pla
 styled(table)
 
 # %%
-MATCH_DEG = 0.3        # a joint "matches" Table 4 within this (deg)
 near = {r: [j["joint"] for j in per_joint[r] if abs(j["released - paper"]) < MATCH_DEG] for r in platforms}
 outside = {r: [j["joint"] for j in per_joint[r] if j["leaves limits"]] for r in platforms}
-
-
-def joints(ks):
-    return f"joint{'s' if len(ks) > 1 else ''} {', '.join(map(str, ks))}" if ks else "no joint"
-
 
 # the released MAE of a joint that never moves: the time-mean of |q_ref| (deg), per joint
 still = {r: np.degrees(np.abs(released_reference(robots[r]).at(np.arange(sz.steps) * DT)[0])).mean(axis=0)
          for r in platforms}
-STILL_DEG = 1.0        # a printed figure this close to it says the joint barely moved
 held = {r: [j["joint"] for j, s in zip(per_joint[r], still[r]) if abs(j["paper"] - s) < STILL_DEG] for r in platforms}
 ch.glue_all({"match-deg": MATCH_DEG, "still-deg": STILL_DEG, "still-mean": float(np.mean(still[platforms[0]])),
-             **{f"{r}-held": joints(held[r]) for r in platforms},
-             **{f"{r}-held-free": joints(sorted(set(held[r]) - set(outside[r]))) for r in platforms},
+             **{f"{r}-held": joints_phrase(held[r]) for r in platforms},
+             **{f"{r}-held-free": joints_phrase(sorted(set(held[r]) - set(outside[r]))) for r in platforms},
              **{f"{r}-urdf": Path(robots[r].urdf).name for r in platforms},
-             **{f"{r}-near": joints(near[r]) for r in platforms},
+             **{f"{r}-near": joints_phrase(near[r]) for r in platforms},
              **{f"{r}-near-n": len(near[r]) for r in platforms},
-             **{f"{r}-outside": joints(outside[r]) for r in platforms},
-             **{f"{r}-outside-near": joints(sorted(set(outside[r]) & set(near[r]))) for r in platforms},
+             **{f"{r}-outside": joints_phrase(outside[r]) for r in platforms},
+             **{f"{r}-outside-near": joints_phrase(sorted(set(outside[r]) & set(near[r]))) for r in platforms},
              **{f"{r}-joints": len(per_joint[r]) for r in platforms}})
 
 # %% [markdown]
@@ -189,29 +191,11 @@ styled(steps).set_properties(subset=["changed"], **{"text-align": "left"})
 # %%
 ch.glue("fig-released-steps", plots.decomposition(rows, {r: c21[r] for r in platforms}))
 big = {r: largest_step(rows[r]) for r in platforms}
-force = {r: next(k for k, x in enumerate(rows[r]) if x["step"] == "force 100") for r in platforms}
-
-
-def force_effect(r):
-    before, after = rows[r][force[r] - 1]["mae_deg"], rows[r][force[r]]["mae_deg"]
-    efforts = ", ".join(f"{e:g}" for e in sorted(set(robots[r].effort)))
-    moved = "changes nothing" if after == before else f"moves the MAE from {before:.2f}° to {after:.2f}°"
-    return f"the URDF efforts {efforts} (N m, N) replaced by 100 {moved}"
-
-
-def idle(r):
-    """The factors that leave the MAE unchanged on platform r, each with the reason the robot gives."""
-    reasons = {"fingers counted as degrees": "no prismatic joint" if robots[r].revolute.all() else None,
-               "force 100": "its URDF effort is 100 on every joint" if (robots[r].effort == 100).all() else None}
-    same = [b["step"] for a, b in itertools.pairwise(rows[r]) if a["mae_deg"] == b["mae_deg"]]
-    return "; ".join(f'"{st}" ({reasons.get(st) or "no measured effect"})' for st in same) or "none"
-
-
 ch.glue_all({**{f"{r}-big-step": big[r]["step"] for r in platforms},
              **{f"{r}-big-ratio": big[r]["ratio"] for r in platforms},
              **{f"{r}-first": rows[r][0]["mae_deg"] for r in platforms},
-             **{f"{r}-force": force_effect(r) for r in platforms},
-             **{f"{r}-idle": idle(r) for r in platforms}})
+             **{f"{r}-force": force_effect(rows[r], robots[r].effort) for r in platforms},
+             **{f"{r}-idle": idle_factors(rows[r], robots[r]) for r in platforms}})
 
 # %% [markdown]
 # ```{glue:figure} fig-released-steps
@@ -267,14 +251,6 @@ styled(pd.DataFrame(compared).set_index(["platform", "setting", "adapted"]))
 # %%
 ch.glue("fig-released-rl", plots.rl_settings(compared))
 by = {(x["platform"], x["setting"], x["adapted"]): x["improvement (%)"] for x in compared}
-
-
-def headroom(r):
-    """Where the released code's RL gain lands against the paper's, by the ledger's tolerance (PP)."""
-    p, g = by[(r, "paper", "scales")], by[(r, "released", "gains")]
-    return f"{'within' if abs(g - p) <= PP else 'outside'} the ledger's +-{PP:g} pp of the paper's"
-
-
 ch.glue_all({"rl-steps": config.total_steps,
              **{f"paper-imp-{r}": by[(r, "paper", "scales")] for r in platforms},
              **{f"{who}-before-{x['platform']}": x["before (deg)"] for x in compared for who in ("paper", "book")
@@ -283,7 +259,8 @@ ch.glue_all({"rl-steps": config.total_steps,
              **{f"rel-imp-{r}-{sub}": by[(r, "released", sub)] for r in platforms for sub in ("gains", "scales")},
              **{f"rel-start-{r}": rl[r]["gains"]["start MAE (deg)"] for r in platforms},
              **{f"rel-after-{r}": rl[r]["gains"]["adapted MAE (deg)"] for r in platforms},
-             **{f"headroom-{r}": headroom(r) for r in platforms}})
+             **{f"headroom-{r}": within_phrase(by[(r, "released", "gains")], by[(r, "paper", "scales")], PP)
+                for r in platforms}})
 
 # %% [markdown]
 # ```{glue:figure} fig-released-rl

@@ -41,17 +41,25 @@ profile = "default"
 seed = 0
 artifacts = "artifacts"
 
-# %%
+# %% tags=["hide-input"]
 import pandas as pd
 from IPython.display import display
 
 from lfpid.artifacts import read_json, write_json
 from lfpid.book.chapter import Chapter
-from lfpid.book.claims import RELEASED_RULES, claims_table, finding_texts, ledger, values_table, verdict_counts, why_differs
-from lfpid.config import load_profile
+from lfpid.book.claims import (
+    RELEASED_RULES,
+    claims_table,
+    earned,
+    finding_texts,
+    ledger,
+    values_table,
+    verdict_counts,
+    why_differs,
+)
 from lfpid.book.costs import WALL_GOALS, chapter_minutes, cores, paper_projection, throughput_goals
-from lfpid.book.measures import PAPER_CORES
-from lfpid.book.measures import budget_claims
+from lfpid.book.measures import PAPER_CORES, budget_claims
+from lfpid.config import load_profile
 
 ch = Chapter("10_claims", profile, seed, artifacts)
 ch.banner()
@@ -181,13 +189,6 @@ pd.Series(counts, name="claims").to_frame()
 
 # %%
 both = [r for r in rows if r["released"]]
-
-
-def earned(side):
-    """What a measurement earns: the verdict, or the measured side where the paper is inconsistent."""
-    return side["measured_side"] or side["verdict"]
-
-
 moved = [r["id"] for r in both if earned(r["released"]) != earned(r)]
 ch.glue_all({"moved": ", ".join(moved) or "none", "n-moved": len(moved), "n-both": len(both)})
 pd.DataFrame([{"id": r["id"], "what": r["what"], "book setting": earned(r), "released setting": earned(r["released"]),

@@ -40,19 +40,17 @@ profile = "default"
 seed = 0
 artifacts = "artifacts"
 
-# %%
+# %% tags=["hide-input"]
 from dataclasses import replace
 
 import numpy as np
 import pandas as pd
 
-from lfpid import seeds, transfer, worth
-
-from lfpid.book import claims, transferplot
-from lfpid import widening
+from lfpid import seeds, transfer, widening, worth
 from lfpid.artifacts import read_json
-from lfpid.config import load_profile
+from lfpid.book import claims, transferplot
 from lfpid.book.chapter import Chapter
+from lfpid.config import load_profile
 from lfpid.dataset import load_dataset
 from lfpid.meta import MetaModel, TrainConfig, train
 from lfpid.robots import EFFORT_MARGIN

@@ -8,9 +8,9 @@ from lfpid import bullet
 from lfpid.baselines import BISECTIONS, GAIN_RANGE, PROBE_STEPS, RULES, ultimate_gain, ziegler_nichols
 from lfpid.bullet import pb
 from lfpid.controller import gain_units
+from lfpid.references import random_reference
 from lfpid.robots import load_robot
 from lfpid.simulation import Plant, rollout
-from lfpid.references import random_reference
 
 
 def test_ziegler_nichols_is_finite_and_stable(robots):
@@ -65,6 +65,7 @@ def _semi_implicit_ku(unit: float, inertia: float, q0: float) -> float:
 
 def test_a_loop_without_an_oscillation_gets_its_natural_period():
     from types import SimpleNamespace
+
     from lfpid.baselines import _with_period
     plant = SimpleNamespace(robot=SimpleNamespace(inertia=np.array([0.5])))
     assert _with_period(plant, 0, 200.0, math.inf) == (200.0, pytest.approx(2 * math.pi * math.sqrt(0.5 / 200.0)))

@@ -52,9 +52,9 @@ def test_labelling_bench_times_an_objective_evaluation_beside_the_pid_loop():
 
 def test_bench_reports_each_goal_it_measured_against_its_threshold(monkeypatch):
     import lfpid.bench as b
+    from lfpid.bench import GOALS
     from lfpid.cli import cmd_bench
     from lfpid.cliargs import parser
-    from lfpid.bench import GOALS
     monkeypatch.setattr(b, "bench", lambda **k: {"ratio": 1.0})
     monkeypatch.setattr(b, "sweep_bench", lambda **k: {"sweep_ratio": GOALS["sweep_ratio"] - 1e-9})
     out = cmd_bench(parser().parse_args(["bench", "--sweep"]))

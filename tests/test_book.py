@@ -6,8 +6,8 @@ from pathlib import Path
 
 import pytest
 
-from lfpid.book.runner import ProgressBars, run_book
 from lfpid.book.provenance import PACKAGES
+from lfpid.book.runner import ProgressBars, run_book
 
 NOTEBOOK = '''# %% tags=["parameters"]
 profile = "smoke"
@@ -66,6 +66,22 @@ def test_interval_text_and_styled_tables():
     assert interval_text([float("nan"), 1.0]) == "too few values for an interval"
     html = styled(pd.DataFrame({"MAE": [0.12345], "divergence rate": [0.25], "episodes": [4.0]})).to_html()
     assert "0.123" in html and "25%" in html and ">4<" in html
+
+
+def test_the_banner_states_a_stages_sizes_in_words_and_none_where_it_has_none(tmp_path, monkeypatch):
+    import IPython.display
+
+    from lfpid.book.chapter import Chapter, sizes_text
+    from lfpid.config import Budget, Labelling
+    assert sizes_text(Labelling(budget=Budget(population=6, generations=2, polish_evals=8, steps=480), workers=2,
+                                checks=1, perturbations=4)) == \
+        "budget (population 6, generations 2, polish evals 8, steps 480); workers 2; checks 1; perturbations 4"
+    shown = []
+    monkeypatch.setattr(IPython.display, "display", lambda md, **k: shown.append(md.data))
+    Chapter("08_ablations", "smoke", 0, str(tmp_path)).banner()
+    Chapter("02_synthesis", "smoke", 0, str(tmp_path)).banner()
+    assert "sizes" not in shown[0] and "None" not in shown[0]
+    assert "its sizes: robots franka, kuka, laikago; count 2" in shown[1]
 
 
 def test_the_executed_notebook_shows_reusable_parameters_and_no_machine_path(tmp_path):

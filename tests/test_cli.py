@@ -5,8 +5,8 @@ import sys
 
 import numpy as np
 import pytest
-
 from conftest import one_joint_urdf
+
 from lfpid.controller import Theta
 from lfpid.params import load_params, save_params
 

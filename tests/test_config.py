@@ -5,8 +5,22 @@ import shutil
 
 import pytest
 
-from lfpid.config import (PROFILE_DIR, PROFILES, Budget, FilteringStats, Labelling, MetaTraining, Platforms,
-                          PPOAdaptation, Profile, Released, Robustness, Synthesis, load_profile, profile_path)
+from lfpid.config import (
+    PROFILE_DIR,
+    PROFILES,
+    Budget,
+    FilteringStats,
+    Labelling,
+    MetaTraining,
+    Platforms,
+    PPOAdaptation,
+    Profile,
+    Released,
+    Robustness,
+    Synthesis,
+    load_profile,
+    profile_path,
+)
 from lfpid.errors import LfpidError
 
 STAGES = {"platforms": Platforms, "synthesis": Synthesis, "labelling": Labelling,

@@ -25,3 +25,21 @@ def test_the_readme_layout_names_every_module_of_both_wings():
     modules = {m for m in module_names() if not m.startswith("__") and m not in ("book", "book.__main__")}
     assert flat(named(method)) == {m for m in modules if "." not in m}
     assert {f"book.{n}" for n in flat(named(wing))} == {m for m in modules if m.startswith("book.")}
+
+
+def test_notebooks_only_narrate_no_function_is_defined_in_a_chapter_and_plumbing_is_folded():
+    """A chapter calls tested library functions: it defines none; its imports sit in a cell whose
+    source the book folds away (`hide-input`)."""
+    import ast
+    import re
+    from pathlib import Path
+    for path in sorted((Path(__file__).resolve().parents[1] / "notebooks").glob("*.py")):
+        cells = re.split(r"^(# %%.*)$", path.read_text(), flags=re.M)[1:]
+        for head, body in zip(cells[::2], cells[1::2]):
+            if "[markdown]" in head:
+                continue
+            tree = ast.parse(body)
+            defined = [n.name for n in ast.walk(tree) if isinstance(n, (ast.FunctionDef, ast.AsyncFunctionDef, ast.ClassDef))]
+            assert not defined, f"{path.name} defines {defined}"
+            if any(isinstance(n, (ast.Import, ast.ImportFrom)) for n in tree.body):
+                assert "hide-input" in head, f"{path.name}: an import cell is not folded"

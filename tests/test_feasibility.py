@@ -1,7 +1,7 @@
 import numpy as np
 import pytest
-
 from conftest import one_joint_urdf, upright_urdf
+
 from lfpid import bullet
 from lfpid.feasibility import HEADROOM, Demand, Infeasible, demand, feasible_task, shortfall, worst_shortfall
 from lfpid.references import PAPER_TASK, Reference, Task

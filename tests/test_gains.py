@@ -82,6 +82,7 @@ def test_a_params_file_round_trips_to_the_controllers_gains_in_every_format(robo
 
 def test_a_params_file_is_portable_and_refused_for_another_urdf(robots, tmp_path):
     from conftest import one_joint_urdf
+
     from lfpid.robots import load_robot
     (tmp_path / "a").mkdir(), (tmp_path / "b").mkdir()
     (tmp_path / "a" / "arm.urdf").write_text(one_joint_urdf(com=0.1))

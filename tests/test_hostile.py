@@ -258,7 +258,7 @@ def test_ppo_killed_mid_way_or_with_a_truncated_policy_reruns_to_the_uninterrupt
     assert subprocess.run([sys.executable, str(script), str(tmp_path / "killed")], timeout=600).returncode == 0
     a, b = (json.loads((tmp_path / d / "result.json").read_text()) for d in ("once", "killed"))
     assert a["validation"] == b["validation"] and a["best"] == b["best"] and a["key"] == b["key"]
-    from stable_baselines3 import PPO                                   # the zips differ in their metadata, not their weights
+    from stable_baselines3 import PPO  # the zips differ in their metadata, not their weights
     wa, wb = (PPO.load(tmp_path / d / "best_model.zip", device="cpu").policy.state_dict() for d in ("once", "killed"))
     assert all((wa[k] == wb[k]).all() for k in wa)
     zipped = tmp_path / "once" / "best_model.zip"                       # a truncated policy: trained again

@@ -4,8 +4,8 @@ import numpy as np
 import pytest
 
 import lfpid.labelling as labelling
-from lfpid.controller import Theta
 from lfpid.config import Budget
+from lfpid.controller import Theta
 from lfpid.labelling import default_z, label_dataset, read_labels, theta_from_z, tie_break
 from lfpid.params import load_params
 from lfpid.synthesis import synthesize

@@ -1,7 +1,7 @@
 import numpy as np
 import pytest
-
 from conftest import upright_urdf
+
 from lfpid.controller import Theta
 from lfpid.errors import LfpidError
 from lfpid.leaks import INFEASIBLE, LET_OUT, LeakRow, leak_rates, robot_leaks

@@ -235,14 +235,14 @@ def _sweep_records():
 
 def test_the_sweep_tables_follow_the_episodes():
     from lfpid.robustness import (across_seeds, episode_frame, improvement_by_seed, paired_by_scenario, per_seed_mae,
-                                  table6)
+                                  scenario_table)
     episodes = episode_frame(_sweep_records())
     assert len(episodes) == 12 and int((~episodes.stable).sum()) == 4
     per_seed = per_seed_mae(episodes)
     assert per_seed.loc[("r", "none", "Meta-LF-PID+RL"), 1] == 2.0            # the unstable episode is left out
     imp = improvement_by_seed(per_seed, "r", ("none", "payload"))
     assert imp.loc[0, "none"] == 50.0 and imp.loc[1, "payload"] == 0.0
-    t = table6(per_seed, "r", [0, 1], ("none", "payload"))
+    t = scenario_table(per_seed, "r", [0, 1], ("none", "payload"))
     assert t.loc["none", "Meta-LF-PID"] == 3.0 and t.loc["payload", "Meta-LF-PID+RL"] == pytest.approx(2.5)
     assert t.loc["average", "improvement (%)"] == pytest.approx(100 * (3.0 - (1.5 + 2.5) / 2) / 3.0)
     paired = paired_by_scenario(per_seed, ["r"], ("none", "payload"))

@@ -5,8 +5,8 @@ import pytest
 import torch
 
 from lfpid.controller import Theta, manual_fuzzy_theta
-from lfpid.errors import LfpidError
 from lfpid.dataset import PER_JOINT, Sample, from_blocks, joint_descriptors, to_blocks, varying_columns
+from lfpid.errors import LfpidError
 from lfpid.meta import MetaModel, MetaNet, Normaliser, TrainConfig, nmae_by_robot, train, weighted_mse
 
 

@@ -11,7 +11,6 @@ import pandas as pd
 import pytest
 
 from lfpid import responseplot, schedule
-
 from lfpid.book import plots, transferplot
 from lfpid.rate import DT
 from lfpid.simulation import Trace

@@ -5,8 +5,8 @@ import numpy as np
 import pytest
 
 from lfpid import shipped
-from lfpid.errors import LfpidError
 from lfpid.api import load_model
+from lfpid.errors import LfpidError
 from lfpid.predictor import Predictor, sha256
 
 

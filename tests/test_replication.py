@@ -4,8 +4,8 @@ import math
 import numpy as np
 import pytest
 
-from lfpid.book import replication
 from lfpid.artifacts import write_json
+from lfpid.book import replication
 from lfpid.errors import LfpidError
 
 

@@ -55,6 +55,7 @@ def test_effort_fallback_carries_the_fastest_reference_not_only_gravity(tmp_path
     # a rotor about the vertical axis carries no gravity load: the fallback is its inertia times
     # the fastest reference's peak acceleration, twice over (a static sizing would give 1 N m)
     from conftest import one_joint_urdf
+
     from lfpid.references import AMPLITUDE, FREQUENCY
     urdf = tmp_path / "rotor.urdf"
     urdf.write_text(one_joint_urdf(j=0.5, effort="0"))

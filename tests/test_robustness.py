@@ -199,7 +199,7 @@ def test_paired_by_scenario_puts_a_failed_seed_on_the_side_that_diverged(frame):
 
 def test_table6_and_the_improvement_iqm_show_the_failures(frame):
     per_seed = robustness.per_seed_mae(frame)
-    t = robustness.table6(per_seed, "r", [0, 1, 2], ("none",), episodes=frame)
+    t = robustness.scenario_table(per_seed, "r", [0, 1, 2], ("none",), episodes=frame)
     for row in ("none", "average"):
         assert t.loc[row, ["Meta-LF-PID", "Meta-LF-PID+RL", "improvement (%)"]].tolist() == [2.0, 1.0, 50.0]
         assert t.loc[row, "failed seeds"] == 1 and t.loc[row, "paired episodes"] == 3

@@ -3,10 +3,24 @@ import math
 
 import pytest
 
-from lfpid.book import rules
+from lfpid.book import claims, rules
 from lfpid.book.claims import RULES, judge, paper, paper_claims, verdict_counts
-from lfpid.book.rules import (BELOW_BUDGET, BY_CONSTRUCTION, INCONSISTENT, NOT_MEASURABLE, NOT_REPRODUCED, REPRODUCED, AtMost,
-                         Budget, ByConstruction, Equals, InsideCI, Interval, Spans, Values)
+from lfpid.book.rules import (
+    BELOW_BUDGET,
+    BY_CONSTRUCTION,
+    INCONSISTENT,
+    NOT_MEASURABLE,
+    NOT_REPRODUCED,
+    REPRODUCED,
+    AtMost,
+    Budget,
+    ByConstruction,
+    Equals,
+    InsideCI,
+    Interval,
+    Spans,
+    Values,
+)
 
 EPS = 1e-6
 PPO = {"budget": {"PPO steps": 1_000_000}}
@@ -206,3 +220,28 @@ def test_the_papers_own_values_never_crash_a_rule(cid):
 def test_by_construction_without_a_rule_still_needs_a_measurement():
     rule = ByConstruction("set")
     assert rule.judge(1, None).verdict == NOT_MEASURABLE and rule.judge(1, 2).verdict == BY_CONSTRUCTION
+
+
+@pytest.mark.parametrize("cid, check, paper, edge, beyond, stated", [
+    ("C02", "_kept", 63, {"kept": 63 + claims.KEPT_TOL}, {"kept": 64 + claims.KEPT_TOL}, f"+-{claims.KEPT_TOL} variants"),
+    ("C07", "_ks", {"D": 0.0, "p": 0.2}, {"D": claims.KS_D_TOL, "p": 0.3}, {"D": claims.KS_D_TOL + 1e-9, "p": 0.3},
+     f"+-{claims.KS_D_TOL:g} of the paper's"),
+    ("C15", "_augmentation", {"base_only": 10.0, "augmented": 5.0},
+     {"base_only": 10.0, "augmented": 5.0 - claims.AUGMENT_PP / 10},
+     {"base_only": 10.0, "augmented": 5.0 - claims.AUGMENT_PP / 10 - 1e-6}, f"+-{claims.AUGMENT_PP:g} pp"),
+    ("C18", "_parameters", {"count": 10**6, "also_reported": 10**8}, {"dof": 10**6 + claims.PARAMETERS_REL * 10**6},
+     {"dof": 10**6 + claims.PARAMETERS_REL * 10**6 + 1}, f"+-{claims.PARAMETERS_REL:.0%}"),
+    ("C29", "_subsets", {"a": [1.0, 10.0, 2]}, {"a": [1.0, 10.0, 2 + claims.SUBSET_DIVERGED_TOL]},
+     {"a": [1.0, 10.0, 3 + claims.SUBSET_DIVERGED_TOL]}, f"diverged runs +-{claims.SUBSET_DIVERGED_TOL}"),
+    ("C30", "_converges", True, {"scratch_stable": True, "scratch_test_mae": 1 + claims.CONVERGE_REL, "meta_rl_test_mae": 1.0},
+     {"scratch_stable": True, "scratch_test_mae": 1 + claims.CONVERGE_REL + 1e-9, "meta_rl_test_mae": 1.0},
+     f"within {claims.CONVERGE_REL:.0%} of Meta+RL"),
+])
+def test_a_rules_stated_tolerance_is_the_one_its_check_applies(cid, check, paper, edge, beyond, stated):
+    """The number in a rule's tolerance text is the constant its check reads: the check holds at
+    that edge and fails just past it, and the text states the same constant."""
+    fn = getattr(claims, check)
+    extra = {"budget": {"variants generated": claims.PAPER_VARIANTS}} if cid == "C02" else {}
+    assert fn(paper, {**edge, **extra})[0] is True
+    assert fn(paper, {**beyond, **extra})[0] is False
+    assert stated in RULES[cid].tolerance, RULES[cid].tolerance

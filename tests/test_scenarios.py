@@ -6,9 +6,9 @@ from lfpid.adapt_env import AdaptEnv
 from lfpid.bullet import pb
 from lfpid.controller import Controller, manual_fuzzy_theta
 from lfpid.errors import LfpidError
+from lfpid.references import random_reference
 from lfpid.scenarios import FORCE_EVERY, SCENARIOS, Scenario
 from lfpid.simulation import Plant, rollout
-from lfpid.references import random_reference
 
 
 def masses(cid, body):

@@ -10,10 +10,10 @@ from lfpid import bullet, simulation
 from lfpid.controller import Controller, gain_units
 from lfpid.errors import LfpidError
 from lfpid.metrics import released_metrics, tracking_metrics
+from lfpid.references import random_reference, released_reference
 from lfpid.robots import load_robot
 from lfpid.settings import BOOK, RELEASED_FORCE, SETTINGS, Setting
 from lfpid.simulation import released_rollout, rollout
-from lfpid.references import random_reference, released_reference
 
 RELEASED = SETTINGS["released"]
 

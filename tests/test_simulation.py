@@ -2,9 +2,9 @@ import numpy as np
 import pytest
 
 from lfpid.controller import Controller, gain_units
+from lfpid.references import random_reference
 from lfpid.settings import Setting
 from lfpid.simulation import rollout
-from lfpid.references import random_reference
 
 
 @pytest.mark.parametrize("name", ["franka", "kuka", "laikago"])

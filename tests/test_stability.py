@@ -4,10 +4,20 @@ import pytest
 
 from lfpid.controller import Controller, Theta, manual_fuzzy_theta, softplus
 from lfpid.errors import LfpidError
-from lfpid.simulation import rollout
 from lfpid.references import AMPLITUDE, FREQUENCY, RANGE_USE, random_reference
-from lfpid.stability import (BACKOFF, CORNERS, GAIN_MARGIN, HOLD_RAD, check_references, checked_prediction,
-                             first_failure, not_held, still_reference, with_gain_factor)
+from lfpid.simulation import rollout
+from lfpid.stability import (
+    BACKOFF,
+    CORNERS,
+    GAIN_MARGIN,
+    HOLD_RAD,
+    check_references,
+    checked_prediction,
+    first_failure,
+    not_held,
+    still_reference,
+    with_gain_factor,
+)
 
 STEPS = 400
 
@@ -105,6 +115,7 @@ def test_no_stable_controller_is_refused_in_one_line(robots, monkeypatch):
 
 def test_a_robot_its_efforts_cannot_hold_is_refused(tmp_path):
     from conftest import one_joint_urdf
+
     from lfpid.robots import load_robot
     path = tmp_path / "weak.urdf"
     path.write_text(one_joint_urdf(com=0.3, axis="0 1 0", effort="0.05"))    # 5.9 N m of gravity, 0.05 N m of effort
@@ -184,8 +195,9 @@ def test_the_tracking_bound_at_its_edge(robots):
 def test_a_bounded_run_at_the_size_of_its_reference_is_refused(tmp_path, monkeypatch):
     """A rotor with 0.001 N m of effort barely moves: its run on a slow reference stays bounded at
     the reference's size. Only the tracking bound catches it; without it the check hands it out."""
-    import lfpid.stability as stability
     from conftest import one_joint_urdf
+
+    import lfpid.stability as stability
     from lfpid import bullet
     from lfpid.robots import load_robot
     from lfpid.simulation import Plant
@@ -210,8 +222,9 @@ def test_a_bounded_run_at_the_size_of_its_reference_is_refused(tmp_path, monkeyp
 
 def test_a_kicked_start_finds_an_unstable_equilibrium(tmp_path, monkeypatch):
     """An upright pendulum with 0.001 N m stays up when started exactly upright; kicked, it falls."""
-    import lfpid.stability as stability
     from conftest import upright_urdf
+
+    import lfpid.stability as stability
     from lfpid import bullet
     from lfpid.robots import load_robot
     from lfpid.simulation import Plant

@@ -214,6 +214,7 @@ def test_an_infeasible_robot_is_counted_apart_from_the_goals():
 
 def test_a_row_says_when_the_robot_cannot_do_the_task(tmp_path):
     from conftest import upright_urdf
+
     from lfpid.robots import load_robot
     assert transfer.infeasible_because(load_robot("kuka")) is None
     (tmp_path / "upright.urdf").write_text(upright_urdf(effort=0.001))

@@ -3,8 +3,8 @@ import math
 
 import numpy as np
 import pytest
-
 from conftest import one_joint_urdf
+
 from lfpid import worth
 from lfpid.controller import Theta
 from lfpid.tuning import STARTS

@@ -7,11 +7,11 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
+from lfpid.bodyspec import LinkSpec, urdf_text
 from lfpid.cli import main
 from lfpid.errors import LfpidError
 from lfpid.robots import load_robot
 from lfpid.synthesis import CHECKS, inertia_is_physical
-from lfpid.bodyspec import LinkSpec, urdf_text
 from lfpid.zoo import ARM_JOINTS, LEG_JOINTS, LEGS, draw, generate, read_zoo
 
 COUNT = 24

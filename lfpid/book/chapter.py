@@ -1,6 +1,7 @@
 """What a chapter notebook needs: its stage folder, its sizes, the banner, glue and table styles."""
 from __future__ import annotations
 
+import dataclasses
 import os
 import time
 from dataclasses import dataclass, field
@@ -53,8 +54,9 @@ class Chapter:
         from IPython.display import Markdown, display
 
         import lfpid
+        sizes = f"; its sizes: {sizes_text(self.sizes)}" if self.sizes is not None else ""
         display(Markdown(f"> **Built with profile `{self.profile}`, seed `{self.seed}`** "
-                         f"(lfpid {lfpid.__version__}); sizes: `{self.sizes}`. "
+                         f"(lfpid {lfpid.__version__}){sizes}. "
                          f"Re-run: `make book PROFILE={self.profile} SEED={self.seed}`. "
                          "[How this book was built](../provenance.html)."))
 
@@ -81,6 +83,16 @@ class Chapter:
             self.glue(name, value)
 
 
+def sizes_text(sizes) -> str:
+    """A stage's sizes as a reader reads them: "robots franka, kuka; count 2; budget (population 6,
+    generations 2, ...)", nested sizes in brackets."""
+    def value(v):
+        if dataclasses.is_dataclass(v):
+            return f"({sizes_text(v).replace('; ', ', ')})"
+        return ", ".join(map(str, v)) if isinstance(v, tuple) else str(v)
+    return "; ".join(f"{f.name.replace('_', ' ')} {value(getattr(sizes, f.name))}" for f in dataclasses.fields(sizes))
+
+
 #: How the tables' counts and rates print: integers, and rates in percent.
 COUNT_FORMATS = {**{k: "{:.0f}" for k in ("diverged", "episodes", "paired episodes", "failed seeds", "unstable episodes",
                                           "pairs", "diverged_before", "diverged_after", "runs", "failed runs")},
@@ -95,6 +107,11 @@ def interval_text(ci, digits: int = 2, unit: str = "", label: str = "95 % interv
     if not (np.isfinite(lo) and np.isfinite(hi)):
         return "too few values for an interval"
     return f"{label} [{lo:.{digits}f}{unit}, {hi:.{digits}f}{unit}]".strip()
+
+
+def interval_cell(ci) -> str:
+    """A confidence interval as a table cell shows it: "[lo, hi]", or the reason there is none."""
+    return interval_text(ci, label="")
 
 
 def styled(df, formats: dict | None = None):

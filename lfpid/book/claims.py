@@ -76,6 +76,20 @@ REL, PP = 0.25, 5.0
 PPO_STEPS = ("PPO steps", 1_000_000)
 #: Reading of C37: "below 5 deg per joint RL gains little" taken as an improvement under 5 %.
 C37_MAE_DEG, C37_GAIN_PCT = 5.0, 5.0
+#: The variants the paper generated (Table A.3: 300 virtual + 3 real), and C02's tolerance on the
+#: number kept: 4 % of them, 12 variants.
+PAPER_VARIANTS = 303
+KEPT_TOL = round(0.04 * PAPER_VARIANTS)
+#: C07-C09: the KS statistic D within KS_D_TOL of the paper's, and p on the same side of KS_ALPHA.
+KS_D_TOL, KS_ALPHA = 0.05, 0.05
+#: C15: augmentation's relative cut of the NMAE within AUGMENT_PP percentage points of the paper's.
+AUGMENT_PP = 10.0
+#: C18: a parameter count within PARAMETERS_REL of a printed one.
+PARAMETERS_REL = 0.10
+#: C30: from-scratch PPO "converges" when stable and within CONVERGE_REL of Meta+RL's test MAE.
+CONVERGE_REL = 0.10
+#: C29: a subset's count of diverged runs within this many of the paper's.
+SUBSET_DIVERGED_TOL = 1
 
 
 def _before(paper, measured):
@@ -90,18 +104,19 @@ def _before(paper, measured):
 
 
 def _kept(paper, m):
-    return abs(m["kept"] - paper) <= 12, f"kept {m['kept']} of {m['budget']['variants generated']}, paper {paper} of 303"
+    return abs(m["kept"] - paper) <= KEPT_TOL, (f"kept {m['kept']} of {m['budget']['variants generated']}, paper {paper} "
+                                                f"of {PAPER_VARIANTS}")
 
 
 def _ks(paper, m):
-    d_ok, p_side = abs(m["D"] - paper["D"]) <= 0.05, (m["p"] >= 0.05) == (paper["p"] >= 0.05)
+    d_ok, p_side = abs(m["D"] - paper["D"]) <= KS_D_TOL, (m["p"] >= KS_ALPHA) == (paper["p"] >= KS_ALPHA)
     return d_ok and p_side, f"D {m['D']:.3f} (paper {paper['D']}), p {m['p']:.3g} (paper {paper['p']})"
 
 
 def _augmentation(paper, m):
     want = 100 * (paper["base_only"] - paper["augmented"]) / paper["base_only"]
     got = 100 * (m["base_only"] - m["augmented"]) / m["base_only"]
-    return abs(got - want) <= 10, (f"augmentation cuts the NMAE by {got:.1f} % ({m['base_only']:.2f} -> "
+    return abs(got - want) <= AUGMENT_PP, (f"augmentation cuts the NMAE by {got:.1f} % ({m['base_only']:.2f} -> "
                                    f"{m['augmented']:.2f} %), the paper by {want:.1f} %")
 
 
@@ -109,7 +124,7 @@ def _parameters(paper, m):
     n = m.get("dof")
     if not _finite(n):
         return None, "the paper's per-DOF head was not built"
-    near = [p for p in (paper["count"], paper["also_reported"]) if abs(n - p) <= 0.1 * p]
+    near = [p for p in (paper["count"], paper["also_reported"]) if abs(n - p) <= PARAMETERS_REL * p]
     return bool(near), f"per-DOF head {n:,} (per-joint head {m.get('joint', 0):,}); paper {paper['count']:,} or " \
                        f"{paper['also_reported']:,}"
 
@@ -151,7 +166,7 @@ def _subsets(paper, m):
         got = m.get(k)
         if got is None:
             continue
-        if not (abs(got[0] - mae) <= REL * mae and abs(got[1] - imp) <= PP and abs(got[2] - div) <= 1):
+        if not (abs(got[0] - mae) <= REL * mae and abs(got[1] - imp) <= PP and abs(got[2] - div) <= SUBSET_DIVERGED_TOL):
             bad.append(f"{k}: paper {[mae, imp, div]}, measured {[round(x, 3) for x in got]}")
     judged = [k for k in paper if k in m]
     if not judged:
@@ -160,7 +175,7 @@ def _subsets(paper, m):
 
 
 def _converges(paper, m):
-    conv = bool(m["scratch_stable"] and m["scratch_test_mae"] <= 1.1 * m["meta_rl_test_mae"])
+    conv = bool(m["scratch_stable"] and m["scratch_test_mae"] <= (1 + CONVERGE_REL) * m["meta_rl_test_mae"])
     return conv == paper, (f"from scratch {m['scratch_test_mae']:.4g} deg vs Meta+RL {m['meta_rl_test_mae']:.4g} deg: "
                            f"{'converges' if conv else 'does not converge'}; paper: {'converges' if paper else 'does not'}")
 
@@ -221,21 +236,22 @@ def _rule(test, tolerance):
 
 def _rules() -> dict:
     from . import consistency as c
-    from .rules import (AtMost, Budget, ByConstruction, Equals, Inconsistent, InsideCI, Interval, SetByProfile, Spans,
-                        Values)
+    from .rules import AtMost, Budget, ByConstruction, Equals, Inconsistent, InsideCI, Interval, SetByProfile, Spans, Values
     table = Values(rel=REL, pp_index=2, pp_tol=PP)
     ppo = dict(name=PPO_STEPS[0], paper_budget=PPO_STEPS[1])
     before = dict(independent=_before, part="the error before RL")
-    ks = ByConstruction("nothing was filtered, so D = 0 and p = 1", _rule(_ks, "D within +-0.05 of the paper's, p on its "
-                                                                             "side of 0.05"), _nothing_filtered)
+    ks_rule = ByConstruction("nothing was filtered, so D = 0 and p = 1",
+                             _rule(_ks, f"D within +-{KS_D_TOL:g} of the paper's, p on its side of {KS_ALPHA:g}"),
+                             _nothing_filtered)
     moments = ByConstruction("nothing was filtered: the kept sample is the sampled one, its moments the sampler's",
                              InsideCI(("mean", "std"), path="post"), _nothing_filtered)
     return {
         "C01": SetByProfile("variants"),
-        "C02": Budget(_rule(_kept, "+-12 variants (5 % of 303)"), "variants generated", 303),
+        "C02": Budget(_rule(_kept, f"+-{KEPT_TOL} variants ({KEPT_TOL / PAPER_VARIANTS:.0%} of {PAPER_VARIANTS})"),
+                      "variants generated", PAPER_VARIANTS),
         "C03": Values(abs_tol=5.0, unit="pp", keys=("percent",)),
         "C04": Inconsistent(c.variant_counts, ByConstruction("the profile sets the variants per base robot")),
-        "C05": moments, "C06": moments, "C07": ks, "C08": ks, "C09": ks,
+        "C05": moments, "C06": moments, "C07": ks_rule, "C08": ks_rule, "C09": ks_rule,
         "C10": ByConstruction("nothing was filtered: the kept sample is the whole one and keeps all its variance",
                               Values(abs_tol=2.0, unit="pp"), _nothing_filtered),
         "C11": Values(rel=REL, keys=("mean", "std")),
@@ -243,11 +259,12 @@ def _rules() -> dict:
         "C13": Inconsistent(c.labelling_steps, AtMost("seconds", "s", measured_key="seconds_at_128_evals")),
         "C14": Equals("every generated variant passes all three checks"),
         "C15": Inconsistent(c.augmented_nmae, _rule(_augmentation, "augmentation's relative cut of the NMAE over "
-                                                                   "varying label columns within +-10 pp of the paper's")),
+                                                                   f"varying label columns within +-{AUGMENT_PP:g} pp of "
+                                                                   "the paper's")),
         "C16": Values(abs_tol=1.0, unit="pp"),
         "C17": Values(abs_tol=1.0, unit="pp"),
-        "C18": Inconsistent(c.parameter_count, _rule(_parameters, "the paper's per-DOF head within +-10 % of either "
-                                                                  "printed count")),
+        "C18": Inconsistent(c.parameter_count, _rule(_parameters, f"the paper's per-DOF head within +-{PARAMETERS_REL:.0%} "
+                                                                  "of either printed count")),
         "C19": AtMost("ms", "ms"),
         "C20": Budget(AtMost("minutes", "min"), "labelled samples", 232),
         "C21": Values(rel=REL),
@@ -259,10 +276,10 @@ def _rules() -> dict:
         "C26": Budget(Values(abs_tol=1, unit="joints"), **ppo),
         "C27": Inconsistent(c.weighted_improvement, Budget(Values(abs_tol=2.0, unit="pp"), **ppo)),
         "C28": Inconsistent(c.ppo_minutes, AtMost("minutes", "min per 1M steps", measured_key="minutes_per_1M_at_this_fps")),
-        "C29": Budget(_rule(_subsets, f"MAE within +-{REL:.0%}, improvement +-{PP:g} pp, diverged runs +-1, per subset"),
-                      "PPO steps per run", 1_000_000),
-        "C30": Budget(_rule(_converges, "converges when the from-scratch run is stable and within 10 % of Meta+RL's "
-                                        "test MAE"), **ppo),
+        "C29": Budget(_rule(_subsets, f"MAE within +-{REL:.0%}, improvement +-{PP:g} pp, diverged runs "
+                                      f"+-{SUBSET_DIVERGED_TOL}, per subset"), "PPO steps per run", PPO_STEPS[1]),
+        "C30": Budget(_rule(_converges, "converges when the from-scratch run is stable and within "
+                                        f"{CONVERGE_REL:.0%} of Meta+RL's test MAE"), **ppo),
         "C31": _rule(_latency, "at most the paper's ms, each side measured"),
         "C32": Inconsistent(c.robustness_table, Budget(table, **ppo, **before)),
         "C33": Budget(InsideCI(("mean", "std"), path="percent"), **ppo),
@@ -272,8 +289,8 @@ def _rules() -> dict:
                                              "lies above 0"), **ppo),
         "C36": Budget(_rule(_rank, "Spearman's rho of RL gain on baseline-error CV: 95 % CI above 0"), **ppo),
         "C37": Budget(_rule(_gains_little, "RL improves less than 5 % on every platform below 5 deg per joint"), **ppo),
-        "C38": Inconsistent(c.de_cost, _rule(_cost_order, "Meta+RL at most 12.5 min and cheaper than DE per platform, "
-                                                          "both at the paper's budgets")),
+        "C38": Inconsistent(c.de_cost, _rule(_cost_order, "Meta+RL at most the paper's minutes and cheaper than DE per "
+                                                          "platform, both at the paper's budgets")),
         "C39": Inconsistent(c.pipeline_hours, AtMost("hours", "h", measured_key="paper_profile_projected_hours_8_cores")),
         "C40": Interval("range", "franka", "deg"),
     }
@@ -304,6 +321,12 @@ RELEASED_RULES: dict = {
                                                    "m x 180/pi as the paper's degrees)"),
                         *PPO_STEPS, independent=_per_joint_released_before, part="the error before RL"),
 }
+
+
+def earned(side: dict) -> str:
+    """What a measurement earns in a ledger row (or its "released" side): the verdict, or the
+    measured side where the paper is inconsistent."""
+    return side["measured_side"] or side["verdict"]
 
 
 def judge(cid: str, paper, measured) -> rules.Verdict:

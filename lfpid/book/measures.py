@@ -38,7 +38,7 @@ def moment_ci(x, level: float = 0.95) -> dict[str, list[float]]:
             "std": [s * math.sqrt((n - 1) / chi2.ppf(1 - a / 2, n - 1)), s * math.sqrt((n - 1) / chi2.ppf(a / 2, n - 1))]}
 
 
-def dataset_claims(filtered: list[dict], kept: list[dict], ks: dict, pca: dict, errors: dict,
+def dataset_claims(filtered: list[dict], kept: list[dict], ks_tests: dict, pca: dict, errors: dict,
                    synthesis: dict, labelling: dict) -> dict:
     """C01-C14 from the filter's records (all and kept), the KS tests, the PCA retention, the
     error distribution of the kept labels, and the summaries of chapters 02 and 03. C14 counts the
@@ -60,7 +60,7 @@ def dataset_claims(filtered: list[dict], kept: list[dict], ks: dict, pca: dict, 
         "C03": {"count": rejected, "percent": _r(100 * rejected / len(filtered), 1)},
         "C04": per_robot,
         "C05": moments("mass"), "C06": moments("inertia"),
-        **{cid: {**{k: _r(v, 3) for k, v in ks[f].items()}, "rejected": rejected}
+        **{cid: {**{k: _r(v, 3) for k, v in ks_tests[f].items()}, "rejected": rejected}
            for cid, f in (("C07", "mass"), ("C08", "inertia"), ("C09", "friction"))},
         "C10": {"percent": _r(100 * pca["retention"], 1), "rejected": rejected},
         "C11": {k: _r(v, 3) for k, v in errors.items()},
@@ -87,7 +87,7 @@ def meta_claims(nmae: dict[str, dict], ablation_nmae: dict[str, dict], columns: 
     """
     from ..meta import ABLATIONS
     robots = sorted({r for r, _ in nmae["varying"]})
-    aug, base, ks, low = (ablation_nmae["varying"][a] for a in ABLATIONS)
+    aug, base, gains_scales_only, low = (ablation_nmae["varying"][a] for a in ABLATIONS)
 
     def per_robot(d):
         return {r: [d[(r, "train")], d[(r, "val")]] for r in robots}
@@ -97,7 +97,7 @@ def meta_claims(nmae: dict[str, dict], ablation_nmae: dict[str, dict], columns: 
         "C15": {"augmented": aug, "base_only": base, "columns": cols,
                 "all_columns": {"augmented": every[ABLATIONS[0]], "base_only": every[ABLATIONS[1]]}},
         "C16": {**per_robot(nmae["varying"]), "columns": cols, "all_columns": per_robot(nmae["all"])},
-        "C17": {"K_s_only": ks, "low_rank": low, "columns": cols,
+        "C17": {"K_s_only": gains_scales_only, "low_rank": low, "columns": cols,
                 "all_columns": {"K_s_only": every[ABLATIONS[2]], "low_rank": every[ABLATIONS[3]]}},
         "C18": dict(parameters),
         "C19": {"ms": float(max(latency_us.values())) / 1000},
@@ -203,12 +203,12 @@ def released_claims(zero_shot: dict[str, float], per_joint: dict[str, list[dict]
     return out
 
 
-def robustness_claims(table6: dict[str, list[float]], average_improvement: dict[int, float], representative_seed: int,
+def robustness_claims(scenario_table: dict[str, list[float]], average_improvement: dict[int, float], representative_seed: int,
                       effects: dict[str, dict[str, dict]], ceiling_rule: dict, platforms: dict[str, dict],
                       divergence: dict | None = None, ppo_steps: int | None = None) -> dict:
     """C32-C37 of chapter 07.
 
-    table6: scenario (and "average") -> [Meta MAE, Meta+RL MAE, improvement %] at the
+    scenario_table: scenario (and "average") -> [Meta MAE, Meta+RL MAE, improvement %] at the
     representative seed; average_improvement: seed -> mean improvement over the scenarios (%), NaN
     for a seed with no paired episode; effects: platform -> scenario -> `statistics.paired_effect`
     of RL over seeds; ceiling_rule: `statistics.ceiling_rule`; platforms: per platform its mean
@@ -222,7 +222,7 @@ def robustness_claims(table6: dict[str, list[float]], average_improvement: dict[
     c37 = {p: {"mean_per_joint_mae": float(v["mean_per_joint_mae"]), "rl_improvement": float(v["rl_improvement"])}
            for p, v in platforms.items()}
     return {
-        "C32": {**{sc: [float(x) for x in v] for sc, v in table6.items()}, **budget},
+        "C32": {**{sc: [float(x) for x in v] for sc, v in scenario_table.items()}, **budget},
         "C33": {"percent": [float(ok.mean()), float(ok.std(ddof=1)) if ok.size > 1 else math.nan],
                 "ci": {k: [_r(x, 3) for x in v] for k, v in moment_ci(ok).items()},
                 "n": {"seeds": int(avg.size), "seeds_without_pairs": int(avg.size - ok.size)},
