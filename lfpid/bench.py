@@ -18,7 +18,7 @@ from .references import random_reference
 GOALS = {"labelling_ratio": 0.6, "sweep_ratio": 0.5, "ppo_fps": 1300.0}
 
 
-def bench(robot: str = "franka", steps: int = 1200, rounds: int = 21, seed: int = 0) -> dict:
+def bench(spec: str = "franka", steps: int = 1200, rounds: int = 21, seed: int = 0) -> dict:
     """PID and LF-PID loops on the same robot, plant and reference, in adjacent pairs, `rounds` times.
 
     The machine is shared and its speed drifts by tens of percent within seconds, so the ratio is the
@@ -26,43 +26,43 @@ def bench(robot: str = "franka", steps: int = 1200, rounds: int = 21, seed: int 
     separate medians. The LF-PID runs the manual fuzzy rule table (all 27 rules active), so the
     fuzzy inference is really evaluated at every step.
     """
-    r = load_robot(robot)
-    ref = random_reference(r, seeds.evaluation(seed))
-    make = {"pid": lambda: Controller.pid(r), "lfpid": lambda: Controller.lfpid(r, manual_fuzzy_theta(r.n_dof))}
+    robot = load_robot(spec)
+    ref = random_reference(robot, seeds.evaluation(seed))
+    make = {"pid": lambda: Controller.pid(robot), "lfpid": lambda: Controller.lfpid(robot, manual_fuzzy_theta(robot.n_dof))}
     rates: dict[str, list[float]] = {k: [] for k in make}
     with bullet.client() as cid:
-        plant = Plant(r, cid)               # loaded once: a URDF load costs more than the loop
+        plant = Plant(robot, cid)               # loaded once: a URDF load costs more than the loop
         for k in make:                      # warm-up: compile kernels
-            rollout(r, make[k](), ref, 10, plant=plant)
+            rollout(robot, make[k](), ref, 10, plant=plant)
         for i in range(rounds):
             for k in (("pid", "lfpid") if i % 2 == 0 else ("lfpid", "pid")):
                 ctl = make[k]()
                 t = time.perf_counter()
-                trace = rollout(r, ctl, ref, steps, plant=plant)
+                trace = rollout(robot, ctl, ref, steps, plant=plant)
                 rates[k].append(trace.steps / (time.perf_counter() - t))
     pid, lf = float(np.median(rates["pid"])), float(np.median(rates["lfpid"]))
     return {
-        "robot": r.name, "n_dof": r.n_dof, "steps": steps, "rounds": rounds,
+        "robot": robot.name, "n_dof": robot.n_dof, "steps": steps, "rounds": rounds,
         "pid_loop_steps_per_s": pid, "lfpid_loop_steps_per_s": lf,
         "ratio": float(np.median(np.array(rates["lfpid"]) / np.array(rates["pid"]))),
         "pid_eval_us": step_latency_us(make["pid"]()), "lfpid_eval_us": step_latency_us(make["lfpid"]()),
     }
 
 
-def labelling_bench(robot: str = "kuka", steps: int = 2000, rounds: int = 9, seed: int = 0) -> dict:
+def labelling_bench(spec: str = "kuka", steps: int = 2000, rounds: int = 9, seed: int = 0) -> dict:
     """One evaluation of the labelling's objective (`labelling.Objective.score`: the controller
     built from a theta, the run on the variant's labelling reference, its RMSE) against the plain
     PID loop on the same plant and reference, in adjacent pairs in alternating order, `rounds`
     times; the ratio is the median of the per-pair ratios, as in `bench`. The theta is the manual
     fuzzy-PID's, so every rule of the table is evaluated at every step."""
     from .labelling import Objective, labelling_reference
-    r = load_robot(robot)
-    ref = labelling_reference(r, seed, r.name)
-    theta = manual_fuzzy_theta(r.n_dof)
+    robot = load_robot(spec)
+    ref = labelling_reference(robot, seed, robot.name)
+    theta = manual_fuzzy_theta(robot.n_dof)
     rates: dict[str, list[float]] = {"labelling": [], "pid": []}
     with bullet.client() as cid:
-        plant = Plant(r, cid)
-        obj = Objective(r, ref, steps, plant)
+        plant = Plant(robot, cid)
+        obj = Objective(robot, ref, steps, plant)
 
         def label() -> float:
             before, t = obj.sim_steps, time.perf_counter()
@@ -70,20 +70,20 @@ def labelling_bench(robot: str = "kuka", steps: int = 2000, rounds: int = 9, see
             return (obj.sim_steps - before) / (time.perf_counter() - t)
 
         def pid() -> float:
-            ctl = Controller.pid(r)                 # the loop alone, as in `bench`
+            ctl = Controller.pid(robot)                 # the loop alone, as in `bench`
             t = time.perf_counter()
-            return rollout(r, ctl, ref, steps, plant=plant).steps / (time.perf_counter() - t)
+            return rollout(robot, ctl, ref, steps, plant=plant).steps / (time.perf_counter() - t)
         label(), pid()                                              # warm-up
         for i in range(rounds):
             for k in (("labelling", "pid") if i % 2 == 0 else ("pid", "labelling")):
                 rates[k].append(label() if k == "labelling" else pid())
     lab, pid_rate = np.array(rates["labelling"]), np.array(rates["pid"])
-    return {"labelling_bench_robot": r.name, "labelling_eval_steps_per_s": float(np.median(lab)),
+    return {"labelling_bench_robot": robot.name, "labelling_eval_steps_per_s": float(np.median(lab)),
             "labelling_pid_loop_steps_per_s": float(np.median(pid_rate)),
             "labelling_ratio": float(np.median(lab / pid_rate))}
 
 
-def labelling_speedup(robot: str = "kuka", variants: int = 4, seed: int = 0, budget=None) -> dict:
+def labelling_speedup(spec: str = "kuka", variants: int = 4, seed: int = 0, budget=None) -> dict:
     """Label the same `variants` variants with 1 and with 2 workers (joblib), timing both.
 
     Returns simulated steps per second per worker (1-worker run), the 2-worker speedup, the
@@ -96,7 +96,7 @@ def labelling_speedup(robot: str = "kuka", variants: int = 4, seed: int = 0, bud
     from .synthesis import synthesize
     budget = budget or Budget(population=6, generations=3, polish_evals=6, steps=1000)
     with tempfile.TemporaryDirectory() as tmp:
-        synthesize(robot, variants, seed, tmp, include_base=False)
+        synthesize(spec, variants, seed, tmp, include_base=False)
         times, cpu = {}, {}
         for workers in (1, 2):
             out = f"{tmp}/w{workers}"
@@ -108,7 +108,7 @@ def labelling_speedup(robot: str = "kuka", variants: int = 4, seed: int = 0, bud
             times[workers] = time.perf_counter() - t
             cpu[workers] = sum(v["seconds"] for v in labels.values())   # as each worker measured it
         steps = sum(v["sim_steps"] for v in labels.values())
-    return {"labelling_robot": robot, "labelling_variants": variants,
+    return {"labelling_robot": spec, "labelling_variants": variants,
             "labelling_steps_per_s_per_worker": steps / times[1], "labelling_speedup_2_workers": times[1] / times[2],
             "labelling_seconds_per_variant": times[1] / variants,
             "labelling_per_variant_slowdown_2_workers": cpu[2] / cpu[1]}
@@ -129,17 +129,17 @@ def meta_cost(datasets: list[str], variants: list[str] | None = None,
             **{f"meta_latency_us_{r}": model.latency_us(load_robot(r)) for r in robots}}
 
 
-def ppo_fps(robot: str = "franka", rollouts: int = 2, seed: int = 0) -> dict:
+def ppo_fps(spec: str = "franka", rollouts: int = 2, seed: int = 0) -> dict:
     """PPO with the paper's configuration (8 environments x 2048 steps, batch 256, 10 epochs,
     [256, 256] networks) on `robot` for `rollouts` updates, without validation episodes: environment
     steps per second, and the wall time split between collecting rollouts and updating."""
     from .adapt_env import initial_theta
     from .ppo import PPOConfig, train_ppo
-    r = load_robot(robot)
+    robot = load_robot(spec)
     config = PPOConfig(validation_episodes=0, seed=seed)
     config = replace(config, total_steps=rollouts * config.rollout_steps)
-    rec = train_ppo(r, initial_theta(r), "scales", config).record
-    return {"ppo_robot": r.name, "ppo_steps": rec["timesteps"], "ppo_fps": rec["fps"],
+    rec = train_ppo(robot, initial_theta(robot), "scales", config).record
+    return {"ppo_robot": robot.name, "ppo_steps": rec["timesteps"], "ppo_fps": rec["fps"],
             "ppo_collect_seconds": rec["collect_seconds"], "ppo_update_seconds": rec["update_seconds"]}
 
 
@@ -205,7 +205,7 @@ def sweep_breakdown(cell, steps: int) -> dict[str, float]:
     return {k: v / total for k, v in share.items()}
 
 
-def sweep_bench(robot: str = "franka", steps: int = 2400, rounds: int = 10, seed: int = 0, episodes: int = 2) -> dict:
+def sweep_bench(spec: str = "franka", steps: int = 2400, rounds: int = 10, seed: int = 0, episodes: int = 2) -> dict:
     """The robustness sweep's throughput against the plain PID loop and the bare simulation step, in
     adjacent pairs, `rounds` times (ratios: medians of per-pair ratios, as `bench`).
 
@@ -221,26 +221,26 @@ def sweep_bench(robot: str = "franka", steps: int = 2400, rounds: int = 10, seed
 
     from .robustness import sweep_cell
     from .scenarios import SCENARIOS
-    r = load_robot(robot)
-    ref = random_reference(r, seeds.evaluation(seed))
+    robot = load_robot(spec)
+    ref = random_reference(robot, seeds.evaluation(seed))
     with tempfile.TemporaryDirectory() as tmp:
-        specs = _sweep_controllers(r, tmp, seed)
+        specs = _sweep_controllers(robot, tmp, seed)
 
         def cell(n: int, scenario: str = SCENARIOS[-1]) -> float:
             t = time.perf_counter()
-            sweep_cell(r.urdf, specs, scenario, seed, episodes, n, pipeline=0)
+            sweep_cell(robot.urdf, specs, scenario, seed, episodes, n, pipeline=0)
             return len(specs) * episodes * n / (time.perf_counter() - t)
         rates: dict[str, list[float]] = {"sweep": [], "pid": [], "raw": [], "floor": []}
         with bullet.client() as cid:
-            plant = Plant(r, cid)
+            plant = Plant(robot, cid)
 
             def pid() -> float:
                 t = time.perf_counter()
-                trace = rollout(r, Controller.pid(r), ref, steps, plant=plant)
+                trace = rollout(robot, Controller.pid(robot), ref, steps, plant=plant)
                 return trace.steps / (time.perf_counter() - t)
 
             def raw() -> float:
-                plant.reset(r.nominal, np.zeros(r.n_dof))
+                plant.reset(robot.nominal, np.zeros(robot.n_dof))
                 t = time.perf_counter()
                 for _ in range(steps):
                     bullet.pb.stepSimulation(physicsClientId=cid)
@@ -255,7 +255,7 @@ def sweep_bench(robot: str = "franka", steps: int = 2400, rounds: int = 10, seed
                     rates[k].append(f(steps, SCENARIOS[i % len(SCENARIOS)]) if k == "sweep" else f())
         breakdown = sweep_breakdown(cell, steps)
     sweep, pid_rate, raw_rate, floor_rate = (np.array(rates[k]) for k in ("sweep", "pid", "raw", "floor"))
-    return {"sweep_robot": r.name, "sweep_scenarios": list(SCENARIOS), "sweep_steps": steps, "sweep_episodes": episodes,
+    return {"sweep_robot": robot.name, "sweep_scenarios": list(SCENARIOS), "sweep_steps": steps, "sweep_episodes": episodes,
             "sweep_rounds": rounds,
             "sweep_steps_per_s_per_core": float(np.median(sweep)), "pid_loop_steps_per_s": float(np.median(pid_rate)),
             "raw_step_per_s": float(np.median(raw_rate)), "floor_steps_per_s": float(np.median(floor_rate)),

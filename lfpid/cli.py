@@ -303,7 +303,7 @@ def cmd_bench(args) -> dict:
         raise LfpidError("--variants needs one folder per --meta dataset")
     validate.at_least(args.steps, "--steps", 1)
     validate.at_least(args.rounds, "--rounds", 1)
-    out = bench(robot=args.robot, steps=args.steps, rounds=args.rounds)
+    out = bench(spec=args.robot, steps=args.steps, rounds=args.rounds)
     if args.labelling:
         out.update(labelling_speedup())
         out.update(labelling_bench())
@@ -311,7 +311,7 @@ def cmd_bench(args) -> dict:
         out.update(ppo_fps())
     if args.sweep:
         # its pid_loop_steps_per_s, measured beside the sweep cells, replaces the one beside LF-PID
-        out.update(sweep_bench(robot=args.robot, steps=args.steps))
+        out.update(sweep_bench(spec=args.robot, steps=args.steps))
     if args.meta:
         out.update(meta_cost(args.meta, args.variants))
     out["goals"] = {k: {"goal": g, "measured": out[k], "met": out[k] >= g} for k, g in GOALS.items() if k in out}

@@ -104,13 +104,24 @@ def fitted_reference(robot: Robot, amplitude: np.ndarray, frequency: np.ndarray,
     return Reference(a, np.asarray(frequency, float), np.asarray(phase, float), offset)
 
 
+def peak_motion(task: Task = PAPER_TASK) -> tuple[float, float]:
+    """The largest speed and acceleration of a reference of `task` on a span that does not clamp
+    it: A_max omega and A_max omega^2, at omega = 2 pi f_max."""
+    omega = _omega_max(task)
+    return task.amplitude[1] * omega, task.amplitude[1] * omega ** 2
+
+
+def _omega_max(task: Task) -> float:
+    return 2 * np.pi * task.frequency[1]
+
+
 def fastest_speed(lower, upper, task: Task = PAPER_TASK):
     """The largest joint speed |qd_ref| (rad/s or m/s; arrays or floats) any reference of `task`
     can ask of a joint with span [lower, upper]: its amplitude is at most min(A_max, its usable
     half-range) (larger draws are scaled into the range), at the highest frequency f_max, so the
-    bound is min(A_max, RANGE_USE (upper - lower) / 2) 2 pi f_max."""
+    bound is min(A_max, RANGE_USE (upper - lower) / 2) 2 pi f_max (`peak_motion` on a wide span)."""
     half = RANGE_USE * (np.asarray(upper) - np.asarray(lower)) / 2
-    return np.minimum(task.amplitude[1], half) * 2 * np.pi * task.frequency[1]
+    return np.minimum(task.amplitude[1], half) * _omega_max(task)
 
 
 def released_reference(robot: Robot) -> Reference:

@@ -186,9 +186,8 @@ def effort_fallback(cid: int, body: int, joints: list[int], spans: list[tuple[fl
     their peaks, signs drawn), plus the joint's viscous damping at that speed and its friction
     (`friction`, `damping`: (n,), zero if None). Gravity alone would leave a light joint unable
     to hold against the reaction of its heavy neighbours accelerating."""
-    from .references import AMPLITUDE, FREQUENCY
-    omega = 2 * math.pi * FREQUENCY[1]
-    speed, accel = AMPLITUDE[1] * omega, AMPLITUDE[1] * omega ** 2
+    from .references import peak_motion
+    speed, accel = peak_motion()
     n = len(joints)
     friction = np.zeros(n) if friction is None else np.asarray(friction, float)
     damping = np.zeros(n) if damping is None else np.asarray(damping, float)

@@ -60,24 +60,25 @@ def cell_robot(spec: str) -> Robot:
     return load_robot(spec)
 
 
-def sweep_cell(robot: str, controllers: list[ControllerSpec], scenario: str, seed: int, episodes: int,
+def sweep_cell(spec: str, controllers: list[ControllerSpec], scenario: str, seed: int, episodes: int,
                steps: int, pipeline: int) -> dict:
     """Every controller on the `episodes` episodes of (`scenario`, evaluation seed `seed`) of pipeline
     seed `pipeline` (`seeds.sweep_episode_seeds`): per episode the Sec 3.4
     metrics and the per-joint MAE, the cell's own wall `seconds` on its core (so that a resumed
     sweep still knows its throughput) and the time.time() it `finished` at. Returns a JSON-ready record."""
     t0 = time.perf_counter()
-    r = cell_robot(robot)
-    out = {"robot": r.name, "urdf": r.urdf, "scenario": scenario, "seed": seed, "pipeline": pipeline, "episodes": {}}
+    robot = cell_robot(spec)
+    out = {"robot": robot.name, "urdf": robot.urdf, "scenario": scenario, "seed": seed, "pipeline": pipeline,
+           "episodes": {}}
     episode_seeds = seeds.sweep_episode_seeds(pipeline, seed, episodes)
     # one environment (one URDF load) for every controller: each episode starts from theta0
-    env = AdaptEnv(r, params=Theta.unpack(controllers[0].theta, r.n_dof), episode_steps=steps,
+    env = AdaptEnv(robot, params=Theta.unpack(controllers[0].theta, robot.n_dof), episode_steps=steps,
                    scenario=Scenario(scenario))
     try:
-        for spec in controllers:
-            env.theta0 = Theta.unpack(spec.theta, r.n_dof)
-            policy = load_policy(spec.policy) if spec.policy else None
-            out["episodes"][spec.name] = [{"seed": e.seed, **{k: getattr(e.metrics, k) for k in EPISODE_FIGURES},
+        for ctl in controllers:
+            env.theta0 = Theta.unpack(ctl.theta, robot.n_dof)
+            policy = load_policy(ctl.policy) if ctl.policy else None
+            out["episodes"][ctl.name] = [{"seed": e.seed, **{k: getattr(e.metrics, k) for k in EPISODE_FIGURES},
                                            "per_joint_mae": [pj["mae"] for pj in e.metrics.per_joint]}
                                           for e in (run_episode(env, s, policy) for s in episode_seeds)]
     finally:
@@ -125,7 +126,7 @@ def sweep(cells: list[dict], controllers: dict[str, list[ControllerSpec]], out, 
         Every cell's record, in the order of `cells`, with its `key`.
     """
     units = [Unit(cell_path(out, c), cell_key(c, controllers[c["robot"]], episodes, steps),
-                  {"robot": c["robot"], "controllers": controllers[c["robot"]], "scenario": c["scenario"],
+                  {"spec": c["robot"], "controllers": controllers[c["robot"]], "scenario": c["scenario"],
                    "seed": c["seed"], "pipeline": c["pipeline"], "episodes": episodes, "steps": steps})
              for c in cells]
     return resume(units, sweep_cell, workers, scheduler, progress, desc="sweep")

@@ -107,10 +107,13 @@ def write_variant(base_urdf: str, factors: Factors, out: str | os.PathLike) -> d
             if factors.damping is not None:
                 dyn.set("damping", repr(factors.damping))
     for mesh in root.iter("mesh"):
-        # a path relative to the base robot's folder, made absolute; package:// as it is, found by the package path
+        # a path that only the base robot's folder resolves (relative, or a package:// found beside
+        # or above it, as pybullet_data's panda keeps its meshes) made absolute; a package:// that
+        # the package path finds stays as it is, portable
         name = mesh.get("filename", "")
-        found = resolve_mesh(name, base_dir)
-        if found is not None and not name.startswith("package://"):
+        if name.startswith("package://") and resolve_mesh(name, base_dir, folder_only=True) is None:
+            continue
+        if (found := resolve_mesh(name, base_dir)) is not None:
             mesh.set("filename", found)
     buf = io.BytesIO()
     tree.write(buf, xml_declaration=True, encoding="utf-8")

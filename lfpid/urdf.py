@@ -185,10 +185,12 @@ def _loadable(path: str, stamp: int, package_path: str) -> str:
     return copy
 
 
-def resolve_mesh(name: str, folder: str) -> str | None:
-    """Where the mesh reference `name` of a URDF in `folder` points, by ROS_PACKAGE_PATH for a
-    package:// one: an absolute path that exists, or None."""
-    return _mesh(name, folder, [d for d in os.environ.get("ROS_PACKAGE_PATH", "").split(os.pathsep) if d])
+def resolve_mesh(name: str, folder: str, folder_only: bool = False) -> str | None:
+    """Where the mesh reference `name` of a URDF in `folder` points, by ROS_PACKAGE_PATH (unless
+    `folder_only`) for a package:// one, then by the folder and those above it: an absolute path
+    that exists, or None."""
+    packages = [] if folder_only else [d for d in os.environ.get("ROS_PACKAGE_PATH", "").split(os.pathsep) if d]
+    return _mesh(name, folder, packages)
 
 
 def _mesh(name: str, folder: str, packages: list[str]) -> str | None:

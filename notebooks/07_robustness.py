@@ -284,7 +284,7 @@ pd.DataFrame([{"simulated steps": len(episodes) * sz.steps, "core-seconds": cell
 # cell's setup) {glue:text}`share-rest:.0%` (cProfile's own time per function, by `bench.PARTS`).
 
 # %%
-ratio = sweep_bench(robot=platforms[0], steps=sz.steps, rounds=5, seed=seed)
+ratio = sweep_bench(spec=platforms[0], steps=sz.steps, rounds=5, seed=seed)
 parts = ratio["sweep_breakdown"]
 ch.glue_all({"bench-robot": ratio["sweep_robot"], "sweep-ratio": ratio["sweep_ratio"],
              "pid-to-raw": ratio["pid_to_raw_ratio"], "pid-to-floor": ratio["pid_to_floor"],

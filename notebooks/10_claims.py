@@ -45,18 +45,10 @@ artifacts = "artifacts"
 import pandas as pd
 from IPython.display import display
 
-from lfpid.artifacts import read_json, write_json
+from lfpid.artifacts import read_json
 from lfpid.book.chapter import Chapter
-from lfpid.book.claims import (
-    RELEASED_RULES,
-    claims_table,
-    earned,
-    finding_texts,
-    ledger,
-    values_table,
-    verdict_counts,
-    why_differs,
-)
+from lfpid.book.claims import RELEASED_RULES, claims_table, values_table
+from lfpid.book.ledger import finding_texts, ledger, verdict_counts, write_ledger
 from lfpid.book.costs import WALL_GOALS, chapter_minutes, cores, paper_projection, throughput_goals
 from lfpid.book.measures import PAPER_CORES, budget_claims
 from lfpid.config import load_profile
@@ -164,7 +156,7 @@ counts = verdict_counts(rows)
 for v, n in counts.items():
     slug = v.replace(" ", "-").replace("'", "")
     ch.glue(f"n-{slug}", n)
-    ch.glue(f"ids-{slug}", ", ".join(r["id"] for r in rows if r["verdict"] == v) or "none")
+    ch.glue(f"ids-{slug}", ", ".join(r.id for r in rows if r.verdict == v) or "none")
 ch.glue("n-claims", len(rows))
 _ = ch.summary({"verdicts": counts, "claims": len(rows)})
 pd.Series(counts, name="claims").to_frame()
@@ -188,11 +180,11 @@ pd.Series(counts, name="claims").to_frame()
 # measured side, moves with the setting says how much of the gap the regime explains.
 
 # %%
-both = [r for r in rows if r["released"]]
-moved = [r["id"] for r in both if earned(r["released"]) != earned(r)]
+both = [r for r in rows if r.released]
+moved = [r.id for r in both if r.released.earned != r.earned]
 ch.glue_all({"moved": ", ".join(moved) or "none", "n-moved": len(moved), "n-both": len(both)})
-pd.DataFrame([{"id": r["id"], "what": r["what"], "book setting": earned(r), "released setting": earned(r["released"]),
-               "released note": r["released"]["note"]} for r in both],
+pd.DataFrame([{"id": r.id, "what": r.what, "book setting": r.earned, "released setting": r.released.earned,
+               "released note": r.released.note} for r in both],
              columns=["id", "what", "book setting", "released setting", "released note"]).set_index("id").style.set_properties(
     **{"text-align": "left"})
 
@@ -208,10 +200,8 @@ pd.DataFrame([{"id": r["id"], "what": r["what"], "book setting": earned(r), "rel
 # setting. The claims judged in the released setting too have their verdict there in the table above.
 
 # %%
-why = why_differs(rows)
-for r in rows:
-    r["why"] = why.get(r["id"])
-write_json(root / "claims" / "claims.json", rows)
+why = {r.id: r.why for r in rows if r.why}
+write_ledger(root / "claims" / "claims.json", rows)
 texts = finding_texts(findings) if findings else {}
 pd.DataFrame([{"finding": f, "claims": ", ".join(c for c, w in why.items() if w == f),
                "what chapter 09 measured": texts.get(f, "chapter 09 was not built")}
@@ -225,8 +215,8 @@ pd.DataFrame([{"finding": f, "claims": ", ".join(c for c, w in why.items() if w 
 # paper's printed numbers alone, beside what the measurement earns on its own.
 
 # %%
-pd.DataFrame([{"id": r["id"], "arithmetic": r["arithmetic"], "measured side": r["measured_side"]}
-              for r in rows if r["arithmetic"]]).set_index("id").style.set_properties(**{"text-align": "left"})
+pd.DataFrame([{"id": r.id, "arithmetic": r.arithmetic, "measured side": r.measured_side}
+              for r in rows if r.arithmetic]).set_index("id").style.set_properties(**{"text-align": "left"})
 
 # %% [markdown]
 # ## The values compared

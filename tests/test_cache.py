@@ -243,7 +243,7 @@ def test_imports_inside_a_subpackage_resolve_from_its_package():
 
 
 def test_an_edit_in_a_subpackage_module_changes_the_key_of_every_chapter_that_reaches_it(package_copy):
-    ledger = "from lfpid.book.claims import ledger\n"         # chapter 10's import: claims reaches rules
+    ledger = "from lfpid.book.ledger import ledger\n"         # chapter 10's import: ledger reaches rules
     figure = "from lfpid.book import plots\n"
     before = {n: code_key(*imported_modules(src)) for n, src in (("ledger", ledger), ("figure", figure))}
     assert "book.rules" in closure(*imported_modules(ledger))

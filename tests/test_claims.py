@@ -5,7 +5,8 @@ import pytest
 import yaml
 
 import lfpid.book.claims as claims
-from lfpid.book.claims import RULES, judge, ledger, paper_claims, rounded
+from lfpid.book.claims import RULES, judge, paper_claims, rounded
+from lfpid.book.ledger import ledger
 from lfpid.book.rules import VERDICTS
 from lfpid.errors import LfpidError
 
@@ -22,24 +23,36 @@ def test_the_project_holds_every_claim_of_the_shared_file_as_printed():
 def test_every_claim_has_a_rule_and_the_ledger_covers_every_id():
     assert set(RULES) == set(paper_claims())
     rows = ledger({})
-    assert [r["id"] for r in rows] == list(paper_claims())
-    assert {r["verdict"] for r in rows} <= set(VERDICTS)
-    assert {"id", "what", "paper", "measured", "tolerance", "verdict", "measured_side", "arithmetic", "where"} <= set(rows[0])
+    assert [r.id for r in rows] == list(paper_claims())
+    assert {r.verdict for r in rows} <= set(VERDICTS)
+    fields = {"id", "what", "paper", "measured", "tolerance", "verdict", "measured_side", "arithmetic", "where", "why"}
+    assert fields <= set(rows[0].as_dict())
+    assert read_ledger_back(rows) == rows                                   # claims.json gives the same records
+
+
+def read_ledger_back(rows):
+    import tempfile
+
+    from lfpid.book.ledger import read_ledger, write_ledger
+    with tempfile.TemporaryDirectory() as d:
+        write_ledger(f"{d}/claims.json", rows)
+        return read_ledger(f"{d}/claims.json")
 
 
 def test_a_claim_without_a_rule_fails_the_ledger(monkeypatch):
-    monkeypatch.setattr(claims, "RULES", {k: v for k, v in RULES.items() if k != "C07"})
+    import lfpid.book.ledger as ledger_module
+    monkeypatch.setattr(ledger_module, "RULES", {k: v for k, v in RULES.items() if k != "C07"})
     with pytest.raises(LfpidError, match="C07"):
         ledger({})
 
 
 def test_ledger_rows_carry_the_tolerance_the_verdict_and_the_papers_arithmetic():
-    rows = {r["id"]: r for r in ledger({"C21": ({"franka": 0.2}, "05"), "C27": ({"percent": 8.0, "budget": {
+    rows = {r.id: r for r in ledger({"C21": ({"franka": 0.2}, "05"), "C27": ({"percent": 8.0, "budget": {
         "PPO steps": 1000}}, "06")}, chapter="09")}
-    assert rows["C21"]["verdict"] == "not reproduced" and rows["C21"]["tolerance"] == "within +-25% of each value"
-    assert rows["C21"]["where"] == {"paper": "Tables 2-3", "book": "05"} and rows["C01"]["where"]["book"] == "09"
-    assert rows["C27"]["verdict"] == "inconsistent in the paper" and rows["C27"]["measured_side"] == "below the paper's budget"
-    assert "8.31" in rows["C27"]["arithmetic"] and rows["C21"]["arithmetic"] is None
+    assert rows["C21"].verdict == "not reproduced" and rows["C21"].tolerance == "within +-25% of each value"
+    assert rows["C21"].where == {"paper": "Tables 2-3", "book": "05"} and rows["C01"].where["book"] == "09"
+    assert rows["C27"].verdict == "inconsistent in the paper" and rows["C27"].measured_side == "below the paper's budget"
+    assert "8.31" in rows["C27"].arithmetic and rows["C21"].arithmetic is None
     assert judge("C21", {"franka": 7.51}, {"franka": 7.51 * 1.25}).verdict == "reproduced"
 
 
@@ -158,48 +171,48 @@ def _released(scale: float, finger: float | None = None, steps: int = 1_000_000)
 def test_the_released_setting_is_judged_beside_the_book_on_the_absolute_claims():
     from lfpid.book.claims import RELEASED_RULES, claims_table, values_table
     book = {"C21": ({"franka": 0.09, "laikago": 0.03}, "05")}
-    plain = {r["id"]: r for r in ledger(book)}
-    assert all(r["released"] is None for r in plain.values()) and "released setting" not in claims_table({}, list(
+    plain = {r.id: r for r in ledger(book)}
+    assert all(r.released is None for r in plain.values()) and "released setting" not in claims_table({}, list(
         plain.values()))
-    rows = {r["id"]: r for r in ledger(book, released=_released(1.1))}
-    assert {cid for cid, r in rows.items() if r["released"]} == set(RELEASED_RULES)
+    rows = {r.id: r for r in ledger(book, released=_released(1.1))}
+    assert {cid for cid, r in rows.items() if r.released} == set(RELEASED_RULES)
     assert set(RELEASED_RULES) == {"C21", "C22", "C23", "C24", "C25", "C26", "C27", "C40"}
     for cid in RELEASED_RULES:
-        side = rows[cid]["released"]
-        assert (side["measured_side"] or side["verdict"]) == "reproduced", (cid, side["note"])
+        side = rows[cid].released
+        assert side.earned == "reproduced", (cid, side.note)
         # the book setting's verdict is the one without the released column
-        assert (rows[cid]["verdict"], rows[cid]["note"]) == (plain[cid]["verdict"], plain[cid]["note"])
-    assert rows["C23"]["released"]["verdict"] == "inconsistent in the paper"       # the paper's own arithmetic
-    assert "42 of 42" in rows["C25"]["released"]["note"]    # every joint before and after, the fingers as the paper counts
+        assert (rows[cid].verdict, rows[cid].note) == (plain[cid].verdict, plain[cid].note)
+    assert rows["C23"].released.verdict == "inconsistent in the paper"       # the paper's own arithmetic
+    assert "42 of 42" in rows["C25"].released.note    # every joint before and after, the fingers as the paper counts
     far = _released(1.3, finger=1.0)                        # just outside the +-25 % on every error
-    rows = {r["id"]: r for r in ledger(book, released=far)}
+    rows = {r.id: r for r in ledger(book, released=far)}
     for cid in ("C21", "C22", "C24", "C25", "C40"):
-        assert rows[cid]["released"]["verdict"] == "not reproduced", cid
-    assert "franka/0/0" in rows["C25"]["released"]["note"]
-    assert rows["C26"]["released"]["verdict"] == "reproduced"    # counts, not errors: unchanged by the scale
+        assert rows[cid].released.verdict == "not reproduced", cid
+    assert "franka/0/0" in rows["C25"].released.note
+    assert rows["C26"].released.verdict == "reproduced"    # counts, not errors: unchanged by the scale
     # below the paper's budget the RL part is not judged, the error before RL still is
-    low = {r["id"]: r for r in ledger(book, released=_released(1.1, steps=2048))}
-    assert low["C22"]["released"]["verdict"] == "below the paper's budget"
-    assert {r["id"]: r for r in ledger(book, released=_released(1.3, steps=2048))}["C22"]["released"][
-        "verdict"] == "not reproduced"
+    low = {r.id: r for r in ledger(book, released=_released(1.1, steps=2048))}
+    assert low["C22"].released.verdict == "below the paper's budget"
+    assert {r.id: r for r in ledger(book, released=_released(1.3, steps=2048))}["C22"].released.verdict == \
+        "not reproduced"
     table = claims_table({}, list(rows.values()))
     assert table.loc["C21", "released setting"] == "not reproduced" and table.loc["C01", "released setting"] == ""
     assert values_table(list(rows.values())).loc["C40", "released setting"] == f"{{'franka': {round(1.3 * 7.0, 3)}}}"
     # a released value not measured is "not measurable here", never a silent pass
-    unmeasured = {r["id"]: r for r in ledger(book, released={})}
-    assert {unmeasured[cid]["released"]["verdict"] for cid in RELEASED_RULES} <= {"not measurable here",
+    unmeasured = {r.id: r for r in ledger(book, released={})}
+    assert {unmeasured[cid].released.verdict for cid in RELEASED_RULES} <= {"not measurable here",
                                                                                  "inconsistent in the paper"}
 
 
 def test_why_differs_explains_every_claim_not_reproduced_from_the_released_findings():
-    from lfpid.book.claims import HEADROOM, SCALE, UNMEASURED, finding_texts, why_differs
+    from lfpid.book.ledger import HEADROOM, SCALE, UNMEASURED, LedgerRow, finding_texts, why_differs
     rows = ledger({"C21": ({"franka": 0.09, "laikago": 0.03}, "05"), "C03": ({"percent": 23.4}, "04")},
                   released=_released(1.3))
     why = why_differs(rows)
-    failing = {r["id"] for r in rows if "not reproduced" in (r["verdict"], r["measured_side"])}
+    failing = {r.id for r in rows if "not reproduced" in (r.verdict, r.measured_side)}
     assert set(why) == failing and "C21" in failing and "C03" not in failing     # C03 measured as printed
     assert why == {"C21": SCALE}
-    fails = [{"id": c, "verdict": v, "measured_side": m} for c, v, m in (
+    fails = [LedgerRow(None, "", v, m, "", id=c) for c, v, m in (
         ("C22", "not reproduced", None), ("C16", "not reproduced", None), ("C23", "inconsistent in the paper",
                                                                             "not reproduced"),
         ("C19", "reproduced", None), ("C27", "inconsistent in the paper", "below the paper's budget"))]

@@ -4,7 +4,7 @@ from conftest import one_joint_urdf, upright_urdf
 
 from lfpid import bullet
 from lfpid.feasibility import HEADROOM, Demand, Infeasible, demand, feasible_task, shortfall, worst_shortfall
-from lfpid.references import PAPER_TASK, Reference, Task
+from lfpid.references import PAPER_TASK, Reference, Task, peak_motion
 from lfpid.robots import load_robot
 from lfpid.stability import CHECK_STEPS, check_references, task_for
 
@@ -42,6 +42,7 @@ def test_the_fastest_speed_of_a_task_bounds_its_references(robots):
             assert np.all(np.abs(ref.at(np.linspace(0, 10, 400))[1]) <= bound * (1 + 1e-12))
         # the corner a joint can reach: amplitude A_max (or its range) at f_max
         assert bound[0] == pytest.approx(task.amplitude[1] * 2 * np.pi * task.frequency[1])
+        assert bound[0] == peak_motion(task)[0]                           # one formula, on a span that does not clamp
 
 
 def test_the_paper_task_is_refused_where_the_limits_cannot_do_it(tmp_path, robots):

@@ -7,6 +7,7 @@ import pytest
 
 from lfpid.book import measures
 from lfpid.book.claims import claims_table, judge, paper_claims, values_table
+from lfpid.book.ledger import LedgerRow
 from lfpid.book.costs import method_costs, sweep_projection
 from lfpid.config import load_profile
 from lfpid.evaluation import comparison, improvement
@@ -145,11 +146,9 @@ def test_the_claims_table_holds_every_measured_claim_with_its_paper_value():
     assert list(t.index) == ["C21", "C14"]
     assert t.loc["C21", "paper"] == str(paper_claims()["C21"]["paper"]) and t.loc["C21", "measured"] == "{'franka': 0.123}"
     verdict = judge("C21", {"franka": 7.51}, {"franka": 0.5}).verdict
-    rows = [{"id": "C21", "what": "w", "paper": 1, "measured": 0.5, "tolerance": "t", "verdict": verdict, "note": "n",
-             "where": {"book": "05"}}]
+    rows = [LedgerRow(0.5, "t", verdict, None, "n", id="C21", what="w", paper=1, where={"paper": "Table 2", "book": "05"})]
     assert claims_table({}, rows).loc["C21", "verdict"] == "not reproduced"
     assert claims_table({}, rows).loc["C21", "tolerance"] == "t" and "measured" not in claims_table({}, rows)
-    rows[0]["where"]["paper"] = "Table 2"
     assert values_table(rows).loc["C21"].tolist() == ["1", "0.5", "Table 2", "05"]
 
 
@@ -285,14 +284,14 @@ def test_tracking_runs_every_controller_on_every_reference(robots):
 
 
 def test_chapter_minutes_cv_bands_and_the_ledgers_default_chapter():
-    from lfpid.book.claims import ledger
+    from lfpid.book.ledger import ledger
     from lfpid.book.costs import chapter_minutes
     from lfpid.statistics import CV_BANDS, cv_band
     assert chapter_minutes({"02_b": 120.0, "01_a": 60.0, "10_claims": 6.0}, skip="10_claims") == {
         "01_a": 1.0, "02_b": 2.0, "total": 3.0}
     assert [cv_band(x) for x in (0.1, 0.2, 0.3, 0.4, 0.5)] == [CV_BANDS[0], CV_BANDS[1], CV_BANDS[1], CV_BANDS[1], CV_BANDS[2]]
-    rows = {r["id"]: r for r in ledger({"C21": ({"franka": 7.5}, "05_meta")}, chapter="10_claims")}
-    assert rows["C21"]["where"]["book"] == "05_meta" and rows["C01"]["where"]["book"] == "10_claims"
+    rows = {r.id: r for r in ledger({"C21": ({"franka": 7.5}, "05_meta")}, chapter="10_claims")}
+    assert rows["C21"].where["book"] == "05_meta" and rows["C01"].where["book"] == "10_claims"
 
 
 def test_the_books_sweep_controllers(robots):

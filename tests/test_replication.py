@@ -6,12 +6,13 @@ import pytest
 
 from lfpid.artifacts import write_json
 from lfpid.book import replication
+from lfpid.book.ledger import LedgerRow, write_ledger
 from lfpid.errors import LfpidError
 
 
 def _row(cid, verdict, measured, side=None, what="a claim"):
-    return {"id": cid, "what": what, "verdict": verdict, "measured_side": side, "measured": measured,
-            "paper": 1.0, "note": "", "tolerance": "", "where": {"paper": "", "book": "10_claims"}}
+    return LedgerRow(measured, "", verdict, side, "", id=cid, what=what, paper=1.0,
+                     where={"paper": "", "book": "10_claims"})
 
 
 def _ledgers():
@@ -29,11 +30,11 @@ def _ledgers():
 
 def test_ledgers_are_found_by_seed_in_order(tmp_path):
     for s in (2, 0, 10):
-        write_json(tmp_path / "smoke" / f"seed-{s}" / "claims" / "claims.json", [_row("C01", "reproduced", s)])
+        write_ledger(tmp_path / "smoke" / f"seed-{s}" / "claims" / "claims.json", [_row("C01", "reproduced", s)])
     (tmp_path / "smoke" / "seed-3").mkdir()                      # built, but no ledger yet
     write_json(tmp_path / "smoke" / "seed-x" / "claims" / "claims.json", [])
     found = replication.ledgers(tmp_path, "smoke")
-    assert list(found) == [0, 2, 10] and found[10][0]["measured"] == 10
+    assert list(found) == [0, 2, 10] and found[10][0].measured == 10
     with pytest.raises(LfpidError, match="no claims ledger of profile 'default'"):
         replication.ledgers(tmp_path, "default")
     assert replication.ledger_bytes(tmp_path, "default") == b""      # a key even before any ledger
@@ -42,7 +43,7 @@ def test_ledgers_are_found_by_seed_in_order(tmp_path):
                                                      2: {"commit": "abc", "dirty": False},
                                                      10: {"commit": None, "dirty": None}}
     before = replication.ledger_bytes(tmp_path, "smoke")
-    write_json(tmp_path / "smoke" / "seed-2" / "claims" / "claims.json", [_row("C01", "not reproduced", 2)])
+    write_ledger(tmp_path / "smoke" / "seed-2" / "claims" / "claims.json", [_row("C01", "not reproduced", 2)])
     assert replication.ledger_bytes(tmp_path, "smoke") != before     # any seed's change changes the key
 
 
@@ -63,7 +64,7 @@ def test_a_verdict_is_stable_only_if_verdict_and_measured_side_agree_on_every_se
 
 def test_a_claim_missing_on_a_seed_is_not_stable():
     led = _ledgers()
-    led[1] = [r for r in led[1] if r["id"] != "C21"]
+    led[1] = [r for r in led[1] if r.id != "C21"]
     v = replication.verdict_table(led)
     assert not v.loc["C21", "stable"] and v.loc["C21", "seed 1"] == "not built"
 

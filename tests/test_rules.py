@@ -4,7 +4,8 @@ import math
 import pytest
 
 from lfpid.book import claims, rules
-from lfpid.book.claims import RULES, judge, paper, paper_claims, verdict_counts
+from lfpid.book.claims import RULES, judge, paper, paper_claims
+from lfpid.book.ledger import LedgerRow, verdict_counts
 from lfpid.book.rules import (
     BELOW_BUDGET,
     BY_CONSTRUCTION,
@@ -208,7 +209,7 @@ def test_the_average_improvement_needs_the_papers_mean_and_std_inside_the_interv
 def test_every_claim_states_a_tolerance_and_the_counts_cover_every_class():
     for cid, rule in RULES.items():
         assert isinstance(rule.tolerance, str) and rule.tolerance, cid
-    rows = [{"verdict": x} for x in (REPRODUCED, REPRODUCED, INCONSISTENT)]
+    rows = [LedgerRow(None, "", x, None, "", id=f"C0{k}") for k, x in enumerate((REPRODUCED, REPRODUCED, INCONSISTENT))]
     assert verdict_counts(rows) == {x: {REPRODUCED: 2, INCONSISTENT: 1}.get(x, 0) for x in rules.VERDICTS}
 
 

@@ -1,4 +1,5 @@
 """Real robot descriptions: package:// meshes, missing meshes, and every load failure named."""
+import os
 import re
 
 import numpy as np
@@ -168,3 +169,16 @@ def test_a_ros_urdf_with_transmissions_and_gazebo_blocks_loads(tmp_path):
     path.write_text(arm(mesh="link.obj", extra=extra))
     assert load_robot(str(path)).n_dof == 1
     assert load_robot("xarm/xarm6_robot.urdf").n_dof == 6 and load_robot("a1/a1.urdf").n_dof == 12
+
+
+def test_a_variant_of_pybullets_panda_finds_the_meshes_beside_the_base_urdf(tmp_path, capsys, monkeypatch):
+    """panda.urdf names its meshes package://meshes/..., found beside the URDF, not by any package
+    path: a variant written elsewhere points at them by absolute path, and loads without a warning."""
+    from lfpid.synthesis import read_variants, synthesize
+    monkeypatch.delenv("ROS_PACKAGE_PATH", raising=False)
+    synthesize("franka", 1, 0, tmp_path / "v", include_base=False)
+    capsys.readouterr()
+    (variant,) = read_variants(tmp_path / "v")
+    load_robot(variant["urdf"])
+    assert "not found" not in capsys.readouterr().err
+    assert all(os.path.isabs(m.get("filename")) for m in read(variant["urdf"]).iter("mesh"))

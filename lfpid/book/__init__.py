@@ -1,7 +1,7 @@
 """The book's wing: what turns the method's measurements into the reproducibility book.
 
 The method (`lfpid.robots` ... `lfpid.transfer`) knows nothing of it; every import goes from this
-wing into the method, never back. It holds the claims ledger (`claims`, with its tolerance rules
+wing into the method, never back. It holds the claims ledger (`ledger`, from the paper's claims and their rules in `claims`,
 `rules`, what it measures `measures`, and the paper's own arithmetic `consistency`), the ledger
 across seeds (`replication`), the budget table (`costs`), the helper every chapter opens with
 (`chapter`), the pipeline that executes the chapters (`runner`, run as ``python -m lfpid.book``),

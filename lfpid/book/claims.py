@@ -36,10 +36,10 @@ def rounded(value, digits: int = 3):
     return value
 
 
-def claims_table(measured: dict, ledger_rows: list[dict] | None = None):
+def claims_table(measured: dict, ledger_rows: list | None = None):
     """The claims table a chapter shows, a pandas DataFrame indexed by id. From `measured` alone:
     what each claim says, the paper's value and the measured one (floats rounded). With
-    `ledger_rows` (from `ledger`), the ledger as a reader scans it: what, verdict (and the released
+    `ledger_rows` (`lfpid.book.ledger.LedgerRow`), the ledger as a reader scans it: what, verdict (and the released
     setting's, where one was judged), the note that says how the rule decided (it quotes the values
     compared), the tolerance, and the number of the chapter that measured it; `values_table` gives
     the values in full."""
@@ -49,24 +49,23 @@ def claims_table(measured: dict, ledger_rows: list[dict] | None = None):
         rows = [{"id": cid, "what": claims[cid]["what"], "paper": str(claims[cid]["paper"]),
                  "measured": str(rounded(value))} for cid, value in measured.items()]
     else:
-        released = any(r.get("released") for r in ledger_rows)
-        rows = [{"id": r["id"], "what": r["what"], "verdict": r["verdict"],
-                 **({"released setting": r["released"]["verdict"] if r.get("released") else ""} if released else {}),
-                 "note": r["note"], "tolerance": r["tolerance"], "chapter": str(r["where"]["book"]).split("_")[0]}
+        released = any(r.released for r in ledger_rows)
+        rows = [{"id": r.id, "what": r.what, "verdict": r.verdict,
+                 **({"released setting": r.released.verdict if r.released else ""} if released else {}),
+                 "note": r.note, "tolerance": r.tolerance, "chapter": str(r.where["book"]).split("_")[0]}
                 for r in ledger_rows]
     return pd.DataFrame(rows).set_index("id")
 
 
-def values_table(ledger_rows: list[dict]):
+def values_table(ledger_rows: list):
     """Per claim of the ledger, the paper's value and the measured value in full (floats rounded),
     with where each comes from, and the released setting's value where it was judged."""
     import pandas as pd
-    table = pd.DataFrame([{"id": r["id"], "paper": str(r["paper"]), "measured": str(rounded(r["measured"])),
-                           "in the paper": r["where"]["paper"], "in the book": r["where"]["book"]}
+    table = pd.DataFrame([{"id": r.id, "paper": str(r.paper), "measured": str(rounded(r.measured)),
+                           "in the paper": r.where["paper"], "in the book": r.where["book"]}
                           for r in ledger_rows]).set_index("id")
-    if any(r.get("released") for r in ledger_rows):
-        table["released setting"] = [str(rounded(r["released"]["measured"])) if r.get("released") else ""
-                                     for r in ledger_rows]
+    if any(r.released for r in ledger_rows):
+        table["released setting"] = [str(rounded(r.released.measured)) if r.released else "" for r in ledger_rows]
     return table
 
 
@@ -323,90 +322,6 @@ RELEASED_RULES: dict = {
 }
 
 
-def earned(side: dict) -> str:
-    """What a measurement earns in a ledger row (or its "released" side): the verdict, or the
-    measured side where the paper is inconsistent."""
-    return side["measured_side"] or side["verdict"]
-
-
 def judge(cid: str, paper, measured) -> rules.Verdict:
     """The verdict on claim `cid` by its rule in RULES, from its measured value."""
     return rules.judge(RULES[cid], paper, measured, paper_claims())
-
-
-def ledger(measured: dict[str, tuple[object, str]], chapter: str | None = None,
-           released: dict[str, object] | None = None) -> list[dict]:
-    """The claims ledger: one {id, what, paper, measured, tolerance, verdict, measured_side,
-    arithmetic, note, where, released} per claim of the paper. `measured` maps an id to (value,
-    chapter that measured it); a claim nothing measured is placed in `chapter`. `released` maps
-    the ids of `RELEASED_RULES` to their value in the released setting; each such row's "released"
-    is then {measured, tolerance, verdict, measured_side, note} by that rule, beside the book setting's verdict
-    (None for the other claims). Raises if a claim has no rule."""
-    from ..errors import LfpidError
-    claims = paper_claims()
-    missing = sorted(set(claims) - set(RULES))
-    if missing:
-        raise LfpidError(f"claims without a verdict rule: {', '.join(missing)}")
-    rows = []
-    for cid, c in claims.items():
-        value, where = measured.get(cid, (None, chapter))
-        v = judge(cid, c["paper"], value)
-        rows.append({"id": cid, "what": c["what"], "paper": c["paper"], "measured": value,
-                     "tolerance": RULES[cid].tolerance, "verdict": v.verdict, "measured_side": v.measured_side,
-                     "arithmetic": v.arithmetic, "note": v.note, "where": {"paper": c["where"], "book": where},
-                     "released": None})
-        if released is not None and cid in RELEASED_RULES:
-            rv = rules.judge(RELEASED_RULES[cid], c["paper"], released.get(cid), claims)
-            rows[-1]["released"] = {"measured": released.get(cid), "tolerance": RELEASED_RULES[cid].tolerance,
-                                    "verdict": rv.verdict, "measured_side": rv.measured_side, "note": rv.note}
-    return rows
-
-
-#: Which finding of chapter 09_released bears on a claim that is not reproduced: the error scale
-#: of the regime (absolute errors in degrees, and the filters and labels they set), or the RL
-#: headroom (what PPO can still gain). A claim in neither is one that chapter does not measure.
-SCALE, HEADROOM, UNMEASURED = "error scale", "RL headroom", "not measured in chapter 09"
-SCALE_CLAIMS = ("C02", "C03", "C11", "C21", "C24", "C25", "C32", "C40")
-HEADROOM_CLAIMS = ("C22", "C23", "C26", "C27", "C29", "C33", "C35", "C36", "C37")
-
-
-def why_differs(rows: list[dict]) -> dict[str, str]:
-    """Which finding of chapter 09_released explains each claim that is not reproduced: {id:
-    SCALE | HEADROOM | UNMEASURED} for every row of `ledger` whose verdict, or measured side, is
-    "not reproduced"."""
-    return {r["id"]: SCALE if r["id"] in SCALE_CLAIMS else HEADROOM if r["id"] in HEADROOM_CLAIMS else UNMEASURED
-            for r in rows if rules.NOT_REPRODUCED in (r["verdict"], r["measured_side"])}
-
-
-def _by_platform(findings: dict, setting: str, adapted: str, key: str) -> str:
-    rows = {x["platform"]: x[key] for x in findings["rl_comparison"]
-            if x["setting"] == setting and x["adapted"] == adapted}
-    return " / ".join(f"{rows[r]:.3g}" for r in sorted(rows))
-
-
-def finding_texts(findings: dict) -> dict[str, str]:
-    """What chapter 09_released measured, per finding of `why_differs`, platforms in name order.
-
-    `findings` is that chapter's summary: "rl_comparison" (`lfpid.released.rl_comparison`) and
-    "largest_step" (per platform, `lfpid.released.largest_step`). The scale finding is the MAE
-    before RL in each setting and the factor of the regime that moves it most; the headroom
-    finding RL's improvement in each setting.
-    """
-    steps = findings["largest_step"]
-    platforms = " / ".join(sorted(steps))
-    big = "; ".join(f"{p}: \"{v['step']}\" x{v['ratio']:.2g}" for p, v in sorted(steps.items()))
-    return {
-        SCALE: (f"MAE before RL ({platforms}) {_by_platform(findings, 'book', 'scales', 'before (deg)')} deg in the book "
-                f"setting, {_by_platform(findings, 'released', 'gains', 'before (deg)')} deg in the released one, paper "
-                f"{_by_platform(findings, 'paper', 'scales', 'before (deg)')} deg; the factor of the regime moving it "
-                f"most: {big}"),
-        HEADROOM: (f"RL improvement ({platforms}) {_by_platform(findings, 'book', 'scales', 'improvement (%)')} % in the "
-                   f"book setting, {_by_platform(findings, 'released', 'gains', 'improvement (%)')} % in the released "
-                   f"one, paper {_by_platform(findings, 'paper', 'scales', 'improvement (%)')} %"),
-        UNMEASURED: "the released regime does not bear on these claims as chapter 09 measures it",
-    }
-
-
-def verdict_counts(rows: list[dict]) -> dict[str, int]:
-    """How many claims of the ledger `rows` fall in each verdict class, in `rules.VERDICTS` order."""
-    return {v: sum(r["verdict"] == v for r in rows) for v in rules.VERDICTS}

@@ -25,6 +25,7 @@ import numpy as np
 from ..artifacts import read_json
 from ..errors import LfpidError
 from ..figstyle import styled
+from .ledger import LedgerRow, read_ledger
 
 #: Seeds below which a bootstrap interval of the median is not computed (it would span the sample).
 CI_MIN_SEEDS = 5
@@ -42,14 +43,14 @@ def seed_folders(artifacts: str | os.PathLike, profile: str) -> dict[int, Path]:
     return dict(sorted(found.items()))
 
 
-def ledgers(artifacts: str | os.PathLike, profile: str) -> dict[int, list[dict]]:
+def ledgers(artifacts: str | os.PathLike, profile: str) -> dict[int, list[LedgerRow]]:
     """Every pipeline seed's claims ledger of `profile` under `artifacts`, by seed (ascending). An
     error if there is none: the page compares ledgers, so chapter 10 must have written one."""
     folders = seed_folders(artifacts, profile)
     if not folders:
         raise LfpidError(f"no claims ledger of profile {profile!r} under {artifacts}/{profile}/seed-*/{LEDGER}: "
                          "build the book (chapter 10_claims writes it) first")
-    return {s: read_json(f / LEDGER) for s, f in folders.items()}
+    return {s: read_ledger(f / LEDGER) for s, f in folders.items()}
 
 
 def builds(artifacts: str | os.PathLike, profile: str) -> dict[int, dict]:
@@ -62,7 +63,7 @@ def builds(artifacts: str | os.PathLike, profile: str) -> dict[int, dict]:
     return out
 
 
-def seeds_table(by_seed: dict[int, list[dict]], stamps: dict[int, dict]):
+def seeds_table(by_seed: dict[int, list[LedgerRow]], stamps: dict[int, dict]):
     """One row per seed built: the claims in its ledger, and the commit of its last build (with
     whether the tree had uncommitted changes)."""
     import pandas as pd
@@ -93,26 +94,20 @@ def ledger_bytes(artifacts: str | os.PathLike, profile: str) -> bytes:
                     for s, folder in seed_folders(artifacts, profile).items())
 
 
-def measured_verdict(row: dict) -> str:
-    """What the measurement says of a claim: the ledger's measured side where the verdict is set
-    by the paper or the profile, else the verdict."""
-    return row.get("measured_side") or row["verdict"]
-
-
-def verdict_table(by_seed: dict[int, list[dict]]):
+def verdict_table(by_seed: dict[int, list[LedgerRow]]):
     """Per claim (rows, in the first seed's order): what it says, each seed's verdict ("seed N"),
     each seed's measured verdict where one differs from the verdict ("seed N measured"), and
     "stable": the verdict and the measured verdict the same for every seed."""
     import pandas as pd
     seeds = list(by_seed)
-    rows = {s: {r["id"]: r for r in by_seed[s]} for s in seeds}
-    ids = [r["id"] for r in by_seed[seeds[0]]]
+    rows = {s: {r.id: r for r in by_seed[s]} for s in seeds}
+    ids = [r.id for r in by_seed[seeds[0]]]
     out = []
     for cid in ids:
         have = [s for s in seeds if cid in rows[s]]
-        verdicts = {s: rows[s][cid]["verdict"] for s in have}
-        sides = {s: measured_verdict(rows[s][cid]) for s in have}
-        entry = {"id": cid, "what": rows[seeds[0]][cid]["what"]}
+        verdicts = {s: rows[s][cid].verdict for s in have}
+        sides = {s: rows[s][cid].earned for s in have}
+        entry = {"id": cid, "what": rows[seeds[0]][cid].what}
         entry.update({f"seed {s}": verdicts.get(s, "not built") for s in seeds})
         entry.update({f"seed {s} measured": sides[s] if sides.get(s) != verdicts.get(s) else "" for s in seeds})
         entry["stable"] = len(have) == len(seeds) and len(set(verdicts.values())) == 1 and len(set(sides.values())) == 1
@@ -163,7 +158,7 @@ def figures(value, path: str = "") -> dict[str, float]:
     return out
 
 
-def spread_table(by_seed: dict[int, list[dict]], rng: np.random.Generator, min_ci: int = CI_MIN_SEEDS):
+def spread_table(by_seed: dict[int, list[LedgerRow]], rng: np.random.Generator, min_ci: int = CI_MIN_SEEDS):
     """Per claim and numeric figure of its measured value: the seeds that measured it (finite), the
     median, min and max over them, and a 95 % percentile-bootstrap interval of the median
     (`scipy.stats.bootstrap`, 2000 resamples from `rng`) where at least `min_ci` seeds did (NaN
@@ -173,8 +168,8 @@ def spread_table(by_seed: dict[int, list[dict]], rng: np.random.Generator, min_c
     per_claim: dict[tuple[str, str], dict[int, float]] = {}
     for s, rows in by_seed.items():
         for r in rows:
-            for path, v in figures(r["measured"]).items():
-                per_claim.setdefault((r["id"], path), {})[s] = v
+            for path, v in figures(r.measured).items():
+                per_claim.setdefault((r.id, path), {})[s] = v
     out = []
     for (cid, path), values in per_claim.items():
         x = np.array([v for v in values.values() if math.isfinite(v)])
@@ -207,13 +202,13 @@ def shown(spread):
                          )[["seeds", "not finite", "median", "range", "relative range", "95% CI of the median"]]
 
 
-def headline(by_seed: dict[int, list[dict]]):
+def headline(by_seed: dict[int, list[LedgerRow]]):
     """The headline effects, one row per seed and point: effect ("zero-shot MAE (deg)" from C21,
     "RL improvement (%)" from C35), platform, scenario ("" for the zero-shot MAE) and value."""
     import pandas as pd
     out = []
     for s, rows in by_seed.items():
-        by_id = {r["id"]: r["measured"] for r in rows}
+        by_id = {r.id: r.measured for r in rows}
         for platform, mae in (by_id.get("C21") or {}).items():
             if mae is None or isinstance(mae, (int, float)):
                 out.append({"seed": s, "effect": "zero-shot MAE (deg)", "platform": platform, "scenario": "",
