@@ -47,6 +47,7 @@ from . import EPISODE_STEPS, bullet  # EPISODE_STEPS: defined with the env's reg
 from .controller import S_MAX, S_MIN, Controller, Theta, input_refs, manual_fuzzy_theta
 from .errors import LfpidError
 from .metrics import Metrics, ReleasedMetrics, released_metrics, tracking_metrics
+from .params import load_params
 from .rate import DT
 from .references import reference_for
 from .robots import Robot, load_robot
@@ -111,11 +112,10 @@ def initial_theta(robot: Robot, params: Theta | str | os.PathLike | None = None,
     """The theta an episode starts from: `params` (Theta or params file), else the prediction of
     `model` (a MetaModel or its file), else the documented default, the manual fuzzy-PID table
     (unit scales; with zero consequents the scales would have nothing to act on)."""
-    from .params import load_params
     if params is not None:
         return params if isinstance(params, Theta) else load_params(params, robot)
     if model is not None:
-        from .meta import MetaModel
+        from .meta import MetaModel  # torch: only starting from a meta-model needs it
         return (model if isinstance(model, MetaModel) else MetaModel.load(model)).predict(robot)
     return manual_fuzzy_theta(robot.n_dof)
 

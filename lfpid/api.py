@@ -22,15 +22,23 @@ from __future__ import annotations
 
 import os
 from dataclasses import dataclass, replace
+from pathlib import Path
 from typing import NamedTuple
 
-from .controller import Theta
+from . import seeds, shipped
+from .baselines import ziegler_nichols
+from .controller import Controller, Theta, manual_fuzzy_theta
+from .errors import LfpidError
 from .gains import Gains, export, gains_of
 from .metrics import Metrics
+from .params import save_params
+from .predictor import Predictor
 from .references import PAPER_TASK, Task
+from .response import step_responses
 from .robots import Robot, load_robot
-from .settings import EVALUATION_STEPS
-from .stability import Verdict
+from .settings import EVALUATION_STEPS, SETTINGS
+from .simulation import rollout
+from .stability import Verdict, checked_prediction, run_verdict, task_for
 
 #: The controllers `evaluate` builds by name (or give it a `TunedGains` or a `Theta`).
 CONTROLLERS = ("pid", "zn", "fuzzy")
@@ -91,7 +99,6 @@ class TunedGains:
 
     def save(self, path: str | os.PathLike, source: str = "lfpid.tune") -> None:
         """Write the params file `lfpid evaluate --params` and `lfpid export` read."""
-        from .params import save_params
         save_params(path, self.robot, self.theta, source=f"{source} ({self.how})", backoff=self.backoff,
                     task_scale=self.task.scale)
 
@@ -111,7 +118,6 @@ def tune(robot: str | Robot, model=None, budget: float | None = None, evaluation
     :raises LfpidError: an unreadable model, a task the robot cannot do (`feasibility.Infeasible`),
         or no controller that passes the check (`stability.Refused`)
     """
-    from .stability import checked_prediction, task_for
     model = _model(model)
     robot = robot if isinstance(robot, Robot) else load_robot(robot)
     checked_task = task_for(robot, task)
@@ -119,7 +125,7 @@ def tune(robot: str | Robot, model=None, budget: float | None = None, evaluation
     if budget is None and evaluations is None:
         theta, backoff = checked_prediction(robot, prediction, task=checked_task)
         return TunedGains(robot, theta, backoff, checked_task, "zero-shot")
-    from .tuning import budgeted_search
+    from .tuning import budgeted_search  # scipy.optimize: only a budgeted search needs it
     found = budgeted_search(robot, prediction, seconds=budget, evaluations=evaluations, seed=seed,
                             task=checked_task, progress=progress)
     return TunedGains(robot, found.theta, found.backoff, checked_task, f"searched: {found.name}", found)
@@ -135,15 +141,11 @@ def _model(model):
 def load_model(path: str | None):
     """The predictor of a model file: a `predictor.Predictor` npz, or a torch `meta.MetaModel` (.pt)
     turned into one (which imports torch); the shipped one (`lfpid.shipped`) when `path` is None."""
-    from pathlib import Path
-
-    from . import shipped
-    from .predictor import Predictor
     if path is None:
         return shipped.load()
     if Path(path).suffix == ".npz":
         return Predictor.load(path)
-    from .meta import MetaModel
+    from .meta import MetaModel  # torch: only a .pt model needs it
     return MetaModel.load(path).predictor()
 
 
@@ -159,10 +161,6 @@ def evaluate(robot: str | Robot, controller="pid", seed: int = 0, steps: int = E
     :param task: the task the reference is drawn from
     :param actuation: "torque" (the book's) or "position"
     """
-    from . import seeds
-    from .settings import SETTINGS
-    from .simulation import rollout
-    from .stability import run_verdict
     robot = robot if isinstance(robot, Robot) else load_robot(robot)
     ctl, name = controller_for(robot, controller, seed)
     ref = task.reference(robot, seeds.evaluation(seed))
@@ -173,9 +171,6 @@ def evaluate(robot: str | Robot, controller="pid", seed: int = 0, steps: int = E
 def controller_for(robot: Robot, controller, seed: int = 0):
     """(the `controller.Controller`, its name) for "pid", "zn" (its experiment seeded by `seed`),
     "fuzzy", a `TunedGains` or a `Theta`."""
-    from .baselines import ziegler_nichols
-    from .controller import Controller, manual_fuzzy_theta
-    from .errors import LfpidError
     if isinstance(controller, TunedGains):
         return Controller.lfpid(robot, controller.theta), "lfpid"
     if isinstance(controller, Theta):
@@ -191,7 +186,6 @@ def controller_for(robot: Robot, controller, seed: int = 0):
 
 def step(robot: str | Robot, controller="pid", seed: int = 0) -> list:
     """Each joint's step response (`response.step_responses`): [(StepInfo, Trace)] per joint."""
-    from .response import step_responses
     robot = robot if isinstance(robot, Robot) else load_robot(robot)
     return step_responses(robot, controller_for(robot, controller, seed)[0])
 

@@ -1,6 +1,9 @@
 """`lfpid bench`: closed-loop throughput of PID and LF-PID measured side by side in one process."""
 from __future__ import annotations
 
+import cProfile
+import pstats
+import tempfile
 import time
 from dataclasses import replace
 from pathlib import Path
@@ -8,10 +11,18 @@ from pathlib import Path
 import numpy as np
 
 from . import bullet, seeds
+from .adapt_env import AdaptEnv, initial_theta
+from .baselines import ziegler_nichols
+from .cache import store
+from .config import Budget
 from .controller import Controller, manual_fuzzy_theta, step_latency_us
+from .dataset import load_dataset
 from .robots import load_robot
 from .simulation import Plant, rollout
 from .references import random_reference
+from .robustness import book_controllers, sweep_cell
+from .scenarios import SCENARIOS
+from .synthesis import synthesize
 
 #: The project's throughput goals (`lfpid bench`, chapter 10's table): a labelling evaluation and a
 #: sweep cell as shares of the plain PID loop timed beside them, and PPO's environment steps/s.
@@ -55,7 +66,7 @@ def labelling_bench(robot: str = "kuka", steps: int = 2000, rounds: int = 9, see
     PID loop on the same plant and reference, in adjacent pairs in alternating order, `rounds`
     times; the ratio is the median of the per-pair ratios, as in `bench`. The theta is the manual
     fuzzy-PID's, so every rule of the table is evaluated at every step."""
-    from .labelling import Objective, labelling_reference
+    from .labelling import Objective, labelling_reference  # scipy.optimize: only the labelling benches need it
     r = load_robot(robot)
     ref = labelling_reference(r, seed, r.name)
     theta = manual_fuzzy_theta(r.n_dof)
@@ -89,11 +100,7 @@ def labelling_speedup(robot: str = "kuka", variants: int = 4, seed: int = 0, bud
     Returns simulated steps per second per worker (1-worker run), the 2-worker speedup, the
     seconds per variant at this budget, and how much longer each variant takes when two run at once.
     """
-    import tempfile
-
-    from .config import Budget
-    from .labelling import label_dataset
-    from .synthesis import synthesize
+    from .labelling import label_dataset  # scipy.optimize: only the labelling benches need it
     budget = budget or Budget(population=6, generations=3, polish_evals=6, steps=1000)
     with tempfile.TemporaryDirectory() as tmp:
         synthesize(robot, variants, seed, tmp, include_base=False)
@@ -119,8 +126,7 @@ def meta_cost(datasets: list[str], variants: list[str] | None = None,
     """Train the per-joint meta-network on `datasets` (as `lfpid meta-train`, 500 epochs at most with
     early stopping) and time it, then the inference latency per robot (`MetaModel.latency_us`).
     `variants` names each dataset's variants folder when the labels were written elsewhere."""
-    from .dataset import load_dataset
-    from .meta import TrainConfig, train
+    from .meta import TrainConfig, train  # torch: only this bench needs it
     samples = load_dataset(datasets, variants)
     t = time.perf_counter()
     model = train(samples, TrainConfig(seed=seed))
@@ -133,8 +139,7 @@ def ppo_fps(robot: str = "franka", rollouts: int = 2, seed: int = 0) -> dict:
     """PPO with the paper's configuration (8 environments x 2048 steps, batch 256, 10 epochs,
     [256, 256] networks) on `robot` for `rollouts` updates, without validation episodes: environment
     steps per second, and the wall time split between collecting rollouts and updating."""
-    from .adapt_env import initial_theta
-    from .ppo import PPOConfig, train_ppo
+    from .ppo import PPOConfig, train_ppo  # torch, stable_baselines3: only the PPO bench needs them
     r = load_robot(robot)
     config = PPOConfig(validation_episodes=0, seed=seed)
     config = replace(config, total_steps=rollouts * config.rollout_steps)
@@ -167,17 +172,13 @@ def _part(func: tuple[str, int, str]) -> str:
 def _sweep_controllers(robot, tmp: str, seed: int):
     """The book's four sweep controllers on `robot`, with an untrained policy of the paper's network
     size saved to `tmp` (inference costs the same as a trained one's)."""
-    from stable_baselines3 import PPO
+    from stable_baselines3 import PPO  # stable_baselines3: only the sweep bench needs it
 
-    from .adapt_env import AdaptEnv
-    from .baselines import ziegler_nichols
-    from .ppo import PPOConfig
-    from .robustness import book_controllers
+    from .ppo import PPOConfig  # torch, stable_baselines3: only the sweep bench needs them
     theta = manual_fuzzy_theta(robot.n_dof)
     env = AdaptEnv(robot, params=theta, episode_steps=10)
     arch = list(PPOConfig().net_arch)
-    from .cache import store
-    from .ppo import save_model
+    from .ppo import save_model  # torch, stable_baselines3: only the sweep bench needs them
     save_model(PPO("MlpPolicy", env, device="cpu", seed=seed, policy_kwargs={"net_arch": {"pi": arch, "vf": arch}}),
                Path(tmp) / "best_model.zip")
     store(Path(tmp) / "result.json", {}, "bench", files=[Path(tmp) / "best_model.zip"])   # as a training run records it
@@ -189,8 +190,6 @@ def sweep_breakdown(cell, steps: int) -> dict[str, float]:
     """The share of a sweep cell's time in each part of `PARTS` (and "bookkeeping": the rest), from
     cProfile's own time per function; a builtin no part names (numpy's) counts to its callers' parts.
     The profiler slows every call alike, so shares, not times."""
-    import cProfile
-    import pstats
     prof = cProfile.Profile()
     prof.runcall(cell, steps)
     share: dict[str, float] = dict.fromkeys([*PARTS, "bookkeeping"], 0.0)
@@ -217,10 +216,6 @@ def sweep_bench(robot: str = "franka", steps: int = 2400, rounds: int = 10, seed
     Python loop through PyBullet can sense and act. The breakdown is `sweep_breakdown`'s, on a cell
     of the last scenario (mixed: every disturbance at once).
     """
-    import tempfile
-
-    from .robustness import sweep_cell
-    from .scenarios import SCENARIOS
     r = load_robot(robot)
     ref = random_reference(r, seeds.evaluation(seed))
     with tempfile.TemporaryDirectory() as tmp:

@@ -34,6 +34,7 @@ with quiet():
 import pybullet_data  # noqa: E402
 
 from .rate import DT  # noqa: E402  (the period the client steps at: `setTimeStep(DT)`)
+from .urdf import loadable  # noqa: E402
 GRAVITY = -9.81
 
 
@@ -58,7 +59,6 @@ LOAD_FLAGS = pb.URDF_USE_INERTIA_FROM_FILE | pb.URDF_IGNORE_VISUAL_SHAPES
 def load(cid: int, urdf: str, fixed_base: bool = True) -> int:
     """Load `urdf` as its own body (`LOAD_FLAGS`): its dynamics exactly as with its visual shapes,
     from the file `urdf.loadable` gives (massless links massless, `package://` meshes resolved)."""
-    from .urdf import loadable
     path = loadable(urdf)                   # before `quiet`, which would swallow its warning
     with quiet():
         return pb.loadURDF(path, useFixedBase=fixed_base, flags=LOAD_FLAGS, physicsClientId=cid)

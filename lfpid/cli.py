@@ -1,24 +1,30 @@
 """The `lfpid` command: info, evaluate, synthesize, zoo, label, meta-train, tune, bench.
 
 Bad input: one line on stderr, exit code 2."""
+# Each command imports its stage inside its own function: a command loads only what it needs
+# (`lfpid info` loads no torch, stable_baselines3 or papermill), so its start-up does not pay for the others'.
 from __future__ import annotations
 
+import io
 import json
 import os
 import sys
+from collections import Counter
 from pathlib import Path
 
 import numpy as np
 
 from . import validate
+from .artifacts import jsonable, write_bytes, write_text
 from .cliargs import parser
 from .errors import LfpidError
+from .references import PAPER_TASK, Task
 from .settings import EVALUATION_STEPS, RELEASED_STEPS, SETTINGS
+from .zoo import generate
 
 
 def _print(obj: dict, as_json: bool) -> None:
     if as_json:
-        from .artifacts import jsonable
         print(json.dumps(jsonable(obj), indent=1))
         return
     for k, v in obj.items():
@@ -114,11 +120,7 @@ def _steps(args, robot, controller, seed: int) -> dict:
 
 def _save_figure(fig, path: str) -> None:
     """Write a figure atomically (the format from the file's suffix), and free it."""
-    import io
-
     import matplotlib.pyplot as plt
-
-    from .artifacts import write_bytes
     buf = io.BytesIO()
     try:
         fig.savefig(buf, dpi=120, format=Path(path).suffix.lstrip(".") or "png")
@@ -132,7 +134,6 @@ def _save_figure(fig, path: str) -> None:
 def _task(robot, mode: str | None, recorded: float | None):
     """The task of an evaluation: `--task` when given, else the params file's, else the paper's."""
     from .stability import task_for
-    from .references import PAPER_TASK, Task
     if mode is not None:
         return task_for(robot, mode) if mode == "feasible" else PAPER_TASK
     return PAPER_TASK if recorded is None else Task(recorded)
@@ -174,9 +175,6 @@ def cmd_synthesize(args) -> dict:
 
 
 def cmd_zoo(args) -> dict:
-    from collections import Counter
-
-    from .zoo import generate
     validate.output_folder(args.out)
     validate.at_least(args.count, "--count", 1)
     validate.at_least(args.seed, "--seed", 0)
@@ -277,7 +275,6 @@ def cmd_tune(args) -> dict:
 
 
 def cmd_export(args) -> dict:
-    from .artifacts import write_text
     from .gains import export, gains_of
     from .params import load_params, params_backoff, params_gains
     validate.input_file(args.params, "params file")

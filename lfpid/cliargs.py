@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import sys
 
+from . import __version__
 from .references import TASKS
 from .settings import EVALUATION_STEPS, RELEASED_STEPS, SETTINGS
 from .zoo import EXTRA_KINDS, KINDS
@@ -21,7 +22,6 @@ class _Parser(argparse.ArgumentParser):
 
 def parser() -> argparse.ArgumentParser:
     """The parser of every command, its arguments each with their help."""
-    from . import __version__
     p = _Parser(prog="lfpid", description="LF-PID gains and evaluation for any robot URDF.")
     p.add_argument("--version", action="version", version=f"lfpid {__version__}")
     json_help = "print JSON instead of text"

@@ -38,6 +38,7 @@ from numba import njit
 
 from .errors import LfpidError
 from .rate import DT
+from .timing import fastest_per_call
 
 #: Membership functions per input and rules (Sec 3.1: M_e = M_de = M_I = 3, R = 27).
 N_MF = 3
@@ -337,7 +338,6 @@ def step_latency_us(ctl: Controller, calls: int = 2000, blocks: int = 7, seed: i
     """Microseconds per control step of `ctl` through the path the rollout uses (`step_into`), on
     random errors of its joint count: the fastest of `blocks` timed blocks of `calls`, as `timeit`
     advises (`timing.fastest_per_call`)."""
-    from .timing import fastest_per_call
     rng = np.random.default_rng(seed)
     e, de = rng.normal(0, 0.05, (1, ctl.n)), rng.normal(0, 0.5, (1, ctl.n))
     seconds = fastest_per_call(lambda: ctl.step_into(e, de), calls, blocks)

@@ -18,7 +18,9 @@ import numpy as np
 from . import seeds
 from .controller import N_RULES, Theta, param_dim
 from .errors import LfpidError
+from .params import load_params
 from .robots import Robot, load_robot
+from .synthesis import read_variants
 
 PER_JOINT = param_dim(1)    # 330 values per joint
 #: A block column whose label values spread by no more than this (peak to peak, in the label's
@@ -84,9 +86,7 @@ def load_dataset(folders: list[str | os.PathLike], variant_folders: list[str | o
     LfpidError
         A variant without a label, or no labelled variant at all.
     """
-    from .labelling import read_labels
-    from .params import load_params
-    from .synthesis import read_variants
+    from .labelling import read_labels  # scipy (labelling): the predictor, which reads this module, needs none
     samples = []
     for folder, vfolder in zip(folders, variant_folders or folders):
         folder = Path(folder)

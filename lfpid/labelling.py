@@ -37,12 +37,14 @@ from scipy.stats import qmc
 
 from . import bullet, seeds, validate
 from .artifacts import read_json, remove_stale_temporaries, write_json
+from .baselines import ziegler_nichols
 from .cache import code_key, content_key, load_fresh, store
 from .config import Budget
 from .controller import DEFAULT_GAINS, Controller, Theta, manual_fuzzy_theta
 from .errors import LfpidError
 from .metrics import rmse_floor
-from .params import write_params
+from .parallel import run_parallel
+from .params import load_params, write_params
 from .robots import load_robot
 from .simulation import Plant, rollout
 from .references import random_reference
@@ -260,8 +262,6 @@ def label_dataset(folder: str | os.PathLike, budget: Budget, seed: int = 0, work
         Per variant id: params (relative path), rmse_deg, evals, sim_steps, stopped, seconds, finished,
         stable.
     """
-    from .parallel import run_parallel
-
     entries = read_variants(folder)
     folder = Path(out or folder)
     for sub in (folder, folder / "labels", folder / "params"):     # a run killed mid-write left these
@@ -329,7 +329,6 @@ def audit_label(variant_id: str, urdf: str, theta: list[float], seed: int, steps
     """Is a label a genuine optimum? On the variant's labelling reference, compare it with the
     default PID and Ziegler-Nichols, and with `perturbations` random perturbations of the *full*
     theta (raw gains + N(0, scale), scales x exp(N(0, scale)), consequents + N(0, scale))."""
-    from .baselines import ziegler_nichols
     robot = load_robot(urdf)
     ref = labelling_reference(robot, seed, variant_id)
     label = Theta.unpack(np.asarray(theta), robot.n_dof)
@@ -358,8 +357,6 @@ def audit_dataset(variant_folders: list[str | os.PathLike], label_folders: list[
                   seed: int, steps: int, perturbations: int, workers: int = 1, scheduler: str | None = None) -> list[dict]:
     """`audit_label` for the first `per_robot` variants of each folder, through the parallel layer;
     the records in folder and variant order."""
-    from .parallel import run_parallel
-    from .params import load_params
     tasks = []
     for vfolder, lfolder in zip(variant_folders, label_folders):
         labels = read_labels(lfolder)

@@ -24,9 +24,14 @@ from typing import NamedTuple
 import numpy as np
 
 from . import bullet, seeds
+from .cache import code_key, content_key
 from .controller import Controller, Theta
 from .errors import LfpidError
-from .robots import load_robot
+from .feasibility import Infeasible
+from .parallel import Unit, resume
+from .references import random_reference
+from .robots import load_robot, resolve_urdf
+from .simulation import Plant, rollout
 
 #: The outcomes of a controller on a robot.
 LET_OUT, REFUSED, INFEASIBLE = "let out", "refused", "infeasible"
@@ -51,7 +56,7 @@ class LeakRow(NamedTuple):
 
 def probes(n_dof: int, count: int, robot: str) -> dict[str, Theta]:
     """`count` random points of the labeller's subspace, uniform in its bounds, as thetas."""
-    from .labelling import BOUNDS, theta_from_z
+    from .labelling import BOUNDS, theta_from_z  # scipy.optimize (labelling): only the probes need it
     lo, hi = np.array(BOUNDS).T
     rng = seeds.leak_probe(robot)
     return {f"probe {k + 1}": theta_from_z(rng.uniform(lo, hi), n_dof) for k in range(count)}
@@ -62,9 +67,7 @@ def robot_leaks(urdf: str, kind: str, predictions: dict[str, list[float]], probe
     """Every controller on one robot (the default PID, `predictions` by name, `probe_count`
     probes) through the feasibility test and the check, then on `fresh` references of `steps`
     control periods when let out. Rows as dicts (`LeakRow`)."""
-    from .feasibility import Infeasible
-    from .references import random_reference
-    from .simulation import Plant, rollout
+    # late-bound: tests/test_leaks.py swaps stability.checked_prediction
     from .stability import Refused, checked_prediction, not_tracked, task_for
     robot = load_robot(urdf)
     thetas = {"default PID": Theta.default(robot.n_dof),
@@ -111,9 +114,6 @@ def study(robots: list[tuple[str, str]], predictors: dict, out: str | os.PathLik
     """`robot_leaks` for every (urdf, kind) of `robots`, in parallel, each robot's rows written to
     out/leaks/<robot>.json as they finish; a robot whose rows exist with the same key is not
     redone. `predictors` maps a name to a function from a `Robot` to its predicted Theta."""
-    from .cache import code_key, content_key
-    from .parallel import Unit, resume
-    from .robots import resolve_urdf
     units = []
     for urdf, kind in robots:
         robot = load_robot(urdf)
@@ -149,7 +149,7 @@ class LeakRate(NamedTuple):
 
 def leak_rates(rows: list[LeakRow]) -> list[LeakRate]:
     """`LeakRate` per kind of robot, in their first-seen order, then over all of them ("all")."""
-    from scipy.stats import binomtest
+    from scipy.stats import binomtest  # scipy.stats: only the summary needs it
     if not rows:
         raise LfpidError("no leak rows to summarise")
     kinds = list(dict.fromkeys(r.kind for r in rows))

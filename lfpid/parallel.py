@@ -6,13 +6,16 @@ from collections.abc import Callable, Iterable, Iterator
 from pathlib import Path
 from typing import NamedTuple
 
+from .cache import load_fresh, store
+from .errors import LfpidError
+
 
 @contextlib.contextmanager
 def torch_threads(n: int = 1):
     """torch on `n` intra-op threads inside the block, restored after. The networks of this
     project are small, and on a busy 2-core machine two threads spinning against the simulation
     made a PPO update 60x and a policy step 50x slower."""
-    import torch
+    import torch  # torch: the parallel layer's other users need none
     saved = torch.get_num_threads()
     torch.set_num_threads(n)
     try:
@@ -33,15 +36,13 @@ def run_parallel(func: Callable, tasks: Iterable[dict], workers: int = 1, schedu
     ("tcp://host:8786"). The caller stores each result as it arrives, so that an interrupted stage
     keeps what finished; `total` and `initial` let its bar count work done in an earlier run.
     """
-    from joblib import Parallel, delayed, parallel_config
-    from tqdm import tqdm
+    from joblib import Parallel, delayed, parallel_config  # joblib: `resume` of finished work needs none
+    from tqdm import tqdm  # tqdm: `resume` of finished work needs none
 
     tasks = list(tasks)
     client = None
     if tasks and scheduler:             # before the bar: a refusal is then the only line on stderr
-        from distributed import Client
-
-        from .errors import LfpidError
+        from distributed import Client  # distributed: optional, only for a Dask scheduler
         try:
             client = Client(scheduler, timeout=CONNECT_TIMEOUT)
         except (OSError, TimeoutError, ValueError) as exc:
@@ -76,7 +77,6 @@ def resume(units: list[Unit], func: Callable[..., dict], workers: int = 1, sched
     with its key (`cache.load_fresh`), else computed by `func(**unit.task)` on `run_parallel` and
     stored atomically as it arrives, so that an interrupted stage resumes where it stopped and a
     damaged record is recomputed."""
-    from .cache import load_fresh, store
     records = {i: rec for i, u in enumerate(units) if (rec := load_fresh(u.path, u.key)) is not None}
     tasks = [{"func": func, "index": i, "task": u.task} for i, u in enumerate(units) if i not in records]
     for i, rec in run_parallel(_indexed, tasks, workers, scheduler, progress, desc=desc, total=len(units),

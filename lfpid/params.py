@@ -24,6 +24,7 @@ from . import __version__, controller
 from .artifacts import write_json
 from .controller import N_RULES, Theta, check_finite
 from .errors import LfpidError
+from .gains import Gains, gains_of
 from .rate import DT
 from .robots import Robot
 
@@ -52,7 +53,6 @@ def urdf_sha256(urdf: str) -> str:
 def save_params(path: str | os.PathLike, robot: Robot, theta: Theta, source: str = "",
                 backoff: float | None = None, **extra) -> None:
     """Write theta for `robot` to `path` atomically, with its physical gains (`gains.gains_of`)."""
-    from .gains import gains_of
     write_params(path, robot.name, robot.urdf, [j.name for j in robot.joints], theta, source,
                  gains=gains_of(robot, theta, backoff).as_dict(), **extra)
 
@@ -96,7 +96,6 @@ def params_backoff(path: str | os.PathLike) -> float | None:
 
 def params_gains(path: str | os.PathLike):
     """The physical gains a params file records (`gains.Gains`), None when it records none."""
-    from .gains import Gains
     doc = _read(path)
     if doc.get("gains") is None:
         return None

@@ -8,11 +8,14 @@ latent, clipped to the action space: `NumpyPolicy` computes exactly that. Traini
 """
 from __future__ import annotations
 
+import hashlib
 import os
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 
+from .artifacts import read_json
 from .cache import per_file
 from .errors import LfpidError
 
@@ -34,9 +37,11 @@ class NumpyPolicy:
     @classmethod
     def from_sb3(cls, model) -> NumpyPolicy:
         """The actor of an SB3 model (PPO and the like) with an MlpPolicy on a Box action space."""
+        # stable_baselines3: only converting an SB3 model needs it
         from stable_baselines3.common.distributions import DiagGaussianDistribution
+        # stable_baselines3: only converting an SB3 model needs it
         from stable_baselines3.common.torch_layers import FlattenExtractor
-        from torch import nn
+        from torch import nn  # torch: only converting an SB3 model needs it
         policy = model.policy
         if not isinstance(policy.action_dist, DiagGaussianDistribution) or policy.squash_output:
             raise LfpidError("only a Gaussian policy without squashing has a numpy forward pass here")
@@ -72,7 +77,7 @@ class NumpyPolicy:
 def numpy_policy(policy):
     """An SB3 model (anything with an SB3 `.policy`) as its `NumpyPolicy`; anything else (None, a
     NumpyPolicy, an object with SB3's `predict`) as it is."""
-    from stable_baselines3.common.policies import BasePolicy
+    from stable_baselines3.common.policies import BasePolicy  # stable_baselines3: evaluation imports this module without it
     return NumpyPolicy.from_sb3(policy) if isinstance(getattr(policy, "policy", None), BasePolicy) else policy
 
 
@@ -82,13 +87,7 @@ def load_policy(path: str | os.PathLike) -> NumpyPolicy:
     more than a sweep cell's episodes at small sizes, so a worker converts each file once
     (`cache.per_file`). An SB3 zip holds pickles: it is opened only when the training run's own
     record beside it (result.json, `ppo.train_ppo`) holds its sha256."""
-    import hashlib
-    from pathlib import Path
-
-    from stable_baselines3 import PPO
-
-    from .artifacts import read_json
-    from .errors import LfpidError
+    from stable_baselines3 import PPO  # stable_baselines3: only converting an SB3 zip needs it
     p = Path(path)
     try:
         recorded = read_json(p.parent / "result.json").get("files", {}).get(p.name)

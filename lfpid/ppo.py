@@ -10,6 +10,7 @@ progress bar and the monitor log are SB3's own. A finished run is stored with it
 from __future__ import annotations
 
 import copy
+import io
 import math
 import os
 import time
@@ -32,6 +33,7 @@ from .controller import Theta
 from .errors import LfpidError
 from .evaluation import run_episode
 from .parallel import run_parallel, torch_threads
+from .policy import numpy_policy
 from .robots import Robot, load_robot
 from .settings import BOOK, Setting
 from .timing import fastest_per_call
@@ -74,7 +76,6 @@ class PPOConfig:
 
 def save_model(model: PPO, path: Path) -> None:
     """`model.save` through `artifacts.write_bytes`: atomic, never through a planted file."""
-    import io
     buf = io.BytesIO()
     model.save(buf)
     write_bytes(path, buf.getvalue())
@@ -331,7 +332,7 @@ def subset_ablation(rows: list[dict]):
     `training_divergence`'s figures): per subset, the mean test MAE and improvement, the
     improvement's standard deviation over seeds, the runs the criterion calls diverged, the runs,
     and the unstable training episodes. A pandas DataFrame, one row per subset in run order."""
-    import pandas as pd
+    import pandas as pd  # pandas: only the ablation table needs it
     return pd.DataFrame(rows).groupby(["subset", "dim"], sort=False).agg(
         **{"test MAE (deg)": ("test MAE (deg)", "mean"), "improvement (%)": ("improvement (%)", "mean"),
            "std of improvement": ("improvement (%)", "std"), "diverged runs": ("diverged", "sum"),
@@ -344,7 +345,6 @@ def policy_latency_ms(policy, robot: Robot, theta: Theta, seed: int, episode_ste
     episodes run it (`policy.numpy_policy`: the actor's forward pass in numpy; an SB3 model is
     converted first), on an observation of the episode of `seed`: the fastest of `blocks` timed
     blocks of `calls` (`timing.fastest_per_call`)."""
-    from .policy import numpy_policy
     env = AdaptEnv(robot, params=theta, episode_steps=episode_steps)
     obs, _ = env.reset(seed=seed)
     env.close()

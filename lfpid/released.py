@@ -25,8 +25,10 @@ from scipy.optimize import differential_evolution, minimize
 from scipy.stats import qmc
 
 from . import bullet, seeds
+from .adapt_env import AdaptEnv, action_dim
 from .controller import DEFAULT_GAINS, Theta
 from .errors import LfpidError
+from .evaluation import improvement, run_episode
 from .robots import Robot
 from .settings import SETTINGS, Setting
 from .simulation import Plant, SettingRun, released_rollout
@@ -294,8 +296,6 @@ def adaptation_rows(jobs: dict[str, dict], policies: dict, seed: int) -> dict[st
     released metric), adapted MAE, improvement (%), stable (both runs), per_joint ([start, adapted]
     per joint, deg or a finger's m x 180/pi).
     """
-    from .adapt_env import AdaptEnv, action_dim
-    from .evaluation import improvement, run_episode
     rows = {}
     for sub, job in jobs.items():
         env = AdaptEnv(job["robot"], params=job["theta"], subset=sub, episode_steps=job["config"].episode_steps,

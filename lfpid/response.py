@@ -84,8 +84,8 @@ def step_size(joint, nominal: float) -> float:
 
 def step_responses(robot, controller, steps: int = STEP_STEPS) -> list[tuple[StepInfo, object]]:
     """Each joint stepped in turn (the module docstring): its `StepInfo` and its `Trace`."""
-    from . import bullet
-    from .simulation import Plant, rollout
+    from . import bullet  # PyBullet: the step records and their arithmetic load without it
+    from .simulation import Plant, rollout  # PyBullet, numba: the step records and their arithmetic load without them
     out = []
     with bullet.client() as cid:
         plant = Plant(robot, cid)

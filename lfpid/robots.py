@@ -19,6 +19,8 @@ from . import bullet, seeds
 from .bullet import pb
 from .errors import LfpidError
 from .rate import DT
+from .references import AMPLITUDE, FREQUENCY
+from .urdf import check, read
 
 #: The paper's three base platforms, by name, as paths inside pybullet_data.
 BASE_ROBOTS: dict[str, str] = {
@@ -97,7 +99,7 @@ class Robot:
 
     @property
     def param_dim(self) -> int:
-        from .controller import param_dim
+        from .controller import param_dim  # numba: `lfpid info` reads a robot without the controller's JIT
         return param_dim(self.n_dof)
 
     @property
@@ -186,7 +188,6 @@ def effort_fallback(cid: int, body: int, joints: list[int], spans: list[tuple[fl
     their peaks, signs drawn), plus the joint's viscous damping at that speed and its friction
     (`friction`, `damping`: (n,), zero if None). Gravity alone would leave a light joint unable
     to hold against the reaction of its heavy neighbours accelerating."""
-    from .references import AMPLITUDE, FREQUENCY
     omega = 2 * math.pi * FREQUENCY[1]
     speed, accel = AMPLITUDE[1] * omega, AMPLITUDE[1] * omega ** 2
     n = len(joints)
@@ -314,7 +315,6 @@ def load_robot(spec: str) -> Robot:
     >>> franka.n_dof, franka.param_dim, franka.joints[7].type
     (9, 2970, 'prismatic')
     """
-    from .urdf import check, read
     name, path = resolve_urdf(spec)
     check(read(path), path)
     rng = seeds.effort_fallback()

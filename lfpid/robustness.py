@@ -18,7 +18,7 @@ from . import seeds
 from .adapt_env import AdaptEnv
 from .artifacts import jsonable
 from .cache import code_key, content_key, per_file
-from .controller import Theta
+from .controller import Theta, manual_fuzzy_theta
 from .evaluation import run_episode
 from .policy import load_policy
 from .parallel import Unit, resume
@@ -43,7 +43,6 @@ def book_controllers(robot, meta_theta: np.ndarray, policy: str, zn_gains: np.nd
     """The four controllers of the book's sweep on `robot`: Meta-LF-PID (`meta_theta`, packed),
     Meta-LF-PID+RL (the same, adapted by the SB3 policy file `policy`), Z-N (its physical gains
     as the exact PID reduction) and the manual fuzzy-PID."""
-    from .controller import manual_fuzzy_theta
     return [ControllerSpec("Meta-LF-PID", meta_theta), ControllerSpec("Meta-LF-PID+RL", meta_theta, policy=str(policy)),
             ControllerSpec("Z-N", Theta.of_pid(robot, zn_gains).pack()),
             ControllerSpec("manual fuzzy-PID", manual_fuzzy_theta(robot.n_dof).pack())]
@@ -143,7 +142,7 @@ ROWS = ["robot", "scenario", "controller"]
 def episode_frame(records: list[dict]):
     """One row per (cell, controller, episode): robot, scenario, seed, episode (its index in the
     cell), controller and the `EPISODE_FIGURES`. A pandas DataFrame."""
-    import pandas as pd
+    import pandas as pd  # pandas: a sweep cell's worker needs none
     return pd.DataFrame([{"robot": rec["robot"], "scenario": rec["scenario"], "seed": rec["seed"], "episode": k,
                           "controller": name, **{f: ep[f] for f in EPISODE_FIGURES}}
                          for rec in records for name, eps in rec["episodes"].items() for k, ep in enumerate(eps)])
@@ -153,7 +152,7 @@ def in_mean(episodes, pair: tuple[str, str] = PAIR):
     """Which rows of `episode_frame` enter the means (a bool Series on its index): for a controller
     of `pair`, on a robot that ran both, the episodes where both ran stable (same `EPISODE_KEY`);
     for any other controller, its stable episodes."""
-    import pandas as pd
+    import pandas as pd  # pandas: a sweep cell's worker needs none
     stable = episodes.stable.astype(bool)
     has_pair = episodes.groupby("robot").controller.agg(lambda c: set(pair) <= set(c))
     paired_rows = (episodes.controller.isin(pair) & episodes.robot.map(has_pair)).to_numpy()
@@ -168,7 +167,7 @@ def in_mean(episodes, pair: tuple[str, str] = PAIR):
 def episode_counts(episodes, pair: tuple[str, str] = PAIR, by: list[str] = ROWS):
     """Per group of `by`: "episodes", the "unstable episodes", their share ("divergence rate") and
     the "paired episodes" that enter the means (`in_mean`). A DataFrame indexed by `by`."""
-    import pandas as pd
+    import pandas as pd  # pandas: a sweep cell's worker needs none
     f = episodes.assign(unstable=~episodes.stable.astype(bool), kept=in_mean(episodes, pair))
     g = f.groupby(list(by))
     out = pd.DataFrame({"episodes": g.size(), "unstable episodes": g.unstable.sum(), "paired episodes": g.kept.sum()})
@@ -191,9 +190,9 @@ def across_seeds(episodes, per_seed, rng: np.random.Generator, order: list[tuple
     across seeds and 95 % bootstrap interval; the IQM (`statistics.iqm`) and its 95 % bootstrap
     interval; and the failures beside them: failed seeds, unstable episodes, divergence rate and
     the paired episodes the figures are over."""
-    import pandas as pd
+    import pandas as pd  # pandas: a sweep cell's worker needs none
 
-    from .statistics import bootstrap_ci, iqm, iqm_ci
+    from .statistics import bootstrap_ci, iqm, iqm_ci  # scipy.stats: a sweep cell's worker needs none
     values = per_seed.to_numpy()
     ci = np.array([bootstrap_ci(v, rng) for v in values]).reshape(-1, 2)
     qi = np.array([iqm_ci(v, rng) for v in values]).reshape(-1, 2)
@@ -231,9 +230,9 @@ def paired_by_scenario(per_seed, platforms: list[str], scenarios: tuple[str, ...
     episodes and each side's divergence rate; without, such a seed counts on both sides. `rng`
     draws the bootstrap intervals (None: none). A DataFrame indexed by (robot, scenario).
     """
-    import pandas as pd
+    import pandas as pd  # pandas: a sweep cell's worker needs none
 
-    from .statistics import paired_effect
+    from .statistics import paired_effect  # scipy.stats: a sweep cell's worker needs none
     counts = episode_counts(episodes, (before, after)) if episodes is not None else None
     rows = {}
     for r in platforms:
@@ -257,7 +256,7 @@ def improvement_by_seed(per_seed, robot: str, scenarios: tuple[str, ...], before
                         after: str = PAIR[1]):
     """RL's relative improvement (%) per seed (rows) and scenario (columns) on `robot`, of the paired
     per-seed means; NaN where the seed failed."""
-    import pandas as pd
+    import pandas as pd  # pandas: a sweep cell's worker needs none
     return pd.DataFrame({sc: 100 * (per_seed.loc[(robot, sc, before)] - per_seed.loc[(robot, sc, after)])
                          / per_seed.loc[(robot, sc, before)] for sc in scenarios})
 
@@ -266,7 +265,7 @@ def improvement_iqm(imp, rng: np.random.Generator) -> dict:
     """RL's improvement over every (scenario, seed) of one platform, `improvement_by_seed`'s table:
     the mean, the IQM and its 95 % stratified bootstrap interval (strata: the scenarios, so each
     keeps its seeds), and the cells counted out because the seed failed there."""
-    from .statistics import iqm, iqm_ci
+    from .statistics import iqm, iqm_ci  # scipy.stats: a sweep cell's worker needs none
     values = imp.to_numpy()
     strata = np.broadcast_to(np.arange(values.shape[1]), values.shape)
     return {"mean (%)": float(np.nanmean(values)) if np.isfinite(values).any() else np.nan,
@@ -280,7 +279,7 @@ def table6(per_seed, robot: str, seeds_: list[int], scenarios: tuple[str, ...], 
     counted ("failed seeds") and, given `episodes` (`per_seed`'s frame), each side's divergence
     rate and the paired episodes. The "average" row averages the scenarios' MAEs (NaN when a
     scenario has none)."""
-    import pandas as pd
+    import pandas as pd  # pandas: a sweep cell's worker needs none
     t = pd.DataFrame({c: per_seed.xs((robot, c), level=("robot", "controller"))[seeds_].mean(axis=1)
                       for c in PAIR}).reindex(list(scenarios))
     t.loc["average"] = t.mean(skipna=False)
@@ -307,7 +306,7 @@ def ceiling_point(records: list[dict], robot) -> dict:
     Meta-LF-PID MAE over the revolute joints, its mean per-joint MAE (deg), RL's improvement of
     that mean (%), the paired episodes and each side's divergence rate. NaN figures when no
     episode pairs."""
-    from .statistics import coefficient_of_variation
+    from .statistics import coefficient_of_variation  # scipy.stats: a sweep cell's worker needs none
     mine = [rec for rec in records if rec["robot"] == robot.name]
     pairs = [(eb["per_joint_mae"], ea["per_joint_mae"]) for rec in mine
              for eb, ea in zip(rec["episodes"][PAIR[0]], rec["episodes"][PAIR[1]]) if eb["stable"] and ea["stable"]]

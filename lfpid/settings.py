@@ -122,7 +122,7 @@ class Setting:
         Under position actuation only its gains matter (see `lfpid.simulation.ClosedLoop`); under
         torque actuation the saturation at `effort` is where a fixed force overrides the URDF.
         Returns an `lfpid.controller.Controller`."""
-        from .controller import Controller
+        from .controller import Controller  # numba: the CLI's parser reads this module
         return Controller(self.pid_gains(robot, kp, kd, ki), self.effort(robot))
 
 

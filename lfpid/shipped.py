@@ -17,6 +17,7 @@ import sys
 from pathlib import Path
 from typing import NamedTuple
 
+from .artifacts import read_json, write_json
 from .errors import LfpidError
 from .predictor import Predictor, sha256
 
@@ -60,8 +61,7 @@ def load(data: Path = DATA) -> Predictor:
 
 def ship(artifacts: str | os.PathLike, profile: str, seed: int, data: Path = DATA) -> Provenance:
     """Export chapter 11's choice from artifacts/<profile>/seed-<seed> into `data` (model, then record)."""
-    from .artifacts import read_json, write_json
-    from .meta import MetaModel
+    from .meta import MetaModel  # torch: only exporting a trained model needs it
     run = Path(artifacts) / profile / f"seed-{seed}"
     summary = run / CHAPTER / "summary.json"
     if not summary.exists():

@@ -29,6 +29,7 @@ from .bullet import pb
 from .errors import LfpidError
 from .robots import Robot, load_robot
 from .references import fastest_speed
+from .urdf import read, resolve_mesh
 
 #: Perturbation ranges of Algorithm 1.
 RANGES = {"mass": (0.9, 1.1), "length": (0.95, 1.05), "inertia": (0.85, 1.15),
@@ -74,7 +75,6 @@ def inertia_is_physical(tensor: np.ndarray) -> bool:
 
 def write_variant(base_urdf: str, factors: Factors, out: str | os.PathLike) -> dict:
     """Write the perturbed URDF of `base_urdf` to `out`; return what was applied and checked per link."""
-    from .urdf import read, resolve_mesh
     root = read(base_urdf)
     tree = ET.ElementTree(root)
     base_dir = os.path.dirname(os.path.abspath(base_urdf))

@@ -53,7 +53,7 @@ def tracking_table(rows: list[dict]):
     """Mean figures per (robot, controller) over the stable runs, with a "stable runs" column
     ("k/K", "0/K refused" for a controller the check refused). A pandas DataFrame in the order the
     rows came."""
-    import pandas as pd
+    import pandas as pd  # pandas: only the table needs it
     df = pd.DataFrame(rows)
     if "refused" not in df:
         df["refused"] = False

@@ -26,17 +26,24 @@ from __future__ import annotations
 import math
 import os
 import time
+from dataclasses import asdict
 from pathlib import Path
 from typing import NamedTuple
 
 import numpy as np
 
-from . import seeds
+from . import bullet, seeds
+from .baselines import ziegler_nichols
 from .cache import code_key, content_key
 from .config import Budget
 from .controller import Controller, Theta, manual_fuzzy_theta
+from .errors import LfpidError
+from .feasibility import Infeasible
+from .parallel import Unit, resume
 from .references import random_reference
-from .robots import load_robot
+from .robots import load_robot, resolve_urdf
+from .simulation import Plant, rollout
+from .stability import checked_or_refused, task_for
 
 #: The baselines, and every row's controllers after the predictions.
 BASELINES = ("default PID", "manual fuzzy-PID", "Z-N")
@@ -56,8 +63,6 @@ def commissioned(robot, theta: Theta) -> dict:
     "refused": the refusal's line or None}. Parameters that make no controller at all (NaN or
     infinite values, as Z-N gives when its experiment finds no oscillation period) are refused
     too, with the reason."""
-    from .errors import LfpidError
-    from .stability import checked_or_refused
     try:
         checked, c, why = checked_or_refused(robot, theta)
     except LfpidError as exc:
@@ -72,8 +77,7 @@ def controller_thetas(robot, predictions: dict[str, Theta], budget: Budget, seed
     predictions and the default PID alone (the validation zoo's yardstick), at no cost."""
     if not baselines:
         return {**predictions, "default PID": Theta.default(robot.n_dof)}, {}
-    from .baselines import ziegler_nichols
-    from .labelling import label_variant
+    from .labelling import label_variant  # scipy.optimize: only the baselines' DE label needs it
     zn = ziegler_nichols(robot, seed=seed)
     de = label_variant(robot.name, robot.urdf, budget, seed)
     with np.errstate(divide="ignore", invalid="ignore"):    # a zero or infinite Z-N gain: refused by the check
@@ -101,8 +105,6 @@ def robot_row(urdf: str, predictions: dict[str, list[float]], budget: Budget, se
         failures (why each failed run failed), mae_deg (list per reference, None where it
         failed) and mae_deg_mean (None unless every run stayed stable).
     """
-    from . import bullet
-    from .simulation import Plant, rollout
     t0 = time.perf_counter()
     robot = load_robot(urdf)
     given = {name: Theta.unpack(np.array(theta), robot.n_dof) for name, theta in predictions.items()}
@@ -135,8 +137,6 @@ def robot_row(urdf: str, predictions: dict[str, list[float]], budget: Budget, se
 def infeasible_because(robot) -> str | None:
     """Why the robot's effort or velocity limits cannot do the paper's task (`stability.task_for`),
     or None: on such a robot no controller can track, and its row says so rather than rank them."""
-    from .feasibility import Infeasible
-    from .stability import task_for
     try:
         task_for(robot)
     except Infeasible as exc:
@@ -148,9 +148,6 @@ def row_key(urdf: str, predictions: dict[str, list[float]], budget: Budget, seed
             steps: int, baselines: bool = True) -> str:
     """Content key of a robot's row: its URDF (a base-robot name or a path), the predictions, the
     sizes, the seed and the code."""
-    from dataclasses import asdict
-
-    from .robots import resolve_urdf
     return content_key(Path(resolve_urdf(urdf)[1]).read_bytes(), predictions,
                        (asdict(budget), seed, references, steps, baselines), code_key("transfer"))
 
@@ -163,7 +160,6 @@ def study(urdfs: list[str], predictors: dict, out: str | os.PathLike, budget: Bu
     as it finishes (atomically); a row that exists with the same key (`row_key`) is not redone,
     so an interrupted study resumes. `predictors` maps a controller's name to a function from a
     `Robot` to its predicted Theta. Returns the rows in the order of `urdfs`."""
-    from .parallel import Unit, resume
     units = []
     for urdf in urdfs:
         robot = load_robot(urdf)
@@ -271,7 +267,7 @@ def frame(rows: list[dict], kinds: dict[str, str] | None = None):
     """One line per robot: robot, kind (from `kinds`, default "platform"), DOF, feasible, mass, the largest
     friction and damping, then each controller's MAE (deg; NaN where it failed) and its MAE over DE's
     ("/DE", inf where it failed)."""
-    import pandas as pd
+    import pandas as pd  # pandas: only the frame needs it
     lines = []
     for r in rows:
         line = {"robot": r["robot"], "kind": (kinds or {}).get(r["robot"], "platform"), "DOF": r["n_dof"],

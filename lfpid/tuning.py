@@ -40,6 +40,7 @@ from scipy.optimize import differential_evolution, minimize
 from scipy.stats import qmc
 
 from . import bullet, seeds
+from .baselines import ziegler_nichols
 from .controller import Controller, Theta
 from .errors import LfpidError
 from .labelling import BOUNDS, MUTATION, PENALTY, RECOMBINATION, default_z, theta_from_z, tie_break, TIE_BREAK
@@ -47,6 +48,7 @@ from .metrics import rmse_floor
 from .references import PAPER_TASK, Task
 from .robots import Robot
 from .simulation import Plant, rollout
+from .stability import CHECK_STEPS, MAX_BACKOFFS, Refused, check_references, check_runs, checked_prediction
 
 #: The search's references: the check's first corner references, this many, over SEARCH_STEPS periods.
 SEARCH_REFERENCES, SEARCH_STEPS = 2, 1200
@@ -171,7 +173,6 @@ def budgeted_search(robot: Robot, prediction: Theta, seconds: float | None = Non
     :return: the chosen candidate (`Tuned`)
     :raises Refused: when no candidate passes the check
     """
-    from .stability import CHECK_STEPS, MAX_BACKOFFS, Refused, check_runs, checked_prediction
     if (seconds is None) == (evaluations is None):
         raise LfpidError("give the search a budget in seconds or in evaluations, not both")
     if seconds is not None and not seconds > 0:
@@ -183,7 +184,6 @@ def budgeted_search(robot: Robot, prediction: Theta, seconds: float | None = Non
             print(f"lfpid tune: {time.perf_counter() - t0:5.1f} s  {line}", file=sys.stderr, flush=True)
 
     if zn is None:
-        from .baselines import ziegler_nichols
         with np.errstate(divide="ignore", invalid="ignore"):
             zn = Theta.of_pid(robot, ziegler_nichols(robot, seed=seed).gains)
         say("Z-N experiment done")
@@ -234,7 +234,6 @@ def budgeted_search(robot: Robot, prediction: Theta, seconds: float | None = Non
 
 def _search_references(robot: Robot, task: Task) -> list:
     """The search's references: the stability check's first `SEARCH_REFERENCES` corner references."""
-    from .stability import check_references
     return [ref for _, ref in check_references(robot, task=task)[:SEARCH_REFERENCES]]
 
 

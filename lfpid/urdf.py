@@ -23,12 +23,17 @@ Relative mesh paths are made absolute from the original's folder in every copy.
 """
 from __future__ import annotations
 
+import atexit
 import functools
 import math
 import os
+import shutil
 import sys
+import tempfile
 import xml.etree.ElementTree as ET
 from pathlib import Path
+
+import numpy as np
 
 from .errors import LfpidError
 
@@ -127,7 +132,6 @@ def _check_joints(root: ET.Element, path: str) -> None:
 
 
 def _eigenvalues(tensor: list[list[float]]) -> list[float]:
-    import numpy as np
     return np.linalg.eigvalsh(np.array(tensor)).tolist()
 
 
@@ -178,7 +182,6 @@ def _loadable(path: str, stamp: int, package_path: str) -> str:
               "loaded without that geometry (the inertials suffice)", file=sys.stderr)
     if not changed:
         return path
-    import tempfile
     fd, copy = tempfile.mkstemp(suffix=".urdf", prefix="loadable-", dir=_scratch())
     with os.fdopen(fd, "wb") as f:
         f.write(ET.tostring(root))
@@ -208,9 +211,6 @@ def _mesh(name: str, folder: str, packages: list[str]) -> str | None:
 
 @functools.lru_cache(maxsize=1)
 def _scratch() -> str:
-    import atexit
-    import shutil
-    import tempfile
     folder = tempfile.mkdtemp(prefix="lfpid-")
     atexit.register(shutil.rmtree, folder, ignore_errors=True)
     return folder

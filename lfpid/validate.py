@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import os
 import re
+import tempfile
 from pathlib import Path
 
 from .errors import LfpidError
@@ -58,7 +59,6 @@ def _writable_ancestor(p: Path, flag: str) -> None:
 def _probe(folder: Path, what: str) -> None:
     """Create and remove a file in `folder`: permissions alone do not tell (root passes every
     `os.access` test, yet cannot write into /proc or a read-only mount)."""
-    import tempfile
     try:
         fd, probe = tempfile.mkstemp(dir=folder, prefix=".lfpid-probe-")
     except OSError as exc:

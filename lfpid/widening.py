@@ -14,7 +14,9 @@ from pathlib import Path
 
 from . import seeds
 from .config import Budget
+from .synthesis import PAPER_CHECKS, read_variants, synthesize
 from .transfer import ZOO_KINDS
+from .zoo import generate
 
 
 def training_set(out: str | os.PathLike, platforms: list[str], wide_variants: int, train_robots: int,
@@ -25,9 +27,7 @@ def training_set(out: str | os.PathLike, platforms: list[str], wide_variants: in
     robots of the training zoo (out/train_zoo, `seeds.train_zoo_seed`, of `kinds`). Labels resume like the
     book's (`labelling.label_dataset`, with its progress bar if `progress`). Returns the folders,
     each a labelled variant folder."""
-    from .labelling import label_dataset
-    from .synthesis import synthesize
-    from .zoo import generate
+    from .labelling import label_dataset  # scipy.optimize: loaded only when a stage runs, not on import
     out = Path(out)
     folders = []
     for name in platforms:
@@ -46,8 +46,7 @@ def controllable(folders: list[Path], threshold_deg: float) -> set[str]:
     """The ids of `folders`' variants that pass the paper's validity checks (`synthesis.PAPER_CHECKS`:
     Franka's slow shoulder fails the book's velocity check on every variant) and whose stable label's
     error is below the controllability threshold (the filter of chapter 04, without its minimum per robot)."""
-    from .labelling import read_labels
-    from .synthesis import PAPER_CHECKS, read_variants
+    from .labelling import read_labels  # scipy.optimize: loaded only when a stage runs, not on import
     keep = set()
     for folder in folders:
         labels = read_labels(folder)

@@ -24,11 +24,13 @@ from pathlib import Path
 
 import numpy as np
 
-from . import seeds
+from . import bullet, seeds
 from .cache import code_key, content_key
 from .controller import Controller, Theta
+from .parallel import Unit, resume
 from .references import random_reference
-from .robots import load_robot
+from .robots import load_robot, resolve_urdf
+from .simulation import Plant, rollout
 from .tuning import STARTS, search_curve, search_scores
 
 ZERO_SHOT, SCRATCH = "zero-shot", STARTS[2]
@@ -57,8 +59,6 @@ def curve_row(urdf: str, prediction: list[float], evaluations: int, budgets: tup
         `tuning.STARTS` {scores (one per evaluation), seconds (one per evaluation), spent,
         mae_deg (one per checkpoint, None where a run diverged)}.
     """
-    from . import bullet
-    from .simulation import Plant, rollout
     robot = load_robot(urdf)
     theta = Theta.unpack(np.array(prediction), robot.n_dof)
     rng = seeds.transfer_reference(seed, robot.name)
@@ -85,8 +85,6 @@ def study(urdfs: list[str], predict, out: str | os.PathLike, evaluations: int, b
           progress: bool = True) -> list[dict]:
     """`curve_row` for every URDF, in parallel, each row written to out/curves/<robot>.json as it
     finishes and not redone while its key (URDF, prediction, sizes, seed, code) holds."""
-    from .parallel import Unit, resume
-    from .robots import resolve_urdf
     units = []
     for urdf in urdfs:
         robot = load_robot(urdf)

@@ -42,6 +42,7 @@ from .artifacts import read_json, write_json, write_text
 from .bodyspec import JointSpec, LinkSpec, urdf_text
 from .errors import LfpidError
 from .quirks import add_quirks
+from .references import FREQUENCY, fastest_speed
 
 KINDS = ("arm", "legged")
 #: Kinds a zoo may also be asked for (`generate(kinds=...)`): long chains with light distal links,
@@ -112,8 +113,7 @@ def _revolute_range(rng: np.random.Generator) -> tuple[str, float | None, float 
 def _fastest(lower: float | None, upper: float | None) -> float:
     """The fastest reference of Sec 3.4 on a joint of this range (None: continuous, the span a
     `Robot` gives an unlimited joint)."""
-    from .references import fastest_speed
-    from .robots import UNLIMITED_HALF_RANGE
+    from .robots import UNLIMITED_HALF_RANGE  # PyBullet: `lfpid`'s parser reads this module
     if lower is None:
         lower, upper = -UNLIMITED_HALF_RANGE, UNLIMITED_HALF_RANGE
     return float(fastest_speed(lower, upper))
@@ -121,7 +121,6 @@ def _fastest(lower: float | None, upper: float | None) -> float:
 
 def _peak_acceleration(lower: float | None, upper: float | None) -> float:
     """The largest acceleration (rad/s^2 or m/s^2) a reference of Sec 3.4 asks of a joint of this range."""
-    from .references import FREQUENCY
     return _fastest(lower, upper) * 2 * math.pi * FREQUENCY[1]
 
 
@@ -340,8 +339,8 @@ def generate(count: int, seed: int, out: str | os.PathLike, kinds: tuple[str, ..
     LfpidError
         A count below 1, an unknown kind, or a generated robot that fails a validity check.
     """
-    from .robots import load_robot
-    from .synthesis import check_variant, inertia_is_physical
+    from .robots import load_robot  # PyBullet: `lfpid`'s parser reads this module
+    from .synthesis import check_variant, inertia_is_physical  # PyBullet: `lfpid`'s parser reads this module
     if count < 1:
         raise LfpidError(f"a zoo needs at least one robot, not {count}")
     unknown = set(kinds or ()) - set(KINDS) - set(EXTRA_KINDS)

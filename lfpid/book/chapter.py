@@ -6,6 +6,10 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
+import numpy as np
+
+import lfpid
+
 from ..artifacts import stage_dir, write_json
 from ..config import Profile, load_profile
 
@@ -50,9 +54,7 @@ class Chapter:
         """Show the line every chapter opens with: which profile and seed built it, how to re-run it,
         and a link to the page saying how the book was built (displayed, so that it shows wherever
         the call stands in its cell)."""
-        from IPython.display import Markdown, display
-
-        import lfpid
+        from IPython.display import Markdown, display  # IPython: only in a notebook's kernel
         display(Markdown(f"> **Built with profile `{self.profile}`, seed `{self.seed}`** "
                          f"(lfpid {lfpid.__version__}); sizes: `{self.sizes}`. "
                          f"Re-run: `make book PROFILE={self.profile} SEED={self.seed}`. "
@@ -66,13 +68,12 @@ class Chapter:
     @staticmethod
     def glue(name: str, value) -> None:
         """Glue a number (use {glue:text}`name:.2f` in prose) or a figure; not displayed in place."""
-        import numpy as np
-        from myst_nb import glue
+        from myst_nb import glue  # myst_nb: only in a notebook's kernel
         if isinstance(value, np.generic):       # numpy 2 scalars repr as np.float64(...), which glue cannot format
             value = value.item()
         glue(name, value, display=False)
         if hasattr(value, "savefig"):
-            import matplotlib.pyplot as plt
+            import matplotlib.pyplot as plt  # matplotlib: only a figure value needs it
             plt.close(value)
 
     def glue_all(self, values: dict) -> None:
@@ -90,7 +91,6 @@ COUNT_FORMATS = {**{k: "{:.0f}" for k in ("diverged", "episodes", "paired episod
 
 def interval_text(ci, digits: int = 2, unit: str = "", label: str = "95 % interval") -> str:
     """A confidence interval [lo, hi] as "`label` [lo, hi]" (with `unit`), or the reason there is none."""
-    import numpy as np
     lo, hi = ci
     if not (np.isfinite(lo) and np.isfinite(hi)):
         return "too few values for an interval"

@@ -8,7 +8,9 @@ from pathlib import Path
 
 import yaml
 
+from ..errors import LfpidError
 from . import rules
+from .rules import AtMost, Budget, ByConstruction, Equals, Inconsistent, InsideCI, Interval, SetByProfile, Spans, Values
 
 CLAIMS_FILE = Path(__file__).with_name("paper_claims.yaml")
 
@@ -43,7 +45,7 @@ def claims_table(measured: dict, ledger_rows: list[dict] | None = None):
     setting's, where one was judged), the note that says how the rule decided (it quotes the values
     compared), the tolerance, and the number of the chapter that measured it; `values_table` gives
     the values in full."""
-    import pandas as pd
+    import pandas as pd  # pandas: only the tables need it
     claims = paper_claims()
     if ledger_rows is None:
         rows = [{"id": cid, "what": claims[cid]["what"], "paper": str(claims[cid]["paper"]),
@@ -60,7 +62,7 @@ def claims_table(measured: dict, ledger_rows: list[dict] | None = None):
 def values_table(ledger_rows: list[dict]):
     """Per claim of the ledger, the paper's value and the measured value in full (floats rounded),
     with where each comes from, and the released setting's value where it was judged."""
-    import pandas as pd
+    import pandas as pd  # pandas: only the tables need it
     table = pd.DataFrame([{"id": r["id"], "paper": str(r["paper"]), "measured": str(rounded(r["measured"])),
                            "in the paper": r["where"]["paper"], "in the book": r["where"]["book"]}
                           for r in ledger_rows]).set_index("id")
@@ -220,9 +222,7 @@ def _rule(test, tolerance):
 
 
 def _rules() -> dict:
-    from . import consistency as c
-    from .rules import (AtMost, Budget, ByConstruction, Equals, Inconsistent, InsideCI, Interval, SetByProfile, Spans,
-                        Values)
+    from . import consistency as c  # here: at the top, `ledger`'s loop variable `c` would shadow it (F402)
     table = Values(rel=REL, pp_index=2, pp_tol=PP)
     ppo = dict(name=PPO_STEPS[0], paper_budget=PPO_STEPS[1])
     before = dict(independent=_before, part="the error before RL")
@@ -319,7 +319,6 @@ def ledger(measured: dict[str, tuple[object, str]], chapter: str | None = None,
     the ids of `RELEASED_RULES` to their value in the released setting; each such row's "released"
     is then {measured, tolerance, verdict, measured_side, note} by that rule, beside the book setting's verdict
     (None for the other claims). Raises if a claim has no rule."""
-    from ..errors import LfpidError
     claims = paper_claims()
     missing = sorted(set(claims) - set(RULES))
     if missing:

@@ -53,7 +53,7 @@ def variant_counts(claims: dict) -> Arithmetic:
 def frequency_spread(claims: dict) -> Arithmetic:
     """C12: the natural-frequency spread that Algorithm 1's perturbation ranges allow, against the
     printed 0.8-1.3 (`synthesis.natural_frequency_bound`)."""
-    from ..synthesis import RANGES, natural_frequency_bound
+    from ..synthesis import RANGES, natural_frequency_bound  # PyBullet: the paper's arithmetic needs no simulator otherwise
     lo, hi = natural_frequency_bound(RANGES)
     plo, phi = claims["C12"]["paper"]["range"]
     ok = plo >= lo - DEG_PRECISION and phi <= hi + DEG_PRECISION

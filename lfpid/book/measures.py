@@ -11,8 +11,10 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from scipy.stats import chi2, t
 
 from ..statistics import factor_moments
+from .claims import paper
 
 #: The paper's two adaptation platforms and which of Tables 2 / 3 each one's claim is.
 TABLE_CLAIMS = {"franka": "C22", "laikago": "C23"}
@@ -27,7 +29,6 @@ def _r(x: float, digits: int) -> float:
 def moment_ci(x, level: float = 0.95) -> dict[str, list[float]]:
     """Confidence intervals of the mean (Student t) and of the standard deviation (chi-square) of
     a sample `x`, assumed normal: {"mean": [lo, hi], "std": [lo, hi]}; NaNs below 2 values."""
-    from scipy.stats import chi2, t
     x = np.asarray(x, float)
     n = x.size
     if n < 2:
@@ -85,7 +86,7 @@ def meta_claims(nmae: dict[str, dict], ablation_nmae: dict[str, dict], columns: 
     prediction; training_samples: the labelled samples the model learnt from (train + validation).
     The judged NMAE is the varying-column one; the paper's definition rides along under "all_columns".
     """
-    from ..meta import ABLATIONS
+    from ..meta import ABLATIONS  # torch: only the meta-learning claims need it
     robots = sorted({r for r, _ in nmae["varying"]})
     aug, base, ks, low = (ablation_nmae["varying"][a] for a in ABLATIONS)
 
@@ -119,7 +120,6 @@ def component_analysis(table: dict[str, dict], scratch_mae: float, nmae: dict[st
     data augmentation, each with the paper's figure (the paper's tracking figures are Franka's;
     on another platform they are left empty). `table` is the platform's `evaluation.comparison`,
     `nmae` the validation NMAE (%) of `meta.ABLATIONS`."""
-    from .claims import paper
     before, after = paper("C22")["MAE"][:2] if platform == "franka" else (math.nan, math.nan)
     mae, pct = "test MAE (deg)", "validation NMAE (%)"
     return [

@@ -20,6 +20,7 @@ import os
 import re
 from pathlib import Path
 
+import matplotlib.pyplot as plt
 import numpy as np
 
 from ..artifacts import read_json
@@ -65,7 +66,7 @@ def builds(artifacts: str | os.PathLike, profile: str) -> dict[int, dict]:
 def seeds_table(by_seed: dict[int, list[dict]], stamps: dict[int, dict]):
     """One row per seed built: the claims in its ledger, and the commit of its last build (with
     whether the tree had uncommitted changes)."""
-    import pandas as pd
+    import pandas as pd  # pandas: ledger_bytes (the runner's) needs none
     return pd.DataFrame({"seed": list(by_seed), "claims in its ledger": [len(r) for r in by_seed.values()],
                          "commit": [(stamps[s]["commit"] or "")[:10] for s in by_seed],
                          "uncommitted changes": [stamps[s]["dirty"] for s in by_seed]}).set_index("seed")
@@ -103,7 +104,7 @@ def verdict_table(by_seed: dict[int, list[dict]]):
     """Per claim (rows, in the first seed's order): what it says, each seed's verdict ("seed N"),
     each seed's measured verdict where one differs from the verdict ("seed N measured"), and
     "stable": the verdict and the measured verdict the same for every seed."""
-    import pandas as pd
+    import pandas as pd  # pandas: ledger_bytes (the runner's) needs none
     seeds = list(by_seed)
     rows = {s: {r["id"]: r for r in by_seed[s]} for s in seeds}
     ids = [r["id"] for r in by_seed[seeds[0]]]
@@ -135,7 +136,7 @@ def verdict_display(verdicts):
 def stability_counts(verdicts, first_seed: int):
     """Per verdict class of the first seed: claims, and how many of them keep their verdict and
     measured verdict on every seed (`verdict_table`'s "stable"); a "total" row last."""
-    import pandas as pd
+    import pandas as pd  # pandas: ledger_bytes (the runner's) needs none
     col = f"seed {first_seed}"
     g = verdicts.groupby(col)["stable"]
     out = pd.DataFrame({"claims": g.size(), "stable on every seed": g.sum().astype(int)})
@@ -168,8 +169,8 @@ def spread_table(by_seed: dict[int, list[dict]], rng: np.random.Generator, min_c
     median, min and max over them, and a 95 % percentile-bootstrap interval of the median
     (`scipy.stats.bootstrap`, 2000 resamples from `rng`) where at least `min_ci` seeds did (NaN
     otherwise). A figure that is not finite on some seed is counted in "not finite"."""
-    import pandas as pd
-    from scipy.stats import bootstrap
+    import pandas as pd  # pandas: ledger_bytes (the runner's) needs none
+    from scipy.stats import bootstrap  # scipy.stats: only the spread table needs it
     per_claim: dict[tuple[str, str], dict[int, float]] = {}
     for s, rows in by_seed.items():
         for r in rows:
@@ -210,7 +211,7 @@ def shown(spread):
 def headline(by_seed: dict[int, list[dict]]):
     """The headline effects, one row per seed and point: effect ("zero-shot MAE (deg)" from C21,
     "RL improvement (%)" from C35), platform, scenario ("" for the zero-shot MAE) and value."""
-    import pandas as pd
+    import pandas as pd  # pandas: ledger_bytes (the runner's) needs none
     out = []
     for s, rows in by_seed.items():
         by_id = {r["id"]: r["measured"] for r in rows}
@@ -231,7 +232,6 @@ def headline(by_seed: dict[int, list[dict]]):
 def headline_figure(points):
     """One panel of zero-shot MAE per platform, then one panel per platform of the RL improvement
     per scenario; each seed one marker (a non-finite value is left out and counted in the caption)."""
-    import matplotlib.pyplot as plt
     rl = points[points.effect == "RL improvement (%)"]
     panels = [("zero-shot MAE (deg)", None)] + [("RL improvement (%)", p) for p in dict.fromkeys(rl.platform)]
     fig, axes = plt.subplots(1, len(panels), figsize=(4 + 3.5 * (len(panels) - 1), 3.8), squeeze=False,

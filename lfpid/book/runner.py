@@ -39,6 +39,8 @@ from jupyter_client.manager import AsyncKernelManager
 from ..artifacts import read_json, write_json
 from ..cache import code_key, content_key, imported_modules
 from ..config import profile_path
+from ..errors import LfpidError
+from .provenance import collect, git_state, page
 
 ROOT = Path(__file__).resolve().parents[2]
 KERNEL = "lfpid"
@@ -106,10 +108,10 @@ def run_book(profile: str, seed: int, root: Path = ROOT, artifacts: Path | None 
              kernel: str = KERNEL, force: bool = False, executed: Path | None = None) -> list[str]:
     """Execute every chapter whose key changed into `executed` (default book/executed/, the
     published book, whose provenance page it then writes). Returns the stages that ran."""
-    import jupytext
-    import papermill
+    import jupytext  # jupytext: only executing the chapters needs it
+    import papermill  # papermill: heavy; only executing the chapters needs it
 
-    from .replication import ledger_bytes
+    from .replication import ledger_bytes  # matplotlib: only the ledger across seeds needs it
 
     artifacts = Path(artifacts or root / "artifacts").resolve()
     published = executed is None
@@ -122,7 +124,6 @@ def run_book(profile: str, seed: int, root: Path = ROOT, artifacts: Path | None 
     # wall seconds of each chapter's last execution, for the budget of the claims chapter
     timings_file = artifacts / profile / f"seed-{seed}" / "timings.json"
     timings = read_json(timings_file) if timings_file.exists() else {}
-    from .provenance import git_state
     commit, dirty = git_state(root)
     # what this build runs at, for the page across seeds (before that page runs); "ran" at the end
     stamp = timings_file.parent / "build.json"
@@ -172,7 +173,6 @@ def run_book(profile: str, seed: int, root: Path = ROOT, artifacts: Path | None 
         ran.append(stage)
     write_json(stamp, {"commit": commit, "dirty": dirty, "ran": ran})
     if published:
-        from .provenance import collect, page
         info = collect(root, executed, [src.stem for src in sources], ran, profile, seed)
         (root / "book" / "provenance.md").write_text(page(info))
     return ran
@@ -184,7 +184,6 @@ def run_seeds(profile: str, seeds: list[int], root: Path = ROOT, artifacts: Path
     the seeds after the first into .build/seeds/<profile>/seed-<s>/, the first last, into the
     published book/executed/, so that its `ACROSS_SEEDS` page reads every seed's ledger. Returns
     the stages each seed ran."""
-    from ..errors import LfpidError
     if not seeds or len(set(seeds)) != len(seeds):
         raise LfpidError(f"--seeds needs distinct seeds, not {seeds}")
     ran = {}
@@ -204,7 +203,6 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--artifacts", default=None)
     p.add_argument("--force", action="store_true", help="re-run every chapter")
     a = p.parse_args(argv)
-    from ..errors import LfpidError
     try:
         if a.seeds:
             run_seeds(a.profile, a.seeds, artifacts=a.artifacts, force=a.force)
