@@ -47,7 +47,7 @@ from . import EPISODE_STEPS, bullet  # EPISODE_STEPS: defined with the env's reg
 from .controller import S_MAX, S_MIN, Controller, Theta, input_refs, manual_fuzzy_theta
 from .errors import LfpidError
 from .metrics import Metrics, ReleasedMetrics, released_metrics, tracking_metrics
-from .params import load_params
+from .paramfile import load_params
 from .rate import DT
 from .references import reference_for
 from .robots import Robot, load_robot

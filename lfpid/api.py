@@ -31,7 +31,7 @@ from .controller import Controller, Theta, manual_fuzzy_theta
 from .errors import LfpidError
 from .gains import Gains, export, gains_of
 from .metrics import Metrics
-from .params import save_params
+from .paramfile import save_params
 from .predictor import Predictor
 from .references import PAPER_TASK, Task
 from .response import step_responses

@@ -14,7 +14,7 @@ from . import bullet, seeds
 from .adapt_env import AdaptEnv, initial_theta
 from .baselines import ziegler_nichols
 from .cache import store
-from .config import Budget
+from .profile import Budget
 from .controller import Controller, manual_fuzzy_theta, step_latency_us
 from .dataset import load_dataset
 from .robots import load_robot

@@ -77,7 +77,7 @@ def cmd_evaluate(args) -> dict:
     if args.gains is not None:
         raise LfpidError("--gains applies to --setting released; the book setting takes --controller or --params")
     from .api import evaluate
-    from .params import load_params, params_task
+    from .paramfile import load_params, params_task
     from .robots import load_robot
     steps, seed = args.steps or EVALUATION_STEPS, args.seed or 0
     kind = args.controller or ("lfpid" if args.params else "pid")
@@ -102,7 +102,7 @@ def cmd_evaluate(args) -> dict:
         out["plot"] = args.plot
     if theta is not None:
         from .gains import gains_of
-        from .params import params_backoff
+        from .paramfile import params_backoff
         out["gains"] = gains_of(robot, theta, params_backoff(args.params)).as_dict()
     return out
 
@@ -185,7 +185,7 @@ def cmd_zoo(args) -> dict:
 
 
 def cmd_label(args) -> dict:
-    from .config import load_profile
+    from .profile import load_profile
     from .labelling import label_dataset
     validate.output_folder(validate.input_folder(args.dir, "label folder"), "label folder")  # labels are written into it
     validate.at_least(args.workers, "--workers", 1)
@@ -193,8 +193,9 @@ def cmd_label(args) -> dict:
     validate.scheduler(args.scheduler)
     labels = label_dataset(args.dir, load_profile(args.budget).labelling.budget, seed=args.seed, workers=args.workers,
                            scheduler=args.scheduler, progress=not args.json)
-    rmse = [v["rmse_deg"] for v in labels.values()]
-    return {"dir": args.dir, "labelled": len(labels), "rmse_deg_mean": float(np.mean(rmse)) if rmse else None,
+    rmse = [v["rmse"] for v in labels.values()]
+    return {"dir": args.dir, "labelled": len(labels), "rmse_mean": float(np.mean(rmse)) if rmse else None,
+            "rmse_unit": next((v["rmse_unit"] for v in labels.values()), None),
             "seconds_mean": float(np.mean([v["seconds"] for v in labels.values()])) if rmse else None}
 
 
@@ -221,7 +222,7 @@ def _shipped_line() -> str:
 
 
 def cmd_tune(args) -> dict:
-    from .params import save_params
+    from .paramfile import save_params
     from .stability import checked_prediction
     if args.adapt_steps < 0 or args.n_steps < 1:
         raise LfpidError("--adapt-steps must be at least 0 and --n-steps at least 1")
@@ -276,7 +277,7 @@ def cmd_tune(args) -> dict:
 
 def cmd_export(args) -> dict:
     from .gains import export, gains_of
-    from .params import load_params, params_backoff, params_gains
+    from .paramfile import load_params, params_backoff, params_gains
     validate.input_file(args.params, "params file")
     if args.out is not None:
         validate.output_file(args.out)

@@ -18,7 +18,7 @@ import numpy as np
 from . import seeds
 from .controller import N_RULES, Theta, param_dim
 from .errors import LfpidError
-from .params import load_params
+from .paramfile import load_params
 from .robots import Robot, load_robot
 from .synthesis import read_variants
 
@@ -102,7 +102,7 @@ def load_dataset(folders: list[str | os.PathLike], variant_folders: list[str | o
             theta = load_params(folder / labels[v["id"]]["params"], robot)
             samples.append(Sample(v["id"], v.get("base", robot.name), robot.feature_vector(),
                                   joint_descriptors(robot), to_blocks(theta.pack(), robot.n_dof),
-                                  float(labels[v["id"]]["rmse_deg"])))
+                                  float(labels[v["id"]]["rmse"])))
     if not samples:
         raise LfpidError("no labelled variants found in " + ", ".join(map(str, folders)))
     return samples

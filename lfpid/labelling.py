@@ -39,12 +39,12 @@ from . import bullet, seeds, validate
 from .artifacts import read_json, remove_stale_temporaries, write_json
 from .baselines import ziegler_nichols
 from .cache import code_key, content_key, load_fresh, store
-from .config import Budget
+from .profile import Budget
 from .controller import DEFAULT_GAINS, Controller, Theta, manual_fuzzy_theta
 from .errors import LfpidError
-from .metrics import rmse_floor
+from .metrics import rmse_floor, rmse_unit
 from .parallel import run_parallel
-from .params import load_params, write_params
+from .paramfile import load_params, write_params
 from .robots import load_robot
 from .simulation import Plant, rollout
 from .references import random_reference
@@ -177,7 +177,8 @@ def _accept(energies: np.ndarray, k: int, value: float) -> None:
 def label_variant(variant_id: str, urdf: str, budget: Budget, seed: int) -> dict:
     """Label one variant: seeded DE over the subspace, then Nelder-Mead as DE's polish.
 
-    Returns a record: id, z (9,), theta (330n,), rmse_deg (the stored label's RMSE, deg), stable,
+    Returns a record: id, z (9,), theta (330n,), rmse and rmse_unit (the stored label's RMSE, in
+    degrees over the revolute joints, or mm on a robot without any: `metrics.rmse_columns`), stable,
     evals, sim_steps, stopped (runs cut short as lost, `Objective`), seconds, finished (the
     time.time() it ended at), history (best-so-far objective per evaluation), and the robot's n_dof,
     name, URDF and joint names."""
@@ -203,7 +204,8 @@ def label_variant(variant_id: str, urdf: str, budget: Budget, seed: int) -> dict
         theta = theta_from_z(res.x, robot.n_dof)
         # the label is the vector that is stored: re-score it as such
         final = obj.score(theta)
-    return {"id": variant_id, "z": res.x.tolist(), "theta": theta.pack().tolist(), "rmse_deg": final,
+    return {"id": variant_id, "z": res.x.tolist(), "theta": theta.pack().tolist(), "rmse": final,
+            "rmse_unit": rmse_unit(robot.revolute),
             "stable": final < PENALTY, "evals": obj.evals, "sim_steps": obj.sim_steps, "stopped": obj.stopped,
             "seconds": time.perf_counter() - t0, "finished": time.time(), "history": obj.history, "n_dof": robot.n_dof,
             "robot": robot.name, "urdf": robot.urdf, "joints": [j.name for j in robot.joints]}
@@ -220,7 +222,7 @@ def _store(folder: Path, result: dict, key: str) -> dict:
     params = Path("params") / f"{vid}.json"
     write_params(folder / params, result["robot"], result["urdf"], result["joints"],
                  Theta.unpack(np.array(result["theta"]), result["n_dof"]), source=f"lfpid label ({vid})",
-                 rmse_deg=result["rmse_deg"])
+                 rmse=result["rmse"], rmse_unit=result["rmse_unit"])
     record = {k: v for k, v in result.items() if k not in ("theta", "joints")}
     return store(folder / "labels" / f"{vid}.json", {**record, "params": str(params)}, key, files=[folder / params])
 
@@ -259,7 +261,7 @@ def label_dataset(folder: str | os.PathLike, budget: Budget, seed: int = 0, work
     Returns
     -------
     dict
-        Per variant id: params (relative path), rmse_deg, evals, sim_steps, stopped, seconds, finished,
+        Per variant id: params (relative path), rmse, rmse_unit, evals, sim_steps, stopped, seconds, finished,
         stable.
     """
     entries = read_variants(folder)
@@ -274,7 +276,7 @@ def label_dataset(folder: str | os.PathLike, budget: Budget, seed: int = 0, work
     for result in run_parallel(label_variant, tasks, workers, scheduler, progress, desc=f"labelling {folder.name}",
                                initial=len(done)):
         done[result["id"]] = _store(folder, result, keys[result["id"]])
-    kept = ("params", "rmse_deg", "evals", "sim_steps", "stopped", "seconds", "finished", "stable")
+    kept = ("params", "rmse", "rmse_unit", "evals", "sim_steps", "stopped", "seconds", "finished", "stable")
     labels = {e["id"]: {k: done[e["id"]][k] for k in kept} for e in entries}
     write_json(folder / "labels.json", labels)
     return labels
@@ -315,12 +317,13 @@ def label_cost(records: list[dict], evals: int) -> dict:
 
 
 def labelled_variants(variant_folders: list[str | os.PathLike], label_folders: list[str | os.PathLike]) -> list[dict]:
-    """Every variant entry of `variant_folders` (variants.json) with its label error `rmse_deg`
-    from the matching folder of `label_folders`."""
+    """Every variant entry of `variant_folders` (variants.json) with its label error (`rmse`, in
+    `rmse_unit`) from the matching folder of `label_folders`."""
     out = []
     for vfolder, lfolder in zip(variant_folders, label_folders):
         labels = read_labels(lfolder)
-        out += [dict(v, rmse_deg=labels[v["id"]]["rmse_deg"]) for v in read_variants(vfolder)]
+        out += [dict(v, rmse=labels[v["id"]]["rmse"], rmse_unit=labels[v["id"]]["rmse_unit"])
+                for v in read_variants(vfolder)]
     return out
 
 

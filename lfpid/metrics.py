@@ -61,6 +61,11 @@ def rmse_columns(revolute: np.ndarray) -> tuple[np.ndarray, float]:
     return (revolute, math.degrees(1.0)) if revolute.any() else (~revolute, MM_PER_M)
 
 
+def rmse_unit(revolute: np.ndarray) -> str:
+    """The unit of the objective's RMSE (`rmse_columns`): "deg", or "mm" on a robot without a revolute joint."""
+    return "deg" if np.asarray(revolute, bool).any() else "mm"
+
+
 def rmse_floor(error: np.ndarray, revolute: np.ndarray, steps: int) -> float:
     """The least RMSE (`rmse_columns`' unit) a run of `steps` periods can have whose first
     error.shape[0] periods had `error` (T, n): every period left adds a non-negative term."""

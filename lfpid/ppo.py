@@ -82,7 +82,7 @@ def save_model(model: PPO, path: Path) -> None:
 
 
 def profile_config(sizes, seed: int) -> PPOConfig:
-    """The main PPO runs' configuration of a profile (`lfpid.config.PPOAdaptation` sizes) and
+    """The main PPO runs' configuration of a profile (`lfpid.profile.PPOAdaptation` sizes) and
     pipeline seed: chapter 06's, and that of the released setting's runs paired with it."""
     return PPOConfig(total_steps=sizes.total_steps, n_steps=sizes.n_steps, episode_steps=sizes.episode_steps,
                      validation_episodes=sizes.validation_episodes, seed=seeds.ppo_seed(seed))

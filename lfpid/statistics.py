@@ -10,19 +10,32 @@ from __future__ import annotations
 import numpy as np
 from scipy.stats import bootstrap, ks_2samp, rankdata, spearmanr, trim_mean, wilcoxon
 
+from .errors import LfpidError
+
 #: Factors compared pre vs post filter by the KS test (App B.3).
 KS_FACTORS = ("mass", "inertia", "friction")
 
 
+def below_threshold(rmse: float, unit: str, threshold_deg: float, where: str) -> bool:
+    """A label's error (`rmse` in `unit`) under the controllability threshold of Sec 3.3.3, an
+    angle: a label in mm (a robot without a revolute joint) has no reading of it, and is refused."""
+    if unit != "deg":
+        raise LfpidError(f"{where}: its label error is in {unit}; the controllability threshold "
+                         f"({threshold_deg:g} deg) applies to revolute joints only")
+    return bool(rmse < threshold_deg)
+
+
 def controllability_filter(records: list[dict], threshold_deg: float, min_per_robot: int) -> list[dict]:
-    """Mark each record (with `base` and `rmse_deg`) `kept` if its label error is below the threshold.
+    """Mark each record (with `id`, `base`, `rmse` and `rmse_unit`) `kept` if its label error is
+    below the threshold (`below_threshold`).
 
     The paper's minimum-per-robot rule: a robot left with fewer than `min_per_robot` kept variants
     gets its best rejected ones back, marked `kept_by_minimum`, so that the count can be reported.
     """
-    out = [dict(r, kept=bool(r["rmse_deg"] < threshold_deg), kept_by_minimum=False) for r in records]
+    out = [dict(r, kept=below_threshold(r["rmse"], r["rmse_unit"], threshold_deg, r.get("id", r["base"])),
+                kept_by_minimum=False) for r in records]
     for base in sorted({r["base"] for r in out}):
-        mine = sorted((r for r in out if r["base"] == base), key=lambda r: r["rmse_deg"])
+        mine = sorted((r for r in out if r["base"] == base), key=lambda r: r["rmse"])
         missing = min_per_robot - sum(r["kept"] for r in mine)
         for r in (r for r in mine if not r["kept"]):
             if missing <= 0:

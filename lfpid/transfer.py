@@ -35,7 +35,7 @@ import numpy as np
 from . import bullet, seeds
 from .baselines import ziegler_nichols
 from .cache import code_key, content_key
-from .config import Budget
+from .profile import Budget
 from .controller import Controller, Theta, manual_fuzzy_theta
 from .errors import LfpidError
 from .feasibility import Infeasible
@@ -73,7 +73,7 @@ def commissioned(robot, theta: Theta) -> dict:
 def controller_thetas(robot, predictions: dict[str, Theta], budget: Budget, seed: int,
                       baselines: bool = True) -> tuple[dict[str, Theta], dict]:
     """Every controller's parameters before the check: `predictions`, the baselines and DE, and
-    what tuning them cost ({"zn_rule", "de_rmse_deg", "de_evals"}); without `baselines`, the
+    what tuning them cost ({"zn_rule", "de_rmse", "de_rmse_unit", "de_evals"}); without `baselines`, the
     predictions and the default PID alone (the validation zoo's yardstick), at no cost."""
     if not baselines:
         return {**predictions, "default PID": Theta.default(robot.n_dof)}, {}
@@ -85,7 +85,8 @@ def controller_thetas(robot, predictions: dict[str, Theta], budget: Budget, seed
     thetas = {**predictions, "default PID": Theta.default(robot.n_dof),
               "manual fuzzy-PID": manual_fuzzy_theta(robot.n_dof), "Z-N": zn_theta,
               "DE": Theta.unpack(np.array(de["theta"]), robot.n_dof)}
-    return thetas, {"zn_rule": zn.rule, "de_rmse_deg": de["rmse_deg"], "de_evals": de["evals"]}
+    return thetas, {"zn_rule": zn.rule, "de_rmse": de["rmse"], "de_rmse_unit": de["rmse_unit"],
+                    "de_evals": de["evals"]}
 
 
 def robot_row(urdf: str, predictions: dict[str, list[float]], budget: Budget, seed: int, references: int,

@@ -1,7 +1,7 @@
 """The boundary: what comes from a user or a file is checked here before any work starts, and a
 failure is one `LfpidError` line naming the file and the field, flag, link or joint.
 
-(URDF physics is `lfpid.urdf.check`'s, params files `lfpid.params`'s; this module holds what every
+(URDF physics is `lfpid.urdf.check`'s, params files `lfpid.paramfile`'s; this module holds what every
 command shares: names that become paths, input and output paths, numeric flags, scheduler addresses.)
 """
 from __future__ import annotations

@@ -32,16 +32,8 @@ from lfpid.book.chapter import Chapter
 from lfpid.book.claims import paper, paper_claims
 from lfpid.book.consistency import frequency_spread
 from lfpid.robots import load_robot
-from lfpid.synthesis import (
-                             CHECKS,
-                             PAPER_CHECKS,
-                             RANGES,
-                             check_failures,
-                             natural_frequency_bound,
-                             stale_dynamics_drift,
-                             synthesize,
-                             velocity_limit_summary,
-)
+from lfpid.synthesis import (CHECKS, PAPER_CHECKS, RANGES, check_failures, natural_frequency_bound,
+                             stale_dynamics_drift, synthesize, velocity_limit_summary)
 
 ch = Chapter("02_synthesis", profile, seed, artifacts)
 ch.banner()

@@ -79,12 +79,12 @@ for name in robots:
                   out=ch.dir / name)
 wall = time.perf_counter() - t0
 labels = {name: read_labels(ch.dir / name) for name in robots}
-rows = [dict(robot=name, **{k: r[k] for k in ("id", "rmse_deg", "evals", "sim_steps", "seconds", "stable")})
+rows = [dict(robot=name, **{k: r[k] for k in ("id", "rmse", "rmse_unit", "evals", "sim_steps", "seconds", "stable")})
         for name in robots for r in labels[name].values()]
 table = pd.DataFrame(rows)
 table.to_csv(ch.dir / "labels.csv", index=False)
-per_robot = table.groupby("robot").agg(variants=("id", "size"), rmse_mean=("rmse_deg", "mean"),
-                                       rmse_min=("rmse_deg", "min"), rmse_max=("rmse_deg", "max"),
+per_robot = table.groupby("robot").agg(variants=("id", "size"), unit=("rmse_unit", "first"), rmse_mean=("rmse", "mean"),
+                                       rmse_min=("rmse", "min"), rmse_max=("rmse", "max"),
                                        evals=("evals", "mean"), seconds=("seconds", "mean"))
 per_robot.style.format(precision=3)
 
@@ -99,12 +99,12 @@ per_robot.style.format(precision=3)
 # {numref}`fig-convergence` how the search converges.
 
 # %%
-rmse, c11 = table["rmse_deg"], paper("C11")
+rmse, c11 = table["rmse"], paper("C11")
 ch.glue_all({"rmse-mean": rmse.mean(), "rmse-min": rmse.min(), "rmse-max": rmse.max(),
              "rmse-ratio": c11["mean"] / rmse.mean(), "paper-rmse-mean": c11["mean"], "paper-rmse-std": c11["std"],
              "paper-rmse-lo": c11["range"][0], "paper-rmse-hi": c11["range"][1]})
 ch.glue("fig-label-errors", plots.per_robot_histogram(
-    {n: table.loc[table.robot == n, "rmse_deg"].tolist() for n in robots}, "label RMSE (deg)", log=True))
+    {n: table.loc[table.robot == n, "rmse"].tolist() for n in robots}, "label RMSE (deg)", log=True))
 ch.glue("fig-convergence", plots.convergence({n: [r["history"] for r in labels[n].values()] for n in robots}))
 
 # %% [markdown]
@@ -196,8 +196,8 @@ pd.DataFrame(cost).T.style.format(precision=2)
 # %%
 _ = ch.summary({
     "labelled": len(table), "labelled_per_robot": table.groupby("robot").size().to_dict(),
-    "rmse_deg": {"mean": float(table.rmse_deg.mean()), "std": float(table.rmse_deg.std()),
-                 "min": float(table.rmse_deg.min()), "max": float(table.rmse_deg.max())},
+    "rmse": {"unit": sorted(set(table.rmse_unit)), "mean": float(table.rmse.mean()), "std": float(table.rmse.std()),
+             "min": float(table.rmse.min()), "max": float(table.rmse.max())},
     **everything,
     "speedup_2_workers": speed["labelling_speedup_2_workers"],
     "per_variant_slowdown_2_workers": speed["labelling_per_variant_slowdown_2_workers"],

@@ -32,7 +32,7 @@ from lfpid.artifacts import read_json
 from lfpid.book import plots
 from lfpid.book.chapter import Chapter
 from lfpid.book.claims import claims_table
-from lfpid.book.measures import dataset_claims
+from lfpid.book.measured import dataset_claims
 from lfpid.labelling import labelled_variants
 from lfpid.robots import FEATURE_NAMES
 from lfpid.statistics import controllability_filter, error_distribution, factor_moments, filter_counts, ks_tests, pca_retention
@@ -65,7 +65,7 @@ counts
 n_rejected = len(filtered) - len(kept)
 ch.glue_all({"threshold": threshold, "minimum": minimum, "n-kept": len(kept), "n-generated": len(filtered),
              "n-rejected": n_rejected, "rejected-share": n_rejected / len(filtered),
-             "label-max": max(r["rmse_deg"] for r in filtered),
+             "label-max": max(r["rmse"] for r in filtered),
              "n-by-minimum": int(sum(r["kept_by_minimum"] for r in filtered))})
 
 # %% [markdown]
@@ -125,7 +125,7 @@ ch.glue("fig-pca", plots.pca_projection(proj, [r["base"] for r in filtered], np.
 # of freedom removed.
 
 # %%
-errors = error_distribution([r["rmse_deg"] for r in kept])
+errors = error_distribution([r["rmse"] for r in kept])
 pd.DataFrame([errors], index=["label RMSE (deg)"])
 
 # %% [markdown]

@@ -38,12 +38,12 @@ from lfpid.book import plots
 from lfpid.book.chapter import Chapter
 from lfpid.book.claims import claims_table
 from lfpid.book.costs import method_costs
-from lfpid.book.measures import meta_claims
+from lfpid.book.measured import meta_claims
 from lfpid.controller import Controller, manual_fuzzy_theta
 from lfpid.dataset import GAINS_SCALES, PER_JOINT, load_dataset, varying_columns
 from lfpid.labelling import read_labels
 from lfpid.meta import ABLATIONS, TrainConfig, ablations, leave_one_platform_out, nmae_by_robot, train
-from lfpid.params import load_params
+from lfpid.paramfile import load_params
 from lfpid.references import random_reference
 from lfpid.robots import load_robot
 from lfpid.stability import BACKOFF, EXTRA_RUNS, GAIN_MARGIN, KICKS, TRACK_RATIO, checked_or_refused

@@ -41,11 +41,11 @@ from lfpid.book import plots
 from lfpid.book.chapter import Chapter, styled
 from lfpid.book.claims import claims_table, paper
 from lfpid.book.costs import cores, measured_speedup
-from lfpid.book.measures import rl_claims
+from lfpid.book.measured import rl_claims
 from lfpid.controller import Controller, step_latency_us
 from lfpid.evaluation import comparison, evaluate, mean_terms, per_joint_rows, revolute_errors_deg, summary_row
 from lfpid.meta import MetaModel
-from lfpid.params import save_params
+from lfpid.paramfile import save_params
 from lfpid.ppo import policy_latency_ms, profile_config, subset_ablation, train_ppo, train_runs, training_divergence
 from lfpid.rate import DT
 from lfpid.robots import load_robot

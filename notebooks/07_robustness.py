@@ -38,28 +38,14 @@ from lfpid.book import plots
 from lfpid.book.chapter import Chapter, interval_cell, interval_text, styled
 from lfpid.book.claims import claims_table, paper
 from lfpid.book.costs import cores, measured_speedup, sweep_projection
-from lfpid.book.measures import robustness_claims
-from lfpid.config import load_profile
+from lfpid.book.measured import robustness_claims
+from lfpid.profile import load_profile
 from lfpid.meta import MetaModel
-from lfpid.params import load_params
+from lfpid.paramfile import load_params
 from lfpid.robots import load_robot
-from lfpid.robustness import (
-    across_seeds,
-    band_shares_text,
-    book_controllers,
-    ceiling_point,
-    ceiling_reading,
-    divergence_summary,
-    episode_frame,
-    improvement_by_seed,
-    improvement_iqm,
-    meta_controllers,
-    paired_by_scenario,
-    per_seed_mae,
-    scenarios_with,
-    sweep,
-    scenario_table,
-)
+from lfpid.robustness import (across_seeds, band_shares_text, book_controllers, ceiling_point, ceiling_reading,
+                              divergence_summary, episode_frame, improvement_by_seed, improvement_iqm, meta_controllers,
+                              paired_by_scenario, per_seed_mae, scenarios_with, sweep, scenario_table)
 from lfpid.scenarios import SCENARIOS
 from lfpid.stability import divergence_checked
 from lfpid.statistics import CV_BANDS, EFFECT_KEYS, ceiling_rule, cv_band, median_seed

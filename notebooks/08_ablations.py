@@ -30,7 +30,7 @@ import pandas as pd
 from lfpid.artifacts import read_json
 from lfpid.book.chapter import Chapter
 from lfpid.book.claims import paper
-from lfpid.book.measures import component_analysis
+from lfpid.book.measured import component_analysis
 from lfpid.ppo import subset_ablation
 
 ch = Chapter("08_ablations", profile, seed, artifacts)

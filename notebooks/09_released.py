@@ -49,24 +49,14 @@ from lfpid.artifacts import read_json
 from lfpid.book import plots
 from lfpid.book.chapter import Chapter, styled
 from lfpid.book.claims import PP, paper
-from lfpid.book.measures import released_claims
+from lfpid.book.measured import released_claims
 from lfpid.book.phrases import force_effect, idle_factors, joints_phrase, within_phrase
-from lfpid.params import load_params
+from lfpid.paramfile import load_params
 from lfpid.ppo import profile_config, train_ppo, train_runs
 from lfpid.rate import DT
 from lfpid.references import released_reference
-from lfpid.released import (
-    GAIN_BOUNDS,
-    MATCH_DEG,
-    STILL_DEG,
-    adaptation_jobs,
-    adaptation_rows,
-    decomposition,
-    joint_rows,
-    largest_step,
-    rl_comparison,
-    tune_shared_gains,
-)
+from lfpid.released import (GAIN_BOUNDS, MATCH_DEG, STILL_DEG, adaptation_jobs, adaptation_rows, decomposition,
+                            joint_rows, largest_step, rl_comparison, tune_shared_gains)
 from lfpid.robots import load_robot
 from lfpid.simulation import released_rollout
 

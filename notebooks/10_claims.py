@@ -50,8 +50,8 @@ from lfpid.book.chapter import Chapter
 from lfpid.book.claims import RELEASED_RULES, claims_table, values_table
 from lfpid.book.ledger import finding_texts, ledger, verdict_counts, write_ledger
 from lfpid.book.costs import WALL_GOALS, chapter_minutes, cores, paper_projection, throughput_goals
-from lfpid.book.measures import PAPER_CORES, budget_claims
-from lfpid.config import load_profile
+from lfpid.book.measured import PAPER_CORES, budget_claims
+from lfpid.profile import load_profile
 
 ch = Chapter("10_claims", profile, seed, artifacts)
 ch.banner()

@@ -50,7 +50,7 @@ from lfpid import seeds, transfer, widening, worth
 from lfpid.artifacts import read_json
 from lfpid.book import claims, transferplot
 from lfpid.book.chapter import Chapter
-from lfpid.config import load_profile
+from lfpid.profile import load_profile
 from lfpid.dataset import load_dataset
 from lfpid.meta import MetaModel, TrainConfig, train
 from lfpid.robots import EFFORT_MARGIN

@@ -31,21 +31,8 @@ from IPython.display import display
 
 from lfpid.book.chapter import Chapter
 from lfpid.book.claims import claims_table
-from lfpid.book.replication import (
-    CI_MIN_SEEDS,
-    builds,
-    coverage_text,
-    headline,
-    headline_figure,
-    ledgers,
-    moving,
-    seeds_table,
-    shown,
-    spread_table,
-    stability_counts,
-    verdict_display,
-    verdict_table,
-)
+from lfpid.book.replication import (CI_MIN_SEEDS, builds, coverage_text, headline, headline_figure, ledgers, moving,
+                                    seeds_table, shown, spread_table, stability_counts, verdict_display, verdict_table)
 
 ch = Chapter("12_across_seeds", profile, seed, artifacts)
 ch.banner()

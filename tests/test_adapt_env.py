@@ -6,16 +6,8 @@ import pytest
 from gymnasium.utils.env_checker import check_env
 
 import lfpid
-from lfpid.adapt_env import (
-    ACTION_LIMIT,
-    BIAS_LIMIT,
-    CONSEQUENT_RULES,
-    REWARD_RANGE,
-    AdaptEnv,
-    action_dim,
-    initial_theta,
-    reward,
-)
+from lfpid.adapt_env import (ACTION_LIMIT, BIAS_LIMIT, CONSEQUENT_RULES, REWARD_RANGE, AdaptEnv, action_dim,
+                             initial_theta, reward)
 from lfpid.controller import S_MAX, S_MIN, Controller, Theta, input_refs
 from lfpid.errors import LfpidError
 from lfpid.evaluation import run_episode

@@ -72,7 +72,7 @@ def test_the_banner_states_a_stages_sizes_in_words_and_none_where_it_has_none(tm
     import IPython.display
 
     from lfpid.book.chapter import Chapter, sizes_text
-    from lfpid.config import Budget, Labelling
+    from lfpid.profile import Budget, Labelling
     assert sizes_text(Labelling(budget=Budget(population=6, generations=2, polish_evals=8, steps=480), workers=2,
                                 checks=1, perturbations=4)) == \
         "budget (population 6, generations 2, polish evals 8, steps 480); workers 2; checks 1; perturbations 4"

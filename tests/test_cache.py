@@ -128,7 +128,7 @@ def _edit(path):
 
 
 def test_code_key_follows_the_source_of_the_modules_a_stage_reaches(package_copy):
-    stages = ("labelling", "ppo", "robustness", "config", "book.claims")
+    stages = ("labelling", "ppo", "robustness", "profile", "book.claims")
     before = {s: code_key(s) for s in stages}
     assert before == {s: code_key(s) for s in stages}                 # a key is a function of the files
 
@@ -136,19 +136,19 @@ def test_code_key_follows_the_source_of_the_modules_a_stage_reaches(package_copy
     after_ppo = {s: code_key(s) for s in stages}
     assert after_ppo["labelling"] == before["labelling"]
     assert after_ppo["robustness"] == before["robustness"]            # the sweep loads SB3, not lfpid.ppo
-    assert after_ppo["config"] == before["config"]
+    assert after_ppo["profile"] == before["profile"]
     assert after_ppo["ppo"] != before["ppo"]
 
     _edit(package_copy / "bullet.py")                                 # every simulating stage reaches bullet
     after_bullet = {s: code_key(s) for s in stages}
     for s in ("labelling", "ppo", "robustness"):
         assert after_bullet[s] != after_ppo[s], s
-    assert after_bullet["config"] == after_ppo["config"]               # config reaches no simulation
+    assert after_bullet["profile"] == after_ppo["profile"]             # a profile reaches no simulation
 
     _edit(package_copy / "book" / "paper_claims.yaml")
     after_data = {s: code_key(s) for s in stages}
     assert after_data["book.claims"] != after_bullet["book.claims"]             # a module's data file is hashed with it
-    assert all(after_data[s] == after_bullet[s] for s in ("labelling", "ppo", "robustness", "config"))
+    assert all(after_data[s] == after_bullet[s] for s in ("labelling", "ppo", "robustness", "profile"))
 
 
 def test_a_new_import_extends_the_closure(package_copy):
@@ -229,13 +229,13 @@ def test_per_file_loads_once_until_the_file_changes(tmp_path):
 def test_imports_inside_a_subpackage_resolve_from_its_package():
     source = textwrap.dedent('''
         from . import rules
-        from .measures import x
+        from .measured import x
         from ..robots import load_robot
         from .. import seeds
         from ...outside import y              # above lfpid: not a module of it
         import lfpid.book.costs
         ''')
-    assert imported_modules(source, "book.claims") == {"book", "book.rules", "book.measures", "robots", "seeds",
+    assert imported_modules(source, "book.claims") == {"book", "book.rules", "book.measured", "robots", "seeds",
                                                        "book.costs"}
     notebook = "from lfpid.book import plots\nfrom lfpid.book.chapter import Chapter\nfrom lfpid import robots\n"
     assert imported_modules(notebook) == {"book", "book.plots", "book.chapter", "robots"}

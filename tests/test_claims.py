@@ -71,7 +71,7 @@ def _projection_inputs(speedups=(None, None, None)):
 
 def test_paper_projection_scales_each_stage_by_its_size_and_its_measured_speedup():
     from lfpid.book.costs import amdahl, paper_projection
-    from lfpid.config import load_profile
+    from lfpid.profile import load_profile
     paper = load_profile("paper")
     rows = {r["stage"]: r for r in paper_projection(*_projection_inputs((1.5, 2.0, 1.0)), paper, 2, (2, 8))}
     b = paper.labelling.budget
@@ -87,7 +87,7 @@ def test_paper_projection_scales_each_stage_by_its_size_and_its_measured_speedup
 
 def test_the_floor_scales_each_simulating_stage_by_its_share_of_the_floor_and_leaves_ppo_as_measured():
     from lfpid.book.costs import paper_projection
-    from lfpid.config import load_profile
+    from lfpid.profile import load_profile
     lab, ppo, rob = _projection_inputs((1.5, 2.0, 1.0))
     lab["labelling_ratio"], rob["sweep"]["pid_to_floor"], rob["sweep"]["sweep_to_floor"] = 0.9, 0.8, 0.4
     rows = {r["stage"]: r for r in paper_projection(lab, ppo, rob, load_profile("paper"), 2, (2, 8))}
@@ -103,7 +103,7 @@ def test_the_floor_scales_each_simulating_stage_by_its_share_of_the_floor_and_le
 
 def test_a_stage_without_a_measured_speedup_is_projected_with_every_core_busy_and_says_so():
     from lfpid.book.costs import paper_projection
-    from lfpid.config import load_profile
+    from lfpid.profile import load_profile
     rows = {r["stage"]: r for r in paper_projection(*_projection_inputs(), load_profile("paper"), 2, (2, 8))}
     for r in rows.values():
         assert math.isnan(r["speedup on 2 (measured)"])

@@ -8,7 +8,7 @@ import pytest
 from conftest import one_joint_urdf
 
 from lfpid.controller import Theta
-from lfpid.params import load_params, save_params
+from lfpid.paramfile import load_params, save_params
 
 
 def lfpid(*args):
@@ -120,7 +120,8 @@ def test_synthesize_then_label_then_evaluate(tmp_path):
     code, stdout, err = lfpid("label", str(out), "--budget", "smoke", "--workers", "1", "--json")
     assert code == 0, err
     labels = json.loads((out / "labels.json").read_text())
-    assert set(labels["kuka-v000"]) >= {"params", "rmse_deg", "evals", "seconds"}
+    assert set(labels["kuka-v000"]) >= {"params", "rmse", "rmse_unit", "evals", "seconds"}
+    assert labels["kuka-v000"]["rmse_unit"] == "deg"
     code, stdout, err = lfpid("evaluate", str(out / "kuka-v000.urdf"), "--params",
                               str(out / labels["kuka-v000"]["params"]), "--steps", "240", "--json")
     assert code == 0 and json.loads(stdout)["stable"], err

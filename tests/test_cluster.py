@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 import lfpid
-from lfpid.config import Budget
+from lfpid.profile import Budget
 from lfpid.controller import Theta, manual_fuzzy_theta
 from lfpid.labelling import label_dataset, read_labels
 from lfpid.robustness import ControllerSpec, sweep
@@ -69,7 +69,7 @@ def test_labels_through_the_cluster_equal_the_local_ones(cluster, tmp_path):
     assert sorted(remote) == sorted(local) and len(local) == 3
     a, b = read_labels(tmp_path / "local"), read_labels(tmp_path / "remote")
     for vid in local:
-        assert a[vid]["z"] == b[vid]["z"] and a[vid]["rmse_deg"] == b[vid]["rmse_deg"]
+        assert a[vid]["z"] == b[vid]["z"] and a[vid]["rmse"] == b[vid]["rmse"]
 
 
 def test_sweep_cells_through_the_cluster_equal_the_local_ones(cluster, tmp_path, robots):

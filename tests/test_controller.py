@@ -3,19 +3,8 @@ from fractions import Fraction
 import numpy as np
 import pytest
 
-from lfpid.controller import (
-    BETA,
-    DERIVATIVE_CUTOFF_HZ,
-    N_RULES,
-    Controller,
-    Theta,
-    gain_units,
-    inv_softplus,
-    manual_fuzzy_theta,
-    param_dim,
-    softplus,
-    step_latency_us,
-)
+from lfpid.controller import (BETA, DERIVATIVE_CUTOFF_HZ, N_RULES, Controller, Theta, gain_units, inv_softplus,
+                              manual_fuzzy_theta, param_dim, softplus, step_latency_us)
 from lfpid.errors import LfpidError
 from lfpid.rate import DT
 

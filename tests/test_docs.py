@@ -3,10 +3,10 @@ import doctest
 
 import pytest
 
-from lfpid import api, config, controller, gains, response, robots, seeds, settings
+from lfpid import api, controller, gains, profile, response, robots, seeds, settings
 
 
-@pytest.mark.parametrize("module", [api, config, controller, gains, response, robots, seeds, settings],
+@pytest.mark.parametrize("module", [api, controller, gains, profile, response, robots, seeds, settings],
                          ids=lambda m: m.__name__)
 def test_docstring_examples_run(module):
     result = doctest.testmod(module, optionflags=doctest.ELLIPSIS)
@@ -25,6 +25,11 @@ def test_the_readme_layout_names_every_module_of_both_wings():
     modules = {m for m in module_names() if not m.startswith("__") and m not in ("book", "book.__main__")}
     assert flat(named(method)) == {m for m in modules if "." not in m}
     assert {f"book.{n}" for n in flat(named(wing))} == {m for m in modules if m.startswith("book.")}
+    import ast
+
+    from lfpid.cache import module_file
+    undocumented = [m for m in modules if not ast.get_docstring(ast.parse(module_file(m).read_text()))]
+    assert undocumented == []                       # the table's line and the module's docstring say its job
 
 
 def test_notebooks_only_narrate_no_function_is_defined_in_a_chapter_and_plumbing_is_folded():

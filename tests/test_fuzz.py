@@ -31,7 +31,7 @@ def _mutate(value, rng):
 
 def test_a_mutated_params_file_is_read_or_refused_in_one_error(tmp_path, robots):
     from lfpid.controller import Theta
-    from lfpid.params import load_params, params_backoff, params_gains, params_task, save_params
+    from lfpid.paramfile import load_params, params_backoff, params_gains, params_task, save_params
     whole = tmp_path / "whole.json"
     save_params(whole, robots["kuka"], Theta.default(7))
     doc = json.loads(whole.read_text())

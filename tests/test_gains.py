@@ -11,7 +11,7 @@ import yaml
 from lfpid.controller import BETA, Controller, Theta
 from lfpid.errors import LfpidError
 from lfpid.gains import Gains, export, gains_of, to_csv, to_ros2_control
-from lfpid.params import load_params, params_gains, save_params
+from lfpid.paramfile import load_params, params_gains, save_params
 
 
 def _scheduled(n, rng, slopes: bool):

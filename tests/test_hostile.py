@@ -92,7 +92,7 @@ def _refused(code, out, err, match, tmp_path=None, before=None):
 @pytest.fixture
 def kuka_params(tmp_path_factory, robots):
     from lfpid.controller import Theta
-    from lfpid.params import save_params
+    from lfpid.paramfile import save_params
     path = tmp_path_factory.mktemp("p") / "k.json"
     save_params(path, robots["kuka"], Theta.default(7))
     return path
@@ -281,7 +281,7 @@ def test_a_truncated_transfer_row_search_curve_or_leak_record_is_recomputed_on_r
     from conftest import one_joint_urdf
 
     from lfpid import leaks, transfer, worth
-    from lfpid.config import Budget
+    from lfpid.profile import Budget
     from lfpid.controller import Theta
     urdf = tmp_path / "one.urdf"
     urdf.write_text(one_joint_urdf(com=0.1, axis="0 1 0"))

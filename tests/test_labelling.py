@@ -1,13 +1,14 @@
 import json
+import math
 
 import numpy as np
 import pytest
 
 import lfpid.labelling as labelling
-from lfpid.config import Budget
+from lfpid.profile import Budget
 from lfpid.controller import Theta
 from lfpid.labelling import default_z, label_dataset, read_labels, theta_from_z, tie_break
-from lfpid.params import load_params
+from lfpid.paramfile import load_params
 from lfpid.synthesis import synthesize
 
 TINY = Budget(population=5, generations=1, polish_evals=3, steps=120)
@@ -47,7 +48,7 @@ def test_labels_written_resumed_and_valid(dataset, monkeypatch):
     for rec in records.values():
         assert rec["evals"] == TINY.evals + 1 and rec["stable"]
         # never worse than the default PID, which is DE's first member
-        assert rec["rmse_deg"] <= rec["history"][0] + 1e-12
+        assert rec["rmse"] <= rec["history"][0] + 1e-12 and rec["rmse_unit"] == "deg"
         theta = load_params(dataset / rec["params"])
         assert theta.pack().shape == (2310,)
 
@@ -82,7 +83,7 @@ def test_audit_reports_the_label_against_pid_zn_and_perturbations(audited):
     rec, _, audit = audited
     assert set(audit) == AUDIT_KEYS and audit["id"] == "kuka-v000"
     # the same theta on the same reference for the same steps: the label's own error, exactly
-    assert audit["label"] == rec["rmse_deg"]
+    assert audit["label"] == rec["rmse"]
     # the default PID is DE's first member, the first evaluation of the search; DE maps its members
     # through [0, 1] and back, which can move z by an ulp, so the two runs agree to rounding only
     assert audit["pid"] == pytest.approx(rec["history"][0], rel=1e-9)
@@ -122,7 +123,7 @@ def test_cutting_losers_short_finds_the_same_label_for_fewer_steps(dataset, monk
                         lambda self, *a, popsize=None, **k: whole(self, *a, popsize=None, **k))
     full = labelling.label_variant(e["id"], e["urdf"], budget, 0)
     assert full["stopped"] == 0 < cut["stopped"]
-    assert cut["z"] == full["z"] and cut["rmse_deg"] == full["rmse_deg"] and cut["history"] == full["history"]
+    assert cut["z"] == full["z"] and cut["rmse"] == full["rmse"] and cut["history"] == full["history"]
     assert cut["evals"] == full["evals"] and cut["sim_steps"] < full["sim_steps"]
 
 
@@ -177,3 +178,14 @@ def _without_seconds(doc):
 
 def _paths_relative(doc, folder):
     return json.loads(json.dumps(doc).replace(str(folder), "<out>"))
+
+
+def test_a_label_on_a_robot_without_a_revolute_joint_says_its_error_is_in_mm(tmp_path):
+    from conftest import one_joint_urdf
+
+    from lfpid.profile import Budget
+    from lfpid.labelling import label_variant
+    path = tmp_path / "slider.urdf"
+    path.write_text(one_joint_urdf(kind="prismatic", lower="-0.2", upper="0.2"))
+    rec = label_variant("slider", str(path), Budget(population=6, generations=1, polish_evals=0, steps=120), 0)
+    assert rec["rmse_unit"] == "mm" and math.isfinite(rec["rmse"])

@@ -9,16 +9,8 @@ import pytest
 from lfpid import seeds
 from lfpid.controller import DEFAULT_GAINS
 from lfpid.errors import LfpidError
-from lfpid.released import (
-    FACTORS,
-    GAIN_BOUNDS,
-    decomposition,
-    joint_rows,
-    largest_step,
-    leaves_limits,
-    shared_objective,
-    tune_shared_gains,
-)
+from lfpid.released import (FACTORS, GAIN_BOUNDS, decomposition, joint_rows, largest_step, leaves_limits,
+                            shared_objective, tune_shared_gains)
 from lfpid.settings import SETTINGS
 from lfpid.simulation import released_rollout
 

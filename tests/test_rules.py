@@ -6,22 +6,8 @@ import pytest
 from lfpid.book import claims, rules
 from lfpid.book.claims import RULES, judge, paper, paper_claims
 from lfpid.book.ledger import LedgerRow, verdict_counts
-from lfpid.book.rules import (
-    BELOW_BUDGET,
-    BY_CONSTRUCTION,
-    INCONSISTENT,
-    NOT_MEASURABLE,
-    NOT_REPRODUCED,
-    REPRODUCED,
-    AtMost,
-    Budget,
-    ByConstruction,
-    Equals,
-    InsideCI,
-    Interval,
-    Spans,
-    Values,
-)
+from lfpid.book.rules import (BELOW_BUDGET, BY_CONSTRUCTION, INCONSISTENT, NOT_MEASURABLE, NOT_REPRODUCED, REPRODUCED,
+                              AtMost, Budget, ByConstruction, Equals, InsideCI, Interval, Spans, Values)
 
 EPS = 1e-6
 PPO = {"budget": {"PPO steps": 1_000_000}}

@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from lfpid import seeds
-from lfpid.config import load_profile
+from lfpid.profile import load_profile
 from lfpid.errors import LfpidError
 from lfpid.ppo import PPOConfig
 from lfpid.references import random_reference

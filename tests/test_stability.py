@@ -6,18 +6,8 @@ from lfpid.controller import Controller, Theta, manual_fuzzy_theta, softplus
 from lfpid.errors import LfpidError
 from lfpid.references import AMPLITUDE, FREQUENCY, RANGE_USE, random_reference
 from lfpid.simulation import rollout
-from lfpid.stability import (
-    BACKOFF,
-    CORNERS,
-    GAIN_MARGIN,
-    HOLD_RAD,
-    check_references,
-    checked_prediction,
-    first_failure,
-    not_held,
-    still_reference,
-    with_gain_factor,
-)
+from lfpid.stability import (BACKOFF, CORNERS, GAIN_MARGIN, HOLD_RAD, check_references, checked_prediction,
+                             first_failure, not_held, still_reference, with_gain_factor)
 
 STEPS = 400
 

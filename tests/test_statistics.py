@@ -5,7 +5,7 @@ from lfpid.statistics import controllability_filter, error_distribution, ks_test
 
 
 def _rec(base, err, mass=1.0):
-    return {"base": base, "rmse_deg": err, "factors": {"mass": mass, "inertia": mass, "friction": 0.1}}
+    return {"base": base, "rmse": err, "rmse_unit": "deg", "factors": {"mass": mass, "inertia": mass, "friction": 0.1}}
 
 
 def test_filter_threshold_and_minimum_rule():
@@ -15,6 +15,16 @@ def test_filter_threshold_and_minimum_rule():
     assert [r["kept"] for r in a] == [True, True, False, False]
     assert [r["kept_by_minimum"] for r in a] == [False, True, False, False]   # the best rejected one
     assert all(r["kept"] and not r["kept_by_minimum"] for r in out if r["base"] == "b")
+
+
+def test_a_label_in_millimetres_is_refused_by_the_degree_threshold_naming_its_variant():
+    import pytest
+
+    from lfpid.errors import LfpidError
+    recs = [_rec("a", 5.0), {**_rec("slider", 5.0), "id": "slider-v000", "rmse_unit": "mm"}]
+    with pytest.raises(LfpidError, match="slider-v000: its label error is in mm"):
+        controllability_filter(recs, 30.0, min_per_robot=1)
+    assert controllability_filter(recs[:1], 30.0, min_per_robot=1)[0]["kept"]
 
 
 def test_ks_identical_samples():

@@ -7,19 +7,8 @@ from lfpid import bullet
 from lfpid.errors import LfpidError
 from lfpid.references import random_reference
 from lfpid.robots import load_robot
-from lfpid.synthesis import (
-    CHECKS,
-    RANGES,
-    Factors,
-    check_failures,
-    energy_drift_check,
-    fastest_reference_speed,
-    read_variants,
-    synthesize,
-    velocity_limit_check,
-    velocity_limit_summary,
-    write_variant,
-)
+from lfpid.synthesis import (CHECKS, RANGES, Factors, check_failures, energy_drift_check, fastest_reference_speed,
+                             read_variants, synthesize, velocity_limit_check, velocity_limit_summary, write_variant)
 
 ONE_JOINT = """<?xml version="1.0"?>
 <robot name="one_joint">

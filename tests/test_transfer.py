@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from lfpid import transfer, widening
-from lfpid.config import Budget
+from lfpid.profile import Budget
 from lfpid.controller import Theta, manual_fuzzy_theta
 
 
@@ -132,7 +132,7 @@ def test_the_widened_set_keeps_only_controllable_variants_that_pass_the_paper_ch
     labels = {"a": (1.0, True), "b": (30.0, True), "c": (29.9, False), "d": (1.0, True)}
     write_json(folder / "labels.json", {k: {} for k in labels})
     for vid, (rmse, stable) in labels.items():
-        write_json(folder / "labels" / f"{vid}.json", {"rmse_deg": rmse, "stable": stable})
+        write_json(folder / "labels" / f"{vid}.json", {"rmse": rmse, "rmse_unit": "deg", "stable": stable})
     assert widening.controllable([folder], 30.0) == {"a"}       # b at the threshold, c unstable, d fails a check
 
 

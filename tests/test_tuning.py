@@ -6,16 +6,8 @@ from lfpid.controller import Theta, manual_fuzzy_theta
 from lfpid.errors import LfpidError
 from lfpid.labelling import BOUNDS, default_z, theta_from_z
 from lfpid.robots import load_robot
-from lfpid.tuning import (
-    STARTS,
-    Curve,
-    budget_evaluations,
-    budgeted_search,
-    evaluations_to_reach,
-    project,
-    search_curve,
-    search_scores,
-)
+from lfpid.tuning import (STARTS, Curve, budget_evaluations, budgeted_search, evaluations_to_reach, project,
+                          search_curve, search_scores)
 
 #: The curves' budget: one DE generation after the initial population, then Nelder-Mead.
 CURVE_EVALUATIONS = 24

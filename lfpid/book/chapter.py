@@ -12,12 +12,12 @@ import numpy as np
 import lfpid
 
 from ..artifacts import stage_dir, write_json
-from ..config import Profile, load_profile
+from ..profile import Profile, load_profile
 
 
 @dataclass
 class Chapter:
-    """One chapter's stage: `sizes` are its profile's sizes (a frozen dataclass of `lfpid.config`,
+    """One chapter's stage: `sizes` are its profile's sizes (a frozen dataclass of `lfpid.profile`,
     None for a stage without any), `dir` its artifact folder."""
 
     stage: str

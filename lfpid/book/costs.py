@@ -7,7 +7,7 @@ import os
 import numpy as np
 
 from ..bench import GOALS
-from ..config import Profile
+from ..profile import Profile
 
 
 #: The wall-time goals, each an upper bound: the default book built from scratch on 2 cores (min),

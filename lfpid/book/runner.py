@@ -38,7 +38,7 @@ from jupyter_client.manager import AsyncKernelManager
 
 from ..artifacts import read_json, write_json
 from ..cache import code_key, content_key, imported_modules
-from ..config import profile_path
+from ..profile import profile_path
 from ..errors import LfpidError
 from .provenance import collect, git_state, page
 

@@ -1,26 +1,12 @@
-"""lfpid.config: the shipped profiles load into frozen dataclasses; a malformed profile is an error naming the key."""
+"""lfpid.profile: the shipped profiles load into frozen dataclasses; a malformed profile is an error naming the key."""
 import dataclasses
 import re
 import shutil
 
 import pytest
 
-from lfpid.config import (
-    PROFILE_DIR,
-    PROFILES,
-    Budget,
-    FilteringStats,
-    Labelling,
-    MetaTraining,
-    Platforms,
-    PPOAdaptation,
-    Profile,
-    Released,
-    Robustness,
-    Synthesis,
-    load_profile,
-    profile_path,
-)
+from lfpid.profile import (PROFILE_DIR, PROFILES, Budget, FilteringStats, Labelling, MetaTraining, Platforms,
+                           PPOAdaptation, Profile, Released, Robustness, Synthesis, load_profile, profile_path)
 from lfpid.errors import LfpidError
 
 STAGES = {"platforms": Platforms, "synthesis": Synthesis, "labelling": Labelling,

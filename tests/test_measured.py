@@ -1,15 +1,15 @@
-"""The claim arithmetic of `lfpid.book.measures` and the table helpers the chapters call, on hand-made inputs."""
+"""The claim arithmetic of `lfpid.book.measured` and the table helpers the chapters call, on hand-made inputs."""
 import math
 
 import numpy as np
 import pandas as pd
 import pytest
 
-from lfpid.book import measures
+from lfpid.book import measured
 from lfpid.book.claims import claims_table, judge, paper_claims, values_table
 from lfpid.book.ledger import LedgerRow
 from lfpid.book.costs import method_costs, sweep_projection
-from lfpid.config import load_profile
+from lfpid.profile import load_profile
 from lfpid.evaluation import comparison, improvement
 from lfpid.labelling import label_cost
 from lfpid.ppo import subset_ablation
@@ -26,7 +26,7 @@ def test_dataset_claims_count_round_and_compare_pre_with_post():
     filtered = [_rec("a", 1.0), _rec("a", 1.1, kept=False), _rec("b", 0.9, by_min=True), _rec("b", 1.2)]
     kept = [r for r in filtered if r["kept"]]
     ks = {f: {"D": 0.12345, "p": 0.98765} for f in ("mass", "inertia", "friction")}
-    m = measures.dataset_claims(filtered, kept, ks, {"retention": 0.94321}, {"mean": 1.23456, "std": 0.5},
+    m = measured.dataset_claims(filtered, kept, ks, {"retention": 0.94321}, {"mean": 1.23456, "std": 0.5},
                                 {"generated": 4, "passed_paper_checks": 4, "passed_all_checks": 3,
                                  "natural_frequency_ratio": [0.97654, 1.03211]},
                                 {"seconds_per_variant": 12.345, "evals_per_variant": 99.6, "sim_steps_per_variant": 1999.5,
@@ -38,13 +38,13 @@ def test_dataset_claims_count_round_and_compare_pre_with_post():
     assert m["C05"]["pre"] == [round(mass.mean(), 3), round(mass.std(ddof=1), 3)]
     assert m["C05"]["post"] == [round(mass[[0, 2, 3]].mean(), 3), round(mass[[0, 2, 3]].std(ddof=1), 3)]
     assert m["C05"]["rejected"] == 1 and m["C05"]["ci"] == {k: [round(x, 4) for x in v]
-                                                            for k, v in measures.moment_ci(mass[[0, 2, 3]]).items()}
+                                                            for k, v in measured.moment_ci(mass[[0, 2, 3]]).items()}
     assert m["C07"] == {"D": 0.123, "p": 0.988, "rejected": 1}
     assert m["C10"] == {"percent": 94.3, "rejected": 1} and m["C11"] == {"mean": 1.235, "std": 0.5}
     assert m["C12"] == {"range": [0.977, 1.032]}
     assert m["C13"] == {"seconds": 12.3, "evals": 100, "sim_steps": 2000, "seconds_at_128_evals": 15.7}
     assert m["C14"] is True
-    m2 = measures.dataset_claims(filtered, kept, ks, {"retention": 1.0}, {},
+    m2 = measured.dataset_claims(filtered, kept, ks, {"retention": 1.0}, {},
                                  {"generated": 4, "passed_paper_checks": 3, "passed_all_checks": 4,
                                   "natural_frequency_ratio": [1, 1]},
                                  {"seconds_per_variant": 1, "evals_per_variant": 1, "sim_steps_per_variant": 1,
@@ -54,19 +54,19 @@ def test_dataset_claims_count_round_and_compare_pre_with_post():
 
 def test_moment_ci_is_the_t_and_chi_square_interval():
     x = np.array([1.0, 2.0, 3.0, 4.0])
-    ci = measures.moment_ci(x)
+    ci = measured.moment_ci(x)
     half = 3.182446305284263 * x.std(ddof=1) / 2                  # t(0.975, 3)
     assert ci["mean"] == pytest.approx([2.5 - half, 2.5 + half])
     s = x.std(ddof=1)
     assert ci["std"] == pytest.approx([s * math.sqrt(3 / 9.348403604496148), s * math.sqrt(3 / 0.2157952826238981)])
-    assert all(math.isnan(v) for v in measures.moment_ci([1.0])["mean"])
+    assert all(math.isnan(v) for v in measured.moment_ci([1.0])["mean"])
 
 
 def test_meta_claims_judge_varying_columns_and_keep_the_papers_definition_beside():
     nmae = {("franka", "train"): 1.0, ("franka", "val"): 2.0, ("kuka", "train"): 3.0, ("kuka", "val"): math.nan}
     names = ("augmented (all variants)", "base robots only", "[Kbar, s] only", "low-rank consequents (rank 4)")
     abl = dict(zip(names, (3.0, 30.0, 9.0, 3.5)))
-    m = measures.meta_claims(nmae={"varying": nmae, "all": {k: v / 4 for k, v in nmae.items()}},
+    m = measured.meta_claims(nmae={"varying": nmae, "all": {k: v / 4 for k, v in nmae.items()}},
                              ablation_nmae={"varying": abl, "all": {k: v / 4 for k, v in abl.items()}},
                              columns={"varying": 87, "total": 330}, parameters={"joint": 10, "dof": 20},
                              latency_us={"franka": 50.0, "kuka": 80.0}, training_seconds=120.0,
@@ -94,7 +94,7 @@ def test_rl_claims_weight_the_improvement_by_dof_and_count_joints():
               + [{"platform": "laikago", "unit": "deg", "Meta-LF-PID": 1.0, "Meta-LF-PID+RL": a,
                   "improvement (%)": 100 * (1 - a)} for a in (0.5, 1.5, 1.5)])
     runs = {"franka": {"fps": 1000.0, "seconds": 60.0}, "laikago": {"fps": 3000.0, "seconds": 180.0}}
-    m = measures.rl_claims(tables, joints, {"franka": 9, "laikago": 12}, runs, {"total_steps": 10, "n_envs": 8},
+    m = measured.rl_claims(tables, joints, {"franka": 9, "laikago": 12}, runs, {"total_steps": 10, "n_envs": 8},
                            {"scales_27": [1.0, 2.0, 0]},
                            {"scratch_test_mae": 3.0, "meta_rl_test_mae": 1.0, "scratch_stable": True}, 0.5,
                            ablation_steps=64, controller_ms=0.02)
@@ -110,7 +110,7 @@ def test_rl_claims_weight_the_improvement_by_dof_and_count_joints():
     assert m["C29"] == {"scales_27": [1.0, 2.0, 0], "budget": {"PPO steps per run": 64}}
     assert m["C30"] == {"scratch_test_mae": 3.0, "meta_rl_test_mae": 1.0, "scratch_stable": True, **budget}
     assert m["C31"] == {"ms": [0.5, 0.02]}
-    only_laikago = measures.rl_claims({"laikago": tables["laikago"]}, joints[2:], {"laikago": 12},
+    only_laikago = measured.rl_claims({"laikago": tables["laikago"]}, joints[2:], {"laikago": 12},
                                       {"laikago": runs["laikago"]}, {"total_steps": 1, "n_envs": 1}, {}, None, 1.0)
     assert only_laikago["C22"] == {} and only_laikago["C24"] == {} and only_laikago["C30"] == {}
     assert only_laikago["C29"] == {} and only_laikago["C31"] == {"ms": [1.0, None]}
@@ -119,7 +119,7 @@ def test_rl_claims_weight_the_improvement_by_dof_and_count_joints():
 def test_robustness_claims_rank_the_representative_seed_and_pass_the_effects_on():
     avg = {0: 1.0, 1: 2.0, 2: 3.0, 3: 4.0, 4: math.nan}
     effects = {"franka": {"none": {"pairs": 4, "ci": [0.1, 2.0]}}}
-    m = measures.robustness_claims({"none": [1.0, 0.9, 10.0]}, avg, 2, effects, {"spearman_rho": 0.5},
+    m = measured.robustness_claims({"none": [1.0, 0.9, 10.0]}, avg, 2, effects, {"spearman_rho": 0.5},
                                    {"franka": {"mean_per_joint_mae": 0.1, "rl_improvement": 7.0}},
                                    divergence={"Meta-LF-PID": 0.0}, ppo_steps=100)
     assert m["C33"]["percent"] == [2.5, pytest.approx(np.std([1, 2, 3, 4], ddof=1))]     # the seed without pairs is counted
@@ -132,7 +132,7 @@ def test_robustness_claims_rank_the_representative_seed_and_pass_the_effects_on(
 
 
 def test_budget_claims_price_both_methods_at_the_papers_budgets():
-    m = measures.budget_claims({"seconds_at_128_evals": 90.0}, {"main/a": {"fps": 1000.0, "seconds": 120.0}}, 60.0,
+    m = measured.budget_claims({"seconds_at_128_evals": 90.0}, {"main/a": {"fps": 1000.0, "seconds": 120.0}}, 60.0,
                                30.0, {2: 16.0, 8: 4.0})
     assert m["C38"] == {"meta_rl_minutes": 2.0, "meta_rl_minutes_at_1M_steps": pytest.approx(1e6 / 1000 / 60 + 0.5),
                         "de_platform_minutes_at_128_evals": 1.5}
@@ -312,7 +312,7 @@ def test_released_claims_take_the_released_codes_rl_into_the_books_shapes():
           "laikago": {"start MAE (deg)": 2.0, "adapted MAE (deg)": 2.1, "improvement (%)": -5.0,
                       "per_joint": [[1.0, 0.5]] * 3 + [[1.0, 1.5]] * 8 + [[1.0, 1.0]]}}
     per_joint = {"franka": [{"unit": "deg"}] * 7 + [{"unit": "m*180/pi"}] * 2, "laikago": [{"unit": "deg"}] * 12}
-    m = measures.released_claims({"franka": 3.9, "laikago": 2.2}, per_joint, rl, {"franka": 9, "laikago": 12}, 4096)
+    m = measured.released_claims({"franka": 3.9, "laikago": 2.2}, per_joint, rl, {"franka": 9, "laikago": 12}, 4096)
     assert m["C21"] == m["C40"] == {"franka": 3.9, "laikago": 2.2}
     assert m["C22"] == {"MAE": [4.0, 3.0, 25.0], "budget": {"PPO steps": 4096}} and m["C23"]["MAE"][2] == -5.0
     assert m["C24"] == {"before": 8.0, "after": 2.0, "improvement": 75.0, "budget": {"PPO steps": 4096}}
