@@ -189,7 +189,7 @@ def test_the_released_setting_is_judged_beside_the_book_on_the_absolute_claims()
     for cid in ("C21", "C22", "C24", "C25", "C40"):
         assert rows[cid].released.verdict == "not reproduced", cid
     assert "franka/0/0" in rows["C25"].released.note
-    assert rows["C26"].released.verdict == "reproduced"    # counts, not errors: unchanged by the scale
+    assert rows["C26"].released.earned == "reproduced"    # counts, not errors: unchanged by the scale
     # below the paper's budget the RL part is not judged, the error before RL still is
     low = {r.id: r for r in ledger(book, released=_released(1.1, steps=2048))}
     assert low["C22"].released.verdict == "below the paper's budget"

@@ -138,7 +138,7 @@ def test_budget_claims_price_both_methods_at_the_papers_budgets():
                         "de_platform_minutes_at_128_evals": 1.5}
     assert m["C39"] == {"hours": 0.5, "paper_profile_projected_hours_2_cores": 16.0,
                         "paper_profile_projected_hours_8_cores": 4.0}
-    assert judge("C39", paper_claims()["C39"]["paper"], m["C39"]).measured_side == "not reproduced"  # 4 h > 3 h
+    assert judge("C39", paper_claims()["C39"]["paper"], m["C39"]).verdict == "not reproduced"  # 4 h > 3 h
 
 
 def test_the_claims_table_holds_every_measured_claim_with_its_paper_value():

@@ -114,8 +114,11 @@ def test_inconsistent_claims_still_judge_the_measured_side():
     c34 = v("C34", {"representative_seed": 4, "percentile": 0.5})
     assert c34.verdict == INCONSISTENT and c34.measured_side == BY_CONSTRUCTION and "3.16" in c34.arithmetic
     assert v("C22", {"MAE": [1, 1, 0], **PPO}).arithmetic is None                   # Table 2 agrees with Table 4
-    c39 = v("C39", {"paper_profile_projected_hours_8_cores": 3.0})
-    assert c39.verdict == INCONSISTENT and c39.measured_side == REPRODUCED and "5.3 h" in c39.arithmetic
+    c39 = v("C39", {"paper_profile_projected_hours_8_cores": 3.0})                # RL counted once: 2.8 h, as printed
+    assert c39.verdict == REPRODUCED and c39.arithmetic is None
+    assert "256,000" in c13.arithmetic and "6.6-13.2 min on 23" in c13.arithmetic          # both of C13's checks
+    c36 = v("C36", {"spearman_rho": 0.6, "spearman_ci": [EPS, 0.9], "points": 10, **PPO})
+    assert c36.verdict == INCONSISTENT and "Laikago 0.63" in c36.arithmetic and c36.measured_side == REPRODUCED
 
 
 def test_nmae_augmentation_cut_and_parameter_counts():
@@ -167,16 +170,17 @@ def test_rl_effects_need_a_paired_interval_above_zero():
     assert v("C35", helps).verdict == REPRODUCED
     assert v("C35", {"franka": {"none": _effect(-EPS), "payload": _effect(0.5)}, **PPO}).verdict == NOT_REPRODUCED
     assert v("C35", {"laikago": {"none": _effect(1.0)}, **PPO}).verdict == NOT_MEASURABLE   # a Franka claim
-    assert v("C36", {"spearman_rho": 0.6, "spearman_ci": [EPS, 0.9], "points": 10, **PPO}).verdict == REPRODUCED
-    assert v("C36", {"spearman_rho": 0.6, "spearman_ci": [-EPS, 0.9], "points": 10, **PPO}).verdict == NOT_REPRODUCED
-    assert v("C36", {"spearman_rho": 0.6, "spearman_ci": [math.nan] * 2, "points": 3, **PPO}).verdict == NOT_MEASURABLE
+    assert v("C36", {"spearman_rho": 0.6, "spearman_ci": [EPS, 0.9], "points": 10, **PPO}).measured_side == REPRODUCED
+    assert v("C36", {"spearman_rho": 0.6, "spearman_ci": [-EPS, 0.9], "points": 10, **PPO}).measured_side == NOT_REPRODUCED
+    assert v("C36", {"spearman_rho": 0.6, "spearman_ci": [math.nan] * 2, "points": 3, **PPO}).measured_side == NOT_MEASURABLE
 
 
 def test_gains_little_is_not_vacuous_and_costs_need_both_sides():
-    assert v("C37", {"franka": {"mean_per_joint_mae": 5.0, "rl_improvement": 20.0}, **PPO}).verdict == NOT_MEASURABLE
+    assert v("C37", {"franka": {"mean_per_joint_mae": 5.0, "rl_improvement": 20.0}, **PPO}).measured_side == NOT_MEASURABLE
     little = {"franka": {"mean_per_joint_mae": 5 - EPS, "rl_improvement": 5 - EPS}, **PPO}
-    assert v("C37", little).verdict == REPRODUCED
-    assert v("C37", {"franka": {"mean_per_joint_mae": 1.0, "rl_improvement": 5.0}, **PPO}).verdict == NOT_REPRODUCED
+    assert v("C37", little).measured_side == REPRODUCED                    # the paper itself has no such platform
+    assert v("C37", little).verdict == INCONSISTENT and "no platform of the paper" in v("C37", little).arithmetic
+    assert v("C37", {"franka": {"mean_per_joint_mae": 1.0, "rl_improvement": 5.0}, **PPO}).measured_side == NOT_REPRODUCED
     cheap = v("C38", {"meta_rl_minutes_at_1M_steps": 12.5, "de_platform_minutes_at_128_evals": 12.5 + EPS})
     assert cheap.verdict == INCONSISTENT and cheap.measured_side == REPRODUCED and "60x" in cheap.arithmetic
     inverted = v("C38", {"meta_rl_minutes_at_1M_steps": 10.0, "de_platform_minutes_at_128_evals": 0.5})

@@ -250,12 +250,13 @@ def _rules() -> dict:
                       "variants generated", PAPER_VARIANTS),
         "C03": Values(abs_tol=5.0, unit="pp", keys=("percent",)),
         "C04": Inconsistent(c.variant_counts, ByConstruction("the profile sets the variants per base robot")),
-        "C05": moments, "C06": moments, "C07": ks_rule, "C08": ks_rule, "C09": ks_rule,
+        "C05": moments, "C06": Inconsistent(c.inertia_range, moments), "C07": ks_rule, "C08": ks_rule, "C09": ks_rule,
         "C10": ByConstruction("nothing was filtered: the kept sample is the whole one and keeps all its variance",
                               Values(abs_tol=2.0, unit="pp"), _nothing_filtered),
         "C11": Values(rel=REL, keys=("mean", "std")),
         "C12": Inconsistent(c.frequency_spread, Spans("range", 0.05)),
-        "C13": Inconsistent(c.labelling_steps, AtMost("seconds", "s", measured_key="seconds_at_128_evals")),
+        "C13": Inconsistent(c.every(c.labelling_steps, c.labelling_time),
+                            AtMost("seconds", "s", measured_key="seconds_at_128_evals")),
         "C14": Equals("every generated variant passes all three checks"),
         "C15": Inconsistent(c.augmented_nmae, _rule(_augmentation, "augmentation's relative cut of the NMAE over "
                                                                    f"varying label columns within +-{AUGMENT_PP:g} pp of "
@@ -265,14 +266,14 @@ def _rules() -> dict:
         "C18": Inconsistent(c.parameter_count, _rule(_parameters, f"the paper's per-DOF head within +-{PARAMETERS_REL:.0%} "
                                                                   "of either printed count")),
         "C19": AtMost("ms", "ms"),
-        "C20": Budget(AtMost("minutes", "min"), "labelled samples", 232),
+        "C20": Inconsistent(c.meta_minutes, Budget(AtMost("minutes", "min"), "labelled samples", 232)),
         "C21": Values(rel=REL),
         "C22": Inconsistent(c.franka_table, Budget(table, **ppo, **before)),
         "C23": Inconsistent(c.laikago_table, Budget(table, **ppo, **before)),
         "C24": Budget(Values(rel=REL, pp_index="improvement", pp_tol=PP), **ppo, **before),
         "C25": Budget(_rule(_per_joint, f"within +-{REL:.0%} of each joint's value, joints in degrees"), **ppo,
                       independent=_per_joint_before, part="the error before RL"),
-        "C26": Budget(Values(abs_tol=1, unit="joints"), **ppo),
+        "C26": Inconsistent(c.laikago_joint_row, Budget(Values(abs_tol=1, unit="joints"), **ppo)),
         "C27": Inconsistent(c.weighted_improvement, Budget(Values(abs_tol=2.0, unit="pp"), **ppo)),
         "C28": Inconsistent(c.ppo_minutes, AtMost("minutes", "min per 1M steps", measured_key="minutes_per_1M_at_this_fps")),
         "C29": Budget(_rule(_subsets, f"MAE within +-{REL:.0%}, improvement +-{PP:g} pp, diverged runs "
@@ -286,8 +287,11 @@ def _rules() -> dict:
                                                                   "rule fixed in advance")),
         "C35": Budget(_rule(_every_scenario, "on Franka, every scenario's 95 % CI of the paired improvement over seeds "
                                              "lies above 0"), **ppo),
-        "C36": Budget(_rule(_rank, "Spearman's rho of RL gain on baseline-error CV: 95 % CI above 0"), **ppo),
-        "C37": Budget(_rule(_gains_little, "RL improves less than 5 % on every platform below 5 deg per joint"), **ppo),
+        "C36": Inconsistent(c.cv_gain_order,
+                            Budget(_rule(_rank, "Spearman's rho of RL gain on baseline-error CV: 95 % CI above 0"), **ppo)),
+        "C37": Inconsistent(c.low_error_platforms,
+                            Budget(_rule(_gains_little, "RL improves less than 5 % on every platform below 5 deg per "
+                                                        "joint"), **ppo)),
         "C38": Inconsistent(c.de_cost, _rule(_cost_order, "Meta+RL at most the paper's minutes and cheaper than DE per "
                                                           "platform, both at the paper's budgets")),
         "C39": Inconsistent(c.pipeline_hours, AtMost("hours", "h", measured_key="paper_profile_projected_hours_8_cores")),

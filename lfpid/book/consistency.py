@@ -26,8 +26,23 @@ EPISODE_STEPS = 2000
 TABLE_A5_MINUTES = {"data augmentation": 5, "LF-PID optimisation": 5, "meta-learning": 8, "RL per robot": 150}
 ADAPTATION_PLATFORMS = 2
 FIG4_NO_DISTURBANCE_PCT = 13.2
-#: Table A.3: 100 variants per base robot, of three.
+#: Table A.3: 100 virtual variants per base robot, of three, and the 3 real robots themselves.
 TABLE_A3_PER_ROBOT, BASE_ROBOTS = 100, 3
+#: The inertia perturbation: +-10 % in Table A.3, U(0.85, 1.15) in Algorithm 1 (and the abstract).
+TABLE_A3_INERTIA, ALGORITHM1_INERTIA = 0.10, 0.15
+#: The meta-network's training time (min): Table C.1's "meta net training", Sec 4.3's "~5 minutes",
+#: Table A.1's "total time ~8 minutes".
+META_MINUTES = {"Table C.1": 3, "Sec 4.3": 5, "Table A.1": 8}
+#: Labelling's wall time: Table A.3's "~3 min per sample (23 cores)" and "total ~5 min", Table A.5's
+#: "LF-PID optimisation ~5 min"; the per-variant 30-60 s of Sec 3.3.2 is C13's.
+TABLE_A3_LABEL = {"minutes_per_sample": 3, "cores": 23, "total_minutes": 5}
+#: Table 4's printed improvement of Laikago's J1 and J8 (%), and Sec 5.1.2's for the same joints.
+TABLE4_LAIKAGO_PCT = {"J1": -9.6, "J8": -9.6}
+SEC512_LAIKAGO_PCT = {"J1": -10.1, "J8": -9.5}
+#: Sec 6.2.3: a per-joint error CV above CV_LARGE gains most from RL; C37's "below 5 deg per joint".
+CV_LARGE, LOW_ERROR_DEG = 0.4, 5.0
+#: Times agree when within this factor of each other.
+TIME_FACTOR = 1.5
 #: "Near-median" read as inside the middle half of a normal spread: |z| <= the quartile 0.674.
 NEAR_MEDIAN_Z = 0.674
 
@@ -41,13 +56,98 @@ class Arithmetic:
 
 
 def variant_counts(claims: dict) -> Arithmetic:
-    """C04: the per-robot counts of Sec 4.2.2 against Table A.3's and C01's total."""
+    """C04: the split of the virtual variants between the base robots, Sec 4.2.2's against Table
+    A.3's. Both give 300 virtual variants, which with the 3 real robots make C01's total; Sec
+    4.2.2 puts them all on Franka and KUKA, Table A.3 (and Table E.1's Laikago row) 100 on each."""
     total, per = claims["C01"]["paper"], claims["C04"]["paper"]
-    named = per["franka"] + per["kuka"]
-    ok = per["franka"] == per["kuka"] == TABLE_A3_PER_ROBOT and BASE_ROBOTS * TABLE_A3_PER_ROBOT == total
-    return Arithmetic(ok, f"Sec 4.2.2: {per['franka']} + {per['kuka']} = {named} Franka and KUKA variants leave "
-                          f"{total - named} of {total} for Laikago; Table A.3: {BASE_ROBOTS} x {TABLE_A3_PER_ROBOT} = "
-                          f"{BASE_ROBOTS * TABLE_A3_PER_ROBOT}, not {total}")
+    virtual = total - BASE_ROBOTS
+    laikago = virtual - per["franka"] - per["kuka"]
+    table = {"franka": TABLE_A3_PER_ROBOT, "kuka": TABLE_A3_PER_ROBOT, "laikago": TABLE_A3_PER_ROBOT}
+    ok = (per["franka"], per["kuka"], laikago) == tuple(table.values()) and BASE_ROBOTS * TABLE_A3_PER_ROBOT == virtual
+    return Arithmetic(ok, f"Sec 4.2.2: {per['franka']} Franka + {per['kuka']} KUKA variants, so of the {total} "
+                          f"({virtual} virtual + {BASE_ROBOTS} real) {laikago} are Laikago's; Table A.3: "
+                          f"{BASE_ROBOTS} x {TABLE_A3_PER_ROBOT} = {BASE_ROBOTS * TABLE_A3_PER_ROBOT} virtual + "
+                          f"{BASE_ROBOTS} real = {BASE_ROBOTS * TABLE_A3_PER_ROBOT + BASE_ROBOTS}, "
+                          f"{TABLE_A3_PER_ROBOT} of them Laikago's, as Table E.1's Laikago row needs")
+
+
+def inertia_range(claims: dict) -> Arithmetic:
+    """C06: the inertia perturbation of Table A.3 against Algorithm 1's, and the printed pre-filter
+    std, which a uniform draw of either half-width a gives as a / sqrt(3)."""
+    std = claims["C06"]["paper"]["pre"][1]
+    reads = {a: a / np.sqrt(3) for a in (TABLE_A3_INERTIA, ALGORITHM1_INERTIA)}
+    return Arithmetic(TABLE_A3_INERTIA == ALGORITHM1_INERTIA,
+                      f"Table A.3 perturbs inertia by +-{TABLE_A3_INERTIA:.0%}, Algorithm 1 by U(0.85, 1.15) = "
+                      f"+-{ALGORITHM1_INERTIA:.0%}; a uniform draw's std is {reads[TABLE_A3_INERTIA]:.4f} or "
+                      f"{reads[ALGORITHM1_INERTIA]:.4f}, and the printed pre-filter std {std} is the second's")
+
+
+def meta_minutes(claims: dict) -> Arithmetic:
+    """C20: the meta-network's training time as Table C.1, Sec 4.3 and Table A.1 print it."""
+    lo, hi = min(META_MINUTES.values()), max(META_MINUTES.values())
+    return Arithmetic(hi <= TIME_FACTOR * lo, ", ".join(f"{k}: {v} min" for k, v in META_MINUTES.items())
+                      + f" ({hi / lo:.1f}x between them)")
+
+
+def labelling_time(claims: dict) -> Arithmetic:
+    """C13's wall time: 303 variants at Sec 3.3.2's 30-60 s each, and at Table A.3's 3 min each on
+    23 cores, against Table A.3's and Table A.5's total of about 5 min."""
+    n, (s_lo, s_hi) = claims["C01"]["paper"], claims["C13"]["paper"]["seconds"]
+    a3 = TABLE_A3_LABEL
+    serial = (n * s_lo / 3600, n * s_hi / 3600)
+    parallel = (n * s_lo / 60 / a3["cores"], n * s_hi / 60 / a3["cores"])
+    per_sample = n * a3["minutes_per_sample"] / a3["cores"]
+    ok = all(x <= TIME_FACTOR * a3["total_minutes"] for x in (parallel[0], per_sample))
+    return Arithmetic(ok, f"{n} variants x {s_lo}-{s_hi} s = {serial[0]:.1f}-{serial[1]:.1f} h on one core, "
+                          f"{parallel[0]:.1f}-{parallel[1]:.1f} min on {a3['cores']}; at Table A.3's "
+                          f"{a3['minutes_per_sample']} min per sample on {a3['cores']} cores, {per_sample:.1f} min; "
+                          f"Tables A.3 and A.5 print about {a3['total_minutes']} min in all")
+
+
+def laikago_joint_row(claims: dict) -> Arithmetic:
+    """C26: Table 4's printed improvement of Laikago's J1 and J8 against its own columns and Sec 5.1.2's."""
+    rows = dict(zip(("J1", "J8"), (claims["C25"]["paper"]["laikago"][0], claims["C25"]["paper"]["laikago"][7])))
+    own = {j: 100 * (b - a) / b for j, (b, a) in rows.items()}
+    ok = all(abs(own[j] - TABLE4_LAIKAGO_PCT[j]) <= PCT_PRECISION and abs(own[j] - SEC512_LAIKAGO_PCT[j]) <= PCT_PRECISION
+             for j in own)
+    return Arithmetic(ok, "; ".join(f"Laikago {j}: {rows[j][0]} -> {rows[j][1]} deg is {own[j]:.1f} %, Table 4 prints "
+                                    f"{TABLE4_LAIKAGO_PCT[j]} %, Sec 5.1.2 {SEC512_LAIKAGO_PCT[j]} %" for j in own))
+
+
+def _cv(values) -> float:
+    v = np.asarray(values, float)
+    return float(v.std() / v.mean())
+
+
+def cv_gain_order(claims: dict) -> Arithmetic:
+    """C36: each platform's per-joint error CV before RL (Table 4) against its RL gain (Tables 2-3):
+    the claim has the larger CV gain more, and a CV above CV_LARGE gain much."""
+    cv = {p: _cv([r[0] for r in claims["C25"]["paper"][p]]) for p in ("franka", "laikago")}
+    gain = {"franka": claims["C22"]["paper"]["MAE"][2], "laikago": claims["C23"]["paper"]["MAE"][2]}
+    ordered = (cv["franka"] - cv["laikago"]) * (gain["franka"] - gain["laikago"]) >= 0
+    return Arithmetic(ordered, f"per-joint CV before RL: Franka {cv['franka']:.2f}, Laikago {cv['laikago']:.2f} (both "
+                               f"above {CV_LARGE}); RL gains Franka {gain['franka']} %, Laikago {gain['laikago']} %: the "
+                               f"{'larger' if ordered else 'smaller'} gain goes with the larger CV")
+
+
+def low_error_platforms(claims: dict) -> Arithmetic:
+    """C37: whether any platform of the paper sits below LOW_ERROR_DEG on every joint before RL
+    (Table 4): without one, the paper has no case of what it claims."""
+    worst = {p: max(r[0] for r in claims["C25"]["paper"][p]) for p in ("franka", "laikago")}
+    low = [p for p, w in worst.items() if w < LOW_ERROR_DEG]
+    return Arithmetic(bool(low), ", ".join(f"{p}'s worst joint before RL {w} deg" for p, w in worst.items())
+                      + (f": {', '.join(low)} below {LOW_ERROR_DEG:g} deg per joint" if low else
+                         f": no platform of the paper is below {LOW_ERROR_DEG:g} deg per joint"))
+
+
+def every(*checks):
+    """One check of several on the same claim: consistent when each is; the text of each that is not."""
+    def check(claims: dict) -> Arithmetic:
+        found = [f(claims) for f in checks]
+        bad = [a.text for a in found if not a.consistent]
+        return Arithmetic(not bad, "; ".join(bad) or "; ".join(a.text for a in found))
+    check.__name__ = "+".join(f.__name__ for f in checks)
+    return check
 
 
 def frequency_spread(claims: dict) -> Arithmetic:
@@ -164,11 +264,14 @@ def de_cost(claims: dict) -> Arithmetic:
 
 
 def pipeline_hours(claims: dict) -> Arithmetic:
-    """C39: Table A.5's stage times, RL once per adaptation platform, against its 3 h total."""
+    """C39: Table A.5's stage times against its total of about 3 h, in both readings: RL once (as
+    the table lists it) and RL once per adaptation platform. The first agrees; the real conflict is
+    RL's 2.5 h against the 10 min of Sec 3.2.2 (C28)."""
     m = TABLE_A5_MINUTES
-    total = (m["data augmentation"] + m["LF-PID optimisation"] + m["meta-learning"]
-             + ADAPTATION_PLATFORMS * m["RL per robot"]) / 60
+    rest = m["data augmentation"] + m["LF-PID optimisation"] + m["meta-learning"]
+    once, per_platform = (rest + m["RL per robot"]) / 60, (rest + ADAPTATION_PLATFORMS * m["RL per robot"]) / 60
     printed = claims["C39"]["paper"]["hours"]
-    return Arithmetic(total <= printed * 1.1, f"{m['data augmentation']} + {m['LF-PID optimisation']} + {m['meta-learning']} "
-                                              f"min + {ADAPTATION_PLATFORMS} x {m['RL per robot'] / 60} h = {total:.1f} h, "
-                                              f"not about {printed} h")
+    return Arithmetic(abs(once - printed) <= 0.1 * printed,
+                      f"{m['data augmentation']} + {m['LF-PID optimisation']} + {m['meta-learning']} min + "
+                      f"{m['RL per robot'] / 60} h = {once:.1f} h with RL once, {per_platform:.1f} h with RL on each of "
+                      f"the {ADAPTATION_PLATFORMS} platforms; the table prints about {printed} h")
