@@ -49,12 +49,20 @@ def test_at_most_interval_spans_equals():
     assert eq.judge(True, None).verdict == NOT_MEASURABLE
 
 
-def test_inside_ci_and_no_interval_from_one_sample():
-    rule = InsideCI(("mean", "std"), path="post")
-    m = {"ci": {"mean": [0.99, 1.0], "std": [0.05, 0.06]}}
-    assert rule.judge({"post": [0.998, 0.056]}, m).verdict == REPRODUCED
-    assert rule.judge({"post": [1.0 + EPS, 0.056]}, m).verdict == NOT_REPRODUCED
+def test_inside_ci_is_an_equivalence_that_a_smaller_sample_cannot_pass_more_easily():
+    rule = InsideCI(("mean", "std"), path="post", margin=0.10, min_n=10)
+    paper = {"post": [1.0, 0.05]}
+    tight = {"ci": {"mean": [0.9, 1.1], "std": [0.045, 0.055]}, "samples": 200}        # at the +-10 % edges
+    assert rule.judge(paper, tight).verdict == REPRODUCED
+    assert rule.judge({"post": [1.1 + EPS, 0.05]}, tight).verdict == NOT_REPRODUCED    # outside the interval
+    wide = {"ci": {"mean": [0.9 - EPS, 1.1], "std": [0.045, 0.055]}, "samples": 200}   # just wider than the margin
+    assert rule.judge(paper, wide).verdict == BELOW_BUDGET
+    few = {"ci": {"mean": [0.5, 1.5], "std": [0.01, 0.2]}, "samples": 12}              # few samples: a wide interval
+    assert rule.judge(paper, few).verdict == BELOW_BUDGET and "more samples would decide" in rule.judge(paper, few).note
+    assert rule.judge(paper, {**tight, "samples": 9}).verdict == NOT_MEASURABLE        # below the minimum n
+    assert rule.judge(paper, {**tight, "samples": 10}).verdict == REPRODUCED
     assert rule.judge({"post": [1.0, 0.056]}, {"ci": {"mean": [math.nan] * 2, "std": [0, 1]}}).verdict == NOT_MEASURABLE
+    assert "+-10%" in rule.tolerance and "at least 10 samples" in rule.tolerance
 
 
 def test_nothing_is_decided_before_the_measurement_is_read():
@@ -64,10 +72,12 @@ def test_nothing_is_decided_before_the_measurement_is_read():
 
 
 def test_the_filters_figures_hold_by_construction_only_when_nothing_was_filtered():
-    m = {"pre": [1.0, 0.058], "post": [1.0, 0.058], "rejected": 0, "ci": {"mean": [0.99, 1.01], "std": [0.05, 0.07]}}
+    m = {"pre": [1.0, 0.058], "post": [1.0, 0.058], "rejected": 0, "ci": {"mean": [0.99, 1.01], "std": [0.051, 0.061]},
+         "samples": 232}
     assert v("C05", m).verdict == BY_CONSTRUCTION
     assert v("C05", {**m, "rejected": 3}).verdict == REPRODUCED
-    assert v("C05", {**m, "rejected": 3, "ci": {"mean": [0.999, 1.01], "std": [0.05, 0.07]}}).verdict == NOT_REPRODUCED
+    assert v("C05", {**m, "rejected": 3, "ci": {"mean": [0.999, 1.01], "std": [0.051, 0.061]}}).verdict == NOT_REPRODUCED
+    assert v("C05", {**m, "rejected": 3, "ci": {"mean": [0.99, 1.01], "std": [0.05, 0.07]}}).verdict == BELOW_BUDGET
     assert v("C07", {"D": 0.0, "p": 1.0, "rejected": 0}).verdict == BY_CONSTRUCTION
     assert v("C10", {"percent": 100.0, "rejected": 0}).verdict == BY_CONSTRUCTION
     assert v("C10", {"percent": 94.2 - 2 - EPS, "rejected": 2}).verdict == NOT_REPRODUCED
@@ -190,9 +200,10 @@ def test_gains_little_is_not_vacuous_and_costs_need_both_sides():
 
 
 def test_the_average_improvement_needs_the_papers_mean_and_std_inside_the_intervals():
-    m = {"percent": [4.8, 1.6], "ci": {"mean": [4.0, 4.81], "std": [1.0, 2.0]}, **PPO}
+    m = {"percent": [4.8, 1.6], "ci": {"mean": [4.0, 4.81], "std": [1.3, 2.0]}, "samples": 100, **PPO}
     assert v("C33", m).verdict == REPRODUCED
-    assert v("C33", {**m, "ci": {"mean": [4.0, 4.81 - EPS], "std": [1.0, 2.0]}}).verdict == NOT_REPRODUCED
+    assert v("C33", {**m, "ci": {"mean": [4.0, 4.81 - EPS], "std": [1.3, 2.0]}}).verdict == NOT_REPRODUCED
+    assert v("C33", {**m, "samples": 3}).verdict == NOT_MEASURABLE                    # 3 seeds decide nothing
     assert v("C33", {**m, "budget": {"PPO steps": 10}}).verdict == BELOW_BUDGET
 
 

@@ -88,6 +88,8 @@ AUGMENT_PP = 10.0
 PARAMETERS_REL = 0.10
 #: C30: from-scratch PPO "converges" when stable and within CONVERGE_REL of Meta+RL's test MAE.
 CONVERGE_REL = 0.10
+#: C05-C06: a kept sample's moments equivalent to the paper's within this share of them.
+MOMENT_MARGIN = 0.10
 #: C29: a subset's count of diverged runs within this many of the paper's.
 SUBSET_DIVERGED_TOL = 1
 
@@ -243,7 +245,7 @@ def _rules() -> dict:
                              _rule(_ks, f"D within +-{KS_D_TOL:g} of the paper's, p on its side of {KS_ALPHA:g}"),
                              _nothing_filtered)
     moments = ByConstruction("nothing was filtered: the kept sample is the sampled one, its moments the sampler's",
-                             InsideCI(("mean", "std"), path="post"), _nothing_filtered)
+                             InsideCI(("mean", "std"), path="post", margin=MOMENT_MARGIN), _nothing_filtered)
     return {
         "C01": SetByProfile("variants"),
         "C02": Budget(_rule(_kept, f"+-{KEPT_TOL} variants ({KEPT_TOL / PAPER_VARIANTS:.0%} of {PAPER_VARIANTS})"),
@@ -282,7 +284,7 @@ def _rules() -> dict:
                                         f"{CONVERGE_REL:.0%} of Meta+RL's test MAE"), **ppo),
         "C31": _rule(_latency, "at most the paper's ms, each side measured"),
         "C32": Inconsistent(c.robustness_table, Budget(table, **ppo, **before)),
-        "C33": Budget(InsideCI(("mean", "std"), path="percent"), **ppo),
+        "C33": Budget(InsideCI(("mean", "std"), path="percent", margin=REL), **ppo),
         "C34": Inconsistent(c.representative_seed, ByConstruction("the representative seed is the median seed, by a "
                                                                   "rule fixed in advance")),
         "C35": Budget(_rule(_every_scenario, "on Franka, every scenario's 95 % CI of the paired improvement over seeds "

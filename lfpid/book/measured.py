@@ -51,7 +51,7 @@ def dataset_claims(filtered: list[dict], kept: list[dict], ks_tests: dict, pca: 
     def moments(f):
         ci = moment_ci([r["factors"][f] for r in kept])
         return {"pre": [_r(x, 3) for x in pre[f]], "post": [_r(x, 3) for x in post[f]], "rejected": rejected,
-                "ci": {k: [_r(x, 4) for x in v] for k, v in ci.items()}}
+                "ci": {k: [_r(x, 4) for x in v] for k, v in ci.items()}, "samples": len(kept)}
     per_robot: dict[str, int] = {}
     for r in filtered:
         per_robot[r["base"]] = per_robot.get(r["base"], 0) + 1
@@ -225,7 +225,7 @@ def robustness_claims(scenario_table: dict[str, list[float]], average_improvemen
         "C32": {**{sc: [float(x) for x in v] for sc, v in scenario_table.items()}, **budget},
         "C33": {"percent": [float(ok.mean()), float(ok.std(ddof=1)) if ok.size > 1 else math.nan],
                 "ci": {k: [_r(x, 3) for x in v] for k, v in moment_ci(ok).items()},
-                "n": {"seeds": int(avg.size), "seeds_without_pairs": int(avg.size - ok.size)},
+                "n": {"seeds": int(avg.size), "seeds_without_pairs": int(avg.size - ok.size)}, "samples": int(ok.size),
                 **({"divergence": divergence} if divergence else {}), **budget},
         "C34": {"representative_seed": int(representative_seed), "percentile": rank},
         "C35": {**effects, **budget},

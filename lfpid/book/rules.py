@@ -29,7 +29,7 @@ VERDICTS = (REPRODUCED, NOT_REPRODUCED, BY_CONSTRUCTION, BELOW_BUDGET, INCONSIST
 #: measured at, confidence intervals, counts of what was left out or diverged, the paper's
 #: definition where the judged figure uses another.
 CONTEXT_KEYS = frozenset({"budget", "note", "also_reported", "units", "ci", "rejected", "n", "columns", "all_columns",
-                          "divergence"})
+                          "divergence", "samples"})
 
 
 @dataclass(frozen=True)
@@ -205,15 +205,21 @@ class Equals:
 
 @dataclass(frozen=True)
 class InsideCI:
-    """A statistic with sampling error: reproduced when each of the paper's values (at `keys`, or
-    the list entries named by `keys` at `path`) lies inside the measured 95 % interval
-    (`measured["ci"][key]`)."""
+    """A statistic with sampling error, judged as an equivalence: from at least `min_n` samples
+    (`measured["samples"]`), reproduced when each measured 95 % interval (`measured["ci"][key]`)
+    lies inside the paper's value (at `keys`, or the list entries named by `keys` at `path`)
+    +- `margin` of it; not reproduced when an interval excludes the paper's value. An interval
+    that holds the paper's value but is wider than the margin decides nothing: more samples would
+    ("below the paper's budget"), so a smaller sample can never pass more easily."""
     keys: tuple[str, ...]
     path: str | None = None
+    margin: float = 0.25
+    min_n: int = 10
 
     @property
     def tolerance(self) -> str:
-        return f"paper's {', '.join(self.keys)} inside the measured 95 % CI"
+        return (f"the measured 95 % CI of {', '.join(self.keys)} inside the paper's value +-{self.margin:.0%}, "
+                f"from at least {self.min_n} samples")
 
     def judge(self, paper, measured) -> Verdict:
         if missing(measured) or not isinstance(measured.get("ci"), dict):
@@ -223,9 +229,19 @@ class InsideCI:
         cis = {k: measured["ci"].get(k) for k in self.keys}
         if any(c is None or not all(map(_number, c)) for c in cis.values()):
             return Verdict(NOT_MEASURABLE, "no confidence interval (fewer than 2 samples)")
-        out = [k for k in self.keys if not cis[k][0] <= pv[k] <= cis[k][1]]
+        n = measured.get("samples")
         note = "; ".join(f"{k}: paper {pv[k]:g}, CI [{cis[k][0]:.3g}, {cis[k][1]:.3g}]" for k in self.keys)
-        return Verdict(NOT_REPRODUCED if out else REPRODUCED, note)
+        if not isinstance(n, int) or n < self.min_n:
+            return Verdict(NOT_MEASURABLE, f"{n} samples, fewer than the {self.min_n} an interval needs to decide; {note}")
+        if any(not cis[k][0] <= pv[k] <= cis[k][1] for k in self.keys):
+            return Verdict(NOT_REPRODUCED, note)
+        wide = [k for k in self.keys if not (pv[k] - self.margin * abs(pv[k]) <= cis[k][0]
+                                             and cis[k][1] <= pv[k] + self.margin * abs(pv[k]))]
+        if wide:
+            return Verdict(BELOW_BUDGET, f"{note}: from {n} samples the interval of {', '.join(wide)} is wider than "
+                                         f"+-{self.margin:.0%} of the paper's value, so it holds the paper's value "
+                                         "without showing it; more samples would decide")
+        return Verdict(REPRODUCED, note)
 
 
 @dataclass(frozen=True)
