@@ -206,17 +206,19 @@ def test_the_released_setting_is_judged_beside_the_book_on_the_absolute_claims()
 
 def test_why_differs_explains_every_claim_not_reproduced_from_the_released_findings():
     from lfpid.book.ledger import HEADROOM, SCALE, UNMEASURED, LedgerRow, finding_texts, why_differs
+    from lfpid.book.rules import BEFORE_RL, RL_GAIN
     rows = ledger({"C21": ({"franka": 0.09, "laikago": 0.03}, "05"), "C03": ({"percent": 23.4}, "04")},
                   released=_released(1.3))
     why = why_differs(rows)
     failing = {r.id for r in rows if "not reproduced" in (r.verdict, r.measured_side)}
     assert set(why) == failing and "C21" in failing and "C03" not in failing     # C03 measured as printed
     assert why == {"C21": SCALE}
-    fails = [LedgerRow(None, "", v, m, "", id=c) for c, v, m in (
-        ("C22", "not reproduced", None), ("C16", "not reproduced", None), ("C23", "inconsistent in the paper",
-                                                                            "not reproduced"),
-        ("C19", "reproduced", None), ("C27", "inconsistent in the paper", "below the paper's budget"))]
-    assert why_differs(fails) == {"C22": HEADROOM, "C16": UNMEASURED, "C23": HEADROOM}
+    fails = [LedgerRow(None, "", v, m, "", f, id=c) for c, v, m, f in (
+        ("C22", "not reproduced", None, BEFORE_RL), ("C16", "not reproduced", None, None),
+        ("C23", "inconsistent in the paper", "not reproduced", RL_GAIN),
+        ("C19", "reproduced", None, None), ("C27", "inconsistent in the paper", "below the paper's budget", RL_GAIN))]
+    assert why_differs(fails) == {"C22": SCALE, "C16": UNMEASURED, "C23": HEADROOM}
+
     findings = {"largest_step": {"franka": {"step": "reference outside the limits", "ratio": 9.5},
                                  "laikago": {"step": "position actuation", "ratio": 5.8}},
                 "rl_comparison": [{"platform": p, "setting": s, "adapted": a, "before (deg)": b, "improvement (%)": i}
@@ -233,6 +235,23 @@ def test_why_differs_explains_every_claim_not_reproduced_from_the_released_findi
                             '"reference outside the limits" x9.5; laikago: "position actuation" x5.8')
     assert texts[HEADROOM] == ("RL improvement (franka / laikago) 4.3 / -0.2 % in the book setting, -0.09 / 0.4 % in the "
                                "released one, paper 16.6 / 2.1 %")              # the released code's RL: the gains
+
+
+def test_an_explanation_follows_the_part_that_failed_and_no_other():
+    """C22 failing before RL is the error scale's, never the RL headroom's; failing only on its RL
+    gain it is the headroom's; a claim whose failing part no finding explains gets none."""
+    from lfpid.book.ledger import EXPLAINS, HEADROOM, SCALE, UNMEASURED, why_differs
+    from lfpid.book.rules import BEFORE_RL, RL_GAIN
+    mae = paper_claims()["C22"]["paper"]["MAE"]
+    before_fails = ledger({"C22": ({"MAE": [0.1, 0.09, 10.0], "budget": {"PPO steps": 1000}}, "06")})
+    assert why_differs(before_fails)["C22"] == SCALE and {r.id: r for r in before_fails}["C22"].failed == BEFORE_RL
+    gain_fails = ledger({"C22": ({"MAE": [mae[0], mae[0], 0.0], "budget": {"PPO steps": 1_000_000}}, "06")})
+    assert {r.id: r for r in gain_fails}["C22"].failed == RL_GAIN and why_differs(gain_fails)["C22"] == HEADROOM
+    rows = ledger({"C16": ({"franka": [9.0, 9.0]}, "05")})
+    assert why_differs(rows)["C16"] == UNMEASURED
+    for r in [*before_fails, *gain_fails, *rows]:                   # every explanation names the part it explains
+        if r.id in why_differs([r]) and why_differs([r])[r.id] != UNMEASURED:
+            assert EXPLAINS[r.failed] == why_differs([r])[r.id]
 
 
 def test_throughput_goals_are_met_at_the_goal_and_not_just_below_it():

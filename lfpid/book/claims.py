@@ -9,7 +9,8 @@ from pathlib import Path
 import yaml
 
 from . import rules
-from .rules import AtMost, Budget, ByConstruction, Equals, Inconsistent, InsideCI, Interval, SetByProfile, Spans, Values
+from .rules import (BEFORE_RL, ERROR_SCALE, RL_GAIN, AtMost, Budget, ByConstruction, Equals, Inconsistent, InsideCI,
+                    Interval, SetByProfile, Spans, Values)
 
 CLAIMS_FILE = Path(__file__).with_name("paper_claims.yaml")
 
@@ -163,17 +164,20 @@ def _per_joint_before(paper, m):
 
 
 def _subsets(paper, m):
-    bad = []
+    bad, parts = [], set()
     for k, (mae, imp, div) in paper.items():
         got = m.get(k)
         if got is None:
             continue
-        if not (abs(got[0] - mae) <= REL * mae and abs(got[1] - imp) <= PP and abs(got[2] - div) <= SUBSET_DIVERGED_TOL):
+        errs = [abs(got[0] - mae) > REL * mae, abs(got[1] - imp) > PP, abs(got[2] - div) > SUBSET_DIVERGED_TOL]
+        if any(errs):
             bad.append(f"{k}: paper {[mae, imp, div]}, measured {[round(x, 3) for x in got]}")
+            parts.add(ERROR_SCALE if errs[0] else RL_GAIN)
     judged = [k for k in paper if k in m]
     if not judged:
         return None, "no subset run"
-    return not bad, f"{len(judged) - len(bad)} of {len(judged)} subsets within tolerance" + (f"; {bad[0]}" if bad else "")
+    note = f"{len(judged) - len(bad)} of {len(judged)} subsets within tolerance" + (f"; {bad[0]}" if bad else "")
+    return not bad, note, (ERROR_SCALE if ERROR_SCALE in parts else RL_GAIN if parts else None)
 
 
 def _converges(paper, m):
@@ -232,15 +236,15 @@ def _nothing_filtered(m) -> bool:
     return m.get("rejected") == 0
 
 
-def _rule(test, tolerance):
-    return rules.Rule(test, tolerance)
+def _rule(test, tolerance, part=None):
+    return rules.Rule(test, tolerance, part)
 
 
 def _rules() -> dict:
     from . import consistency as c  # here: at the top, `ledger`'s loop variable `c` would shadow it (F402)
-    table = Values(rel=REL, pp_index=2, pp_tol=PP)
+    table = Values(rel=REL, pp_index=2, pp_tol=PP, part=ERROR_SCALE)
     ppo = dict(name=PPO_STEPS[0], paper_budget=PPO_STEPS[1])
-    before = dict(independent=_before, part="the error before RL")
+    before = dict(independent=_before, part=BEFORE_RL)
     ks_rule = ByConstruction("nothing was filtered, so D = 0 and p = 1",
                              _rule(_ks, f"D within +-{KS_D_TOL:g} of the paper's, p on its side of {KS_ALPHA:g}"),
                              _nothing_filtered)
@@ -248,14 +252,15 @@ def _rules() -> dict:
                              InsideCI(("mean", "std"), path="post", margin=MOMENT_MARGIN), _nothing_filtered)
     return {
         "C01": SetByProfile("variants"),
-        "C02": Budget(_rule(_kept, f"+-{KEPT_TOL} variants ({KEPT_TOL / PAPER_VARIANTS:.0%} of {PAPER_VARIANTS})"),
+        "C02": Budget(_rule(_kept, f"+-{KEPT_TOL} variants ({KEPT_TOL / PAPER_VARIANTS:.0%} of {PAPER_VARIANTS})",
+                            ERROR_SCALE),
                       "variants generated", PAPER_VARIANTS),
-        "C03": Values(abs_tol=5.0, unit="pp", keys=("percent",)),
+        "C03": Values(abs_tol=5.0, unit="pp", keys=("percent",), part=ERROR_SCALE),
         "C04": Inconsistent(c.variant_counts, ByConstruction("the profile sets the variants per base robot")),
         "C05": moments, "C06": Inconsistent(c.inertia_range, moments), "C07": ks_rule, "C08": ks_rule, "C09": ks_rule,
         "C10": ByConstruction("nothing was filtered: the kept sample is the whole one and keeps all its variance",
                               Values(abs_tol=2.0, unit="pp"), _nothing_filtered),
-        "C11": Values(rel=REL, keys=("mean", "std")),
+        "C11": Values(rel=REL, keys=("mean", "std"), part=ERROR_SCALE),
         "C12": Inconsistent(c.frequency_spread, Spans("range", 0.05)),
         "C13": Inconsistent(c.every(c.labelling_steps, c.labelling_time),
                             AtMost("seconds", "s", measured_key="seconds_at_128_evals")),
@@ -269,14 +274,14 @@ def _rules() -> dict:
                                                                   "of either printed count")),
         "C19": AtMost("ms", "ms"),
         "C20": Inconsistent(c.meta_minutes, Budget(AtMost("minutes", "min"), "labelled samples", 232)),
-        "C21": Values(rel=REL),
+        "C21": Values(rel=REL, part=ERROR_SCALE),
         "C22": Inconsistent(c.franka_table, Budget(table, **ppo, **before)),
         "C23": Inconsistent(c.laikago_table, Budget(table, **ppo, **before)),
-        "C24": Budget(Values(rel=REL, pp_index="improvement", pp_tol=PP), **ppo, **before),
-        "C25": Budget(_rule(_per_joint, f"within +-{REL:.0%} of each joint's value, joints in degrees"), **ppo,
-                      independent=_per_joint_before, part="the error before RL"),
-        "C26": Inconsistent(c.laikago_joint_row, Budget(Values(abs_tol=1, unit="joints"), **ppo)),
-        "C27": Inconsistent(c.weighted_improvement, Budget(Values(abs_tol=2.0, unit="pp"), **ppo)),
+        "C24": Budget(Values(rel=REL, pp_index="improvement", pp_tol=PP, part=ERROR_SCALE), **ppo, **before),
+        "C25": Budget(_rule(_per_joint, f"within +-{REL:.0%} of each joint's value, joints in degrees", ERROR_SCALE), **ppo,
+                      independent=_per_joint_before, part=BEFORE_RL),
+        "C26": Inconsistent(c.laikago_joint_row, Budget(Values(abs_tol=1, unit="joints", part=RL_GAIN), **ppo)),
+        "C27": Inconsistent(c.weighted_improvement, Budget(Values(abs_tol=2.0, unit="pp", part=RL_GAIN), **ppo)),
         "C28": Inconsistent(c.ppo_minutes, AtMost("minutes", "min per 1M steps", measured_key="minutes_per_1M_at_this_fps")),
         "C29": Budget(_rule(_subsets, f"MAE within +-{REL:.0%}, improvement +-{PP:g} pp, diverged runs "
                                       f"+-{SUBSET_DIVERGED_TOL}, per subset"), "PPO steps per run", PPO_STEPS[1]),
@@ -284,20 +289,21 @@ def _rules() -> dict:
                                         f"{CONVERGE_REL:.0%} of Meta+RL's test MAE"), **ppo),
         "C31": _rule(_latency, "at most the paper's ms, each side measured"),
         "C32": Inconsistent(c.robustness_table, Budget(table, **ppo, **before)),
-        "C33": Budget(InsideCI(("mean", "std"), path="percent", margin=REL), **ppo),
+        "C33": Budget(InsideCI(("mean", "std"), path="percent", margin=REL, part=RL_GAIN), **ppo),
         "C34": Inconsistent(c.representative_seed, ByConstruction("the representative seed is the median seed, by a "
                                                                   "rule fixed in advance")),
         "C35": Budget(_rule(_every_scenario, "on Franka, every scenario's 95 % CI of the paired improvement over seeds "
-                                             "lies above 0"), **ppo),
+                                             "lies above 0", RL_GAIN), **ppo),
         "C36": Inconsistent(c.cv_gain_order,
-                            Budget(_rule(_rank, "Spearman's rho of RL gain on baseline-error CV: 95 % CI above 0"), **ppo)),
+                            Budget(_rule(_rank, "Spearman's rho of RL gain on baseline-error CV: 95 % CI above 0", RL_GAIN),
+                                   **ppo)),
         "C37": Inconsistent(c.low_error_platforms,
                             Budget(_rule(_gains_little, "RL improves less than 5 % on every platform below 5 deg per "
-                                                        "joint"), **ppo)),
+                                                        "joint", RL_GAIN), **ppo)),
         "C38": Inconsistent(c.de_cost, _rule(_cost_order, "Meta+RL at most the paper's minutes and cheaper than DE per "
                                                           "platform, both at the paper's budgets")),
         "C39": Inconsistent(c.pipeline_hours, AtMost("hours", "h", measured_key="paper_profile_projected_hours_8_cores")),
-        "C40": Interval("range", "franka", "deg"),
+        "C40": Interval("range", "franka", "deg", part=ERROR_SCALE),
     }
 
 
@@ -324,7 +330,7 @@ RELEASED_RULES: dict = {
     **{cid: RULES[cid] for cid in ("C21", "C22", "C23", "C24", "C26", "C27", "C40")},
     "C25": rules.Budget(_rule(_per_joint_released, f"within +-{REL:.0%} of each joint's value, every joint (a finger's "
                                                    "m x 180/pi as the paper's degrees)"),
-                        *PPO_STEPS, independent=_per_joint_released_before, part="the error before RL"),
+                        *PPO_STEPS, independent=_per_joint_released_before, part=BEFORE_RL),
 }
 
 

@@ -16,13 +16,15 @@ from .claims import RELEASED_RULES, RULES, judge, paper_claims
 @dataclass(frozen=True)
 class Judged:
     """A measured value judged by a rule: the value, the rule's tolerance, the verdict, the
-    measured side where the paper is inconsistent (else None), and the note quoting what was compared."""
+    measured side where the paper is inconsistent (else None), the note quoting what was compared,
+    and the part of the claim that failed where the rule tells (`rules.BEFORE_RL`, ...)."""
 
     measured: Any
     tolerance: str
     verdict: str
     measured_side: str | None
     note: str
+    failed: str | None = None
 
     @property
     def earned(self) -> str:
@@ -74,8 +76,10 @@ def ledger(measured: dict[str, tuple[object, str]], chapter: str | None = None,
         side = None
         if released is not None and cid in RELEASED_RULES:
             rv = rules.judge(RELEASED_RULES[cid], c["paper"], released.get(cid), claims)
-            side = Judged(released.get(cid), RELEASED_RULES[cid].tolerance, rv.verdict, rv.measured_side, rv.note)
-        rows.append(LedgerRow(value, RULES[cid].tolerance, v.verdict, v.measured_side, v.note, id=cid, what=c["what"],
+            side = Judged(released.get(cid), RELEASED_RULES[cid].tolerance, rv.verdict, rv.measured_side, rv.note,
+                          rv.failed)
+        rows.append(LedgerRow(value, RULES[cid].tolerance, v.verdict, v.measured_side, v.note, v.failed, id=cid,
+                              what=c["what"],
                               paper=c["paper"], arithmetic=v.arithmetic, where={"paper": c["where"], "book": where},
                               released=side))
     why = why_differs(rows)
@@ -99,17 +103,18 @@ def verdict_counts(rows: list[LedgerRow]) -> dict[str, int]:
 
 #: Which finding of chapter 09_released bears on a claim that is not reproduced: the error scale
 #: of the regime (absolute errors in degrees, and the filters and labels they set), or the RL
-#: headroom (what PPO can still gain). A claim in neither is one that chapter does not measure.
+#: headroom (what PPO can still gain). A claim whose failing part is neither is one that chapter
+#: does not explain.
 SCALE, HEADROOM, UNMEASURED = "error scale", "RL headroom", "not measured in chapter 09"
-SCALE_CLAIMS = ("C02", "C03", "C11", "C21", "C24", "C25", "C32", "C40")
-HEADROOM_CLAIMS = ("C22", "C23", "C26", "C27", "C29", "C33", "C35", "C36", "C37")
+#: The finding that explains each part of a claim that can fail (`rules.Verdict.failed`).
+EXPLAINS = {rules.BEFORE_RL: SCALE, rules.ERROR_SCALE: SCALE, rules.RL_GAIN: HEADROOM}
 
 
 def why_differs(rows: list[LedgerRow]) -> dict[str, str]:
-    """Which finding of chapter 09_released explains each claim that is not reproduced: {id:
-    SCALE | HEADROOM | UNMEASURED} for every row whose verdict, or measured side, is "not reproduced"."""
-    return {r.id: SCALE if r.id in SCALE_CLAIMS else HEADROOM if r.id in HEADROOM_CLAIMS else UNMEASURED
-            for r in rows if rules.NOT_REPRODUCED in (r.verdict, r.measured_side)}
+    """Which finding of chapter 09_released explains each claim that is not reproduced, from the
+    part of it that failed (`EXPLAINS`): {id: SCALE | HEADROOM | UNMEASURED} for every row whose
+    verdict, or measured side, is "not reproduced"."""
+    return {r.id: EXPLAINS.get(r.failed, UNMEASURED) for r in rows if rules.NOT_REPRODUCED in (r.verdict, r.measured_side)}
 
 
 def _by_platform(findings: dict, setting: str, adapted: str, key: str) -> str:

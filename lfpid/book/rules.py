@@ -32,15 +32,23 @@ CONTEXT_KEYS = frozenset({"budget", "note", "also_reported", "units", "ci", "rej
                           "divergence", "samples"})
 
 
+#: The parts of a claim a rule can tell failed, from which the ledger explains a verdict
+#: (`lfpid.book.ledger.why_differs`): the error before RL, which no PPO budget changes; an error
+#: in degrees (or what the label errors set: the filter's counts); what RL gains.
+BEFORE_RL, ERROR_SCALE, RL_GAIN = "the error before RL", "the error scale", "the RL gain"
+
+
 @dataclass(frozen=True)
 class Verdict:
     """One claim's verdict (a class of `VERDICTS`) and its note; `measured_side` is the class the
-    measurement alone earns where the verdict is about the paper or the budget, and `arithmetic`
-    the paper-internal sum behind "inconsistent in the paper"."""
+    measurement alone earns where the verdict is about the paper or the budget, `arithmetic`
+    the paper-internal sum behind "inconsistent in the paper", and `failed` the part of the claim
+    that failed (`BEFORE_RL`, `ERROR_SCALE`, `RL_GAIN`) where the rule can tell."""
     verdict: str
     note: str
     measured_side: str | None = None
     arithmetic: str | None = None
+    failed: str | None = None
 
 
 def missing(measured) -> bool:
@@ -77,13 +85,14 @@ class Values:
     reproduced when every one is within `abs_tol` (in `unit`: counts, percentage points) or, with
     `rel`, within that fraction of the paper's value (errors in degrees, times). With `pp_index`,
     list entries at that index (Tables 2-6's improvement column) are taken in percentage points
-    within `pp_tol`."""
+    within `pp_tol`. A failure is in `part`, or, where only improvements fail, in `RL_GAIN`."""
     abs_tol: float | None = None
     rel: float | None = None
     unit: str = ""
     keys: tuple[str, ...] | None = None
     pp_index: int | str | None = None
     pp_tol: float = 5.0
+    part: str | None = None
 
     @property
     def tolerance(self) -> str:
@@ -111,10 +120,12 @@ class Values:
         bad = [k for k in common if not (p_leaves[k] == m_leaves[k] if isinstance(p_leaves[k], bool)
                                          else self.ok(k, float(m_leaves[k]), float(p_leaves[k])))]
         note = f"{len(common) - len(bad)} of {len(common)} values within tolerance"
-        if bad:
-            k = bad[0]
-            note += f"; e.g. {'/'.join(map(str, k))}: paper {p_leaves[k]}, measured {m_leaves[k]:.4g}"
-        return Verdict(NOT_REPRODUCED if bad else REPRODUCED, note)
+        if not bad:
+            return Verdict(REPRODUCED, note)
+        k = bad[0]
+        note += f"; e.g. {'/'.join(map(str, k))}: paper {p_leaves[k]}, measured {m_leaves[k]:.4g}"
+        gains_only = self.pp_index is not None and all(b and b[-1] == self.pp_index for b in bad)
+        return Verdict(NOT_REPRODUCED, note, failed=RL_GAIN if gains_only else self.part)
 
 
 def _scalar(value, key: str | None, index: int | None = None):
@@ -152,6 +163,7 @@ class Interval:
     key: str
     measured_key: str
     unit: str
+    part: str | None = None
 
     @property
     def tolerance(self) -> str:
@@ -163,7 +175,7 @@ class Interval:
             return _no_measurement()
         lo, hi = paper[self.key]
         note = f"measured {m:.4g} {self.unit}, paper [{lo:g}, {hi:g}]"
-        return Verdict(REPRODUCED if lo <= m <= hi else NOT_REPRODUCED, note)
+        return Verdict(REPRODUCED, note) if lo <= m <= hi else Verdict(NOT_REPRODUCED, note, failed=self.part)
 
 
 @dataclass(frozen=True)
@@ -215,6 +227,7 @@ class InsideCI:
     path: str | None = None
     margin: float = 0.25
     min_n: int = 10
+    part: str | None = None
 
     @property
     def tolerance(self) -> str:
@@ -234,7 +247,7 @@ class InsideCI:
         if not isinstance(n, int) or n < self.min_n:
             return Verdict(NOT_MEASURABLE, f"{n} samples, fewer than the {self.min_n} an interval needs to decide; {note}")
         if any(not cis[k][0] <= pv[k] <= cis[k][1] for k in self.keys):
-            return Verdict(NOT_REPRODUCED, note)
+            return Verdict(NOT_REPRODUCED, note, failed=self.part)
         wide = [k for k in self.keys if not (pv[k] - self.margin * abs(pv[k]) <= cis[k][0]
                                              and cis[k][1] <= pv[k] + self.margin * abs(pv[k]))]
         if wide:
@@ -246,22 +259,23 @@ class InsideCI:
 
 @dataclass(frozen=True)
 class Rule:
-    """A claim-specific test `test(paper, measured) -> (passed or None, note)` with its tolerance
-    in words; None, or a measurement without the fields the test reads, means nothing could be
-    judged."""
+    """A claim-specific test `test(paper, measured) -> (passed or None, note[, failed part])` with
+    its tolerance in words; None, or a measurement without the fields the test reads, means
+    nothing could be judged. A failure is in the part the test names, else in `part`."""
     test: Callable
     tolerance: str
+    part: str | None = None
 
     def judge(self, paper, measured) -> Verdict:
         if missing(measured):
             return _no_measurement()
         try:
-            passed, note = self.test(paper, measured)
+            passed, note, *which = self.test(paper, measured)
         except (KeyError, TypeError, IndexError, AttributeError) as exc:
             return Verdict(NOT_MEASURABLE, f"the measurement lacks what the rule reads ({exc!r})")
         if passed is None:
             return Verdict(NOT_MEASURABLE, note)
-        return Verdict(REPRODUCED if passed else NOT_REPRODUCED, note)
+        return Verdict(REPRODUCED, note) if passed else Verdict(NOT_REPRODUCED, note, failed=(which or [self.part])[0])
 
 
 # ---- what is set by the code, the budget, the paper ---------------------------------------
@@ -329,9 +343,10 @@ class Budget:
         if self.independent is not None:
             fixed = self.rule.judge(*self.independent(paper, measured))
             if fixed.verdict == NOT_REPRODUCED:
-                return Verdict(NOT_REPRODUCED, f"{self.part} already fails, at any budget: {fixed.note}")
+                return Verdict(NOT_REPRODUCED, f"{self.part} already fails, at any budget: {fixed.note}",
+                               failed=BEFORE_RL if self.part == BEFORE_RL else fixed.failed)
         return Verdict(BELOW_BUDGET, f"judged at {budget:,} of the paper's {self.paper_budget:,} {self.name}: "
-                                     f"{side.verdict} ({side.note})", side.verdict)
+                                     f"{side.verdict} ({side.note})", side.verdict, failed=side.failed)
 
 
 @dataclass(frozen=True)
@@ -354,7 +369,8 @@ class Inconsistent:
             return side
         if missing(measured):
             return Verdict(NOT_MEASURABLE, f"{side.note}; the paper: {sums.text}", arithmetic=sums.text)
-        return Verdict(INCONSISTENT, f"{sums.text}. Measured side: {side.verdict} ({side.note})", side.verdict, sums.text)
+        return Verdict(INCONSISTENT, f"{sums.text}. Measured side: {side.verdict} ({side.note})", side.verdict, sums.text,
+                       side.failed)
 
 
 def judge(rule, paper, measured, claims: dict) -> Verdict:
