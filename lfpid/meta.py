@@ -78,6 +78,12 @@ class MetaNet(nn.Module):
         return torch.sigmoid(z)
 
 
+def parameter_count(head: str, dofs: tuple[int, ...] = ()) -> int:
+    """Trainable parameters of a `MetaNet` of `head` with output layers for `dofs`: the
+    architecture's arithmetic, whatever it was trained on."""
+    return sum(p.numel() for p in MetaNet(head, dofs).parameters() if p.requires_grad)
+
+
 def weighted_mse(pred: torch.Tensor, target: torch.Tensor, weights: torch.Tensor,
                  columns: slice = slice(None)) -> torch.Tensor:
     """L_meta = (1/N) sum_v w_v ||theta*_v - theta_v||^2, per-element mean so that n does not weigh in;

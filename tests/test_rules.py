@@ -137,9 +137,11 @@ def test_nmae_augmentation_cut_and_parameter_counts():
     outside = {"augmented": 100 - (want - 10 - 0.01), "base_only": 100.0}
     assert v("C15", inside).measured_side == REPRODUCED and v("C15", outside).measured_side == NOT_REPRODUCED
     assert v("C15", inside).verdict == INCONSISTENT and "47.07" in v("C15", inside).arithmetic
-    assert v("C18", {"dof": 115_267, "joint": 5}).measured_side == REPRODUCED      # 104,789 + 10 %
-    assert v("C18", {"dof": 115_268, "joint": 5}).measured_side == NOT_REPRODUCED
-    assert v("C18", {"joint": 5}).measured_side == NOT_MEASURABLE
+    c18 = v("C18", {"dof": 1_294_488, "joint": 5, "franka_head": 485_658})     # architecture arithmetic
+    assert c18.measured_side == BY_CONSTRUCTION
+    assert "485,658 parameters, +363.5 % from 104,789, +7.9 % from 450,000" in c18.note
+    assert claims._parameters(paper("C18"), {"franka_head": 485_658})[0] is True      # 7.9 % from ~450k
+    assert claims._parameters(paper("C18"), {"franka_head": 495_001})[0] is False     # 10 % and one past it
 
 
 def test_table4_leaves_prismatic_joints_out():
@@ -231,8 +233,8 @@ def test_by_construction_without_a_rule_still_needs_a_measurement():
     ("C15", "_augmentation", {"base_only": 10.0, "augmented": 5.0},
      {"base_only": 10.0, "augmented": 5.0 - claims.AUGMENT_PP / 10},
      {"base_only": 10.0, "augmented": 5.0 - claims.AUGMENT_PP / 10 - 1e-6}, f"+-{claims.AUGMENT_PP:g} pp"),
-    ("C18", "_parameters", {"count": 10**6, "also_reported": 10**8}, {"dof": 10**6 + claims.PARAMETERS_REL * 10**6},
-     {"dof": 10**6 + claims.PARAMETERS_REL * 10**6 + 1}, f"+-{claims.PARAMETERS_REL:.0%}"),
+    ("C18", "_parameters", {"count": 10**6, "also_reported": 10**8}, {"franka_head": 10**6 + claims.PARAMETERS_REL * 10**6},
+     {"franka_head": 10**6 + claims.PARAMETERS_REL * 10**6 + 1}, f"+-{claims.PARAMETERS_REL:.0%}"),
     ("C29", "_subsets", {"a": [1.0, 10.0, 2]}, {"a": [1.0, 10.0, 2 + claims.SUBSET_DIVERGED_TOL]},
      {"a": [1.0, 10.0, 3 + claims.SUBSET_DIVERGED_TOL]}, f"diverged runs +-{claims.SUBSET_DIVERGED_TOL}"),
     ("C30", "_converges", True, {"scratch_stable": True, "scratch_test_mae": 1 + claims.CONVERGE_REL, "meta_rl_test_mae": 1.0},

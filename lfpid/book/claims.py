@@ -124,12 +124,14 @@ def _augmentation(paper, m):
 
 
 def _parameters(paper, m):
-    n = m.get("dof")
+    n = m.get("franka_head")
     if not _finite(n):
-        return None, "the paper's per-DOF head was not built"
+        return None, "the paper's per-DOF head was not counted"
     near = [p for p in (paper["count"], paper["also_reported"]) if abs(n - p) <= PARAMETERS_REL * p]
-    return bool(near), f"per-DOF head {n:,} (per-joint head {m.get('joint', 0):,}); paper {paper['count']:,} or " \
-                       f"{paper['also_reported']:,}"
+    return bool(near), (f"the paper's architecture with one Franka head: {n:,} parameters, "
+                        + ", ".join(f"{100 * (n - p) / p:+.1f} % from {p:,}" for p in (paper["count"], paper["also_reported"]))
+                        + f" (the book's per-DOF network, one head per DOF count: {m.get('dof', 0):,}; per-joint "
+                        f"head: {m.get('joint', 0):,})")
 
 
 def _finite(x) -> bool:
@@ -270,8 +272,10 @@ def _rules() -> dict:
                                                                    "the paper's")),
         "C16": Values(abs_tol=1.0, unit="pp"),
         "C17": Values(abs_tol=1.0, unit="pp"),
-        "C18": Inconsistent(c.parameter_count, _rule(_parameters, f"the paper's per-DOF head within +-{PARAMETERS_REL:.0%} "
-                                                                  "of either printed count")),
+        "C18": Inconsistent(c.parameter_count, ByConstruction(
+            "architecture arithmetic: the count follows from the layer sizes the paper prints",
+            _rule(_parameters, f"the paper's network with one Franka head within +-{PARAMETERS_REL:.0%} of either "
+                               "printed count"), show=True)),
         "C19": AtMost("ms", "ms"),
         "C20": Inconsistent(c.meta_minutes, Budget(AtMost("minutes", "min"), "labelled samples", 232)),
         "C21": Values(rel=REL, part=ERROR_SCALE),

@@ -20,6 +20,9 @@ from .claims import paper
 TABLE_CLAIMS = {"franka": "C22", "laikago": "C23"}
 #: The cores of the paper's workstation (Table A.5), onto which C39 projects the paper profile.
 PAPER_CORES = 8
+#: Franka's movable joints as the paper counts them (9, fingers included): the DOF of the one
+#: per-DOF head the paper's network has (C18).
+PAPER_FRANKA_DOF = 9
 
 
 def _r(x: float, digits: int) -> float:
@@ -86,7 +89,7 @@ def meta_claims(nmae: dict[str, dict], ablation_nmae: dict[str, dict], columns: 
     prediction; training_samples: the labelled samples the model learnt from (train + validation).
     The judged NMAE is the varying-column one; the paper's definition rides along under "all_columns".
     """
-    from ..meta import ABLATIONS  # torch: only the meta-learning claims need it
+    from ..meta import ABLATIONS, parameter_count  # torch: only the meta-learning claims need it
     robots = sorted({r for r, _ in nmae["varying"]})
     aug, base, gains_scales_only, low = (ablation_nmae["varying"][a] for a in ABLATIONS)
 
@@ -100,7 +103,7 @@ def meta_claims(nmae: dict[str, dict], ablation_nmae: dict[str, dict], columns: 
         "C16": {**per_robot(nmae["varying"]), "columns": cols, "all_columns": per_robot(nmae["all"])},
         "C17": {"K_s_only": gains_scales_only, "low_rank": low, "columns": cols,
                 "all_columns": {"K_s_only": every[ABLATIONS[2]], "low_rank": every[ABLATIONS[3]]}},
-        "C18": dict(parameters),
+        "C18": {**parameters, "franka_head": parameter_count("dof", (PAPER_FRANKA_DOF,))},
         "C19": {"ms": float(max(latency_us.values())) / 1000},
         "C20": {"minutes": training_seconds / 60, "budget": {"labelled samples": int(training_samples)}},
         "C21": {r: v for r, v in zero_shot_mae["platform left out"].items() if r in TABLE_CLAIMS},

@@ -282,10 +282,12 @@ class Rule:
 @dataclass(frozen=True)
 class ByConstruction:
     """The code sets the value when `when(measured)` (e.g. nothing was filtered, so the kept
-    sample is the sampled one); otherwise `rule` judges it. Without `rule` it always holds."""
+    sample is the sampled one); otherwise `rule` judges it. Without `rule` it always holds. With
+    `show`, the note of a value set by construction quotes what `rule` computes of it."""
     reason: str
     rule: object = None
     when: Callable = lambda measured: True
+    show: bool = False
 
     @property
     def tolerance(self) -> str:
@@ -295,7 +297,8 @@ class ByConstruction:
         if missing(measured):
             return _no_measurement()
         if self.rule is None or self.when(measured):
-            return Verdict(BY_CONSTRUCTION, self.reason)
+            return Verdict(BY_CONSTRUCTION, f"{self.reason}: {self.rule.judge(paper, measured).note}" if self.show
+                           else self.reason)
         return self.rule.judge(paper, measured)
 
 
