@@ -237,6 +237,8 @@ def test_by_construction_without_a_rule_still_needs_a_measurement():
      {"franka_head": 10**6 + claims.PARAMETERS_REL * 10**6 + 1}, f"+-{claims.PARAMETERS_REL:.0%}"),
     ("C29", "_subsets", {"a": [1.0, 10.0, 2]}, {"a": [1.0, 10.0, 2 + claims.SUBSET_DIVERGED_TOL]},
      {"a": [1.0, 10.0, 3 + claims.SUBSET_DIVERGED_TOL]}, f"diverged runs +-{claims.SUBSET_DIVERGED_TOL}"),
+    ("C28", "_fps", {"fps": 1000}, {"fps": (1 - claims.REL) * 1000}, {"fps": (1 - claims.REL) * 1000 - 1e-9},
+     f"at least {1 - claims.REL:.0%} of the paper's"),
     ("C30", "_converges", True, {"scratch_stable": True, "scratch_test_mae": 1 + claims.CONVERGE_REL, "meta_rl_test_mae": 1.0},
      {"scratch_stable": True, "scratch_test_mae": 1 + claims.CONVERGE_REL + 1e-9, "meta_rl_test_mae": 1.0},
      f"within {claims.CONVERGE_REL:.0%} of Meta+RL"),

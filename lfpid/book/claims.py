@@ -182,6 +182,12 @@ def _subsets(paper, m):
     return not bad, note, (ERROR_SCALE if ERROR_SCALE in parts else RL_GAIN if parts else None)
 
 
+def _fps(paper, m):
+    fps = m["fps"]
+    return fps >= (1 - REL) * paper["fps"], (f"{fps:.0f} steps/s ({1e6 / fps / 60:.1f} min per 1M steps), paper "
+                                             f"{paper['fps']} steps/s ({1e6 / paper['fps'] / 60:.1f} min)")
+
+
 def _converges(paper, m):
     conv = bool(m["scratch_stable"] and m["scratch_test_mae"] <= (1 + CONVERGE_REL) * m["meta_rl_test_mae"])
     return conv == paper, (f"from scratch {m['scratch_test_mae']:.4g} deg vs Meta+RL {m['meta_rl_test_mae']:.4g} deg: "
@@ -286,7 +292,8 @@ def _rules() -> dict:
                       independent=_per_joint_before, part=BEFORE_RL),
         "C26": Inconsistent(c.laikago_joint_row, Budget(Values(abs_tol=1, unit="joints", part=RL_GAIN), **ppo)),
         "C27": Inconsistent(c.weighted_improvement, Budget(Values(abs_tol=2.0, unit="pp", part=RL_GAIN), **ppo)),
-        "C28": Inconsistent(c.ppo_minutes, AtMost("minutes", "min per 1M steps", measured_key="minutes_per_1M_at_this_fps")),
+        "C28": Inconsistent(c.ppo_minutes, _rule(_fps, f"PPO's environment steps per second at least {1 - REL:.0%} of the "
+                                                       "paper's (its own minutes disagree: C28's arithmetic)")),
         "C29": Budget(_rule(_subsets, f"MAE within +-{REL:.0%}, improvement +-{PP:g} pp, diverged runs "
                                       f"+-{SUBSET_DIVERGED_TOL}, per subset"), "PPO steps per run", PPO_STEPS[1]),
         "C30": Budget(_rule(_converges, "converges when the from-scratch run is stable and within "
