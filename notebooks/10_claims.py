@@ -48,7 +48,8 @@ from IPython.display import display
 from lfpid.artifacts import read_json
 from lfpid.book.chapter import Chapter
 from lfpid.book.claims import RELEASED_RULES, claims_table, values_table
-from lfpid.book.ledger import finding_texts, ledger, verdict_counts, write_ledger
+from lfpid.book.ledger import (count_table, finding_texts, ledger, measured_side_counts, verdict_counts,
+                               write_ledger)
 from lfpid.book.costs import WALL_GOALS, chapter_minutes, cores, paper_projection, throughput_goals
 from lfpid.book.measured import PAPER_CORES, budget_claims
 from lfpid.profile import load_profile
@@ -157,9 +158,12 @@ for v, n in counts.items():
     slug = v.replace(" ", "-").replace("'", "")
     ch.glue(f"n-{slug}", n)
     ch.glue(f"ids-{slug}", ", ".join(r.id for r in rows if r.verdict == v) or "none")
+sides = measured_side_counts(rows)
+for v, n in sides.items():
+    ch.glue(f"side-{v.replace(' ', '-').replace(chr(39), '')}", n)
 ch.glue("n-claims", len(rows))
-_ = ch.summary({"verdicts": counts, "claims": len(rows)})
-pd.Series(counts, name="claims").to_frame()
+_ = ch.summary({"verdicts": counts, "measured_sides": sides, "claims": len(rows)})
+count_table(rows)
 
 # %% [markdown]
 # Of the {glue:text}`n-claims:d` claims, {glue:text}`n-reproduced:d` are reproduced
@@ -170,6 +174,11 @@ pd.Series(counts, name="claims").to_frame()
 # {glue:text}`n-inconsistent-in-the-paper:d` are inconsistent in the paper itself
 # ({glue:text}`ids-inconsistent-in-the-paper`), and {glue:text}`n-not-measurable-here:d` cannot be
 # measured here ({glue:text}`ids-not-measurable-here`).
+#
+# A claim the paper contradicts is still measured. On its own, the measurement reproduces
+# {glue:text}`side-reproduced:d` of the {glue:text}`n-inconsistent-in-the-paper:d`, fails
+# {glue:text}`side-not-reproduced:d`, and is judged below the paper's budget on
+# {glue:text}`side-below-the-papers-budget:d` (second column above).
 #
 # ## The absolute claims in both settings
 #

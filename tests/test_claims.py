@@ -276,3 +276,16 @@ def test_the_wall_goals_are_upper_bounds_met_at_the_goal_and_not_just_above_it()
     assert rows["the default book"]["met"] and not rows["the paper profile"]["met"]
     rows = {r["stage"]: r for r in throughput_goals(lab, ppo, rob, build_minutes=minutes + 1e-9, paper_hours=hours)}
     assert not rows["the default book"]["met"] and rows["the paper profile"]["met"]
+
+
+def test_the_counts_show_the_measured_side_of_every_claim_the_paper_contradicts():
+    from lfpid.book.ledger import LedgerRow, count_table, measured_side_counts, verdict_counts
+    rows = [LedgerRow(None, "", v, m, "", id=f"C{k:02d}") for k, (v, m) in enumerate(
+        (("reproduced", None), ("inconsistent in the paper", "reproduced"), ("inconsistent in the paper", "not reproduced"),
+         ("inconsistent in the paper", "not reproduced"), ("not reproduced", None)))]
+    assert verdict_counts(rows)["inconsistent in the paper"] == 3 and verdict_counts(rows)["reproduced"] == 1
+    side = measured_side_counts(rows)
+    assert side["reproduced"] == 1 and side["not reproduced"] == 2 and sum(side.values()) == 3
+    table = count_table(rows)
+    assert table.loc["not reproduced", "claims"] == 1
+    assert table.loc["not reproduced", "measured side of the inconsistent ones"] == 2

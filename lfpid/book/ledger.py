@@ -101,6 +101,22 @@ def verdict_counts(rows: list[LedgerRow]) -> dict[str, int]:
     return {v: sum(r.verdict == v for r in rows) for v in rules.VERDICTS}
 
 
+def measured_side_counts(rows: list[LedgerRow]) -> dict[str, int]:
+    """How the measurement alone falls on the claims the paper contradicts (verdict "inconsistent
+    in the paper"), per class, in `rules.VERDICTS` order: the count a headline must not hide."""
+    sides = [r.measured_side for r in rows if r.verdict == rules.INCONSISTENT]
+    return {v: sides.count(v) for v in rules.VERDICTS if v != rules.INCONSISTENT}
+
+
+def count_table(rows: list[LedgerRow]):
+    """The ledger's counts twice, a pandas DataFrame by verdict class: the claims as judged, and the
+    measured side of those the paper contradicts."""
+    import pandas as pd  # pandas: only the table needs it
+    side = measured_side_counts(rows)
+    return pd.DataFrame({"claims": verdict_counts(rows),
+                         "measured side of the inconsistent ones": {v: side.get(v, "") for v in rules.VERDICTS}})
+
+
 #: Which finding of chapter 09_released bears on a claim that is not reproduced: the error scale
 #: of the regime (absolute errors in degrees, and the filters and labels they set), or the RL
 #: headroom (what PPO can still gain). A claim whose failing part is neither is one that chapter
