@@ -286,7 +286,9 @@ measured = rl_claims(tables, joint_rows, {r: bases[r].n_dof for r in platforms},
                                                             row["diverged runs"]] for _, row in ablation_table.iterrows()},
                      {"scratch_test_mae": float(scratch_table.loc[1, "MAE"]),
                       "meta_rl_test_mae": float(scratch_table.loc[3, "MAE"]),
-                      "scratch_stable": bool(scratch_table.loc[1, "diverged"] == 0)}, policy_ms,
+                      "scratch_stable": bool(scratch_table.loc[1, "diverged"] == 0),
+                      "scratch_start_mae": float(scratch_table.loc[0, "MAE"]),
+                      "scratch_curve": [[r["timesteps"], r["mae_deg"]] for r in scratch.record["validation"]]}, policy_ms,
                      ablation_steps=sz.ablation_steps, controller_ms=controller_ms)
 rl_table = claims_table(measured)
 rl_table.to_csv(ch.dir / "rl_claims.csv")

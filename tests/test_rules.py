@@ -10,6 +10,7 @@ from lfpid.book.rules import (BELOW_BUDGET, BY_CONSTRUCTION, INCONSISTENT, NOT_M
                               AtMost, Budget, ByConstruction, Equals, InsideCI, Interval, Spans, Values)
 
 EPS = 1e-6
+SCRATCH = {"scratch_stable": True, "scratch_test_mae": 1.0, "meta_rl_test_mae": 0.1, "scratch_start_mae": 5.0}
 PPO = {"budget": {"PPO steps": 1_000_000}}
 SMALL = {"budget": {"PPO steps": 1000}}
 
@@ -163,10 +164,13 @@ def test_ablation_subsets_convergence_and_latency():
     assert v("C29", {**good, "scales_27": [6.26, 16.6, 2], **run}).verdict == NOT_REPRODUCED     # 2 of 5, not 0 +- 1
     assert v("C29", {**good, "scales_27": [6.26, 16.6, 1], **run}).verdict == REPRODUCED
     assert v("C29", {**good, "budget": {"PPO steps per run": 65536}}).verdict == BELOW_BUDGET
-    fails = {"scratch_test_mae": 1.1 + EPS, "meta_rl_test_mae": 1.0, "scratch_stable": True, **PPO}
-    assert v("C30", fails).verdict == REPRODUCED                    # the paper: from scratch does not converge
-    assert v("C30", {**fails, "scratch_test_mae": 1.1}).verdict == NOT_REPRODUCED
-    assert v("C30", {**fails, "scratch_test_mae": 0.5, "scratch_stable": False}).verdict == REPRODUCED
+    still_learning = {**SCRATCH, "scratch_curve": [[0, 5.0], [60, 3.0], [80, 2.0], [100, 1.0]], **PPO}
+    assert v("C30", still_learning).verdict == REPRODUCED           # the paper: from scratch does not converge
+    flat = {**still_learning, "scratch_curve": [[0, 5.0], [60, 1.05], [80, 1.02], [100, 1.0]]}
+    assert v("C30", flat).verdict == NOT_REPRODUCED                 # it converged, behind Meta+RL or not
+    assert "80 % better" in v("C30", flat).note
+    assert v("C30", {**flat, "scratch_stable": False}).verdict == REPRODUCED
+    assert v("C30", {**flat, "scratch_curve": [[0, 5.0]]}).verdict == NOT_MEASURABLE
     assert v("C31", {"ms": [4.0, 0.1]}).verdict == REPRODUCED
     assert v("C31", {"ms": [4.0, 0.1 + EPS]}).verdict == NOT_REPRODUCED
     assert "Meta+RL" in v("C31", {"ms": [1.0, None]}).note
@@ -239,9 +243,9 @@ def test_by_construction_without_a_rule_still_needs_a_measurement():
      {"a": [1.0, 10.0, 3 + claims.SUBSET_DIVERGED_TOL]}, f"diverged runs +-{claims.SUBSET_DIVERGED_TOL}"),
     ("C28", "_fps", {"fps": 1000}, {"fps": (1 - claims.REL) * 1000}, {"fps": (1 - claims.REL) * 1000 - 1e-9},
      f"at least {1 - claims.REL:.0%} of the paper's"),
-    ("C30", "_converges", True, {"scratch_stable": True, "scratch_test_mae": 1 + claims.CONVERGE_REL, "meta_rl_test_mae": 1.0},
-     {"scratch_stable": True, "scratch_test_mae": 1 + claims.CONVERGE_REL + 1e-9, "meta_rl_test_mae": 1.0},
-     f"within {claims.CONVERGE_REL:.0%} of Meta+RL"),
+    ("C30", "_converges", True, {**SCRATCH, "scratch_curve": [[0, 5.0], [70, 1 + claims.CONVERGE_REL - 1e-9], [100, 1.0]]},
+     {**SCRATCH, "scratch_curve": [[0, 5.0], [70, 1 + claims.CONVERGE_REL], [100, 1.0]]},
+     f"gains under {claims.CONVERGE_REL:.0%} of its validation MAE"),
 ])
 def test_a_rules_stated_tolerance_is_the_one_its_check_applies(cid, check, paper, edge, beyond, stated):
     """The number in a rule's tolerance text is the constant its check reads: the check holds at

@@ -87,8 +87,9 @@ KS_D_TOL, KS_ALPHA = 0.05, 0.05
 AUGMENT_PP = 10.0
 #: C18: a parameter count within PARAMETERS_REL of a printed one.
 PARAMETERS_REL = 0.10
-#: C30: from-scratch PPO "converges" when stable and within CONVERGE_REL of Meta+RL's test MAE.
-CONVERGE_REL = 0.10
+#: C30: from-scratch PPO "converges" when it ran stable and its validation MAE gained less than
+#: CONVERGE_REL over the last PLATEAU share of its steps: judged on its own curve, not on Meta+RL's.
+CONVERGE_REL, PLATEAU = 0.10, 0.25
 #: C05-C06: a kept sample's moments equivalent to the paper's within this share of them.
 MOMENT_MARGIN = 0.10
 #: C29: a subset's count of diverged runs within this many of the paper's.
@@ -189,9 +190,20 @@ def _fps(paper, m):
 
 
 def _converges(paper, m):
-    conv = bool(m["scratch_stable"] and m["scratch_test_mae"] <= (1 + CONVERGE_REL) * m["meta_rl_test_mae"])
-    return conv == paper, (f"from scratch {m['scratch_test_mae']:.4g} deg vs Meta+RL {m['meta_rl_test_mae']:.4g} deg: "
-                           f"{'converges' if conv else 'does not converge'}; paper: {'converges' if paper else 'does not'}")
+    curve = [(int(t), float(mae)) for t, mae in m["scratch_curve"]]
+    end = curve[-1][0]
+    before = [mae for t, mae in curve if t < (1 - PLATEAU) * end]
+    last = [mae for t, mae in curve if t >= (1 - PLATEAU) * end]
+    if not before or not last:
+        return None, "too few validation points on the from-scratch curve to tell a plateau"
+    gain = (min(before) - min(last)) / min(last) if math.isfinite(min(last)) else math.inf
+    conv = bool(m["scratch_stable"] and gain < CONVERGE_REL)
+    start = m.get("scratch_start_mae", curve[0][1])
+    return conv == paper, (f"from scratch: {start:.4g} deg at its start, {m['scratch_test_mae']:.4g} deg after "
+                           f"{end:,} steps ({100 * (start - m['scratch_test_mae']) / start:.0f} % better), "
+                           f"{100 * gain:.1f} % gained in the last {PLATEAU:.0%} of its steps: "
+                           f"{'converges' if conv else 'does not converge'} (Meta+RL {m['meta_rl_test_mae']:.4g} deg); "
+                           f"paper: {'converges' if paper else 'does not'}")
 
 
 def _latency(paper, m):
@@ -296,8 +308,8 @@ def _rules() -> dict:
                                                        "paper's (its own minutes disagree: C28's arithmetic)")),
         "C29": Budget(_rule(_subsets, f"MAE within +-{REL:.0%}, improvement +-{PP:g} pp, diverged runs "
                                       f"+-{SUBSET_DIVERGED_TOL}, per subset"), "PPO steps per run", PPO_STEPS[1]),
-        "C30": Budget(_rule(_converges, "converges when the from-scratch run is stable and within "
-                                        f"{CONVERGE_REL:.0%} of Meta+RL's test MAE"), **ppo),
+        "C30": Budget(_rule(_converges, f"converges when the from-scratch run is stable and gains under {CONVERGE_REL:.0%} "
+                                        f"of its validation MAE in the last {PLATEAU:.0%} of its steps"), **ppo),
         "C31": _rule(_latency, "at most the paper's ms, each side measured"),
         "C32": Inconsistent(c.robustness_table, Budget(table, **ppo, **before)),
         "C33": Budget(InsideCI(("mean", "std"), path="percent", margin=REL, part=RL_GAIN), **ppo),
