@@ -22,7 +22,8 @@
 #
 # Each claim is judged by a rule of `lfpid.book.rules`, stated in the table's tolerance column in the
 # claim's own units, and tested on values just inside and just outside it. A rule reads the
-# measured value before it says anything. The verdict is one of six classes:
+# measured value before it says anything. The verdict is one of seven classes (the table after
+# the ledger gives an example of each):
 #
 # - **reproduced**: the measurement lies within the stated tolerance;
 # - **not reproduced**: it lies outside;
@@ -34,6 +35,9 @@
 #   fails, the claim is not reproduced instead;
 # - **inconsistent in the paper**: the paper's own printed numbers disagree. The arithmetic is
 #   shown, and the measured side is still judged;
+# - **uninformative**: a measurement drawn at chance would pass the rule more often than not
+#   (C26's count of joints within +-1 of the paper's, under a coin flip per joint), so agreement
+#   shows little; the measured side is still judged;
 # - **not measurable here**: nothing was measured at this profile, for the reason given.
 
 # %% tags=["parameters"]
@@ -163,7 +167,7 @@ for v, n in sides.items():
     ch.glue(f"side-{v.replace(' ', '-').replace(chr(39), '')}", n)
 ch.glue("n-claims", len(rows))
 _ = ch.summary({"verdicts": counts, "measured_sides": sides, "claims": len(rows)})
-count_table(rows)
+count_table(rows).style.set_properties(**{"text-align": "left"})
 
 # %% [markdown]
 # Of the {glue:text}`n-claims:d` claims, {glue:text}`n-reproduced:d` are reproduced
@@ -172,8 +176,9 @@ count_table(rows)
 # ({glue:text}`ids-holds-by-construction`), {glue:text}`n-below-the-papers-budget:d` are judged
 # below the paper's budget ({glue:text}`ids-below-the-papers-budget`),
 # {glue:text}`n-inconsistent-in-the-paper:d` are inconsistent in the paper itself
-# ({glue:text}`ids-inconsistent-in-the-paper`), and {glue:text}`n-not-measurable-here:d` cannot be
-# measured here ({glue:text}`ids-not-measurable-here`).
+# ({glue:text}`ids-inconsistent-in-the-paper`), {glue:text}`n-uninformative:d` are uninformative
+# ({glue:text}`ids-uninformative`), and {glue:text}`n-not-measurable-here:d` cannot be measured
+# here ({glue:text}`ids-not-measurable-here`).
 #
 # A claim the paper contradicts is still measured. On its own, the measurement reproduces
 # {glue:text}`side-reproduced:d` of the {glue:text}`n-inconsistent-in-the-paper:d`, fails

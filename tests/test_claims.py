@@ -179,7 +179,7 @@ def test_the_released_setting_is_judged_beside_the_book_on_the_absolute_claims()
     assert set(RELEASED_RULES) == {"C21", "C22", "C23", "C24", "C25", "C26", "C27", "C40"}
     for cid in RELEASED_RULES:
         side = rows[cid].released
-        assert side.earned == "reproduced", (cid, side.note)
+        assert side.earned == ("uninformative" if cid == "C26" else "reproduced"), (cid, side.note)
         # the book setting's verdict is the one without the released column
         assert (rows[cid].verdict, rows[cid].note) == (plain[cid].verdict, plain[cid].note)
     assert rows["C23"].released.verdict == "inconsistent in the paper"       # the paper's own arithmetic
@@ -189,7 +189,7 @@ def test_the_released_setting_is_judged_beside_the_book_on_the_absolute_claims()
     for cid in ("C21", "C22", "C24", "C25", "C40"):
         assert rows[cid].released.verdict == "not reproduced", cid
     assert "franka/0/0" in rows["C25"].released.note
-    assert rows["C26"].released.earned == "reproduced"    # counts, not errors: unchanged by the scale
+    assert rows["C26"].released.earned == "uninformative"    # counts, not errors: unchanged by the scale, and at chance
     # below the paper's budget the RL part is not judged, the error before RL still is
     low = {r.id: r for r in ledger(book, released=_released(1.1, steps=2048))}
     assert low["C22"].released.verdict == "below the paper's budget"
@@ -289,3 +289,5 @@ def test_the_counts_show_the_measured_side_of_every_claim_the_paper_contradicts(
     table = count_table(rows)
     assert table.loc["not reproduced", "claims"] == 1
     assert table.loc["not reproduced", "measured side of the inconsistent ones"] == 2
+    assert table.loc["reproduced", "for example"].startswith("C00") and table.loc["uninformative", "for example"] == ""
+    assert table.loc["uninformative", "meaning"].startswith("the rule passes a measurement drawn at chance")

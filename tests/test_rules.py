@@ -255,3 +255,17 @@ def test_a_rules_stated_tolerance_is_the_one_its_check_applies(cid, check, paper
     assert fn(paper, {**edge, **extra})[0] is True
     assert fn(paper, {**beyond, **extra})[0] is False
     assert stated in RULES[cid].tolerance, RULES[cid].tolerance
+
+
+def test_a_count_a_coin_flip_passes_more_often_than_not_is_uninformative():
+    from lfpid.book.rules import MEANINGS, UNINFORMATIVE, VERDICTS, Uninformative
+    assert claims._coin_flips(paper("C26")) == pytest.approx((792 + 924 + 792) / 4096)     # 61 %
+    c26 = v("C26", {"improve": 6, "degrade": 6, **PPO})
+    assert c26.verdict == INCONSISTENT and c26.measured_side == UNINFORMATIVE and "61%" in c26.note
+    rule = Values(abs_tol=1, unit="joints")
+    rare = Uninformative(rule, lambda p: 0.5 - EPS, "chance")
+    assert rare.judge({"count": 6}, {"count": 6}).verdict == REPRODUCED                     # under CHANCE_PASS: it decides
+    common = Uninformative(rule, lambda p: 0.5, "chance")
+    assert common.judge({"count": 6}, {"count": 6}).verdict == UNINFORMATIVE
+    assert common.judge({"count": 6}, {"count": 6}).measured_side == REPRODUCED
+    assert set(MEANINGS) == set(VERDICTS)

@@ -10,7 +10,7 @@ import yaml
 
 from . import rules
 from .rules import (BEFORE_RL, ERROR_SCALE, RL_GAIN, AtMost, Budget, ByConstruction, Equals, Inconsistent, InsideCI,
-                    Interval, SetByProfile, Spans, Values)
+                    Interval, SetByProfile, Spans, Uninformative, Values)
 
 CLAIMS_FILE = Path(__file__).with_name("paper_claims.yaml")
 
@@ -183,6 +183,13 @@ def _subsets(paper, m):
     return not bad, note, (ERROR_SCALE if ERROR_SCALE in parts else RL_GAIN if parts else None)
 
 
+def _coin_flips(paper) -> float:
+    """The probability that joints improving or degrading at random, each with probability 1/2,
+    land within +-1 of the paper's count of improving ones (C26's tolerance)."""
+    n = paper["improve"] + paper["degrade"]
+    return sum(math.comb(n, k) for k in range(paper["improve"] - 1, paper["improve"] + 2) if 0 <= k <= n) / 2 ** n
+
+
 def _fps(paper, m):
     fps = m["fps"]
     return fps >= (1 - REL) * paper["fps"], (f"{fps:.0f} steps/s ({1e6 / fps / 60:.1f} min per 1M steps), paper "
@@ -302,7 +309,8 @@ def _rules() -> dict:
         "C24": Budget(Values(rel=REL, pp_index="improvement", pp_tol=PP, part=ERROR_SCALE), **ppo, **before),
         "C25": Budget(_rule(_per_joint, f"within +-{REL:.0%} of each joint's value, joints in degrees", ERROR_SCALE), **ppo,
                       independent=_per_joint_before, part=BEFORE_RL),
-        "C26": Inconsistent(c.laikago_joint_row, Budget(Values(abs_tol=1, unit="joints", part=RL_GAIN), **ppo)),
+        "C26": Inconsistent(c.laikago_joint_row, Budget(Uninformative(Values(abs_tol=1, unit="joints", part=RL_GAIN),
+                                                                      _coin_flips, "a coin flip per joint"), **ppo)),
         "C27": Inconsistent(c.weighted_improvement, Budget(Values(abs_tol=2.0, unit="pp", part=RL_GAIN), **ppo)),
         "C28": Inconsistent(c.ppo_minutes, _rule(_fps, f"PPO's environment steps per second at least {1 - REL:.0%} of the "
                                                        "paper's (its own minutes disagree: C28's arithmetic)")),

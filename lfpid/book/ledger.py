@@ -109,12 +109,15 @@ def measured_side_counts(rows: list[LedgerRow]) -> dict[str, int]:
 
 
 def count_table(rows: list[LedgerRow]):
-    """The ledger's counts twice, a pandas DataFrame by verdict class: the claims as judged, and the
-    measured side of those the paper contradicts."""
+    """The ledger's counts twice, a pandas DataFrame by verdict class: what the class means
+    (`rules.MEANINGS`), the claims as judged, the measured side of those the paper contradicts,
+    and an example claim of the class."""
     import pandas as pd  # pandas: only the table needs it
     side = measured_side_counts(rows)
-    return pd.DataFrame({"claims": verdict_counts(rows),
-                         "measured side of the inconsistent ones": {v: side.get(v, "") for v in rules.VERDICTS}})
+    example = {v: next((f"{r.id}: {r.what}" for r in rows if r.verdict == v), "") for v in rules.VERDICTS}
+    return pd.DataFrame({"meaning": rules.MEANINGS, "claims": verdict_counts(rows),
+                         "measured side of the inconsistent ones": {v: side.get(v, "") for v in rules.VERDICTS},
+                         "for example": example}).rename_axis("verdict")
 
 
 #: Which finding of chapter 09_released bears on a claim that is not reproduced: the error scale

@@ -13,6 +13,8 @@ where the claim is about an effect. The verdict is one of `VERDICTS`:
   it for real. A part no budget changes (the error before RL) that fails makes it not reproduced;
 - inconsistent in the paper: the paper's own printed numbers disagree (`lfpid.book.consistency`); the
   measured side is still judged, in `measured_side`;
+- uninformative: the rule would pass a measurement drawn at chance more often than not
+  (`Uninformative`), so agreeing with the paper shows little; the measured side is still judged;
 - not measurable here: nothing was measured at this profile, with the reason.
 """
 from __future__ import annotations
@@ -24,7 +26,20 @@ from dataclasses import dataclass
 REPRODUCED, NOT_REPRODUCED = "reproduced", "not reproduced"
 BY_CONSTRUCTION, BELOW_BUDGET = "holds by construction", "below the paper's budget"
 INCONSISTENT, NOT_MEASURABLE = "inconsistent in the paper", "not measurable here"
-VERDICTS = (REPRODUCED, NOT_REPRODUCED, BY_CONSTRUCTION, BELOW_BUDGET, INCONSISTENT, NOT_MEASURABLE)
+UNINFORMATIVE = "uninformative"
+VERDICTS = (REPRODUCED, NOT_REPRODUCED, BY_CONSTRUCTION, BELOW_BUDGET, INCONSISTENT, UNINFORMATIVE, NOT_MEASURABLE)
+#: What each class means, in a line (chapter 10's table of classes).
+MEANINGS = {
+    REPRODUCED: "the measurement lies within the rule's stated tolerance",
+    NOT_REPRODUCED: "it lies outside",
+    BY_CONSTRUCTION: "the code sets the value, so agreement shows nothing",
+    BELOW_BUDGET: "judged at a smaller budget than the paper's; the note says what the measurement alone earns",
+    INCONSISTENT: "the paper's own printed numbers disagree; the measured side is still judged",
+    UNINFORMATIVE: "the rule passes a measurement drawn at chance more often than not; the measured side is still judged",
+    NOT_MEASURABLE: "nothing was measured at this profile, for the reason given",
+}
+#: A rule that a chance measurement passes with at least this probability decides nothing.
+CHANCE_PASS = 0.5
 #: Keys of a measured value that describe it rather than being compared: the budget it was
 #: measured at, confidence intervals, counts of what was left out or diverged, the paper's
 #: definition where the judged figure uses another.
@@ -374,6 +389,29 @@ class Inconsistent:
             return Verdict(NOT_MEASURABLE, f"{side.note}; the paper: {sums.text}", arithmetic=sums.text)
         return Verdict(INCONSISTENT, f"{sums.text}. Measured side: {side.verdict} ({side.note})", side.verdict, sums.text,
                        side.failed)
+
+
+@dataclass(frozen=True)
+class Uninformative:
+    """`rule`, which a measurement drawn at chance passes with probability `chance(paper)` (e.g.
+    a count of 12 joints within +-1 of 6 improving, under a coin flip per joint: 61 %). At or above
+    `CHANCE_PASS` the verdict is "uninformative", the rule's verdict its measured side; below it
+    the rule's verdict stands."""
+    rule: object
+    chance: Callable
+    null: str
+
+    @property
+    def tolerance(self) -> str:
+        return f"{self.rule.tolerance} (a pass by chance: {self.null})"
+
+    def judge(self, paper, measured) -> Verdict:
+        side = self.rule.judge(paper, measured)
+        p = self.chance(paper)
+        if side.verdict in (NOT_MEASURABLE, BELOW_BUDGET) or p < CHANCE_PASS:
+            return side
+        return Verdict(UNINFORMATIVE, f"{self.null} passes this rule with probability {p:.0%}: {side.verdict} "
+                                      f"({side.note})", side.verdict, failed=side.failed)
 
 
 def judge(rule, paper, measured, claims: dict) -> Verdict:
