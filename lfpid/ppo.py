@@ -309,22 +309,26 @@ def _train_with_out(job: dict) -> tuple[dict, str]:
 
 def training_divergence(out: str | os.PathLike, tail: float = 0.1, per_step_floor: float = -0.1,
                         share: float = 0.2) -> dict:
-    """The divergence criterion of Table D.1 on a run's training episodes (SB3's monitor log).
+    """Whether a run diverged, on its training episodes (SB3's monitor log), over the episodes that
+    end in the final `tail` of training.
 
-    The paper: "episode reward < -200 for > 20 % of the final 100k steps" of 1M, with 2000-step
-    episodes. Scaled to any budget and episode length: over the episodes that end in the final
-    `tail` of training, the share whose mean reward per step is below -0.1 (= -200 / 2000); the run
-    diverged if that share exceeds `share`. Also counts episodes that went unstable.
+    A run diverged when more than `share` of those episodes went unstable (the loop blew up):
+    instability, not a low reward, since the book's reward is not the paper's. Table D.1's own
+    criterion, "episode reward < -200 for > 20 % of the final 100k steps" of 1M with 2000-step
+    episodes, is reported beside it, scaled to any budget and episode length: the share whose mean
+    reward per step is below -0.1 (= -200 / 2000), and `low_reward`, that share above `share`.
     """
     df = load_results(str(out))
     if df.empty:                  # no training episode finished (SB3 then drops the info columns)
-        return {"episodes": 0, "tail_episodes": 0, "low_reward_share": math.nan, "diverged": False,
-                "unstable_episodes": 0}
+        return {"episodes": 0, "tail_episodes": 0, "low_reward_share": math.nan, "low_reward": False,
+                "unstable_share": math.nan, "diverged": False, "unstable_episodes": 0}
     end = df["l"].cumsum()        # steps of all finished episodes, in the order they ended
     last = df[end > (1.0 - tail) * end.iloc[-1]] if len(df) else df
     low = float((last["r"] / last["l"] < per_step_floor).mean()) if len(last) else math.nan
-    return {"episodes": len(df), "tail_episodes": len(last), "low_reward_share": low,
-            "diverged": bool(low > share), "unstable_episodes": int(df["diverged"].astype(bool).sum())}
+    unstable = float(last["diverged"].astype(bool).mean()) if len(last) else math.nan
+    return {"episodes": len(df), "tail_episodes": len(last), "low_reward_share": low, "low_reward": bool(low > share),
+            "unstable_share": unstable, "diverged": bool(unstable > share),
+            "unstable_episodes": int(df["diverged"].astype(bool).sum())}
 
 
 def subset_ablation(rows: list[dict]):

@@ -216,9 +216,10 @@ terms.style.format(precision=4).hide(axis="index")
 # PPO on Franka adapting the scales (3n = 27), App D's consequent biases (rules 1, 5 and 27 of
 # every gain and joint, 9n = 81) or both (108), with the seeds of Table D.1. Each selected policy
 # runs on the same test references. The paper calls a run diverged when the episode reward is
-# below -200 for more than 20 % of the final 100k of 1M steps. Here the same share is taken over
-# the final 10 % of the steps, with -200 per 2000-step episode read as a mean reward of -0.1 per
-# step. Unstable episodes (the closed loop blew up during training) are counted as well. Each
+# below -200 for more than 20 % of the final 100k of 1M steps. The book's reward is not the
+# paper's, so a run here diverged when more than 20 % of the episodes ending in the final 10 % of
+# its steps went unstable (the closed loop blew up). The paper's reward criterion is reported
+# beside it, with -200 per 2000-step episode read as a mean reward of -0.1 per step. Each
 # run's test MAE and improvement are over the test episodes stable both for it and for
 # Meta-LF-PID; its test episodes that diverged are in `ablation.csv`.
 
@@ -319,7 +320,7 @@ ch.glue_all({"rl-criterion": "says little here: a mean reward below -0.1 per ste
 ch.glue_all({"paper-steps": paper("C28")["steps"], "paper-fps": paper("C28")["fps"], "paper-policy-ms": paper("C31")["ms"][0],
              "rl-fps": measured["C28"]["fps"], "control-period-ms": DT * 1e3, "rl-steps": config.total_steps,
              "rl-policy-ms": policy_ms, "rl-qd-share": float(penalty.sum() / total_penalty), "rl-qd-franka": qd_r0,
-             "rl-criterion-runs": int(ablation["diverged"].sum()),
+             "rl-criterion-runs": int(ablation["low_reward"].sum()), "rl-diverged-runs": int(ablation["diverged"].sum()),
              "rl-ablation-runs": len(ablation), "rl-scratch-mae": float(scratch_table.loc[1, "MAE"]),
              "rl-scratch-meta-mae": float(scratch_table.loc[2, "MAE"]),
              "rl-scratch-paired": int(scratch_table.loc[1, "paired episodes"]),
@@ -361,7 +362,9 @@ _ = ch.summary({
 # the part of the signal the scales can change. The paper's divergence criterion
 # {glue:text}`rl-criterion`, {glue:text}`rl-qd-franka:.3f` per step on {glue:text}`rl-r0`.
 # {glue:text}`rl-criterion-runs:d` of the {glue:text}`rl-ablation-runs:d` ablation runs meet it,
-# while {glue:text}`rl-unstable:d` training episodes of all the runs went unstable.
+# while {glue:text}`rl-unstable:d` training episodes of all the runs went unstable, and
+# {glue:text}`rl-diverged-runs:d` runs diverged by instability, the count Table D.1's column gives
+# here.
 #
 # Started from the manual fuzzy-PID instead of the meta prediction, PPO ends at
 # {glue:text}`rl-scratch-mae:.3f`° on {glue:text}`rl-r0`'s test references, over the
