@@ -22,7 +22,7 @@
 #
 # Each claim is judged by a rule of `lfpid.book.rules`, stated in the table's tolerance column in the
 # claim's own units, and tested on values just inside and just outside it. A rule reads the
-# measured value before it says anything. The verdict is one of seven classes (the table after
+# measured value before it says anything. The verdict is one of eight classes (the table after
 # the ledger gives an example of each):
 #
 # - **reproduced**: the measurement lies within the stated tolerance;
@@ -35,6 +35,9 @@
 #   fails, the claim is not reproduced instead;
 # - **inconsistent in the paper**: the paper's own printed numbers disagree. The arithmetic is
 #   shown, and the measured side is still judged;
+# - **implausible in the paper**: a printed value that a stated model of the paper's own method
+#   rules out (C12: the natural-frequency spread Algorithm 1's ranges allow a rigid body), not two
+#   printed numbers that disagree; the measured side is still judged;
 # - **uninformative**: a measurement drawn at chance would pass the rule more often than not
 #   (C26's count of joints within +-1 of the paper's, under a coin flip per joint), so agreement
 #   shows little; the measured side is still judged;
@@ -176,7 +179,9 @@ count_table(rows).style.set_properties(**{"text-align": "left"})
 # ({glue:text}`ids-holds-by-construction`), {glue:text}`n-below-the-papers-budget:d` are judged
 # below the paper's budget ({glue:text}`ids-below-the-papers-budget`),
 # {glue:text}`n-inconsistent-in-the-paper:d` are inconsistent in the paper itself
-# ({glue:text}`ids-inconsistent-in-the-paper`), {glue:text}`n-uninformative:d` are uninformative
+# ({glue:text}`ids-inconsistent-in-the-paper`), {glue:text}`n-implausible-in-the-paper:d` are
+# implausible under a stated model ({glue:text}`ids-implausible-in-the-paper`),
+# {glue:text}`n-uninformative:d` are uninformative
 # ({glue:text}`ids-uninformative`), and {glue:text}`n-not-measurable-here:d` cannot be measured
 # here ({glue:text}`ids-not-measurable-here`).
 #

@@ -269,3 +269,12 @@ def test_a_count_a_coin_flip_passes_more_often_than_not_is_uninformative():
     assert common.judge({"count": 6}, {"count": 6}).verdict == UNINFORMATIVE
     assert common.judge({"count": 6}, {"count": 6}).measured_side == REPRODUCED
     assert set(MEANINGS) == set(VERDICTS)
+
+
+def test_c12_is_implausible_under_the_stated_model_not_inconsistent():
+    from lfpid.book.rules import IMPLAUSIBLE, MEANINGS
+    c12 = v("C12", {"range": [0.9, 1.1]})
+    assert c12.verdict == IMPLAUSIBLE and "under a rigid body's natural frequency" in c12.note
+    assert c12.measured_side == NOT_REPRODUCED and "omega_n by 0.908-1.110" in c12.arithmetic
+    assert v("C12", {"range": [0.8, 1.3]}).measured_side == REPRODUCED
+    assert IMPLAUSIBLE in MEANINGS

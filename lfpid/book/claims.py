@@ -9,8 +9,8 @@ from pathlib import Path
 import yaml
 
 from . import rules
-from .rules import (BEFORE_RL, ERROR_SCALE, RL_GAIN, AtMost, Budget, ByConstruction, Equals, Inconsistent, InsideCI,
-                    Interval, SetByProfile, Spans, Uninformative, Values)
+from .rules import (BEFORE_RL, ERROR_SCALE, RL_GAIN, AtMost, Budget, ByConstruction, Equals, Implausible, Inconsistent,
+                    InsideCI, Interval, SetByProfile, Spans, Uninformative, Values)
 
 CLAIMS_FILE = Path(__file__).with_name("paper_claims.yaml")
 
@@ -288,7 +288,8 @@ def _rules() -> dict:
         "C10": ByConstruction("nothing was filtered: the kept sample is the whole one and keeps all its variance",
                               Values(abs_tol=2.0, unit="pp"), _nothing_filtered),
         "C11": Values(rel=REL, keys=("mean", "std"), part=ERROR_SCALE),
-        "C12": Inconsistent(c.frequency_spread, Spans("range", 0.05)),
+        "C12": Implausible(c.frequency_spread, Spans("range", 0.05),
+                           model="a rigid body's natural frequency, sqrt(stiffness / inertia), with Algorithm 1's ranges"),
         "C13": Inconsistent(c.every(c.labelling_steps, c.labelling_time),
                             AtMost("seconds", "s", measured_key="seconds_at_128_evals")),
         "C14": Equals("every generated variant passes all three checks"),

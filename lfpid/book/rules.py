@@ -13,6 +13,8 @@ where the claim is about an effect. The verdict is one of `VERDICTS`:
   it for real. A part no budget changes (the error before RL) that fails makes it not reproduced;
 - inconsistent in the paper: the paper's own printed numbers disagree (`lfpid.book.consistency`); the
   measured side is still judged, in `measured_side`;
+- implausible in the paper: a printed value that a stated model of the paper's own method rules
+  out (not two printed numbers that disagree: `Implausible`); the measured side is still judged;
 - uninformative: the rule would pass a measurement drawn at chance more often than not
   (`Uninformative`), so agreeing with the paper shows little; the measured side is still judged;
 - not measurable here: nothing was measured at this profile, with the reason.
@@ -26,8 +28,9 @@ from dataclasses import dataclass
 REPRODUCED, NOT_REPRODUCED = "reproduced", "not reproduced"
 BY_CONSTRUCTION, BELOW_BUDGET = "holds by construction", "below the paper's budget"
 INCONSISTENT, NOT_MEASURABLE = "inconsistent in the paper", "not measurable here"
-UNINFORMATIVE = "uninformative"
-VERDICTS = (REPRODUCED, NOT_REPRODUCED, BY_CONSTRUCTION, BELOW_BUDGET, INCONSISTENT, UNINFORMATIVE, NOT_MEASURABLE)
+UNINFORMATIVE, IMPLAUSIBLE = "uninformative", "implausible in the paper"
+VERDICTS = (REPRODUCED, NOT_REPRODUCED, BY_CONSTRUCTION, BELOW_BUDGET, INCONSISTENT, IMPLAUSIBLE, UNINFORMATIVE,
+            NOT_MEASURABLE)
 #: What each class means, in a line (chapter 10's table of classes).
 MEANINGS = {
     REPRODUCED: "the measurement lies within the rule's stated tolerance",
@@ -35,6 +38,7 @@ MEANINGS = {
     BY_CONSTRUCTION: "the code sets the value, so agreement shows nothing",
     BELOW_BUDGET: "judged at a smaller budget than the paper's; the note says what the measurement alone earns",
     INCONSISTENT: "the paper's own printed numbers disagree; the measured side is still judged",
+    IMPLAUSIBLE: "a printed value a stated model of the paper's own method rules out; the measured side is still judged",
     UNINFORMATIVE: "the rule passes a measurement drawn at chance more often than not; the measured side is still judged",
     NOT_MEASURABLE: "nothing was measured at this profile, for the reason given",
 }
@@ -412,6 +416,19 @@ class Uninformative:
             return side
         return Verdict(UNINFORMATIVE, f"{self.null} passes this rule with probability {p:.0%}: {side.verdict} "
                                       f"({side.note})", side.verdict, failed=side.failed)
+
+
+@dataclass(frozen=True)
+class Implausible(Inconsistent):
+    """A claim whose printed value the `model` (stated in the note) rules out, through `check`: as
+    `Inconsistent`, with the class "implausible in the paper"."""
+    model: str = ""
+
+    def judge(self, paper, measured, claims: dict) -> Verdict:
+        v = super().judge(paper, measured, claims)
+        if v.verdict != INCONSISTENT:
+            return v
+        return Verdict(IMPLAUSIBLE, f"under {self.model}: {v.note}", v.measured_side, v.arithmetic, v.failed)
 
 
 def judge(rule, paper, measured, claims: dict) -> Verdict:
