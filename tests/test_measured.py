@@ -107,7 +107,7 @@ def test_rl_claims_weight_the_improvement_by_dof_and_count_joints():
     assert m["C27"]["percent"] == pytest.approx((50.0 * 9 - 10.0 * 12) / 21)
     assert m["C28"]["fps"] == 2000.0 and m["C28"]["minutes"] == 2.0
     assert m["C28"]["minutes_per_1M_at_this_fps"] == pytest.approx(1e6 / 2000 / 60)
-    assert m["C29"] == {"scales_27": [1.0, 2.0, 0], "budget": {"PPO steps per run": 64}}
+    assert m["C29"] == {"scales_27": [1.0, 2.0, 0], "before": m["C22"]["MAE"][0], "budget": {"PPO steps per run": 64}}
     assert m["C30"] == {"scratch_test_mae": 3.0, "meta_rl_test_mae": 1.0, "scratch_stable": True, **budget}
     assert m["C31"] == {"ms": [0.5, 0.02]}
     only_laikago = measured.rl_claims({"laikago": tables["laikago"]}, joints[2:], {"laikago": 12},

@@ -164,6 +164,11 @@ def test_ablation_subsets_convergence_and_latency():
     assert v("C29", {**good, "scales_27": [6.26, 16.6, 2], **run}).verdict == NOT_REPRODUCED     # 2 of 5, not 0 +- 1
     assert v("C29", {**good, "scales_27": [6.26, 16.6, 1], **run}).verdict == REPRODUCED
     assert v("C29", {**good, "budget": {"PPO steps per run": 65536}}).verdict == BELOW_BUDGET
+    before = sum(m / (1 - i / 100) for m, i, _ in paper("C29").values()) / 3          # about 7.5 deg
+    small = {**good, "budget": {"PPO steps per run": 65536}}
+    assert v("C29", {**small, "before": before * (1 + claims.REL)}).verdict == BELOW_BUDGET
+    far = v("C29", {**small, "before": before * (1 + claims.REL) + 0.01})                # decided at any budget
+    assert far.verdict == NOT_REPRODUCED and far.failed == "the error before RL" and "already fails" in far.note
     still_learning = {**SCRATCH, "scratch_curve": [[0, 5.0], [60, 3.0], [80, 2.0], [100, 1.0]], **PPO}
     assert v("C30", still_learning).verdict == REPRODUCED           # the paper: from scratch does not converge
     flat = {**still_learning, "scratch_curve": [[0, 5.0], [60, 1.05], [80, 1.02], [100, 1.0]]}

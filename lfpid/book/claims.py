@@ -166,6 +166,13 @@ def _per_joint_before(paper, m):
             {r: {"mae": [[row[0]] for row in v], "units": ["deg"] * len(v)} for r, v in m_deg.items()})
 
 
+def _subsets_before(paper, m):
+    """C29's error before RL, which no PPO budget changes: the paper's, from each subset's MAE after
+    RL and its improvement (after / (1 - improvement)), averaged; the measured Meta-LF-PID's on Franka."""
+    before = [mae / (1 - imp / 100) for mae, imp, _ in paper.values()]
+    return {"before": sum(before) / len(before)}, {"before": m.get("before")}
+
+
 def _subsets(paper, m):
     bad, parts = [], set()
     for k, (mae, imp, div) in paper.items():
@@ -316,7 +323,8 @@ def _rules() -> dict:
         "C28": Inconsistent(c.ppo_minutes, _rule(_fps, f"PPO's environment steps per second at least {1 - REL:.0%} of the "
                                                        "paper's (its own minutes disagree: C28's arithmetic)")),
         "C29": Budget(_rule(_subsets, f"MAE within +-{REL:.0%}, improvement +-{PP:g} pp, diverged runs "
-                                      f"+-{SUBSET_DIVERGED_TOL}, per subset"), "PPO steps per run", PPO_STEPS[1]),
+                                      f"+-{SUBSET_DIVERGED_TOL}, per subset"), "PPO steps per run", PPO_STEPS[1],
+                      independent=_subsets_before, part=BEFORE_RL, independent_rule=Values(rel=REL, part=ERROR_SCALE)),
         "C30": Budget(_rule(_converges, f"converges when the from-scratch run is stable and gains under {CONVERGE_REL:.0%} "
                                         f"of its validation MAE in the last {PLATEAU:.0%} of its steps"), **ppo),
         "C31": _rule(_latency, "at most the paper's ms, each side measured"),

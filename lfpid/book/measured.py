@@ -172,6 +172,7 @@ def rl_claims(tables: dict[str, dict], per_joint: list[dict], dof: dict[str, int
                   "minutes": float(np.mean([runs[r]["seconds"] for r in tables]) / 60), "fps": fps,
                   "minutes_per_1M_at_this_fps": float(1e6 / fps / 60)}
     out["C29"] = ({**{k: [float(v[0]), float(v[1]), int(v[2])] for k, v in ablation.items()},
+                   **({"before": out["C22"]["MAE"][0]} if out.get("C22") else {}),
                    "budget": {"PPO steps per run": int(ablation_steps)}} if ablation and ablation_steps else {})
     out["C30"] = {**scratch, **budget} if scratch else {}
     out["C31"] = {"ms": [policy_ms, controller_ms]}

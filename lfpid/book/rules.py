@@ -342,12 +342,13 @@ class Budget:
     """`rule` judged at the budget `measured["budget"][name]` against the paper's `paper_budget`.
     At or above it the rule's verdict stands. Below it the verdict is "below the paper's budget",
     unless the part `independent(paper, measured) -> (paper part, measured part)` that no budget
-    changes already fails."""
+    changes already fails, by `independent_rule` (default: `rule`)."""
     rule: object
     name: str
     paper_budget: int
     independent: Callable | None = None
     part: str = ""
+    independent_rule: object = None
 
     @property
     def tolerance(self) -> str:
@@ -363,7 +364,7 @@ class Budget:
         if budget >= self.paper_budget or side.verdict == NOT_MEASURABLE:
             return side
         if self.independent is not None:
-            fixed = self.rule.judge(*self.independent(paper, measured))
+            fixed = (self.independent_rule or self.rule).judge(*self.independent(paper, measured))
             if fixed.verdict == NOT_REPRODUCED:
                 return Verdict(NOT_REPRODUCED, f"{self.part} already fails, at any budget: {fixed.note}",
                                failed=BEFORE_RL if self.part == BEFORE_RL else fixed.failed)
