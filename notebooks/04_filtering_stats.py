@@ -139,7 +139,7 @@ pd.DataFrame([errors], index=["label RMSE (deg)"])
 
 # %%
 measured = dataset_claims(filtered, kept, ks, pca, errors, read_json(syn_dir / "summary.json"),
-                          read_json(lab_dir / "summary.json"))
+                          read_json(lab_dir / "summary.json"), threshold_deg=threshold)
 ledger = claims_table(measured)
 ledger.to_csv(ch.dir / "dataset_claims.csv")
 _ = ch.summary({"measured": measured, "kept": len(kept), "generated": len(filtered), "rejected": n_rejected,

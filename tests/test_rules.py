@@ -283,3 +283,16 @@ def test_c12_is_implausible_under_the_stated_model_not_inconsistent():
     assert c12.measured_side == NOT_REPRODUCED and "omega_n by 0.908-1.110" in c12.arithmetic
     assert v("C12", {"range": [0.8, 1.3]}).measured_side == REPRODUCED
     assert IMPLAUSIBLE in MEANINGS
+
+
+def test_what_the_measurement_says_of_the_papers_budget_decides_c02_and_c20():
+    small = {"kept": 63, "budget": {"variants generated": 63}, "threshold_deg": 30.0}
+    keeps_all = v("C02", {**small, "largest_deg": 30.0 / claims.KEEPS_ALL_FACTOR - EPS})
+    assert keeps_all.verdict == NOT_REPRODUCED and "keeps all 303" in keeps_all.note          # 303, not 232 +- 12
+    assert v("C02", {**small, "largest_deg": 30.0 / claims.KEEPS_ALL_FACTOR}).verdict == BELOW_BUDGET
+    assert v("C02", small).verdict == BELOW_BUDGET                                          # no label errors given
+    hi = max(paper("C20")["minutes"])
+    fast = {"minutes": hi * 63 / claims.PAPER_SAMPLES, "budget": {"labelled samples": 63}}
+    assert v("C20", fast).measured_side == REPRODUCED and "scaled to the paper's 232" in v("C20", fast).note
+    slow = {**fast, "minutes": hi * 63 / claims.PAPER_SAMPLES + EPS}
+    assert v("C20", slow).measured_side == NOT_REPRODUCED

@@ -80,6 +80,8 @@ C37_MAE_DEG, C37_GAIN_PCT = 5.0, 5.0
 #: The variants the paper generated (Table A.3: 300 virtual + 3 real), and C02's tolerance on the
 #: number kept: 4 % of them, 12 variants.
 PAPER_VARIANTS = 303
+#: The labelled samples the paper's meta-network trains on (Sec 3.3.1: 232 kept of 303).
+PAPER_SAMPLES = 232
 KEPT_TOL = round(0.04 * PAPER_VARIANTS)
 #: C07-C09: the KS statistic D within KS_D_TOL of the paper's, and p on the same side of KS_ALPHA.
 KS_D_TOL, KS_ALPHA = 0.05, 0.05
@@ -105,6 +107,35 @@ def _before(paper, measured):
     def first(x):
         return {k: first(v) for k, v in x.items() if k not in rules.CONTEXT_KEYS} if isinstance(x, dict) else [x[0]]
     return first(paper), first(measured)
+
+
+#: C02: a filter whose largest label error lies this many times below its threshold keeps every
+#: variant of any budget (the labels of the paper's budget would have to be this much worse).
+KEEPS_ALL_FACTOR = 10.0
+
+
+def _kept_at_the_papers_budget(paper, m, budget):
+    """C02 decided below the paper's budget: when every label lies `KEEPS_ALL_FACTOR` times below
+    the threshold, the filter keeps all of the paper's variants too, which the rule then judges."""
+    largest, threshold = m.get("largest_deg"), m.get("threshold_deg")
+    if not (_finite(largest) and _finite(threshold)) or largest * KEEPS_ALL_FACTOR >= threshold:
+        return None
+    v = rules.Rule(_kept, "").judge(paper, {**m, "kept": PAPER_VARIANTS})
+    return rules.Verdict(v.verdict, f"the largest label error, {largest:.3g} deg, lies {threshold / largest:.0f}x below "
+                                    f"the {threshold:g} deg threshold, so the filter keeps all {PAPER_VARIANTS} of the "
+                                    f"paper's variants too: {v.note}", failed=ERROR_SCALE if v.verdict == rules.NOT_REPRODUCED
+                         else None)
+
+
+def _minutes_at_the_papers_budget(paper, m, budget):
+    """C20 decided below the paper's budget: the training time scaled linearly to the paper's
+    labelled samples (an epoch visits every sample once), judged as a cost."""
+    if not _finite(m.get("minutes")):
+        return None
+    projected = m["minutes"] * PAPER_SAMPLES / budget
+    v = AtMost("minutes", "min").judge(paper, {"minutes": projected})
+    return rules.Verdict(v.verdict, f"{m['minutes']:.3g} min on {budget:,} samples, {projected:.3g} min scaled to the "
+                                    f"paper's {PAPER_SAMPLES}: {v.note}")
 
 
 def _kept(paper, m):
@@ -288,7 +319,7 @@ def _rules() -> dict:
         "C01": SetByProfile("variants"),
         "C02": Budget(_rule(_kept, f"+-{KEPT_TOL} variants ({KEPT_TOL / PAPER_VARIANTS:.0%} of {PAPER_VARIANTS})",
                             ERROR_SCALE),
-                      "variants generated", PAPER_VARIANTS),
+                      "variants generated", PAPER_VARIANTS, decide=_kept_at_the_papers_budget),
         "C03": Values(abs_tol=5.0, unit="pp", keys=("percent",), part=ERROR_SCALE),
         "C04": Inconsistent(c.variant_counts, ByConstruction("the profile sets the variants per base robot")),
         "C05": moments, "C06": Inconsistent(c.inertia_range, moments), "C07": ks_rule, "C08": ks_rule, "C09": ks_rule,
@@ -310,7 +341,8 @@ def _rules() -> dict:
             _rule(_parameters, f"the paper's network with one Franka head within +-{PARAMETERS_REL:.0%} of either "
                                "printed count"), show=True)),
         "C19": AtMost("ms", "ms"),
-        "C20": Inconsistent(c.meta_minutes, Budget(AtMost("minutes", "min"), "labelled samples", 232)),
+        "C20": Inconsistent(c.meta_minutes, Budget(AtMost("minutes", "min"), "labelled samples", PAPER_SAMPLES,
+                                                   decide=_minutes_at_the_papers_budget)),
         "C21": Values(rel=REL, part=ERROR_SCALE),
         "C22": Inconsistent(c.franka_table, Budget(table, **ppo, **before)),
         "C23": Inconsistent(c.laikago_table, Budget(table, **ppo, **before)),

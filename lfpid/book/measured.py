@@ -43,7 +43,7 @@ def moment_ci(x, level: float = 0.95) -> dict[str, list[float]]:
 
 
 def dataset_claims(filtered: list[dict], kept: list[dict], ks_tests: dict, pca: dict, errors: dict,
-                   synthesis: dict, labelling: dict) -> dict:
+                   synthesis: dict, labelling: dict, threshold_deg: float | None = None) -> dict:
     """C01-C14 from the filter's records (all and kept), the KS tests, the PCA retention, the
     error distribution of the kept labels, and the summaries of chapters 02 and 03. C14 counts the
     two checks the paper names (M(q) positive definite, energy drift), not the book's additions. The filter's
@@ -60,7 +60,9 @@ def dataset_claims(filtered: list[dict], kept: list[dict], ks_tests: dict, pca: 
         per_robot[r["base"]] = per_robot.get(r["base"], 0) + 1
     return {
         "C01": synthesis["generated"],
-        "C02": {"kept": len(kept), "budget": {"variants generated": synthesis["generated"]}},
+        "C02": {"kept": len(kept), "budget": {"variants generated": synthesis["generated"]},
+                **({"largest_deg": max(r["rmse"] for r in filtered), "threshold_deg": threshold_deg}
+                   if threshold_deg is not None and filtered else {})},
         "C03": {"count": rejected, "percent": _r(100 * rejected / len(filtered), 1)},
         "C04": per_robot,
         "C05": moments("mass"), "C06": moments("inertia"),

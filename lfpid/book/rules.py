@@ -342,13 +342,15 @@ class Budget:
     """`rule` judged at the budget `measured["budget"][name]` against the paper's `paper_budget`.
     At or above it the rule's verdict stands. Below it the verdict is "below the paper's budget",
     unless the part `independent(paper, measured) -> (paper part, measured part)` that no budget
-    changes already fails, by `independent_rule` (default: `rule`)."""
+    changes already fails, by `independent_rule` (default: `rule`), or `decide(paper, measured,
+    budget) -> Verdict | None` settles it from what the measurement says of the paper's budget."""
     rule: object
     name: str
     paper_budget: int
     independent: Callable | None = None
     part: str = ""
     independent_rule: object = None
+    decide: Callable | None = None
 
     @property
     def tolerance(self) -> str:
@@ -368,6 +370,8 @@ class Budget:
             if fixed.verdict == NOT_REPRODUCED:
                 return Verdict(NOT_REPRODUCED, f"{self.part} already fails, at any budget: {fixed.note}",
                                failed=BEFORE_RL if self.part == BEFORE_RL else fixed.failed)
+        if self.decide is not None and (settled := self.decide(paper, measured, budget)) is not None:
+            return settled
         return Verdict(BELOW_BUDGET, f"judged at {budget:,} of the paper's {self.paper_budget:,} {self.name}: "
                                      f"{side.verdict} ({side.note})", side.verdict, failed=side.failed)
 
