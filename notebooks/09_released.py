@@ -48,7 +48,8 @@ from lfpid import seeds
 from lfpid.artifacts import read_json
 from lfpid.book import plots
 from lfpid.book.chapter import Chapter, styled
-from lfpid.book.claims import PP, paper
+from lfpid.book.claimrules import PP
+from lfpid.book.claims import paper
 from lfpid.book.measured import released_claims
 from lfpid.book.phrases import force_effect, idle_factors, joints_phrase, within_phrase
 from lfpid.paramfile import load_params

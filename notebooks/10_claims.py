@@ -54,7 +54,8 @@ from IPython.display import display
 
 from lfpid.artifacts import read_json
 from lfpid.book.chapter import Chapter
-from lfpid.book.claims import RELEASED_RULES, claims_table, values_table
+from lfpid.book.claimrules import RELEASED_RULES
+from lfpid.book.claims import claims_table, values_table
 from lfpid.book.ledger import (count_table, finding_texts, ledger, measured_side_counts, verdict_counts,
                                write_ledger)
 from lfpid.book.costs import WALL_GOALS, chapter_minutes, cores, paper_projection, throughput_goals

@@ -5,7 +5,8 @@ import pytest
 import yaml
 
 import lfpid.book.claims as claims
-from lfpid.book.claims import RULES, judge, paper_claims, rounded
+from lfpid.book.claimrules import RULES, judge
+from lfpid.book.claims import paper_claims, rounded
 from lfpid.book.ledger import ledger
 from lfpid.book.rules import VERDICTS
 from lfpid.errors import LfpidError
@@ -169,7 +170,8 @@ def _released(scale: float, finger: float | None = None, steps: int = 1_000_000)
 
 
 def test_the_released_setting_is_judged_beside_the_book_on_the_absolute_claims():
-    from lfpid.book.claims import RELEASED_RULES, claims_table, values_table
+    from lfpid.book.claimrules import RELEASED_RULES
+    from lfpid.book.claims import claims_table, values_table
     book = {"C21": ({"franka": 0.09, "laikago": 0.03}, "05")}
     plain = {r.id: r for r in ledger(book)}
     assert all(r.released is None for r in plain.values()) and "released setting" not in claims_table({}, list(

@@ -6,7 +6,8 @@ import pandas as pd
 import pytest
 
 from lfpid.book import measured
-from lfpid.book.claims import claims_table, judge, paper_claims, values_table
+from lfpid.book.claimrules import judge
+from lfpid.book.claims import claims_table, paper_claims, values_table
 from lfpid.book.ledger import LedgerRow
 from lfpid.book.costs import method_costs, sweep_projection
 from lfpid.profile import load_profile

@@ -3,11 +3,13 @@ import math
 
 import pytest
 
-from lfpid.book import claims, rules
-from lfpid.book.claims import RULES, judge, paper, paper_claims
+from lfpid.book import claimrules, rules
+from lfpid.book.claimrules import RULES, judge
+from lfpid.book.claims import paper, paper_claims
 from lfpid.book.ledger import LedgerRow, verdict_counts
+from lfpid.book.qualifiers import Budget, ByConstruction
 from lfpid.book.rules import (BELOW_BUDGET, BY_CONSTRUCTION, INCONSISTENT, NOT_MEASURABLE, NOT_REPRODUCED, REPRODUCED,
-                              AtMost, Budget, ByConstruction, Equals, InsideCI, Interval, Spans, Values)
+                              AtMost, Equals, InsideCI, Interval, Spans, Values)
 
 EPS = 1e-6
 SCRATCH = {"scratch_stable": True, "scratch_test_mae": 1.0, "meta_rl_test_mae": 0.1, "scratch_start_mae": 5.0}
@@ -141,8 +143,8 @@ def test_nmae_augmentation_cut_and_parameter_counts():
     c18 = v("C18", {"dof": 1_294_488, "joint": 5, "franka_head": 485_658})     # architecture arithmetic
     assert c18.measured_side == BY_CONSTRUCTION
     assert "485,658 parameters, +363.5 % from 104,789, +7.9 % from 450,000" in c18.note
-    assert claims._parameters(paper("C18"), {"franka_head": 485_658})[0] is True      # 7.9 % from ~450k
-    assert claims._parameters(paper("C18"), {"franka_head": 495_001})[0] is False     # 10 % and one past it
+    assert claimrules._parameters(paper("C18"), {"franka_head": 485_658})[0] is True      # 7.9 % from ~450k
+    assert claimrules._parameters(paper("C18"), {"franka_head": 495_001})[0] is False     # 10 % and one past it
 
 
 def test_table4_leaves_prismatic_joints_out():
@@ -166,8 +168,8 @@ def test_ablation_subsets_convergence_and_latency():
     assert v("C29", {**good, "budget": {"PPO steps per run": 65536}}).verdict == BELOW_BUDGET
     before = sum(m / (1 - i / 100) for m, i, _ in paper("C29").values()) / 3          # about 7.5 deg
     small = {**good, "budget": {"PPO steps per run": 65536}}
-    assert v("C29", {**small, "before": before * (1 + claims.REL)}).verdict == BELOW_BUDGET
-    far = v("C29", {**small, "before": before * (1 + claims.REL) + 0.01})                # decided at any budget
+    assert v("C29", {**small, "before": before * (1 + claimrules.REL)}).verdict == BELOW_BUDGET
+    far = v("C29", {**small, "before": before * (1 + claimrules.REL) + 0.01})                # decided at any budget
     assert far.verdict == NOT_REPRODUCED and far.failed == "the error before RL" and "already fails" in far.note
     still_learning = {**SCRATCH, "scratch_curve": [[0, 5.0], [60, 3.0], [80, 2.0], [100, 1.0]], **PPO}
     assert v("C30", still_learning).verdict == REPRODUCED           # the paper: from scratch does not converge
@@ -236,35 +238,38 @@ def test_by_construction_without_a_rule_still_needs_a_measurement():
 
 
 @pytest.mark.parametrize("cid, check, paper, edge, beyond, stated", [
-    ("C02", "_kept", 63, {"kept": 63 + claims.KEPT_TOL}, {"kept": 64 + claims.KEPT_TOL}, f"+-{claims.KEPT_TOL} variants"),
-    ("C07", "_ks", {"D": 0.0, "p": 0.2}, {"D": claims.KS_D_TOL, "p": 0.3}, {"D": claims.KS_D_TOL + 1e-9, "p": 0.3},
-     f"+-{claims.KS_D_TOL:g} of the paper's"),
+    ("C02", "_kept", 63, {"kept": 63 + claimrules.KEPT_TOL}, {"kept": 64 + claimrules.KEPT_TOL},
+     f"+-{claimrules.KEPT_TOL} variants"),
+    ("C07", "_ks", {"D": 0.0, "p": 0.2}, {"D": claimrules.KS_D_TOL, "p": 0.3}, {"D": claimrules.KS_D_TOL + 1e-9, "p": 0.3},
+     f"+-{claimrules.KS_D_TOL:g} of the paper's"),
     ("C15", "_augmentation", {"base_only": 10.0, "augmented": 5.0},
-     {"base_only": 10.0, "augmented": 5.0 - claims.AUGMENT_PP / 10},
-     {"base_only": 10.0, "augmented": 5.0 - claims.AUGMENT_PP / 10 - 1e-6}, f"+-{claims.AUGMENT_PP:g} pp"),
-    ("C18", "_parameters", {"count": 10**6, "also_reported": 10**8}, {"franka_head": 10**6 + claims.PARAMETERS_REL * 10**6},
-     {"franka_head": 10**6 + claims.PARAMETERS_REL * 10**6 + 1}, f"+-{claims.PARAMETERS_REL:.0%}"),
-    ("C29", "_subsets", {"a": [1.0, 10.0, 2]}, {"a": [1.0, 10.0, 2 + claims.SUBSET_DIVERGED_TOL]},
-     {"a": [1.0, 10.0, 3 + claims.SUBSET_DIVERGED_TOL]}, f"diverged runs +-{claims.SUBSET_DIVERGED_TOL}"),
-    ("C28", "_fps", {"fps": 1000}, {"fps": (1 - claims.REL) * 1000}, {"fps": (1 - claims.REL) * 1000 - 1e-9},
-     f"at least {1 - claims.REL:.0%} of the paper's"),
-    ("C30", "_converges", True, {**SCRATCH, "scratch_curve": [[0, 5.0], [70, 1 + claims.CONVERGE_REL - 1e-9], [100, 1.0]]},
-     {**SCRATCH, "scratch_curve": [[0, 5.0], [70, 1 + claims.CONVERGE_REL], [100, 1.0]]},
-     f"gains under {claims.CONVERGE_REL:.0%} of its validation MAE"),
+     {"base_only": 10.0, "augmented": 5.0 - claimrules.AUGMENT_PP / 10},
+     {"base_only": 10.0, "augmented": 5.0 - claimrules.AUGMENT_PP / 10 - 1e-6}, f"+-{claimrules.AUGMENT_PP:g} pp"),
+    ("C18", "_parameters", {"count": 10**6, "also_reported": 10**8},
+     {"franka_head": 10**6 + claimrules.PARAMETERS_REL * 10**6},
+     {"franka_head": 10**6 + claimrules.PARAMETERS_REL * 10**6 + 1}, f"+-{claimrules.PARAMETERS_REL:.0%}"),
+    ("C29", "_subsets", {"a": [1.0, 10.0, 2]}, {"a": [1.0, 10.0, 2 + claimrules.SUBSET_DIVERGED_TOL]},
+     {"a": [1.0, 10.0, 3 + claimrules.SUBSET_DIVERGED_TOL]}, f"diverged runs +-{claimrules.SUBSET_DIVERGED_TOL}"),
+    ("C28", "_fps", {"fps": 1000}, {"fps": (1 - claimrules.REL) * 1000}, {"fps": (1 - claimrules.REL) * 1000 - 1e-9},
+     f"at least {1 - claimrules.REL:.0%} of the paper's"),
+    ("C30", "_converges", True, {**SCRATCH, "scratch_curve": [[0, 5.0], [70, 1 + claimrules.CONVERGE_REL - 1e-9], [100, 1.0]]},
+     {**SCRATCH, "scratch_curve": [[0, 5.0], [70, 1 + claimrules.CONVERGE_REL], [100, 1.0]]},
+     f"gains under {claimrules.CONVERGE_REL:.0%} of its validation MAE"),
 ])
 def test_a_rules_stated_tolerance_is_the_one_its_check_applies(cid, check, paper, edge, beyond, stated):
     """The number in a rule's tolerance text is the constant its check reads: the check holds at
     that edge and fails just past it, and the text states the same constant."""
-    fn = getattr(claims, check)
-    extra = {"budget": {"variants generated": claims.PAPER_VARIANTS}} if cid == "C02" else {}
+    fn = getattr(claimrules, check)
+    extra = {"budget": {"variants generated": claimrules.PAPER_VARIANTS}} if cid == "C02" else {}
     assert fn(paper, {**edge, **extra})[0] is True
     assert fn(paper, {**beyond, **extra})[0] is False
     assert stated in RULES[cid].tolerance, RULES[cid].tolerance
 
 
 def test_a_count_a_coin_flip_passes_more_often_than_not_is_uninformative():
-    from lfpid.book.rules import MEANINGS, UNINFORMATIVE, VERDICTS, Uninformative
-    assert claims._coin_flips(paper("C26")) == pytest.approx((792 + 924 + 792) / 4096)     # 61 %
+    from lfpid.book.qualifiers import Uninformative
+    from lfpid.book.rules import MEANINGS, UNINFORMATIVE, VERDICTS
+    assert claimrules._coin_flips(paper("C26")) == pytest.approx((792 + 924 + 792) / 4096)     # 61 %
     c26 = v("C26", {"improve": 6, "degrade": 6, **PPO})
     assert c26.verdict == INCONSISTENT and c26.measured_side == UNINFORMATIVE and "61%" in c26.note
     rule = Values(abs_tol=1, unit="joints")
@@ -287,12 +292,12 @@ def test_c12_is_implausible_under_the_stated_model_not_inconsistent():
 
 def test_what_the_measurement_says_of_the_papers_budget_decides_c02_and_c20():
     small = {"kept": 63, "budget": {"variants generated": 63}, "threshold_deg": 30.0}
-    keeps_all = v("C02", {**small, "largest_deg": 30.0 / claims.KEEPS_ALL_FACTOR - EPS})
+    keeps_all = v("C02", {**small, "largest_deg": 30.0 / claimrules.KEEPS_ALL_FACTOR - EPS})
     assert keeps_all.verdict == NOT_REPRODUCED and "keeps all 303" in keeps_all.note          # 303, not 232 +- 12
-    assert v("C02", {**small, "largest_deg": 30.0 / claims.KEEPS_ALL_FACTOR}).verdict == BELOW_BUDGET
+    assert v("C02", {**small, "largest_deg": 30.0 / claimrules.KEEPS_ALL_FACTOR}).verdict == BELOW_BUDGET
     assert v("C02", small).verdict == BELOW_BUDGET                                          # no label errors given
     hi = max(paper("C20")["minutes"])
-    fast = {"minutes": hi * 63 / claims.PAPER_SAMPLES, "budget": {"labelled samples": 63}}
+    fast = {"minutes": hi * 63 / claimrules.PAPER_SAMPLES, "budget": {"labelled samples": 63}}
     assert v("C20", fast).measured_side == REPRODUCED and "scaled to the paper's 232" in v("C20", fast).note
-    slow = {**fast, "minutes": hi * 63 / claims.PAPER_SAMPLES + EPS}
+    slow = {**fast, "minutes": hi * 63 / claimrules.PAPER_SAMPLES + EPS}
     assert v("C20", slow).measured_side == NOT_REPRODUCED

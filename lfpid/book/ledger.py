@@ -1,5 +1,5 @@
 """The claims ledger as typed records: one `LedgerRow` per claim of the paper, its verdict by the
-claim's rule (`lfpid.book.claims.RULES`), written to and read from claims.json by one function
+claim's rule (`lfpid.book.claimrules.RULES`), written to and read from claims.json by one function
 each, and what the chapters count and explain from it."""
 from __future__ import annotations
 
@@ -9,8 +9,9 @@ from typing import Any
 
 from ..artifacts import read_json, write_json
 from ..errors import LfpidError
-from . import rules
-from .claims import RELEASED_RULES, RULES, judge, paper_claims
+from . import qualifiers, rules
+from .claimrules import RELEASED_RULES, RULES, judge
+from .claims import paper_claims
 
 
 @dataclass(frozen=True)
@@ -75,7 +76,7 @@ def ledger(measured: dict[str, tuple[object, str]], chapter: str | None = None,
         v = judge(cid, c["paper"], value)
         side = None
         if released is not None and cid in RELEASED_RULES:
-            rv = rules.judge(RELEASED_RULES[cid], c["paper"], released.get(cid), claims)
+            rv = qualifiers.judge(RELEASED_RULES[cid], c["paper"], released.get(cid), claims)
             side = Judged(released.get(cid), RELEASED_RULES[cid].tolerance, rv.verdict, rv.measured_side, rv.note,
                           rv.failed)
         rows.append(LedgerRow(value, RULES[cid].tolerance, v.verdict, v.measured_side, v.note, v.failed, id=cid,
