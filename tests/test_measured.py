@@ -99,7 +99,8 @@ def test_rl_claims_weight_the_improvement_by_dof_and_count_joints():
                            {"scales_27": [1.0, 2.0, 0]},
                            {"scratch_test_mae": 3.0, "meta_rl_test_mae": 1.0, "scratch_stable": True}, 0.5,
                            ablation_steps=64, controller_ms=0.02)
-    budget = {"budget": {"PPO steps": 10}}
+    from lfpid.book.qualifiers import COST_KEY
+    budget = {"budget": {"PPO steps": 10, COST_KEY: pytest.approx(1e6 / 2000 / 60)}}           # mean fps 2000
     assert m["C22"]["MAE"] == [2.0, 1.0, 50.0] and m["C23"]["MAE"][2] == pytest.approx(-10.0)
     assert m["C22"]["budget"] == budget["budget"]
     assert m["C24"] == {"before": 2.0, "after": 1.0, "improvement": 50.0, **budget}           # Franka's joint 2

@@ -301,3 +301,11 @@ def test_what_the_measurement_says_of_the_papers_budget_decides_c02_and_c20():
     assert v("C20", fast).measured_side == REPRODUCED and "scaled to the paper's 232" in v("C20", fast).note
     slow = {**fast, "minutes": hi * 63 / claimrules.PAPER_SAMPLES + EPS}
     assert v("C20", slow).measured_side == NOT_REPRODUCED
+
+
+def test_a_claim_below_the_budget_says_what_the_papers_budget_would_cost_here():
+    from lfpid.book.qualifiers import COST_KEY
+    m = {"MAE": [7.51, 6.26, 16.6], "budget": {"PPO steps": 1000, COST_KEY: 12.8}}
+    c22 = v("C22", m)
+    assert c22.verdict == BELOW_BUDGET and "would take about 13 min per run here" in c22.note
+    assert "would take" not in v("C22", {**m, "budget": {"PPO steps": 1000}}).note

@@ -15,6 +15,7 @@ from scipy.stats import chi2, t
 
 from ..statistics import factor_moments
 from .claims import paper
+from .qualifiers import COST_KEY
 
 #: The paper's two adaptation platforms and which of Tables 2 / 3 each one's claim is.
 TABLE_CLAIMS = {"franka": "C22", "laikago": "C23"}
@@ -157,9 +158,9 @@ def rl_claims(tables: dict[str, dict], per_joint: list[dict], dof: dict[str, int
     def joints(r):
         return [row for row in per_joint if row["platform"] == r]
 
-    budget = {"budget": {"PPO steps": int(config["total_steps"])}}
     imp = {r: float(t["improvement (%)"]["MAE"]) for r, t in tables.items()}
     fps = float(np.mean([runs[r]["fps"] for r in tables]))
+    budget = {"budget": {"PPO steps": int(config["total_steps"]), COST_KEY: 1e6 / fps / 60}}
     out = {cid: {**_table_claim(tables[r]), **budget} if r in tables else {} for r, cid in TABLE_CLAIMS.items()}
     out["C24"] = ({"before": float(joints("franka")[1]["Meta-LF-PID"]), "after": float(joints("franka")[1]["Meta-LF-PID+RL"]),
                    "improvement": float(joints("franka")[1]["improvement (%)"]), **budget} if "franka" in tables else {})

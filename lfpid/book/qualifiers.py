@@ -11,6 +11,9 @@ from dataclasses import dataclass
 from .rules import (BEFORE_RL, BELOW_BUDGET, BY_CONSTRUCTION, CHANCE_PASS, IMPLAUSIBLE, INCONSISTENT, NOT_MEASURABLE,
                     NOT_REPRODUCED, UNINFORMATIVE, Verdict, _no_measurement, _number, missing)
 
+#: The key of a measured budget that says what the paper's budget would cost on this machine (min).
+COST_KEY = "minutes per run at the paper's budget"
+
 
 @dataclass(frozen=True)
 class ByConstruction:
@@ -86,7 +89,9 @@ class Budget:
                                failed=BEFORE_RL if self.part == BEFORE_RL else fixed.failed)
         if self.decide is not None and (settled := self.decide(paper, measured, budget)) is not None:
             return settled
-        return Verdict(BELOW_BUDGET, f"judged at {budget:,} of the paper's {self.paper_budget:,} {self.name}: "
+        cost = (measured.get("budget") or {}).get(COST_KEY)
+        costs = f"; the paper's budget would take about {cost:.0f} min per run here" if _number(cost) else ""
+        return Verdict(BELOW_BUDGET, f"judged at {budget:,} of the paper's {self.paper_budget:,} {self.name}{costs}: "
                                      f"{side.verdict} ({side.note})", side.verdict, failed=side.failed)
 
 
