@@ -45,6 +45,19 @@ class Metrics:
         """JSON-ready: non-finite figures (unstable runs) become None."""
         return jsonable(asdict(self))
 
+    @property
+    def mae_printed(self) -> float:
+        """The MAE over every joint as the paper prints it (`printed_mae`)."""
+        return printed_mae([j["mae"] for j in self.per_joint], [j["unit"] for j in self.per_joint])
+
+
+def printed_mae(per_joint_mae, units) -> float:
+    """The MAE over every joint as the paper prints it: each joint's MAE in degrees, a prismatic
+    one's millimetres read as metres x 180/pi (the released code's "degrees", a finger's 10.23 in
+    Table 4), averaged. `units`: "deg" or "mm" per joint (`Metrics.per_joint`)."""
+    values = [m if u == "deg" else m / MM_PER_M * 180 / math.pi for m, u in zip(per_joint_mae, units)]
+    return float(np.mean(values)) if values else math.nan
+
 
 def _four(e: np.ndarray) -> tuple[float, float, float, float]:
     if e.shape[1] == 0 or e.shape[0] == 0:

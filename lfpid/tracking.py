@@ -14,9 +14,12 @@ from .references import Reference
 from .robots import Robot
 from .simulation import Trace, rollout
 
-#: The figures of a tracking row (Sec 3.4; degrees over the revolute joints, mm over the prismatic).
+#: The MAE over every joint as the paper prints it, a finger's metres x 180/pi (`metrics.printed_mae`).
+PRINTED = "MAE every joint (deg, as printed)"
+#: The figures of a tracking row (Sec 3.4; degrees over the revolute joints, mm over the prismatic;
+#: and `PRINTED`).
 ROW_FIGURES = {"MAE (deg)": "mae_deg", "RMSE (deg)": "rmse_deg", "Max (deg)": "max_deg", "Std (deg)": "std_deg",
-               "MAE fingers (mm)": "mae_mm"}
+               "MAE fingers (mm)": "mae_mm", PRINTED: "mae_printed"}
 
 
 def lfpid_or_refused(robot: Robot, theta) -> Controller | None:

@@ -47,7 +47,7 @@ from lfpid.paramfile import load_params
 from lfpid.references import random_reference
 from lfpid.robots import load_robot
 from lfpid.stability import BACKOFF, EXTRA_RUNS, GAIN_MARGIN, KICKS, TRACK_RATIO, checked_or_refused
-from lfpid.tracking import lfpid_or_refused, tracking_runs, tracking_table
+from lfpid.tracking import PRINTED, lfpid_or_refused, tracking_runs, tracking_table
 
 ch = Chapter("05_meta_training", profile, seed, artifacts)
 ch.banner()
@@ -306,10 +306,13 @@ budget.style.format({"simulated steps": "{:,.0f}", "evaluations": "{:,.0f}", "wa
 #
 # The values chapter 10's ledger judges: prediction errors with and without augmentation (C15),
 # per robot type (C16) and for the two reduced targets (C17); the network's size, latency and
-# training time (C18-C20); and the zero-shot tracking error (C21, measured with the platform left
-# out of training, and C40, with it in). The prediction errors are passed in both definitions, with
-# the number of varying columns; C15-C17 are judged on the varying columns. Verdicts are left to
-# the ledger.
+# training time (C18-C20); and the zero-shot tracking error (C21 and C40). C21 and C40 compare
+# the paper's own quantity: the network of the random split, whose training set holds the
+# platforms' variants as the paper's does, and the MAE over every joint as the paper prints it (a
+# finger's metres x 180/pi, the "MAE every joint" column above). The book's revolute-only and
+# platform-left-out figures ride beside them in the ledger, not judged. The prediction errors are
+# passed in both definitions, with the number of varying columns; C15-C17 are judged on the
+# varying columns. Verdicts are left to the ledger.
 
 # %%
 measured = meta_claims(nmae={d: nmae[d]["joint"] for d in masks}, ablation_nmae=ablation_nmae,
@@ -318,6 +321,8 @@ measured = meta_claims(nmae={d: nmae[d]["joint"] for d in masks}, ablation_nmae=
                        training_seconds=models["joint"].history["seconds"],
                        zero_shot_mae={split: {r: float(mae[(r, f"Meta-LF-PID ({split})")]) for r in robots}
                                       for split in ("platform left out", "random split")},
+                       zero_shot_printed={split: {r: float(table[PRINTED][(r, f"Meta-LF-PID ({split})")]) for r in robots}
+                                          for split in ("platform left out", "random split")},
                        training_samples=len(samples))       # train + validation: both shaped the model
 table_claims = claims_table(measured)
 table_claims.to_csv(ch.dir / "meta_claims.csv")
@@ -392,8 +397,9 @@ _ = ch.summary({
 # variants that their features do not explain: DE at this budget can land on different points of
 # flat optima, and from such labels a network can learn no more than their mean.
 #
-# The paper reports a zero-shot MAE of 7.51° on Franka and 5.91° on Laikago (C21). Here, with
-# Franka left out of training, its zero-shot MAE is {glue:text}`lopo-vs-de-franka:.1f` times
+# The paper reports a zero-shot MAE of 7.51° on Franka and 5.91° on Laikago (C21), over every
+# joint with the platforms' variants in training. With Franka left out of training, a figure of
+# the book's only, its zero-shot MAE is {glue:text}`lopo-vs-de-franka:.1f` times
 # DE's on the platform itself. Zero-shot prediction replaces the search on a new platform by one
 # inference and the stability check; with the platform left out of training it is
 # {glue:text}`zero-shot-vs-de`.

@@ -293,3 +293,16 @@ def test_the_counts_show_the_measured_side_of_every_claim_the_paper_contradicts(
     assert table.loc["not reproduced", "measured side of the inconsistent ones"] == 2
     assert table.loc["reproduced", "for example"].startswith("C00") and table.loc["uninformative", "for example"] == ""
     assert table.loc["uninformative", "meaning"].startswith("the rule passes a measurement drawn at chance")
+
+
+def test_the_error_claims_compare_the_papers_quantity_and_say_which():
+    """C21, C22 and C40: every joint as printed, the random split's Meta-LF-PID; the note says so,
+    and the book's revolute-only figure rides beside without being judged."""
+    from lfpid.book.claimrules import judge
+    c21 = {"franka": 7.51, "laikago": 5.91, "book_figures": {"random split, revolute joints": {"franka": 0.1}}}
+    v = judge("C21", paper_claims()["C21"]["paper"], c21)
+    assert v.verdict == "reproduced" and "every joint as printed" in v.note and "random split" in v.note
+    assert "2 of 2 values" in v.note                                      # the book's figure is not judged
+    c22 = {"MAE": [7.51, 6.26, 16.6], "book_figures": {"revolute joints": {"MAE": [0.1, 0.1, 0.0]}},
+           "budget": {"PPO steps": 1_000_000}}
+    assert judge("C22", paper_claims()["C22"]["paper"], c22).verdict == "reproduced"

@@ -72,14 +72,22 @@ def test_meta_claims_judge_varying_columns_and_keep_the_papers_definition_beside
                              columns={"varying": 87, "total": 330}, parameters={"joint": 10, "dof": 20},
                              latency_us={"franka": 50.0, "kuka": 80.0}, training_seconds=120.0,
                              zero_shot_mae={"platform left out": {"franka": 0.2, "kuka": 0.3},
-                                            "random split": {"franka": 0.1, "kuka": 0.4}}, training_samples=40)
+                                            "random split": {"franka": 0.1, "kuka": 0.4}}, training_samples=40,
+                             zero_shot_printed={"platform left out": {"franka": 0.25, "kuka": 0.3},
+                                                "random split": {"franka": 0.15, "kuka": 0.4}})
     assert m["C15"]["augmented"] == 3.0 and m["C15"]["base_only"] == 30.0
     assert m["C15"]["all_columns"] == {"augmented": 0.75, "base_only": 7.5} and m["C15"]["columns"]["varying"] == 87
     assert m["C16"]["franka"] == [1.0, 2.0] and math.isnan(m["C16"]["kuka"][1])
     assert m["C16"]["all_columns"]["franka"] == [0.25, 0.5]
     assert m["C17"]["K_s_only"] == 9.0 and m["C17"]["low_rank"] == 3.5
     assert m["C19"] == {"ms": 0.08} and m["C20"] == {"minutes": 2.0, "budget": {"labelled samples": 40}}
-    assert m["C21"] == {"franka": 0.2} and m["C40"] == {"franka": 0.1}       # KUKA is no paper platform
+    # the paper's quantity: its protocol (the random split) over every joint as printed; KUKA is no paper platform
+    assert {k: v for k, v in m["C21"].items() if k != "book_figures"} == {"franka": 0.15}
+    assert m["C21"]["book_figures"] == {"random split, revolute joints": {"franka": 0.1},
+                                        "platform left out, revolute joints": {"franka": 0.2},
+                                        "random split, every joint": {"franka": 0.15},
+                                        "platform left out, every joint": {"franka": 0.25}}
+    assert m["C40"] == m["C21"]
 
 
 def _table(before, after):
@@ -101,12 +109,17 @@ def test_rl_claims_weight_the_improvement_by_dof_and_count_joints():
                            ablation_steps=64, controller_ms=0.02)
     from lfpid.book.qualifiers import COST_KEY
     budget = {"budget": {"PPO steps": 10, COST_KEY: pytest.approx(1e6 / 2000 / 60)}}           # mean fps 2000
-    assert m["C22"]["MAE"] == [2.0, 1.0, 50.0] and m["C23"]["MAE"][2] == pytest.approx(-10.0)
+    finger = 2 / 1000 * 180 / math.pi                                 # Franka's second joint: 2 mm as printed
+    before, after = (1 + finger) / 2, (0.5 + finger / 2) / 2
+    assert m["C22"]["MAE"] == pytest.approx([before, after, 100 * (before - after) / before])    # every joint
+    assert m["C22"]["book_figures"]["revolute joints"]["MAE"] == [2.0, 1.0, 50.0]                # the book's
+    assert "RMSE" not in m["C22"] and m["C23"]["MAE"][2] == pytest.approx(100 * (1 - 3.5 / 3))
     assert m["C22"]["budget"] == budget["budget"]
     assert m["C24"] == {"before": 2.0, "after": 1.0, "improvement": 50.0, **budget}           # Franka's joint 2
     assert m["C25"]["franka"] == {"mae": [[1.0, 0.5], [2.0, 1.0]], "units": ["deg", "mm"]}
     assert m["C26"] == {"improve": 1, "degrade": 2, **budget}
-    assert m["C27"]["percent"] == pytest.approx((50.0 * 9 - 10.0 * 12) / 21)
+    assert m["C27"]["percent"] == pytest.approx((50.0 * 9 + 100 * (1 - 3.5 / 3) * 12) / 21)
+    assert m["C27"]["book_figures"]["revolute joints"] == pytest.approx((50.0 * 9 - 10.0 * 12) / 21)
     assert m["C28"]["fps"] == 2000.0 and m["C28"]["minutes"] == 2.0
     assert m["C28"]["minutes_per_1M_at_this_fps"] == pytest.approx(1e6 / 2000 / 60)
     assert m["C29"] == {"scales_27": [1.0, 2.0, 0], "before": m["C22"]["MAE"][0], "budget": {"PPO steps per run": 64}}

@@ -1,6 +1,7 @@
 import math
 
 import numpy as np
+import pytest
 
 from lfpid.metrics import tracking_metrics
 
@@ -34,3 +35,14 @@ def test_unstable_run_reports_nan_not_a_huge_number():
 def test_no_prismatic_joints_gives_no_mm_figures():
     m = tracking_metrics(np.zeros((5, 3)), np.array([True] * 3))
     assert m.mae_mm is None and m.mae_deg == 0.0
+
+
+def test_the_papers_mae_counts_a_fingers_metres_as_degrees_beside_the_books_revolute_mae():
+    from lfpid.metrics import printed_mae, tracking_metrics
+    e = np.zeros((10, 3))
+    e[:, 0] = np.radians(2.0)                  # a revolute joint 2 deg off
+    e[:, 2] = 0.01                             # a finger 10 mm off: 0.01 x 180/pi = 0.573 "deg"
+    m = tracking_metrics(e, np.array([True, True, False]))
+    assert m.mae_deg == pytest.approx(1.0)                                  # the book: revolute joints only
+    assert m.mae_printed == pytest.approx((2.0 + 0.0 + 0.01 * 180 / np.pi) / 3)
+    assert printed_mae([10.23, 2.0], ["deg", "mm"]) == pytest.approx((10.23 + 0.002 * 180 / np.pi) / 2)

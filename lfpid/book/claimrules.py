@@ -33,6 +33,10 @@ PARAMETERS_REL = 0.10
 CONVERGE_REL, PLATEAU = 0.10, 0.25
 #: C05-C06: a kept sample's moments equivalent to the paper's within this share of them.
 MOMENT_MARGIN = 0.10
+#: The joint set, protocol and controller of the error claims, as the paper computed them (the
+#: book's revolute-only and platform-left-out figures stand beside, under "book_figures").
+AS_PRINTED = "every joint as printed (a finger's m x 180/pi)"
+ZERO_SHOT = AS_PRINTED + "; zero-shot Meta-LF-PID of the random split (the paper's training set)"
 #: C29: a subset's count of diverged runs within this many of the paper's.
 SUBSET_DIVERGED_TOL = 1
 
@@ -246,7 +250,8 @@ def _rule(test, tolerance, part=None):
 
 def _rules() -> dict:
     from . import consistency as c  # here: at the top, `ledger`'s loop variable `c` would shadow it (F402)
-    table = Values(rel=REL, pp_index=2, pp_tol=PP, part=ERROR_SCALE)
+    table = Values(rel=REL, pp_index=2, pp_tol=PP, part=ERROR_SCALE, scope=AS_PRINTED + "; Meta-LF-PID of "
+                   "the random split -> Meta-LF-PID+RL")
     ppo = dict(name=PPO_STEPS[0], paper_budget=PPO_STEPS[1])
     before = dict(independent=_before, part=BEFORE_RL)
     ks_rule = ByConstruction("nothing was filtered, so D = 0 and p = 1",
@@ -282,7 +287,7 @@ def _rules() -> dict:
         "C19": AtMost("ms", "ms"),
         "C20": Inconsistent(c.meta_minutes, Budget(AtMost("minutes", "min"), "labelled samples", PAPER_SAMPLES,
                                                    decide=_minutes_at_the_papers_budget)),
-        "C21": Values(rel=REL, part=ERROR_SCALE),
+        "C21": Values(rel=REL, part=ERROR_SCALE, scope=ZERO_SHOT),
         "C22": Inconsistent(c.franka_table, Budget(table, **ppo, **before)),
         "C23": Inconsistent(c.laikago_table, Budget(table, **ppo, **before)),
         "C24": Budget(Values(rel=REL, pp_index="improvement", pp_tol=PP, part=ERROR_SCALE), **ppo, **before),
@@ -290,7 +295,8 @@ def _rules() -> dict:
                       independent=_per_joint_before, part=BEFORE_RL),
         "C26": Inconsistent(c.laikago_joint_row, Budget(Uninformative(Values(abs_tol=1, unit="joints", part=RL_GAIN),
                                                                       _coin_flips, "a coin flip per joint"), **ppo)),
-        "C27": Inconsistent(c.weighted_improvement, Budget(Values(abs_tol=2.0, unit="pp", part=RL_GAIN), **ppo)),
+        "C27": Inconsistent(c.weighted_improvement, Budget(Values(abs_tol=2.0, unit="pp", part=RL_GAIN,
+                                                                  scope=AS_PRINTED + "; DOF-weighted"), **ppo)),
         "C28": Inconsistent(c.ppo_minutes, _rule(_fps, f"PPO's environment steps per second at least {1 - REL:.0%} of the "
                                                        "paper's (its own minutes disagree: C28's arithmetic)")),
         "C29": Budget(_rule(_subsets, f"MAE within +-{REL:.0%}, improvement +-{PP:g} pp, diverged runs "
@@ -314,7 +320,7 @@ def _rules() -> dict:
         "C38": Inconsistent(c.de_cost, _rule(_cost_order, "Meta+RL at most the paper's minutes and cheaper than DE per "
                                                           "platform, both at the paper's budgets")),
         "C39": Inconsistent(c.pipeline_hours, AtMost("hours", "h", measured_key="paper_profile_projected_hours_8_cores")),
-        "C40": Interval("range", "franka", "deg", part=ERROR_SCALE),
+        "C40": Interval("range", "franka", "deg", part=ERROR_SCALE, scope=ZERO_SHOT),
     }
 
 

@@ -14,6 +14,7 @@ import numpy as np
 from scipy.stats import chi2, t
 
 from ..statistics import factor_moments
+from ..metrics import printed_mae
 from .claims import paper
 from .qualifiers import COST_KEY
 
@@ -81,15 +82,19 @@ def dataset_claims(filtered: list[dict], kept: list[dict], ks_tests: dict, pca: 
 
 def meta_claims(nmae: dict[str, dict], ablation_nmae: dict[str, dict], columns: dict[str, int], parameters: dict[str, int],
                 latency_us: dict[str, float], training_seconds: float, zero_shot_mae: dict[str, dict[str, float]],
-                training_samples: int) -> dict:
+                training_samples: int, zero_shot_printed: dict[str, dict[str, float]]) -> dict:
     """C15-C21 and C40 of chapter 05.
 
     nmae: "varying" (over the label columns that vary, `columns["varying"]` of `columns["total"]`)
     and "all" (the paper's definition), each (robot, "train" | "val") -> NMAE (%) of the per-joint
     model; ablation_nmae: the same two, each by `meta.ABLATIONS` name -> validation NMAE (%);
     parameters: trainable parameters by head; latency_us: the per-joint model's latency per robot;
-    zero_shot_mae: "platform left out" and "random split", each robot -> test MAE (deg) of the raw
-    prediction; training_samples: the labelled samples the model learnt from (train + validation).
+    zero_shot_mae: "platform left out" and "random split", each robot -> test MAE (deg, revolute
+    joints) of the raw prediction; zero_shot_printed: the same over every joint as the paper prints
+    it (`metrics.printed_mae`); training_samples: the labelled samples the model learnt from (train
+    + validation). C21 and C40 compare the paper's quantity: the random split (the paper's
+    training set holds the platforms' variants), every joint as printed; the book's revolute and
+    platform-left-out figures stand beside it under "book_figures".
     The judged NMAE is the varying-column one; the paper's definition rides along under "all_columns".
     """
     from ..meta import ABLATIONS, parameter_count  # torch: only the meta-learning claims need it
@@ -100,6 +105,10 @@ def meta_claims(nmae: dict[str, dict], ablation_nmae: dict[str, dict], columns: 
         return {r: [d[(r, "train")], d[(r, "val")]] for r in robots}
     cols = {"varying": columns["varying"], "total": columns["total"]}
     every = ablation_nmae["all"]
+    paper_quantity = {r: v for r, v in zero_shot_printed["random split"].items() if r in TABLE_CLAIMS}
+    book_figures = {f"{split}, {joints}": {r: v for r, v in figures[split].items() if r in TABLE_CLAIMS}
+                    for joints, figures in (("revolute joints", zero_shot_mae), ("every joint", zero_shot_printed))
+                    for split in ("random split", "platform left out") if split in figures}
     return {
         "C15": {"augmented": aug, "base_only": base, "columns": cols,
                 "all_columns": {"augmented": every[ABLATIONS[0]], "base_only": every[ABLATIONS[1]]}},
@@ -109,9 +118,19 @@ def meta_claims(nmae: dict[str, dict], ablation_nmae: dict[str, dict], columns: 
         "C18": {**parameters, "franka_head": parameter_count("dof", (PAPER_FRANKA_DOF,))},
         "C19": {"ms": float(max(latency_us.values())) / 1000},
         "C20": {"minutes": training_seconds / 60, "budget": {"labelled samples": int(training_samples)}},
-        "C21": {r: v for r, v in zero_shot_mae["platform left out"].items() if r in TABLE_CLAIMS},
-        "C40": {r: v for r, v in zero_shot_mae["random split"].items() if r in TABLE_CLAIMS},
+        "C21": {**paper_quantity, "book_figures": book_figures},
+        "C40": {**paper_quantity, "book_figures": book_figures},
     }
+
+
+def _printed_table(rows: list[dict]) -> list[float]:
+    """Table 2/3's MAE row as the paper prints it, from a platform's per-joint rows
+    (`evaluation.per_joint_rows`): [before, after, improvement %] over every joint, a finger's mm
+    read as m x 180/pi (`metrics.printed_mae`)."""
+    units = [row["unit"] for row in rows]
+    before = printed_mae([row["Meta-LF-PID"] for row in rows], units)
+    after = printed_mae([row["Meta-LF-PID+RL"] for row in rows], units)
+    return [before, after, 100 * (before - after) / before]
 
 
 def _table_claim(table: dict[str, dict]) -> dict:
@@ -158,10 +177,12 @@ def rl_claims(tables: dict[str, dict], per_joint: list[dict], dof: dict[str, int
     def joints(r):
         return [row for row in per_joint if row["platform"] == r]
 
-    imp = {r: float(t["improvement (%)"]["MAE"]) for r, t in tables.items()}
+    imp = {r: float(t["improvement (%)"]["MAE"]) for r, t in tables.items()}       # revolute joints: the book's
     fps = float(np.mean([runs[r]["fps"] for r in tables]))
     budget = {"budget": {"PPO steps": int(config["total_steps"]), COST_KEY: 1e6 / fps / 60}}
-    out = {cid: {**_table_claim(tables[r]), **budget} if r in tables else {} for r, cid in TABLE_CLAIMS.items()}
+    printed = {r: _printed_table(joints(r)) for r in tables}
+    out = {cid: {"MAE": printed[r], "book_figures": {"revolute joints": _table_claim(tables[r])}, **budget}
+           if r in tables else {} for r, cid in TABLE_CLAIMS.items()}
     out["C24"] = ({"before": float(joints("franka")[1]["Meta-LF-PID"]), "after": float(joints("franka")[1]["Meta-LF-PID+RL"]),
                    "improvement": float(joints("franka")[1]["improvement (%)"]), **budget} if "franka" in tables else {})
     out["C25"] = {**{r: {"mae": [[float(np.round(row["Meta-LF-PID"], 3)), float(np.round(row["Meta-LF-PID+RL"], 3))]
@@ -170,7 +191,9 @@ def rl_claims(tables: dict[str, dict], per_joint: list[dict], dof: dict[str, int
     out["C26"] = ({"improve": sum(row["improvement (%)"] > 0 for row in joints("laikago")),
                    "degrade": sum(row["improvement (%)"] < 0 for row in joints("laikago")), **budget}
                   if "laikago" in tables else {})
-    out["C27"] = {"percent": float(sum(imp[r] * dof[r] for r in tables) / sum(dof[r] for r in tables)), **budget}
+    weights = sum(dof[r] for r in tables)
+    out["C27"] = {"percent": float(sum(printed[r][2] * dof[r] for r in tables) / weights),
+                  "book_figures": {"revolute joints": float(sum(imp[r] * dof[r] for r in tables) / weights)}, **budget}
     out["C28"] = {"steps": config["total_steps"], "envs": config["n_envs"],
                   "minutes": float(np.mean([runs[r]["seconds"] for r in tables]) / 60), "fps": fps,
                   "minutes_per_1M_at_this_fps": float(1e6 / fps / 60)}

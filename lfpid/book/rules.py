@@ -48,7 +48,7 @@ CHANCE_PASS = 0.5
 #: measured at, confidence intervals, counts of what was left out or diverged, the paper's
 #: definition where the judged figure uses another.
 CONTEXT_KEYS = frozenset({"budget", "note", "also_reported", "units", "ci", "rejected", "n", "columns", "all_columns",
-                          "divergence", "samples"})
+                          "divergence", "samples", "book_figures"})
 
 
 #: The parts of a claim a rule can tell failed, from which the ledger explains a verdict
@@ -112,6 +112,7 @@ class Values:
     pp_index: int | str | None = None
     pp_tol: float = 5.0
     part: str | None = None
+    scope: str = ""
 
     @property
     def tolerance(self) -> str:
@@ -138,7 +139,7 @@ class Values:
             return Verdict(NOT_MEASURABLE, "nothing measured that the paper's value can be set beside")
         bad = [k for k in common if not (p_leaves[k] == m_leaves[k] if isinstance(p_leaves[k], bool)
                                          else self.ok(k, float(m_leaves[k]), float(p_leaves[k])))]
-        note = f"{len(common) - len(bad)} of {len(common)} values within tolerance"
+        note = f"{self.scope + ': ' if self.scope else ''}{len(common) - len(bad)} of {len(common)} values within tolerance"
         if not bad:
             return Verdict(REPRODUCED, note)
         k = bad[0]
@@ -183,6 +184,7 @@ class Interval:
     measured_key: str
     unit: str
     part: str | None = None
+    scope: str = ""
 
     @property
     def tolerance(self) -> str:
@@ -193,7 +195,7 @@ class Interval:
         if missing(measured) or not _number(m):
             return _no_measurement()
         lo, hi = paper[self.key]
-        note = f"measured {m:.4g} {self.unit}, paper [{lo:g}, {hi:g}]"
+        note = f"{self.scope + ': ' if self.scope else ''}measured {m:.4g} {self.unit}, paper [{lo:g}, {hi:g}]"
         return Verdict(REPRODUCED, note) if lo <= m <= hi else Verdict(NOT_REPRODUCED, note, failed=self.part)
 
 
