@@ -294,6 +294,7 @@ def test_what_the_measurement_says_of_the_papers_budget_decides_c02_and_c20():
     small = {"kept": 63, "budget": {"variants generated": 63}, "threshold_deg": 30.0}
     keeps_all = v("C02", {**small, "largest_deg": 30.0 / claimrules.KEEPS_ALL_FACTOR - EPS})
     assert keeps_all.verdict == NOT_REPRODUCED and "keeps all 303" in keeps_all.note          # 303, not 232 +- 12
+    assert "kept 303 of 303, paper 232 of 303" in keeps_all.note
     assert v("C02", {**small, "largest_deg": 30.0 / claimrules.KEEPS_ALL_FACTOR}).verdict == BELOW_BUDGET
     assert v("C02", small).verdict == BELOW_BUDGET                                          # no label errors given
     hi = max(paper("C20")["minutes"])

@@ -63,7 +63,7 @@ def _kept_at_the_papers_budget(paper, m, budget):
     largest, threshold = m.get("largest_deg"), m.get("threshold_deg")
     if not (_finite(largest) and _finite(threshold)) or largest * KEEPS_ALL_FACTOR >= threshold:
         return None
-    v = rules.Rule(_kept, "").judge(paper, {**m, "kept": PAPER_VARIANTS})
+    v = rules.Rule(_kept, "").judge(paper, {**m, "kept": PAPER_VARIANTS, "budget": {"variants generated": PAPER_VARIANTS}})
     return rules.Verdict(v.verdict, f"the largest label error, {largest:.3g} deg, lies {threshold / largest:.0f}x below "
                                     f"the {threshold:g} deg threshold, so the filter keeps all {PAPER_VARIANTS} of the "
                                     f"paper's variants too: {v.note}", failed=ERROR_SCALE if v.verdict == rules.NOT_REPRODUCED
