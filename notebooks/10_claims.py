@@ -22,7 +22,8 @@
 #
 # Each claim is judged by a rule of `lfpid.book.rules`, stated in the table's tolerance column in the
 # claim's own units, and tested on values just inside and just outside it. A rule reads the
-# measured value before it says anything. The verdict is one of six classes:
+# measured value before it says anything. The verdict is one of eight classes (the table after
+# the ledger gives an example of each):
 #
 # - **reproduced**: the measurement lies within the stated tolerance;
 # - **not reproduced**: it lies outside;
@@ -34,6 +35,12 @@
 #   fails, the claim is not reproduced instead;
 # - **inconsistent in the paper**: the paper's own printed numbers disagree. The arithmetic is
 #   shown, and the measured side is still judged;
+# - **implausible in the paper**: a printed value that a stated model of the paper's own method
+#   rules out (C12: the natural-frequency spread Algorithm 1's ranges allow a rigid body), not two
+#   printed numbers that disagree; the measured side is still judged;
+# - **uninformative**: a measurement drawn at chance would pass the rule more often than not
+#   (C26's count of joints within +-1 of the paper's, under a coin flip per joint), so agreement
+#   shows little; the measured side is still judged;
 # - **not measurable here**: nothing was measured at this profile, for the reason given.
 
 # %% tags=["parameters"]
@@ -47,8 +54,10 @@ from IPython.display import display
 
 from lfpid.artifacts import read_json
 from lfpid.book.chapter import Chapter
-from lfpid.book.claims import RELEASED_RULES, claims_table, values_table
-from lfpid.book.ledger import finding_texts, ledger, verdict_counts, write_ledger
+from lfpid.book.claimrules import RELEASED_RULES
+from lfpid.book.claims import claims_table, values_table
+from lfpid.book.ledger import (count_table, finding_texts, ledger, measured_side_counts, verdict_counts,
+                               write_ledger)
 from lfpid.book.costs import WALL_GOALS, chapter_minutes, cores, paper_projection, throughput_goals
 from lfpid.book.measured import PAPER_CORES, budget_claims
 from lfpid.profile import load_profile
@@ -157,9 +166,12 @@ for v, n in counts.items():
     slug = v.replace(" ", "-").replace("'", "")
     ch.glue(f"n-{slug}", n)
     ch.glue(f"ids-{slug}", ", ".join(r.id for r in rows if r.verdict == v) or "none")
+sides = measured_side_counts(rows)
+for v, n in sides.items():
+    ch.glue(f"side-{v.replace(' ', '-').replace(chr(39), '')}", n)
 ch.glue("n-claims", len(rows))
-_ = ch.summary({"verdicts": counts, "claims": len(rows)})
-pd.Series(counts, name="claims").to_frame()
+_ = ch.summary({"verdicts": counts, "measured_sides": sides, "claims": len(rows)})
+count_table(rows).style.set_properties(**{"text-align": "left"})
 
 # %% [markdown]
 # Of the {glue:text}`n-claims:d` claims, {glue:text}`n-reproduced:d` are reproduced
@@ -168,8 +180,16 @@ pd.Series(counts, name="claims").to_frame()
 # ({glue:text}`ids-holds-by-construction`), {glue:text}`n-below-the-papers-budget:d` are judged
 # below the paper's budget ({glue:text}`ids-below-the-papers-budget`),
 # {glue:text}`n-inconsistent-in-the-paper:d` are inconsistent in the paper itself
-# ({glue:text}`ids-inconsistent-in-the-paper`), and {glue:text}`n-not-measurable-here:d` cannot be
-# measured here ({glue:text}`ids-not-measurable-here`).
+# ({glue:text}`ids-inconsistent-in-the-paper`), {glue:text}`n-implausible-in-the-paper:d` are
+# implausible under a stated model ({glue:text}`ids-implausible-in-the-paper`),
+# {glue:text}`n-uninformative:d` are uninformative
+# ({glue:text}`ids-uninformative`), and {glue:text}`n-not-measurable-here:d` cannot be measured
+# here ({glue:text}`ids-not-measurable-here`).
+#
+# A claim the paper contradicts is still measured. On its own, the measurement reproduces
+# {glue:text}`side-reproduced:d` of the {glue:text}`n-inconsistent-in-the-paper:d`, fails
+# {glue:text}`side-not-reproduced:d`, and is judged below the paper's budget on
+# {glue:text}`side-below-the-papers-budget:d` (second column above).
 #
 # ## The absolute claims in both settings
 #

@@ -5,7 +5,8 @@ import pytest
 import yaml
 
 import lfpid.book.claims as claims
-from lfpid.book.claims import RULES, judge, paper_claims, rounded
+from lfpid.book.claimrules import RULES, judge
+from lfpid.book.claims import paper_claims, rounded
 from lfpid.book.ledger import ledger
 from lfpid.book.rules import VERDICTS
 from lfpid.errors import LfpidError
@@ -169,7 +170,8 @@ def _released(scale: float, finger: float | None = None, steps: int = 1_000_000)
 
 
 def test_the_released_setting_is_judged_beside_the_book_on_the_absolute_claims():
-    from lfpid.book.claims import RELEASED_RULES, claims_table, values_table
+    from lfpid.book.claimrules import RELEASED_RULES
+    from lfpid.book.claims import claims_table, values_table
     book = {"C21": ({"franka": 0.09, "laikago": 0.03}, "05")}
     plain = {r.id: r for r in ledger(book)}
     assert all(r.released is None for r in plain.values()) and "released setting" not in claims_table({}, list(
@@ -179,7 +181,7 @@ def test_the_released_setting_is_judged_beside_the_book_on_the_absolute_claims()
     assert set(RELEASED_RULES) == {"C21", "C22", "C23", "C24", "C25", "C26", "C27", "C40"}
     for cid in RELEASED_RULES:
         side = rows[cid].released
-        assert side.earned == "reproduced", (cid, side.note)
+        assert side.earned == ("uninformative" if cid == "C26" else "reproduced"), (cid, side.note)
         # the book setting's verdict is the one without the released column
         assert (rows[cid].verdict, rows[cid].note) == (plain[cid].verdict, plain[cid].note)
     assert rows["C23"].released.verdict == "inconsistent in the paper"       # the paper's own arithmetic
@@ -189,7 +191,7 @@ def test_the_released_setting_is_judged_beside_the_book_on_the_absolute_claims()
     for cid in ("C21", "C22", "C24", "C25", "C40"):
         assert rows[cid].released.verdict == "not reproduced", cid
     assert "franka/0/0" in rows["C25"].released.note
-    assert rows["C26"].released.verdict == "reproduced"    # counts, not errors: unchanged by the scale
+    assert rows["C26"].released.earned == "uninformative"    # counts, not errors: unchanged by the scale, and at chance
     # below the paper's budget the RL part is not judged, the error before RL still is
     low = {r.id: r for r in ledger(book, released=_released(1.1, steps=2048))}
     assert low["C22"].released.verdict == "below the paper's budget"
@@ -206,17 +208,19 @@ def test_the_released_setting_is_judged_beside_the_book_on_the_absolute_claims()
 
 def test_why_differs_explains_every_claim_not_reproduced_from_the_released_findings():
     from lfpid.book.ledger import HEADROOM, SCALE, UNMEASURED, LedgerRow, finding_texts, why_differs
+    from lfpid.book.rules import BEFORE_RL, RL_GAIN
     rows = ledger({"C21": ({"franka": 0.09, "laikago": 0.03}, "05"), "C03": ({"percent": 23.4}, "04")},
                   released=_released(1.3))
     why = why_differs(rows)
     failing = {r.id for r in rows if "not reproduced" in (r.verdict, r.measured_side)}
     assert set(why) == failing and "C21" in failing and "C03" not in failing     # C03 measured as printed
     assert why == {"C21": SCALE}
-    fails = [LedgerRow(None, "", v, m, "", id=c) for c, v, m in (
-        ("C22", "not reproduced", None), ("C16", "not reproduced", None), ("C23", "inconsistent in the paper",
-                                                                            "not reproduced"),
-        ("C19", "reproduced", None), ("C27", "inconsistent in the paper", "below the paper's budget"))]
-    assert why_differs(fails) == {"C22": HEADROOM, "C16": UNMEASURED, "C23": HEADROOM}
+    fails = [LedgerRow(None, "", v, m, "", f, id=c) for c, v, m, f in (
+        ("C22", "not reproduced", None, BEFORE_RL), ("C16", "not reproduced", None, None),
+        ("C23", "inconsistent in the paper", "not reproduced", RL_GAIN),
+        ("C19", "reproduced", None, None), ("C27", "inconsistent in the paper", "below the paper's budget", RL_GAIN))]
+    assert why_differs(fails) == {"C22": SCALE, "C16": UNMEASURED, "C23": HEADROOM}
+
     findings = {"largest_step": {"franka": {"step": "reference outside the limits", "ratio": 9.5},
                                  "laikago": {"step": "position actuation", "ratio": 5.8}},
                 "rl_comparison": [{"platform": p, "setting": s, "adapted": a, "before (deg)": b, "improvement (%)": i}
@@ -233,6 +237,23 @@ def test_why_differs_explains_every_claim_not_reproduced_from_the_released_findi
                             '"reference outside the limits" x9.5; laikago: "position actuation" x5.8')
     assert texts[HEADROOM] == ("RL improvement (franka / laikago) 4.3 / -0.2 % in the book setting, -0.09 / 0.4 % in the "
                                "released one, paper 16.6 / 2.1 %")              # the released code's RL: the gains
+
+
+def test_an_explanation_follows_the_part_that_failed_and_no_other():
+    """C22 failing before RL is the error scale's, never the RL headroom's; failing only on its RL
+    gain it is the headroom's; a claim whose failing part no finding explains gets none."""
+    from lfpid.book.ledger import EXPLAINS, HEADROOM, SCALE, UNMEASURED, why_differs
+    from lfpid.book.rules import BEFORE_RL, RL_GAIN
+    mae = paper_claims()["C22"]["paper"]["MAE"]
+    before_fails = ledger({"C22": ({"MAE": [0.1, 0.09, 10.0], "budget": {"PPO steps": 1000}}, "06")})
+    assert why_differs(before_fails)["C22"] == SCALE and {r.id: r for r in before_fails}["C22"].failed == BEFORE_RL
+    gain_fails = ledger({"C22": ({"MAE": [mae[0], mae[0], 0.0], "budget": {"PPO steps": 1_000_000}}, "06")})
+    assert {r.id: r for r in gain_fails}["C22"].failed == RL_GAIN and why_differs(gain_fails)["C22"] == HEADROOM
+    rows = ledger({"C16": ({"franka": [9.0, 9.0]}, "05")})
+    assert why_differs(rows)["C16"] == UNMEASURED
+    for r in [*before_fails, *gain_fails, *rows]:                   # every explanation names the part it explains
+        if r.id in why_differs([r]) and why_differs([r])[r.id] != UNMEASURED:
+            assert EXPLAINS[r.failed] == why_differs([r])[r.id]
 
 
 def test_throughput_goals_are_met_at_the_goal_and_not_just_below_it():
@@ -257,3 +278,31 @@ def test_the_wall_goals_are_upper_bounds_met_at_the_goal_and_not_just_above_it()
     assert rows["the default book"]["met"] and not rows["the paper profile"]["met"]
     rows = {r["stage"]: r for r in throughput_goals(lab, ppo, rob, build_minutes=minutes + 1e-9, paper_hours=hours)}
     assert not rows["the default book"]["met"] and rows["the paper profile"]["met"]
+
+
+def test_the_counts_show_the_measured_side_of_every_claim_the_paper_contradicts():
+    from lfpid.book.ledger import LedgerRow, count_table, measured_side_counts, verdict_counts
+    rows = [LedgerRow(None, "", v, m, "", id=f"C{k:02d}") for k, (v, m) in enumerate(
+        (("reproduced", None), ("inconsistent in the paper", "reproduced"), ("inconsistent in the paper", "not reproduced"),
+         ("inconsistent in the paper", "not reproduced"), ("not reproduced", None)))]
+    assert verdict_counts(rows)["inconsistent in the paper"] == 3 and verdict_counts(rows)["reproduced"] == 1
+    side = measured_side_counts(rows)
+    assert side["reproduced"] == 1 and side["not reproduced"] == 2 and sum(side.values()) == 3
+    table = count_table(rows)
+    assert table.loc["not reproduced", "claims"] == 1
+    assert table.loc["not reproduced", "measured side of the inconsistent ones"] == 2
+    assert table.loc["reproduced", "for example"].startswith("C00") and table.loc["uninformative", "for example"] == ""
+    assert table.loc["uninformative", "meaning"].startswith("the rule passes a measurement drawn at chance")
+
+
+def test_the_error_claims_compare_the_papers_quantity_and_say_which():
+    """C21, C22 and C40: every joint as printed, the random split's Meta-LF-PID; the note says so,
+    and the book's revolute-only figure rides beside without being judged."""
+    from lfpid.book.claimrules import judge
+    c21 = {"franka": 7.51, "laikago": 5.91, "book_figures": {"random split, revolute joints": {"franka": 0.1}}}
+    v = judge("C21", paper_claims()["C21"]["paper"], c21)
+    assert v.verdict == "reproduced" and "every joint as printed" in v.note and "random split" in v.note
+    assert "2 of 2 values" in v.note                                      # the book's figure is not judged
+    c22 = {"MAE": [7.51, 6.26, 16.6], "book_figures": {"revolute joints": {"MAE": [0.1, 0.1, 0.0]}},
+           "budget": {"PPO steps": 1_000_000}}
+    assert judge("C22", paper_claims()["C22"]["paper"], c22).verdict == "reproduced"

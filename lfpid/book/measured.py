@@ -14,12 +14,17 @@ import numpy as np
 from scipy.stats import chi2, t
 
 from ..statistics import factor_moments
+from ..metrics import printed_mae
 from .claims import paper
+from .qualifiers import COST_KEY
 
 #: The paper's two adaptation platforms and which of Tables 2 / 3 each one's claim is.
 TABLE_CLAIMS = {"franka": "C22", "laikago": "C23"}
 #: The cores of the paper's workstation (Table A.5), onto which C39 projects the paper profile.
 PAPER_CORES = 8
+#: Franka's movable joints as the paper counts them (9, fingers included): the DOF of the one
+#: per-DOF head the paper's network has (C18).
+PAPER_FRANKA_DOF = 9
 
 
 def _r(x: float, digits: int) -> float:
@@ -40,7 +45,7 @@ def moment_ci(x, level: float = 0.95) -> dict[str, list[float]]:
 
 
 def dataset_claims(filtered: list[dict], kept: list[dict], ks_tests: dict, pca: dict, errors: dict,
-                   synthesis: dict, labelling: dict) -> dict:
+                   synthesis: dict, labelling: dict, threshold_deg: float | None = None) -> dict:
     """C01-C14 from the filter's records (all and kept), the KS tests, the PCA retention, the
     error distribution of the kept labels, and the summaries of chapters 02 and 03. C14 counts the
     two checks the paper names (M(q) positive definite, energy drift), not the book's additions. The filter's
@@ -51,13 +56,15 @@ def dataset_claims(filtered: list[dict], kept: list[dict], ks_tests: dict, pca: 
     def moments(f):
         ci = moment_ci([r["factors"][f] for r in kept])
         return {"pre": [_r(x, 3) for x in pre[f]], "post": [_r(x, 3) for x in post[f]], "rejected": rejected,
-                "ci": {k: [_r(x, 4) for x in v] for k, v in ci.items()}}
+                "ci": {k: [_r(x, 4) for x in v] for k, v in ci.items()}, "samples": len(kept)}
     per_robot: dict[str, int] = {}
     for r in filtered:
         per_robot[r["base"]] = per_robot.get(r["base"], 0) + 1
     return {
         "C01": synthesis["generated"],
-        "C02": {"kept": len(kept), "budget": {"variants generated": synthesis["generated"]}},
+        "C02": {"kept": len(kept), "budget": {"variants generated": synthesis["generated"]},
+                **({"largest_deg": max(r["rmse"] for r in filtered), "threshold_deg": threshold_deg}
+                   if threshold_deg is not None and filtered else {})},
         "C03": {"count": rejected, "percent": _r(100 * rejected / len(filtered), 1)},
         "C04": per_robot,
         "C05": moments("mass"), "C06": moments("inertia"),
@@ -75,18 +82,22 @@ def dataset_claims(filtered: list[dict], kept: list[dict], ks_tests: dict, pca: 
 
 def meta_claims(nmae: dict[str, dict], ablation_nmae: dict[str, dict], columns: dict[str, int], parameters: dict[str, int],
                 latency_us: dict[str, float], training_seconds: float, zero_shot_mae: dict[str, dict[str, float]],
-                training_samples: int) -> dict:
+                training_samples: int, zero_shot_printed: dict[str, dict[str, float]]) -> dict:
     """C15-C21 and C40 of chapter 05.
 
     nmae: "varying" (over the label columns that vary, `columns["varying"]` of `columns["total"]`)
     and "all" (the paper's definition), each (robot, "train" | "val") -> NMAE (%) of the per-joint
     model; ablation_nmae: the same two, each by `meta.ABLATIONS` name -> validation NMAE (%);
     parameters: trainable parameters by head; latency_us: the per-joint model's latency per robot;
-    zero_shot_mae: "platform left out" and "random split", each robot -> test MAE (deg) of the raw
-    prediction; training_samples: the labelled samples the model learnt from (train + validation).
+    zero_shot_mae: "platform left out" and "random split", each robot -> test MAE (deg, revolute
+    joints) of the raw prediction; zero_shot_printed: the same over every joint as the paper prints
+    it (`metrics.printed_mae`); training_samples: the labelled samples the model learnt from (train
+    + validation). C21 and C40 compare the paper's quantity: the random split (the paper's
+    training set holds the platforms' variants), every joint as printed; the book's revolute and
+    platform-left-out figures stand beside it under "book_figures".
     The judged NMAE is the varying-column one; the paper's definition rides along under "all_columns".
     """
-    from ..meta import ABLATIONS  # torch: only the meta-learning claims need it
+    from ..meta import ABLATIONS, parameter_count  # torch: only the meta-learning claims need it
     robots = sorted({r for r, _ in nmae["varying"]})
     aug, base, gains_scales_only, low = (ablation_nmae["varying"][a] for a in ABLATIONS)
 
@@ -94,18 +105,32 @@ def meta_claims(nmae: dict[str, dict], ablation_nmae: dict[str, dict], columns: 
         return {r: [d[(r, "train")], d[(r, "val")]] for r in robots}
     cols = {"varying": columns["varying"], "total": columns["total"]}
     every = ablation_nmae["all"]
+    paper_quantity = {r: v for r, v in zero_shot_printed["random split"].items() if r in TABLE_CLAIMS}
+    book_figures = {f"{split}, {joints}": {r: v for r, v in figures[split].items() if r in TABLE_CLAIMS}
+                    for joints, figures in (("revolute joints", zero_shot_mae), ("every joint", zero_shot_printed))
+                    for split in ("random split", "platform left out") if split in figures}
     return {
         "C15": {"augmented": aug, "base_only": base, "columns": cols,
                 "all_columns": {"augmented": every[ABLATIONS[0]], "base_only": every[ABLATIONS[1]]}},
         "C16": {**per_robot(nmae["varying"]), "columns": cols, "all_columns": per_robot(nmae["all"])},
         "C17": {"K_s_only": gains_scales_only, "low_rank": low, "columns": cols,
                 "all_columns": {"K_s_only": every[ABLATIONS[2]], "low_rank": every[ABLATIONS[3]]}},
-        "C18": dict(parameters),
+        "C18": {**parameters, "franka_head": parameter_count("dof", (PAPER_FRANKA_DOF,))},
         "C19": {"ms": float(max(latency_us.values())) / 1000},
         "C20": {"minutes": training_seconds / 60, "budget": {"labelled samples": int(training_samples)}},
-        "C21": {r: v for r, v in zero_shot_mae["platform left out"].items() if r in TABLE_CLAIMS},
-        "C40": {r: v for r, v in zero_shot_mae["random split"].items() if r in TABLE_CLAIMS},
+        "C21": {**paper_quantity, "book_figures": book_figures},
+        "C40": {**paper_quantity, "book_figures": book_figures},
     }
+
+
+def _printed_table(rows: list[dict]) -> list[float]:
+    """Table 2/3's MAE row as the paper prints it, from a platform's per-joint rows
+    (`evaluation.per_joint_rows`): [before, after, improvement %] over every joint, a finger's mm
+    read as m x 180/pi (`metrics.printed_mae`)."""
+    units = [row["unit"] for row in rows]
+    before = printed_mae([row["Meta-LF-PID"] for row in rows], units)
+    after = printed_mae([row["Meta-LF-PID+RL"] for row in rows], units)
+    return [before, after, 100 * (before - after) / before]
 
 
 def _table_claim(table: dict[str, dict]) -> dict:
@@ -152,10 +177,12 @@ def rl_claims(tables: dict[str, dict], per_joint: list[dict], dof: dict[str, int
     def joints(r):
         return [row for row in per_joint if row["platform"] == r]
 
-    budget = {"budget": {"PPO steps": int(config["total_steps"])}}
-    imp = {r: float(t["improvement (%)"]["MAE"]) for r, t in tables.items()}
+    imp = {r: float(t["improvement (%)"]["MAE"]) for r, t in tables.items()}       # revolute joints: the book's
     fps = float(np.mean([runs[r]["fps"] for r in tables]))
-    out = {cid: {**_table_claim(tables[r]), **budget} if r in tables else {} for r, cid in TABLE_CLAIMS.items()}
+    budget = {"budget": {"PPO steps": int(config["total_steps"]), COST_KEY: 1e6 / fps / 60}}
+    printed = {r: _printed_table(joints(r)) for r in tables}
+    out = {cid: {"MAE": printed[r], "book_figures": {"revolute joints": _table_claim(tables[r])}, **budget}
+           if r in tables else {} for r, cid in TABLE_CLAIMS.items()}
     out["C24"] = ({"before": float(joints("franka")[1]["Meta-LF-PID"]), "after": float(joints("franka")[1]["Meta-LF-PID+RL"]),
                    "improvement": float(joints("franka")[1]["improvement (%)"]), **budget} if "franka" in tables else {})
     out["C25"] = {**{r: {"mae": [[float(np.round(row["Meta-LF-PID"], 3)), float(np.round(row["Meta-LF-PID+RL"], 3))]
@@ -164,11 +191,14 @@ def rl_claims(tables: dict[str, dict], per_joint: list[dict], dof: dict[str, int
     out["C26"] = ({"improve": sum(row["improvement (%)"] > 0 for row in joints("laikago")),
                    "degrade": sum(row["improvement (%)"] < 0 for row in joints("laikago")), **budget}
                   if "laikago" in tables else {})
-    out["C27"] = {"percent": float(sum(imp[r] * dof[r] for r in tables) / sum(dof[r] for r in tables)), **budget}
+    weights = sum(dof[r] for r in tables)
+    out["C27"] = {"percent": float(sum(printed[r][2] * dof[r] for r in tables) / weights),
+                  "book_figures": {"revolute joints": float(sum(imp[r] * dof[r] for r in tables) / weights)}, **budget}
     out["C28"] = {"steps": config["total_steps"], "envs": config["n_envs"],
                   "minutes": float(np.mean([runs[r]["seconds"] for r in tables]) / 60), "fps": fps,
                   "minutes_per_1M_at_this_fps": float(1e6 / fps / 60)}
     out["C29"] = ({**{k: [float(v[0]), float(v[1]), int(v[2])] for k, v in ablation.items()},
+                   **({"before": out["C22"]["MAE"][0]} if out.get("C22") else {}),
                    "budget": {"PPO steps per run": int(ablation_steps)}} if ablation and ablation_steps else {})
     out["C30"] = {**scratch, **budget} if scratch else {}
     out["C31"] = {"ms": [policy_ms, controller_ms]}
@@ -225,7 +255,7 @@ def robustness_claims(scenario_table: dict[str, list[float]], average_improvemen
         "C32": {**{sc: [float(x) for x in v] for sc, v in scenario_table.items()}, **budget},
         "C33": {"percent": [float(ok.mean()), float(ok.std(ddof=1)) if ok.size > 1 else math.nan],
                 "ci": {k: [_r(x, 3) for x in v] for k, v in moment_ci(ok).items()},
-                "n": {"seeds": int(avg.size), "seeds_without_pairs": int(avg.size - ok.size)},
+                "n": {"seeds": int(avg.size), "seeds_without_pairs": int(avg.size - ok.size)}, "samples": int(ok.size),
                 **({"divergence": divergence} if divergence else {}), **budget},
         "C34": {"representative_seed": int(representative_seed), "percentile": rank},
         "C35": {**effects, **budget},

@@ -13,6 +13,10 @@ where the claim is about an effect. The verdict is one of `VERDICTS`:
   it for real. A part no budget changes (the error before RL) that fails makes it not reproduced;
 - inconsistent in the paper: the paper's own printed numbers disagree (`lfpid.book.consistency`); the
   measured side is still judged, in `measured_side`;
+- implausible in the paper: a printed value that a stated model of the paper's own method rules
+  out (not two printed numbers that disagree: `Implausible`); the measured side is still judged;
+- uninformative: the rule would pass a measurement drawn at chance more often than not
+  (`Uninformative`), so agreeing with the paper shows little; the measured side is still judged;
 - not measurable here: nothing was measured at this profile, with the reason.
 """
 from __future__ import annotations
@@ -24,23 +28,46 @@ from dataclasses import dataclass
 REPRODUCED, NOT_REPRODUCED = "reproduced", "not reproduced"
 BY_CONSTRUCTION, BELOW_BUDGET = "holds by construction", "below the paper's budget"
 INCONSISTENT, NOT_MEASURABLE = "inconsistent in the paper", "not measurable here"
-VERDICTS = (REPRODUCED, NOT_REPRODUCED, BY_CONSTRUCTION, BELOW_BUDGET, INCONSISTENT, NOT_MEASURABLE)
+UNINFORMATIVE, IMPLAUSIBLE = "uninformative", "implausible in the paper"
+VERDICTS = (REPRODUCED, NOT_REPRODUCED, BY_CONSTRUCTION, BELOW_BUDGET, INCONSISTENT, IMPLAUSIBLE, UNINFORMATIVE,
+            NOT_MEASURABLE)
+#: What each class means, in a line (chapter 10's table of classes).
+MEANINGS = {
+    REPRODUCED: "the measurement lies within the rule's stated tolerance",
+    NOT_REPRODUCED: "it lies outside",
+    BY_CONSTRUCTION: "the code sets the value, so agreement shows nothing",
+    BELOW_BUDGET: "judged at a smaller budget than the paper's; the note says what the measurement alone earns",
+    INCONSISTENT: "the paper's own printed numbers disagree; the measured side is still judged",
+    IMPLAUSIBLE: "a printed value a stated model of the paper's own method rules out; the measured side is still judged",
+    UNINFORMATIVE: "the rule passes a measurement drawn at chance more often than not; the measured side is still judged",
+    NOT_MEASURABLE: "nothing was measured at this profile, for the reason given",
+}
+#: A rule that a chance measurement passes with at least this probability decides nothing.
+CHANCE_PASS = 0.5
 #: Keys of a measured value that describe it rather than being compared: the budget it was
 #: measured at, confidence intervals, counts of what was left out or diverged, the paper's
 #: definition where the judged figure uses another.
 CONTEXT_KEYS = frozenset({"budget", "note", "also_reported", "units", "ci", "rejected", "n", "columns", "all_columns",
-                          "divergence"})
+                          "divergence", "samples", "book_figures"})
+
+
+#: The parts of a claim a rule can tell failed, from which the ledger explains a verdict
+#: (`lfpid.book.ledger.why_differs`): the error before RL, which no PPO budget changes; an error
+#: in degrees (or what the label errors set: the filter's counts); what RL gains.
+BEFORE_RL, ERROR_SCALE, RL_GAIN = "the error before RL", "the error scale", "the RL gain"
 
 
 @dataclass(frozen=True)
 class Verdict:
     """One claim's verdict (a class of `VERDICTS`) and its note; `measured_side` is the class the
-    measurement alone earns where the verdict is about the paper or the budget, and `arithmetic`
-    the paper-internal sum behind "inconsistent in the paper"."""
+    measurement alone earns where the verdict is about the paper or the budget, `arithmetic`
+    the paper-internal sum behind "inconsistent in the paper", and `failed` the part of the claim
+    that failed (`BEFORE_RL`, `ERROR_SCALE`, `RL_GAIN`) where the rule can tell."""
     verdict: str
     note: str
     measured_side: str | None = None
     arithmetic: str | None = None
+    failed: str | None = None
 
 
 def missing(measured) -> bool:
@@ -77,13 +104,15 @@ class Values:
     reproduced when every one is within `abs_tol` (in `unit`: counts, percentage points) or, with
     `rel`, within that fraction of the paper's value (errors in degrees, times). With `pp_index`,
     list entries at that index (Tables 2-6's improvement column) are taken in percentage points
-    within `pp_tol`."""
+    within `pp_tol`. A failure is in `part`, or, where only improvements fail, in `RL_GAIN`."""
     abs_tol: float | None = None
     rel: float | None = None
     unit: str = ""
     keys: tuple[str, ...] | None = None
     pp_index: int | str | None = None
     pp_tol: float = 5.0
+    part: str | None = None
+    scope: str = ""
 
     @property
     def tolerance(self) -> str:
@@ -110,11 +139,13 @@ class Values:
             return Verdict(NOT_MEASURABLE, "nothing measured that the paper's value can be set beside")
         bad = [k for k in common if not (p_leaves[k] == m_leaves[k] if isinstance(p_leaves[k], bool)
                                          else self.ok(k, float(m_leaves[k]), float(p_leaves[k])))]
-        note = f"{len(common) - len(bad)} of {len(common)} values within tolerance"
-        if bad:
-            k = bad[0]
-            note += f"; e.g. {'/'.join(map(str, k))}: paper {p_leaves[k]}, measured {m_leaves[k]:.4g}"
-        return Verdict(NOT_REPRODUCED if bad else REPRODUCED, note)
+        note = f"{self.scope + ': ' if self.scope else ''}{len(common) - len(bad)} of {len(common)} values within tolerance"
+        if not bad:
+            return Verdict(REPRODUCED, note)
+        k = bad[0]
+        note += f"; e.g. {'/'.join(map(str, k))}: paper {p_leaves[k]}, measured {m_leaves[k]:.4g}"
+        gains_only = self.pp_index is not None and all(b and b[-1] == self.pp_index for b in bad)
+        return Verdict(NOT_REPRODUCED, note, failed=RL_GAIN if gains_only else self.part)
 
 
 def _scalar(value, key: str | None, index: int | None = None):
@@ -152,6 +183,8 @@ class Interval:
     key: str
     measured_key: str
     unit: str
+    part: str | None = None
+    scope: str = ""
 
     @property
     def tolerance(self) -> str:
@@ -162,8 +195,8 @@ class Interval:
         if missing(measured) or not _number(m):
             return _no_measurement()
         lo, hi = paper[self.key]
-        note = f"measured {m:.4g} {self.unit}, paper [{lo:g}, {hi:g}]"
-        return Verdict(REPRODUCED if lo <= m <= hi else NOT_REPRODUCED, note)
+        note = f"{self.scope + ': ' if self.scope else ''}measured {m:.4g} {self.unit}, paper [{lo:g}, {hi:g}]"
+        return Verdict(REPRODUCED, note) if lo <= m <= hi else Verdict(NOT_REPRODUCED, note, failed=self.part)
 
 
 @dataclass(frozen=True)
@@ -205,15 +238,22 @@ class Equals:
 
 @dataclass(frozen=True)
 class InsideCI:
-    """A statistic with sampling error: reproduced when each of the paper's values (at `keys`, or
-    the list entries named by `keys` at `path`) lies inside the measured 95 % interval
-    (`measured["ci"][key]`)."""
+    """A statistic with sampling error, judged as an equivalence: from at least `min_n` samples
+    (`measured["samples"]`), reproduced when each measured 95 % interval (`measured["ci"][key]`)
+    lies inside the paper's value (at `keys`, or the list entries named by `keys` at `path`)
+    +- `margin` of it; not reproduced when an interval excludes the paper's value. An interval
+    that holds the paper's value but is wider than the margin decides nothing: more samples would
+    ("below the paper's budget"), so a smaller sample can never pass more easily."""
     keys: tuple[str, ...]
     path: str | None = None
+    margin: float = 0.25
+    min_n: int = 10
+    part: str | None = None
 
     @property
     def tolerance(self) -> str:
-        return f"paper's {', '.join(self.keys)} inside the measured 95 % CI"
+        return (f"the measured 95 % CI of {', '.join(self.keys)} inside the paper's value +-{self.margin:.0%}, "
+                f"from at least {self.min_n} samples")
 
     def judge(self, paper, measured) -> Verdict:
         if missing(measured) or not isinstance(measured.get("ci"), dict):
@@ -223,124 +263,37 @@ class InsideCI:
         cis = {k: measured["ci"].get(k) for k in self.keys}
         if any(c is None or not all(map(_number, c)) for c in cis.values()):
             return Verdict(NOT_MEASURABLE, "no confidence interval (fewer than 2 samples)")
-        out = [k for k in self.keys if not cis[k][0] <= pv[k] <= cis[k][1]]
+        n = measured.get("samples")
         note = "; ".join(f"{k}: paper {pv[k]:g}, CI [{cis[k][0]:.3g}, {cis[k][1]:.3g}]" for k in self.keys)
-        return Verdict(NOT_REPRODUCED if out else REPRODUCED, note)
+        if not isinstance(n, int) or n < self.min_n:
+            return Verdict(NOT_MEASURABLE, f"{n} samples, fewer than the {self.min_n} an interval needs to decide; {note}")
+        if any(not cis[k][0] <= pv[k] <= cis[k][1] for k in self.keys):
+            return Verdict(NOT_REPRODUCED, note, failed=self.part)
+        wide = [k for k in self.keys if not (pv[k] - self.margin * abs(pv[k]) <= cis[k][0]
+                                             and cis[k][1] <= pv[k] + self.margin * abs(pv[k]))]
+        if wide:
+            return Verdict(BELOW_BUDGET, f"{note}: from {n} samples the interval of {', '.join(wide)} is wider than "
+                                         f"+-{self.margin:.0%} of the paper's value, so it holds the paper's value "
+                                         "without showing it; more samples would decide")
+        return Verdict(REPRODUCED, note)
 
 
 @dataclass(frozen=True)
 class Rule:
-    """A claim-specific test `test(paper, measured) -> (passed or None, note)` with its tolerance
-    in words; None, or a measurement without the fields the test reads, means nothing could be
-    judged."""
+    """A claim-specific test `test(paper, measured) -> (passed or None, note[, failed part])` with
+    its tolerance in words; None, or a measurement without the fields the test reads, means
+    nothing could be judged. A failure is in the part the test names, else in `part`."""
     test: Callable
     tolerance: str
+    part: str | None = None
 
     def judge(self, paper, measured) -> Verdict:
         if missing(measured):
             return _no_measurement()
         try:
-            passed, note = self.test(paper, measured)
+            passed, note, *which = self.test(paper, measured)
         except (KeyError, TypeError, IndexError, AttributeError) as exc:
             return Verdict(NOT_MEASURABLE, f"the measurement lacks what the rule reads ({exc!r})")
         if passed is None:
             return Verdict(NOT_MEASURABLE, note)
-        return Verdict(REPRODUCED if passed else NOT_REPRODUCED, note)
-
-
-# ---- what is set by the code, the budget, the paper ---------------------------------------
-@dataclass(frozen=True)
-class ByConstruction:
-    """The code sets the value when `when(measured)` (e.g. nothing was filtered, so the kept
-    sample is the sampled one); otherwise `rule` judges it. Without `rule` it always holds."""
-    reason: str
-    rule: object = None
-    when: Callable = lambda measured: True
-
-    @property
-    def tolerance(self) -> str:
-        return self.rule.tolerance if self.rule is not None else "none: the code sets it"
-
-    def judge(self, paper, measured) -> Verdict:
-        if missing(measured):
-            return _no_measurement()
-        if self.rule is None or self.when(measured):
-            return Verdict(BY_CONSTRUCTION, self.reason)
-        return self.rule.judge(paper, measured)
-
-
-@dataclass(frozen=True)
-class SetByProfile:
-    """A count the profile sets: it holds by construction at the paper's count, and is below the
-    paper's budget under it."""
-    what: str
-
-    tolerance = "none: the profile sets it"
-
-    def judge(self, paper, measured) -> Verdict:
-        if missing(measured):
-            return _no_measurement()
-        if measured >= paper:
-            return Verdict(BY_CONSTRUCTION, f"the profile sets {measured} {self.what}")
-        return Verdict(BELOW_BUDGET, f"the profile sets {measured} {self.what}, the paper {paper}", BY_CONSTRUCTION)
-
-
-@dataclass(frozen=True)
-class Budget:
-    """`rule` judged at the budget `measured["budget"][name]` against the paper's `paper_budget`.
-    At or above it the rule's verdict stands. Below it the verdict is "below the paper's budget",
-    unless the part `independent(paper, measured) -> (paper part, measured part)` that no budget
-    changes already fails."""
-    rule: object
-    name: str
-    paper_budget: int
-    independent: Callable | None = None
-    part: str = ""
-
-    @property
-    def tolerance(self) -> str:
-        return f"{self.rule.tolerance}; at {self.paper_budget:,} {self.name}"
-
-    def judge(self, paper, measured) -> Verdict:
-        if missing(measured):
-            return _no_measurement()
-        budget = (measured.get("budget") or {}).get(self.name) if isinstance(measured, dict) else None
-        side = self.rule.judge(paper, measured)
-        if not _number(budget):
-            return Verdict(NOT_MEASURABLE, f"the {self.name} it was measured at are not recorded")
-        if budget >= self.paper_budget or side.verdict == NOT_MEASURABLE:
-            return side
-        if self.independent is not None:
-            fixed = self.rule.judge(*self.independent(paper, measured))
-            if fixed.verdict == NOT_REPRODUCED:
-                return Verdict(NOT_REPRODUCED, f"{self.part} already fails, at any budget: {fixed.note}")
-        return Verdict(BELOW_BUDGET, f"judged at {budget:,} of the paper's {self.paper_budget:,} {self.name}: "
-                                     f"{side.verdict} ({side.note})", side.verdict)
-
-
-@dataclass(frozen=True)
-class Inconsistent:
-    """A claim whose printed numbers the paper contradicts (`check(claims) -> Arithmetic`). When
-    the arithmetic disagrees the verdict is "inconsistent in the paper", and `rule` still judges
-    the measured side; when it agrees, `rule`'s verdict stands. Without a measurement it is not
-    measurable, with the arithmetic noted."""
-    check: Callable
-    rule: object
-
-    @property
-    def tolerance(self) -> str:
-        return self.rule.tolerance
-
-    def judge(self, paper, measured, claims: dict) -> Verdict:
-        side = self.rule.judge(paper, measured)
-        sums = self.check(claims)
-        if sums.consistent:
-            return side
-        if missing(measured):
-            return Verdict(NOT_MEASURABLE, f"{side.note}; the paper: {sums.text}", arithmetic=sums.text)
-        return Verdict(INCONSISTENT, f"{sums.text}. Measured side: {side.verdict} ({side.note})", side.verdict, sums.text)
-
-
-def judge(rule, paper, measured, claims: dict) -> Verdict:
-    """`rule`'s verdict on one claim; `claims` (every claim) feeds the paper-internal checks."""
-    return rule.judge(paper, measured, claims) if isinstance(rule, Inconsistent) else rule.judge(paper, measured)
+        return Verdict(REPRODUCED, note) if passed else Verdict(NOT_REPRODUCED, note, failed=(which or [self.part])[0])
