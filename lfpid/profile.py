@@ -81,8 +81,8 @@ class MetaTraining:
 
 @dataclass(frozen=True)
 class PPOAdaptation:
-    """Chapter 06: platforms, PPO steps and rollout length, episodes, the Table D.1 ablation and
-    PPO from scratch, and local workers."""
+    """Chapter 06: platforms, PPO steps and rollout length, episodes, the Table D.1 ablation,
+    PPO from scratch, the spot check at the paper's budget, and local workers."""
 
     robots: tuple[str, ...]
     total_steps: int
@@ -93,6 +93,7 @@ class PPOAdaptation:
     ablation_seeds: tuple[int, ...]
     ablation_steps: int
     scratch_steps: int
+    spot_steps: int          #: one run per platform at this budget, the paper's where the main runs are below it; 0: none
     workers: int
 
 

@@ -25,8 +25,9 @@ from .policy import load_policy
 from .robots import Robot, load_robot, resolve_urdf
 from .scenarios import Scenario
 
-#: The figures kept per episode.
-EPISODE_FIGURES = ("mae_deg", "rmse_deg", "max_deg", "std_deg", "stable")
+#: The figures kept per episode: the book's over revolute joints, the MAE as the paper prints it
+#: over every joint (`metrics.printed_mae`), and whether the episode ran stable.
+EPISODE_FIGURES = ("mae_deg", "mae_printed", "rmse_deg", "max_deg", "std_deg", "stable")
 
 
 @dataclass(frozen=True)
@@ -180,11 +181,12 @@ def episode_counts(episodes, pair: tuple[str, str] = PAIR, by: list[str] = ROWS)
     return out
 
 
-def per_seed_mae(episodes, pair: tuple[str, str] = PAIR):
+def per_seed_mae(episodes, pair: tuple[str, str] = PAIR, figure: str = "mae_deg"):
     """Each seed's mean MAE (deg) over the episodes `in_mean` keeps: rows (robot, scenario,
-    controller), columns seeds; NaN where it keeps none (a failed seed)."""
+    controller), columns seeds; NaN where it keeps none (a failed seed). `figure`: "mae_deg" (the
+    book's, revolute joints) or "mae_printed" (every joint, as the paper prints it)."""
     kept = episodes[in_mean(episodes, pair)]
-    means = kept.groupby([*ROWS, "seed"])["mae_deg"].mean().unstack("seed")
+    means = kept.groupby([*ROWS, "seed"])[figure].mean().unstack("seed")
     full = episodes.groupby([*ROWS, "seed"]).size().unstack("seed")      # every row and seed, failed or not
     return means.reindex(index=full.index, columns=full.columns)
 

@@ -41,7 +41,8 @@ from lfpid.book import plots
 from lfpid.book.chapter import Chapter, styled
 from lfpid.book.claims import claims_table, paper
 from lfpid.book.costs import cores, measured_speedup
-from lfpid.book.measured import rl_claims
+from lfpid.book.measured import AtBudget, rl_claims
+from lfpid.book.phrases import spot_phrase
 from lfpid.controller import Controller, step_latency_us
 from lfpid.evaluation import comparison, evaluate, mean_terms, per_joint_rows, revolute_errors_deg, summary_row
 from lfpid.meta import MetaModel
@@ -100,6 +101,9 @@ out = ch.dir / "runs"
 r0 = platforms[0]                      # the ablations' platform: the profile's first (the paper: Franka)
 jobs = {("main", r): {"robot": r, "theta": init[r], "subset": "scales", "config": config, "out": out / r}
         for r in platforms}
+if sz.spot_steps:                      # the spot check: one run per platform at the paper's budget
+    jobs.update({("spot", r): {**jobs[("main", r)], "config": replace(config, total_steps=sz.spot_steps),
+                               "out": out / f"spot-{r}"} for r in platforms})
 jobs[("scratch", r0)] = {"robot": r0, "theta": initial_theta(bases[r0]), "subset": "scales",
                          "config": replace(config, total_steps=sz.scratch_steps), "out": out / f"scratch-{r0}"}
 for sub in SUBSETS:
@@ -181,6 +185,22 @@ ch.glue("fig-rl-tracking", plots.adaptation_panels(revolute_errors_deg(before[r0
 # improvement on the right axis, (d) error CDF.
 # ```
 #
+# ## At the paper's budget
+#
+# The runs above train for the profile's {glue:text}`rl-steps:,d` steps.
+# {glue:text}`spot-what:s`. Where such a run exists, it is the one the ledger judges Tables 2-4 and
+# the improvement counts on (C22-C27), with the main runs' figures beside it; the robustness sweep
+# of {doc}`07_robustness` keeps the main runs' policies.
+
+# %%
+spot = {r: train_ppo(**jobs[("spot", r)]) for r in platforms} if sz.spot_steps else {}
+spot_after = {r: evaluate(bases[r], init[r], test, config.episode_steps, policy=spot[r].policy) for r in spot}
+spot_tables = {r: comparison(before[r], spot_after[r]) for r in spot}
+spot_rows = [row for r in spot for row in per_joint_rows(bases[r], before[r], spot_after[r])]
+ch.glue("spot-what", spot_phrase(config.total_steps, sz.spot_steps, paper("C28")["steps"]))
+styled(pd.concat({r: pd.DataFrame(t).T for r, t in spot_tables.items()}, names=["platform"])) if spot else None
+
+# %% [markdown]
 # The optimisation-ceiling view of Sec 6.2.3 ({numref}`fig-rl-ceiling`) sets each joint's
 # Meta-LF-PID error against what RL gained on it.
 
@@ -281,7 +301,7 @@ pd.DataFrame([{"policy inference per step (ms)": policy_ms, "LF-PID step (ms)": 
 # (C30) and the policy's latency (C31). Verdicts are left to the ledger.
 
 # %%
-measured = rl_claims(tables, joint_rows, {r: bases[r].n_dof for r in platforms},
+measured = rl_claims(AtBudget(tables, joint_rows, config.total_steps), {r: bases[r].n_dof for r in platforms},
                      {r: records[("main", r)] for r in platforms}, asdict(config),
                      {f"{row['subset']}_{int(row['dim'])}": [row["test MAE (deg)"], row["improvement (%)"],
                                                             row["diverged runs"]] for _, row in ablation_table.iterrows()},
@@ -290,7 +310,8 @@ measured = rl_claims(tables, joint_rows, {r: bases[r].n_dof for r in platforms},
                       "scratch_stable": bool(scratch_table.loc[1, "diverged"] == 0),
                       "scratch_start_mae": float(scratch_table.loc[0, "MAE"]),
                       "scratch_curve": [[r["timesteps"], r["mae_deg"]] for r in scratch.record["validation"]]}, policy_ms,
-                     ablation_steps=sz.ablation_steps, controller_ms=controller_ms)
+                     ablation_steps=sz.ablation_steps, controller_ms=controller_ms,
+                     spot=AtBudget(spot_tables, spot_rows, sz.spot_steps) if spot else None)
 rl_table = claims_table(measured)
 rl_table.to_csv(ch.dir / "rl_claims.csv")
 rl_table.style.set_properties(**{"text-align": "left"})

@@ -45,7 +45,7 @@ from lfpid.paramfile import load_params
 from lfpid.robots import load_robot
 from lfpid.robustness import (across_seeds, band_shares_text, book_controllers, ceiling_point, ceiling_reading,
                               divergence_summary, episode_frame, improvement_by_seed, improvement_iqm, meta_controllers,
-                              paired_by_scenario, per_seed_mae, scenarios_with, sweep, scenario_table)
+                              paired_by_scenario, per_seed_mae, scenarios_with, sweep, scenario_table, PAIR)
 from lfpid.scenarios import SCENARIOS
 from lfpid.stability import divergence_checked
 from lfpid.statistics import CV_BANDS, EFFECT_KEYS, ceiling_rule, cv_band, median_seed
@@ -283,23 +283,27 @@ ch.glue_all({"bench-robot": ratio["sweep_robot"], "sweep-ratio": ratio["sweep_ra
 # ## The paper's claims beside these measurements
 #
 # The measured values the ledger of {doc}`10_claims` judges: Table 6 at the representative seed
-# (C32), the average improvement over the seeds (C33), where the representative seed falls among
-# them (C34), whether RL helps in every scenario on every platform (C35), and the two ceiling
-# claims (C36, C37). Verdicts are left to the ledger.
+# (C32), its MAE over every joint as the paper prints it (a finger's metres read as degrees,
+# `metrics.printed_mae`), with the revolute-joint table above riding beside it; the average
+# improvement over the seeds (C33), where the representative seed falls among them (C34),
+# whether RL helps in every scenario on every platform (C35), and the two ceiling claims (C36,
+# C37). Verdicts are left to the ledger.
 
 # %%
 r_fr = "franka" if "franka" in platforms else platforms[0]       # Table 6 is the paper's Franka table
-t6 = tables[(r_fr, "representative seed")]
+t6 = tables[(r_fr, "representative seed")]                       # revolute joints: the book's figure
+t6_printed = scenario_table(per_seed_mae(episodes, figure="mae_printed"), r_fr, [rep_seed[r_fr]], SCENARIOS)
 avg_imp = avg_by_seed[r_fr]                                      # NaN: a seed that failed in some scenario
 own = ceiling.set_index("robot")
 divergence = divergence_summary(episodes, r_fr)
 ppo_steps = read_json(runs.parent / "summary.json")["runs"][f"main/{r_fr}"]["timesteps"]    # the policy's budget
 measured = robustness_claims(
-    {sc: [t6.loc[sc, "Meta-LF-PID"], t6.loc[sc, "Meta-LF-PID+RL"], t6.loc[sc, "improvement (%)"]] for sc in t6.index},
+    {sc: list(t6_printed.loc[sc, [*PAIR, "improvement (%)"]]) for sc in t6_printed.index},
     avg_imp.to_dict(), rep_seed[r_fr],
     effects, rule,
     {p: {"mean_per_joint_mae": own.loc[p, "mean per-joint MAE (deg)"], "rl_improvement": own.loc[p, "RL improvement (%)"]}
-     for p in platforms}, divergence=divergence, ppo_steps=ppo_steps)
+     for p in platforms}, divergence=divergence, ppo_steps=ppo_steps,
+    revolute_table={sc: list(t6.loc[sc, [*PAIR, "improvement (%)"]]) for sc in t6.index})
 claims_table(measured).style.set_properties(**{"text-align": "left"})
 
 # %%

@@ -20,6 +20,11 @@
 # timings. Nothing here is typed in. The ledger is also written as
 # `artifacts/<profile>/seed-<seed>/claims/claims.json`.
 #
+# Where the paper prints Tables 2-3's Meta-LF-PID error again (Franka's 7.51° as the zero-shot
+# error of C21, the real-world range of C40, Table 6's no-disturbance row of C32, and the per-joint
+# means of C37), the ledger judges the one measurement of Tables 2-3 from {doc}`06_ppo_adaptation`
+# (`measured.one_meta_mae`); each claim's own chapter figure stands beside it in its measured value.
+#
 # Each claim is judged by a rule of `lfpid.book.rules`, stated in the table's tolerance column in the
 # claim's own units, and tested on values just inside and just outside it. A rule reads the
 # measured value before it says anything. The verdict is one of eight classes (the table after
@@ -59,7 +64,7 @@ from lfpid.book.claims import claims_table, values_table
 from lfpid.book.ledger import (count_table, finding_texts, ledger, measured_side_counts, verdict_counts,
                                write_ledger)
 from lfpid.book.costs import WALL_GOALS, chapter_minutes, cores, paper_projection, throughput_goals
-from lfpid.book.measured import PAPER_CORES, budget_claims
+from lfpid.book.measured import PAPER_CORES, budget_claims, one_meta_mae
 from lfpid.profile import load_profile
 
 ch = Chapter("10_claims", profile, seed, artifacts)
@@ -68,6 +73,8 @@ root = ch.dir.parent
 stages = ["03_labelling", "04_filtering_stats", "05_meta_training", "06_ppo_adaptation", "07_robustness"]
 summaries = {st: read_json(root / st / "summary.json") for st in stages}
 measured = {cid: (value, st) for st in stages for cid, value in summaries[st].get("measured", {}).items()}
+carried = one_meta_mae({cid: value for cid, (value, _) in measured.items()})      # Tables 2-3's Meta MAE, once
+measured.update({cid: (value, "06_ppo_adaptation" if cid != "C32" else measured[cid][1]) for cid, value in carried.items()})
 
 # %% [markdown]
 # ## What it costs (C38, C39)
@@ -174,22 +181,22 @@ _ = ch.summary({"verdicts": counts, "measured_sides": sides, "claims": len(rows)
 count_table(rows).style.set_properties(**{"text-align": "left"})
 
 # %% [markdown]
-# Of the {glue:text}`n-claims:d` claims, {glue:text}`n-reproduced:d` are reproduced
-# ({glue:text}`ids-reproduced`) and {glue:text}`n-not-reproduced:d` are not
-# ({glue:text}`ids-not-reproduced`). {glue:text}`n-holds-by-construction:d` hold by construction
-# ({glue:text}`ids-holds-by-construction`), {glue:text}`n-below-the-papers-budget:d` are judged
-# below the paper's budget ({glue:text}`ids-below-the-papers-budget`),
-# {glue:text}`n-inconsistent-in-the-paper:d` are inconsistent in the paper itself
-# ({glue:text}`ids-inconsistent-in-the-paper`), {glue:text}`n-implausible-in-the-paper:d` are
-# implausible under a stated model ({glue:text}`ids-implausible-in-the-paper`),
-# {glue:text}`n-uninformative:d` are uninformative
-# ({glue:text}`ids-uninformative`), and {glue:text}`n-not-measurable-here:d` cannot be measured
-# here ({glue:text}`ids-not-measurable-here`).
+# The {glue:text}`n-claims:d` claims per verdict: reproduced, {glue:text}`n-reproduced:d`
+# ({glue:text}`ids-reproduced`); not reproduced, {glue:text}`n-not-reproduced:d`
+# ({glue:text}`ids-not-reproduced`); holding by construction,
+# {glue:text}`n-holds-by-construction:d` ({glue:text}`ids-holds-by-construction`); judged below
+# the paper's budget, {glue:text}`n-below-the-papers-budget:d`
+# ({glue:text}`ids-below-the-papers-budget`); inconsistent in the paper itself,
+# {glue:text}`n-inconsistent-in-the-paper:d` ({glue:text}`ids-inconsistent-in-the-paper`);
+# implausible under a stated model, {glue:text}`n-implausible-in-the-paper:d`
+# ({glue:text}`ids-implausible-in-the-paper`); uninformative, {glue:text}`n-uninformative:d`
+# ({glue:text}`ids-uninformative`); not measurable here, {glue:text}`n-not-measurable-here:d`
+# ({glue:text}`ids-not-measurable-here`).
 #
-# A claim the paper contradicts is still measured. On its own, the measurement reproduces
-# {glue:text}`side-reproduced:d` of the {glue:text}`n-inconsistent-in-the-paper:d`, fails
-# {glue:text}`side-not-reproduced:d`, and is judged below the paper's budget on
-# {glue:text}`side-below-the-papers-budget:d` (second column above).
+# A claim the paper contradicts is still measured. The measured sides of the
+# {glue:text}`n-inconsistent-in-the-paper:d` inconsistent claims, per verdict: reproduced,
+# {glue:text}`side-reproduced:d`; not reproduced, {glue:text}`side-not-reproduced:d`; below the
+# paper's budget, {glue:text}`side-below-the-papers-budget:d` (second column above).
 #
 # ## The absolute claims in both settings
 #

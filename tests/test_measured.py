@@ -103,7 +103,8 @@ def test_rl_claims_weight_the_improvement_by_dof_and_count_joints():
               + [{"platform": "laikago", "unit": "deg", "Meta-LF-PID": 1.0, "Meta-LF-PID+RL": a,
                   "improvement (%)": 100 * (1 - a)} for a in (0.5, 1.5, 1.5)])
     runs = {"franka": {"fps": 1000.0, "seconds": 60.0}, "laikago": {"fps": 3000.0, "seconds": 180.0}}
-    m = measured.rl_claims(tables, joints, {"franka": 9, "laikago": 12}, runs, {"total_steps": 10, "n_envs": 8},
+    m = measured.rl_claims(measured.AtBudget(tables, joints, 10), {"franka": 9, "laikago": 12}, runs,
+                           {"total_steps": 10, "n_envs": 8},
                            {"scales_27": [1.0, 2.0, 0]},
                            {"scratch_test_mae": 3.0, "meta_rl_test_mae": 1.0, "scratch_stable": True}, 0.5,
                            ablation_steps=64, controller_ms=0.02)
@@ -125,10 +126,21 @@ def test_rl_claims_weight_the_improvement_by_dof_and_count_joints():
     assert m["C29"] == {"scales_27": [1.0, 2.0, 0], "before": m["C22"]["MAE"][0], "budget": {"PPO steps per run": 64}}
     assert m["C30"] == {"scratch_test_mae": 3.0, "meta_rl_test_mae": 1.0, "scratch_stable": True, **budget}
     assert m["C31"] == {"ms": [0.5, 0.02]}
-    only_laikago = measured.rl_claims({"laikago": tables["laikago"]}, joints[2:], {"laikago": 12},
+    only_laikago = measured.rl_claims(measured.AtBudget({"laikago": tables["laikago"]}, joints[2:], 1), {"laikago": 12},
                                       {"laikago": runs["laikago"]}, {"total_steps": 1, "n_envs": 1}, {}, None, 1.0)
     assert only_laikago["C22"] == {} and only_laikago["C24"] == {} and only_laikago["C30"] == {}
     assert only_laikago["C29"] == {} and only_laikago["C31"] == {"ms": [1.0, None]}
+    # a spot run at a larger budget carries C22-C27, the main runs' figures beside; the rest stays the main runs'
+    spot_joints = [{**row, "Meta-LF-PID+RL": row["Meta-LF-PID"] / 4, "improvement (%)": 75.0} for row in joints]
+    spotted = measured.rl_claims(measured.AtBudget(tables, joints, 10), {"franka": 9, "laikago": 12}, runs,
+                                 {"total_steps": 10, "n_envs": 8}, {"scales_27": [1.0, 2.0, 0]}, None, 0.5,
+                                 ablation_steps=64, spot=measured.AtBudget(tables, spot_joints, 1000))
+    assert spotted["C24"]["improvement"] == 75.0 and spotted["C24"]["budget"]["PPO steps"] == 1000
+    assert spotted["C24"]["book_figures"] == {"at 10 PPO steps": {"before": 2.0, "after": 1.0, "improvement": 50.0}}
+    assert spotted["C26"]["improve"] == 3 and spotted["C26"]["book_figures"]["at 10 PPO steps"]["improve"] == 1
+    assert spotted["C22"]["book_figures"]["at 10 PPO steps"]["MAE"] == m["C22"]["MAE"]
+    assert spotted["C22"]["book_figures"]["revolute joints"]["MAE"] == [2.0, 1.0, 50.0]
+    assert spotted["C28"] == m["C28"] and spotted["C29"] == m["C29"]
 
 
 def test_robustness_claims_rank_the_representative_seed_and_pass_the_effects_on():
@@ -144,6 +156,28 @@ def test_robustness_claims_rank_the_representative_seed_and_pass_the_effects_on(
     assert m["C35"]["franka"] == effects["franka"] and m["C35"]["budget"] == {"PPO steps": 100}
     assert m["C37"]["franka"] == {"mean_per_joint_mae": 0.1, "rl_improvement": 7.0}
     assert "holds" not in m["C37"] and "every_scenario" not in m["C35"]       # the ledger's rules decide
+
+
+def test_one_meta_mae_is_carried_wherever_the_paper_prints_it_again():
+    budget = {"PPO steps": 1000}
+    m = {"C22": {"MAE": [2.0, 1.0, 50.0], "budget": budget}, "C23": {"MAE": [4.0, 3.0, 25.0], "budget": budget},
+         "C21": {"franka": 0.5, "laikago": 0.7, "book_figures": {"x": 1}}, "C40": {"franka": 0.5, "laikago": 0.7},
+         "C32": {"none": [0.4, 0.2, 50.0], "payload": [4.0, 2.0, 50.0], "average": [2.2, 1.1, 50.0],
+                 "budget": {"PPO steps": 10}},
+         "C37": {"franka": {"mean_per_joint_mae": 0.3, "rl_improvement": 9.0}, "budget": {"PPO steps": 10}}}
+    out = measured.one_meta_mae(m)
+    assert sorted(out) == ["C21", "C32", "C37", "C40"]
+    assert out["C21"]["franka"] == out["C40"]["franka"] == out["C32"]["none"][0] == 2.0
+    assert out["C37"]["franka"] == {"mean_per_joint_mae": 2.0, "rl_improvement": 50.0}
+    assert out["C37"]["laikago"] == {"mean_per_joint_mae": 4.0, "rl_improvement": 25.0}   # Table 3's, beside
+    assert out["C21"]["laikago"] == 4.0 and out["C21"]["book_figures"]["x"] == 1
+    assert out["C21"]["book_figures"]["chapter 05's evaluation, every joint"] == {"franka": 0.5, "laikago": 0.7}
+    assert out["C32"]["average"] == [3.0, 1.5, 50.0]                 # the mean of the rows, Table 2's among them
+    assert out["C32"]["payload"] == [4.0, 2.0, 50.0] and out["C32"]["budget"]["PPO steps"] == 10
+    assert out["C32"]["budget"]["PPO steps, no-disturbance row"] == 1000
+    assert out["C32"]["book_figures"]["the sweep's own no-disturbance episodes"]["none"] == [0.4, 0.2, 50.0]
+    assert out["C37"]["budget"] == budget
+    assert measured.one_meta_mae({"C21": {"franka": 0.5}}) == {}     # without Tables 2-3 nothing moves
 
 
 def test_budget_claims_price_both_methods_at_the_papers_budgets():
@@ -235,7 +269,8 @@ def _sweep_records():
     """Hand-made sweep cells: 2 seeds x 2 scenarios, Meta MAE 2 (seed 0) and 4 (seed 1), RL halves it
     except in "payload" on seed 1, and one unstable RL episode."""
     def ep(m, ok=True):
-        return {"mae_deg": m, "rmse_deg": m, "max_deg": m, "std_deg": 0.0, "stable": ok, "per_joint_mae": [m, 3 * m]}
+        return {"mae_deg": m, "mae_printed": m, "rmse_deg": m, "max_deg": m, "std_deg": 0.0, "stable": ok,
+                "per_joint_mae": [m, 3 * m]}
 
     recs = []
     for seed in (0, 1):

@@ -3,7 +3,7 @@ from types import SimpleNamespace
 
 import numpy as np
 
-from lfpid.book.phrases import force_effect, idle_factors, joints_phrase, within_phrase
+from lfpid.book.phrases import force_effect, idle_factors, joints_phrase, spot_phrase, within_phrase
 from lfpid.released import FACTORS, FORCE_STEP, METRIC_STEP
 
 
@@ -38,3 +38,10 @@ def test_an_idle_factor_is_named_with_the_robots_reason():
 def test_within_turns_at_the_tolerance():
     assert within_phrase(15.0, 10.0, 5.0) == "within the ledger's +-5 pp of the paper's"
     assert within_phrase(15.0 + 1e-9, 10.0, 5.0).startswith("outside")
+
+
+def test_the_spot_phrase_follows_the_budgets():
+    assert "1,000,000 steps (the paper's budget)" in spot_phrase(163840, 1_000_000, 1_000_000)
+    assert "4,096 steps (the paper's is 1,000,000)" in spot_phrase(2048, 4096, 1_000_000)
+    assert "at the paper's budget of 1,000,000 steps already" in spot_phrase(1_000_000, 0, 1_000_000)
+    assert spot_phrase(2048, 0, 1_000_000) == "The profile runs no spot check"

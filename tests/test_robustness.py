@@ -153,7 +153,8 @@ def _records():
     would average Meta's 2 and 4 against RL's 1); seed 2: every RL episode diverged. Z-N, not
     compared, diverges on each seed's second episode."""
     def ep(m, ok=True):
-        return {"mae_deg": m, "rmse_deg": m, "max_deg": m, "std_deg": 0.0, "stable": ok, "per_joint_mae": [m, 3 * m]}
+        return {"mae_deg": m, "mae_printed": 10 * m, "rmse_deg": m, "max_deg": m, "std_deg": 0.0, "stable": ok,
+                "per_joint_mae": [m, 3 * m]}
     rl = {0: [ep(1.0), ep(99.0, False)], 1: [ep(1.0), ep(1.0)], 2: [ep(99.0, False), ep(99.0, False)]}
     return [{"robot": "r", "scenario": "none", "seed": s,
              "episodes": {"Meta-LF-PID": [ep(2.0), ep(4.0 if s == 0 else 2.0)], "Meta-LF-PID+RL": rl[s],
@@ -173,6 +174,12 @@ def test_the_pair_is_averaged_over_the_episodes_both_ran_stable(frame):
     assert np.isnan(per_seed.loc[("r", "none", "Meta-LF-PID"), 2])
     assert np.isnan(per_seed.loc[("r", "none", "Meta-LF-PID+RL"), 2])
     assert per_seed.loc[("r", "none", "Z-N")].tolist() == [5.0, 5.0, 5.0]           # its own stable episodes
+
+
+def test_the_printed_figure_is_averaged_over_the_same_episodes(frame):
+    printed = robustness.per_seed_mae(frame, figure="mae_printed")
+    assert printed.loc[("r", "none", "Meta-LF-PID")].tolist()[:2] == [20.0, 20.0]   # the pair's episodes, not 30
+    assert np.isnan(printed.loc[("r", "none", "Meta-LF-PID+RL"), 2])
 
 
 def test_across_seeds_counts_failed_seeds_and_diverged_episodes(frame):

@@ -177,6 +177,8 @@ def test_ablation_subsets_convergence_and_latency():
     assert v("C30", flat).verdict == NOT_REPRODUCED                 # it converged, behind Meta+RL or not
     assert "80 % better" in v("C30", flat).note
     assert v("C30", {**flat, "scratch_stable": False}).verdict == REPRODUCED
+    lost = {**still_learning, "scratch_curve": [[0, 5.0], [60, 1.0], [80, 1.2], [100, 1.3]]}   # worse at its end
+    assert v("C30", lost).verdict == REPRODUCED and "-16.7 % gained" in v("C30", lost).note
     assert v("C30", {**flat, "scratch_curve": [[0, 5.0]]}).verdict == NOT_MEASURABLE
     assert v("C31", {"ms": [4.0, 0.1]}).verdict == REPRODUCED
     assert v("C31", {"ms": [4.0, 0.1 + EPS]}).verdict == NOT_REPRODUCED
@@ -254,7 +256,7 @@ def test_by_construction_without_a_rule_still_needs_a_measurement():
      f"at least {1 - claimrules.REL:.0%} of the paper's"),
     ("C30", "_converges", True, {**SCRATCH, "scratch_curve": [[0, 5.0], [70, 1 + claimrules.CONVERGE_REL - 1e-9], [100, 1.0]]},
      {**SCRATCH, "scratch_curve": [[0, 5.0], [70, 1 + claimrules.CONVERGE_REL], [100, 1.0]]},
-     f"gains under {claimrules.CONVERGE_REL:.0%} of its validation MAE"),
+     f"moves under {claimrules.CONVERGE_REL:.0%} in the last"),
 ])
 def test_a_rules_stated_tolerance_is_the_one_its_check_applies(cid, check, paper, edge, beyond, stated):
     """The number in a rule's tolerance text is the constant its check reads: the check holds at

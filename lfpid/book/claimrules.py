@@ -4,6 +4,7 @@ kinds are `lfpid.book.rules`', the paper's own arithmetic `lfpid.book.consistenc
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 
 from . import qualifiers, rules
 from .claims import paper_claims
@@ -28,15 +29,17 @@ KS_D_TOL, KS_ALPHA = 0.05, 0.05
 AUGMENT_PP = 10.0
 #: C18: a parameter count within PARAMETERS_REL of a printed one.
 PARAMETERS_REL = 0.10
-#: C30: from-scratch PPO "converges" when it ran stable and its validation MAE gained less than
-#: CONVERGE_REL over the last PLATEAU share of its steps: judged on its own curve, not on Meta+RL's.
+#: C30: from-scratch PPO "converges" when it ran stable and its best validation MAE over the last
+#: PLATEAU share of its steps lies within CONVERGE_REL of its best before, better or worse (a curve
+#: still falling, or one that lost ground, is still moving): judged on its own curve, not on Meta+RL's.
 CONVERGE_REL, PLATEAU = 0.10, 0.25
 #: C05-C06: a kept sample's moments equivalent to the paper's within this share of them.
 MOMENT_MARGIN = 0.10
 #: The joint set, protocol and controller of the error claims, as the paper computed them (the
 #: book's revolute-only and platform-left-out figures stand beside, under "book_figures").
 AS_PRINTED = "every joint as printed (a finger's m x 180/pi)"
-ZERO_SHOT = AS_PRINTED + "; zero-shot Meta-LF-PID of the random split (the paper's training set)"
+ZERO_SHOT = (AS_PRINTED + "; zero-shot Meta-LF-PID of the random split (the paper's training set), "
+             "Tables 2-3's before-RL figure (`measured.one_meta_mae`)")
 #: C29: a subset's count of diverged runs within this many of the paper's.
 SUBSET_DIVERGED_TOL = 1
 
@@ -185,11 +188,11 @@ def _converges(paper, m):
     if not before or not last:
         return None, "too few validation points on the from-scratch curve to tell a plateau"
     gain = (min(before) - min(last)) / min(last) if math.isfinite(min(last)) else math.inf
-    conv = bool(m["scratch_stable"] and gain < CONVERGE_REL)
+    conv = bool(m["scratch_stable"] and abs(gain) < CONVERGE_REL)
     start = m.get("scratch_start_mae", curve[0][1])
     return conv == paper, (f"from scratch: {start:.4g} deg at its start, {m['scratch_test_mae']:.4g} deg after "
                            f"{end:,} steps ({100 * (start - m['scratch_test_mae']) / start:.0f} % better), "
-                           f"{100 * gain:.1f} % gained in the last {PLATEAU:.0%} of its steps: "
+                           f"{100 * gain:+.1f} % gained in the last {PLATEAU:.0%} of its steps: "
                            f"{'converges' if conv else 'does not converge'} (Meta+RL {m['meta_rl_test_mae']:.4g} deg); "
                            f"paper: {'converges' if paper else 'does not'}")
 
@@ -302,10 +305,11 @@ def _rules() -> dict:
         "C29": Budget(_rule(_subsets, f"MAE within +-{REL:.0%}, improvement +-{PP:g} pp, diverged runs "
                                       f"+-{SUBSET_DIVERGED_TOL}, per subset"), "PPO steps per run", PPO_STEPS[1],
                       independent=_subsets_before, part=BEFORE_RL, independent_rule=Values(rel=REL, part=ERROR_SCALE)),
-        "C30": Budget(_rule(_converges, f"converges when the from-scratch run is stable and gains under {CONVERGE_REL:.0%} "
-                                        f"of its validation MAE in the last {PLATEAU:.0%} of its steps"), **ppo),
+        "C30": Budget(_rule(_converges, f"converges when the from-scratch run is stable and its best validation MAE "
+                                        f"moves under {CONVERGE_REL:.0%} in the last {PLATEAU:.0%} of its steps"), **ppo),
         "C31": _rule(_latency, "at most the paper's ms, each side measured"),
-        "C32": Inconsistent(c.robustness_table, Budget(table, **ppo, **before)),
+        "C32": Inconsistent(c.robustness_table, Budget(replace(table, scope=table.scope + "; the no-disturbance "
+                                                               "row is Table 2's (C22)"), **ppo, **before)),
         "C33": Budget(InsideCI(("mean", "std"), path="percent", margin=REL, part=RL_GAIN), **ppo),
         "C34": Inconsistent(c.representative_seed, ByConstruction("the representative seed is the median seed, by a "
                                                                   "rule fixed in advance")),

@@ -138,7 +138,8 @@ def paper_projection(labelling: dict, ppo: dict, robustness: dict, paper_sizes: 
     share = labelling["sim_steps_per_variant"] / (labelling["evals_per_variant"] * labelling["budget"]["steps"])
     pa = paper_sizes.ppo_adaptation
     fps = sum(v["fps"] for k, v in ppo["runs"].items() if k.startswith("main/")) / len(pa.robots)
-    ppo_steps = len(pa.robots) * pa.total_steps + pa.scratch_steps + 3 * len(pa.ablation_seeds) * pa.ablation_steps
+    ppo_steps = (len(pa.robots) * (pa.total_steps + pa.spot_steps) + pa.scratch_steps
+                 + 3 * len(pa.ablation_seeds) * pa.ablation_steps)
     rob, sweep = paper_sizes.robustness, robustness["sweep"]
     stages = [
         ("labelling", f"{variants} variants x {pl.evals} evaluations x {pl.steps} steps x {share:.2f} simulated",

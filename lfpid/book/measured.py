@@ -9,6 +9,7 @@ A platform the profile does not build is left out, never filled in.
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import numpy as np
 from scipy.stats import chi2, t
@@ -161,41 +162,73 @@ def component_analysis(table: dict[str, dict], scratch_mae: float, nmae: dict[st
     ]
 
 
-def rl_claims(tables: dict[str, dict], per_joint: list[dict], dof: dict[str, int], runs: dict[str, dict],
-              config: dict, ablation: dict[str, list], scratch: dict | None, policy_ms: float,
-              ablation_steps: int | None = None, controller_ms: float | None = None) -> dict:
-    """C22-C31 of chapter 06.
+class AtBudget(NamedTuple):
+    """One PPO budget's adaptation results: per platform `evaluation.comparison` (tables), the
+    per-joint rows of every platform (`evaluation.per_joint_rows`) and the PPO steps per run."""
 
-    tables: per platform, `evaluation.comparison`; per_joint: `evaluation.per_joint_rows` of every
-    platform; dof: DOF count per platform; runs: the main PPO run's record per platform; config:
-    the PPO configuration (total_steps, n_envs); ablation: "<subset>_<dim>" -> [test MAE, mean
-    improvement %, diverged runs] (Table D.1) at `ablation_steps` PPO steps per run; scratch:
-    {"scratch_test_mae", "meta_rl_test_mae", "scratch_stable"} or None without the from-scratch
-    run; policy_ms / controller_ms: the policy's and the LF-PID controller's time per control step.
-    Every claim that rests on PPO carries the steps it was trained for under "budget".
-    """
+    tables: dict[str, dict]
+    per_joint: list[dict]
+    steps: int
+
+
+def _adaptation_claims(run: AtBudget, dof: dict[str, int], budget: dict) -> dict:
+    """C22-C27 from one PPO budget's results: Tables 2 / 3 as printed (every joint; the book's
+    revolute figures beside), Franka's joint 2, Table 4, Laikago's improving joints and the
+    DOF-weighted improvement."""
     def joints(r):
-        return [row for row in per_joint if row["platform"] == r]
+        return [row for row in run.per_joint if row["platform"] == r]
 
+    tables = run.tables
     imp = {r: float(t["improvement (%)"]["MAE"]) for r, t in tables.items()}       # revolute joints: the book's
-    fps = float(np.mean([runs[r]["fps"] for r in tables]))
-    budget = {"budget": {"PPO steps": int(config["total_steps"]), COST_KEY: 1e6 / fps / 60}}
     printed = {r: _printed_table(joints(r)) for r in tables}
-    out = {cid: {"MAE": printed[r], "book_figures": {"revolute joints": _table_claim(tables[r])}, **budget}
-           if r in tables else {} for r, cid in TABLE_CLAIMS.items()}
-    out["C24"] = ({"before": float(joints("franka")[1]["Meta-LF-PID"]), "after": float(joints("franka")[1]["Meta-LF-PID+RL"]),
-                   "improvement": float(joints("franka")[1]["improvement (%)"]), **budget} if "franka" in tables else {})
+    out: dict = {cid: {} for cid in ("C22", "C23", "C24", "C26")}        # {}: the platform is not built
+    out.update({cid: {"MAE": printed[r], "book_figures": {"revolute joints": _table_claim(tables[r])}, **budget}
+                for r, cid in TABLE_CLAIMS.items() if r in tables})
+    if "franka" in tables:
+        j2 = joints("franka")[1]
+        out["C24"] = {"before": float(j2["Meta-LF-PID"]), "after": float(j2["Meta-LF-PID+RL"]),
+                      "improvement": float(j2["improvement (%)"]), **budget}
     out["C25"] = {**{r: {"mae": [[float(np.round(row["Meta-LF-PID"], 3)), float(np.round(row["Meta-LF-PID+RL"], 3))]
                                  for row in joints(r)], "units": [row["unit"] for row in joints(r)]} for r in tables},
                   **budget}
-    out["C26"] = ({"improve": sum(row["improvement (%)"] > 0 for row in joints("laikago")),
-                   "degrade": sum(row["improvement (%)"] < 0 for row in joints("laikago")), **budget}
-                  if "laikago" in tables else {})
+    if "laikago" in tables:
+        out["C26"] = {"improve": sum(row["improvement (%)"] > 0 for row in joints("laikago")),
+                      "degrade": sum(row["improvement (%)"] < 0 for row in joints("laikago")), **budget}
     weights = sum(dof[r] for r in tables)
     out["C27"] = {"percent": float(sum(printed[r][2] * dof[r] for r in tables) / weights),
                   "book_figures": {"revolute joints": float(sum(imp[r] * dof[r] for r in tables) / weights)}, **budget}
+    return out
+
+
+def _beside(judged: dict, book: dict, steps: int) -> dict:
+    """`judged` (at the paper's budget) with `book`'s figures (at `steps`) riding under book_figures."""
+    own = {k: v for k, v in book.items() if k not in ("budget", "book_figures")}
+    return {**judged, "book_figures": {**judged.get("book_figures", {}), f"at {steps:,} PPO steps": own}}
+
+
+def rl_claims(main: AtBudget, dof: dict[str, int], runs: dict[str, dict], config: dict, ablation: dict[str, list],
+              scratch: dict | None, policy_ms: float, ablation_steps: int | None = None,
+              controller_ms: float | None = None, spot: AtBudget | None = None) -> dict:
+    """C22-C31 of chapter 06.
+
+    main: the main runs' results; dof: DOF count per platform; runs: the main PPO run's record per
+    platform; config: the PPO configuration (total_steps, n_envs); ablation: "<subset>_<dim>" ->
+    [test MAE, mean improvement %, diverged runs] (Table D.1) at `ablation_steps` PPO steps per
+    run; scratch: {"scratch_test_mae", "meta_rl_test_mae", "scratch_stable", ...} or None without
+    the from-scratch run; policy_ms / controller_ms: the policy's and the LF-PID controller's time
+    per control step; spot: one run per platform at a larger budget (the paper's, in the default
+    profile), which then carries C22-C27, the main runs' figures beside. Every claim that rests on
+    PPO carries the steps it was trained for under "budget".
+    """
+    fps = float(np.mean([runs[r]["fps"] for r in main.tables]))
+    cost = {COST_KEY: 1e6 / fps / 60}
+    budget = {"budget": {"PPO steps": int(main.steps), **cost}}
+    out = _adaptation_claims(main, dof, budget)
+    if spot:
+        at_spot = _adaptation_claims(spot, dof, {"budget": {"PPO steps": int(spot.steps), **cost}})
+        out.update({cid: _beside(v, out[cid], main.steps) for cid, v in at_spot.items() if v})
     out["C28"] = {"steps": config["total_steps"], "envs": config["n_envs"],
-                  "minutes": float(np.mean([runs[r]["seconds"] for r in tables]) / 60), "fps": fps,
+                  "minutes": float(np.mean([runs[r]["seconds"] for r in main.tables]) / 60), "fps": fps,
                   "minutes_per_1M_at_this_fps": float(1e6 / fps / 60)}
     out["C29"] = ({**{k: [float(v[0]), float(v[1]), int(v[2])] for k, v in ablation.items()},
                    **({"before": out["C22"]["MAE"][0]} if out.get("C22") else {}),
@@ -235,15 +268,18 @@ def released_claims(zero_shot: dict[str, float], per_joint: dict[str, list[dict]
 
 def robustness_claims(scenario_table: dict[str, list[float]], average_improvement: dict[int, float], representative_seed: int,
                       effects: dict[str, dict[str, dict]], ceiling_rule: dict, platforms: dict[str, dict],
-                      divergence: dict | None = None, ppo_steps: int | None = None) -> dict:
+                      divergence: dict | None = None, ppo_steps: int | None = None,
+                      revolute_table: dict[str, list[float]] | None = None) -> dict:
     """C32-C37 of chapter 07.
 
     scenario_table: scenario (and "average") -> [Meta MAE, Meta+RL MAE, improvement %] at the
-    representative seed; average_improvement: seed -> mean improvement over the scenarios (%), NaN
-    for a seed with no paired episode; effects: platform -> scenario -> `statistics.paired_effect`
-    of RL over seeds; ceiling_rule: `statistics.ceiling_rule`; platforms: per platform its mean
-    per-joint Meta MAE (deg) and RL improvement (%) without disturbance; divergence: the sweep's
-    divergence rates on the representative platform; ppo_steps: the policy's PPO budget.
+    representative seed, over every joint as printed (`metrics.printed_mae`), and revolute_table
+    the same over the revolute joints (the book's figure, carried beside); average_improvement:
+    seed -> mean improvement over the scenarios (%), NaN for a seed with no paired episode;
+    effects: platform -> scenario -> `statistics.paired_effect` of RL over seeds; ceiling_rule:
+    `statistics.ceiling_rule`; platforms: per platform its mean per-joint Meta MAE (deg) and RL
+    improvement (%) without disturbance; divergence: the sweep's divergence rates on the
+    representative platform; ppo_steps: the policy's PPO budget.
     """
     avg = np.array(list(average_improvement.values()), float)
     ok = avg[np.isfinite(avg)]
@@ -252,7 +288,9 @@ def robustness_claims(scenario_table: dict[str, list[float]], average_improvemen
     c37 = {p: {"mean_per_joint_mae": float(v["mean_per_joint_mae"]), "rl_improvement": float(v["rl_improvement"])}
            for p, v in platforms.items()}
     return {
-        "C32": {**{sc: [float(x) for x in v] for sc, v in scenario_table.items()}, **budget},
+        "C32": {**{sc: [float(x) for x in v] for sc, v in scenario_table.items()}, **budget,
+                **({"book_figures": {"revolute joints": {sc: [float(x) for x in v] for sc, v in revolute_table.items()}}}
+                   if revolute_table else {})},
         "C33": {"percent": [float(ok.mean()), float(ok.std(ddof=1)) if ok.size > 1 else math.nan],
                 "ci": {k: [_r(x, 3) for x in v] for k, v in moment_ci(ok).items()},
                 "n": {"seeds": int(avg.size), "seeds_without_pairs": int(avg.size - ok.size)}, "samples": int(ok.size),
@@ -262,6 +300,46 @@ def robustness_claims(scenario_table: dict[str, list[float]], average_improvemen
         "C36": {**ceiling_rule, **budget},
         "C37": {**c37, **budget},
     }
+
+
+#: The claims that print Tables 2-3's Meta-LF-PID MAE again (7.51 deg on Franka, 5.91 on Laikago):
+#: the zero-shot figure (C21), the real-world range (C40), Table 6's no-disturbance row (C32) and
+#: the per-joint means of the ceiling claim (C37). `one_meta_mae` gives them the one measurement.
+META_MAE_CLAIMS = ("C21", "C32", "C37", "C40")
+
+
+def one_meta_mae(measured: dict[str, dict]) -> dict[str, dict]:
+    """One Meta-LF-PID MAE per platform wherever the paper prints one number: C21, C40, C32's
+    "none" row and C37 take Tables 2-3's (C22 / C23: the random split's checked prediction over
+    every joint as printed, on chapter 06's test references), with C22's improvement and budget
+    where the claim has them; each claim's own chapter figures ride beside under book_figures.
+    `measured`: claim id -> value; returns the changed claims."""
+    tables = {r: measured[cid] for r, cid in TABLE_CLAIMS.items() if measured.get(cid)}
+    out = {}
+    for cid in ("C21", "C40"):
+        v = measured.get(cid)
+        if v and tables:
+            own = {r: x for r, x in v.items() if r in tables}
+            out[cid] = {**v, **{r: t["MAE"][0] for r, t in tables.items()},
+                        "book_figures": {**v.get("book_figures", {}), "chapter 05's evaluation, every joint": own}}
+    v = measured.get("C32")
+    if v and "franka" in tables and "none" in v:
+        t = tables["franka"]
+        rows = {sc: (t["MAE"] if sc == "none" else x) for sc, x in v.items()
+                if isinstance(x, list) and sc != "average"}
+        before, after = (float(np.mean([x[i] for x in rows.values()])) for i in (0, 1))
+        out["C32"] = {**v, **rows, "average": [before, after, 100 * (before - after) / before],
+                      "budget": {**v.get("budget", {}), "PPO steps, no-disturbance row": t["budget"]["PPO steps"]},
+                      "book_figures": {**v.get("book_figures", {}),
+                                       "the sweep's own no-disturbance episodes": {sc: v[sc] for sc in ("none", "average")}}}
+    v = measured.get("C37")
+    if v and tables:
+        own = {r: x for r, x in v.items() if r in tables}
+        out["C37"] = {**v, **{r: {"mean_per_joint_mae": t["MAE"][0], "rl_improvement": t["MAE"][2]}
+                              for r, t in tables.items()},
+                      "budget": next(iter(tables.values()))["budget"],
+                      "book_figures": {**v.get("book_figures", {}), "chapter 07's ceiling episodes, revolute joints": own}}
+    return out
 
 
 def budget_claims(labelling: dict, ppo_runs: dict[str, dict], meta_seconds: float, chapter_minutes: float | None,

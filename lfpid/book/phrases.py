@@ -34,6 +34,17 @@ def idle_factors(rows: list[dict], robot) -> str:
     return "; ".join(f'"{step}" ({reasons.get(step) or "no measured effect"})' for step in same) or "none"
 
 
+def spot_phrase(main_steps: int, spot_steps: int, paper_steps: int) -> str:
+    """What chapter 06's spot check is, from the profile's budgets: a run per platform at
+    `spot_steps` (named the paper's when it is `paper_steps`), or none."""
+    if not spot_steps:
+        return (f"The main runs are at the paper's budget of {paper_steps:,} steps already, so no further run is made"
+                if main_steps >= paper_steps else "The profile runs no spot check")
+    which = "the paper's budget" if spot_steps == paper_steps else f"the paper's is {paper_steps:,}"
+    return (f"One more run per platform, with the same seed and start, trains for {spot_steps:,} steps ({which}) "
+            "and runs on the same test references")
+
+
 def within_phrase(value: float, paper: float, tolerance: float, unit: str = "pp") -> str:
     """Where a measured `value` lands against the paper's by a ledger tolerance: "within (or
     outside) the ledger's +-5 pp of the paper's"."""

@@ -30,6 +30,7 @@ ppo_adaptation:
   ablation_seeds: [42, 101, 202, 303, 404]
   ablation_steps: 65536
   scratch_steps: 163840
+  spot_steps: 1000000   # one run per platform at the paper's 1M steps (about 13 min each at 1300 steps/s)
   workers: 2
 robustness:
   robots: [franka, laikago]

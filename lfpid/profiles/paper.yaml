@@ -30,6 +30,7 @@ ppo_adaptation:
   ablation_seeds: [42, 101, 202, 303, 404]   # Table D.1
   ablation_steps: 1000000
   scratch_steps: 1000000
+  spot_steps: 0         # the main runs are at the paper's budget already
   workers: 8
 robustness:
   robots: [franka, laikago]

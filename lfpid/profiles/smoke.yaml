@@ -30,6 +30,7 @@ ppo_adaptation:
   ablation_seeds: [42, 101]
   ablation_steps: 1024
   scratch_steps: 2048
+  spot_steps: 4096      # the spot-check path at twice the main budget (paper: the main runs are at 1M)
   workers: 2
 robustness:
   robots: [franka, laikago]
