@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import contextlib
+import dataclasses
 import json
 import math
 import os
@@ -11,7 +12,9 @@ from typing import Any
 
 
 def jsonable(obj: Any) -> Any:
-    """JSON has no NaN: non-finite floats become null."""
+    """JSON has no NaN: non-finite floats become null; a dataclass record becomes its fields."""
+    if dataclasses.is_dataclass(obj) and not isinstance(obj, type):
+        return jsonable(dataclasses.asdict(obj))
     if isinstance(obj, float):
         return obj if math.isfinite(obj) else None
     if isinstance(obj, dict):

@@ -19,6 +19,7 @@ import dataclasses
 import itertools
 import math
 import time
+from dataclasses import dataclass
 
 import numpy as np
 from scipy.optimize import differential_evolution, minimize
@@ -151,13 +152,36 @@ def _run(robot: Robot, setting: Setting, kp: float, kd: float, steps: int, seed:
     return released_rollout(robot, kp, kd, steps=steps, setting=setting, rng=seeds.evaluation(seed), plant=plant)
 
 
-def _row(step: str, changed: dict, setting: Setting, run: SettingRun) -> dict:
-    return {"step": step, "changed": changed, "setting": setting.as_dict(), "metric": setting.metric,
-            "mae_deg": float(run.mae_deg), "stable": bool(run.trace.stable), "steps": int(run.trace.steps),
-            "per_joint": [float(j["mae"]) for j in (run.released if setting.metric == "released" else run.book).per_joint]}
+@dataclass(frozen=True)
+class Factor:
+    """One row of a `decomposition`: the factor turned on (`step`: "book" for the first row), the
+    fields it changed, the whole setting after it, the row's metric ("book" or "released"), its MAE
+    (deg in that metric; NaN where the book's divergence test stopped the run), whether the run
+    stayed stable, its control periods and the per-joint MAE in the row's metric (deg, mm or
+    m x 180/pi)."""
+
+    step: str
+    changed: dict
+    setting: dict
+    metric: str
+    mae_deg: float
+    stable: bool
+    steps: int
+    per_joint: list[float]
+
+    @classmethod
+    def from_dict(cls, d: dict) -> Factor:
+        """The row as written to a summary.json (`dataclasses.asdict`, NaN stored as null)."""
+        return cls(**{**d, "mae_deg": math.nan if d["mae_deg"] is None else d["mae_deg"]})
 
 
-def decomposition(robot: Robot, kp: float, kd: float, steps: int = 2000, seed: int = 0) -> list[dict]:
+def _row(step: str, changed: dict, setting: Setting, run: SettingRun) -> Factor:
+    return Factor(step, changed, setting.as_dict(), setting.metric, float(run.mae_deg), bool(run.trace.stable),
+                  int(run.trace.steps),
+                  [float(j["mae"]) for j in (run.released if setting.metric == "released" else run.book).per_joint])
+
+
+def decomposition(robot: Robot, kp: float, kd: float, steps: int = 2000, seed: int = 0) -> list[Factor]:
     """The gap from the book's setting to the released one, one factor of `FACTORS` at a time.
 
     Row 0 is the book's setting, each later row turns one more factor on (cumulatively), and the
@@ -193,10 +217,9 @@ def decomposition(robot: Robot, kp: float, kd: float, steps: int = 2000, seed: i
 
     Returns
     -------
-    list of dict
-        step, changed (the fields and their new values), setting (all fields), metric, mae_deg
-        (the row's own metric: the book's until "fingers counted as degrees", the released one
-        after), stable, steps (run), per_joint (MAE per joint in the row's metric: deg, mm or m x 180/pi).
+    list of Factor
+        One per row, in order: the book's metric until "fingers counted as degrees", the released
+        one after.
     """
     setting = SETTINGS["book"]
     with bullet.client() as cid:
@@ -205,14 +228,14 @@ def decomposition(robot: Robot, kp: float, kd: float, steps: int = 2000, seed: i
         for step, changed in FACTORS:
             setting = dataclasses.replace(setting, **changed)
             rows.append(_row(step, dict(changed), setting, _run(robot, setting, kp, kd, steps, seed, plant)))
-            if not rows[-1]["stable"] and setting.divergence == "book":
+            if not rows[-1].stable and setting.divergence == "book":
                 step, changed = NO_DIVERGENCE_TEST
                 setting = dataclasses.replace(setting, **changed)
                 rows.append(_row(step, dict(changed), setting, _run(robot, setting, kp, kd, steps, seed, plant)))
     if setting.divergence == "book":
         setting = dataclasses.replace(setting, **NO_DIVERGENCE_TEST[1])
-        rows[-1]["changed"].update(NO_DIVERGENCE_TEST[1])
-        rows[-1]["setting"] = setting.as_dict()
+        rows[-1] = dataclasses.replace(rows[-1], changed={**rows[-1].changed, **NO_DIVERGENCE_TEST[1]},
+                                       setting=setting.as_dict())
     if setting != SETTINGS["released"]:
         raise LfpidError("the factors do not add up to the released setting")       # FACTORS edited out of step
     return rows
@@ -245,16 +268,16 @@ def joint_rows(robot: Robot, run: SettingRun, paper: list[list[float]], book: li
     return out
 
 
-def largest_step(rows: list[dict]) -> dict:
+def largest_step(rows: list[Factor]) -> dict:
     """The factor of a `decomposition` that moves the MAE most, by its ratio to the row before
     (rows whose MAE or predecessor's is NaN skipped): step, before, after (deg), ratio."""
     best = None
     for before, after in itertools.pairwise(rows):
-        a, b = before["mae_deg"], after["mae_deg"]
+        a, b = before.mae_deg, after.mae_deg
         if math.isfinite(a) and math.isfinite(b) and a > 0 and b > 0:
             ratio = b / a
             if best is None or abs(math.log(ratio)) > abs(math.log(best["ratio"])):
-                best = {"step": after["step"], "before": a, "after": b, "ratio": ratio}
+                best = {"step": after.step, "before": a, "after": b, "ratio": ratio}
     if best is None:
         raise LfpidError("no two successive finite rows to compare")
     return best

@@ -174,8 +174,8 @@ ch.glue_all({"match-deg": MATCH_DEG, "still-deg": STILL_DEG, "still-mean": float
 # the released loop has none.
 
 # %%
-steps = pd.concat({r: pd.DataFrame([{"step": x["step"], "changed": ", ".join(f"{k}={v}" for k, v in x["changed"].items()),
-                                     "MAE (deg)": x["mae_deg"], "stable": x["stable"]} for x in rows[r]])
+steps = pd.concat({r: pd.DataFrame([{"step": x.step, "changed": ", ".join(f"{k}={v}" for k, v in x.changed.items()),
+                                     "MAE (deg)": x.mae_deg, "stable": x.stable} for x in rows[r]])
                    for r in platforms}, names=["platform", "row"])
 styled(steps).set_properties(subset=["changed"], **{"text-align": "left"})
 
@@ -184,7 +184,7 @@ ch.glue("fig-released-steps", plots.decomposition(rows, {r: c21[r] for r in plat
 big = {r: largest_step(rows[r]) for r in platforms}
 ch.glue_all({**{f"{r}-big-step": big[r]["step"] for r in platforms},
              **{f"{r}-big-ratio": big[r]["ratio"] for r in platforms},
-             **{f"{r}-first": rows[r][0]["mae_deg"] for r in platforms},
+             **{f"{r}-first": rows[r][0].mae_deg for r in platforms},
              **{f"{r}-force": force_effect(rows[r], robots[r].effort) for r in platforms},
              **{f"{r}-idle": idle_factors(rows[r], robots[r]) for r in platforms}})
 

@@ -1,14 +1,15 @@
 """lfpid.book.phrases: each phrase follows the rows it is given."""
+import dataclasses
 from types import SimpleNamespace
 
 import numpy as np
 
 from lfpid.book.phrases import force_effect, idle_factors, joints_phrase, spot_phrase, within_phrase
-from lfpid.released import FACTORS, FORCE_STEP, METRIC_STEP
+from lfpid.released import FACTORS, FORCE_STEP, METRIC_STEP, Factor
 
 
 def _rows(maes):
-    return [{"step": step, "mae_deg": m} for step, m in zip(["book", *(f[0] for f in FACTORS)], maes)]
+    return [Factor(step, {}, {}, "book", m, True, 1, []) for step, m in zip(["book", *(f[0] for f in FACTORS)], maes)]
 
 
 def test_joints_are_counted_in_words():
@@ -19,9 +20,9 @@ def test_joints_are_counted_in_words():
 
 def test_the_force_step_says_what_it_replaced_and_whether_the_mae_moved():
     rows = _rows([1.0, 2.0, 2.0, 3.0, 4.0, 4.0])
-    assert FORCE_STEP == "force 100" and rows[5]["step"] == FORCE_STEP
+    assert FORCE_STEP == "force 100" and rows[5].step == FORCE_STEP
     assert force_effect(rows, [87.0, 12.0, 87.0]) == "the URDF efforts 12, 87 (N m, N) replaced by 100 changes nothing"
-    rows[5]["mae_deg"] = 5.5
+    rows[5] = dataclasses.replace(rows[5], mae_deg=5.5)
     assert force_effect(rows, [87.0]).endswith("moves the MAE from 4.00° to 5.50°")
 
 

@@ -13,6 +13,7 @@ import pytest
 from lfpid import responseplot, schedule
 from lfpid.book import plots, transferplot
 from lfpid.rate import DT
+from lfpid.released import Factor
 from lfpid.simulation import Trace
 
 RNG_SEED = 7
@@ -176,7 +177,7 @@ def test_robustness_panels():
 
 def test_decomposition():
     def rows(maes):
-        return [{"step": f"s{k}", "mae_deg": m, "metric": "book" if k < 2 else "released"} for k, m in enumerate(maes)]
+        return [Factor(f"s{k}", {}, {}, "book" if k < 2 else "released", m, True, 1, []) for k, m in enumerate(maes)]
     fig = _check(plots.decomposition({"franka": rows([0.2, 2.0, 3.9, float("nan"), 3.7]),
                                       "laikago": rows([0.2, 0.3, 0.3, 0.2])}, paper={"franka": 7.51}), axes=2)
     franka = fig.axes[0]

@@ -1,5 +1,7 @@
 """lfpid.released: the shared-gain labelling and the decomposition of the gap, on short Franka runs."""
+import dataclasses
 import itertools
+import json
 import math
 from pathlib import Path
 
@@ -7,9 +9,10 @@ import numpy as np
 import pytest
 
 from lfpid import seeds
+from lfpid.artifacts import jsonable
 from lfpid.controller import DEFAULT_GAINS
 from lfpid.errors import LfpidError
-from lfpid.released import (FACTORS, GAIN_BOUNDS, decomposition, joint_rows, largest_step, leaves_limits,
+from lfpid.released import (FACTORS, GAIN_BOUNDS, Factor, decomposition, joint_rows, largest_step, leaves_limits,
                             shared_objective, tune_shared_gains)
 from lfpid.settings import SETTINGS
 from lfpid.simulation import released_rollout
@@ -58,24 +61,24 @@ def test_decomposition_runs_from_the_book_setting_to_the_released_one(robots, ro
     g = DEFAULT_GAINS
     book = released_rollout(franka, g[0], g[2], ki=g[1], steps=480, setting=SETTINGS["book"], rng=seeds.evaluation(2))
     released = released_rollout(franka, 0.3, 1.0, steps=480)
-    assert rows[0]["step"] == "book" and rows[0]["setting"] == SETTINGS["book"].as_dict()
-    assert rows[0]["mae_deg"] == book.mae_deg and rows[0]["metric"] == "book"
-    assert rows[-1]["setting"] == SETTINGS["released"].as_dict()
-    assert rows[-1]["mae_deg"] == released.mae_deg and rows[-1]["metric"] == "released"
-    assert [r["step"] for r in rows if r["step"] != "no divergence test"] == ["book"] + [f for f, _ in FACTORS]
+    assert rows[0].step == "book" and rows[0].setting == SETTINGS["book"].as_dict()
+    assert rows[0].mae_deg == book.mae_deg and rows[0].metric == "book"
+    assert rows[-1].setting == SETTINGS["released"].as_dict()
+    assert rows[-1].mae_deg == released.mae_deg and rows[-1].metric == "released"
+    assert [r.step for r in rows if r.step != "no divergence test"] == ["book"] + [f for f, _ in FACTORS]
 
 
 def test_every_factor_acts(rows):
     for before, after in itertools.pairwise(rows):
-        same = before["mae_deg"] == after["mae_deg"] or (math.isnan(before["mae_deg"]) and math.isnan(after["mae_deg"]))
-        assert not same, f"{after['step']} changed nothing"
+        same = before.mae_deg == after.mae_deg or (math.isnan(before.mae_deg) and math.isnan(after.mae_deg))
+        assert not same, f"{after.step} changed nothing"
     # the divergence test is a row of its own exactly after the first row it stopped
-    stopped = [k for k, r in enumerate(rows) if not r["stable"]]
+    stopped = [k for k, r in enumerate(rows) if not r.stable]
     if stopped:
-        assert rows[stopped[0] + 1]["step"] == "no divergence test" and rows[stopped[0] + 1]["stable"]
+        assert rows[stopped[0] + 1].step == "no divergence test" and rows[stopped[0] + 1].stable
     else:
-        assert rows[-1]["changed"]["divergence"] == "nonfinite"
-    assert np.isfinite(rows[-1]["mae_deg"])
+        assert rows[-1].changed["divergence"] == "nonfinite"
+    assert np.isfinite(rows[-1].mae_deg)
 
 
 def test_the_joints_the_released_reference_drives_outside_their_limits(robots):
@@ -97,9 +100,16 @@ def test_joint_rows_set_each_joint_beside_the_paper_and_the_book(robots):
         joint_rows(franka, run, [[1.0, 0.0]] * 8, book)
 
 
+def test_a_factor_row_is_written_and_read_back_whole(rows):
+    stopped = Factor("s", {"units": "raw"}, {"units": "raw"}, "book", float("nan"), False, 3, [1.0, 2.0])
+    for row in (*rows, stopped):
+        back = Factor.from_dict(json.loads(json.dumps(jsonable(row))))
+        assert back == row or (math.isnan(back.mae_deg) and back == dataclasses.replace(row, mae_deg=back.mae_deg))
+
+
 def test_largest_step_skips_stopped_runs_and_reads_ratios_both_ways():
-    rows = [{"step": s, "mae_deg": m} for s, m in (("book", 0.2), ("a", 2.0), ("b", float("nan")), ("c", 14.0),
-                                                   ("d", 0.5))]
+    rows = [Factor(s, {}, {}, "book", m, True, 1, []) for s, m in (("book", 0.2), ("a", 2.0), ("b", float("nan")),
+                                                                   ("c", 14.0), ("d", 0.5))]
     assert largest_step(rows) == {"step": "d", "before": 14.0, "after": 0.5, "ratio": 0.5 / 14.0}
     with pytest.raises(LfpidError):
         largest_step(rows[:1])

@@ -6,7 +6,7 @@ import itertools
 
 import numpy as np
 
-from ..released import FORCE_STEP, METRIC_STEP
+from ..released import FORCE_STEP, METRIC_STEP, Factor
 
 
 def joints_phrase(joints: list[int]) -> str:
@@ -14,23 +14,23 @@ def joints_phrase(joints: list[int]) -> str:
     return f"joint{'s' if len(joints) > 1 else ''} {', '.join(map(str, joints))}" if joints else "no joint"
 
 
-def force_effect(rows: list[dict], efforts) -> str:
+def force_effect(rows: list[Factor], efforts) -> str:
     """What the released code's fixed force does on one platform's `decomposition` rows, given the
     URDF's joint `efforts`: the efforts it replaces, and whether the MAE moved."""
-    k = next(i for i, row in enumerate(rows) if row["step"] == FORCE_STEP)
-    before, after = rows[k - 1]["mae_deg"], rows[k]["mae_deg"]
+    k = next(i for i, row in enumerate(rows) if row.step == FORCE_STEP)
+    before, after = rows[k - 1].mae_deg, rows[k].mae_deg
     listed = ", ".join(f"{e:g}" for e in sorted(set(np.asarray(efforts, float))))
     moved = "changes nothing" if after == before else f"moves the MAE from {before:.2f}° to {after:.2f}°"
     return f"the URDF efforts {listed} (N m, N) replaced by {FORCE_STEP.split()[-1]} {moved}"
 
 
-def idle_factors(rows: list[dict], robot) -> str:
+def idle_factors(rows: list[Factor], robot) -> str:
     """The factors of a `decomposition` that leave the MAE unchanged on `robot`, each with the
     reason the robot gives for it (or "no measured effect"), or "none"."""
     force = float(FORCE_STEP.split()[-1])
     reasons = {METRIC_STEP: "no prismatic joint" if robot.revolute.all() else None,
                FORCE_STEP: f"its URDF effort is {force:g} on every joint" if (robot.effort == force).all() else None}
-    same = [b["step"] for a, b in itertools.pairwise(rows) if a["mae_deg"] == b["mae_deg"]]
+    same = [b.step for a, b in itertools.pairwise(rows) if a.mae_deg == b.mae_deg]
     return "; ".join(f'"{step}" ({reasons.get(step) or "no measured effect"})' for step in same) or "none"
 
 

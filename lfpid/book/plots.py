@@ -12,6 +12,8 @@ from ..schedule import GainSurface, MembershipCurves
 if TYPE_CHECKING:
     import pandas as pd
 
+    from ..released import Factor
+
 INPUT_LABELS = (r"$s_e e / e_{ref}$", r"$s_{\dot e} \dot e / \dot e_{ref}$", r"$s_I \int e / I_{ref}$")
 MF_LABELS = ("N", "Z", "P")
 
@@ -280,7 +282,7 @@ def robustness_panels(rep: pd.DataFrame, per_seed: pd.DataFrame, rep_seed: int) 
 
 
 @styled
-def decomposition(rows: dict[str, list[dict]], paper: dict[str, float] | None = None) -> plt.Figure:
+def decomposition(rows: dict[str, list[Factor]], paper: dict[str, float] | None = None) -> plt.Figure:
     """The gap from the book's setting to the released one (`lfpid.released.decomposition`): per
     platform (panels), the MAE (deg, log scale) after each factor, in the row's own metric (book:
     blue, released: orange). A run the book's divergence test stopped (NaN) is marked x on the axis;
@@ -288,8 +290,8 @@ def decomposition(rows: dict[str, list[dict]], paper: dict[str, float] | None = 
     fig, axes = plt.subplots(1, len(rows), figsize=(5.2 * len(rows), 3.9), squeeze=False)
     for ax, (name, steps) in zip(axes[0], rows.items()):
         x = np.arange(len(steps))
-        mae = np.array([r["mae_deg"] for r in steps], float)
-        colours = ["C1" if r["metric"] == "released" else "C0" for r in steps]
+        mae = np.array([r.mae_deg for r in steps], float)
+        colours = ["C1" if r.metric == "released" else "C0" for r in steps]
         ax.bar(x, np.where(np.isfinite(mae), mae, np.nan), color=colours)
         floor = np.nanmin(mae) / 3 if np.isfinite(mae).any() else 0.1
         stopped = ~np.isfinite(mae)
@@ -299,7 +301,7 @@ def decomposition(rows: dict[str, list[dict]], paper: dict[str, float] | None = 
         ax.set_yscale("log")
         ax.set_ylim(floor, 3 * max(np.nanmax(mae), paper.get(name, 0) if paper else 0))   # room for the legend
         ax.set(xticks=x, ylabel="MAE (deg)", title=name)
-        ax.set_xticklabels([r["step"] for r in steps], rotation=35, ha="right", fontsize=8)
+        ax.set_xticklabels([r.step for r in steps], rotation=35, ha="right", fontsize=8)
         ax.legend(frameon=False, fontsize=8, loc="best")
     fig.tight_layout()
     return fig
