@@ -99,10 +99,10 @@ def load_dataset(folders: list[str | os.PathLike], variant_folders: list[str | o
             if v["id"] not in labels:
                 raise LfpidError(f"{folder}: variant {v['id']} has no label")
             robot = load_robot(v["urdf"])
-            theta = load_params(folder / labels[v["id"]]["params"], robot)
+            theta = load_params(folder / labels[v["id"]].params, robot)
             samples.append(Sample(v["id"], v.get("base", robot.name), robot.feature_vector(),
                                   joint_descriptors(robot), to_blocks(theta.pack(), robot.n_dof),
-                                  float(labels[v["id"]]["rmse"])))
+                                  float(labels[v["id"]].rmse)))
     if not samples:
         raise LfpidError("no labelled variants found in " + ", ".join(map(str, folders)))
     return samples

@@ -28,7 +28,7 @@ from __future__ import annotations
 import math
 import os
 import time
-from dataclasses import asdict
+from dataclasses import asdict, dataclass, fields
 from pathlib import Path
 
 import numpy as np
@@ -174,6 +174,51 @@ def _accept(energies: np.ndarray, k: int, value: float) -> None:
             _promote(energies)
 
 
+@dataclass(frozen=True)
+class Label:
+    """One variant's stored label (labels/<id>.json, beside its params file): the variant id, the
+    params file holding theta (relative to the label folder), the search point z (9,), the label's
+    RMSE in `rmse_unit` (deg over the revolute joints, or mm on a robot without any:
+    `metrics.rmse_columns`), whether it ran stable, the objective evaluations and simulated steps
+    it cost, the runs cut short as lost (`Objective`), its wall seconds on its core and the
+    time.time() it finished at, the best-so-far objective per evaluation, and the robot's n_dof,
+    name and URDF. Written by `_store`, read by `read_label`."""
+
+    id: str
+    params: str
+    z: list[float]
+    rmse: float
+    rmse_unit: str
+    stable: bool
+    evals: int
+    sim_steps: int
+    stopped: int
+    seconds: float
+    finished: float
+    history: list[float]
+    n_dof: int
+    robot: str
+    urdf: str
+
+
+#: The bookkeeping `cache.store` adds to a stored record: not the label's own fields.
+_STORE_KEYS = ("key", "files")
+_LABEL_FIELDS = frozenset(f.name for f in fields(Label))
+
+
+def _as_label(record: dict) -> Label:
+    """A stored record as a `Label`; a record with other fields than a label's raises TypeError."""
+    own = {k: v for k, v in record.items() if k not in _STORE_KEYS}
+    if set(own) != _LABEL_FIELDS:
+        raise TypeError(f"fields {sorted(set(own) ^ _LABEL_FIELDS)} do not match a label's")
+    return Label(**own)
+
+
+def read_label(path: str | os.PathLike) -> Label:
+    """The label at `path` (labels/<id>.json)."""
+    return _as_label(read_json(path))
+
+
 def label_variant(variant_id: str, urdf: str, budget: Budget, seed: int) -> dict:
     """Label one variant: seeded DE over the subspace, then Nelder-Mead as DE's polish.
 
@@ -216,21 +261,26 @@ def label_key(urdf: str, budget: Budget, seed: int, code: str | None = None) -> 
     return content_key(Path(urdf).read_bytes(), (asdict(budget), seed), code or code_key("labelling"))
 
 
-def _store(folder: Path, result: dict, key: str) -> dict:
+def _store(folder: Path, result: dict, key: str) -> Label:
     """Write one finished label (params file, then the label record that marks it done)."""
     vid = result["id"]
     params = Path("params") / f"{vid}.json"
     write_params(folder / params, result["robot"], result["urdf"], result["joints"],
                  Theta.unpack(np.array(result["theta"]), result["n_dof"]), source=f"lfpid label ({vid})",
                  rmse=result["rmse"], rmse_unit=result["rmse_unit"])
-    record = {k: v for k, v in result.items() if k not in ("theta", "joints")}
-    return store(folder / "labels" / f"{vid}.json", {**record, "params": str(params)}, key, files=[folder / params])
+    label = Label(**{k: v for k, v in result.items() if k not in ("theta", "joints")}, params=str(params))
+    store(folder / "labels" / f"{vid}.json", asdict(label), key, files=[folder / params])
+    return label
 
 
-def _finished(folder: Path, vid: str, key: str) -> dict | None:
-    """The label record of `vid` if it and its params file are whole (`load_fresh` checks the sha256)."""
+def _finished(folder: Path, vid: str, key: str) -> Label | None:
+    """The label of `vid` if it and its params file are whole (`load_fresh` checks the sha256)."""
     rec = load_fresh(folder / "labels" / f"{vid}.json", key)
-    return rec if rec is not None and (folder / rec.get("params", "")).is_file() else None
+    try:
+        label = _as_label(rec) if rec is not None else None
+    except TypeError:                                   # written by another version: recomputed
+        return None
+    return label if label is not None and (folder / label.params).is_file() else None
 
 
 def label_dataset(folder: str | os.PathLike, budget: Budget, seed: int = 0, workers: int = 1,
@@ -277,13 +327,13 @@ def label_dataset(folder: str | os.PathLike, budget: Budget, seed: int = 0, work
                                initial=len(done)):
         done[result["id"]] = _store(folder, result, keys[result["id"]])
     kept = ("params", "rmse", "rmse_unit", "evals", "sim_steps", "stopped", "seconds", "finished", "stable")
-    labels = {e["id"]: {k: done[e["id"]][k] for k in kept} for e in entries}
+    labels = {e["id"]: {k: getattr(done[e["id"]], k) for k in kept} for e in entries}
     write_json(folder / "labels.json", labels)
     return labels
 
 
-def read_labels(folder: str | os.PathLike) -> dict:
-    """Full label records (with history and z) of every variant in `folder`, by id."""
+def read_labels(folder: str | os.PathLike) -> dict[str, Label]:
+    """The label (`Label`, with history and z) of every variant in `folder`, by id."""
     folder = Path(folder)
     try:
         index = read_json(folder / "labels.json")
@@ -295,21 +345,21 @@ def read_labels(folder: str | os.PathLike) -> dict:
     for vid in index:
         path = folder / "labels" / f"{validate.name(vid, 'variant id', str(folder / 'labels.json'))}.json"
         try:
-            out[vid] = read_json(path)
-        except (FileNotFoundError, ValueError) as exc:
+            out[vid] = read_label(path)
+        except (FileNotFoundError, ValueError, TypeError) as exc:
             raise LfpidError(f"label {path} is missing or corrupt ({exc}): run lfpid label again to repair it") from None
     return out
 
 
-def label_cost(records: list[dict], evals: int) -> dict:
-    """What labelling `records` (label records: seconds, evals, sim_steps, as each worker timed
-    them) cost: seconds, evaluations and simulated steps per variant, simulated steps per second
-    per worker, the share of runs cut short as lost (`Objective`), and the seconds per variant
+def label_cost(records: list[Label], evals: int) -> dict:
+    """What labelling `records` (seconds, evals, sim_steps, as each worker timed them) cost:
+    seconds, evaluations and simulated steps per variant, simulated steps per second per worker,
+    the share of runs cut short as lost (`Objective`), and the seconds per variant
     scaled to `evals` evaluations (the paper's budget)."""
-    seconds = np.array([r["seconds"] for r in records], float)
-    n_evals = np.array([r["evals"] for r in records], float)
-    steps = np.array([r["sim_steps"] for r in records], float)
-    cut = sum(r["stopped"] for r in records) / n_evals.sum()
+    seconds = np.array([r.seconds for r in records], float)
+    n_evals = np.array([r.evals for r in records], float)
+    steps = np.array([r.sim_steps for r in records], float)
+    cut = sum(r.stopped for r in records) / n_evals.sum()
     return {"seconds_per_variant": float(seconds.mean()), "evals_per_variant": float(n_evals.mean()),
             "cut_short_share": float(cut),
             "sim_steps_per_variant": float(steps.mean()), "steps_per_s_per_worker": float(steps.sum() / seconds.sum()),
@@ -322,7 +372,7 @@ def labelled_variants(variant_folders: list[str | os.PathLike], label_folders: l
     out = []
     for vfolder, lfolder in zip(variant_folders, label_folders):
         labels = read_labels(lfolder)
-        out += [dict(v, rmse=labels[v["id"]]["rmse"], rmse_unit=labels[v["id"]]["rmse_unit"])
+        out += [dict(v, rmse=labels[v["id"]].rmse, rmse_unit=labels[v["id"]].rmse_unit)
                 for v in read_variants(vfolder)]
     return out
 
@@ -364,7 +414,7 @@ def audit_dataset(variant_folders: list[str | os.PathLike], label_folders: list[
     for vfolder, lfolder in zip(variant_folders, label_folders):
         labels = read_labels(lfolder)
         for v in read_variants(vfolder)[:per_robot]:
-            theta = load_params(Path(lfolder) / labels[v["id"]]["params"]).pack()
+            theta = load_params(Path(lfolder) / labels[v["id"]].params).pack()
             tasks.append({"variant_id": v["id"], "urdf": v["urdf"], "theta": theta.tolist(), "seed": seed,
                           "steps": steps, "perturbations": perturbations})
     done = {r["id"]: r for r in run_parallel(audit_label, tasks, workers, scheduler, progress=False)}

@@ -54,7 +54,7 @@ def controllable(folders: list[Path], threshold_deg: float) -> set[str]:
         for v in read_variants(folder):
             checks_ok = all(v["checks"][c]["passed"] for c in PAPER_CHECKS)
             label = labels[v["id"]]
-            if checks_ok and label["stable"] and below_threshold(label["rmse"], label["rmse_unit"], threshold_deg,
+            if checks_ok and label.stable and below_threshold(label.rmse, label.rmse_unit, threshold_deg,
                                                                  v["id"]):
                 keep.add(v["id"])
     return keep

@@ -79,7 +79,7 @@ for name in robots:
                   out=ch.dir / name)
 wall = time.perf_counter() - t0
 labels = {name: read_labels(ch.dir / name) for name in robots}
-rows = [dict(robot=name, **{k: r[k] for k in ("id", "rmse", "rmse_unit", "evals", "sim_steps", "seconds", "stable")})
+rows = [dict(robot=name, **{k: getattr(r, k) for k in ("id", "rmse", "rmse_unit", "evals", "sim_steps", "seconds", "stable")})
         for name in robots for r in labels[name].values()]
 table = pd.DataFrame(rows)
 table.to_csv(ch.dir / "labels.csv", index=False)
@@ -105,7 +105,7 @@ ch.glue_all({"rmse-mean": rmse.mean(), "rmse-min": rmse.min(), "rmse-max": rmse.
              "paper-rmse-lo": c11["range"][0], "paper-rmse-hi": c11["range"][1]})
 ch.glue("fig-label-errors", plots.per_robot_histogram(
     {n: table.loc[table.robot == n, "rmse"].tolist() for n in robots}, "label RMSE (deg)", log=True))
-ch.glue("fig-convergence", plots.convergence({n: [r["history"] for r in labels[n].values()] for n in robots}))
+ch.glue("fig-convergence", plots.convergence({n: [r.history for r in labels[n].values()] for n in robots}))
 
 # %% [markdown]
 # ```{glue:figure} fig-label-errors

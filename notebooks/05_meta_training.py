@@ -206,7 +206,7 @@ zn = {r: ziegler_nichols(bases[r], seed=seed) for r in robots}
 # file, the same robot, so it is read without the params file's URDF check
 controllers = {r: {"Z-N": zn[r].controller(bases[r]),
                    "manual fuzzy-PID": Controller.lfpid(bases[r], manual_fuzzy_theta(bases[r].n_dof)),
-                   "DE on the platform": Controller.lfpid(bases[r], load_params(lab / r / base_labels[r]["params"])),
+                   "DE on the platform": Controller.lfpid(bases[r], load_params(lab / r / base_labels[r].params)),
                    "Meta-LF-PID (random split)": Controller.lfpid(bases[r], models["joint"].predict(bases[r])),
                    "Meta-LF-PID (random split, checked)": lfpid_or_refused(bases[r], checked[(r, "random split")][0]),
                    "Meta-LF-PID (platform left out)": Controller.lfpid(bases[r], lopo[r].predict(bases[r])),

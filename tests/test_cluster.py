@@ -69,7 +69,7 @@ def test_labels_through_the_cluster_equal_the_local_ones(cluster, tmp_path):
     assert sorted(remote) == sorted(local) and len(local) == 3
     a, b = read_labels(tmp_path / "local"), read_labels(tmp_path / "remote")
     for vid in local:
-        assert a[vid]["z"] == b[vid]["z"] and a[vid]["rmse"] == b[vid]["rmse"]
+        assert a[vid].z == b[vid].z and a[vid].rmse == b[vid].rmse
 
 
 def test_sweep_cells_through_the_cluster_equal_the_local_ones(cluster, tmp_path, robots):

@@ -1,3 +1,4 @@
+import dataclasses
 import json
 import math
 
@@ -46,16 +47,28 @@ def test_labels_written_resumed_and_valid(dataset, monkeypatch):
     assert set(labels) == {"kuka-base", "kuka-v000"}
     records = read_labels(dataset)
     for rec in records.values():
-        assert rec["evals"] == TINY.evals + 1 and rec["stable"]
+        assert rec.evals == TINY.evals + 1 and rec.stable
         # never worse than the default PID, which is DE's first member
-        assert rec["rmse"] <= rec["history"][0] + 1e-12 and rec["rmse_unit"] == "deg"
-        theta = load_params(dataset / rec["params"])
+        assert rec.rmse <= rec.history[0] + 1e-12 and rec.rmse_unit == "deg"
+        theta = load_params(dataset / rec.params)
         assert theta.pack().shape == (2310,)
 
     def boom(*a, **k):
         raise AssertionError("a finished variant was labelled again")
     monkeypatch.setattr(labelling, "label_variant", boom)
     assert label_dataset(dataset, TINY, seed=0, workers=1, progress=False) == labels
+
+
+def test_a_label_is_read_back_as_written_and_another_record_is_refused(dataset, tmp_path):
+    label_dataset(dataset, TINY, seed=0, workers=1, progress=False)
+    path = dataset / "labels" / "kuka-v000.json"
+    label = labelling.read_label(path)
+    assert isinstance(label, labelling.Label) and label.id == "kuka-v000" and label.params == "params/kuka-v000.json"
+    stored = json.loads(path.read_text())
+    assert {k: v for k, v in stored.items() if k not in ("key", "files")} == dataclasses.asdict(label)
+    (tmp_path / "odd.json").write_text(json.dumps({**stored, "extra": 1}))
+    with pytest.raises(TypeError, match="extra"):
+        labelling.read_label(tmp_path / "odd.json")
 
 
 def test_a_label_is_reused_only_for_the_same_variant_budget_and_seed(dataset):
@@ -74,8 +87,8 @@ def audited(dataset):
     """`audit_label` of KUKA's variant on the labelling budget's own steps, with 3 perturbations."""
     label_dataset(dataset, TINY, seed=0, workers=1, progress=False)           # reuses finished labels
     rec = read_labels(dataset)["kuka-v000"]
-    theta = load_params(dataset / rec["params"]).pack().tolist()
-    return rec, theta, labelling.audit_label("kuka-v000", rec["urdf"], theta, 0, TINY.steps, 3)
+    theta = load_params(dataset / rec.params).pack().tolist()
+    return rec, theta, labelling.audit_label("kuka-v000", rec.urdf, theta, 0, TINY.steps, 3)
 
 
 def test_audit_reports_the_label_against_pid_zn_and_perturbations(audited):
@@ -83,10 +96,10 @@ def test_audit_reports_the_label_against_pid_zn_and_perturbations(audited):
     rec, _, audit = audited
     assert set(audit) == AUDIT_KEYS and audit["id"] == "kuka-v000"
     # the same theta on the same reference for the same steps: the label's own error, exactly
-    assert audit["label"] == rec["rmse"]
+    assert audit["label"] == rec.rmse
     # the default PID is DE's first member, the first evaluation of the search; DE maps its members
     # through [0, 1] and back, which can move z by an ulp, so the two runs agree to rounding only
-    assert audit["pid"] == pytest.approx(rec["history"][0], rel=1e-9)
+    assert audit["pid"] == pytest.approx(rec.history[0], rel=1e-9)
     assert audit["label"] <= audit["pid"]
     assert audit["zn_rule"] in RULES and audit["zn"] > 0
     assert audit["perturbed_min"] <= audit["perturbed_median"]
@@ -104,10 +117,10 @@ def test_audit_improving_share_agrees_with_the_best_perturbation(audited):
 
 def test_audit_is_seeded_and_follows_its_steps(audited):
     rec, theta, audit = audited
-    assert labelling.audit_label("kuka-v000", rec["urdf"], theta, 0, TINY.steps, 3) == audit
-    other = labelling.audit_label("kuka-v000", rec["urdf"], theta, 1, TINY.steps, 3)
+    assert labelling.audit_label("kuka-v000", rec.urdf, theta, 0, TINY.steps, 3) == audit
+    other = labelling.audit_label("kuka-v000", rec.urdf, theta, 1, TINY.steps, 3)
     assert other["label"] != audit["label"]                                   # another seed, another reference
-    none = labelling.audit_label("kuka-v000", rec["urdf"], theta, 0, TINY.steps, 0)
+    none = labelling.audit_label("kuka-v000", rec.urdf, theta, 0, TINY.steps, 0)
     assert none["label"] == audit["label"] and none["pid"] == audit["pid"]
     assert np.isnan(none["perturbed_min"]) and np.isnan(none["improving_share"])
 

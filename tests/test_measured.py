@@ -12,7 +12,7 @@ from lfpid.book.ledger import LedgerRow
 from lfpid.book.costs import method_costs, sweep_projection
 from lfpid.profile import load_profile
 from lfpid.evaluation import comparison, improvement
-from lfpid.labelling import label_cost
+from lfpid.labelling import Label, label_cost
 from lfpid.ppo import subset_ablation
 from lfpid.statistics import ceiling_rule, factor_moments, filter_counts
 from lfpid.synthesis import RANGES, natural_frequency_bound
@@ -218,9 +218,15 @@ def test_ceiling_rule_band_shares_rank_correlation_and_empty_bands():
     assert ceiling_rule([0.3, 0.35, 0.25], [1.0, 2.0, 3.0])["low_cv_minimal_share"] is None
 
 
+def _label(**figures):
+    base = dict(id="v", params="params/v.json", z=[], rmse=1.0, rmse_unit="deg", stable=True, evals=1, sim_steps=1,
+                stopped=0, seconds=1.0, finished=0.0, history=[], n_dof=1, robot="r", urdf="r.urdf")
+    return Label(**{**base, **figures})
+
+
 def test_label_cost_per_variant_and_scaled_to_the_papers_evaluations():
-    recs = [{"seconds": 10.0, "evals": 100, "sim_steps": 1000, "stopped": 10},
-            {"seconds": 30.0, "evals": 100, "sim_steps": 3000, "stopped": 40}]
+    recs = [_label(seconds=10.0, evals=100, sim_steps=1000, stopped=10),
+            _label(seconds=30.0, evals=100, sim_steps=3000, stopped=40)]
     c = label_cost(recs, 128)
     assert c == {"seconds_per_variant": 20.0, "evals_per_variant": 100.0, "cut_short_share": 0.25,
                  "sim_steps_per_variant": 2000.0,
@@ -235,8 +241,8 @@ def test_natural_frequency_bound_of_the_papers_ranges():
 
 
 def test_method_costs_and_sweep_projection():
-    labels = [{"sim_steps": 10, "evals": 2, "seconds": 4.0}] * 3
-    rows = {r["method"]: r for r in method_costs(labels, 2, 5.0, 60.0, {"f": {"sim_steps": 7, "evals": 1, "seconds": 3.0}},
+    labels = [_label(sim_steps=10, evals=2, seconds=4.0)] * 3
+    rows = {r["method"]: r for r in method_costs(labels, 2, 5.0, 60.0, {"f": _label(sim_steps=7, evals=1, seconds=3.0)},
                                                  {"f": 11})}
     assert rows["Meta-LF-PID: label the dataset (offline, once)"]["wall seconds"] == 6.0
     assert rows["Meta-LF-PID: tune a new platform"]["wall seconds"] == pytest.approx(60e-6)

@@ -4,10 +4,15 @@ from __future__ import annotations
 import math
 import os
 
+from typing import TYPE_CHECKING
+
 import numpy as np
 
 from ..bench import GOALS
 from ..profile import Profile
+
+if TYPE_CHECKING:
+    from ..labelling import Label
 
 
 #: The wall-time goals, each an upper bound: the default book built from scratch on 2 cores (min),
@@ -51,8 +56,8 @@ def chapter_minutes(timings: dict[str, float], skip: str = "") -> dict[str, floa
     return {**out, "total": sum(out.values())}
 
 
-def method_costs(labels: list[dict], workers: int, train_seconds: float, latency_us: float,
-                 platform_labels: dict[str, dict], zn_steps: dict[str, int]) -> list[dict]:
+def method_costs(labels: list[Label], workers: int, train_seconds: float, latency_us: float,
+                 platform_labels: dict[str, Label], zn_steps: dict[str, int]) -> list[dict]:
     """App C's budget rows: simulated control periods, objective evaluations, cores and wall time.
 
     Meta-LF-PID pays offline once (labelling every variant, `labels`, on `workers` cores; then
@@ -61,17 +66,17 @@ def method_costs(labels: list[dict], workers: int, train_seconds: float, latency
     parallel stage is its CPU time over its workers.
     """
     rows = [
-        {"method": "Meta-LF-PID: label the dataset (offline, once)", "simulated steps": sum(x["sim_steps"] for x in labels),
-         "evaluations": sum(x["evals"] for x in labels), "cores": workers,
-         "wall seconds": sum(x["seconds"] for x in labels) / workers},
+        {"method": "Meta-LF-PID: label the dataset (offline, once)", "simulated steps": sum(x.sim_steps for x in labels),
+         "evaluations": sum(x.evals for x in labels), "cores": workers,
+         "wall seconds": sum(x.seconds for x in labels) / workers},
         {"method": "Meta-LF-PID: train the network (offline, once)", "simulated steps": 0,
          "evaluations": 0, "cores": 1, "wall seconds": train_seconds},
         {"method": "Meta-LF-PID: tune a new platform", "simulated steps": 0, "evaluations": 1, "cores": 1,
          "wall seconds": latency_us * 1e-6},
     ]
     for r, lab in platform_labels.items():
-        rows.append({"method": f"DE on the platform ({r})", "simulated steps": lab["sim_steps"],
-                     "evaluations": lab["evals"], "cores": 1, "wall seconds": lab["seconds"]})
+        rows.append({"method": f"DE on the platform ({r})", "simulated steps": lab.sim_steps,
+                     "evaluations": lab.evals, "cores": 1, "wall seconds": lab.seconds})
         rows.append({"method": f"Z-N ({r})", "simulated steps": zn_steps[r], "evaluations": np.nan,
                      "cores": 1, "wall seconds": np.nan})
     rows.append({"method": "manual fuzzy-PID", "simulated steps": 0, "evaluations": 0, "cores": 0, "wall seconds": 0.0})
@@ -90,17 +95,19 @@ def sweep_projection(steps: int, core_seconds: float, paper: Profile, platforms:
             "paper_projected_hours": paper_steps / (rate * (speedup or on_cores)) / 3600}
 
 
-def measured_speedup(records: list[dict], since: float, workers: int) -> float | None:
-    """How many cores a parallel stage kept busy, measured on its units (labels, PPO runs, sweep
-    cells, each with its own `seconds` and the `finished` time.time() it ended at): over the units
+def measured_speedup(records: list[dict | Label], since: float, workers: int) -> float | None:
+    """How many cores a parallel stage kept busy, measured on its units (labels, and the records of
+    PPO runs and sweep cells, each with its own `seconds` and the `finished` time.time() it ended at): over the units
     that ran after `since` (the chapter's start; units read from disk ran earlier), their summed
     seconds over the span from the first start to the last finish. None if no more than `workers`
     units ran: too few to fill the cores even once."""
-    ran = [r for r in records if "finished" in r and r["finished"] - r["seconds"] >= since]
+    timed = [(r["seconds"], r["finished"]) if isinstance(r, dict) else (r.seconds, r.finished)
+             for r in records if not isinstance(r, dict) or "finished" in r]
+    ran = [(s, f) for s, f in timed if f - s >= since]
     if len(ran) <= workers:
         return None
-    span = max(r["finished"] for r in ran) - min(r["finished"] - r["seconds"] for r in ran)
-    return sum(r["seconds"] for r in ran) / span if span > 0 else None
+    span = max(f for _, f in ran) - min(f - s for s, f in ran)
+    return sum(s for s, _ in ran) / span if span > 0 else None
 
 
 def amdahl(speedup: float, workers: int, cores: int) -> float:
