@@ -195,6 +195,12 @@ def paired_effect(before, after, rng: np.random.Generator | None, level: float =
             "improvement_pct": float(rel.mean()) if rel.size else float("nan"), "ci": list(ci), "p_value": p}
 
 
+def wilcoxon_floor(n: int) -> float:
+    """The smallest two-sided p-value the exact Wilcoxon signed-rank test can give on `n` pairs
+    (every difference of one sign): 2 / 2**n, whatever the effect."""
+    return 2.0 ** (1 - n)
+
+
 def coefficient_of_variation(x) -> float:
     """Standard deviation over mean of the per-joint errors `x` (the ceiling analysis of Sec 6.2.3)."""
     x = np.asarray(x, float)

@@ -38,15 +38,16 @@ from lfpid.book import plots
 from lfpid.book.chapter import Chapter
 from lfpid.book.claims import claims_table
 from lfpid.book.costs import method_costs
+from lfpid.book.findings import glue_names, meta_findings
 from lfpid.book.measured import meta_claims
 from lfpid.controller import Controller, manual_fuzzy_theta
-from lfpid.dataset import GAINS_SCALES, PER_JOINT, load_dataset, varying_columns
+from lfpid.dataset import PER_JOINT, load_dataset, varying_columns
 from lfpid.labelling import read_labels
 from lfpid.meta import ABLATIONS, TrainConfig, ablations, leave_one_platform_out, nmae_by_robot, train
 from lfpid.paramfile import load_params
 from lfpid.references import random_reference
 from lfpid.robots import load_robot
-from lfpid.stability import BACKOFF, EXTRA_RUNS, GAIN_MARGIN, KICKS, TRACK_RATIO, checked_or_refused
+from lfpid.stability import checked_or_refused
 from lfpid.tracking import PRINTED, lfpid_or_refused, tracking_runs, tracking_table
 
 ch = Chapter("05_meta_training", profile, seed, artifacts)
@@ -80,8 +81,6 @@ VARYING, PAPER = f"varying columns ({k} of {PER_JOINT})", f"paper's definition (
 masks = {"varying": columns, "all": np.ones(PER_JOINT, bool)}    # all True: the paper's definition
 DEFS = (("varying", VARYING), ("all", PAPER))
 nmae = {d: {head: nmae_by_robot(m, samples, mask) for head, m in models.items()} for d, mask in masks.items()}
-ch.glue_all({"varying-columns": k, "constant-columns": PER_JOINT - k, "varying-consequents": k - GAINS_SCALES,
-             "dilution": k / PER_JOINT})
 pd.concat({name: pd.Series({(h, r, sp): v for h, t in nmae[d].items() for (r, sp), v in t.items()}).unstack()
            for d, name in DEFS}, axis=1) \
     .rename_axis(["head", "robot"]).style.format(precision=2, na_rep="-")
@@ -263,11 +262,6 @@ ablation_table.style.format(precision=2).format("{:,.0f}", subset=["training sam
 # %%
 ablation_nmae = {d: ablation_table.loc[list(ABLATIONS), f"validation NMAE, {label} (%)"].astype(float).to_dict()
                  for d, label in DEFS}
-aug, gains_scales_only = ablation_nmae["varying"][ABLATIONS[0]], ablation_nmae["varying"][ABLATIONS[2]]
-floor = at_mean[VARYING]
-ch.glue_all({"nmae-aug-varying": aug, "nmae-ks-varying": gains_scales_only, "nmae-mean-varying": floor,
-             "aug-vs-mean": "below" if aug < floor else "not below",
-             "ks-vs-aug": "below" if gains_scales_only < aug else "not below"})
 
 # %% [markdown]
 # Over the varying columns, the augmented per-joint model's validation NMAE is
@@ -328,30 +322,14 @@ table_claims = claims_table(measured)
 table_claims.to_csv(ch.dir / "meta_claims.csv")
 table_claims.style.set_properties(**{"text-align": "left"})
 
-# %%
-meta_rows = baselines[baselines.controller.str.startswith("Meta")]
-raw = meta_rows[~meta_rows.controller.str.contains("checked")]
-safe = meta_rows[meta_rows.controller.str.contains("checked")]
-h = models["joint"].history
-ch.glue_all({"meta-diverged": int((~raw.stable).sum()), "meta-runs": len(raw), "checked-runs": int((~safe.refused).sum()),
-             "meta-diverged-robots": ", ".join(sorted(set(raw.robot[~raw.stable]))) or "none",
-             "checked-diverged": int((~safe.stable & ~safe.refused).sum()),
-             "backoffs": sum(c is not None and c < 1 for _, c, _ in checked.values()),
-             "check-extra": EXTRA_RUNS, "check-margin": GAIN_MARGIN, "check-backoff": BACKOFF,
-             "check-kicks": KICKS, "check-track": TRACK_RATIO,
-             "refused": sum(why is not None for *_, why in checked.values()),
-             "predictions": len(checked), "best-epoch": h["best_epoch"] + 1, "epochs-run": h["epochs"],
-             "train-loss-ratio": h["train_loss"][-1] / h["train_loss"][0], "check-seconds": check_seconds,
-             "val-loss-rise": h["val_loss"][-1] / min(h["val_loss"])})
+# %% tags=["hide-input"]
 left, kept_in = lopo_table[(VARYING, "NMAE left out (%)")], lopo_table[(VARYING, "NMAE in training (%)")]
-worse = [r for r in robots if mae[(r, "Meta-LF-PID (platform left out)")] > mae[(r, "DE on the platform")]]
-versus_de = (("less accurate than DE on ", worse), ("at least as accurate as DE on ", [r for r in robots if r not in worse]))
-ch.glue_all({"lopo-higher": int((left > kept_in).sum()), "platforms": len(robots),
-             "zero-shot-vs-de": "; ".join(text + ", ".join(rs) for text, rs in versus_de if rs)})
-for r in robots:
-    ch.glue_all({f"mae-{r}-lopo": mae[(r, "Meta-LF-PID (platform left out)")], f"mae-{r}-de": mae[(r, "DE on the platform")],
-                 f"lopo-vs-de-{r}": mae[(r, "Meta-LF-PID (platform left out)")] / mae[(r, "DE on the platform")],
-                 f"nmae-{r}-lopo": left[r]})
+found = meta_findings(k, PER_JOINT, ablation_nmae["varying"], at_mean[VARYING], baselines,
+                      [c for _, c, _ in checked.values()], [why for *_, why in checked.values()], check_seconds,
+                      models["joint"].history, left.to_dict(), kept_in.to_dict(),
+                      {r: mae[(r, "Meta-LF-PID (platform left out)")] for r in robots},
+                      {r: mae[(r, "DE on the platform")] for r in robots})
+ch.glue_all(glue_names(found))
 _ = ch.summary({
     "samples": len(samples),
     "columns": {"varying": k, "total": PER_JOINT},
@@ -369,12 +347,12 @@ _ = ch.summary({
 })
 
 # %% [markdown]
-# Left out of training, Franka is tuned zero-shot to an MAE of {glue:text}`mae-franka-lopo:.3f`°
-# (DE on Franka itself: {glue:text}`mae-franka-de:.3f`°), KUKA to {glue:text}`mae-kuka-lopo:.3f`°
-# (DE: {glue:text}`mae-kuka-de:.3f`°) and Laikago to {glue:text}`mae-laikago-lopo:.3f`°
-# (DE: {glue:text}`mae-laikago-de:.3f`°). The parameter error on a left-out platform, over the
-# varying columns, is {glue:text}`nmae-franka-lopo:.1f`, {glue:text}`nmae-kuka-lopo:.1f` and
-# {glue:text}`nmae-laikago-lopo:.1f` %. It is higher than with the platform in training on
+# Left out of training, Franka is tuned zero-shot to an MAE of {glue:text}`mae-lopo-franka:.3f`°
+# (DE on Franka itself: {glue:text}`mae-de-franka:.3f`°), KUKA to {glue:text}`mae-lopo-kuka:.3f`°
+# (DE: {glue:text}`mae-de-kuka:.3f`°) and Laikago to {glue:text}`mae-lopo-laikago:.3f`°
+# (DE: {glue:text}`mae-de-laikago:.3f`°). The parameter error on a left-out platform, over the
+# varying columns, is {glue:text}`nmae-lopo-franka:.1f`, {glue:text}`nmae-lopo-kuka:.1f` and
+# {glue:text}`nmae-lopo-laikago:.1f` %. It is higher than with the platform in training on
 # {glue:text}`lopo-higher:d` of the {glue:text}`platforms:d` platforms, a difference that the
 # paper's random split cannot show.
 #

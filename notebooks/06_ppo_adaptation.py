@@ -32,17 +32,16 @@ artifacts = "artifacts"
 import time
 from dataclasses import asdict, replace
 
-import numpy as np
 import pandas as pd
 
 from lfpid import seeds
 from lfpid.adapt_env import SUBSETS, action_dim, initial_theta
 from lfpid.book import plots
 from lfpid.book.chapter import Chapter, styled
-from lfpid.book.claims import claims_table, paper
+from lfpid.book.claims import claims_table
 from lfpid.book.costs import cores, measured_speedup
 from lfpid.book.measured import AtBudget, rl_claims
-from lfpid.book.phrases import spot_phrase
+from lfpid.book.findings import glue_names, rl_findings
 from lfpid.controller import Controller, step_latency_us
 from lfpid.evaluation import comparison, evaluate, mean_terms, per_joint_rows, revolute_errors_deg, summary_row
 from lfpid.meta import MetaModel
@@ -197,7 +196,6 @@ spot = {r: train_ppo(**jobs[("spot", r)]) for r in platforms} if sz.spot_steps e
 spot_after = {r: evaluate(bases[r], init[r], test, config.episode_steps, policy=spot[r].policy) for r in spot}
 spot_tables = {r: comparison(before[r], spot_after[r]) for r in spot}
 spot_rows = [row for r in spot for row in per_joint_rows(bases[r], before[r], spot_after[r])]
-ch.glue("spot-what", spot_phrase(config.total_steps, sz.spot_steps, paper("C28")["steps"]))
 styled(pd.concat({r: pd.DataFrame(t).T for r, t in spot_tables.items()}, names=["platform"])) if spot else None
 
 # %% [markdown]
@@ -316,38 +314,11 @@ rl_table = claims_table(measured)
 rl_table.to_csv(ch.dir / "rl_claims.csv")
 rl_table.style.set_properties(**{"text-align": "left"})
 
-# %%
-for r in platforms:
-    ch.glue_all({f"rl-mae-{r}-meta": tables[r]["Meta-LF-PID"]["MAE"], f"rl-mae-{r}-rl": tables[r]["Meta-LF-PID+RL"]["MAE"],
-                 f"rl-imp-{r}": tables[r]["improvement (%)"]["MAE"],
-                 f"rl-paired-{r}": tables[r]["improvement (%)"]["paired episodes"],
-                 f"rl-episodes-{r}": tables[r]["improvement (%)"]["episodes"],
-                 f"rl-div-{r}-meta": tables[r]["Meta-LF-PID"]["divergence rate"],
-                 f"rl-div-{r}-rl": tables[r]["Meta-LF-PID+RL"]["divergence rate"]})
-for r, cid in (("franka", "C22"), ("laikago", "C23")):
-    ch.glue_all({f"paper-imp-{r}": paper(cid)["MAE"][2], f"paper-mae-{r}": paper("C21")[r]})
-penalty = terms.set_index(["platform", "controller"])["0.1 ||qd|| / sqrt(n)"]
-total_penalty = terms.iloc[:, 2:].to_numpy().sum()
-qd_r0 = float(penalty.loc[(r0, "Meta-LF-PID")])
-main_runs = [records[("main", r)] for r in platforms]
-# the conclusions the prose draws, worded from the numbers they rest on
-ch.glue_all({"rl-criterion": "says little here: a mean reward below -0.1 per step (-200 per 2000-step episode) is "
-                             "reached by the speed penalty alone" if qd_r0 > 0.1 else
-                             "is not met by the speed penalty alone here, which stays short of -0.1 per step (-200 per "
-                             "2000-step episode)",
-             "rl-latency-fits": "within" if policy_ms < DT * 1e3 else "longer than",
-             "rl-r0": bases[r0].name, "rl-workers": sz.workers, "rl-cores": cores(),
-             "rl-e-share": float(terms["10 ||e|| / sqrt(n)"].sum() / total_penalty)})
-ch.glue_all({"paper-steps": paper("C28")["steps"], "paper-fps": paper("C28")["fps"], "paper-policy-ms": paper("C31")["ms"][0],
-             "rl-fps": measured["C28"]["fps"], "control-period-ms": DT * 1e3, "rl-steps": config.total_steps,
-             "rl-policy-ms": policy_ms, "rl-qd-share": float(penalty.sum() / total_penalty), "rl-qd-franka": qd_r0,
-             "rl-criterion-runs": int(ablation["low_reward"].sum()), "rl-diverged-runs": int(ablation["diverged"].sum()),
-             "rl-ablation-runs": len(ablation), "rl-scratch-mae": float(scratch_table.loc[1, "MAE"]),
-             "rl-scratch-meta-mae": float(scratch_table.loc[2, "MAE"]),
-             "rl-scratch-paired": int(scratch_table.loc[1, "paired episodes"]),
-             "rl-unstable": sum(training_divergence(job["out"])["unstable_episodes"] for job in jobs.values()),
-             "rl-collect-share": float(np.mean([r["collect_seconds"] / (r["collect_seconds"] + r["update_seconds"])
-                                                for r in main_runs]))})
+# %% tags=["hide-input"]
+unstable = sum(training_divergence(job["out"])["unstable_episodes"] for job in jobs.values())
+found = rl_findings(tables, spot_tables, terms, [records[("main", r)] for r in platforms], ablation, scratch_table,
+                    r0, bases[r0].name, config.total_steps, sz.spot_steps, unstable, policy_ms, sz.workers, cores())
+ch.glue_all(glue_names(found))
 _ = ch.summary({
     "tables": tables,
     "ablation_platform": r0,
@@ -366,29 +337,30 @@ _ = ch.summary({
 # ## Findings
 #
 # With {glue:text}`rl-steps:d` PPO steps per platform (the paper: {glue:text}`paper-steps:,d`), RL changes the test MAE on
-# Franka from {glue:text}`rl-mae-franka-meta:.3f`° to {glue:text}`rl-mae-franka-rl:.3f`°
-# ({glue:text}`rl-imp-franka:.1f` %) and on Laikago from {glue:text}`rl-mae-laikago-meta:.4f`° to
-# {glue:text}`rl-mae-laikago-rl:.4f`° ({glue:text}`rl-imp-laikago:.1f` %). The paper reports
+# Franka from {glue:text}`rl-mae-meta-franka:.3f`° to {glue:text}`rl-mae-rl-franka:.3f`°
+# ({glue:text}`rl-imp-franka:.1f` %) and on Laikago from {glue:text}`rl-mae-meta-laikago:.4f`° to
+# {glue:text}`rl-mae-rl-laikago:.4f`° ({glue:text}`rl-imp-laikago:.1f` %). The paper reports
 # {glue:text}`paper-imp-franka:.1f` % and {glue:text}`paper-imp-laikago:.1f` %, from a zero-shot MAE
 # of {glue:text}`paper-mae-franka:.2f`° and {glue:text}`paper-mae-laikago:.2f`°. These figures are
 # over the test episodes stable with and without RL: {glue:text}`rl-paired-franka:d` of
 # {glue:text}`rl-episodes-franka:d` on Franka and {glue:text}`rl-paired-laikago:d` of
 # {glue:text}`rl-episodes-laikago:d` on Laikago. Of all the test episodes, Meta-LF-PID diverged
-# on {glue:text}`rl-div-franka-meta:.0%` on Franka and {glue:text}`rl-div-laikago-meta:.0%` on
-# Laikago, Meta-LF-PID+RL on {glue:text}`rl-div-franka-rl:.0%` and {glue:text}`rl-div-laikago-rl:.0%`.
+# on {glue:text}`rl-div-meta-franka:.0%` on Franka and {glue:text}`rl-div-meta-laikago:.0%` on
+# Laikago, Meta-LF-PID+RL on {glue:text}`rl-div-rl-franka:.0%` and {glue:text}`rl-div-rl-laikago:.0%`.
+# {glue:text}`spot-found:s`
 #
 # What PPO learns from is the reward. Of the three penalties, the joint-speed term carries
 # {glue:text}`rl-qd-share:.0%` of the total and the tracking term {glue:text}`rl-e-share:.0%`. The
 # reference sets the speed, so the controller can barely change that term; the tracking error is
 # the part of the signal the scales can change. The paper's divergence criterion
-# {glue:text}`rl-criterion`, {glue:text}`rl-qd-franka:.3f` per step on {glue:text}`rl-r0`.
+# {glue:text}`rl-criterion`, {glue:text}`rl-qd-first:.3f` per step on {glue:text}`rl-first`.
 # {glue:text}`rl-criterion-runs:d` of the {glue:text}`rl-ablation-runs:d` ablation runs meet it,
 # while {glue:text}`rl-unstable:d` training episodes of all the runs went unstable, and
 # {glue:text}`rl-diverged-runs:d` runs diverged by instability, the count Table D.1's column gives
 # here.
 #
 # Started from the manual fuzzy-PID instead of the meta prediction, PPO ends at
-# {glue:text}`rl-scratch-mae:.3f`° on {glue:text}`rl-r0`'s test references, over the
+# {glue:text}`rl-scratch-mae:.3f`° on {glue:text}`rl-first`'s test references, over the
 # {glue:text}`rl-scratch-paired:d` episodes all four controllers of that table ran stable. The
 # zero-shot Meta-LF-PID alone is at {glue:text}`rl-scratch-meta-mae:.3f`° on the same episodes.
 #

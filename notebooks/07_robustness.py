@@ -35,17 +35,18 @@ from lfpid.artifacts import read_json
 from lfpid.baselines import ziegler_nichols
 from lfpid.bench import sweep_bench
 from lfpid.book import plots
-from lfpid.book.chapter import Chapter, interval_cell, interval_text, styled
-from lfpid.book.claims import claims_table, paper
+from lfpid.book.chapter import Chapter, interval_cell, styled
+from lfpid.book.claims import claims_table
 from lfpid.book.costs import cores, measured_speedup, sweep_projection
+from lfpid.book.findings import glue_names, robustness_findings
 from lfpid.book.measured import robustness_claims
 from lfpid.profile import load_profile
 from lfpid.meta import MetaModel
 from lfpid.paramfile import load_params
 from lfpid.robots import load_robot
-from lfpid.robustness import (across_seeds, band_shares_text, book_controllers, ceiling_point, ceiling_reading,
-                              divergence_summary, episode_frame, improvement_by_seed, improvement_iqm, meta_controllers,
-                              paired_by_scenario, per_seed_mae, scenarios_with, sweep, scenario_table, PAIR)
+from lfpid.robustness import (PAIR, across_seeds, book_controllers, ceiling_point, divergence_summary, episode_frame,
+                              improvement_by_seed, improvement_iqm, meta_controllers, paired_by_scenario, per_seed_mae,
+                              scenario_table, sweep)
 from lfpid.scenarios import SCENARIOS
 from lfpid.stability import divergence_checked
 from lfpid.statistics import CV_BANDS, EFFECT_KEYS, ceiling_rule, cv_band, median_seed
@@ -306,25 +307,11 @@ measured = robustness_claims(
     revolute_table={sc: list(t6.loc[sc, [*PAIR, "improvement (%)"]]) for sc in t6.index})
 claims_table(measured).style.set_properties(**{"text-align": "left"})
 
-# %%
-franka_meta = tables[(r_fr, "all seeds")].drop(index="average")["Meta-LF-PID"]
-finite_avg = avg_imp.dropna()
-ch.glue_all({"ceiling-verdict": ceiling_reading(rule), "ceiling-shares": band_shares_text(rule),
-             "ceiling-rho-ci": interval_text(rule["spearman_ci"]), "ceiling-out": len(ceiling) - len(fit),
-             "ceiling-rho": rule["spearman_rho"], "ceiling-p": rule["spearman_p"], "ceiling-n": len(fit),
-             "ceiling-low": rule["low_cv_points"], "ceiling-high": rule["high_cv_points"],
-             "rob-platform": bases[r_fr].name, "rob-helps": scenarios_with(effects[r_fr], lambda c: c[0] > 0),
-             "rob-hurts": scenarios_with(effects[r_fr], lambda c: c[1] < 0), "rob-min-p": 2.0 ** (1 - sz.seeds),
-             "rob-div-meta": divergence["Meta-LF-PID"], "rob-div-rl": divergence["Meta-LF-PID+RL"],
-             "rob-paired": divergence["paired_episodes"], "rob-episodes": divergence["episodes"],
-             "rob-failed-seeds": int(avg_imp.isna().sum()), "rob-iqm": overall.loc[r_fr, "IQM (%)"],
-             "rob-iqm-ci": interval_text(overall.loc[r_fr, "IQM CI"], unit=" %"),
-             "rob-seeds": sz.seeds, "rob-rep-seed": int(rep_seed[r_fr]), "rob-avg-imp": float(finite_avg.mean()),
-             "rob-avg-imp-std": float(finite_avg.std()),
-             "rob-share-helps": float(paired["share_helps"].astype(float).mean()),
-             "rob-min-mae": float(franka_meta.min()), "rob-max-mae": float(franka_meta.max()),
-             "paper-avg-imp": paper("C33")["percent"][0], "paper-avg-imp-std": paper("C33")["percent"][1],
-             "paper-mae-none": paper("C32")["none"][0], "paper-mae-mixed": paper("C32")["mixed"][0]})
+# %% tags=["hide-input"]
+found = robustness_findings(rule, len(ceiling), len(fit), effects[r_fr], divergence, avg_imp, overall.loc[r_fr],
+                            paired["share_helps"], tables[(r_fr, "all seeds")].drop(index="average")["Meta-LF-PID"],
+                            sz.seeds, rep_seed[r_fr], bases[r_fr].name)
+ch.glue_all(glue_names(found))
 _ = ch.summary({
     "scenario_table": {f"{r}/{k}": t.to_dict() for (r, k), t in tables.items()},
     "paired": {f"{r}/{sc}": row.to_dict() for (r, sc), row in paired.iterrows()},

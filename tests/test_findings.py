@@ -1,0 +1,105 @@
+"""lfpid.book.findings: each chapter's findings record follows the tables it is given."""
+import dataclasses
+
+import pandas as pd
+import pytest
+
+from lfpid.book.findings import REWARD_CRITERION, RLFindings, glue_names, rl_findings, spot_found
+from lfpid.rate import DT
+
+
+def _table(before, after, paired=4, episodes=5):
+    row = {"MAE": before, "divergence rate": 0.2}
+    return {"Meta-LF-PID": row, "Meta-LF-PID+RL": {"MAE": after, "divergence rate": 0.0},
+            "improvement (%)": {"MAE": 100 * (before - after) / before, "paired episodes": paired, "episodes": episodes}}
+
+
+def test_glue_names_spell_each_field_and_each_key_of_a_dict_field():
+    @dataclasses.dataclass(frozen=True)
+    class R:
+        rl_imp: dict
+        rl_first: str
+    assert glue_names(R({"franka": 1.0, "laikago": 2.0}, "panda")) == {"rl-imp-franka": 1.0, "rl-imp-laikago": 2.0,
+                                                                       "rl-first": "panda"}
+
+
+def _findings(qd, spot=None, policy_ms=1.0):
+    terms = pd.DataFrame([{"platform": "franka", "controller": c, "e": 1.0, "qd": qd, "a": 0.5}
+                          for c in ("Meta-LF-PID", "Meta-LF-PID+RL")])
+    runs = [{"fps": 1000.0, "collect_seconds": 3.0, "update_seconds": 1.0},
+            {"fps": 2000.0, "collect_seconds": 1.0, "update_seconds": 1.0}]
+    ablation = pd.DataFrame({"low_reward": [True, False, True], "diverged": [False, False, True]})
+    scratch = pd.DataFrame({"MAE": [5.0, 3.0, 1.0, 0.5], "paired episodes": [5, 4, 5, 5]})
+    return rl_findings({"franka": _table(2.0, 1.0)}, spot or {}, terms, runs, ablation, scratch, "franka", "panda", 100, 0, 7,
+                       policy_ms, 2, 2)
+
+
+def test_rl_findings_follow_the_tables():
+    f = _findings(qd=0.05)
+    assert isinstance(f, RLFindings)
+    assert f.rl_mae_meta == {"franka": 2.0} and f.rl_imp == {"franka": 50.0} and f.rl_paired == {"franka": 4}
+    assert f.rl_div_meta == {"franka": 0.2} and f.rl_div_rl == {"franka": 0.0}
+    assert f.rl_qd_share == pytest.approx(0.1 / 3.1) and f.rl_e_share == pytest.approx(2 / 3.1)
+    assert f.rl_criterion_runs == 2 and f.rl_diverged_runs == 1 and f.rl_ablation_runs == 3 and f.rl_unstable == 7
+    assert f.rl_scratch_mae == 3.0 and f.rl_scratch_meta_mae == 1.0 and f.rl_scratch_paired == 4
+    assert f.rl_fps == 1500.0 and f.rl_collect_share == pytest.approx((0.75 + 0.5) / 2)
+    assert f.paper_imp == {"franka": 16.6, "laikago": 2.1} and f.paper_mae["franka"] == 7.51
+    assert f.spot_found == "No spot check ran at this profile."
+
+
+def test_the_reward_criterion_phrase_turns_at_the_speed_penalty():
+    assert _findings(qd=-REWARD_CRITERION).rl_criterion.startswith("is not met")
+    assert _findings(qd=-REWARD_CRITERION + 1e-9).rl_criterion.startswith("says little here")
+
+
+def test_the_latency_phrase_turns_at_the_control_period():
+    assert _findings(qd=0.0, policy_ms=DT * 1e3 - 1e-9).rl_latency_fits == "within"
+    assert _findings(qd=0.0, policy_ms=DT * 1e3).rl_latency_fits == "longer than"
+
+
+def test_the_spot_check_says_what_it_found():
+    assert spot_found({"franka": _table(2.0, 1.5)}, 1_000_000) == ("At the spot check's 1,000,000 steps, RL moves "
+                                                                   "Franka's MAE from 2° to 1.5° (25.0 %).")
+
+
+def test_the_wilcoxon_floor_is_the_exact_tests_smallest_p():
+    from scipy.stats import wilcoxon
+
+    from lfpid.statistics import wilcoxon_floor
+    for n in (3, 5, 8):
+        assert wilcoxon_floor(n) == pytest.approx(wilcoxon(list(range(1, n + 1)), method="exact").pvalue)
+
+
+def test_robustness_findings_follow_the_sweep():
+    from lfpid.book.findings import robustness_findings
+    rule = {"spearman_rho": 0.5, "spearman_ci": [0.1, 0.9], "spearman_p": 0.04, "low_cv_points": 1, "high_cv_points": 2,
+            "high_cv_large_share": 0.5, "low_cv_minimal_share": 1.0}
+    effects = {"none": {"ci": [1.0, 2.0]}, "payload": {"ci": [-2.0, -1.0]}, "mixed": {"ci": [-1.0, 1.0]}}
+    f = robustness_findings(rule, 10, 8, effects, {"Meta-LF-PID": 0.0, "Meta-LF-PID+RL": 0.1, "paired_episodes": 9,
+                                                   "episodes": 10},
+                            [1.0, float("nan"), 3.0], {"IQM (%)": 2.0, "IQM CI": [1.0, 3.0]}, [0.5, 1.0],
+                            [0.3, 0.1, 0.2], 3, 2, "panda")
+    assert f.ceiling_out == 2 and f.ceiling_n == 8 and f.rob_failed_seeds == 1
+    assert f.rob_helps == "1 of the 3 scenarios (none)" and f.rob_hurts == "1 of the 3 scenarios (payload)"
+    assert f.rob_avg_imp == 2.0 and f.rob_avg_imp_std == pytest.approx(2 ** 0.5) and f.rob_share_helps == 0.75
+    assert f.rob_min_mae == 0.1 and f.rob_max_mae == 0.3 and f.rob_min_p == 0.25
+    assert f.rob_iqm_ci == "95 % interval [1.00 %, 3.00 %]" and f.paper_avg_imp == 4.81
+
+
+def test_meta_findings_count_the_runs_and_set_each_platform_beside_de():
+    from lfpid.book.findings import meta_findings
+    from lfpid.meta import ABLATIONS
+    runs = pd.DataFrame([{"controller": c, "robot": r, "stable": s, "refused": f} for c, r, s, f in (
+        ("Meta-LF-PID (random split)", "kuka", False, False), ("Meta-LF-PID (random split)", "franka", True, False),
+        ("Meta-LF-PID (random split, checked)", "kuka", False, True),
+        ("Meta-LF-PID (random split, checked)", "franka", True, False), ("DE on the platform", "kuka", True, False))])
+    history = {"best_epoch": 4, "epochs": 9, "train_loss": [2.0, 1.0], "val_loss": [3.0, 1.0, 1.5]}
+    f = meta_findings(12, 330, {ABLATIONS[0]: 20.0, ABLATIONS[2]: 18.0}, 25.0, runs, [1.0, 0.5, None], [None, None, "x"],
+                      0.2, history, {"kuka": 30.0, "franka": 10.0}, {"kuka": 20.0, "franka": 15.0},
+                      {"kuka": 2.0, "franka": 1.0}, {"kuka": 1.0, "franka": 1.0})
+    assert f.varying_consequents == 6 and f.constant_columns == 318 and f.aug_vs_mean == "below"
+    assert f.ks_vs_aug == "below" and f.meta_runs == 2 and f.meta_diverged == 1 and f.meta_diverged_robots == "kuka"
+    assert f.checked_runs == 1 and f.checked_diverged == 0 and f.backoffs == 1 and f.refused == 1 and f.predictions == 3
+    assert f.best_epoch == 5 and f.train_loss_ratio == 0.5 and f.val_loss_rise == 1.5 and f.lopo_higher == 1
+    assert f.zero_shot_vs_de == "less accurate than DE on kuka; at least as accurate as DE on franka"
+    assert f.lopo_vs_de == {"kuka": 2.0, "franka": 1.0} and glue_names(f)["mae-lopo-kuka"] == 2.0
