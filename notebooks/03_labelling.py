@@ -36,6 +36,7 @@ from lfpid.book import plots
 from lfpid.book.chapter import Chapter
 from lfpid.book.claims import paper
 from lfpid.book.costs import measured_speedup
+from lfpid.book.findings import glue_names, labelling_findings
 from lfpid.labelling import SUBSPACE, audit_dataset, label_cost, label_dataset, read_labels
 
 ch = Chapter("03_labelling", profile, seed, artifacts)
@@ -99,10 +100,6 @@ per_robot.style.format(precision=3)
 # {numref}`fig-convergence` how the search converges.
 
 # %%
-rmse, c11 = table["rmse"], paper("C11")
-ch.glue_all({"rmse-mean": rmse.mean(), "rmse-min": rmse.min(), "rmse-max": rmse.max(),
-             "rmse-ratio": c11["mean"] / rmse.mean(), "paper-rmse-mean": c11["mean"], "paper-rmse-std": c11["std"],
-             "paper-rmse-lo": c11["range"][0], "paper-rmse-hi": c11["range"][1]})
 ch.glue("fig-label-errors", plots.per_robot_histogram(
     {n: table.loc[table.robot == n, "rmse"].tolist() for n in robots}, "label RMSE (deg)", log=True))
 ch.glue("fig-convergence", plots.convergence({n: [r.history for r in labels[n].values()] for n in robots}))
@@ -136,7 +133,6 @@ audit = pd.DataFrame(audit_dataset([ch.upstream("02_synthesis") / n for n in rob
 audit["beats PID"] = audit["label"] < audit["pid"]
 audit["beats Z-N"] = audit["label"] < audit["zn"]
 audit.to_csv(ch.dir / "audit.csv", index=False)
-ch.glue_all({"n-audited": ch.sizes.checks, "n-perturb": ch.sizes.perturbations})
 audit.style.format(precision=4, subset=["label", "pid", "zn", "perturbed_min", "perturbed_median", "improving_share"])
 
 # %% [markdown]
@@ -146,12 +142,6 @@ audit.style.format(precision=4, subset=["label", "pid", "zn", "perturbed_min", "
 # the best of them by {glue:text}`best-gain:.1%`. Where perturbations do improve, the label is the
 # optimum of the 9-D subspace, not of all 330n dimensions: the subspace is a choice this book
 # makes and says so.
-
-# %%
-best_gain = float(np.max(1 - audit["perturbed_min"] / audit["label"]))
-ch.glue_all({"beats-pid": int(audit["beats PID"].sum()), "beats-zn": int(audit["beats Z-N"].sum()),
-             "n-audit-total": len(audit), "improving-share": audit["improving_share"].mean(),
-             "best-gain": max(best_gain, 0.0)})
 
 # %% [markdown]
 # ## What labelling costs
@@ -169,12 +159,6 @@ evaluation = labelling_bench(steps=budget.steps, seed=seed)
 paper_evals = paper("C13")["evals"]
 cost = {name: label_cost(list(labels[name].values()), paper_evals) for name in robots}
 everything = label_cost([r for name in robots for r in labels[name].values()], paper_evals)
-slowdown = speed["labelling_per_variant_slowdown_2_workers"]
-ch.glue_all({"paper-evals": paper_evals, "cut-short": everything["cut_short_share"],
-             "speedup": speed["labelling_speedup_2_workers"], "slowdown": slowdown,
-             "speedup-cap": 2 / slowdown, "parallel-share": speed["labelling_speedup_2_workers"] * slowdown / 2,
-             "wall-minutes": wall / 60, "eval-ratio": evaluation["labelling_ratio"],
-             "worker-ratio": everything["steps_per_s_per_worker"] / evaluation["labelling_pid_loop_steps_per_s"]})
 pd.DataFrame(cost).T.style.format(precision=2)
 
 # %% [markdown]
@@ -193,7 +177,10 @@ pd.DataFrame(cost).T.style.format(precision=2)
 # {glue:text}`worker-ratio:.2f` of that loop: it adds DE's own work, runs that stop early (where
 # start-up weighs more), and two workers sharing the machine.
 
-# %%
+# %% tags=["hide-input"]
+found = labelling_findings(table["rmse"], audit, ch.sizes.checks, ch.sizes.perturbations, everything, speed, evaluation,
+                           wall)
+ch.glue_all(glue_names(found))
 _ = ch.summary({
     "labelled": len(table), "labelled_per_robot": table.groupby("robot").size().to_dict(),
     "rmse": {"unit": sorted(set(table.rmse_unit)), "mean": float(table.rmse.mean()), "std": float(table.rmse.std()),
@@ -201,9 +188,9 @@ _ = ch.summary({
     **everything,
     "speedup_2_workers": speed["labelling_speedup_2_workers"],
     "per_variant_slowdown_2_workers": speed["labelling_per_variant_slowdown_2_workers"],
-    "audit": {"beats_pid": int(audit["beats PID"].sum()), "beats_zn": int(audit["beats Z-N"].sum()),
-              "audited": len(audit), "improving_share": float(audit["improving_share"].mean()),
-              "best_perturbation_gain": best_gain},
+    "audit": {"beats_pid": found.beats_pid, "beats_zn": found.beats_zn, "audited": found.n_audit_total,
+              "improving_share": found.improving_share,
+              "best_perturbation_gain": float(np.max(1 - audit["perturbed_min"] / audit["label"]))},
     "budget": asdict(budget), "wall_seconds": wall,
     "labelling_ratio": evaluation["labelling_ratio"],
     "pid_loop_steps_per_s": evaluation["labelling_pid_loop_steps_per_s"],

@@ -103,3 +103,20 @@ def test_meta_findings_count_the_runs_and_set_each_platform_beside_de():
     assert f.best_epoch == 5 and f.train_loss_ratio == 0.5 and f.val_loss_rise == 1.5 and f.lopo_higher == 1
     assert f.zero_shot_vs_de == "less accurate than DE on kuka; at least as accurate as DE on franka"
     assert f.lopo_vs_de == {"kuka": 2.0, "franka": 1.0} and glue_names(f)["mae-lopo-kuka"] == 2.0
+
+
+def test_labelling_findings_audit_and_cost():
+    from lfpid.book.findings import labelling_findings
+    audit = pd.DataFrame({"label": [1.0, 2.0], "pid": [2.0, 1.0], "zn": [3.0, 3.0], "perturbed_min": [1.2, 1.0],
+                          "improving_share": [0.0, 0.5]})
+    cost = {"cut_short_share": 0.3, "steps_per_s_per_worker": 500.0}
+    speed = {"labelling_per_variant_slowdown_2_workers": 1.25, "labelling_speedup_2_workers": 1.5}
+    f = labelling_findings([0.1, 0.2, 0.3], audit, 1, 3, cost, speed,
+                           {"labelling_ratio": 0.8, "labelling_pid_loop_steps_per_s": 1000.0}, 120.0)
+    assert f.rmse_mean == pytest.approx(0.2) and f.rmse_ratio == pytest.approx(f.paper_rmse_mean / 0.2)
+    assert f.beats_pid == 1 and f.beats_zn == 2 and f.n_audit_total == 2 and f.improving_share == 0.25
+    assert f.best_gain == pytest.approx(0.5) and f.speedup_cap == 1.6 and f.parallel_share == pytest.approx(0.9375)
+    assert f.worker_ratio == 0.5 and f.wall_minutes == 2.0 and f.paper_evals == 128
+    worse = labelling_findings([0.1], audit.assign(perturbed_min=[2.0, 3.0]), 1, 3, cost, speed,
+                               {"labelling_ratio": 0.8, "labelling_pid_loop_steps_per_s": 1000.0}, 0.0)
+    assert worse.best_gain == 0.0                                   # no perturbation improved: no gain, not a loss

@@ -297,3 +297,63 @@ def meta_findings(varying: int, columns: int, ablation_nmae: dict[str, float], m
         zero_shot_vs_de="; ".join(text + ", ".join(rs) for text, rs in versus if rs),
         mae_lopo=dict(lopo_mae), mae_de=dict(de_mae), lopo_vs_de={r: lopo_mae[r] / de_mae[r] for r in lopo_mae},
         nmae_lopo=dict(nmae_left_out))
+
+
+@dataclass(frozen=True)
+class LabellingFindings:
+    """Chapter 03's findings: the labels' RMSE against the paper's, the audit of labels against the
+    default PID, Z-N and random perturbations, and what labelling cost (runs cut short, the 2-worker
+    speedup and the per-variant slowdown that caps it, the objective's and the workers' speed as
+    shares of the plain PID loop)."""
+
+    rmse_mean: float
+    rmse_min: float
+    rmse_max: float
+    rmse_ratio: float
+    paper_rmse_mean: float
+    paper_rmse_std: float
+    paper_rmse_lo: float
+    paper_rmse_hi: float
+    n_audited: int
+    n_perturb: int
+    n_audit_total: int
+    beats_pid: int
+    beats_zn: int
+    improving_share: float
+    best_gain: float
+    paper_evals: int
+    cut_short: float
+    speedup: float
+    slowdown: float
+    speedup_cap: float
+    parallel_share: float
+    wall_minutes: float
+    eval_ratio: float
+    worker_ratio: float
+
+
+def labelling_findings(rmse, audit, checks: int, perturbations: int, cost: dict, speed: dict, evaluation: dict,
+                       wall_seconds: float) -> LabellingFindings:
+    """Chapter 03's `LabellingFindings`.
+
+    rmse: every label's RMSE; audit: `labelling.audit_dataset`'s rows (label, pid, zn,
+    perturbed_min, improving_share) of `checks` variants per robot with `perturbations` each; cost:
+    `labelling.label_cost` of every label at the paper's evaluations; speed: `bench.labelling_speedup`;
+    evaluation: `bench.labelling_bench`; wall_seconds: this execution's labelling wall time."""
+    rmse = np.asarray(rmse, float)
+    c11 = paper("C11")
+    label, pid, zn = (np.asarray(audit[k], float) for k in ("label", "pid", "zn"))
+    slowdown = speed["labelling_per_variant_slowdown_2_workers"]
+    return LabellingFindings(
+        rmse_mean=float(rmse.mean()), rmse_min=float(rmse.min()), rmse_max=float(rmse.max()),
+        rmse_ratio=c11["mean"] / float(rmse.mean()), paper_rmse_mean=c11["mean"], paper_rmse_std=c11["std"],
+        paper_rmse_lo=c11["range"][0], paper_rmse_hi=c11["range"][1],
+        n_audited=int(checks), n_perturb=int(perturbations), n_audit_total=len(label),
+        beats_pid=int((label < pid).sum()), beats_zn=int((label < zn).sum()),
+        improving_share=float(np.mean(audit["improving_share"])),
+        best_gain=max(float(np.max(1 - np.asarray(audit["perturbed_min"], float) / label)), 0.0),
+        paper_evals=int(paper("C13")["evals"]), cut_short=float(cost["cut_short_share"]),
+        speedup=float(speed["labelling_speedup_2_workers"]), slowdown=float(slowdown), speedup_cap=2 / slowdown,
+        parallel_share=speed["labelling_speedup_2_workers"] * slowdown / 2, wall_minutes=wall_seconds / 60,
+        eval_ratio=float(evaluation["labelling_ratio"]),
+        worker_ratio=cost["steps_per_s_per_worker"] / evaluation["labelling_pid_loop_steps_per_s"])
