@@ -32,6 +32,7 @@ from lfpid.artifacts import read_json
 from lfpid.book import plots
 from lfpid.book.chapter import Chapter
 from lfpid.book.claims import claims_table
+from lfpid.book.findings import filtering_findings, glue_names
 from lfpid.book.measured import dataset_claims
 from lfpid.labelling import labelled_variants
 from lfpid.robots import FEATURE_NAMES
@@ -57,16 +58,10 @@ counts
 # %% [markdown]
 # With a threshold of {glue:text}`threshold:.0f`° and at least {glue:text}`minimum:d` variants per
 # robot, {glue:text}`n-kept:d` of {glue:text}`n-generated:d` robots are kept and
-# {glue:text}`n-rejected:d` ({glue:text}`rejected-share:.1%`) rejected. The paper rejects 71 of 303
-# (23.4 %). The largest label error here is {glue:text}`label-max:.2f`°, and
+# {glue:text}`n-rejected:d` ({glue:text}`rejected-share:.1%`) rejected. The paper rejects
+# {glue:text}`paper-rejected:d` of {glue:text}`paper-generated:d`
+# ({glue:text}`paper-rejected-share:.1%`). The largest label error here is {glue:text}`label-max:.2f`°, and
 # {glue:text}`n-by-minimum:d` variants owe their place to the minimum rule.
-
-# %%
-n_rejected = len(filtered) - len(kept)
-ch.glue_all({"threshold": threshold, "minimum": minimum, "n-kept": len(kept), "n-generated": len(filtered),
-             "n-rejected": n_rejected, "rejected-share": n_rejected / len(filtered),
-             "label-max": max(r["rmse"] for r in filtered),
-             "n-by-minimum": int(sum(r["kept_by_minimum"] for r in filtered))})
 
 # %% [markdown]
 # ## Did filtering bias the dataset?
@@ -104,7 +99,6 @@ pd.DataFrame({f: {"pre mean": pre[f][0], "pre std": pre[f][1], "post mean": post
 features_pre = np.array([[r["features"][k] for k in FEATURE_NAMES] for r in filtered])
 features_post = np.array([[r["features"][k] for k in FEATURE_NAMES] for r in kept])
 pca = pca_retention(features_pre, features_post, k=8)
-ch.glue_all({"pca-explained": pca["explained_pre"], "pca-retention": pca["retention"]})
 proj = ((features_pre - pca["mean"]) / pca["std"]) @ pca["components"]
 ch.glue("fig-pca", plots.pca_projection(proj, [r["base"] for r in filtered], np.array([r["kept"] for r in filtered])))
 
@@ -142,8 +136,10 @@ measured = dataset_claims(filtered, kept, ks, pca, errors, read_json(syn_dir / "
                           read_json(lab_dir / "summary.json"), threshold_deg=threshold)
 ledger = claims_table(measured)
 ledger.to_csv(ch.dir / "dataset_claims.csv")
-_ = ch.summary({"measured": measured, "kept": len(kept), "generated": len(filtered), "rejected": n_rejected,
-                "kept_by_minimum": int(sum(r["kept_by_minimum"] for r in filtered)),
+found = filtering_findings(filtered, threshold, minimum, pca)
+ch.glue_all(glue_names(found))
+_ = ch.summary({"measured": measured, "kept": found.n_kept, "generated": found.n_generated, "rejected": found.n_rejected,
+                "kept_by_minimum": found.n_by_minimum,
                 "kept_per_robot": counts["kept"].drop("total").to_dict(), "ks": ks,
                 "pca_explained_pre": pca["explained_pre"], "pca_retention": pca["retention"],
                 "errors": errors, "kept_ids": [r["id"] for r in kept]})

@@ -120,3 +120,13 @@ def test_labelling_findings_audit_and_cost():
     worse = labelling_findings([0.1], audit.assign(perturbed_min=[2.0, 3.0]), 1, 3, cost, speed,
                                {"labelling_ratio": 0.8, "labelling_pid_loop_steps_per_s": 1000.0}, 0.0)
     assert worse.best_gain == 0.0                                   # no perturbation improved: no gain, not a loss
+
+
+def test_filtering_findings_count_what_the_filter_kept():
+    from lfpid.book.findings import filtering_findings
+    rows = [{"rmse": 1.0, "kept": True, "kept_by_minimum": False}, {"rmse": 40.0, "kept": False, "kept_by_minimum": False},
+            {"rmse": 35.0, "kept": True, "kept_by_minimum": True}]
+    f = filtering_findings(rows, 30.0, 1, {"explained_pre": 0.9, "retention": 0.99})
+    assert (f.n_generated, f.n_kept, f.n_rejected, f.n_by_minimum, f.label_max) == (3, 2, 1, 1, 40.0)
+    assert f.rejected_share == pytest.approx(1 / 3) and (f.paper_generated, f.paper_rejected) == (303, 71)
+    assert f.paper_rejected_share == pytest.approx(0.234)

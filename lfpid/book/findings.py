@@ -357,3 +357,37 @@ def labelling_findings(rmse, audit, checks: int, perturbations: int, cost: dict,
         parallel_share=speed["labelling_speedup_2_workers"] * slowdown / 2, wall_minutes=wall_seconds / 60,
         eval_ratio=float(evaluation["labelling_ratio"]),
         worker_ratio=cost["steps_per_s_per_worker"] / evaluation["labelling_pid_loop_steps_per_s"])
+
+
+@dataclass(frozen=True)
+class FilteringFindings:
+    """Chapter 04's findings: the filter's threshold and minimum per robot, what it kept and
+    rejected beside the paper's counts, the largest label error, the variants the minimum rule
+    kept, and how much of the features' variance the kept set retains."""
+
+    threshold: float
+    minimum: int
+    n_generated: int
+    n_kept: int
+    n_rejected: int
+    rejected_share: float
+    paper_generated: int
+    paper_rejected: int
+    paper_rejected_share: float
+    label_max: float
+    n_by_minimum: int
+    pca_explained: float
+    pca_retention: float
+
+
+def filtering_findings(filtered: list[dict], threshold: float, minimum: int, pca: dict) -> FilteringFindings:
+    """Chapter 04's `FilteringFindings` from the filter's rows (`statistics.controllability_filter`:
+    rmse, kept, kept_by_minimum per variant) and `statistics.pca_retention`."""
+    kept = sum(bool(r["kept"]) for r in filtered)
+    return FilteringFindings(
+        threshold=float(threshold), minimum=int(minimum), n_generated=len(filtered), n_kept=kept,
+        n_rejected=len(filtered) - kept, rejected_share=(len(filtered) - kept) / len(filtered),
+        paper_generated=paper("C01"), paper_rejected=paper("C03")["count"],
+        paper_rejected_share=paper("C03")["percent"] / 100, label_max=max(r["rmse"] for r in filtered),
+        n_by_minimum=int(sum(r["kept_by_minimum"] for r in filtered)),
+        pca_explained=float(pca["explained_pre"]), pca_retention=float(pca["retention"]))
