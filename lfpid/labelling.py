@@ -30,6 +30,7 @@ import os
 import time
 from dataclasses import asdict, dataclass, fields
 from pathlib import Path
+from typing import NamedTuple
 
 import numpy as np
 from scipy.optimize import differential_evolution, minimize
@@ -349,6 +350,27 @@ def read_labels(folder: str | os.PathLike) -> dict[str, Label]:
         except (FileNotFoundError, ValueError, TypeError) as exc:
             raise LfpidError(f"label {path} is missing or corrupt ({exc}): run lfpid label again to repair it") from None
     return out
+
+
+class ConvergenceBand(NamedTuple):
+    """How DE converged on one robot's variants: per objective evaluation (1-based, up to the
+    shortest history), the median best-so-far objective and the BAND quantiles around it."""
+
+    evaluations: np.ndarray
+    median: np.ndarray
+    low: np.ndarray
+    high: np.ndarray
+
+
+#: The quantiles of `convergence_band`'s band over variants.
+BAND = (0.1, 0.9)
+
+
+def convergence_band(histories: list[list[float]]) -> ConvergenceBand:
+    """The `ConvergenceBand` of one robot's labels (`Label.history` each), cut to the shortest."""
+    m = min(len(h) for h in histories)
+    a = np.array([h[:m] for h in histories], float)
+    return ConvergenceBand(np.arange(1, m + 1), np.median(a, 0), np.quantile(a, BAND[0], 0), np.quantile(a, BAND[1], 0))
 
 
 def label_cost(records: list[Label], evals: int) -> dict:

@@ -37,7 +37,7 @@ from lfpid.book.chapter import Chapter
 from lfpid.book.claims import paper
 from lfpid.book.costs import measured_speedup
 from lfpid.book.findings import glue_names, labelling_findings
-from lfpid.labelling import SUBSPACE, audit_dataset, label_cost, label_dataset, read_labels
+from lfpid.labelling import SUBSPACE, audit_dataset, convergence_band, label_cost, label_dataset, read_labels
 
 ch = Chapter("03_labelling", profile, seed, artifacts)
 ch.banner()
@@ -102,7 +102,8 @@ per_robot.style.format(precision=3)
 # %%
 ch.glue("fig-label-errors", plots.per_robot_histogram(
     {n: table.loc[table.robot == n, "rmse"].tolist() for n in robots}, "label RMSE (deg)", log=True))
-ch.glue("fig-convergence", plots.convergence({n: [r.history for r in labels[n].values()] for n in robots}))
+ch.glue("fig-convergence", plots.convergence({n: convergence_band([r.history for r in labels[n].values()])
+                                                               for n in robots}))
 
 # %% [markdown]
 # ```{glue:figure} fig-label-errors

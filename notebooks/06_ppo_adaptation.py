@@ -172,7 +172,8 @@ per_joint.style.format(precision=3).format("{:.0f}", subset=["paired episodes"])
 # %% tags=["hide-input"]
 ch.glue("fig-rl-tracking", plots.adaptation_panels(revolute_errors_deg(before[r0], bases[r0], [after[r0]]),
                                                    revolute_errors_deg(after[r0], bases[r0], [before[r0]]),
-                                                   [j.name for j in bases[r0].joints if j.revolute], DT))
+                                                   [row for row in joint_rows if row["platform"] == bases[r0].name
+                                                    and row["unit"] == "deg"], DT))
 
 # %% [markdown]
 # ```{glue:figure} fig-rl-tracking

@@ -165,7 +165,7 @@ styled(pd.concat(tables, names=["platform", "seeds"]))
 # %%
 r0 = platforms[0]
 rep_tab = tables[(r0, "representative seed")].drop(index="average")
-ch.glue("fig-robustness", plots.robustness_panels(rep_tab, imp[r0], rep_seed[r0]))
+ch.glue("fig-robustness", plots.robustness_panels(rep_tab, imp[r0], avg_by_seed[r0], rep_seed[r0]))
 
 # %% [markdown]
 # ```{glue:figure} fig-robustness

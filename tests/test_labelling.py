@@ -202,3 +202,10 @@ def test_a_label_on_a_robot_without_a_revolute_joint_says_its_error_is_in_mm(tmp
     path.write_text(one_joint_urdf(kind="prismatic", lower="-0.2", upper="0.2"))
     rec = label_variant("slider", str(path), Budget(population=6, generations=1, polish_evals=0, steps=120), 0)
     assert rec["rmse_unit"] == "mm" and math.isfinite(rec["rmse"])
+
+
+def test_the_convergence_band_is_cut_to_the_shortest_history_and_brackets_the_median():
+    band = labelling.convergence_band([[5.0, 3.0, 1.0], [4.0, 2.0], [6.0, 6.0, 6.0, 6.0]])
+    assert band.evaluations.tolist() == [1, 2] and band.median.tolist() == [5.0, 3.0]
+    assert (band.low <= band.median).all() and (band.median <= band.high).all()
+    assert band.low[0] == pytest.approx(np.quantile([5.0, 4.0, 6.0], labelling.BAND[0]))

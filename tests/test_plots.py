@@ -12,6 +12,7 @@ import pytest
 
 from lfpid import responseplot, schedule
 from lfpid.book import plots, transferplot
+from lfpid.labelling import convergence_band
 from lfpid.rate import DT
 from lfpid.released import Factor
 from lfpid.simulation import Trace
@@ -105,7 +106,7 @@ def test_convergence():
     rng = np.random.default_rng(RNG_SEED)
     hist = {r: [np.minimum.accumulate(rng.uniform(1, 10, m)).tolist() for m in (20, 18, 25)]
             for r in ("franka", "kuka")}
-    fig = _check(plots.convergence(hist), axes=1)
+    fig = _check(plots.convergence({r: convergence_band(h) for r, h in hist.items()}), axes=1)
     ax = fig.axes[0]
     assert len(ax.lines) == 2 and len(ax.collections) == 2
     assert len(ax.lines[0].get_xdata()) == 18                 # the shortest history
@@ -151,9 +152,10 @@ def test_adaptation_panels():
     rng = np.random.default_rng(RNG_SEED)
     before = rng.normal(0, 2.0, (2, 40, 3))
     after = before * 0.8
-    fig = _check(plots.adaptation_panels(before, after, ["j1", "j2", "j3"], DT), axes=5)   # 4 panels + twin axis
+    rows = [{"name": f"j{k}", "Meta-LF-PID": 2.0, "Meta-LF-PID+RL": 1.6, "improvement (%)": 20.0} for k in (1, 2, 3)]
+    fig = _check(plots.adaptation_panels(before, after, rows, DT), axes=5)   # 4 panels + twin axis
     bars = fig.axes[2].patches
-    assert len(bars) == 6
+    assert len(bars) == 6 and [b.get_height() for b in bars] == [2.0] * 3 + [1.6] * 3
     improvement = fig.axes[4].lines[0].get_ydata()
     np.testing.assert_allclose(improvement, 20.0)
 
@@ -171,8 +173,12 @@ def test_robustness_panels():
     rep["improvement (%)"] = 100 * (rep["Meta-LF-PID"] - rep["Meta-LF-PID+RL"]) / rep["Meta-LF-PID"]
     rng = np.random.default_rng(RNG_SEED)
     per_seed = pd.DataFrame(rng.normal(5, 2, (12, 5)), index=range(12), columns=scenarios)
-    fig = _check(plots.robustness_panels(rep, per_seed, rep_seed=3), axes=4)
+    average = per_seed.mean(axis=1)
+    average[5] = np.nan                                               # a failed seed
+    fig = _check(plots.robustness_panels(rep, per_seed, average, rep_seed=3), axes=4)
     assert len(fig.axes[0].patches) == 10 and len(fig.axes[1].patches) == 5
+    assert fig.axes[2].get_title() == "(c) all seeds, 1 failed (not shown)"
+    assert list(fig.axes[2].lines[0].get_xdata()) == [average[3]] * 2
 
 
 def test_decomposition():

@@ -12,6 +12,7 @@ from ..schedule import GainSurface, MembershipCurves
 if TYPE_CHECKING:
     import pandas as pd
 
+    from ..labelling import ConvergenceBand
     from ..released import Factor
 
 INPUT_LABELS = (r"$s_e e / e_{ref}$", r"$s_{\dot e} \dot e / \dot e_{ref}$", r"$s_I \int e / I_{ref}$")
@@ -101,16 +102,13 @@ def per_robot_histogram(values: dict[str, list[float]], xlabel: str, bins: int =
 
 
 @styled
-def convergence(histories: dict[str, list[list[float]]]) -> plt.Figure:
-    """Best-so-far objective against evaluations: median and 10-90 % band over variants, per robot."""
+def convergence(bands: dict[str, ConvergenceBand]) -> plt.Figure:
+    """Best-so-far objective against evaluations, per robot: the median over its variants and the
+    band `labelling.convergence_band` gives."""
     fig, ax = plt.subplots(figsize=(7, 3.2))
-    for name, hs in histories.items():
-        m = min(len(h) for h in hs)
-        a = np.array([h[:m] for h in hs])
-        x = np.arange(1, m + 1)
-        med = np.median(a, 0)
-        ax.plot(x, med, label=name)
-        ax.fill_between(x, np.quantile(a, 0.1, 0), np.quantile(a, 0.9, 0), alpha=0.2)
+    for name, b in bands.items():
+        ax.plot(b.evaluations, b.median, label=name)
+        ax.fill_between(b.evaluations, b.low, b.high, alpha=0.2)
     ax.set_yscale("log")
     ax.set_xlabel("objective evaluations")
     ax.set_ylabel("best RMSE so far (deg)")
@@ -197,11 +195,13 @@ def ppo_dashboard(logs: dict[str, pd.DataFrame]) -> plt.Figure:
 
 
 @styled
-def adaptation_panels(before: np.ndarray, after: np.ndarray, joints: list[str], dt: float,
+def adaptation_panels(before: np.ndarray, after: np.ndarray, per_joint: list[dict], dt: float,
                       labels: tuple[str, str] = ("Meta-LF-PID", "Meta-LF-PID+RL")) -> plt.Figure:
     """The four-panel tracking figure: (a) error norm over one episode, (b) error histograms,
     (c) per-joint MAE bars with the improvement (right axis), (d) error CDF.
-    `before`, `after`: errors (episodes, T, n) in degrees on the same test references."""
+    `before`, `after`: errors (episodes, T, n) in degrees on the same test references; `per_joint`:
+    the same joints' rows of Table 4 (`evaluation.per_joint_rows`: name, the MAE under each of
+    `labels`, "improvement (%)")."""
     fig, axes = plt.subplots(2, 2, figsize=(11, 7))
     t = np.arange(before.shape[1]) * dt
     for k, (e, lab) in enumerate(zip((before, after), labels)):
@@ -212,15 +212,14 @@ def adaptation_panels(before: np.ndarray, after: np.ndarray, joints: list[str], 
         axes[1, 1].plot(x, np.linspace(0, 1, x.size), label=lab, color=f"C{k}")
     axes[0, 0].set(xlabel="time (s)", ylabel=r"$\|e(t)\|$ (deg)", title="(a) error, first test episode")
     axes[0, 1].set(xlabel="|e| (deg)", ylabel="density", title="(b) error distribution", yscale="log")
-    mb, ma = np.abs(before).mean(axis=(0, 1)), np.abs(after).mean(axis=(0, 1))
-    x = np.arange(len(joints))
+    x = np.arange(len(per_joint))
     ax = axes[1, 0]
-    ax.bar(x - 0.2, mb, 0.4, label=labels[0])
-    ax.bar(x + 0.2, ma, 0.4, label=labels[1])
+    ax.bar(x - 0.2, [row[labels[0]] for row in per_joint], 0.4, label=labels[0])
+    ax.bar(x + 0.2, [row[labels[1]] for row in per_joint], 0.4, label=labels[1])
     ax.set(xticks=x, ylabel="MAE (deg)", title="(c) per-joint MAE and improvement")
-    ax.set_xticklabels(joints, rotation=60, fontsize=7)
+    ax.set_xticklabels([row["name"] for row in per_joint], rotation=60, fontsize=7)
     ax2 = ax.twinx()
-    ax2.plot(x, 100 * (mb - ma) / mb, color="k", marker="o", lw=1)
+    ax2.plot(x, [row["improvement (%)"] for row in per_joint], color="k", marker="o", lw=1)
     ax2.axhline(0, color="k", lw=0.5, ls=":")
     ax2.set_ylabel("improvement (%)")
     axes[1, 1].set(xlabel="|e| (deg)", ylabel="share of samples", title="(d) error CDF", xscale="log")
@@ -246,11 +245,12 @@ def ceiling(baseline: dict[str, np.ndarray], gain: dict[str, np.ndarray]) -> plt
 
 
 @styled
-def robustness_panels(rep: pd.DataFrame, per_seed: pd.DataFrame, rep_seed: int) -> plt.Figure:
+def robustness_panels(rep: pd.DataFrame, per_seed: pd.DataFrame, average: pd.Series, rep_seed: int) -> plt.Figure:
     """Fig 4: (a) MAE by scenario, Meta vs Meta+RL, representative seed; (b) improvement by scenario
     there; (c) distribution over seeds of the average improvement, representative seed marked;
     (d) per-scenario improvement over all seeds. `rep`: rows scenarios, columns "Meta-LF-PID",
-    "Meta-LF-PID+RL", "improvement (%)"; `per_seed`: rows seeds, columns scenarios, improvement (%)."""
+    "Meta-LF-PID+RL", "improvement (%)"; `per_seed`: rows seeds, columns scenarios, improvement (%);
+    `average`: each seed's average improvement (NaN for a failed seed, counted in (c)'s title)."""
     fig, axes = plt.subplots(2, 2, figsize=(11, 7))
     x = np.arange(len(rep))
     ax = axes[0, 0]
@@ -265,11 +265,12 @@ def robustness_panels(rep: pd.DataFrame, per_seed: pd.DataFrame, rep_seed: int) 
     ax.set(xticks=x, ylabel="improvement (%)", title=f"(b) RL improvement, seed {rep_seed}")
     ax.set_xticklabels(rep.index, rotation=20, fontsize=8)
     ax = axes[1, 0]
-    avg = per_seed.mean(axis=1)
-    ax.hist(avg, bins=min(20, max(5, len(avg) // 2)), color="C0", alpha=0.7)
-    ax.axvline(avg.loc[rep_seed], color="k", ls="--", label=f"representative seed {rep_seed}")
+    shown = average.dropna()
+    ax.hist(shown, bins=min(20, max(5, len(shown) // 2)), color="C0", alpha=0.7)
+    ax.axvline(average.loc[rep_seed], color="k", ls="--", label=f"representative seed {rep_seed}")
     ax.axvline(0, color="k", lw=0.5)
-    ax.set(xlabel="average improvement over scenarios (%)", ylabel="seeds", title="(c) all seeds")
+    failed = f", {len(average) - len(shown)} failed (not shown)" if len(shown) < len(average) else ""
+    ax.set(xlabel="average improvement over scenarios (%)", ylabel="seeds", title=f"(c) all seeds{failed}")
     ax.legend(frameon=False, fontsize=8)
     ax = axes[1, 1]
     ax.boxplot([per_seed[c].dropna() for c in per_seed.columns], showfliers=True)
