@@ -28,9 +28,8 @@ from __future__ import annotations
 import math
 import os
 import time
-from dataclasses import asdict, dataclass, fields
+from dataclasses import asdict
 from pathlib import Path
-from typing import NamedTuple
 
 import numpy as np
 from scipy.optimize import differential_evolution, minimize
@@ -43,6 +42,7 @@ from .cache import code_key, content_key, load_fresh, store
 from .profile import Budget
 from .controller import DEFAULT_GAINS, Controller, Theta, manual_fuzzy_theta
 from .errors import LfpidError
+from .labels import Label, as_label, read_label
 from .metrics import rmse_floor, rmse_unit
 from .parallel import run_parallel
 from .paramfile import load_params, write_params
@@ -175,51 +175,6 @@ def _accept(energies: np.ndarray, k: int, value: float) -> None:
             _promote(energies)
 
 
-@dataclass(frozen=True)
-class Label:
-    """One variant's stored label (labels/<id>.json, beside its params file): the variant id, the
-    params file holding theta (relative to the label folder), the search point z (9,), the label's
-    RMSE in `rmse_unit` (deg over the revolute joints, or mm on a robot without any:
-    `metrics.rmse_columns`), whether it ran stable, the objective evaluations and simulated steps
-    it cost, the runs cut short as lost (`Objective`), its wall seconds on its core and the
-    time.time() it finished at, the best-so-far objective per evaluation, and the robot's n_dof,
-    name and URDF. Written by `_store`, read by `read_label`."""
-
-    id: str
-    params: str
-    z: list[float]
-    rmse: float
-    rmse_unit: str
-    stable: bool
-    evals: int
-    sim_steps: int
-    stopped: int
-    seconds: float
-    finished: float
-    history: list[float]
-    n_dof: int
-    robot: str
-    urdf: str
-
-
-#: The bookkeeping `cache.store` adds to a stored record: not the label's own fields.
-_STORE_KEYS = ("key", "files")
-_LABEL_FIELDS = frozenset(f.name for f in fields(Label))
-
-
-def _as_label(record: dict) -> Label:
-    """A stored record as a `Label`; a record with other fields than a label's raises TypeError."""
-    own = {k: v for k, v in record.items() if k not in _STORE_KEYS}
-    if set(own) != _LABEL_FIELDS:
-        raise TypeError(f"fields {sorted(set(own) ^ _LABEL_FIELDS)} do not match a label's")
-    return Label(**own)
-
-
-def read_label(path: str | os.PathLike) -> Label:
-    """The label at `path` (labels/<id>.json)."""
-    return _as_label(read_json(path))
-
-
 def label_variant(variant_id: str, urdf: str, budget: Budget, seed: int) -> dict:
     """Label one variant: seeded DE over the subspace, then Nelder-Mead as DE's polish.
 
@@ -278,7 +233,7 @@ def _finished(folder: Path, vid: str, key: str) -> Label | None:
     """The label of `vid` if it and its params file are whole (`load_fresh` checks the sha256)."""
     rec = load_fresh(folder / "labels" / f"{vid}.json", key)
     try:
-        label = _as_label(rec) if rec is not None else None
+        label = as_label(rec) if rec is not None else None
     except TypeError:                                   # written by another version: recomputed
         return None
     return label if label is not None and (folder / label.params).is_file() else None
@@ -350,27 +305,6 @@ def read_labels(folder: str | os.PathLike) -> dict[str, Label]:
         except (FileNotFoundError, ValueError, TypeError) as exc:
             raise LfpidError(f"label {path} is missing or corrupt ({exc}): run lfpid label again to repair it") from None
     return out
-
-
-class ConvergenceBand(NamedTuple):
-    """How DE converged on one robot's variants: per objective evaluation (1-based, up to the
-    shortest history), the median best-so-far objective and the BAND quantiles around it."""
-
-    evaluations: np.ndarray
-    median: np.ndarray
-    low: np.ndarray
-    high: np.ndarray
-
-
-#: The quantiles of `convergence_band`'s band over variants.
-BAND = (0.1, 0.9)
-
-
-def convergence_band(histories: list[list[float]]) -> ConvergenceBand:
-    """The `ConvergenceBand` of one robot's labels (`Label.history` each), cut to the shortest."""
-    m = min(len(h) for h in histories)
-    a = np.array([h[:m] for h in histories], float)
-    return ConvergenceBand(np.arange(1, m + 1), np.median(a, 0), np.quantile(a, BAND[0], 0), np.quantile(a, BAND[1], 0))
 
 
 def label_cost(records: list[Label], evals: int) -> dict:

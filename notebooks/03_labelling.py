@@ -36,8 +36,9 @@ from lfpid.book import plots
 from lfpid.book.chapter import Chapter
 from lfpid.book.claims import paper
 from lfpid.book.costs import measured_speedup
-from lfpid.book.findings import glue_names, labelling_findings
-from lfpid.labelling import SUBSPACE, audit_dataset, convergence_band, label_cost, label_dataset, read_labels
+from lfpid.book.findings.dataset import labelling_findings
+from lfpid.labelling import SUBSPACE, audit_dataset, label_cost, label_dataset, read_labels
+from lfpid.labels import convergence_band
 
 ch = Chapter("03_labelling", profile, seed, artifacts)
 ch.banner()
@@ -181,7 +182,7 @@ pd.DataFrame(cost).T.style.format(precision=2)
 # %% tags=["hide-input"]
 found = labelling_findings(table["rmse"], audit, ch.sizes.checks, ch.sizes.perturbations, everything, speed, evaluation,
                            wall)
-ch.glue_all(glue_names(found))
+ch.glue_record(found)
 _ = ch.summary({
     "labelled": len(table), "labelled_per_robot": table.groupby("robot").size().to_dict(),
     "rmse": {"unit": sorted(set(table.rmse_unit)), "mean": float(table.rmse.mean()), "std": float(table.rmse.std()),

@@ -32,7 +32,7 @@ from lfpid.artifacts import read_json
 from lfpid.book import plots
 from lfpid.book.chapter import Chapter
 from lfpid.book.claims import claims_table
-from lfpid.book.findings import filtering_findings, glue_names
+from lfpid.book.findings.dataset import filtering_findings
 from lfpid.book.measured import dataset_claims
 from lfpid.labelling import labelled_variants
 from lfpid.robots import FEATURE_NAMES
@@ -137,7 +137,7 @@ measured = dataset_claims(filtered, kept, ks, pca, errors, read_json(syn_dir / "
 ledger = claims_table(measured)
 ledger.to_csv(ch.dir / "dataset_claims.csv")
 found = filtering_findings(filtered, threshold, minimum, pca)
-ch.glue_all(glue_names(found))
+ch.glue_record(found)
 _ = ch.summary({"measured": measured, "kept": found.n_kept, "generated": found.n_generated, "rejected": found.n_rejected,
                 "kept_by_minimum": found.n_by_minimum,
                 "kept_per_robot": counts["kept"].drop("total").to_dict(), "ks": ks,

@@ -38,7 +38,7 @@ from lfpid.book import plots
 from lfpid.book.chapter import Chapter
 from lfpid.book.claims import claims_table
 from lfpid.book.costs import method_costs
-from lfpid.book.findings import glue_names, meta_findings
+from lfpid.book.findings.meta import meta_findings
 from lfpid.book.measured import meta_claims
 from lfpid.controller import Controller, manual_fuzzy_theta
 from lfpid.dataset import PER_JOINT, load_dataset, varying_columns
@@ -329,7 +329,7 @@ found = meta_findings(k, PER_JOINT, ablation_nmae["varying"], at_mean[VARYING], 
                       models["joint"].history, left.to_dict(), kept_in.to_dict(),
                       {r: mae[(r, "Meta-LF-PID (platform left out)")] for r in robots},
                       {r: mae[(r, "DE on the platform")] for r in robots})
-ch.glue_all(glue_names(found))
+ch.glue_record(found)
 _ = ch.summary({
     "samples": len(samples),
     "columns": {"varying": k, "total": PER_JOINT},

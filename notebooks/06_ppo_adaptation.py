@@ -41,7 +41,7 @@ from lfpid.book.chapter import Chapter, styled
 from lfpid.book.claims import claims_table
 from lfpid.book.costs import cores, measured_speedup
 from lfpid.book.measured import AtBudget, rl_claims
-from lfpid.book.findings import glue_names, rl_findings
+from lfpid.book.findings.rl import rl_findings
 from lfpid.controller import Controller, step_latency_us
 from lfpid.evaluation import comparison, evaluate, mean_terms, per_joint_rows, revolute_errors_deg, summary_row
 from lfpid.meta import MetaModel
@@ -319,7 +319,7 @@ rl_table.style.set_properties(**{"text-align": "left"})
 unstable = sum(training_divergence(job["out"])["unstable_episodes"] for job in jobs.values())
 found = rl_findings(tables, spot_tables, terms, [records[("main", r)] for r in platforms], ablation, scratch_table,
                     r0, bases[r0].name, config.total_steps, sz.spot_steps, unstable, policy_ms, sz.workers, cores())
-ch.glue_all(glue_names(found))
+ch.glue_record(found)
 _ = ch.summary({
     "tables": tables,
     "ablation_platform": r0,

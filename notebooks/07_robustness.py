@@ -38,7 +38,7 @@ from lfpid.book import plots
 from lfpid.book.chapter import Chapter, interval_cell, styled
 from lfpid.book.claims import claims_table
 from lfpid.book.costs import cores, measured_speedup, sweep_projection
-from lfpid.book.findings import glue_names, robustness_findings
+from lfpid.book.findings.robustness import robustness_findings
 from lfpid.book.measured import robustness_claims
 from lfpid.profile import load_profile
 from lfpid.meta import MetaModel
@@ -311,7 +311,7 @@ claims_table(measured).style.set_properties(**{"text-align": "left"})
 found = robustness_findings(rule, len(ceiling), len(fit), effects[r_fr], divergence, avg_imp, overall.loc[r_fr],
                             paired["share_helps"], tables[(r_fr, "all seeds")].drop(index="average")["Meta-LF-PID"],
                             sz.seeds, rep_seed[r_fr], bases[r_fr].name)
-ch.glue_all(glue_names(found))
+ch.glue_record(found)
 _ = ch.summary({
     "scenario_table": {f"{r}/{k}": t.to_dict() for (r, k), t in tables.items()},
     "paired": {f"{r}/{sc}": row.to_dict() for (r, sc), row in paired.iterrows()},

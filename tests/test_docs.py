@@ -20,7 +20,7 @@ def test_the_readme_layout_names_every_module_of_both_wings():
     from lfpid.cache import module_names
     readme = (Path(__file__).resolve().parents[1] / "README.md").read_text()
     method, wing = readme.split("`lfpid/` holds two wings", 1)[1].split("`lfpid/book/`, the book's wing", 1)
-    named = lambda text: set(re.findall(r"^\| (`[\w`, ]+`) \|", text, flags=re.M))  # noqa: E731
+    named = lambda text: set(re.findall(r"^\| (`[\w.`, ]+`) \|", text, flags=re.M))  # noqa: E731
     flat = lambda cells: {n.strip(" `") for c in cells for n in c.split(",")}        # noqa: E731
     modules = {m for m in module_names() if not m.startswith("__") and m not in ("book", "book.__main__")}
     assert flat(named(method)) == {m for m in modules if "." not in m}

@@ -4,7 +4,8 @@ import dataclasses
 import pandas as pd
 import pytest
 
-from lfpid.book.findings import REWARD_CRITERION, RLFindings, glue_names, rl_findings, spot_found
+from lfpid.book.chapter import glue_names
+from lfpid.book.findings.rl import REWARD_CRITERION, RLFindings, rl_findings, spot_found
 from lfpid.rate import DT
 
 
@@ -21,6 +22,13 @@ def test_glue_names_spell_each_field_and_each_key_of_a_dict_field():
         rl_first: str
     assert glue_names(R({"franka": 1.0, "laikago": 2.0}, "panda")) == {"rl-imp-franka": 1.0, "rl-imp-laikago": 2.0,
                                                                        "rl-first": "panda"}
+
+    @dataclasses.dataclass(frozen=True)
+    class Chapter:
+        platforms: dict
+        steps: int
+    assert glue_names(Chapter({"franka": R({}, "a"), "kuka": R({"x": 1}, "b")}, 3)) == {
+        "franka-rl-first": "a", "kuka-rl-imp-x": 1, "kuka-rl-first": "b", "steps": 3}
 
 
 def _findings(qd, spot=None, policy_ms=1.0):
@@ -71,7 +79,7 @@ def test_the_wilcoxon_floor_is_the_exact_tests_smallest_p():
 
 
 def test_robustness_findings_follow_the_sweep():
-    from lfpid.book.findings import robustness_findings
+    from lfpid.book.findings.robustness import robustness_findings
     rule = {"spearman_rho": 0.5, "spearman_ci": [0.1, 0.9], "spearman_p": 0.04, "low_cv_points": 1, "high_cv_points": 2,
             "high_cv_large_share": 0.5, "low_cv_minimal_share": 1.0}
     effects = {"none": {"ci": [1.0, 2.0]}, "payload": {"ci": [-2.0, -1.0]}, "mixed": {"ci": [-1.0, 1.0]}}
@@ -87,7 +95,7 @@ def test_robustness_findings_follow_the_sweep():
 
 
 def test_meta_findings_count_the_runs_and_set_each_platform_beside_de():
-    from lfpid.book.findings import meta_findings
+    from lfpid.book.findings.meta import meta_findings
     from lfpid.meta import ABLATIONS
     runs = pd.DataFrame([{"controller": c, "robot": r, "stable": s, "refused": f} for c, r, s, f in (
         ("Meta-LF-PID (random split)", "kuka", False, False), ("Meta-LF-PID (random split)", "franka", True, False),
@@ -106,7 +114,7 @@ def test_meta_findings_count_the_runs_and_set_each_platform_beside_de():
 
 
 def test_labelling_findings_audit_and_cost():
-    from lfpid.book.findings import labelling_findings
+    from lfpid.book.findings.dataset import labelling_findings
     audit = pd.DataFrame({"label": [1.0, 2.0], "pid": [2.0, 1.0], "zn": [3.0, 3.0], "perturbed_min": [1.2, 1.0],
                           "improving_share": [0.0, 0.5]})
     cost = {"cut_short_share": 0.3, "steps_per_s_per_worker": 500.0}
@@ -123,7 +131,7 @@ def test_labelling_findings_audit_and_cost():
 
 
 def test_filtering_findings_count_what_the_filter_kept():
-    from lfpid.book.findings import filtering_findings
+    from lfpid.book.findings.dataset import filtering_findings
     rows = [{"rmse": 1.0, "kept": True, "kept_by_minimum": False}, {"rmse": 40.0, "kept": False, "kept_by_minimum": False},
             {"rmse": 35.0, "kept": True, "kept_by_minimum": True}]
     f = filtering_findings(rows, 30.0, 1, {"explained_pre": 0.9, "retention": 0.99})

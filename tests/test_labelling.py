@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 import lfpid.labelling as labelling
+import lfpid.labels as labels
 from lfpid.profile import Budget
 from lfpid.controller import Theta
 from lfpid.labelling import default_z, label_dataset, read_labels, theta_from_z, tie_break
@@ -62,13 +63,13 @@ def test_labels_written_resumed_and_valid(dataset, monkeypatch):
 def test_a_label_is_read_back_as_written_and_another_record_is_refused(dataset, tmp_path):
     label_dataset(dataset, TINY, seed=0, workers=1, progress=False)
     path = dataset / "labels" / "kuka-v000.json"
-    label = labelling.read_label(path)
-    assert isinstance(label, labelling.Label) and label.id == "kuka-v000" and label.params == "params/kuka-v000.json"
+    label = labels.read_label(path)
+    assert isinstance(label, labels.Label) and label.id == "kuka-v000" and label.params == "params/kuka-v000.json"
     stored = json.loads(path.read_text())
     assert {k: v for k, v in stored.items() if k not in ("key", "files")} == dataclasses.asdict(label)
     (tmp_path / "odd.json").write_text(json.dumps({**stored, "extra": 1}))
     with pytest.raises(TypeError, match="extra"):
-        labelling.read_label(tmp_path / "odd.json")
+        labels.read_label(tmp_path / "odd.json")
 
 
 def test_a_label_is_reused_only_for_the_same_variant_budget_and_seed(dataset):
@@ -205,7 +206,7 @@ def test_a_label_on_a_robot_without_a_revolute_joint_says_its_error_is_in_mm(tmp
 
 
 def test_the_convergence_band_is_cut_to_the_shortest_history_and_brackets_the_median():
-    band = labelling.convergence_band([[5.0, 3.0, 1.0], [4.0, 2.0], [6.0, 6.0, 6.0, 6.0]])
+    band = labels.convergence_band([[5.0, 3.0, 1.0], [4.0, 2.0], [6.0, 6.0, 6.0, 6.0]])
     assert band.evaluations.tolist() == [1, 2] and band.median.tolist() == [5.0, 3.0]
     assert (band.low <= band.median).all() and (band.median <= band.high).all()
-    assert band.low[0] == pytest.approx(np.quantile([5.0, 4.0, 6.0], labelling.BAND[0]))
+    assert band.low[0] == pytest.approx(np.quantile([5.0, 4.0, 6.0], labels.BAND[0]))

@@ -12,7 +12,8 @@ from lfpid.book.ledger import LedgerRow
 from lfpid.book.costs import method_costs, sweep_projection
 from lfpid.profile import load_profile
 from lfpid.evaluation import comparison, improvement
-from lfpid.labelling import Label, label_cost
+from lfpid.labelling import label_cost
+from lfpid.labels import Label
 from lfpid.ppo import subset_ablation
 from lfpid.statistics import ceiling_rule, factor_moments, filter_counts
 from lfpid.synthesis import RANGES, natural_frequency_bound

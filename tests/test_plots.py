@@ -12,7 +12,7 @@ import pytest
 
 from lfpid import responseplot, schedule
 from lfpid.book import plots, transferplot
-from lfpid.labelling import convergence_band
+from lfpid.labels import convergence_band
 from lfpid.rate import DT
 from lfpid.released import Factor
 from lfpid.simulation import Trace

@@ -83,6 +83,26 @@ class Chapter:
         for name, value in values.items():
             self.glue(name, value)
 
+    def glue_record(self, record) -> None:
+        """Glue every field of a findings record (`lfpid.book.findings`) under its `glue_names`."""
+        self.glue_all(glue_names(record))
+
+
+def glue_names(record) -> dict[str, object]:
+    """A findings record as glue names: a field `a_b` is "a-b"; a dict field is one name per key,
+    "a-b-<key>" (per platform, say), and a dict of records one per key and field, "<key>-<name>"
+    (a platform's own findings: "franka-mae")."""
+    out = {}
+    for f in dataclasses.fields(record):
+        name, value = f.name.replace("_", "-"), getattr(record, f.name)
+        if isinstance(value, dict) and value and all(dataclasses.is_dataclass(v) for v in value.values()):
+            out.update({f"{k}-{n}": v for k, rec in value.items() for n, v in glue_names(rec).items()})
+        elif isinstance(value, dict):
+            out.update({f"{name}-{k}": v for k, v in value.items()})
+        else:
+            out[name] = value
+    return out
+
 
 def sizes_text(sizes) -> str:
     """A stage's sizes as a reader reads them: "robots franka, kuka; count 2; budget (population 6,

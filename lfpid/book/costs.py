@@ -12,7 +12,7 @@ from ..bench import GOALS
 from ..profile import Profile
 
 if TYPE_CHECKING:
-    from ..labelling import Label
+    from ..labels import Label
 
 
 #: The wall-time goals, each an upper bound: the default book built from scratch on 2 cores (min),

@@ -12,7 +12,7 @@ from ..schedule import GainSurface, MembershipCurves
 if TYPE_CHECKING:
     import pandas as pd
 
-    from ..labelling import ConvergenceBand
+    from ..labels import ConvergenceBand
     from ..released import Factor
 
 INPUT_LABELS = (r"$s_e e / e_{ref}$", r"$s_{\dot e} \dot e / \dot e_{ref}$", r"$s_I \int e / I_{ref}$")
@@ -104,7 +104,7 @@ def per_robot_histogram(values: dict[str, list[float]], xlabel: str, bins: int =
 @styled
 def convergence(bands: dict[str, ConvergenceBand]) -> plt.Figure:
     """Best-so-far objective against evaluations, per robot: the median over its variants and the
-    band `labelling.convergence_band` gives."""
+    band `labels.convergence_band` gives."""
     fig, ax = plt.subplots(figsize=(7, 3.2))
     for name, b in bands.items():
         ax.plot(b.evaluations, b.median, label=name)
