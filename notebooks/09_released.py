@@ -39,7 +39,6 @@ seed = 0
 artifacts = "artifacts"
 
 # %% tags=["hide-input"]
-from pathlib import Path
 
 import numpy as np
 import pandas as pd
@@ -48,15 +47,14 @@ from lfpid import seeds
 from lfpid.artifacts import read_json
 from lfpid.book import plots
 from lfpid.book.chapter import Chapter, styled
-from lfpid.book.claimrules import PP
 from lfpid.book.claims import paper
 from lfpid.book.measured import released_claims
-from lfpid.book.phrases import force_effect, idle_factors, joints_phrase, within_phrase
+from lfpid.book.findings.released import released_findings, released_platform
 from lfpid.paramfile import load_params
 from lfpid.ppo import profile_config, train_ppo, train_runs
 from lfpid.rate import DT
 from lfpid.references import released_reference
-from lfpid.released import (GAIN_BOUNDS, MATCH_DEG, STILL_DEG, adaptation_jobs, adaptation_rows, decomposition,
+from lfpid.released import (adaptation_jobs, adaptation_rows, decomposition,
                             joint_rows, largest_step, rl_comparison, tune_shared_gains)
 from lfpid.robots import load_robot
 from lfpid.simulation import released_rollout
@@ -90,25 +88,14 @@ gains = pd.DataFrame([{"platform": r, "Kp": tuned[r]["kp"], "Kd": tuned[r]["kd"]
                        "book: Meta-LF-PID (deg)": book["tables"][r]["Meta-LF-PID"]["MAE"]} for r in platforms])
 styled(gains.set_index("platform"), {"evaluations": "{:.0f}", "seconds": "{:.1f}"})
 
-# %%
-values = {"bound-lo": GAIN_BOUNDS[0], "bound-hi": GAIN_BOUNDS[1]}
-for r in platforms:
-    mae, printed = runs[r].mae_deg, c21[r]
-    values.update({f"{r}-kp": tuned[r]["kp"], f"{r}-kd": tuned[r]["kd"], f"{r}-mae": mae, f"paper-{r}": printed,
-                   f"{r}-book": book["tables"][r]["Meta-LF-PID"]["MAE"],
-                   f"{r}-vs-paper": (f"{printed / mae:.1f} times below the paper's" if mae < printed
-                                     else f"{mae / printed:.1f} times above the paper's"),
-                   f"{r}-vs-book": runs[r].mae_deg / book["tables"][r]["Meta-LF-PID"]["MAE"]})
-ch.glue_all(values)
-
 # %% [markdown]
 # On Franka the released labelling finds $K_p$ = {glue:text}`franka-kp:.3g`, $K_d$ =
 # {glue:text}`franka-kd:.3g`, and the released episode measures {glue:text}`franka-mae:.2f`°,
-# {glue:text}`franka-vs-paper` {glue:text}`paper-franka:.2f`° and
+# {glue:text}`franka-vs-paper` {glue:text}`franka-paper:.2f`° and
 # {glue:text}`franka-vs-book:.0f` times the book's zero-shot Meta-LF-PID
 # ({glue:text}`franka-book:.3f`°). On Laikago: $K_p$ = {glue:text}`laikago-kp:.3g`, $K_d$ =
 # {glue:text}`laikago-kd:.3g`, {glue:text}`laikago-mae:.2f`°, {glue:text}`laikago-vs-paper`
-# {glue:text}`paper-laikago:.2f`°, {glue:text}`laikago-vs-book:.0f` times the book's
+# {glue:text}`laikago-paper:.2f`°, {glue:text}`laikago-vs-book:.0f` times the book's
 # {glue:text}`laikago-book:.3f`°.
 #
 # ## Per joint, beside Table 4
@@ -121,26 +108,11 @@ ch.glue_all(values)
 c25 = paper("C25")
 per_joint = {r: joint_rows(robots[r], runs[r], c25[r], [j for j in book["per_joint"] if j["platform"] == r])
              for r in platforms}
-table = pd.concat({r: pd.DataFrame(per_joint[r]).set_index("joint") for r in platforms}, names=["platform"])
-styled(table)
-
-# %%
-near = {r: [j["joint"] for j in per_joint[r] if abs(j["released - paper"]) < MATCH_DEG] for r in platforms}
-outside = {r: [j["joint"] for j in per_joint[r] if j["leaves limits"]] for r in platforms}
-
 # the released MAE of a joint that never moves: the time-mean of |q_ref| (deg), per joint
 still = {r: np.degrees(np.abs(released_reference(robots[r]).at(np.arange(sz.steps) * DT)[0])).mean(axis=0)
          for r in platforms}
-held = {r: [j["joint"] for j, s in zip(per_joint[r], still[r]) if abs(j["paper"] - s) < STILL_DEG] for r in platforms}
-ch.glue_all({"match-deg": MATCH_DEG, "still-deg": STILL_DEG, "still-mean": float(np.mean(still[platforms[0]])),
-             **{f"{r}-held": joints_phrase(held[r]) for r in platforms},
-             **{f"{r}-held-free": joints_phrase(sorted(set(held[r]) - set(outside[r]))) for r in platforms},
-             **{f"{r}-urdf": Path(robots[r].urdf).name for r in platforms},
-             **{f"{r}-near": joints_phrase(near[r]) for r in platforms},
-             **{f"{r}-near-n": len(near[r]) for r in platforms},
-             **{f"{r}-outside": joints_phrase(outside[r]) for r in platforms},
-             **{f"{r}-outside-near": joints_phrase(sorted(set(outside[r]) & set(near[r]))) for r in platforms},
-             **{f"{r}-joints": len(per_joint[r]) for r in platforms}})
+table = pd.concat({r: pd.DataFrame(per_joint[r]).set_index("joint") for r in platforms}, names=["platform"])
+styled(table)
 
 # %% [markdown]
 # Within {glue:text}`match-deg:.1f`° of Table 4: {glue:text}`franka-near-n:d` of Franka's
@@ -182,11 +154,6 @@ styled(steps).set_properties(subset=["changed"], **{"text-align": "left"})
 # %%
 ch.glue("fig-released-steps", plots.decomposition(rows, {r: c21[r] for r in platforms}))
 big = {r: largest_step(rows[r]) for r in platforms}
-ch.glue_all({**{f"{r}-big-step": big[r]["step"] for r in platforms},
-             **{f"{r}-big-ratio": big[r]["ratio"] for r in platforms},
-             **{f"{r}-first": rows[r][0].mae_deg for r in platforms},
-             **{f"{r}-force": force_effect(rows[r], robots[r].effort) for r in platforms},
-             **{f"{r}-idle": idle_factors(rows[r], robots[r]) for r in platforms}})
 
 # %% [markdown]
 # ```{glue:figure} fig-released-steps
@@ -208,10 +175,10 @@ ch.glue_all({**{f"{r}-big-step": big[r]["step"] for r in platforms},
 # %% [markdown]
 # ## RL in the released setting
 #
-# The paper's RL gains (+{glue:text}`paper-imp-franka:.1f` % on Franka, +{glue:text}`paper-imp-laikago:.1f` %
-# on Laikago, Tables 2-3) are measured from a zero-shot MAE of {glue:text}`paper-before-franka:.2f`° and
-# {glue:text}`paper-before-laikago:.2f`°; the book setting's PPO starts from
-# {glue:text}`book-before-franka:.3f`° and {glue:text}`book-before-laikago:.3f`°. Here PPO runs from the released
+# The paper's RL gains (+{glue:text}`franka-paper-imp:.1f` % on Franka, +{glue:text}`laikago-paper-imp:.1f` %
+# on Laikago, Tables 2-3) are measured from a zero-shot MAE of {glue:text}`franka-paper-before:.2f`° and
+# {glue:text}`laikago-paper-before:.2f`°; the book setting's PPO starts from
+# {glue:text}`franka-book-before:.3f`° and {glue:text}`laikago-book-before:.3f`°. Here PPO runs from the released
 # labels, in the released setting, with the configuration and seeds of the book setting's main
 # runs in {doc}`06_ppo_adaptation` ({glue:text}`rl-steps:,d` steps each, App A.2's
 # hyperparameters), on two parameter sets:
@@ -241,17 +208,6 @@ styled(pd.DataFrame(compared).set_index(["platform", "setting", "adapted"]))
 
 # %%
 ch.glue("fig-released-rl", plots.rl_settings(compared))
-by = {(x["platform"], x["setting"], x["adapted"]): x["improvement (%)"] for x in compared}
-ch.glue_all({"rl-steps": config.total_steps,
-             **{f"paper-imp-{r}": by[(r, "paper", "scales")] for r in platforms},
-             **{f"{who}-before-{x['platform']}": x["before (deg)"] for x in compared for who in ("paper", "book")
-                if x["setting"] == who},
-             **{f"book-imp-{r}": by[(r, "book", "scales")] for r in platforms},
-             **{f"rel-imp-{r}-{sub}": by[(r, "released", sub)] for r in platforms for sub in ("gains", "scales")},
-             **{f"rel-start-{r}": rl[r]["gains"]["start MAE (deg)"] for r in platforms},
-             **{f"rel-after-{r}": rl[r]["gains"]["adapted MAE (deg)"] for r in platforms},
-             **{f"headroom-{r}": within_phrase(by[(r, "released", "gains")], by[(r, "paper", "scales")], PP)
-                for r in platforms}})
 
 # %% [markdown]
 # ```{glue:figure} fig-released-rl
@@ -263,17 +219,22 @@ ch.glue_all({"rl-steps": config.total_steps,
 # ```
 #
 # In the released setting PPO on the shared gains moves Franka's MAE from
-# {glue:text}`rel-start-franka:.3f`° to {glue:text}`rel-after-franka:.3f`°
-# ({glue:text}`rel-imp-franka-gains:.2f` %) and Laikago's from {glue:text}`rel-start-laikago:.3f`° to
-# {glue:text}`rel-after-laikago:.3f`° ({glue:text}`rel-imp-laikago-gains:.2f` %); on the scales,
-# {glue:text}`rel-imp-franka-scales:.2f` % and {glue:text}`rel-imp-laikago-scales:.2f` %. The book
-# setting gains {glue:text}`book-imp-franka:.2f` % and {glue:text}`book-imp-laikago:.2f` %, the paper
-# {glue:text}`paper-imp-franka:.1f` % and {glue:text}`paper-imp-laikago:.1f` %. The released code's
-# RL gain is {glue:text}`headroom-franka` on Franka and {glue:text}`headroom-laikago` on Laikago,
+# {glue:text}`franka-rel-start:.3f`° to {glue:text}`franka-rel-after:.3f`°
+# ({glue:text}`franka-rel-imp-gains:.2f` %) and Laikago's from {glue:text}`laikago-rel-start:.3f`° to
+# {glue:text}`laikago-rel-after:.3f`° ({glue:text}`laikago-rel-imp-gains:.2f` %); on the scales,
+# {glue:text}`franka-rel-imp-scales:.2f` % and {glue:text}`laikago-rel-imp-scales:.2f` %. The book
+# setting gains {glue:text}`franka-book-imp:.2f` % and {glue:text}`laikago-book-imp:.2f` %, the paper
+# {glue:text}`franka-paper-imp:.1f` % and {glue:text}`laikago-paper-imp:.1f` %. The released code's
+# RL gain is {glue:text}`franka-headroom` on Franka and {glue:text}`laikago-headroom` on Laikago,
 # at {glue:text}`rl-steps:,d` of the paper's 1,000,000 steps. A tolerance in percentage points
 # cannot tell a gain of the paper's size from none where the paper's gain is itself that small.
 
-# %%
+# %% tags=["hide-input"]
+found = released_findings({r: released_platform(r, robots[r], tuned[r], runs[r].mae_deg,
+                                                book["tables"][r]["Meta-LF-PID"]["MAE"], per_joint[r], still[r], rows[r],
+                                                [x for x in compared if x["platform"] == r], rl[r]) for r in platforms},
+                          still[platforms[0]], config.total_steps)
+ch.glue_record(found)
 # the claims' values in the released setting, in the ledger's shapes (chapter 10)
 measured_released = released_claims({r: runs[r].mae_deg for r in platforms}, per_joint,
                                     {r: rl[r]["gains"] for r in platforms}, {r: robots[r].n_dof for r in platforms},

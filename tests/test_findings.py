@@ -138,3 +138,33 @@ def test_filtering_findings_count_what_the_filter_kept():
     assert (f.n_generated, f.n_kept, f.n_rejected, f.n_by_minimum, f.label_max) == (3, 2, 1, 1, 40.0)
     assert f.rejected_share == pytest.approx(1 / 3) and (f.paper_generated, f.paper_rejected) == (303, 71)
     assert f.paper_rejected_share == pytest.approx(0.234)
+
+
+def test_released_findings_set_each_platform_beside_the_paper():
+    from types import SimpleNamespace
+
+    import numpy as np
+
+    from lfpid.book.findings.released import released_findings, released_platform
+    from lfpid.released import FACTORS, MATCH_DEG, Factor
+    robot = SimpleNamespace(urdf="/x/panda.urdf", effort=np.array([87.0, 87.0]), revolute=np.array([True, True]))
+    steps = ["book", *(f[0] for f in FACTORS)]
+    factors = [Factor(s, {}, {}, "book", 0.1 * 2 ** k, True, 1, []) for k, s in enumerate(steps)]
+    joints = [{"joint": 1, "released - paper": MATCH_DEG / 2, "leaves limits": True, "paper": 1.0},
+              {"joint": 2, "released - paper": 2 * MATCH_DEG, "leaves limits": False, "paper": 9.0}]
+    compared = [{"setting": "paper", "adapted": "scales", "before (deg)": 7.51, "improvement (%)": 16.6},
+                {"setting": "book", "adapted": "scales", "before (deg)": 0.1, "improvement (%)": 2.0},
+                {"setting": "released", "adapted": "gains", "before (deg)": 3.0, "improvement (%)": 16.0},
+                {"setting": "released", "adapted": "scales", "before (deg)": 3.0, "improvement (%)": 1.0}]
+    rl = {"gains": {"start MAE (deg)": 3.0, "adapted MAE (deg)": 2.5}}
+    p = released_platform("franka", robot, {"kp": 0.3, "kd": 1.0}, 3.0, 0.1, joints, [1.0, 0.0], factors, compared, rl)
+    assert p.paper == 7.51 and p.vs_paper == "2.5 times below the paper's" and p.vs_book == pytest.approx(30.0)
+    assert (p.near, p.near_n, p.outside, p.outside_near) == ("joint 1", 1, "joint 1", "joint 1")
+    assert p.held == "joint 1" and p.held_free == "no joint" and p.urdf == "panda.urdf"
+    assert p.big_ratio == 2.0 and p.first == 0.1 and p.rel_imp_gains == 16.0
+    assert p.headroom.startswith("within") and released_platform("franka", robot, {"kp": 0.3, "kd": 1.0}, 9.0, 0.1, joints,
+                                                                  [1.0, 0.0], factors, compared, rl).vs_paper.startswith(
+        "1.2 times above")
+    f = released_findings({"franka": p}, [1.0, 3.0], 100)
+    names = glue_names(f)
+    assert names["franka-mae"] == 3.0 and names["still-mean"] == 2.0 and names["rl-steps"] == 100
