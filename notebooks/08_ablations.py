@@ -30,6 +30,8 @@ import pandas as pd
 from lfpid.artifacts import read_json
 from lfpid.book.chapter import Chapter
 from lfpid.book.claims import paper
+from lfpid.book.claimrules import CONVERGE_REL, PLATEAU
+from lfpid.book.findings.ablations import ablation_findings
 from lfpid.book.measured import component_analysis
 from lfpid.ppo import subset_ablation
 
@@ -59,15 +61,14 @@ components.set_index("configuration").style.format({"measured": "{:.3f}"})
 # profile's budget; one that scores higher says it does. The augmentation rows measure something
 # else, the meta-network's prediction error, because a network trained on the three base robots
 # alone has nothing else to be scored on. The paper's claim that PPO from scratch fails to
-# converge (C30) is judged in the ledger from the same test MAE: "converges" means that PPO from
-# the manual fuzzy-PID ends stable and within 10 % of Meta-LF-PID+RL's test MAE, and the verdict
-# says at which PPO budget it was judged.
+# converge (C30) is judged in the ledger on that run's own validation curve, not against
+# Meta-LF-PID+RL: "converges" means that it ran stable and its best validation MAE moved by less
+# than {glue:text}`converge-rel:.0%` over the last {glue:text}`plateau:.0%` of its steps; the
+# verdict says at which PPO budget it was judged.
 #
 # ## What the meta-network predicts (App E.3)
 
 # %%
-ch.glue_all({"paper-ks": paper("C17")["K_s_only"], "paper-lowrank": paper("C17")["low_rank"],
-             "varying-cols": meta["columns"]["varying"]})
 pd.DataFrame({"varying columns": nmae, "paper's definition (all 330)": meta["ablation_val_nmae"]}).style.format(precision=2)
 
 # %% [markdown]
@@ -78,12 +79,18 @@ pd.DataFrame({"varying columns": nmae, "paper's definition (all 330)": meta["abl
 # learns only the gains and scales; the consequents it does not learn are set to the training
 # mean, and are scored like every other column.
 #
+# Over the varying columns, predicting $[\bar K, s]$ alone scores {glue:text}`ks-nmae:.1f` %,
+# {glue:text}`ks-vs-full` the full model's {glue:text}`full-nmae:.1f` %: {glue:text}`ks-direction`
+# ({glue:text}`paper-ks:.1f` % against {glue:text}`paper-full:.2f` %, Table 5). Claims C16 and C17
+# are judged on these figures in {doc}`10_claims`.
+#
 # ## Which parameters PPO adapts (Table D.1)
 #
 # Each subset was trained with the five seeds of Table D.1 on the same platform and budget, and
 # each selected policy ran on the same held-out test references. A subset with more dimensions
-# gives PPO more to adapt and more to get wrong; the divergence column applies the paper's own
-# criterion, scaled to this budget in {doc}`06_ppo_adaptation`.
+# gives PPO more to adapt and more to get wrong. A run counts as diverged when more than a fifth
+# of the episodes ending in the final tenth of its steps went unstable ({doc}`06_ppo_adaptation`
+# gives why the paper's reward criterion cannot be used as printed, and reports it beside).
 
 # %%
 d1 = subset_ablation(rl["ablation"])
@@ -92,13 +99,12 @@ for k, col in enumerate(("paper MAE (deg)", "paper improvement (%)", "paper dive
     d1[col] = [paper_d1[sub][k] for sub in d1.subset]
 d1.style.format(precision=3).hide(axis="index")
 
-# %%
-ch.glue_all({"best-subset": d1.loc[d1["improvement (%)"].idxmax(), "subset"],
-             "diverged-total": int(d1["diverged runs"].sum()), "runs-total": int(d1["runs"].sum())})
+# %% tags=["hide-input"]
+ch.glue_record(ablation_findings(nmae, meta["columns"]["varying"], d1))
+ch.glue_all({"converge-rel": CONVERGE_REL, "plateau": PLATEAU})
 _ = ch.summary({"components": components.astype({"paper": str}).to_dict(orient="records"),
                 "subset_ablation": d1.to_dict(orient="records")})
 
 # %% [markdown]
 # Of the three subsets, {glue:text}`best-subset` gives the largest mean improvement on the test
-# references here. {glue:text}`diverged-total:d` of the {glue:text}`runs-total:d` runs meet the
-# paper's divergence criterion, which {doc}`06_ppo_adaptation` applies scaled to this budget.
+# references here. {glue:text}`diverged-total:d` of the {glue:text}`runs-total:d` runs diverged.

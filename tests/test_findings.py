@@ -168,3 +168,14 @@ def test_released_findings_set_each_platform_beside_the_paper():
     f = released_findings({"franka": p}, [1.0, 3.0], 100)
     names = glue_names(f)
     assert names["franka-mae"] == 3.0 and names["still-mean"] == 2.0 and names["rl-steps"] == 100
+
+
+def test_ablation_findings_say_which_way_the_order_runs_against_the_paper():
+    from lfpid.book.findings.ablations import ablation_findings
+    from lfpid.meta import ABLATIONS
+    d1 = pd.DataFrame({"subset": ["scales", "both"], "improvement (%)": [1.0, 3.0], "diverged runs": [0, 2], "runs": [5, 5]})
+    reverse = ablation_findings({ABLATIONS[0]: 18.8, ABLATIONS[2]: 18.7}, 87, d1)
+    assert reverse.ks_vs_full == "below" and reverse.ks_direction == "the reverse of the paper's order"
+    same = ablation_findings({ABLATIONS[0]: 3.0, ABLATIONS[2]: 8.0}, 87, d1)
+    assert same.ks_vs_full == "not below" and same.ks_direction == "the paper's order"
+    assert (same.best_subset, same.diverged_total, same.runs_total, same.paper_ks) == ("both", 2, 10, 8.7)
