@@ -120,6 +120,7 @@ def test_the_study_runs_every_controller_and_resumes(tmp_path, monkeypatch):
 
 def test_the_widened_set_keeps_only_controllable_variants_that_pass_the_paper_checks(tmp_path):
     from lfpid.artifacts import write_json
+    from lfpid.labels import Label
     folder = tmp_path / "set"
     ok = {"passed": True, "value": None}
     variants = [{"id": vid, "urdf": "kuka", "checks": {"mass_matrix_pd": ok, "energy_drift": ok,
@@ -132,7 +133,8 @@ def test_the_widened_set_keeps_only_controllable_variants_that_pass_the_paper_ch
     labels = {"a": (1.0, True), "b": (30.0, True), "c": (29.9, False), "d": (1.0, True)}
     write_json(folder / "labels.json", {k: {} for k in labels})
     for vid, (rmse, stable) in labels.items():
-        write_json(folder / "labels" / f"{vid}.json", {"rmse": rmse, "rmse_unit": "deg", "stable": stable})
+        write_json(folder / "labels" / f"{vid}.json", Label(vid, f"params/{vid}.json", [], rmse, "deg", stable, 1, 1, 0, 1.0,
+                                                           0.0, [], 7, "kuka", "kuka"))
     assert widening.controllable([folder], 30.0) == {"a"}       # b at the threshold, c unstable, d fails a check
 
 
