@@ -1,6 +1,7 @@
 """lfpid.book.findings: each chapter's findings record follows the tables it is given."""
 import dataclasses
 
+import numpy as np
 import pandas as pd
 import pytest
 
@@ -143,7 +144,6 @@ def test_filtering_findings_count_what_the_filter_kept():
 def test_released_findings_set_each_platform_beside_the_paper():
     from types import SimpleNamespace
 
-    import numpy as np
 
     from lfpid.book.findings.released import released_findings, released_platform
     from lfpid.released import FACTORS, MATCH_DEG, Factor
@@ -179,3 +179,25 @@ def test_ablation_findings_say_which_way_the_order_runs_against_the_paper():
     same = ablation_findings({ABLATIONS[0]: 3.0, ABLATIONS[2]: 8.0}, 87, d1)
     assert same.ks_vs_full == "not below" and same.ks_direction == "the paper's order"
     assert (same.best_subset, same.diverged_total, same.runs_total, same.paper_ks) == ("both", 2, 10, 8.7)
+
+
+def test_beyond_findings_count_the_zoo_the_check_and_the_searches():
+    from lfpid import worth
+    from lfpid.book.findings.beyond import beyond_findings
+    from lfpid.transfer import TUNED, Choice
+    zoo = pd.DataFrame({"kind": ["arm", "arm", "hand"], "friction max": [0.1, 0.3, 0.0], "damping max": [0.0, 0.2, 0.1],
+                        "effort 0 / absent": [0, 1, 2], "mimic": [0, 0, 1], "massless frames": [0, 0, 0],
+                        "point masses": [1, 0, 0]})
+    rates = {c: {"stable robots": k, "refused": 10 - k, "diverged runs": 0}
+             for k, c in enumerate((TUNED, "wide", "default PID", "manual fuzzy-PID", "Z-N", "DE"))}
+    warm, pid, scratch = worth.STARTS
+    curves = {warm: {"median saved": 40.0, "reached": 3}, pid: {"median saved": -5.0, "reached": 1},
+              "seconds": {warm: 1.0, pid: 1.0, scratch: 9.0}}
+    f = beyond_findings(zoo, Choice(TUNED, {TUNED: 1.5}, {TUNED: 0}, "why"), 6, 13, 10, rates, "wide", 1,
+                        {TUNED: 2.0, "wide": 3.0, "default PID": 4.0}, 5, {TUNED: 1, "wide": 2}, curves, 4, 64, 128,
+                        [1.0, 2.0, np.nan, 4.0], [0.1, 0.3, 0.2])
+    assert (f.zoo_size, f.zoo_fallback, f.zoo_quirky, f.zoo_kinds) == (3, 2, 2, "2 arm, 1 hand")
+    assert f.zoo_friction == 0.3 and f.meta_refused == 10 and f.de_stable == 5 and f.wide_stable == 1
+    assert f.shipped_model == TUNED and f.shipped_ratio == 1.5 and f.wide_goals_met == 2
+    assert f.zero_median_score == 2.0 and f.warm_saved == 40.0 and f.pid_reached == 1 and f.de_seconds == 9.0
+    assert f.check_median == pytest.approx(0.2) and f.check_max == 0.3 and f.paper_de_min == "30-60"
