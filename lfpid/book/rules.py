@@ -143,7 +143,7 @@ class Values:
         if not bad:
             return Verdict(REPRODUCED, note)
         k = bad[0]
-        note += f"; e.g. {'/'.join(map(str, k))}: paper {p_leaves[k]}, measured {m_leaves[k]:.4g}"
+        note += f"; e.g. {'/'.join(map(str, k))}: paper {p_leaves[k]:.4g}, measured {m_leaves[k]:.4g}"
         gains_only = self.pp_index is not None and all(b and b[-1] == self.pp_index for b in bad)
         return Verdict(NOT_REPRODUCED, note, failed=RL_GAIN if gains_only else self.part)
 
