@@ -277,7 +277,8 @@ def _rules() -> dict:
                            model="a rigid body's natural frequency, sqrt(stiffness / inertia), with Algorithm 1's ranges"),
         "C13": Inconsistent(c.every(c.labelling_steps, c.labelling_time),
                             AtMost("seconds", "s", measured_key="seconds_at_128_evals")),
-        "C14": Equals("every generated variant passes all three checks"),
+        "C14": Equals("every generated variant passes both checks the paper names: M(q) positive definite (which "
+                      "positively scaled inertias guarantee) and the energy drift (which only a run can tell)"),
         "C15": Inconsistent(c.augmented_nmae, _rule(_augmentation, "augmentation's relative cut of the NMAE over "
                                                                    f"varying label columns within +-{AUGMENT_PP:g} pp of "
                                                                    "the paper's")),
