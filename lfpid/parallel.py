@@ -4,7 +4,7 @@ from __future__ import annotations
 import contextlib
 from collections.abc import Callable, Iterable, Iterator
 from pathlib import Path
-from typing import NamedTuple
+from typing import Any, NamedTuple
 
 from .cache import load_fresh, store
 from .errors import LfpidError
@@ -72,17 +72,31 @@ class Unit(NamedTuple):
 
 
 def resume(units: list[Unit], func: Callable[..., dict], workers: int = 1, scheduler: str | None = None,
-           progress: bool = True, desc: str = "") -> list[dict]:
+           progress: bool = True, desc: str = "", read: Callable[[dict], Any] | None = None) -> list:
     """Every unit's record, in the order of `units`: read from its path when it is stored whole
     with its key (`cache.load_fresh`), else computed by `func(**unit.task)` on `run_parallel` and
     stored atomically as it arrives, so that an interrupted stage resumes where it stopped and a
-    damaged record is recomputed."""
-    records = {i: rec for i, u in enumerate(units) if (rec := load_fresh(u.path, u.key)) is not None}
+    damaged record is recomputed. `read`, when given, turns every record, stored before or now,
+    into the stage's typed record; a stored one it refuses (TypeError: the fields of another
+    version) counts as not done, and is recomputed too."""
+    records = {i: rec for i, u in enumerate(units) if (rec := _done(u, read)) is not None}
     tasks = [{"func": func, "index": i, "task": u.task} for i, u in enumerate(units) if i not in records]
     for i, rec in run_parallel(_indexed, tasks, workers, scheduler, progress, desc=desc, total=len(units),
                                initial=len(records)):
-        records[i] = store(units[i].path, rec, units[i].key)
+        stored = store(units[i].path, rec, units[i].key)
+        records[i] = stored if read is None else read(stored)
     return [records[i] for i in range(len(units))]
+
+
+def _done(unit: Unit, read: Callable[[dict], Any] | None):
+    """The unit's stored record (through `read`), or None when it is not done."""
+    rec = load_fresh(unit.path, unit.key)
+    if rec is None or read is None:
+        return rec
+    try:
+        return read(rec)
+    except TypeError:
+        return None
 
 
 def _indexed(func: Callable[..., dict], index: int, task: dict) -> tuple[int, dict]:

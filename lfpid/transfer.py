@@ -44,6 +44,7 @@ from .references import random_reference
 from .robots import load_robot, resolve_urdf
 from .simulation import Plant, rollout
 from .stability import checked_or_refused, task_for
+from .transferrow import ControllerRun, RobotRow, Tuning
 
 #: The baselines, and every row's controllers after the predictions.
 BASELINES = ("default PID", "manual fuzzy-PID", "Z-N")
@@ -71,12 +72,12 @@ def commissioned(robot, theta: Theta) -> dict:
 
 
 def controller_thetas(robot, predictions: dict[str, Theta], budget: Budget, seed: int,
-                      baselines: bool = True) -> tuple[dict[str, Theta], dict]:
+                      baselines: bool = True) -> tuple[dict[str, Theta], Tuning | None]:
     """Every controller's parameters before the check: `predictions`, the baselines and DE, and
-    what tuning them cost ({"zn_rule", "de_rmse", "de_rmse_unit", "de_evals"}); without `baselines`, the
-    predictions and the default PID alone (the validation zoo's yardstick), at no cost."""
+    what tuning them cost (`Tuning`); without `baselines`, the predictions and the default PID
+    alone (the validation zoo's yardstick), at no cost (None)."""
     if not baselines:
-        return {**predictions, "default PID": Theta.default(robot.n_dof)}, {}
+        return {**predictions, "default PID": Theta.default(robot.n_dof)}, None
     from .labelling import label_variant  # scipy.optimize: only the baselines' DE label needs it
     zn = ziegler_nichols(robot, seed=seed)
     de = label_variant(robot.name, robot.urdf, budget, seed)
@@ -85,26 +86,24 @@ def controller_thetas(robot, predictions: dict[str, Theta], budget: Budget, seed
     thetas = {**predictions, "default PID": Theta.default(robot.n_dof),
               "manual fuzzy-PID": manual_fuzzy_theta(robot.n_dof), "Z-N": zn_theta,
               "DE": Theta.unpack(np.array(de["theta"]), robot.n_dof)}
-    return thetas, {"zn_rule": zn.rule, "de_rmse": de["rmse"], "de_rmse_unit": de["rmse_unit"],
-                    "de_evals": de["evals"]}
+    return thetas, Tuning(zn.rule, de["rmse"], de["rmse_unit"], de["evals"])
 
 
 def robot_row(urdf: str, predictions: dict[str, list[float]], budget: Budget, seed: int, references: int,
-              steps: int, baselines: bool = True) -> dict:
+              steps: int, baselines: bool = True) -> RobotRow:
     """Every controller on one robot (the `predictions`, flat thetas by name, then `BASELINES` and
     DE, or the default PID alone without `baselines`), on the same `references` fresh references
     of `steps` control periods.
 
     Returns
     -------
-    dict
-        robot, n_dof, urdf, mass_kg, infeasible (`infeasible_because`), friction_max and
-        damping_max (over joints, from the URDF),
-        effort_fallback (joints without a URDF effort limit), tuning (`controller_thetas`),
-        seconds, and per controller (under "controllers"): backoff, check_seconds (the check's wall time),
-        refused (line or None), runs, diverged (runs that diverged after passing the check),
-        failures (why each failed run failed), mae_deg (list per reference, None where it
-        failed) and mae_deg_mean (None unless every run stayed stable).
+    RobotRow
+        The robot (name, DOF, URDF, mass, `infeasible_because`, the largest friction and damping
+        over its joints from the URDF, the joints without a URDF effort limit), the tuning's cost
+        (`controller_thetas`), the row's wall seconds, and per controller a `ControllerRun`: the
+        check's back-off, refusal and wall time, the runs, those that diverged after passing the
+        check and why each failed, the MAE per reference (None where it failed) and its mean
+        (None unless every run stayed stable).
     """
     t0 = time.perf_counter()
     robot = load_robot(urdf)
@@ -124,15 +123,12 @@ def robot_row(urdf: str, predictions: dict[str, list[float]], budget: Budget, se
             maes = [float(tr.metrics().mae_deg) if tr.stable else None for tr in traces] or [None] * len(refs)
             failures = [tr.failure.text() for tr in traces if not tr.stable]
             ok = all(m is not None for m in maes)
-            out[name] = {"backoff": c["backoff"], "refused": c["refused"], "check_seconds": check_seconds,
-                         "runs": len(refs), "diverged": len(failures), "failures": failures, "mae_deg": maes,
-                         "mae_deg_mean": float(np.mean(maes)) if ok else None}
+            out[name] = ControllerRun(c["backoff"], c["refused"], check_seconds, len(refs), len(failures), failures,
+                                      maes, float(np.mean(maes)) if ok else None)
     urdf_damping = [j.damping_urdf for j in robot.joints]
-    return {"robot": robot.name, "n_dof": robot.n_dof, "urdf": robot.urdf, "mass_kg": robot.features["m_total"],
-            "infeasible": infeasible_because(robot),
-            "friction_max": float(np.max(robot.friction)), "damping_max": float(np.max(urdf_damping)),
-            "effort_fallback": sum(not j.effort_from_urdf for j in robot.joints), "tuning": tuning,
-            "controllers": out, "seconds": time.perf_counter() - t0}
+    return RobotRow(robot.name, robot.n_dof, robot.urdf, robot.features["m_total"], infeasible_because(robot),
+                    float(np.max(robot.friction)), float(np.max(urdf_damping)),
+                    sum(not j.effort_from_urdf for j in robot.joints), tuning, time.perf_counter() - t0, out)
 
 
 def infeasible_because(robot) -> str | None:
@@ -155,12 +151,13 @@ def row_key(urdf: str, predictions: dict[str, list[float]], budget: Budget, seed
 
 def study(urdfs: list[str], predictors: dict, out: str | os.PathLike, budget: Budget, seed: int, references: int,
           steps: int, workers: int = 1, scheduler: str | None = None, progress: bool = True,
-          baselines: bool = True) -> list[dict]:
+          baselines: bool = True) -> list[RobotRow]:
     """`robot_row` (with or without its `baselines`) for every URDF of `urdfs`, in parallel, each
-    row written to out/rows/<robot>.json
-    as it finishes (atomically); a row that exists with the same key (`row_key`) is not redone,
-    so an interrupted study resumes. `predictors` maps a controller's name to a function from a
-    `Robot` to its predicted Theta. Returns the rows in the order of `urdfs`."""
+    row written to out/rows/<robot>.json (`RobotRow.as_record`) as it finishes (atomically); a row
+    stored whole, with the same key (`row_key`) and a row's fields (`RobotRow.from_record`), is
+    not redone, so an interrupted study resumes. `predictors` maps a controller's name to a function
+    from a `Robot` to its predicted Theta. Returns the rows in the order of `urdfs`, each read back
+    as stored, whether computed now or before."""
     units = []
     for urdf in urdfs:
         robot = load_robot(urdf)
@@ -169,52 +166,57 @@ def study(urdfs: list[str], predictors: dict, out: str | os.PathLike, budget: Bu
         task = {"urdf": urdf, "predictions": predictions, "budget": budget, "seed": seed,
                 "references": references, "steps": steps, "baselines": baselines}
         units.append(Unit(Path(out) / "rows" / f"{robot.name}.json", row_key(**task), task))
-    return resume(units, robot_row, workers, scheduler, progress, desc="transfer")
+    return resume(units, _row_record, workers, scheduler, progress, desc="transfer", read=RobotRow.from_record)
+
+
+def _row_record(**task) -> dict:
+    """`robot_row` as the record `resume` stores (at module level: a worker receives it by name)."""
+    return robot_row(**task).as_record()
 
 
 # ---- what the rows say -------------------------------------------------------------------------
-def failed(entry: dict) -> bool:
+def failed(entry: ControllerRun) -> bool:
     """A controller failed on a robot: refused by the check, or a run diverged."""
-    return entry["mae_deg_mean"] is None
+    return entry.mae_deg_mean is None
 
 
-def controller_names(rows: list[dict]) -> list[str]:
+def controller_names(rows: list[RobotRow]) -> list[str]:
     """The controllers of the rows, in their order (the predictions, `BASELINES`, DE)."""
-    return list(rows[0]["controllers"]) if rows else list(CONTROLLERS)
+    return list(rows[0].controllers) if rows else list(CONTROLLERS)
 
 
-def stability_rates(rows: list[dict]) -> dict[str, dict]:
+def stability_rates(rows: list[RobotRow]) -> dict[str, dict]:
     """Per controller: robots it was stable on (every run), refusals, diverged runs, and the share
     of runs that stayed stable (a refused controller's runs all count as failed)."""
     rates = {}
     for name in controller_names(rows):
-        entries = [r["controllers"][name] for r in rows]
-        runs = sum(e["runs"] for e in entries)
-        stable_runs = sum(sum(m is not None for m in e["mae_deg"]) for e in entries)
+        entries = [r.controllers[name] for r in rows]
+        runs = sum(e.runs for e in entries)
+        stable_runs = sum(sum(m is not None for m in e.mae_deg) for e in entries)
         rates[name] = {"robots": len(entries), "stable robots": sum(not failed(e) for e in entries),
-                       "refused": sum(e["refused"] is not None for e in entries),
-                       "diverged runs": sum(e["diverged"] for e in entries), "runs": runs,
+                       "refused": sum(e.refused is not None for e in entries),
+                       "diverged runs": sum(e.diverged for e in entries), "runs": runs,
                        "stable run share": stable_runs / runs if runs else math.nan}
     return rates
 
 
-def ratio_to_optimum(row: dict, name: str) -> float:
+def ratio_to_optimum(row: RobotRow, name: str) -> float:
     """MAE of controller `name` over DE's on this robot: inf if `name` failed, nan if DE failed."""
-    mine, best = row["controllers"][name], row["controllers"][OPTIMUM]
+    mine, best = row.controllers[name], row.controllers[OPTIMUM]
     if failed(best):
         return math.nan
     if failed(mine):
         return math.inf
-    return mine["mae_deg_mean"] / best["mae_deg_mean"]
+    return mine.mae_deg_mean / best.mae_deg_mean
 
 
-def ratio_to_default(row: dict, name: str) -> float:
+def ratio_to_default(row: RobotRow, name: str) -> float:
     """MAE of controller `name` over the default PID's on this robot: inf if `name` failed, 0 if
     only the default PID failed, nan if both did."""
-    mine, pid = row["controllers"][name], row["controllers"]["default PID"]
+    mine, pid = row.controllers[name], row.controllers["default PID"]
     if failed(mine):
         return math.nan if failed(pid) else math.inf
-    return 0.0 if failed(pid) else mine["mae_deg_mean"] / pid["mae_deg_mean"]
+    return 0.0 if failed(pid) else mine.mae_deg_mean / pid.mae_deg_mean
 
 
 class Choice(NamedTuple):
@@ -226,57 +228,57 @@ class Choice(NamedTuple):
     why: str
 
 
-def choose(rows: list[dict], candidates: list[str]) -> Choice:
+def choose(rows: list[RobotRow], candidates: list[str]) -> Choice:
     """The candidate whose checked zero-shot controllers fail (refused or diverged) on the fewest
     validation robots, and among those, has the smallest median MAE over the default PID's (a
     failure counting as infinitely worse; the first candidate wins a tie). Only validation robots
     enter: the test zoo never steers the choice."""
     medians = {c: float(np.nanmedian([ratio_to_default(r, c) for r in rows])) for c in candidates}
-    fails = {c: sum(failed(r["controllers"][c]) for r in rows) for c in candidates}
+    fails = {c: sum(failed(r.controllers[c]) for r in rows) for c in candidates}
     best = min(candidates, key=lambda c: (fails[c], medians[c], candidates.index(c)))
     why = (f"fewest failures, then smallest median MAE over the default PID's, on {len(rows)} validation-zoo robots: "
            + ", ".join(f"{c} {medians[c]:.3g} ({fails[c]} failed)" for c in candidates))
     return Choice(best, medians, fails, why)
 
 
-def feasible(rows: list[dict]) -> list[dict]:
+def feasible(rows: list[RobotRow]) -> list[RobotRow]:
     """The rows of robots whose limits can do the task: the goals are judged on these alone."""
-    return [r for r in rows if not r.get("infeasible")]
+    return [r for r in rows if not r.infeasible]
 
 
-def goals(rows: list[dict], tuned: str = TUNED) -> dict:
+def goals(rows: list[RobotRow], tuned: str = TUNED) -> dict:
     """The issue's three measures for the prediction `tuned`, on the feasible rows (`feasible`;
     the others are counted apart): robots on which a checked run diverged, robots where it is at
     least as good as the default PID (a failed default PID counts as beaten, a failed
     Meta-LF-PID as not), and the share of robots within `GOAL_RATIO` of DE (a failed
     Meta-LF-PID counts as outside, a robot where DE failed is left out and counted)."""
     infeasible = len(rows) - len(rows := feasible(rows))
-    mine = [r["controllers"][tuned] for r in rows]
+    mine = [r.controllers[tuned] for r in rows]
     as_good = [as_good_as_default(r, tuned) for r in rows]
     ratios = np.array([ratio_to_optimum(r, tuned) for r in rows])
     judged = ratios[np.isfinite(ratios) | np.isinf(ratios)]
     within = float(np.mean(judged <= GOAL_RATIO)) if judged.size else math.nan
-    return {"robots": len(rows), "infeasible robots": infeasible, "diverged robots": sum(t["diverged"] > 0 for t in mine),
-            "refused robots": sum(t["refused"] is not None for t in mine),
+    return {"robots": len(rows), "infeasible robots": infeasible, "diverged robots": sum(t.diverged > 0 for t in mine),
+            "refused robots": sum(t.refused is not None for t in mine),
             "as good as default PID": int(sum(as_good)), "within ratio share": within,
             "judged against DE": int(judged.size), "DE failed": int(np.isnan(ratios).sum()),
-            "goal divergences met": all(t["diverged"] == 0 for t in mine),
+            "goal divergences met": all(t.diverged == 0 for t in mine),
             "goal default PID met": all(as_good), "goal ratio met": bool(within >= GOAL_SHARE)}
 
 
-def frame(rows: list[dict], kinds: dict[str, str] | None = None):
+def frame(rows: list[RobotRow], kinds: dict[str, str] | None = None):
     """One line per robot: robot, kind (from `kinds`, default "platform"), DOF, feasible, mass, the largest
     friction and damping, then each controller's MAE (deg; NaN where it failed) and its MAE over DE's
     ("/DE", inf where it failed)."""
     import pandas as pd  # pandas: only the frame needs it
     lines = []
     for r in rows:
-        line = {"robot": r["robot"], "kind": (kinds or {}).get(r["robot"], "platform"), "DOF": r["n_dof"],
-                "feasible": not r.get("infeasible"),
-                "mass (kg)": r["mass_kg"], "friction max": r["friction_max"], "damping max": r["damping_max"]}
-        names = list(r["controllers"])
+        line = {"robot": r.robot, "kind": (kinds or {}).get(r.robot, "platform"), "DOF": r.n_dof,
+                "feasible": not r.infeasible,
+                "mass (kg)": r.mass_kg, "friction max": r.friction_max, "damping max": r.damping_max}
+        names = list(r.controllers)
         for name in names:
-            m = r["controllers"][name]["mae_deg_mean"]
+            m = r.controllers[name].mae_deg_mean
             line[name] = math.nan if m is None else m
         for name in names[:-1]:
             line[f"{name} /DE"] = ratio_to_optimum(r, name)
@@ -294,20 +296,20 @@ def quartiles(ratios) -> tuple[float, float, float]:
     return tuple(float(q) for q in np.quantile(r, (0.25, 0.5, 0.75), method="inverted_cdf"))
 
 
-def as_good_as_default(row: dict, name: str) -> bool:
+def as_good_as_default(row: RobotRow, name: str) -> bool:
     """`name` did not fail on this robot, and its MAE is at most the default PID's (or the default PID failed)."""
-    mine, pid = row["controllers"][name], row["controllers"]["default PID"]
-    return not failed(mine) and (failed(pid) or mine["mae_deg_mean"] <= pid["mae_deg_mean"])
+    mine, pid = row.controllers[name], row.controllers["default PID"]
+    return not failed(mine) and (failed(pid) or mine.mae_deg_mean <= pid.mae_deg_mean)
 
 
-def class_table(rows: list[dict], kinds: dict[str, str], names: list[str]) -> list[dict]:
+def class_table(rows: list[RobotRow], kinds: dict[str, str], names: list[str]) -> list[dict]:
     """Per class of robot (`kinds` by robot name; the platforms as "platform"): the robots, those
     infeasible (counted apart), then over the feasible ones, per controller of `names`, the
     quartiles of its MAE over DE's and (but for the default PID itself) the share at least as good
     as the default PID."""
     out = []
-    for kind in dict.fromkeys([kinds.get(r["robot"], "platform") for r in rows]):
-        mine = [r for r in rows if kinds.get(r["robot"], "platform") == kind]
+    for kind in dict.fromkeys([kinds.get(r.robot, "platform") for r in rows]):
+        mine = [r for r in rows if kinds.get(r.robot, "platform") == kind]
         ok = feasible(mine)
         line = {"class": kind, "robots": len(mine), "infeasible": len(mine) - len(ok)}
         for name in names:
@@ -334,24 +336,24 @@ def goal_rows(g: dict, zoo: dict) -> list[dict]:
     ]
 
 
-def zero_shot_failures(rows: list[dict], features: dict[str, dict] | None = None, tuned: str = TUNED) -> list[dict]:
+def zero_shot_failures(rows: list[RobotRow], features: dict[str, dict] | None = None, tuned: str = TUNED) -> list[dict]:
     """The robots where zero-shot Meta-LF-PID misses a goal, each with why: refused (the check's
     line), diverged (the first failure), worse than the default PID, or beyond `GOAL_RATIO` of DE;
     with the robot's features from `features` (by robot name) where given."""
     out = []
     for r in rows:
-        t, p = r["controllers"][tuned], r["controllers"]["default PID"]
+        t, p = r.controllers[tuned], r.controllers["default PID"]
         ratio = ratio_to_optimum(r, tuned)
-        if t["refused"]:
-            why = t["refused"].split(": ", 1)[-1]
-        elif t["diverged"]:
-            why = f"{t['diverged']} of {t['runs']} runs diverged; first: {t['failures'][0]}"
-        elif not failed(p) and t["mae_deg_mean"] > p["mae_deg_mean"]:
-            why = f"MAE {t['mae_deg_mean']:.3g} deg against the default PID's {p['mae_deg_mean']:.3g}"
+        if t.refused:
+            why = t.refused.split(": ", 1)[-1]
+        elif t.diverged:
+            why = f"{t.diverged} of {t.runs} runs diverged; first: {t.failures[0]}"
+        elif not failed(p) and t.mae_deg_mean > p.mae_deg_mean:
+            why = f"MAE {t.mae_deg_mean:.3g} deg against the default PID's {p.mae_deg_mean:.3g}"
         elif ratio > GOAL_RATIO:
             why = f"MAE {ratio:.2f} x DE's"
         else:
             continue
-        out.append({"robot": r["robot"], "n_dof": r["n_dof"], "backoff": t["backoff"], "ratio to DE": ratio,
-                    "why": why, **(features or {}).get(r["robot"], {})})
+        out.append({"robot": r.robot, "n_dof": r.n_dof, "backoff": t.backoff, "ratio to DE": ratio,
+                    "why": why, **(features or {}).get(r.robot, {})})
     return out

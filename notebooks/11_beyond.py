@@ -161,7 +161,7 @@ urdfs = [str(ch.dir / "zoo" / e["file"]) for e in zoo] + list(cfg.platforms.robo
 rows = transfer.study(urdfs, {name: m.predict for name, m in candidates.items()}, ch.dir, cfg.labelling.budget,
                       seed, sz.references, sz.steps, workers=sz.workers, scheduler=ch.scheduler)
 kinds = {e["name"]: e["kind"] for e in zoo}
-zoo_rows = [r for r in rows if r["robot"] in kinds]
+zoo_rows = [r for r in rows if r.robot in kinds]
 df = transfer.frame(rows, kinds)
 names = transfer.controller_names(rows)
 
@@ -201,7 +201,7 @@ ch.glue_all({"n-robots": len(rows), "n-zoo": len(zoo_rows), "meta-stable": tuned
 # and goal below:
 
 # %%
-infeasible = [{"robot": r["robot"], "why": r["infeasible"].split(": ", 1)[-1]} for r in rows if r["infeasible"]]
+infeasible = [{"robot": r.robot, "why": r.infeasible.split(": ", 1)[-1]} for r in rows if r.infeasible]
 ch.glue("n-infeasible", len(infeasible))
 pd.DataFrame(infeasible).set_index("robot") if infeasible else "every robot can do the paper's task"
 
@@ -368,7 +368,7 @@ ch.glue_all({"curve-robots": len(curves), "curve-evals": curve_evals, "paper-eva
 # {glue:text}`paper-de-min` min per platform (App C).
 
 # %%
-check_s = np.array([r["controllers"][transfer.TUNED]["check_seconds"] for r in rows])
+check_s = np.array([r.controllers[transfer.TUNED].check_seconds for r in rows])
 costs = pd.DataFrame([{"start": worth.ZERO_SHOT, "what": "the stability check", "median s": np.median(check_s),
                        "max s": check_s.max()},
                       *[{"start": s, "what": f"{curve_evals} evaluations",
@@ -390,4 +390,4 @@ _ = ch.summary({"check_seconds": {"median": float(np.median(check_s)), "max": fl
                 "validation": {"median_ratio": choice.median_ratio, "failed": choice.failed},
                 "classes": transfer.class_table(rows, kinds, names[:-1]), "curves": worth_summary,
                 "infeasible": infeasible,
-                "rows": [{k: v for k, v in r.items() if k != "urdf"} for r in rows]})
+                "rows": [{k: v for k, v in r.as_record().items() if k != "urdf"} for r in rows]})

@@ -294,8 +294,8 @@ def test_a_truncated_transfer_row_search_curve_or_leak_record_is_recomputed_on_r
                  tmp_path / "l" / "leaks" / "one.json"):
         text = path.read_text()
         path.write_text(text[: len(text) // 2])
-    redone = transfer.study([str(urdf)], predict, tmp_path / "t", budget, 0, 1, 120, progress=False)[0]["controllers"]
-    assert {k: v["mae_deg"] for k, v in redone.items()} == {k: v["mae_deg"] for k, v in rows[0]["controllers"].items()}
+    redone = transfer.study([str(urdf)], predict, tmp_path / "t", budget, 0, 1, 120, progress=False)[0].controllers
+    assert {k: v.mae_deg for k, v in redone.items()} == {k: v.mae_deg for k, v in rows[0].controllers.items()}
     again = worth.study([str(urdf)], predict["A"], tmp_path / "w", 24, (24,), 0, 1, 120, progress=False)
     assert again[0][worth.SCRATCH]["scores"] == curves[0][worth.SCRATCH]["scores"]
     redone = leaks.study([(str(urdf), "arm")], predict, tmp_path / "l", 1, 2, 120, progress=False)

@@ -1,7 +1,9 @@
 """The transfer study: a failed controller is counted, never averaged away; the goals' rules at
 their edges; the baselines sound on the platforms; a study that resumes."""
+import json
 import math
 import re
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -9,6 +11,7 @@ import pytest
 from lfpid import transfer, widening
 from lfpid.profile import Budget
 from lfpid.controller import Theta, manual_fuzzy_theta
+from lfpid.transferrow import ControllerRun, RobotRow, Tuning, read_row
 
 
 def entry(mae, runs=2, refused=None, diverged=0):
@@ -16,16 +19,19 @@ def entry(mae, runs=2, refused=None, diverged=0):
     if diverged:
         maes[:diverged] = [None] * diverged
     ok = all(m is not None for m in maes)
-    return {"backoff": None if refused else 1.0, "refused": refused, "check_seconds": 1.0, "runs": runs,
-            "diverged": diverged, "failures": ["joint 0 (j): |speed| 60 over 50 at step 3 (0.013 s)"] * diverged,
-            "mae_deg": maes, "mae_deg_mean": float(np.mean(maes)) if ok else None}
+    return ControllerRun(backoff=None if refused else 1.0, refused=refused, check_seconds=1.0, runs=runs,
+                         diverged=diverged, failures=["joint 0 (j): |speed| 60 over 50 at step 3 (0.013 s)"] * diverged,
+                         mae_deg=maes, mae_deg_mean=float(np.mean(maes)) if ok else None)
 
 
-def row(name, meta, pid=1.0, de=0.1, **kw):
-    controllers = {"Meta-LF-PID": meta, "default PID": entry(pid), "manual fuzzy-PID": entry(pid),
-                   "Z-N": entry(pid), "DE": entry(de)}
-    return {"robot": name, "n_dof": 3, "mass_kg": 1.0, "friction_max": 0.1, "damping_max": 0.0, **kw,
-            "controllers": controllers}
+def robot(name, controllers, infeasible=None, tuning=None):
+    return RobotRow(robot=name, n_dof=3, urdf=f"{name}.urdf", mass_kg=1.0, infeasible=infeasible, friction_max=0.1,
+                    damping_max=0.0, effort_fallback=0, tuning=tuning, seconds=1.0, controllers=controllers)
+
+
+def row(name, meta, pid=1.0, de=0.1, infeasible=None):
+    return robot(name, {"Meta-LF-PID": meta, "default PID": entry(pid), "manual fuzzy-PID": entry(pid),
+                        "Z-N": entry(pid), "DE": entry(de)}, infeasible)
 
 
 def test_a_failed_controller_counts_as_failed_and_its_ratio_is_infinite():
@@ -42,7 +48,7 @@ def test_a_failed_controller_counts_as_failed_and_its_ratio_is_infinite():
 
 def test_a_robot_where_de_failed_is_left_out_of_the_ratio_and_counted():
     rows = [row("a", entry(0.1)), row("b", entry(0.1), de=None)]
-    rows[1]["controllers"]["DE"] = entry(None, diverged=2)
+    rows[1] = replace(rows[1], controllers={**rows[1].controllers, "DE": entry(None, diverged=2)})
     g = transfer.goals(rows)
     assert math.isnan(transfer.ratio_to_optimum(rows[1], "Meta-LF-PID"))
     assert (g["judged against DE"], g["DE failed"], g["within ratio share"]) == (1, 1, 1.0)
@@ -60,7 +66,7 @@ def test_zero_shot_must_match_the_default_pid_on_every_robot():
     assert transfer.goals([row("a", entry(0.5), pid=0.5)])["goal default PID met"]
     assert not transfer.goals([row("a", entry(0.51), pid=0.5)])["goal default PID met"]
     beaten = row("b", entry(0.9), pid=None)
-    beaten["controllers"]["default PID"] = entry(None, diverged=1)       # a failed baseline counts as beaten
+    beaten = replace(beaten, controllers={**beaten.controllers, "default PID": entry(None, diverged=1)})  # counts as beaten
     assert transfer.goals([beaten])["as good as default PID"] == 1
     assert not transfer.goals([row("c", entry(None, diverged=1))])["goal default PID met"]
     assert not transfer.goals([row("c", entry(0.1, diverged=1))])["goal divergences met"]
@@ -107,9 +113,10 @@ def test_the_study_runs_every_controller_and_resumes(tmp_path, monkeypatch):
     predict = lambda robot: manual_fuzzy_theta(robot.n_dof)    # noqa: E731
     predictors = {"Meta-LF-PID": predict}
     rows = transfer.study(urdfs, predictors, tmp_path, budget, 0, references=2, steps=240, progress=False)
-    assert len(rows) == 1 and set(rows[0]["controllers"]) == set(transfer.CONTROLLERS)
-    assert all(len(e["mae_deg"]) == 2 for e in rows[0]["controllers"].values())
-    assert (tmp_path / "rows" / f"{rows[0]['robot']}.json").is_file()
+    assert len(rows) == 1 and set(rows[0].controllers) == set(transfer.CONTROLLERS)
+    assert all(len(e.mae_deg) == 2 for e in rows[0].controllers.values())
+    assert isinstance(rows[0].tuning, Tuning) and rows[0].tuning.de_evals > 0
+    assert read_row(tmp_path / "rows" / f"{rows[0].robot}.json") == rows[0]
     def redone(**task):
         raise RuntimeError("redone")
     monkeypatch.setattr(transfer, "robot_row", redone)
@@ -118,8 +125,53 @@ def test_the_study_runs_every_controller_and_resumes(tmp_path, monkeypatch):
         transfer.study(urdfs, predictors, tmp_path, budget, 0, references=3, steps=240, progress=False)
 
 
+def test_a_row_written_and_read_back_is_the_same_row(tmp_path):
+    """A refused controller's figures (None) and a study without the baselines (no tuning) come
+    back as they went, the controllers in their order, the store's key aside."""
+    from lfpid.cache import store
+    refused = entry(None, refused="no stable controller for a: after 8 back-offs ...")
+    assert (refused.backoff, refused.mae_deg, refused.mae_deg_mean) == (None, [None, None], None)
+    rows = [robot("a", {"Meta-LF-PID": refused, "default PID": entry(0.5, diverged=1), "DE": entry(0.25)},
+                  tuning=Tuning("classic", 0.7, "deg", 12)),
+            robot("b", {"default PID": entry(0.5)}, infeasible="b cannot do the paper's task: ...")]
+    for r in rows:
+        store(tmp_path / f"{r.robot}.json", r.as_record(), "key")
+        back = read_row(tmp_path / f"{r.robot}.json")
+        assert back == r and list(back.controllers) == list(r.controllers)
+    assert json.loads((tmp_path / "a.json").read_text())["controllers"]["Meta-LF-PID"]["mae_deg_mean"] is None
+
+
+def test_a_stored_row_of_other_fields_is_not_taken_as_done(tmp_path, monkeypatch):
+    """An extra or a missing field, in the row, its tuning or a controller's run: the row is
+    recomputed, as a row of another version would be; a whole one is read back."""
+    budget = Budget(population=5, generations=1, polish_evals=2, steps=120)
+    made = robot("kuka", {"default PID": entry(0.5)})
+    computed = []
+
+    def fake(**task):
+        computed.append(task["urdf"])
+        return made
+
+    def study():
+        return transfer.study(["kuka"], {}, tmp_path, budget, 0, references=1, steps=10, progress=False,
+                              baselines=False)
+    monkeypatch.setattr(transfer, "robot_row", fake)
+    assert study() == [made] and study() == [made] and len(computed) == 1
+    path, = (tmp_path / "rows").glob("*.json")
+    damages = [lambda rec: {**rec, "extra": 1}, lambda rec: {k: v for k, v in rec.items() if k != "seconds"},
+               lambda rec: {**rec, "tuning": {"zn_rule": "classic"}},
+               lambda rec: {**rec, "controllers": {"default PID": {**rec["controllers"]["default PID"], "extra": 1}}},
+               lambda rec: {**rec, "controllers": {"default PID": {"mae_deg": [0.5]}}},
+               lambda rec: {**rec, "controllers": [0.5]}]
+    for k, damage in enumerate(damages):
+        path.write_text(json.dumps(damage(json.loads(path.read_text()))))
+        assert study() == [made] and len(computed) == k + 2, k
+    assert study() == [made] and len(computed) == len(damages) + 1
+
+
 def test_the_widened_set_keeps_only_controllable_variants_that_pass_the_paper_checks(tmp_path):
     from lfpid.artifacts import write_json
+    from lfpid.labelling import Label
     folder = tmp_path / "set"
     ok = {"passed": True, "value": None}
     variants = [{"id": vid, "urdf": "kuka", "checks": {"mass_matrix_pd": ok, "energy_drift": ok,
@@ -132,7 +184,8 @@ def test_the_widened_set_keeps_only_controllable_variants_that_pass_the_paper_ch
     labels = {"a": (1.0, True), "b": (30.0, True), "c": (29.9, False), "d": (1.0, True)}
     write_json(folder / "labels.json", {k: {} for k in labels})
     for vid, (rmse, stable) in labels.items():
-        write_json(folder / "labels" / f"{vid}.json", {"rmse": rmse, "rmse_unit": "deg", "stable": stable})
+        write_json(folder / "labels" / f"{vid}.json", Label(vid, f"params/{vid}.json", [0.0] * 9, rmse, "deg", stable,
+                                                            1, 1, 0, 1.0, 0.0, [rmse], 7, "kuka", "kuka"))
     assert widening.controllable([folder], 30.0) == {"a"}       # b at the threshold, c unstable, d fails a check
 
 
@@ -181,7 +234,7 @@ def test_a_platform_keeps_its_name_and_its_key_reads_its_urdf():
 
 def test_the_model_is_chosen_by_its_failures_then_its_median_ratio_to_the_default_pid():
     def vrow(name, a, b, pid=1.0):
-        return {"robot": name, "controllers": {"A": a, "B": b, "default PID": entry(pid)}}
+        return robot(name, {"A": a, "B": b, "default PID": entry(pid)})
     rows = [vrow("r1", entry(0.25), entry(0.5)), vrow("r2", entry(0.375), entry(0.625)),
             vrow("r3", entry(None, refused="no stable controller"), entry(0.75))]
     c = transfer.choose(rows, ["A", "B"])
@@ -201,7 +254,7 @@ def test_a_validation_study_runs_the_predictions_and_the_default_pid_alone(tmp_p
     budget = Budget(population=5, generations=1, polish_evals=2, steps=120)
     rows = transfer.study(urdfs, {"A": lambda robot: manual_fuzzy_theta(robot.n_dof)}, tmp_path, budget, 0,
                           references=2, steps=240, progress=False, baselines=False)
-    assert list(rows[0]["controllers"]) == ["A", "default PID"] and rows[0]["tuning"] == {}
+    assert list(rows[0].controllers) == ["A", "default PID"] and rows[0].tuning is None
 
 
 def test_an_infeasible_robot_is_counted_apart_from_the_goals():
