@@ -48,14 +48,13 @@ import pandas as pd
 
 from lfpid import seeds, transfer, widening, worth
 from lfpid.artifacts import read_json
-from lfpid.book import claims, transferplot
+from lfpid.book import transferplot
 from lfpid.book.chapter import Chapter
+from lfpid.book.findings.beyond import beyond_findings
 from lfpid.profile import load_profile
 from lfpid.dataset import load_dataset
 from lfpid.meta import MetaModel, TrainConfig, train
-from lfpid.robots import EFFORT_MARGIN
-from lfpid.stability import BACKOFF, MAX_BACKOFFS
-from lfpid.synthesis import RANGES, WIDE_RANGES, read_variants
+from lfpid.synthesis import read_variants
 from lfpid.zoo import generate
 
 ch = Chapter("11_beyond", profile, seed, artifacts)
@@ -87,13 +86,6 @@ robots = pd.DataFrame([{"robot": e["name"], "kind": e["kind"], "DOF": e["n_dof"]
                         "effort 0 / absent": e["efforts"]["zero"] + e["efforts"]["absent"],
                         "mass (kg)": e["features"]["m_total"], "reach (m)": e["features"]["L_reach"],
                         "friction max": e["friction"], "damping max": e["damping"]} for e in zoo])
-ch.glue_all({"zoo-friction": robots["friction max"].max(), "zoo-damping": robots["damping max"].max(),
-             "zoo-fallback": int((robots["effort 0 / absent"] > 0).sum()), "zoo-size": len(robots),
-             "zoo-quirky": int((robots[["mimic", "massless frames", "point masses"]].sum(axis=1) > 0).sum()),
-             "zoo-kinds": ", ".join(f"{n} {k}" for k, n in robots["kind"].value_counts().items()),
-             "effort-margin": EFFORT_MARGIN,
-             "paper-friction": RANGES["friction"][1], "paper-damping": RANGES["damping"][1],
-             "wide-friction": WIDE_RANGES["friction"][1], "wide-damping": WIDE_RANGES["damping"][1]})
 robots.set_index("robot").style.format(precision=3)
 
 # %% [markdown]
@@ -146,8 +138,6 @@ val_rows = transfer.study([str(ch.dir / "validation_zoo" / e["file"]) for e in v
 choice = transfer.choose(val_rows, list(candidates))
 shipped = candidates[choice.model]
 shipped.save(ch.dir / "meta_shipped.pt")
-ch.glue_all({"val-size": len(val), "shipped-model": choice.model,
-             "shipped-ratio": choice.median_ratio[choice.model], "shipped-failed": choice.failed[choice.model]})
 pd.DataFrame({"median MAE / default PID's": choice.median_ratio, "validation robots failed": choice.failed})
 
 # %% [markdown]
@@ -176,12 +166,6 @@ rates = transfer.stability_rates(rows)
 pd.DataFrame(rates).T.style.format({"stable run share": "{:.0%}"}, precision=0)
 
 # %%
-tuned = rates[transfer.TUNED]
-ch.glue_all({"n-robots": len(rows), "n-zoo": len(zoo_rows), "meta-stable": tuned["stable robots"],
-             "meta-refused": tuned["refused"], "meta-diverged": tuned["diverged runs"],
-             "wide-stable": rates[WIDE]["stable robots"], "pid-stable": rates["default PID"]["stable robots"],
-             "fuzzy-stable": rates["manual fuzzy-PID"]["stable robots"], "zn-stable": rates["Z-N"]["stable robots"],
-             "de-stable": rates["DE"]["stable robots"], "backoff": BACKOFF, "max-backoffs": MAX_BACKOFFS})
 
 # %% [markdown]
 # Of the {glue:text}`n-robots:d` robots ({glue:text}`n-zoo:d` from the test zoo, and the
@@ -202,7 +186,6 @@ ch.glue_all({"n-robots": len(rows), "n-zoo": len(zoo_rows), "meta-stable": tuned
 
 # %%
 infeasible = [{"robot": r.robot, "why": r.infeasible.split(": ", 1)[-1]} for r in rows if r.infeasible]
-ch.glue("n-infeasible", len(infeasible))
 pd.DataFrame(infeasible).set_index("robot") if infeasible else "every robot can do the paper's task"
 
 # %% [markdown]
@@ -217,8 +200,6 @@ on_zoo = df[(df.kind != "platform") & df.feasible]
 ratios = {c: on_zoo[f"{c} /DE"].to_numpy(float) for c in names[:-1]}
 ch.glue("fig-ratio", transferplot.ratio_ecdf(ratios, transfer.GOAL_RATIO))
 medians = {c: float(np.nanmedian(r)) if np.isfinite(r).any() else np.inf for c, r in ratios.items()}
-ch.glue_all({"meta-median-ratio": medians[transfer.TUNED], "wide-median-ratio": medians[WIDE],
-             "pid-median-ratio": medians["default PID"]})
 
 # %% [markdown]
 # ```{glue:figure} fig-ratio
@@ -276,7 +257,6 @@ pd.DataFrame(transfer.class_table(rows, kinds, shown)).set_index("class").style.
 # %%
 features = {e["name"]: {"kind": e["kind"], "friction max": e["friction"]} for e in zoo}
 misses = pd.DataFrame(transfer.zero_shot_failures(rows, features))
-ch.glue("n-misses", len(misses))
 misses.set_index("robot").style.format(precision=3) if len(misses) else "zero-shot misses no goal on any robot"
 
 # %% [markdown]
@@ -291,12 +271,10 @@ misses.set_index("robot").style.format(precision=3) if len(misses) else "zero-sh
 # %%
 g = {c: (transfer.goals(rows, c), transfer.goals(zoo_rows, c)) for c in (transfer.TUNED, WIDE)}
 goal_table = pd.concat({c: pd.DataFrame(transfer.goal_rows(*g[c])).set_index("goal") for c in g}, axis=1)
-ch.glue_all({"goals-met": int(goal_table[(transfer.TUNED, "met")].sum()),
-             "wide-goals-met": int(goal_table[(WIDE, "met")].sum())})
 goal_table
 
 # %% [markdown]
-# The book's network meets {glue:text}`goals-met:d` of the 3 goals at this profile, the widened
+# The book's network meets {glue:text}`goals-met:d` of the {glue:text}`n-goals:d` goals at this profile, the widened
 # one {glue:text}`wide-goals-met:d`. On the three platforms the two networks compare as follows
 # (MAE in degrees on the same fresh references):
 
@@ -326,13 +304,6 @@ ch.glue("fig-curves", transferplot.budget_curves(score_ratio, evals, zero_score,
 ch.glue("fig-curves-mae", transferplot.budget_curves(mae_ratio, marks, zero_mae, worth.REACH,
                                               ylabel="MAE / DE from scratch's final MAE"))
 worth_summary = worth.summary(curves)
-warm, pid_start, scratch = worth.STARTS
-ch.glue_all({"curve-robots": len(curves), "curve-evals": curve_evals, "paper-evals": paper_evals,
-             "reach": worth.REACH, "curve-refs": worth.CURVE_REFERENCES,
-             "warm-saved": worth_summary[warm]["median saved"], "warm-reached": worth_summary[warm]["reached"],
-             "pid-saved": worth_summary[pid_start]["median saved"],
-             "pid-reached": worth_summary[pid_start]["reached"],
-             "zero-median-score": float(np.nanmedian(zero_score))})
 
 # %% [markdown]
 # ```{glue:figure} fig-curves
@@ -374,15 +345,16 @@ costs = pd.DataFrame([{"start": worth.ZERO_SHOT, "what": "the stability check", 
                       *[{"start": s, "what": f"{curve_evals} evaluations",
                          "median s": worth_summary["seconds"][s],
                          "max s": max(c[s]["seconds"][-1] for c in curves)} for s in worth.STARTS]])
-ch.glue_all({"check-median": float(np.median(check_s)), "check-max": float(check_s.max()),
-             "paper-de-min": "-".join(f"{m:g}" for m in claims.paper("C38")["de_minutes"]),
-             "de-seconds": worth_summary["seconds"][scratch]})
 costs.set_index("start").style.format(precision=2)
 
 # %% [markdown]
 # DE from scratch at this budget takes {glue:text}`de-seconds:.1f` s per robot in the median here.
 
-# %%
+# %% tags=["hide-input"]
+found = beyond_findings(robots, choice, len(val), len(rows), len(zoo_rows), rates, WIDE, len(infeasible), medians,
+                        len(misses), len(goal_table), {c: int(goal_table[(c, "met")].sum()) for c in (transfer.TUNED, WIDE)},
+                        worth_summary, len(curves), curve_evals, paper_evals, zero_score, check_s)
+ch.glue_record(found)
 _ = ch.summary({"check_seconds": {"median": float(np.median(check_s)), "max": float(check_s.max())},
                 "rates": rates, "goals": {c: {"all": a, "zoo": z} for c, (a, z) in g.items()}, "median_ratio": medians,
                 "training": {"book_samples": len(book_samples), "new_samples": len(new_samples)},

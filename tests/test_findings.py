@@ -194,7 +194,7 @@ def test_beyond_findings_count_the_zoo_the_check_and_the_searches():
     curves = {warm: {"median saved": 40.0, "reached": 3}, pid: {"median saved": -5.0, "reached": 1},
               "seconds": {warm: 1.0, pid: 1.0, scratch: 9.0}}
     f = beyond_findings(zoo, Choice(TUNED, {TUNED: 1.5}, {TUNED: 0}, "why"), 6, 13, 10, rates, "wide", 1,
-                        {TUNED: 2.0, "wide": 3.0, "default PID": 4.0}, 5, {TUNED: 1, "wide": 2}, curves, 4, 64, 128,
+                        {TUNED: 2.0, "wide": 3.0, "default PID": 4.0}, 5, 3, {TUNED: 1, "wide": 2}, curves, 4, 64, 128,
                         [1.0, 2.0, np.nan, 4.0], [0.1, 0.3, 0.2])
     assert (f.zoo_size, f.zoo_fallback, f.zoo_quirky, f.zoo_kinds) == (3, 2, 2, "2 arm, 1 hand")
     assert f.zoo_friction == 0.3 and f.meta_refused == 10 and f.de_stable == 5 and f.wide_stable == 1

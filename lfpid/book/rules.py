@@ -166,7 +166,7 @@ class AtMost:
 
     @property
     def tolerance(self) -> str:
-        return f"at most the paper's {self.unit}" + (f" ({self.measured_key})" if self.measured_key else "")
+        return f"at most the paper's {self.unit}" + (f" ({self.measured_key.replace('_', ' ')})" if self.measured_key else "")
 
     def judge(self, paper, measured) -> Verdict:
         m = _scalar(measured, self.measured_key or self.key, self.index)

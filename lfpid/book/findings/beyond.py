@@ -55,6 +55,7 @@ class BeyondFindings:
     wide_median_ratio: float
     pid_median_ratio: float
     n_misses: int
+    n_goals: int
     goals_met: int
     wide_goals_met: int
     curve_robots: int
@@ -74,7 +75,7 @@ class BeyondFindings:
 
 
 def beyond_findings(zoo, choice: Choice, val_size: int, rows: int, zoo_rows: int, rates: dict[str, dict], wide: str,
-                    infeasible: int, medians: dict[str, float], misses: int, goals_met: dict[str, int],
+                    infeasible: int, medians: dict[str, float], misses: int, goals: int, goals_met: dict[str, int],
                     curves: dict, curve_robots: int, curve_evals: int, paper_evals: int, zero_score,
                     check_seconds) -> BeyondFindings:
     """Chapter 11's `BeyondFindings`.
@@ -83,8 +84,8 @@ def beyond_findings(zoo, choice: Choice, val_size: int, rows: int, zoo_rows: int
     `QUIRKS` columns); choice: `transfer.choose` on `val_size` validation robots; rows / zoo_rows:
     the robots studied and the zoo's among them; rates: `transfer.stability_rates`; wide: the
     widened network's name; infeasible / misses: the robots that cannot do the task and those
-    where zero-shot misses a goal; medians: each controller's median ratio to DE; goals_met: the
-    goals met by TUNED and `wide`; curves: `worth.summary` of `curve_robots` searches of
+    where zero-shot misses a goal; medians: each controller's median ratio to DE; goals_met: how
+    many of the `goals` TUNED and `wide` meet; curves: `worth.summary` of `curve_robots` searches of
     `curve_evals` evaluations; zero_score: the zero-shot score over DE's per curve robot;
     check_seconds: the stability check's wall time per robot."""
     warm, pid_start, scratch = worth.STARTS
@@ -104,7 +105,7 @@ def beyond_findings(zoo, choice: Choice, val_size: int, rows: int, zoo_rows: int
         zn_stable=rates["Z-N"]["stable robots"], de_stable=rates["DE"]["stable robots"],
         backoff=BACKOFF, max_backoffs=MAX_BACKOFFS, n_infeasible=int(infeasible),
         meta_median_ratio=medians[TUNED], wide_median_ratio=medians[wide], pid_median_ratio=medians["default PID"],
-        n_misses=int(misses), goals_met=int(goals_met[TUNED]), wide_goals_met=int(goals_met[wide]),
+        n_misses=int(misses), n_goals=int(goals), goals_met=int(goals_met[TUNED]), wide_goals_met=int(goals_met[wide]),
         curve_robots=int(curve_robots), curve_evals=int(curve_evals), paper_evals=int(paper_evals), reach=worth.REACH,
         curve_refs=worth.CURVE_REFERENCES, zero_median_score=float(np.nanmedian(zero_score)),
         warm_saved=curves[warm]["median saved"], warm_reached=curves[warm]["reached"],
