@@ -20,8 +20,9 @@
 # well it tracks is what this chapter measures; a back-off of 1 means the prediction was used
 # unchanged). It shows the
 # training dashboard of Fig 5, compares Meta-LF-PID with Meta-LF-PID+RL on held-out test
-# references (Tables 2-4), repeats the adaptation-subset ablation of Table D.1 over five seeds, and
-# trains PPO without the meta initialisation (Sec 5.4.3).
+# references (Tables 2-4), checks that comparison with one run per platform at the paper's budget
+# where the profile's is smaller, repeats the adaptation-subset ablation of Table D.1 over five
+# seeds, and trains PPO without the meta initialisation (Sec 5.4.3).
 
 # %% tags=["parameters"]
 profile = "default"
