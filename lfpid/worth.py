@@ -21,6 +21,7 @@ from __future__ import annotations
 import math
 import os
 from pathlib import Path
+from typing import NamedTuple
 
 import numpy as np
 
@@ -139,3 +140,20 @@ def summary(rows: list[dict]) -> dict:
     res["seconds"] = {s: float(np.median([r[s]["seconds"][-1] for r in rows])) for s in STARTS}
     return res
 
+
+
+class Band(NamedTuple):
+    """A ratio over robots (NaN left out), per checkpoint or for one figure: the median and the
+    interquartile range around it."""
+
+    low: np.ndarray
+    median: np.ndarray
+    high: np.ndarray
+
+
+def quartile_band(ratios) -> Band:
+    """The `Band` of `ratios`, (robots, checkpoints) or (robots,), over its robots. The median is
+    `np.nanmedian`'s, which reads a failure (inf) between the two middle robots as inf; linear
+    interpolation would give NaN there."""
+    r = np.asarray(ratios, float)
+    return Band(np.nanquantile(r, 0.25, axis=0), np.nanmedian(r, axis=0), np.nanquantile(r, 0.75, axis=0))

@@ -300,9 +300,11 @@ curves = worth.study(curve_urdfs, shipped.predict, ch.dir, curve_evals, (paper_e
                      sz.references, sz.steps, workers=sz.workers, scheduler=ch.scheduler)
 score_ratio, zero_score, evals = worth.ratios(curves)
 mae_ratio, zero_mae, marks = worth.ratios(curves, "mae_deg")
-ch.glue("fig-curves", transferplot.budget_curves(score_ratio, evals, zero_score, worth.REACH))
-ch.glue("fig-curves-mae", transferplot.budget_curves(mae_ratio, marks, zero_mae, worth.REACH,
-                                              ylabel="MAE / DE from scratch's final MAE"))
+ch.glue("fig-curves", transferplot.budget_curves({s: worth.quartile_band(r) for s, r in score_ratio.items()}, evals,
+                                                 worth.quartile_band(zero_score), worth.REACH))
+ch.glue("fig-curves-mae", transferplot.budget_curves({s: worth.quartile_band(r) for s, r in mae_ratio.items()}, marks,
+                                                     worth.quartile_band(zero_mae), worth.REACH,
+                                                     ylabel="MAE / DE from scratch's final MAE"))
 worth_summary = worth.summary(curves)
 
 # %% [markdown]

@@ -15,6 +15,7 @@ from lfpid.book import plots, transferplot
 from lfpid.labels import convergence_band
 from lfpid.rate import DT
 from lfpid.released import Factor
+from lfpid.worth import quartile_band
 from lfpid.simulation import Trace
 
 RNG_SEED = 7
@@ -233,15 +234,17 @@ def test_budget_curves():
     starts = ("warm at the prediction", "warm at the default PID", "DE from scratch")
     ratios = {s: np.minimum.accumulate(rng.uniform(1, 5, (6, x.size)), axis=1) for s in starts}
     ratios[starts[2]][0, 0] = np.nan                                          # a robot without a value there
-    fig = _check(transferplot.budget_curves(ratios, x, zero_shot=rng.uniform(1, 3, 6)), axes=1)
+    bands = {s: quartile_band(r) for s, r in ratios.items()}
+    fig = _check(transferplot.budget_curves(bands, x, zero_shot=quartile_band(rng.uniform(1, 3, 6))), axes=1)
     ax = fig.axes[0]
     mine = [line for line in ax.lines if line.get_label() in starts]
     assert [line.get_label() for line in mine] == list(starts)                # one line per start
     np.testing.assert_array_equal(mine[0].get_xdata(), x)
     np.testing.assert_allclose(mine[0].get_ydata(), np.median(ratios[starts[0]], axis=0))
+    np.testing.assert_allclose(mine[2].get_ydata()[0], np.median(ratios[starts[2]][1:, 0]))  # its NaN left out
     assert ax.get_yscale() == "log"
     assert ax.collections[-1].get_offsets()[0][0] == 0                        # the zero-shot at 0 evaluations
-    bare = _check(transferplot.budget_curves({starts[0]: ratios[starts[0]]}, x, goal=None), axes=1)
+    bare = _check(transferplot.budget_curves({starts[0]: bands[starts[0]]}, x, goal=None), axes=1)
     assert len(bare.axes[0].lines) == 1
 
 

@@ -69,3 +69,11 @@ def test_ratios_keep_a_failed_run_as_infinite_and_a_failed_reference_as_unknown(
     assert math.isinf(m[STARTS[0]][0, 0]) and m[STARTS[1]][0, 0] == 4.0 and math.isinf(zero_m[0])     # the zero-shot diverged
     m, _, _ = worth.ratios([_row([4.0, 2.0], [3.0, 1.0], maes=(1.0, None))], "mae_deg")
     assert np.isnan(m[STARTS[0]]).all() and marks_m == [1, 2]
+
+
+def test_the_quartile_band_leaves_out_what_was_not_measured_and_keeps_a_failure():
+    from lfpid.worth import quartile_band
+    b = quartile_band(np.array([[1.0, 2.0], [3.0, np.nan], [5.0, np.inf]]))
+    assert b.median.tolist() == [3.0, np.inf] and b.low[0] == 2.0 and b.high[0] == 4.0
+    one = quartile_band([1.0, 2.0, np.nan, 3.0])
+    assert (float(one.low), float(one.median), float(one.high)) == (1.5, 2.0, 2.5)

@@ -13,6 +13,8 @@ from ..figstyle import styled
 if TYPE_CHECKING:
     import pandas as pd
 
+    from ..worth import Band
+
 
 @styled
 def ratio_ecdf(ratios: dict[str, np.ndarray], goal: float) -> plt.Figure:
@@ -68,24 +70,21 @@ def ratio_by_feature(df: pd.DataFrame, controllers: list[str]) -> plt.Figure:
 
 
 @styled
-def budget_curves(ratios: dict[str, np.ndarray], evaluations, zero_shot: np.ndarray | None = None,
+def budget_curves(bands: dict[str, Band], evaluations, zero_shot: Band | None = None,
                   goal: float | None = 1.2, ylabel: str = "best score / DE's final score") -> plt.Figure:
     """What a warm start is worth: per start (one line each), the median over robots of a ratio
     (the best score so far over DE's final one, say) against the search's evaluations, with the
-    interquartile band, on a log y axis. `ratios`: start -> array (robots, checkpoints);
-    `evaluations`: the checkpoints; `zero_shot`: the prediction's ratio per robot, drawn at 0
-    evaluations (median, interquartile bar); `goal`: a dashed horizontal line."""
+    interquartile band, on a log y axis. `bands`: start -> `worth.quartile_band` of its ratios
+    (robots, checkpoints); `evaluations`: the checkpoints; `zero_shot`: the prediction's band,
+    drawn at 0 evaluations (median, interquartile bar); `goal`: a dashed horizontal line."""
     fig, ax = plt.subplots(figsize=(7, 3.6))
     x = np.asarray(evaluations, float)
-    for k, (name, r) in enumerate(ratios.items()):
-        r = np.asarray(r, float).reshape(-1, x.size)
-        ax.plot(x, np.nanmedian(r, axis=0), color=f"C{k}", label=name)
-        ax.fill_between(x, np.nanquantile(r, 0.25, axis=0), np.nanquantile(r, 0.75, axis=0), color=f"C{k}", alpha=0.2)
+    for k, (name, b) in enumerate(bands.items()):
+        ax.plot(x, b.median, color=f"C{k}", label=name)
+        ax.fill_between(x, b.low, b.high, color=f"C{k}", alpha=0.2)
     if zero_shot is not None:
-        z = np.asarray(zero_shot, float)
-        q1, med, q3 = np.nanquantile(z, (0.25, 0.5, 0.75))
-        ax.vlines(0, q1, q3, color="k", lw=1.5)
-        ax.scatter([0], [med], color="k", marker="D", s=30, zorder=3, label="zero-shot")
+        ax.vlines(0, zero_shot.low, zero_shot.high, color="k", lw=1.5)
+        ax.scatter([0], [zero_shot.median], color="k", marker="D", s=30, zorder=3, label="zero-shot")
     if goal is not None:
         ax.axhline(goal, color="k", ls="--", lw=0.8, label=f"{goal:g} x DE")
     ax.set_yscale("log")
