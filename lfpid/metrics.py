@@ -51,11 +51,16 @@ class Metrics:
         return printed_mae([j["mae"] for j in self.per_joint], [j["unit"] for j in self.per_joint])
 
 
+def as_printed(mae: float, unit: str) -> float:
+    """One joint's MAE as the paper prints it: degrees as they are, a prismatic joint's millimetres
+    read as metres x 180/pi (the released code's "degrees", a finger's 10.23 in Table 4)."""
+    return mae if unit == "deg" else mae / MM_PER_M * 180 / math.pi
+
+
 def printed_mae(per_joint_mae, units) -> float:
-    """The MAE over every joint as the paper prints it: each joint's MAE in degrees, a prismatic
-    one's millimetres read as metres x 180/pi (the released code's "degrees", a finger's 10.23 in
-    Table 4), averaged. `units`: "deg" or "mm" per joint (`Metrics.per_joint`)."""
-    values = [m if u == "deg" else m / MM_PER_M * 180 / math.pi for m, u in zip(per_joint_mae, units)]
+    """The MAE over every joint as the paper prints it (`as_printed`), averaged. `units`: "deg" or
+    "mm" per joint (`Metrics.per_joint`)."""
+    values = [as_printed(m, u) for m, u in zip(per_joint_mae, units)]
     return float(np.mean(values)) if values else math.nan
 
 

@@ -147,13 +147,16 @@ def test_nmae_augmentation_cut_and_parameter_counts():
     assert claimrules._parameters(paper("C18"), {"franka_head": 495_001})[0] is False     # 10 % and one past it
 
 
-def test_table4_leaves_prismatic_joints_out():
+def test_table4_reads_the_fingers_as_the_paper_prints_them():
     p = paper("C25")
     units = ["deg"] * 7 + ["mm", "mm"]
     rows = [[b, a] for b, a in p["franka"]]
-    rows[7] = rows[8] = [100.0, 100.0]                 # fingers in mm: never compared with the paper's "degrees"
+    for j in (7, 8):                                   # a finger's mm whose m x 180/pi is the paper's "degrees"
+        rows[j] = [x * 1000 * math.pi / 180 for x in p["franka"][j]]
     ok = v("C25", {"franka": {"mae": rows, "units": units}, **PPO})
-    assert ok.verdict == REPRODUCED and "2 prismatic joints left out" in ok.note
+    assert ok.verdict == REPRODUCED and "2 prismatic joints read as the paper prints them" in ok.note
+    fingers_as_degrees = [r if j < 7 else p["franka"][j] for j, r in enumerate(rows)]   # 10.23 mm is not 10.23 "deg"
+    assert v("C25", {"franka": {"mae": fingers_as_degrees, "units": units}, **PPO}).verdict == NOT_REPRODUCED
     rows[0] = [p["franka"][0][0] * 1.25 + 0.01, p["franka"][0][1]]
     assert v("C25", {"franka": {"mae": rows, "units": units}, **PPO}).verdict == NOT_REPRODUCED
     assert v("C25", {"franka": {"mae": rows, "units": units}, **SMALL}).verdict == NOT_REPRODUCED   # before RL

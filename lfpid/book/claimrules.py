@@ -7,6 +7,7 @@ import math
 from dataclasses import replace
 
 from . import qualifiers, rules
+from ..metrics import as_printed
 from .claims import paper_claims
 from .qualifiers import Budget, ByConstruction, Implausible, Inconsistent, SetByProfile, Uninformative
 from .rules import BEFORE_RL, ERROR_SCALE, RL_GAIN, AtMost, Equals, InsideCI, Interval, Spans, Values
@@ -116,31 +117,34 @@ def _finite(x) -> bool:
     return isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x)
 
 
-def _revolute(paper, m):
-    """Table 4 on the joints in degrees only: a prismatic finger's millimetres are not the
-    paper's "degrees"."""
-    p_deg, m_deg, left = {}, {}, 0
+def _printed(paper, m):
+    """Table 4 on every joint as the paper prints it: a prismatic finger's millimetres read as
+    m x 180/pi (`metrics.as_printed`), the paper's "degrees"; returns the paper's rows, the
+    measured ones and how many joints were read that way."""
+    p_rows, m_rows, read = {}, {}, 0
     for r, rows in m.items():
         if r not in paper or not isinstance(rows, dict):
             continue
-        keep = [j for j, u in enumerate(rows["units"]) if u == "deg" and j < len(paper[r])]
-        left += len(rows["units"]) - len(keep)
-        p_deg[r], m_deg[r] = [paper[r][j] for j in keep], [rows["mae"][j] for j in keep]
-    return p_deg, m_deg, left
+        n = min(len(rows["units"]), len(paper[r]))
+        read += sum(u != "deg" for u in rows["units"][:n])
+        p_rows[r] = paper[r][:n]
+        m_rows[r] = [[as_printed(x, u) for x in rows["mae"][j]] for j, u in enumerate(rows["units"][:n])]
+    return p_rows, m_rows, read
 
 
 def _per_joint(paper, m):
-    p_deg, m_deg, left = _revolute(paper, m)
-    v = rules.Values(rel=REL).judge(p_deg, m_deg)
+    p_rows, m_rows, read = _printed(paper, m)
+    v = rules.Values(rel=REL).judge(p_rows, m_rows)
     if v.verdict == rules.NOT_MEASURABLE:
         return None, v.note
-    return v.verdict == rules.REPRODUCED, v.note + (f"; {left} prismatic joints left out (mm, not deg)" if left else "")
+    return v.verdict == rules.REPRODUCED, v.note + (f"; {read} prismatic joints read as the paper prints them (m x 180/pi)"
+                                                    if read else "")
 
 
 def _per_joint_before(paper, m):
-    p_deg, m_deg, _ = _revolute(paper, m)
-    return ({r: [[row[0]] for row in v] for r, v in p_deg.items()},
-            {r: {"mae": [[row[0]] for row in v], "units": ["deg"] * len(v)} for r, v in m_deg.items()})
+    p_rows, m_rows, _ = _printed(paper, m)
+    return ({r: [[row[0]] for row in v] for r, v in p_rows.items()},
+            {r: {"mae": [[row[0]] for row in v], "units": ["deg"] * len(v)} for r, v in m_rows.items()})
 
 
 def _subsets_before(paper, m):
@@ -295,7 +299,7 @@ def _rules() -> dict:
         "C22": Inconsistent(c.franka_table, Budget(table, **ppo, **before)),
         "C23": Inconsistent(c.laikago_table, Budget(table, **ppo, **before)),
         "C24": Budget(Values(rel=REL, pp_index="improvement", pp_tol=PP, part=ERROR_SCALE), **ppo, **before),
-        "C25": Budget(_rule(_per_joint, f"within +-{REL:.0%} of each joint's value, joints in degrees", ERROR_SCALE), **ppo,
+        "C25": Budget(_rule(_per_joint, f"within +-{REL:.0%} of each joint's value, {AS_PRINTED}", ERROR_SCALE), **ppo,
                       independent=_per_joint_before, part=BEFORE_RL),
         "C26": Inconsistent(c.laikago_joint_row, Budget(Uninformative(Values(abs_tol=1, unit="joints", part=RL_GAIN),
                                                                       _coin_flips, "a coin flip per joint"), **ppo)),
