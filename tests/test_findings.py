@@ -6,6 +6,7 @@ import pandas as pd
 import pytest
 
 from lfpid.book.chapter import glue_names
+from lfpid.book.claims import paper
 from lfpid.book.findings.rl import REWARD_CRITERION, RLFindings, rl_findings, spot_found
 from lfpid.rate import DT
 
@@ -52,7 +53,8 @@ def test_rl_findings_follow_the_tables():
     assert f.rl_criterion_runs == 2 and f.rl_diverged_runs == 1 and f.rl_ablation_runs == 3 and f.rl_unstable == 7
     assert f.rl_scratch_mae == 3.0 and f.rl_scratch_meta_mae == 1.0 and f.rl_scratch_paired == 4
     assert f.rl_fps == 1500.0 and f.rl_collect_share == pytest.approx((0.75 + 0.5) / 2)
-    assert f.paper_imp == {"franka": 16.6, "laikago": 2.1} and f.paper_mae["franka"] == 7.51
+    assert f.paper_imp == {"franka": paper("C22")["MAE"][2], "laikago": paper("C23")["MAE"][2]}
+    assert f.paper_mae == paper("C21")
     assert f.spot_found == "No spot check ran at this profile."
 
 
@@ -92,7 +94,7 @@ def test_robustness_findings_follow_the_sweep():
     assert f.rob_helps == "1 of the 3 scenarios (none)" and f.rob_hurts == "1 of the 3 scenarios (payload)"
     assert f.rob_avg_imp == 2.0 and f.rob_avg_imp_std == pytest.approx(2 ** 0.5) and f.rob_share_helps == 0.75
     assert f.rob_min_mae == 0.1 and f.rob_max_mae == 0.3 and f.rob_min_p == 0.25
-    assert f.rob_iqm_ci == "95 % interval [1.00 %, 3.00 %]" and f.paper_avg_imp == 4.81
+    assert f.rob_iqm_ci == "95 % interval [1.00 %, 3.00 %]" and f.paper_avg_imp == paper("C33")["percent"][0]
 
 
 def test_meta_findings_count_the_runs_and_set_each_platform_beside_de():
@@ -125,7 +127,7 @@ def test_labelling_findings_audit_and_cost():
     assert f.rmse_mean == pytest.approx(0.2) and f.rmse_ratio == pytest.approx(f.paper_rmse_mean / 0.2)
     assert f.beats_pid == 1 and f.beats_zn == 2 and f.n_audit_total == 2 and f.improving_share == 0.25
     assert f.best_gain == pytest.approx(0.5) and f.speedup_cap == 1.6 and f.parallel_share == pytest.approx(0.9375)
-    assert f.worker_ratio == 0.5 and f.wall_minutes == 2.0 and f.paper_evals == 128
+    assert f.worker_ratio == 0.5 and f.wall_minutes == 2.0 and f.paper_evals == paper("C13")["evals"]
     worse = labelling_findings([0.1], audit.assign(perturbed_min=[2.0, 3.0]), 1, 3, cost, speed,
                                {"labelling_ratio": 0.8, "labelling_pid_loop_steps_per_s": 1000.0}, 0.0)
     assert worse.best_gain == 0.0                                   # no perturbation improved: no gain, not a loss
@@ -137,8 +139,9 @@ def test_filtering_findings_count_what_the_filter_kept():
             {"rmse": 35.0, "kept": True, "kept_by_minimum": True}]
     f = filtering_findings(rows, 30.0, 1, {"explained_pre": 0.9, "retention": 0.99})
     assert (f.n_generated, f.n_kept, f.n_rejected, f.n_by_minimum, f.label_max) == (3, 2, 1, 1, 40.0)
-    assert f.rejected_share == pytest.approx(1 / 3) and (f.paper_generated, f.paper_rejected) == (303, 71)
-    assert f.paper_rejected_share == pytest.approx(0.234)
+    assert f.rejected_share == pytest.approx(1 / 3) and (f.paper_generated, f.paper_rejected) == (
+        paper("C01"), paper("C03")["count"])
+    assert f.paper_rejected_share == pytest.approx(paper("C03")["percent"] / 100)
 
 
 def test_released_findings_set_each_platform_beside_the_paper():
@@ -158,13 +161,14 @@ def test_released_findings_set_each_platform_beside_the_paper():
                 {"setting": "released", "adapted": "scales", "before (deg)": 3.0, "improvement (%)": 1.0}]
     rl = {"gains": {"start MAE (deg)": 3.0, "adapted MAE (deg)": 2.5}}
     p = released_platform("franka", robot, {"kp": 0.3, "kd": 1.0}, 3.0, 0.1, joints, [1.0, 0.0], factors, compared, rl)
-    assert p.paper == 7.51 and p.vs_paper == "2.5 times below the paper's" and p.vs_book == pytest.approx(30.0)
+    printed = paper("C21")["franka"]
+    assert p.paper == printed and p.vs_paper == f"{printed / 3.0:.1f} times below the paper's"
+    assert p.vs_book == pytest.approx(30.0)
     assert (p.near, p.near_n, p.outside, p.outside_near) == ("joint 1", 1, "joint 1", "joint 1")
     assert p.held == "joint 1" and p.held_free == "no joint" and p.urdf == "panda.urdf"
     assert p.big_ratio == 2.0 and p.first == 0.1 and p.rel_imp_gains == 16.0
-    assert p.headroom.startswith("within") and released_platform("franka", robot, {"kp": 0.3, "kd": 1.0}, 9.0, 0.1, joints,
-                                                                  [1.0, 0.0], factors, compared, rl).vs_paper.startswith(
-        "1.2 times above")
+    above = released_platform("franka", robot, {"kp": 0.3, "kd": 1.0}, 9.0, 0.1, joints, [1.0, 0.0], factors, compared, rl)
+    assert p.headroom.startswith("within") and above.vs_paper == f"{9.0 / printed:.1f} times above the paper's"
     f = released_findings({"franka": p}, [1.0, 3.0], 100)
     names = glue_names(f)
     assert names["franka-mae"] == 3.0 and names["still-mean"] == 2.0 and names["rl-steps"] == 100
@@ -178,7 +182,7 @@ def test_ablation_findings_say_which_way_the_order_runs_against_the_paper():
     assert reverse.ks_vs_full == "below" and reverse.ks_direction == "the reverse of the paper's order"
     same = ablation_findings({ABLATIONS[0]: 3.0, ABLATIONS[2]: 8.0}, 87, d1)
     assert same.ks_vs_full == "not below" and same.ks_direction == "the paper's order"
-    assert (same.best_subset, same.diverged_total, same.runs_total, same.paper_ks) == ("both", 2, 10, 8.7)
+    assert (same.best_subset, same.diverged_total, same.runs_total, same.paper_ks) == ("both", 2, 10, paper("C17")["K_s_only"])
 
 
 def test_beyond_findings_count_the_zoo_the_check_and_the_searches():
@@ -200,4 +204,5 @@ def test_beyond_findings_count_the_zoo_the_check_and_the_searches():
     assert f.zoo_friction == 0.3 and f.meta_refused == 10 and f.de_stable == 5 and f.wide_stable == 1
     assert f.shipped_model == TUNED and f.shipped_ratio == 1.5 and f.wide_goals_met == 2
     assert f.zero_median_score == 2.0 and f.warm_saved == 40.0 and f.pid_reached == 1 and f.de_seconds == 9.0
-    assert f.check_median == pytest.approx(0.2) and f.check_max == 0.3 and f.paper_de_min == "30-60"
+    assert f.check_median == pytest.approx(0.2) and f.check_max == 0.3 and f.paper_de_min == "-".join(
+        f"{m:g}" for m in paper("C38")["de_minutes"])
