@@ -16,7 +16,7 @@
 # This chapter introduces the three base robots of the paper (Sec 4.1) as this code reads them
 # from their URDFs, the fuzzy machinery of the LF-PID (Sec 3.1), and a first closed-loop
 # comparison: a plain PID, Ziegler-Nichols and a hand-set LF-PID tracking the random sinusoids of
-# Sec 3.4 on each platform, in torque control at 240 Hz.
+# Sec 3.4 on each platform, in torque control at {glue:text}`rate-hz:.0f` Hz.
 
 # %% tags=["parameters"]
 profile = "default"
@@ -24,15 +24,14 @@ seed = 0
 artifacts = "artifacts"
 
 # %% tags=["hide-input"]
-import numpy as np
 import pandas as pd
 
 from lfpid import api, responseplot, schedule, seeds
 from lfpid.baselines import ziegler_nichols
 from lfpid.book import plots
 from lfpid.book.chapter import Chapter
-from lfpid.controller import DERIVATIVE_CUTOFF_HZ, OMEGA_C, Controller, gain_units, manual_fuzzy_theta
-from lfpid.rate import DT
+from lfpid.book.findings.platforms import joint_table, platforms_findings, zn_table
+from lfpid.controller import Controller, manual_fuzzy_theta
 from lfpid.references import random_reference
 from lfpid.robots import FEATURE_NAMES, load_robot
 from lfpid.tracking import tracking_runs, tracking_table
@@ -50,15 +49,7 @@ ch.banner()
 
 # %%
 robots = {name: load_robot(name) for name in ch.sizes.robots}
-rows = []
-for name, r in robots.items():
-    units = gain_units(r)
-    for j, J, kp in zip(r.joints, r.inertia, units[0]):
-        rows.append({"robot": name, "joint": j.name, "type": j.type,
-                     "lower": j.lower, "upper": j.upper, "effort": j.effort,
-                     "damping (URDF)": j.damping_urdf, "damping (sim)": j.damping,
-                     "M_ii(q_nom)": J, "Kp unit": kp})
-joints = pd.DataFrame(rows)
+joints = joint_table(robots)
 joints.to_csv(ch.dir / "joints.csv", index=False)
 joints.style.format(precision=4).hide(axis="index")
 
@@ -74,8 +65,6 @@ joints.style.format(precision=4).hide(axis="index")
 # \mathbf r_{com}, \boldsymbol\mu]$ of Sec 3.2.1, computed from each model:
 
 # %%
-for name, r in robots.items():
-    ch.glue_all({f"last-inertia-{name}": float(r.inertia[-1]), f"mass-{name}": r.features["m_total"]})
 features = pd.DataFrame({name: r.features for name, r in robots.items()}).loc[list(FEATURE_NAMES)]
 features.to_csv(ch.dir / "features.csv")
 features.style.format(precision=4)
@@ -141,11 +130,10 @@ ch.glue("fig-surface", plots.gain_surface(schedule.gain_surface(first, manual_fu
 # the effort limit; otherwise a saturated joint (Franka's 12 N m wrists) winds up and overshoots
 # once it leaves saturation. *Derivative on measurement with a low-pass*: $\dot e = \dot q_{ref} -
 # \dot q$ uses the simulator's joint velocity, so a reference jump gives no derivative kick, and a
-# first-order filter at 60 Hz keeps the derivative path from amplifying the step-to-step chatter a
-# 240 Hz loop can excite, at a phase lag of {glue:text}`filter-lag:.1f`° at $\omega_c$.
+# first-order filter at {glue:text}`cutoff-hz:.0f` Hz keeps the derivative path from amplifying the step-to-step
+# chatter a {glue:text}`rate-hz:.0f` Hz loop can excite, at a phase lag of {glue:text}`filter-lag:.1f`° at $\omega_c$.
 
 # %%
-ch.glue("filter-lag", float(np.degrees(np.arctan(OMEGA_C / (2 * np.pi * DERIVATIVE_CUTOFF_HZ)))))
 zn = {name: ziegler_nichols(r, seed=seed) for name, r in robots.items()}
 rng = seeds.evaluation(seed)
 results, traces = [], {}
@@ -166,18 +154,10 @@ table.style.format(precision=3, na_rep="-")
 # Ziegler-Nichols gains came about, per robot:
 
 # %%
-pd.DataFrame({name: {"rule": z.rule, "Ki factor": z.integral, "bandwidth back-off": z.backoff,
-                     "stable on its checks": z.stable,
-                     "K_u / unit (median)": float(np.median(z.ku / gain_units(robots[name])[0])),
-                     "T_u / dt (median)": float(np.median(z.tu / DT))} for name, z in zn.items()}).T
+zn_table(zn, robots)
 
 # %%
 ch.glue("fig-tracking", plots.tracking_errors(traces))
-summary = {f"{rb}/{c}": float(v) for (rb, c), v in table["MAE (deg)"].items()}
-for (rb, c), v in table["MAE (deg)"].items():
-    ch.glue(f"mae-{rb}-{c.split()[0].lower()}", float(v))
-_ = ch.summary({"mae_deg": summary, "stable": all(row["stable"] for row in results),
-            "steps": ch.sizes.steps, "references": ch.sizes.references})
 
 # %% [markdown]
 # ```{glue:figure} fig-tracking
@@ -196,7 +176,7 @@ _ = ch.summary({"mae_deg": summary, "stable": all(row["stable"] for row in resul
 # the next chapters.
 #
 # **Ziegler-Nichols on a sampled rigid joint.** The ultimate-gain experiment raises a P-only gain
-# until the oscillation stops decaying. On a rigid joint simulated at 240 Hz that happens near the
+# until the oscillation stops decaying. On a rigid joint simulated at {glue:text}`rate-hz:.0f` Hz that happens near the
 # discrete stability limit (period $T_u \approx 2\Delta t$), so the classic table prescribes gains
 # set by the sampling rate rather than by the plant. The tuned loop is checked on three references;
 # where the classic rule diverges, the standard conservative variants are tried and finally the
@@ -219,9 +199,13 @@ run_kuka = api.evaluate("kuka", "pid", seed=seed, steps=ch.sizes.steps)
 kuka = robots["kuka"]
 ch.glue("fig-run", responseplot.tracking(run_kuka.trace, [j.name for j in kuka.joints], kuka.effort))
 step_table = pd.DataFrame([i._asdict() for i, _ in steps_kuka]).set_index("joint")
-ch.glue_all({"step-overshoot-max": float(step_table["overshoot_pct"].max()),
-             "step-settling-max": float(step_table["settling_time"].max())})
 step_table.drop(columns="stable").style.format(precision=3)
+
+# %% tags=["hide-input"]
+ch.glue_record(platforms_findings(robots, table, step_table))
+_ = ch.summary({"mae_deg": {f"{rb}/{c}": float(v) for (rb, c), v in table["MAE (deg)"].items()},
+                "stable": all(row["stable"] for row in results), "steps": ch.sizes.steps,
+                "references": ch.sizes.references})
 
 # %% [markdown]
 # ```{glue:figure} fig-steps

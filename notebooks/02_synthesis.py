@@ -26,14 +26,11 @@ artifacts = "artifacts"
 # %% tags=["hide-input"]
 import pandas as pd
 
-from lfpid import references, synthesis
 from lfpid.book import plots
 from lfpid.book.chapter import Chapter
-from lfpid.book.claims import paper, paper_claims
-from lfpid.book.consistency import frequency_spread
+from lfpid.book.findings.synthesis import check_counts, check_values, synthesis_findings, synthesis_summary
 from lfpid.robots import load_robot
-from lfpid.synthesis import (CHECKS, PAPER_CHECKS, RANGES, check_failures, natural_frequency_bound,
-                             stale_dynamics_drift, synthesize, velocity_limit_summary)
+from lfpid.synthesis import RANGES, stale_dynamics_drift, synthesize, velocity_limit_summary
 
 ch = Chapter("02_synthesis", profile, seed, artifacts)
 ch.banner()
@@ -51,19 +48,12 @@ pd.DataFrame(RANGES, index=["low", "high"]).T
 # definite and within the triangle inequality), every joint origin and centre-of-mass offset is
 # scaled by the length factor, and each movable joint's `<dynamics>` gets the drawn friction and
 # damping. Variant $m$ of a robot draws from the random stream $(\text{seed}, m)$, so the same seed
-# gives the same variants whatever the count. The base robot itself joins its variants, as in the
-# paper's 300 + 3.
+# gives the same variants whatever the count. The base robot itself joins its variants, as the
+# paper counts its real robots among the robots it generated (C01).
 
 # %%
 variants = {name: synthesize(name, ch.sizes.count, seed, ch.dir / name) for name in ch.sizes.robots}
-records = [dict(v, robot=name) for name, vs in variants.items() for v in vs]
-summary = pd.DataFrame({
-    name: {"generated": len(vs), **{c: sum(v["checks"][c]["passed"] for v in vs) for c in CHECKS}}
-    for name, vs in variants.items()}).T
-summary.loc["total"] = summary.sum()
-ch.glue_all({"pd-configs": synthesis.PD_CONFIGS, "pd-eps": synthesis.PD_EPS, "drift-steps": synthesis.DRIFT_STEPS,
-             "drift-limit": synthesis.DRIFT_LIMIT})
-summary
+check_counts(variants)
 
 # %% [markdown]
 # Counts of variants passing each check: `mass_matrix_pd`, $M(q) \succ 0$ at
@@ -89,8 +79,6 @@ summary
 # joint), and `value`, their ratio (the check passes at 1 or more):
 
 # %%
-ch.glue_all({"a-max": references.AMPLITUDE[1], "f-max": references.FREQUENCY[1],
-             "velocity-failing": check_failures(variants, "velocity_limits")})
 pd.DataFrame(velocity_limit_summary(variants)).T
 
 # %% [markdown]
@@ -102,13 +90,7 @@ pd.DataFrame(velocity_limit_summary(variants)).T
 # The values behind the checks:
 
 # %%
-values = pd.DataFrame([{
-    "robot": r["robot"], "id": r["id"],
-    "min eig M(q)": r["checks"]["mass_matrix_pd"]["value"],
-    "velocity-limit ratio": r["checks"]["velocity_limits"]["value"],
-    "energy drift": r["checks"]["energy_drift"]["value"],
-    "natural-frequency ratio": r["natural_frequency_ratio"],
-    "total-mass ratio": r["m_total_ratio"]} for r in records])
+values = check_values(variants)
 values.to_csv(ch.dir / "checks.csv", index=False)
 values.drop(columns="id").groupby("robot").agg(["min", "max"]).style.format("{:.3g}")
 
@@ -124,10 +106,8 @@ values.drop(columns="id").groupby("robot").agg(["min", "max"]).style.format("{:.
 # {glue:text}`drift-verdict` the changed robot.
 
 # %%
-drift_before, drift_cd = stale_dynamics_drift(load_robot("franka"))
-ch.glue_all({"drift-change-dynamics": drift_cd["value"], "drift-before": drift_before["value"],
-             "drift-urdf-max": float(values["energy drift"].max()),
-             "drift-verdict": "passes" if drift_cd["passed"] else "rejects"})
+drift = stale_dynamics_drift(load_robot("franka"))
+pd.DataFrame(dict(zip(("masses as loaded", "masses x 1.1 by changeDynamics"), drift))).T
 
 # %% [markdown]
 # ## The spread of the variants
@@ -148,13 +128,6 @@ ch.glue("fig-synthesis-factors", plots.factor_histograms({n: [v for v in vs if v
                                                          for n, vs in variants.items()}))
 nf = {n: [v["natural_frequency_ratio"] for v in vs] for n, vs in variants.items()}
 ch.glue("fig-natural-frequency", plots.per_robot_histogram(nf, "natural-frequency ratio to the base robot"))
-bound, nf_paper = natural_frequency_bound(), paper("C12")["range"]
-inside = frequency_spread(paper_claims()).consistent
-ch.glue_all({"nf-min": float(values["natural-frequency ratio"].min()), "nf-bound-lo": bound[0],
-             "nf-max": float(values["natural-frequency ratio"].max()), "nf-bound-hi": bound[1],
-             "nf-paper-lo": nf_paper[0], "nf-paper-hi": nf_paper[1],
-             "nf-verdict": "lies within that bound" if inside else "reaches outside that bound: it cannot come "
-                           "from those ranges, and the claim is inconsistent with the paper's own Algorithm 1"})
 
 # %% [markdown]
 # ```{glue:figure} fig-synthesis-factors
@@ -173,24 +146,13 @@ ch.glue_all({"nf-min": float(values["natural-frequency ratio"].min()), "nf-bound
 # ```
 #
 # In all, {glue:text}`n-generated:d` robots were generated ({glue:text}`n-variants:d` variants and
-# {glue:text}`n-base:d` base robots; the paper: 303). {glue:text}`n-all-checks:d` passed every
-# check, and {glue:text}`n-paper-checks:d` the two the paper names (C14). The paper also
-# contradicts itself on the count per robot (150 Franka and 150 KUKA variants in Sec 4.2.2, 100 per
-# robot for all three in Table A.3); this book follows Table A.3.
+# {glue:text}`n-base:d` base robots; the paper: {glue:text}`paper-generated:d`).
+# {glue:text}`n-all-checks:d` passed every check, and {glue:text}`n-paper-checks:d` the two the
+# paper names (C14). The paper also contradicts itself on the count per robot
+# ({glue:text}`paper-franka:d` Franka and {glue:text}`paper-kuka:d` KUKA variants in Sec 4.2.2,
+# {glue:text}`paper-per-robot:d` per robot for all three in Table A.3); this book follows Table A.3.
 
-# %%
-passed_all = int(sum(all(r["checks"][c]["passed"] for c in CHECKS) for r in records))
-passed_paper = int(sum(all(r["checks"][c]["passed"] for c in PAPER_CHECKS) for r in records))
-ch.glue_all({"n-generated": len(records), "n-variants": len(records) - len(variants), "n-base": len(variants),
-             "n-all-checks": passed_all, "n-paper-checks": passed_paper})
-_ = ch.summary({
-    "generated": len(records), "generated_per_robot": {n: len(vs) for n, vs in variants.items()},
-    "passed_all_checks": passed_all, "passed_paper_checks": passed_paper,
-    "passed": {c: int(summary.loc["total", c]) for c in CHECKS},
-    "natural_frequency_ratio": [float(values["natural-frequency ratio"].min()),
-                                float(values["natural-frequency ratio"].max())],
-    "natural_frequency_bound": list(bound),
-    "energy_drift_max": float(values["energy drift"].max()),
-    "energy_drift_change_dynamics": drift_cd["value"],
-    "min_eig_mass_matrix": float(values["min eig M(q)"].min()),
-})
+# %% tags=["hide-input"]
+found = synthesis_findings(variants, drift)
+ch.glue_record(found)
+_ = ch.summary(synthesis_summary(variants, found))

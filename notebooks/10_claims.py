@@ -59,11 +59,10 @@ from IPython.display import display
 
 from lfpid.artifacts import read_json
 from lfpid.book.chapter import Chapter
-from lfpid.book.claimrules import RELEASED_RULES
 from lfpid.book.claims import claims_table, values_table
-from lfpid.book.ledger import (count_table, finding_texts, ledger, measured_side_counts, verdict_counts,
-                               write_ledger)
-from lfpid.book.costs import WALL_GOALS, chapter_minutes, cores, paper_projection, throughput_goals
+from lfpid.book.costs import chapter_minutes, cores, paper_projection, throughput_goals
+from lfpid.book.findings.claims import GOAL_CORES, ledger_findings, projection_findings
+from lfpid.book.ledger import count_table, finding_texts, ledger, measured_side_counts, verdict_counts, write_ledger
 from lfpid.book.measured import PAPER_CORES, budget_claims, one_meta_mae
 from lfpid.profile import load_profile
 
@@ -91,7 +90,7 @@ timings = read_json(root / "timings.json") if (root / "timings.json").exists() e
 minutes = chapter_minutes(timings, skip=ch.stage)
 lab, rl = summaries["03_labelling"], summaries["06_ppo_adaptation"]
 workers = ch.config.labelling.workers
-on = tuple(dict.fromkeys((cores(), 2, PAPER_CORES)))             # this machine's, the goal's 2, the paper's
+on = tuple(dict.fromkeys((cores(), GOAL_CORES, PAPER_CORES)))    # this machine's, the goal's, the paper's
 projection = pd.DataFrame(paper_projection(lab, rl, summaries["07_robustness"], load_profile("paper"), workers,
                                            on_cores=on))
 projected = {n: float(projection[f"hours on {n} cores"].sum()) for n in on}
@@ -113,16 +112,8 @@ projection.set_index("stage").T.style.format(precision=2, na_rep="not measured")
 # paper profile would take {glue:text}`floor-hours:.1f` hours on {glue:text}`cores:d` cores:
 # {glue:text}`floor-verdict`.
 
-# %%
-goal = WALL_GOALS["paper_hours_2_cores"]
-if cores() != 2:
-    floor_verdict = f"the project's goal of {goal:.0f} hours is for 2 cores"
-elif at_floor <= goal:
-    floor_verdict = f"within the project's goal of {goal:.0f} hours, which asks the simulating stages to run closer to it"
-else:
-    floor_verdict = f"over the project's goal of {goal:.0f} hours, which no speed-up of the loops' own Python reaches"
-ch.glue_all({"projected-hours": projected[cores()], "cores": cores(), "projected-paper": projected[PAPER_CORES],
-             "paper-cores": PAPER_CORES, "workers": workers, "floor-hours": at_floor, "floor-verdict": floor_verdict})
+# %% tags=["hide-input"]
+ch.glue_record(projection_findings(projected, at_floor, cores(), PAPER_CORES, workers))
 costs = budget_claims(lab, {k: v for k, v in rl["runs"].items() if k.startswith("main/")},
                       60 * summaries["05_meta_training"]["measured"]["C20"]["minutes"],
                       minutes["total"] if timings else None, projected)
@@ -146,7 +137,7 @@ measured.update({cid: (value, ch.stage) for cid, value in costs.items()})
 
 # %%
 build = minutes["total"] if timings and profile == "default" else None
-pd.DataFrame(throughput_goals(lab, rl, summaries["07_robustness"], build, projected[2])
+pd.DataFrame(throughput_goals(lab, rl, summaries["07_robustness"], build, projected[GOAL_CORES])
              ).style.format(precision=2).hide(axis="index")
 
 # %% [markdown]
@@ -163,21 +154,14 @@ pd.DataFrame(throughput_goals(lab, rl, summaries["07_robustness"], build, projec
 released_file = root / "09_released" / "summary.json"
 findings = read_json(released_file) if released_file.exists() else None
 rows = ledger(measured, chapter=ch.stage, released=findings["measured_released"] if findings else None)
-ch.glue("released-ids", ", ".join(RELEASED_RULES))
 table = claims_table({}, rows)
 table.style.set_properties(**{"text-align": "left"})
 
+# %% tags=["hide-input"]
+ch.glue_record(ledger_findings(rows))
+_ = ch.summary({"verdicts": verdict_counts(rows), "measured_sides": measured_side_counts(rows), "claims": len(rows)})
+
 # %%
-counts = verdict_counts(rows)
-for v, n in counts.items():
-    slug = v.replace(" ", "-").replace("'", "")
-    ch.glue(f"n-{slug}", n)
-    ch.glue(f"ids-{slug}", ", ".join(r.id for r in rows if r.verdict == v) or "none")
-sides = measured_side_counts(rows)
-for v, n in sides.items():
-    ch.glue(f"side-{v.replace(' ', '-').replace(chr(39), '')}", n)
-ch.glue("n-claims", len(rows))
-_ = ch.summary({"verdicts": counts, "measured_sides": sides, "claims": len(rows)})
 count_table(rows).style.set_properties(**{"text-align": "left"})
 
 # %% [markdown]
@@ -207,11 +191,8 @@ count_table(rows).style.set_properties(**{"text-align": "left"})
 # measured side, moves with the setting says how much of the gap the regime explains.
 
 # %%
-both = [r for r in rows if r.released]
-moved = [r.id for r in both if r.released.earned != r.earned]
-ch.glue_all({"moved": ", ".join(moved) or "none", "n-moved": len(moved), "n-both": len(both)})
 pd.DataFrame([{"id": r.id, "what": r.what, "book setting": r.earned, "released setting": r.released.earned,
-               "released note": r.released.note} for r in both],
+               "released note": r.released.note} for r in rows if r.released],
              columns=["id", "what", "book setting", "released setting", "released note"]).set_index("id").style.set_properties(
     **{"text-align": "left"})
 

@@ -31,16 +31,13 @@ from IPython.display import display
 
 from lfpid.book.chapter import Chapter
 from lfpid.book.claims import claims_table
-from lfpid.book.replication import (CI_MIN_SEEDS, builds, coverage_text, headline, headline_figure, ledgers, moving,
-                                    seeds_table, shown, spread_table, stability_counts, verdict_display, verdict_table)
+from lfpid.book.replication import (across_seeds, builds, headline, headline_figure, ledgers, moving, seeds_table, shown,
+                                    spread_table, stability_counts, verdict_display, verdict_table)
 
 ch = Chapter("12_across_seeds", profile, seed, artifacts)
 ch.banner()
 by_seed = ledgers(artifacts, profile)
-built = list(by_seed)
 stamps = builds(artifacts, profile)
-ch.glue_all({"n-seeds": len(built), "seeds": ", ".join(map(str, built)), "ci-min": CI_MIN_SEEDS,
-             "coverage": coverage_text(stamps)})
 seeds_table(by_seed, stamps)
 
 # %% [markdown]
@@ -57,10 +54,7 @@ seeds_table(by_seed, stamps)
 
 # %%
 verdicts = verdict_table(by_seed)
-counts = stability_counts(verdicts, built[0])
-unstable = verdicts.index[~verdicts.stable].tolist()
-ch.glue_all({"n-stable": int(verdicts.stable.sum()), "n-claims": len(verdicts), "n-unstable": len(unstable),
-             "unstable": ", ".join(unstable) or "none"})
+counts = stability_counts(verdicts, next(iter(by_seed)))
 verdict_display(verdicts).style.set_properties(**{"text-align": "left"})
 
 # %% [markdown]
@@ -84,7 +78,6 @@ counts
 
 # %% tags=["hide-output"]
 spread = spread_table(by_seed, np.random.default_rng(seed))
-ch.glue_all({"n-figures": len(spread), "n-moving": len(moving(spread))})
 shown(moving(spread)).style.format(precision=3, na_rep="-").format({"relative range": "{:.0%}"}, na_rep="-")
 
 # %% [markdown]
@@ -97,9 +90,12 @@ shown(moving(spread)).style.format(precision=3, na_rep="-").format({"relative ra
 # %%
 points = headline(by_seed)
 ch.glue("fig-across-seeds", headline_figure(points))
-ch.glue("n-missing", int(points.value.isna().sum()))
-_ = ch.summary({"seeds": built, "stable": int(verdicts.stable.sum()), "claims": len(verdicts), "unstable": unstable,
-            "counts": counts["stable on every seed"].to_dict()})
+
+# %% tags=["hide-input"]
+found = across_seeds(stamps, verdicts, spread, points)
+ch.glue_record(found)
+_ = ch.summary({"seeds": list(by_seed), "stable": found.n_stable, "claims": found.n_claims,
+                "unstable": verdicts.index[~verdicts.stable].tolist(), "counts": counts["stable on every seed"].to_dict()})
 
 # %% [markdown]
 # ```{glue:figure} fig-across-seeds
@@ -117,5 +113,5 @@ _ = ch.summary({"seeds": built, "stable": int(verdicts.stable.sum()), "claims": 
 # (open the cell's output).
 
 # %% tags=["hide-output"]
-for s in built:
+for s in by_seed:
     display(claims_table({}, by_seed[s]).style.set_caption(f"Seed {s}").set_properties(**{"text-align": "left"}))

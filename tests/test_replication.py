@@ -124,3 +124,16 @@ def test_only_figures_that_move_or_fail_are_listed_and_shown_in_one_line_each():
     table = replication.shown(m)
     assert table.loc[("C02", "[0]"), "range"] == "1 to 1.5"
     assert table.loc[("C02", "[0]"), "95% CI of the median"] == "-"
+
+
+def test_the_pages_findings_count_what_the_tables_hold():
+    led = _ledgers()
+    v, s, pts = replication.verdict_table(led), replication.spread_table(led, np.random.default_rng(0)), \
+        replication.headline(led)
+    stamps = {0: {"commit": "abc", "dirty": False}, 1: {"commit": "abc", "dirty": False}}
+    f = replication.across_seeds(stamps, v, s, pts)
+    assert (f.n_seeds, f.seeds, f.n_claims, f.n_stable, f.n_unstable, f.unstable) == (2, "0, 1", 4, 2, 2, "C02, C35")
+    assert f.n_figures == len(s) and f.n_moving == len(replication.moving(s)) and f.n_missing == 0
+    assert f.coverage == replication.coverage_text(stamps) and f.ci_min == replication.CI_MIN_SEEDS
+    same = {0: led[0], 1: led[0]}
+    assert replication.across_seeds(stamps, replication.verdict_table(same), s, pts).unstable == "none"

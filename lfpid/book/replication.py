@@ -16,6 +16,7 @@ every claims.json it finds there and compares them:
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 import os
 import re
 from pathlib import Path
@@ -252,3 +253,38 @@ def headline_figure(points):
     axes[0][-1].legend(loc="best", fontsize=8)
     fig.tight_layout()
     return fig
+
+
+@dataclass(frozen=True)
+class AcrossSeeds:
+    """What the page across seeds found (chapter 12).
+
+    :param n_seeds: pipeline seeds whose ledger was found; seeds those seeds, joined
+    :param ci_min: seeds from which the median's bootstrap interval is computed (`CI_MIN_SEEDS`)
+    :param coverage: `coverage_text` of the builds
+    :param n_claims: claims of the first seed's ledger; n_stable those stable on every seed
+    :param unstable: the claims whose verdict depends on the seed, joined ("none"); n_unstable their count
+    :param n_figures: figures of the measured values; n_moving those that differ between seeds
+    :param n_missing: headline points that are not finite
+    """
+
+    n_seeds: int
+    seeds: str
+    ci_min: int
+    coverage: str
+    n_claims: int
+    n_stable: int
+    n_unstable: int
+    unstable: str
+    n_figures: int
+    n_moving: int
+    n_missing: int
+
+
+def across_seeds(stamps: dict[int, dict], verdicts, spread, points) -> AcrossSeeds:
+    """Chapter 12's `AcrossSeeds` from `builds`, `verdict_table`, `spread_table` and `headline`."""
+    unstable = verdicts.index[~verdicts.stable].tolist()
+    return AcrossSeeds(n_seeds=len(stamps), seeds=", ".join(map(str, stamps)), ci_min=CI_MIN_SEEDS,
+                       coverage=coverage_text(stamps), n_claims=len(verdicts), n_stable=int(verdicts.stable.sum()),
+                       n_unstable=len(unstable), unstable=", ".join(unstable) or "none", n_figures=len(spread),
+                       n_moving=len(moving(spread)), n_missing=int(points.value.isna().sum()))
