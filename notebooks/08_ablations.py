@@ -30,7 +30,6 @@ import pandas as pd
 from lfpid.artifacts import read_json
 from lfpid.book.chapter import Chapter
 from lfpid.book.claims import paper
-from lfpid.book.claimrules import CONVERGE_REL, PLATEAU
 from lfpid.book.findings.ablations import ablation_findings
 from lfpid.book.measured import component_analysis
 from lfpid.ppo import subset_ablation
@@ -101,7 +100,6 @@ d1.style.format(precision=3).hide(axis="index")
 
 # %% tags=["hide-input"]
 ch.glue_record(ablation_findings(nmae, meta["columns"]["varying"], d1))
-ch.glue_all({"converge-rel": CONVERGE_REL, "plateau": PLATEAU})
 _ = ch.summary({"components": components.astype({"paper": str}).to_dict(orient="records"),
                 "subset_ablation": d1.to_dict(orient="records")})
 

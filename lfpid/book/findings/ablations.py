@@ -4,6 +4,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from ...meta import ABLATIONS
+from ..claimrules import CONVERGE_REL, PLATEAU
 from ..claims import paper
 
 
@@ -11,7 +12,8 @@ from ..claims import paper
 class AblationFindings:
     """Chapter 08's findings: the validation NMAE over the varying label columns of the full model
     and of the [K, s]-only one beside the paper's (App E.3, Table 5), which way their order runs
-    against the paper's, and Table D.1's best subset and diverged runs."""
+    against the paper's, Table D.1's best subset and diverged runs, and the from-scratch rule's
+    constants (`claimrules.CONVERGE_REL`, `claimrules.PLATEAU`) its prose names."""
 
     varying_cols: int
     full_nmae: float
@@ -24,6 +26,8 @@ class AblationFindings:
     best_subset: str
     diverged_total: int
     runs_total: int
+    converge_rel: float = CONVERGE_REL
+    plateau: float = PLATEAU
 
 
 def ablation_findings(nmae: dict[str, float], varying: int, subsets) -> AblationFindings:
