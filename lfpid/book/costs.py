@@ -3,13 +3,14 @@ from __future__ import annotations
 
 import math
 import os
-
+from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
 import numpy as np
+import pandas as pd
 
 from ..bench import GOALS
-from ..profile import Profile
+from ..profile import Profile, load_profile
 
 if TYPE_CHECKING:
     from ..labels import Label
@@ -93,6 +94,89 @@ def sweep_projection(steps: int, core_seconds: float, paper: Profile, platforms:
     paper_steps = platforms * scenarios * r.seeds * r.episodes * r.steps * controllers
     return {"steps_per_second_per_core": rate, "paper_profile_steps": paper_steps, "speedup": speedup,
             "paper_projected_hours": paper_steps / (rate * (speedup or on_cores)) / 3600}
+
+
+@dataclass(frozen=True)
+class SweepCost:
+    """What chapter 07's robustness sweep cost, and what it projects for the paper profile.
+
+    :param steps: the control periods the sweep simulated, over every episode
+    :param core_seconds: the cells' summed seconds, each as its cell timed itself on its core
+    :param wall_seconds: the sweep's wall time in this execution (cells read from disk cost none)
+    :param cores: this machine's cores (`cores`), onto which the paper profile is projected
+    :param projection: `sweep_projection`: the throughput, the measured speedup (None when too few
+        cells ran) and the paper profile's steps and projected hours
+    """
+
+    steps: int
+    core_seconds: float
+    wall_seconds: float
+    cores: int
+    projection: dict
+
+    def table(self) -> pd.DataFrame:
+        """The one-row table the chapter shows."""
+        p, n = self.projection, self.cores
+        return pd.DataFrame([{"simulated steps": self.steps, "core-seconds": self.core_seconds,
+                              "wall (s), this execution": self.wall_seconds,
+                              "steps / s / core": p["steps_per_second_per_core"], f"speedup on {n} cores": p["speedup"],
+                              "paper profile steps": p["paper_profile_steps"],
+                              f"paper profile, projected hours on {n} cores": p["paper_projected_hours"]}])
+
+    def summary(self, bench: dict) -> dict:
+        """The chapter summary's "sweep" figures (what chapter 10 projects from), with those of
+        `bench.sweep_bench`'s result `bench` that `throughput_goals` and `paper_projection` read."""
+        return {"steps": self.steps, "wall_seconds": self.wall_seconds, "core_seconds": self.core_seconds,
+                "cores": self.cores, **self.projection, **{k: bench[k] for k in BENCH_KEYS}}
+
+
+#: The figures of `bench.sweep_bench` a sweep's summary keeps.
+BENCH_KEYS = ("sweep_ratio", "pid_loop_steps_per_s", "raw_step_per_s", "floor_steps_per_s", "sweep_to_floor",
+              "pid_to_floor", "sweep_breakdown")
+
+
+def sweep_cost(records: list[dict], steps: int, wall_seconds: float, platforms: int, scenarios: int, controllers: int,
+               since: float, workers: int) -> SweepCost:
+    """The `SweepCost` of a sweep whose cell `records` simulated `steps` control periods in
+    `wall_seconds`, `platforms` x `scenarios` x `controllers` as the paper profile's is, projected
+    onto this machine's cores at the speedup the cells that ran after `since` reached on `workers`
+    (`measured_speedup`)."""
+    core_seconds = sum(rec["seconds"] for rec in records)     # each cell runs on one core
+    projection = sweep_projection(steps, core_seconds, load_profile("paper"), platforms, scenarios, controllers,
+                                  cores(), measured_speedup(records, since, workers))
+    return SweepCost(steps, core_seconds, wall_seconds, cores(), projection)
+
+
+@dataclass(frozen=True)
+class LoopSpeeds:
+    """A sweep cell's speed beside the plain PID loop (`bench.sweep_bench`), as chapter 07's prose
+    says it, glued whole (`Chapter.glue_record`).
+
+    :param bench_robot: the robot timed
+    :param sweep_ratio: a cell's steps per second over the PID loop's
+    :param pid_to_raw: the PID loop's steps per second over the bare simulation step's
+    :param pid_to_floor: the PID loop's over the floor loop's (`bench.floor_loop`: the simulator calls alone)
+    :param sweep_to_floor: a cell's over the floor loop's
+    :param share: a cell's time by part (`bench.PARTS`): simulation, state (read), controller,
+        policy, disturbance, and the rest (the episode's bookkeeping and the cell's setup)
+    """
+
+    bench_robot: str
+    sweep_ratio: float
+    pid_to_raw: float
+    pid_to_floor: float
+    sweep_to_floor: float
+    share: dict[str, float]
+
+
+def loop_speeds(bench: dict) -> LoopSpeeds:
+    """`LoopSpeeds` from `bench.sweep_bench`'s result `bench`."""
+    parts = bench["sweep_breakdown"]
+    return LoopSpeeds(bench["sweep_robot"], bench["sweep_ratio"], bench["pid_to_raw_ratio"], bench["pid_to_floor"],
+                      bench["sweep_to_floor"],
+                      {"simulation": parts["simulation"], "state": parts["state read"], "controller": parts["controller"],
+                       "policy": parts["policy"], "disturbance": parts["disturbance"],
+                       "rest": parts["bookkeeping"] + parts["cell setup"]})
 
 
 def measured_speedup(records: list[dict | Label], since: float, workers: int) -> float | None:
