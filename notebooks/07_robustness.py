@@ -37,20 +37,16 @@ from lfpid.bench import sweep_bench
 from lfpid.book import plots
 from lfpid.book.chapter import Chapter, interval_cell, styled
 from lfpid.book.claims import claims_table
-from lfpid.book.costs import cores, measured_speedup, sweep_projection
-from lfpid.book.findings.robustness import robustness_findings
-from lfpid.book.measured import robustness_claims
-from lfpid.profile import load_profile
+from lfpid.book.costs import loop_speeds, sweep_cost
+from lfpid.book.findings.robustness import robustness_claims_of, robustness_findings
+from lfpid.ceiling import CV, GAIN, ceiling_study, ceiling_test, per_platform
 from lfpid.meta import MetaModel
 from lfpid.paramfile import load_params
+from lfpid.representative import table6
 from lfpid.robots import load_robot
-from lfpid.robustness import (PAIR, across_seeds, book_controllers, ceiling_point, divergence_summary, episode_frame,
-                              improvement_by_seed, improvement_iqm, meta_controllers, paired_by_scenario, per_seed_mae,
-                              scenario_table, sweep)
+from lfpid.robustness import (across_seeds, book_controllers, episode_frame, improvement_by_seed, improvement_iqm,
+                              paired_by_scenario, per_seed_mae, sweep)
 from lfpid.scenarios import SCENARIOS
-from lfpid.stability import divergence_checked
-from lfpid.statistics import CV_BANDS, EFFECT_KEYS, ceiling_rule, cv_band, median_seed
-from lfpid.synthesis import read_variants
 
 ch = Chapter("07_robustness", profile, seed, artifacts)
 ch.banner()
@@ -119,7 +115,6 @@ styled(across_seeds(episodes, per_seed, rng, order))
 
 # %%
 paired = paired_by_scenario(per_seed, platforms, SCENARIOS, rng=rng, episodes=episodes)
-effects = {r: {sc: paired.loc[(r, sc), list(EFFECT_KEYS)].to_dict() for sc in SCENARIOS} for r in platforms}
 styled(paired, {"share_helps": "{:.0%}", "improvement_pct": "{:.2f}", "p_value": "{:.3g}", "ci": interval_cell})
 
 # %% [markdown]
@@ -155,17 +150,13 @@ styled(overall, {"mean (%)": "{:.2f}", "IQM (%)": "{:.2f}", "IQM CI": interval_c
 # over the paired episodes, with the failed seeds and each side's divergence rate beside them.
 
 # %%
-avg_by_seed = {r: imp[r].mean(axis=1, skipna=False) for r in platforms}     # NaN: the seed failed somewhere
-rep_seed = {r: median_seed(avg_by_seed[r].to_dict()) for r in platforms}
-tables = {(r, kind): scenario_table(per_seed, r, [rep_seed[r]] if kind == "representative seed" else list(per_seed.columns),
-                            SCENARIOS, episodes=episodes)
-          for r in platforms for kind in ("representative seed", "all seeds")}
-styled(pd.concat(tables, names=["platform", "seeds"]))
+t6 = table6(per_seed, imp, SCENARIOS, episodes)
+styled(pd.concat(t6.tables, names=["platform", "seeds"]))
 
 # %%
 r0 = platforms[0]
-rep_tab = tables[(r0, "representative seed")].drop(index="average")
-ch.glue("fig-robustness", plots.robustness_panels(rep_tab, imp[r0], avg_by_seed[r0], rep_seed[r0]))
+ch.glue("fig-robustness", plots.robustness_panels(t6.representative(r0).drop(index="average"), imp[r0],
+                                                  t6.average[r0], t6.seed[r0]))
 
 # %% [markdown]
 # ```{glue:figure} fig-robustness
@@ -190,33 +181,15 @@ ch.glue("fig-robustness", plots.robustness_panels(rep_tab, imp[r0], avg_by_seed[
 # counted out of the rule.
 
 # %%
-syn = ch.upstream("02_synthesis")
-ceiling_robots = {}                                     # robot spec -> (Robot, its platform)
-for r in platforms:
-    ceiling_robots[r] = (bases[r], r)
-    for v in read_variants(syn / r)[1:1 + sz.ceiling_variants]:
-        ceiling_robots[v["urdf"]] = (load_robot(v["urdf"]), r)
-
-ceiling_specs = {u: controllers[u][:2] if u in platforms else
-                 meta_controllers(divergence_checked(rb, meta.predict(rb))[0].pack(), runs / p / "best_model.zip")
-                 for u, (rb, p) in ceiling_robots.items()}
-ceiling_cells = [{"robot": u, "scenario": "none", "seed": s, "pipeline": seed}
-                 for u in ceiling_specs for s in range(sz.ceiling_seeds)]
-ceiling_records = sweep(ceiling_cells, ceiling_specs, ch.dir / "ceiling", sz.episodes, sz.steps,
-                        workers=sz.workers, scheduler=ch.scheduler, progress=False)
-ceiling = pd.DataFrame([{"robot": rb.name, "platform": p, **ceiling_point(ceiling_records, rb)}
-                        for rb, p in ceiling_robots.values()])
-ceiling["band"] = pd.Categorical(ceiling["CV of per-joint MAE"].map(cv_band), categories=CV_BANDS)
+ceiling = ceiling_study(bases, controllers, meta, ch.upstream("02_synthesis"), runs, ch.dir / "ceiling", sz,
+                        pipeline=seed, scheduler=ch.scheduler)
 ceiling.to_csv(ch.dir / "ceiling.csv", index=False)
 styled(ceiling).hide(axis="index")
 
 # %%
-fit = ceiling.dropna(subset=["CV of per-joint MAE", "RL improvement (%)"])      # the points with figures
-rule = ceiling_rule(fit["CV of per-joint MAE"], fit["RL improvement (%)"], rng)
-by_platform = {p: ceiling[ceiling.platform == p] for p in platforms}
-ch.glue("fig-ceiling-cv", plots.ceiling({p: d["CV of per-joint MAE"].to_numpy() for p, d in by_platform.items()},
-                                        {p: d["RL improvement (%)"].to_numpy() for p, d in by_platform.items()}))
-ceiling.groupby("band", observed=False)["RL improvement (%)"].agg(["count", "mean"])
+rule = ceiling_test(ceiling, rng)               # over the points with figures
+ch.glue("fig-ceiling-cv", plots.ceiling(per_platform(ceiling, CV), per_platform(ceiling, GAIN)))
+ceiling.groupby("band", observed=False)[GAIN].agg(["count", "mean"])
 
 # %% [markdown]
 # ```{glue:figure} fig-ceiling-cv
@@ -239,16 +212,9 @@ ceiling.groupby("band", observed=False)["RL improvement (%)"].agg(["count", "mea
 # in {doc}`10_claims`.
 
 # %%
-cell_seconds = sum(rec["seconds"] for rec in records)     # each cell runs on one core
-projection = sweep_projection(len(episodes) * sz.steps, cell_seconds, load_profile("paper"), len(platforms),
-                              len(SCENARIOS), len(controllers[platforms[0]]), cores(),
-                              measured_speedup(records, ch.started, sz.workers))
-pd.DataFrame([{"simulated steps": len(episodes) * sz.steps, "core-seconds": cell_seconds,
-               "wall (s), this execution": sweep_wall, "steps / s / core": projection["steps_per_second_per_core"],
-               f"speedup on {cores()} cores": projection["speedup"],
-               "paper profile steps": projection["paper_profile_steps"],
-               f"paper profile, projected hours on {cores()} cores": projection["paper_projected_hours"]}]
-             ).style.format(precision=1, na_rep="not measured")
+cost = sweep_cost(records, len(episodes) * sz.steps, sweep_wall, len(platforms), len(SCENARIOS),
+                  len(controllers[platforms[0]]), ch.started, sz.workers)
+cost.table().style.format(precision=1, na_rep="not measured")
 
 # %% [markdown]
 # The throughput comes from the time each cell took on its core, as the cell recorded it, so a
@@ -271,14 +237,8 @@ pd.DataFrame([{"simulated steps": len(episodes) * sz.steps, "core-seconds": cell
 # cell's setup) {glue:text}`share-rest:.0%` (cProfile's own time per function, by `bench.PARTS`).
 
 # %%
-ratio = sweep_bench(spec=platforms[0], steps=sz.steps, rounds=5, seed=seed)
-parts = ratio["sweep_breakdown"]
-ch.glue_all({"bench-robot": ratio["sweep_robot"], "sweep-ratio": ratio["sweep_ratio"],
-             "pid-to-raw": ratio["pid_to_raw_ratio"], "pid-to-floor": ratio["pid_to_floor"],
-             "sweep-to-floor": ratio["sweep_to_floor"], "share-simulation": parts["simulation"],
-             "share-state": parts["state read"], "share-controller": parts["controller"],
-             "share-policy": parts["policy"], "share-disturbance": parts["disturbance"],
-             "share-rest": parts["bookkeeping"] + parts["cell setup"]})
+bench = sweep_bench(spec=platforms[0], steps=sz.steps, rounds=5, seed=seed)
+ch.glue_record(loop_speeds(bench))
 
 # %% [markdown]
 # ## The paper's claims beside these measurements
@@ -292,37 +252,22 @@ ch.glue_all({"bench-robot": ratio["sweep_robot"], "sweep-ratio": ratio["sweep_ra
 
 # %%
 r_fr = "franka" if "franka" in platforms else platforms[0]       # Table 6 is the paper's Franka table
-t6 = tables[(r_fr, "representative seed")]                       # revolute joints: the book's figure
-t6_printed = scenario_table(per_seed_mae(episodes, figure="mae_printed"), r_fr, [rep_seed[r_fr]], SCENARIOS)
-avg_imp = avg_by_seed[r_fr]                                      # NaN: a seed that failed in some scenario
-own = ceiling.set_index("robot")
-divergence = divergence_summary(episodes, r_fr)
 ppo_steps = read_json(runs.parent / "summary.json")["runs"][f"main/{r_fr}"]["timesteps"]    # the policy's budget
-measured = robustness_claims(
-    {sc: list(t6_printed.loc[sc, [*PAIR, "improvement (%)"]]) for sc in t6_printed.index},
-    avg_imp.to_dict(), rep_seed[r_fr],
-    effects, rule,
-    {p: {"mean_per_joint_mae": own.loc[p, "mean per-joint MAE (deg)"], "rl_improvement": own.loc[p, "RL improvement (%)"]}
-     for p in platforms}, divergence=divergence, ppo_steps=ppo_steps,
-    revolute_table={sc: list(t6.loc[sc, [*PAIR, "improvement (%)"]]) for sc in t6.index})
+measured = robustness_claims_of(episodes, t6, paired, rule, ceiling, r_fr, ppo_steps)
 claims_table(measured).style.set_properties(**{"text-align": "left"})
 
 # %% tags=["hide-input"]
-found = robustness_findings(rule, len(ceiling), len(fit), effects[r_fr], divergence, avg_imp, overall.loc[r_fr],
-                            paired["share_helps"], tables[(r_fr, "all seeds")].drop(index="average")["Meta-LF-PID"],
-                            sz.seeds, rep_seed[r_fr], bases[r_fr].name)
+found = robustness_findings(measured, r_fr, bases[r_fr].name, len(ceiling), overall.loc[r_fr], paired["share_helps"],
+                            t6.all_seeds(r_fr).drop(index="average")["Meta-LF-PID"], sz.seeds)
 ch.glue_record(found)
 _ = ch.summary({
-    "scenario_table": {f"{r}/{k}": t.to_dict() for (r, k), t in tables.items()},
+    "scenario_table": {f"{r}/{k}": t.to_dict() for (r, k), t in t6.tables.items()},
     "paired": {f"{r}/{sc}": row.to_dict() for (r, sc), row in paired.iterrows()},
     "overall": overall.to_dict(orient="index"),
-    "divergence": divergence,
-    "representative_seed": rep_seed,
+    "divergence": measured["C33"]["divergence"],
+    "representative_seed": t6.seed,
     "ceiling": ceiling.drop(columns="band").to_dict(orient="records"),
-    "sweep": {"cells": len(cells), "episodes": len(episodes), "steps": len(episodes) * sz.steps,
-              "wall_seconds": sweep_wall, "core_seconds": cell_seconds, "cores": cores(), **projection,
-              **{k: ratio[k] for k in ("sweep_ratio", "pid_loop_steps_per_s", "raw_step_per_s", "floor_steps_per_s",
-                                        "sweep_to_floor", "pid_to_floor", "sweep_breakdown")}},
+    "sweep": {"cells": len(cells), "episodes": len(episodes), **cost.summary(bench)},
     "measured": measured,
 })
 

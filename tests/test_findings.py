@@ -81,18 +81,62 @@ def test_the_wilcoxon_floor_is_the_exact_tests_smallest_p():
         assert wilcoxon_floor(n) == pytest.approx(wilcoxon(list(range(1, n + 1)), method="exact").pvalue)
 
 
+def _sweep_frames():
+    """A sweep of platform "r" over every scenario and four seeds of two episodes: RL halves the MAE,
+    except on seed 3, where its every episode of "mixed" diverged (that seed has no average); the
+    printed figure is the book's times ten."""
+    from lfpid.robustness import episode_frame, improvement_by_seed, paired_by_scenario, per_seed_mae
+    from lfpid.representative import table6
+    from lfpid.scenarios import SCENARIOS
+
+    def ep(m, ok=True):
+        return {"mae_deg": m, "mae_printed": 10 * m, "rmse_deg": m, "max_deg": m, "std_deg": 0.0, "stable": ok,
+                "per_joint_mae": [m]}
+    records = [{"robot": "r", "scenario": sc, "seed": s,
+                "episodes": {"Meta-LF-PID": [ep(2.0 + s)] * 2,
+                             "Meta-LF-PID+RL": [ep((2.0 + s) / 2, not (s == 3 and sc == "mixed"))] * 2}}
+               for sc in SCENARIOS for s in range(4)]
+    episodes = episode_frame(records)
+    per_seed = per_seed_mae(episodes)
+    t6 = table6(per_seed, {"r": improvement_by_seed(per_seed, "r", SCENARIOS)}, SCENARIOS, episodes)
+    paired = paired_by_scenario(per_seed, ["r"], SCENARIOS, rng=np.random.default_rng(0), episodes=episodes)
+    return episodes, t6, paired
+
+
+RULE = {"spearman_rho": 0.5, "spearman_ci": [0.1, 0.9], "spearman_p": 0.04, "low_cv_points": 1, "high_cv_points": 2,
+        "high_cv_large_share": 0.5, "low_cv_minimal_share": 1.0, "points": 8}
+
+
+def test_the_robustness_claims_take_table6_as_printed_with_the_book_figure_beside():
+    from lfpid.book.findings.robustness import robustness_claims_of
+    from lfpid.robustness import divergence_summary
+    episodes, t6, paired = _sweep_frames()
+    points = pd.DataFrame({"robot": ["r", "r-variant"], "mean per-joint MAE (deg)": [3.0, 4.0],
+                           "RL improvement (%)": [50.0, 40.0]})
+    m = robustness_claims_of(episodes, t6, paired, RULE, points, "r", 500)
+    assert t6.seed == {"r": 1} and m["C34"]["representative_seed"] == 1          # seeds 0-2 gain 50 %: the middle one
+    assert m["C32"]["none"] == [30.0, 15.0, 50.0] and m["C32"]["book_figures"]["revolute joints"]["none"] == [3.0, 1.5, 50.0]
+    assert m["C32"]["budget"] == {"PPO steps": 500} and m["C33"]["n"] == {"seeds": 4, "seeds_without_pairs": 1}
+    assert m["C33"]["percent"][0] == pytest.approx(50.0) and m["C33"]["divergence"] == divergence_summary(episodes, "r")
+    assert m["C35"]["r"]["mixed"]["diverged_after"] == 1 and m["C35"]["r"]["none"]["pairs"] == 4
+    assert m["C36"]["spearman_rho"] == 0.5 and m["C37"]["r"] == {"mean_per_joint_mae": 3.0, "rl_improvement": 50.0}
+
+
 def test_robustness_findings_follow_the_sweep():
     from lfpid.book.findings.robustness import robustness_findings
-    rule = {"spearman_rho": 0.5, "spearman_ci": [0.1, 0.9], "spearman_p": 0.04, "low_cv_points": 1, "high_cv_points": 2,
-            "high_cv_large_share": 0.5, "low_cv_minimal_share": 1.0}
-    effects = {"none": {"ci": [1.0, 2.0]}, "payload": {"ci": [-2.0, -1.0]}, "mixed": {"ci": [-1.0, 1.0]}}
-    f = robustness_findings(rule, 10, 8, effects, {"Meta-LF-PID": 0.0, "Meta-LF-PID+RL": 0.1, "paired_episodes": 9,
-                                                   "episodes": 10},
-                            [1.0, float("nan"), 3.0], {"IQM (%)": 2.0, "IQM CI": [1.0, 3.0]}, [0.5, 1.0],
-                            [0.3, 0.1, 0.2], 3, 2, "panda")
-    assert f.ceiling_out == 2 and f.ceiling_n == 8 and f.rob_failed_seeds == 1
+    from lfpid.book.measured import robustness_claims
+    effects = {"r": {"none": {"ci": [1.0, 2.0]}, "payload": {"ci": [-2.0, -1.0]}, "mixed": {"ci": [-1.0, 1.0]}}}
+    measured = robustness_claims({"none": [1.0, 0.9, 10.0]}, {0: 1.0, 1: float("nan"), 2: 3.0}, 2, effects, RULE,
+                                 {"r": {"mean_per_joint_mae": 0.1, "rl_improvement": 7.0}},
+                                 divergence={"Meta-LF-PID": 0.0, "Meta-LF-PID+RL": 0.1, "paired_episodes": 9,
+                                             "episodes": 10}, ppo_steps=100)
+    f = robustness_findings(measured, "r", "panda", 10, {"IQM (%)": 2.0, "IQM CI": [1.0, 3.0]}, [0.5, 1.0],
+                            [0.3, 0.1, 0.2], 3)
+    assert f.ceiling_out == 2 and f.ceiling_n == 8 and f.rob_failed_seeds == 1 and f.rob_rep_seed == 2
     assert f.rob_helps == "1 of the 3 scenarios (none)" and f.rob_hurts == "1 of the 3 scenarios (payload)"
-    assert f.rob_avg_imp == 2.0 and f.rob_avg_imp_std == pytest.approx(2 ** 0.5) and f.rob_share_helps == 0.75
+    # the seeds' average and its spread are C33's, not computed again
+    assert [f.rob_avg_imp, f.rob_avg_imp_std] == measured["C33"]["percent"] == [2.0, pytest.approx(2 ** 0.5)]
+    assert f.rob_share_helps == 0.75 and f.rob_div_rl == 0.1 and f.rob_paired == 9 and f.rob_platform == "panda"
     assert f.rob_min_mae == 0.1 and f.rob_max_mae == 0.3 and f.rob_min_p == 0.25
     assert f.rob_iqm_ci == "95 % interval [1.00 %, 3.00 %]" and f.paper_avg_imp == paper("C33")["percent"][0]
 

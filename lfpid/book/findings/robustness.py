@@ -1,15 +1,19 @@
-"""Chapter 07: what the robustness sweep and the ceiling analysis found."""
+"""Chapter 07: what the robustness sweep and the ceiling analysis found, and the claims (C32-C37) they measure."""
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
 
-from ...robustness import band_shares_text, ceiling_reading, scenarios_with
-from ...statistics import wilcoxon_floor
+from ...ceiling import GAIN
+from ...representative import Table6
+from ...robustness import (PAIR, band_shares_text, ceiling_reading, divergence_summary, per_seed_mae, scenario_table,
+                           scenarios_with)
+from ...scenarios import SCENARIOS
+from ...statistics import EFFECT_KEYS, wilcoxon_floor
 from ..chapter import interval_text
 from ..claims import paper
+from ..measured import robustness_claims
 
 
 @dataclass(frozen=True)
@@ -53,32 +57,53 @@ class RobustnessFindings:
     paper_mae_mixed: float
 
 
-def robustness_findings(rule: dict, points: int, fitted: int, effects: dict[str, dict], divergence: dict,
-                        average_improvement, overall: dict, paired_share_helps, meta_mae, seeds: int,
-                        representative_seed: int, name: str) -> RobustnessFindings:
-    """Chapter 07's `RobustnessFindings` on one platform.
+def robustness_claims_of(episodes, table6: Table6, paired, rule: dict, ceiling, platform: str,
+                         ppo_steps: int | None) -> dict:
+    """C32-C37 (`measured.robustness_claims`) from chapter 07's frames, Table 6's on `platform`: the
+    sweep's `episodes` (`robustness.episode_frame`), its `table6` (`representative.table6`), the
+    `paired` comparison (`robustness.paired_by_scenario`, whose `statistics.EFFECT_KEYS` are C35's
+    effects, platform -> scenario), the ceiling `rule` (`ceiling.ceiling_test`) over the `ceiling`
+    points (`ceiling.ceiling_study`) and the policy's `ppo_steps`. Table 6 is claimed over every
+    joint as the paper prints it, the revolute-joint table (the book's figure) riding beside."""
+    printed = scenario_table(per_seed_mae(episodes, figure="mae_printed"), platform, [table6.seed[platform]], SCENARIOS)
+    own = ceiling.set_index("robot")
+    effects = {r: {sc: paired.loc[(r, sc), list(EFFECT_KEYS)].to_dict() for sc in SCENARIOS} for r in table6.seed}
+    return robustness_claims(
+        _rows(printed), table6.average[platform].to_dict(), table6.seed[platform], effects, rule,
+        {p: {"mean_per_joint_mae": own.loc[p, "mean per-joint MAE (deg)"], "rl_improvement": own.loc[p, GAIN]}
+         for p in table6.seed}, divergence=divergence_summary(episodes, platform), ppo_steps=ppo_steps,
+        revolute_table=_rows(table6.representative(platform)))
 
-    rule: `statistics.ceiling_rule` over `fitted` of the `points` ceiling points; effects: scenario
-    -> `statistics.paired_effect`; divergence: `robustness.divergence_summary`; average_improvement:
-    each seed's mean improvement over the scenarios (NaN where a seed failed); overall: the pooled
-    row ("IQM (%)", "IQM CI"); paired_share_helps: per scenario the share of seeds RL helps;
-    meta_mae: per scenario the Meta-LF-PID MAE over all seeds; name: the platform's robot name."""
-    avg = np.asarray(average_improvement, float)
-    ok = avg[np.isfinite(avg)]
+
+def _rows(table) -> dict[str, list[float]]:
+    """A Table 6 as the claims take it: row -> [Meta MAE, Meta+RL MAE, improvement %]."""
+    return {sc: list(table.loc[sc, [*PAIR, "improvement (%)"]]) for sc in table.index}
+
+
+def robustness_findings(measured: dict, platform: str, name: str, points: int, overall: dict, paired_share_helps,
+                        meta_mae, seeds: int) -> RobustnessFindings:
+    """Chapter 07's `RobustnessFindings` on one platform, `platform` (the robot `name`).
+
+    measured: the chapter's claims (`robustness_claims_of`), whose C33 gives the seeds' average
+    improvement, its spread, the failed seeds and the divergence; C34 the representative seed, C35
+    the paired effects and C36 the ceiling rule; points: the ceiling's points, with figures or not;
+    overall: the pooled row ("IQM (%)", "IQM CI"); paired_share_helps: per scenario the share of
+    seeds RL helps; meta_mae: per scenario the Meta-LF-PID MAE over all seeds."""
+    rule, avg, effects = measured["C36"], measured["C33"], measured["C35"][platform]
+    divergence = avg["divergence"]
     return RobustnessFindings(
         ceiling_verdict=ceiling_reading(rule), ceiling_shares=band_shares_text(rule),
         ceiling_rho=rule["spearman_rho"], ceiling_rho_ci=interval_text(rule["spearman_ci"]),
-        ceiling_p=rule["spearman_p"], ceiling_n=int(fitted), ceiling_out=int(points - fitted),
+        ceiling_p=rule["spearman_p"], ceiling_n=rule["points"], ceiling_out=int(points - rule["points"]),
         ceiling_low=rule["low_cv_points"], ceiling_high=rule["high_cv_points"],
         rob_platform=name, rob_helps=scenarios_with(effects, lambda c: c[0] > 0),
         rob_hurts=scenarios_with(effects, lambda c: c[1] < 0), rob_seeds=int(seeds),
         rob_min_p=wilcoxon_floor(seeds),
         rob_div_meta=divergence["Meta-LF-PID"], rob_div_rl=divergence["Meta-LF-PID+RL"],
         rob_paired=int(divergence["paired_episodes"]), rob_episodes=int(divergence["episodes"]),
-        rob_failed_seeds=int(avg.size - ok.size), rob_iqm=float(overall["IQM (%)"]),
-        rob_iqm_ci=interval_text(overall["IQM CI"], unit=" %"), rob_rep_seed=int(representative_seed),
-        rob_avg_imp=float(ok.mean()) if ok.size else math.nan,
-        rob_avg_imp_std=float(ok.std(ddof=1)) if ok.size > 1 else math.nan,
+        rob_failed_seeds=avg["n"]["seeds_without_pairs"], rob_iqm=float(overall["IQM (%)"]),
+        rob_iqm_ci=interval_text(overall["IQM CI"], unit=" %"), rob_rep_seed=measured["C34"]["representative_seed"],
+        rob_avg_imp=avg["percent"][0], rob_avg_imp_std=avg["percent"][1],
         rob_share_helps=float(np.mean(np.asarray(paired_share_helps, float))),
         rob_min_mae=float(np.min(meta_mae)), rob_max_mae=float(np.max(meta_mae)),
         paper_avg_imp=paper("C33")["percent"][0], paper_avg_imp_std=paper("C33")["percent"][1],
