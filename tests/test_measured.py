@@ -255,6 +255,33 @@ def test_method_costs_and_sweep_projection():
     assert p["paper_projected_hours"] == pytest.approx(p["paper_profile_steps"] / (500.0 * 2) / 3600)
 
 
+def test_rl_study_claims_are_rl_claims_of_the_studys_records():
+    from dataclasses import asdict
+
+    from lfpid.adaptation import FromScratch, OnTest, SubsetAblation
+    from lfpid.ppo import PPOConfig
+    tables = {"franka": _table(2.0, 1.0)}
+    joints = [{"platform": "franka", "unit": "deg", "Meta-LF-PID": 2.0, "Meta-LF-PID+RL": 1.0, "improvement (%)": 50.0}] * 2
+    main, no_spot = OnTest({}, {}, tables, joints), OnTest({}, {}, {}, [])
+    records = {("main", "franka"): {"fps": 1000.0, "seconds": 60.0}, ("ablation", "scales", 42): {"fps": 1.0}}
+    d1 = SubsetAblation(pd.DataFrame(), pd.DataFrame([{"subset": "scales", "dim": 27, "test MAE (deg)": 1.0,
+                                                       "improvement (%)": 2.0, "diverged runs": 0}]))
+    scratch = FromScratch(pd.DataFrame({"MAE": [5.0, 3.0, 1.0, 0.5], "diverged": [0, 1, 0, 0]}),
+                          {"validation": [{"timesteps": 8, "mae_deg": 4.0}]})
+    config = PPOConfig(total_steps=10, n_envs=8)
+    m = measured.rl_study_claims(main, no_spot, {"franka": 9}, records, config, d1, scratch, 0.5, 0.02, 1000, 64)
+    main_runs = {"franka": records[("main", "franka")]}
+    assert m == measured.rl_claims(measured.AtBudget(tables, joints, 10), {"franka": 9}, main_runs, asdict(config),
+                                   {"scales_27": [1.0, 2.0, 0]},
+                                   {"scratch_test_mae": 3.0, "meta_rl_test_mae": 0.5, "scratch_stable": False,
+                                    "scratch_start_mae": 5.0, "scratch_curve": [[8, 4.0]]}, 0.5,
+                                   ablation_steps=64, controller_ms=0.02)
+    assert m["C28"]["fps"] == 1000.0 and "book_figures" not in m["C24"]          # no spot check ran
+    spot = OnTest({}, {}, tables, [{**joints[0], "Meta-LF-PID+RL": 0.5, "improvement (%)": 75.0}] * 2)
+    spotted = measured.rl_study_claims(main, spot, {"franka": 9}, records, config, d1, scratch, 0.5, 0.02, 1000, 64)
+    assert spotted["C24"]["improvement"] == 75.0 and spotted["C24"]["budget"]["PPO steps"] == 1000
+
+
 def test_comparison_and_subset_ablation():
     from lfpid.evaluation import summary_row
     assert improvement(4.0, 3.0) == 25.0

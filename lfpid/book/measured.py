@@ -9,7 +9,8 @@ A platform the profile does not build is left out, never filled in.
 from __future__ import annotations
 
 import math
-from typing import NamedTuple
+from dataclasses import asdict
+from typing import TYPE_CHECKING, NamedTuple
 
 import numpy as np
 from scipy.stats import chi2, t
@@ -18,6 +19,10 @@ from ..statistics import factor_moments
 from ..metrics import printed_mae
 from .claims import paper
 from .qualifiers import COST_KEY
+
+if TYPE_CHECKING:            # the study's records, for type hints: importing it would import PPO
+    from ..adaptation import FromScratch, OnTest, SubsetAblation
+    from ..ppo import PPOConfig
 
 #: The paper's two adaptation platforms and which of Tables 2 / 3 each one's claim is.
 TABLE_CLAIMS = {"franka": "C22", "laikago": "C23"}
@@ -236,6 +241,24 @@ def rl_claims(main: AtBudget, dof: dict[str, int], runs: dict[str, dict], config
     out["C30"] = {**scratch, **budget} if scratch else {}
     out["C31"] = {"ms": [policy_ms, controller_ms]}
     return out
+
+
+def rl_study_claims(main: OnTest, spot: OnTest, dof: dict[str, int], records: dict[tuple, dict], config: PPOConfig,
+                    ablation: SubsetAblation, scratch: FromScratch, policy_ms: float, controller_ms: float,
+                    spot_steps: int, ablation_steps: int) -> dict:
+    """`rl_claims` from chapter 06's study as `lfpid.adaptation` returns it: the main runs' and the
+    spot check's `OnTest` (the spot check counts where it ran), the `ppo_jobs` records, Table D.1
+    and the from-scratch run."""
+    d1, s = ablation.table, scratch.table
+    return rl_claims(AtBudget(main.tables, main.per_joint, config.total_steps), dof,
+                     {r: records[("main", r)] for r in main.tables}, asdict(config),
+                     {f"{row['subset']}_{int(row['dim'])}": [row["test MAE (deg)"], row["improvement (%)"],
+                                                            row["diverged runs"]] for _, row in d1.iterrows()},
+                     {"scratch_test_mae": float(s.loc[1, "MAE"]), "meta_rl_test_mae": float(s.loc[3, "MAE"]),
+                      "scratch_stable": bool(s.loc[1, "diverged"] == 0), "scratch_start_mae": float(s.loc[0, "MAE"]),
+                      "scratch_curve": [[r["timesteps"], r["mae_deg"]] for r in scratch.record["validation"]]},
+                     policy_ms, ablation_steps=ablation_steps, controller_ms=controller_ms,
+                     spot=AtBudget(spot.tables, spot.per_joint, spot_steps) if spot.tables else None)
 
 
 def released_claims(zero_shot: dict[str, float], per_joint: dict[str, list[dict]], rl: dict[str, dict],
