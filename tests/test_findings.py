@@ -7,7 +7,7 @@ import pytest
 
 from lfpid.book.chapter import glue_names
 from lfpid.book.claims import paper
-from lfpid.book.findings.rl import REWARD_CRITERION, RLFindings, rl_findings, spot_found
+from lfpid.book.findings.rl import PAPER_EPISODE_REWARD, REWARD_CRITERION, RLFindings, rl_findings, spot_found
 from lfpid.rate import DT
 
 
@@ -36,12 +36,12 @@ def test_glue_names_spell_each_field_and_each_key_of_a_dict_field():
 def _findings(qd, spot=None, policy_ms=1.0):
     terms = pd.DataFrame([{"platform": "franka", "controller": c, "e": 1.0, "qd": qd, "a": 0.5}
                           for c in ("Meta-LF-PID", "Meta-LF-PID+RL")])
-    runs = [{"fps": 1000.0, "collect_seconds": 3.0, "update_seconds": 1.0},
-            {"fps": 2000.0, "collect_seconds": 1.0, "update_seconds": 1.0}]
+    runs = [{"collect_seconds": 3.0, "update_seconds": 1.0}, {"collect_seconds": 1.0, "update_seconds": 1.0}]
     ablation = pd.DataFrame({"low_reward": [True, False, True], "diverged": [False, False, True]})
     scratch = pd.DataFrame({"MAE": [5.0, 3.0, 1.0, 0.5], "paired episodes": [5, 4, 5, 5]})
+    measured = {"C28": {"fps": 1234.0}, "C31": {"ms": [policy_ms, 0.01]}}     # read, not recomputed from runs
     return rl_findings({"franka": _table(2.0, 1.0)}, spot or {}, terms, runs, ablation, scratch, "franka", "panda", 100, 0, 7,
-                       policy_ms, 2, 2)
+                       2, 2, measured)
 
 
 def test_rl_findings_follow_the_tables():
@@ -52,7 +52,7 @@ def test_rl_findings_follow_the_tables():
     assert f.rl_qd_share == pytest.approx(0.1 / 3.1) and f.rl_e_share == pytest.approx(2 / 3.1)
     assert f.rl_criterion_runs == 2 and f.rl_diverged_runs == 1 and f.rl_ablation_runs == 3 and f.rl_unstable == 7
     assert f.rl_scratch_mae == 3.0 and f.rl_scratch_meta_mae == 1.0 and f.rl_scratch_paired == 4
-    assert f.rl_fps == 1500.0 and f.rl_collect_share == pytest.approx((0.75 + 0.5) / 2)
+    assert f.rl_fps == 1234.0 and f.rl_policy_ms == 1.0 and f.rl_collect_share == pytest.approx((0.75 + 0.5) / 2)
     assert f.paper_imp == {"franka": paper("C22")["MAE"][2], "laikago": paper("C23")["MAE"][2]}
     assert f.paper_mae == paper("C21")
     assert f.spot_found == "No spot check ran at this profile."
@@ -61,6 +61,20 @@ def test_rl_findings_follow_the_tables():
 def test_the_reward_criterion_phrase_turns_at_the_speed_penalty():
     assert _findings(qd=-REWARD_CRITERION).rl_criterion.startswith("is not met")
     assert _findings(qd=-REWARD_CRITERION + 1e-9).rl_criterion.startswith("says little here")
+
+
+def test_the_reward_criterion_is_the_papers_episode_reward_per_step_as_training_divergence_applies_it():
+    import inspect
+
+    from lfpid import EPISODE_STEPS
+    from lfpid.ppo import training_divergence
+    assert REWARD_CRITERION == PAPER_EPISODE_REWARD / EPISODE_STEPS
+    assert REWARD_CRITERION == inspect.signature(training_divergence).parameters["per_step_floor"].default
+    f = _findings(qd=0.05)
+    assert (f.paper_episode_reward, f.paper_episode_steps, f.rl_reward_floor) == (-200, 2000, -0.1)
+    assert f.rl_criterion.endswith("stays short of -0.1 per step (-200 per 2000-step episode)")
+    assert _findings(qd=0.5).rl_criterion == ("says little here: a mean reward below -0.1 per step (-200 per 2000-step "
+                                              "episode) is reached by the speed penalty alone")
 
 
 def test_the_latency_phrase_turns_at_the_control_period():

@@ -5,12 +5,15 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ... import EPISODE_STEPS
 from ...rate import DT
 from ..claims import paper
 from ..phrases import spot_phrase
 
-#: The paper's divergence criterion of Table D.1 read per step: -200 per 2000-step episode.
-REWARD_CRITERION = -0.1
+#: Table D.1's divergence criterion: an episode reward below this, over App A.4's episodes.
+PAPER_EPISODE_REWARD = -200
+#: That criterion read per step, as `ppo.training_divergence` applies it (its `per_step_floor`).
+REWARD_CRITERION = PAPER_EPISODE_REWARD / EPISODE_STEPS
 
 
 def _per(tables: dict[str, dict], row: str, figure: str) -> dict[str, float]:
@@ -42,6 +45,9 @@ class RLFindings:
     rl_e_share: float
     rl_qd_first: float
     rl_criterion: str
+    paper_episode_reward: int
+    paper_episode_steps: int
+    rl_reward_floor: float
     rl_first: str
     rl_criterion_runs: int
     rl_diverged_runs: int
@@ -73,8 +79,8 @@ def spot_found(spot_tables: dict[str, dict], spot_steps: int) -> str:
 
 
 def rl_findings(tables: dict[str, dict], spot_tables: dict[str, dict], terms, runs: list[dict], ablation,
-                scratch, first: str, first_name: str, steps: int, spot_steps: int, unstable: int, policy_ms: float,
-                workers: int, cores: int) -> RLFindings:
+                scratch, first: str, first_name: str, steps: int, spot_steps: int, unstable: int, workers: int,
+                cores: int, measured: dict) -> RLFindings:
     """Chapter 06's `RLFindings`.
 
     tables / spot_tables: per platform `evaluation.comparison` of the main runs and of the spot
@@ -82,15 +88,18 @@ def rl_findings(tables: dict[str, dict], spot_tables: dict[str, dict], terms, ru
     the tracking term first and the speed term second); runs: the main PPO runs' records; ablation:
     the Table D.1 runs (low_reward, diverged per run); scratch: the from-scratch table (rows: the
     manual fuzzy-PID start, PPO from scratch, Meta-LF-PID, Meta-LF-PID+RL); first / first_name:
-    the ablations' platform and its robot's name; unstable: the training episodes that went unstable over every run."""
+    the ablations' platform and its robot's name; unstable: the training episodes that went unstable over every run;
+    measured: the chapter's claims (`measured.rl_claims`), whose PPO speed (C28) and policy latency (C31) are read."""
     penalties = terms.columns[2:]
     total = terms[penalties].to_numpy().sum()
     speed = terms.set_index(["platform", "controller"])[penalties[1]]
     qd_first = float(speed.loc[(first, "Meta-LF-PID")])
-    criterion = (f"says little here: a mean reward below {REWARD_CRITERION} per step (-200 per 2000-step episode) "
+    per_episode = f"({PAPER_EPISODE_REWARD} per {EPISODE_STEPS}-step episode)"
+    criterion = (f"says little here: a mean reward below {REWARD_CRITERION} per step {per_episode} "
                  "is reached by the speed penalty alone" if qd_first > -REWARD_CRITERION else
                  f"is not met by the speed penalty alone here, which stays short of {REWARD_CRITERION} per step "
-                 "(-200 per 2000-step episode)")
+                 + per_episode)
+    policy_ms = measured["C31"]["ms"][0]
     return RLFindings(
         rl_mae_meta=_per(tables, "Meta-LF-PID", "MAE"), rl_mae_rl=_per(tables, "Meta-LF-PID+RL", "MAE"),
         rl_imp=_per(tables, "improvement (%)", "MAE"),
@@ -103,12 +112,13 @@ def rl_findings(tables: dict[str, dict], spot_tables: dict[str, dict], terms, ru
         paper_mae=dict(paper("C21")),
         rl_steps=int(steps), paper_steps=int(paper("C28")["steps"]),
         rl_qd_share=float(speed.sum() / total), rl_e_share=float(terms[penalties[0]].sum() / total),
-        rl_qd_first=qd_first, rl_criterion=criterion, rl_first=first_name,
+        rl_qd_first=qd_first, rl_criterion=criterion, paper_episode_reward=PAPER_EPISODE_REWARD,
+        paper_episode_steps=EPISODE_STEPS, rl_reward_floor=REWARD_CRITERION, rl_first=first_name,
         rl_criterion_runs=int(ablation["low_reward"].sum()), rl_diverged_runs=int(ablation["diverged"].sum()),
         rl_ablation_runs=len(ablation), rl_unstable=int(unstable),
         rl_scratch_mae=float(scratch.loc[1, "MAE"]), rl_scratch_meta_mae=float(scratch.loc[2, "MAE"]),
         rl_scratch_paired=int(scratch.loc[1, "paired episodes"]),
-        rl_fps=float(np.mean([r["fps"] for r in runs])), paper_fps=float(paper("C28")["fps"]),
+        rl_fps=float(measured["C28"]["fps"]), paper_fps=float(paper("C28")["fps"]),
         rl_workers=int(workers), rl_cores=int(cores),
         rl_collect_share=float(np.mean([r["collect_seconds"] / (r["collect_seconds"] + r["update_seconds"])
                                         for r in runs])),
