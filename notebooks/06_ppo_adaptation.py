@@ -31,26 +31,24 @@ artifacts = "artifacts"
 
 # %% tags=["hide-input"]
 import time
-from dataclasses import asdict, replace
+from dataclasses import asdict
 
 import pandas as pd
 
-from lfpid import seeds
-from lfpid.adapt_env import SUBSETS, action_dim, initial_theta
+from lfpid import adaptation, seeds
 from lfpid.book import plots
 from lfpid.book.chapter import Chapter, styled
 from lfpid.book.claims import claims_table
 from lfpid.book.costs import cores, measured_speedup
-from lfpid.book.measured import AtBudget, rl_claims
+from lfpid.book.measured import rl_study_claims
 from lfpid.book.findings.rl import rl_findings
 from lfpid.controller import Controller, step_latency_us
-from lfpid.evaluation import comparison, evaluate, mean_terms, per_joint_rows, revolute_errors_deg, summary_row
+from lfpid.evaluation import revolute_errors_deg
 from lfpid.meta import MetaModel
 from lfpid.paramfile import save_params
-from lfpid.ppo import policy_latency_ms, profile_config, subset_ablation, train_ppo, train_runs, training_divergence
+from lfpid.ppo import policy_latency_ms, profile_config, train_runs
 from lfpid.rate import DT
 from lfpid.robots import load_robot
-from lfpid.stability import divergence_checked
 
 ch = Chapter("06_ppo_adaptation", profile, seed, artifacts)
 ch.banner()
@@ -58,14 +56,12 @@ sz = ch.sizes
 meta = MetaModel.load(ch.upstream("05_meta_training") / "meta.pt")
 platforms = [r for r in sz.robots if r in ch.synthesised_robots()]
 bases = {r: load_robot(r) for r in platforms}
-checked = {r: divergence_checked(bases[r], meta.predict(bases[r])) for r in platforms}
-init = {r: th for r, (th, _) in checked.items()}
+starts = adaptation.zero_shot_starts(meta, bases)
+init = {r: start.theta for r, start in starts.items()}
 for r in platforms:                    # the initial theta, for chapter 07
     save_params(ch.dir / "params" / f"{r}-meta.json", bases[r], init[r], source="checked zero-shot prediction")
 config = profile_config(sz, seed)
-pd.DataFrame({r: {"DOF": b.n_dof, "stability back-off of the prediction": checked[r][1],
-                  "observation (5n + d)": 5 * b.n_dof + action_dim(b.n_dof, "scales"),
-                  **{f"action dim, {s}": action_dim(b.n_dof, s) for s in SUBSETS}} for r, b in bases.items()}).T
+adaptation.platform_table(bases, starts)
 
 # %% [markdown]
 # One environment step is one 240 Hz control period. The observation is
@@ -93,40 +89,28 @@ pd.DataFrame([asdict(config)]).T.rename(columns={0: "value"})
 # ## Training
 #
 # All runs of this chapter go through the parallel layer, one torch thread each: the two
-# platforms, PPO from scratch, and the ablation's subsets and seeds. A finished run is stored with
-# its key and is not redone.
+# platforms, the spot check where the profile has one, PPO from scratch, and the ablation's
+# subsets and seeds. A finished run is stored with its key and is not redone.
+# `lfpid.adaptation.ppo_jobs` plans them all at once, one set of `train_ppo` keywords per run;
+# each later section loads the finished runs it needs from that plan and runs their policies on
+# the test references. The table gives the main runs' records, one row per platform.
 
 # %%
-out = ch.dir / "runs"
 r0 = platforms[0]                      # the ablations' platform: the profile's first (the paper: Franka)
-jobs = {("main", r): {"robot": r, "theta": init[r], "subset": "scales", "config": config, "out": out / r}
-        for r in platforms}
-if sz.spot_steps:                      # the spot check: one run per platform at the paper's budget
-    jobs.update({("spot", r): {**jobs[("main", r)], "config": replace(config, total_steps=sz.spot_steps),
-                               "out": out / f"spot-{r}"} for r in platforms})
-jobs[("scratch", r0)] = {"robot": r0, "theta": initial_theta(bases[r0]), "subset": "scales",
-                         "config": replace(config, total_steps=sz.scratch_steps), "out": out / f"scratch-{r0}"}
-for sub in SUBSETS:
-    for s in sz.ablation_seeds:
-        jobs[("ablation", sub, s)] = {"robot": r0, "theta": init[r0], "subset": sub,
-                                      "config": replace(config, total_steps=sz.ablation_steps, seed=seeds.ppo_seed(seed, s)),
-                                      "out": out / f"ablation-{sub}-{s}"}
+jobs = adaptation.ppo_jobs(bases, init, config, sz, seed, ch.dir / "runs")
 t0 = time.perf_counter()
 records = dict(zip(jobs, train_runs(list(jobs.values()), workers=sz.workers, scheduler=ch.scheduler,
                                     progress=False)))
 train_wall = time.perf_counter() - t0
-adapted = {r: train_ppo(**jobs[("main", r)]) for r in platforms}      # loads the finished runs
-pd.DataFrame({r: {"timesteps": rec["timesteps"], "minutes": rec["seconds"] / 60, "env steps/s": rec["fps"],
-                  "collecting (s)": rec["collect_seconds"], "updating (s)": rec["update_seconds"],
-                  "best at timestep": rec["best"]["timesteps"], "best validation MAE (deg)": rec["best"]["mae_deg"]}
-              for (kind, r, *_), rec in records.items() if kind == "main"}).T.style.format(precision=3)
+adapted = adaptation.finished(jobs, "main")      # loads the finished runs
+adaptation.run_table(records).style.format(precision=3)
 
 # %% [markdown]
 # {numref}`fig-ppo-dashboard` is the dashboard of Fig 5, drawn from the runs' own logs
 # (`progress.csv`, written beside TensorBoard event files in the run folders).
 
 # %%
-logs = {r: pd.read_csv(out / r / "progress.csv") for r in platforms}
+logs = {r: pd.read_csv(jobs[("main", r)]["out"] / "progress.csv") for r in platforms}
 ch.glue("fig-ppo-dashboard", plots.ppo_dashboard(logs))
 
 # %% [markdown]
@@ -149,9 +133,8 @@ ch.glue("fig-ppo-dashboard", plots.ppo_dashboard(logs))
 
 # %%
 test = seeds.test_seeds(seed, sz.test_episodes)
-before = {r: evaluate(bases[r], init[r], test, config.episode_steps) for r in platforms}
-after = {r: evaluate(bases[r], init[r], test, config.episode_steps, policy=adapted[r].policy) for r in platforms}
-tables = {r: comparison(before[r], after[r]) for r in platforms}
+main = adaptation.on_test(adapted, bases, init, test, config.episode_steps)
+before, after, tables, joint_rows = main
 styled(pd.concat({r: pd.DataFrame(t).T for r, t in tables.items()}, names=["platform"]))
 
 # %% [markdown]
@@ -165,7 +148,6 @@ styled(pd.concat({r: pd.DataFrame(t).T for r, t in tables.items()}, names=["plat
 # episodes. Franka's two finger joints are prismatic and are given in mm.
 
 # %%
-joint_rows = [row for r in platforms for row in per_joint_rows(bases[r], before[r], after[r])]
 per_joint = pd.DataFrame(joint_rows)
 per_joint.to_csv(ch.dir / "per_joint.csv", index=False)
 per_joint.style.format(precision=3).format("{:.0f}", subset=["paired episodes"]).hide(axis="index")
@@ -194,11 +176,8 @@ ch.glue("fig-rl-tracking", plots.adaptation_panels(revolute_errors_deg(before[r0
 # of {doc}`07_robustness` keeps the main runs' policies.
 
 # %%
-spot = {r: train_ppo(**jobs[("spot", r)]) for r in platforms} if sz.spot_steps else {}
-spot_after = {r: evaluate(bases[r], init[r], test, config.episode_steps, policy=spot[r].policy) for r in spot}
-spot_tables = {r: comparison(before[r], spot_after[r]) for r in spot}
-spot_rows = [row for r in spot for row in per_joint_rows(bases[r], before[r], spot_after[r])]
-styled(pd.concat({r: pd.DataFrame(t).T for r, t in spot_tables.items()}, names=["platform"])) if spot else None
+spot = adaptation.on_test(adaptation.finished(jobs, "spot"), bases, init, test, config.episode_steps, before)
+styled(pd.concat({r: pd.DataFrame(t).T for r, t in spot.tables.items()}, names=["platform"])) if spot.tables else None
 
 # %% [markdown]
 # The optimisation-ceiling view of Sec 6.2.3 ({numref}`fig-rl-ceiling`) sets each joint's
@@ -225,9 +204,7 @@ ch.glue("fig-rl-ceiling", plots.ceiling({r: rj[rj.platform == r]["Meta-LF-PID"].
 # which only asks the policy to move the scales gently.
 
 # %%
-terms = pd.DataFrame([{"platform": r, "controller": name, **dict(zip(
-    ("10 ||e|| / sqrt(n)", "0.1 ||qd|| / sqrt(n)", "0.1 ||a||"), mean_terms(eps)))}
-    for r in platforms for name, eps in (("Meta-LF-PID", before[r]), ("Meta-LF-PID+RL", after[r]))])
+terms = adaptation.penalty_table(before, after)
 terms.style.format(precision=4).hide(axis="index")
 
 # %% [markdown]
@@ -236,28 +213,18 @@ terms.style.format(precision=4).hide(axis="index")
 # PPO on Franka adapting the scales (3n = 27), App D's consequent biases (rules 1, 5 and 27 of
 # every gain and joint, 9n = 81) or both (108), with the seeds of Table D.1. Each selected policy
 # runs on the same test references. The paper calls a run diverged when the episode reward is
-# below -200 for more than 20 % of the final 100k of 1M steps. The book's reward is not the
+# below {glue:text}`paper-episode-reward:d` for more than 20 % of the final 100k of 1M steps. The book's reward is not the
 # paper's, so a run here diverged when more than 20 % of the episodes ending in the final 10 % of
 # its steps went unstable (the closed loop blew up). The paper's reward criterion is reported
-# beside it, with -200 per 2000-step episode read as a mean reward of -0.1 per step. Each
+# beside it, with {glue:text}`paper-episode-reward:d` per {glue:text}`paper-episode-steps:d`-step
+# episode read as a mean reward of {glue:text}`rl-reward-floor:g` per step. Each
 # run's test MAE and improvement are over the test episodes stable both for it and for
 # Meta-LF-PID; its test episodes that diverged are in `ablation.csv`.
 
 # %%
-ablation_rows = []
-for kind, *rest in records:
-    if kind == "ablation":
-        run = train_ppo(**jobs[(kind, *rest)])
-        test_eps = evaluate(bases[r0], init[r0], test, config.episode_steps, subset=rest[0], policy=run.policy)
-        t = comparison(before[r0], test_eps)           # paired with Meta-LF-PID's test episodes
-        ablation_rows.append({"subset": rest[0], "dim": action_dim(bases[r0].n_dof, rest[0]), "seed": rest[1],
-                              "test MAE (deg)": t["Meta-LF-PID+RL"]["MAE"], "improvement (%)": t["improvement (%)"]["MAE"],
-                              "test divergence rate": t["Meta-LF-PID+RL"]["divergence rate"],
-                              "paired test episodes": t["improvement (%)"]["paired episodes"],
-                              **training_divergence(run.out)})
-ablation = pd.DataFrame(ablation_rows)
+table_d1 = adaptation.subset_ablation_runs(jobs, bases[r0], test, before[r0], config.episode_steps)
+ablation, ablation_table = table_d1
 ablation.to_csv(ch.dir / "ablation.csv", index=False)
-ablation_table = subset_ablation(ablation_rows)
 ablation_table.style.format(precision=3).hide(axis="index")
 
 # %% [markdown]
@@ -270,14 +237,8 @@ ablation_table.style.format(precision=3).hide(axis="index")
 # anywhere within the budget (C30, judged in the ledger).
 
 # %%
-scratch = train_ppo(**jobs[("scratch", r0)])
-theta0 = initial_theta(bases[r0])
-runs4 = {"manual fuzzy-PID (start)": evaluate(bases[r0], theta0, test, config.episode_steps),
-         "PPO from scratch": evaluate(bases[r0], theta0, test, config.episode_steps, policy=scratch.policy),
-         "Meta-LF-PID (start)": before[r0], "Meta-LF-PID+RL": after[r0]}
-scratch_table = pd.DataFrame([{"controller": name, **summary_row(eps, [o for o in runs4.values() if o is not eps])}
-                              for name, eps in runs4.items()])
-styled(scratch_table).hide(axis="index")
+scratch = adaptation.from_scratch(jobs[("scratch", r0)], bases[r0], test, config.episode_steps, before[r0], after[r0])
+styled(scratch.table).hide(axis="index")
 
 # %% [markdown]
 # ## Cost at deployment
@@ -301,32 +262,23 @@ pd.DataFrame([{"policy inference per step (ms)": policy_ms, "LF-PID step (ms)": 
 # (C30) and the policy's latency (C31). Verdicts are left to the ledger.
 
 # %%
-measured = rl_claims(AtBudget(tables, joint_rows, config.total_steps), {r: bases[r].n_dof for r in platforms},
-                     {r: records[("main", r)] for r in platforms}, asdict(config),
-                     {f"{row['subset']}_{int(row['dim'])}": [row["test MAE (deg)"], row["improvement (%)"],
-                                                            row["diverged runs"]] for _, row in ablation_table.iterrows()},
-                     {"scratch_test_mae": float(scratch_table.loc[1, "MAE"]),
-                      "meta_rl_test_mae": float(scratch_table.loc[3, "MAE"]),
-                      "scratch_stable": bool(scratch_table.loc[1, "diverged"] == 0),
-                      "scratch_start_mae": float(scratch_table.loc[0, "MAE"]),
-                      "scratch_curve": [[r["timesteps"], r["mae_deg"]] for r in scratch.record["validation"]]}, policy_ms,
-                     ablation_steps=sz.ablation_steps, controller_ms=controller_ms,
-                     spot=AtBudget(spot_tables, spot_rows, sz.spot_steps) if spot else None)
+measured = rl_study_claims(main, spot, {r: b.n_dof for r, b in bases.items()}, records, config, table_d1, scratch,
+                           policy_ms, controller_ms, sz.spot_steps, sz.ablation_steps)
 rl_table = claims_table(measured)
 rl_table.to_csv(ch.dir / "rl_claims.csv")
 rl_table.style.set_properties(**{"text-align": "left"})
 
 # %% tags=["hide-input"]
-unstable = sum(training_divergence(job["out"])["unstable_episodes"] for job in jobs.values())
-found = rl_findings(tables, spot_tables, terms, [records[("main", r)] for r in platforms], ablation, scratch_table,
-                    r0, bases[r0].name, config.total_steps, sz.spot_steps, unstable, policy_ms, sz.workers, cores())
+found = rl_findings(tables, spot.tables, terms, [records[("main", r)] for r in platforms], ablation, scratch.table,
+                    r0, bases[r0].name, config.total_steps, sz.spot_steps, adaptation.unstable_episodes(jobs),
+                    sz.workers, cores(), measured)
 ch.glue_record(found)
 _ = ch.summary({
     "tables": tables,
     "ablation_platform": r0,
     "per_joint": per_joint.to_dict(orient="records"),
     "ablation": ablation.to_dict(orient="records"),
-    "scratch": scratch_table.to_dict(orient="records"),
+    "scratch": scratch.table.to_dict(orient="records"),
     "runs": {"/".join(map(str, k)): {x: rec[x] for x in ("timesteps", "seconds", "fps", "best")}
              for k, rec in records.items()},
     "train_wall_seconds": train_wall,
