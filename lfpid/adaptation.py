@@ -1,4 +1,4 @@
-"""The RL adaptation study of Sec 4.4 as the book runs it: its PPO jobs, their test runs, Table D.1, PPO from scratch.
+"""The RL adaptation study as the book runs it (Sec 3.2.2, Tables 2-4, D.1): its PPO jobs, their test runs, PPO from scratch.
 
 PPO starts on each platform from the checked zero-shot prediction (`zero_shot_starts`). Every
 run of the study is one `ppo.train_ppo` keyword dict (`ppo_jobs`): the main runs, the spot check
