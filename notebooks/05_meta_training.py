@@ -25,7 +25,6 @@ seed = 0
 artifacts = "artifacts"
 
 # %% tags=["hide-input"]
-import time
 from dataclasses import replace
 
 import numpy as np
@@ -40,15 +39,16 @@ from lfpid.book.claims import claims_table
 from lfpid.book.costs import method_costs
 from lfpid.book.findings.meta import meta_findings
 from lfpid.book.measured import meta_claims
-from lfpid.controller import Controller, manual_fuzzy_theta
-from lfpid.dataset import PER_JOINT, load_dataset, varying_columns
+from lfpid.dataset import PER_JOINT, load_dataset
 from lfpid.labelling import read_labels
-from lfpid.meta import ABLATIONS, TrainConfig, ablations, leave_one_platform_out, nmae_by_robot, train
+from lfpid.meta import TrainConfig, ablations, leave_one_platform_out, train
+from lfpid.metaeval import (SPLITS, ablation_table, check_predictions, definitions, flat_nmae, lopo_table, meta_row,
+                            model_costs, nmae_by_definition, nmae_table, validation_pairs, validation_set,
+                            zero_shot_controllers, zero_shot_figures)
 from lfpid.paramfile import load_params
 from lfpid.references import random_reference
 from lfpid.robots import load_robot
-from lfpid.stability import checked_or_refused
-from lfpid.tracking import PRINTED, lfpid_or_refused, tracking_runs, tracking_table
+from lfpid.tracking import PRINTED, tracking_runs, tracking_table
 
 ch = Chapter("05_meta_training", profile, seed, artifacts)
 ch.banner()
@@ -74,16 +74,9 @@ pd.DataFrame([{"samples": len(samples), **{f"{r} samples": sum(s.base == r for s
 models = {head: train(samples, replace(config, head=head)) for head in ("joint", "dof")}
 models["joint"].save(ch.dir / "meta.pt")        # the Meta-LF-PID initialisation of chapter 06
 ch.glue("fig-meta-curves", plots.training_curves({h: m.history for h, m in models.items()}))
-by_id = {s.id: s for s in samples}
-columns = varying_columns([by_id[i] for i in models["joint"].history["train_ids"]])   # both heads: one split
-k = int(columns.sum())
-VARYING, PAPER = f"varying columns ({k} of {PER_JOINT})", f"paper's definition (all {PER_JOINT} columns)"
-masks = {"varying": columns, "all": np.ones(PER_JOINT, bool)}    # all True: the paper's definition
-DEFS = (("varying", VARYING), ("all", PAPER))
-nmae = {d: {head: nmae_by_robot(m, samples, mask) for head, m in models.items()} for d, mask in masks.items()}
-pd.concat({name: pd.Series({(h, r, sp): v for h, t in nmae[d].items() for (r, sp), v in t.items()}).unstack()
-           for d, name in DEFS}, axis=1) \
-    .rename_axis(["head", "robot"]).style.format(precision=2, na_rep="-")
+defs = definitions(models["joint"], samples)      # both heads train on one split: one set of varying columns
+nmae = nmae_by_definition(models, samples, defs)
+nmae_table(nmae, defs).style.format(precision=2, na_rep="-")
 
 # %% [markdown]
 # ```{glue:figure} fig-meta-curves
@@ -125,10 +118,7 @@ pd.concat({name: pd.Series({(h, r, sp): v for h, t in nmae[d].items() for (r, sp
 
 # %%
 bases = {r: load_robot(r) for r in robots}
-cost = pd.DataFrame({head: {"trainable parameters": m.trainable_parameters, "epochs run": m.history["epochs"],
-                            "best epoch": m.history["best_epoch"], "training seconds": m.history["seconds"],
-                            **{f"latency {r} (us)": m.latency_us(bases[r]) for r in robots}}
-                     for head, m in models.items()})
+cost = model_costs(models, bases)
 cost.style.format(precision=1)
 
 # %% [markdown]
@@ -136,14 +126,9 @@ cost.style.format(precision=1)
 # against their labels, on the varying columns (the constant ones would pile up at 0.5).
 
 # %%
-joint = models["joint"]
-val = [by_id[i] for i in joint.history["val_ids"]]
-pred = (np.concatenate([joint.norm.encode(joint.predict_blocks(s.features, s.joints))[:, columns].ravel() for s in val])
-        if val else np.zeros(1))
-true = np.concatenate([joint.norm.encode(s.blocks)[:, columns].ravel() for s in val]) if val else np.zeros(1)
-groups = np.concatenate([[s.base] * (s.n * k) for s in val]) if val else np.array(["-"])
-pick = np.random.default_rng(seed).choice(pred.size, size=min(4000, pred.size), replace=False)
-ch.glue("fig-meta-scatter", plots.prediction_vs_label(pred[pick], true[pick], list(groups[pick])))
+val = validation_set(models["joint"], samples)
+pairs = validation_pairs(models["joint"], val, defs.columns, seed)
+ch.glue("fig-meta-scatter", plots.prediction_vs_label(pairs.predicted, pairs.labelled, pairs.robots))
 
 # %% [markdown]
 # ```{glue:figure} fig-meta-scatter
@@ -162,12 +147,8 @@ ch.glue("fig-meta-scatter", plots.prediction_vs_label(pred[pick], true[pick], li
 
 # %%
 lopo = leave_one_platform_out(samples, replace(config, head="joint"))
-yardstick = models["joint"].norm      # one normalisation for every model, so that their NMAE compare
-mine = {r: [s for s in samples if s.base == r] for r in robots}
-lopo_table = pd.concat({name: pd.DataFrame({r: {"NMAE left out (%)": lopo[r].nmae(mine[r], yardstick, masks[d]),
-                                                 "NMAE in training (%)": models["joint"].nmae(mine[r], columns=masks[d])}
-                                             for r in robots}).T for d, name in DEFS}, axis=1)
-lopo_table.style.format(precision=2)
+lopo_nmae = lopo_table(lopo, models["joint"], samples, robots, defs)     # in the random-split model's normalisation
+lopo_nmae.style.format(precision=2)
 
 # %% [markdown]
 # Each left-out model is trained on the other platforms' variants only, with its own random split
@@ -196,22 +177,12 @@ lopo_table.style.format(precision=2)
 test_rng = {r: seeds.platform_test(seed, k) for k, r in enumerate(robots)}
 refs = {r: [random_reference(bases[r], test_rng[r]) for _ in range(ch.sizes.references)] for r in robots}
 base_labels = {r: read_labels(lab / r)[f"{r}-base"] for r in robots}
-t0 = time.perf_counter()
-checked = {(r, split): checked_or_refused(bases[r], m.predict(bases[r]))
-           for r in robots for split, m in (("random split", models["joint"]), ("platform left out", lopo[r]))}
-check_seconds = (time.perf_counter() - t0) / len(checked)       # wall seconds per checked prediction
+checks = check_predictions(bases, models["joint"], lopo)
 zn = {r: ziegler_nichols(bases[r], seed=seed) for r in robots}
 # DE's label was written for the base variant's URDF, the platform's own copy (factors 1): another
 # file, the same robot, so it is read without the params file's URDF check
-controllers = {r: {"Z-N": zn[r].controller(bases[r]),
-                   "manual fuzzy-PID": Controller.lfpid(bases[r], manual_fuzzy_theta(bases[r].n_dof)),
-                   "DE on the platform": Controller.lfpid(bases[r], load_params(lab / r / base_labels[r].params)),
-                   "Meta-LF-PID (random split)": Controller.lfpid(bases[r], models["joint"].predict(bases[r])),
-                   "Meta-LF-PID (random split, checked)": lfpid_or_refused(bases[r], checked[(r, "random split")][0]),
-                   "Meta-LF-PID (platform left out)": Controller.lfpid(bases[r], lopo[r].predict(bases[r])),
-                   "Meta-LF-PID (platform left out, checked)":
-                       lfpid_or_refused(bases[r], checked[(r, "platform left out")][0])}
-               for r in robots}
+controllers = {r: zero_shot_controllers(bases[r], zn[r], load_params(lab / r / base_labels[r].params), models["joint"],
+                                        lopo[r], checks) for r in robots}
 rows = [row for r in robots for row in tracking_runs(bases[r], controllers[r], refs[r], ch.sizes.steps)[0]]
 baselines = pd.DataFrame(rows)
 baselines.to_csv(ch.dir / "baselines.csv", index=False)
@@ -229,8 +200,7 @@ table.style.format(precision=3, na_rep="-")
 # check's refusal where no back-off passed (its runs above count as failures, "refused"):
 
 # %%
-pd.DataFrame({split: {r: checked[(r, split)][2] or checked[(r, split)][1] for r in robots}
-              for split in ("random split", "platform left out")}).style.set_properties(**{"text-align": "left"})
+checks.table().style.set_properties(**{"text-align": "left"})
 
 # %% [markdown]
 # ## Ablations
@@ -245,23 +215,8 @@ pd.DataFrame({split: {r: checked[(r, split)][2] or checked[(r, split)][1] for r 
 # regression has to beat.
 
 # %%
-val_set = [by_id[i] for i in models["joint"].history["val_ids"]]
-ablation_models = ablations(samples, models["joint"], config)
-ablation_table = pd.DataFrame({name: {"training samples": len(m.history["train_ids"]),
-                                      **{f"validation NMAE, {label} (%)": m.nmae(val_set, yardstick, masks[d])
-                                         if val_set else np.nan for d, label in DEFS},
-                                      "trainable parameters": m.trainable_parameters}
-                               for name, m in ablation_models.items()}).T
-at_mean = {label: 100 * np.mean([np.abs(yardstick.mean - yardstick.encode(s.blocks))[:, masks[d]].mean()
-                                 for s in val_set]) if val_set else np.nan for d, label in DEFS}
-ablation_table.loc["training mean (no network)"] = {"training samples": len(models["joint"].history["train_ids"]),
-                                                     "trainable parameters": 0,
-                                                     **{f"validation NMAE, {lb} (%)": v for lb, v in at_mean.items()}}
-ablation_table.style.format(precision=2).format("{:,.0f}", subset=["training samples", "trainable parameters"])
-
-# %%
-ablation_nmae = {d: ablation_table.loc[list(ABLATIONS), f"validation NMAE, {label} (%)"].astype(float).to_dict()
-                 for d, label in DEFS}
+ablation = ablation_table(ablations(samples, models["joint"], config), models["joint"], val, defs)
+ablation.table.style.format(precision=2).format("{:,.0f}", subset=["training samples", "trainable parameters"])
 
 # %% [markdown]
 # Over the varying columns, the augmented per-joint model's validation NMAE is
@@ -309,39 +264,35 @@ budget.style.format({"simulated steps": "{:,.0f}", "evaluations": "{:,.0f}", "wa
 # varying columns. Verdicts are left to the ledger.
 
 # %%
-measured = meta_claims(nmae={d: nmae[d]["joint"] for d in masks}, ablation_nmae=ablation_nmae,
-                       columns={"varying": k, "total": PER_JOINT},
+measured = meta_claims(nmae={d: nmae[d]["joint"] for d in nmae}, ablation_nmae=ablation.nmae, columns=defs.counts,
                        parameters={h: m.trainable_parameters for h, m in models.items()}, latency_us=latency,
                        training_seconds=models["joint"].history["seconds"],
-                       zero_shot_mae={split: {r: float(mae[(r, f"Meta-LF-PID ({split})")]) for r in robots}
-                                      for split in ("platform left out", "random split")},
-                       zero_shot_printed={split: {r: float(table[PRINTED][(r, f"Meta-LF-PID ({split})")]) for r in robots}
-                                          for split in ("platform left out", "random split")},
+                       zero_shot_mae=zero_shot_figures(table, robots, "MAE (deg)"),
+                       zero_shot_printed=zero_shot_figures(table, robots, PRINTED),
                        training_samples=len(samples))       # train + validation: both shaped the model
 table_claims = claims_table(measured)
 table_claims.to_csv(ch.dir / "meta_claims.csv")
 table_claims.style.set_properties(**{"text-align": "left"})
 
 # %% tags=["hide-input"]
-left, kept_in = lopo_table[(VARYING, "NMAE left out (%)")], lopo_table[(VARYING, "NMAE in training (%)")]
-found = meta_findings(k, PER_JOINT, ablation_nmae["varying"], at_mean[VARYING], baselines,
-                      [c for _, c, _ in checked.values()], [why for *_, why in checked.values()], check_seconds,
-                      models["joint"].history, left.to_dict(), kept_in.to_dict(),
-                      {r: mae[(r, "Meta-LF-PID (platform left out)")] for r in robots},
-                      {r: mae[(r, "DE on the platform")] for r in robots})
+varying = lopo_nmae[defs.names["varying"]]
+found = meta_findings(defs.varying, PER_JOINT, ablation.nmae["varying"], ablation.at_mean["varying"], baselines,
+                      checks.backoffs, checks.refusals, checks.seconds, models["joint"].history,
+                      varying["NMAE left out (%)"].to_dict(), varying["NMAE in training (%)"].to_dict(),
+                      {r: mae[(r, meta_row(SPLITS[1]))] for r in robots}, {r: mae[(r, "DE on the platform")] for r in robots})
 ch.glue_record(found)
 _ = ch.summary({
     "samples": len(samples),
-    "columns": {"varying": k, "total": PER_JOINT},
-    "nmae": {d: {f"{h}/{rb}/{sp}": float(v) for h, t in by.items() for (rb, sp), v in t.items()} for d, by in nmae.items()},
+    "columns": defs.counts,
+    "nmae": flat_nmae(nmae),
     "trainable_parameters": {h: m.trainable_parameters for h, m in models.items()},
     "training_seconds": {h: m.history["seconds"] for h, m in models.items()},
     "latency_us": {h: {r: float(cost.loc[f"latency {r} (us)", h]) for r in robots} for h in models},
-    "lopo_nmae": {d: lopo_table[(name, "NMAE left out (%)")].to_dict() for d, name in DEFS},
+    "lopo_nmae": {d: lopo_nmae[(name, "NMAE left out (%)")].to_dict() for d, name in defs.names.items()},
     "baseline_mae_deg": {f"{rb}/{c}": float(v) for (rb, c), v in mae.items()},
-    "ablation_val_nmae": ablation_nmae["all"],           # the paper's definition, as chapter 08 reads it
-    "ablation_val_nmae_varying": ablation_nmae["varying"],
-    "check_seconds": check_seconds,
+    "ablation_val_nmae": ablation.nmae["all"],           # the paper's definition, as chapter 08 reads it
+    "ablation_val_nmae_varying": ablation.nmae["varying"],
+    "check_seconds": checks.seconds,
     "budget": budget.reset_index().to_dict(orient="records"),
     "measured": measured,
 })
