@@ -25,7 +25,6 @@ seed = 0
 artifacts = "artifacts"
 
 # %% tags=["hide-input"]
-import numpy as np
 import pandas as pd
 
 from lfpid.artifacts import read_json
@@ -34,9 +33,9 @@ from lfpid.book.chapter import Chapter
 from lfpid.book.claims import claims_table
 from lfpid.book.findings.dataset import filtering_findings
 from lfpid.book.measured import dataset_claims
+from lfpid.filtering import factor_table, feature_pca, filter_table
 from lfpid.labelling import labelled_variants
-from lfpid.robots import FEATURE_NAMES
-from lfpid.statistics import controllability_filter, error_distribution, factor_moments, filter_counts, ks_tests, pca_retention
+from lfpid.statistics import controllability_filter, error_distribution, ks_tests
 
 ch = Chapter("04_filtering_stats", profile, seed, artifacts)
 ch.banner()
@@ -46,13 +45,19 @@ records = labelled_variants([syn_dir / r for r in robots], [lab_dir / r for r in
 
 # %% [markdown]
 # ## The controllability filter
+#
+# A variant's label error is the tracking RMSE that its label, the best LF-PID the search of
+# {doc}`03_labelling` found for it, reaches on its labelling reference. The filter keeps a variant
+# whose label error is below the threshold, so that the network learns only from labels that track;
+# a robot left with fewer than the minimum gets its best rejected variants back. Per base robot,
+# the table counts the variants generated, those below the threshold, those the minimum rule
+# brought back and all that were kept; the last row sums them.
 
 # %%
 threshold, minimum = ch.sizes.threshold_deg, ch.sizes.min_per_robot
 filtered = controllability_filter(records, threshold, minimum)
 kept = [r for r in filtered if r["kept"]]
-counts = pd.DataFrame(filter_counts(filtered)).T
-counts.loc["total"] = counts.sum()
+counts = filter_table(filtered)
 counts
 
 # %% [markdown]
@@ -67,15 +72,17 @@ counts
 # ## Did filtering bias the dataset?
 #
 # Factor distributions before and after the filter ({numref}`fig-filter-factors`), and the
-# two-sample KS test of each (`scipy.stats.ks_2samp`). When the filter removes nothing, the two
-# samples are identical, so $D = 0$ and $p = 1$: no bias, trivially.
+# two-sample KS test of each (`scipy.stats.ks_2samp`). The table gives, for the mass, inertia and
+# friction factors, the mean and standard deviation over all generated robots (pre) and over the
+# kept ones (post). $D$ is the largest distance between the two samples' empirical distribution
+# functions, and $p$ the probability of a distance at least as large were both samples drawn from
+# one distribution. When the filter removes nothing, the two samples are identical, so $D = 0$ and
+# $p = 1$: no bias, trivially.
 
 # %%
 ks = ks_tests(filtered, kept)
-pre, post = factor_moments(filtered), factor_moments(kept)
 ch.glue("fig-filter-factors", plots.factor_histograms({"pre-filter": filtered, "post-filter": kept}))
-pd.DataFrame({f: {"pre mean": pre[f][0], "pre std": pre[f][1], "post mean": post[f][0], "post std": post[f][1],
-                  "KS D": ks[f]["D"], "KS p": ks[f]["p"]} for f in pre}).T
+factor_table(filtered, kept, ks)
 
 # %% [markdown]
 # ```{glue:figure} fig-filter-factors
@@ -96,11 +103,8 @@ pd.DataFrame({f: {"pre mean": pre[f][0], "pre std": pre[f][1], "post mean": post
 # perturbations spread the variants of each.
 
 # %%
-features_pre = np.array([[r["features"][k] for k in FEATURE_NAMES] for r in filtered])
-features_post = np.array([[r["features"][k] for k in FEATURE_NAMES] for r in kept])
-pca = pca_retention(features_pre, features_post, k=8)
-proj = ((features_pre - pca["mean"]) / pca["std"]) @ pca["components"]
-ch.glue("fig-pca", plots.pca_projection(proj, [r["base"] for r in filtered], np.array([r["kept"] for r in filtered])))
+pca = feature_pca(filtered, kept, k=8)
+ch.glue("fig-pca", plots.pca_projection(pca.projection, pca.bases, pca.kept))
 
 # %% [markdown]
 # ```{glue:figure} fig-pca
@@ -132,15 +136,15 @@ pd.DataFrame([errors], index=["label RMSE (deg)"])
 # of chapters 2-4. Verdicts are left to the claims ledger at the end of the book.
 
 # %%
-measured = dataset_claims(filtered, kept, ks, pca, errors, read_json(syn_dir / "summary.json"),
+measured = dataset_claims(filtered, kept, ks, pca.fit, errors, read_json(syn_dir / "summary.json"),
                           read_json(lab_dir / "summary.json"), threshold_deg=threshold)
 ledger = claims_table(measured)
 ledger.to_csv(ch.dir / "dataset_claims.csv")
-found = filtering_findings(filtered, threshold, minimum, pca)
+found = filtering_findings(filtered, threshold, minimum, pca.fit)
 ch.glue_record(found)
 _ = ch.summary({"measured": measured, "kept": found.n_kept, "generated": found.n_generated, "rejected": found.n_rejected,
                 "kept_by_minimum": found.n_by_minimum,
                 "kept_per_robot": counts["kept"].drop("total").to_dict(), "ks": ks,
-                "pca_explained_pre": pca["explained_pre"], "pca_retention": pca["retention"],
+                "pca_explained_pre": pca.fit["explained_pre"], "pca_retention": pca.fit["retention"],
                 "errors": errors, "kept_ids": [r["id"] for r in kept]})
 ledger.style.set_properties(**{"text-align": "left"})
