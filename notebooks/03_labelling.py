@@ -37,8 +37,9 @@ from lfpid.book.chapter import Chapter
 from lfpid.book.claims import paper
 from lfpid.book.costs import measured_speedup
 from lfpid.book.findings.dataset import labelling_findings
-from lfpid.labelling import SUBSPACE, audit_dataset, label_cost, label_dataset, read_labels
-from lfpid.labels import convergence_band
+from lfpid.labelling import SUBSPACE, audit_dataset, label_dataset, read_labels
+from lfpid.labelstats import (audit_table, convergence_bands, error_summary, errors_by_robot, every_label, label_costs,
+                              label_table, per_robot_errors)
 
 ch = Chapter("03_labelling", profile, seed, artifacts)
 ch.banner()
@@ -54,13 +55,17 @@ workers = ch.sizes.workers
 # full $\theta$. It holds the shared normalised base gains (each joint's gain unit lets one value
 # fit every joint), the shared fuzzy input scales, and the amplitude of the textbook rule table as
 # the TS consequents of each gain. The stored label is always the full $330n$-vector. The first DE
-# member is the default PID of {doc}`01_platforms`, so no label is worse than it. The bounds:
+# member is the default PID of {doc}`01_platforms`, so no label is worse than it. The bounds: the
+# base gains and the input scales are searched as powers of ten, the rule-table amplitudes
+# $a_p, a_i, a_d$ on a linear scale, where 0 is no rule table at all.
 
 # %%
 pd.DataFrame(SUBSPACE, columns=["z", "lower", "upper"]).set_index("z").T
 
 # %% [markdown]
-# The budget of this profile, per variant:
+# The budget of this profile, per variant: DE's population and generations, the evaluations of
+# the Nelder-Mead polish, and the control periods $T$ of each run of the objective. A variant costs
+# at most population x (generations + 1) + polish evaluations, each of them one run of $T$ steps:
 
 # %%
 pd.DataFrame([{**asdict(budget), "evaluations": budget.evals, "workers": workers}])
@@ -81,14 +86,9 @@ for name in robots:
                   out=ch.dir / name)
 wall = time.perf_counter() - t0
 labels = {name: read_labels(ch.dir / name) for name in robots}
-rows = [dict(robot=name, **{k: getattr(r, k) for k in ("id", "rmse", "rmse_unit", "evals", "sim_steps", "seconds", "stable")})
-        for name in robots for r in labels[name].values()]
-table = pd.DataFrame(rows)
+table = label_table(labels)
 table.to_csv(ch.dir / "labels.csv", index=False)
-per_robot = table.groupby("robot").agg(variants=("id", "size"), unit=("rmse_unit", "first"), rmse_mean=("rmse", "mean"),
-                                       rmse_min=("rmse", "min"), rmse_max=("rmse", "max"),
-                                       evals=("evals", "mean"), seconds=("seconds", "mean"))
-per_robot.style.format(precision=3)
+per_robot_errors(table).style.format(precision=3)
 
 # %% [markdown]
 # Label errors (RMSE in degrees over the revolute joints) per robot. The paper's labels average
@@ -101,10 +101,8 @@ per_robot.style.format(precision=3)
 # {numref}`fig-convergence` how the search converges.
 
 # %%
-ch.glue("fig-label-errors", plots.per_robot_histogram(
-    {n: table.loc[table.robot == n, "rmse"].tolist() for n in robots}, "label RMSE (deg)", log=True))
-ch.glue("fig-convergence", plots.convergence({n: convergence_band([r.history for r in labels[n].values()])
-                                                               for n in robots}))
+ch.glue("fig-label-errors", plots.per_robot_histogram(errors_by_robot(table, robots), "label RMSE (deg)", log=True))
+ch.glue("fig-convergence", plots.convergence(convergence_bands(labels)))
 
 # %% [markdown]
 # ```{glue:figure} fig-label-errors
@@ -128,12 +126,13 @@ ch.glue("fig-convergence", plots.convergence({n: convergence_band([r.history for
 # labelling reference: the label against the default PID and against Ziegler-Nichols tuned on that
 # variant, and against {glue:text}`n-perturb:d` random perturbations of the *full* 330n-vector. Raw
 # gains get $+\mathcal N(0, 0.1)$, scales $\times e^{\mathcal N(0, 0.1)}$, consequents $+\mathcal N(0, 0.1)$.
+# Per audited variant, the table gives the RMSE of the label, of the default PID (`pid`) and of
+# Z-N (`zn`, with the rule it used), the best and the median RMSE of the perturbations, the share
+# of them that improve on the label, and whether the label beats each of the two baselines.
 
 # %%
-audit = pd.DataFrame(audit_dataset([ch.upstream("02_synthesis") / n for n in robots], [ch.dir / n for n in robots],
-                                   ch.sizes.checks, seed, budget.steps, ch.sizes.perturbations, workers))
-audit["beats PID"] = audit["label"] < audit["pid"]
-audit["beats Z-N"] = audit["label"] < audit["zn"]
+audit = audit_table(audit_dataset([ch.upstream("02_synthesis") / n for n in robots], [ch.dir / n for n in robots],
+                                  ch.sizes.checks, seed, budget.steps, ch.sizes.perturbations, workers))
 audit.to_csv(ch.dir / "audit.csv", index=False)
 audit.style.format(precision=4, subset=["label", "pid", "zn", "perturbed_min", "perturbed_median", "improving_share"])
 
@@ -158,10 +157,8 @@ audit.style.format(precision=4, subset=["label", "pid", "zn", "perturbed_min", "
 # %%
 speed = labelling_speedup(seed=seed)
 evaluation = labelling_bench(steps=budget.steps, seed=seed)
-paper_evals = paper("C13")["evals"]
-cost = {name: label_cost(list(labels[name].values()), paper_evals) for name in robots}
-everything = label_cost([r for name in robots for r in labels[name].values()], paper_evals)
-pd.DataFrame(cost).T.style.format(precision=2)
+cost = label_costs(labels, paper("C13")["evals"])
+cost.table().style.format(precision=2)
 
 # %% [markdown]
 # Two workers label {glue:text}`speedup:.2f`x faster than one (goal: 1.8x). By its own worker's
@@ -180,14 +177,13 @@ pd.DataFrame(cost).T.style.format(precision=2)
 # start-up weighs more), and two workers sharing the machine.
 
 # %% tags=["hide-input"]
-found = labelling_findings(table["rmse"], audit, ch.sizes.checks, ch.sizes.perturbations, everything, speed, evaluation,
-                           wall)
+found = labelling_findings(table["rmse"], audit, ch.sizes.checks, ch.sizes.perturbations, cost.overall, speed,
+                           evaluation, wall)
 ch.glue_record(found)
 _ = ch.summary({
     "labelled": len(table), "labelled_per_robot": table.groupby("robot").size().to_dict(),
-    "rmse": {"unit": sorted(set(table.rmse_unit)), "mean": float(table.rmse.mean()), "std": float(table.rmse.std()),
-             "min": float(table.rmse.min()), "max": float(table.rmse.max())},
-    **everything,
+    "rmse": error_summary(table),
+    **cost.overall,
     "speedup_2_workers": speed["labelling_speedup_2_workers"],
     "per_variant_slowdown_2_workers": speed["labelling_per_variant_slowdown_2_workers"],
     "audit": {"beats_pid": found.beats_pid, "beats_zn": found.beats_zn, "audited": found.n_audit_total,
@@ -196,5 +192,5 @@ _ = ch.summary({
     "budget": asdict(budget), "wall_seconds": wall,
     "labelling_ratio": evaluation["labelling_ratio"],
     "pid_loop_steps_per_s": evaluation["labelling_pid_loop_steps_per_s"],
-    "speedup": measured_speedup([r for name in robots for r in labels[name].values()], ch.started, workers),
+    "speedup": measured_speedup(every_label(labels), ch.started, workers),
 })
