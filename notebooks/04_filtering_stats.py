@@ -48,8 +48,8 @@ records = labelled_variants([syn_dir / r for r in robots], [lab_dir / r for r in
 #
 # A variant's label error is the tracking RMSE that its label, the best LF-PID the search of
 # {doc}`03_labelling` found for it, reaches on its labelling reference. The filter keeps a variant
-# whose label error is below the threshold, so that the network learns only from labels that track;
-# a robot left with fewer than the minimum gets its best rejected variants back. Per base robot,
+# whose label error is below the threshold, so that the network learns from labels that track; a
+# robot left with fewer than the minimum gets its best rejected variants back. Per base robot,
 # the table counts the variants generated, those below the threshold, those the minimum rule
 # brought back and all that were kept; the last row sums them.
 
