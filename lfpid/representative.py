@@ -19,7 +19,7 @@ KINDS = ("representative seed", "all seeds")
 
 
 @dataclass(frozen=True)
-class Table6:
+class ScenarioTables:
     """Table 6 of each platform, and the seeds' averages its seed was chosen by.
 
     :param average: per platform, each seed's mean improvement over the scenarios (%); NaN for a
@@ -42,7 +42,8 @@ class Table6:
         return self.tables[(platform, KINDS[1])]
 
 
-def table6(per_seed, improvement: dict[str, pd.DataFrame], scenarios: tuple[str, ...], episodes=None) -> Table6:
+def scenario_tables(per_seed, improvement: dict[str, pd.DataFrame], scenarios: tuple[str, ...],
+                    episodes=None) -> ScenarioTables:
     """Table 6 on every platform of `improvement` (platform -> `robustness.improvement_by_seed`: rows
     seeds, columns scenarios) from the paired per-seed MAE `per_seed` (`robustness.per_seed_mae`,
     of the sweep's `episodes`, whose divergence rates the tables carry when given)."""
@@ -51,4 +52,4 @@ def table6(per_seed, improvement: dict[str, pd.DataFrame], scenarios: tuple[str,
     tables = {(r, kind): scenario_table(per_seed, r, [seed[r]] if kind == KINDS[0] else list(per_seed.columns),
                                         scenarios, episodes=episodes)
               for r in improvement for kind in KINDS}
-    return Table6(average, seed, tables)
+    return ScenarioTables(average, seed, tables)

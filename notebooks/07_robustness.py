@@ -42,7 +42,7 @@ from lfpid.book.findings.robustness import robustness_claims_of, robustness_find
 from lfpid.ceiling import CV, GAIN, ceiling_study, ceiling_test, per_platform
 from lfpid.meta import MetaModel
 from lfpid.paramfile import load_params
-from lfpid.representative import table6
+from lfpid.representative import scenario_tables
 from lfpid.robots import load_robot
 from lfpid.robustness import (across_seeds, book_controllers, episode_frame, improvement_by_seed, improvement_iqm,
                               paired_by_scenario, per_seed_mae, sweep)
@@ -150,13 +150,13 @@ styled(overall, {"mean (%)": "{:.2f}", "IQM (%)": "{:.2f}", "IQM CI": interval_c
 # over the paired episodes, with the failed seeds and each side's divergence rate beside them.
 
 # %%
-t6 = table6(per_seed, imp, SCENARIOS, episodes)
-styled(pd.concat(t6.tables, names=["platform", "seeds"]))
+seed_tables = scenario_tables(per_seed, imp, SCENARIOS, episodes)
+styled(pd.concat(seed_tables.tables, names=["platform", "seeds"]))
 
 # %%
 r0 = platforms[0]
-ch.glue("fig-robustness", plots.robustness_panels(t6.representative(r0).drop(index="average"), imp[r0],
-                                                  t6.average[r0], t6.seed[r0]))
+ch.glue("fig-robustness", plots.robustness_panels(seed_tables.representative(r0).drop(index="average"), imp[r0],
+                                                  seed_tables.average[r0], seed_tables.seed[r0]))
 
 # %% [markdown]
 # ```{glue:figure} fig-robustness
@@ -188,7 +188,7 @@ styled(ceiling).hide(axis="index")
 
 # %%
 rule = ceiling_test(ceiling, rng)               # over the points with figures
-ch.glue("fig-ceiling-cv", plots.ceiling(per_platform(ceiling, CV), per_platform(ceiling, GAIN)))
+ch.glue("fig-ceiling-cv", plots.ceiling(per_platform(ceiling, CV), per_platform(ceiling, GAIN), x_label=CV))
 ceiling.groupby("band", observed=False)[GAIN].agg(["count", "mean"])
 
 # %% [markdown]
@@ -253,19 +253,19 @@ ch.glue_record(loop_speeds(bench))
 # %%
 r_fr = "franka" if "franka" in platforms else platforms[0]       # Table 6 is the paper's Franka table
 ppo_steps = read_json(runs.parent / "summary.json")["runs"][f"main/{r_fr}"]["timesteps"]    # the policy's budget
-measured = robustness_claims_of(episodes, t6, paired, rule, ceiling, r_fr, ppo_steps)
+measured = robustness_claims_of(episodes, seed_tables, paired, rule, ceiling, r_fr, ppo_steps)
 claims_table(measured).style.set_properties(**{"text-align": "left"})
 
 # %% tags=["hide-input"]
 found = robustness_findings(measured, r_fr, bases[r_fr].name, len(ceiling), overall.loc[r_fr], paired["share_helps"],
-                            t6.all_seeds(r_fr).drop(index="average")["Meta-LF-PID"], sz.seeds)
+                            seed_tables.all_seeds(r_fr).drop(index="average")["Meta-LF-PID"], sz.seeds)
 ch.glue_record(found)
 _ = ch.summary({
-    "scenario_table": {f"{r}/{k}": t.to_dict() for (r, k), t in t6.tables.items()},
+    "scenario_table": {f"{r}/{k}": t.to_dict() for (r, k), t in seed_tables.tables.items()},
     "paired": {f"{r}/{sc}": row.to_dict() for (r, sc), row in paired.iterrows()},
     "overall": overall.to_dict(orient="index"),
     "divergence": measured["C33"]["divergence"],
-    "representative_seed": t6.seed,
+    "representative_seed": seed_tables.seed,
     "ceiling": ceiling.drop(columns="band").to_dict(orient="records"),
     "sweep": {"cells": len(cells), "episodes": len(episodes), **cost.summary(bench)},
     "measured": measured,

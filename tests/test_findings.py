@@ -100,7 +100,7 @@ def _sweep_frames():
     except on seed 3, where its every episode of "mixed" diverged (that seed has no average); the
     printed figure is the book's times ten."""
     from lfpid.robustness import episode_frame, improvement_by_seed, paired_by_scenario, per_seed_mae
-    from lfpid.representative import table6
+    from lfpid.representative import scenario_tables
     from lfpid.scenarios import SCENARIOS
 
     def ep(m, ok=True):
@@ -112,23 +112,23 @@ def _sweep_frames():
                for sc in SCENARIOS for s in range(4)]
     episodes = episode_frame(records)
     per_seed = per_seed_mae(episodes)
-    t6 = table6(per_seed, {"r": improvement_by_seed(per_seed, "r", SCENARIOS)}, SCENARIOS, episodes)
+    tables = scenario_tables(per_seed, {"r": improvement_by_seed(per_seed, "r", SCENARIOS)}, SCENARIOS, episodes)
     paired = paired_by_scenario(per_seed, ["r"], SCENARIOS, rng=np.random.default_rng(0), episodes=episodes)
-    return episodes, t6, paired
+    return episodes, tables, paired
 
 
 RULE = {"spearman_rho": 0.5, "spearman_ci": [0.1, 0.9], "spearman_p": 0.04, "low_cv_points": 1, "high_cv_points": 2,
         "high_cv_large_share": 0.5, "low_cv_minimal_share": 1.0, "points": 8}
 
 
-def test_the_robustness_claims_take_table6_as_printed_with_the_book_figure_beside():
+def test_the_robustness_claims_take_table_6_as_printed_with_the_book_figure_beside():
     from lfpid.book.findings.robustness import robustness_claims_of
     from lfpid.robustness import divergence_summary
-    episodes, t6, paired = _sweep_frames()
+    episodes, tables, paired = _sweep_frames()
     points = pd.DataFrame({"robot": ["r", "r-variant"], "mean per-joint MAE (deg)": [3.0, 4.0],
                            "RL improvement (%)": [50.0, 40.0]})
-    m = robustness_claims_of(episodes, t6, paired, RULE, points, "r", 500)
-    assert t6.seed == {"r": 1} and m["C34"]["representative_seed"] == 1          # seeds 0-2 gain 50 %: the middle one
+    m = robustness_claims_of(episodes, tables, paired, RULE, points, "r", 500)
+    assert tables.seed == {"r": 1} and m["C34"]["representative_seed"] == 1          # seeds 0-2 gain 50 %: the middle one
     assert m["C32"]["none"] == [30.0, 15.0, 50.0] and m["C32"]["book_figures"]["revolute joints"]["none"] == [3.0, 1.5, 50.0]
     assert m["C32"]["budget"] == {"PPO steps": 500} and m["C33"]["n"] == {"seeds": 4, "seeds_without_pairs": 1}
     assert m["C33"]["percent"][0] == pytest.approx(50.0) and m["C33"]["divergence"] == divergence_summary(episodes, "r")

@@ -165,6 +165,9 @@ def test_ceiling():
     fig = _check(plots.ceiling({"franka": np.array([2.0, 5.0, 9.0]), "laikago": np.array([1.0, 3.0])},
                                {"franka": np.array([10.0, 5.0, -1.0]), "laikago": np.array([0.5, 0.1])}), axes=1)
     assert len(fig.axes[0].collections) == 2
+    assert fig.axes[0].get_xlabel() == "Meta-LF-PID per-joint MAE (deg)"
+    cv = plots.ceiling({"franka": np.array([0.3])}, {"franka": np.array([2.0])}, x_label="CV of per-joint MAE")
+    assert cv.axes[0].get_xlabel() == "CV of per-joint MAE"            # chapter 07 draws the CV, not the MAE
 
 
 def test_robustness_panels():

@@ -2,7 +2,7 @@
 import numpy as np
 import pytest
 
-from lfpid.representative import KINDS, table6
+from lfpid.representative import KINDS, scenario_tables
 from lfpid.robustness import episode_frame, improvement_by_seed, per_seed_mae, scenario_table
 
 SCENARIOS = ("none", "payload")
@@ -29,18 +29,18 @@ def swept():
 
 def test_the_representative_seed_is_the_median_of_the_seeds_with_an_average(swept):
     episodes, per_seed, imp = swept
-    t = table6(per_seed, imp, SCENARIOS, episodes)
+    t = scenario_tables(per_seed, imp, SCENARIOS, episodes)
     assert t.average["r"].round(6).tolist()[:4] == [5.0, 10.0, 15.0, 20.0] and np.isnan(t.average["r"][4])
     assert t.seed == {"r": 1}                       # the lower middle of four averages, never the failed seed
     assert list(t.tables) == [("r", KINDS[0]), ("r", KINDS[1])]
 
 
-def test_the_tables_are_table6_at_that_seed_and_over_every_seed(swept):
+def test_the_tables_are_table_6_at_that_seed_and_over_every_seed(swept):
     episodes, per_seed, imp = swept
-    t = table6(per_seed, imp, SCENARIOS, episodes)
+    t = scenario_tables(per_seed, imp, SCENARIOS, episodes)
     assert t.representative("r").equals(scenario_table(per_seed, "r", [1], SCENARIOS, episodes=episodes))
     every = t.all_seeds("r")
     assert every.equals(scenario_table(per_seed, "r", [0, 1, 2, 3, 4], SCENARIOS, episodes=episodes))
     assert every.loc["payload", "failed seeds"] == 1
     assert t.representative("r").loc["none", "improvement (%)"] == pytest.approx(10.0)
-    assert "Meta-LF-PID+RL divergence rate" not in table6(per_seed, imp, SCENARIOS).all_seeds("r")
+    assert "Meta-LF-PID+RL divergence rate" not in scenario_tables(per_seed, imp, SCENARIOS).all_seeds("r")

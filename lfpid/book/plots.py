@@ -231,13 +231,15 @@ def adaptation_panels(before: np.ndarray, after: np.ndarray, per_joint: list[dic
 
 
 @styled
-def ceiling(baseline: dict[str, np.ndarray], gain: dict[str, np.ndarray]) -> plt.Figure:
-    """The optimisation-ceiling view: per-joint baseline MAE (deg) against the RL improvement (%)."""
+def ceiling(baseline: dict[str, np.ndarray], gain: dict[str, np.ndarray],
+            x_label: str = "Meta-LF-PID per-joint MAE (deg)") -> plt.Figure:
+    """The optimisation-ceiling view: per platform, each point's `baseline` (the axis `x_label`:
+    a joint's Meta-LF-PID MAE, or a robot's CV of them) against the RL improvement (%)."""
     fig, ax = plt.subplots(figsize=(5.5, 3.8))
     for name in baseline:
         ax.scatter(baseline[name], gain[name], s=22, label=name)
     ax.axhline(0, color="k", lw=0.5, ls=":")
-    ax.set_xlabel("Meta-LF-PID per-joint MAE (deg)")
+    ax.set_xlabel(x_label)
     ax.set_ylabel("RL improvement (%)")
     ax.legend(frameon=False)
     fig.tight_layout()

@@ -6,7 +6,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ...ceiling import GAIN
-from ...representative import Table6
+from ...representative import ScenarioTables
 from ...robustness import (PAIR, band_shares_text, ceiling_reading, divergence_summary, per_seed_mae, scenario_table,
                            scenarios_with)
 from ...scenarios import SCENARIOS
@@ -57,22 +57,22 @@ class RobustnessFindings:
     paper_mae_mixed: float
 
 
-def robustness_claims_of(episodes, table6: Table6, paired, rule: dict, ceiling, platform: str,
+def robustness_claims_of(episodes, tables: ScenarioTables, paired, rule: dict, ceiling, platform: str,
                          ppo_steps: int | None) -> dict:
     """C32-C37 (`measured.robustness_claims`) from chapter 07's frames, Table 6's on `platform`: the
-    sweep's `episodes` (`robustness.episode_frame`), its `table6` (`representative.table6`), the
+    sweep's `episodes` (`robustness.episode_frame`), its `tables` (`representative.scenario_tables`), the
     `paired` comparison (`robustness.paired_by_scenario`, whose `statistics.EFFECT_KEYS` are C35's
     effects, platform -> scenario), the ceiling `rule` (`ceiling.ceiling_test`) over the `ceiling`
     points (`ceiling.ceiling_study`) and the policy's `ppo_steps`. Table 6 is claimed over every
     joint as the paper prints it, the revolute-joint table (the book's figure) riding beside."""
-    printed = scenario_table(per_seed_mae(episodes, figure="mae_printed"), platform, [table6.seed[platform]], SCENARIOS)
+    printed = scenario_table(per_seed_mae(episodes, figure="mae_printed"), platform, [tables.seed[platform]], SCENARIOS)
     own = ceiling.set_index("robot")
-    effects = {r: {sc: paired.loc[(r, sc), list(EFFECT_KEYS)].to_dict() for sc in SCENARIOS} for r in table6.seed}
+    effects = {r: {sc: paired.loc[(r, sc), list(EFFECT_KEYS)].to_dict() for sc in SCENARIOS} for r in tables.seed}
     return robustness_claims(
-        _rows(printed), table6.average[platform].to_dict(), table6.seed[platform], effects, rule,
+        _rows(printed), tables.average[platform].to_dict(), tables.seed[platform], effects, rule,
         {p: {"mean_per_joint_mae": own.loc[p, "mean per-joint MAE (deg)"], "rl_improvement": own.loc[p, GAIN]}
-         for p in table6.seed}, divergence=divergence_summary(episodes, platform), ppo_steps=ppo_steps,
-        revolute_table=_rows(table6.representative(platform)))
+         for p in tables.seed}, divergence=divergence_summary(episodes, platform), ppo_steps=ppo_steps,
+        revolute_table=_rows(tables.representative(platform)))
 
 
 def _rows(table) -> dict[str, list[float]]:
