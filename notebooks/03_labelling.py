@@ -192,5 +192,5 @@ _ = ch.summary({
     "budget": asdict(budget), "wall_seconds": wall,
     "labelling_ratio": evaluation["labelling_ratio"],
     "pid_loop_steps_per_s": evaluation["labelling_pid_loop_steps_per_s"],
-    "speedup": measured_speedup(every_label(labels), ch.started, workers),
+    "speedup": measured_speedup(every_label(labels), workers),
 })

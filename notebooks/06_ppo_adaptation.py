@@ -282,7 +282,7 @@ _ = ch.summary({
     "runs": {"/".join(map(str, k)): {x: rec[x] for x in ("timesteps", "seconds", "fps", "best")}
              for k, rec in records.items()},
     "train_wall_seconds": train_wall,
-    "speedup": measured_speedup(list(records.values()), ch.started, sz.workers),
+    "speedup": measured_speedup(list(records.values()), sz.workers),
     "policy_ms": policy_ms,
     "measured": measured,
 })

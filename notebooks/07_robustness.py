@@ -213,16 +213,17 @@ ceiling.groupby("band", observed=False)[GAIN].agg(["count", "mean"])
 
 # %%
 cost = sweep_cost(records, len(episodes) * sz.steps, sweep_wall, len(platforms), len(SCENARIOS),
-                  len(controllers[platforms[0]]), ch.started, sz.workers)
+                  len(controllers[platforms[0]]), sz.workers)
 cost.table().style.format(precision=1, na_rep="not measured")
 
 # %% [markdown]
 # The throughput comes from the time each cell took on its core, as the cell recorded it, so a
 # resumed sweep reports the same figure. The wall time counts only the cells that ran in this
 # execution; cells finished earlier are read from disk. The speedup is the cells' summed seconds
-# over the span in which they ran (`costs.measured_speedup`): how many of the cores the sweep kept
-# busy. The projection divides by it; it is not measured when too few cells ran in this execution,
-# and the projection then assumes every core busy.
+# over the time in which at least one of them ran (`costs.measured_speedup`): how many of the
+# cores the sweep kept busy, the same whether the cells ran now or were read back. The projection
+# divides by it; it is not measured when too few cells ran to fill the cores once, and the
+# projection then assumes every core busy.
 #
 # Beside the plain PID loop, timed in alternating pairs in one process (`bench.sweep_bench`, on
 # {glue:text}`bench-robot` with this profile's episode length), a sweep cell runs at

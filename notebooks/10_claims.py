@@ -123,11 +123,12 @@ measured.update({cid: (value, ch.stage) for cid, value in costs.items()})
 # The projection multiplies each stage's measured throughput (one unit on one core) by the paper
 # profile's size of it, and divides by the speedup that stage reached here on
 # {glue:text}`workers:d` workers: how many cores its units kept busy, their summed seconds over the
-# span in which they ran (`costs.measured_speedup`). To other core counts the speedup is carried by
+# time in which at least one of them ran (`costs.measured_speedup`; a stage resumed from disk
+# reports the figure it was measured at). To other core counts the speedup is carried by
 # Amdahl's law, with the serial share the measurement implies (`costs.amdahl`), which assumes
 # nothing else about the larger machine: its per-core speed and memory bandwidth are this one's.
-# A stage whose units all came from disk has no measured speedup; it is projected as if it kept
-# every core busy, and its row says "not measured".
+# A stage with too few units to fill the cores once has no measured speedup; it is projected as
+# if it kept every core busy, and its row says "not measured".
 #
 # The project's own goals: throughputs as shares of the plain PID loop timed beside each stage in
 # one process (chapters {doc}`03_labelling` and {doc}`07_robustness`), PPO's speed, and two wall

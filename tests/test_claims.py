@@ -120,16 +120,25 @@ def test_amdahl_returns_the_measurement_at_its_cores_and_bounds_the_rest():
     assert amdahl(2.5, 2, 2) == pytest.approx(2.0)            # a measurement above the cores is capped
 
 
-def test_measured_speedup_counts_only_the_units_of_this_execution():
+def test_measured_speedup_is_the_busy_cores_over_the_time_any_unit_ran():
     from lfpid.book.costs import measured_speedup
     # two workers busy from t=100 to t=110: four units of 5 s each
     units = [{"seconds": 5.0, "finished": f} for f in (105.0, 105.0, 110.0, 110.0)]
-    assert measured_speedup(units, since=100.0, workers=2) == pytest.approx(2.0)
-    earlier = [{"seconds": 5.0, "finished": 50.0}] * 3                      # read from disk: ran before
-    assert measured_speedup(units + earlier, since=100.0, workers=2) == pytest.approx(2.0)
-    assert measured_speedup(units[:2] + earlier, since=100.0, workers=2) is None
+    assert measured_speedup(units, workers=2) == pytest.approx(2.0)
+    # a resumed stage: two units ran in an execution that stopped at t=60, the rest 40 s later; the
+    # gap in which nothing ran does not count, so the figure is the one measured unit by unit
+    resumed = [{"seconds": 5.0, "finished": f} for f in (55.0, 55.0, 60.0, 60.0)] + units
+    assert measured_speedup(resumed, workers=2) == pytest.approx(2.0)
+    # a moment in which nothing ran inside one execution counts as idle neither
+    idle = [{"seconds": 5.0, "finished": f} for f in (105.0, 105.0, 111.0, 111.0)]
+    assert measured_speedup(idle, workers=2) == pytest.approx(2.0)
+    overlapping = [{"seconds": 10.0, "finished": 110.0}, {"seconds": 5.0, "finished": 115.0},
+                   {"seconds": 5.0, "finished": 115.0}]           # 20 core-seconds in 15 s of busy time
+    assert measured_speedup(overlapping, workers=2) == pytest.approx(20 / 15)
+    assert measured_speedup(units[:2], workers=2) is None            # too few to fill the cores once
+    assert measured_speedup([*units, {"seconds": 1.0}], workers=2) == pytest.approx(2.0)   # an untimed record
     one = [{"seconds": 5.0, "finished": 100.0 + 5 * k} for k in range(1, 4)]   # one at a time
-    assert measured_speedup(one, since=100.0, workers=2) == pytest.approx(1.0)
+    assert measured_speedup(one, workers=2) == pytest.approx(1.0)
 
 
 def test_the_packaged_claims_are_complete_on_their_own():

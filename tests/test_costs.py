@@ -14,17 +14,17 @@ BENCH = {"sweep_robot": "panda", "sweep_ratio": 0.5, "pid_to_raw_ratio": 0.4, "p
 def test_the_sweep_cost_sums_the_cells_seconds_and_projects_at_the_measured_speedup():
     # four cells of 5 s on two cores from t=100 to t=110: a speedup of 2
     records = [{"seconds": 5.0, "finished": f} for f in (105.0, 105.0, 110.0, 110.0)]
-    cost = sweep_cost(records, 1000, 12.0, 2, 5, 4, since=100.0, workers=2)
+    cost = sweep_cost(records, 1000, 12.0, 2, 5, 4, workers=2)
     assert cost.core_seconds == 20.0 and cost.wall_seconds == 12.0 and cost.steps == 1000 and cost.cores == cores()
     assert cost.projection == sweep_projection(1000, 20.0, load_profile("paper"), 2, 5, 4, cores(), 2.0)
     row = cost.table().iloc[0]
     assert row["steps / s / core"] == 50.0 and row[f"speedup on {cores()} cores"] == pytest.approx(2.0)
     assert row[f"paper profile, projected hours on {cores()} cores"] == cost.projection["paper_projected_hours"]
-    assert sweep_cost(records[:2], 1000, 12.0, 2, 5, 4, since=100.0, workers=2).projection["speedup"] is None
+    assert sweep_cost(records[:2], 1000, 12.0, 2, 5, 4, workers=2).projection["speedup"] is None
 
 
 def test_the_sweep_summary_keeps_what_chapter_10_projects_from():
-    cost = sweep_cost([{"seconds": 4.0}], 100, 4.0, 1, 5, 4, since=0.0, workers=1)
+    cost = sweep_cost([{"seconds": 4.0}], 100, 4.0, 1, 5, 4, workers=1)
     s = cost.summary(BENCH)
     assert list(s)[:4] == ["steps", "wall_seconds", "core_seconds", "cores"]
     assert s["steps_per_second_per_core"] == 25.0 and s["speedup"] is None

@@ -3,7 +3,6 @@ from __future__ import annotations
 
 import dataclasses
 import os
-import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -26,10 +25,8 @@ class Chapter:
     artifacts: str
     config: Profile = field(init=False)
     dir: Path = field(init=False)
-    started: float = field(init=False)      #: time.time() at the chapter's start (`costs.measured_speedup`)
 
     def __post_init__(self):
-        self.started = time.time()
         self.config = load_profile(self.profile)
         self.dir = stage_dir(self.artifacts, self.profile, self.seed, self.stage)
 

@@ -136,14 +136,13 @@ BENCH_KEYS = ("sweep_ratio", "pid_loop_steps_per_s", "raw_step_per_s", "floor_st
 
 
 def sweep_cost(records: list[dict], steps: int, wall_seconds: float, platforms: int, scenarios: int, controllers: int,
-               since: float, workers: int) -> SweepCost:
+               workers: int) -> SweepCost:
     """The `SweepCost` of a sweep whose cell `records` simulated `steps` control periods in
     `wall_seconds`, `platforms` x `scenarios` x `controllers` as the paper profile's is, projected
-    onto this machine's cores at the speedup the cells that ran after `since` reached on `workers`
-    (`measured_speedup`)."""
+    onto this machine's cores at the speedup the cells reached on `workers` (`measured_speedup`)."""
     core_seconds = sum(rec["seconds"] for rec in records)     # each cell runs on one core
     projection = sweep_projection(steps, core_seconds, load_profile("paper"), platforms, scenarios, controllers,
-                                  cores(), measured_speedup(records, since, workers))
+                                  cores(), measured_speedup(records, workers))
     return SweepCost(steps, core_seconds, wall_seconds, cores(), projection)
 
 
@@ -179,19 +178,25 @@ def loop_speeds(bench: dict) -> LoopSpeeds:
                        "rest": parts["bookkeeping"] + parts["cell setup"]})
 
 
-def measured_speedup(records: list[dict | Label], since: float, workers: int) -> float | None:
+def measured_speedup(records: list[dict | Label], workers: int) -> float | None:
     """How many cores a parallel stage kept busy, measured on its units (labels, and the records of
-    PPO runs and sweep cells, each with its own `seconds` and the `finished` time.time() it ended at): over the units
-    that ran after `since` (the chapter's start; units read from disk ran earlier), their summed
-    seconds over the span from the first start to the last finish. None if no more than `workers`
-    units ran: too few to fill the cores even once."""
-    timed = [(r["seconds"], r["finished"]) if isinstance(r, dict) else (r.seconds, r.finished)
-             for r in records if not isinstance(r, dict) or "finished" in r]
-    ran = [(s, f) for s, f in timed if f - s >= since]
-    if len(ran) <= workers:
+    PPO runs and sweep cells, each with its own `seconds` and the `finished` time.time() it ended at):
+    their summed seconds over the time in which at least one of them ran (the union of their
+    intervals). A gap in which none ran (between the execution that ran some units and the one that
+    resumed the rest) does not count, so a stage read back from disk reports the figure it was
+    measured at. None if no more than `workers` units ran: too few to fill the cores even once."""
+    ends = [(r["seconds"], r["finished"]) if isinstance(r, dict) else (r.seconds, r.finished)
+            for r in records if not isinstance(r, dict) or "finished" in r]
+    timed = sorted((f - s, f) for s, f in ends)
+    if len(timed) <= workers:
         return None
-    span = max(f for _, f in ran) - min(f - s for s, f in ran)
-    return sum(s for s, _ in ran) / span if span > 0 else None
+    busy, (start, end) = 0.0, timed[0]
+    for s, f in timed[1:]:
+        if s > end:                                   # nothing ran in between: a new busy period
+            busy, start = busy + end - start, s
+        end = max(end, f)
+    busy += end - start
+    return sum(f - s for s, f in timed) / busy if busy > 0 else None
 
 
 def amdahl(speedup: float, workers: int, cores: int) -> float:
