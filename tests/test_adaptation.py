@@ -22,45 +22,31 @@ def _episode(seed, mae, stable=True, per_joint=(), terms=(0.0, 0.0, 0.0)):
     return Episode(seed, metrics, 0.0, np.zeros((1, 1)), None, terms)
 
 
-def _chapter_06s_plan(bases, init, config, sz, seed, out):
-    """The plan as chapter 06 wrote it out before it moved here: the keys, folders and configs of
-    the stored runs, which must stay those."""
-    r0 = next(iter(bases))
-    jobs = {("main", r): {"robot": r, "theta": init[r], "subset": "scales", "config": config, "out": out / r}
-            for r in bases}
-    if sz.spot_steps:
-        jobs.update({("spot", r): {**jobs[("main", r)], "config": replace(config, total_steps=sz.spot_steps),
-                                   "out": out / f"spot-{r}"} for r in bases})
-    jobs[("scratch", r0)] = {"robot": r0, "theta": initial_theta(bases[r0]), "subset": "scales",
-                             "config": replace(config, total_steps=sz.scratch_steps), "out": out / f"scratch-{r0}"}
-    for sub in SUBSETS:
-        for s in sz.ablation_seeds:
-            jobs[("ablation", sub, s)] = {"robot": r0, "theta": init[r0], "subset": sub,
-                                          "config": replace(config, total_steps=sz.ablation_steps,
-                                                            seed=seeds.ppo_seed(seed, s)),
-                                          "out": out / f"ablation-{sub}-{s}"}
-    return jobs
-
-
-def _plain(job):
-    """A job with its theta comparable: the manual fuzzy-PID's as its packed vector."""
-    return {**job, "theta": job["theta"] if isinstance(job["theta"], str) else job["theta"].pack().tolist()}
-
-
 @pytest.mark.parametrize("spot_steps", [4096, 0])
-def test_the_plan_is_chapter_06s_run_for_run_in_order(robots, spot_steps):
+def test_the_plan_keys_each_stored_run_as_chapter_06_did(robots, spot_steps):
     sz = replace(load_profile("smoke").ppo_adaptation, spot_steps=spot_steps)
     bases = {r: robots[r] for r in ("franka", "laikago")}
     init = {"franka": "theta-franka", "laikago": "theta-laikago"}       # passed through untouched
     config, out = PPOConfig(total_steps=2048, seed=seeds.ppo_seed(3)), Path("/runs")
     jobs = adaptation.ppo_jobs(bases, init, config, sz, 3, out)
-    expected = _chapter_06s_plan(bases, init, config, sz, 3, out)
-    assert list(jobs) == list(expected)
-    assert {k: _plain(j) for k, j in jobs.items()} == {k: _plain(j) for k, j in expected.items()}
-    assert sum(k[0] == "spot" for k in jobs) == (2 if spot_steps else 0)
-    assert jobs[("ablation", "both", 101)]["config"].seed == seeds.ppo_seed(3, 101)
-    assert jobs[("ablation", "both", 101)]["config"].total_steps == sz.ablation_steps == 1024
-    assert jobs[("scratch", "franka")]["out"] == Path("/runs/scratch-franka")
+    spot = [("spot", r) for r in bases] if spot_steps else []
+    ablation = [("ablation", sub, s) for sub in SUBSETS for s in sz.ablation_seeds]
+    assert list(jobs) == [("main", "franka"), ("main", "laikago"), *spot, ("scratch", "franka"), *ablation]
+    for r in bases:                        # the folders name the stored runs: a change would retrain them
+        assert jobs[("main", r)] == {"robot": r, "theta": init[r], "subset": "scales", "config": config, "out": out / r}
+        if spot_steps:
+            assert jobs[("spot", r)] == {**jobs[("main", r)], "config": replace(config, total_steps=spot_steps),
+                                         "out": out / f"spot-{r}"}
+    scratch = jobs[("scratch", "franka")]
+    assert scratch["out"] == Path("/runs/scratch-franka") and scratch["subset"] == "scales"
+    assert scratch["config"] == replace(config, total_steps=sz.scratch_steps)
+    np.testing.assert_array_equal(scratch["theta"].pack(), initial_theta(bases["franka"]).pack())
+    for key in ablation:
+        _, sub, s = key
+        assert jobs[key]["out"] == out / f"ablation-{sub}-{s}" and jobs[key]["subset"] == sub
+        assert (jobs[key]["robot"], jobs[key]["theta"]) == ("franka", "theta-franka")      # the first platform
+        assert jobs[key]["config"].seed == seeds.ppo_seed(3, s) and jobs[key]["config"].total_steps == sz.ablation_steps
+    assert jobs[("ablation", "both", 101)]["config"].total_steps == 1024
 
 
 def _stub(monkeypatch, evaluate):
