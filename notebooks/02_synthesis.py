@@ -53,7 +53,8 @@ pd.DataFrame(RANGES, index=["low", "high"]).T
 
 # %%
 variants = {name: synthesize(name, ch.sizes.count, seed, ch.dir / name) for name in ch.sizes.robots}
-check_counts(variants)
+counts = check_counts(variants)
+counts
 
 # %% [markdown]
 # Counts of variants passing each check: `mass_matrix_pd`, $M(q) \succ 0$ at
@@ -153,6 +154,6 @@ ch.glue("fig-natural-frequency", plots.per_robot_histogram(nf, "natural-frequenc
 # {glue:text}`paper-per-robot:d` per robot for all three in Table A.3); this book follows Table A.3.
 
 # %% tags=["hide-input"]
-found = synthesis_findings(variants, drift)
+found = synthesis_findings(variants, values, drift)
 ch.glue_record(found)
-_ = ch.summary(synthesis_summary(variants, found))
+_ = ch.summary(synthesis_summary(variants, counts, values, found))

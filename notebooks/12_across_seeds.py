@@ -95,7 +95,7 @@ ch.glue("fig-across-seeds", headline_figure(points))
 found = across_seeds(stamps, verdicts, spread, points)
 ch.glue_record(found)
 _ = ch.summary({"seeds": list(by_seed), "stable": found.n_stable, "claims": found.n_claims,
-                "unstable": verdicts.index[~verdicts.stable].tolist(), "counts": counts["stable on every seed"].to_dict()})
+                "unstable": list(found.unstable_ids), "counts": counts["stable on every seed"].to_dict()})
 
 # %% [markdown]
 # ```{glue:figure} fig-across-seeds

@@ -30,7 +30,7 @@ def test_check_values_keep_one_row_per_robot_in_order():
 
 
 def test_synthesis_findings_follow_the_variants_and_the_drift_experiment():
-    f = synthesis_findings(VARIANTS, DRIFT)
+    f = synthesis_findings(VARIANTS, check_values(VARIANTS), DRIFT)
     assert (f.n_generated, f.n_variants, f.n_base) == (4, 2, 2)
     assert f.n_all_checks == 2                               # each robot's variant fails one check
     assert f.n_paper_checks == 3                             # the velocity check is not the paper's
@@ -39,11 +39,13 @@ def test_synthesis_findings_follow_the_variants_and_the_drift_experiment():
     assert f.drift_verdict == "rejects" and f.drift_change_dynamics == 0.04 and f.drift_urdf_max == 3e-3
     assert f.paper_generated == paper("C01") and f.paper_franka == paper("C04")["franka"]
     assert glue_names(f)["n-paper-checks"] == 3
-    assert synthesis_findings(VARIANTS, (DRIFT[0], {"passed": True, "value": 0.0})).drift_verdict == "passes"
+    kept = (DRIFT[0], {"passed": True, "value": 0.0})
+    assert synthesis_findings(VARIANTS, check_values(VARIANTS), kept).drift_verdict == "passes"
 
 
 def test_synthesis_summary_carries_what_the_ledger_reads():
-    s = synthesis_summary(VARIANTS, synthesis_findings(VARIANTS, DRIFT))
+    values = check_values(VARIANTS)
+    s = synthesis_summary(VARIANTS, check_counts(VARIANTS), values, synthesis_findings(VARIANTS, values, DRIFT))
     assert s["generated"] == 4 and s["passed_paper_checks"] == 3 and s["passed_all_checks"] == 2
     assert s["passed"] == {"mass_matrix_pd": 4, "velocity_limits": 3, "energy_drift": 3, "inertia_physical": 4}
     assert s["natural_frequency_ratio"] == [0.95, 1.07] and s["generated_per_robot"] == {"franka": 2, "kuka": 2}

@@ -263,7 +263,8 @@ class AcrossSeeds:
     :param ci_min: seeds from which the median's bootstrap interval is computed (`CI_MIN_SEEDS`)
     :param coverage: `coverage_text` of the builds
     :param n_claims: claims of the first seed's ledger; n_stable those stable on every seed
-    :param unstable: the claims whose verdict depends on the seed, joined ("none"); n_unstable their count
+    :param unstable_ids: the claims whose verdict depends on the seed; unstable the same joined
+        ("none"); n_unstable their count
     :param n_figures: figures of the measured values; n_moving those that differ between seeds
     :param n_missing: headline points that are not finite
     """
@@ -275,6 +276,7 @@ class AcrossSeeds:
     n_claims: int
     n_stable: int
     n_unstable: int
+    unstable_ids: tuple[str, ...]
     unstable: str
     n_figures: int
     n_moving: int
@@ -286,5 +288,6 @@ def across_seeds(stamps: dict[int, dict], verdicts, spread, points) -> AcrossSee
     unstable = verdicts.index[~verdicts.stable].tolist()
     return AcrossSeeds(n_seeds=len(stamps), seeds=", ".join(map(str, stamps)), ci_min=CI_MIN_SEEDS,
                        coverage=coverage_text(stamps), n_claims=len(verdicts), n_stable=int(verdicts.stable.sum()),
-                       n_unstable=len(unstable), unstable=", ".join(unstable) or "none", n_figures=len(spread),
+                       n_unstable=len(unstable), unstable_ids=tuple(unstable), unstable=", ".join(unstable) or "none",
+                       n_figures=len(spread),
                        n_moving=len(moving(spread)), n_missing=int(points.value.isna().sum()))

@@ -42,9 +42,10 @@ def ledger_findings(rows: list[LedgerRow]) -> LedgerFindings:
     """Chapter 10's `LedgerFindings` of the ledger `rows`."""
     both = [r for r in rows if r.released]
     moved = [r.id for r in both if r.released.earned != r.earned]
+    counts = verdict_counts(rows)
     return LedgerFindings(
-        n={slug(v): k for v, k in verdict_counts(rows).items()},
-        ids={slug(v): ", ".join(r.id for r in rows if r.verdict == v) or "none" for v in verdict_counts(rows)},
+        n={slug(v): k for v, k in counts.items()},
+        ids={slug(v): ", ".join(r.id for r in rows if r.verdict == v) or "none" for v in counts},
         side={slug(v): k for v, k in measured_side_counts(rows).items()}, n_claims=len(rows),
         released_ids=", ".join(RELEASED_RULES), n_both=len(both), moved=", ".join(moved) or "none", n_moved=len(moved))
 

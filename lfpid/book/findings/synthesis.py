@@ -80,11 +80,11 @@ class SynthesisFindings:
     paper_per_robot: int
 
 
-def synthesis_findings(variants: dict[str, list[dict]], drift: tuple[dict, dict]) -> SynthesisFindings:
+def synthesis_findings(variants: dict[str, list[dict]], values: pd.DataFrame, drift: tuple[dict, dict]) -> SynthesisFindings:
     """Chapter 02's `SynthesisFindings`. variants: name -> entries of `synthesis.synthesize`;
-    drift: `synthesis.stale_dynamics_drift`'s checks (before, after `changeDynamics`)."""
+    values: their `check_values`; drift: `synthesis.stale_dynamics_drift`'s checks (before, after
+    `changeDynamics`)."""
     entries = [v for vs in variants.values() for v in vs]
-    values = check_values(variants)
     nf = values["natural-frequency ratio"]
     bound, printed = natural_frequency_bound(), paper("C12")["range"]
     inside = frequency_spread(paper_claims()).consistent
@@ -105,13 +105,14 @@ def synthesis_findings(variants: dict[str, list[dict]], drift: tuple[dict, dict]
         paper_per_robot=TABLE_A3_PER_ROBOT)
 
 
-def synthesis_summary(variants: dict[str, list[dict]], found: SynthesisFindings) -> dict:
-    """Chapter 02's summary.json figures (chapter 10's C01, C12 and C14 read them)."""
-    values = check_values(variants)
+def synthesis_summary(variants: dict[str, list[dict]], counts: pd.DataFrame, values: pd.DataFrame,
+                      found: SynthesisFindings) -> dict:
+    """Chapter 02's summary.json figures (chapter 10's C01, C12 and C14 read them), from the
+    variants, their `check_counts` and `check_values`, and the chapter's findings."""
     return {
         "generated": found.n_generated, "generated_per_robot": {n: len(vs) for n, vs in variants.items()},
         "passed_all_checks": found.n_all_checks, "passed_paper_checks": found.n_paper_checks,
-        "passed": {c: int(v) for c, v in check_counts(variants).loc["total", list(CHECKS)].items()},
+        "passed": {c: int(v) for c, v in counts.loc["total", list(CHECKS)].items()},
         "natural_frequency_ratio": [found.nf_min, found.nf_max],
         "natural_frequency_bound": [found.nf_bound_lo, found.nf_bound_hi],
         "energy_drift_max": found.drift_urdf_max, "energy_drift_change_dynamics": found.drift_change_dynamics,
