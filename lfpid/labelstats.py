@@ -11,6 +11,7 @@ import pandas as pd
 
 from .labelling import label_cost
 from .labels import ConvergenceBand, Label, convergence_band
+from .statistics import error_distribution
 
 #: A label's fields that its table row shows.
 ROW_FIELDS = ("id", "rmse", "rmse_unit", "evals", "sim_steps", "seconds", "stable")
@@ -42,8 +43,7 @@ def errors_by_robot(table: pd.DataFrame, robots: list[str]) -> dict[str, list[fl
 
 def error_summary(table: pd.DataFrame) -> dict:
     """The label errors of `label_table` over every robot: their units, mean, std (ddof 1), min and max."""
-    return {"unit": sorted(set(table.rmse_unit)), "mean": float(table.rmse.mean()), "std": float(table.rmse.std()),
-            "min": float(table.rmse.min()), "max": float(table.rmse.max())}
+    return {"unit": sorted(set(table.rmse_unit)), **error_distribution(table.rmse)}
 
 
 def convergence_bands(labels: dict[str, dict[str, Label]]) -> dict[str, ConvergenceBand]:

@@ -127,8 +127,9 @@ ch.glue("fig-surface", plots.gain_surface(schedule.gain_surface(first, manual_fu
 # All three share the PID implementation of `lfpid.controller`, with two additions the paper
 # leaves open. *Anti-windup by conditional integration*: while the torque saturates at the effort
 # limit in the direction the error pushes, the integrator holds, and $|K_i \int e|$ never exceeds
-# the effort limit; otherwise a saturated joint (Franka's 12 N m wrists) winds up and overshoots
-# once it leaves saturation. *Derivative on measurement with a low-pass*: $\dot e = \dot q_{ref} -
+# the effort limit; otherwise a saturated joint (Franka's {glue:text}`min-effort-franka:.0f` N m
+# wrists) winds up and overshoots once it leaves saturation. *Derivative on measurement with a
+# low-pass*: $\dot e = \dot q_{ref} -
 # \dot q$ uses the simulator's joint velocity, so a reference jump gives no derivative kick, and a
 # first-order filter at {glue:text}`cutoff-hz:.0f` Hz keeps the derivative path from amplifying the step-to-step
 # chatter a {glue:text}`rate-hz:.0f` Hz loop can excite, at a phase lag of {glue:text}`filter-lag:.1f`° at $\omega_c$.

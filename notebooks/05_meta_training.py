@@ -42,7 +42,7 @@ from lfpid.book.measured import meta_claims
 from lfpid.dataset import PER_JOINT, load_dataset
 from lfpid.labelling import read_labels
 from lfpid.meta import TrainConfig, ablations, leave_one_platform_out, train
-from lfpid.metaeval import (SPLITS, ablation_table, check_predictions, definitions, flat_nmae, lopo_table, meta_row,
+from lfpid.metaeval import (SPLITS, ablation_table, check_predictions, definitions, flat_nmae, lopo_table,
                             model_costs, nmae_by_definition, nmae_table, validation_pairs, validation_set,
                             zero_shot_controllers, zero_shot_figures)
 from lfpid.paramfile import load_params
@@ -264,10 +264,11 @@ budget.style.format({"simulated steps": "{:,.0f}", "evaluations": "{:,.0f}", "wa
 # varying columns. Verdicts are left to the ledger.
 
 # %%
+zero_shot = zero_shot_figures(table, robots, "MAE (deg)")
 measured = meta_claims(nmae={d: nmae[d]["joint"] for d in nmae}, ablation_nmae=ablation.nmae, columns=defs.counts,
                        parameters={h: m.trainable_parameters for h, m in models.items()}, latency_us=latency,
                        training_seconds=models["joint"].history["seconds"],
-                       zero_shot_mae=zero_shot_figures(table, robots, "MAE (deg)"),
+                       zero_shot_mae=zero_shot,
                        zero_shot_printed=zero_shot_figures(table, robots, PRINTED),
                        training_samples=len(samples))       # train + validation: both shaped the model
 table_claims = claims_table(measured)
@@ -279,7 +280,7 @@ varying = lopo_nmae[defs.names["varying"]]
 found = meta_findings(defs.varying, PER_JOINT, ablation.nmae["varying"], ablation.at_mean["varying"], baselines,
                       checks.backoffs, checks.refusals, checks.seconds, models["joint"].history,
                       varying["NMAE left out (%)"].to_dict(), varying["NMAE in training (%)"].to_dict(),
-                      {r: mae[(r, meta_row(SPLITS[1]))] for r in robots}, {r: mae[(r, "DE on the platform")] for r in robots})
+                      zero_shot[SPLITS[1]], {r: mae[(r, "DE on the platform")] for r in robots})
 ch.glue_record(found)
 _ = ch.summary({
     "samples": len(samples),

@@ -60,8 +60,8 @@ from IPython.display import display
 from lfpid.artifacts import read_json
 from lfpid.book.chapter import Chapter
 from lfpid.book.claims import claims_table, values_table
-from lfpid.book.costs import chapter_minutes, cores, paper_projection, throughput_goals
-from lfpid.book.findings.claims import GOAL_CORES, ledger_findings, projection_findings
+from lfpid.book.costs import GOAL_CORES, chapter_minutes, cores, paper_projection, throughput_goals
+from lfpid.book.findings.claims import ledger_findings, projection_findings
 from lfpid.book.ledger import count_table, finding_texts, ledger, measured_side_counts, verdict_counts, write_ledger
 from lfpid.book.measured import PAPER_CORES, budget_claims, one_meta_mae
 from lfpid.profile import load_profile

@@ -2,7 +2,8 @@
 from lfpid.book import rules
 from lfpid.book.chapter import glue_names
 from lfpid.book.costs import WALL_GOALS
-from lfpid.book.findings.claims import GOAL_CORES, floor_verdict, ledger_findings, projection_findings, slug
+from lfpid.book.costs import GOAL_CORES
+from lfpid.book.findings.claims import floor_verdict, ledger_findings, projection_findings, slug
 from lfpid.book.ledger import Judged, LedgerRow
 
 

@@ -16,8 +16,10 @@ if TYPE_CHECKING:
     from ..labels import Label
 
 
-#: The wall-time goals, each an upper bound: the default book built from scratch on 2 cores (min),
-#: and the paper profile projected onto 2 cores (h, C39's measured field).
+#: The cores the project's wall-time goals are set on.
+GOAL_CORES = 2
+#: The wall-time goals, each an upper bound: the default book built from scratch on GOAL_CORES
+#: cores (min), and the paper profile projected onto them (h, C39's measured field).
 WALL_GOALS = {"default_build_minutes": 15.0, "paper_hours_2_cores": 6.0}
 
 

@@ -4,11 +4,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from ..claimrules import RELEASED_RULES
-from ..costs import WALL_GOALS
+from ..costs import GOAL_CORES, WALL_GOALS
 from ..ledger import LedgerRow, measured_side_counts, verdict_counts
-
-#: The cores the project's wall-clock goal for the paper profile is set on.
-GOAL_CORES = 2
 
 
 def slug(verdict: str) -> str:

@@ -39,6 +39,7 @@ class PlatformsFindings:
 
     :param last_inertia: per robot, its last joint's effective inertia (kg m^2)
     :param mass: per robot, its total mass (kg)
+    :param min_effort: per robot, its smallest joint effort limit (N m, or N for a prismatic joint)
     :param rate_hz: the loop's rate; cutoff_hz the derivative filter's; filter_lag its lag (deg) at OMEGA_C
     :param mae: per "<robot>-<controller>" ("franka-z-n"), the tracking MAE (deg) of chapter 01's loops
     :param step_overshoot_max: the largest overshoot (%) of the step responses; step_settling_max
@@ -47,6 +48,7 @@ class PlatformsFindings:
 
     last_inertia: dict
     mass: dict
+    min_effort: dict
     rate_hz: float
     cutoff_hz: float
     filter_lag: float
@@ -61,6 +63,7 @@ def platforms_findings(robots: dict, tracking: pd.DataFrame, steps: pd.DataFrame
     return PlatformsFindings(
         last_inertia={name: float(r.inertia[-1]) for name, r in robots.items()},
         mass={name: r.features["m_total"] for name, r in robots.items()},
+        min_effort={name: float(min(r.effort)) for name, r in robots.items()},
         rate_hz=RATE_HZ, cutoff_hz=DERIVATIVE_CUTOFF_HZ, filter_lag=filter_lag_deg(),
         mae={f"{rb}-{c.split()[0].lower()}": float(v) for (rb, c), v in tracking["MAE (deg)"].items()},
         step_overshoot_max=float(steps["overshoot_pct"].max()), step_settling_max=float(steps["settling_time"].max()))
