@@ -8,7 +8,7 @@ VENV := .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
 
-.PHONY: setup book notebooks seeds html test lint unit reader model lock clean
+.PHONY: setup book notebooks seeds html test lint unit rebuild reader model lock clean
 
 setup: $(STAMP)
 
@@ -43,7 +43,13 @@ unit: setup
 
 test: lint unit
 	$(MAKE) seeds PROFILE=smoke SEEDS="0 1"
+	$(MAKE) rebuild PROFILE=smoke SEED=0
 	$(MAKE) reader
+
+# PROFILE's seed SEED built again from empty artifacts and an empty numba cache, as a fresh clone
+# builds it: its claims ledger must equal the first build's, wall-clock figures apart.
+rebuild: setup
+	$(PY) -m lfpid.book.rebuild --profile $(PROFILE) --seed $(SEED)
 
 # The built book read in headless Chromium: pages, figures, error outputs, internal links.
 reader: setup

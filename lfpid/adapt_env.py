@@ -232,7 +232,7 @@ class AdaptEnv(gym.Env):
     def _sense(self) -> bool:
         """Read the joint states at step t into the errors (and the log); False once diverged."""
         ok = self.loop.sense(self.t)
-        self._qd = np.asarray(self.loop.qd)
+        self._qd = self.loop.qd.copy()
         if self.t < self.episode_steps:
             self.errors[self.t] = self.loop.e[0]
         return ok

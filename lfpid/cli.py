@@ -17,7 +17,7 @@ import numpy as np
 from . import validate
 from .artifacts import jsonable, write_bytes, write_text
 from .cliargs import parser
-from .errors import LfpidError
+from .errors import LfpidError, UnitError
 from .references import PAPER_TASK, Task
 from .settings import EVALUATION_STEPS, RELEASED_STEPS, SETTINGS
 from .zoo import generate
@@ -327,6 +327,9 @@ def main(argv: list[str] | None = None) -> int:
     except LfpidError as exc:
         print(f"lfpid: error: {exc}", file=sys.stderr)
         return 2
+    except UnitError as exc:
+        print(f"lfpid: error: {exc}", file=sys.stderr)
+        return 1
     except KeyboardInterrupt:
         print("lfpid: interrupted", file=sys.stderr)
         return 130

@@ -36,6 +36,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from numba import njit
 
+
 from .errors import LfpidError
 from .rate import DT
 from .timing import fastest_per_call
@@ -188,7 +189,14 @@ def input_refs(robot) -> np.ndarray:
     return np.stack([e, DE_REF_PER_E * e, I_REF_PER_E * e], axis=1)
 
 
-@njit(cache=True, fastmath={"reassoc", "contract"})
+# One explicit signature (compiling nothing else): a single cache entry that every robot shares, so
+# that workers compiling at once from an empty cache write the same entry (issue 35: one
+# specialisation per shape let two workers overwrite each other's under one file number).
+_C1, _C2, _C3, _C4 = "float64[::1]", "float64[:, ::1]", "float64[:, :, ::1]", "float64[:, :, :, ::1]"
+
+
+@njit(f"void({_C2}, {_C2}, {_C2}, {_C2}, {_C3}, {_C3}, {_C4}, {_C2}, {_C2}, {_C2}, float64, float64, float64, "
+      f"boolean, {_C2}, {_C3})", cache=True, fastmath={"reassoc", "contract"})
 def _step(e, de, integ, dfilt, kbar, s, cons, centres, inv_w, effort, beta, dt, alpha, fuzzy, tau, gains):
     """One control period for B robots x n joints, in place (see `Controller.step`).
 
@@ -263,17 +271,18 @@ class Controller:
                  beta: float = BETA, derivative_cutoff_hz: float | None = DERIVATIVE_CUTOFF_HZ):
         kbar = np.asarray(kbar, float)
         self.single = kbar.ndim == 2
-        self.kbar = np.ascontiguousarray(kbar[None] if self.single else kbar)
+        # copies, C-contiguous and writeable: the one layout `_step` is compiled for
+        self.kbar = np.array(kbar[None] if self.single else kbar, float, order="C")
         nb, _, n = self.kbar.shape
-        self.effort = np.array(np.broadcast_to(effort, (nb, n)), dtype=float)
+        self.effort = np.array(np.broadcast_to(effort, (nb, n)), dtype=float, order="C")
         self.fuzzy = consequents is not None
         shp_s, shp_c = (nb, n, 3), (nb, 3, n, N_RULES, 4)
-        self.scales = np.array(np.broadcast_to(scales if scales is not None else 1.0, shp_s), float)
-        self.cons = np.array(np.broadcast_to(consequents if self.fuzzy else 0.0, shp_c), float)
+        self.scales = np.array(np.broadcast_to(scales if scales is not None else 1.0, shp_s), float, order="C")
+        self.cons = np.array(np.broadcast_to(consequents if self.fuzzy else 0.0, shp_c), float, order="C")
         # kernel layout (B, n, R, 12): the 12 coefficients of a rule contiguous
         self._table = np.ascontiguousarray(self.cons.transpose(0, 2, 3, 1, 4).reshape(nb, n, N_RULES, 12))
-        self.centres = np.ascontiguousarray(partition.centres, float)
-        self.inv_w = np.ascontiguousarray(1.0 / partition.widths, float)
+        self.centres = np.array(partition.centres, float, order="C")
+        self.inv_w = np.array(1.0 / partition.widths, float, order="C")
         self.beta = float(beta)
         self.alpha = 1.0 if not derivative_cutoff_hz else DT / (DT + 1.0 / (2 * math.pi * derivative_cutoff_hz))
         self.gains = np.zeros((nb, 3, n))

@@ -41,7 +41,7 @@ from .baselines import ziegler_nichols
 from .cache import code_key, content_key, load_fresh, store
 from .profile import Budget
 from .controller import DEFAULT_GAINS, Controller, Theta, manual_fuzzy_theta
-from .errors import LfpidError
+from .errors import LfpidError, unmasked
 from .labels import Label, as_label, read_label
 from .metrics import rmse_floor, rmse_unit
 from .parallel import run_parallel
@@ -199,7 +199,8 @@ def label_variant(variant_id: str, urdf: str, budget: Budget, seed: int) -> dict
             return minimize(func, x0, method="Nelder-Mead", bounds=kw.get("bounds"),
                             options={"maxfev": budget.polish_evals, "xatol": 1e-4, "fatol": 1e-6})
 
-        res = differential_evolution(obj, BOUNDS, maxiter=budget.generations, init=init, tol=0.0,
+        objective = unmasked(obj, f"the labelling objective of {variant_id} ({robot.n_dof} joints)")
+        res = differential_evolution(objective, BOUNDS, maxiter=budget.generations, init=init, tol=0.0,
                                      mutation=MUTATION, recombination=RECOMBINATION, rng=rng, callback=obj.track,
                                      polish=polish if budget.polish_evals > 0 else False)
         theta = theta_from_z(res.x, robot.n_dof)
@@ -373,5 +374,5 @@ def audit_dataset(variant_folders: list[str | os.PathLike], label_folders: list[
             theta = load_params(Path(lfolder) / labels[v["id"]].params).pack()
             tasks.append({"variant_id": v["id"], "urdf": v["urdf"], "theta": theta.tolist(), "seed": seed,
                           "steps": steps, "perturbations": perturbations})
-    done = {r["id"]: r for r in run_parallel(audit_label, tasks, workers, scheduler, progress=False)}
+    done = {r["id"]: r for r in run_parallel(audit_label, tasks, workers, scheduler, progress=False, desc="label audit")}
     return [done[t["variant_id"]] for t in tasks]

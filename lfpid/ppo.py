@@ -298,7 +298,7 @@ def train_runs(jobs: list[dict], workers: int = 1, scheduler: str | None = None,
     index = {str(Path(j["out"])): k for k, j in enumerate(jobs)}
     records: list[dict | None] = [None] * len(jobs)
     for rec, out in run_parallel(_train_with_out, [{"job": j} for j in jobs], workers, scheduler, progress,
-                                 desc="PPO runs"):
+                                 desc="PPO runs", names=[f"out {j['out']}" for j in jobs]):
         records[index[out]] = rec
     return records
 

@@ -28,7 +28,7 @@ from scipy.stats import qmc
 from . import bullet, seeds
 from .adapt_env import AdaptEnv, action_dim
 from .controller import DEFAULT_GAINS, Theta
-from .errors import LfpidError
+from .errors import LfpidError, unmasked
 from .evaluation import improvement, run_episode
 from .references import released_reference
 from .robots import Robot
@@ -117,8 +117,9 @@ def tune_shared_gains(robot: Robot, setting: Setting = SETTINGS["released"], see
 
         init = qmc.scale(qmc.LatinHypercube(d=2, rng=rng).random(population), [lo, lo], [hi, hi])
         # tol=0: every generation of the budget runs (no early stop), as the profiles' budgets assume
-        de = differential_evolution(objective, bounds, init=init, maxiter=generations, mutation=MUTATION,
-                                    recombination=CROSSOVER, polish=False, tol=0.0, rng=rng)
+        de = differential_evolution(unmasked(objective, f"the released objective on {robot.name}"), bounds,
+                                    init=init, maxiter=generations, mutation=MUTATION, recombination=CROSSOVER,
+                                    polish=False, tol=0.0, rng=rng)
         # L-BFGS-B's maxfun is checked between iterations only (its line search and finite-difference
         # gradients overrun it), so the budget is enforced here, keeping the best point seen from DE's on
         best, polish = [np.asarray(de.x, float), float(de.fun)], 0

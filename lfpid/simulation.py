@@ -120,12 +120,13 @@ class Trace:
         return tracking_metrics(self.error, self.revolute, stable=self.stable)
 
 
-@njit(cache=True)
+@njit(f"boolean({', '.join(['float64[::1]'] * 6 + ['float64[:, ::1]'] * 2)}, float64[::1])", cache=True)
 def _errors(q, qd, q_ref, qd_ref, limit, speed_limit, e, de, q_row) -> bool:
     """e = q_ref - q, de = qd_ref - qd into (1, n) buffers, q into its log row; False once diverged.
 
     One compiled call instead of a dozen small numpy operations per control period (profiled: they
-    cost as much as the controller)."""
+    cost as much as the controller), for one signature, as `controller._step` (tuples compiled an
+    entry per joint count, and parallel workers raced to write them to the cache)."""
     ok = True
     for i in range(len(q)):
         q_row[i] = q[i]
@@ -168,8 +169,7 @@ class ClosedLoop:
         self._q_row = np.empty(n)
         self._forces = setting.effort(robot).tolist()
         self._zeros = [0.0] * n
-        self.q: tuple = ()                                          #: joint positions at the last `sense`
-        self.qd: tuple = ()                                         #: joint speeds at the last `sense`
+        self.q, self.qd = np.zeros(n), np.zeros(n)                  #: joint positions and speeds at the last `sense`
         self.disturbance: Disturbance | None = None
 
     def start(self, q_ref: np.ndarray, qd_ref: np.ndarray, disturbance: Disturbance | None = None,
@@ -194,13 +194,13 @@ class ClosedLoop:
         """Read the joint states and the errors against step t of the reference (q into `q_row` if
         given). False once the run has diverged (see DIVERGED_*; `failure(t)` says why)."""
         st = pb.getJointStates(self.plant.body, self._joints, physicsClientId=self.plant.cid)
-        self.q, self.qd, *_ = zip(*st)
+        self.q[:], self.qd[:], *_ = zip(*st)
         return _errors(self.q, self.qd, self.q_ref[t], self.qd_ref[t], self.limit, self.speed_limit,
                        self.e, self.de, self._q_row if q_row is None else q_row)
 
     def failure(self, t: int) -> Failure:
         """Why the last `sense` (at step t) failed: the first joint over a bound, non-finite first."""
-        e, qd = self.e[0], np.asarray(self.qd, float)
+        e, qd = self.e[0], self.qd
         joints = self.plant.robot.joints
         for i in range(len(e)):
             if not (math.isfinite(e[i]) and math.isfinite(qd[i])):

@@ -42,7 +42,7 @@ from scipy.stats import qmc
 from . import bullet, seeds
 from .baselines import ziegler_nichols
 from .controller import Controller, Theta
-from .errors import LfpidError
+from .errors import LfpidError, unmasked
 from .labelling import BOUNDS, MUTATION, PENALTY, RECOMBINATION, default_z, theta_from_z, tie_break, TIE_BREAK
 from .metrics import rmse_floor
 from .references import PAPER_TASK, Task
@@ -366,7 +366,8 @@ def _run(obj: SearchObjective, init: np.ndarray, evaluations: int, rng: np.rando
         return f
 
     try:
-        res = differential_evolution(counted, BOUNDS, maxiter=_generations(evaluations), init=init, tol=0.0,
+        res = differential_evolution(unmasked(counted, f"the search objective on {obj.robot.name}"), BOUNDS,
+                                     maxiter=_generations(evaluations), init=init, tol=0.0,
                                      mutation=MUTATION, recombination=RECOMBINATION, rng=rng, polish=False)
         say(f"DE: {res.nfev} evaluations, best {res.fun:.3g}")
         minimize(counted, res.x, method="Nelder-Mead", bounds=BOUNDS,

@@ -9,9 +9,10 @@ import lfpid.labelling as labelling
 import lfpid.labels as labels
 from lfpid.profile import Budget
 from lfpid.controller import Theta
+from lfpid.errors import UnitError
 from lfpid.labelling import default_z, label_dataset, read_labels, theta_from_z, tie_break
 from lfpid.paramfile import load_params
-from lfpid.synthesis import synthesize
+from lfpid.synthesis import read_variants, synthesize
 
 TINY = Budget(population=5, generations=1, polish_evals=3, steps=120)
 
@@ -210,3 +211,19 @@ def test_the_convergence_band_is_cut_to_the_shortest_history_and_brackets_the_me
     assert band.evaluations.tolist() == [1, 2] and band.median.tolist() == [5.0, 3.0]
     assert (band.low <= band.median).all() and (band.median <= band.high).all()
     assert band.low[0] == pytest.approx(np.quantile([5.0, 4.0, 6.0], labels.BAND[0]))
+
+
+def test_a_failing_objective_names_its_cause_and_the_variant_not_scipys_map_message(dataset, monkeypatch):
+    """scipy's DE turns an objective's ValueError into a message about map-like callables; the
+    labelling objective's own error, with the variant, the robot and the cause, comes through."""
+    def broken(self, theta, stop=math.inf):
+        raise ValueError("size mismatch for tuple, expected 4 element(s) but got 6")
+
+    monkeypatch.setattr(labelling.Objective, "score", broken)
+    first = read_variants(dataset)[0]["id"]        # one worker: the first variant fails first
+    with pytest.raises(UnitError) as info:
+        label_dataset(dataset, TINY, seed=0, workers=1, progress=False, out=dataset.parent / "broken")
+    message = str(info.value)
+    assert "map-like" not in message
+    assert message.startswith(f"labelling broken [variant_id {first}]: the labelling objective of {first} (7 joints) at [")
+    assert message.endswith("ValueError: size mismatch for tuple, expected 4 element(s) but got 6")

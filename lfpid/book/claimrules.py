@@ -335,6 +335,10 @@ def _rules() -> dict:
 
 #: How each claim is judged (`lfpid.book.rules`); `RULES[cid].tolerance` says with what tolerance.
 RULES: dict = _rules()
+#: The claims whose measurement is a time taken on the build machine (labelling seconds, model and
+#: policy latency, training minutes, PPO's speed, the cost of Meta+RL against DE, the paper
+#: profile's projected hours): two builds of the same code agree on everything else.
+WALL_CLOCK = frozenset({"C13", "C19", "C20", "C28", "C31", "C38", "C39"})
 
 
 def _per_joint_released(paper, m):
