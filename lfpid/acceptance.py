@@ -1,0 +1,197 @@
+"""The engineer's acceptance test: what a control engineer checks before deploying a controller,
+measured on the robot's model, each criterion with its threshold (`Criteria`).
+
+- **The linearised loop** (`lfpid.linearised`), coupled through the full mass matrix, in discrete
+  time at the loop's rate with `Criteria.delay` samples of actuation delay, at the nominal pose
+  and at `POSES` perturbed ones, with the gains the controller holds at a zero error: stable, a
+  multiloop disk phase margin of at least `phase_margin_deg` and a damping ratio of at least
+  `damping` on every dominant pole. A gain-scheduled (fuzzy) controller must also stay stable at
+  the stiff end of its schedule, every gain at (1 + beta) Kbar.
+- **The step** of every joint (`lfpid.response`): overshoot at most `overshoot_pct`, and a
+  steady-state error at most `steady_state_pct` of the step at the end of the run.
+- **The hold** at the nominal pose, from rest: at most `clamp_share` of it at any joint's effort
+  limit, and no chatter, that is no joint whose torque, in the hold's second half, swings by more
+  than `QUIET` of its effort limit with more than `chatter_share` of that swing's power above
+  `BANDWIDTH_FACTOR` times the joint's loop frequency sqrt(Kp / J).
+
+`accept` returns every figure (`Acceptance`) and the failures, each naming its criterion, the
+joint or the pose, and the figure against its threshold. The default thresholds follow the
+field's practice: 30 deg of disk phase margin is the usual floor of a multiloop design (MATLAB's
+`pidtune` aims at 60 deg for one loop), 0.5 the damping below which a step overshoots by more
+than 16 %, and 20 % the overshoot a positioning loop is commonly allowed.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import NamedTuple
+
+import numpy as np
+
+from .linearised import LoopFigures, LoopGains, linearise, loop_figures
+from .rate import DT
+
+#: Perturbed poses besides the nominal one, and how far each joint moves (share of its half span).
+POSES, POSE_SHARE = 2, 0.25
+#: The hold: its length (periods, 2 s), and the torque swing (share of the effort limit) below
+#: which its second half counts as quiet.
+HOLD_STEPS, QUIET = 480, 1e-3
+#: Chatter is power above this multiple of a joint's loop frequency sqrt(Kp / J).
+BANDWIDTH_FACTOR = 3.0
+#: A torque at its effort limit to within this share counts as clamped.
+CLAMP_TOLERANCE = 1e-6
+
+
+@dataclass(frozen=True)
+class Criteria:
+    """The acceptance test's thresholds and the loop's conditions."""
+
+    delay: int = 1                      #: samples of actuation delay in the linearised loop
+    phase_margin_deg: float = 30.0      #: multiloop disk phase margin, at least
+    damping: float = 0.5                #: damping ratio of every dominant closed-loop pole, at least
+    overshoot_pct: float = 20.0         #: step overshoot, at most
+    steady_state_pct: float = 10.0      #: step error at the end of the run, at most (% of the step)
+    clamp_share: float = 0.01           #: share of the hold at an effort limit, at most (any joint)
+    chatter_share: float = 0.5          #: share of a swinging hold torque's power above the band, at most
+
+
+class PoseFigures(NamedTuple):
+    """The linearised loop at one pose: the pose (n,), the figures at the hold's gains, and the
+    spectral radius at the schedule's stiff end (equal to the first for a plain PID)."""
+
+    pose: np.ndarray
+    loop: LoopFigures
+    stiff_radius: float
+
+
+class HoldFigures(NamedTuple):
+    """The hold, per joint (n,): share of it at the effort limit, the torque's swing in its second
+    half (share of the effort limit), and the share of that swing's power above the band; and
+    whether the hold stayed bounded (`simulation.DIVERGED_*`)."""
+
+    clamped: np.ndarray
+    swing: np.ndarray
+    above_band: np.ndarray
+    stable: bool = True
+
+
+class Acceptance(NamedTuple):
+    """Every figure of the test and its failures (empty: accepted)."""
+
+    criteria: Criteria
+    poses: tuple[PoseFigures, ...]
+    steps: tuple                        #: `response.StepInfo` per joint
+    hold: HoldFigures
+    failures: tuple[str, ...]
+
+    @property
+    def accepted(self) -> bool:
+        return not self.failures
+
+
+def acceptance_poses(robot) -> list[np.ndarray]:
+    """The nominal pose, then `POSES` poses with every joint `POSE_SHARE` of its half span off it,
+    in alternating directions (joint i by (-1)^i, then the reverse), kept inside the span."""
+    lo, hi = np.array([j.span() for j in robot.joints]).T
+    half = (hi - lo) / 2
+    signs = (-1.0) ** np.arange(robot.n_dof)
+    poses = [np.asarray(robot.nominal, float)]
+    for k in range(POSES):
+        step = POSE_SHARE * half * signs * (1 if k % 2 == 0 else -1) * (1 + k // 2)
+        poses.append(np.clip(robot.nominal + step, lo, hi))
+    return poses
+
+
+def hold_gains(controller) -> LoopGains:
+    """The gains (3, n) the controller holds at a zero error state (a fresh copy's first step)."""
+    import copy
+    probe = copy.deepcopy(controller)
+    probe.reset()
+    n = probe.n
+    probe.step(np.zeros(n), np.zeros(n))
+    return LoopGains(*probe.current_gains())
+
+
+def linear_figures(robot, controller, criteria: Criteria, dt: float = DT) -> list[PoseFigures]:
+    """The linearised loop at each of `acceptance_poses`, at the hold's gains and the schedule's stiff end."""
+    from . import bullet  # PyBullet: the records and the verdict load without it
+    gains = hold_gains(controller)
+    stiff = LoopGains(*(controller.kbar[0] * (1 + controller.beta))) if controller.fuzzy else None
+    out = []
+    with bullet.client() as cid:
+        body = robot.load(cid)
+        for pose in acceptance_poses(robot):
+            plant = linearise(body, cid, pose, robot.damping)
+            figures = loop_figures(plant, gains, dt, controller.alpha, criteria.delay)
+            radius = figures.spectral_radius if stiff is None else loop_figures(
+                plant, stiff, dt, controller.alpha, criteria.delay).spectral_radius
+            out.append(PoseFigures(pose, figures, radius))
+    return out
+
+
+def hold_figures(tau: np.ndarray, effort: np.ndarray, kp: np.ndarray, inertia: np.ndarray,
+                 stable: bool = True, dt: float = DT) -> HoldFigures:
+    """The hold's figures from its torques (T, n): clamped share, swing and power above the band."""
+    tau = np.asarray(tau, float)
+    clamped = np.mean(np.abs(tau) >= effort * (1 - CLAMP_TOLERANCE), axis=0)
+    late = tau[len(tau) // 2:] - tau[len(tau) // 2:].mean(axis=0)
+    swing = np.sqrt(np.mean(late ** 2, axis=0)) / effort
+    power = np.abs(np.fft.rfft(late, axis=0)) ** 2
+    freq = np.fft.rfftfreq(len(late), dt)
+    band = BANDWIDTH_FACTOR * np.sqrt(np.maximum(kp, 0.0) / inertia) / (2 * np.pi)
+    total = power[1:].sum(axis=0)
+    above = np.array([power[freq > band[i], i].sum() for i in range(tau.shape[1])])
+    share = np.divide(above, total, out=np.zeros_like(total), where=total > 0)
+    return HoldFigures(clamped, swing, share, stable)
+
+
+def failures(robot, criteria: Criteria, poses: list[PoseFigures], steps, hold: HoldFigures) -> list[str]:
+    """Each criterion that fails, in one line naming it, the pose or joint, the figure and the threshold."""
+    out = []
+    names = [j.name for j in robot.joints]
+    for k, p in enumerate(poses):
+        where = "at the nominal pose" if k == 0 else f"at test pose {k}"
+        late = f"with {criteria.delay} sample{'s' if criteria.delay != 1 else ''} of delay"
+        f = p.loop
+        if not f.stable:
+            out.append(f"unstable {late} {where}: spectral radius {f.spectral_radius:.3f}")
+            continue
+        if p.stiff_radius >= 1.0:
+            out.append(f"unstable at the schedule's stiff end {late} {where}: spectral radius {p.stiff_radius:.3f}")
+        if f.phase_margin_deg < criteria.phase_margin_deg:
+            out.append(f"margin {where}: multiloop disk phase margin {f.phase_margin_deg:.1f} deg "
+                       f"< {criteria.phase_margin_deg:g} deg {late}")
+        if f.damping < criteria.damping:
+            out.append(f"lightly damped {where}: a pole at {f.frequency_hz:.1f} Hz has damping ratio "
+                       f"{f.damping:.2f} < {criteria.damping:g}")
+    for s in steps:
+        if not s.stable:
+            out.append(f"step diverges: joint {s.joint!r}")
+            continue
+        if s.overshoot_pct > criteria.overshoot_pct:
+            out.append(f"overshoots: joint {s.joint!r} steps {s.overshoot_pct:.1f} % past its target "
+                       f"(> {criteria.overshoot_pct:g} %)")
+        if s.steady_state_error_pct > criteria.steady_state_pct:
+            out.append(f"does not settle: joint {s.joint!r} ends {s.steady_state_error_pct:.1f} % of its step "
+                       f"off target (> {criteria.steady_state_pct:g} %)")
+    if not hold.stable:
+        out.append("the hold diverges at the nominal pose")
+    for i, name in enumerate(names):
+        if hold.clamped[i] > criteria.clamp_share:
+            out.append(f"saturates: joint {name!r} spends {hold.clamped[i]:.0%} of the hold at its effort limit "
+                       f"(> {criteria.clamp_share:.0%})")
+        elif hold.swing[i] > QUIET and hold.above_band[i] > criteria.chatter_share:
+            out.append(f"chatters: joint {name!r} swings by {hold.swing[i]:.1%} of its effort limit in the hold, "
+                       f"{hold.above_band[i]:.0%} of it above {BANDWIDTH_FACTOR:g}x its loop frequency")
+    return out
+
+
+def accept(robot, controller, criteria: Criteria = Criteria()) -> Acceptance:
+    """The acceptance test of `controller` (a `lfpid.controller.Controller` for one robot) on `robot`."""
+    from .response import StepReference, step_responses  # PyBullet: the records load without it
+    from .simulation import rollout  # PyBullet, numba: the records and the verdict load without them
+    poses = linear_figures(robot, controller, criteria)
+    steps = tuple(info for info, _ in step_responses(robot, controller))
+    still = StepReference(np.asarray(robot.nominal, float), np.zeros(robot.n_dof))
+    trace = rollout(robot, controller, still, HOLD_STEPS)
+    hold = hold_figures(trace.tau[:trace.steps], robot.effort, hold_gains(controller).kp, robot.inertia, trace.stable)
+    return Acceptance(criteria, tuple(poses), steps, hold, tuple(failures(robot, criteria, poses, steps, hold)))

@@ -1,0 +1,212 @@
+"""The loop linearised about a hold, for the acceptance test (`lfpid.acceptance`): the simulated loop
+in discrete time at the rate it runs at, with samples of actuation delay.
+
+The plant is the robot about a pose q0 at rest, as PyBullet steps it: semi-implicit Euler, joint
+damping applied explicitly with the speed of the step before, gravity linearised,
+
+    v+ = v + dt M^-1 (tau - (D + c M) v - G q),      q+ = q + dt v+,
+
+with M the full mass matrix at q0 (the joints coupled), D the simulated (capped) joint damping, c M
+the damping Bullet's multibody puts on every link's speed (`LINK_DAMPING`), and G = dg/dq the
+gravity torque's gradient (central differences of inverse dynamics). Coulomb friction is left out:
+it only dissipates. The controller is `lfpid.controller`'s PID on the regulation error
+(e = -q, de = -v, the derivative low-passed by `alpha`, the integral by forward Euler), with the
+gains it holds at a zero error state. With `delay` samples the torque applied is the one computed
+that many periods before.
+
+From that loop come the figures an engineer checks before deploying (`LoopFigures`): the spectral
+radius of the closed loop, the damping ratio of its least damped dominant pole, and python-control's
+disk margins at the plant input, loop at a time (each joint's loop broken with the others closed)
+and multiloop (every joint's loop perturbed at once, independently).
+"""
+from __future__ import annotations
+
+import math
+from typing import NamedTuple
+
+import numpy as np
+
+from .bullet import pb
+
+#: A closed-loop pole is dominant when its mode lasts longer than two samples (|z| > e^-1/2): a
+#: faster one is gone before it can ring.
+DOMINANT_MAGNITUDE = math.exp(-0.5)
+#: Points of the frequency grid of the disk margins, log-spaced up to the Nyquist frequency.
+FREQUENCIES = 400
+#: Lowest frequency of that grid, as a share of the Nyquist frequency.
+LOWEST_FREQUENCY = 1e-5
+#: Bullet's multibody damps every link's linear and angular speed at this rate (1/s, its default
+#: linearDamping and angularDamping, which lfpid leaves): in joint space c M. Measured here: with it
+#: the model follows PyBullet's loop to 3e-6 of the motion over 120 steps, without it to 2e-3.
+LINK_DAMPING = 0.04
+#: Central-difference step of the gravity gradient (rad, or m on a prismatic joint).
+GRADIENT_STEP = 1e-5
+
+
+class LinearPlant(NamedTuple):
+    """A robot linearised at rest about `pose`: M (n, n), joint damping D (n,) and gravity stiffness G (n, n)."""
+
+    pose: np.ndarray
+    mass: np.ndarray
+    damping: np.ndarray
+    stiffness: np.ndarray
+
+
+class LoopGains(NamedTuple):
+    """Per-joint PID gains (n,) each: N m/rad, N m/(rad s), N m s/rad (N/m ... on a prismatic joint)."""
+
+    kp: np.ndarray
+    ki: np.ndarray
+    kd: np.ndarray
+
+    def scaled(self, c: float) -> LoopGains:
+        """Every gain times c (the gain schedule at one of its ends)."""
+        return LoopGains(c * self.kp, c * self.ki, c * self.kd)
+
+
+class LoopFigures(NamedTuple):
+    """What the linearised loop shows (`loop_figures`).
+
+    spectral_radius: max |z| of the closed loop's poles (>= 1: unstable);
+    damping, frequency_hz: the damping ratio and natural frequency of its least damped dominant
+    pole (`DOMINANT_MAGNITUDE`), 1 and 0 where none oscillates;
+    gain_margin, phase_margin_deg: the multiloop disk margins (gain as a factor >= 1);
+    joint_gain_margin, joint_phase_margin_deg: the loop-at-a-time disk margins (n,).
+    The margins are 0 (gain 1) on an unstable loop."""
+
+    spectral_radius: float
+    damping: float
+    frequency_hz: float
+    gain_margin: float
+    phase_margin_deg: float
+    joint_gain_margin: np.ndarray
+    joint_phase_margin_deg: np.ndarray
+
+    @property
+    def stable(self) -> bool:
+        return self.spectral_radius < 1.0
+
+
+def linearise(body: int, cid: int, pose: np.ndarray, damping: np.ndarray) -> LinearPlant:
+    """The robot loaded as `body` in client `cid`, linearised about `pose` at rest: its mass matrix
+    and gravity gradient from PyBullet (the body must be the robot's own, not one changed by
+    `changeDynamics`, which these queries ignore), with the simulated joint `damping`."""
+    pose = np.asarray(pose, float)
+    n = len(pose)
+    zeros = [0.0] * n
+
+    def gravity(q: np.ndarray) -> np.ndarray:
+        return np.array(pb.calculateInverseDynamics(body, q.tolist(), zeros, zeros, physicsClientId=cid))
+
+    stiffness = np.empty((n, n))
+    for k in range(n):
+        step = np.zeros(n)
+        step[k] = GRADIENT_STEP
+        stiffness[:, k] = (gravity(pose + step) - gravity(pose - step)) / (2 * GRADIENT_STEP)
+    mass = np.array(pb.calculateMassMatrix(body, pose.tolist(), physicsClientId=cid))
+    return LinearPlant(pose, mass, np.asarray(damping, float), stiffness)
+
+
+def plant_matrices(plant: LinearPlant, dt: float, delay: int) -> tuple[np.ndarray, ...]:
+    """(A, B, C) of the discrete plant from the torque command to y = [q, v]: states q, v and the
+    `delay` torques in flight."""
+    n = len(plant.pose)
+    minv = np.linalg.inv(plant.mass)
+    eye = np.eye(n)
+    av = np.hstack([-dt * minv @ plant.stiffness, (1 - dt * LINK_DAMPING) * eye - dt * minv * plant.damping])
+    aq = np.hstack([eye, np.zeros((n, n))]) + dt * av
+    bv = dt * minv
+    core = np.vstack([aq, av])                      # (2n, 2n): q, v
+    b_core = np.vstack([dt * bv, bv])              # (2n, n): the torque applied now
+    size = 2 * n + delay * n
+    a = np.zeros((size, size))
+    a[:2 * n, :2 * n] = core
+    b = np.zeros((size, n))
+    if delay:
+        a[:2 * n, 2 * n:3 * n] = b_core             # the oldest torque in flight is applied
+        for k in range(delay - 1):                 # each torque moves one place closer
+            a[2 * n + k * n:3 * n + k * n, 3 * n + k * n:4 * n + k * n] = eye
+        b[size - n:, :] = eye                       # the command enters at the back of the queue
+    else:
+        b[:2 * n] = b_core
+    c = np.zeros((2 * n, size))
+    c[:, :2 * n] = np.eye(2 * n)
+    return a, b, c
+
+
+def controller_matrices(gains: LoopGains, dt: float, alpha: float) -> tuple[np.ndarray, ...]:
+    """(A, B, C, D) of the discrete PID from y = [q, v] to the torque command: states the integral
+    of each joint with Ki != 0 (one with Ki = 0 would only add an unobservable pole at 1) and the
+    filtered derivatives, as `controller._step` updates them (u = Kp e + Ki I + Kd d with e = -q,
+    d = (1 - alpha) d_prev + alpha (-v), I+ = I + dt e)."""
+    kp, ki, kd = (np.asarray(g, float) for g in gains)
+    n = len(kp)
+    sel = np.eye(n)[ki != 0]                        # (m, n): the joints that integrate
+    m = len(sel)
+    a = np.block([[np.eye(m), np.zeros((m, n))], [np.zeros((n, m)), (1 - alpha) * np.eye(n)]])
+    b = np.block([[-dt * sel, np.zeros((m, n))], [np.zeros((n, n)), -alpha * np.eye(n)]])
+    c = np.hstack([np.diag(ki) @ sel.T, np.diag(kd * (1 - alpha))])
+    d = np.hstack([-np.diag(kp), -np.diag(kd * alpha)])
+    return a, b, c, d
+
+
+def closed_loop(plant: LinearPlant, gains: LoopGains, dt: float, alpha: float = 1.0, delay: int = 1) -> np.ndarray:
+    """The closed loop's state matrix: plant states, then the controller's."""
+    ap, bp, cp = plant_matrices(plant, dt, delay)
+    ak, bk, ck, dk = controller_matrices(gains, dt, alpha)
+    return np.block([[ap + bp @ dk @ cp, bp @ ck], [bk @ cp, ak]])
+
+
+def least_damped(poles: np.ndarray, dt: float) -> tuple[float, float]:
+    """(damping ratio, natural frequency in Hz) of the least damped dominant pole of a discrete
+    loop (`DOMINANT_MAGNITUDE`): s = ln(z) / dt, zeta = -Re(s) / |s|. (1, 0) where none oscillates."""
+    dominant = poles[np.abs(poles) > DOMINANT_MAGNITUDE]
+    oscillating = dominant[np.abs(np.angle(dominant)) > 1e-9]
+    if not oscillating.size:
+        return 1.0, 0.0
+    s = np.log(oscillating.astype(complex)) / dt
+    zeta = -s.real / np.abs(s)
+    k = int(np.argmin(zeta))
+    return float(zeta[k]), float(np.abs(s[k]) / (2 * math.pi))
+
+
+def loop_transfer(plant: LinearPlant, gains: LoopGains, dt: float, alpha: float = 1.0, delay: int = 1):
+    """The loop broken at the plant input, L = -K P, as python-control's discrete state space
+    (negative feedback: the closed loop is (I + L)^-1)."""
+    import control  # python-control: only the margins need it
+
+    ap, bp, cp = plant_matrices(plant, dt, delay)
+    ak, bk, ck, dk = controller_matrices(gains, dt, alpha)
+    p = control.ss(ap, bp, cp, np.zeros((cp.shape[0], bp.shape[1])), dt)
+    k = control.ss(ak, bk, ck, dk, dt)
+    return -(k * p)
+
+
+def _margins(loop, omega: np.ndarray) -> tuple[float, float]:
+    """python-control's balanced disk margins (gain factor, phase deg) of a stable loop."""
+    import control  # python-control: only the margins need it
+
+    _, gain_db, phase = control.disk_margins(loop, omega)
+    return float(10 ** (gain_db / 20)), float(phase)
+
+
+def loop_figures(plant: LinearPlant, gains: LoopGains, dt: float, alpha: float = 1.0, delay: int = 1) -> LoopFigures:
+    """The figures of the linearised loop (`LoopFigures`): poles, damping and disk margins."""
+    import control  # python-control: only the margins need it
+
+    n = len(plant.pose)
+    poles = np.linalg.eigvals(closed_loop(plant, gains, dt, alpha, delay))
+    radius = float(np.max(np.abs(poles)))
+    zeta, freq = least_damped(poles, dt)
+    if radius >= 1.0:
+        return LoopFigures(radius, zeta, freq, 1.0, 0.0, np.ones(n), np.zeros(n))
+    omega = np.logspace(math.log10(LOWEST_FREQUENCY), 0.0, FREQUENCIES) * math.pi / dt * (1 - 1e-9)
+    loop = loop_transfer(plant, gains, dt, alpha, delay)
+    gm, pm = _margins(loop, omega)
+    joint_gm, joint_pm = np.empty(n), np.empty(n)
+    for i in range(n):
+        others = np.eye(n)
+        others[i, i] = 0.0
+        closed = control.feedback(loop, control.ss([], [], [], others, dt))     # the other loops closed
+        joint_gm[i], joint_pm[i] = _margins(closed[i, i], omega)
+    return LoopFigures(radius, zeta, freq, gm, pm, joint_gm, joint_pm)

@@ -1,0 +1,158 @@
+"""The linearised loop of the acceptance test (lfpid.linearised): it is the simulated loop, and
+its margins and damping agree with closed forms and python-control."""
+import math
+
+import control
+import numpy as np
+import pytest
+
+from lfpid import linearised as acc
+from lfpid import bullet
+from lfpid.bullet import pb
+from lfpid.controller import Controller
+from lfpid.rate import DT
+from lfpid.simulation import Plant
+
+
+@pytest.fixture
+def ideal(monkeypatch):
+    """The closed forms' plant: no damping but what they name (Bullet's link damping off)."""
+    monkeypatch.setattr(acc, "LINK_DAMPING", 0.0)
+
+
+def _one_joint(mass=1.0, damping=0.0, stiffness=0.0):
+    return acc.LinearPlant(np.zeros(1), np.array([[mass]]), np.array([damping]), np.array([[stiffness]]))
+
+
+def _gains(kp, ki=0.0, kd=0.0):
+    return acc.LoopGains(np.array([kp]), np.array([ki]), np.array([kd]))
+
+
+def _simulated(robot, kbar, delay, steps, gravity):
+    """q - q0 of the simulated loop from a small kick off the nominal pose, with the gravity torque
+    at q0 fed forward (so that q0 is the loop's equilibrium), and its linear model's prediction."""
+    n = robot.n_dof
+    kick = np.random.default_rng(1).normal(0.0, 1e-4, n)
+    with bullet.client() as cid:
+        plant = Plant(robot, cid)
+        if not gravity:
+            pb.setGravity(0, 0, 0, physicsClientId=cid)
+        model = acc.linearise(plant.body, cid, robot.nominal, robot.damping)
+        hold = np.array(pb.calculateInverseDynamics(plant.body, robot.nominal.tolist(), [0.0] * n, [0.0] * n,
+                                                    physicsClientId=cid))
+        ctl = Controller(kbar, robot.effort * 1e6)         # no clamp: the loop is linear
+        plant.torque_ready()
+        plant.reset(robot.nominal + kick, np.zeros(n))
+        queue = [np.zeros(n)] * delay
+        sim = []
+        for _ in range(steps):
+            st = pb.getJointStates(plant.body, robot.joint_indices, physicsClientId=cid)
+            q, v = np.array([s[0] for s in st]) - robot.nominal, np.array([s[1] for s in st])
+            sim.append(q)
+            queue.append(ctl.step(-q, -v).copy())
+            tau = queue.pop(0) + hold
+            pb.setJointMotorControlArray(plant.body, robot.joint_indices, pb.TORQUE_CONTROL, forces=tau.tolist(),
+                                         physicsClientId=cid)
+            pb.stepSimulation(physicsClientId=cid)
+    a = acc.closed_loop(model, acc.LoopGains(*kbar), DT, ctl.alpha, delay)
+    x = np.zeros(len(a))
+    x[:n] = kick
+    lin = []
+    for _ in range(steps):
+        lin.append(x[:n].copy())
+        x = a @ x
+    return np.array(sim), np.array(lin), model, ctl.alpha
+
+
+@pytest.mark.parametrize("delay", [0, 1, 2])
+@pytest.mark.parametrize("gravity", [False, True])
+def test_the_linear_model_is_the_simulated_loop(robots, delay, gravity):
+    """Kuka at rest about its nominal pose, kicked by 1e-4 rad: PyBullet's loop and the model's
+    agree to 1e-5 of the motion (semi-implicit Euler, explicit joint damping, Bullet's link damping,
+    the gravity gradient)."""
+    robot = robots["kuka"]
+    kbar = Controller.pid(robot).kbar[0] * 0.1                 # a loop that stays small and stable
+    sim, lin, model, _ = _simulated(robot, kbar, delay=delay, steps=120, gravity=gravity)
+    assert np.abs(model.stiffness).max() > 1.0 if gravity else np.abs(model.stiffness).max() == 0.0
+    scale = np.abs(sim).max()
+    assert scale > 1e-5
+    np.testing.assert_allclose(lin, sim, rtol=0, atol=1e-5 * scale)
+
+
+def test_the_gravity_gradient_and_the_link_damping_matter_to_the_prediction(robots, monkeypatch):
+    """Without G, or without Bullet's link damping, the model predicts another motion: each acts."""
+    robot = robots["kuka"]
+    kbar = Controller.pid(robot).kbar[0] * 0.3
+    sim, lin, model, alpha = _simulated(robot, kbar, delay=1, steps=120, gravity=True)
+    a = acc.closed_loop(model._replace(stiffness=np.zeros_like(model.stiffness)), acc.LoopGains(*kbar), DT, alpha, 1)
+    x = np.zeros(len(a))
+    x[:robot.n_dof] = lin[0]
+    for _ in range(119):
+        x = a @ x
+    assert np.abs(x[:robot.n_dof] - sim[-1]).max() > 1e-3 * np.abs(sim).max()
+    monkeypatch.setattr(acc, "LINK_DAMPING", 0.0)
+    _, undamped, _, _ = _simulated(robot, kbar, delay=1, steps=120, gravity=True)
+    assert np.abs(undamped - sim).max() > 1e-3 * np.abs(sim).max()
+
+
+def test_a_double_integrator_under_pd_has_the_closed_form_disk_margin(ideal):
+    """L = (kd s + kp) / s^2: |S - 1/2| peaks at w^2 = kp at sqrt(kp / kd^2 + 1/4), so the disk
+    margin is alpha = 1 / that, the phase margin 2 atan(alpha / 2), the gain margin (1 + alpha/2) / (1 - alpha/2)."""
+    kp, kd = 1.0, 1.0
+    alpha = 1 / math.sqrt(kp / kd ** 2 + 0.25)
+    f = acc.loop_figures(_one_joint(), _gains(kp, kd=kd), dt=1e-4, alpha=1.0, delay=0)
+    assert f.phase_margin_deg == pytest.approx(math.degrees(2 * math.atan(alpha / 2)), abs=0.05)
+    assert f.gain_margin == pytest.approx((1 + alpha / 2) / (1 - alpha / 2), rel=2e-3)
+    assert f.joint_phase_margin_deg[0] == pytest.approx(f.phase_margin_deg)
+    # and the closed loop s^2 + kd s + kp: zeta = kd / (2 sqrt(kp))
+    assert f.damping == pytest.approx(kd / (2 * math.sqrt(kp)), abs=1e-3)
+
+
+def test_a_mass_spring_damper_agrees_with_python_control_on_the_continuous_loop(ideal):
+    m, c, k, kp, kd = 2.0, 0.5, 3.0, 20.0, 1.5
+    f = acc.loop_figures(_one_joint(m, c, k), _gains(kp, kd=kd), dt=1e-4, alpha=1.0, delay=0)
+    loop = control.tf([kd, kp], [m, c, k])
+    _, gm_db, pm = control.disk_margins(loop, np.logspace(-3, 4, 4000))
+    assert f.phase_margin_deg == pytest.approx(pm, abs=0.1)
+    assert f.gain_margin == pytest.approx(10 ** (gm_db / 20), rel=5e-3)
+    assert f.damping == pytest.approx((c + kd) / (2 * math.sqrt(m * (k + kp))), abs=1e-3)
+
+
+def test_one_sample_of_delay_costs_about_the_phase_of_a_sample_at_crossover():
+    """A PD on a unit mass at 240 Hz (w_n = 40 rad/s, critically damped): the delay's lag at the
+    crossover w_c of (kd s + kp) / s^2 is w_c dt; the disk margin loses about that, and a
+    loop four times stiffer keeps almost none, lightly damped."""
+    kp, kd = 1600.0, 80.0
+    crossover = math.sqrt((kd ** 2 + math.sqrt(kd ** 4 + 4 * kp ** 2)) / 2)
+    none = acc.loop_figures(_one_joint(), _gains(kp, kd=kd), DT, delay=0)
+    late = acc.loop_figures(_one_joint(), _gains(kp, kd=kd), DT, delay=1)
+    lost = none.phase_margin_deg - late.phase_margin_deg
+    assert 0.5 < lost / math.degrees(crossover * DT) < 2.0
+    stiff = acc.loop_figures(_one_joint(), _gains(4 * kp, kd=2 * kd), DT, delay=1)
+    assert stiff.stable and stiff.phase_margin_deg < 15 and stiff.damping < 0.2
+
+
+def test_an_unstable_loop_has_no_margin():
+    f = acc.loop_figures(_one_joint(), _gains(1e6, kd=1e4), DT, delay=1)
+    assert not f.stable and f.spectral_radius > 1 and f.phase_margin_deg == 0 and f.gain_margin == 1
+
+
+def test_coupling_is_judged_on_the_full_mass_matrix():
+    """Two joints, each stable alone at its own M_ii, unstable together: the loop at a time and
+    the multiloop figures see the coupling."""
+    mass = np.array([[1.0, 0.95], [0.95, 1.0]])
+    plant = acc.LinearPlant(np.zeros(2), mass, np.zeros(2), np.zeros((2, 2)))
+    kp, kd = np.full(2, 1600.0), np.full(2, 80.0)
+    gains = acc.LoopGains(kp, np.zeros(2), kd)
+    alone = acc.loop_figures(_one_joint(), _gains(1600.0, kd=80.0), DT, delay=1)
+    coupled = acc.loop_figures(plant, gains, DT, delay=1)
+    assert alone.stable and not coupled.stable
+
+
+def test_the_least_damped_dominant_pole_ignores_a_fast_one():
+    dt = 0.01
+    slow = np.exp(dt * complex(-1.0, 4.0))          # zeta = 1 / sqrt(17)
+    fast = 0.3 * np.exp(1j * 2.0)                    # gone within two samples
+    zeta, hz = acc.least_damped(np.array([slow, slow.conjugate(), fast, 0.5]), dt)
+    assert zeta == pytest.approx(1 / math.sqrt(17)) and hz == pytest.approx(math.sqrt(17) / (2 * math.pi))
+    assert acc.least_damped(np.array([0.9, 0.2]), dt) == (1.0, 0.0)
