@@ -38,6 +38,19 @@ def test_any_change_of_another_claim_is_a_difference():
         Difference("C22", "note", "", "x")]
 
 
+def test_the_projected_cost_of_the_papers_budget_is_a_time_wherever_a_claim_quotes_it():
+    from lfpid.book.qualifiers import COST_KEY, COST_PHRASE
+    row = _row("C24", {"after": 0.039, "budget": {"PPO steps": 4096, COST_KEY: 24.49}},
+               note="judged at 4,096" + COST_PHRASE.format(24.49) + ": reproduced")
+    later = replace(row, measured={"after": 0.039, "budget": {"PPO steps": 4096, COST_KEY: 25.28}},
+                    note="judged at 4,096" + COST_PHRASE.format(25.28) + ": reproduced")
+    assert differences([row], [later]) == []
+    steps = replace(later, measured={"after": 0.039, "budget": {"PPO steps": 2048, COST_KEY: 25.28}})
+    assert [d.field for d in differences([row], [steps])] == ["measured"]
+    worded = replace(later, note="judged at 2,048" + COST_PHRASE.format(25.28) + ": reproduced")
+    assert [d.field for d in differences([row], [worded])] == ["note"]
+
+
 def test_a_claim_one_ledger_lacks_is_a_difference():
     assert differences(LEDGER, LEDGER[:2]) == [Difference("C22", "id", True, False)]
 

@@ -11,8 +11,10 @@ from dataclasses import dataclass
 from .rules import (BEFORE_RL, BELOW_BUDGET, BY_CONSTRUCTION, CHANCE_PASS, IMPLAUSIBLE, INCONSISTENT, NOT_MEASURABLE,
                     NOT_REPRODUCED, UNINFORMATIVE, Verdict, _no_measurement, _number, missing)
 
-#: The key of a measured budget that says what the paper's budget would cost on this machine (min).
+#: The key of a measured budget that says what the paper's budget would cost on this machine (min),
+#: and how a note says it: a wall-clock figure, which two builds of the same code need not share.
 COST_KEY = "minutes per run at the paper's budget"
+COST_PHRASE = "; the paper's budget would take about {:.0f} min per run here"
 
 
 @dataclass(frozen=True)
@@ -90,7 +92,7 @@ class Budget:
         if self.decide is not None and (settled := self.decide(paper, measured, budget)) is not None:
             return settled
         cost = (measured.get("budget") or {}).get(COST_KEY)
-        costs = f"; the paper's budget would take about {cost:.0f} min per run here" if _number(cost) else ""
+        costs = COST_PHRASE.format(cost) if _number(cost) else ""
         return Verdict(BELOW_BUDGET, f"judged at {budget:,} of the paper's {self.paper_budget:,} {self.name}{costs}: "
                                      f"{side.verdict} ({side.note})", side.verdict, failed=side.failed)
 
