@@ -22,7 +22,7 @@ than 16 %, and 20 % the overshoot a positioning loop is commonly allowed.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import asdict, dataclass
 from typing import NamedTuple
 
 import numpy as np
@@ -52,6 +52,10 @@ class Criteria:
     steady_state_pct: float = 10.0      #: step error at the end of the run, at most (% of the step)
     clamp_share: float = 0.01           #: share of the hold at an effort limit, at most (any joint)
     chatter_share: float = 0.5          #: share of a swinging hold torque's power above the band, at most
+
+
+#: The thresholds `lfpid evaluate` uses unless told otherwise.
+DEFAULT = Criteria()
 
 
 class PoseFigures(NamedTuple):
@@ -87,17 +91,58 @@ class Acceptance(NamedTuple):
     def accepted(self) -> bool:
         return not self.failures
 
+    def as_dict(self, names: list[str]) -> dict:
+        """The JSON form `lfpid evaluate` reports: the criteria, the loop at each pose, per joint
+        (named by `names`) its worst loop-at-a-time margins over the poses, its step and its hold,
+        and the failures."""
+        loops = [{"pose": p.pose.tolist(), "spectral_radius": p.loop.spectral_radius, "stiff_radius": p.stiff_radius,
+                  "damping": p.loop.damping, "frequency_hz": p.loop.frequency_hz, "gain_margin": p.loop.gain_margin,
+                  "phase_margin_deg": p.loop.phase_margin_deg} for p in self.poses]
+        pm = np.min([p.loop.joint_phase_margin_deg for p in self.poses], axis=0)
+        gm = np.min([p.loop.joint_gain_margin for p in self.poses], axis=0)
+        joints = [{"joint": name, "phase_margin_deg": float(pm[i]), "gain_margin": float(gm[i]),
+                   "overshoot_pct": s.overshoot_pct, "steady_state_error_pct": s.steady_state_error_pct,
+                   "settling_time": s.settling_time, "hold_at_limit": float(self.hold.clamped[i]),
+                   "hold_swing": float(self.hold.swing[i]), "hold_above_band": float(self.hold.above_band[i])}
+                  for i, (name, s) in enumerate(zip(names, self.steps))]
+        return {"accepted": self.accepted, "criteria": asdict(self.criteria), "loop": loops, "joints": joints,
+                "failures": list(self.failures)}
+
+    def text(self, names: list[str]) -> str:
+        """The report as text (`report_text`)."""
+        return report_text(self.as_dict(names))
+
+
+def report_text(d: dict) -> str:
+    """An acceptance report (`Acceptance.as_dict`) as text: one line per pose, a table per joint,
+    then each failure."""
+    delay = d["criteria"]["delay"]
+    lines = [f"acceptance test ({delay} sample{'s' if delay != 1 else ''} of delay): "
+             f"{'accepted' if d['accepted'] else 'not accepted'}"]
+    for k, p in enumerate(d["loop"]):
+        lines.append(f"  {'nominal pose' if k == 0 else f'test pose {k}':>12}: spectral radius {p['spectral_radius']:.3f}, "
+                     f"least damping {p['damping']:.2f} at {p['frequency_hz']:.1f} Hz, multiloop disk margins "
+                     f"x{p['gain_margin']:.2f} / {p['phase_margin_deg']:.1f} deg")
+    rows = [("joint", "PM (deg)", "GM (x)", "overshoot %", "steady-state %", "hold at limit", "hold swing")]
+    rows += [(j["joint"], f"{j['phase_margin_deg']:.1f}", f"{j['gain_margin']:.2f}", f"{j['overshoot_pct']:.1f}",
+              f"{j['steady_state_error_pct']:.1f}", f"{j['hold_at_limit']:.1%}", f"{j['hold_swing']:.2%}")
+             for j in d["joints"]]
+    widths = [max(len(r[k]) for r in rows) for k in range(len(rows[0]))]
+    lines += ["  ".join(cell.ljust(w) for cell, w in zip(r, widths)).rstrip() for r in rows]
+    lines += [f"  - {f}" for f in d["failures"]]
+    return "\n".join(lines)
+
 
 def acceptance_poses(robot) -> list[np.ndarray]:
     """The nominal pose, then `POSES` poses with every joint `POSE_SHARE` of its half span off it,
-    in alternating directions (joint i by (-1)^i, then the reverse), kept inside the span."""
+    pose k in the directions (-1)^(i // k) of joint i (+-+-..., then ++--..., ...: a pose and its
+    mirror image have one mass matrix up to signs), kept inside the span."""
     lo, hi = np.array([j.span() for j in robot.joints]).T
     half = (hi - lo) / 2
-    signs = (-1.0) ** np.arange(robot.n_dof)
     poses = [np.asarray(robot.nominal, float)]
-    for k in range(POSES):
-        step = POSE_SHARE * half * signs * (1 if k % 2 == 0 else -1) * (1 + k // 2)
-        poses.append(np.clip(robot.nominal + step, lo, hi))
+    for k in range(1, POSES + 1):
+        signs = (-1.0) ** (np.arange(robot.n_dof) // k)
+        poses.append(np.clip(robot.nominal + POSE_SHARE * half * signs, lo, hi))
     return poses
 
 
@@ -185,7 +230,7 @@ def failures(robot, criteria: Criteria, poses: list[PoseFigures], steps, hold: H
     return out
 
 
-def accept(robot, controller, criteria: Criteria = Criteria()) -> Acceptance:
+def accept(robot, controller, criteria: Criteria = DEFAULT) -> Acceptance:
     """The acceptance test of `controller` (a `lfpid.controller.Controller` for one robot) on `robot`."""
     from .response import StepReference, step_responses  # PyBullet: the records load without it
     from .simulation import rollout  # PyBullet, numba: the records and the verdict load without them

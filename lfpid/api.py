@@ -13,8 +13,10 @@ Examples
 >>> tuned.export("csv").splitlines()[0].split(",")[:4]
 ['joint', 'kp', 'ki', 'kd']
 >>> result = tuned.evaluate(seed=3)
->>> result.verdict.verdict
-'tracks'
+>>> result.verdict.verdict, result.acceptance.accepted
+('tracks', False)
+>>> result.acceptance.failures[0].split(":")[0]
+'unstable with 1 sample of delay at the nominal pose'
 >>> lfpid.evaluate("kuka", "pid", seed=3).verdict.verdict
 'tracks'
 """
@@ -26,6 +28,7 @@ from pathlib import Path
 from typing import NamedTuple
 
 from . import seeds, shipped
+from .acceptance import DEFAULT, Acceptance, Criteria, accept
 from .baselines import ziegler_nichols
 from .controller import Controller, Theta, manual_fuzzy_theta
 from .errors import LfpidError
@@ -53,8 +56,9 @@ class Evaluation(NamedTuple):
     steps: int
     task_scale: float
     metrics: Metrics
-    verdict: Verdict
+    verdict: Verdict                #: the run's: it diverged, failed to track or tracks
     trace: object                   #: the run itself (`simulation.Trace`)
+    acceptance: Acceptance          #: the controller's: the engineer's acceptance test (`lfpid.acceptance`)
 
 
 @dataclass(frozen=True)
@@ -150,9 +154,10 @@ def load_model(path: str | None):
 
 
 def evaluate(robot: str | Robot, controller="pid", seed: int = 0, steps: int = EVALUATION_STEPS,
-             task: Task = PAPER_TASK, actuation: str = "torque") -> Evaluation:
+             task: Task = PAPER_TASK, actuation: str = "torque", criteria: Criteria = DEFAULT) -> Evaluation:
     """Run a controller on `robot` along the evaluation reference of `seed` (`seeds.evaluation`),
-    as `lfpid evaluate` does, and judge the run (`stability.run_verdict`).
+    as `lfpid evaluate` does, and judge the run (`stability.run_verdict`) and the controller
+    (`acceptance.accept`, beside it: a run can track with a controller no engineer would deploy).
 
     :param robot: a name, a URDF path or a `Robot`
     :param controller: "pid", "zn" or "fuzzy" (`CONTROLLERS`), a `TunedGains`, or a `Theta`
@@ -160,12 +165,14 @@ def evaluate(robot: str | Robot, controller="pid", seed: int = 0, steps: int = E
     :param steps: control periods at 240 Hz
     :param task: the task the reference is drawn from
     :param actuation: "torque" (the book's) or "position"
+    :param criteria: the acceptance test's thresholds and delay
     """
     robot = robot if isinstance(robot, Robot) else load_robot(robot)
     ctl, name = controller_for(robot, controller, seed)
     ref = task.reference(robot, seeds.evaluation(seed))
     trace = rollout(robot, ctl, ref, steps, setting=replace(SETTINGS["book"], actuation=actuation))
-    return Evaluation(robot.name, name, seed, steps, task.scale, trace.metrics(), run_verdict(robot, trace, ref), trace)
+    return Evaluation(robot.name, name, seed, steps, task.scale, trace.metrics(), run_verdict(robot, trace, ref), trace,
+                      accept(robot, ctl, criteria))
 
 
 def controller_for(robot: Robot, controller, seed: int = 0):

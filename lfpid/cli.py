@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import io
 import json
+import math
 import os
 import sys
 from collections import Counter
@@ -36,6 +37,9 @@ def _print(obj: dict, as_json: bool) -> None:
         print(Gains.from_dict(obj["gains"]).table())
     elif isinstance(obj.get("joints"), list):
         print(_joints_table(obj["joints"]))
+    if "acceptance" in obj:
+        from .acceptance import report_text
+        print(report_text(obj["acceptance"]))
     if "step_info" in obj:
         print(_table([("joint", "step", "rise (s)", "settling (s)", "overshoot %", "steady-state error %")]
                      + [(i["joint"], f"{i['step']:.4g}", "-" if i["rise_time"] is None else f"{i['rise_time']:.3f}",
@@ -91,9 +95,10 @@ def cmd_evaluate(args) -> dict:
         return _steps(args, robot, theta if theta is not None else kind, seed)
     task = _task(robot, args.task, params_task(args.params) if args.params else None)
     run = evaluate(robot, theta if theta is not None else kind, seed=seed, steps=steps, task=task,
-                   actuation=args.actuation or "torque")
+                   actuation=args.actuation or "torque", criteria=_criteria(args))
     out = {"robot": robot.name, "controller": kind, "steps": steps, "seed": seed, "task_scale": task.scale,
-           **run.metrics.as_dict(), **run.verdict._asdict()}
+           **run.metrics.as_dict(), **run.verdict._asdict(),
+           "acceptance": run.acceptance.as_dict([j.name for j in robot.joints])}
     for pj, j in zip(out["per_joint"], robot.joints):
         pj["joint"] = j.name
     if args.plot:
@@ -105,6 +110,16 @@ def cmd_evaluate(args) -> dict:
         from .paramfile import params_backoff
         out["gains"] = gains_of(robot, theta, params_backoff(args.params)).as_dict()
     return out
+
+
+def _criteria(args):
+    """The acceptance test's criteria from `lfpid evaluate`'s options (`acceptance.Criteria`)."""
+    from .acceptance import Criteria
+    validate.at_least(args.delay, "--delay", 0)
+    for flag, value in (("--phase-margin", args.phase_margin), ("--overshoot", args.overshoot)):
+        if not (math.isfinite(value) and value >= 0):
+            raise LfpidError(f"{flag} must be a number of at least 0, not {value}")
+    return Criteria(delay=args.delay, phase_margin_deg=args.phase_margin, overshoot_pct=args.overshoot)
 
 
 def _steps(args, robot, controller, seed: int) -> dict:

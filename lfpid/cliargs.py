@@ -6,6 +6,7 @@ import argparse
 import sys
 
 from . import __version__
+from .acceptance import Criteria
 from .references import TASKS
 from .settings import EVALUATION_STEPS, RELEASED_STEPS, SETTINGS
 from .zoo import EXTRA_KINDS, KINDS
@@ -52,6 +53,13 @@ def parser() -> argparse.ArgumentParser:
     e.add_argument("--task", choices=TASKS, default=None,
                    help="paper: the references of Sec 3.4; feasible: scaled to what the robot's effort and velocity "
                         "limits allow (default: the params file's task, else paper)")
+    e.add_argument("--delay", type=int, default=Criteria.delay,
+                   help=f"acceptance test: samples of actuation delay in the linearised loop (default {Criteria.delay})")
+    e.add_argument("--phase-margin", type=float, default=Criteria.phase_margin_deg, metavar="DEG",
+                   help="acceptance test: the least multiloop disk phase margin (default "
+                        f"{Criteria.phase_margin_deg:g} deg)")
+    e.add_argument("--overshoot", type=float, default=Criteria.overshoot_pct, metavar="PCT",
+                   help=f"acceptance test: the most step overshoot (default {Criteria.overshoot_pct:g} %%)")
     e.add_argument("--step", action="store_true",
                    help="instead, step each joint in turn from the nominal pose: rise time, overshoot, settling time")
     e.add_argument("--plot", metavar="FILE.png",

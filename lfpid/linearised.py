@@ -26,8 +26,6 @@ from typing import NamedTuple
 
 import numpy as np
 
-from .bullet import pb
-
 #: A closed-loop pole is dominant when its mode lasts longer than two samples (|z| > e^-1/2): a
 #: faster one is gone before it can ring.
 DOMINANT_MAGNITUDE = math.exp(-0.5)
@@ -39,6 +37,9 @@ LOWEST_FREQUENCY = 1e-5
 #: linearDamping and angularDamping, which lfpid leaves): in joint space c M. Measured here: with it
 #: the model follows PyBullet's loop to 3e-6 of the motion over 120 steps, without it to 2e-3.
 LINK_DAMPING = 0.04
+#: Two joints are coupled when M_ij exceeds this share of sqrt(M_ii M_jj), or G_ij this share of
+#: the largest |G|: below it PyBullet's zeros and round-off.
+COUPLED = 1e-9
 #: Central-difference step of the gravity gradient (rad, or m on a prismatic joint).
 GRADIENT_STEP = 1e-5
 
@@ -91,6 +92,7 @@ def linearise(body: int, cid: int, pose: np.ndarray, damping: np.ndarray) -> Lin
     """The robot loaded as `body` in client `cid`, linearised about `pose` at rest: its mass matrix
     and gravity gradient from PyBullet (the body must be the robot's own, not one changed by
     `changeDynamics`, which these queries ignore), with the simulated joint `damping`."""
+    from .bullet import pb  # PyBullet: the loop's algebra needs none
     pose = np.asarray(pose, float)
     n = len(pose)
     zeros = [0.0] * n
@@ -183,15 +185,59 @@ def loop_transfer(plant: LinearPlant, gains: LoopGains, dt: float, alpha: float 
 
 
 def _margins(loop, omega: np.ndarray) -> tuple[float, float]:
-    """python-control's balanced disk margins (gain factor, phase deg) of a stable loop."""
+    """python-control's balanced disk margins (gain factor, phase deg) of a stable loop over the
+    frequencies `omega`. On a MIMO loop only those frequencies are handed on at which the
+    structured singular value of S - I/2 could reach its largest value: mu lies between the
+    spectral radius and the largest singular value, so a frequency whose singular value is below
+    the largest spectral radius cannot hold the worst margin (each mu costs python-control a
+    slycot call: 30 ms at 12 joints, 400 frequencies a loop)."""
     import control  # python-control: only the margins need it
 
+    if not loop.issiso():
+        mag, phase, _ = loop.frequency_response(omega)
+        lf = np.moveaxis(mag * np.exp(1j * phase), -1, 0)                    # (F, n, n)
+        eye = np.eye(lf.shape[1])
+        m = np.linalg.inv(eye + lf) - eye / 2
+        upper = np.linalg.svd(m, compute_uv=False)[:, 0]
+        lower = np.abs(np.linalg.eigvals(m)).max(axis=1)
+        omega = omega[upper >= lower.max()]
     _, gain_db, phase = control.disk_margins(loop, omega)
     return float(10 ** (gain_db / 20)), float(phase)
 
 
+def coupled_groups(plant: LinearPlant) -> list[np.ndarray]:
+    """The joints in groups that move one another (through M or G), each an index array: a
+    legged robot's legs are independent loops, and a multiloop margin is the least of theirs
+    (slycot's mu routine also stalls on such a block-diagonal matrix)."""
+    n = len(plant.pose)
+    scale = np.sqrt(np.outer(np.diag(plant.mass), np.diag(plant.mass)))
+    stiff = np.abs(plant.stiffness)
+    linked = (np.abs(plant.mass) > COUPLED * scale) | (stiff > COUPLED * max(stiff.max(), 1e-300))
+    group, groups = -np.ones(n, int), []
+    for start in range(n):
+        if group[start] >= 0:
+            continue
+        members, todo = [], [start]
+        group[start] = len(groups)
+        while todo:
+            i = todo.pop()
+            members.append(i)
+            for j in np.flatnonzero((linked[i] | linked[:, i]) & (group < 0)):
+                group[j] = len(groups)
+                todo.append(j)
+        groups.append(np.array(sorted(members)))
+    return groups
+
+
+def _part(plant: LinearPlant, gains: LoopGains, idx: np.ndarray) -> tuple[LinearPlant, LoopGains]:
+    sub = np.ix_(idx, idx)
+    return (LinearPlant(plant.pose[idx], plant.mass[sub], plant.damping[idx], plant.stiffness[sub]),
+            LoopGains(*(np.asarray(g, float)[idx] for g in gains)))
+
+
 def loop_figures(plant: LinearPlant, gains: LoopGains, dt: float, alpha: float = 1.0, delay: int = 1) -> LoopFigures:
-    """The figures of the linearised loop (`LoopFigures`): poles, damping and disk margins."""
+    """The figures of the linearised loop (`LoopFigures`): poles, damping and disk margins, the
+    margins of each group of coupled joints (`coupled_groups`) on its own."""
     import control  # python-control: only the margins need it
 
     n = len(plant.pose)
@@ -201,12 +247,18 @@ def loop_figures(plant: LinearPlant, gains: LoopGains, dt: float, alpha: float =
     if radius >= 1.0:
         return LoopFigures(radius, zeta, freq, 1.0, 0.0, np.ones(n), np.zeros(n))
     omega = np.logspace(math.log10(LOWEST_FREQUENCY), 0.0, FREQUENCIES) * math.pi / dt * (1 - 1e-9)
-    loop = loop_transfer(plant, gains, dt, alpha, delay)
-    gm, pm = _margins(loop, omega)
+    gm, pm = math.inf, 180.0
     joint_gm, joint_pm = np.empty(n), np.empty(n)
-    for i in range(n):
-        others = np.eye(n)
-        others[i, i] = 0.0
-        closed = control.feedback(loop, control.ss([], [], [], others, dt))     # the other loops closed
-        joint_gm[i], joint_pm[i] = _margins(closed[i, i], omega)
+    for idx in coupled_groups(plant):
+        loop = loop_transfer(*_part(plant, gains, idx), dt, alpha, delay)
+        g, p = _margins(loop, omega)
+        gm, pm = min(gm, g), min(pm, p)
+        for k, i in enumerate(idx):
+            if len(idx) == 1:
+                joint_gm[i], joint_pm[i] = g, p
+                continue
+            others = np.eye(len(idx))
+            others[k, k] = 0.0
+            closed = control.feedback(loop, control.ss([], [], [], others, dt))     # the other loops closed
+            joint_gm[i], joint_pm[i] = _margins(closed[k, k], omega)
     return LoopFigures(radius, zeta, freq, gm, pm, joint_gm, joint_pm)

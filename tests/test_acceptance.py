@@ -96,7 +96,8 @@ def test_the_poses_are_the_nominal_one_and_two_inside_the_span(robots):
     lo, hi = np.array([j.span() for j in robot.joints]).T
     for p in poses[1:]:
         assert np.all((p >= lo) & (p <= hi)) and np.all(p != robot.nominal)
-    np.testing.assert_allclose(poses[1] - robot.nominal, -(poses[2] - robot.nominal))
+    np.testing.assert_array_equal(np.sign(poses[1] - robot.nominal)[:4], [1, -1, 1, -1])
+    np.testing.assert_array_equal(np.sign(poses[2] - robot.nominal)[:4], [1, 1, -1, -1])
 
 
 def test_the_hold_gains_of_an_lfpid_are_its_schedule_at_zero_error(robots):

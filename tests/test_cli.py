@@ -222,6 +222,19 @@ def test_evaluate_gives_a_verdict_that_names_the_limit(tmp_path):
     code, out, err = lfpid("evaluate", "kuka", "--steps", "480", "--json")
     d = json.loads(out)
     assert code == 0 and d["verdict"] == "tracks" and d["task_scale"] == 1.0, err
+    # the run tracks, but the coupled loop with a sample of delay does not hold (`lfpid.acceptance`)
+    assert not d["acceptance"]["accepted"]
+    assert d["acceptance"]["failures"][0].startswith("unstable with 1 sample of delay at the nominal pose: spectral")
+    assert [j["joint"] for j in d["acceptance"]["joints"]] == [pj["joint"] for pj in d["per_joint"]]
+    one = tmp_path / "one.urdf"
+    one.write_text(one_joint_urdf())
+    d = json.loads(lfpid("evaluate", str(one), "--steps", "480", "--delay", "0", "--json")[1])
+    assert d["verdict"] == "tracks" and d["acceptance"]["accepted"] and d["acceptance"]["failures"] == []
+    d = json.loads(lfpid("evaluate", str(one), "--steps", "480", "--json")[1])
+    assert d["verdict"] == "tracks" and not d["acceptance"]["accepted"]
+    assert d["acceptance"]["failures"][0].startswith("lightly damped at the nominal pose")
+    code, _, err = lfpid("evaluate", str(one), "--steps", "48", "--phase-margin", "nan")
+    assert code == 2 and err.strip() == "lfpid: error: --phase-margin must be a number of at least 0, not nan"
     weak = tmp_path / "weak.urdf"
     weak.write_text(one_joint_urdf(com=0.3, axis="0 1 0", effort="0.05"))
     d = json.loads(lfpid("evaluate", str(weak), "--steps", "480", "--json")[1])

@@ -156,3 +156,24 @@ def test_the_least_damped_dominant_pole_ignores_a_fast_one():
     zeta, hz = acc.least_damped(np.array([slow, slow.conjugate(), fast, 0.5]), dt)
     assert zeta == pytest.approx(1 / math.sqrt(17)) and hz == pytest.approx(math.sqrt(17) / (2 * math.pi))
     assert acc.least_damped(np.array([0.9, 0.2]), dt) == (1.0, 0.0)
+
+
+def test_a_legged_robots_legs_are_independent_loops_and_an_arm_is_one(robots):
+    for name, sizes in (("laikago", [3, 3, 3, 3]), ("kuka", [7])):
+        robot = robots[name]
+        with bullet.client() as cid:
+            plant = acc.linearise(robot.load(cid), cid, robot.nominal, robot.damping)
+        groups = acc.coupled_groups(plant)
+        assert [len(g) for g in groups] == sizes
+        assert sorted(np.concatenate(groups).tolist()) == list(range(robot.n_dof))
+
+
+def test_the_multiloop_margin_of_independent_loops_is_the_least_of_theirs(monkeypatch):
+    """Two uncoupled joints, one stiffer: the pair's figures are the stiffer joint's alone."""
+    monkeypatch.setattr(acc, "LINK_DAMPING", 0.0)
+    pair = acc.LinearPlant(np.zeros(2), np.diag([1.0, 1.0]), np.zeros(2), np.zeros((2, 2)))
+    gains = acc.LoopGains(np.array([400.0, 1600.0]), np.zeros(2), np.array([40.0, 80.0]))
+    both = acc.loop_figures(pair, gains, DT, delay=1)
+    soft, stiff = (acc.loop_figures(_one_joint(), _gains(kp, kd=kd), DT, delay=1) for kp, kd in ((400, 40), (1600, 80)))
+    assert both.phase_margin_deg == pytest.approx(min(soft.phase_margin_deg, stiff.phase_margin_deg))
+    np.testing.assert_allclose(both.joint_phase_margin_deg, [soft.phase_margin_deg, stiff.phase_margin_deg])
