@@ -108,7 +108,7 @@ class TunedGains:
 
 
 def tune(robot: str | Robot, model=None, budget: float | None = None, evaluations: int | None = None,
-         seed: int = 0, task: str = "paper", progress: bool = False) -> TunedGains:
+         seed: int = 0, task: str = "feasible", progress: bool = False) -> TunedGains:
     """Tune `robot` (a name, a URDF path or a `Robot`) as `lfpid tune` does.
 
     :param robot: franka | kuka | laikago, a URDF path, or a loaded `Robot`
@@ -116,7 +116,8 @@ def tune(robot: str | Robot, model=None, budget: float | None = None, evaluation
     :param budget: seconds of search from the prediction; None (default) for zero-shot
     :param evaluations: an exact count of search evaluations instead of `budget`
     :param seed: the search's seed
-    :param task: "paper", or "feasible" to scale the references to what the limits allow
+    :param task: "feasible" (default) to scale the paper's references to what the limits allow
+        (`TunedGains.task.scale` says how far), or "paper" for them as printed
     :param progress: a line per search stage on stderr
     :return: the checked controller (`TunedGains`)
     :raises LfpidError: an unreadable model, a task the robot cannot do (`feasibility.Infeasible`),

@@ -112,9 +112,10 @@ def parser() -> argparse.ArgumentParser:
                          "and Z-N among the candidates); default: zero-shot")
     tu.add_argument("--evaluations", type=int, default=None, metavar="N",
                     help="search for exactly N evaluations instead of --budget (the same result for the same --seed)")
-    tu.add_argument("--task", choices=TASKS, default="paper",
-                    help="paper (default): the references of Sec 3.4, refused when the robot's limits cannot do them; "
-                         "feasible: scaled to what its effort and velocity limits allow")
+    tu.add_argument("--task", choices=TASKS, default="feasible",
+                    help="feasible (default): the references of Sec 3.4 scaled to what the robot's effort and velocity "
+                         "limits allow (task_scale says how far); paper: as printed, refused when the limits cannot "
+                         "do them")
     tu.add_argument("--json", action="store_true", help=json_help)
     x = sub.add_parser("export", help="a params file's physical gains for a robot stack: ros2_control YAML, csv or json")
     x.add_argument("params", help="params file written by lfpid tune (or a later stage)")

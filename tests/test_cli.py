@@ -158,9 +158,9 @@ def test_meta_train_and_tune_any_robot(tmp_path):
     weak = tmp_path / "weak.urdf"
     weak.write_text(one_joint_urdf(com=0.3, axis="0 1 0", effort="0.05"))
     refused = tmp_path / "weak.json"
-    assert_clean_error(*lfpid("tune", str(weak), "--model", str(model), "--out", str(refused)),
+    assert_clean_error(*lfpid("tune", str(weak), "--model", str(model), "--out", str(refused), "--task", "paper"),
                        "weak cannot do the paper's task: on the check's corner reference 4, joint 1 (spin) needs")
-    assert_clean_error(*lfpid("tune", str(weak), "--model", str(model), "--out", str(refused), "--task", "feasible"),
+    assert_clean_error(*lfpid("tune", str(weak), "--model", str(model), "--out", str(refused)),    # feasible, the default
                        "effort limit of 0.05 N m")
     assert not refused.exists()
     # a search of a fixed number of evaluations: the same params for the same seed, never worse than the default PID
