@@ -108,10 +108,6 @@ class Acceptance(NamedTuple):
         return {"accepted": self.accepted, "criteria": asdict(self.criteria), "loop": loops, "joints": joints,
                 "failures": list(self.failures)}
 
-    def text(self, names: list[str]) -> str:
-        """The report as text (`report_text`)."""
-        return report_text(self.as_dict(names))
-
 
 def report_text(d: dict) -> str:
     """An acceptance report (`Acceptance.as_dict`) as text: one line per pose, a table per joint,
@@ -156,10 +152,9 @@ def hold_gains(controller) -> LoopGains:
     return LoopGains(*probe.current_gains())
 
 
-def linear_figures(robot, controller, criteria: Criteria, dt: float = DT) -> list[PoseFigures]:
-    """The linearised loop at each of `acceptance_poses`, at the hold's gains and the schedule's stiff end."""
+def linear_figures(robot, controller, criteria: Criteria, gains: LoopGains, dt: float = DT) -> list[PoseFigures]:
+    """The linearised loop at each of `acceptance_poses`, at the hold's `gains` and the schedule's stiff end."""
     from . import bullet  # PyBullet: the records and the verdict load without it
-    gains = hold_gains(controller)
     stiff = LoopGains(*(controller.kbar[0] * (1 + controller.beta))) if controller.fuzzy else None
     out = []
     with bullet.client() as cid:
@@ -234,9 +229,10 @@ def accept(robot, controller, criteria: Criteria = DEFAULT) -> Acceptance:
     """The acceptance test of `controller` (a `lfpid.controller.Controller` for one robot) on `robot`."""
     from .response import StepReference, step_responses  # PyBullet: the records load without it
     from .simulation import rollout  # PyBullet, numba: the records and the verdict load without them
-    poses = linear_figures(robot, controller, criteria)
+    gains = hold_gains(controller)
+    poses = linear_figures(robot, controller, criteria, gains)
     steps = tuple(info for info, _ in step_responses(robot, controller))
     still = StepReference(np.asarray(robot.nominal, float), np.zeros(robot.n_dof))
     trace = rollout(robot, controller, still, HOLD_STEPS)
-    hold = hold_figures(trace.tau[:trace.steps], robot.effort, hold_gains(controller).kp, robot.inertia, trace.stable)
+    hold = hold_figures(trace.tau[:trace.steps], robot.effort, gains.kp, robot.inertia, trace.stable)
     return Acceptance(criteria, tuple(poses), steps, hold, tuple(failures(robot, criteria, poses, steps, hold)))
