@@ -187,6 +187,8 @@ def hold_figures(tau: np.ndarray, effort: np.ndarray, kp: np.ndarray, inertia: n
 def failures(robot, criteria: Criteria, poses: list[PoseFigures], steps, hold: HoldFigures) -> list[str]:
     """Each criterion that fails, in one line naming it, the pose or joint, the figure and the threshold."""
     out = []
+    if getattr(robot, "plant", None) is not None and not robot.plant.stable:
+        out.append(f"the plant itself is unstable: {robot.plant.text()}")
     names = [j.name for j in robot.joints]
     for k, p in enumerate(poses):
         where = "at the nominal pose" if k == 0 else f"at test pose {k}"

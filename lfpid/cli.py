@@ -37,6 +37,9 @@ def _print(obj: dict, as_json: bool) -> None:
         print(Gains.from_dict(obj["gains"]).table())
     elif isinstance(obj.get("joints"), list):
         print(_joints_table(obj["joints"]))
+        if obj.get("plant"):
+            from .linearised import PlantDamping
+            print(PlantDamping(**obj["plant"]).text())
     if "acceptance" in obj:
         from .acceptance import report_text
         print(report_text(obj["acceptance"]))
@@ -48,13 +51,15 @@ def _print(obj: dict, as_json: bool) -> None:
 
 
 def _joints_table(joints: list[dict]) -> str:
-    """`lfpid info`'s joints as text: name, type, limits, effort, velocity, damping, friction."""
+    """`lfpid info`'s joints as text: name, type, limits, effort, velocity, damping (as simulated, and
+    the URDF's where the stability cap lowered it), friction."""
     def num(x):
         return "-" if x is None else f"{x:.4g}"
     rows = [("joint", "type", "lower", "upper", "effort", "velocity", "damping", "friction")]
     rows += [(j["name"], j["type"], num(j["lower"]), num(j["upper"]),
               num(j["effort"]) + ("" if j["effort_from_urdf"] else " (fallback)"), num(j["velocity"]),
-              num(j["damping"]), num(j["friction"])) for j in joints]
+              num(j["damping"]) + ("" if j["damping"] == j.get("damping_urdf", j["damping"])
+                                   else f" (URDF {num(j['damping_urdf'])})"), num(j["friction"])) for j in joints]
     return _table(rows)
 
 

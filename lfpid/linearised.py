@@ -26,6 +26,8 @@ from typing import NamedTuple
 
 import numpy as np
 
+from .rate import DT
+
 #: A closed-loop pole is dominant when its mode lasts longer than two samples (|z| > e^-1/2): a
 #: faster one is gone before it can ring.
 DOMINANT_MAGNITUDE = math.exp(-0.5)
@@ -42,6 +44,39 @@ LINK_DAMPING = 0.04
 COUPLED = 1e-9
 #: Central-difference step of the gravity gradient (rad, or m on a prismatic joint).
 GRADIENT_STEP = 1e-5
+
+
+class PlantDamping(NamedTuple):
+    """The simulated plant's own damping at the nominal pose: PyBullet applies joint damping D
+    explicitly, v+ = ((1 - c dt) I - dt M^-1 D) v, which is unstable, whatever the controller,
+    once dt times an eigenvalue of M^-1 D exceeds 2 - c dt (c = `LINK_DAMPING`). The joint cap of
+    `robots.stable_damping` keeps each joint alone below it; coupled joints can still pass it."""
+
+    eig_dt: float       #: the largest eigenvalue of M^-1 D, times dt
+    limit: float        #: the stability limit 2 - c dt
+    joint: str          #: the joint that moves most in that mode
+    rate_hz: float      #: the rate the figure is for
+
+    @property
+    def stable(self) -> bool:
+        return self.eig_dt < self.limit
+
+    def text(self) -> str:
+        """One line: the figure against its limit, and, when unstable, whose fault and what cures it."""
+        head = (f"explicit joint damping: eig(M^-1 D) dt = {self.eig_dt:.3g} at {self.rate_hz:g} Hz "
+                f"(unstable above {self.limit:.3g})")
+        if self.stable:
+            return head
+        return (f"{head}: the simulated plant itself diverges whatever the controller, joint {self.joint!r} "
+                f"moving most; lower its URDF <dynamics damping>")
+
+
+def plant_damping(mass: np.ndarray, damping: np.ndarray, names: list[str], dt: float = DT) -> PlantDamping:
+    """`PlantDamping` of a mass matrix (n, n) and the simulated joint damping (n,)."""
+    lam, vec = np.linalg.eig(np.linalg.solve(np.asarray(mass, float), np.diag(np.asarray(damping, float))))
+    k = int(np.argmax(lam.real))
+    return PlantDamping(float(lam.real[k] * dt), 2.0 - LINK_DAMPING * dt, names[int(np.argmax(np.abs(vec[:, k])))],
+                        1.0 / dt)
 
 
 class LinearPlant(NamedTuple):

@@ -18,6 +18,7 @@ import pybullet_data
 from . import bullet, seeds
 from .bullet import pb
 from .errors import LfpidError
+from .linearised import PlantDamping, plant_damping
 from .rate import DT
 from .references import peak_motion
 from .urdf import check, read
@@ -92,6 +93,7 @@ class Robot:
     features: dict[str, float] = field(repr=False)
     ee_link: int = -1                            #: hand/flange link index (pushes act here), see `end_effector`
     payload_link: int = -1                       #: link a payload goes on (-1: the base)
+    plant: PlantDamping | None = field(default=None, repr=False)   #: the explicit damping's figure (`plant_damping`)
 
     @property
     def n_dof(self) -> int:
@@ -146,9 +148,10 @@ class Robot:
                  "lower": j.lower if j.limited else None, "upper": j.upper if j.limited else None,
                  "effort": j.effort, "effort_from_urdf": j.effort_from_urdf,
                  "velocity": j.velocity if math.isfinite(j.velocity) else None,
-                 "damping": j.damping_urdf, "friction": j.friction}
+                 "damping": j.damping, "damping_urdf": j.damping_urdf, "friction": j.friction}
                 for j in self.joints
             ],
+            "plant": None if self.plant is None else self.plant._asdict(),
             "features": dict(self.features),
             "param_dim": self.param_dim,
         }
@@ -353,8 +356,10 @@ def load_robot(spec: str) -> Robot:
                 link=i[12].decode(), velocity=float(i[11]) if i[11] > 0 else math.inf))
         ee, payload = end_effector([i[12].decode() for i in infos], [i[16] for i in infos])
         features = _features(cid, path, body, idx, nominal, joints, infos)
+        plant = plant_damping(pb.calculateMassMatrix(body, nominal.tolist(), physicsClientId=cid),
+                              [j.damping for j in joints], [j.name for j in joints])
     return Robot(name=name, urdf=path, joints=tuple(joints), nominal=nominal, inertia=inertia,
-                 features=features, ee_link=ee, payload_link=payload)
+                 features=features, ee_link=ee, payload_link=payload, plant=plant)
 
 
 def _features(cid: int, path: str, body: int, idx: list[int], nominal: np.ndarray,

@@ -206,11 +206,14 @@ def checked_prediction(robot: Robot, theta: Theta, steps: int = CHECK_STEPS, mar
     Raises
     ------
     Refused
-        If a run still fails after `backoffs` back-offs, or a joint does not track: one line
-        naming the run, the joint, the criterion and the step.
+        If the simulated plant diverges on its own (`Robot.plant`: the URDF's explicit damping,
+        named with its joint), or a run still fails after `backoffs` back-offs, or a joint does not
+        track: one line naming the run, the joint, the criterion and the step.
     """
     if margin < 1:
         raise LfpidError(f"the gain margin must be at least 1, not {margin}")
+    if robot.plant is not None and not robot.plant.stable:       # no back-off can cure the plant
+        raise Refused(f"no stable controller for {robot.name}: {robot.plant.text()}")
     refs = check_references(robot, extra, task)
     with bullet.client() as cid:
         plant = Plant(robot, cid)

@@ -41,7 +41,7 @@ from scipy.stats import qmc
 
 from . import bullet, seeds
 from .baselines import ziegler_nichols
-from .controller import Controller, Theta
+from .controller import S_MAX, S_MIN, Controller, Theta
 from .errors import LfpidError, unmasked
 from .labelling import BOUNDS, MUTATION, PENALTY, RECOMBINATION, default_z, theta_from_z, tie_break, TIE_BREAK
 from .metrics import rmse_floor
@@ -88,12 +88,15 @@ class Tuned(NamedTuple):
 def project(theta: Theta) -> np.ndarray:
     """A full theta's nearest point of the 9-D subspace: the median of each normalised gain and
     each input scale over joints (log10), and the least-squares amplitude of the textbook rule
-    table (`manual_fuzzy_theta`'s biases) in its consequent biases; clipped to `BOUNDS`."""
+    table (`manual_fuzzy_theta`'s biases) in its consequent biases; clipped to `BOUNDS`.
+
+    The scales are those the controller runs: a predicted scale outside (S_MIN, S_MAX), zero or
+    negative among them, is clipped there first, as `Controller.lfpid` clips it."""
     lo, hi = np.array(BOUNDS).T
     unit = theta_from_z(np.r_[default_z()[:6], 1.0, 1.0, 1.0], theta.n).c[..., 3]     # the table at amplitude 1
     b = theta.c[..., 3]
     amp = [float(np.sum(b[g] * unit[g]) / max(np.sum(unit[g] ** 2), 1e-12)) for g in range(3)]
-    z = np.r_[np.log10(np.median(theta.gains, axis=1)), np.log10(np.median(theta.s, axis=0)), amp]
+    z = np.r_[np.log10(np.median(theta.gains, axis=1)), np.log10(np.median(np.clip(theta.s, S_MIN, S_MAX), axis=0)), amp]
     return np.clip(z, lo, hi)
 
 

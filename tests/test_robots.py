@@ -5,8 +5,11 @@ import numpy as np
 import pytest
 from conftest import one_joint_urdf
 
+from lfpid.acceptance import DEFAULT, HoldFigures
+from lfpid.controller import Theta
 from lfpid.errors import LfpidError
 from lfpid.robots import FEATURE_NAMES, load_robot, resolve_urdf
+from lfpid.stability import Refused, checked_prediction
 
 
 def test_base_platforms(robots):
@@ -135,3 +138,66 @@ def test_a_point_mass_on_its_own_axis_is_refused_naming_the_joint_that_moves_not
     # a joint the others follow at no cost has apparent inertia 0 (the Schur complement), a free one its own
     np.testing.assert_array_equal(effective_inertia(np.ones((2, 2))), [SINGULAR_FLOOR, SINGULAR_FLOOR])
     np.testing.assert_array_equal(effective_inertia(np.diag([0.0, 2.0])), [SINGULAR_FLOOR, 2.0])
+
+
+#: Two coupled joints whose URDF damping `{d}` (each joint alone below the cap of `stable_damping`
+#: at d < 0.56) makes the plant's own explicit damping unstable above d = 0.0797.
+TWO_DAMPED = """<?xml version="1.0"?>
+<robot name="two_damped">
+  <link name="base"><inertial><origin xyz="0 0 0"/><mass value="1"/>
+    <inertia ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.01"/></inertial></link>
+  <link name="upper"><inertial><origin xyz="0.05 0 0"/><mass value="0.1"/>
+    <inertia ixx="0.0001" ixy="0" ixz="0" iyy="0.0001" iyz="0" izz="0.0001"/></inertial></link>
+  <link name="fore"><inertial><origin xyz="0.3 0 0"/><mass value="1"/>
+    <inertia ixx="0.001" ixy="0" ixz="0" iyy="0.001" iyz="0" izz="0.001"/></inertial></link>
+  <joint name="shoulder" type="revolute"><parent link="base"/><child link="upper"/><origin xyz="0 0 0"/>
+    <axis xyz="0 0 1"/><limit lower="-2" upper="2" effort="50" velocity="5"/><dynamics damping="{d}" friction="0"/></joint>
+  <joint name="elbow" type="revolute"><parent link="upper"/><child link="fore"/><origin xyz="0.1 0 0"/>
+    <axis xyz="0 0 1"/><limit lower="-2" upper="2" effort="50" velocity="5"/><dynamics damping="{d}" friction="0"/></joint>
+</robot>
+"""
+
+
+def _coasting_speed(robot, periods: int = 600) -> float:
+    """The largest joint speed over `periods` of zero torque from a start at 0.01 rad/s (the
+    unstable mode grows until the arm's motion changes its mass matrix)."""
+    from lfpid import bullet
+    from lfpid.bullet import pb
+    with bullet.client() as cid:
+        body = robot.load(cid)
+        for j in robot.joint_indices:
+            pb.resetJointState(body, j, 0.0, 0.01, physicsClientId=cid)
+        peak = 0.0
+        for _ in range(periods):
+            for j in robot.joint_indices:
+                pb.setJointMotorControl2(body, j, pb.TORQUE_CONTROL, force=0.0, physicsClientId=cid)
+            pb.stepSimulation(physicsClientId=cid)
+            peak = max(peak, *(abs(pb.getJointState(body, j, physicsClientId=cid)[1]) for j in robot.joint_indices))
+        return peak
+
+
+@pytest.mark.parametrize("d, stable", [(0.0788, True), (0.0810, False)])
+def test_the_plant_whose_own_damping_diverges_is_named(tmp_path, d, stable):
+    # each joint's damping is below its own cap, yet coupled the explicit damping passes 2 / dt
+    # just above d = 0.0797: the figure says so, and PyBullet, coasting with no torque, agrees
+    urdf = tmp_path / "two.urdf"
+    urdf.write_text(TWO_DAMPED.format(d=d))
+    robot = load_robot(str(urdf))
+    assert all(j.damping == j.damping_urdf == d for j in robot.joints)
+    assert robot.plant.stable is stable and abs(robot.plant.eig_dt - 2.0) < 0.04
+    assert (_coasting_speed(robot) < 0.1) is stable
+    if not stable:
+        assert robot.plant.joint == "elbow" and "diverges whatever the controller" in robot.plant.text()
+        with pytest.raises(Refused, match=r"explicit joint damping: eig.*elbow"):
+            checked_prediction(robot, Theta.default(2))
+        from lfpid.acceptance import failures
+        assert failures(robot, DEFAULT, [], [], HoldFigures(np.zeros(2), np.zeros(2), np.zeros(2)))[0].startswith(
+            "the plant itself is unstable")
+
+
+def test_info_shows_the_damping_simulated_beside_the_urdfs(robots):
+    info = robots["kuka"].info()
+    last = info["joints"][-1]
+    assert last["damping_urdf"] == 0.5 and last["damping"] == robots["kuka"].joints[-1].damping < 0.5
+    assert info["plant"]["joint"] in [j.name for j in robots["kuka"].joints]
+    assert 0 < info["plant"]["eig_dt"] < info["plant"]["limit"]

@@ -1,8 +1,10 @@
+import math
+
 import numpy as np
 import pytest
 from conftest import one_joint_urdf
 
-from lfpid.controller import Theta, manual_fuzzy_theta
+from lfpid.controller import S_MAX, S_MIN, Theta, manual_fuzzy_theta
 from lfpid.errors import LfpidError
 from lfpid.labelling import BOUNDS, default_z, theta_from_z
 from lfpid.robots import load_robot
@@ -11,6 +13,18 @@ from lfpid.tuning import (STARTS, Curve, budget_evaluations, budgeted_search, ev
 
 #: The curves' budget: one DE generation after the initial population, then Nelder-Mead.
 CURVE_EVALUATIONS = 24
+
+
+def test_projection_reads_the_scales_the_controller_runs():
+    # a 7-DOF arm's prediction had a scale <= 0 (log10 of it crashed `lfpid tune --budget`): the
+    # projection reads the clipped scale, as the controller does, and a scale of 0 projects as S_MIN
+    theta = Theta.default(7)
+    theta.s[:, 1] = [0.0, -0.3, -1.0, 0.0, -2.0, 0.5, -0.1]
+    z = project(theta)
+    assert np.all(np.isfinite(z))
+    assert z[4] == pytest.approx(math.log10(S_MIN))
+    clipped = Theta(theta.k_raw, np.clip(theta.s, S_MIN, S_MAX), theta.c)
+    np.testing.assert_array_equal(z, project(clipped))
 
 
 def test_projection_recovers_a_point_of_the_subspace():
