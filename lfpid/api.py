@@ -32,7 +32,7 @@ from .acceptance import DEFAULT, Acceptance, Criteria, accept
 from .baselines import ziegler_nichols
 from .controller import Controller, Theta, manual_fuzzy_theta
 from .errors import LfpidError
-from .gains import Gains, export, gains_of
+from .gains import DEFAULT_ROS_DISTRO, Gains, export, gains_of
 from .metrics import Metrics
 from .paramfile import save_params
 from .predictor import Predictor
@@ -89,9 +89,14 @@ class TunedGains:
         """The per-joint table `lfpid tune` prints."""
         return self.gains.table()
 
-    def export(self, fmt: str = "ros2_control") -> str:
-        """The gains as "ros2_control" YAML, "csv" or "json" text (`gains.export`)."""
-        return export(self.gains, fmt)
+    def export(self, fmt: str = "ros2_control", ros_distro: str = DEFAULT_ROS_DISTRO) -> str:
+        """The gains as "ros2_control" YAML, "csv" or "json" text (`gains.export`).
+
+        :param fmt: "ros2_control", "csv" or "json"
+        :param ros_distro: for "ros2_control", the ROS 2 distribution whose pid_controller keys to write:
+            humble, jazzy (default), kilted or rolling (`gains.ROS_DISTROS`)
+        """
+        return export(self.gains, fmt, ros_distro)
 
     def step(self) -> list:
         """Each joint's step response (`step`)."""

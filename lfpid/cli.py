@@ -303,11 +303,12 @@ def cmd_export(args) -> dict:
         from .robots import load_robot
         robot = load_robot(args.robot)
         gains = gains_of(robot, load_params(args.params, robot), params_backoff(args.params))
-    text = export(gains, args.format)
+    text = export(gains, args.format, args.ros_distro)
     if args.out is None:
         return {"text": text}
     write_text(args.out, text)
-    return {"robot": gains.robot, "format": args.format, "out": args.out, "joints": len(gains.joints)}
+    return {"robot": gains.robot, "format": args.format, "out": args.out, "joints": len(gains.joints),
+            **({"ros_distro": args.ros_distro} if args.format == "ros2_control" else {})}
 
 
 def cmd_bench(args) -> dict:

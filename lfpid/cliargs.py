@@ -13,6 +13,8 @@ from .zoo import EXTRA_KINDS, KINDS
 
 #: The controllers `lfpid evaluate --controller` runs.
 CONTROLLERS = ("pid", "zn", "fuzzy", "lfpid")
+#: `gains.ROS_DISTROS`, named here so that parsing the command line does not import numba
+ROS_DISTROS = ("humble", "jazzy", "kilted", "rolling")
 
 
 class _Parser(argparse.ArgumentParser):
@@ -121,6 +123,10 @@ def parser() -> argparse.ArgumentParser:
     x.add_argument("params", help="params file written by lfpid tune (or a later stage)")
     x.add_argument("--format", choices=("ros2_control", "csv", "json"), default="ros2_control",
                    help="ros2_control (default): ros2_controllers' pid_controller layout; csv: a row per joint; json")
+    x.add_argument("--ros-distro", choices=ROS_DISTROS, default="jazzy",
+                   help="the ROS 2 distribution whose pid_controller keys --format ros2_control writes (humble has no "
+                        "output clamp nor anti-windup strategy); default jazzy, a long-term support release, whose keys "
+                        "kilted and rolling read too")
     x.add_argument("--robot", help="the robot's URDF, needed only for a params file that records no gains")
     x.add_argument("--out", help="file to write (default: stdout)")
     b = sub.add_parser("bench", help="closed-loop throughput of PID vs LF-PID, controller latency")

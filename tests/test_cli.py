@@ -298,6 +298,10 @@ def test_tune_export_and_evaluate_agree_on_the_physical_gains(tmp_path, tiny_mod
     code, yml, err = lfpid("export", str(params), "--format", "ros2_control")
     assert code == 0, err
     gains = yaml.safe_load(yml)["lfpid_pid_controller"]["ros__parameters"]["gains"]
+    assert "ROS 2 jazzy" in yml and all(row["antiwindup_strategy"] == "conditional_integration" for row in gains.values())
+    code, humble, err = lfpid("export", str(params), "--ros-distro", "humble")
+    assert code == 0 and "ROS 2 humble" in humble and "u_clamp_max" not in humble, err
+    assert_clean_error(*lfpid("export", str(params), "--ros-distro", "foxy"), "invalid choice: 'foxy'")
     code, out, err = lfpid("evaluate", "kuka", "--params", str(params), "--steps", "240", "--json")
     evaluated = json.loads(out)["gains"]["joints"]
     assert [gains[j["joint"]][k] for j in evaluated for k in "pid"] == [j[k] for j in evaluated for k in ("kp", "ki", "kd")]
@@ -309,6 +313,13 @@ def test_tune_export_and_evaluate_agree_on_the_physical_gains(tmp_path, tiny_mod
     assert_clean_error(*lfpid("export", str(tmp_path / "bare.json")), "give --robot URDF")
     code, again, err = lfpid("export", str(tmp_path / "bare.json"), "--robot", "kuka")
     assert code == 0 and "backoff" not in again and yaml.safe_load(again)["lfpid_pid_controller"], err
+
+
+def test_the_cli_offers_the_distributions_the_export_knows():
+    from lfpid import cliargs
+    from lfpid.gains import DEFAULT_ROS_DISTRO, ROS_DISTROS
+    assert cliargs.ROS_DISTROS == tuple(ROS_DISTROS)
+    assert cliargs.parser().parse_args(["export", "p.json"]).ros_distro == DEFAULT_ROS_DISTRO
 
 
 def test_every_argument_of_every_command_has_help():

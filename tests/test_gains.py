@@ -10,7 +10,7 @@ import yaml
 
 from lfpid.controller import BETA, Controller, Theta
 from lfpid.errors import LfpidError
-from lfpid.gains import Gains, export, gains_of, to_csv, to_ros2_control
+from lfpid.gains import DEFAULT_ROS_DISTRO, ROS_DISTROS, Gains, JointGains, export, gains_of, to_csv, to_ros2_control
 from lfpid.paramfile import load_params, params_gains, save_params
 
 
@@ -36,7 +36,7 @@ def test_a_static_lfpid_exports_the_pid_it_is(robots):
     for i, j in enumerate(r.joints):
         row = doc["gains"][j.name]
         assert (row["p"], row["i"], row["d"]) == tuple(kbar[:, i])
-        assert row["i_clamp_max"] == row["u_clamp_max"] == j.effort == -row["i_clamp_min"] and row["antiwindup"]
+        assert row["i_clamp_max"] == row["u_clamp_max"] == j.effort == -row["i_clamp_min"]
     assert "reproduces the LF-PID exactly" in to_ros2_control(g)
 
 
@@ -111,4 +111,89 @@ def test_the_table_names_every_joint_with_its_units(robots):
     lines = text.splitlines()
     assert len(lines) == r.n_dof + 2 and lines[1].startswith("panda_joint1") and "N/m" in lines[8]
     assert "240 Hz" in lines[-1] and "back-off x0.49" in lines[-1]
+    assert "N m/rad, N m/(rad s), N m s/rad, N m" in lines[1] and "N/m, N/(m s), N s/m, N" in lines[8]
     assert all(math.isfinite(float(x)) for x in lines[1].split()[1:5])
+
+
+#: A revolute joint and a continuous one (no limits: lfpid's unlimited revolute joint).
+WHEEL = """  <link name="wheel">
+    <inertial><origin xyz="0 0 0"/><mass value="0.5"/>
+      <inertia ixx="0.001" ixy="0" ixz="0" iyy="0.001" iyz="0" izz="0.001"/></inertial>
+  </link>
+  <joint name="wheel_joint" type="continuous">
+    <parent link="rotor"/><child link="wheel"/><origin xyz="0.2 0 0"/><axis xyz="0 0 1"/>
+    <limit effort="5" velocity="10"/>
+  </joint>
+</robot>"""
+
+#: What each distribution's pid_controller must get per joint besides angle_wraparound, from its
+#: sources (the table in `lfpid.gains`): no output clamp nor strategy on Humble, no `antiwindup` after.
+REQUIRED = {"humble": {"p", "i", "d", "i_clamp_max", "i_clamp_min", "antiwindup"},
+            **{d: {"p", "i", "d", "i_clamp_max", "i_clamp_min", "u_clamp_max", "u_clamp_min", "antiwindup_strategy"}
+               for d in ("jazzy", "kilted", "rolling")}}
+
+
+@pytest.fixture(scope="module")
+def wheeled(tmp_path_factory):
+    from conftest import one_joint_urdf
+
+    from lfpid.robots import load_robot
+    path = tmp_path_factory.mktemp("wheeled") / "wheeled.urdf"
+    path.write_text(one_joint_urdf(effort="100").replace("</robot>", WHEEL))
+    return load_robot(str(path))
+
+
+@pytest.mark.parametrize("distro", ["humble", "jazzy", "kilted", "rolling"])
+def test_each_ros_distro_gets_the_keys_its_pid_controller_reads(wheeled, distro):
+    g = gains_of(wheeled, _scheduled(wheeled.n_dof, np.random.default_rng(2), slopes=True), 0.8)
+    assert [j.continuous for j in g.joints] == [False, True]
+    text = export(g, "ros2_control", distro)
+    doc = yaml.safe_load(text)
+    manager = doc["controller_manager"]["ros__parameters"]
+    assert manager == {"update_rate": 240, "lfpid_pid_controller": {"type": "pid_controller/PidController"}}
+    params = doc["lfpid_pid_controller"]["ros__parameters"]
+    assert params["update_rate"] == 240 and params["dof_names"] == ["spin", "wheel_joint"]
+    assert set(params) == {"update_rate", "dof_names", "command_interface", "reference_and_state_interfaces", "gains"}
+    for j in g.joints:
+        row = params["gains"][j.joint]
+        assert set(row) <= ROS_DISTROS[distro].gains_keys and set(row) - {"angle_wraparound"} == REQUIRED[distro]
+        assert (row["p"], row["i"], row["d"]) == (j.kp, j.ki, j.kd)
+        assert (row["i_clamp_max"], row["i_clamp_min"]) == (j.effort, -j.effort)
+        assert row.get("angle_wraparound", False) is j.continuous
+        if distro == "humble":
+            assert row["antiwindup"] is True
+        else:
+            assert (row["u_clamp_max"], row["u_clamp_min"]) == (j.effort, -j.effort)
+            assert row["antiwindup_strategy"] == "conditional_integration"
+    assert ("UNCLAMPED" in text and "enforce the" in text) == (distro == "humble")
+    assert ("antiwindup" in ROS_DISTROS[distro].gains_keys) == (distro in ("humble", "jazzy"))
+    assert ("u_clamp_max" in ROS_DISTROS[distro].gains_keys) == (distro != "humble")
+
+
+def test_the_default_distro_and_a_refused_one(wheeled):
+    g = gains_of(wheeled, Theta.default(wheeled.n_dof))
+    assert DEFAULT_ROS_DISTRO == "jazzy" and export(g, "ros2_control") == to_ros2_control(g, "jazzy")
+    with pytest.raises(ValueError, match="unknown ROS 2 distribution 'foxy': one of humble, jazzy, kilted, rolling"):
+        to_ros2_control(g, "foxy")
+
+
+def test_a_params_file_without_continuous_reads_as_joints_that_do_not_wrap(wheeled):
+    d = gains_of(wheeled, Theta.default(wheeled.n_dof)).as_dict()
+    assert [j["continuous"] for j in d["joints"]] == [False, True]
+    for j in d["joints"]:
+        del j["continuous"]
+    assert [j.continuous for j in Gains.from_dict(d).joints] == [False, False]
+
+
+def test_joint_names_that_need_quoting_survive():
+    names = ["a: b", "#c", '"q"', "it's", "yes", "null", "1e3", "- x", "tab\tand\nnewline", "ün", "\U0001F600", "[x]"]
+    joints = tuple(JointGains(n, False, 10.0, 1e-05, 0.5, (5.0, 15.0), (0.0, 2e-05), (0.2, 0.8), 3.0, k % 2 == 0)
+                   for k, n in enumerate(names))
+    g = Gains("robot: \"odd\"\nname", joints, False, None)
+    for distro in ROS_DISTROS:
+        text = to_ros2_control(g, distro)
+        assert text.isascii()
+        params = yaml.safe_load(text)["lfpid_pid_controller"]["ros__parameters"]
+        assert params["dof_names"] == names and list(params["gains"]) == names
+        assert [params["gains"][n]["i"] for n in names] == [1e-05] * len(names)        # a float, not the text 1e-05
+        assert [params["gains"][n].get("angle_wraparound", False) for n in names] == [j.continuous for j in joints]
