@@ -39,6 +39,7 @@ from .predictor import Predictor
 from .references import PAPER_TASK, Task
 from .response import step_responses
 from .robots import Robot, load_robot
+from .selection import EVERY_JOINT, Selection, held_by_pid, select
 from .settings import EVALUATION_STEPS, SETTINGS
 from .simulation import rollout
 from .stability import Verdict, checked_prediction, run_verdict, task_for
@@ -71,6 +72,7 @@ class TunedGains:
     :param task: the task it was checked on
     :param how: "zero-shot" or "searched: <candidate>"
     :param search: what the search tried and cost (`tuning.Tuned`), when there was one
+    :param selection: the joints held by the default PID, not tuned (`selection.Selection`)
     """
 
     robot: Robot
@@ -79,11 +81,12 @@ class TunedGains:
     task: Task
     how: str
     search: object | None = None
+    selection: Selection = EVERY_JOINT
 
     @property
     def gains(self) -> Gains:
-        """The physical gains per joint (`gains.gains_of`)."""
-        return gains_of(self.robot, self.theta, self.backoff)
+        """The physical gains per joint (`gains.gains_of`), the held joints named only."""
+        return gains_of(self.robot, self.theta, self.backoff, self.selection.held)
 
     def table(self) -> str:
         """The per-joint table `lfpid tune` prints."""
@@ -109,11 +112,12 @@ class TunedGains:
     def save(self, path: str | os.PathLike, source: str = "lfpid.tune") -> None:
         """Write the params file `lfpid evaluate --params` and `lfpid export` read."""
         save_params(path, self.robot, self.theta, source=f"{source} ({self.how})", backoff=self.backoff,
-                    task_scale=self.task.scale)
+                    held=self.selection.held, task_scale=self.task.scale)
 
 
 def tune(robot: str | Robot, model=None, budget: float | None = None, evaluations: int | None = None,
-         seed: int = 0, task: str = "feasible", progress: bool = False) -> TunedGains:
+         seed: int = 0, task: str = "feasible", progress: bool = False, joints: str | None = None,
+         exclude: str | None = None) -> TunedGains:
     """Tune `robot` (a name, a URDF path or a `Robot`) as `lfpid tune` does.
 
     :param robot: franka | kuka | laikago, a URDF path, or a loaded `Robot`
@@ -124,21 +128,24 @@ def tune(robot: str | Robot, model=None, budget: float | None = None, evaluation
     :param task: "feasible" (default) to scale the paper's references to what the limits allow
         (`TunedGains.task.scale` says how far), or "paper" for them as printed
     :param progress: a line per search stage on stderr
+    :param joints: a regular expression: tune only the joints whose names it matches (`selection.select`)
+    :param exclude: a regular expression: hold the joints whose names it matches by the default PID
     :return: the checked controller (`TunedGains`)
     :raises LfpidError: an unreadable model, a task the robot cannot do (`feasibility.Infeasible`),
         or no controller that passes the check (`stability.Refused`)
     """
     model = _model(model)
     robot = robot if isinstance(robot, Robot) else load_robot(robot)
-    checked_task = task_for(robot, task)
-    prediction = model.predict(robot)
+    chosen = select(robot, joints, exclude)
+    checked_task = task_for(robot, task, chosen.held)
+    prediction = held_by_pid(model.predict(robot), chosen.held)
     if budget is None and evaluations is None:
         theta, backoff = checked_prediction(robot, prediction, task=checked_task)
-        return TunedGains(robot, theta, backoff, checked_task, "zero-shot")
+        return TunedGains(robot, theta, backoff, checked_task, "zero-shot", selection=chosen)
     from .tuning import budgeted_search  # scipy.optimize: only a budgeted search needs it
     found = budgeted_search(robot, prediction, seconds=budget, evaluations=evaluations, seed=seed,
                             task=checked_task, progress=progress)
-    return TunedGains(robot, found.theta, found.backoff, checked_task, f"searched: {found.name}", found)
+    return TunedGains(robot, found.theta, found.backoff, checked_task, f"searched: {found.name}", found, chosen)
 
 
 def _model(model):

@@ -253,25 +253,27 @@ def cmd_tune(args) -> dict:
     if args.budget is not None and not args.budget > 0:
         raise LfpidError(f"--budget must be a positive number of seconds, not {args.budget}")
     from .api import load_model, tune
+    from .selection import held_by_pid
     validate.output_file(args.out)            # before the check's seconds are spent
     model = load_model(args.model)            # a bad model file fails before the robot is loaded
     model_name = Path(args.model).name if args.model else f"shipped ({_shipped_line()})"    # no machine path
     # never hands out a controller that diverges on the task or does not track it: checked, backed off, or refused
     tuned = tune(args.robot, model, budget=args.budget, evaluations=args.evaluations, seed=args.seed, task=args.task,
-                 progress=sys.stderr.isatty())
+                 progress=sys.stderr.isatty(), joints=args.joints, exclude=args.exclude)
+    held = tuned.selection.held
     robot, theta, backoff, task, how = tuned.robot, tuned.theta, tuned.backoff, tuned.task, tuned.how
     search = None if tuned.search is None else {
         "chosen": tuned.search.name, "score": tuned.search.score, "candidates": tuned.search.candidates,
         "evaluations": tuned.search.evaluations, "seconds": tuned.search.seconds, "seed": args.seed}
     from .gains import gains_of
     out = {"robot": robot.name, "n_dof": robot.n_dof, "params": args.out, "param_dim": robot.param_dim,
-           "backoff": backoff, "task_scale": task.scale, "tuned": how}
+           "backoff": backoff, "task_scale": task.scale, "tuned": how, "held": tuned.selection.note}
     if search is not None:
         out["search"] = search
     if args.adapt_steps == 0:
         save_params(args.out, robot, theta, source=f"lfpid tune --model {model_name} ({how})", backoff=backoff,
-                    task_scale=task.scale, **({"search": search} if search else {}))
-        return {**out, "gains": gains_of(robot, theta, backoff).as_dict()}
+                    held=held, task_scale=task.scale, **({"search": search} if search else {}))
+        return {**out, "gains": tuned.gains.as_dict()}
     from .adapt_env import AdaptEnv
     from .evaluation import run_episode
     from .ppo import PPOConfig, train_ppo
@@ -285,11 +287,12 @@ def cmd_tune(args) -> dict:
         zero_shot, final = run_episode(env, val_seed), run_episode(env, val_seed, adapted.policy)
     finally:
         env.close()
-    adapted_theta, adapted_backoff = checked_prediction(robot, final.theta, task=task)  # the same check for what is written
+    # the same check for what is written, the held joints' PID untouched by the policy
+    adapted_theta, adapted_backoff = checked_prediction(robot, held_by_pid(final.theta, held), task=task)
     policy = os.path.relpath(run_dir / "best_model.zip", Path(args.out).resolve().parent)   # beside the file, portable
-    save_params(args.out, robot, adapted_theta, policy=policy, task_scale=task.scale, backoff=adapted_backoff,
+    save_params(args.out, robot, adapted_theta, policy=policy, task_scale=task.scale, backoff=adapted_backoff, held=held,
                 source=f"lfpid tune --model {model_name} --adapt-steps {args.adapt_steps} (PPO on the scales)")
-    return {**out, "gains": gains_of(robot, adapted_theta, adapted_backoff).as_dict(),
+    return {**out, "gains": gains_of(robot, adapted_theta, adapted_backoff, held).as_dict(),
             "adapted_backoff": adapted_backoff, "ppo_steps": adapted.record["timesteps"],
             "policy": str(run_dir / "best_model.zip"),
             "validation_mae_deg_zero_shot": zero_shot.metrics.mae_deg, "validation_mae_deg_adapted": final.metrics.mae_deg}

@@ -109,6 +109,12 @@ def parser() -> argparse.ArgumentParser:
                          "rounded up to whole updates of 8 x --n-steps")
     tu.add_argument("--n-steps", type=int, default=2048, help="PPO steps per environment per update (paper: 2048)")
     tu.add_argument("--seed", type=int, default=0, help="seed of the search and of PPO")
+    tu.add_argument("--joints", default=None, metavar="REGEX",
+                    help="tune only the joints whose names match (searched); the others are held still by the default "
+                         "PID, named, and left out of the exports")
+    tu.add_argument("--exclude", default=None, metavar="REGEX",
+                    help="hold the joints whose names match by the default PID (default: none but a gripper's joints "
+                         "whose limits cannot carry the task, which a line names)")
     tu.add_argument("--budget", type=float, default=None, metavar="SECONDS",
                     help="search from the prediction for this many seconds (DE + Nelder-Mead, with the default PID "
                          "and Z-N among the candidates); default: zero-shot")

@@ -16,7 +16,7 @@ by its joint and limit.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import NamedTuple
 
 import numpy as np
@@ -101,9 +101,12 @@ def shortfall(robot: Robot, need: Demand, headroom: float = 1.0) -> Shortfall | 
 
 
 def fastest_demand(robot: Robot, task: Task) -> Demand:
-    """The speed bound of every reference of `task` (`references.fastest_speed`, exact), no torque."""
+    """The speed bound of every reference of `task` (`references.fastest_speed`, exact; 0 on a
+    held joint), no torque."""
     lo, hi = np.array([j.span() for j in robot.joints]).T
-    return Demand(np.zeros(robot.n_dof), fastest_speed(lo, hi, task))
+    speed = fastest_speed(lo, hi, task)
+    speed[list(task.held)] = 0.0
+    return Demand(np.zeros(robot.n_dof), speed)
 
 
 def worst_shortfall(robot: Robot, references: list[tuple[str, Reference]], seconds: float,
@@ -123,11 +126,11 @@ def worst_shortfall(robot: Robot, references: list[tuple[str, Reference]], secon
     return worst
 
 
-def feasible_task(robot: Robot, references, seconds: float) -> Task:
-    """The paper's task when no joint needs more than a limit on its references; else the largest
-    task (`Task.scale` in [MIN_SCALE, 1), by bisection) on whose references every joint needs at
-    most HEADROOM of each limit. `references(task)` gives the labelled references a task is judged
-    on (the stability check's).
+def feasible_task(robot: Robot, references, seconds: float, base: Task = PAPER_TASK) -> Task:
+    """The paper's task (`base`: its held joints kept) when no joint needs more than a limit on its
+    references; else the largest task (`Task.scale` in [MIN_SCALE, 1), by bisection) on whose
+    references every joint needs at most HEADROOM of each limit. `references(task)` gives the
+    labelled references a task is judged on (the stability check's).
 
     Raises
     ------
@@ -135,10 +138,11 @@ def feasible_task(robot: Robot, references, seconds: float) -> Task:
         When even `MIN_SCALE` of the task asks more, naming the joint and the limit.
     """
     def fits(scale: float):
-        return worst_shortfall(robot, references(Task(scale)), seconds, HEADROOM, Task(scale))
+        task = replace(base, scale=scale)
+        return worst_shortfall(robot, references(task), seconds, HEADROOM, task)
 
-    if worst_shortfall(robot, references(PAPER_TASK), seconds, task=PAPER_TASK) is None:
-        return PAPER_TASK
+    if worst_shortfall(robot, references(base), seconds, task=base) is None:
+        return base
     if (short := fits(MIN_SCALE)) is not None:
         label, why = short
         raise Infeasible(f"{robot.name} cannot do even {MIN_SCALE:.0%} of the task: on {label}, {why.text()}")
@@ -146,4 +150,4 @@ def feasible_task(robot: Robot, references, seconds: float) -> Task:
     for _ in range(BISECTIONS):
         mid = (lo + hi) / 2
         lo, hi = (mid, hi) if fits(mid) is None else (lo, mid)
-    return Task(lo)
+    return replace(base, scale=lo)

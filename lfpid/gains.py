@@ -64,6 +64,7 @@ class Gains(NamedTuple):
     backoff: float | None       #: the stability check's bandwidth back-off, when known
     rate_hz: float = 1.0 / DT
     derivative_cutoff_hz: float = DERIVATIVE_CUTOFF_HZ
+    held: tuple[str, ...] = ()  #: joints left out (`lfpid.selection`): held by the default PID, not in these gains
 
     def table(self) -> str:
         """The per-joint table as text (what `lfpid tune` and `lfpid evaluate --params` print)."""
@@ -78,7 +79,8 @@ class Gains(NamedTuple):
         footer = (f"{self.rate_hz:g} Hz torque loop, derivative on the velocity error low-passed at "
                   f"{self.derivative_cutoff_hz:g} Hz, conditional integration, |Ki int e| and torque capped at the effort"
                   + ("" if self.backoff is None else f"; stability back-off x{self.backoff:.3g} applied"))
-        return "\n".join([*text, footer])
+        held = [f"not tuned, held by the default PID, left to their own controller: {', '.join(self.held)}"]
+        return "\n".join([*text, footer, *(held if self.held else [])])
 
     @classmethod
     def from_dict(cls, d: dict) -> Gains:
@@ -88,12 +90,12 @@ class Gains(NamedTuple):
                                   *(tuple(map(float, j[k])) for k in ("kp_range", "ki_range", "kd_range")),
                                   float(j["effort"]), bool(j.get("continuous", False))) for j in d["joints"])
         return cls(d["robot"], joints, bool(d["static"]), d["backoff"], float(d["rate_hz"]),
-                   float(d["derivative_cutoff_hz"]))
+                   float(d["derivative_cutoff_hz"]), tuple(d.get("held", ())))
 
     def as_dict(self) -> dict:
         """The JSON form: what `--json` prints."""
         return {"robot": self.robot, "static": self.static, "backoff": self.backoff, "rate_hz": self.rate_hz,
-                "derivative_cutoff_hz": self.derivative_cutoff_hz,
+                "derivative_cutoff_hz": self.derivative_cutoff_hz, "held": list(self.held),
                 "joints": [{**j._asdict(), "units": dict(zip(("kp", "ki", "kd", "effort"), j.units))}
                            for j in self.joints]}
 
@@ -106,8 +108,9 @@ def _schedule_range(kbar: float, c: np.ndarray) -> tuple[float, float]:
     return kbar * (1 - BETA), kbar * (1 + BETA)
 
 
-def gains_of(robot, theta: Theta, backoff: float | None = None) -> Gains:
-    """`theta` on `robot` as physical gains per joint (the module docstring says how).
+def gains_of(robot, theta: Theta, backoff: float | None = None, held: tuple[int, ...] = ()) -> Gains:
+    """`theta` on `robot` as physical gains per joint (the module docstring says how), but for the
+    `held` joints (indices), which are named only.
 
     >>> from lfpid.robots import load_robot
     >>> g = gains_of(load_robot("kuka"), Theta.default(7))
@@ -122,7 +125,9 @@ def gains_of(robot, theta: Theta, backoff: float | None = None) -> Gains:
         ranges = [_schedule_range(float(kbar[g, i]), theta.c[g, i]) for g in range(3)]
         joints.append(JointGains(j.name, not j.revolute, *map(float, kbar[:, i]), *ranges, float(j.effort),
                                  not j.limited and j.revolute))
-    return Gains(robot.name, tuple(joints), not np.any(theta.c), backoff)
+    tuned = [i for i in range(robot.n_dof) if i not in held]
+    return Gains(robot.name, tuple(joints[i] for i in tuned), not np.any(theta.c[:, tuned]), backoff,
+                 held=tuple(robot.joints[i].name for i in held))
 
 
 FORMATS = ("ros2_control", "csv", "json")
@@ -248,6 +253,9 @@ def to_ros2_control(g: Gains, ros_distro: str = DEFAULT_ROS_DISTRO, controller: 
                 f" i {j.ki_range[0]:.6g}..{j.ki_range[1]:.6g}, d {j.kd_range[0]:.6g}..{j.kd_range[1]:.6g}" for j in g.joints]
     if g.backoff is not None:
         out.append(f"# The stability check's bandwidth back-off x{g.backoff:.6g} is applied.")
+    if g.held:
+        out.append(f"# Not in this controller (lfpid held them still; their own controller moves them): "
+                   f"{', '.join(_quoted(n) for n in g.held)}")
     out += ["controller_manager:", "  ros__parameters:", f"    update_rate: {rate}",
             f"    {controller}:", "      type: pid_controller/PidController",
             f"{controller}:", "  ros__parameters:", f"    update_rate: {rate}",

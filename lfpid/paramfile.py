@@ -51,10 +51,11 @@ def urdf_sha256(urdf: str) -> str:
 
 
 def save_params(path: str | os.PathLike, robot: Robot, theta: Theta, source: str = "",
-                backoff: float | None = None, **extra) -> None:
-    """Write theta for `robot` to `path` atomically, with its physical gains (`gains.gains_of`)."""
+                backoff: float | None = None, held: tuple[int, ...] = (), **extra) -> None:
+    """Write theta for `robot` to `path` atomically, with its physical gains (`gains.gains_of`; the
+    `held` joints named, not exported)."""
     write_params(path, robot.name, robot.urdf, [j.name for j in robot.joints], theta, source,
-                 gains=gains_of(robot, theta, backoff).as_dict(), **extra)
+                 gains=gains_of(robot, theta, backoff, held).as_dict(), **extra)
 
 
 def write_params(path: str | os.PathLike, robot: str, urdf: str, joints: list[str], theta: Theta,

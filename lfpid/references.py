@@ -29,13 +29,25 @@ RANGE_USE = 0.9
 class Task:
     """The tracking task: the random sinusoids of Sec 3.4 with amplitude and frequency ranges both
     scaled by `scale` (1: the paper's task; `feasibility.feasible_task` finds a smaller one for a
-    robot whose actuators cannot do it)."""
+    robot whose actuators cannot do it), on every joint but the `held` ones (indices), which hold
+    their nominal pose (`lfpid tune --joints/--exclude`: joints another controller moves)."""
 
     scale: float = 1.0
+    held: tuple[int, ...] = ()
 
     def __post_init__(self):
         if not 0 < self.scale <= 1:
             raise LfpidError(f"a task's scale lies in (0, 1], not {self.scale}")
+
+    def still(self, robot: Robot, reference: Reference) -> Reference:
+        """`reference` with the held joints at rest at their nominal pose (the draws of the others
+        unchanged, so a task's references do not depend on which joints it holds)."""
+        if not self.held:
+            return reference
+        idx = list(self.held)
+        a, off = reference.amplitude.copy(), reference.offset.copy()
+        a[idx], off[idx] = 0.0, np.asarray(robot.nominal, float)[idx]
+        return Reference(a, reference.frequency, reference.phase, off)
 
     @property
     def amplitude(self) -> tuple[float, float]:
@@ -53,8 +65,8 @@ class Task:
         return tuple((a, f) for a in self.amplitude for f in self.frequency)
 
     def reference(self, robot: Robot, rng: np.random.Generator) -> Reference:
-        """A reference of this task (`random_reference` over its ranges)."""
-        return random_reference(robot, rng, self.amplitude, self.frequency)
+        """A reference of this task (`random_reference` over its ranges, the held joints still)."""
+        return self.still(robot, random_reference(robot, rng, self.amplitude, self.frequency))
 
 
 PAPER_TASK = Task()

@@ -78,25 +78,26 @@ def check_references(robot: Robot, extra: int = EXTRA_RUNS, task: Task = PAPER_T
     refs = []
     for k in range(len(corners)):
         a, f = corners[(k + shift) % len(corners)].T
-        refs.append((f"corner reference {k + 1}",
-                     fitted_reference(robot, a, f, rng.uniform(0, 2 * np.pi, size=n), task.amplitude[1])))
+        refs.append((f"corner reference {k + 1}", task.still(
+            robot, fitted_reference(robot, a, f, rng.uniform(0, 2 * np.pi, size=n), task.amplitude[1]))))
     return refs + [(f"random reference {k + 1}", task.reference(robot, rng)) for k in range(extra)]
 
 
-def task_for(robot: Robot, mode: str = "paper") -> Task:
-    """The task a controller for `robot` is checked on: "paper", the task of Sec 3.4, refused
-    (`Infeasible`) when a reference of the stability check asks more than a limit of some joint;
-    or "feasible", `feasible_task` on the check's references."""
+def task_for(robot: Robot, mode: str = "paper", held: tuple[int, ...] = ()) -> Task:
+    """The task a controller for `robot` is checked on, the `held` joints still: "paper", the task
+    of Sec 3.4, refused (`Infeasible`) when a reference of the stability check asks more than a
+    limit of some joint; or "feasible", `feasible_task` on the check's references."""
     seconds = CHECK_STEPS * DT
+    base = Task(1.0, tuple(held)) if held else PAPER_TASK
     if mode == "feasible":
-        return feasible_task(robot, lambda task: check_references(robot, task=task), seconds)
+        return feasible_task(robot, lambda task: check_references(robot, task=task), seconds, base)
     if mode != "paper":
         raise LfpidError(f"unknown task {mode!r}: one of {', '.join(TASKS)}")
-    if (worst := worst_shortfall(robot, check_references(robot), seconds, task=PAPER_TASK)) is not None:
+    if (worst := worst_shortfall(robot, check_references(robot, task=base), seconds, task=base)) is not None:
         label, why = worst
         raise Infeasible(f"{robot.name} cannot do the paper's task: on {label}, {why.text()} "
                          "(--task feasible scales the references to what it can do)")
-    return PAPER_TASK
+    return base
 
 
 def with_gain_factor(theta: Theta, factor: float) -> Theta:

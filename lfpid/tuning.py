@@ -16,6 +16,9 @@ that passed; that one is the answer. Since the default PID is a candidate, the a
 worse than it on those references whenever the default PID passes the check. Once the seconds
 are spent, only the default PID is still checked, and only while nothing has passed.
 
+Joints the task holds (`references.Task.held`, `lfpid.selection`) run the default PID in every
+candidate and every evaluation.
+
 Determinism. DE and Nelder-Mead draw from `seeds.tune_search(seed)`. Given an evaluation count
 (`evaluations`) the search stops after it, and is the same for the same seed on any machine.
 Given seconds, `budget_evaluations` turns them into a count once, from the measured cost of
@@ -47,6 +50,7 @@ from .labelling import BOUNDS, MUTATION, PENALTY, RECOMBINATION, default_z, thet
 from .metrics import rmse_floor
 from .references import PAPER_TASK, Task
 from .robots import Robot
+from .selection import held_by_pid
 from .simulation import Plant, rollout
 from .stability import CHECK_STEPS, MAX_BACKOFFS, Refused, check_references, check_runs, checked_prediction
 
@@ -101,15 +105,16 @@ def project(theta: Theta) -> np.ndarray:
 
 
 class SearchObjective:
-    """RMSE over the search's references, counting evaluations; a diverged run scores as in the labeller."""
+    """RMSE over the search's references, counting evaluations; a diverged run scores as in the
+    labeller. The `held` joints (`selection`) run the default PID whatever theta says."""
 
-    def __init__(self, robot: Robot, refs: list, steps: int, plant: Plant):
-        self.robot, self.refs, self.steps, self.plant = robot, refs, steps, plant
+    def __init__(self, robot: Robot, refs: list, steps: int, plant: Plant, held: tuple[int, ...] = ()):
+        self.robot, self.refs, self.steps, self.plant, self.held = robot, refs, steps, plant, held
         self.evaluations = 0
 
     def score(self, theta: Theta) -> float:
         self.evaluations += 1
-        ctl = Controller.lfpid(self.robot, theta)
+        ctl = Controller.lfpid(self.robot, held_by_pid(theta, self.held))
         total = 0.0
         for ref in self.refs:
             tr = rollout(self.robot, ctl, ref, self.steps, plant=self.plant)
@@ -193,9 +198,10 @@ def budgeted_search(robot: Robot, prediction: Theta, seconds: float | None = Non
     refs = _search_references(robot, task)
     rng = seeds.tune_search(seed)
     with bullet.client() as cid:
-        obj = SearchObjective(robot, refs, SEARCH_STEPS, Plant(robot, cid))
+        obj = SearchObjective(robot, refs, SEARCH_STEPS, Plant(robot, cid), task.held)
         t1 = time.perf_counter()
-        starts = {"zero-shot": prediction, "default PID": Theta.default(robot.n_dof), "Z-N": zn}
+        starts = {name: held_by_pid(th, task.held) for name, th in
+                  (("zero-shot", prediction), ("default PID", Theta.default(robot.n_dof)), ("Z-N", zn))}
         scored = [Candidate(name, th, obj.score(th) if np.all(np.isfinite(th.pack())) else math.inf)
                   for name, th in starts.items()]
         per_eval = (time.perf_counter() - t1) / len(scored)
@@ -208,7 +214,8 @@ def budgeted_search(robot: Robot, prediction: Theta, seconds: float | None = Non
             deadline = t0 + seconds - check
         best = _search(obj, robot, prediction, zn, evaluations, rng, say, deadline)
         if best is not None:
-            scored.append(Candidate("search", theta_from_z(best, robot.n_dof), obj.score(theta_from_z(best, robot.n_dof))))
+            found = held_by_pid(theta_from_z(best, robot.n_dof), task.held)
+            scored.append(Candidate("search", found, obj.score(found)))
         spent = obj.evaluations
         chosen, refusals = None, []
         for cand in sorted(scored, key=lambda c: c.score):
