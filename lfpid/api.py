@@ -23,6 +23,7 @@ Examples
 from __future__ import annotations
 
 import os
+import time
 from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import NamedTuple
@@ -117,12 +118,13 @@ class TunedGains:
 
 def tune(robot: str | Robot, model=None, budget: float | None = None, evaluations: int | None = None,
          seed: int = 0, task: str = "feasible", progress: bool = False, joints: str | None = None,
-         exclude: str | None = None) -> TunedGains:
+         exclude: str | None = None, started: float | None = None) -> TunedGains:
     """Tune `robot` (a name, a URDF path or a `Robot`) as `lfpid tune` does.
 
     :param robot: franka | kuka | laikago, a URDF path, or a loaded `Robot`
     :param model: a `predictor.Predictor` or `meta.MetaModel`, a model file, or None for the shipped model
-    :param budget: seconds of search from the prediction; None (default) for zero-shot
+    :param budget: seconds of wall time for the whole call, from `started`, spent on a search from the
+        prediction once the robot is loaded and its task scaled; None (default) for zero-shot
     :param evaluations: an exact count of search evaluations instead of `budget`
     :param seed: the search's seed
     :param task: "feasible" (default) to scale the paper's references to what the limits allow
@@ -130,10 +132,13 @@ def tune(robot: str | Robot, model=None, budget: float | None = None, evaluation
     :param progress: a line per search stage on stderr
     :param joints: a regular expression: tune only the joints whose names it matches (`selection.select`)
     :param exclude: a regular expression: hold the joints whose names it matches by the default PID
+    :param started: the `time.perf_counter()` the budget runs from (`lfpid tune`: the command's
+        start); the call's own start when None
     :return: the checked controller (`TunedGains`)
     :raises LfpidError: an unreadable model, a task the robot cannot do (`feasibility.Infeasible`),
         or no controller that passes the check (`stability.Refused`)
     """
+    started = time.perf_counter() if started is None else started
     model = _model(model)
     robot = robot if isinstance(robot, Robot) else load_robot(robot)
     chosen = select(robot, joints, exclude)
@@ -144,7 +149,7 @@ def tune(robot: str | Robot, model=None, budget: float | None = None, evaluation
         return TunedGains(robot, theta, backoff, checked_task, "zero-shot", selection=chosen)
     from .tuning import budgeted_search  # scipy.optimize: only a budgeted search needs it
     found = budgeted_search(robot, prediction, seconds=budget, evaluations=evaluations, seed=seed,
-                            task=checked_task, progress=progress)
+                            task=checked_task, progress=progress, started=started)
     return TunedGains(robot, found.theta, found.backoff, checked_task, f"searched: {found.name}", found, chosen)
 
 

@@ -10,6 +10,7 @@ import json
 import math
 import os
 import sys
+import time
 from collections import Counter
 from pathlib import Path
 
@@ -259,7 +260,7 @@ def cmd_tune(args) -> dict:
     model_name = Path(args.model).name if args.model else f"shipped ({_shipped_line()})"    # no machine path
     # never hands out a controller that diverges on the task or does not track it: checked, backed off, or refused
     tuned = tune(args.robot, model, budget=args.budget, evaluations=args.evaluations, seed=args.seed, task=args.task,
-                 progress=sys.stderr.isatty(), joints=args.joints, exclude=args.exclude)
+                 progress=sys.stderr.isatty(), joints=args.joints, exclude=args.exclude, started=args.started)
     held = tuned.selection.held
     robot, theta, backoff, task, how = tuned.robot, tuned.theta, tuned.backoff, tuned.task, tuned.how
     search = None if tuned.search is None else {
@@ -341,7 +342,9 @@ def cmd_bench(args) -> dict:
 
 
 def main(argv: list[str] | None = None) -> int:
+    started = time.perf_counter()             # `lfpid tune --budget` counts from here
     args = parser().parse_args(argv)
+    args.started = started
     if getattr(args, "package_path", None):                 # lfpid.urdf reads it, and so do the workers
         os.environ["ROS_PACKAGE_PATH"] = os.pathsep.join(
             [os.path.abspath(d) for d in args.package_path] + [d for d in [os.environ.get("ROS_PACKAGE_PATH")] if d])

@@ -116,8 +116,9 @@ def parser() -> argparse.ArgumentParser:
                     help="hold the joints whose names match by the default PID (default: none but a gripper's joints "
                          "whose limits cannot carry the task, which a line names)")
     tu.add_argument("--budget", type=float, default=None, metavar="SECONDS",
-                    help="search from the prediction for this many seconds (DE + Nelder-Mead, with the default PID "
-                         "and Z-N among the candidates); default: zero-shot")
+                    help="the command's wall time, from its start: the robot's loading and the task's scaling, then "
+                         "a search from the prediction (DE + Nelder-Mead, with the default PID and Z-N among the "
+                         "candidates) with what is left; default: zero-shot")
     tu.add_argument("--evaluations", type=int, default=None, metavar="N",
                     help="search for exactly N evaluations instead of --budget (the same result for the same --seed)")
     tu.add_argument("--task", choices=TASKS, default="feasible",

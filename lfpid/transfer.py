@@ -33,6 +33,7 @@ from typing import NamedTuple
 import numpy as np
 
 from . import bullet, seeds
+from .acceptance import accept
 from .baselines import ziegler_nichols
 from .cache import code_key, content_key
 from .profile import Budget
@@ -44,7 +45,7 @@ from .references import random_reference
 from .robots import load_robot, resolve_urdf
 from .simulation import Plant, rollout
 from .stability import checked_or_refused, task_for
-from .transferrow import ControllerRun, RobotRow, Tuning
+from .transferrow import AcceptanceFigures, ControllerRun, RobotRow, Tuning
 
 #: The baselines, and every row's controllers after the predictions.
 BASELINES = ("default PID", "manual fuzzy-PID", "Z-N")
@@ -123,12 +124,24 @@ def robot_row(urdf: str, predictions: dict[str, list[float]], budget: Budget, se
             maes = [float(tr.metrics().mae_deg) if tr.stable else None for tr in traces] or [None] * len(refs)
             failures = [tr.failure.text() for tr in traces if not tr.stable]
             ok = all(m is not None for m in maes)
+            judged = None if c["theta"] is None else acceptance_figures(robot, c["theta"])
             out[name] = ControllerRun(c["backoff"], c["refused"], check_seconds, len(refs), len(failures), failures,
-                                      maes, float(np.mean(maes)) if ok else None)
+                                      maes, float(np.mean(maes)) if ok else None, judged)
     urdf_damping = [j.damping_urdf for j in robot.joints]
     return RobotRow(robot.name, robot.n_dof, robot.urdf, robot.features["m_total"], infeasible_because(robot),
                     float(np.max(robot.friction)), float(np.max(urdf_damping)),
                     sum(not j.effort_from_urdf for j in robot.joints), tuning, time.perf_counter() - t0, out)
+
+
+def acceptance_figures(robot, theta: Theta) -> AcceptanceFigures:
+    """The engineer's acceptance test (`acceptance.accept`, its default criteria) of a checked
+    controller, in the figures a row keeps (`AcceptanceFigures`)."""
+    test = accept(robot, Controller.lfpid(robot, theta))
+    over = max(s.overshoot_pct for s in test.steps)
+    return AcceptanceFigures(test.accepted, max(p.loop.spectral_radius for p in test.poses),
+                             min(p.loop.damping for p in test.poses), min(p.loop.phase_margin_deg for p in test.poses),
+                             over if np.isfinite(over) else None, float(np.max(test.hold.clamped)),
+                             test.failures[0] if test.failures else None)
 
 
 def infeasible_because(robot) -> str | None:
@@ -317,6 +330,27 @@ def class_table(rows: list[RobotRow], kinds: dict[str, str], names: list[str]) -
             line[f"{name} /DE q1, median, q3"] = ", ".join(f"{x:.2f}" for x in q)
             if name != "default PID":
                 line[f"{name} >= default PID"] = float(np.mean([as_good_as_default(r, name) for r in ok])) if ok else math.nan
+        out.append(line)
+    return out
+
+
+def acceptance_table(rows: list[RobotRow], names: list[str]) -> list[dict]:
+    """Per controller of `names`, over the robots of `rows`: those the check passed, those of them
+    the acceptance test accepts, the medians of their figures (`AcceptanceFigures`; a diverged
+    step's overshoot counts as infinite), and the criterion that fails first most often."""
+    out = []
+    for name in names:
+        judged = [r.controllers[name].acceptance for r in rows if r.controllers[name].acceptance is not None]
+        causes = [f.failure.split(":")[0].split(" at ")[0] for f in judged if f.failure]
+        line = {"controller": name, "passed the check": len(judged), "accepted": sum(f.accepted for f in judged)}
+        for label, values in (("spectral radius", [f.spectral_radius for f in judged]),
+                              ("least damping", [f.damping for f in judged]),
+                              ("disk phase margin (deg)", [f.phase_margin_deg for f in judged]),
+                              ("step overshoot (%)", [math.inf if f.overshoot_pct is None else f.overshoot_pct
+                                                      for f in judged]),
+                              ("hold at the effort limit", [f.clamp_share for f in judged])):
+            line[f"{label}, median"] = float(np.median(values)) if values else math.nan
+        line["first failure, most often"] = max(set(causes), key=causes.count) if causes else "-"
         out.append(line)
     return out
 

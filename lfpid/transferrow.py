@@ -17,6 +17,23 @@ STORE_KEYS = ("key", "files")
 
 
 @dataclass(frozen=True)
+class AcceptanceFigures:
+    """A checked controller's engineer's acceptance test (`lfpid.acceptance`) in a few figures: the
+    verdict, the worst spectral radius and the least dominant damping ratio of the linearised loop
+    over the test's poses (with its delay), the least multiloop disk phase margin (deg; 0 where
+    the loop is unstable), the largest step overshoot over joints (%, None where a step
+    diverged), the largest share of the hold at an effort limit, and the first failure's line."""
+
+    accepted: bool
+    spectral_radius: float
+    damping: float
+    phase_margin_deg: float
+    overshoot_pct: float | None
+    clamp_share: float
+    failure: str | None
+
+
+@dataclass(frozen=True)
 class ControllerRun:
     """One controller on one robot: the check's bandwidth back-off (None when refused), the
     refusal's line (None when it passed), the check's wall seconds, the fresh runs, those that
@@ -32,6 +49,7 @@ class ControllerRun:
     failures: list[str]
     mae_deg: list[float | None]
     mae_deg_mean: float | None
+    acceptance: AcceptanceFigures | None = None     #: None when the check refused it
 
 
 @dataclass(frozen=True)
@@ -75,8 +93,11 @@ class RobotRow:
         tuning's or any controller's, are not the record's raises TypeError."""
         own = _fields(cls, {k: v for k, v in _mapping(record, "transfer row").items() if k not in STORE_KEYS})
         tuning = None if own["tuning"] is None else Tuning(**_fields(Tuning, own["tuning"]))
-        runs = {name: ControllerRun(**_fields(ControllerRun, run))
-                for name, run in _mapping(own["controllers"], "controllers").items()}
+        runs = {}
+        for name, run in _mapping(own["controllers"], "controllers").items():
+            run = _fields(ControllerRun, run)
+            figures = run["acceptance"] and AcceptanceFigures(**_fields(AcceptanceFigures, run["acceptance"]))
+            runs[name] = ControllerRun(**{**run, "acceptance": figures})
         return cls(**{**own, "tuning": tuning, "controllers": runs})
 
 

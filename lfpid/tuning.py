@@ -166,7 +166,7 @@ def budget_evaluations(seconds_left: float, seconds_per_evaluation: float, check
 
 def budgeted_search(robot: Robot, prediction: Theta, seconds: float | None = None, evaluations: int | None = None,
                     seed: int = 0, task: Task = PAPER_TASK, zn: Theta | None = None,
-                    progress: bool = False) -> Tuned:
+                    progress: bool = False, started: float | None = None) -> Tuned:
     """Tune `robot` from `prediction` within `seconds` of wall time, or exactly `evaluations`
     search evaluations (one of them), as the module docstring says.
 
@@ -178,14 +178,17 @@ def budgeted_search(robot: Robot, prediction: Theta, seconds: float | None = Non
     :param task: the task the references and the check are drawn from
     :param zn: Z-N's theta (computed here when None, within the budget)
     :param progress: a line per stage on stderr
-    :return: the chosen candidate (`Tuned`)
+    :param started: the `time.perf_counter()` the budget runs from (the command's start, so that
+        what ran before the search, the robot's loading and the task's scaling, is spent from it);
+        now when None
+    :return: the chosen candidate (`Tuned`; its seconds from `started`)
     :raises Refused: when no candidate passes the check
     """
     if (seconds is None) == (evaluations is None):
         raise LfpidError("give the search a budget in seconds or in evaluations, not both")
     if seconds is not None and not seconds > 0:
         raise LfpidError(f"--budget must be a positive number of seconds, not {seconds}")
-    t0 = time.perf_counter()
+    t0 = time.perf_counter() if started is None else started
 
     def say(line: str) -> None:
         if progress:

@@ -189,6 +189,36 @@ infeasible = [{"robot": r.robot, "why": r.infeasible.split(": ", 1)[-1]} for r i
 pd.DataFrame(infeasible).set_index("robot") if infeasible else "every robot can do the paper's task"
 
 # %% [markdown]
+# ## The engineer's acceptance test
+#
+# The check asks that a controller neither diverge nor fail to track. An engineer about to deploy
+# it asks more (`lfpid.acceptance`): the loop linearised at the nominal pose and two test poses,
+# the joints coupled through the full mass matrix, at the controller's 240 Hz with one sample of
+# actuation delay, must be stable with a multiloop disk phase margin of at least 30 deg and every
+# dominant pole damped at least 0.5; each joint's step must overshoot by at most 20 % and end
+# within 10 % of its target; a hold at the nominal pose may spend at most 1 % of its time at an
+# effort limit. Every controller the check passed, on every robot, through that test (the medians
+# over the robots it was judged on; the first failure is the criterion named most often first):
+
+# %%
+accept_rows = transfer.acceptance_table(rows, names)
+by_name = {line["controller"]: line for line in accept_rows}
+for key, name in (("meta", transfer.TUNED), ("pid", "default PID"), ("de", "DE")):
+    ch.glue(f"judged-{key}", by_name[name]["passed the check"])
+    ch.glue(f"accepted-{key}", by_name[name]["accepted"])
+pd.DataFrame(accept_rows).set_index("controller").style.format(precision=2)
+
+# %% [markdown]
+# The test accepts the zero-shot Meta-LF-PID on {glue:text}`accepted-meta:d` of the
+# {glue:text}`judged-meta:d` robots the check passed it on, the default PID on
+# {glue:text}`accepted-pid:d` of {glue:text}`judged-pid:d`, and DE, the optimum of the paper's
+# objective, on {glue:text}`accepted-de:d` of {glue:text}`judged-de:d`. That objective, the
+# tracking error in a noise-free, delay-free 240 Hz simulation, prefers the stiffest loop that
+# stays bounded, and says nothing of the margin that loop keeps against a sample of delay; the
+# table measures it. The controllers this chapter compares are those of the paper's method and
+# its baselines, checked but not commissioned into the acceptance test.
+
+# %% [markdown]
 #
 # ## MAE against per-robot DE
 #

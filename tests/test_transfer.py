@@ -11,7 +11,7 @@ import pytest
 from lfpid import transfer, widening
 from lfpid.profile import Budget
 from lfpid.controller import Theta, manual_fuzzy_theta
-from lfpid.transferrow import ControllerRun, RobotRow, Tuning, read_row
+from lfpid.transferrow import AcceptanceFigures, ControllerRun, RobotRow, Tuning, read_row
 
 
 def entry(mae, runs=2, refused=None, diverged=0):
@@ -133,7 +133,9 @@ def test_a_row_written_and_read_back_is_the_same_row(tmp_path):
     assert (refused.backoff, refused.mae_deg, refused.mae_deg_mean) == (None, [None, None], None)
     rows = [robot("a", {"Meta-LF-PID": refused, "default PID": entry(0.5, diverged=1), "DE": entry(0.25)},
                   tuning=Tuning("classic", 0.7, "deg", 12)),
-            robot("b", {"default PID": entry(0.5)}, infeasible="b cannot do the paper's task: ...")]
+            robot("b", {"default PID": entry(0.5)}, infeasible="b cannot do the paper's task: ..."),
+            robot("c", {"default PID": replace(entry(0.5), acceptance=AcceptanceFigures(
+                False, 1.2, -0.1, 0.0, None, 0.4, "unstable with 1 sample of delay at the nominal pose: ..."))})]
     for r in rows:
         store(tmp_path / f"{r.robot}.json", r.as_record(), "key")
         back = read_row(tmp_path / f"{r.robot}.json")
@@ -288,3 +290,30 @@ def test_the_class_table_ranks_a_failure_worst_and_keeps_infeasible_robots_apart
     assert arm["Meta-LF-PID >= default PID"] == pytest.approx(2 / 3)
     hand = table["hand"]
     assert (hand["robots"], hand["infeasible"], hand["Meta-LF-PID >= default PID"]) == (2, 1, 0.0)
+
+
+def figures(accepted=False, radius=1.2, damping=-0.1, pm=0.0, over=5.0, clamp=0.0, failure="unstable with 1 sample of "
+            "delay at the nominal pose: spectral radius 1.2"):
+    return AcceptanceFigures(accepted, radius, damping, pm, over, clamp, None if accepted else failure)
+
+
+def test_the_acceptance_table_counts_and_takes_medians_over_the_checked_controllers():
+    judged = lambda f: replace(entry(0.5), acceptance=f)          # noqa: E731
+    rows = [robot("a", {"X": judged(figures(True, 0.9, 0.6, 40.0, 10.0, failure=None))}),
+            robot("b", {"X": judged(figures(over=None))}),            # a step that diverged: infinite overshoot
+            robot("c", {"X": judged(figures(radius=0.95, damping=0.2, pm=12.0, over=30.0,
+                                            failure="lightly damped at test pose 1: a pole ..."))}),
+            robot("d", {"X": judged(figures(radius=1.5))}),
+            robot("e", {"X": entry(None, refused="no stable controller for e: ...")})]
+    line = transfer.acceptance_table(rows, ["X"])[0]
+    assert (line["passed the check"], line["accepted"]) == (4, 1)      # the refused one is not judged
+    assert line["spectral radius, median"] == pytest.approx(1.2 / 2 + 0.95 / 2)
+    assert line["step overshoot (%), median"] == pytest.approx(20.0)   # of 5, 10, 30 and the infinite one
+    assert line["first failure, most often"] == "unstable with 1 sample of delay"
+
+
+def test_acceptance_figures_read_the_test_itself(robots):
+    """Kuka's default PID, whose loop one sample of delay drives unstable (`lfpid.acceptance`)."""
+    f = transfer.acceptance_figures(robots["kuka"], Theta.default(7))
+    assert not f.accepted and f.spectral_radius > 1 and f.failure.startswith("unstable with 1 sample of delay")
+    assert f.phase_margin_deg == 0.0 and f.overshoot_pct is not None

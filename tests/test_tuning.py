@@ -71,6 +71,21 @@ def curves(spinner):
             for s in STARTS}
 
 
+def test_the_budget_runs_from_the_callers_start_on_a_12_joint_robot(robots):
+    """`lfpid tune --budget` counts from the command's start: the robot's loading and the feasible
+    task's scaling (`api.tune`, `started`) are spent from it. A budget spent before the search
+    leaves it no evaluation: the candidates alone are scored, and the default PID, the guarantee,
+    is the one checked and handed out."""
+    import time
+    from lfpid.api import tune
+    laikago = robots["laikago"]
+    tuned = tune(laikago, budget=4.0, task="feasible", started=time.perf_counter() - 4.0)
+    assert tuned.search.evaluations == 3 and tuned.how == "searched: default PID"
+    assert tuned.search.seconds >= 4.0
+    fresh = tune(laikago, evaluations=24, task="feasible")       # with evaluations to spend, it searches
+    assert fresh.search.evaluations > 3
+
+
 def test_a_search_curve_reads_the_best_so_far_at_every_checkpoint(spinner, curves):
     pred = manual_fuzzy_theta(spinner.n_dof)
     for start, c in curves.items():
