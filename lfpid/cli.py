@@ -41,6 +41,8 @@ def _print(obj: dict, as_json: bool) -> None:
         if obj.get("plant"):
             from .linearised import PlantDamping
             print(PlantDamping(**obj["plant"]).text())
+        if locked := [j["name"] for j in obj["joints"] if j.get("locked")]:
+            print(f"locked by their limits (lower = upper; PyBullet holds them there): {', '.join(locked)}")
     if "acceptance" in obj:
         from .acceptance import report_text
         print(report_text(obj["acceptance"]))

@@ -46,11 +46,22 @@ COUPLED = 1e-9
 GRADIENT_STEP = 1e-5
 
 
+#: Share of the explicit-damping stability limit J/dt that simulated joint damping may use.
+DAMPING_CAP = 0.9
+
+
+def stable_damping(damping, inertia):
+    """Joint damping (N m s/rad) as simulated: PyBullet applies it explicitly, and above J/dt it
+    flips the joint speed's sign every step, so the joint diverges whatever the controller does;
+    it is capped at `DAMPING_CAP` J/dt. Arrays or floats."""
+    return np.minimum(damping, DAMPING_CAP * np.asarray(inertia) / DT)
+
+
 class PlantDamping(NamedTuple):
     """The simulated plant's own damping at the nominal pose: PyBullet applies joint damping D
     explicitly, v+ = ((1 - c dt) I - dt M^-1 D) v, which is unstable, whatever the controller,
     once dt times an eigenvalue of M^-1 D exceeds 2 - c dt (c = `LINK_DAMPING`). The joint cap of
-    `robots.stable_damping` keeps each joint alone below it; coupled joints can still pass it."""
+    `stable_damping` keeps each joint alone below it; coupled joints can still pass it."""
 
     eig_dt: float       #: the largest eigenvalue of M^-1 D, times dt
     limit: float        #: the stability limit 2 - c dt

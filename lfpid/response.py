@@ -94,7 +94,9 @@ def step_responses(robot, controller, steps: int = STEP_STEPS) -> list[tuple[Ste
             step[i] = step_size(joint, float(robot.nominal[i]))
             ref = StepReference(np.asarray(robot.nominal, float), step)
             trace = rollout(robot, controller, ref, steps, plant=plant)
-            if trace.stable:
+            if joint.locked:            # limits of one value: PyBullet holds it, no step to take
+                rise, settle, over, sse = None, 0.0, 0.0, 0.0
+            elif trace.stable:
                 rise, settle, over, sse = step_info(trace.t, trace.q[:, i], robot.nominal[i], robot.nominal[i] + step[i])
             else:
                 rise, settle, over, sse = None, steps * DT, float("inf"), float("inf")

@@ -18,8 +18,7 @@ import pybullet_data
 from . import bullet, seeds
 from .bullet import pb
 from .errors import LfpidError
-from .linearised import PlantDamping, plant_damping
-from .rate import DT
+from .linearised import PlantDamping, plant_damping, stable_damping
 from .references import peak_motion
 from .urdf import check, read
 
@@ -69,6 +68,11 @@ class Joint:
     @property
     def limited(self) -> bool:
         return math.isfinite(self.lower) and math.isfinite(self.upper)
+
+    @property
+    def locked(self) -> bool:
+        """Limits of one value: PyBullet holds the joint there, whatever its torque."""
+        return self.lower == self.upper
 
     @property
     def revolute(self) -> bool:
@@ -145,13 +149,14 @@ class Robot:
             "n_dof": self.n_dof,
             "joints": [
                 {"name": j.name, "type": j.type,
-                 "lower": j.lower if j.limited else None, "upper": j.upper if j.limited else None,
+                 "lower": j.lower if j.limited else None, "upper": j.upper if j.limited else None, "locked": j.locked,
                  "effort": j.effort, "effort_from_urdf": j.effort_from_urdf,
                  "velocity": j.velocity if math.isfinite(j.velocity) else None,
                  "damping": j.damping, "damping_urdf": j.damping_urdf, "friction": j.friction}
                 for j in self.joints
             ],
             "plant": None if self.plant is None else self.plant._asdict(),
+
             "features": dict(self.features),
             "param_dim": self.param_dim,
         }
@@ -248,17 +253,6 @@ def _apparent_inertia(m: np.ndarray) -> np.ndarray:
     return np.maximum(out, 0.0)
 
 
-#: Share of the explicit-damping stability limit J/dt that simulated joint damping may use.
-DAMPING_CAP = 0.9
-
-
-def stable_damping(damping, inertia):
-    """Joint damping (N m s/rad) as simulated: PyBullet applies it explicitly, and above J/dt it
-    flips the joint speed's sign every step, so the joint diverges whatever the controller does;
-    it is capped at `DAMPING_CAP` J/dt. Arrays or floats."""
-    return np.minimum(damping, DAMPING_CAP * np.asarray(inertia) / DT)
-
-
 #: Link-name keys of a hand or flange (a finger never is one).
 HAND_NAMES = ("hand", "flange", "ee", "end_effector", "tool")
 
@@ -333,7 +327,8 @@ def load_robot(spec: str) -> Robot:
         spans, raw = [], []
         for i in movable:
             lo, hi = float(i[8]), float(i[9])
-            if not lo < hi or not (math.isfinite(lo) and math.isfinite(hi)):   # none, or infinite: unlimited
+            # none (lower > upper), or infinite: unlimited; lower = upper locks it (PyBullet holds it there)
+            if not lo <= hi or not (math.isfinite(lo) and math.isfinite(hi)):
                 lo, hi = -math.inf, math.inf
             raw.append((lo, hi))
             spans.append((lo, hi) if math.isfinite(lo) else (-UNLIMITED_HALF_RANGE, UNLIMITED_HALF_RANGE))

@@ -17,7 +17,7 @@ closed loop) from a Generator:
   every joint's friction and damping by one in [0.5, 1.5]; a joint whose URDF gives no friction
   (or damping) gets one drawn from the variants' range instead (`ABSENT_FRICTION`,
   `ABSENT_DAMPING`, as `synthesis.RANGES`), since a factor on 0 would change nothing. Damping stays
-  under the stability cap (`robots.stable_damping`). Only the simulated body changes: the
+  under the stability cap (`linearised.stable_damping`). Only the simulated body changes: the
   controller keeps the nominal model (its gain units come from the `Robot`, never from the body);
 - mixed: payload and parameter uncertainty together.
 
@@ -34,7 +34,8 @@ import numpy as np
 from . import bullet
 from .bullet import pb
 from .errors import LfpidError
-from .robots import Robot, stable_damping
+from .linearised import stable_damping
+from .robots import Robot
 
 SCENARIOS = ("none", "random_force", "payload", "param_uncertainty", "mixed")
 FORCE_RANGE, FORCE_EVERY = (50.0, 150.0), 50

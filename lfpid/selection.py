@@ -3,7 +3,8 @@ expressions searched in the joint names). The joints left out are held at their 
 the default PID (`held_by_pid`), the task asks nothing of them (`references.Task.held`), and the
 exports leave them to the controller that moves them (a gripper's).
 
-Without `--joints`, a finger or gripper joint (its name matches `GRIPPER`) is left out when its
+A joint whose limits are one value (lower = upper) is locked there by PyBullet: it is held too,
+and named. Without `--joints`, a finger or gripper joint (its name matches `GRIPPER`) is left out when its
 limits cannot carry the task: when a reference of the stability check on the paper's task asks
 more than `feasibility.HEADROOM` of its effort or velocity limit. Left in, it would scale the
 whole arm's task down to what a 20 N finger can do. One line (`Selection.note`) says so.
@@ -62,6 +63,13 @@ def select(robot, joints: str | None = None, exclude: str | None = None) -> Sele
                          f"(its joints: {', '.join(names)})")
     held = [i for i in range(len(names)) if i not in chosen]
     note = None if not held else f"held by the default PID, as selected: {', '.join(names[i] for i in held)}"
+    if locked := [i for i in chosen if robot.joints[i].locked]:      # PyBullet holds them: nothing to tune
+        held = sorted(held + locked)
+        chosen = [i for i in chosen if i not in locked]
+        line = f"locked by their limits (lower = upper), held: {', '.join(names[i] for i in locked)}"
+        note = line if note is None else f"{note}; {line}"
+        if not chosen:
+            raise LfpidError(f"every joint of {robot.name} left to tune is locked by its limits (lower = upper)")
     if keep is None:
         weak = [i for i in chosen if GRIPPER.search(names[i]) and i in short_joints(robot)]
         if weak and len(weak) < len(chosen):

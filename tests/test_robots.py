@@ -201,3 +201,33 @@ def test_info_shows_the_damping_simulated_beside_the_urdfs(robots):
     assert last["damping_urdf"] == 0.5 and last["damping"] == robots["kuka"].joints[-1].damping < 0.5
     assert info["plant"]["joint"] in [j.name for j in robots["kuka"].joints]
     assert 0 < info["plant"]["eig_dt"] < info["plant"]["limit"]
+
+
+def test_a_joint_whose_limits_are_one_value_is_locked_not_unlimited(tmp_path):
+    # PyBullet holds a joint with lower = upper where it is, whatever its torque: lfpid reads it so
+    # (no reference swings it, no step is taken), tune holds it and names it
+    from lfpid import bullet
+    from lfpid.bullet import pb
+    from lfpid.selection import select
+    urdf = tmp_path / "locked.urdf"
+    urdf.write_text(TWO_DAMPED.format(d=0.0).replace('<limit lower="-2" upper="2"', '<limit lower="0" upper="0"', 2)
+                    .replace('<limit lower="0" upper="0"', '<limit lower="-2" upper="2"', 1))
+    robot = load_robot(str(urdf))
+    shoulder, elbow = robot.joints
+    assert not shoulder.locked and elbow.locked and elbow.limited and elbow.span() == (0.0, 0.0)
+    assert [j["locked"] for j in robot.info()["joints"]] == [False, True]
+    with bullet.client() as cid:
+        body = robot.load(cid)
+        for _ in range(240):
+            pb.setJointMotorControlArray(body, robot.joint_indices, pb.TORQUE_CONTROL, forces=[0.0, 1.0],
+                                         physicsClientId=cid)
+            pb.stepSimulation(physicsClientId=cid)
+        assert pb.getJointState(body, elbow.index, physicsClientId=cid)[0] == 0.0
+    from lfpid.stability import check_references
+    assert all(ref.amplitude[1] == 0.0 for _, ref in check_references(robot))
+    chosen = select(robot)
+    assert chosen.held == (1,) and "locked by their limits" in chosen.note and "elbow" in chosen.note
+    from lfpid.response import step_responses
+    from lfpid.controller import Controller
+    info = [s for s, _ in step_responses(robot, Controller.pid(robot))]
+    assert info[1].step == 0.0 and info[1].overshoot_pct == 0.0 and info[0].step != 0.0
