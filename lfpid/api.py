@@ -72,7 +72,7 @@ class TunedGains:
     :param backoff: the check's bandwidth back-off (1: none)
     :param task: the task it was checked on
     :param how: "zero-shot" or "searched: <candidate>"
-    :param search: what the search tried and cost (`tuning.Tuned`), when there was one
+    :param search: what the search tried and cost (`budgeted.Tuned`), when there was one
     :param selection: the joints held by the default PID, not tuned (`selection.Selection`)
     """
 
@@ -147,7 +147,7 @@ def tune(robot: str | Robot, model=None, budget: float | None = None, evaluation
     if budget is None and evaluations is None:
         theta, backoff = checked_prediction(robot, prediction, task=checked_task)
         return TunedGains(robot, theta, backoff, checked_task, "zero-shot", selection=chosen)
-    from .tuning import budgeted_search  # scipy.optimize: only a budgeted search needs it
+    from .budgeted import budgeted_search  # scipy.optimize: only a budgeted search needs it
     found = budgeted_search(robot, prediction, seconds=budget, evaluations=evaluations, seed=seed,
                             task=checked_task, progress=progress, started=started)
     return TunedGains(robot, found.theta, found.backoff, checked_task, f"searched: {found.name}", found, chosen)

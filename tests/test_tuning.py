@@ -8,8 +8,8 @@ from lfpid.controller import S_MAX, S_MIN, Theta, manual_fuzzy_theta
 from lfpid.errors import LfpidError
 from lfpid.labelling import BOUNDS, default_z, theta_from_z
 from lfpid.robots import load_robot
-from lfpid.tuning import (STARTS, Curve, budget_evaluations, budgeted_search, evaluations_to_reach, project,
-                          search_curve, search_scores)
+from lfpid.budgeted import GUARANTEES, budget_evaluations, budgeted_search
+from lfpid.tuning import STARTS, Curve, evaluations_to_reach, project, search_curve, search_scores
 
 #: The curves' budget: one DE generation after the initial population, then Nelder-Mead.
 CURVE_EVALUATIONS = 24
@@ -74,14 +74,17 @@ def curves(spinner):
 def test_the_budget_runs_from_the_callers_start_on_a_12_joint_robot(robots):
     """`lfpid tune --budget` counts from the command's start: the robot's loading and the feasible
     task's scaling (`api.tune`, `started`) are spent from it. A budget spent before the search
-    leaves it no evaluation: the candidates alone are scored, and the default PID, the guarantee,
-    is the one checked and handed out."""
+    leaves it no evaluation: the candidates alone are scored, and the zero-shot prediction and the
+    default PID, the guarantees,
+    are the ones checked, and the better of them handed out."""
     import time
     from lfpid.api import tune
     laikago = robots["laikago"]
     tuned = tune(laikago, budget=4.0, task="feasible", started=time.perf_counter() - 4.0)
-    assert tuned.search.evaluations == 3 and tuned.how == "searched: default PID"
-    assert tuned.search.seconds >= 4.0
+    found = tuned.search
+    assert found.evaluations == 3 and found.name in GUARANTEES and found.seconds >= 4.0
+    # no worse, on the check's own references, than the default PID, which passes it unchanged here
+    assert found.score <= found.candidates["default PID"]
     fresh = tune(laikago, evaluations=24, task="feasible")       # with evaluations to spend, it searches
     assert fresh.search.evaluations > 3
 
