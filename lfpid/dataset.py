@@ -31,6 +31,8 @@ CONSTANT_PTP = 1e-12
 #: Per-joint descriptors of the "joint" head (robot-independent units).
 JOINT_DESCRIPTORS = ("revolute", "log10_inertia", "log10_effort", "damping", "friction", "chain_position",
                      "log10_range")
+#: The range (rad or m) a locked joint's (lower = upper) "log10_range" reads: log10 of 0 is no input.
+LOCKED_RANGE = 1e-3
 
 
 def joint_descriptors(robot: Robot) -> np.ndarray:
@@ -39,7 +41,7 @@ def joint_descriptors(robot: Robot) -> np.ndarray:
     spans = np.array([j.span() for j in robot.joints])
     return np.stack([robot.revolute.astype(float), np.log10(robot.inertia), np.log10(robot.effort),
                      robot.damping, robot.friction, np.arange(n) / max(n - 1, 1),
-                     np.log10(spans[:, 1] - spans[:, 0])], axis=1)
+                     np.log10(np.maximum(spans[:, 1] - spans[:, 0], LOCKED_RANGE))], axis=1)
 
 
 def to_blocks(theta: np.ndarray, n: int) -> np.ndarray:

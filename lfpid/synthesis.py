@@ -181,7 +181,7 @@ def velocity_limit_check(robot: Robot) -> dict:
     malformed = [n for n, lim in zip(names, limits) if not limits_well_formed(lim)]
     ratios = [(lim["velocity"] / p, n, lim["velocity"], p)
               for n, lim, p in zip(names, limits, fastest_reference_speed(robot).tolist())
-              if lim["velocity"] is not None and 0 < lim["velocity"] < math.inf]
+              if lim["velocity"] is not None and 0 < lim["velocity"] < math.inf and p > 0]   # a locked joint asks none
     ratio, joint, velocity, speed = min(ratios) if ratios else (None, None, None, None)
     return {"passed": bool(not malformed and (ratio is None or ratio >= 1)), "value": ratio, "joint": joint,
             "velocity_limit": velocity, "peak_speed": speed, "malformed": malformed}

@@ -231,3 +231,7 @@ def test_a_joint_whose_limits_are_one_value_is_locked_not_unlimited(tmp_path):
     from lfpid.controller import Controller
     info = [s for s, _ in step_responses(robot, Controller.pid(robot))]
     assert info[1].step == 0.0 and info[1].overshoot_pct == 0.0 and info[0].step != 0.0
+    from lfpid.dataset import joint_descriptors
+    assert np.all(np.isfinite(joint_descriptors(robot)))        # the network reads a finite range
+    from lfpid.synthesis import velocity_limit_check
+    assert velocity_limit_check(robot)["malformed"] == ["elbow"]    # a variant with it is refused, as before
