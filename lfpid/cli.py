@@ -253,11 +253,11 @@ def cmd_tune(args) -> dict:
         raise LfpidError("give --budget SECONDS or --evaluations N, not both")
     if args.evaluations is not None and args.evaluations < 0:
         raise LfpidError("--evaluations must be at least 0")
-    if args.budget is not None and not args.budget > 0:
+    if args.budget is not None and not (args.budget > 0 and math.isfinite(args.budget)):
         raise LfpidError(f"--budget must be a positive number of seconds, not {args.budget}")
     from .api import load_model, tune
     from .selection import held_by_pid
-    validate.output_file(args.out)            # before the check's seconds are spent
+    validate.output_file(args.out, inputs=(args.robot, args.model))    # before the check's seconds are spent
     model = load_model(args.model)            # a bad model file fails before the robot is loaded
     model_name = Path(args.model).name if args.model else f"shipped ({_shipped_line()})"    # no machine path
     # never hands out a controller that diverges on the task or does not track it: checked, backed off, or refused
@@ -306,7 +306,7 @@ def cmd_export(args) -> dict:
     from .paramfile import load_params, params_backoff, params_gains
     validate.input_file(args.params, "params file")
     if args.out is not None:
-        validate.output_file(args.out)
+        validate.output_file(args.out, inputs=(args.params, args.robot))
     gains = params_gains(args.params)
     if gains is None:
         if args.robot is None:

@@ -1,7 +1,9 @@
 """Reading a URDF as ROS packages write it, before PyBullet does.
 
 `check` refuses, in one line naming the link or joint, what would otherwise crash deep in the
-simulator or load silently wrong: a mass or inertia that is negative, NaN or not a number, a joint
+simulator or load silently wrong: a link or joint without a name, with one too long or used twice,
+a joint between links the URDF lacks, a link that is its own parent or has two (PyBullet
+crashes the process on these), a mass or inertia that is negative, NaN or not a number, a joint
 whose lower limit lies above its upper one, a joint type lfpid cannot control (spherical, planar,
 floating), and several root links. A NUL byte or whitespace at the end of the file, which PyBullet
 accepts, is accepted too.
@@ -44,6 +46,8 @@ ANCESTORS = 3
 #: The largest mass (kg) and moment of inertia (kg m^2) a link may have: no robot link weighs a
 #: thousand tonnes, and a value beyond is a typo or an attack (1e300 overflows the dynamics).
 MASS_MAX, INERTIA_MAX = 1e6, 1e6
+#: The longest link or joint name (characters): PyBullet crashes on names beyond about 1,024.
+NAME_MAX = 1000
 #: The joint types lfpid controls (fixed ones join their links), and those it refuses.
 CONTROLLED, UNSUPPORTED = ("revolute", "continuous", "prismatic", "fixed"), ("spherical", "planar", "floating")
 
@@ -78,8 +82,40 @@ def _number(el, attr: str, where: str, default: float | None = None, infinite: b
 
 def check(root: ET.Element, path: str) -> None:
     """Refuse, naming the link or joint, what lfpid cannot load right (the module docstring)."""
+    _check_names(root, path)
     _check_links(root, path)
     _check_joints(root, path)
+
+
+def _check_names(root: ET.Element, path: str) -> None:
+    """The tree PyBullet can hold: every link and joint named, at most `NAME_MAX` characters, no
+    name twice, every joint between two links of the URDF, no link its own parent, no link with
+    two parents. PyBullet crashes the process (a segmentation fault) on the first three."""
+    links = [link.get("name") for link in root.findall("link")]
+    for kind, names in (("link", links), ("joint", [j.get("name") for j in root.findall("joint")])):
+        seen = set()
+        for name in names:
+            if not name:
+                raise LfpidError(f"{path}: a {kind} has no name")
+            if len(name) > NAME_MAX:
+                raise LfpidError(f"{path}: a {kind} name is {len(name)} characters long, beyond {NAME_MAX}")
+            if name in seen:
+                raise LfpidError(f"{path}: two {kind}s are named {name!r}")
+            seen.add(name)
+    parent_of, known = {}, set(links)
+    for joint in root.findall("joint"):
+        where = f"{path}: joint {joint.get('name')!r}"
+        ends = [None if (e := joint.find(end)) is None else e.get("link") for end in ("parent", "child")]
+        for end, link in zip(("parent", "child"), ends):
+            if link not in known:
+                raise LfpidError(f"{where} names a {end} link {link!r} the URDF does not have")
+        parent, child = ends
+        if parent == child:
+            raise LfpidError(f"{where} has link {child!r} as its own parent")
+        if child in parent_of:
+            raise LfpidError(f"{path}: link {child!r} has two parents, joints {parent_of[child]!r} and "
+                             f"{joint.get('name')!r}: a robot is one tree")
+        parent_of[child] = joint.get("name")
 
 
 def _check_links(root: ET.Element, path: str) -> None:

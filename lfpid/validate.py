@@ -80,13 +80,18 @@ def output_folder(path, flag: str = "--out") -> Path:
     return p
 
 
-def output_file(path, flag: str = "--out") -> Path:
-    """A file to write: not a folder, not a device, in a folder that is or could be made writable."""
+def output_file(path, flag: str = "--out", inputs: tuple = ()) -> Path:
+    """A file to write: not a folder (nor a name ending in a separator, which names one), not a
+    device, none of the command's `inputs` (writing it would destroy what the command reads), in a
+    folder that is or could be made writable."""
     p = Path(path)
-    if p.is_dir():
+    if p.is_dir() or str(path).endswith((os.sep, "/")):
         raise LfpidError(f"{flag} {path} is a folder, not a file")
     if p.exists() and not p.is_file():
         raise LfpidError(f"{flag} {path} exists and is not a regular file")
+    for given in inputs:
+        if given is not None and Path(given).exists() and p.exists() and os.path.samefile(p, given):
+            raise LfpidError(f"{flag} {path} is the command's own input {given}: it would be overwritten")
     _writable_ancestor(p, flag)
     return p
 

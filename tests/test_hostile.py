@@ -125,6 +125,11 @@ def kuka_params(tmp_path_factory, robots):
     (["tune", "kuka", "--out", "{tmp}"], "is a folder, not a file"),
     (["evaluate", "kuka", "--steps", "24", "--plot", "/proc/r.png"], "/proc is not writable"),
     (["export", "{tmp}/file", "--out", "/proc/g.yaml"], "/proc is not writable"),
+    # an output that would destroy the command's own input, or that names a folder by its slash
+    (["tune", "{tmp}/file", "--out", "{tmp}/file"], "is the command's own input"),
+    (["export", "{tmp}/file", "--out", "{tmp}/file"], "is the command's own input"),
+    (["tune", "kuka", "--out", "{tmp}/file/"], "is a folder, not a file"),
+    (["tune", "kuka", "--out", "{tmp}/p.json", "--budget", "inf"], "--budget must be a positive number of seconds, not inf"),
 ])
 def test_bad_flags_and_paths_are_refused_before_any_work_in_one_line(tmp_path, args, match):
     (tmp_path / "file").write_text("x")

@@ -27,6 +27,12 @@ def arm(mesh="package://my_robot/meshes/link.obj", mass="1.0", inertia="0.01", j
 </robot>"""
 
 
+#: A second joint and link for `arm(extra=...)`.
+SECOND = ('<joint name="{name}" type="revolute"><parent link="{parent}"/><child link="{child}"/><axis xyz="0 1 0"/>'
+          '<limit lower="-2" upper="2" effort="50" velocity="5"/></joint>')
+LINK2 = '<link name="link2">' + INERTIAL.format(com=0.1, mass=1, i=0.01) + "</link>"
+
+
 @pytest.fixture
 def package(tmp_path):
     """A ROS-style package folder: share/my_robot/{urdf,meshes}."""
@@ -84,6 +90,16 @@ def test_package_meshes_resolve_by_the_package_path_and_the_dynamics_need_none(p
     (arm(joint="planar"), "joint 'joint1' is planar"),
     (arm(extra='<link name="stray">' + INERTIAL.format(com=0, mass=1, i=0.01) + "</link>"),
      "has 2 root links (base_link, stray)"),
+    # PyBullet crashed the process (exit 139) on the first two, and raised a traceback on a long joint name
+    (arm(extra=SECOND.format(name="joint1", parent="link1", child="link2") + LINK2), "two joints are named 'joint1'"),
+    (arm().replace('name="joint1"', 'name=""'), "a joint has no name"),
+    (arm().replace('name="joint1"', f'name="{"j" * 1001}"'), "a joint name is 1001 characters long, beyond 1000"),
+    (arm(extra='<link name="link1">' + INERTIAL.format(com=0, mass=1, i=0.01) + "</link>"), "two links are named 'link1'"),
+    (arm().replace('<parent link="base_link"/>', '<parent link="link1"/>'), "has link 'link1' as its own parent"),
+    (arm().replace('<parent link="base_link"/>', '<parent link="ghost"/>'),
+     "joint 'joint1' names a parent link 'ghost' the URDF does not have"),
+    (arm(extra=SECOND.format(name="joint2", parent="link2", child="link1") + LINK2),
+     "link 'link1' has two parents, joints 'joint1' and 'joint2'"),
 ])
 def test_every_load_failure_names_its_cause_in_one_line_and_exit_2(tmp_path, urdf, match):
     import subprocess
