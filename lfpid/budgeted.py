@@ -175,7 +175,9 @@ class _Choice:
         except Refused as refusal:
             self.refusals.append(f"{name}: {refusal}")
             return
-        score = self.judged[name] = self.judge.score(checked)
+        # passed unchanged and judged before: the same runs again would give the same score
+        score = self.judged[name] = (self.judged[name] if c == 1.0 and name in self.judged
+                                     else self.judge.score(checked))
         self.say(f"{name} passes the check (back-off {c:.3g}, judged {score:.3g})")
         if self.best is None or score < self.best.score:
             self.best = Tuned(name, checked, c, score, {}, 0, 0.0)

@@ -117,13 +117,25 @@ def worst_shortfall(robot: Robot, references: list[tuple[str, Reference]], secon
     worst = None
     if task is not None and (short := shortfall(robot, fastest_demand(robot, task), headroom)) is not None:
         worst = ("the fastest reference of the task", short)
+    for label, need in demands(robot, references, seconds):
+        short = shortfall(robot, need, headroom)
+        if short is not None and (worst is None or short.ratio > worst[1].ratio):
+            worst = (f"the check's {label}", short)
+    return worst
+
+
+def demands(robot: Robot, references: list[tuple[str, Reference]], seconds: float):
+    """(label, `demand`) of each labelled reference over `seconds`, the robot loaded once."""
     with bullet.client() as cid:
         body = robot.load(cid)
         for label, ref in references:
-            short = shortfall(robot, demand(robot, ref, seconds, cid, body), headroom)
-            if short is not None and (worst is None or short.ratio > worst[1].ratio):
-                worst = (f"the check's {label}", short)
-    return worst
+            yield label, demand(robot, ref, seconds, cid, body)
+
+
+def exceeded(robot: Robot, need: Demand, headroom: float = 1.0) -> set[int]:
+    """The joints whose `need` exceeds `headroom` times an effort or a URDF velocity limit."""
+    velocity = np.array([j.velocity for j in robot.joints])
+    return set(np.flatnonzero((need.torque > headroom * robot.effort) | (need.speed > headroom * velocity)).tolist())
 
 
 def feasible_task(robot: Robot, references, seconds: float, base: Task = PAPER_TASK) -> Task:

@@ -14,7 +14,6 @@ from __future__ import annotations
 import re
 from typing import NamedTuple
 
-import numpy as np
 
 from .controller import Theta
 from .errors import LfpidError
@@ -83,19 +82,13 @@ def select(robot, joints: str | None = None, exclude: str | None = None) -> Sele
 def short_joints(robot) -> set[int]:
     """The joints on which some reference of the stability check on the paper's task asks more than
     `feasibility.HEADROOM` of the effort or velocity limit."""
-    from .feasibility import HEADROOM, demand, fastest_demand  # PyBullet: the selection's words load without it
-    from .stability import CHECK_STEPS, check_references
+    from .feasibility import HEADROOM, demands, exceeded, fastest_demand  # PyBullet: the selection's words load without it
     from .rate import DT
-    from . import bullet
     from .references import PAPER_TASK
-    velocity = np.array([j.velocity for j in robot.joints])
-    short = set(np.flatnonzero(fastest_demand(robot, PAPER_TASK).speed > HEADROOM * velocity).tolist())
-    with bullet.client() as cid:
-        body = robot.load(cid)
-        for _, ref in check_references(robot):
-            need = demand(robot, ref, CHECK_STEPS * DT, cid, body)
-            short |= set(np.flatnonzero((need.torque > HEADROOM * robot.effort)
-                                        | (need.speed > HEADROOM * velocity)).tolist())
+    from .stability import CHECK_STEPS, check_references
+    short = exceeded(robot, fastest_demand(robot, PAPER_TASK), HEADROOM)
+    for _, need in demands(robot, check_references(robot), CHECK_STEPS * DT):
+        short |= exceeded(robot, need, HEADROOM)
     return short
 
 

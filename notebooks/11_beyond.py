@@ -46,7 +46,8 @@ from dataclasses import replace
 import numpy as np
 import pandas as pd
 
-from lfpid import seeds, transfer, widening, worth
+from lfpid import acceptance, seeds, transfer, widening, worth
+from lfpid.rate import DT
 from lfpid.artifacts import read_json
 from lfpid.book import transferplot
 from lfpid.book.chapter import Chapter
@@ -192,15 +193,23 @@ pd.DataFrame(infeasible).set_index("robot") if infeasible else "every robot can 
 # ## The engineer's acceptance test
 #
 # The check asks that a controller neither diverge nor fail to track. An engineer about to deploy
-# it asks more (`lfpid.acceptance`): the loop linearised at the nominal pose and two test poses,
-# the joints coupled through the full mass matrix, at the controller's 240 Hz with one sample of
-# actuation delay, must be stable with a multiloop disk phase margin of at least 30 deg and every
-# dominant pole damped at least 0.5; each joint's step must overshoot by at most 20 % and end
-# within 10 % of its target; a hold at the nominal pose may spend at most 1 % of its time at an
-# effort limit. Every controller the check passed, on every robot, through that test (the medians
-# over the robots it was judged on; the first failure is the criterion named most often first):
+# it asks more (`lfpid.acceptance`): the loop linearised at the nominal pose and
+# {glue:text}`accept-poses:d` test poses, the joints coupled through the full mass matrix, at the
+# controller's {glue:text}`accept-rate:.0f` Hz with {glue:text}`accept-delay:d` sample(s) of
+# actuation delay, must be stable with a multiloop disk phase margin of at least
+# {glue:text}`accept-pm:.0f` deg and every dominant pole damped at least
+# {glue:text}`accept-damping:.2f`; each joint's step must overshoot by at most
+# {glue:text}`accept-overshoot:.0f` % and end within {glue:text}`accept-sse:.0f` % of its target; a
+# hold at the nominal pose may spend at most {glue:text}`accept-clamp:.0%` of its time at an effort
+# limit. Every controller the check passed, on every robot, through that test (the medians over
+# the robots it was judged on; the first failure is the criterion named most often first):
 
 # %%
+crit = acceptance.DEFAULT
+ch.glue_all({"accept-poses": acceptance.POSES, "accept-rate": 1 / DT, "accept-delay": crit.delay,
+             "accept-pm": crit.phase_margin_deg, "accept-damping": crit.damping,
+             "accept-overshoot": crit.overshoot_pct, "accept-sse": crit.steady_state_pct,
+             "accept-clamp": crit.clamp_share})
 accept_rows = transfer.acceptance_table(rows, names)
 by_name = {line["controller"]: line for line in accept_rows}
 for key, name in (("meta", transfer.TUNED), ("pid", "default PID"), ("de", "DE")):
@@ -213,8 +222,8 @@ pd.DataFrame(accept_rows).set_index("controller").style.format(precision=2)
 # {glue:text}`judged-meta:d` robots the check passed it on, the default PID on
 # {glue:text}`accepted-pid:d` of {glue:text}`judged-pid:d`, and DE, the optimum of the paper's
 # objective, on {glue:text}`accepted-de:d` of {glue:text}`judged-de:d`. That objective, the
-# tracking error in a noise-free, delay-free 240 Hz simulation, prefers the stiffest loop that
-# stays bounded, and says nothing of the margin that loop keeps against a sample of delay; the
+# tracking error in a noise-free, delay-free {glue:text}`accept-rate:.0f` Hz simulation, prefers
+# the stiffest loop that stays bounded, and says nothing of the margin that loop keeps against a sample of delay; the
 # table measures it. The controllers this chapter compares are those of the paper's method and
 # its baselines, checked but not commissioned into the acceptance test.
 
