@@ -28,11 +28,10 @@ from typing import NamedTuple
 import numpy as np
 
 from .linearised import LoopFigures, LoopGains, linearise, loop_figures
-from .rate import DT
 
 #: Perturbed poses besides the nominal one, and how far each joint moves (share of its half span).
 POSES, POSE_SHARE = 2, 0.25
-#: The hold: its length (periods, 2 s), and the torque swing (share of the effort limit) below
+#: The hold: its length (periods at 240 Hz, 2 s; as long at any rate), and the torque swing (share of the effort limit) below
 #: which its second half counts as quiet.
 HOLD_STEPS, QUIET = 480, 1e-3
 #: Chatter is power above this multiple of a joint's loop frequency sqrt(Kp / J).
@@ -152,7 +151,7 @@ def hold_gains(controller) -> LoopGains:
     return LoopGains(*probe.current_gains())
 
 
-def linear_figures(robot, controller, criteria: Criteria, gains: LoopGains, dt: float = DT) -> list[PoseFigures]:
+def linear_figures(robot, controller, criteria: Criteria, gains: LoopGains) -> list[PoseFigures]:
     """The linearised loop at each of `acceptance_poses`, at the hold's `gains` and the schedule's stiff end."""
     from . import bullet  # PyBullet: the records and the verdict load without it
     stiff = LoopGains(*(controller.kbar[0] * (1 + controller.beta))) if controller.fuzzy else None
@@ -161,15 +160,15 @@ def linear_figures(robot, controller, criteria: Criteria, gains: LoopGains, dt: 
         body = robot.load(cid)
         for pose in acceptance_poses(robot):
             plant = linearise(body, cid, pose, robot.damping)
-            figures = loop_figures(plant, gains, dt, controller.alpha, criteria.delay)
+            figures = loop_figures(plant, gains, robot.rate, controller.alpha, criteria.delay)
             radius = figures.spectral_radius if stiff is None else loop_figures(
-                plant, stiff, dt, controller.alpha, criteria.delay).spectral_radius
+                plant, stiff, robot.rate, controller.alpha, criteria.delay).spectral_radius
             out.append(PoseFigures(pose, figures, radius))
     return out
 
 
 def hold_figures(tau: np.ndarray, effort: np.ndarray, kp: np.ndarray, inertia: np.ndarray,
-                 stable: bool = True, dt: float = DT) -> HoldFigures:
+                 stable: bool, dt: float) -> HoldFigures:
     """The hold's figures from its torques (T, n): clamped share, swing and power above the band."""
     tau = np.asarray(tau, float)
     clamped = np.mean(np.abs(tau) >= effort * (1 - CLAMP_TOLERANCE), axis=0)
@@ -235,6 +234,6 @@ def accept(robot, controller, criteria: Criteria = DEFAULT) -> Acceptance:
     poses = linear_figures(robot, controller, criteria, gains)
     steps = tuple(info for info, _ in step_responses(robot, controller))
     still = StepReference(np.asarray(robot.nominal, float), np.zeros(robot.n_dof))
-    trace = rollout(robot, controller, still, HOLD_STEPS)
-    hold = hold_figures(trace.tau[:trace.steps], robot.effort, gains.kp, robot.inertia, trace.stable)
+    trace = rollout(robot, controller, still, robot.rate.periods(HOLD_STEPS))
+    hold = hold_figures(trace.tau[:trace.steps], robot.effort, gains.kp, robot.inertia, trace.stable, robot.rate.dt)
     return Acceptance(criteria, tuple(poses), steps, hold, tuple(failures(robot, criteria, poses, steps, hold)))

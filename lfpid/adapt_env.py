@@ -48,7 +48,6 @@ from .controller import S_MAX, S_MIN, Controller, Theta, input_refs, manual_fuzz
 from .errors import LfpidError
 from .metrics import Metrics, ReleasedMetrics, released_metrics, tracking_metrics
 from .paramfile import load_params
-from .rate import DT
 from .references import reference_for
 from .robots import Robot, load_robot
 from .scenarios import Scenario
@@ -241,7 +240,7 @@ class AdaptEnv(gym.Env):
         super().reset(seed=seed)
         self.reference = reference_for(self.setting, self.robot, self.np_random)
         # one step beyond the episode: the state after the last action is scored against it
-        self.q_ref, self.qd_ref = self.reference.at(np.arange(self.episode_steps + 1) * DT)
+        self.q_ref, self.qd_ref = self.reference.at(np.arange(self.episode_steps + 1) * self.robot.rate.dt)
         if self.disturbance is not None:
             self.disturbance.restore(self.cid, self.plant.body)
         self.disturbance = None if self.scenario is None else self.scenario.draw(self.robot, self.np_random,

@@ -37,6 +37,7 @@ from .gains import DEFAULT_ROS_DISTRO, Gains, export, gains_of
 from .metrics import Metrics
 from .paramfile import save_params
 from .predictor import Predictor
+from .rate import PAPER, Rate
 from .references import PAPER_TASK, Task
 from .response import step_responses
 from .robots import Robot, load_robot
@@ -106,7 +107,7 @@ class TunedGains:
         """Each joint's step response (`step`)."""
         return step(self.robot, self)
 
-    def evaluate(self, seed: int = 0, steps: int = EVALUATION_STEPS) -> Evaluation:
+    def evaluate(self, seed: int = 0, steps: int | None = None) -> Evaluation:
         """Run the controller on the fresh reference of `seed` (`evaluate`)."""
         return evaluate(self.robot, self, seed=seed, steps=steps, task=self.task)
 
@@ -116,13 +117,14 @@ class TunedGains:
                     held=self.selection.held, task_scale=self.task.scale)
 
 
-def tune(robot: str | Robot, model=None, budget: float | None = None, evaluations: int | None = None,
+def tune(robot: str | Robot, model=None, rate: Rate = PAPER, budget: float | None = None, evaluations: int | None = None,
          seed: int = 0, task: str = "feasible", progress: bool = False, joints: str | None = None,
          exclude: str | None = None, started: float | None = None) -> TunedGains:
     """Tune `robot` (a name, a URDF path or a `Robot`) as `lfpid tune` does.
 
     :param robot: franka | kuka | laikago, a URDF path, or a loaded `Robot`
     :param model: a `predictor.Predictor` or `meta.MetaModel`, a model file, or None for the shipped model
+    :param rate: the loop's rate and physics sub-steps, for a robot given by name or path
     :param budget: seconds of wall time for the whole call, from `started`, spent on a search from the
         prediction once the robot is loaded and its task scaled; None (default) for zero-shot
     :param evaluations: an exact count of search evaluations instead of `budget`
@@ -140,7 +142,7 @@ def tune(robot: str | Robot, model=None, budget: float | None = None, evaluation
     """
     started = time.perf_counter() if started is None else started
     model = _model(model)
-    robot = robot if isinstance(robot, Robot) else load_robot(robot)
+    robot = robot if isinstance(robot, Robot) else load_robot(robot, rate)
     chosen = select(robot, joints, exclude)
     checked_task = task_for(robot, task, chosen.held)
     prediction = held_by_pid(model.predict(robot), chosen.held)
@@ -171,7 +173,7 @@ def load_model(path: str | None):
     return MetaModel.load(path).predictor()
 
 
-def evaluate(robot: str | Robot, controller="pid", seed: int = 0, steps: int = EVALUATION_STEPS,
+def evaluate(robot: str | Robot, controller="pid", seed: int = 0, steps: int | None = None,
              task: Task = PAPER_TASK, actuation: str = "torque", criteria: Criteria = DEFAULT) -> Evaluation:
     """Run a controller on `robot` along the evaluation reference of `seed` (`seeds.evaluation`),
     as `lfpid evaluate` does, and judge the run (`stability.run_verdict`) and the controller
@@ -180,7 +182,7 @@ def evaluate(robot: str | Robot, controller="pid", seed: int = 0, steps: int = E
     :param robot: a name, a URDF path or a `Robot`
     :param controller: "pid", "zn" or "fuzzy" (`CONTROLLERS`), a `TunedGains`, or a `Theta`
     :param seed: the reference's seed
-    :param steps: control periods at 240 Hz
+    :param steps: control periods (None: `EVALUATION_STEPS` at 240 Hz, as long at the robot's rate)
     :param task: the task the reference is drawn from
     :param actuation: "torque" (the book's) or "position"
     :param criteria: the acceptance test's thresholds and delay
@@ -188,6 +190,7 @@ def evaluate(robot: str | Robot, controller="pid", seed: int = 0, steps: int = E
     robot = robot if isinstance(robot, Robot) else load_robot(robot)
     ctl, name = controller_for(robot, controller, seed)
     ref = task.reference(robot, seeds.evaluation(seed))
+    steps = robot.rate.periods(EVALUATION_STEPS) if steps is None else steps
     trace = rollout(robot, ctl, ref, steps, setting=replace(SETTINGS["book"], actuation=actuation))
     return Evaluation(robot.name, name, seed, steps, task.scale, trace.metrics(), run_verdict(robot, trace, ref), trace,
                       accept(robot, ctl, criteria))

@@ -24,7 +24,6 @@ import numpy as np
 from . import bullet, seeds
 from .bullet import pb
 from .controller import Controller, bandwidth_scaled, gain_units
-from .rate import DT
 from .references import random_reference
 from .robots import Robot
 from .simulation import Plant, rollout
@@ -53,7 +52,7 @@ class ZNResult:
     integral: float = 1.0   #: the factor on the rule's Ki (1: as the rule gives it)
 
     def controller(self, robot: Robot) -> Controller:
-        return Controller(self.gains, robot.effort)
+        return Controller(self.gains, robot.effort, dt=robot.rate.dt)
 
 
 def _probe(plant: Plant, k: int, kp: float, counter: list[int]) -> tuple[bool, float]:
@@ -69,9 +68,10 @@ def _probe(plant: Plant, k: int, kp: float, counter: list[int]) -> tuple[bool, f
     step = 0.002 * (hi - lo)
     q0[k] = np.clip(q0[k] + step, lo, hi)
     plant.reset(q0, np.zeros_like(q0))
-    err = np.empty(PROBE_STEPS)
+    probe_steps = robot.rate.periods(PROBE_STEPS)
+    err = np.empty(probe_steps)
     diverged = False
-    for t in range(PROBE_STEPS):
+    for t in range(probe_steps):
         counter[0] += 1
         st = pb.getJointStates(body, joints, physicsClientId=cid)
         q = np.array([s[0] for s in st])
@@ -82,15 +82,16 @@ def _probe(plant: Plant, k: int, kp: float, counter: list[int]) -> tuple[bool, f
             diverged = True
             break
         tau = hold.step(e, -qd)
-        pb.setJointMotorControlArray(body, joints, pb.TORQUE_CONTROL, forces=tau.tolist(), physicsClientId=cid)
-        pb.stepSimulation(physicsClientId=cid)
+        for _ in range(robot.rate.substeps):     # a TORQUE_CONTROL torque lasts one physics step
+            pb.setJointMotorControlArray(body, joints, pb.TORQUE_CONTROL, forces=tau.tolist(), physicsClientId=cid)
+            pb.stepSimulation(physicsClientId=cid)
     if diverged:
-        return True, 2 * DT
-    third = PROBE_STEPS // 3
+        return True, 2 * robot.rate.dt
+    third = probe_steps // 3
     x = err - err[third:].mean()
     early, late = np.abs(x[:third]).max(), np.abs(x[-third:]).max()
     crossings = np.flatnonzero(np.diff(np.signbit(x[third:])))
-    period = 2 * np.mean(np.diff(crossings)) * DT if crossings.size > 2 else np.inf
+    period = 2 * np.mean(np.diff(crossings)) * robot.rate.dt if crossings.size > 2 else np.inf
     return bool(late >= 1.02 * early), float(period)
 
 
@@ -169,7 +170,7 @@ def ziegler_nichols(robot: Robot, seed: int = 0, check_steps: int = 2400, checks
     refs = [random_reference(robot, rng) for _ in range(checks)]
 
     def stable(gains: np.ndarray) -> bool:
-        ctl = Controller(gains, robot.effort)
+        ctl = Controller(gains, robot.effort, dt=robot.rate.dt)
         for ref in refs:
             tr = rollout(robot, ctl, ref, check_steps, plant=plant)
             counter[0] += tr.steps

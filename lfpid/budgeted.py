@@ -114,10 +114,10 @@ def budgeted_search(robot: Robot, prediction: Theta, seconds: float | None = Non
     rng = seeds.tune_search(seed)
     with bullet.client() as cid:
         plant = Plant(robot, cid)
-        obj = SearchObjective(robot, refs, SEARCH_STEPS, plant, task.held)
+        obj = SearchObjective(robot, refs, robot.rate.periods(SEARCH_STEPS), plant, task.held)
         # the choice is judged on the check's own references, as long as its runs: the search's two
         # short ones rank a candidate that fits them above one that tracks better elsewhere
-        judge = SearchObjective(robot, [ref for _, ref in check_references(robot, task=task)], CHECK_STEPS,
+        judge = SearchObjective(robot, [ref for _, ref in check_references(robot, task=task)], robot.rate.periods(CHECK_STEPS),
                                 plant, task.held)
         starts = {name: held_by_pid(th, task.held) for name, th in
                   (("zero-shot", prediction), ("default PID", Theta.default(robot.n_dof)), ("Z-N", zn))}

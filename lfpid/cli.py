@@ -40,7 +40,7 @@ def _print(obj: dict, as_json: bool) -> None:
         print(_joints_table(obj["joints"]))
         if obj.get("plant"):
             from .linearised import PlantDamping
-            print(PlantDamping(**obj["plant"]).text())
+            print(PlantDamping.from_dict(obj["plant"]).text())
         if locked := [j["name"] for j in obj["joints"] if j.get("locked")]:
             print(f"locked by their limits (lower = upper; PyBullet holds them there): {', '.join(locked)}")
     if "acceptance" in obj:
@@ -74,7 +74,18 @@ def _table(rows: list[tuple[str, ...]]) -> str:
 
 def cmd_info(args) -> dict:
     from .robots import load_robot
-    return load_robot(args.robot).info()
+    return load_robot(args.robot, _rate(args)).info()
+
+
+def _rate(args, recorded=None):
+    """The loop's `Rate` from --rate and --substeps, each defaulting to `recorded`'s (a params
+    file's) or the paper's."""
+    from .rate import PAPER, Rate
+    base = recorded or PAPER
+    try:
+        return Rate(base.hz if args.rate is None else args.rate, base.substeps if args.substeps is None else args.substeps)
+    except ValueError as exc:
+        raise LfpidError(f"--rate / --substeps: {exc}") from None
 
 
 def cmd_evaluate(args) -> dict:
@@ -89,22 +100,24 @@ def cmd_evaluate(args) -> dict:
     if args.gains is not None:
         raise LfpidError("--gains applies to --setting released; the book setting takes --controller or --params")
     from .api import evaluate
-    from .paramfile import load_params, params_task
+    from .paramfile import load_params, params_rate, params_task
     from .robots import load_robot
-    steps, seed = args.steps or EVALUATION_STEPS, args.seed or 0
+    rate = _rate(args, params_rate(args.params) if args.params else None)
+    steps, seed = args.steps or rate.periods(EVALUATION_STEPS), args.seed or 0
     kind = args.controller or ("lfpid" if args.params else "pid")
     if kind == "lfpid" and not args.params:
         raise LfpidError("--controller lfpid needs --params FILE")
     if args.params and kind != "lfpid":
         raise LfpidError(f"--params applies to the lfpid controller, not {kind}")
-    robot = load_robot(args.robot)
+    robot = load_robot(args.robot, rate)
     theta = load_params(args.params, robot) if kind == "lfpid" else None
     if args.step:
         return _steps(args, robot, theta if theta is not None else kind, seed)
     task = _task(robot, args.task, params_task(args.params) if args.params else None)
     run = evaluate(robot, theta if theta is not None else kind, seed=seed, steps=steps, task=task,
                    actuation=args.actuation or "torque", criteria=_criteria(args))
-    out = {"robot": robot.name, "controller": kind, "steps": steps, "seed": seed, "task_scale": task.scale,
+    out = {"robot": robot.name, "controller": kind, "rate": robot.rate.text(), "steps": steps, "seed": seed,
+           "task_scale": task.scale,
            **run.metrics.as_dict(), **run.verdict._asdict(),
            "acceptance": run.acceptance.as_dict([j.name for j in robot.joints])}
     for pj, j in zip(out["per_joint"], robot.joints):
@@ -261,7 +274,7 @@ def cmd_tune(args) -> dict:
     model = load_model(args.model)            # a bad model file fails before the robot is loaded
     model_name = Path(args.model).name if args.model else f"shipped ({_shipped_line()})"    # no machine path
     # never hands out a controller that diverges on the task or does not track it: checked, backed off, or refused
-    tuned = tune(args.robot, model, budget=args.budget, evaluations=args.evaluations, seed=args.seed, task=args.task,
+    tuned = tune(args.robot, model, rate=_rate(args), budget=args.budget, evaluations=args.evaluations, seed=args.seed, task=args.task,
                  progress=sys.stderr.isatty(), joints=args.joints, exclude=args.exclude, started=args.started)
     held = tuned.selection.held
     robot, theta, backoff, task, how = tuned.robot, tuned.theta, tuned.backoff, tuned.task, tuned.how
@@ -269,7 +282,8 @@ def cmd_tune(args) -> dict:
         "chosen": tuned.search.name, "score": tuned.search.score, "candidates": tuned.search.candidates,
         "evaluations": tuned.search.evaluations, "seconds": tuned.search.seconds, "seed": args.seed}
     from .gains import gains_of
-    out = {"robot": robot.name, "n_dof": robot.n_dof, "params": args.out, "param_dim": robot.param_dim,
+    out = {"robot": robot.name, "n_dof": robot.n_dof, "rate": robot.rate.text(), "params": args.out,
+           "param_dim": robot.param_dim,
            "backoff": backoff, "task_scale": task.scale, "tuned": how, "held": tuned.selection.note}
     if search is not None:
         out["search"] = search

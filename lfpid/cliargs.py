@@ -7,6 +7,7 @@ import sys
 
 from . import __version__
 from .acceptance import Criteria
+from .rate import RATE_HZ
 from .references import TASKS
 from .settings import EVALUATION_STEPS, RELEASED_STEPS, SETTINGS
 from .zoo import EXTRA_KINDS, KINDS
@@ -34,11 +35,20 @@ def parser() -> argparse.ArgumentParser:
     urdf.add_argument("--package-path", action="append", default=[], metavar="DIR",
                       help="a folder holding ROS packages, where package://PKG/... meshes are looked up as DIR/PKG/... "
                            "(repeatable; ROS_PACKAGE_PATH too). A mesh found nowhere is skipped: the inertials suffice")
-    i = sub.add_parser("info", help="joints, limits, efforts and the 10-D physical features of a robot", parents=[urdf])
+    clock = argparse.ArgumentParser(add_help=False)     # what every command that closes a loop on a robot takes
+    clock.add_argument("--rate", type=float, default=None, metavar="HZ",
+                       help=f"the control loop's rate (default {RATE_HZ:g} Hz, the paper's; evaluate: the params "
+                            "file's)")
+    clock.add_argument("--substeps", type=int, default=None, metavar="K",
+                       help="physics steps per control period, the torque held across them (default 1, as the paper "
+                            "steps PyBullet; more where lfpid info finds the URDF's damping unstable at the rate)")
+    i = sub.add_parser("info", help="joints, limits, efforts and the 10-D physical features of a robot",
+                       parents=[urdf, clock])
     i.add_argument("robot", help=robot_help)
     i.add_argument("--json", action="store_true", help=json_help)
     e = sub.add_parser("evaluate", help="track random sinusoids (Sec 3.4) and report MAE/RMSE/Max/Std, "
-                                        "or run the released code's PD experiment (--setting released)", parents=[urdf])
+                                        "or run the released code's PD experiment (--setting released)",
+                       parents=[urdf, clock])
     e.add_argument("robot", help=robot_help)
     e.add_argument("--setting", choices=tuple(SETTINGS), default="book",
                    help="book (default): the book's loop; released: the regime of the authors' released code, "
@@ -49,7 +59,8 @@ def parser() -> argparse.ArgumentParser:
                    help="book setting; default: lfpid when --params is given, else pid")
     e.add_argument("--params", help="params file written by a later stage (or lfpid tune)")
     e.add_argument("--steps", type=int, default=None,
-                   help=f"control periods at 240 Hz (default {EVALUATION_STEPS} = 10 s; released: {RELEASED_STEPS})")
+                   help=f"control periods (default {EVALUATION_STEPS} at 240 Hz = 10 s, as long at --rate; "
+                        f"released: {RELEASED_STEPS})")
     e.add_argument("--seed", type=int, default=None, help="seed of the reference trajectory (book setting; default 0)")
     e.add_argument("--actuation", choices=("torque", "position"), default=None, help="book setting; default torque")
     e.add_argument("--task", choices=TASKS, default=None,
@@ -98,7 +109,7 @@ def parser() -> argparse.ArgumentParser:
     mt.add_argument("--epochs", type=int, default=500, help="at most this many epochs (early stopping, App A.1)")
     mt.add_argument("--json", action="store_true", help=json_help)
     tu = sub.add_parser("tune", help="LF-PID parameters for a robot from a trained model: zero-shot, or searched "
-                                     "from there within --budget seconds", parents=[urdf])
+                                     "from there within --budget seconds", parents=[urdf, clock])
     tu.add_argument("robot", help=robot_help)
     tu.add_argument("--model", default=None,
                     help="a model file (.npz from make model, or .pt from lfpid meta-train); default: the model "

@@ -268,7 +268,7 @@ class Controller:
 
     def __init__(self, kbar: np.ndarray, effort: np.ndarray, scales: np.ndarray | None = None,
                  consequents: np.ndarray | None = None, partition: Partition = PARTITION,
-                 beta: float = BETA, derivative_cutoff_hz: float | None = DERIVATIVE_CUTOFF_HZ):
+                 beta: float = BETA, derivative_cutoff_hz: float | None = DERIVATIVE_CUTOFF_HZ, dt: float = DT):
         kbar = np.asarray(kbar, float)
         self.single = kbar.ndim == 2
         # copies, C-contiguous and writeable: the one layout `_step` is compiled for
@@ -284,7 +284,8 @@ class Controller:
         self.centres = np.array(partition.centres, float, order="C")
         self.inv_w = np.array(1.0 / partition.widths, float, order="C")
         self.beta = float(beta)
-        self.alpha = 1.0 if not derivative_cutoff_hz else DT / (DT + 1.0 / (2 * math.pi * derivative_cutoff_hz))
+        self.dt = float(dt)      #: the control period (s) the integral and the derivative filter run at
+        self.alpha = 1.0 if not derivative_cutoff_hz else dt / (dt + 1.0 / (2 * math.pi * derivative_cutoff_hz))
         self.gains = np.zeros((nb, 3, n))
         self.tau = np.zeros((nb, n))
         self.reset()
@@ -300,7 +301,7 @@ class Controller:
         self.dfilt = np.zeros((nb, n))
 
     def step(self, e: np.ndarray, de: np.ndarray) -> np.ndarray:
-        """Torques (n,) or (B, n) for errors e = q_ref - q and de = qd_ref - qd; advances the state by DT."""
+        """Torques (n,) or (B, n) for errors e = q_ref - q and de = qd_ref - qd; advances the state by one period."""
         e2 = np.ascontiguousarray(e, float).reshape(self.integ.shape)
         de2 = np.ascontiguousarray(de, float).reshape(self.integ.shape)
         return self.step_into(e2, de2)
@@ -308,7 +309,7 @@ class Controller:
     def step_into(self, e: np.ndarray, de: np.ndarray) -> np.ndarray:
         """`step` for C-contiguous float arrays already shaped (B, n): the rollout's fast path."""
         _step(e, de, self.integ, self.dfilt, self.kbar, self.scales, self._table, self.centres, self.inv_w,
-              self.effort, self.beta, DT, self.alpha, self.fuzzy, self.tau, self.gains)
+              self.effort, self.beta, self.dt, self.alpha, self.fuzzy, self.tau, self.gains)
         return self.tau[0] if self.single else self.tau
 
     def current_gains(self) -> np.ndarray:
@@ -318,9 +319,9 @@ class Controller:
     # ---- constructors -----------------------------------------------------------------------
     @classmethod
     def pid(cls, robot, gains=DEFAULT_GAINS, **kw) -> Controller:
-        """Plain PID with normalised gains (3,) or (3, n), scaled by the robot's gain units."""
+        """Plain PID with normalised gains (3,) or (3, n), scaled by the robot's gain units, at its rate."""
         g = np.broadcast_to(np.asarray(gains, float).reshape(3, -1), (3, robot.n_dof))
-        return cls(g * gain_units(robot), robot.effort, **kw)
+        return cls(g * gain_units(robot), robot.effort, **{"dt": robot.rate.dt, **kw})
 
     @classmethod
     def lfpid(cls, robot, theta: np.ndarray | Theta, kbar: np.ndarray | None = None,
@@ -340,7 +341,7 @@ class Controller:
             raise LfpidError(f"base gains must be finite, non-negative and of shape (3, {robot.n_dof})")
         scales = np.clip(th.s, S_MIN, S_MAX) / input_refs(robot)
         return cls(np.array(kbar, float), robot.effort if effort is None else effort, scales=scales,
-                   consequents=th.c, **kw)
+                   consequents=th.c, **{"dt": robot.rate.dt, **kw})
 
 
 def step_latency_us(ctl: Controller, calls: int = 2000, blocks: int = 7, seed: int = 0) -> float:

@@ -126,7 +126,7 @@ def gains_of(robot, theta: Theta, backoff: float | None = None, held: tuple[int,
         joints.append(JointGains(j.name, not j.revolute, *map(float, kbar[:, i]), *ranges, float(j.effort),
                                  not j.limited and j.revolute))
     tuned = [i for i in range(robot.n_dof) if i not in held]
-    return Gains(robot.name, tuple(joints[i] for i in tuned), not np.any(theta.c[:, tuned]), backoff,
+    return Gains(robot.name, tuple(joints[i] for i in tuned), not np.any(theta.c[:, tuned]), backoff, robot.rate.hz,
                  held=tuple(robot.joints[i].name for i in held))
 
 

@@ -4,7 +4,9 @@ in discrete time at the rate it runs at, with samples of actuation delay.
 The plant is the robot about a pose q0 at rest, as PyBullet steps it: semi-implicit Euler, joint
 damping applied explicitly with the speed of the step before, gravity linearised,
 
-    v+ = v + dt M^-1 (tau - (D + c M) v - G q),      q+ = q + dt v+,
+    v+ = v + h M^-1 (tau - (D + c M) v - G q),      q+ = q + h v+,
+
+at the physics step h, `Rate.substeps` of them per control period with the torque held,
 
 with M the full mass matrix at q0 (the joints coupled), D the simulated (capped) joint damping, c M
 the damping Bullet's multibody puts on every link's speed (`LINK_DAMPING`), and G = dg/dq the
@@ -26,7 +28,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from .rate import DT
+from .rate import PAPER, Rate
 
 #: A closed-loop pole is dominant when its mode lasts longer than two samples (|z| > e^-1/2): a
 #: faster one is gone before it can ring.
@@ -50,44 +52,69 @@ GRADIENT_STEP = 1e-5
 DAMPING_CAP = 0.9
 
 
-def stable_damping(damping, inertia):
-    """Joint damping (N m s/rad) as simulated: PyBullet applies it explicitly, and above J/dt it
-    flips the joint speed's sign every step, so the joint diverges whatever the controller does;
-    it is capped at `DAMPING_CAP` J/dt. Arrays or floats."""
-    return np.minimum(damping, DAMPING_CAP * np.asarray(inertia) / DT)
+def stable_damping(damping, inertia, rate: Rate = PAPER):
+    """Joint damping (N m s/rad) as simulated: PyBullet applies it explicitly, and above J/h (h the
+    physics step of `rate`) it flips the joint speed's sign every step, so the joint diverges
+    whatever the controller does; it is capped at `DAMPING_CAP` J/h. Arrays or floats."""
+    return np.minimum(damping, DAMPING_CAP * np.asarray(inertia) / rate.physics_dt)
 
 
 class PlantDamping(NamedTuple):
     """The simulated plant's own damping at the nominal pose: PyBullet applies joint damping D
-    explicitly, v+ = ((1 - c dt) I - dt M^-1 D) v, which is unstable, whatever the controller,
-    once dt times an eigenvalue of M^-1 D exceeds 2 - c dt (c = `LINK_DAMPING`). The joint cap of
-    `stable_damping` keeps each joint alone below it; coupled joints can still pass it."""
+    explicitly, v+ = ((1 - c h) I - h M^-1 D) v at the physics step h, which is unstable, whatever
+    the controller, once h times an eigenvalue of M^-1 D exceeds 2 - c h (c = `LINK_DAMPING`). The
+    joint cap of `stable_damping` keeps each joint alone below it; coupled joints can still pass
+    it. A finer physics step (`Rate.substeps`) cures it: `cure` says how many sub-steps."""
 
-    eig_dt: float       #: the largest eigenvalue of M^-1 D, times dt
-    limit: float        #: the stability limit 2 - c dt
+    eig: float          #: the largest eigenvalue of M^-1 D (1/s)
     joint: str          #: the joint that moves most in that mode
-    rate_hz: float      #: the rate the figure is for
+    rate: Rate          #: the loop's rate and physics sub-steps the figure is for
+
+    @property
+    def eig_dt(self) -> float:
+        """The largest eigenvalue times the physics step."""
+        return self.eig * self.rate.physics_dt
+
+    @property
+    def limit(self) -> float:
+        """The stability limit 2 - c h of `eig_dt`."""
+        return 2.0 - LINK_DAMPING * self.rate.physics_dt
 
     @property
     def stable(self) -> bool:
         return self.eig_dt < self.limit
 
+    @property
+    def cure(self) -> int:
+        """The fewest physics steps per control period at which the plant is stable:
+        eig h < 2 - c h with h = dt / k, that is k > (eig + c) dt / 2."""
+        return int(math.floor((self.eig + LINK_DAMPING) * self.rate.dt / 2.0)) + 1
+
     def text(self) -> str:
         """One line: the figure against its limit, and, when unstable, whose fault and what cures it."""
-        head = (f"explicit joint damping: eig(M^-1 D) dt = {self.eig_dt:.3g} at {self.rate_hz:g} Hz "
-                f"(unstable above {self.limit:.3g})")
+        head = (f"explicit joint damping: eig(M^-1 D) h = {self.eig_dt:.3g} at a physics step of "
+                f"1/{self.rate.hz * self.rate.substeps:g} s (unstable above {self.limit:.3g})")
         if self.stable:
             return head
         return (f"{head}: the simulated plant itself diverges whatever the controller, joint {self.joint!r} "
-                f"moving most; lower its URDF <dynamics damping>")
+                f"moving most; --substeps {self.cure} cures it, or lower its URDF <dynamics damping>")
+
+    def as_dict(self) -> dict:
+        """The JSON form `lfpid info` prints."""
+        return {"eig_per_s": self.eig, "eig_dt": self.eig_dt, "limit": self.limit, "stable": self.stable,
+                "joint": self.joint, "rate_hz": self.rate.hz, "substeps": self.rate.substeps, "cure_substeps": self.cure}
+
+    @classmethod
+    def from_dict(cls, d: dict) -> PlantDamping:
+        """The inverse of `as_dict`."""
+        return cls(float(d["eig_per_s"]), d["joint"], Rate(float(d["rate_hz"]), int(d["substeps"])))
 
 
-def plant_damping(mass: np.ndarray, damping: np.ndarray, names: list[str], dt: float = DT) -> PlantDamping:
+def plant_damping(mass: np.ndarray, damping: np.ndarray, names: list[str], rate: Rate = PAPER) -> PlantDamping:
     """`PlantDamping` of a mass matrix (n, n) and the simulated joint damping (n,)."""
     lam, vec = np.linalg.eig(np.linalg.solve(np.asarray(mass, float), np.diag(np.asarray(damping, float))))
     k = int(np.argmax(lam.real))
-    return PlantDamping(float(lam.real[k] * dt), 2.0 - LINK_DAMPING * dt, names[int(np.argmax(np.abs(vec[:, k])))],
-                        1.0 / dt)
+    return PlantDamping(float(lam.real[k]), names[int(np.argmax(np.abs(vec[:, k])))], rate)
 
 
 class LinearPlant(NamedTuple):
@@ -155,17 +182,20 @@ def linearise(body: int, cid: int, pose: np.ndarray, damping: np.ndarray) -> Lin
     return LinearPlant(pose, mass, np.asarray(damping, float), stiffness)
 
 
-def plant_matrices(plant: LinearPlant, dt: float, delay: int) -> tuple[np.ndarray, ...]:
-    """(A, B, C) of the discrete plant from the torque command to y = [q, v]: states q, v and the
-    `delay` torques in flight."""
+def plant_matrices(plant: LinearPlant, rate: Rate, delay: int) -> tuple[np.ndarray, ...]:
+    """(A, B, C) of the discrete plant over one control period of `rate`, from the torque command
+    to y = [q, v]: states q, v and the `delay` torques in flight. The period is `rate.substeps`
+    physics steps with the torque held."""
     n = len(plant.pose)
+    h = rate.physics_dt
     minv = np.linalg.inv(plant.mass)
     eye = np.eye(n)
-    av = np.hstack([-dt * minv @ plant.stiffness, (1 - dt * LINK_DAMPING) * eye - dt * minv * plant.damping])
-    aq = np.hstack([eye, np.zeros((n, n))]) + dt * av
-    bv = dt * minv
-    core = np.vstack([aq, av])                      # (2n, 2n): q, v
-    b_core = np.vstack([dt * bv, bv])              # (2n, n): the torque applied now
+    av = np.hstack([-h * minv @ plant.stiffness, (1 - h * LINK_DAMPING) * eye - h * minv * plant.damping])
+    step = np.vstack([np.hstack([eye, np.zeros((n, n))]) + h * av, av])   # (2n, 2n): q, v over one physics step
+    b_step = np.vstack([h * h * minv, h * minv])                         # (2n, n): the torque held over it
+    core, b_core = np.eye(2 * n), np.zeros((2 * n, n))
+    for _ in range(rate.substeps):
+        core, b_core = step @ core, step @ b_core + b_step
     size = 2 * n + delay * n
     a = np.zeros((size, size))
     a[:2 * n, :2 * n] = core
@@ -198,10 +228,10 @@ def controller_matrices(gains: LoopGains, dt: float, alpha: float) -> tuple[np.n
     return a, b, c, d
 
 
-def closed_loop(plant: LinearPlant, gains: LoopGains, dt: float, alpha: float = 1.0, delay: int = 1) -> np.ndarray:
-    """The closed loop's state matrix: plant states, then the controller's."""
-    ap, bp, cp = plant_matrices(plant, dt, delay)
-    ak, bk, ck, dk = controller_matrices(gains, dt, alpha)
+def closed_loop(plant: LinearPlant, gains: LoopGains, rate: Rate, alpha: float = 1.0, delay: int = 1) -> np.ndarray:
+    """The closed loop's state matrix at `rate`: plant states, then the controller's."""
+    ap, bp, cp = plant_matrices(plant, rate, delay)
+    ak, bk, ck, dk = controller_matrices(gains, rate.dt, alpha)
     return np.block([[ap + bp @ dk @ cp, bp @ ck], [bk @ cp, ak]])
 
 
@@ -218,12 +248,13 @@ def least_damped(poles: np.ndarray, dt: float) -> tuple[float, float]:
     return float(zeta[k]), float(np.abs(s[k]) / (2 * math.pi))
 
 
-def loop_transfer(plant: LinearPlant, gains: LoopGains, dt: float, alpha: float = 1.0, delay: int = 1):
+def loop_transfer(plant: LinearPlant, gains: LoopGains, rate: Rate, alpha: float = 1.0, delay: int = 1):
     """The loop broken at the plant input, L = -K P, as python-control's discrete state space
     (negative feedback: the closed loop is (I + L)^-1)."""
     import control  # python-control: only the margins need it
 
-    ap, bp, cp = plant_matrices(plant, dt, delay)
+    dt = rate.dt
+    ap, bp, cp = plant_matrices(plant, rate, delay)
     ak, bk, ck, dk = controller_matrices(gains, dt, alpha)
     p = control.ss(ap, bp, cp, np.zeros((cp.shape[0], bp.shape[1])), dt)
     k = control.ss(ak, bk, ck, dk, dt)
@@ -281,13 +312,14 @@ def _part(plant: LinearPlant, gains: LoopGains, idx: np.ndarray) -> tuple[Linear
             LoopGains(*(np.asarray(g, float)[idx] for g in gains)))
 
 
-def loop_figures(plant: LinearPlant, gains: LoopGains, dt: float, alpha: float = 1.0, delay: int = 1) -> LoopFigures:
+def loop_figures(plant: LinearPlant, gains: LoopGains, rate: Rate, alpha: float = 1.0, delay: int = 1) -> LoopFigures:
     """The figures of the linearised loop (`LoopFigures`): poles, damping and disk margins, the
     margins of each group of coupled joints (`coupled_groups`) on its own."""
     import control  # python-control: only the margins need it
 
     n = len(plant.pose)
-    poles = np.linalg.eigvals(closed_loop(plant, gains, dt, alpha, delay))
+    dt = rate.dt
+    poles = np.linalg.eigvals(closed_loop(plant, gains, rate, alpha, delay))
     radius = float(np.max(np.abs(poles)))
     zeta, freq = least_damped(poles, dt)
     if radius >= 1.0:
@@ -296,7 +328,7 @@ def loop_figures(plant: LinearPlant, gains: LoopGains, dt: float, alpha: float =
     gm, pm = math.inf, 180.0
     joint_gm, joint_pm = np.empty(n), np.empty(n)
     for idx in coupled_groups(plant):
-        loop = loop_transfer(*_part(plant, gains, idx), dt, alpha, delay)
+        loop = loop_transfer(*_part(plant, gains, idx), rate, alpha, delay)
         g, p = _margins(loop, omega)
         gm, pm = min(gm, g), min(pm, p)
         for k, i in enumerate(idx):

@@ -25,7 +25,7 @@ from .artifacts import write_json
 from .controller import N_RULES, Theta, check_finite
 from .errors import LfpidError
 from .gains import Gains, gains_of
-from .rate import DT
+from .rate import PAPER, Rate
 from .robots import Robot
 
 FORMAT = "lfpid-params/3"
@@ -35,7 +35,7 @@ RAW_GAINS_KEY = {FORMAT: "k_raw", "lfpid-params/2": "k_raw", "lfpid-params/1": "
 #: loop that stays stable at 240 Hz (labels and predictions lie within tens), yet finite to spare.
 K_RAW_BOUND = 1000.0
 #: What turns theta into the controller, beside the robot's own gain units: recorded in every file.
-CONSTANTS = {"dt_s": DT, "omega_c_rad_s": controller.OMEGA_C, "beta": controller.BETA,
+CONSTANTS = {"omega_c_rad_s": controller.OMEGA_C, "beta": controller.BETA,
              "scale_bounds": [controller.S_MIN, controller.S_MAX],
              "e_ref": {"revolute_rad": controller.E_REF_REVOLUTE, "prismatic_m": controller.E_REF_PRISMATIC},
              "de_ref_per_e_ref_1_s": controller.DE_REF_PER_E, "i_ref_per_e_ref_s": controller.I_REF_PER_E,
@@ -54,19 +54,21 @@ def save_params(path: str | os.PathLike, robot: Robot, theta: Theta, source: str
                 backoff: float | None = None, held: tuple[int, ...] = (), **extra) -> None:
     """Write theta for `robot` to `path` atomically, with its physical gains (`gains.gains_of`; the
     `held` joints named, not exported)."""
-    write_params(path, robot.name, robot.urdf, [j.name for j in robot.joints], theta, source,
+    write_params(path, robot.name, robot.urdf, [j.name for j in robot.joints], theta, source, robot.rate,
                  gains=gains_of(robot, theta, backoff, held).as_dict(), **extra)
 
 
 def write_params(path: str | os.PathLike, robot: str, urdf: str, joints: list[str], theta: Theta,
-                 source: str = "", **extra) -> None:
+                 source: str = "", rate: Rate = PAPER, **extra) -> None:
     """`save_params` from the robot's name, URDF and joint names, without loading the robot (and
-    so without its physical gains)."""
+    so without its physical gains), for a loop at `rate`."""
     if len(joints) != theta.n:
         raise LfpidError(f"{len(joints)} joint names for a {theta.n}-DOF parameter vector")
     write_json(path, {"format": FORMAT, "lfpid": __version__, "robot": robot, "urdf": os.path.basename(urdf),
                       "urdf_sha256": urdf_sha256(urdf), "n_dof": theta.n, "joints": list(joints),
-                      "k_raw": theta.k_raw, "s": theta.s, "c": theta.c, "constants": CONSTANTS, "source": source,
+                      "k_raw": theta.k_raw, "s": theta.s, "c": theta.c,
+                      "constants": {"dt_s": rate.dt, **CONSTANTS}, "rate": {"hz": rate.hz, "substeps": rate.substeps},
+                      "source": source,
                       **extra})
 
 
@@ -116,6 +118,17 @@ def params_gains(path: str | os.PathLike):
     if not isinstance(gains.robot, str) or not all(isinstance(j.joint, str) for j in gains.joints):
         raise LfpidError(f"params file {path}: its gains name the robot or a joint by no string")
     return gains
+
+
+def params_rate(path: str | os.PathLike) -> Rate:
+    """The rate and physics sub-steps a params file was tuned at (`PAPER` when it records none)."""
+    rate = _read(path).get("rate")
+    if rate is None:
+        return PAPER
+    try:
+        return Rate(rate["hz"], rate["substeps"])
+    except (TypeError, KeyError, ValueError) as exc:
+        raise LfpidError(f"params file {path}: its rate is malformed: {exc}") from None
 
 
 def params_task(path: str | os.PathLike) -> float | None:

@@ -21,7 +21,6 @@ from typing import NamedTuple
 
 import numpy as np
 
-from .rate import DT
 
 #: The step: share of the joint's range, and its most (rad, m); the run's length in periods (2 s).
 STEP_SHARE, STEP_RAD, STEP_M, STEP_STEPS = 0.1, 0.1, 0.01, 480
@@ -66,7 +65,7 @@ def step_info(t: np.ndarray, y: np.ndarray, y0: float, y_final: float) -> tuple[
     first = [np.flatnonzero(covered >= f) for f in RISE]
     rise = float(t[first[1][0]] - t[first[0][0]]) if all(len(f) for f in first) else None
     outside = np.flatnonzero(np.abs(y - y_final) > SETTLING * abs(size))
-    end = float(t[-1] + (t[1] - t[0] if len(t) > 1 else DT))      # never settled: the run's length
+    end = float(t[-1] + (t[1] - t[0] if len(t) > 1 else 0.0))     # never settled: the run's length
     settling = 0.0 if not len(outside) else float(t[outside[-1] + 1]) if outside[-1] + 1 < len(t) else end
     overshoot = max(0.0, float(np.max(covered) - 1.0) * 100.0)
     return rise, settling, overshoot, float(abs(y[-1] - y_final) / abs(size) * 100.0)
@@ -82,11 +81,12 @@ def step_size(joint, nominal: float) -> float:
     return top
 
 
-def step_responses(robot, controller, steps: int = STEP_STEPS) -> list[tuple[StepInfo, object]]:
-    """Each joint stepped in turn (the module docstring): its `StepInfo` and its `Trace`."""
+def step_responses(robot, controller, steps: int | None = None) -> list[tuple[StepInfo, object]]:
+    """Each joint stepped in turn (the module docstring) for `steps` periods (None: `STEP_STEPS` at
+    240 Hz, as long at the robot's rate): its `StepInfo` and its `Trace`."""
     from . import bullet  # PyBullet: the step records and their arithmetic load without it
     from .simulation import Plant, rollout  # PyBullet, numba: the step records and their arithmetic load without them
-    out = []
+    out, steps = [], robot.rate.periods(STEP_STEPS) if steps is None else steps
     with bullet.client() as cid:
         plant = Plant(robot, cid)
         for i, joint in enumerate(robot.joints):
@@ -99,6 +99,6 @@ def step_responses(robot, controller, steps: int = STEP_STEPS) -> list[tuple[Ste
             elif trace.stable:
                 rise, settle, over, sse = step_info(trace.t, trace.q[:, i], robot.nominal[i], robot.nominal[i] + step[i])
             else:
-                rise, settle, over, sse = None, steps * DT, float("inf"), float("inf")
+                rise, settle, over, sse = None, steps * robot.rate.dt, float("inf"), float("inf")
             out.append((StepInfo(joint.name, float(step[i]), rise, settle, over, sse, trace.stable), trace))
     return out

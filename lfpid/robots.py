@@ -19,6 +19,7 @@ from . import bullet, seeds
 from .bullet import pb
 from .errors import LfpidError
 from .linearised import PlantDamping, plant_damping, stable_damping
+from .rate import PAPER, Rate
 from .references import peak_motion
 from .urdf import check, read
 
@@ -98,6 +99,7 @@ class Robot:
     ee_link: int = -1                            #: hand/flange link index (pushes act here), see `end_effector`
     payload_link: int = -1                       #: link a payload goes on (-1: the base)
     plant: PlantDamping | None = field(default=None, repr=False)   #: the explicit damping's figure (`plant_damping`)
+    rate: Rate = PAPER                           #: the loop's rate and physics sub-steps, the damping capped for them
 
     @property
     def n_dof(self) -> int:
@@ -133,8 +135,10 @@ class Robot:
         return np.array([self.features[k] for k in FEATURE_NAMES])
 
     def load(self, cid: int) -> int:
-        """Load this robot as its own body into client `cid`, ready for torque control."""
+        """Load this robot as its own body into client `cid`, ready for torque control; the client
+        then steps at the robot's physics step (`Rate.physics_dt`)."""
         body = bullet.load(cid, self.urdf, fixed_base=True)
+        pb.setPhysicsEngineParameter(fixedTimeStep=self.rate.physics_dt, physicsClientId=cid)
         for j in self.joints:
             if j.damping != j.damping_urdf:
                 pb.changeDynamics(body, j.index, jointDamping=j.damping, physicsClientId=cid)
@@ -147,6 +151,7 @@ class Robot:
             "name": self.name,
             "urdf": self.urdf,
             "n_dof": self.n_dof,
+            "rate": self.rate.text(),
             "joints": [
                 {"name": j.name, "type": j.type,
                  "lower": j.lower if j.limited else None, "upper": j.upper if j.limited else None, "locked": j.locked,
@@ -155,7 +160,7 @@ class Robot:
                  "damping": j.damping, "damping_urdf": j.damping_urdf, "friction": j.friction}
                 for j in self.joints
             ],
-            "plant": None if self.plant is None else self.plant._asdict(),
+            "plant": None if self.plant is None else self.plant.as_dict(),
 
             "features": dict(self.features),
             "param_dim": self.param_dim,
@@ -286,13 +291,16 @@ def end_effector(names: list[str], parents: list[int]) -> tuple[int, int]:
     return ee, ee if chain else -1
 
 
-def load_robot(spec: str) -> Robot:
+def load_robot(spec: str, rate: Rate = PAPER) -> Robot:
     """Read a robot from a base-robot name or URDF path.
 
     Parameters
     ----------
     spec
         "franka", "kuka", "laikago", a URDF path, or a path inside pybullet_data.
+    rate
+        The loop's rate and physics sub-steps: the joint damping is capped for its physics step
+        (`stable_damping`), and `Robot.plant` is figured at it.
 
     Returns
     -------
@@ -347,14 +355,14 @@ def load_robot(spec: str) -> Robot:
             joints.append(Joint(
                 index=i[0], name=i[1].decode(), type=_MOVABLE[i[2]], lower=raw[k][0], upper=raw[k][1],
                 effort=effort if effort > 0 else float(fallback[k]), effort_from_urdf=effort > 0,
-                damping=float(stable_damping(damping, inertia[k])), damping_urdf=damping, friction=float(i[7]),
+                damping=float(stable_damping(damping, inertia[k], rate)), damping_urdf=damping, friction=float(i[7]),
                 link=i[12].decode(), velocity=float(i[11]) if i[11] > 0 else math.inf))
         ee, payload = end_effector([i[12].decode() for i in infos], [i[16] for i in infos])
         features = _features(cid, path, body, idx, nominal, joints, infos)
         plant = plant_damping(pb.calculateMassMatrix(body, nominal.tolist(), physicsClientId=cid),
-                              [j.damping for j in joints], [j.name for j in joints])
+                              [j.damping for j in joints], [j.name for j in joints], rate)
     return Robot(name=name, urdf=path, joints=tuple(joints), nominal=nominal, inertia=inertia,
-                 features=features, ee_link=ee, payload_link=payload, plant=plant)
+                 features=features, ee_link=ee, payload_link=payload, plant=plant, rate=rate)
 
 
 def _features(cid: int, path: str, body: int, idx: list[int], nominal: np.ndarray,

@@ -84,7 +84,7 @@ class EpisodeDisturbance:
                 rng.uniform(*ABSENT_DAMPING, n)
             self.friction = np.where(robot.friction > 0, robot.friction * self.friction_scale, absent_f)
             self.damping = stable_damping(np.where(robot.damping > 0, robot.damping * damping_scale, absent_d),
-                                          robot.inertia)
+                                          robot.inertia, robot.rate)
             for j, k in enumerate(links):
                 mass[k] *= self.mass_scale[j]
                 inertia[k] = inertia[k] * self.inertia_scale[j]

@@ -41,7 +41,7 @@ def gain_surface(robot, theta: Theta, joint: int, span: float = 2.0, points: int
     batch, n = e_n.size, robot.n_dof
     grid = Controller(np.repeat(ctl.kbar, batch, 0), np.full((batch, n), np.inf),
                       scales=np.repeat(ctl.scales, batch, 0), consequents=np.repeat(ctl.cons, batch, 0),
-                      derivative_cutoff_hz=None)
+                      derivative_cutoff_hz=None, dt=ctl.dt)
     e, de = np.zeros((batch, n)), np.zeros((batch, n))
     e[:, joint], de[:, joint] = e_n.ravel() * refs[0], de_n.ravel() * refs[1]
     grid.step(e, de)

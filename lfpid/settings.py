@@ -123,7 +123,7 @@ class Setting:
         torque actuation the saturation at `effort` is where a fixed force overrides the URDF.
         Returns an `lfpid.controller.Controller`."""
         from .controller import Controller  # numba: the CLI's parser reads this module
-        return Controller(self.pid_gains(robot, kp, kd, ki), self.effort(robot))
+        return Controller(self.pid_gains(robot, kp, kd, ki), self.effort(robot), dt=robot.rate.dt)
 
 
 #: The two named settings; "book" is every stage's default.

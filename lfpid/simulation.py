@@ -1,9 +1,8 @@
-"""The closed loop: PyBullet DIRECT at 240 Hz, torque control, the references of `lfpid.references`.
-`ClosedLoop` steps a loaded `Plant` one control period at a time; `rollout` runs it over a whole
-reference and the RL environment one step per action, so every stage (labelling, meta
-evaluation, PPO, the robustness sweep) simulates through the same loop. The loop runs in a
-`Setting` (`lfpid.settings`): the book's by default, or the regime of the authors' released code,
-which `released_rollout` measures with both metrics.
+"""The closed loop: PyBullet DIRECT at the robot's `Rate` (240 Hz in the book), torque control,
+the references of `lfpid.references`. `ClosedLoop` steps a loaded `Plant` one control period at a
+time; `rollout` runs it over a whole reference and the RL environment one step per action, so
+every stage simulates through the same loop, in a `Setting` (`lfpid.settings`): the book's by
+default, or the released code's regime, which `released_rollout` measures with both metrics.
 """
 from __future__ import annotations
 
@@ -32,7 +31,7 @@ DIVERGED_SPEED_RAD, DIVERGED_SPEED_M = 50.0, 5.0
 
 
 class Disturbance(Protocol):
-    """Hook for the disturbance scenarios: prepared once per episode, applied before every step."""
+    """Hook for the disturbance scenarios: prepared once per episode, applied before every physics step."""
 
     def setup(self, cid: int, body: int, robot: Robot) -> None: ...
 
@@ -40,8 +39,8 @@ class Disturbance(Protocol):
 
 
 class Plant:
-    """A robot loaded once into a client. Loading a URDF costs 25-150 ms, more than a 2000-step
-    rollout, so rollouts reset the joint states of a kept body instead of reloading it."""
+    """A robot loaded once into a client (25-150 ms, more than a 2000-step rollout): rollouts reset
+    the joint states of a kept body instead of reloading it."""
 
     def __init__(self, robot: Robot, cid: int):
         self.robot, self.cid = robot, cid
@@ -78,6 +77,7 @@ class Failure:
     criterion: str
     value: float
     limit: float
+    dt: float = DT      #: the control period (s)
 
     def text(self) -> str:
         """One line: which joint, which criterion, at which step."""
@@ -87,10 +87,10 @@ class Failure:
             what = f"|error| {abs(self.value):.3g} over the {self.limit:.3g} the check allows"
         elif self.criterion == "tracking":
             return (f"joint {self.joint + 1} ({self.name}): mean |error| {self.value:.3g} over the {self.limit:.3g} "
-                    f"a joint that follows this reference shows, over {self.step * DT:.3f} s")
+                    f"a joint that follows this reference shows, over {self.step * self.dt:.3f} s")
         else:
             what = f"|{self.criterion}| {abs(self.value):.3g} over {self.limit:.3g}"
-        return f"joint {self.joint + 1} ({self.name}): {what} at step {self.step} ({self.step * DT:.3f} s)"
+        return f"joint {self.joint + 1} ({self.name}): {what} at step {self.step} ({self.step * self.dt:.3f} s)"
 
 
 @dataclass
@@ -107,6 +107,7 @@ class Trace:
     revolute: np.ndarray = field(repr=False)
     failure: Failure | None = None
     stopped: bool = False   #: cut short by `rollout`'s stop_rmse: its RMSE over all steps exceeds that
+    dt: float = DT          #: the control period (s)
 
     @property
     def error(self) -> np.ndarray:
@@ -114,7 +115,7 @@ class Trace:
 
     @property
     def t(self) -> np.ndarray:
-        return np.arange(self.steps) * DT
+        return np.arange(self.steps) * self.dt
 
     def metrics(self) -> Metrics:
         return tracking_metrics(self.error, self.revolute, stable=self.stable)
@@ -143,17 +144,16 @@ class ClosedLoop:
     `rollout` and the RL environment (`lfpid.adapt_env`) both drive the plant through it, so the
     loop is written once: `start` puts the plant on the reference's initial state, `sense(t)`
     reads the joint states and forms the errors against the reference at step t, and `act(ctl, t)`
-    applies the controller's torque (or position command), the disturbance, and one 240 Hz step.
+    applies the controller's torque (or position command), the disturbance, and one control period
+    of the robot's `Rate`: its physics sub-steps, the torque and the disturbance re-sent at each
+    (PyBullet keeps a TORQUE_CONTROL torque and an external force for one step only).
 
-    The `setting` decides how (`lfpid.settings`). Actuation "torque" applies Eq. 1 as joint
-    torque (TORQUE_CONTROL), saturated by the controller at its effort limit. "position" hands
-    PyBullet's POSITION_CONTROL the scheduled gains, with the integral term folded into the
-    target (the alternative the paper's appendix describes) and the force limits of the
-    setting's `effort`. In book units the gains are normalised by the joint inertia
-    (positionGain = Kp dt^2 / J, velocityGain = Kd dt / J, clipped to [0, 1]); in raw units they
-    are PyBullet's gains themselves, as the released code passes them. The target velocity is
-    q_dot_ref, or 0 (PyBullet's default, which the released code leaves) when the setting says "zero".
-    """
+    The `setting` decides how (`lfpid.settings`). Actuation "torque" applies Eq. 1 as joint torque
+    (TORQUE_CONTROL), saturated at the effort limit. "position" hands POSITION_CONTROL the scheduled
+    gains, the integral folded into the target (the paper's appendix), with the setting's `effort`:
+    in book units normalised by the joint inertia (positionGain = Kp h^2 / J, velocityGain =
+    Kd h / J at the physics step h, clipped to [0, 1]), in raw units as the released code passes
+    them; the target velocity q_dot_ref, or 0 (PyBullet's default) when the setting says "zero"."""
 
     def __init__(self, plant: Plant, setting: Setting = BOOK):
         self.plant, self.setting = plant, setting
@@ -200,33 +200,32 @@ class ClosedLoop:
 
     def failure(self, t: int) -> Failure:
         """Why the last `sense` (at step t) failed: the first joint over a bound, non-finite first."""
-        e, qd = self.e[0], self.qd
-        joints = self.plant.robot.joints
+        e, qd, joints, dt = self.e[0], self.qd, self.plant.robot.joints, self.plant.robot.rate.dt
         for i in range(len(e)):
             if not (math.isfinite(e[i]) and math.isfinite(qd[i])):
-                return Failure(t, i, joints[i].name, "non-finite", math.nan, math.nan)
+                return Failure(t, i, joints[i].name, "non-finite", math.nan, math.nan, dt)
         for i in range(len(e)):
             if not abs(e[i]) < self.limit[i]:
-                return Failure(t, i, joints[i].name, "error", float(e[i]), float(self.limit[i]))
+                return Failure(t, i, joints[i].name, "error", float(e[i]), float(self.limit[i]), dt)
             if not abs(qd[i]) < self.speed_limit[i]:
-                return Failure(t, i, joints[i].name, "speed", float(qd[i]), float(self.speed_limit[i]))
+                return Failure(t, i, joints[i].name, "speed", float(qd[i]), float(self.speed_limit[i]), dt)
         raise LfpidError("the last sense did not fail")
 
     def act(self, controller: Controller, t: int) -> np.ndarray:
         """One control period: the controller's torque on the last sensed errors, applied, then the
-        disturbance of step t and one simulation step. Returns the torques (n,)."""
+        disturbance of step t and the period's physics steps. Returns the torques (n,)."""
         cid, body = self.plant.cid, self.plant.body
         tau = controller.step_into(self.e, self.de)
         setting = self.setting
-        if setting.actuation == "torque":
-            pb.setJointMotorControlArray(body, self._joints, pb.TORQUE_CONTROL, forces=tau.tolist(), physicsClientId=cid)
-        else:
+        torque = setting.actuation == "torque"
+        if not torque:
             g = controller.current_gains()
             target = self.q_ref[t] + g[1] * controller.integ.reshape(-1) / np.maximum(g[0], 1e-9)
             if setting.units == "book":
                 inertia = self.plant.robot.inertia
-                kp = np.clip(g[0] * DT ** 2 / inertia, 0, 1).tolist()
-                kd = np.clip(g[2] * DT / inertia, 0, 1).tolist()
+                h = self.plant.robot.rate.physics_dt
+                kp = np.clip(g[0] * h ** 2 / inertia, 0, 1).tolist()
+                kd = np.clip(g[2] * h / inertia, 0, 1).tolist()
             else:
                 kp, kd = g[0].tolist(), g[2].tolist()
             qd_target = self._zeros if setting.velocity_target == "zero" else self.qd_ref[t].tolist()
@@ -235,9 +234,13 @@ class ClosedLoop:
                 body, self._joints, pb.POSITION_CONTROL, targetPositions=target.tolist(),
                 targetVelocities=qd_target, forces=self._forces, positionGains=kp, velocityGains=kd,
                 physicsClientId=cid)
-        if self.disturbance is not None:
-            self.disturbance.apply(cid, body, t)
-        pb.stepSimulation(physicsClientId=cid)
+        for _ in range(self.plant.robot.rate.substeps):
+            if torque:
+                pb.setJointMotorControlArray(body, self._joints, pb.TORQUE_CONTROL, forces=tau.tolist(),
+                                             physicsClientId=cid)
+            if self.disturbance is not None:
+                self.disturbance.apply(cid, body, t)
+            pb.stepSimulation(physicsClientId=cid)
         return tau
 
 
@@ -252,11 +255,10 @@ def rollout(robot: Robot, controller: Controller, reference: Reference, steps: i
     robot, controller, reference
         The plant's model, the controller (reset here) and the reference to track.
     steps
-        Control periods at 240 Hz.
+        Control periods at the robot's rate (`Robot.rate`).
     setting
-        The loop's regime (`lfpid.settings`; the book's by default), see `ClosedLoop`. The
-        reference and the controller are the caller's: `reference_for` and `Setting.controller`
-        make the setting's.
+        The loop's regime (`lfpid.settings`; the book's by default), see `ClosedLoop`; the
+        reference and the controller are the caller's (`reference_for`, `Setting.controller`).
     disturbance
         Set up before the first step and applied before every step; the caller undoes it.
     record_gains
@@ -290,7 +292,7 @@ def rollout(robot: Robot, controller: Controller, reference: Reference, steps: i
             plant.close()
     n = robot.n_dof
     loop = ClosedLoop(plant, setting)
-    q_ref, qd_ref = reference.at(np.arange(steps) * DT)
+    q_ref, qd_ref = reference.at(np.arange(steps) * robot.rate.dt)
     loop.start(q_ref, qd_ref, disturbance, q0)
     controller.reset()
     q_log = np.empty((steps, n))
@@ -309,7 +311,7 @@ def rollout(robot: Robot, controller: Controller, reference: Reference, steps: i
             stopped, done = True, t + 1
             break
     return Trace(q_ref[:done], q_log[:done], tau_log[:done], None if gain_log is None else gain_log[:done],
-                 stable, done, robot.revolute, failure, stopped)
+                 stable, done, robot.revolute, failure, stopped, robot.rate.dt)
 
 
 #: How often (control periods) `rollout` checks its stop_rmse.
@@ -365,11 +367,9 @@ def released_rollout(robot: Robot, kp, kd, steps: int = RELEASED_STEPS, setting:
 
     Parameters
     ----------
-    robot
-        The plant's model.
-    kp, kd, ki
-        Gains in the setting's sharing and units (`Setting.pid_gains`); in the released setting
-        one raw PyBullet positionGain and velocityGain for every joint.
+    robot, kp, kd, ki
+        The plant, and gains in the setting's sharing and units (`Setting.pid_gains`); in the
+        released setting one raw PyBullet positionGain and velocityGain for every joint.
     steps
         Control periods at 240 Hz (the released episode: 2000).
     setting
@@ -385,10 +385,9 @@ def released_rollout(robot: Robot, kp, kd, steps: int = RELEASED_STEPS, setting:
     Notes
     -----
     Error timing: the released evaluation scripts log q_ref(t_k+1) - q(t_k+1) after step k, the
-    loop here q_ref(t_k) - q(t_k) before it (k = 0..T-1): the same synchronous error, the logs
-    differing by their first and last samples (under 0.01 deg on the MAE at T = 2000). The
-    released RL environment's reward uses q_ref(t_k) - q(t_k+1) instead, which at the released
-    reference's speed (0.94 rad/s) reads about 0.14 deg lower per joint.
+    loop here q_ref(t_k) - q(t_k) before it: the logs differ by their first and last samples
+    (under 0.01 deg on the MAE at T = 2000). The released RL environment's reward uses
+    q_ref(t_k) - q(t_k+1), about 0.14 deg lower per joint at the released reference's speed.
     """
     if steps < 1:
         raise LfpidError("steps must be at least 1")

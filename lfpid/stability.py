@@ -176,7 +176,7 @@ def first_failure(robot: Robot, theta: Theta, refs: list[tuple[str, Reference]],
     return None
 
 
-def checked_prediction(robot: Robot, theta: Theta, steps: int = CHECK_STEPS, margin: float = GAIN_MARGIN,
+def checked_prediction(robot: Robot, theta: Theta, steps: int | None = None, margin: float = GAIN_MARGIN,
                        extra: int = EXTRA_RUNS, task: Task = PAPER_TASK,
                        track: float = TRACK_RATIO, backoffs: int | None = None) -> tuple[Theta, float]:
     """A zero-shot prediction made safe to deploy, and the bandwidth factor c it needed (1: none).
@@ -186,7 +186,8 @@ def checked_prediction(robot: Robot, theta: Theta, steps: int = CHECK_STEPS, mar
     robot, theta
         The robot and the predicted LF-PID parameters.
     steps
-        The length of the check's runs (control periods); its references are `check_references`'.
+        The length of the check's runs in control periods (None: `CHECK_STEPS` at 240 Hz, as long
+        at the robot's rate); its references are `check_references`'.
     margin
         The gain factor the controller must also be stable at (1: no margin).
     extra
@@ -216,6 +217,7 @@ def checked_prediction(robot: Robot, theta: Theta, steps: int = CHECK_STEPS, mar
     if robot.plant is not None and not robot.plant.stable:       # no back-off can cure the plant
         raise Refused(f"no stable controller for {robot.name}: {robot.plant.text()}")
     refs = check_references(robot, extra, task)
+    steps = robot.rate.periods(CHECK_STEPS) if steps is None else steps
     with bullet.client() as cid:
         plant = Plant(robot, cid)
         for k in range((MAX_BACKOFFS if backoffs is None else backoffs) + 1):
@@ -252,7 +254,7 @@ def run_verdict(robot: Robot, trace: Trace, reference: Reference) -> Verdict:
     (`feasibility.shortfall`: no controller could follow it, whatever the run did), else
     "diverged", "failed to track" (`not_tracked`) or "tracks"."""
     with bullet.client() as cid:
-        short = shortfall(robot, demand(robot, reference, trace.steps * DT, cid, robot.load(cid)))
+        short = shortfall(robot, demand(robot, reference, trace.steps * trace.dt, cid, robot.load(cid)))
     lost = not_tracked(robot, trace, reference) if trace.stable else None
     word = ("infeasible" if short is not None else "diverged" if not trace.stable
             else "failed to track" if lost is not None else "tracks")

@@ -126,7 +126,7 @@ def search_scores(robot: Robot, thetas: Sequence[Theta], task: Task = PAPER_TASK
     """Each theta's score on the search's references (`SearchObjective.score`): what `Curve.scores`
     holds, for controllers the search did not make (the zero-shot prediction as it is, say)."""
     with bullet.client() as cid:
-        obj = SearchObjective(robot, search_references(robot, task), SEARCH_STEPS, Plant(robot, cid))
+        obj = SearchObjective(robot, search_references(robot, task), robot.rate.periods(SEARCH_STEPS), Plant(robot, cid))
         return [obj.score(th) for th in thetas]
 
 
@@ -182,7 +182,7 @@ def search_curve(robot: Robot, start: str, prediction: Theta | None, evaluations
         init = qmc.scale(qmc.LatinHypercube(d=len(BOUNDS), rng=rng).random(POPULATION), lo, hi)
     trace: list = []
     with bullet.client() as cid:
-        obj = SearchObjective(robot, search_references(robot, task), SEARCH_STEPS, Plant(robot, cid))
+        obj = SearchObjective(robot, search_references(robot, task), robot.rate.periods(SEARCH_STEPS), Plant(robot, cid))
         t0 = time.perf_counter()
         _run(obj, init, evaluations, rng, lambda line: None, trace=trace)
         spent = obj.evaluations

@@ -78,13 +78,13 @@ def test_the_hold_figures_find_a_clamped_limit_cycle_and_chatter():
     cycle = np.clip(40.0 * np.sign(np.sin(2 * math.pi * 120.0 * t + 0.3)), -10.0, 10.0)     # the clamp, at Nyquist
     chatter = 3.0 + 0.2 * np.sin(2 * math.pi * 100.0 * t)
     hold = acc.hold_figures(np.stack([quiet, cycle, chatter], axis=1), effort, kp=np.full(3, 100.0),
-                            inertia=np.full(3, 1.0))              # loop frequency 1.6 Hz, band 4.8 Hz
+                            inertia=np.full(3, 1.0), stable=True, dt=DT)     # loop frequency 1.6 Hz, band 4.8 Hz
     np.testing.assert_allclose(hold.clamped, [0.0, 1.0, 0.0])
     assert hold.swing[0] == 0.0 and hold.above_band[0] == 0.0
     assert hold.swing[2] == pytest.approx(0.2 / math.sqrt(2) / 10.0, rel=1e-3)
     assert hold.above_band[1] > 0.99 and hold.above_band[2] > 0.99
     slow = acc.hold_figures((3.0 + 0.2 * np.sin(2 * math.pi * 1.0 * t))[:, None], effort[:1], np.array([100.0]),
-                            np.array([1.0]))
+                            np.array([1.0]), True, DT)
     assert slow.above_band[0] < 0.1                                # a slow swing is the loop's own motion
 
 

@@ -340,3 +340,28 @@ def test_evaluate_draws_the_run_and_the_steps(tmp_path):
     code, out, err = lfpid("evaluate", "kuka", "--steps", "240", "--plot", str(tmp_path / "t.png"))
     assert code == 0 and "plot" in out and (tmp_path / "t.png").stat().st_size > 0, err
     assert_clean_error(*lfpid("evaluate", "kuka", "--steps", "24", "--plot", "/dev/null/t.png"), "is not a folder")
+
+
+def test_tune_at_the_users_rate_carries_it_to_the_file_the_export_and_evaluate(tmp_path, tiny_model):
+    import yaml
+    params = tmp_path / "k.json"
+    code, out, err = lfpid("tune", "kuka", "--model", str(tiny_model), "--rate", "1000", "--substeps", "2",
+                           "--out", str(params), "--json")
+    assert code == 0, err
+    assert json.loads(out)["rate"] == "1000 Hz, 2 physics steps per period (2000 Hz physics)"
+    doc = json.loads(params.read_text())
+    assert doc["rate"] == {"hz": 1000.0, "substeps": 2} and doc["constants"]["dt_s"] == 1e-3
+    assert doc["gains"]["rate_hz"] == 1000.0
+    code, yml, err = lfpid("export", str(params))
+    assert code == 0 and yaml.safe_load(yml)["controller_manager"]["ros__parameters"]["update_rate"] == 1000, err
+    code, out, err = lfpid("evaluate", "kuka", "--params", str(params), "--steps", "200", "--json")
+    assert code == 0 and json.loads(out)["rate"].startswith("1000 Hz, 2 physics steps"), err
+    code, out, err = lfpid("evaluate", "kuka", "--params", str(params), "--steps", "200", "--substeps", "1", "--json")
+    assert code == 0 and json.loads(out)["rate"] == "1000 Hz", err
+
+
+@pytest.mark.parametrize("flags, match", [(("--rate", "0"), "control rate must be"), (("--rate", "nan"), "control rate must be"),
+                                          (("--rate", "1e9"), "control rate must be"),
+                                          (("--substeps", "0"), "physics sub-steps must be")])
+def test_a_rate_no_loop_can_run_at_is_refused_in_one_line(flags, match):
+    assert_clean_error(*lfpid("info", "kuka", *flags), match)

@@ -10,7 +10,8 @@ from lfpid import linearised as acc
 from lfpid import bullet
 from lfpid.bullet import pb
 from lfpid.controller import Controller
-from lfpid.rate import DT
+from lfpid.rate import DT, PAPER, Rate
+from lfpid.robots import load_robot
 from lfpid.simulation import Plant
 
 
@@ -40,7 +41,7 @@ def _simulated(robot, kbar, delay, steps, gravity):
         model = acc.linearise(plant.body, cid, robot.nominal, robot.damping)
         hold = np.array(pb.calculateInverseDynamics(plant.body, robot.nominal.tolist(), [0.0] * n, [0.0] * n,
                                                     physicsClientId=cid))
-        ctl = Controller(kbar, robot.effort * 1e6)         # no clamp: the loop is linear
+        ctl = Controller(kbar, robot.effort * 1e6, dt=robot.rate.dt)     # no clamp: the loop is linear
         plant.torque_ready()
         plant.reset(robot.nominal + kick, np.zeros(n))
         queue = [np.zeros(n)] * delay
@@ -51,10 +52,11 @@ def _simulated(robot, kbar, delay, steps, gravity):
             sim.append(q)
             queue.append(ctl.step(-q, -v).copy())
             tau = queue.pop(0) + hold
-            pb.setJointMotorControlArray(plant.body, robot.joint_indices, pb.TORQUE_CONTROL, forces=tau.tolist(),
-                                         physicsClientId=cid)
-            pb.stepSimulation(physicsClientId=cid)
-    a = acc.closed_loop(model, acc.LoopGains(*kbar), DT, ctl.alpha, delay)
+            for _ in range(robot.rate.substeps):
+                pb.setJointMotorControlArray(plant.body, robot.joint_indices, pb.TORQUE_CONTROL, forces=tau.tolist(),
+                                             physicsClientId=cid)
+                pb.stepSimulation(physicsClientId=cid)
+    a = acc.closed_loop(model, acc.LoopGains(*kbar), robot.rate, ctl.alpha, delay)
     x = np.zeros(len(a))
     x[:n] = kick
     lin = []
@@ -79,12 +81,34 @@ def test_the_linear_model_is_the_simulated_loop(robots, delay, gravity):
     np.testing.assert_allclose(lin, sim, rtol=0, atol=1e-5 * scale)
 
 
+@pytest.mark.parametrize("rate", [Rate(240.0, 4), Rate(1000.0, 1), Rate(500.0, 3)])
+def test_the_linear_model_is_the_simulated_loop_at_any_rate_and_physics_step(rate):
+    """At another control rate, and with several physics steps per period (the torque held), the
+    model still follows PyBullet's loop to 1e-5 of the motion; Kuka's URDF damping, capped at 240 Hz,
+    is simulated as written once the physics step is fine enough."""
+    robot = load_robot("kuka", rate)
+    assert robot.rate == rate and robot.joints[-1].damping == robot.joints[-1].damping_urdf == 0.5
+    kbar = Controller.pid(robot).kbar[0] * 0.1
+    sim, lin, model, _ = _simulated(robot, kbar, delay=1, steps=round(0.5 * rate.hz), gravity=True)
+    scale = np.abs(sim).max()
+    assert scale > 1e-5
+    np.testing.assert_allclose(lin, sim, rtol=0, atol=1e-5 * scale)
+
+
+def test_the_physics_step_is_part_of_the_model():
+    """The same control period cut into 4 physics steps is another discrete plant: the sub-steps act."""
+    plant = _one_joint(1.0, damping=200.0)
+    one, four = (acc.plant_matrices(plant, rate, 0)[0][:2, :2] for rate in (PAPER, Rate(240.0, 4)))
+    np.testing.assert_allclose(one[1, 1], 1 - (200.0 + acc.LINK_DAMPING) / 240)
+    np.testing.assert_allclose(four[1, 1], (1 - (200.0 + acc.LINK_DAMPING) / 960) ** 4)
+
+
 def test_the_gravity_gradient_and_the_link_damping_matter_to_the_prediction(robots, monkeypatch):
     """Without G, or without Bullet's link damping, the model predicts another motion: each acts."""
     robot = robots["kuka"]
     kbar = Controller.pid(robot).kbar[0] * 0.3
     sim, lin, model, alpha = _simulated(robot, kbar, delay=1, steps=120, gravity=True)
-    a = acc.closed_loop(model._replace(stiffness=np.zeros_like(model.stiffness)), acc.LoopGains(*kbar), DT, alpha, 1)
+    a = acc.closed_loop(model._replace(stiffness=np.zeros_like(model.stiffness)), acc.LoopGains(*kbar), PAPER, alpha, 1)
     x = np.zeros(len(a))
     x[:robot.n_dof] = lin[0]
     for _ in range(119):
@@ -100,7 +124,7 @@ def test_a_double_integrator_under_pd_has_the_closed_form_disk_margin(ideal):
     margin is alpha = 1 / that, the phase margin 2 atan(alpha / 2), the gain margin (1 + alpha/2) / (1 - alpha/2)."""
     kp, kd = 1.0, 1.0
     alpha = 1 / math.sqrt(kp / kd ** 2 + 0.25)
-    f = acc.loop_figures(_one_joint(), _gains(kp, kd=kd), dt=1e-4, alpha=1.0, delay=0)
+    f = acc.loop_figures(_one_joint(), _gains(kp, kd=kd), Rate(1e4), alpha=1.0, delay=0)
     assert f.phase_margin_deg == pytest.approx(math.degrees(2 * math.atan(alpha / 2)), abs=0.05)
     assert f.gain_margin == pytest.approx((1 + alpha / 2) / (1 - alpha / 2), rel=2e-3)
     assert f.joint_phase_margin_deg[0] == pytest.approx(f.phase_margin_deg)
@@ -110,7 +134,7 @@ def test_a_double_integrator_under_pd_has_the_closed_form_disk_margin(ideal):
 
 def test_a_mass_spring_damper_agrees_with_python_control_on_the_continuous_loop(ideal):
     m, c, k, kp, kd = 2.0, 0.5, 3.0, 20.0, 1.5
-    f = acc.loop_figures(_one_joint(m, c, k), _gains(kp, kd=kd), dt=1e-4, alpha=1.0, delay=0)
+    f = acc.loop_figures(_one_joint(m, c, k), _gains(kp, kd=kd), Rate(1e4), alpha=1.0, delay=0)
     loop = control.tf([kd, kp], [m, c, k])
     _, gm_db, pm = control.disk_margins(loop, np.logspace(-3, 4, 4000))
     assert f.phase_margin_deg == pytest.approx(pm, abs=0.1)
@@ -124,16 +148,16 @@ def test_one_sample_of_delay_costs_about_the_phase_of_a_sample_at_crossover():
     loop four times stiffer keeps almost none, lightly damped."""
     kp, kd = 1600.0, 80.0
     crossover = math.sqrt((kd ** 2 + math.sqrt(kd ** 4 + 4 * kp ** 2)) / 2)
-    none = acc.loop_figures(_one_joint(), _gains(kp, kd=kd), DT, delay=0)
-    late = acc.loop_figures(_one_joint(), _gains(kp, kd=kd), DT, delay=1)
+    none = acc.loop_figures(_one_joint(), _gains(kp, kd=kd), PAPER, delay=0)
+    late = acc.loop_figures(_one_joint(), _gains(kp, kd=kd), PAPER, delay=1)
     lost = none.phase_margin_deg - late.phase_margin_deg
     assert 0.5 < lost / math.degrees(crossover * DT) < 2.0
-    stiff = acc.loop_figures(_one_joint(), _gains(4 * kp, kd=2 * kd), DT, delay=1)
+    stiff = acc.loop_figures(_one_joint(), _gains(4 * kp, kd=2 * kd), PAPER, delay=1)
     assert stiff.stable and stiff.phase_margin_deg < 15 and stiff.damping < 0.2
 
 
 def test_an_unstable_loop_has_no_margin():
-    f = acc.loop_figures(_one_joint(), _gains(1e6, kd=1e4), DT, delay=1)
+    f = acc.loop_figures(_one_joint(), _gains(1e6, kd=1e4), PAPER, delay=1)
     assert not f.stable and f.spectral_radius > 1 and f.phase_margin_deg == 0 and f.gain_margin == 1
 
 
@@ -144,8 +168,8 @@ def test_coupling_is_judged_on_the_full_mass_matrix():
     plant = acc.LinearPlant(np.zeros(2), mass, np.zeros(2), np.zeros((2, 2)))
     kp, kd = np.full(2, 1600.0), np.full(2, 80.0)
     gains = acc.LoopGains(kp, np.zeros(2), kd)
-    alone = acc.loop_figures(_one_joint(), _gains(1600.0, kd=80.0), DT, delay=1)
-    coupled = acc.loop_figures(plant, gains, DT, delay=1)
+    alone = acc.loop_figures(_one_joint(), _gains(1600.0, kd=80.0), PAPER, delay=1)
+    coupled = acc.loop_figures(plant, gains, PAPER, delay=1)
     assert alone.stable and not coupled.stable
 
 
@@ -173,7 +197,7 @@ def test_the_multiloop_margin_of_independent_loops_is_the_least_of_theirs(monkey
     monkeypatch.setattr(acc, "LINK_DAMPING", 0.0)
     pair = acc.LinearPlant(np.zeros(2), np.diag([1.0, 1.0]), np.zeros(2), np.zeros((2, 2)))
     gains = acc.LoopGains(np.array([400.0, 1600.0]), np.zeros(2), np.array([40.0, 80.0]))
-    both = acc.loop_figures(pair, gains, DT, delay=1)
-    soft, stiff = (acc.loop_figures(_one_joint(), _gains(kp, kd=kd), DT, delay=1) for kp, kd in ((400, 40), (1600, 80)))
+    both = acc.loop_figures(pair, gains, PAPER, delay=1)
+    soft, stiff = (acc.loop_figures(_one_joint(), _gains(kp, kd=kd), PAPER, delay=1) for kp, kd in ((400, 40), (1600, 80)))
     assert both.phase_margin_deg == pytest.approx(min(soft.phase_margin_deg, stiff.phase_margin_deg))
     np.testing.assert_allclose(both.joint_phase_margin_deg, [soft.phase_margin_deg, stiff.phase_margin_deg])

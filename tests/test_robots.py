@@ -8,8 +8,9 @@ from conftest import one_joint_urdf
 from lfpid.acceptance import DEFAULT, HoldFigures
 from lfpid.controller import Theta
 from lfpid.errors import LfpidError
+from lfpid.rate import Rate
 from lfpid.robots import FEATURE_NAMES, load_robot, resolve_urdf
-from lfpid.stability import Refused, checked_prediction
+from lfpid.stability import Refused, checked_prediction, divergence_checked
 
 
 def test_base_platforms(robots):
@@ -168,7 +169,7 @@ def _coasting_speed(robot, periods: int = 600) -> float:
         for j in robot.joint_indices:
             pb.resetJointState(body, j, 0.0, 0.01, physicsClientId=cid)
         peak = 0.0
-        for _ in range(periods):
+        for _ in range(periods * robot.rate.substeps):
             for j in robot.joint_indices:
                 pb.setJointMotorControl2(body, j, pb.TORQUE_CONTROL, force=0.0, physicsClientId=cid)
             pb.stepSimulation(physicsClientId=cid)
@@ -193,6 +194,12 @@ def test_the_plant_whose_own_damping_diverges_is_named(tmp_path, d, stable):
         from lfpid.acceptance import failures
         assert failures(robot, DEFAULT, [], [], HoldFigures(np.zeros(2), np.zeros(2), np.zeros(2)))[0].startswith(
             "the plant itself is unstable")
+        # the cure the line names: that many physics steps per period, the damping as written
+        assert robot.plant.cure == 2 and "--substeps 2 cures it" in robot.plant.text()
+        cured = load_robot(str(urdf), Rate(240.0, robot.plant.cure))
+        assert cured.plant.stable and abs(cured.plant.eig_dt - robot.plant.eig_dt / 2) < 1e-12
+        assert _coasting_speed(cured) < 0.1
+        divergence_checked(cured, Theta.default(2))         # no longer refused for its plant: it holds
 
 
 def test_info_shows_the_damping_simulated_beside_the_urdfs(robots):
