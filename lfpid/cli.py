@@ -274,7 +274,8 @@ def cmd_tune(args) -> dict:
     model = load_model(args.model)            # a bad model file fails before the robot is loaded
     model_name = Path(args.model).name if args.model else f"shipped ({_shipped_line()})"    # no machine path
     # never hands out a controller that diverges on the task or does not track it: checked, backed off, or refused
-    tuned = tune(args.robot, model, rate=_rate(args), budget=args.budget, evaluations=args.evaluations, seed=args.seed, task=args.task,
+    tuned = tune(args.robot, model, rate=_rate(args), budget=args.budget, evaluations=args.evaluations, seed=args.seed,
+                 task=args.task,
                  progress=sys.stderr.isatty(), joints=args.joints, exclude=args.exclude, started=args.started)
     held = tuned.selection.held
     robot, theta, backoff, task, how = tuned.robot, tuned.theta, tuned.backoff, tuned.task, tuned.how

@@ -88,7 +88,7 @@ class PlantDamping(NamedTuple):
     def cure(self) -> int:
         """The fewest physics steps per control period at which the plant is stable:
         eig h < 2 - c h with h = dt / k, that is k > (eig + c) dt / 2."""
-        return int(math.floor((self.eig + LINK_DAMPING) * self.rate.dt / 2.0)) + 1
+        return math.floor((self.eig + LINK_DAMPING) * self.rate.dt / 2.0) + 1
 
     def text(self) -> str:
         """One line: the figure against its limit, and, when unstable, whose fault and what cures it."""

@@ -360,7 +360,8 @@ def test_tune_at_the_users_rate_carries_it_to_the_file_the_export_and_evaluate(t
     assert code == 0 and json.loads(out)["rate"] == "1000 Hz", err
 
 
-@pytest.mark.parametrize("flags, match", [(("--rate", "0"), "control rate must be"), (("--rate", "nan"), "control rate must be"),
+@pytest.mark.parametrize("flags, match", [(("--rate", "0"), "control rate must be"),
+                                          (("--rate", "nan"), "control rate must be"),
                                           (("--rate", "1e9"), "control rate must be"),
                                           (("--substeps", "0"), "physics sub-steps must be")])
 def test_a_rate_no_loop_can_run_at_is_refused_in_one_line(flags, match):

@@ -89,7 +89,7 @@ def test_the_linear_model_is_the_simulated_loop_at_any_rate_and_physics_step(rat
     robot = load_robot("kuka", rate)
     assert robot.rate == rate and robot.joints[-1].damping == robot.joints[-1].damping_urdf == 0.5
     kbar = Controller.pid(robot).kbar[0] * 0.1
-    sim, lin, model, _ = _simulated(robot, kbar, delay=1, steps=round(0.5 * rate.hz), gravity=True)
+    sim, lin, _, _ = _simulated(robot, kbar, delay=1, steps=round(0.5 * rate.hz), gravity=True)
     scale = np.abs(sim).max()
     assert scale > 1e-5
     np.testing.assert_allclose(lin, sim, rtol=0, atol=1e-5 * scale)
