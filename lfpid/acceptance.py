@@ -6,13 +6,16 @@ measured on the robot's model, each criterion with its threshold (`Criteria`).
   and at `POSES` perturbed ones, with the gains the controller holds at a zero error: stable, a
   multiloop disk phase margin of at least `phase_margin_deg` and a damping ratio of at least
   `damping` on every dominant pole. A gain-scheduled (fuzzy) controller must also stay stable at
-  the stiff end of its schedule, every gain at (1 + beta) Kbar.
-- **The step** of every joint (`lfpid.response`): overshoot at most `overshoot_pct`, and a
-  steady-state error at most `steady_state_pct` of the step at the end of the run.
+  the stiff end of its schedule, every gain as high as its rules can move it (`schedule_top`).
+- **The step** of every joint (`lfpid.response`), from the settled hold: overshoot at most
+  `overshoot_pct`, and a steady-state error at most `steady_state_pct` of the step at the end.
 - **The hold** at the nominal pose, from rest: at most `clamp_share` of it at any joint's effort
   limit, and no chatter, that is no joint whose torque, in the hold's second half, swings by more
   than `QUIET` of its effort limit with more than `chatter_share` of that swing's power above
   `BANDWIDTH_FACTOR` times the joint's loop frequency sqrt(Kp / J).
+
+The steps and the hold run in the nonlinear simulation with the test's delay too
+(`settings.Setting.latency`), so that what the linear loop predicts and what PyBullet shows agree.
 
 `accept` returns every figure (`Acceptance`) and the failures, each naming its criterion, the
 joint or the pose, and the figure against its threshold. The default thresholds follow the
@@ -22,7 +25,7 @@ than 16 %, and 20 % the overshoot a positioning loop is commonly allowed.
 """
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, replace
 from typing import NamedTuple
 
 import numpy as np
@@ -151,10 +154,22 @@ def hold_gains(controller) -> LoopGains:
     return LoopGains(*probe.current_gains())
 
 
+def schedule_top(controller) -> np.ndarray:
+    """The gains (3, n) at the stiff end of the controller's schedule, each as high as its rules can
+    move it (`gains.schedule_range`): (1 + beta) Kbar where a rule reads the state, Kbar itself
+    for a static PID, whose consequents are all zero."""
+    from .gains import schedule_range
+    kbar, cons = controller.kbar[0], controller.cons[0]
+    return np.array([[schedule_range(float(kbar[g, i]), cons[g, i])[1] for i in range(kbar.shape[1])]
+                     for g in range(3)])
+
+
 def linear_figures(robot, controller, criteria: Criteria, gains: LoopGains) -> list[PoseFigures]:
-    """The linearised loop at each of `acceptance_poses`, at the hold's `gains` and the schedule's stiff end."""
+    """The linearised loop at each of `acceptance_poses`, at the hold's `gains` and the schedule's
+    stiff end (`schedule_top`, where it differs from them)."""
     from . import bullet  # PyBullet: the records and the verdict load without it
-    stiff = LoopGains(*(controller.kbar[0] * (1 + controller.beta))) if controller.fuzzy else None
+    top = schedule_top(controller)
+    stiff = None if np.array_equal(top, np.asarray(gains)) else LoopGains(*top)
     out = []
     with bullet.client() as cid:
         body = robot.load(cid)
@@ -229,11 +244,13 @@ def failures(robot, criteria: Criteria, poses: list[PoseFigures], steps, hold: H
 def accept(robot, controller, criteria: Criteria = DEFAULT) -> Acceptance:
     """The acceptance test of `controller` (a `lfpid.controller.Controller` for one robot) on `robot`."""
     from .response import StepReference, step_responses  # PyBullet: the records load without it
+    from .settings import BOOK
     from .simulation import rollout  # PyBullet, numba: the records and the verdict load without them
     gains = hold_gains(controller)
     poses = linear_figures(robot, controller, criteria, gains)
-    steps = tuple(info for info, _ in step_responses(robot, controller))
+    late = replace(BOOK, latency=criteria.delay)              # the steps and the hold with the test's delay
+    steps = tuple(info for info, _ in step_responses(robot, controller, setting=late))
     still = StepReference(np.asarray(robot.nominal, float), np.zeros(robot.n_dof))
-    trace = rollout(robot, controller, still, robot.rate.periods(HOLD_STEPS))
+    trace = rollout(robot, controller, still, robot.rate.periods(HOLD_STEPS), late)
     hold = hold_figures(trace.tau[:trace.steps], robot.effort, gains.kp, robot.inertia, trace.stable, robot.rate.dt)
     return Acceptance(criteria, tuple(poses), steps, hold, tuple(failures(robot, criteria, poses, steps, hold)))

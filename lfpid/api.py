@@ -45,6 +45,7 @@ from .selection import EVERY_JOINT, Selection, held_by_pid, select
 from .settings import EVALUATION_STEPS, SETTINGS
 from .simulation import rollout
 from .stability import Verdict, checked_prediction, run_verdict, task_for
+from .trace import Trace
 
 #: The controllers `evaluate` builds by name (or give it a `TunedGains` or a `Theta`).
 CONTROLLERS = ("pid", "zn", "fuzzy")
@@ -60,7 +61,7 @@ class Evaluation(NamedTuple):
     task_scale: float
     metrics: Metrics
     verdict: Verdict                #: the run's: it diverged, failed to track or tracks
-    trace: object                   #: the run itself (`simulation.Trace`)
+    trace: Trace                    #: the run itself
     acceptance: Acceptance          #: the controller's: the engineer's acceptance test (`lfpid.acceptance`)
 
 
@@ -75,6 +76,8 @@ class TunedGains:
     :param how: "zero-shot" or "searched: <candidate>"
     :param search: what the search tried and cost (`budgeted.Tuned`), when there was one
     :param selection: the joints held by the default PID, not tuned (`selection.Selection`)
+    :param acceptance: the engineer's acceptance test it passed, when it was commissioned into it
+        (`tune`'s `acceptance`)
     """
 
     robot: Robot
@@ -84,6 +87,7 @@ class TunedGains:
     how: str
     search: object | None = None
     selection: Selection = EVERY_JOINT
+    acceptance: Acceptance | None = None
 
     @property
     def gains(self) -> Gains:
@@ -113,13 +117,16 @@ class TunedGains:
 
     def save(self, path: str | os.PathLike, source: str = "lfpid.tune") -> None:
         """Write the params file `lfpid evaluate --params` and `lfpid export` read."""
+        extra = {} if self.acceptance is None else {"acceptance": self.acceptance.as_dict(
+            [j.name for j in self.robot.joints])}
         save_params(path, self.robot, self.theta, source=f"{source} ({self.how})", backoff=self.backoff,
-                    held=self.selection.held, task_scale=self.task.scale)
+                    held=self.selection.held, task_scale=self.task.scale, **extra)
 
 
 def tune(robot: str | Robot, model=None, rate: Rate = PAPER, budget: float | None = None, evaluations: int | None = None,
          seed: int = 0, task: str = "feasible", progress: bool = False, joints: str | None = None,
-         exclude: str | None = None, started: float | None = None) -> TunedGains:
+         exclude: str | None = None, started: float | None = None,
+         acceptance: Criteria | None = None) -> TunedGains:
     """Tune `robot` (a name, a URDF path or a `Robot`) as `lfpid tune` does.
 
     :param robot: franka | kuka | laikago, a URDF path, or a loaded `Robot`
@@ -136,9 +143,12 @@ def tune(robot: str | Robot, model=None, rate: Rate = PAPER, budget: float | Non
     :param exclude: a regular expression: hold the joints whose names it matches by the default PID
     :param started: the `time.perf_counter()` the budget runs from (`lfpid tune`: the command's
         start); the call's own start when None
+    :param acceptance: the acceptance test's criteria to commission the checked controller into
+        (`commissioning.commission`, then the check again with no back-off); None: checked only
     :return: the checked controller (`TunedGains`)
     :raises LfpidError: an unreadable model, a task the robot cannot do (`feasibility.Infeasible`),
-        or no controller that passes the check (`stability.Refused`)
+        no controller that passes the check (`stability.Refused`), or, with `acceptance`, none that
+        passes the acceptance test (`commissioning.NotAccepted`)
     """
     started = time.perf_counter() if started is None else started
     model = _model(model)
@@ -148,11 +158,27 @@ def tune(robot: str | Robot, model=None, rate: Rate = PAPER, budget: float | Non
     prediction = held_by_pid(model.predict(robot), chosen.held)
     if budget is None and evaluations is None:
         theta, backoff = checked_prediction(robot, prediction, task=checked_task)
-        return TunedGains(robot, theta, backoff, checked_task, "zero-shot", selection=chosen)
-    from .budgeted import budgeted_search  # scipy.optimize: only a budgeted search needs it
-    found = budgeted_search(robot, prediction, seconds=budget, evaluations=evaluations, seed=seed,
-                            task=checked_task, progress=progress, started=started)
-    return TunedGains(robot, found.theta, found.backoff, checked_task, f"searched: {found.name}", found, chosen)
+        tuned = TunedGains(robot, theta, backoff, checked_task, "zero-shot", selection=chosen)
+    else:
+        from .budgeted import budgeted_search  # scipy.optimize: only a budgeted search needs it
+        found = budgeted_search(robot, prediction, seconds=budget, evaluations=evaluations, seed=seed,
+                                task=checked_task, progress=progress, started=started)
+        tuned = TunedGains(robot, found.theta, found.backoff, checked_task, f"searched: {found.name}", found, chosen)
+    return tuned if acceptance is None else _commissioned(tuned, acceptance, seed)
+
+
+def _commissioned(tuned: TunedGains, criteria: Criteria, seed: int) -> TunedGains:
+    """`tuned` commissioned into the acceptance test (`commissioning.commission`, the held joints'
+    PID kept), then checked again on its task, with the test's delay as the loop's latency and no
+    back-off: a slower loop would leave the set."""
+    from .commissioning import commission  # scipy.optimize: only commissioning needs it
+    robot = tuned.robot
+    done = commission(robot, tuned.theta, criteria, seed=seed, fixed=tuned.selection.held,
+                      frequency_hz=tuned.task.frequency[1])
+    theta, backoff = checked_prediction(robot, done.theta, task=tuned.task, backoffs=0,
+                                        setting=replace(SETTINGS["book"], latency=criteria.delay))
+    return replace(tuned, theta=theta, backoff=backoff * tuned.backoff, how=f"{tuned.how}, commissioned",
+                   acceptance=done.acceptance)
 
 
 def _model(model):

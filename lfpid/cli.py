@@ -260,6 +260,9 @@ def _shipped_line() -> str:
 def cmd_tune(args) -> dict:
     from .paramfile import save_params
     from .stability import checked_prediction
+    if args.accept and args.adapt_steps:
+        raise LfpidError("--accept commissions the zero-shot or searched controller: PPO's scales would leave it "
+                         "untested, so not with --adapt-steps")
     if args.adapt_steps < 0 or args.n_steps < 1:
         raise LfpidError("--adapt-steps must be at least 0 and --n-steps at least 1")
     if args.budget is not None and args.evaluations is not None:
@@ -275,8 +278,8 @@ def cmd_tune(args) -> dict:
     model_name = Path(args.model).name if args.model else f"shipped ({_shipped_line()})"    # no machine path
     # never hands out a controller that diverges on the task or does not track it: checked, backed off, or refused
     tuned = tune(args.robot, model, rate=_rate(args), budget=args.budget, evaluations=args.evaluations, seed=args.seed,
-                 task=args.task,
-                 progress=sys.stderr.isatty(), joints=args.joints, exclude=args.exclude, started=args.started)
+                 task=args.task, progress=sys.stderr.isatty(), joints=args.joints, exclude=args.exclude,
+                 started=args.started, acceptance=_criteria(args) if args.accept else None)
     held = tuned.selection.held
     robot, theta, backoff, task, how = tuned.robot, tuned.theta, tuned.backoff, tuned.task, tuned.how
     search = None if tuned.search is None else {
@@ -288,9 +291,12 @@ def cmd_tune(args) -> dict:
            "backoff": backoff, "task_scale": task.scale, "tuned": how, "held": tuned.selection.note}
     if search is not None:
         out["search"] = search
+    if tuned.acceptance is not None:
+        out["acceptance"] = tuned.acceptance.as_dict([j.name for j in robot.joints])
     if args.adapt_steps == 0:
         save_params(args.out, robot, theta, source=f"lfpid tune --model {model_name} ({how})", backoff=backoff,
-                    held=held, task_scale=task.scale, **({"search": search} if search else {}))
+                    held=held, task_scale=task.scale, **({"search": search} if search else {}),
+                    **({"acceptance": out["acceptance"]} if "acceptance" in out else {}))
         return {**out, "gains": tuned.gains.as_dict()}
     from .adapt_env import AdaptEnv
     from .evaluation import run_episode

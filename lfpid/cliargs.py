@@ -42,13 +42,21 @@ def parser() -> argparse.ArgumentParser:
     clock.add_argument("--substeps", type=int, default=None, metavar="K",
                        help="physics steps per control period, the torque held across them (default 1, as the paper "
                             "steps PyBullet; more where lfpid info finds the URDF's damping unstable at the rate)")
+    test = argparse.ArgumentParser(add_help=False)      # the acceptance test's criteria
+    test.add_argument("--delay", type=int, default=Criteria.delay,
+                      help=f"acceptance test: samples of actuation delay in the linearised loop (default {Criteria.delay})")
+    test.add_argument("--phase-margin", type=float, default=Criteria.phase_margin_deg, metavar="DEG",
+                      help="acceptance test: the least multiloop disk phase margin (default "
+                           f"{Criteria.phase_margin_deg:g} deg)")
+    test.add_argument("--overshoot", type=float, default=Criteria.overshoot_pct, metavar="PCT",
+                      help=f"acceptance test: the most step overshoot (default {Criteria.overshoot_pct:g} %%)")
     i = sub.add_parser("info", help="joints, limits, efforts and the 10-D physical features of a robot",
                        parents=[urdf, clock])
     i.add_argument("robot", help=robot_help)
     i.add_argument("--json", action="store_true", help=json_help)
     e = sub.add_parser("evaluate", help="track random sinusoids (Sec 3.4) and report MAE/RMSE/Max/Std, "
                                         "or run the released code's PD experiment (--setting released)",
-                       parents=[urdf, clock])
+                       parents=[urdf, clock, test])
     e.add_argument("robot", help=robot_help)
     e.add_argument("--setting", choices=tuple(SETTINGS), default="book",
                    help="book (default): the book's loop; released: the regime of the authors' released code, "
@@ -66,13 +74,6 @@ def parser() -> argparse.ArgumentParser:
     e.add_argument("--task", choices=TASKS, default=None,
                    help="paper: the references of Sec 3.4; feasible: scaled to what the robot's effort and velocity "
                         "limits allow (default: the params file's task, else paper)")
-    e.add_argument("--delay", type=int, default=Criteria.delay,
-                   help=f"acceptance test: samples of actuation delay in the linearised loop (default {Criteria.delay})")
-    e.add_argument("--phase-margin", type=float, default=Criteria.phase_margin_deg, metavar="DEG",
-                   help="acceptance test: the least multiloop disk phase margin (default "
-                        f"{Criteria.phase_margin_deg:g} deg)")
-    e.add_argument("--overshoot", type=float, default=Criteria.overshoot_pct, metavar="PCT",
-                   help=f"acceptance test: the most step overshoot (default {Criteria.overshoot_pct:g} %%)")
     e.add_argument("--step", action="store_true",
                    help="instead, step each joint in turn from the nominal pose: rise time, overshoot, settling time")
     e.add_argument("--plot", metavar="FILE.png",
@@ -109,7 +110,7 @@ def parser() -> argparse.ArgumentParser:
     mt.add_argument("--epochs", type=int, default=500, help="at most this many epochs (early stopping, App A.1)")
     mt.add_argument("--json", action="store_true", help=json_help)
     tu = sub.add_parser("tune", help="LF-PID parameters for a robot from a trained model: zero-shot, or searched "
-                                     "from there within --budget seconds", parents=[urdf, clock])
+                                     "from there within --budget seconds", parents=[urdf, clock, test])
     tu.add_argument("robot", help=robot_help)
     tu.add_argument("--model", default=None,
                     help="a model file (.npz from make model, or .pt from lfpid meta-train); default: the model "
@@ -132,6 +133,10 @@ def parser() -> argparse.ArgumentParser:
                          "candidates) with what is left; default: zero-shot")
     tu.add_argument("--evaluations", type=int, default=None, metavar="N",
                     help="search for exactly N evaluations instead of --budget (the same result for the same --seed)")
+    tu.add_argument("--accept", action="store_true",
+                    help="then commission the checked controller into the acceptance test (--delay, --phase-margin, "
+                         "--overshoot): its base gains re-designed joint by joint on the linearised loop, the whole "
+                         "test passed, or refused with the criterion that fails")
     tu.add_argument("--task", choices=TASKS, default="feasible",
                     help="feasible (default): the references of Sec 3.4 scaled to what the robot's effort and velocity "
                          "limits allow (task_scale says how far); paper: as printed, refused when the limits cannot "

@@ -100,7 +100,7 @@ class Gains(NamedTuple):
                            for j in self.joints]}
 
 
-def _schedule_range(kbar: float, c: np.ndarray) -> tuple[float, float]:
+def schedule_range(kbar: float, c: np.ndarray) -> tuple[float, float]:
     """The gains the schedule can reach from Kbar, given one gain's consequents c (R, 4) on one joint."""
     if not np.any(c[:, :3]):
         lo, hi = min(float(c[:, 3].min()), 0.0), max(float(c[:, 3].max()), 0.0)
@@ -122,7 +122,7 @@ def gains_of(robot, theta: Theta, backoff: float | None = None, held: tuple[int,
     kbar = softplus(theta.k_raw) * gain_units(robot)
     joints = []
     for i, j in enumerate(robot.joints):
-        ranges = [_schedule_range(float(kbar[g, i]), theta.c[g, i]) for g in range(3)]
+        ranges = [schedule_range(float(kbar[g, i]), theta.c[g, i]) for g in range(3)]
         joints.append(JointGains(j.name, not j.revolute, *map(float, kbar[:, i]), *ranges, float(j.effort),
                                  not j.limited and j.revolute))
     tuned = [i for i in range(robot.n_dof) if i not in held]

@@ -28,11 +28,12 @@ from typing import NamedTuple
 
 import numpy as np
 
-from .rate import PAPER, Rate
+from .rate import DT, PAPER, Rate
 
-#: A closed-loop pole is dominant when its mode lasts longer than two samples (|z| > e^-1/2): a
-#: faster one is gone before it can ring.
-DOMINANT_MAGNITUDE = math.exp(-0.5)
+#: A closed-loop pole is dominant when its mode's time constant exceeds two samples of the paper's
+#: 240 Hz (|z| > e^-1/2 there, e^(-dt / DOMINANT_SECONDS) at any rate): a faster one is gone before
+#: it can ring. Written in seconds, so that one continuous loop is judged alike at every rate.
+DOMINANT_SECONDS = 2.0 * DT
 #: Points of the frequency grid of the disk margins, log-spaced up to the Nyquist frequency.
 FREQUENCIES = 400
 #: Lowest frequency of that grid, as a share of the Nyquist frequency.
@@ -143,7 +144,7 @@ class LoopFigures(NamedTuple):
 
     spectral_radius: max |z| of the closed loop's poles (>= 1: unstable);
     damping, frequency_hz: the damping ratio and natural frequency of its least damped dominant
-    pole (`DOMINANT_MAGNITUDE`), 1 and 0 where none oscillates;
+    pole (`DOMINANT_SECONDS`), 1 and 0 where none oscillates;
     gain_margin, phase_margin_deg: the multiloop disk margins (gain as a factor >= 1);
     joint_gain_margin, joint_phase_margin_deg: the loop-at-a-time disk margins (n,).
     The margins are 0 (gain 1) on an unstable loop."""
@@ -237,8 +238,8 @@ def closed_loop(plant: LinearPlant, gains: LoopGains, rate: Rate, alpha: float =
 
 def least_damped(poles: np.ndarray, dt: float) -> tuple[float, float]:
     """(damping ratio, natural frequency in Hz) of the least damped dominant pole of a discrete
-    loop (`DOMINANT_MAGNITUDE`): s = ln(z) / dt, zeta = -Re(s) / |s|. (1, 0) where none oscillates."""
-    dominant = poles[np.abs(poles) > DOMINANT_MAGNITUDE]
+    loop (`DOMINANT_SECONDS`): s = ln(z) / dt, zeta = -Re(s) / |s|. (1, 0) where none oscillates."""
+    dominant = poles[np.abs(poles) > math.exp(-dt / DOMINANT_SECONDS)]
     oscillating = dominant[np.abs(np.angle(dominant)) > 1e-9]
     if not oscillating.size:
         return 1.0, 0.0

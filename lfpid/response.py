@@ -1,9 +1,10 @@
 """Step responses per joint, and their figures of merit as python-control's `step_info` reads
 them from a simulated response.
 
-A control engineer judges a joint loop by its step: `step_responses` holds the robot at its
-nominal pose and steps one joint at a time by `STEP_SHARE` of its range (at most `STEP_RAD`, or
-`STEP_M` on a prismatic joint), the others held, for `STEP_STEPS` periods. `step_info` gives, from
+A control engineer judges a joint loop by its step from a steady state: `step_responses` holds
+the robot at its nominal pose for `STEP_STEPS` periods (from rest, the integral winding up against
+gravity), then steps one joint at a time by `STEP_SHARE` of its range (at most `STEP_RAD`, or
+`STEP_M` on a prismatic joint), the others held, for `STEP_STEPS` periods more. `step_info` gives, from
 the response y(t) of a step from y0 towards y_final (the reference):
 
 - rise time: from the first time y covers `RISE[0]` of the step to the first time it covers `RISE[1]`;
@@ -22,7 +23,8 @@ from typing import NamedTuple
 import numpy as np
 
 
-#: The step: share of the joint's range, and its most (rad, m); the run's length in periods (2 s).
+#: The step: share of the joint's range, and its most (rad, m); the hold before it and the run
+#: after it, each in periods at 240 Hz (2 s; as long at any rate).
 STEP_SHARE, STEP_RAD, STEP_M, STEP_STEPS = 0.1, 0.1, 0.01, 480
 #: The rise band and the settling band (shares of the step), python-control's defaults.
 RISE, SETTLING = (0.1, 0.9), 0.02
@@ -42,14 +44,15 @@ class StepInfo(NamedTuple):
 
 @dataclass(frozen=True)
 class StepReference:
-    """q_ref(t) = offset + step for t > 0: a step at t = 0 from rest at `offset`."""
+    """q_ref(t) = offset + step for t > start: a step at `start` (s) from rest at `offset`."""
 
     offset: np.ndarray
     step: np.ndarray
+    start: float = 0.0
 
     def at(self, t: float | np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         t = np.asarray(t, float)[..., None]
-        q = self.offset + self.step * (t > 0)
+        q = self.offset + self.step * (t > self.start)
         return q, np.zeros_like(q)
 
 
@@ -81,10 +84,12 @@ def step_size(joint, nominal: float) -> float:
     return top
 
 
-def step_responses(robot, controller, steps: int | None = None) -> list[tuple[StepInfo, object]]:
-    """Each joint stepped in turn (the module docstring) for `steps` periods (None: `STEP_STEPS` at
-    240 Hz, as long at the robot's rate): its `StepInfo` and its `Trace`."""
+def step_responses(robot, controller, steps: int | None = None, setting=None) -> list[tuple[StepInfo, object]]:
+    """Each joint stepped in turn (the module docstring) for `steps` periods after as long a hold
+    (None: `STEP_STEPS` at 240 Hz, as long at the robot's rate), in `setting` (None: the book's):
+    its `StepInfo`, and its `Trace` from the last period before the step."""
     from . import bullet  # PyBullet: the step records and their arithmetic load without it
+    from .settings import BOOK
     from .simulation import Plant, rollout  # PyBullet, numba: the step records and their arithmetic load without them
     out, steps = [], robot.rate.periods(STEP_STEPS) if steps is None else steps
     with bullet.client() as cid:
@@ -92,8 +97,8 @@ def step_responses(robot, controller, steps: int | None = None) -> list[tuple[St
         for i, joint in enumerate(robot.joints):
             step = np.zeros(robot.n_dof)
             step[i] = step_size(joint, float(robot.nominal[i]))
-            ref = StepReference(np.asarray(robot.nominal, float), step)
-            trace = rollout(robot, controller, ref, steps, plant=plant)
+            ref = StepReference(np.asarray(robot.nominal, float), step, steps * robot.rate.dt)
+            trace = _from(rollout(robot, controller, ref, 2 * steps, setting or BOOK, plant=plant), steps)
             if joint.locked:            # limits of one value: PyBullet holds it, no step to take
                 rise, settle, over, sse = None, 0.0, 0.0, 0.0
             elif trace.stable:
@@ -102,3 +107,12 @@ def step_responses(robot, controller, steps: int | None = None) -> list[tuple[St
                 rise, settle, over, sse = None, steps * robot.rate.dt, float("inf"), float("inf")
             out.append((StepInfo(joint.name, float(step[i]), rise, settle, over, sse, trace.stable), trace))
     return out
+
+
+def _from(trace, k: int):
+    """`trace` from period k on (all of it when it diverged before)."""
+    import dataclasses
+    if trace.steps <= k:
+        return trace
+    return dataclasses.replace(trace, q_ref=trace.q_ref[k:], q=trace.q[k:], tau=trace.tau[k:],
+                               gains=None if trace.gains is None else trace.gains[k:], steps=trace.steps - k)

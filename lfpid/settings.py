@@ -21,6 +21,9 @@ put down to, but they are part of the released loop: its reset puts every joint 
 no target velocities, and it has no divergence test (at Kp = 1 its position motor closes most of
 Laikago's initial 0.3 rad offset in one step, at up to 58 rad/s, which the book's 50 rad/s test would
 call diverged). They are fields of their own so that their share of the gap can be measured too.
+
+Both regimes apply the torque in the period it is computed. `latency` delays it by whole periods,
+as a robot's bus and drives do (the acceptance test runs its steps and hold with its own delay).
 """
 from __future__ import annotations
 
@@ -39,6 +42,8 @@ RELEASED_FORCE = 100.0
 RELEASED_STEPS = 2000
 #: Control periods of a book-setting evaluation run (`lfpid evaluate`, `lfpid.evaluate`): 10 s at 240 Hz.
 EVALUATION_STEPS = 2400
+#: The most periods of actuation latency a loop may have (`Setting.latency`).
+MAX_LATENCY = 16
 
 _CHOICES = {
     "actuation": ("torque", "position"),
@@ -65,11 +70,15 @@ class Setting:
     velocity_target: str = "reference"
     metric: str = "book"
     divergence: str = "book"
+    latency: int = 0                    #: control periods between a torque's computation and its application
 
     def __post_init__(self):
         for name, allowed in _CHOICES.items():
             if getattr(self, name) not in allowed:
                 raise LfpidError(f"setting {name} must be one of {', '.join(allowed)}, not {getattr(self, name)!r}")
+        if not (isinstance(self.latency, int) and 0 <= self.latency <= MAX_LATENCY):
+            raise LfpidError(f"setting latency must be a whole number of periods in [0, {MAX_LATENCY}], "
+                             f"not {self.latency!r}")
         if self.force != "urdf":
             if isinstance(self.force, str) or not (isinstance(self.force, (int, float)) and math.isfinite(self.force)
                                                    and self.force > 0):

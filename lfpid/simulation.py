@@ -7,7 +7,7 @@ default, or the released code's regime, which `released_rollout` measures with b
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Protocol
 
 import numpy as np
@@ -18,10 +18,10 @@ from .bullet import pb
 from .controller import Controller
 from .errors import LfpidError
 from .metrics import Metrics, ReleasedMetrics, released_metrics, rmse_columns, tracking_metrics
-from .rate import DT
 from .references import Reference, reference_for
 from .robots import Robot
 from .settings import BOOK, RELEASED_STEPS, SETTINGS, Setting
+from .trace import Failure, Trace
 
 #: A rollout is declared unstable once an error exceeds DIVERGED_* (rad, or m for prismatic
 #: joints), a speed exceeds DIVERGED_SPEED_* (rad/s, m/s), or a state is not finite. PyBullet clamps
@@ -60,65 +60,6 @@ class Plant:
 
     def close(self) -> None:
         pb.removeBody(self.body, physicsClientId=self.cid)
-
-
-@dataclass(frozen=True)
-class Failure:
-    """Why a run was declared diverged: the first joint over a bound at the step it was sensed.
-
-    `criterion` is "error" (|q_ref - q| over DIVERGED_RAD / DIVERGED_M), "speed" (|qd| over
-    DIVERGED_SPEED_*) or "non-finite" (or, from `lfpid.stability`, "held error": a stable run's
-    error over what the check allows, and "tracking": a joint's mean |error| over its share of the
-    reference's swing, `step` then the run's length); `value` and `limit` are in rad, m, rad/s or m/s."""
-
-    step: int
-    joint: int
-    name: str
-    criterion: str
-    value: float
-    limit: float
-    dt: float = DT      #: the control period (s)
-
-    def text(self) -> str:
-        """One line: which joint, which criterion, at which step."""
-        if self.criterion == "non-finite":
-            what = "a non-finite state"
-        elif self.criterion == "held error":
-            what = f"|error| {abs(self.value):.3g} over the {self.limit:.3g} the check allows"
-        elif self.criterion == "tracking":
-            return (f"joint {self.joint + 1} ({self.name}): mean |error| {self.value:.3g} over the {self.limit:.3g} "
-                    f"a joint that follows this reference shows, over {self.step * self.dt:.3f} s")
-        else:
-            what = f"|{self.criterion}| {abs(self.value):.3g} over {self.limit:.3g}"
-        return f"joint {self.joint + 1} ({self.name}): {what} at step {self.step} ({self.step * self.dt:.3f} s)"
-
-
-@dataclass
-class Trace:
-    """What a rollout measured. Arrays (T, n) in rad or m; `steps` < requested when it diverged,
-    and `failure` says why."""
-
-    q_ref: np.ndarray
-    q: np.ndarray
-    tau: np.ndarray
-    gains: np.ndarray | None
-    stable: bool
-    steps: int
-    revolute: np.ndarray = field(repr=False)
-    failure: Failure | None = None
-    stopped: bool = False   #: cut short by `rollout`'s stop_rmse: its RMSE over all steps exceeds that
-    dt: float = DT          #: the control period (s)
-
-    @property
-    def error(self) -> np.ndarray:
-        return self.q_ref - self.q
-
-    @property
-    def t(self) -> np.ndarray:
-        return np.arange(self.steps) * self.dt
-
-    def metrics(self) -> Metrics:
-        return tracking_metrics(self.error, self.revolute, stable=self.stable)
 
 
 @njit(f"boolean({', '.join(['float64[::1]'] * 6 + ['float64[:, ::1]'] * 2)}, float64[::1])", cache=True)
@@ -187,6 +128,7 @@ class ClosedLoop:
         else:
             self.plant.reset(q_ref[0], qd_ref[0])
         self.disturbance = disturbance
+        self._in_flight = [np.zeros_like(qd_ref[0])] * self.setting.latency     # torques computed, not yet applied
         if disturbance is not None:
             disturbance.setup(self.plant.cid, self.plant.body, self.plant.robot)
 
@@ -212,11 +154,17 @@ class ClosedLoop:
         raise LfpidError("the last sense did not fail")
 
     def act(self, controller: Controller, t: int) -> np.ndarray:
-        """One control period: the controller's torque on the last sensed errors, applied, then the
-        disturbance of step t and the period's physics steps. Returns the torques (n,)."""
+        """One control period: the controller's torque on the last sensed errors, applied (the one
+        computed `Setting.latency` periods before), then the disturbance of step t and the period's
+        physics steps. Returns the torques computed (n,)."""
         cid, body = self.plant.cid, self.plant.body
         tau = controller.step_into(self.e, self.de)
         setting = self.setting
+        if setting.latency:
+            self._in_flight.append(tau.copy())
+            applied = self._in_flight.pop(0)
+        else:
+            applied = tau
         torque = setting.actuation == "torque"
         if not torque:
             g = controller.current_gains()
@@ -236,7 +184,7 @@ class ClosedLoop:
                 physicsClientId=cid)
         for _ in range(self.plant.robot.rate.substeps):
             if torque:
-                pb.setJointMotorControlArray(body, self._joints, pb.TORQUE_CONTROL, forces=tau.tolist(),
+                pb.setJointMotorControlArray(body, self._joints, pb.TORQUE_CONTROL, forces=applied.tolist(),
                                              physicsClientId=cid)
             if self.disturbance is not None:
                 self.disturbance.apply(cid, body, t)

@@ -43,7 +43,9 @@ from .feasibility import Infeasible, demand, feasible_task, shortfall, worst_sho
 from .rate import DT
 from .references import PAPER_TASK, TASKS, Reference, Task, fitted_reference
 from .robots import Robot
-from .simulation import Failure, Plant, Trace, rollout
+from .settings import BOOK, Setting
+from .simulation import Plant, rollout
+from .trace import Failure, Trace
 
 #: Random references beyond the corners, control periods per run (as long as the book's evaluation
 #: episodes: a run that diverges late must be seen), bandwidth factor per back-off
@@ -152,15 +154,16 @@ def still_reference(robot: Robot) -> Reference:
 
 
 def first_failure(robot: Robot, theta: Theta, refs: list[tuple[str, Reference]], steps: int, margin: float,
-                  plant: Plant, track: float = TRACK_RATIO) -> tuple[str, Failure] | None:
+                  plant: Plant, track: float = TRACK_RATIO, setting: Setting = BOOK) -> tuple[str, Failure] | None:
     """The first run of the check that fails, as (what ran, why), or None: the still reference held
     within `HOLD_RAD` / `HOLD_M` (`not_held`) from the nominal pose and from the `kicked_starts`,
     then each of `refs` with theta as it is, none diverging and every joint tracking within
-    `track` (`not_tracked`; inf: no tracking bound), then with its gains times `margin`, none diverging."""
+    `track` (`not_tracked`; inf: no tracking bound), then with its gains times `margin`, none
+    diverging; every run in `setting` (the book's; the acceptance test's delay as its latency)."""
     ctl = Controller.lfpid(robot, theta)
     still = still_reference(robot)
     for k, q0 in enumerate([None, *kicked_starts(robot)]):
-        trace = rollout(robot, ctl, still, steps, plant=plant, q0=q0)
+        trace = rollout(robot, ctl, still, steps, setting, plant=plant, q0=q0)
         why = trace.failure if not trace.stable else not_held(robot, trace)
         if why is not None:
             start = "the nominal pose" if q0 is None else f"kicked start {k}"
@@ -168,7 +171,7 @@ def first_failure(robot: Robot, theta: Theta, refs: list[tuple[str, Reference]],
     for factor in (1.0, margin):
         ctl = Controller.lfpid(robot, theta if factor == 1.0 else with_gain_factor(theta, factor))
         for label, ref in refs:
-            trace = rollout(robot, ctl, ref, steps, plant=plant)
+            trace = rollout(robot, ctl, ref, steps, setting, plant=plant)
             why = trace.failure if not trace.stable else (not_tracked(robot, trace, ref, track) if factor == 1.0
                                                            else None)
             if why is not None:
@@ -178,7 +181,8 @@ def first_failure(robot: Robot, theta: Theta, refs: list[tuple[str, Reference]],
 
 def checked_prediction(robot: Robot, theta: Theta, steps: int | None = None, margin: float = GAIN_MARGIN,
                        extra: int = EXTRA_RUNS, task: Task = PAPER_TASK,
-                       track: float = TRACK_RATIO, backoffs: int | None = None) -> tuple[Theta, float]:
+                       track: float = TRACK_RATIO, backoffs: int | None = None,
+                       setting: Setting = BOOK) -> tuple[Theta, float]:
     """A zero-shot prediction made safe to deploy, and the bandwidth factor c it needed (1: none).
 
     Parameters
@@ -198,6 +202,8 @@ def checked_prediction(robot: Robot, theta: Theta, steps: int | None = None, mar
         The tracking bound (`not_tracked`; inf: none).
     backoffs
         The most back-offs tried (None: `MAX_BACKOFFS`).
+    setting
+        The loop's regime in every run (the book's; `Setting.latency` delays the torque).
 
     Returns
     -------
@@ -223,7 +229,7 @@ def checked_prediction(robot: Robot, theta: Theta, steps: int | None = None, mar
         for k in range((MAX_BACKOFFS if backoffs is None else backoffs) + 1):
             c = BACKOFF ** k
             trial = theta.with_bandwidth(c)
-            failed = first_failure(robot, trial, refs, steps, margin, plant, track)
+            failed = first_failure(robot, trial, refs, steps, margin, plant, track, setting)
             if failed is None:
                 return trial, c
             if failed[1].criterion == "tracking":       # a slower loop only tracks worse

@@ -12,7 +12,8 @@ from collections.abc import Callable
 from .controller import Controller
 from .references import Reference
 from .robots import Robot
-from .simulation import Trace, rollout
+from .simulation import rollout
+from .trace import Trace
 
 #: The MAE over every joint as the paper prints it, a finger's metres x 180/pi (`metrics.printed_mae`).
 PRINTED = "MAE every joint (deg, as printed)"

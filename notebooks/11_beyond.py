@@ -198,7 +198,8 @@ pd.DataFrame(infeasible).set_index("robot") if infeasible else "every robot can 
 # controller's {glue:text}`accept-rate:.0f` Hz with {glue:text}`accept-delay:d` sample(s) of
 # actuation delay, must be stable with a multiloop disk phase margin of at least
 # {glue:text}`accept-pm:.0f` deg and every dominant pole damped at least
-# {glue:text}`accept-damping:.2f`; each joint's step must overshoot by at most
+# {glue:text}`accept-damping:.2f`; each joint's step, from a settled hold and with the same delay in
+# the simulation, must overshoot by at most
 # {glue:text}`accept-overshoot:.0f` % and end within {glue:text}`accept-sse:.0f` % of its target; a
 # hold at the nominal pose may spend at most {glue:text}`accept-clamp:.0%` of its time at an effort
 # limit. Every controller the check passed, on every robot, through that test (the medians over
@@ -225,7 +226,8 @@ pd.DataFrame(accept_rows).set_index("controller").style.format(precision=2)
 # tracking error in a noise-free, delay-free {glue:text}`accept-rate:.0f` Hz simulation, prefers
 # the stiffest loop that stays bounded, and says nothing of the margin that loop keeps against a sample of delay; the
 # table measures it. The controllers this chapter compares are those of the paper's method and
-# its baselines, checked but not commissioned into the acceptance test.
+# its baselines, checked but not commissioned into the acceptance test (which `lfpid tune --accept`
+# does, `lfpid.commissioning`).
 
 # %% [markdown]
 #

@@ -366,3 +366,17 @@ def test_tune_at_the_users_rate_carries_it_to_the_file_the_export_and_evaluate(t
                                           (("--substeps", "0"), "physics sub-steps must be")])
 def test_a_rate_no_loop_can_run_at_is_refused_in_one_line(flags, match):
     assert_clean_error(*lfpid("info", "kuka", *flags), match)
+
+
+def test_tune_accept_hands_out_a_controller_inside_the_acceptance_test_and_records_it(tmp_path):
+    urdf, params = tmp_path / "bar.urdf", tmp_path / "bar.json"
+    urdf.write_text(one_joint_urdf(com=0.3, axis="0 1 0"))
+    code, out, err = lfpid("tune", str(urdf), "--accept", "--out", str(params), "--json")
+    assert code == 0, err
+    tuned = json.loads(out)
+    assert tuned["tuned"] == "zero-shot, commissioned" and tuned["acceptance"]["accepted"]
+    assert json.loads(params.read_text())["acceptance"]["accepted"]
+    code, out, err = lfpid("evaluate", str(urdf), "--params", str(params), "--json")
+    assert code == 0 and json.loads(out)["acceptance"]["accepted"], err
+    assert_clean_error(*lfpid("tune", str(urdf), "--accept", "--adapt-steps", "10", "--out", str(params)),
+                       "not with --adapt-steps")

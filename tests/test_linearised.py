@@ -182,6 +182,17 @@ def test_the_least_damped_dominant_pole_ignores_a_fast_one():
     assert acc.least_damped(np.array([0.9, 0.2]), dt) == (1.0, 0.0)
 
 
+@pytest.mark.parametrize("hz", [240.0, 500.0, 1000.0])
+def test_dominance_is_a_time_constant_so_every_rate_judges_one_loop_alike(hz):
+    # a lightly damped pair whose time constant is just above DOMINANT_SECONDS counts, one just below
+    # does not, at every rate: the continuous loop decides, not the sampling
+    dt = 1.0 / hz
+    for tau, counted in ((acc.DOMINANT_SECONDS * 1.01, True), (acc.DOMINANT_SECONDS * 0.99, False)):
+        z = np.exp(dt * complex(-1.0 / tau, 2.0 / tau))          # below Nyquist at 240 Hz
+        zeta, _ = acc.least_damped(np.array([z, z.conjugate()]), dt)
+        assert (zeta == pytest.approx(1 / math.sqrt(5))) is counted and (zeta == 1.0) is not counted
+
+
 def test_a_legged_robots_legs_are_independent_loops_and_an_arm_is_one(robots):
     for name, sizes in (("laikago", [3, 3, 3, 3]), ("kuka", [7])):
         robot = robots[name]

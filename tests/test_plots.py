@@ -16,7 +16,7 @@ from lfpid.labels import convergence_band
 from lfpid.rate import DT
 from lfpid.released import Factor
 from lfpid.worth import quartile_band
-from lfpid.simulation import Trace
+from lfpid.trace import Trace
 
 RNG_SEED = 7
 

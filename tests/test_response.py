@@ -3,7 +3,7 @@ import numpy as np
 import pytest
 
 from lfpid.controller import Controller, Theta
-from lfpid.response import SETTLING, StepReference, step_info, step_responses
+from lfpid.response import SETTLING, STEP_STEPS, StepReference, step_info, step_responses
 
 
 def test_step_info_on_a_first_order_response_matches_its_closed_form():
@@ -34,3 +34,22 @@ def test_each_joint_is_stepped_alone_and_a_stiffer_loop_rises_faster(robots):
     ref = StepReference(np.zeros(2), np.array([0.0, 0.1]))
     q, qd = ref.at(np.array([0.0, 0.1]))
     assert q.tolist() == [[0.0, 0.0], [0.0, 0.1]] and not qd.any()
+
+
+def test_the_step_is_taken_from_the_settled_hold_not_from_a_drop_under_gravity(tmp_path):
+    # a horizontal bar on a pitch hinge: from rest with an empty integral the default PID lets it
+    # sag; the step is taken after the hold, once the integral carries the load, from the nominal pose
+    from conftest import one_joint_urdf
+    from lfpid.robots import load_robot
+    from lfpid.simulation import rollout
+    urdf = tmp_path / "bar.urdf"
+    urdf.write_text(one_joint_urdf(com=0.3, axis="0 1 0"))
+    r = load_robot(str(urdf))
+    drop = rollout(r, Controller.pid(r), StepReference(r.nominal, np.zeros(1)), STEP_STEPS)
+    info, trace = step_responses(r, Controller.pid(r))[0]
+    sag = np.abs(drop.q[:, 0] - r.nominal[0]).max()
+    assert sag > 0.05 * abs(info.step)                                      # what the hold spares the step
+    assert trace.q_ref[0, 0] == r.nominal[0] and trace.q_ref[1, 0] == r.nominal[0] + info.step
+    assert abs(trace.q[0, 0] - r.nominal[0]) < 0.1 * sag and len(trace.q) == STEP_STEPS
+    late = StepReference(np.zeros(1), np.array([0.1]), start=0.5)
+    assert late.at(np.array([0.5, 0.51]))[0].ravel().tolist() == [0.0, 0.1]

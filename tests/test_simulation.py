@@ -2,6 +2,7 @@ import numpy as np
 import pytest
 
 from lfpid.controller import Controller, gain_units
+from lfpid.errors import LfpidError
 from lfpid.references import random_reference
 from lfpid.settings import Setting
 from lfpid.simulation import rollout
@@ -131,3 +132,22 @@ def test_stop_rmse_cuts_a_losing_run_short_and_keeps_a_winning_one_whole(robots)
     kept = rollout(r, ctl, ref, 1200, stop_rmse=rmse)
     assert not kept.stopped and kept.steps == 1200
     np.testing.assert_array_equal(kept.q, full.q)
+
+
+def test_latency_applies_each_torque_that_many_periods_late(robots):
+    # the torque log is what the controller computed; PyBullet gets it `latency` periods later, so a
+    # run with latency 1 is the same loop with a sample of delay: the default PID, stable without
+    # it, is unstable with one at 240 Hz (as the linearised loop says) and its hold no longer quiet
+    from dataclasses import replace
+
+    from lfpid.response import StepReference
+    from lfpid.settings import BOOK
+    r = robots["kuka"]
+    still = StepReference(r.nominal, np.zeros(r.n_dof))
+    kick = r.nominal + 0.01
+    now = rollout(r, Controller.pid(r), still, 480, q0=kick)
+    late = rollout(r, Controller.pid(r), still, 480, replace(BOOK, latency=1), q0=kick)
+    assert now.stable and np.abs(now.error[-60:]).max() < 1e-4
+    assert not late.stable or np.abs(late.error[-60:]).max() > 10 * np.abs(now.error[-60:]).max()
+    with pytest.raises(LfpidError, match="latency"):
+        replace(BOOK, latency=-1)

@@ -168,7 +168,7 @@ def test_a_refusal_is_counted_never_dropped(robots, monkeypatch):
 def test_the_tracking_bound_at_its_edge(robots):
     """A joint whose mean |error| is TRACK_RATIO times the reference's mean swing tracks; 1e-9 more does not."""
     from lfpid.references import Reference
-    from lfpid.simulation import Trace
+    from lfpid.trace import Trace
     from lfpid.stability import TRACK_RATIO, not_tracked
     r = robots["kuka"]
     ref = Reference(np.full(7, 0.5), np.full(7, 0.2), np.zeros(7), np.zeros(7))

@@ -313,7 +313,8 @@ def test_the_acceptance_table_counts_and_takes_medians_over_the_checked_controll
 
 
 def test_acceptance_figures_read_the_test_itself(robots):
-    """Kuka's default PID, whose loop one sample of delay drives unstable (`lfpid.acceptance`)."""
+    """Kuka's default PID, whose loop one sample of delay drives unstable (`lfpid.acceptance`): the
+    simulation with that delay agrees, its steps diverge and its hold sits at the effort clamp."""
     f = transfer.acceptance_figures(robots["kuka"], Theta.default(7))
     assert not f.accepted and f.spectral_radius > 1 and f.failure.startswith("unstable with 1 sample of delay")
-    assert f.phase_margin_deg == 0.0 and f.overshoot_pct is not None
+    assert f.phase_margin_deg == 0.0 and f.overshoot_pct is None and f.clamp_share > 0.5
