@@ -14,11 +14,14 @@ Examples
 ['joint', 'kp', 'ki', 'kd']
 >>> result = tuned.evaluate(seed=3)
 >>> result.verdict.verdict, result.acceptance.accepted
-('tracks', False)
->>> result.acceptance.failures[0].split(":")[0]
+('not accepted', False)
+>>> result.verdict.not_accepted_because.split(":")[0]
 'unstable with 1 sample of delay at the nominal pose'
 >>> lfpid.evaluate("kuka", "pid", seed=3).verdict.verdict
-'tracks'
+'not accepted'
+
+The run tracks either way; "tracks" is kept for a controller the acceptance test accepts, such as
+one `tune(..., acceptance=Criteria())` commissions into it (`lfpid.commissioning`), or refuses.
 """
 from __future__ import annotations
 
@@ -42,7 +45,7 @@ from .references import PAPER_TASK, Task
 from .response import step_responses
 from .robots import Robot, load_robot
 from .selection import EVERY_JOINT, Selection, held_by_pid, select
-from .settings import EVALUATION_STEPS, SETTINGS
+from .settings import EVALUATION_STEPS, SETTINGS, Setting
 from .simulation import rollout
 from .stability import Verdict, checked_prediction, run_verdict, task_for
 from .trace import Trace
@@ -60,7 +63,7 @@ class Evaluation(NamedTuple):
     steps: int
     task_scale: float
     metrics: Metrics
-    verdict: Verdict                #: the run's: it diverged, failed to track or tracks
+    verdict: Verdict                #: the run's, judged beside the acceptance test (`Verdict.judged`)
     trace: Trace                    #: the run itself
     acceptance: Acceptance          #: the controller's: the engineer's acceptance test (`lfpid.acceptance`)
 
@@ -126,7 +129,7 @@ class TunedGains:
 def tune(robot: str | Robot, model=None, rate: Rate = PAPER, budget: float | None = None, evaluations: int | None = None,
          seed: int = 0, task: str = "feasible", progress: bool = False, joints: str | None = None,
          exclude: str | None = None, started: float | None = None,
-         acceptance: Criteria | None = None) -> TunedGains:
+         acceptance: Criteria | None = None, setting: Setting | None = None) -> TunedGains:
     """Tune `robot` (a name, a URDF path or a `Robot`) as `lfpid tune` does.
 
     :param robot: franka | kuka | laikago, a URDF path, or a loaded `Robot`
@@ -145,38 +148,42 @@ def tune(robot: str | Robot, model=None, rate: Rate = PAPER, budget: float | Non
         start); the call's own start when None
     :param acceptance: the acceptance test's criteria to commission the checked controller into
         (`commissioning.commission`, then the check again with no back-off); None: checked only
+    :param setting: the loop's regime in the check's runs (`settings.Setting`: its latency, its
+        encoders); None: the book's, with the acceptance test's delay as its latency when
+        `acceptance` is given
     :return: the checked controller (`TunedGains`)
     :raises LfpidError: an unreadable model, a task the robot cannot do (`feasibility.Infeasible`),
         no controller that passes the check (`stability.Refused`), or, with `acceptance`, none that
         passes the acceptance test (`commissioning.NotAccepted`)
     """
     started = time.perf_counter() if started is None else started
+    if setting is None:
+        setting = SETTINGS["book"] if acceptance is None else replace(SETTINGS["book"], latency=acceptance.delay)
     model = _model(model)
     robot = robot if isinstance(robot, Robot) else load_robot(robot, rate)
     chosen = select(robot, joints, exclude)
     checked_task = task_for(robot, task, chosen.held)
     prediction = held_by_pid(model.predict(robot), chosen.held)
     if budget is None and evaluations is None:
-        theta, backoff = checked_prediction(robot, prediction, task=checked_task)
+        theta, backoff = checked_prediction(robot, prediction, task=checked_task, setting=setting)
         tuned = TunedGains(robot, theta, backoff, checked_task, "zero-shot", selection=chosen)
     else:
         from .budgeted import budgeted_search  # scipy.optimize: only a budgeted search needs it
         found = budgeted_search(robot, prediction, seconds=budget, evaluations=evaluations, seed=seed,
-                                task=checked_task, progress=progress, started=started)
+                                task=checked_task, progress=progress, started=started, setting=setting)
         tuned = TunedGains(robot, found.theta, found.backoff, checked_task, f"searched: {found.name}", found, chosen)
-    return tuned if acceptance is None else _commissioned(tuned, acceptance, seed)
+    return tuned if acceptance is None else _commissioned(tuned, acceptance, seed, setting)
 
 
-def _commissioned(tuned: TunedGains, criteria: Criteria, seed: int) -> TunedGains:
+def _commissioned(tuned: TunedGains, criteria: Criteria, seed: int, setting: Setting) -> TunedGains:
     """`tuned` commissioned into the acceptance test (`commissioning.commission`, the held joints'
-    PID kept), then checked again on its task, with the test's delay as the loop's latency and no
-    back-off: a slower loop would leave the set."""
+    PID kept), then checked again on its task in `setting` with no back-off: a slower loop would
+    leave the set."""
     from .commissioning import commission  # scipy.optimize: only commissioning needs it
     robot = tuned.robot
     done = commission(robot, tuned.theta, criteria, seed=seed, fixed=tuned.selection.held,
                       frequency_hz=tuned.task.frequency[1])
-    theta, backoff = checked_prediction(robot, done.theta, task=tuned.task, backoffs=0,
-                                        setting=replace(SETTINGS["book"], latency=criteria.delay))
+    theta, backoff = checked_prediction(robot, done.theta, task=tuned.task, backoffs=0, setting=setting)
     return replace(tuned, theta=theta, backoff=backoff * tuned.backoff, how=f"{tuned.how}, commissioned",
                    acceptance=done.acceptance)
 
@@ -200,7 +207,8 @@ def load_model(path: str | None):
 
 
 def evaluate(robot: str | Robot, controller="pid", seed: int = 0, steps: int | None = None,
-             task: Task = PAPER_TASK, actuation: str = "torque", criteria: Criteria = DEFAULT) -> Evaluation:
+             task: Task = PAPER_TASK, actuation: str = "torque", criteria: Criteria = DEFAULT,
+             latency: int = 0, encoder_counts: int = 0) -> Evaluation:
     """Run a controller on `robot` along the evaluation reference of `seed` (`seeds.evaluation`),
     as `lfpid evaluate` does, and judge the run (`stability.run_verdict`) and the controller
     (`acceptance.accept`, beside it: a run can track with a controller no engineer would deploy).
@@ -212,14 +220,18 @@ def evaluate(robot: str | Robot, controller="pid", seed: int = 0, steps: int | N
     :param task: the task the reference is drawn from
     :param actuation: "torque" (the book's) or "position"
     :param criteria: the acceptance test's thresholds and delay
+    :param latency: periods between a torque's computation and its application in the run
+    :param encoder_counts: counts per revolution the run's controller reads its joints at (0: exact)
     """
     robot = robot if isinstance(robot, Robot) else load_robot(robot)
     ctl, name = controller_for(robot, controller, seed)
     ref = task.reference(robot, seeds.evaluation(seed))
     steps = robot.rate.periods(EVALUATION_STEPS) if steps is None else steps
-    trace = rollout(robot, ctl, ref, steps, setting=replace(SETTINGS["book"], actuation=actuation))
-    return Evaluation(robot.name, name, seed, steps, task.scale, trace.metrics(), run_verdict(robot, trace, ref), trace,
-                      accept(robot, ctl, criteria))
+    trace = rollout(robot, ctl, ref, steps, setting=replace(SETTINGS["book"], actuation=actuation, latency=latency,
+                                                            encoder_counts=encoder_counts))
+    test = accept(robot, ctl, criteria)
+    return Evaluation(robot.name, name, seed, steps, task.scale, trace.metrics(),
+                      run_verdict(robot, trace, ref).judged(test), trace, test)
 
 
 def controller_for(robot: Robot, controller, seed: int = 0):

@@ -35,6 +35,7 @@ from .labelling import PENALTY, theta_from_z
 from .references import PAPER_TASK, Task
 from .robots import Robot
 from .selection import held_by_pid
+from .settings import BOOK, Setting
 from .simulation import Plant
 from .stability import CHECK_STEPS, MAX_BACKOFFS, Refused, check_references, check_runs, checked_prediction
 from .tuning import SEARCH_REFERENCES, SEARCH_STEPS, SearchObjective, search_references, search_from
@@ -78,7 +79,7 @@ def budget_evaluations(seconds_left: float, seconds_per_evaluation: float, check
 
 def budgeted_search(robot: Robot, prediction: Theta, seconds: float | None = None, evaluations: int | None = None,
                     seed: int = 0, task: Task = PAPER_TASK, zn: Theta | None = None,
-                    progress: bool = False, started: float | None = None) -> Tuned:
+                    progress: bool = False, started: float | None = None, setting: Setting = BOOK) -> Tuned:
     """Tune `robot` from `prediction` within `seconds` of wall time, or exactly `evaluations`
     search evaluations (one of them), as the module docstring says.
 
@@ -93,6 +94,8 @@ def budgeted_search(robot: Robot, prediction: Theta, seconds: float | None = Non
     :param started: the `time.perf_counter()` the budget runs from (the command's start, so that
         what ran before the search, the robot's loading and the task's scaling, is spent from it);
         now when None
+    :param setting: the loop's regime in the check's runs (its latency, its encoders); the search
+        scores candidates in the book's
     :return: the chosen candidate (`Tuned`; its seconds from `started`)
     :raises Refused: when no candidate passes the check
     """
@@ -121,7 +124,7 @@ def budgeted_search(robot: Robot, prediction: Theta, seconds: float | None = Non
                                 plant, task.held)
         starts = {name: held_by_pid(th, task.held) for name, th in
                   (("zero-shot", prediction), ("default PID", Theta.default(robot.n_dof)), ("Z-N", zn))}
-        choice = _Choice(robot, task, judge, say)
+        choice = _Choice(robot, task, judge, say, setting)
         for name in GUARANTEES:             # what the search must not do worse than, checked as tune does
             choice.consider(name, starts[name], MAX_BACKOFFS)
         t1 = time.perf_counter()
@@ -157,8 +160,8 @@ class _Choice:
     """The best candidate of a search that passed the check, judged on the check's references
     (`judge`), and every candidate's judged score."""
 
-    def __init__(self, robot: Robot, task: Task, judge: SearchObjective, say):
-        self.robot, self.task, self.judge, self.say = robot, task, judge, say
+    def __init__(self, robot: Robot, task: Task, judge: SearchObjective, say, setting: Setting):
+        self.robot, self.task, self.judge, self.say, self.setting = robot, task, judge, say, setting
         self.best: Tuned | None = None
         self.judged: dict[str, float] = {}
         self.refusals: list[str] = []
@@ -171,7 +174,7 @@ class _Choice:
     def consider(self, name: str, theta: Theta, backoffs: int) -> None:
         """Check a candidate (at most `backoffs` back-offs) and keep it when it passes, judged the best."""
         try:
-            checked, c = checked_prediction(self.robot, theta, task=self.task, backoffs=backoffs)
+            checked, c = checked_prediction(self.robot, theta, task=self.task, backoffs=backoffs, setting=self.setting)
         except Refused as refusal:
             self.refusals.append(f"{name}: {refusal}")
             return

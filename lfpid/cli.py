@@ -16,9 +16,8 @@ from pathlib import Path
 
 import numpy as np
 
-from . import validate
+from . import cliargs, validate
 from .artifacts import jsonable, write_bytes, write_text
-from .cliargs import parser
 from .errors import LfpidError, UnitError
 from .references import PAPER_TASK, Task
 from .settings import EVALUATION_STEPS, RELEASED_STEPS, SETTINGS
@@ -74,18 +73,7 @@ def _table(rows: list[tuple[str, ...]]) -> str:
 
 def cmd_info(args) -> dict:
     from .robots import load_robot
-    return load_robot(args.robot, _rate(args)).info()
-
-
-def _rate(args, recorded=None):
-    """The loop's `Rate` from --rate and --substeps, each defaulting to `recorded`'s (a params
-    file's) or the paper's."""
-    from .rate import PAPER, Rate
-    base = recorded or PAPER
-    try:
-        return Rate(base.hz if args.rate is None else args.rate, base.substeps if args.substeps is None else args.substeps)
-    except ValueError as exc:
-        raise LfpidError(f"--rate / --substeps: {exc}") from None
+    return load_robot(args.robot, cliargs.rate_of(args)).info()
 
 
 def cmd_evaluate(args) -> dict:
@@ -102,7 +90,7 @@ def cmd_evaluate(args) -> dict:
     from .api import evaluate
     from .paramfile import load_params, params_rate, params_task
     from .robots import load_robot
-    rate = _rate(args, params_rate(args.params) if args.params else None)
+    rate = cliargs.rate_of(args, params_rate(args.params) if args.params else None)
     steps, seed = args.steps or rate.periods(EVALUATION_STEPS), args.seed or 0
     kind = args.controller or ("lfpid" if args.params else "pid")
     if kind == "lfpid" and not args.params:
@@ -115,7 +103,7 @@ def cmd_evaluate(args) -> dict:
         return _steps(args, robot, theta if theta is not None else kind, seed)
     task = _task(robot, args.task, params_task(args.params) if args.params else None)
     run = evaluate(robot, theta if theta is not None else kind, seed=seed, steps=steps, task=task,
-                   actuation=args.actuation or "torque", criteria=_criteria(args))
+                   actuation=args.actuation or "torque", criteria=cliargs.criteria_of(args), **cliargs.deployed(args))
     out = {"robot": robot.name, "controller": kind, "rate": robot.rate.text(), "steps": steps, "seed": seed,
            "task_scale": task.scale,
            **run.metrics.as_dict(), **run.verdict._asdict(),
@@ -131,16 +119,6 @@ def cmd_evaluate(args) -> dict:
         from .paramfile import params_backoff
         out["gains"] = gains_of(robot, theta, params_backoff(args.params)).as_dict()
     return out
-
-
-def _criteria(args):
-    """The acceptance test's criteria from `lfpid evaluate`'s options (`acceptance.Criteria`)."""
-    from .acceptance import Criteria
-    validate.at_least(args.delay, "--delay", 0)
-    for flag, value in (("--phase-margin", args.phase_margin), ("--overshoot", args.overshoot)):
-        if not (math.isfinite(value) and value >= 0):
-            raise LfpidError(f"{flag} must be a number of at least 0, not {value}")
-    return Criteria(delay=args.delay, phase_margin_deg=args.phase_margin, overshoot_pct=args.overshoot)
 
 
 def _steps(args, robot, controller, seed: int) -> dict:
@@ -277,9 +255,10 @@ def cmd_tune(args) -> dict:
     model = load_model(args.model)            # a bad model file fails before the robot is loaded
     model_name = Path(args.model).name if args.model else f"shipped ({_shipped_line()})"    # no machine path
     # never hands out a controller that diverges on the task or does not track it: checked, backed off, or refused
-    tuned = tune(args.robot, model, rate=_rate(args), budget=args.budget, evaluations=args.evaluations, seed=args.seed,
-                 task=args.task, progress=sys.stderr.isatty(), joints=args.joints, exclude=args.exclude,
-                 started=args.started, acceptance=_criteria(args) if args.accept else None)
+    tuned = tune(args.robot, model, rate=cliargs.rate_of(args), budget=args.budget, evaluations=args.evaluations,
+                 seed=args.seed, task=args.task, progress=sys.stderr.isatty(), joints=args.joints, exclude=args.exclude,
+                 started=args.started, acceptance=cliargs.criteria_of(args) if args.accept else None,
+                 setting=cliargs.check_setting(args))
     held = tuned.selection.held
     robot, theta, backoff, task, how = tuned.robot, tuned.theta, tuned.backoff, tuned.task, tuned.how
     search = None if tuned.search is None else {
@@ -366,7 +345,7 @@ def cmd_bench(args) -> dict:
 
 def main(argv: list[str] | None = None) -> int:
     started = time.perf_counter()             # `lfpid tune --budget` counts from here
-    args = parser().parse_args(argv)
+    args = cliargs.parser().parse_args(argv)
     args.started = started
     if getattr(args, "package_path", None):                 # lfpid.urdf reads it, and so do the workers
         os.environ["ROS_PACKAGE_PATH"] = os.pathsep.join(

@@ -1,12 +1,16 @@
-"""The `lfpid` command line's arguments: one subparser per command, every argument with its help.
-A parse error is one line on stderr and exit code 2, as every other refusal (`lfpid.cli`)."""
+"""The `lfpid` command line's arguments: one subparser per command, every argument with its help,
+and the records some of them make together (a `Rate`, the acceptance `Criteria`, the deployed
+loop's `Setting` fields). A parse error is one line on stderr and exit code 2, as every other
+refusal (`lfpid.cli`)."""
 from __future__ import annotations
 
 import argparse
+import math
 import sys
 
-from . import __version__
+from . import __version__, validate
 from .acceptance import Criteria
+from .errors import LfpidError
 from .rate import RATE_HZ
 from .references import TASKS
 from .settings import EVALUATION_STEPS, RELEASED_STEPS, SETTINGS
@@ -50,13 +54,20 @@ def parser() -> argparse.ArgumentParser:
                            f"{Criteria.phase_margin_deg:g} deg)")
     test.add_argument("--overshoot", type=float, default=Criteria.overshoot_pct, metavar="PCT",
                       help=f"acceptance test: the most step overshoot (default {Criteria.overshoot_pct:g} %%)")
+    deploy = argparse.ArgumentParser(add_help=False)    # the loop as deployed: its latency, its encoders
+    deploy.add_argument("--latency", type=int, default=None, metavar="N",
+                        help="periods between a torque's computation and its application in the runs (default 0, as "
+                             "the paper simulates; tune --accept: the acceptance test's --delay)")
+    deploy.add_argument("--encoder-counts", type=int, default=0, metavar="N",
+                        help="counts per revolution the controller reads each revolute joint at, its speed the "
+                             "difference of two readings (default 0: exact readings, as the paper simulates)")
     i = sub.add_parser("info", help="joints, limits, efforts and the 10-D physical features of a robot",
                        parents=[urdf, clock])
     i.add_argument("robot", help=robot_help)
     i.add_argument("--json", action="store_true", help=json_help)
     e = sub.add_parser("evaluate", help="track random sinusoids (Sec 3.4) and report MAE/RMSE/Max/Std, "
                                         "or run the released code's PD experiment (--setting released)",
-                       parents=[urdf, clock, test])
+                       parents=[urdf, clock, test, deploy])
     e.add_argument("robot", help=robot_help)
     e.add_argument("--setting", choices=tuple(SETTINGS), default="book",
                    help="book (default): the book's loop; released: the regime of the authors' released code, "
@@ -110,7 +121,7 @@ def parser() -> argparse.ArgumentParser:
     mt.add_argument("--epochs", type=int, default=500, help="at most this many epochs (early stopping, App A.1)")
     mt.add_argument("--json", action="store_true", help=json_help)
     tu = sub.add_parser("tune", help="LF-PID parameters for a robot from a trained model: zero-shot, or searched "
-                                     "from there within --budget seconds", parents=[urdf, clock, test])
+                                     "from there within --budget seconds", parents=[urdf, clock, test, deploy])
     tu.add_argument("robot", help=robot_help)
     tu.add_argument("--model", default=None,
                     help="a model file (.npz from make model, or .pt from lfpid meta-train); default: the model "
@@ -169,3 +180,48 @@ def parser() -> argparse.ArgumentParser:
                    help="where the --meta datasets' variants.json lie, one per dataset (default: the same)")
     b.add_argument("--json", action="store_true", help=json_help)
     return p
+
+
+def rate_of(args, recorded=None):
+    """The loop's `Rate` from --rate and --substeps, each defaulting to `recorded`'s (a params
+    file's) or the paper's."""
+    from .rate import PAPER, Rate
+    base = recorded or PAPER
+    try:
+        return Rate(base.hz if args.rate is None else args.rate, base.substeps if args.substeps is None else args.substeps)
+    except ValueError as exc:
+        raise LfpidError(f"--rate / --substeps: {exc}") from None
+
+
+def deployed(args) -> dict:
+    """--latency and --encoder-counts as `Setting` fields, each refused in one line when out of range."""
+    from .settings import MAX_ENCODER_COUNTS, MAX_LATENCY
+    latency = args.latency or 0
+    if not 0 <= latency <= MAX_LATENCY:
+        raise LfpidError(f"--latency must be a whole number of periods in [0, {MAX_LATENCY}], not {latency}")
+    if not 0 <= args.encoder_counts <= MAX_ENCODER_COUNTS:
+        raise LfpidError(f"--encoder-counts must be in [0, {MAX_ENCODER_COUNTS}], not {args.encoder_counts}")
+    return {"latency": latency, "encoder_counts": args.encoder_counts}
+
+
+def check_setting(args):
+    """The check's `Setting` of `lfpid tune`: None (the library's default: the book's, with the
+    acceptance test's delay under --accept) when neither --latency nor --encoder-counts is given."""
+    from dataclasses import replace
+
+    from .settings import BOOK
+    fields = deployed(args)
+    if args.latency is None and not args.encoder_counts:
+        return None
+    if args.latency is None and args.accept:
+        fields["latency"] = args.delay
+    return replace(BOOK, **fields)
+
+
+def criteria_of(args):
+    """The acceptance test's criteria from the options (`acceptance.Criteria`)."""
+    validate.at_least(args.delay, "--delay", 0)
+    for flag, value in (("--phase-margin", args.phase_margin), ("--overshoot", args.overshoot)):
+        if not (math.isfinite(value) and value >= 0):
+            raise LfpidError(f"{flag} must be a number of at least 0, not {value}")
+    return Criteria(delay=args.delay, phase_margin_deg=args.phase_margin, overshoot_pct=args.overshoot)

@@ -48,7 +48,7 @@ POPULATION, EVALUATIONS = 8, 16000
 #: Structured first members: each joint's derivative loop at rho = Kd dt / J_free (with a sample
 #: of delay a derivative rings above rho ~ 0.25, and J_free, not J, is what it meets at the
 #: frequencies where it acts), its omega so set, one zeta and one ratio for every joint.
-RHOS, ZETAS, RATIOS = (0.05, 0.1, 0.15, 0.2), (0.6, 0.8, 1.0), (5.0, 15.0)
+RHOS, ZETAS, RATIOS = (0.05, 0.1, 0.15, 0.2), (0.6, 0.8, 1.0), (5.0, 15.0, 45.0)
 #: Designs put through the whole test before the controller is refused.
 ATTEMPTS = 2
 

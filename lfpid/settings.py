@@ -22,8 +22,11 @@ no target velocities, and it has no divergence test (at Kp = 1 its position moto
 Laikago's initial 0.3 rad offset in one step, at up to 58 rad/s, which the book's 50 rad/s test would
 call diverged). They are fields of their own so that their share of the gap can be measured too.
 
-Both regimes apply the torque in the period it is computed. `latency` delays it by whole periods,
-as a robot's bus and drives do (the acceptance test runs its steps and hold with its own delay).
+Both regimes apply the torque in the period it is computed and read the joints exactly. `latency`
+delays the torque by whole periods, as a robot's bus and drives do (the acceptance test runs its
+steps and hold with its own delay); `encoder_counts` has the controller read each revolute joint
+as an encoder of that many counts per revolution reports it, its speed the difference of two
+readings over the period (the run's log keeps the true positions).
 """
 from __future__ import annotations
 
@@ -42,8 +45,9 @@ RELEASED_FORCE = 100.0
 RELEASED_STEPS = 2000
 #: Control periods of a book-setting evaluation run (`lfpid evaluate`, `lfpid.evaluate`): 10 s at 240 Hz.
 EVALUATION_STEPS = 2400
-#: The most periods of actuation latency a loop may have (`Setting.latency`).
-MAX_LATENCY = 16
+#: The most periods of actuation latency a loop may have (`Setting.latency`), and the most encoder
+#: counts per revolution (`Setting.encoder_counts`: 2^32, far finer than any joint encoder).
+MAX_LATENCY, MAX_ENCODER_COUNTS = 16, 2 ** 32
 
 _CHOICES = {
     "actuation": ("torque", "position"),
@@ -71,6 +75,7 @@ class Setting:
     metric: str = "book"
     divergence: str = "book"
     latency: int = 0                    #: control periods between a torque's computation and its application
+    encoder_counts: int = 0             #: counts per revolution of every revolute joint's encoder (0: exact)
 
     def __post_init__(self):
         for name, allowed in _CHOICES.items():
@@ -79,6 +84,9 @@ class Setting:
         if not (isinstance(self.latency, int) and 0 <= self.latency <= MAX_LATENCY):
             raise LfpidError(f"setting latency must be a whole number of periods in [0, {MAX_LATENCY}], "
                              f"not {self.latency!r}")
+        if not (isinstance(self.encoder_counts, int) and 0 <= self.encoder_counts <= MAX_ENCODER_COUNTS):
+            raise LfpidError(f"setting encoder_counts must be a whole number in [0, {MAX_ENCODER_COUNTS}], "
+                             f"not {self.encoder_counts!r}")
         if self.force != "urdf":
             if isinstance(self.force, str) or not (isinstance(self.force, (int, float)) and math.isfinite(self.force)
                                                    and self.force > 0):

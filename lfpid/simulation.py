@@ -111,6 +111,9 @@ class ClosedLoop:
         self._forces = setting.effort(robot).tolist()
         self._zeros = [0.0] * n
         self.q, self.qd = np.zeros(n), np.zeros(n)                  #: joint positions and speeds at the last `sense`
+        counts = setting.encoder_counts
+        self._resolution = np.where(robot.revolute, 2 * math.pi / counts, 0.0) if counts else None
+        self._reading: np.ndarray | None = None                     #: the encoders' last reading
         self.disturbance: Disturbance | None = None
 
     def start(self, q_ref: np.ndarray, qd_ref: np.ndarray, disturbance: Disturbance | None = None,
@@ -129,6 +132,7 @@ class ClosedLoop:
             self.plant.reset(q_ref[0], qd_ref[0])
         self.disturbance = disturbance
         self._in_flight = [np.zeros_like(qd_ref[0])] * self.setting.latency     # torques computed, not yet applied
+        self._reading = None
         if disturbance is not None:
             disturbance.setup(self.plant.cid, self.plant.body, self.plant.robot)
 
@@ -137,8 +141,18 @@ class ClosedLoop:
         given). False once the run has diverged (see DIVERGED_*; `failure(t)` says why)."""
         st = pb.getJointStates(self.plant.body, self._joints, physicsClientId=self.plant.cid)
         self.q[:], self.qd[:], *_ = zip(*st)
-        return _errors(self.q, self.qd, self.q_ref[t], self.qd_ref[t], self.limit, self.speed_limit,
-                       self.e, self.de, self._q_row if q_row is None else q_row)
+        row = self._q_row if q_row is None else q_row
+        if self._resolution is None:
+            return _errors(self.q, self.qd, self.q_ref[t], self.qd_ref[t], self.limit, self.speed_limit,
+                           self.e, self.de, row)
+        res = self._resolution
+        read = np.where(res > 0, np.round(self.q / np.where(res > 0, res, 1.0)) * res, self.q)
+        speed = self.qd if self._reading is None else np.where(
+            res > 0, (read - self._reading) / self.plant.robot.rate.dt, self.qd)
+        self._reading = read
+        ok = _errors(read, speed, self.q_ref[t], self.qd_ref[t], self.limit, self.speed_limit, self.e, self.de, row)
+        row[:] = self.q                             # the log keeps where the joints are, not what was read
+        return ok
 
     def failure(self, t: int) -> Failure:
         """Why the last `sense` (at step t) failed: the first joint over a bound, non-finite first."""

@@ -249,10 +249,19 @@ def divergence_checked(robot: Robot, theta: Theta, **check) -> tuple[Theta, floa
 class Verdict(NamedTuple):
     """What one run says of its controller (`run_verdict`), with the lines that say why."""
 
-    verdict: str                        #: "infeasible", "diverged", "failed to track" or "tracks"
+    verdict: str                        #: "infeasible", "diverged", "failed to track", "not accepted" or "tracks"
     unstable_because: str | None
     infeasible_because: str | None
     not_tracking_because: str | None
+    not_accepted_because: str | None = None   #: the acceptance test's first failure (`judged`)
+
+    def judged(self, acceptance) -> Verdict:
+        """This run's verdict beside the controller's acceptance test (`acceptance.Acceptance`): a
+        run that tracks with a controller the test refuses is "not accepted", with its first
+        failure; "tracks" is left for a controller an engineer would deploy."""
+        if self.verdict != "tracks" or acceptance.accepted:
+            return self
+        return self._replace(verdict="not accepted", not_accepted_because=acceptance.failures[0])
 
 
 def run_verdict(robot: Robot, trace: Trace, reference: Reference) -> Verdict:

@@ -221,17 +221,19 @@ def test_evaluate_setting_usage_errors():
 def test_evaluate_gives_a_verdict_that_names_the_limit(tmp_path):
     code, out, err = lfpid("evaluate", "kuka", "--steps", "480", "--json")
     d = json.loads(out)
-    assert code == 0 and d["verdict"] == "tracks" and d["task_scale"] == 1.0, err
-    # the run tracks, but the coupled loop with a sample of delay does not hold (`lfpid.acceptance`)
-    assert not d["acceptance"]["accepted"]
+    assert code == 0 and d["verdict"] == "not accepted" and d["task_scale"] == 1.0, err
+    # the run tracks, but the coupled loop with a sample of delay does not hold (`lfpid.acceptance`):
+    # "tracks" is kept for a controller the test accepts
+    assert d["not_tracking_because"] is None and not d["acceptance"]["accepted"]
     assert d["acceptance"]["failures"][0].startswith("unstable with 1 sample of delay at the nominal pose: spectral")
+    assert d["not_accepted_because"] == d["acceptance"]["failures"][0]
     assert [j["joint"] for j in d["acceptance"]["joints"]] == [pj["joint"] for pj in d["per_joint"]]
     one = tmp_path / "one.urdf"
     one.write_text(one_joint_urdf())
     d = json.loads(lfpid("evaluate", str(one), "--steps", "480", "--delay", "0", "--json")[1])
     assert d["verdict"] == "tracks" and d["acceptance"]["accepted"] and d["acceptance"]["failures"] == []
     d = json.loads(lfpid("evaluate", str(one), "--steps", "480", "--json")[1])
-    assert d["verdict"] == "tracks" and not d["acceptance"]["accepted"]
+    assert d["verdict"] == "not accepted" and not d["acceptance"]["accepted"]
     assert d["acceptance"]["failures"][0].startswith("lightly damped at the nominal pose")
     code, _, err = lfpid("evaluate", str(one), "--steps", "48", "--phase-margin", "nan")
     assert code == 2 and err.strip() == "lfpid: error: --phase-margin must be a number of at least 0, not nan"
@@ -256,8 +258,8 @@ def tiny_model(tmp_path_factory):
 def test_tune_refuses_in_one_line_or_hands_out_a_controller_that_tracks(tmp_path):
     """The contract of `lfpid tune` with the shipped model on a robot of every class (an arm, a
     legged body, a long chain, a hobby-servo arm, a hand, a platform): exit 2 with one line and no
-    file, or params that track, verdict "tracks", on fresh references `lfpid evaluate --seed` draws
-    and the check never ran."""
+    file, or params that track on fresh references `lfpid evaluate --seed` draws and the check never
+    ran: verdict "tracks", or "not accepted" (a run that tracks, with the acceptance test's failure)."""
     from lfpid.zoo import generate
     entries = generate(5, 11, tmp_path / "zoo", kinds=("arm", "legged", "chain", "servo", "hand"))
     handed_out = []
@@ -274,8 +276,10 @@ def test_tune_refuses_in_one_line_or_hands_out_a_controller_that_tracks(tmp_path
         for s in (101, 102):
             code, out, err = lfpid("evaluate", spec, "--params", str(params), "--seed", str(s), "--json")
             d = json.loads(out)
-            assert code == 0 and d["verdict"] == "tracks", (spec, s, d["verdict"], d["unstable_because"],
-                                                            d["not_tracking_because"], d["infeasible_because"])
+            assert code == 0 and d["verdict"] in ("tracks", "not accepted"), (
+                spec, s, d["verdict"], d["unstable_because"], d["not_tracking_because"], d["infeasible_because"])
+            assert (d["verdict"] == "not accepted") is (not d["acceptance"]["accepted"])
+            assert d["not_accepted_because"] == (d["acceptance"]["failures"] or [None])[0]
         assert "lfpid tune --model shipped (" in json.loads(params.read_text())["source"]
         params.unlink()
     assert "kuka" in handed_out, handed_out                 # the contract is not kept by refusing everything
@@ -380,3 +384,15 @@ def test_tune_accept_hands_out_a_controller_inside_the_acceptance_test_and_recor
     assert code == 0 and json.loads(out)["acceptance"]["accepted"], err
     assert_clean_error(*lfpid("tune", str(urdf), "--accept", "--adapt-steps", "10", "--out", str(params)),
                        "not with --adapt-steps")
+
+
+def test_the_deployed_loops_latency_and_encoders_reach_the_run_and_bad_ones_are_refused():
+    def run(*flags):
+        code, out, err = lfpid("evaluate", "kuka", "--steps", "480", *flags, "--json")
+        assert code == 0, err
+        return json.loads(out)
+    exact, late, coarse = run(), run("--latency", "1"), run("--encoder-counts", "512")
+    assert exact["verdict"] != "diverged" and late["verdict"] == "diverged"     # unstable with a sample of delay
+    assert coarse["mae_deg"] != exact["mae_deg"]
+    assert_clean_error(*lfpid("evaluate", "kuka", "--latency", "99"), "--latency must be")
+    assert_clean_error(*lfpid("evaluate", "kuka", "--encoder-counts", "-1"), "--encoder-counts must be")

@@ -151,3 +151,25 @@ def test_latency_applies_each_torque_that_many_periods_late(robots):
     assert not late.stable or np.abs(late.error[-60:]).max() > 10 * np.abs(now.error[-60:]).max()
     with pytest.raises(LfpidError, match="latency"):
         replace(BOOK, latency=-1)
+
+
+def test_an_encoder_quantizes_what_the_controller_reads_not_where_the_joint_is(robots):
+    # a 512-count encoder (12 mrad a count) leaves the hold a limit cycle of about a count, and the
+    # log keeps true positions; one of 2^32 counts is the exact run to within its resolution
+    from dataclasses import replace
+
+    from lfpid.response import StepReference
+    from lfpid.settings import BOOK
+    r = robots["kuka"]
+    still = StepReference(r.nominal, np.zeros(r.n_dof))
+    kick = r.nominal + 0.01
+    exact = rollout(r, Controller.pid(r), still, 480, q0=kick)
+    coarse = rollout(r, Controller.pid(r), still, 480, replace(BOOK, encoder_counts=512), q0=kick)
+    fine = rollout(r, Controller.pid(r), still, 480, replace(BOOK, encoder_counts=2 ** 32), q0=kick)
+    count = 2 * np.pi / 512
+    late = np.abs(coarse.error[-240:]).max()
+    assert late > 0.1 * count and late > 5 * np.abs(exact.error[-240:]).max()
+    assert not np.allclose(np.round(coarse.q / count) * count, coarse.q)       # the log is not the reading
+    np.testing.assert_allclose(fine.q, exact.q, atol=1e-6)
+    with pytest.raises(LfpidError, match="encoder_counts"):
+        replace(BOOK, encoder_counts=-1)
