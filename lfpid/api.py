@@ -149,30 +149,31 @@ def tune(robot: str | Robot, model=None, rate: Rate = PAPER, budget: float | Non
     :param acceptance: the acceptance test's criteria to commission the checked controller into
         (`commissioning.commission`, then the check again with no back-off); None: checked only
     :param setting: the loop's regime in the check's runs (`settings.Setting`: its latency, its
-        encoders); None: the book's, with the acceptance test's delay as its latency when
-        `acceptance` is given
+        encoders); None: the book's. After commissioning the check runs with at least the
+        acceptance test's delay as its latency
     :return: the checked controller (`TunedGains`)
     :raises LfpidError: an unreadable model, a task the robot cannot do (`feasibility.Infeasible`),
         no controller that passes the check (`stability.Refused`), or, with `acceptance`, none that
         passes the acceptance test (`commissioning.NotAccepted`)
     """
     started = time.perf_counter() if started is None else started
-    if setting is None:
-        setting = SETTINGS["book"] if acceptance is None else replace(SETTINGS["book"], latency=acceptance.delay)
+    check = SETTINGS["book"] if setting is None else setting
     model = _model(model)
     robot = robot if isinstance(robot, Robot) else load_robot(robot, rate)
     chosen = select(robot, joints, exclude)
     checked_task = task_for(robot, task, chosen.held)
     prediction = held_by_pid(model.predict(robot), chosen.held)
     if budget is None and evaluations is None:
-        theta, backoff = checked_prediction(robot, prediction, task=checked_task, setting=setting)
+        theta, backoff = checked_prediction(robot, prediction, task=checked_task, setting=check)
         tuned = TunedGains(robot, theta, backoff, checked_task, "zero-shot", selection=chosen)
     else:
         from .budgeted import budgeted_search  # scipy.optimize: only a budgeted search needs it
         found = budgeted_search(robot, prediction, seconds=budget, evaluations=evaluations, seed=seed,
-                                task=checked_task, progress=progress, started=started, setting=setting)
+                                task=checked_task, progress=progress, started=started, setting=check)
         tuned = TunedGains(robot, found.theta, found.backoff, checked_task, f"searched: {found.name}", found, chosen)
-    return tuned if acceptance is None else _commissioned(tuned, acceptance, seed, setting)
+    if acceptance is None:
+        return tuned
+    return _commissioned(tuned, acceptance, seed, replace(check, latency=max(check.latency, acceptance.delay)))
 
 
 def _commissioned(tuned: TunedGains, criteria: Criteria, seed: int, setting: Setting) -> TunedGains:

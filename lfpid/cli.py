@@ -252,6 +252,8 @@ def cmd_tune(args) -> dict:
     from .api import load_model, tune
     from .selection import held_by_pid
     validate.output_file(args.out, inputs=(args.robot, args.model))    # before the check's seconds are spent
+    if args.model is not None:
+        validate.input_file(args.model, "--model")                     # a FIFO or a folder would block or fail late
     model = load_model(args.model)            # a bad model file fails before the robot is loaded
     model_name = Path(args.model).name if args.model else f"shipped ({_shipped_line()})"    # no machine path
     # never hands out a controller that diverges on the task or does not track it: checked, backed off, or refused
@@ -362,11 +364,31 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("lfpid: interrupted", file=sys.stderr)
         return 130
-    if set(out) == {"text"}:               # an export to stdout: the file's text alone
-        sys.stdout.write(out["text"])
-        return 0
-    _print(out, getattr(args, "json", False))
+    except OSError as exc:                  # the machine refused: a name too long, a full disk, no permission
+        print(f"lfpid: error: {_os_error(exc)}", file=sys.stderr)
+        return 2
+    try:
+        if set(out) == {"text"}:           # an export to stdout: the file's text alone
+            sys.stdout.write(out["text"])
+        else:
+            _print(out, getattr(args, "json", False))
+        sys.stdout.flush()
+    except BrokenPipeError:                 # the reader left (`| head`): nothing more to say to it
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 1
+    except OSError as exc:
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        print(f"lfpid: error: cannot write the output: {_os_error(exc)}", file=sys.stderr)
+        return 2
     return 0
+
+
+def _os_error(exc: OSError) -> str:
+    """An OSError in one line: what the system said, and of which file (its name cut to 80 characters)."""
+    name = exc.filename if isinstance(exc.filename, str) else None
+    if name is not None and len(name) > 80:
+        name = name[:40] + "..." + name[-37:]
+    return f"{name}: {exc.strerror or exc}" if name else str(exc.strerror or exc)
 
 
 if __name__ == "__main__":

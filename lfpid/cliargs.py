@@ -205,17 +205,13 @@ def deployed(args) -> dict:
 
 
 def check_setting(args):
-    """The check's `Setting` of `lfpid tune`: None (the library's default: the book's, with the
-    acceptance test's delay under --accept) when neither --latency nor --encoder-counts is given."""
+    """The check's `Setting` of `lfpid tune`: None (the library's default, the book's) when neither
+    --latency nor --encoder-counts is given."""
     from dataclasses import replace
 
     from .settings import BOOK
     fields = deployed(args)
-    if args.latency is None and not args.encoder_counts:
-        return None
-    if args.latency is None and args.accept:
-        fields["latency"] = args.delay
-    return replace(BOOK, **fields)
+    return None if args.latency is None and not args.encoder_counts else replace(BOOK, **fields)
 
 
 def criteria_of(args):

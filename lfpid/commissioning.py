@@ -15,8 +15,8 @@ stable with `RADIUS_MARGIN` to spare, at the hold's gains and (for a fuzzy sched
 end (`acceptance.schedule_top`), every dominant pole is damped to the test's threshold plus `DAMPING_MARGIN`,
 and each joint's step on the linear loop, from rest under gravity's load (`linear_steps`), keeps
 `STEP_MARGIN_PCT` inside the test's overshoot and steady-state thresholds. Among admissible
-designs tracking decides: the least mean log |S_ii| at the task's fastest frequency, each
-joint's sensitivity to its own reference (`Problem.tracking`). Joints that do not move one another
+designs tracking decides: the least mean log sum_j |S_ij| at the task's fastest frequency, each
+joint's sensitivity to the references (`Problem.tracking`). Joints that do not move one another
 (a legged robot's legs, `groups`) are designed apart. The winner then goes
 through the whole test (`acceptance.accept`: the disk margins, the nonlinear steps and hold); a
 criterion the linear problem cannot see raises the damping margin and the search runs again, at
@@ -289,9 +289,10 @@ class Problem:
                 f"(> {crit.steady_state_pct - STEP_MARGIN_PCT / 2:g} %, the test's less the model's margin)")
 
     def tracking(self, d: Design) -> float:
-        """The mean over the joints of log |S_ii|, the sensitivity of each joint's error to its own
-        reference at the task's fastest frequency `frequency_hz` (the reference and its speed fed
-        as the controller reads them), on the loop at the nominal pose: lower tracks better."""
+        """The mean over the joints of log sum_j |S_ij|, the sensitivity of each joint's error to
+        every joint's reference at the task's fastest frequency `frequency_hz` (the references
+        and their speeds fed as the controller reads them; every joint moves at once, so the
+        others' references count too), on the loop at the nominal pose: lower tracks better."""
         hold, n = LoopGains(*self.gains(d)), len(self.inertia)
         plant = self.plants.plants[0]
         a = closed_loop(plant, hold, self.rate, self.alpha, self.criteria.delay)
@@ -301,7 +302,7 @@ class Problem:
         b_ref = -np.vstack([bp @ dk, bk]) @ np.vstack([np.eye(n), 1j * w * np.eye(n)])    # e = r - q: y - r
         z = np.exp(1j * w * self.rate.dt)
         t = np.linalg.solve(z * np.eye(len(a)) - a, b_ref)[:n]                          # r -> q
-        return float(np.mean(np.log(np.abs(1.0 - np.diag(t)))))
+        return float(np.mean(np.log(np.abs(np.eye(n) - t).sum(axis=1))))
 
     def objective(self, x: np.ndarray) -> float:
         """The violation when the design is not admissible (above 0), else a tracking score in

@@ -186,15 +186,25 @@ def export(g: Gains, fmt: str, ros_distro: str = DEFAULT_ROS_DISTRO) -> str:
 
 
 def to_csv(g: Gains) -> str:
-    """One row per joint: name, Kp, Ki, Kd, effort, the schedule's range of each gain, units."""
+    """One row per joint: name, Kp, Ki, Kd, effort, the schedule's range of each gain, units; a
+    joint name a spreadsheet would read as a formula gets a leading quote (`FORMULA_STARTS`)."""
     buf = io.StringIO()
     w = csv.writer(buf, lineterminator="\n")
     w.writerow(["joint", "kp", "ki", "kd", "effort", "kp_min", "kp_max", "ki_min", "ki_max", "kd_min", "kd_max",
                 "kp_unit", "ki_unit", "kd_unit", "effort_unit"])
     for j in g.joints:
-        w.writerow([j.joint, *(repr(x) for x in (j.kp, j.ki, j.kd, j.effort, *j.kp_range, *j.ki_range, *j.kd_range)),
-                    *j.units])
+        w.writerow([_cell(j.joint), *(repr(x) for x in (j.kp, j.ki, j.kd, j.effort, *j.kp_range, *j.ki_range,
+                                                        *j.kd_range)), *j.units])
     return buf.getvalue()
+
+
+#: What a spreadsheet reads as the start of a formula in a text cell (OWASP's list).
+FORMULA_STARTS = ("=", "+", "-", "@", "\t", "\r")
+
+
+def _cell(text: str) -> str:
+    """A text cell a spreadsheet shows as text: one that would start a formula gets a leading quote."""
+    return "'" + text if text.startswith(FORMULA_STARTS) else text
 
 
 def _quoted(name: str) -> str:

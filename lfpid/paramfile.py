@@ -25,7 +25,7 @@ from .artifacts import write_json
 from .controller import N_RULES, Theta, check_finite
 from .errors import LfpidError
 from .gains import Gains, gains_of
-from .rate import PAPER, Rate
+from .rate import MAX_RATE_HZ, PAPER, Rate
 from .robots import Robot
 
 FORMAT = "lfpid-params/3"
@@ -117,7 +117,41 @@ def params_gains(path: str | os.PathLike):
         raise LfpidError(f"params file {path}: its gains' backoff {gains.backoff!r} is not in (0, 1]")
     if not isinstance(gains.robot, str) or not all(isinstance(j.joint, str) for j in gains.joints):
         raise LfpidError(f"params file {path}: its gains name the robot or a joint by no string")
+    if (why := _gains_inconsistent(doc, gains)) is not None:
+        raise LfpidError(f"params file {path}: its gains {why}")
     return gains
+
+
+def _gains_inconsistent(doc: dict, gains) -> str | None:
+    """Why a params file's gains cannot be the controller it describes, or None: a rate or filter
+    no loop runs at, no joints, a negative gain, an effort limit of 0, a gain outside the range its
+    schedule moves it in, a joint named twice, or joints other than the file's own (its held ones
+    left out); and a theta that is not finite."""
+    if not (0 < gains.rate_hz <= MAX_RATE_HZ and gains.derivative_cutoff_hz > 0):
+        return f"run at {gains.rate_hz:g} Hz with a {gains.derivative_cutoff_hz:g} Hz filter, which no loop can"
+    if not gains.joints:
+        return "name no joint"
+    for j in gains.joints:
+        for name, value, (lo, hi) in (("kp", j.kp, j.kp_range), ("ki", j.ki, j.ki_range), ("kd", j.kd, j.kd_range)):
+            if value < 0 or not lo - 1e-9 * abs(lo) <= value <= hi + 1e-9 * abs(hi):
+                return f"give joint {j.joint!r} {name} = {value:g}, negative or outside its range {lo:g}..{hi:g}"
+        if j.effort <= 0:
+            return f"give joint {j.joint!r} an effort limit of {j.effort:g}"
+    names = [j.joint for j in gains.joints]
+    if len(set(names)) < len(names):
+        return f"name joint {next(n for n in names if names.count(n) > 1)!r} twice"
+    if isinstance(doc.get("joints"), list):
+        own = [n for n in doc["joints"] if n not in gains.held]
+        if names != own:
+            return f"are for joints {names}, the file's own are {own}"
+    for key in ("k_raw", "s", "c"):
+        try:
+            finite = bool(np.all(np.isfinite(np.asarray(doc.get(key, []), float))))
+        except (TypeError, ValueError):
+            finite = False
+        if not finite:
+            return f"come with a theta whose {key} is not all finite numbers"
+    return None
 
 
 def params_rate(path: str | os.PathLike) -> Rate:

@@ -121,7 +121,7 @@ def not_held(robot: Robot, trace: Trace) -> Failure | None:
         return None
     j = int(over[0])
     step = int(np.argmax(err[:, j]))
-    return Failure(step, j, robot.joints[j].name, "held error", float(trace.error[step, j]), float(limit[j]))
+    return Failure(step, j, robot.joints[j].name, "held error", float(trace.error[step, j]), float(limit[j]), trace.dt)
 
 
 def not_tracked(robot: Robot, trace: Trace, reference: Reference, ratio: float = TRACK_RATIO) -> Failure | None:
@@ -135,7 +135,7 @@ def not_tracked(robot: Robot, trace: Trace, reference: Reference, ratio: float =
     j = int(np.argmax(excess))
     if excess[j] <= ratio:
         return None
-    return Failure(trace.steps, j, robot.joints[j].name, "tracking", float(mae[j]), float(ratio * swing[j]))
+    return Failure(trace.steps, j, robot.joints[j].name, "tracking", float(mae[j]), float(ratio * swing[j]), trace.dt)
 
 
 def kicked_starts(robot: Robot) -> list[np.ndarray]:

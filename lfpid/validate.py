@@ -80,6 +80,10 @@ def output_folder(path, flag: str = "--out") -> Path:
     return p
 
 
+#: The longest file name POSIX file systems take (bytes), and what an atomic write adds to a name.
+NAME_MAX, TEMPORARY_SUFFIX = 255, 16
+
+
 def output_file(path, flag: str = "--out", inputs: tuple = ()) -> Path:
     """A file to write: not a folder (nor a name ending in a separator, which names one), not a
     device, none of the command's `inputs` (writing it would destroy what the command reads), in a
@@ -87,6 +91,10 @@ def output_file(path, flag: str = "--out", inputs: tuple = ()) -> Path:
     p = Path(path)
     if p.is_dir() or str(path).endswith((os.sep, "/")):
         raise LfpidError(f"{flag} {path} is a folder, not a file")
+    # the atomic write's temporary name adds about 16 bytes to it (`artifacts.write_bytes`)
+    if len(os.fsencode(p.name)) + TEMPORARY_SUFFIX > NAME_MAX:
+        raise LfpidError(f"{flag}: the file name {p.name[:40]}... is {len(os.fsencode(p.name))} bytes long; "
+                         f"the file system takes at most {NAME_MAX - TEMPORARY_SUFFIX} here")
     if p.exists() and not p.is_file():
         raise LfpidError(f"{flag} {path} exists and is not a regular file")
     for given in inputs:

@@ -396,3 +396,25 @@ def test_the_deployed_loops_latency_and_encoders_reach_the_run_and_bad_ones_are_
     assert coarse["mae_deg"] != exact["mae_deg"]
     assert_clean_error(*lfpid("evaluate", "kuka", "--latency", "99"), "--latency must be")
     assert_clean_error(*lfpid("evaluate", "kuka", "--encoder-counts", "-1"), "--encoder-counts must be")
+
+
+def test_a_name_the_file_system_cannot_hold_is_refused_before_any_work(tmp_path):
+    code, out, err = lfpid("tune", "kuka", "--out", str(tmp_path / ("a" * 250 + ".json")))
+    assert_clean_error(code, out, err, "the file system takes at most 239 here")
+
+
+def test_an_output_the_machine_will_not_take_is_one_line_not_a_traceback(tmp_path):
+    # stdout on a full device, and a file the system refuses to create mid-command
+    with open("/dev/full", "w") as full:
+        p = subprocess.run([sys.executable, "-m", "lfpid", "info", "kuka"], stdout=full, stderr=subprocess.PIPE,
+                           text=True, timeout=120)
+    assert p.returncode == 2 and p.stderr.strip() == "lfpid: error: cannot write the output: No space left on device"
+    code, out, err = lfpid("zoo", "--count", "1", "--seed", str(10 ** 300), "--out", str(tmp_path / "zoo"))
+    assert_clean_error(code, out, err, "File name too long")            # the seed names the files
+
+
+def test_a_model_that_is_a_fifo_is_refused_not_waited_on(tmp_path):
+    import os
+    fifo = tmp_path / "model.npz"
+    os.mkfifo(fifo)
+    assert_clean_error(*lfpid("tune", "kuka", "--model", str(fifo), "--out", str(tmp_path / "k.json")), "is not a file")

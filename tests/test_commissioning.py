@@ -70,6 +70,7 @@ def test_the_steps_by_eigendecomposition_are_the_recursion(pendulum, two):
 
 def test_the_tracking_score_is_the_error_a_sinusoid_leaves(pendulum):
     # |S| at the task's frequency is the amplitude of e = r - q over r's once the loop is settled on r
+    # (one joint: the row sum is |S| itself)
     problem = _problem(pendulum)
     d = problem.design_of(problem.vector(problem.hold))
     hold = lin.LoopGains(*problem.gains(d))

@@ -197,3 +197,39 @@ def test_joint_names_that_need_quoting_survive():
         assert params["dof_names"] == names and list(params["gains"]) == names
         assert [params["gains"][n]["i"] for n in names] == [1e-05] * len(names)        # a float, not the text 1e-05
         assert [params["gains"][n].get("angle_wraparound", False) for n in names] == [j.continuous for j in joints]
+
+
+def test_a_joint_name_a_spreadsheet_would_run_is_written_as_text(robots):
+    g = gains_of(robots["kuka"], Theta.default(7))
+    hostile = g._replace(joints=(g.joints[0]._replace(joint='=HYPERLINK("http://x","y")'),
+                                 g.joints[1]._replace(joint="-2+3"), *g.joints[2:]))
+    rows = list(csv.reader(io.StringIO(to_csv(hostile))))
+    assert rows[1][0] == '\'=HYPERLINK("http://x","y")' and rows[2][0] == "'-2+3"
+    assert rows[3][0] == g.joints[2].joint                       # an ordinary name is left as it is
+
+
+def _edited(path, tmp_path, edit):
+    doc = json.loads(path.read_text())
+    edit(doc)
+    out = tmp_path / "edited.json"
+    out.write_text(json.dumps(doc))
+    return out
+
+
+@pytest.mark.parametrize("edit, why", [
+    (lambda d: d["gains"].update(rate_hz=0.0), "which no loop can"),
+    (lambda d: d["gains"].update(joints=[]), "name no joint"),
+    (lambda d: d["gains"]["joints"][0].update(kp=-1.0), "kp = -1, negative or outside"),
+    (lambda d: d["gains"]["joints"][1].update(kd=1e9), "kd = 1e\\+09, negative or outside"),
+    (lambda d: d["gains"]["joints"][0].update(effort=0.0), "an effort limit of 0"),
+    (lambda d: d["gains"]["joints"][1].update(joint=d["gains"]["joints"][0]["joint"]), "twice"),
+    (lambda d: d["gains"]["joints"].pop(), "are for joints"),
+    (lambda d: d.update(joints=list(reversed(d["joints"]))), "are for joints"),
+    (lambda d: d["k_raw"][0].__setitem__(0, None), "k_raw is not all finite"),
+])
+def test_export_refuses_gains_that_cannot_be_the_controller_the_file_describes(robots, tmp_path, edit, why):
+    path = tmp_path / "k.json"
+    save_params(path, robots["kuka"], Theta.default(7))
+    assert params_gains(path) is not None                         # the file as written is sound
+    with pytest.raises(LfpidError, match=why):
+        params_gains(_edited(path, tmp_path, edit))

@@ -134,42 +134,39 @@ def test_stop_rmse_cuts_a_losing_run_short_and_keeps_a_winning_one_whole(robots)
     np.testing.assert_array_equal(kept.q, full.q)
 
 
-def test_latency_applies_each_torque_that_many_periods_late(robots):
-    # the torque log is what the controller computed; PyBullet gets it `latency` periods later, so a
-    # run with latency 1 is the same loop with a sample of delay: the default PID, stable without
-    # it, is unstable with one at 240 Hz (as the linearised loop says) and its hold no longer quiet
+def _kicked_hold(robot, **deployed):
+    """Kuka's default PID holding its nominal pose for 2 s from a 0.01 rad kick, in the book's
+    setting with the `deployed` fields (`Setting.latency`, `Setting.encoder_counts`)."""
     from dataclasses import replace
 
     from lfpid.response import StepReference
     from lfpid.settings import BOOK
-    r = robots["kuka"]
-    still = StepReference(r.nominal, np.zeros(r.n_dof))
-    kick = r.nominal + 0.01
-    now = rollout(r, Controller.pid(r), still, 480, q0=kick)
-    late = rollout(r, Controller.pid(r), still, 480, replace(BOOK, latency=1), q0=kick)
+    still = StepReference(robot.nominal, np.zeros(robot.n_dof))
+    return rollout(robot, Controller.pid(robot), still, 480, replace(BOOK, **deployed), q0=robot.nominal + 0.01)
+
+
+def test_latency_applies_each_torque_that_many_periods_late(robots):
+    # the torque log is what the controller computed; PyBullet gets it `latency` periods later, so a
+    # run with latency 1 is the same loop with a sample of delay: the default PID, stable without
+    # it, is unstable with one at 240 Hz (as the linearised loop says) and its hold no longer quiet
+    from lfpid.settings import BOOK
+    now, late = _kicked_hold(robots["kuka"]), _kicked_hold(robots["kuka"], latency=1)
     assert now.stable and np.abs(now.error[-60:]).max() < 1e-4
     assert not late.stable or np.abs(late.error[-60:]).max() > 10 * np.abs(now.error[-60:]).max()
     with pytest.raises(LfpidError, match="latency"):
-        replace(BOOK, latency=-1)
+        Setting(latency=-1)
+    assert BOOK.latency == 0
 
 
 def test_an_encoder_quantizes_what_the_controller_reads_not_where_the_joint_is(robots):
     # a 512-count encoder (12 mrad a count) leaves the hold a limit cycle of about a count, and the
     # log keeps true positions; one of 2^32 counts is the exact run to within its resolution
-    from dataclasses import replace
-
-    from lfpid.response import StepReference
-    from lfpid.settings import BOOK
     r = robots["kuka"]
-    still = StepReference(r.nominal, np.zeros(r.n_dof))
-    kick = r.nominal + 0.01
-    exact = rollout(r, Controller.pid(r), still, 480, q0=kick)
-    coarse = rollout(r, Controller.pid(r), still, 480, replace(BOOK, encoder_counts=512), q0=kick)
-    fine = rollout(r, Controller.pid(r), still, 480, replace(BOOK, encoder_counts=2 ** 32), q0=kick)
+    exact, coarse, fine = (_kicked_hold(r, encoder_counts=c) for c in (0, 512, 2 ** 32))
     count = 2 * np.pi / 512
     late = np.abs(coarse.error[-240:]).max()
     assert late > 0.1 * count and late > 5 * np.abs(exact.error[-240:]).max()
     assert not np.allclose(np.round(coarse.q / count) * count, coarse.q)       # the log is not the reading
     np.testing.assert_allclose(fine.q, exact.q, atol=1e-6)
     with pytest.raises(LfpidError, match="encoder_counts"):
-        replace(BOOK, encoder_counts=-1)
+        Setting(encoder_counts=-1)

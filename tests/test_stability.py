@@ -228,3 +228,17 @@ def test_a_kicked_start_finds_an_unstable_equilibrium(tmp_path, monkeypatch):
         assert run.startswith("kicked start") and why.criterion in ("held error", "error")
         monkeypatch.setattr(stability, "KICKS", 0)
         assert first_failure(r, theta, [], 1200, GAIN_MARGIN, plant) is None
+
+
+def test_a_failure_at_another_rate_reads_its_time_at_that_rate(robots):
+    # 480 periods at 1 kHz are 0.48 s, not the 2 s they would last at 240 Hz
+    from lfpid.rate import Rate
+    from lfpid.stability import not_held
+    from lfpid.trace import Trace
+    r = robots["kuka"]
+    n = r.n_dof
+    q = np.tile(r.nominal, (480, 1))
+    q[-1, 0] += 1.5                                       # the last period off by 1.5 rad
+    trace = Trace(np.tile(r.nominal, (480, 1)), q, np.zeros((480, n)), None, True, 480, r.revolute,
+                  dt=Rate(1000.0).dt)
+    assert not_held(r, trace).text().endswith("at step 479 (0.479 s)")
