@@ -157,6 +157,9 @@ def tune(robot: str | Robot, model=None, rate: Rate = PAPER, budget: float | Non
         passes the acceptance test (`commissioning.NotAccepted`)
     """
     started = time.perf_counter() if started is None else started
+    if acceptance is not None and budget is not None:
+        raise LfpidError("commissioning into the acceptance test takes its own tens of seconds, beyond any budget "
+                         "of wall time: search by a count of evaluations instead, or not at all")
     check = SETTINGS["book"] if setting is None else setting
     model = _model(model)
     robot = robot if isinstance(robot, Robot) else load_robot(robot, rate)

@@ -147,7 +147,8 @@ def parser() -> argparse.ArgumentParser:
     tu.add_argument("--accept", action="store_true",
                     help="then commission the checked controller into the acceptance test (--delay, --phase-margin, "
                          "--overshoot): its base gains re-designed joint by joint on the linearised loop, the whole "
-                         "test passed, or refused with the criterion that fails")
+                         "test passed, or refused with the criterion that fails (tens of seconds: with --evaluations, "
+                         "not --budget)")
     tu.add_argument("--task", choices=TASKS, default="feasible",
                     help="feasible (default): the references of Sec 3.4 scaled to what the robot's effort and velocity "
                          "limits allow (task_scale says how far); paper: as printed, refused when the limits cannot "

@@ -384,6 +384,8 @@ def test_tune_accept_hands_out_a_controller_inside_the_acceptance_test_and_recor
     assert code == 0 and json.loads(out)["acceptance"]["accepted"], err
     assert_clean_error(*lfpid("tune", str(urdf), "--accept", "--adapt-steps", "10", "--out", str(params)),
                        "not with --adapt-steps")
+    assert_clean_error(*lfpid("tune", str(urdf), "--accept", "--budget", "10", "--out", str(params)),
+                       "beyond any budget of wall time")
 
 
 def test_the_deployed_loops_latency_and_encoders_reach_the_run_and_bad_ones_are_refused():
