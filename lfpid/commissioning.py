@@ -34,6 +34,7 @@ from .controller import Controller, Theta, inv_softplus
 from .errors import LfpidError
 from .linearised import (LinearPlant, LoopGains, closed_loop, controller_matrices, coupled_groups, least_damped,
                          plant_matrices)
+from .rate import Rate
 from .references import FREQUENCY
 from .response import STEP_STEPS, step_size
 
@@ -87,8 +88,8 @@ class Plants(NamedTuple):
     @property
     def inertia(self) -> np.ndarray:
         """J = M_ii, the largest over the poses: the inertia the design is written on, so that its
-        damping ratio is the least any pose sees (an arm's first joint carries ten times more
-        stretched out than folded)."""
+        damping ratio is the least any pose sees (an arm's first joint carries far more stretched
+        out than folded)."""
         return np.max([np.diag(p.mass) for p in self.plants], axis=0)
 
     def part(self, idx: np.ndarray) -> Plants:
@@ -176,7 +177,7 @@ class Loop(NamedTuple):
     """What the design keeps of the controller commissioned: the loop's rate, its derivative filter,
     the gains it holds at rest and those at its schedule's stiff end (each (3, n))."""
 
-    rate: object
+    rate: Rate
     alpha: float
     hold: np.ndarray
     top: np.ndarray
